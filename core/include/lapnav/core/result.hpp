@@ -1,0 +1,60 @@
+#pragma once
+// Results as values (DESIGN.md: no exceptions on the real-time path). An Error carries a
+// kind for code to branch on and one sentence for the person reading it.
+#include <optional>
+#include <string>
+#include <utility>
+#include <variant>
+
+namespace lapnav::core {
+
+enum class ErrorKind {
+  invalid_argument,  // bad config or command line value
+  port_permission,   // EACCES on the serial device
+  port_not_found,    // no such device node
+  port_busy,         // another process holds the port
+  port_io,           // read/write failed: cable pulled, device gone
+  no_answer,         // nothing came back: wrong port, device off
+  garbled,           // bytes came back but never decoded: wrong baud, other device
+  device_error,      // the device answered with an error code
+  timeout,           // one reply did not arrive in time
+  protocol,          // a reply that cannot be what the device sends
+  unsupported,       // the device or host cannot do what was asked
+};
+
+struct Error {
+  ErrorKind kind;
+  std::string message;
+  int device_code = -1;  // e.g. NDI ERRORxx, when kind == device_error
+};
+
+template <class T>
+class [[nodiscard]] Result {
+ public:
+  Result(T value) : v_(std::move(value)) {}  // NOLINT: implicit by design
+  Result(Error error) : v_(std::move(error)) {}  // NOLINT
+  bool ok() const { return v_.index() == 0; }
+  explicit operator bool() const { return ok(); }
+  T& value() { return std::get<0>(v_); }
+  const T& value() const { return std::get<0>(v_); }
+  const Error& error() const { return std::get<1>(v_); }
+
+ private:
+  std::variant<T, Error> v_;
+};
+
+template <>
+class [[nodiscard]] Result<void> {
+ public:
+  Result() = default;
+  Result(Error error) : e_(std::move(error)) {}  // NOLINT
+  bool ok() const { return !e_; }
+  explicit operator bool() const { return ok(); }
+  const Error& error() const { return *e_; }
+
+ private:
+  std::optional<Error> e_;
+};
+using Status = Result<void>;
+
+}  // namespace lapnav::core

@@ -1,0 +1,67 @@
+#include "lapnav/emtracker/link_supervisor.hpp"
+
+#include <spdlog/spdlog.h>
+
+#include <algorithm>
+
+namespace lapnav::emtracker {
+
+core::Status LinkSupervisor::connect() {
+  if (auto s = tracker_.open(); !s) return s;
+  if (auto s = tracker_.start(); !s) {
+    tracker_.stop();
+    return s;
+  }
+  state_ = State::tracking;
+  failed_reads_ = 0;
+  return {};
+}
+
+void LinkSupervisor::lose_link(const core::Error& why) {
+  spdlog::warn("{}: link lost ({}); reconnecting", tracker_.protocol(), why.message);
+  last_error_ = why;
+  tracker_.stop();
+  state_ = State::reconnecting;
+  backoff_ns_ = policy_.initial_backoff_ns;
+  next_attempt_ns_ = clock_.now_ns() + backoff_ns_;
+}
+
+std::size_t LinkSupervisor::poll(std::span<core::ToolSample> out) {
+  if (state_ == State::reconnecting) {
+    if (clock_.now_ns() < next_attempt_ns_) return 0;
+    if (auto s = connect(); !s) {
+      tracker_.stop();
+      last_error_ = s.error();
+      backoff_ns_ = std::min(backoff_ns_ * 2, policy_.max_backoff_ns);
+      next_attempt_ns_ = clock_.now_ns() + backoff_ns_;
+      spdlog::debug("{}: reconnect failed ({}); next try in {} ms", tracker_.protocol(), s.error().message,
+                    backoff_ns_ / hal::kNsPerMs);
+      return 0;
+    }
+    spdlog::info("{}: reconnected", tracker_.protocol());
+    tracker_.counters().reconnects++;
+    return 0;
+  }
+  if (state_ != State::tracking) return 0;
+  auto r = tracker_.read(out);
+  if (r) {
+    failed_reads_ = 0;
+    return r.value();
+  }
+  if (r.error().kind == core::ErrorKind::port_io) {
+    tracker_.counters().link_losses++;
+    lose_link(r.error());
+  } else if (++failed_reads_ >= policy_.failed_reads_before_reconnect) {
+    tracker_.counters().link_losses++;
+    lose_link(core::Error{r.error().kind, std::to_string(failed_reads_) + " failed reads in a row, last: " +
+                                              r.error().message});
+  }
+  return 0;
+}
+
+void LinkSupervisor::shutdown() {
+  if (state_ != State::idle) tracker_.stop();
+  state_ = State::idle;
+}
+
+}  // namespace lapnav::emtracker

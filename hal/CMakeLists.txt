@@ -1,0 +1,8 @@
+add_library(hal
+  src/monotonic_clock.cpp
+  src/posix_serial_port.cpp
+  src/termios_baud.cpp
+  src/pty.cpp
+  src/usb_discovery.cpp)
+target_include_directories(hal PUBLIC include)
+target_link_libraries(hal PUBLIC Threads::Threads PRIVATE PkgConfig::LIBUSB)

@@ -1,0 +1,3 @@
+add_library(io src/serial_capture.cpp src/pose_stream.cpp)
+target_include_directories(io PUBLIC include)
+target_link_libraries(io PUBLIC core)

@@ -1,0 +1,30 @@
+#pragma once
+// Pose stream writer: the `lapnav track` output (DESIGN.md "Files"). CSV columns
+//   t_ns,tool,status,x_mm,y_mm,z_mm,qw,qx,qy,qz,quality,frame
+// with pose fields empty unless status is ok or partial, quality empty where the device
+// reports none; or the same keys as one JSON object per line (null for empty fields).
+// Quaternions are printed with w >= 0. Formats into a fixed buffer: no heap per sample.
+#include <cstdio>
+#include <string_view>
+
+#include "lapnav/core/tool_sample.hpp"
+
+namespace lapnav::io {
+
+enum class PoseStreamFormat { csv, jsonl };
+
+class PoseStreamWriter {
+ public:
+  PoseStreamWriter(std::FILE* out, PoseStreamFormat format) : out_(out), format_(format) {}
+  void write_header();
+  void write(const core::ToolSample& s);
+
+ private:
+  std::FILE* out_;
+  PoseStreamFormat format_;
+};
+
+inline constexpr std::string_view kPoseStreamCsvHeader =
+    "t_ns,tool,status,x_mm,y_mm,z_mm,qw,qx,qy,qz,quality,frame";
+
+}  // namespace lapnav::io
