@@ -71,7 +71,10 @@ core::Result<SerialCapture> read_serial_capture(const std::filesystem::path& pat
     } else {
       std::size_t i = m.begin;
       while (i < s.size() && s[i] != '\n') {
-        if (s[i] == '\\' && i + 3 < s.size() && s[i + 1] == 'x' && hex_digit(s[i + 2]) >= 0 &&
+        if (s[i] == '\\' && i + 1 < s.size() && s[i + 1] == '\\') {  // the logger doubles a backslash
+          bytes.push_back('\\');
+          i += 2;
+        } else if (s[i] == '\\' && i + 3 < s.size() && s[i + 1] == 'x' && hex_digit(s[i + 2]) >= 0 &&
             hex_digit(s[i + 3]) >= 0) {
           bytes.push_back(static_cast<std::uint8_t>(hex_digit(s[i + 2]) * 16 + hex_digit(s[i + 3])));
           i += 4;

@@ -3,7 +3,6 @@
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
-#include <cstring>
 #include <set>
 
 namespace lapnav::emtracker {
@@ -47,7 +46,7 @@ AuroraTracker::AuroraTracker(hal::SerialPort& port, const hal::Clock& clock, Aur
 
 core::Status AuroraTracker::send(std::string_view wire) {
   port_.flush_input();  // stale bytes from a failed exchange corrupt the next reply (§4.1 item 1)
-  rx_len_ = rx_consumed_ = 0;
+  framer_.clear();
   const auto w = port_.write({reinterpret_cast<const std::uint8_t*>(wire.data()), wire.size()});
   if (w.error) return port_io_error(port_, w.error);
   return {};
@@ -56,54 +55,24 @@ core::Status AuroraTracker::send(std::string_view wire) {
 core::Result<AuroraTracker::RawReply> AuroraTracker::read_reply(int timeout_ms) {
   const std::int64_t deadline = clock_.now_ns() + std::int64_t{timeout_ms} * hal::kNsPerMs;
   for (;;) {
-    if (rx_consumed_ > 0) {
-      std::memmove(rx_.data(), rx_.data() + rx_consumed_, rx_len_ - rx_consumed_);
-      rx_len_ -= rx_consumed_;
-      rx_consumed_ = 0;
-    }
-    // A stray LF or NUL between replies is line noise, not a reply.
-    std::size_t skip = 0;
-    while (skip < rx_len_ && (rx_[skip] == '\n' || rx_[skip] == 0)) ++skip;
-    if (skip > 0) {
-      rx_consumed_ = skip;
-      continue;
-    }
-    if (rx_len_ >= 2 && rx_[0] == 0xC4 && rx_[1] == 0xA5) {
-      if (rx_len_ >= ndi::kBxHeaderSize) {
-        const std::size_t total = ndi::bx_total_size({rx_.data(), rx_len_});
-        if (total == 0 || total > rx_.size()) {  // header CRC wrong: resynchronise byte by byte
-          ++counters_.crc_errors;
-          ++counters_.resyncs;
-          rx_consumed_ = 1;
-          continue;
-        }
-        if (rx_len_ >= total) {
-          rx_consumed_ = total;
-          return RawReply{true, {rx_.data(), total}};
-        }
-      }
-    } else if (rx_len_ > 0 && !(rx_len_ == 1 && rx_[0] == 0xC4)) {
-      const auto* cr = static_cast<const std::uint8_t*>(std::memchr(rx_.data(), '\r', rx_len_));
-      if (cr) {
-        const std::size_t n = static_cast<std::size_t>(cr - rx_.data());
-        rx_consumed_ = n + 1;
-        return RawReply{false, {rx_.data(), n}};
-      }
-      if (rx_len_ == rx_.size()) {  // no terminator in a full buffer: garbage
-        ++counters_.resyncs;
-        rx_len_ = 0;
-      }
+    const std::uint64_t crc_before = framer_.header_crc_errors(), resync_before = framer_.resyncs();
+    const auto frame = framer_.next();
+    counters_.crc_errors += framer_.header_crc_errors() - crc_before;
+    if (frame.kind != ndi::ReplyFramer::Kind::none) {
+      counters_.resyncs += framer_.resyncs() - resync_before;
+      return RawReply{frame.kind == ndi::ReplyFramer::Kind::binary, frame.bytes};
     }
     const std::int64_t left_ns = deadline - clock_.now_ns();
     if (left_ns <= 0) {
       ++counters_.timeouts;
       return Error{ErrorKind::timeout, "no complete reply within " + std::to_string(timeout_ms) + " ms (" +
-                                           std::to_string(rx_len_) + " bytes pending)"};
+                                           std::to_string(framer_.pending()) + " bytes pending)"};
     }
-    const auto r = port_.read({rx_.data() + rx_len_, rx_.size() - rx_len_},
-                              std::chrono::milliseconds(std::max<std::int64_t>(1, left_ns / hal::kNsPerMs)));
+    const auto space = framer_.free_space();
+    counters_.resyncs += framer_.resyncs() - resync_before;
+    const auto r = port_.read(space, std::chrono::milliseconds(std::max<std::int64_t>(1, left_ns / hal::kNsPerMs)));
     if (r.error) return port_io_error(port_, r.error);
-    rx_len_ += r.bytes;
+    framer_.commit(r.bytes);
   }
 }
 
@@ -137,10 +106,10 @@ core::Status AuroraTracker::initialise() {
   if (!init && init.error().kind == ErrorKind::device_error && init.error().device_code != 0x0C) return init.error();
   // No (usable) answer at 9600: the device may be at another rate or busy. Serial break
   // resets it to 9600 8N1 and it announces RESET (§1.5).
-  const bool garbled = counters_.crc_errors > 0 || rx_len_ > 0;
+  const bool garbled = counters_.crc_errors > 0 || framer_.pending() > 0;
   spdlog::info("aurora: no answer to INIT at 9600 baud; sending a serial break");
   port_.flush_input();
-  rx_len_ = rx_consumed_ = 0;
+  framer_.clear();
   port_.send_break();
   bool reset = false;
   const std::int64_t deadline = clock_.now_ns() + std::int64_t{cfg_.reset_timeout_ms} * hal::kNsPerMs;
@@ -343,7 +312,7 @@ core::Result<std::size_t> AuroraTracker::read(std::span<core::ToolSample> out) {
   const std::int64_t t_ns = clock_.now_ns();
   ndi::ParseError pe;
   if (raw.value().binary) {
-    pe = ndi::parse_bx(raw.value().bytes, reply_);
+    pe = ndi::parse_bx(raw.value().bytes, reply_, cfg_.reply_option);
   } else {
     const std::string_view line(reinterpret_cast<const char*>(raw.value().bytes.data()), raw.value().bytes.size());
     const auto checked = ndi::check_reply_line(line);
@@ -356,7 +325,7 @@ core::Result<std::size_t> AuroraTracker::read(std::span<core::ToolSample> out) {
       ++counters_.device_errors;
       return Error{ErrorKind::device_error, device_error_message(cfg_.use_bx ? "BX" : "TX", "", kind.code), kind.code};
     }
-    pe = ndi::parse_tx(checked.payload, reply_);
+    pe = ndi::parse_tx(checked.payload, reply_, cfg_.reply_option);
   }
   if (pe != ndi::ParseError::ok) {
     ++(pe == ndi::ParseError::bad_body_crc || pe == ndi::ParseError::bad_header_crc ? counters_.crc_errors

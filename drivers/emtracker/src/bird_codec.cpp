@@ -4,10 +4,13 @@
 #include <cmath>
 #include <numbers>
 
+#include <Eigen/SVD>
+
 namespace lapnav::emtracker::bird {
 namespace {
 
 constexpr double kWordScale = 1.0 / 32768.0;
+constexpr double kMaxMatrixDeviation = 0.08;
 
 std::int16_t to_word(double value, double full_scale) {
   // The bird's 14-bit value: round to a multiple of 4, clamp to the representable range.
@@ -134,10 +137,14 @@ RecordError decode_record(std::span<const std::uint8_t> b, const RecordLayout& l
     Eigen::Matrix3d r;
     for (int row = 0; row < 3; ++row)
       for (int col = 0; col < 3; ++col) r(row, col) = w[k + 3 * row + col];
-    // 14-bit elements: orthonormal to about 3e-4; a corrupted word is far outside that.
-    if ((r * r.transpose() - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff() > 2e-3 || r.determinant() < 0)
+    // The bird's own matrices are not exactly orthonormal: a real Flock (IGSTK's 2006
+    // capture, bird 2 at 0.45 m) sent one 0.036 off. The protocol has no checksum, so this
+    // bound only catches gross damage (a high bit flips an element by >= 1/16).
+    if ((r * r.transpose() - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff() > kMaxMatrixDeviation ||
+        r.determinant() < 0.5)
       return RecordError::bad_rotation;
-    out.orientation = canonical(Eigen::Quaterniond(r));
+    const Eigen::JacobiSVD<Eigen::Matrix3d> svd(r, Eigen::ComputeFullU | Eigen::ComputeFullV);
+    out.orientation = canonical(Eigen::Quaterniond(Eigen::Matrix3d(svd.matrixU() * svd.matrixV().transpose())));
     out.has_orientation = true;
   } else if (f == RecordFormat::quaternion || f == RecordFormat::position_quaternion) {
     const Eigen::Quaterniond qm(w[k], w[k + 1], w[k + 2], w[k + 3]);

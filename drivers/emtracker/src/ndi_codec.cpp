@@ -210,61 +210,98 @@ std::string_view to_string(ParseError e) {
     case ParseError::bad_body_crc: return "bad body CRC";
     case ParseError::bad_handle_status: return "bad handle status";
     case ParseError::non_finite: return "non-finite value";
+    case ParseError::unsupported_option: return "unsupported reply option";
   }
   return "?";
 }
 
-ParseError parse_tx(std::string_view p, TrackingReply& out) {
+namespace {
+constexpr std::uint16_t kKnownOptions = 0x0001 | 0x0002 | 0x0004 | 0x0800 | 0x1000;
+
+// TX blocks after the 0x0001 one, within one handle record (up to its LF).
+bool skip_tx_handle_blocks(std::string_view& rest, std::uint16_t option) {
+  if (option & 0x0002) {
+    if (rest.size() < 22) return false;
+    rest.remove_prefix(22);
+  }
+  if (option & 0x0004) {
+    std::uint32_t status = 0;
+    if (rest.size() < 2 || !parse_hex(rest.substr(0, 2), status)) return false;
+    const std::size_t n = (status & 1) ? 2 + 21 : 2;
+    if (rest.size() < n) return false;
+    rest.remove_prefix(n);
+  }
+  return true;
+}
+}  // namespace
+
+ParseError parse_tx(std::string_view p, TrackingReply& out, std::uint16_t option) {
   out.count = 0;
+  if (option & ~kKnownOptions) return ParseError::unsupported_option;
   std::uint32_t count = 0;
   if (p.size() < 2 || !parse_hex(p.substr(0, 2), count) || count > kMaxHandles) return ParseError::bad_count;
   std::size_t pos = 2;
   for (std::uint32_t i = 0; i < count; ++i) {
     HandleRecord r{};
     std::uint32_t handle = 0;
-    if (p.size() < pos + 3) return ParseError::truncated;
+    if (p.size() < pos + 2) return ParseError::truncated;
     if (!parse_hex(p.substr(pos, 2), handle)) return ParseError::bad_field;
     r.handle = static_cast<std::uint8_t>(handle);
     pos += 2;
     const std::size_t lf = p.find('\n', pos);
     if (lf == std::string_view::npos) return ParseError::missing_lf;
     std::string_view rec = p.substr(pos, lf - pos);
-    std::size_t tail = 0;  // where port status + frame start within rec
-    const char c = rec[0];
-    if (c == '+' || c == '-') {
-      if (rec.size() < 51) return ParseError::truncated;
-      for (int k = 0; k < 4; ++k)
-        if (!parse_signed(rec.substr(6 * k), 5, 1e-4, r.q[k])) return ParseError::bad_field;
-      for (int k = 0; k < 3; ++k)
-        if (!parse_signed(rec.substr(24 + 7 * k), 6, 0.01, r.t_mm[k])) return ParseError::bad_field;
-      if (!parse_signed(rec.substr(45), 5, 1e-4, r.rms)) return ParseError::bad_field;
-      if (!normalise(r.q)) return ParseError::bad_quaternion;
-      r.state = HandleState::valid;
-      r.has_transform = true;
-      tail = 51;
-    } else if (rec.substr(0, 7) == "MISSING") {
-      r.state = HandleState::missing;
-      tail = 7;
-    } else if (rec.substr(0, 8) == "DISABLED") {
+    pos = lf + 1;
+    if (rec.substr(0, 8) == "DISABLED") {  // nothing, or port status + frame, follows (§1.10 note)
       r.state = HandleState::disabled;
-      tail = 8;
-    } else if (rec.substr(0, 10) == "UNOCCUPIED") {
-      r.state = HandleState::unoccupied;
-      tail = 10;
-    } else {
-      return ParseError::bad_field;
+      rec.remove_prefix(8);
+      if (rec.size() == 16 && parse_hex(rec.substr(0, 8), r.port_status) && parse_hex(rec.substr(8, 8), r.frame)) {
+        r.has_port_status = true;
+      } else if (!rec.empty()) {
+        return ParseError::bad_field;
+      }
+      out.handles[out.count++] = r;
+      continue;
     }
-    // Port status and frame follow; firmware differs for DISABLED/UNOCCUPIED (§1.10 note).
-    const std::string_view rest = rec.substr(tail);
-    if (rest.size() == 16) {
-      if (!parse_hex(rest.substr(0, 8), r.port_status) || !parse_hex(rest.substr(8, 8), r.frame))
+    if (option & 0x0001) {
+      std::size_t tail = 0;
+      const char c = rec.empty() ? '\0' : rec[0];
+      if (c == '+' || c == '-') {
+        if (rec.size() < 51) return ParseError::truncated;
+        for (int k = 0; k < 4; ++k)
+          if (!parse_signed(rec.substr(6 * k), 5, 1e-4, r.q[k])) return ParseError::bad_field;
+        for (int k = 0; k < 3; ++k)
+          if (!parse_signed(rec.substr(24 + 7 * k), 6, 0.01, r.t_mm[k])) return ParseError::bad_field;
+        if (!parse_signed(rec.substr(45), 5, 1e-4, r.rms)) return ParseError::bad_field;
+        if (!normalise(r.q)) return ParseError::bad_quaternion;
+        r.state = HandleState::valid;
+        r.has_transform = true;
+        tail = 51;
+      } else if (rec.substr(0, 7) == "MISSING") {
+        r.state = HandleState::missing;
+        tail = 7;
+      } else if (rec.substr(0, 10) == "UNOCCUPIED") {
+        r.state = HandleState::unoccupied;
+        tail = 10;
+      } else {
+        return ParseError::bad_field;
+      }
+      rec.remove_prefix(tail);
+      if (rec.size() < 16) return ParseError::truncated;
+      if (!parse_hex(rec.substr(0, 8), r.port_status) || !parse_hex(rec.substr(8, 8), r.frame))
         return ParseError::bad_field;
       r.has_port_status = true;
-    } else if (!rest.empty() || r.state == HandleState::valid || r.state == HandleState::missing) {
-      return rest.size() < 16 ? ParseError::truncated : ParseError::bad_field;
+      rec.remove_prefix(16);
     }
+    if (!skip_tx_handle_blocks(rec, option)) return ParseError::truncated;
+    if (!rec.empty()) return ParseError::bad_field;
     out.handles[out.count++] = r;
-    pos = lf + 1;
+  }
+  if (option & 0x1000) {  // passive strays
+    std::uint32_t n = 0;
+    if (p.size() < pos + 2 || !parse_hex(p.substr(pos, 2), n)) return ParseError::truncated;
+    pos += 2 + (n + 3) / 4 + 21 * std::size_t{n};
+    if (p.size() < pos) return ParseError::truncated;
   }
   std::uint32_t sys = 0;
   if (p.size() < pos + 4) return ParseError::truncated;
@@ -280,8 +317,9 @@ std::size_t bx_total_size(std::span<const std::uint8_t> h) {
   return std::size_t{le16(h.data() + 2)} + 8;
 }
 
-ParseError parse_bx(std::span<const std::uint8_t> b, TrackingReply& out) {
+ParseError parse_bx(std::span<const std::uint8_t> b, TrackingReply& out, std::uint16_t option) {
   out.count = 0;
+  if (option & ~kKnownOptions) return ParseError::unsupported_option;
   if (b.size() < 2 || b[0] != 0xC4 || b[1] != 0xA5) return ParseError::bad_start;
   if (b.size() < kBxHeaderSize) return ParseError::truncated;
   if (crc16(b.first(4)) != le16(b.data() + 4)) return ParseError::bad_header_crc;
@@ -310,33 +348,91 @@ ParseError parse_bx(std::span<const std::uint8_t> b, TrackingReply& out) {
     } else {
       return ParseError::bad_handle_status;
     }
-    if (r.state == HandleState::valid) {
-      if (!need(32)) return ParseError::truncated;
-      float v[8];
-      for (int k = 0; k < 8; ++k) {
-        v[k] = lef32(body + pos + 4 * k);
-        if (!std::isfinite(v[k])) return ParseError::non_finite;
-      }
-      r.q = {v[0], v[1], v[2], v[3]};
-      r.t_mm = {v[4], v[5], v[6]};
-      r.rms = v[7];
-      if (!normalise(r.q)) return ParseError::bad_quaternion;
-      r.has_transform = true;
-      pos += 32;
-    }
     if (r.state != HandleState::disabled) {
-      if (!need(8)) return ParseError::truncated;
-      r.port_status = le32(body + pos);
-      r.frame = le32(body + pos + 4);
-      r.has_port_status = true;
-      pos += 8;
+      if (option & 0x0001) {
+        if (r.state == HandleState::valid) {
+          if (!need(32)) return ParseError::truncated;
+          float v[8];
+          for (int k = 0; k < 8; ++k) {
+            v[k] = lef32(body + pos + 4 * k);
+            if (!std::isfinite(v[k])) return ParseError::non_finite;
+          }
+          r.q = {v[0], v[1], v[2], v[3]};
+          r.t_mm = {v[4], v[5], v[6]};
+          r.rms = v[7];
+          if (!normalise(r.q)) return ParseError::bad_quaternion;
+          r.has_transform = true;
+          pos += 32;
+        }
+        if (!need(8)) return ParseError::truncated;
+        r.port_status = le32(body + pos);
+        r.frame = le32(body + pos + 4);
+        r.has_port_status = true;
+        pos += 8;
+      }
+      if (option & 0x0002) {
+        if (!need(11)) return ParseError::truncated;
+        pos += 11;
+      }
+      if (option & 0x0004) {
+        if (!need(1)) return ParseError::truncated;
+        pos += (body[pos] & 1) ? 13 : 1;
+      }
     }
     out.handles[out.count++] = r;
+  }
+  if (option & 0x1000) {  // passive strays
+    if (!need(1)) return ParseError::truncated;
+    const std::size_t n = body[pos];
+    pos += 1 + (n + 7) / 8 + 12 * n;
   }
   if (!need(2)) return ParseError::truncated;
   out.system_status = le16(body + pos);
   pos += 2;
   return pos == len ? ParseError::ok : ParseError::trailing_bytes;
+}
+
+std::span<std::uint8_t> ReplyFramer::free_space() {
+  if (consumed_ > 0) {
+    std::memmove(buf_.data(), buf_.data() + consumed_, size_ - consumed_);
+    size_ -= consumed_;
+    consumed_ = 0;
+  }
+  if (size_ == buf_.size()) {  // a full buffer without one reply in it is garbage
+    ++resyncs_;
+    size_ = 0;
+  }
+  return {buf_.data() + size_, buf_.size() - size_};
+}
+
+ReplyFramer::Frame ReplyFramer::next() {
+  for (;;) {
+    const std::uint8_t* p = buf_.data() + consumed_;
+    const std::size_t n = size_ - consumed_;
+    if (n == 0) return {};
+    if (p[0] == '\n' || p[0] == 0) {  // stray LF or NUL between replies: line noise
+      ++consumed_;
+      continue;
+    }
+    if (p[0] == 0xC4 && (n < 2 || p[1] == 0xA5)) {
+      if (n < kBxHeaderSize) return {};
+      const std::size_t total = bx_total_size({p, n});
+      if (total == 0) {  // header CRC wrong: resynchronise byte by byte
+        ++header_crc_errors_;
+        ++resyncs_;
+        ++consumed_;
+        continue;
+      }
+      if (n < total) return {};
+      consumed_ += total;
+      return {Kind::binary, {p, total}};
+    }
+    const auto* cr = static_cast<const std::uint8_t*>(std::memchr(p, '\r', n));
+    if (!cr) return {};
+    const auto len = static_cast<std::size_t>(cr - p);
+    consumed_ += len + 1;
+    return {Kind::ascii, {p, len}};
+  }
 }
 
 std::string encode_tx_payload(const TrackingReply& reply) {

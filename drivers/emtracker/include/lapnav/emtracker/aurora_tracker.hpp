@@ -5,7 +5,6 @@
 // left (PHSR 02 / PINIT, repeated so a splitter's second channel appears), enable (PHSR 03 /
 // PHINF / PENA with the priority from the tool type), TSTART, poll BX (or TX) with reply
 // option 0x0801, TSTOP and COMM back to 9600 on close.
-#include <array>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -62,9 +61,7 @@ class AuroraTracker final : public Tracker {
   hal::SerialPort& port_;
   const hal::Clock& clock_;
   AuroraConfig cfg_;
-  std::array<std::uint8_t, 8192> rx_{};
-  std::size_t rx_len_ = 0;
-  std::size_t rx_consumed_ = 0;
+  ndi::ReplyFramer framer_;
   std::string poll_command_;
   ndi::TrackingReply reply_{};
   std::string firmware_;

@@ -17,6 +17,12 @@
 //   handle: handle u8, status u8 (1 valid, 2 missing, 4 disabled); valid: 8 x float32
 //   (q0 qx qy qz tx ty tz rms); not disabled: port status u32, frame u32. Then system
 //   status u16.
+// Other reply-option blocks are parsed for layout and skipped (the captures in
+// ../shared/data use them): 0x0002 tool + marker info (TX 22 hex, BX 11 bytes), 0x0004
+// single stray (TX 2 hex status [+ 3 x 7 chars], BX status u8 [+ 3 floats], coordinates
+// when status bit 0 is set), and 0x1000 passive strays after the handles (TX: 2 hex count,
+// ceil(n/4) hex out-of-volume digits, n x 3 x 7 chars; BX: u8 count, ceil(n/8) bytes,
+// n x 3 floats). 0x0008 (marker positions) is refused: nothing here sends it.
 #include <array>
 #include <cstddef>
 #include <cstdint>
@@ -97,15 +103,43 @@ enum class ParseError {
   bad_body_crc,
   bad_handle_status,  // BX status byte other than 1, 2, 4
   non_finite,         // BX float that is NaN or infinite
+  unsupported_option, // reply option with bits this parser does not know
 };
 std::string_view to_string(ParseError e);
 
-ParseError parse_tx(std::string_view payload, TrackingReply& out);
-ParseError parse_bx(std::span<const std::uint8_t> reply, TrackingReply& out);
+inline constexpr std::uint16_t kDefaultReplyOption = 0x0001;
+ParseError parse_tx(std::string_view payload, TrackingReply& out, std::uint16_t option = kDefaultReplyOption);
+ParseError parse_bx(std::span<const std::uint8_t> reply, TrackingReply& out,
+                    std::uint16_t option = kDefaultReplyOption);
 
 // Bytes a BX reply takes on the wire given its 6-byte header (0 if the header is invalid).
 inline constexpr std::size_t kBxHeaderSize = 6;
 std::size_t bx_total_size(std::span<const std::uint8_t> header);
+
+// Byte-fed reply framing for a request/response link: ASCII replies end at CR, BX replies
+// are known by their start sequence and header length. Garbage is skipped and counted.
+class ReplyFramer {
+ public:
+  enum class Kind { none, ascii, binary };
+  struct Frame {
+    Kind kind = Kind::none;
+    std::span<const std::uint8_t> bytes;  // ASCII without its CR; valid until the next call
+  };
+  std::span<std::uint8_t> free_space();
+  void commit(std::size_t n) { size_ += n; }
+  Frame next();
+  void clear() { size_ = consumed_ = 0; }
+  std::size_t pending() const { return size_ - consumed_; }
+  std::uint64_t header_crc_errors() const { return header_crc_errors_; }
+  std::uint64_t resyncs() const { return resyncs_; }
+
+ private:
+  std::array<std::uint8_t, 8192> buf_{};
+  std::size_t size_ = 0;
+  std::size_t consumed_ = 0;
+  std::uint64_t header_crc_errors_ = 0;
+  std::uint64_t resyncs_ = 0;
+};
 
 // Encoders, as the device produces them (for the emulator, tests and benchmarks).
 std::string encode_tx_payload(const TrackingReply& reply);
