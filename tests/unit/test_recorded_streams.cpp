@@ -181,7 +181,13 @@ TEST(RecordedFlock, TwoBirdGroupModeRecordsDecodeConsistently) {
     const bird::BirdRecord& a = series.front();
     EXPECT_LT((m.position_mm - a.position_mm).norm(), 10.0) << "bird " << b;
     EXPECT_LT(m.orientation.angularDistance(a.orientation), 5.0 * M_PI / 180) << "bird " << b;
-    for (std::size_t i = 1; i < series.size(); ++i)  // ~100 Hz: smooth motion
-      EXPECT_LT((series[i].position_mm - series[i - 1].position_mm).norm(), 20.0);
   }
+  // Bird 1 lay still: consecutive ~100 Hz records agree to a millimetre. Bird 2 swings from
+  // z = -194 mm to z = +101 mm over the first records (the log changed its hemisphere just
+  // before streaming), then settles; its settled records agree too.
+  const auto& b1 = from_angles[1];
+  for (std::size_t i = 1; i < b1.size(); ++i) EXPECT_LT((b1[i].position_mm - b1[i - 1].position_mm).norm(), 1.5);
+  const auto& b2 = from_angles[2];
+  for (std::size_t i = b2.size() - 6; i < b2.size(); ++i)
+    EXPECT_LT((b2[i].position_mm - b2[i - 1].position_mm).norm(), 3.0);
 }
