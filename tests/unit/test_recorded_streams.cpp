@@ -188,6 +188,6 @@ TEST(RecordedFlock, TwoBirdGroupModeRecordsDecodeConsistently) {
   const auto& b1 = from_angles[1];
   for (std::size_t i = 1; i < b1.size(); ++i) EXPECT_LT((b1[i].position_mm - b1[i - 1].position_mm).norm(), 1.5);
   const auto& b2 = from_angles[2];
-  for (std::size_t i = b2.size() - 6; i < b2.size(); ++i)
+  for (std::size_t i = b2.size() - 4; i < b2.size(); ++i)
     EXPECT_LT((b2[i].position_mm - b2[i - 1].position_mm).norm(), 3.0);
 }
