@@ -10,7 +10,7 @@ option(LAPNAV_WERROR "Treat warnings as errors" OFF)
 option(LAPNAV_FUZZ "Build libFuzzer targets (clang only)" OFF)
 option(LAPNAV_BENCH "Build Google Benchmark programs" ON)
 
-add_compile_options(-Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion)
+add_compile_options(-Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion -Wno-missing-field-initializers)
 if(LAPNAV_WERROR)
   add_compile_options(-Werror)
 endif()

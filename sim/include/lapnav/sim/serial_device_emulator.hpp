@@ -1,0 +1,58 @@
+#pragma once
+// What every simulated serial device shares: the pty it sits on, the baud-rate model (a
+// host at the wrong rate sends and receives garbage), fault randomness, and the cable pull
+// (pty closed, re-created after a while, device power-cycled).
+#include <atomic>
+#include <cstdint>
+#include <optional>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "lapnav/hal/clock.hpp"
+#include "lapnav/hal/pty.hpp"
+#include "lapnav/sim/faults.hpp"
+
+namespace lapnav::sim {
+
+class SerialDeviceEmulator {
+ public:
+  SerialDeviceEmulator(const hal::Clock& clock, FaultSpec faults, std::uint64_t seed,
+                       std::optional<std::string> link);
+  virtual ~SerialDeviceEmulator() = default;
+
+  std::error_code open();
+  // The path a host opens: the link when one was asked for, else the pty slave.
+  const std::string& port_path() const { return link_ ? *link_ : pty_.slave_path(); }
+  // Serves the host until `stop` is set. Returns early only if the pty cannot be re-created.
+  std::error_code run(const std::atomic<bool>& stop);
+  std::uint64_t unplugs() const { return unplugs_; }
+
+ protected:
+  virtual void on_bytes(std::span<const std::uint8_t> bytes) = 0;
+  virtual void on_tick(std::int64_t now_ns) = 0;
+  virtual void on_power_cycle() = 0;
+  virtual int device_baud() const = 0;
+
+  void send(std::span<const std::uint8_t> bytes);
+  void send(std::string_view text) { send({reinterpret_cast<const std::uint8_t*>(text.data()), text.size()}); }
+  bool chance(double p);
+  std::uint64_t random_u64();
+  // Marks the moment faults scheduled "after tracking starts" count from.
+  void tracking_started(std::int64_t now_ns);
+  double tracking_seconds(std::int64_t now_ns) const;
+
+  const hal::Clock& clock_;
+  FaultSpec faults_;
+
+ private:
+  hal::PtyDevice pty_;
+  std::optional<std::string> link_;
+  std::uint64_t seed_;
+  std::uint64_t draws_ = 0;
+  std::int64_t tracking_start_ns_ = -1;
+  bool unplug_done_ = false;
+  std::uint64_t unplugs_ = 0;
+};
+
+}  // namespace lapnav::sim

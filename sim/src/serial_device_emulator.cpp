@@ -1,0 +1,63 @@
+#include "lapnav/sim/serial_device_emulator.hpp"
+
+#include <array>
+
+#include "lapnav/sim/trajectory.hpp"
+
+namespace lapnav::sim {
+
+SerialDeviceEmulator::SerialDeviceEmulator(const hal::Clock& clock, FaultSpec faults, std::uint64_t seed,
+                                           std::optional<std::string> link)
+    : clock_(clock), faults_(faults), link_(std::move(link)), seed_(seed) {}
+
+std::error_code SerialDeviceEmulator::open() { return pty_.open(link_); }
+
+bool SerialDeviceEmulator::chance(double p) { return p > 0 && uniform01(seed_, 77, draws_++, 0) < p; }
+
+std::uint64_t SerialDeviceEmulator::random_u64() {
+  return static_cast<std::uint64_t>(uniform01(seed_, 78, draws_++, 0) * 18446744073709551615.0);
+}
+
+void SerialDeviceEmulator::tracking_started(std::int64_t now_ns) {
+  if (tracking_start_ns_ < 0) tracking_start_ns_ = now_ns;
+}
+
+double SerialDeviceEmulator::tracking_seconds(std::int64_t now_ns) const {
+  return tracking_start_ns_ < 0 ? -1.0 : static_cast<double>(now_ns - tracking_start_ns_) / hal::kNsPerS;
+}
+
+void SerialDeviceEmulator::send(std::span<const std::uint8_t> bytes) {
+  if (!pty_.is_open()) return;
+  if (pty_.host_baud() != device_baud()) {
+    // At the wrong rate the host's UART samples nonsense: every byte arrives changed.
+    std::vector<std::uint8_t> garbled(bytes.begin(), bytes.end());
+    for (auto& b : garbled) b = static_cast<std::uint8_t>((b * 37u + 0x5B) ^ 0xA6);
+    pty_.write(garbled);
+    return;
+  }
+  pty_.write(bytes);
+}
+
+std::error_code SerialDeviceEmulator::run(const std::atomic<bool>& stop) {
+  std::array<std::uint8_t, 4096> buf{};
+  while (!stop.load(std::memory_order_relaxed)) {
+    const std::int64_t now = clock_.now_ns();
+    if (faults_.unplug && !unplug_done_ && tracking_seconds(now) >= faults_.unplug->period_s) {
+      unplug_done_ = true;
+      ++unplugs_;
+      pty_.close();  // the host's reads now fail with EIO, its port path is gone
+      clock_.sleep_for_ns(static_cast<std::int64_t>(faults_.unplug->duration_s * hal::kNsPerS));
+      on_power_cycle();
+      if (auto ec = pty_.open(link_)) return ec;
+      continue;
+    }
+    const auto r = pty_.read(buf, std::chrono::milliseconds(2));
+    if (r.bytes > 0) {
+      if (pty_.host_baud() == device_baud()) on_bytes({buf.data(), r.bytes});  // else: noise to the device
+    }
+    on_tick(clock_.now_ns());
+  }
+  return {};
+}
+
+}  // namespace lapnav::sim

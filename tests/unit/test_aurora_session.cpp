@@ -1,0 +1,198 @@
+// The Aurora driver against the simulated Aurora over a real pty: every pose it emits is
+// compared with the emulator's truth for that frame, with and without injected faults.
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <filesystem>
+#include <thread>
+
+#include "lapnav/emtracker/aurora_tracker.hpp"
+#include "lapnav/emtracker/link_supervisor.hpp"
+#include "lapnav/hal/posix_serial_port.hpp"
+#include "lapnav/sim/aurora_emulator.hpp"
+
+using namespace lapnav;
+
+namespace {
+
+struct Rig {
+  explicit Rig(sim::AuroraEmulatorConfig cfg) : emulator(hal::monotonic_clock(), std::move(cfg)) {
+    EXPECT_FALSE(emulator.open());
+    thread = std::thread([this] { emulator.run(stop); });
+  }
+  ~Rig() {
+    stop = true;
+    thread.join();
+  }
+  sim::AuroraEmulator emulator;
+  std::atomic<bool> stop{false};
+  std::thread thread;
+};
+
+struct Tally {
+  int ok = 0, missing = 0, out_of_volume = 0, partial = 0;
+  double max_position_error_mm = 0, max_rotation_error_rad = 0;
+};
+
+// Runs the supervisor for `seconds`, checking each sample against the truth.
+Tally track(Rig& rig, emtracker::LinkSupervisor& sup, double seconds, double pos_tol_mm, double rot_tol_rad) {
+  Tally t;
+  std::array<core::ToolSample, 16> buf;
+  const auto& clock = hal::monotonic_clock();
+  const std::int64_t end = clock.now_ns() + static_cast<std::int64_t>(seconds * hal::kNsPerS);
+  while (clock.now_ns() < end) {
+    const std::size_t n = sup.poll(buf);
+    for (std::size_t i = 0; i < n; ++i) {
+      const auto& s = buf[i];
+      switch (s.status) {
+        case core::ToolStatus::missing: ++t.missing; break;
+        case core::ToolStatus::out_of_volume: ++t.out_of_volume; break;
+        case core::ToolStatus::partial: ++t.partial; break;
+        case core::ToolStatus::ok: ++t.ok; break;
+        default: break;
+      }
+      if (!s.has_pose()) {
+        EXPECT_FALSE(s.has_position);
+        continue;
+      }
+      const auto handle = static_cast<std::uint8_t>(std::stoul(std::string(s.tool_name()), nullptr, 16));
+      const auto truth = rig.emulator.reported_pose(handle, s.device_frame);
+      EXPECT_TRUE(truth.has_value());
+      if (!truth) continue;
+      const double dp = (s.position_mm - truth->position_mm).norm();
+      const double dr = s.orientation.angularDistance(truth->orientation);
+      t.max_position_error_mm = std::max(t.max_position_error_mm, dp);
+      t.max_rotation_error_rad = std::max(t.max_rotation_error_rad, dr);
+      EXPECT_LE(dp, pos_tol_mm) << "tool " << s.tool_name() << " frame " << s.device_frame;
+      EXPECT_LE(dr, rot_tol_rad) << "tool " << s.tool_name() << " frame " << s.device_frame;
+    }
+    clock.sleep_for_ns(20 * hal::kNsPerMs);  // polls at 50 Hz, faster than the 40 Hz frames
+  }
+  return t;
+}
+
+// TX carries 0.01 mm and 1e-4 per quaternion component; BX carries float32.
+constexpr double kTxPosTol = 0.5 * 0.01 * std::sqrt(3.0) + 1e-9;
+constexpr double kTxRotTol = 4e-4;
+constexpr double kBxPosTol = 1e-3;
+constexpr double kBxRotTol = 1e-5;
+
+}  // namespace
+
+TEST(AuroraSession, BxPosesMatchTheEmulatorTruth) {
+  Rig rig({.tools = 3, .seed = 42});
+  hal::PosixSerialPort port(rig.emulator.port_path());
+  emtracker::AuroraTracker tracker(port, hal::monotonic_clock(), {.baud = 921600});
+  emtracker::LinkSupervisor sup(tracker, hal::monotonic_clock());
+  ASSERT_TRUE(sup.connect()) << sup.last_error().value_or(core::Error{}).message;
+  EXPECT_EQ(tracker.enabled_handles().size(), 3u);
+  EXPECT_NE(tracker.firmware().find("AURORA"), std::string::npos);
+  const Tally t = track(rig, sup, 1.5, kBxPosTol, kBxRotTol);
+  sup.shutdown();
+  EXPECT_GT(t.ok, 3 * 40);  // ~1.5 s at 40 Hz, three tools
+  EXPECT_EQ(t.missing + t.out_of_volume, 0);
+  const auto& c = tracker.counters();
+  EXPECT_EQ(c.crc_errors + c.malformed + c.timeouts + c.link_losses, 0u);
+  EXPECT_GT(c.duplicates, 0u);  // 50 Hz polling of a 40 Hz device sees repeated frames, never emitted
+}
+
+TEST(AuroraSession, TxPosesMatchWithinTheAsciiQuantisationIncludingFiveDofSplitter) {
+  Rig rig({.tools = 1, .dual_5dof = true, .seed = 7});
+  hal::PosixSerialPort port(rig.emulator.port_path());
+  emtracker::AuroraTracker tracker(port, hal::monotonic_clock(), {.baud = 115200, .use_bx = false});
+  emtracker::LinkSupervisor sup(tracker, hal::monotonic_clock());
+  ASSERT_TRUE(sup.connect());
+  // The splitter's second channel only appears after the first is initialised: all three found.
+  EXPECT_EQ(tracker.enabled_handles().size(), 3u);
+  const Tally t = track(rig, sup, 1.0, kTxPosTol, kTxRotTol);
+  sup.shutdown();
+  EXPECT_GT(t.ok, 3 * 30);
+}
+
+TEST(AuroraSession, FaultsAreCountedAndNoWrongPoseEscapes) {
+  sim::AuroraEmulatorConfig cfg{.tools = 2, .seed = 3};
+  cfg.faults = sim::parse_fault_spec("crc=0.08,garbage=0.05,drop=0.05,late=0.03,error=0.03,missing=1:0.3,oov=1.3:0.3,partial=0.7:0.2").value();
+  Rig rig(cfg);
+  hal::PosixSerialPort port(rig.emulator.port_path());
+  emtracker::AuroraTracker tracker(port, hal::monotonic_clock(), {.baud = 230400});
+  emtracker::LinkSupervisor sup(tracker, hal::monotonic_clock(), {.failed_reads_before_reconnect = 50});
+  ASSERT_TRUE(sup.connect());
+  const Tally t = track(rig, sup, 3.0, kBxPosTol, kBxRotTol);
+  sup.shutdown();
+  const auto& c = tracker.counters();
+  EXPECT_GT(c.crc_errors, 0u);
+  EXPECT_GT(c.timeouts, 0u);
+  EXPECT_GT(c.device_errors, 0u);
+  EXPECT_GT(t.missing, 0);
+  EXPECT_GT(t.out_of_volume, 0);
+  EXPECT_GT(t.partial, 0);
+  EXPECT_GT(t.ok, 100);
+}
+
+TEST(AuroraSession, ReconnectsAfterACablePull) {
+  const std::string link = (std::filesystem::temp_directory_path() / ("lapnav-aurora-" + std::to_string(getpid()))).string();
+  sim::AuroraEmulatorConfig cfg{.tools = 1, .seed = 5, .link = link};
+  cfg.faults = sim::parse_fault_spec("unplug=0.5:0.4").value();
+  Rig rig(cfg);
+  hal::PosixSerialPort port(link);
+  emtracker::AuroraTracker tracker(port, hal::monotonic_clock(), {.baud = 115200});
+  emtracker::LinkSupervisor sup(tracker, hal::monotonic_clock(), {.initial_backoff_ns = 50 * hal::kNsPerMs});
+  ASSERT_TRUE(sup.connect());
+  const Tally t = track(rig, sup, 2.5, kBxPosTol, kBxRotTol);
+  sup.shutdown();
+  EXPECT_EQ(rig.emulator.unplugs(), 1u);
+  EXPECT_EQ(tracker.counters().link_losses, 1u);
+  EXPECT_EQ(tracker.counters().reconnects, 1u);
+  EXPECT_GT(t.ok, 40);  // tracking resumed after the pull
+}
+
+TEST(AuroraSession, ClearErrorsForTheCommonConnectionFailures) {
+  {  // a port that does not exist
+    hal::PosixSerialPort port("/dev/ttyLAPNAV-does-not-exist");
+    emtracker::AuroraTracker tracker(port, hal::monotonic_clock());
+    const auto s = tracker.open();
+    ASSERT_FALSE(s);
+    EXPECT_EQ(s.error().kind, core::ErrorKind::port_not_found);
+    EXPECT_NE(s.error().message.find("does not exist"), std::string::npos);
+  }
+  {  // a port nobody answers on
+    hal::PtyDevice silent;
+    ASSERT_FALSE(silent.open());
+    hal::PosixSerialPort port(silent.slave_path());
+    emtracker::AuroraTracker tracker(port, hal::monotonic_clock(), {.probe_timeout_ms = 100, .reset_timeout_ms = 200});
+    const auto s = tracker.open();
+    ASSERT_FALSE(s);
+    EXPECT_EQ(s.error().kind, core::ErrorKind::no_answer);
+    EXPECT_NE(s.error().message.find("wrong port"), std::string::npos);
+  }
+  {  // the port is already in use
+    Rig rig({.tools = 1});
+    hal::PosixSerialPort first(rig.emulator.port_path()), second(rig.emulator.port_path());
+    ASSERT_FALSE(first.open({9600, false}));
+    emtracker::AuroraTracker tracker(second, hal::monotonic_clock());
+    const auto s = tracker.open();
+    ASSERT_FALSE(s);
+    EXPECT_EQ(s.error().kind, core::ErrorKind::port_busy);
+  }
+  {  // a tool without SROM: PINIT ERROR13, named in the message
+    sim::AuroraEmulatorConfig cfg{.tools = 1};
+    cfg.faults.no_srom_handle = 0x0A;
+    Rig rig(cfg);
+    hal::PosixSerialPort port(rig.emulator.port_path());
+    emtracker::AuroraTracker tracker(port, hal::monotonic_clock());
+    const auto s = tracker.open();
+    ASSERT_FALSE(s);
+    EXPECT_NE(s.error().message.find("ERROR13"), std::string::npos);
+    EXPECT_NE(s.error().message.find("SROM"), std::string::npos);
+    tracker.stop();
+  }
+  {  // a rate the Aurora has no code for
+    Rig rig({.tools = 1});
+    hal::PosixSerialPort port(rig.emulator.port_path());
+    emtracker::AuroraTracker tracker(port, hal::monotonic_clock(), {.baud = 460800});
+    const auto s = tracker.open();
+    ASSERT_FALSE(s);
+    EXPECT_EQ(s.error().kind, core::ErrorKind::unsupported);
+    tracker.stop();
+  }
+}
