@@ -2,6 +2,7 @@ add_library(sim
   src/trajectory.cpp
   src/faults.cpp
   src/serial_device_emulator.cpp
-  src/aurora_emulator.cpp)
+  src/aurora_emulator.cpp
+  src/bird_emulator.cpp)
 target_include_directories(sim PUBLIC include)
 target_link_libraries(sim PUBLIC hal core emtracker_codec)

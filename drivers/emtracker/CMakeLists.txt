@@ -6,5 +6,6 @@ target_link_libraries(emtracker_codec PUBLIC core)
 add_library(emtracker
   src/serial_errors.cpp
   src/link_supervisor.cpp
-  src/aurora_tracker.cpp)
+  src/aurora_tracker.cpp
+  src/bird_tracker.cpp)
 target_link_libraries(emtracker PUBLIC emtracker_codec hal core PRIVATE spdlog::spdlog)
