@@ -1,0 +1,44 @@
+// lapnav: the navigation unit's one executable. Wiring only (DESIGN.md "Layers").
+#include <spdlog/sinks/stdout_color_sinks.h>
+#include <spdlog/spdlog.h>
+
+#include <atomic>
+#include <csignal>
+
+#include "commands.hpp"
+
+namespace lapnav::app {
+namespace {
+std::atomic<bool> g_stop{false};
+void on_signal(int) { g_stop = true; }
+}  // namespace
+bool stop_requested() { return g_stop.load(); }
+void install_stop_handlers() {
+  std::signal(SIGINT, on_signal);
+  std::signal(SIGTERM, on_signal);
+}
+}  // namespace lapnav::app
+
+int main(int argc, char** argv) {
+  // Logs go to stderr: stdout carries data (poses, the emulator's port path).
+  spdlog::set_default_logger(spdlog::stderr_color_mt("lapnav"));
+  spdlog::set_pattern("[%H:%M:%S.%e] [%^%l%$] %v");
+  CLI::App app{"lapnav: EM-tracked laparoscopic navigation unit"};
+  app.require_subcommand(1);
+  std::string log_level = "info";
+  app.add_option("--log-level", log_level, "trace, debug, info, warn, error, off")
+      ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error", "off"}));
+  auto track = lapnav::app::add_track_command(app);
+  CLI::App* sim = app.add_subcommand("sim", "simulated devices");
+  sim->require_subcommand(1);
+  auto sim_tracker = lapnav::app::add_sim_tracker_command(*sim);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e);
+  }
+  spdlog::set_level(spdlog::level::from_str(log_level));
+  lapnav::app::install_stop_handlers();
+  if (app.got_subcommand("track")) return track();
+  return sim_tracker();
+}

@@ -1,0 +1,143 @@
+// lapnav track: stream tracker samples to stdout (DESIGN.md pose stream format).
+#include <spdlog/spdlog.h>
+
+#include <memory>
+#include <optional>
+
+#include "commands.hpp"
+#include "lapnav/emtracker/aurora_tracker.hpp"
+#include "lapnav/emtracker/bird_tracker.hpp"
+#include "lapnav/emtracker/link_supervisor.hpp"
+#include "lapnav/hal/posix_serial_port.hpp"
+#include "lapnav/hal/usb_discovery.hpp"
+#include "lapnav/io/pose_stream.hpp"
+#include "tracker_config.hpp"
+
+namespace lapnav::app {
+namespace {
+
+struct TrackOptions {
+  std::string tracker = "aurora";
+  std::string port;
+  std::optional<int> baud;
+  std::optional<long> frames;
+  std::optional<double> duration_s;
+  std::string format = "csv";
+  std::string config;
+  std::optional<int> birds;
+};
+
+int fail(const std::string& sentence) {
+  std::fprintf(stderr, "lapnav track: %s\n", sentence.c_str());
+  return 1;
+}
+
+// --port auto: the one USB-serial bridge that could be a tracker, or a clear refusal.
+std::optional<std::string> find_port(std::string& why) {
+  std::vector<hal::UsbSerialCandidate> found;
+  if (hal::discover_tracker_ports(found)) {
+    why = "--port auto: cannot enumerate USB devices (libusb failed to start); give --port PATH";
+    return std::nullopt;
+  }
+  std::vector<hal::UsbSerialCandidate> usable;
+  for (const auto& c : found)
+    if (!c.tty_device.empty()) usable.push_back(c);
+  if (usable.size() == 1) return usable.front().tty_device;
+  why = usable.empty() ? "--port auto: no USB-serial adapter of a known tracker kind is connected; give --port PATH"
+                       : "--port auto: several candidate ports, choose one with --port:";
+  for (const auto& c : usable) why += " " + c.tty_device + " (" + c.what + ")";
+  return std::nullopt;
+}
+
+void print_counters(const emtracker::LinkCounters& c) {
+  std::fprintf(stderr,
+               "samples=%llu replies=%llu crc_errors=%llu malformed=%llu resyncs=%llu timeouts=%llu "
+               "device_errors=%llu duplicates=%llu link_losses=%llu reconnects=%llu\n",
+               static_cast<unsigned long long>(c.samples), static_cast<unsigned long long>(c.replies),
+               static_cast<unsigned long long>(c.crc_errors), static_cast<unsigned long long>(c.malformed),
+               static_cast<unsigned long long>(c.resyncs), static_cast<unsigned long long>(c.timeouts),
+               static_cast<unsigned long long>(c.device_errors), static_cast<unsigned long long>(c.duplicates),
+               static_cast<unsigned long long>(c.link_losses), static_cast<unsigned long long>(c.reconnects));
+}
+
+int run_track(const TrackOptions& o) {
+  std::string port_path = o.port;
+  if (port_path == "auto") {
+    std::string why;
+    auto p = find_port(why);
+    if (!p) return fail(why);
+    port_path = *p;
+    spdlog::info("using {}", port_path);
+  }
+  hal::PosixSerialPort port(port_path);
+  const hal::Clock& clock = hal::monotonic_clock();
+  std::unique_ptr<emtracker::Tracker> tracker;
+  std::int64_t period_ns = 25 * hal::kNsPerMs;  // Aurora: 40 Hz
+  if (o.tracker == "aurora") {
+    emtracker::AuroraConfig cfg;
+    if (!o.config.empty()) {
+      if (auto s = load_aurora_config(o.config, cfg); !s) return fail(s.error().message);
+    }
+    if (o.baud) cfg.baud = *o.baud;
+    tracker = std::make_unique<emtracker::AuroraTracker>(port, clock, cfg);
+  } else {
+    emtracker::BirdConfig cfg;
+    if (!o.config.empty()) {
+      if (auto s = load_bird_config(o.config, cfg); !s) return fail(s.error().message);
+    }
+    if (o.baud) cfg.baud = *o.baud;
+    if (o.birds) cfg.birds = *o.birds;
+    tracker = std::make_unique<emtracker::BirdTracker>(port, clock, cfg);
+    period_ns = 5 * hal::kNsPerMs;  // drain the stream often; records carry their own timing
+  }
+  emtracker::LinkSupervisor sup(*tracker, clock);
+  if (auto s = sup.connect(); !s) {
+    print_counters(tracker->counters());
+    return fail(s.error().message);
+  }
+  io::PoseStreamWriter out(stdout, o.format == "csv" ? io::PoseStreamFormat::csv : io::PoseStreamFormat::jsonl);
+  out.write_header();
+  std::array<core::ToolSample, emtracker::kMaxToolsPerFrame> buf;
+  const std::int64_t start = clock.now_ns();
+  const std::int64_t end = o.duration_s ? start + static_cast<std::int64_t>(*o.duration_s * hal::kNsPerS) : INT64_MAX;
+  long frames = 0;
+  std::int64_t next = start;
+  while (!stop_requested() && clock.now_ns() < end && (!o.frames || frames < *o.frames)) {
+    const std::size_t n = sup.poll(buf);
+    for (std::size_t i = 0; i < n; ++i) out.write(buf[i]);
+    if (n > 0) {
+      ++frames;
+      std::fflush(stdout);
+    }
+    next += period_ns;
+    clock.sleep_until_ns(std::min(next, end));
+  }
+  sup.shutdown();
+  print_counters(tracker->counters());
+  return 0;
+}
+
+}  // namespace
+
+Command add_track_command(CLI::App& app) {
+  auto o = std::make_shared<TrackOptions>();
+  CLI::App* cmd = app.add_subcommand("track", "stream tracker samples to stdout (CSV or JSON lines)");
+  cmd->add_option("--tracker", o->tracker, "aurora or minibird")->check(CLI::IsMember({"aurora", "minibird"}));
+  cmd->add_option("--port", o->port, "serial device path, or 'auto' to find the USB-serial adapter")->required();
+  cmd->add_option("--baud", o->baud, "line rate (Aurora: negotiated with COMM; bird: its DIP switches)")
+      ->check([](const std::string& v) {
+        try {
+          return hal::is_supported_baud(std::stoi(v)) ? std::string{} : "unsupported baud rate " + v;
+        } catch (...) {
+          return "not a baud rate: " + v;
+        }
+      });
+  auto* frames = cmd->add_option("--frames", o->frames, "stop after N frames")->check(CLI::PositiveNumber);
+  cmd->add_option("--duration", o->duration_s, "stop after S seconds")->check(CLI::PositiveNumber)->excludes(frames);
+  cmd->add_option("--format", o->format, "csv or jsonl")->check(CLI::IsMember({"csv", "jsonl"}));
+  cmd->add_option("--config", o->config, "device file (config/trackers/*.yaml)")->check(CLI::ExistingFile);
+  cmd->add_option("--birds", o->birds, "minibird: number of birds on the FBB")->check(CLI::Range(1, 14));
+  return [o] { return run_track(*o); };
+}
+
+}  // namespace lapnav::app
