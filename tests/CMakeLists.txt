@@ -22,3 +22,22 @@ lapnav_unit_test(test_aurora_session)
 target_link_libraries(test_aurora_session PRIVATE emtracker sim)
 lapnav_unit_test(test_bird_session)
 target_link_libraries(test_bird_session PRIVATE emtracker sim)
+lapnav_unit_test(test_hal)
+target_link_libraries(test_hal PRIVATE hal)
+
+# tests/hil: the Python emulators against the lapnav executable (Debian's python3 has
+# pyserial and pytest; the python3 first on PATH may not).
+add_test(NAME hil_pytest
+  COMMAND /usr/bin/python3 -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/hil)
+set_tests_properties(hil_pytest PROPERTIES ENVIRONMENT "LAPNAV_BIN=$<TARGET_FILE:lapnav>" TIMEOUT 300)
+
+# Short fuzz runs of every parser (clang's libFuzzer; the ci preset builds them).
+if(LAPNAV_FUZZ)
+  foreach(target fuzz_ndi_reply fuzz_bird_record)
+    add_executable(${target} fuzz/${target}.cpp)
+    target_link_libraries(${target} PRIVATE emtracker_codec)
+    target_link_options(${target} PRIVATE -fsanitize=fuzzer)
+    add_test(NAME ${target} COMMAND ${target} -max_total_time=20 -rss_limit_mb=1024)
+    set_tests_properties(${target} PROPERTIES TIMEOUT 120)
+  endforeach()
+endif()

@@ -1,0 +1,98 @@
+"""`lapnav track` (the C++ driver, as a separate process) against the Python emulators over
+real ptys: every pose it prints is compared with what the Python side put on the wire."""
+import csv
+import io
+import math
+import os
+import subprocess
+
+import pytest
+import serial
+
+from emulators import PyAurora, PyMiniBird, crc16_arc, quat_mul
+
+LAPNAV = os.environ.get("LAPNAV_BIN", "build/release/app/lapnav")
+
+
+def run_track(args, timeout=20):
+    return subprocess.run([LAPNAV, "track", *args], capture_output=True, text=True, timeout=timeout)
+
+
+def angle_between(q1, q2):
+    # Rotation angle of q1^-1 q2, via atan2 (acos near 1 loses the small angles we test).
+    w, x, y, z = quat_mul((q1[0], -q1[1], -q1[2], -q1[3]), q2)
+    return 2 * math.atan2(math.sqrt(x * x + y * y + z * z), abs(w))
+
+
+def test_python_emulator_speaks_the_documented_golden_vectors():
+    # The host side here is pyserial on the pty slave: INIT:E3A5 must get OKAYA896 (§3.1).
+    assert crc16_arc(b"123456789") == 0xBB3D
+    emu = PyAurora().start()
+    try:
+        with serial.Serial(emu.slave_path, 9600, timeout=1) as port:
+            port.write(b"INIT:E3A5\r")
+            assert port.read_until(b"\r") == b"OKAYA896\r"
+            port.write(b"INIT:0000\r")  # wrong CRC
+            assert port.read_until(b"\r") == b"ERROR046802\r"
+    finally:
+        emu.stop()
+
+
+@pytest.mark.parametrize("reply", ["bx", "tx"])
+def test_track_aurora_poses_match_the_python_truth(tmp_path, reply):
+    emu = PyAurora(tools=2, seed=5).start()
+    cfg = tmp_path / "aurora.yaml"
+    cfg.write_text("aurora:\n  baud: 115200\n  reply: %s\n" % reply)
+    try:
+        r = run_track(["--tracker", "aurora", "--port", emu.slave_path, "--frames", "30", "--config", str(cfg)])
+    finally:
+        emu.stop()
+    assert r.returncode == 0, r.stderr
+    rows = list(csv.DictReader(io.StringIO(r.stdout)))
+    assert len(rows) >= 60
+    pos_tol = 0.0087 if reply == "tx" else 1e-3  # TX: 0.01 mm digits; BX: float32
+    rot_tol = 4e-4 if reply == "tx" else 1e-5
+    for row in rows:
+        assert row["status"] == "ok"
+        pos, q = emu.truth[(row["tool"], int(row["frame"]))]
+        got = [float(row[k]) for k in ("x_mm", "y_mm", "z_mm")]
+        assert math.dist(got, pos) <= pos_tol
+        assert angle_between([float(row[k]) for k in ("qw", "qx", "qy", "qz")], q) <= rot_tol
+    assert "INIT" in emu.commands and "TSTOP" in emu.commands
+    assert "crc_errors=0" in r.stderr
+
+
+def test_track_minibird_records_match_the_python_truth():
+    emu = PyMiniBird(seed=3).start()
+    try:
+        r = run_track(["--tracker", "minibird", "--port", emu.slave_path, "--frames", "50"])
+    finally:
+        emu.stop()
+    assert r.returncode == 0, r.stderr
+    rows = list(csv.DictReader(io.StringIO(r.stdout)))
+    assert len(rows) >= 50
+    step = 36 * 25.4 * 4 / 32768  # one 14-bit step
+    for row in rows:
+        pos, q = emu.sent[int(row["frame"])]
+        assert math.dist([float(row[k]) for k in ("x_mm", "y_mm", "z_mm")], pos) <= step
+        assert angle_between([float(row[k]) for k in ("qw", "qx", "qy", "qz")], q) <= 1.5e-3
+        assert row["quality"] == ""  # the bird reports none
+
+
+def test_track_exits_with_one_sentence_when_nothing_answers():
+    master, slave = os.openpty()
+    try:
+        r = run_track(["--tracker", "minibird", "--port", os.ttyname(slave), "--frames", "1"])
+    finally:
+        os.close(master)
+        os.close(slave)
+    assert r.returncode != 0
+    last = r.stderr.strip().splitlines()[-1]
+    assert last.startswith("lapnav track: no bird answers on") and "DIP-switch" in last
+
+
+def test_track_rejects_bad_command_lines():
+    r = run_track(["--tracker", "polaris", "--port", "/dev/null"])
+    assert r.returncode != 0 and "polaris" in r.stderr
+    r = run_track(["--port", "/dev/null", "--baud", "12345"])
+    assert r.returncode != 0 and "12345" in r.stderr

@@ -1,0 +1,73 @@
+// hal against the real kernel: pty pairs, termios rates (standard and BOTHER), exclusive
+// opens, hang-up as an error, and the sysfs walk of USB discovery on a fabricated tree.
+#include <gtest/gtest.h>
+
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+
+#include "lapnav/hal/posix_serial_port.hpp"
+#include "lapnav/hal/pty.hpp"
+#include "lapnav/hal/usb_discovery.hpp"
+
+using namespace lapnav::hal;
+namespace fs = std::filesystem;
+
+TEST(Pty, BytesFlowBothWaysAndTheHostRateIsVisible) {
+  PtyDevice dev;
+  ASSERT_FALSE(dev.open());
+  PosixSerialPort port(dev.slave_path());
+  for (int baud : {9600, 115200, 921600, 1228739, 14400}) {  // the last two need BOTHER
+    ASSERT_FALSE(port.open({baud, baud == 921600})) << baud;
+    EXPECT_EQ(dev.host_baud(), baud);
+    const std::uint8_t out[] = {'I', 'N', 'I', 'T', '\r', 0x00, 0xC4, 0xFF};
+    ASSERT_FALSE(port.write(out).error);
+    std::uint8_t in[16];
+    std::size_t got = 0;
+    while (got < sizeof out) got += dev.read({in + got, sizeof in - got}, std::chrono::milliseconds(200)).bytes;
+    EXPECT_EQ(0, std::memcmp(in, out, sizeof out));  // raw: no CR translation, 8 bits clean
+    ASSERT_FALSE(dev.write(std::span<const std::uint8_t>(out, 3)).error);
+    const auto r = port.read(in, std::chrono::milliseconds(200));
+    EXPECT_EQ(r.bytes, 3u);
+    port.close();
+  }
+}
+
+TEST(SerialPort, ReadTimesOutWithoutDataAndRefusesOddRates) {
+  PtyDevice dev;
+  ASSERT_FALSE(dev.open());
+  PosixSerialPort port(dev.slave_path());
+  EXPECT_TRUE(port.open({12345, false}));  // not a tracker rate
+  ASSERT_FALSE(port.open({115200, false}));
+  std::uint8_t in[4];
+  const auto r = port.read(in, std::chrono::milliseconds(30));
+  EXPECT_FALSE(r.error);
+  EXPECT_EQ(r.bytes, 0u);
+  EXPECT_TRUE(port.set_rts(true));  // a pty has no modem lines: an error, not a silent no-op
+}
+
+TEST(SerialPort, SecondOpenIsBusyAndHangUpIsAnError) {
+  PtyDevice dev;
+  ASSERT_FALSE(dev.open());
+  PosixSerialPort a(dev.slave_path()), b(dev.slave_path());
+  ASSERT_FALSE(a.open({9600, false}));
+  EXPECT_EQ(b.open({9600, false}), std::make_error_code(std::errc::device_or_resource_busy));
+  dev.close();  // cable pull
+  std::uint8_t in[4];
+  EXPECT_TRUE(a.read(in, std::chrono::milliseconds(100)).error);
+}
+
+TEST(UsbDiscovery, MapsUsbSerialAndCdcAcmInterfacesToTtyNodes) {
+  const fs::path root = fs::temp_directory_path() / ("lapnav-sysfs-" + std::to_string(getpid()));
+  fs::create_directories(root / "bus/usb/devices/1-1.2/1-1.2:1.0/ttyUSB3");
+  fs::create_directories(root / "bus/usb/devices/1-1.2/1-1.2:1.1/ttyUSB4");
+  fs::create_directories(root / "bus/usb/devices/2-3/2-3:1.0/tty/ttyACM0");
+  fs::create_directories(root / "bus/usb/devices/2-3/power");
+  EXPECT_EQ(tty_nodes_for_usb_device(root, "1-1.2"), (std::vector<std::string>{"/dev/ttyUSB3", "/dev/ttyUSB4"}));
+  EXPECT_EQ(tty_nodes_for_usb_device(root, "2-3"), (std::vector<std::string>{"/dev/ttyACM0"}));
+  EXPECT_TRUE(tty_nodes_for_usb_device(root, "9-9").empty());
+  fs::remove_all(root);
+  bool ftdi = false;
+  for (const auto& id : known_tracker_usb_ids()) ftdi |= id.vendor == 0x0403 && id.product == 0x6001;
+  EXPECT_TRUE(ftdi);
+}
