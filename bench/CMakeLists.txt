@@ -1,0 +1,3 @@
+find_package(benchmark REQUIRED)
+add_executable(bench_emtracker_codecs bench_emtracker_codecs.cpp)
+target_link_libraries(bench_emtracker_codecs PRIVATE emtracker_codec benchmark::benchmark)
