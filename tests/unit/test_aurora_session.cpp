@@ -72,7 +72,7 @@ Tally track(Rig& rig, emtracker::LinkSupervisor& sup, double seconds, double pos
 }
 
 // TX carries 0.01 mm and 1e-4 per quaternion component; BX carries float32.
-constexpr double kTxPosTol = 0.5 * 0.01 * std::sqrt(3.0) + 1e-9;
+constexpr double kTxPosTol = 0.5 * 0.01 * 1.7320508075688772 + 1e-9;  // half a digit on each axis
 constexpr double kTxRotTol = 4e-4;
 constexpr double kBxPosTol = 1e-3;
 constexpr double kBxRotTol = 1e-5;
