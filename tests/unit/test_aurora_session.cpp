@@ -2,6 +2,8 @@
 // compared with the emulator's truth for that frame, with and without injected faults.
 #include <gtest/gtest.h>
 
+#include "emulator_rig.hpp"
+
 #include <atomic>
 #include <filesystem>
 #include <thread>
@@ -15,19 +17,7 @@ using namespace lapnav;
 
 namespace {
 
-struct Rig {
-  explicit Rig(sim::AuroraEmulatorConfig cfg) : emulator(hal::monotonic_clock(), std::move(cfg)) {
-    EXPECT_FALSE(emulator.open());
-    thread = std::thread([this] { emulator.run(stop); });
-  }
-  ~Rig() {
-    stop = true;
-    thread.join();
-  }
-  sim::AuroraEmulator emulator;
-  std::atomic<bool> stop{false};
-  std::thread thread;
-};
+using Rig = EmulatorRig<sim::AuroraEmulator, sim::AuroraEmulatorConfig>;
 
 struct Tally {
   int ok = 0, missing = 0, out_of_volume = 0, partial = 0;

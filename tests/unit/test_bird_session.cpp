@@ -2,6 +2,8 @@
 // the emulator's truth for that record, in point and stream mode, one bird and a flock.
 #include <gtest/gtest.h>
 
+#include "emulator_rig.hpp"
+
 #include <atomic>
 #include <thread>
 
@@ -14,19 +16,7 @@ using namespace lapnav;
 namespace bird = emtracker::bird;
 
 namespace {
-struct Rig {
-  explicit Rig(sim::BirdEmulatorConfig cfg) : emulator(hal::monotonic_clock(), std::move(cfg)) {
-    EXPECT_FALSE(emulator.open());
-    thread = std::thread([this] { emulator.run(stop); });
-  }
-  ~Rig() {
-    stop = true;
-    thread.join();
-  }
-  sim::BirdEmulator emulator;
-  std::atomic<bool> stop{false};
-  std::thread thread;
-};
+using Rig = EmulatorRig<sim::BirdEmulator, sim::BirdEmulatorConfig>;
 
 // 14 bits over +-36 in: 0.11 mm steps, rounded; quaternion words 1/8192; angles 180/8192 deg.
 constexpr double kPosTol = 0.5 * 914.4 * 4 / 32768 * 1.7321 + 1e-9;

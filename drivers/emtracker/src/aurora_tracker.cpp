@@ -210,7 +210,7 @@ core::Status AuroraTracker::setup_handles() {
     if (!progressed) break;
   }
   if (auto s = phsr("03"); !s) return s;
-  const auto to_enable = list;
+  const auto to_enable = list;  // `list` is reused by the PHSR calls below
   for (const auto& e : to_enable) {
     const std::string h = ndi::hex2(e.handle);
     auto info = transact("PHINF", h + "0001", cfg_.command_timeout_ms);
@@ -358,11 +358,10 @@ core::Result<std::size_t> AuroraTracker::read(std::span<core::ToolSample> out) {
 
 void AuroraTracker::stop() {
   if (!port_.is_open()) return;
-  const int saved = cfg_.command_timeout_ms;
   if (tracking_) (void)transact("TSTOP", "", cfg_.command_timeout_ms);
   tracking_ = false;
   // Leave the device at 9600 so the next session needs no break (§1.6).
-  if (port_.settings().baud != 9600 && transact("COMM", "00000", saved)) {
+  if (port_.settings().baud != 9600 && transact("COMM", "00000", cfg_.command_timeout_ms)) {
     clock_.sleep_for_ns(std::int64_t{cfg_.comm_settle_ms} * hal::kNsPerMs);
   }
   port_.close();
