@@ -28,6 +28,12 @@ int run_sim(const SimOptions& o) {
     std::fprintf(stderr, "lapnav sim tracker: %s\n", faults.error().message.c_str());
     return 2;
   }
+  if (o.protocol == "minibird") {
+    if (auto s = sim::check_bird_faults(faults.value()); !s) {
+      std::fprintf(stderr, "lapnav sim tracker: %s\n", s.error().message.c_str());
+      return 2;
+    }
+  }
   std::optional<std::string> link;
   if (!o.link.empty()) link = o.link;
   std::unique_ptr<sim::SerialDeviceEmulator> emulator;
@@ -45,7 +51,9 @@ int run_sim(const SimOptions& o) {
                  link ? (" or the link " + *link).c_str() : "", ec.message().c_str());
     return 1;
   }
-  std::printf("%s\n", emulator->port_path().c_str());
+  // The slave path, as a host would open it; after a simulated cable pull it changes and only
+  // the --link path stays.
+  std::printf("%s\n", emulator->slave_path().c_str());
   std::fflush(stdout);
   std::atomic<bool> stop{false};
   std::thread watcher([&] {

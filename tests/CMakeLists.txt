@@ -25,6 +25,13 @@ target_link_libraries(test_bird_session PRIVATE emtracker sim)
 lapnav_unit_test(test_hal)
 target_link_libraries(test_hal PRIVATE hal)
 
+lapnav_unit_test(test_faults)
+target_link_libraries(test_faults PRIVATE sim)
+lapnav_unit_test(test_pose_stream)
+target_link_libraries(test_pose_stream PRIVATE io)
+lapnav_unit_test(test_serial_capture)
+target_link_libraries(test_serial_capture PRIVATE io)
+
 # tests/hil: the Python emulators against the lapnav executable (Debian's python3 has
 # pyserial and pytest; the python3 first on PATH may not).
 add_test(NAME hil_pytest

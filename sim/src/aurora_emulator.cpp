@@ -12,6 +12,8 @@ AuroraEmulator::AuroraEmulator(const hal::Clock& clock, AuroraEmulatorConfig con
       cfg_(config),
       trajectory_(config.seed, config.tools + (config.dual_5dof ? 2 : 0), config.jitter) {
   reset_state();
+  baud_ = cfg_.initial_baud;
+  frame0_ = cfg_.first_frame;
 }
 
 void AuroraEmulator::reset_state() {
@@ -40,7 +42,8 @@ AuroraEmulator::Handle* AuroraEmulator::find(std::uint8_t id) {
 std::optional<Pose> AuroraEmulator::reported_pose(std::uint8_t handle, std::uint32_t frame) const {
   for (const auto& h : handles_) {
     if (h.id != handle) continue;
-    Pose p = trajectory_.measured(h.tool, frame, frame / cfg_.frame_rate_hz);
+    const double t = static_cast<std::uint32_t>(frame - cfg_.first_frame) / cfg_.frame_rate_hz;
+    Pose p = trajectory_.measured(h.tool, frame, t);
     if (h.five_dof) {  // a single coil has no roll: the minimal rotation taking z to its axis
       const Eigen::Vector3d axis = p.orientation * Eigen::Vector3d::UnitZ();
       p.orientation = Eigen::Quaterniond::FromTwoVectors(Eigen::Vector3d::UnitZ(), axis);

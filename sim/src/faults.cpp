@@ -69,4 +69,21 @@ core::Result<FaultSpec> parse_fault_spec(std::string_view spec) {
   return f;
 }
 
+core::Status check_bird_faults(const FaultSpec& f) {
+  std::string unsupported;
+  auto note = [&](bool present, const char* name) {
+    if (present) unsupported += (unsupported.empty() ? "" : ", ") + std::string(name);
+  };
+  note(f.crc > 0, "crc");
+  note(f.late > 0, "late");
+  note(f.error > 0, "error");
+  note(f.missing.has_value(), "missing");
+  note(f.out_of_volume.has_value(), "oov");
+  note(f.partial.has_value(), "partial");
+  note(f.no_srom_handle.has_value(), "nosrom");
+  if (unsupported.empty()) return {};
+  return core::Error{core::ErrorKind::invalid_argument,
+                     "--faults: the minibird emulator models garbage, drop and unplug only, not " + unsupported};
+}
+
 }  // namespace lapnav::sim

@@ -33,9 +33,10 @@ void SerialDeviceEmulator::send(std::span<const std::uint8_t> bytes) {
     std::vector<std::uint8_t> garbled(bytes.begin(), bytes.end());
     for (auto& b : garbled) b = static_cast<std::uint8_t>((b * 37u + 0x5B) ^ 0xA6);
     pty_.write(garbled);
-    return;
+  } else {
+    pty_.write(bytes);
   }
-  pty_.write(bytes);
+  last_write_ns_.store(clock_.now_ns(), std::memory_order_release);
 }
 
 std::error_code SerialDeviceEmulator::run(const std::atomic<bool>& stop) {

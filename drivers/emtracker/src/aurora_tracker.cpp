@@ -100,13 +100,16 @@ core::Result<std::string> AuroraTracker::transact(std::string_view name, std::st
 }
 
 core::Status AuroraTracker::initialise() {
+  const std::uint64_t crc_before = counters_.crc_errors;
   auto init = transact("INIT", "", cfg_.probe_timeout_ms);
   if (init && ndi::classify(init.value()).cls == ndi::ReplyClass::okay) return {};
   if (!init && init.error().kind == ErrorKind::port_io) return init.error();
   if (!init && init.error().kind == ErrorKind::device_error && init.error().device_code != 0x0C) return init.error();
   // No (usable) answer at 9600: the device may be at another rate or busy. Serial break
   // resets it to 9600 8N1 and it announces RESET (§1.5).
-  const bool garbled = counters_.crc_errors > 0 || framer_.pending() > 0;
+  // Bytes that never formed a verified reply mean something answers, at another rate or in
+  // another protocol.
+  bool garbled = counters_.crc_errors > crc_before || framer_.pending() > 0;
   spdlog::info("aurora: no answer to INIT at 9600 baud; sending a serial break");
   port_.flush_input();
   framer_.clear();
@@ -124,8 +127,9 @@ core::Status AuroraTracker::initialise() {
         {reinterpret_cast<const char*>(r.value().bytes.data()), r.value().bytes.size()});
     reset = checked.check == ndi::LineCheck::ok && ndi::classify(checked.payload).cls == ndi::ReplyClass::reset;
   }
+  garbled = garbled || counters_.crc_errors > crc_before || framer_.pending() > 0;
   if (!reset) {
-    if (garbled || counters_.crc_errors > 0)
+    if (garbled)
       return Error{ErrorKind::garbled, "replies on " + port_.path() +
                                            " do not decode at 9600 baud: another device is on this port, or "
                                            "the tracker is stuck at another rate (power-cycle it)"};

@@ -25,8 +25,7 @@ void BirdTracker::prefix(int address, std::vector<std::uint8_t>& out) const {
 }
 
 core::Status BirdTracker::write(std::initializer_list<std::uint8_t> bytes) {
-  const std::vector<std::uint8_t> v(bytes);
-  const auto r = port_.write(v);
+  const auto r = port_.write({bytes.begin(), bytes.size()});  // no copy: POINT is on the sample path
   if (r.error) return port_io_error(port_, r.error);
   return {};
 }
@@ -112,17 +111,17 @@ core::Result<std::size_t> BirdTracker::read(std::span<core::ToolSample> out) {
   if (!cfg_.stream) {
     if (auto s = write({kPoint}); !s) return s.error();
   }
-  const std::uint64_t phasing = framer_.phasing_errors(), discarded = framer_.discarded_bytes(),
-                      addresses = framer_.bad_addresses();
+  const std::uint64_t resyncs = framer_.resyncs(), addresses = framer_.bad_addresses();
   std::size_t n = 0;
   const std::size_t want = cfg_.stream ? 1 : static_cast<std::size_t>(cfg_.birds);
   const bird::RecordLayout layout{cfg_.format, false, cfg_.birds > 1};
   const std::int64_t deadline = clock_.now_ns() + std::int64_t{cfg_.record_timeout_ms} * hal::kNsPerMs;
+  bool timed_out = false;
   while (n < want) {
     const std::int64_t left = deadline - clock_.now_ns();
     if (left <= 0) {
-      ++counters_.timeouts;
-      return Error{ErrorKind::timeout, "no complete record within " + std::to_string(cfg_.record_timeout_ms) + " ms"};
+      timed_out = true;
+      break;
     }
     // Never read more than `out` can hold: a partial record carries over, nothing is dropped.
     const std::size_t room = std::min(rx_.size(), (out.size() - n) * layout.bytes());
@@ -151,9 +150,14 @@ core::Result<std::size_t> BirdTracker::read(std::span<core::ToolSample> out) {
       s.orientation = br.orientation;
     });
   }
-  counters_.resyncs += framer_.phasing_errors() - phasing + (framer_.discarded_bytes() > discarded ? 1 : 0);
+  counters_.resyncs += framer_.resyncs() - resyncs;
   counters_.malformed += framer_.bad_addresses() - addresses;
   counters_.samples += n;
+  if (timed_out) {
+    ++counters_.timeouts;
+    // A flock in point mode may answer for some birds only: what did arrive is kept.
+    if (n == 0) return Error{ErrorKind::timeout, "no complete record within " + std::to_string(cfg_.record_timeout_ms) + " ms"};
+  }
   return n;
 }
 

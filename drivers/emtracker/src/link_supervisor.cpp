@@ -48,6 +48,13 @@ std::size_t LinkSupervisor::poll(std::span<core::ToolSample> out) {
     failed_reads_ = 0;
     return r.value();
   }
+  last_error_ = r.error();
+  // A device error names its code and meaning; say so, but at most once a second.
+  const std::int64_t now = clock_.now_ns();
+  if (r.error().kind == core::ErrorKind::device_error && now - last_warning_ns_ >= hal::kNsPerS) {
+    spdlog::warn("{}: {}", tracker_.protocol(), r.error().message);
+    last_warning_ns_ = now;
+  }
   if (r.error().kind == core::ErrorKind::port_io) {
     tracker_.counters().link_losses++;
     lose_link(r.error());

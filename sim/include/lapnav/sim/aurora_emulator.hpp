@@ -21,6 +21,8 @@ struct AuroraEmulatorConfig {
   std::uint64_t seed = 1;
   double frame_rate_hz = 40.0;
   double late_reply_ms = 150.0;   // how late a "late" reply comes (past the host's 100 ms)
+  std::uint32_t first_frame = 0;  // frame counter at the first TSTART (near 2^32 to test the wrap)
+  int initial_baud = 9600;        // a rate an earlier session left the device at (not after a power cycle)
   JitterModel jitter{};
   FaultSpec faults{};
   std::optional<std::string> link;

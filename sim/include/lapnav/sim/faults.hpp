@@ -29,5 +29,8 @@ struct FaultSpec {
 };
 
 core::Result<FaultSpec> parse_fault_spec(std::string_view spec);
+// The bird emulator models garbage, drop (a lost byte) and unplug only; the other faults
+// are NDI concepts and are refused rather than silently ignored.
+core::Status check_bird_faults(const FaultSpec& spec);
 
 }  // namespace lapnav::sim

@@ -87,7 +87,10 @@ class RecordFramer {
   explicit RecordFramer(RecordLayout layout = {}, std::uint8_t max_address = 0)
       : layout_(layout), max_address_(max_address) {}
   void set_layout(RecordLayout layout, std::uint8_t max_address);
-  void reset() { size_ = 0; }
+  void reset() {
+    size_ = 0;
+    skipping_ = false;
+  }
   // Feeds bytes; each complete, well-phased record is passed to on_record(span), which must
   // not keep the span. Partial records carry over to the next push.
   template <class F>
@@ -95,11 +98,15 @@ class RecordFramer {
     for (std::uint8_t b : bytes) {
       if (size_ == 0) {
         if (!(b & 0x80)) {
-          ++discarded_bytes_;  // not a record start: skip until the next phasing byte
+          if (!skipping_) ++resyncs_;  // not a record start: skip until the next phasing byte
+          skipping_ = true;
+          ++discarded_bytes_;
           continue;
         }
+        skipping_ = false;
       } else if ((b & 0x80) && size_ < words_bytes()) {
         ++phasing_errors_;  // a new record starts inside this one: bytes were lost
+        ++resyncs_;
         discarded_bytes_ += size_;
         size_ = 0;
       }
@@ -117,6 +124,8 @@ class RecordFramer {
   std::uint64_t phasing_errors() const { return phasing_errors_; }
   std::uint64_t discarded_bytes() const { return discarded_bytes_; }
   std::uint64_t bad_addresses() const { return bad_addresses_; }
+  // Times the framer lost the record boundary and had to look for the next phasing byte.
+  std::uint64_t resyncs() const { return resyncs_; }
 
  private:
   std::size_t words_bytes() const { return 2 * words_in(layout_.format); }
@@ -127,6 +136,8 @@ class RecordFramer {
   std::uint64_t phasing_errors_ = 0;
   std::uint64_t discarded_bytes_ = 0;
   std::uint64_t bad_addresses_ = 0;
+  std::uint64_t resyncs_ = 0;
+  bool skipping_ = false;
 };
 
 }  // namespace lapnav::emtracker::bird

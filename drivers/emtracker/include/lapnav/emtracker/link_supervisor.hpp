@@ -2,6 +2,7 @@
 // Keeps a tracker running: counts bad replies, declares the link lost after a port error or
 // a run of failed reads, and reconnects with exponential back-off while the caller's loop
 // goes on (DESIGN.md "Safety rules": cable pull -> reconnect with back-off).
+#include <climits>
 #include <cstdint>
 #include <optional>
 #include <span>
@@ -31,7 +32,7 @@ class LinkSupervisor {
   void shutdown();
 
   State state() const { return state_; }
-  // Why the link was last lost or why the last reconnect failed.
+  // The last failure: a rejected read, a lost link or a failed reconnect.
   const std::optional<core::Error>& last_error() const { return last_error_; }
   const LinkCounters& counters() const { return tracker_.counters(); }
 
@@ -44,6 +45,7 @@ class LinkSupervisor {
   int failed_reads_ = 0;
   std::int64_t backoff_ns_ = 0;
   std::int64_t next_attempt_ns_ = 0;
+  std::int64_t last_warning_ns_ = INT64_MIN / 2;
   std::optional<core::Error> last_error_;
 };
 
