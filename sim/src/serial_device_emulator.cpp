@@ -54,7 +54,11 @@ std::error_code SerialDeviceEmulator::run(const std::atomic<bool>& stop) {
     }
     const auto r = pty_.read(buf, std::chrono::milliseconds(2));
     if (r.bytes > 0) {
-      if (pty_.host_baud() == device_baud()) on_bytes({buf.data(), r.bytes});  // else: noise to the device
+      if (pty_.host_baud() == device_baud()) {
+        on_bytes({buf.data(), r.bytes});
+      } else {
+        on_noise();
+      }
     }
     on_tick(clock_.now_ns());
   }

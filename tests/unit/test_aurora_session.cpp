@@ -101,7 +101,7 @@ TEST(AuroraSession, TxPosesMatchWithinTheAsciiQuantisationIncludingFiveDofSplitt
 
 TEST(AuroraSession, FaultsAreCountedAndNoWrongPoseEscapes) {
   sim::AuroraEmulatorConfig cfg{.tools = 2, .seed = 3};
-  cfg.faults = sim::parse_fault_spec("crc=0.08,garbage=0.05,drop=0.05,late=0.03,error=0.03,missing=1:0.3,oov=1.3:0.3,partial=0.7:0.2").value();
+  cfg.faults = sim::parse_fault_spec("crc=0.08,garbage=0.05,drop=0.05,late=0.05,error=0.06,missing=1:0.3,oov=1.3:0.3,partial=0.7:0.2").value();
   Rig rig(cfg);
   hal::PosixSerialPort port(rig.emulator.port_path());
   emtracker::AuroraTracker tracker(port, hal::monotonic_clock(), {.baud = 230400});
@@ -113,10 +113,49 @@ TEST(AuroraSession, FaultsAreCountedAndNoWrongPoseEscapes) {
   EXPECT_GT(c.crc_errors, 0u);
   EXPECT_GT(c.timeouts, 0u);
   EXPECT_GT(c.device_errors, 0u);
+  ASSERT_TRUE(sup.last_error().has_value());  // the code and its meaning reach the user
   EXPECT_GT(t.missing, 0);
   EXPECT_GT(t.out_of_volume, 0);
   EXPECT_GT(t.partial, 0);
   EXPECT_GT(t.ok, 100);
+}
+
+TEST(AuroraSession, FrameCounterWrapsWithoutLosingOrRepeatingFrames) {
+  Rig rig({.tools = 1, .seed = 8, .first_frame = 0xFFFFFFFFu - 20});  // wraps ~0.5 s in
+  hal::PosixSerialPort port(rig.emulator.port_path());
+  emtracker::AuroraTracker tracker(port, hal::monotonic_clock(), {.baud = 115200});
+  emtracker::LinkSupervisor sup(tracker, hal::monotonic_clock());
+  ASSERT_TRUE(sup.connect());
+  std::array<core::ToolSample, 16> buf;
+  std::vector<std::uint32_t> frames;
+  const auto& clock = hal::monotonic_clock();
+  const std::int64_t end = clock.now_ns() + 1200 * hal::kNsPerMs;
+  while (clock.now_ns() < end) {
+    for (std::size_t i = 0, n = sup.poll(buf); i < n; ++i) {
+      frames.push_back(buf[i].device_frame);
+      const auto truth = rig.emulator.reported_pose(0x0A, buf[i].device_frame);
+      EXPECT_LE((buf[i].position_mm - truth->position_mm).norm(), kBxPosTol);
+    }
+    clock.sleep_for_ns(20 * hal::kNsPerMs);
+  }
+  sup.shutdown();
+  ASSERT_GT(frames.size(), 30u);
+  EXPECT_GT(frames.front(), 0xFFFFFF00u);
+  EXPECT_LT(frames.back(), 100u);  // past the wrap
+  for (std::size_t i = 1; i < frames.size(); ++i)
+    EXPECT_GT(static_cast<std::int32_t>(frames[i] - frames[i - 1]), 0) << "frame went backwards at " << i;
+}
+
+TEST(AuroraSession, DeviceLeftAtAnotherRateIsReportedAsGarbled) {
+  // A pty cannot carry the serial break that would reset it, so the driver must say what it saw.
+  Rig rig({.tools = 1, .initial_baud = 115200});
+  hal::PosixSerialPort port(rig.emulator.port_path());
+  emtracker::AuroraTracker tracker(port, hal::monotonic_clock(), {.probe_timeout_ms = 200, .reset_timeout_ms = 200});
+  const auto s = tracker.open();
+  ASSERT_FALSE(s);
+  EXPECT_EQ(s.error().kind, core::ErrorKind::garbled);
+  EXPECT_NE(s.error().message.find("do not decode at 9600 baud"), std::string::npos);
+  tracker.stop();
 }
 
 TEST(AuroraSession, ReconnectsAfterACablePull) {

@@ -43,6 +43,8 @@ class AuroraEmulator final : public SerialDeviceEmulator {
   void on_tick(std::int64_t now_ns) override;
   void on_power_cycle() override;
   int device_baud() const override { return baud_; }
+  // An Aurora answers what it cannot parse with ERROR01, at its own rate.
+  void on_noise() override { reply("ERROR01"); }
 
  private:
   struct Handle {

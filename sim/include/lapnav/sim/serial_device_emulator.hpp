@@ -35,6 +35,8 @@ class SerialDeviceEmulator {
   virtual void on_bytes(std::span<const std::uint8_t> bytes) = 0;
   virtual void on_tick(std::int64_t now_ns) = 0;
   virtual void on_power_cycle() = 0;
+  // Bytes sent at a rate other than the device's arrive as framing errors.
+  virtual void on_noise() {}
   virtual int device_baud() const = 0;
 
   void send(std::span<const std::uint8_t> bytes);
