@@ -32,6 +32,7 @@ int main(int argc, char** argv) {
   CLI::App* sim = app.add_subcommand("sim", "simulated devices");
   sim->require_subcommand(1);
   auto sim_tracker = lapnav::app::add_sim_tracker_command(*sim);
+  auto sim_replay = lapnav::app::add_sim_replay_command(*sim);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -40,5 +41,5 @@ int main(int argc, char** argv) {
   spdlog::set_level(spdlog::level::from_str(log_level));
   lapnav::app::install_stop_handlers();
   if (app.got_subcommand("track")) return track();
-  return sim_tracker();
+  return sim->got_subcommand("replay") ? sim_replay() : sim_tracker();
 }

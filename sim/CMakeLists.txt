@@ -3,6 +3,7 @@ add_library(sim
   src/faults.cpp
   src/serial_device_emulator.cpp
   src/aurora_emulator.cpp
-  src/bird_emulator.cpp)
+  src/bird_emulator.cpp
+  src/ndi_capture_replay.cpp)
 target_include_directories(sim PUBLIC include)
-target_link_libraries(sim PUBLIC hal core emtracker_codec)
+target_link_libraries(sim PUBLIC hal core emtracker_codec io)

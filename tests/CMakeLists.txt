@@ -25,6 +25,8 @@ target_link_libraries(test_bird_session PRIVATE emtracker sim)
 lapnav_unit_test(test_hal)
 target_link_libraries(test_hal PRIVATE hal)
 
+lapnav_unit_test(test_capture_replay)
+target_link_libraries(test_capture_replay PRIVATE emtracker sim)
 lapnav_unit_test(test_no_heap_per_sample)
 target_link_libraries(test_no_heap_per_sample PRIVATE emtracker sim)
 lapnav_unit_test(test_faults)
