@@ -40,18 +40,19 @@ AuroraEmulator::Handle* AuroraEmulator::find(std::uint8_t id) {
 }
 
 std::optional<Pose> AuroraEmulator::reported_pose(std::uint8_t handle, std::uint32_t frame) const {
-  for (const auto& h : handles_) {
-    if (h.id != handle) continue;
-    const double t = static_cast<std::uint32_t>(frame - cfg_.first_frame) / cfg_.frame_rate_hz;
-    Pose p = trajectory_.measured(h.tool, frame, t);
-    if (h.five_dof) {  // a single coil has no roll: the minimal rotation taking z to its axis
-      const Eigen::Vector3d axis = p.orientation * Eigen::Vector3d::UnitZ();
-      p.orientation = Eigen::Quaterniond::FromTwoVectors(Eigen::Vector3d::UnitZ(), axis);
-      if (p.orientation.w() < 0) p.orientation.coeffs() = -p.orientation.coeffs();
-    }
-    return p;
+  // Handles 0A, 0B, ... are the 6DOF tools in order, then the two splitter channels.
+  const int tool = handle - 0x0A;
+  if (tool < 0 || tool >= trajectory_.tools()) return std::nullopt;
+  const double t = static_cast<std::uint32_t>(frame - cfg_.first_frame) / cfg_.frame_rate_hz;
+  Pose p = trajectory_.measured(tool, frame, t);
+  if (tool >= cfg_.tools) {
+    // A single coil has no roll: the minimal rotation taking z to the coil axis, whose z
+    // component is 0, as the recorded 5DOF Aurora tool shows (qz = 0 in every TX reply).
+    const Eigen::Vector3d axis = p.orientation * Eigen::Vector3d::UnitZ();
+    p.orientation = Eigen::Quaterniond::FromTwoVectors(Eigen::Vector3d::UnitZ(), axis);
+    if (p.orientation.w() < 0) p.orientation.coeffs() = -p.orientation.coeffs();
   }
-  return std::nullopt;
+  return p;
 }
 
 void AuroraEmulator::reply(std::string_view payload) { send(ndi::make_reply(payload)); }
@@ -232,13 +233,11 @@ void AuroraEmulator::tracking_reply(bool binary, std::uint16_t option) {
     const std::size_t i = binary ? 6 + random_u64() % (bytes.size() - 8) : random_u64() % (bytes.size() - 5);
     bytes[i] = static_cast<std::uint8_t>(bytes[i] ^ (1u << (random_u64() % 7)));
     if (!binary && bytes[i] == '\r') bytes[i] = 'X';
-    ++corrupted_;
   }
   if (chance(faults_.garbage)) {
     std::vector<std::uint8_t> junk(4 + random_u64() % 28);
     for (auto& b : junk) b = static_cast<std::uint8_t>(random_u64());
     bytes.insert(bytes.begin(), junk.begin(), junk.end());
-    ++corrupted_;
   }
   if (chance(faults_.late)) {
     late_bytes_ = std::move(bytes);

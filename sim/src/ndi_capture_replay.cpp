@@ -52,7 +52,6 @@ void NdiCaptureReplay::answer(const std::string& command) {
     ++substitutions_;
   }
   cursor_ = found + 1;
-  ++replies_;
   const auto reply = ex[found].reply();
   send(reply);
   // A recorded COMM that was accepted changes the rate from the next byte on (§1.6).

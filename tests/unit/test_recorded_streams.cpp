@@ -113,6 +113,7 @@ TEST(RecordedNdi, TheDualFiveDofAuroraToolDecodesToUnitQuaternionsAndMillimetres
         const Eigen::Vector3d t(h.t_mm[0], h.t_mm[1], h.t_mm[2]);
         EXPECT_LT(t.norm(), 1000.0);  // inside an Aurora field generator's reach
         EXPECT_NEAR(Eigen::Quaterniond(h.q[0], h.q[1], h.q[2], h.q[3]).norm(), 1.0, 1e-12);
+        EXPECT_EQ(h.q[3], 0.0);  // 5DOF: no roll, so the minimal rotation from z has qz = 0
       } else {
         ++missing;
       }

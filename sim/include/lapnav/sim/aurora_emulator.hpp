@@ -33,10 +33,9 @@ class AuroraEmulator final : public SerialDeviceEmulator {
   AuroraEmulator(const hal::Clock& clock, AuroraEmulatorConfig config);
 
   // What the emulator reports for port handle `handle` at frame `frame`: ground truth plus
-  // that sample's jitter (5DOF handles: without roll). nullopt for an unknown handle.
+  // that sample's jitter (5DOF handles: without roll). nullopt for an unknown handle. Depends
+  // on the configuration only, so tests may call it while the emulator runs.
   std::optional<Pose> reported_pose(std::uint8_t handle, std::uint32_t frame) const;
-  const Trajectory& trajectory() const { return trajectory_; }
-  int replies_corrupted() const { return corrupted_; }
 
  protected:
   void on_bytes(std::span<const std::uint8_t> bytes) override;
@@ -73,7 +72,6 @@ class AuroraEmulator final : public SerialDeviceEmulator {
   std::uint32_t frame0_ = 0;
   std::vector<std::uint8_t> late_bytes_;
   std::int64_t late_due_ns_ = 0;
-  int corrupted_ = 0;
 };
 
 }  // namespace lapnav::sim

@@ -31,10 +31,9 @@ struct BirdEmulatorConfig {
 class BirdEmulator final : public SerialDeviceEmulator {
  public:
   BirdEmulator(const hal::Clock& clock, BirdEmulatorConfig config);
-  // The pose bird `address` (1-based) reported in its record number `index` (0-based, per bird).
+  // The pose bird `address` (1-based) reported in its record number `index` (0-based, per
+  // bird, counted from power-up). Depends on the configuration only: callable while it runs.
   Pose reported_pose(int address, std::uint32_t index) const;
-  std::uint32_t records_sent(int address) const { return sent_[static_cast<std::size_t>(address)]; }
-  emtracker::bird::RecordFormat format(int address) const { return format_[static_cast<std::size_t>(address)]; }
 
  protected:
   void on_bytes(std::span<const std::uint8_t> bytes) override;

@@ -13,8 +13,8 @@ namespace lapnav::sim {
 class NdiCaptureReplay final : public SerialDeviceEmulator {
  public:
   NdiCaptureReplay(const hal::Clock& clock, io::SerialCapture capture, std::optional<std::string> link = {});
-  std::size_t replies_sent() const { return replies_; }
-  std::size_t substitutions() const { return substitutions_; }  // answered by name, not exact match
+  // Commands answered by name rather than by exact match (readable from any thread).
+  std::size_t substitutions() const { return substitutions_.load(); }
 
  protected:
   void on_bytes(std::span<const std::uint8_t> bytes) override;
@@ -28,7 +28,7 @@ class NdiCaptureReplay final : public SerialDeviceEmulator {
   std::size_t cursor_ = 0;
   std::string line_;
   int baud_ = 9600;
-  std::size_t replies_ = 0, substitutions_ = 0;
+  std::atomic<std::size_t> substitutions_{0};
 };
 
 }  // namespace lapnav::sim

@@ -29,7 +29,7 @@ class SerialDeviceEmulator {
   std::int64_t last_write_ns() const { return last_write_ns_.load(std::memory_order_acquire); }
   // Serves the host until `stop` is set. Returns early only if the pty cannot be re-created.
   std::error_code run(const std::atomic<bool>& stop);
-  std::uint64_t unplugs() const { return unplugs_; }
+  std::uint64_t unplugs() const { return unplugs_.load(); }
 
  protected:
   virtual void on_bytes(std::span<const std::uint8_t> bytes) = 0;
@@ -57,7 +57,7 @@ class SerialDeviceEmulator {
   std::uint64_t draws_ = 0;
   std::int64_t tracking_start_ns_ = -1;
   bool unplug_done_ = false;
-  std::uint64_t unplugs_ = 0;
+  std::atomic<std::uint64_t> unplugs_{0};
   std::atomic<std::int64_t> last_write_ns_{0};
 };
 
