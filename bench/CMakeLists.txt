@@ -1,3 +1,5 @@
 find_package(benchmark REQUIRED)
 add_executable(bench_emtracker_codecs bench_emtracker_codecs.cpp)
 target_link_libraries(bench_emtracker_codecs PRIVATE emtracker_codec benchmark::benchmark)
+add_executable(bench_tracker_latency bench_tracker_latency.cpp)
+target_link_libraries(bench_tracker_latency PRIVATE emtracker sim spdlog::spdlog)

@@ -2,6 +2,7 @@
 // run: CRC-16 over the same bytes, the least any verifying parser must do. Writes
 // build/reports/emtracker_codecs.csv (name, ns per reply, ratio to baseline, wire time at
 // 115200 and 921600 baud). Goals (issue 2): BX with 4 tools < 200 ns, a bird record < 50 ns.
+// The CRC baseline is itself slicing-by-8, so a ratio near 1 means parsing adds little.
 #include <benchmark/benchmark.h>
 
 #include <cstdio>
@@ -58,8 +59,8 @@ void BM_TxCrcBaseline(benchmark::State& st) {
   for (auto _ : st) benchmark::DoNotOptimize(ndi::crc16(line));
   st.counters["bytes"] = static_cast<double>(line.size());
 }
-void BM_BirdDecode(benchmark::State& st) {
-  const bird::RecordLayout layout{static_cast<bird::RecordFormat>(st.range(0)), false, true};
+void BM_BirdDecode(benchmark::State& st, bird::RecordFormat format) {
+  const bird::RecordLayout layout{format, false, true};
   bird::BirdRecord in;
   in.position_mm = {100, -50, 200};
   in.orientation = bird::quaternion_from_angles(0.3, -0.2, 1.0);
@@ -70,8 +71,8 @@ void BM_BirdDecode(benchmark::State& st) {
     benchmark::DoNotOptimize(bird::decode_record(std::span(wire).first(layout.bytes()), layout, 914.4, out));
   st.counters["bytes"] = static_cast<double>(layout.bytes());
 }
-void BM_BirdCrcBaseline(benchmark::State& st) {
-  const std::size_t n = bird::RecordLayout{static_cast<bird::RecordFormat>(st.range(0)), false, true}.bytes();
+void BM_BirdCrcBaseline(benchmark::State& st, bird::RecordFormat format) {
+  const std::size_t n = bird::RecordLayout{format, false, true}.bytes();
   std::vector<std::uint8_t> bytes(n, 0x11);
   for (auto _ : st) benchmark::DoNotOptimize(ndi::crc16(bytes));
   st.counters["bytes"] = static_cast<double>(n);
@@ -82,8 +83,6 @@ BENCHMARK(BM_BxParse)->Arg(1)->Arg(4)->Arg(8);
 BENCHMARK(BM_BxCrcBaseline)->Arg(1)->Arg(4)->Arg(8);
 BENCHMARK(BM_TxParse)->Arg(1)->Arg(4)->Arg(8);
 BENCHMARK(BM_TxCrcBaseline)->Arg(1)->Arg(4)->Arg(8);
-BENCHMARK(BM_BirdDecode)->Arg(']')->Arg('Y')->Arg('Z');
-BENCHMARK(BM_BirdCrcBaseline)->Arg(']')->Arg('Y')->Arg('Z');
 
 namespace {
 class RatioReporter : public benchmark::ConsoleReporter {
@@ -99,7 +98,7 @@ class RatioReporter : public benchmark::ConsoleReporter {
     std::FILE* f = std::fopen(path.c_str(), "w");
     if (!f) return;
     std::fprintf(f, "benchmark,ns_per_reply,ratio_to_crc_baseline,bytes,wire_us_115200,wire_us_921600\n");
-    std::printf("\n%-28s %10s %8s %10s %10s\n", "parse", "ns", "x CRC", "wire@115k", "wire@921k");
+    std::printf("\n%-34s %10s %8s %10s %10s\n", "parse", "ns", "x CRC", "wire@115k", "wire@921k");
     for (const auto& [name, ns] : ns_) {
       const auto slash = name.find('/');
       const std::string kind = name.substr(0, slash), arg = name.substr(slash);
@@ -111,7 +110,7 @@ class RatioReporter : public benchmark::ConsoleReporter {
       const double bytes = bytes_.at(name);
       const double w1 = bytes * 10 / 115200 * 1e6, w2 = bytes * 10 / 921600 * 1e6;  // 8N1: 10 bits a byte
       std::fprintf(f, "%s,%.1f,%.2f,%.0f,%.1f,%.1f\n", name.c_str(), ns, ratio, bytes, w1, w2);
-      std::printf("%-28s %10.1f %8.2f %9.0fus %9.0fus\n", name.c_str(), ns, ratio, w1, w2);
+      std::printf("%-34s %10.1f %8.2f %9.0fus %9.0fus\n", name.c_str(), ns, ratio, w1, w2);
     }
     std::fclose(f);
   }
@@ -122,6 +121,13 @@ class RatioReporter : public benchmark::ConsoleReporter {
 }  // namespace
 
 int main(int argc, char** argv) {
+  for (auto f : {bird::RecordFormat::position_quaternion, bird::RecordFormat::position_angles,
+                 bird::RecordFormat::position_matrix}) {
+    std::string arg = "/";
+    arg += bird::to_string(f);
+    benchmark::RegisterBenchmark(("BM_BirdDecode" + arg).c_str(), BM_BirdDecode, f);
+    benchmark::RegisterBenchmark(("BM_BirdCrcBaseline" + arg).c_str(), BM_BirdCrcBaseline, f);
+  }
   benchmark::Initialize(&argc, argv);
   RatioReporter reporter;
   benchmark::RunSpecifiedBenchmarks(&reporter);

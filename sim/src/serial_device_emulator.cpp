@@ -28,6 +28,8 @@ double SerialDeviceEmulator::tracking_seconds(std::int64_t now_ns) const {
 
 void SerialDeviceEmulator::send(std::span<const std::uint8_t> bytes) {
   if (!pty_.is_open()) return;
+  // A pty has no wire time: the last byte is "on the wire" when the write is issued.
+  last_write_ns_.store(clock_.now_ns(), std::memory_order_release);
   if (pty_.host_baud() != device_baud()) {
     // At the wrong rate the host's UART samples nonsense: every byte arrives changed.
     std::vector<std::uint8_t> garbled(bytes.begin(), bytes.end());
@@ -36,7 +38,6 @@ void SerialDeviceEmulator::send(std::span<const std::uint8_t> bytes) {
   } else {
     pty_.write(bytes);
   }
-  last_write_ns_.store(clock_.now_ns(), std::memory_order_release);
 }
 
 std::error_code SerialDeviceEmulator::run(const std::atomic<bool>& stop) {

@@ -6,6 +6,8 @@
 #include <random>
 #include <vector>
 
+#include <Eigen/SVD>
+
 #include "lapnav/emtracker/bird_codec.hpp"
 
 namespace bird = lapnav::emtracker::bird;
@@ -104,6 +106,29 @@ TEST(BirdRecord, EveryFormatRoundTripsWithinFourteenBits) {
         }
       }
     }
+  }
+}
+
+TEST(BirdMatrix, NearestRotationEqualsTheSvdPolarFactor) {
+  std::mt19937 rng(21);
+  std::normal_distribution<double> noise(0, 0.02);
+  std::uniform_real_distribution<double> u(-1, 1);
+  // Real Flock output (IGSTK capture, bird 2): 0.036 off orthonormal.
+  Eigen::Matrix3d real;
+  real << 0.86193848, -0.20983887, 0.48254395, -0.04504395, -0.95288086, -0.26025391, 0.50390625, 0.22375488,
+      -0.83581543;
+  std::vector<Eigen::Matrix3d> cases{real};
+  for (int i = 0; i < 200; ++i) {
+    Eigen::Matrix3d m = Eigen::Quaterniond(u(rng), u(rng), u(rng), u(rng)).normalized().toRotationMatrix();
+    for (int k = 0; k < 9; ++k) m(k / 3, k % 3) += noise(rng);
+    cases.push_back(m);
+  }
+  for (const auto& m : cases) {
+    const Eigen::JacobiSVD<Eigen::Matrix3d> svd(m, Eigen::ComputeFullU | Eigen::ComputeFullV);
+    const Eigen::Matrix3d polar = svd.matrixU() * svd.matrixV().transpose();
+    const Eigen::Matrix3d r = bird::nearest_rotation(m);
+    EXPECT_LT((r - polar).cwiseAbs().maxCoeff(), 1e-12);
+    EXPECT_NEAR(r.determinant(), 1.0, 1e-12);
   }
 }
 

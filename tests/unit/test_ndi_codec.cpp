@@ -28,6 +28,27 @@ std::vector<std::uint8_t> bytes_from_hex(std::string_view hex) {
 
 TEST(NdiCrc, CheckValueOfCrc16Arc) { EXPECT_EQ(ndi::crc16("123456789"), 0xBB3D); }
 
+TEST(NdiCrc, FastCrcEqualsTheBitwiseDefinitionAtEveryLengthAndSplit) {
+  // em-protocols.md §1.4, in words: XOR each byte into the low 8 bits, then 8 times shift
+  // right, XOR 0xA001 when the bit shifted out was 1.
+  auto bitwise = [](const std::vector<std::uint8_t>& v) {
+    std::uint16_t crc = 0;
+    for (std::uint8_t b : v) {
+      crc ^= b;
+      for (int i = 0; i < 8; ++i) crc = (crc & 1) ? static_cast<std::uint16_t>((crc >> 1) ^ 0xA001) : static_cast<std::uint16_t>(crc >> 1);
+    }
+    return crc;
+  };
+  std::mt19937 rng(1);
+  for (std::size_t len = 0; len < 300; ++len) {
+    std::vector<std::uint8_t> v(len);
+    for (auto& b : v) b = static_cast<std::uint8_t>(rng());
+    ASSERT_EQ(ndi::crc16(v), bitwise(v)) << "length " << len;
+    const std::size_t cut = len / 3;  // a running CRC continued over a second part
+    EXPECT_EQ(ndi::crc16(std::span(v).subspan(cut), ndi::crc16(std::span(v).first(cut))), bitwise(v));
+  }
+}
+
 TEST(NdiCrc, VerbatimRepliesFromSourcesVerify) {  // §3.1
   for (const char* line : {"OKAYA896", "RESETBE6F", "WARNING7423", "D.001.00450D4", "1D4C1", "001414",
                            "010A001C1B5", "030A0010B0010C001C254", "040A0010B0010C0010D001ECFB",

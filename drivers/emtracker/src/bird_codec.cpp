@@ -4,7 +4,7 @@
 #include <cmath>
 #include <numbers>
 
-#include <Eigen/SVD>
+#include <Eigen/LU>
 
 namespace lapnav::emtracker::bird {
 namespace {
@@ -97,9 +97,25 @@ void encode_word(std::int16_t w, bool first, std::uint8_t* out) {
 }
 
 Eigen::Quaterniond quaternion_from_angles(double az, double el, double roll) {
-  return canonical(Eigen::AngleAxisd(az, Eigen::Vector3d::UnitZ()) *
-                   Eigen::AngleAxisd(el, Eigen::Vector3d::UnitY()) *
-                   Eigen::AngleAxisd(roll, Eigen::Vector3d::UnitX()));
+  // q = qz(az) qy(el) qx(roll) multiplied out: half-angle sines and cosines only, no division,
+  // so nothing degenerates at elevation +-90 deg.
+  const double cz = std::cos(az / 2), sz = std::sin(az / 2), cy = std::cos(el / 2), sy = std::sin(el / 2),
+               cx = std::cos(roll / 2), sx = std::sin(roll / 2);
+  return canonical(Eigen::Quaterniond(cz * cy * cx + sz * sy * sx, cz * cy * sx - sz * sy * cx,
+                                      cz * sy * cx + sz * cy * sx, sz * cy * cx - cz * sy * sx));
+}
+
+Eigen::Matrix3d nearest_rotation(const Eigen::Matrix3d& m) {
+  // Newton iteration for the orthogonal polar factor, X <- (X + X^-T) / 2 (Higham): the same
+  // Frobenius-nearest rotation as an SVD, converging quadratically from a near-rotation.
+  Eigen::Matrix3d x = m;
+  for (int i = 0; i < 8; ++i) {
+    const Eigen::Matrix3d next = 0.5 * (x + x.inverse().transpose());
+    const double change = (next - x).cwiseAbs().maxCoeff();
+    x = next;
+    if (change < 1e-14) break;
+  }
+  return x;
 }
 
 Eigen::Vector3d angles_from_quaternion(const Eigen::Quaterniond& q) {
@@ -139,12 +155,12 @@ RecordError decode_record(std::span<const std::uint8_t> b, const RecordLayout& l
       for (int col = 0; col < 3; ++col) r(row, col) = w[k + 3 * row + col];
     // The bird's own matrices are not exactly orthonormal: a real Flock (IGSTK's 2006
     // capture, bird 2 at 0.45 m) sent one 0.036 off. The protocol has no checksum, so this
-    // bound only catches gross damage (a high bit flips an element by >= 1/16).
+    // bound only catches gross damage (a high bit flips an element by >= 1/16). The
+    // determinant bound keeps the polar iteration away from singular matrices.
     if ((r * r.transpose() - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff() > kMaxMatrixDeviation ||
         r.determinant() < 0.5)
       return RecordError::bad_rotation;
-    const Eigen::JacobiSVD<Eigen::Matrix3d> svd(r, Eigen::ComputeFullU | Eigen::ComputeFullV);
-    out.orientation = canonical(Eigen::Quaterniond(Eigen::Matrix3d(svd.matrixU() * svd.matrixV().transpose())));
+    out.orientation = canonical(Eigen::Quaterniond(nearest_rotation(r)));
     out.has_orientation = true;
   } else if (f == RecordFormat::quaternion || f == RecordFormat::position_quaternion) {
     const Eigen::Quaterniond qm(w[k], w[k + 1], w[k + 2], w[k + 3]);

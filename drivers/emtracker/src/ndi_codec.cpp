@@ -6,17 +6,24 @@
 namespace lapnav::emtracker::ndi {
 namespace {
 
-constexpr std::array<std::uint16_t, 256> make_crc_table() {
-  std::array<std::uint16_t, 256> table{};
+// CRC-16/ARC by slicing-by-8 (Intel's method for reflected CRCs): table k holds the CRC of
+// a byte followed by k zero bytes, so eight input bytes are folded in with eight lookups.
+// A verifying parser runs the CRC over every byte, so this is the floor of its cost.
+using CrcTables = std::array<std::array<std::uint16_t, 256>, 8>;
+constexpr CrcTables make_crc_tables() {
+  CrcTables t{};
   for (unsigned i = 0; i < 256; ++i) {
     std::uint16_t crc = static_cast<std::uint16_t>(i);
     for (int bit = 0; bit < 8; ++bit)
       crc = (crc & 1) ? static_cast<std::uint16_t>((crc >> 1) ^ 0xA001) : static_cast<std::uint16_t>(crc >> 1);
-    table[i] = crc;
+    t[0][i] = crc;
   }
-  return table;
+  for (unsigned k = 1; k < 8; ++k)
+    for (unsigned i = 0; i < 256; ++i)
+      t[k][i] = static_cast<std::uint16_t>((t[k - 1][i] >> 8) ^ t[0][t[k - 1][i] & 0xFF]);
+  return t;
 }
-constexpr auto kCrcTable = make_crc_table();
+constexpr CrcTables kCrc = make_crc_tables();
 
 constexpr char kHexDigits[] = "0123456789ABCDEF";
 
@@ -92,7 +99,14 @@ void putf(std::vector<std::uint8_t>& v, double d) {
 }  // namespace
 
 std::uint16_t crc16(std::span<const std::uint8_t> bytes, std::uint16_t crc) {
-  for (std::uint8_t b : bytes) crc = static_cast<std::uint16_t>((crc >> 8) ^ kCrcTable[(crc ^ b) & 0xFF]);
+  const std::uint8_t* p = bytes.data();
+  std::size_t n = bytes.size();
+  for (; n >= 8; n -= 8, p += 8) {
+    const unsigned lo = (crc ^ p[0]) & 0xFF, hi = ((crc >> 8) ^ p[1]) & 0xFF;
+    crc = static_cast<std::uint16_t>(kCrc[7][lo] ^ kCrc[6][hi] ^ kCrc[5][p[2]] ^ kCrc[4][p[3]] ^ kCrc[3][p[4]] ^
+                                     kCrc[2][p[5]] ^ kCrc[1][p[6]] ^ kCrc[0][p[7]]);
+  }
+  for (; n > 0; --n, ++p) crc = static_cast<std::uint16_t>((crc >> 8) ^ kCrc[0][(crc ^ *p) & 0xFF]);
   return crc;
 }
 

@@ -25,7 +25,7 @@ class SerialDeviceEmulator {
   // The path a host opens: the link when one was asked for, else the pty slave.
   const std::string& port_path() const { return link_ ? *link_ : pty_.slave_path(); }
   const std::string& slave_path() const { return pty_.slave_path(); }
-  // CLOCK_MONOTONIC just after the last write to the host (for latency measurements).
+  // CLOCK_MONOTONIC when the last write to the host was issued (for latency measurements).
   std::int64_t last_write_ns() const { return last_write_ns_.load(std::memory_order_acquire); }
   // Serves the host until `stop` is set. Returns early only if the pty cannot be re-created.
   std::error_code run(const std::atomic<bool>& stop);
