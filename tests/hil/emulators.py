@@ -90,9 +90,13 @@ class PyAurora(PtyEmulator):
 
     RATE_HZ = 40.0
 
-    def __init__(self, tools=2, seed=1):
+    def __init__(self, tools=2, seed=1, corrupt=0.0, garbage=0.0):
         super().__init__()
         self.seed = seed
+        # Faults, per tracking reply: flip one bit after the CRC was computed; junk before it.
+        self.rng = random.Random(seed)
+        self.corrupt, self.garbage = corrupt, garbage
+        self.faults_injected = 0
         self.handles = {0x0A + i: {"init": False, "enabled": False} for i in range(tools)}
         self.line = b""
         self.tracking = False
@@ -163,6 +167,19 @@ class PyAurora(PtyEmulator):
             return self.send_bx(records) if name == b"BX" else self.send_tx(records)
         self.reply(b"ERROR01")
 
+    def send_faulty(self, data: bytes, body_start: int, body_end: int):
+        data = bytearray(data)
+        if self.rng.random() < self.corrupt:
+            i = self.rng.randrange(body_start, body_end)
+            data[i] ^= 1 << self.rng.randrange(7)
+            if data[i] == 0x0D:  # keep the reply one reply
+                data[i] = 0x58
+            self.faults_injected += 1
+        if self.rng.random() < self.garbage:
+            data[0:0] = bytes(self.rng.randrange(256) for _ in range(self.rng.randrange(3, 30)))
+            self.faults_injected += 1
+        self.send(bytes(data))
+
     def send_tx(self, records):
         def signed(v, digits, scale):
             n = int(round(abs(v) / scale))
@@ -171,7 +188,8 @@ class PyAurora(PtyEmulator):
         for k, pos, q, frame in records:
             body += "%02X" % k + "".join(signed(c, 5, 1e-4) for c in q) + "".join(signed(c, 6, 0.01) for c in pos)
             body += signed(0.1, 5, 1e-4) + "%08X%08X\n" % (0x31, frame)
-        self.reply((body + "0000").encode())
+        payload = (body + "0000").encode()
+        self.send_faulty(payload + b"%04X" % crc16_arc(payload) + b"\r", 0, len(payload))
 
     def send_bx(self, records):
         body = bytes([len(records)])
@@ -179,7 +197,8 @@ class PyAurora(PtyEmulator):
             body += bytes([k, 0x01]) + struct.pack("<8f", *q, *pos, 0.1) + struct.pack("<II", 0x31, frame)
         body += struct.pack("<H", 0)
         header = struct.pack("<HH", 0xA5C4, len(body))
-        self.send(header + struct.pack("<H", crc16_arc(header)) + body + struct.pack("<H", crc16_arc(body)))
+        self.send_faulty(header + struct.pack("<H", crc16_arc(header)) + body + struct.pack("<H", crc16_arc(body)),
+                         6, 6 + len(body))
 
 
 class PyMiniBird(PtyEmulator):
@@ -189,9 +208,11 @@ class PyMiniBird(PtyEmulator):
     RATE_HZ = 100.0
     FULL_SCALE_MM = 36 * 25.4
 
-    def __init__(self, seed=1):
+    def __init__(self, seed=1, drop=0.0):
         super().__init__()
         self.seed = seed
+        self.rng = random.Random(seed)
+        self.drop = drop  # per record: one byte lost on the line (a phasing error downstream)
         self.streaming = False
         self.pending = b""
         self.sent = []  # every record's (position, quaternion of the pose), in order
@@ -225,6 +246,9 @@ class PyMiniBird(PtyEmulator):
             for i, v in enumerate(words):
                 w = max(-32768, min(32764, int(round(v * 32768 / 4)) * 4)) & 0xFFFF
                 out += bytes([((w >> 2) & 0x7F) | (0x80 if i == 0 else 0), (w >> 9) & 0x7F])
+            if self.rng.random() < self.drop:
+                i = self.rng.randrange(len(out))
+                out = out[:i] + out[i + 1:]
             self.send(out)
             self.count += 1
 

@@ -62,6 +62,44 @@ def test_track_aurora_poses_match_the_python_truth(tmp_path, reply):
     assert "crc_errors=0" in r.stderr
 
 
+@pytest.mark.parametrize("reply", ["bx", "tx"])
+def test_corrupted_replies_are_counted_and_never_printed(tmp_path, reply):
+    emu = PyAurora(tools=2, seed=11, corrupt=0.15, garbage=0.1).start()
+    cfg = tmp_path / "aurora.yaml"
+    cfg.write_text("aurora:\n  reply: %s\n" % reply)
+    try:
+        r = run_track(["--tracker", "aurora", "--port", emu.slave_path, "--frames", "40", "--config", str(cfg)])
+    finally:
+        emu.stop()
+    assert r.returncode == 0, r.stderr
+    assert emu.faults_injected > 5
+    counters = dict(kv.split("=") for kv in r.stderr.strip().splitlines()[-1].split())
+    assert int(counters["crc_errors"]) + int(counters["resyncs"]) > 0
+    rows = list(csv.DictReader(io.StringIO(r.stdout)))
+    assert len(rows) >= 70
+    for row in rows:  # every printed pose is one the emulator really sent, bit for bit in tolerance
+        pos, q = emu.truth[(row["tool"], int(row["frame"]))]
+        assert math.dist([float(row[k]) for k in ("x_mm", "y_mm", "z_mm")], pos) <= 0.0087
+
+
+def test_minibird_lost_bytes_cost_records_not_correctness():
+    emu = PyMiniBird(seed=4, drop=0.1).start()
+    try:
+        r = run_track(["--tracker", "minibird", "--port", emu.slave_path, "--frames", "80"])
+    finally:
+        emu.stop()
+    assert r.returncode == 0, r.stderr
+    rows = list(csv.DictReader(io.StringIO(r.stdout)))
+    assert "resyncs=0" not in r.stderr
+    step = 36 * 25.4 * 4 / 32768
+    sent = [p for p, _ in emu.sent]
+    for row in rows:
+        got = [float(row[k]) for k in ("x_mm", "y_mm", "z_mm")]
+        # The driver's count falls behind the bird's by the records lost: search forward.
+        k = int(row["frame"])
+        assert any(math.dist(got, p) <= step for p in sent[k:k + 40]), row
+
+
 def test_track_minibird_records_match_the_python_truth():
     emu = PyMiniBird(seed=3).start()
     try:
@@ -89,6 +127,38 @@ def test_track_exits_with_one_sentence_when_nothing_answers():
     assert r.returncode != 0
     last = r.stderr.strip().splitlines()[-1]
     assert last.startswith("lapnav track: no bird answers on") and "DIP-switch" in last
+
+
+def test_track_names_file_line_and_field_of_a_bad_config(tmp_path):
+    cases = {
+        "aurora:\n  baud: 115200\n  reply: bx\n  tracking_timeout_ms: -3\n": ":4: field 'aurora.tracking_timeout_ms': expected 1 to 60000 ms",
+        "aurora:\n  baud: fast\n": ":2: field 'aurora.baud': expected a baud rate",
+        "aurora:\n  reply: xml\n": ":2: field 'aurora.reply': expected bx or tx",
+        "aurora:\n  bauds: 9600\n": ":2: field 'aurora.bauds': unknown field",
+        "minibird:\n  baud: 9600\n": ":1: field 'aurora': expected a 'aurora:' mapping",
+        "aurora: [unclosed\n": "not valid YAML",
+    }
+    for text, expected in cases.items():
+        cfg = tmp_path / "bad.yaml"
+        cfg.write_text(text)
+        r = run_track(["--tracker", "aurora", "--port", "/dev/null", "--config", str(cfg)])
+        assert r.returncode == 1
+        assert r.stderr.strip().startswith("lapnav track: %s" % cfg), r.stderr
+        assert expected in r.stderr, (text, r.stderr)
+
+
+def test_track_port_auto_says_what_it_found():
+    r = run_track(["--port", "auto", "--frames", "1"])
+    assert r.returncode == 1
+    assert r.stderr.strip().splitlines()[-1].startswith("lapnav track: --port auto:")
+
+
+def test_sim_refuses_bad_fault_specs():
+    for protocol, spec, expected in (("aurora", "crc=3", "a rate must be a number in 0..1"),
+                                     ("minibird", "crc=0.1", "not crc")):
+        r = subprocess.run([LAPNAV, "sim", "tracker", "--protocol", protocol, "--faults", spec],
+                           capture_output=True, text=True, timeout=10)
+        assert r.returncode == 2 and expected in r.stderr, r.stderr
 
 
 def test_track_rejects_bad_command_lines():
