@@ -10,7 +10,8 @@ namespace ndi = emtracker::ndi;
 AuroraEmulator::AuroraEmulator(const hal::Clock& clock, AuroraEmulatorConfig config)
     : SerialDeviceEmulator(clock, config.faults, config.seed, config.link),
       cfg_(config),
-      trajectory_(config.seed, config.tools + (config.dual_5dof ? 2 : 0), config.jitter) {
+      trajectory_(config.seed, config.tools + (config.dual_5dof ? 2 : 0) + (config.hot_plug_s > 0 ? 1 : 0),
+                  config.jitter) {
   reset_state();
   baud_ = cfg_.initial_baud;
   frame0_ = cfg_.first_frame;
@@ -24,6 +25,11 @@ void AuroraEmulator::reset_state() {
     handles_.push_back({base, cfg_.tools, true, true});
     handles_.push_back({static_cast<std::uint8_t>(base + 1), cfg_.tools + 1, true, false});
   }
+  if (cfg_.hot_plug_s > 0) {  // present from hot_plug_s on
+    const int tool = static_cast<int>(handles_.size());
+    handles_.push_back({static_cast<std::uint8_t>(0x0A + tool), tool, false, false});
+  }
+  hot_plug_announced_ = false;
   baud_ = 9600;
   pending_baud_ = 0;
   initialized_ = tracking_ = false;
@@ -40,12 +46,12 @@ AuroraEmulator::Handle* AuroraEmulator::find(std::uint8_t id) {
 }
 
 std::optional<Pose> AuroraEmulator::reported_pose(std::uint8_t handle, std::uint32_t frame) const {
-  // Handles 0A, 0B, ... are the 6DOF tools in order, then the two splitter channels.
+  // Handles 0A, 0B, ... are the 6DOF tools in order, the two splitter channels, the hot-plugged tool.
   const int tool = handle - 0x0A;
   if (tool < 0 || tool >= trajectory_.tools()) return std::nullopt;
   const double t = static_cast<std::uint32_t>(frame - cfg_.first_frame) / cfg_.frame_rate_hz;
   Pose p = trajectory_.measured(tool, frame, t);
-  if (tool >= cfg_.tools) {
+  if (cfg_.dual_5dof && tool >= cfg_.tools && tool < cfg_.tools + 2) {
     // A single coil has no roll: the minimal rotation taking z to the coil axis, whose z
     // component is 0, as the recorded 5DOF Aurora tool shows (qz = 0 in every TX reply).
     const Eigen::Vector3d axis = p.orientation * Eigen::Vector3d::UnitZ();
@@ -196,6 +202,11 @@ void AuroraEmulator::tracking_reply(bool binary, std::uint16_t option) {
   if (chance(faults_.error)) return reply("ERROR05");
   const auto frame = frame0_ + static_cast<std::uint32_t>(static_cast<double>(now - t0_ns_) / hal::kNsPerS * cfg_.frame_rate_hz);
   ndi::TrackingReply r;
+  if (cfg_.hot_plug_s > 0 && !hot_plug_announced_ && t >= cfg_.hot_plug_s) {
+    handles_.back().visible = true;  // plugged in: occupied, not yet initialised
+    hot_plug_announced_ = true;
+    r.system_status |= ndi::kSystemPortOccupied;
+  }
   for (const auto& h : handles_) {
     if (!h.enabled || r.count == ndi::kMaxHandles) continue;
     ndi::HandleRecord rec;

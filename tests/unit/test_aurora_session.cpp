@@ -158,6 +158,28 @@ TEST(AuroraSession, DeviceLeftAtAnotherRateIsReportedAsGarbled) {
   tracker.stop();
 }
 
+TEST(AuroraSession, AToolPluggedInWhileTrackingIsSetUpAndTracked) {
+  Rig rig({.tools = 1, .seed = 12, .hot_plug_s = 0.5});
+  hal::PosixSerialPort port(rig.emulator.port_path());
+  emtracker::AuroraTracker tracker(port, hal::monotonic_clock(), {.baud = 115200});
+  emtracker::LinkSupervisor sup(tracker, hal::monotonic_clock());
+  ASSERT_TRUE(sup.connect());
+  EXPECT_EQ(tracker.enabled_handles().size(), 1u);
+  track(rig, sup, 1.5, kBxPosTol, kBxRotTol);  // checks the new tool's poses too
+  EXPECT_EQ(tracker.enabled_handles(), (std::vector<std::uint8_t>{0x0A, 0x0B}));
+  std::array<core::ToolSample, 16> buf;
+  std::size_t n = 0;
+  for (int i = 0; i < 20 && n == 0; ++i) {
+    n = sup.poll(buf);
+    hal::monotonic_clock().sleep_for_ns(25 * hal::kNsPerMs);
+  }
+  sup.shutdown();
+  ASSERT_EQ(n, 2u);
+  EXPECT_EQ(buf[1].tool_name(), "0B");
+  EXPECT_EQ(buf[1].status, core::ToolStatus::ok);
+  EXPECT_EQ(tracker.counters().link_losses, 0u);
+}
+
 TEST(AuroraSession, ReconnectsAfterACablePull) {
   const std::string link = (std::filesystem::temp_directory_path() / ("lapnav-aurora-" + std::to_string(getpid()))).string();
   sim::AuroraEmulatorConfig cfg{.tools = 1, .seed = 5, .link = link};

@@ -4,7 +4,8 @@
 // COMM rate changes, setup vs tracking mode (ERROR0C), the handle state machine with PHSR
 // filters 00-04 and a dual-5DOF splitter whose second channel appears after the first is
 // initialised, TX and BX replies with MISSING / out-of-volume / partial tools and a frame
-// counter at 40 Hz. Faults per faults.hpp.
+// counter at 40 Hz, and a tool plugged in while tracking (system status 0x0040). Faults
+// per faults.hpp.
 #include <cstdint>
 #include <optional>
 #include <string>
@@ -23,6 +24,7 @@ struct AuroraEmulatorConfig {
   double late_reply_ms = 150.0;   // how late a "late" reply comes (past the host's 100 ms)
   std::uint32_t first_frame = 0;  // frame counter at the first TSTART (near 2^32 to test the wrap)
   int initial_baud = 9600;        // a rate an earlier session left the device at (not after a power cycle)
+  double hot_plug_s = 0;          // > 0: a further 6DOF tool is plugged in this long after TSTART
   JitterModel jitter{};
   FaultSpec faults{};
   std::optional<std::string> link;
@@ -72,6 +74,7 @@ class AuroraEmulator final : public SerialDeviceEmulator {
   std::uint32_t frame0_ = 0;
   std::vector<std::uint8_t> late_bytes_;
   std::int64_t late_due_ns_ = 0;
+  bool hot_plug_announced_ = false;
 };
 
 }  // namespace lapnav::sim
