@@ -109,11 +109,14 @@ int run_track(const TrackOptions& o) {
       ++frames;
       std::fflush(stdout);
     }
-    next += period_ns;
+    // Keep the poll rate after a slow reconnect instead of catching up in a burst.
+    next = std::max(next + period_ns, clock.now_ns());
     clock.sleep_until_ns(std::min(next, end));
   }
+  const bool lost = sup.state() == emtracker::LinkSupervisor::State::reconnecting;
   sup.shutdown();
   print_counters(tracker->counters());
+  if (lost) return fail("the run ended with the link down: " + sup.last_error().value_or(core::Error{}).message);
   return 0;
 }
 
@@ -132,7 +135,8 @@ Command add_track_command(CLI::App& app) {
           return "not a baud rate: " + v;
         }
       });
-  auto* frames = cmd->add_option("--frames", o->frames, "stop after N frames")->check(CLI::PositiveNumber);
+  auto* frames = cmd->add_option("--frames", o->frames, "stop after N replies that carried samples (one line per tool each)")
+                     ->check(CLI::PositiveNumber);
   cmd->add_option("--duration", o->duration_s, "stop after S seconds")->check(CLI::PositiveNumber)->excludes(frames);
   cmd->add_option("--format", o->format, "csv or jsonl")->check(CLI::IsMember({"csv", "jsonl"}));
   cmd->add_option("--config", o->config, "device file (config/trackers/*.yaml)")->check(CLI::ExistingFile);

@@ -48,7 +48,9 @@ std::error_code SerialDeviceEmulator::run(const std::atomic<bool>& stop) {
       unplug_done_ = true;
       ++unplugs_;
       pty_.close();  // the host's reads now fail with EIO, its port path is gone
-      clock_.sleep_for_ns(static_cast<std::int64_t>(faults_.unplug->duration_s * hal::kNsPerS));
+      const std::int64_t replug = now + static_cast<std::int64_t>(faults_.unplug->duration_s * hal::kNsPerS);
+      while (clock_.now_ns() < replug && !stop.load(std::memory_order_relaxed)) clock_.sleep_for_ns(10 * hal::kNsPerMs);
+      if (stop.load(std::memory_order_relaxed)) break;
       on_power_cycle();
       if (auto ec = pty_.open(link_)) return ec;
       continue;

@@ -161,6 +161,35 @@ def test_sim_refuses_bad_fault_specs():
         assert r.returncode == 2 and expected in r.stderr, r.stderr
 
 
+def start_cpp_sim(tmp_path, *args):
+    link = str(tmp_path / "aurora-link")
+    sim = subprocess.Popen([LAPNAV, "sim", "tracker", "--protocol", "aurora", "--link", link, *args],
+                           stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
+    assert sim.stdout.readline().startswith("/dev/pts/")  # the slave path comes first
+    return sim, link
+
+
+@pytest.mark.parametrize("down_s, expect_rc", [("0.4", 0), ("30", 1)])
+def test_track_survives_a_cable_pull_or_says_the_link_is_down(tmp_path, down_s, expect_rc):
+    sim, link = start_cpp_sim(tmp_path, "--faults", "unplug=0.5:" + down_s)
+    try:
+        r = run_track(["--port", link, "--duration", "2.5"])
+    finally:
+        sim.terminate()
+        sim.wait(timeout=35)
+    assert r.returncode == expect_rc, r.stderr
+    rows = list(csv.DictReader(io.StringIO(r.stdout)))
+    assert len(rows) > 10  # what was tracked before the pull is all there
+    if expect_rc == 0:
+        assert "reconnects=1" in r.stderr
+        # The power-cycled device counts frames from 0 again: poses after the pull are there.
+        frames = [int(row["frame"]) for row in rows]
+        restart = next(i for i in range(1, len(frames)) if frames[i] < frames[i - 1])
+        assert len(rows) - restart > 10
+    else:
+        assert r.stderr.strip().splitlines()[-1].startswith("lapnav track: the run ended with the link down:")
+
+
 def test_track_rejects_bad_command_lines():
     r = run_track(["--tracker", "polaris", "--port", "/dev/null"])
     assert r.returncode != 0 and "polaris" in r.stderr

@@ -47,7 +47,8 @@ TEST(SerialCapture, ReportsEntriesWhoseLengthDisagrees) {
 }
 
 TEST(SerialCapture, RefusesFilesThatAreNotCaptures) {
-  const auto garbage = write_file("cap-garbage", std::string("\x7f" "ELF\x02\x01 not a log ]] [[ 5. command[", 40));
+  static constexpr char kBinary[] = "\x7f" "ELF\x02\x01\0\0 not a log ]] [[ 5. command[";
+  const auto garbage = write_file("cap-garbage", std::string(kBinary, sizeof kBinary - 1));  // NULs included
   auto cap = lapnav::io::read_serial_capture(garbage, CaptureEncoding::raw);
   fs::remove(garbage);
   ASSERT_FALSE(cap);
