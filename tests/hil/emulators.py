@@ -201,9 +201,19 @@ class PyAurora(PtyEmulator):
                          6, 6 + len(body))
 
 
+def zyx_angles(q):
+    """Azimuth, elevation, roll with R = Rz(az) Ry(el) Rx(roll), from a unit quaternion."""
+    w, x, y, z = q
+    r00, r10, r20 = 1 - 2 * (y * y + z * z), 2 * (x * y + w * z), 2 * (x * z - w * y)
+    r21, r22 = 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)
+    return math.atan2(r10, r00), math.asin(max(-1.0, min(1.0, -r20))), math.atan2(r21, r22)
+
+
 class PyMiniBird(PtyEmulator):
-    """One MiniBird streaming POSITION/QUATERNION records (§2.2-2.4): 7 words, LS byte first,
-    phasing bit on the first byte, 36 in full scale. Answers EXAMINE 1 and 3."""
+    """One MiniBird streaming records (§2.2-2.4): words LS byte first, phasing bit on the first
+    byte, 36 in full scale. POSITION/QUATERNION (']', 7 words; the quaternion words are the
+    rotation of the bird's matrix M = R^T) or POSITION/ANGLES ('Y', 6 words: Zang, Yang, Xang
+    as W/32768 x 180 deg). Answers EXAMINE 1 and 3; the format command selects the record."""
 
     RATE_HZ = 100.0
     FULL_SCALE_MM = 36 * 25.4
@@ -214,6 +224,7 @@ class PyMiniBird(PtyEmulator):
         self.rng = random.Random(seed)
         self.drop = drop  # per record: one byte lost on the line (a phasing error downstream)
         self.streaming = False
+        self.format = "Y"  # the power-up format
         self.pending = b""
         self.sent = []  # every record's (position, quaternion of the pose), in order
 
@@ -229,7 +240,9 @@ class PyMiniBird(PtyEmulator):
                 self.send({1: b"\x03\x43", 3: b"\x00\x00"}.get(param, b"\x00\x00"))
                 continue
             self.pending = self.pending[1:]
-            if c == ord("@"):
+            if c in (ord("]"), ord("Y")):
+                self.format = chr(c)
+            elif c == ord("@"):
                 self.streaming, self.t0, self.count = True, _now(), 0
             elif c == ord("B"):
                 self.streaming = False
@@ -240,8 +253,11 @@ class PyMiniBird(PtyEmulator):
         while self.count < int((_now() - self.t0) * self.RATE_HZ):
             pos, q = pose_at(self.seed, 1, self.count / self.RATE_HZ)
             self.sent.append((pos, q))
-            # The bird's quaternion is the rotation of its matrix M = R^T: the conjugate.
-            words = [p / self.FULL_SCALE_MM for p in pos] + [q[0], -q[1], -q[2], -q[3]]
+            words = [p / self.FULL_SCALE_MM for p in pos]
+            if self.format == "]":  # the rotation of M = R^T: the conjugate
+                words += [q[0], -q[1], -q[2], -q[3]]
+            else:
+                words += [a / math.pi for a in zyx_angles(q)]
             out = b""
             for i, v in enumerate(words):
                 w = max(-32768, min(32764, int(round(v * 32768 / 4)) * 4)) & 0xFFFF

@@ -100,10 +100,13 @@ def test_minibird_lost_bytes_cost_records_not_correctness():
         assert any(math.dist(got, p) <= step for p in sent[k:k + 40]), row
 
 
-def test_track_minibird_records_match_the_python_truth():
+@pytest.mark.parametrize("fmt, rot_tol", [("position_quaternion", 1.5e-3), ("position_angles", 1.5e-3)])
+def test_track_minibird_records_match_the_python_truth(tmp_path, fmt, rot_tol):
     emu = PyMiniBird(seed=3).start()
+    cfg = tmp_path / "bird.yaml"
+    cfg.write_text("minibird:\n  format: %s\n" % fmt)
     try:
-        r = run_track(["--tracker", "minibird", "--port", emu.slave_path, "--frames", "50"])
+        r = run_track(["--tracker", "minibird", "--port", emu.slave_path, "--frames", "50", "--config", str(cfg)])
     finally:
         emu.stop()
     assert r.returncode == 0, r.stderr
@@ -113,8 +116,9 @@ def test_track_minibird_records_match_the_python_truth():
     for row in rows:
         pos, q = emu.sent[int(row["frame"])]
         assert math.dist([float(row[k]) for k in ("x_mm", "y_mm", "z_mm")], pos) <= step
-        assert angle_between([float(row[k]) for k in ("qw", "qx", "qy", "qz")], q) <= 1.5e-3
+        assert angle_between([float(row[k]) for k in ("qw", "qx", "qy", "qz")], q) <= rot_tol
         assert row["quality"] == ""  # the bird reports none
+    assert emu.format == ("]" if fmt == "position_quaternion" else "Y")
 
 
 def test_track_exits_with_one_sentence_when_nothing_answers():
