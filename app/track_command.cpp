@@ -1,8 +1,13 @@
 // lapnav track: stream tracker samples to stdout (DESIGN.md pose stream format).
 #include <spdlog/spdlog.h>
 
+#include <unistd.h>
+
+#include <atomic>
+#include <filesystem>
 #include <memory>
 #include <optional>
+#include <thread>
 
 #include "commands.hpp"
 #include "lapnav/emtracker/aurora_tracker.hpp"
@@ -11,13 +16,16 @@
 #include "lapnav/hal/posix_serial_port.hpp"
 #include "lapnav/hal/usb_discovery.hpp"
 #include "lapnav/io/pose_stream.hpp"
+#include "lapnav/sim/aurora_emulator.hpp"
+#include "lapnav/sim/bird_emulator.hpp"
+#include "device_uri.hpp"
 #include "tracker_config.hpp"
 
 namespace lapnav::app {
 namespace {
 
 struct TrackOptions {
-  std::string tracker = "aurora";
+  std::string tracker;  // empty: the sim: protocol, else aurora
   std::string port;
   std::optional<int> baud;
   std::optional<long> frames;
@@ -49,6 +57,45 @@ std::optional<std::string> find_port(std::string& why) {
   return std::nullopt;
 }
 
+// A sim: device: the emulator serves a pty from its own thread for as long as this lives.
+// Its link keeps the path stable across a simulated cable pull.
+class SimulatedDevice {
+ public:
+  static core::Result<std::unique_ptr<SimulatedDevice>> start(const DeviceUri& uri) {
+    auto faults = sim::parse_fault_spec(uri.faults);
+    if (!faults) return faults.error();
+    auto d = std::unique_ptr<SimulatedDevice>(new SimulatedDevice);
+    d->link_ = (std::filesystem::temp_directory_path() /
+                ("lapnav-" + uri.sim_protocol + "-" + std::to_string(getpid()))).string();
+    if (uri.sim_protocol == "aurora") {
+      sim::AuroraEmulatorConfig cfg{.seed = uri.seed, .faults = faults.value(), .link = d->link_};
+      if (uri.tools > 0) cfg.tools = uri.tools;
+      d->emulator_ = std::make_unique<sim::AuroraEmulator>(hal::monotonic_clock(), cfg);
+    } else {
+      if (auto s = sim::check_bird_faults(faults.value()); !s) return s.error();
+      sim::BirdEmulatorConfig cfg{.seed = uri.seed, .baud = uri.baud.value_or(115200), .faults = faults.value(), .link = d->link_};
+      if (uri.tools > 0) cfg.birds = uri.tools;
+      d->emulator_ = std::make_unique<sim::BirdEmulator>(hal::monotonic_clock(), cfg);
+    }
+    if (auto ec = d->emulator_->open())
+      return core::Error{core::ErrorKind::port_io, "cannot create the simulated device's pty: " + ec.message()};
+    d->thread_ = std::thread([dev = d.get()] { dev->emulator_->run(dev->stop_); });
+    return d;
+  }
+  ~SimulatedDevice() {
+    stop_ = true;
+    if (thread_.joinable()) thread_.join();
+  }
+  const std::string& path() const { return link_; }
+
+ private:
+  SimulatedDevice() = default;
+  std::unique_ptr<sim::SerialDeviceEmulator> emulator_;
+  std::atomic<bool> stop_{false};
+  std::thread thread_;
+  std::string link_;
+};
+
 void print_counters(const emtracker::LinkCounters& c) {
   std::fprintf(stderr,
                "samples=%llu replies=%llu crc_errors=%llu malformed=%llu resyncs=%llu timeouts=%llu "
@@ -61,32 +108,49 @@ void print_counters(const emtracker::LinkCounters& c) {
 }
 
 int run_track(const TrackOptions& o) {
-  std::string port_path = o.port;
-  if (port_path == "auto") {
+  auto uri = parse_device_uri(o.port);
+  if (!uri) return fail(uri.error().message);
+  const DeviceUri& dev = uri.value();
+  const std::string kind = !o.tracker.empty() ? o.tracker : dev.sim_protocol.empty() ? "aurora" : dev.sim_protocol;
+  if (!dev.sim_protocol.empty() && dev.sim_protocol != kind)
+    return fail("--port sim:" + dev.sim_protocol + " cannot be driven with --tracker " + kind);
+  std::string port_path = dev.path;
+  std::unique_ptr<SimulatedDevice> simulated;
+  if (dev.kind == DeviceUri::Kind::automatic) {
     std::string why;
     auto p = find_port(why);
     if (!p) return fail(why);
     port_path = *p;
     spdlog::info("using {}", port_path);
+  } else if (dev.kind == DeviceUri::Kind::simulated) {
+    auto s = SimulatedDevice::start(dev);
+    if (!s) return fail(s.error().message);
+    simulated = std::move(s.value());
+    port_path = simulated->path();
   }
+  const std::optional<int> baud = o.baud ? o.baud : dev.baud;
   hal::PosixSerialPort port(port_path);
   const hal::Clock& clock = hal::monotonic_clock();
   std::unique_ptr<emtracker::Tracker> tracker;
   std::int64_t period_ns = 25 * hal::kNsPerMs;  // Aurora: 40 Hz
-  if (o.tracker == "aurora") {
+  if (kind == "aurora") {
     emtracker::AuroraConfig cfg;
     if (!o.config.empty()) {
       if (auto s = load_aurora_config(o.config, cfg); !s) return fail(s.error().message);
     }
-    if (o.baud) cfg.baud = *o.baud;
+    if (baud) cfg.baud = *baud;
     tracker = std::make_unique<emtracker::AuroraTracker>(port, clock, cfg);
   } else {
     emtracker::BirdConfig cfg;
     if (!o.config.empty()) {
       if (auto s = load_bird_config(o.config, cfg); !s) return fail(s.error().message);
     }
-    if (o.baud) cfg.baud = *o.baud;
-    if (o.birds) cfg.birds = *o.birds;
+    if (baud) cfg.baud = *baud;
+    if (o.birds) {
+      cfg.birds = *o.birds;
+    } else if (dev.kind == DeviceUri::Kind::simulated && dev.tools > 0) {
+      cfg.birds = dev.tools;  // a simulated flock: track every bird in it
+    }
     tracker = std::make_unique<emtracker::BirdTracker>(port, clock, cfg);
     period_ns = 5 * hal::kNsPerMs;  // drain the stream often; records carry their own timing
   }
@@ -125,8 +189,12 @@ int run_track(const TrackOptions& o) {
 Command add_track_command(CLI::App& app) {
   auto o = std::make_shared<TrackOptions>();
   CLI::App* cmd = app.add_subcommand("track", "stream tracker samples to stdout (CSV or JSON lines)");
-  cmd->add_option("--tracker", o->tracker, "aurora or minibird")->check(CLI::IsMember({"aurora", "minibird"}));
-  cmd->add_option("--port", o->port, "serial device path, or 'auto' to find the USB-serial adapter")->required();
+  cmd->add_option("--tracker", o->tracker, "aurora or minibird (default: the sim: protocol, else aurora)")
+      ->check(CLI::IsMember({"aurora", "minibird"}));
+  cmd->add_option("--port", o->port,
+                  "a path, auto (find the USB-serial adapter), serial:PATH?baud=N, pty:PATH, or "
+                  "sim:aurora|minibird?tools=N&seed=S&faults=SPEC (an emulator in this process)")
+      ->required();
   cmd->add_option("--baud", o->baud, "line rate (Aurora: negotiated with COMM; bird: its DIP switches)")
       ->check([](const std::string& v) {
         try {

@@ -194,6 +194,28 @@ def test_track_survives_a_cable_pull_or_says_the_link_is_down(tmp_path, down_s, 
         assert r.stderr.strip().splitlines()[-1].startswith("lapnav track: the run ended with the link down:")
 
 
+def test_track_against_an_in_process_simulator():
+    r = run_track(["--port", "sim:minibird?tools=3&seed=2", "--frames", "10", "--format", "jsonl"])
+    assert r.returncode == 0, r.stderr
+    import json
+    lines = [json.loads(l) for l in r.stdout.splitlines()]
+    assert {l["tool"] for l in lines} == {"bird1", "bird2", "bird3"}  # --birds follows the sim's flock
+    assert all(l["status"] == "ok" and l["quality"] is None for l in lines)
+
+
+def test_track_rejects_bad_device_uris():
+    for uri, expected in (("sim:polaris", "sim: takes aurora or minibird"),
+                          ("serial:/dev/x?baud=7", "baud=7 is not a tracker rate"),
+                          ("ftp:host", "unknown scheme 'ftp'"),
+                          ("sim:aurora?tools=0", "tools takes 1 to 14"),
+                          ("pty:/tmp/x?baud=9600", "unknown parameter 'baud' for pty:"),
+                          ("sim:aurora?faults=crc=7", "a rate must be a number in 0..1")):
+        r = run_track(["--port", uri])
+        assert r.returncode == 1 and expected in r.stderr, (uri, r.stderr)
+    r = run_track(["--tracker", "minibird", "--port", "sim:aurora"])
+    assert r.returncode == 1 and "cannot be driven with --tracker minibird" in r.stderr
+
+
 def test_track_rejects_bad_command_lines():
     r = run_track(["--tracker", "polaris", "--port", "/dev/null"])
     assert r.returncode != 0 and "polaris" in r.stderr
