@@ -8,7 +8,8 @@ get_filename_component(LAPNAV_SHARED_DATA "${PROJECT_SOURCE_DIR}/../shared/data"
 function(lapnav_unit_test name)
   add_executable(${name} unit/${name}.cpp ${ARGN})
   target_link_libraries(${name} PRIVATE GTest::gtest GTest::gtest_main)
-  target_compile_definitions(${name} PRIVATE LAPNAV_SHARED_DATA="${LAPNAV_SHARED_DATA}")
+  target_compile_definitions(${name} PRIVATE LAPNAV_SHARED_DATA="${LAPNAV_SHARED_DATA}"
+                                             LAPNAV_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120)
 endfunction()
 

@@ -203,6 +203,28 @@ def test_track_against_an_in_process_simulator():
     assert all(l["status"] == "ok" and l["quality"] is None for l in lines)
 
 
+def test_track_explains_a_permission_denied_port():
+    # As root nothing is denied: run lapnav as nobody against a root-only pty.
+    if os.geteuid() != 0 or not os.path.exists("/usr/bin/setpriv"):
+        pytest.skip("needs root and setpriv to drop privileges")
+    as_nobody = ["/usr/bin/setpriv", "--reuid=65534", "--regid=65534", "--clear-groups"]
+    if subprocess.run(as_nobody + [os.path.abspath(LAPNAV), "--help"], capture_output=True).returncode != 0:
+        pytest.skip("user nobody cannot execute %s here" % LAPNAV)
+    master, slave = os.openpty()
+    path = os.ttyname(slave)
+    os.chmod(path, 0o600)
+    try:
+        r = subprocess.run(as_nobody + [os.path.abspath(LAPNAV), "track", "--port", path],
+                           capture_output=True, text=True, timeout=10)
+    finally:
+        os.close(master)
+        os.close(slave)
+    assert r.returncode == 1
+    last = r.stderr.strip().splitlines()[-1]
+    assert last.startswith("lapnav track: permission denied opening " + path)
+    assert "dialout" in last and "99-lapnav-trackers.rules" in last
+
+
 def test_track_rejects_bad_device_uris():
     for uri, expected in (("sim:polaris", "sim: takes aurora or minibird"),
                           ("serial:/dev/x?baud=7", "baud=7 is not a tracker rate"),

@@ -5,6 +5,8 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <regex>
+#include <set>
 
 #include "lapnav/hal/posix_serial_port.hpp"
 #include "lapnav/hal/pty.hpp"
@@ -67,7 +69,19 @@ TEST(UsbDiscovery, MapsUsbSerialAndCdcAcmInterfacesToTtyNodes) {
   EXPECT_EQ(tty_nodes_for_usb_device(root, "2-3"), (std::vector<std::string>{"/dev/ttyACM0"}));
   EXPECT_TRUE(tty_nodes_for_usb_device(root, "9-9").empty());
   fs::remove_all(root);
-  bool ftdi = false;
-  for (const auto& id : known_tracker_usb_ids()) ftdi |= id.vendor == 0x0403 && id.product == 0x6001;
-  EXPECT_TRUE(ftdi);
+}
+
+TEST(UsbDiscovery, TheUdevRulesGrantAccessToExactlyTheIdsDiscoveryLooksFor) {
+  std::ifstream rules(LAPNAV_SOURCE_DIR "/config/udev/99-lapnav-trackers.rules");
+  ASSERT_TRUE(rules);
+  std::set<std::pair<unsigned, unsigned>> in_rules, in_code;
+  const std::regex tty_rule(R"re(SUBSYSTEM=="tty".*idVendor\}=="([0-9a-f]{4})".*idProduct\}=="([0-9a-f]{4})".*GROUP="dialout")re");
+  for (std::string line; std::getline(rules, line);) {
+    std::smatch m;
+    if (std::regex_search(line, m, tty_rule))
+      in_rules.insert({std::stoul(m[1].str(), nullptr, 16), std::stoul(m[2].str(), nullptr, 16)});
+  }
+  for (const auto& id : known_tracker_usb_ids()) in_code.insert({id.vendor, id.product});
+  EXPECT_EQ(in_rules, in_code);
+  EXPECT_EQ(in_code.count({0x0403, 0x6001}), 1u);  // FTDI FT232
 }
