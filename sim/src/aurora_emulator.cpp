@@ -120,7 +120,7 @@ void AuroraEmulator::handle_command(const std::string& line) {
     if (params.size() != 5) return reply("ERROR07");
     const char b = params[0];
     const int rate = b >= '0' && b <= '7' ? kRates[b - '0'] : b == 'A' ? 230400 : 0;
-    if (rate == 0 || params.substr(1, 3) != "000") return reply("ERROR06");
+    if (rate == 0 || rate > cfg_.max_baud || params.substr(1, 3) != "000") return reply("ERROR06");
     pending_baud_ = rate;
     reply("OKAY");  // at the old rate; the new one applies from the next byte
     baud_ = pending_baud_;
@@ -163,6 +163,7 @@ void AuroraEmulator::handle_command(const std::string& line) {
     if (!h) return reply("ERROR08");
     if (!h->initialized) return reply("ERROR0E");
     if (params.size() != 3 || (params[2] != 'S' && params[2] != 'D' && params[2] != 'B')) return reply("ERROR09");
+    if (faults_.no_tool_handle && *faults_.no_tool_handle == h->id) return reply("ERROR0D");
     h->enabled = true;
     return reply("OKAY");
   }

@@ -13,7 +13,7 @@ bool Periodic::active(double t) const {
 
 bool FaultSpec::any() const {
   return crc > 0 || garbage > 0 || drop > 0 || late > 0 || error > 0 || missing || out_of_volume || partial ||
-         unplug || no_srom_handle;
+         unplug || no_srom_handle || no_tool_handle;
 }
 
 namespace {
@@ -56,15 +56,15 @@ core::Result<FaultSpec> parse_fault_spec(std::string_view spec) {
       *periodic = p;
       continue;
     }
-    if (name == "nosrom") {
+    if (name == "nosrom" || name == "notool") {
       const std::string v(value);
       char* end = nullptr;
       const unsigned long h = std::strtoul(v.c_str(), &end, 16);
       if (v.size() != 2 || end != v.c_str() + 2) return bad(item, "expected a 2-digit hex port handle");
-      f.no_srom_handle = static_cast<unsigned>(h);
+      (name == "nosrom" ? f.no_srom_handle : f.no_tool_handle) = static_cast<unsigned>(h);
       continue;
     }
-    return bad(item, "unknown fault (crc, garbage, drop, late, error, missing, oov, partial, unplug, nosrom)");
+    return bad(item, "unknown fault (crc, garbage, drop, late, error, missing, oov, partial, unplug, nosrom, notool)");
   }
   return f;
 }
@@ -81,6 +81,7 @@ core::Status check_bird_faults(const FaultSpec& f) {
   note(f.out_of_volume.has_value(), "oov");
   note(f.partial.has_value(), "partial");
   note(f.no_srom_handle.has_value(), "nosrom");
+  note(f.no_tool_handle.has_value(), "notool");
   if (unsupported.empty()) return {};
   return core::Error{core::ErrorKind::invalid_argument,
                      "--faults: the minibird emulator models garbage, drop and unplug only, not " + unsupported};

@@ -237,6 +237,39 @@ TEST(AuroraSession, ClearErrorsForTheCommonConnectionFailures) {
     EXPECT_NE(s.error().message.find("SROM"), std::string::npos);
     tracker.stop();
   }
+  {  // a tool that enables on one handle and not on the other: tracking goes on with one
+    sim::AuroraEmulatorConfig cfg{.tools = 2};
+    cfg.faults.no_tool_handle = 0x0B;
+    Rig rig(cfg);
+    hal::PosixSerialPort port(rig.emulator.port_path());
+    emtracker::AuroraTracker tracker(port, hal::monotonic_clock());
+    ASSERT_TRUE(tracker.open());
+    EXPECT_EQ(tracker.enabled_handles(), (std::vector<std::uint8_t>{0x0A}));
+    tracker.stop();
+  }
+  {  // ... and on none: the message says which and why
+    sim::AuroraEmulatorConfig cfg{.tools = 1};
+    cfg.faults.no_tool_handle = 0x0A;
+    Rig rig(cfg);
+    hal::PosixSerialPort port(rig.emulator.port_path());
+    emtracker::AuroraTracker tracker(port, hal::monotonic_clock());
+    const auto s = tracker.open();
+    ASSERT_FALSE(s);
+    EXPECT_NE(s.error().message.find("port handle 0A: no tool is assigned to it (PENA ERROR0D)"), std::string::npos)
+        << s.error().message;
+    tracker.stop();
+  }
+  {  // firmware that refuses 921600 baud (ERROR06): the message suggests a lower rate
+    Rig rig({.tools = 1, .max_baud = 115200});
+    hal::PosixSerialPort port(rig.emulator.port_path());
+    emtracker::AuroraTracker tracker(port, hal::monotonic_clock(), {.baud = 921600});
+    const auto s = tracker.open();
+    ASSERT_FALSE(s);
+    EXPECT_EQ(s.error().kind, core::ErrorKind::unsupported);
+    EXPECT_EQ(s.error().device_code, 0x06);
+    EXPECT_NE(s.error().message.find("refused 921600 baud (COMM answered ERROR06)"), std::string::npos);
+    tracker.stop();
+  }
   {  // a rate the Aurora has no code for
     Rig rig({.tools = 1});
     hal::PosixSerialPort port(rig.emulator.port_path());

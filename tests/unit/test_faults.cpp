@@ -7,7 +7,7 @@
 using lapnav::sim::parse_fault_spec;
 
 TEST(FaultSpec, ParsesEveryKind) {
-  auto f = parse_fault_spec("crc=0.02,garbage=0.01,drop=0.5,late=0,error=1,missing=2:0.5,oov=3:0.4,partial=5:1,unplug=4:1,nosrom=0B");
+  auto f = parse_fault_spec("crc=0.02,garbage=0.01,drop=0.5,late=0,error=1,missing=2:0.5,oov=3:0.4,partial=5:1,unplug=4:1,nosrom=0B,notool=0C");
   ASSERT_TRUE(f) << f.error().message;
   EXPECT_DOUBLE_EQ(f.value().crc, 0.02);
   EXPECT_DOUBLE_EQ(f.value().drop, 0.5);
@@ -15,6 +15,7 @@ TEST(FaultSpec, ParsesEveryKind) {
   EXPECT_DOUBLE_EQ(f.value().missing->period_s, 2.0);
   EXPECT_DOUBLE_EQ(f.value().unplug->duration_s, 1.0);
   EXPECT_EQ(*f.value().no_srom_handle, 0x0Bu);
+  EXPECT_EQ(*f.value().no_tool_handle, 0x0Cu);
   EXPECT_TRUE(f.value().any());
   auto empty = parse_fault_spec("");
   ASSERT_TRUE(empty);

@@ -25,6 +25,7 @@ struct AuroraEmulatorConfig {
   std::uint32_t first_frame = 0;  // frame counter at the first TSTART (near 2^32 to test the wrap)
   int initial_baud = 9600;        // a rate an earlier session left the device at (not after a power cycle)
   double hot_plug_s = 0;          // > 0: a further 6DOF tool is plugged in this long after TSTART
+  int max_baud = 1228739;         // older firmware refuses faster COMM rates with ERROR06
   JitterModel jitter{};
   FaultSpec faults{};
   std::optional<std::string> link;

@@ -5,7 +5,8 @@
 // Rates are per reply (0..1). Periodic faults are PERIOD:DURATION in seconds (the first
 // tool is affected for DURATION at the end of every PERIOD). unplug=AT:DOWN closes the pty
 // AT seconds after tracking starts and re-creates it DOWN seconds later (once).
-// nosrom=HH makes PINIT of that port handle fail with ERROR13.
+// nosrom=HH makes PINIT of that port handle fail with ERROR13, notool=HH makes PENA of it
+// fail with ERROR0D (no tool assigned to the port handle).
 #include <optional>
 #include <string>
 #include <string_view>
@@ -25,6 +26,7 @@ struct FaultSpec {
   std::optional<Periodic> missing, out_of_volume, partial;
   std::optional<Periodic> unplug;  // period_s = when, duration_s = how long
   std::optional<unsigned> no_srom_handle;
+  std::optional<unsigned> no_tool_handle;
   bool any() const;
 };
 
