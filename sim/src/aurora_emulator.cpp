@@ -39,6 +39,11 @@ void AuroraEmulator::reset_state() {
 
 void AuroraEmulator::on_power_cycle() { reset_state(); }
 
+void AuroraEmulator::on_break() {
+  reset_state();
+  reply("RESET");
+}
+
 AuroraEmulator::Handle* AuroraEmulator::find(std::uint8_t id) {
   for (auto& h : handles_)
     if (h.id == id && h.visible) return &h;

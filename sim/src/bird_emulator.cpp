@@ -24,6 +24,11 @@ void BirdEmulator::reset_state() {
 
 void BirdEmulator::on_power_cycle() { reset_state(); }
 
+void BirdEmulator::on_rts(bool asserted) {
+  held_in_reset_ = asserted;
+  if (asserted) reset_state();
+}
+
 Pose BirdEmulator::reported_pose(int address, std::uint32_t index) const {
   return trajectory_.measured(address - 1, index, index / cfg_.rate_hz);
 }
@@ -49,6 +54,7 @@ std::size_t BirdEmulator::command_length(const std::vector<std::uint8_t>& c) con
 }
 
 void BirdEmulator::on_bytes(std::span<const std::uint8_t> bytes) {
+  if (held_in_reset_) return;
   for (std::uint8_t b : bytes) {
     if (cmd_.empty() && b >= 0xF1 && b <= 0xFE) {  // RS232 TO FBB: the next command is for bird b-0xF0
       target_ = b - 0xF0;

@@ -55,6 +55,11 @@ std::error_code SerialDeviceEmulator::run(const std::atomic<bool>& stop) {
       if (auto ec = pty_.open(link_)) return ec;
       continue;
     }
+    if (break_pending_.exchange(false)) on_break();
+    if (const int rts = rts_level_.load(); rts != rts_seen_) {
+      rts_seen_ = rts;
+      on_rts(rts != 0);
+    }
     const auto r = pty_.read(buf, std::chrono::milliseconds(2));
     if (r.bytes > 0) {
       if (pty_.host_baud() == device_baud()) {

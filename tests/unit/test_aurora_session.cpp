@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include "emulator_rig.hpp"
+#include "line_signal_port.hpp"
 
 #include <atomic>
 #include <filesystem>
@@ -144,6 +145,18 @@ TEST(AuroraSession, FrameCounterWrapsWithoutLosingOrRepeatingFrames) {
   EXPECT_LT(frames.back(), 100u);  // past the wrap
   for (std::size_t i = 1; i < frames.size(); ++i)
     EXPECT_GT(static_cast<std::int32_t>(frames[i] - frames[i - 1]), 0) << "frame went backwards at " << i;
+}
+
+TEST(AuroraSession, SerialBreakRecoversADeviceLeftAtAnotherRate) {
+  Rig rig({.tools = 2, .seed = 13, .initial_baud = 921600});  // an earlier session's rate
+  LineSignalPort port(rig.emulator.port_path(), rig.emulator);
+  emtracker::AuroraTracker tracker(port, hal::monotonic_clock(), {.baud = 115200, .probe_timeout_ms = 200});
+  emtracker::LinkSupervisor sup(tracker, hal::monotonic_clock());
+  ASSERT_TRUE(sup.connect()) << sup.last_error().value_or(core::Error{}).message;
+  EXPECT_EQ(port.breaks, 1);  // the INIT probe at 9600 was garbled, the break reset the device
+  const Tally t = track(rig, sup, 0.6, kBxPosTol, kBxRotTol);
+  sup.shutdown();
+  EXPECT_GT(t.ok, 2 * 15);
 }
 
 TEST(AuroraSession, DeviceLeftAtAnotherRateIsReportedAsGarbled) {

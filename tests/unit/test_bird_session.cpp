@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include "emulator_rig.hpp"
+#include "line_signal_port.hpp"
 
 #include <atomic>
 #include <thread>
@@ -109,6 +110,30 @@ TEST(BirdSession, LostBytesAndGarbageCostRecordsNeverCorrectness) {
   sup.shutdown();
   EXPECT_GT(tracker.counters().resyncs + tracker.counters().malformed, 0u);
   EXPECT_GT(n, 2 * 150);
+}
+
+TEST(BirdSession, RtsResetRestartsABirdLeftStreaming) {
+  Rig rig({.birds = 1, .seed = 14});
+  {  // an earlier session started a stream and went away without stopping it
+    hal::PosixSerialPort earlier(rig.emulator.port_path());
+    ASSERT_FALSE(earlier.open({115200, false}));
+    const std::uint8_t stream = '@';
+    earlier.write({&stream, 1});
+    hal::monotonic_clock().sleep_for_ns(100 * hal::kNsPerMs);
+  }
+  LineSignalPort port(rig.emulator.port_path(), rig.emulator);
+  emtracker::BirdTracker tracker(port, hal::monotonic_clock(), {.rts_reset_ms = 20, .wake_ms = 50});
+  ASSERT_TRUE(tracker.open());
+  EXPECT_EQ(port.rts_changes, 2);  // high (reset), then low (run)
+  ASSERT_TRUE(tracker.start());
+  std::array<core::ToolSample, 16> buf;
+  auto r = tracker.read(buf);
+  ASSERT_TRUE(r) << r.error().message;
+  ASSERT_GT(r.value(), 0u);
+  // After the reset the bird counts records from 0; the opening POINT took record 0.
+  const auto truth = rig.emulator.reported_pose(1, buf[0].device_frame + 1);
+  EXPECT_LE((buf[0].position_mm - truth.position_mm).norm(), kPosTol);
+  tracker.stop();
 }
 
 TEST(BirdSession, WrongBaudIsReportedAsNoAnswer) {

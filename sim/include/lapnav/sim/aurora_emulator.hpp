@@ -47,6 +47,8 @@ class AuroraEmulator final : public SerialDeviceEmulator {
   int device_baud() const override { return baud_; }
   // An Aurora answers what it cannot parse with ERROR01, at its own rate.
   void on_noise() override { reply("ERROR01"); }
+  // §1.5: stop tracking, back to 9600 8N1, announce RESET; INIT is needed again.
+  void on_break() override;
 
  private:
   struct Handle {

@@ -40,6 +40,8 @@ class BirdEmulator final : public SerialDeviceEmulator {
   void on_tick(std::int64_t now_ns) override;
   void on_power_cycle() override;
   int device_baud() const override { return cfg_.baud; }
+  // RTS high holds the bird in reset: silent, deaf; RTS low restarts it (§2.1).
+  void on_rts(bool asserted) override;
 
  private:
   void reset_state();
@@ -60,6 +62,7 @@ class BirdEmulator final : public SerialDeviceEmulator {
   std::int64_t stream_t0_ns_ = 0;
   std::uint64_t frames_streamed_ = 0;
   std::uint8_t error_code_ = 0;
+  bool held_in_reset_ = false;
 };
 
 }  // namespace lapnav::sim

@@ -30,6 +30,11 @@ class SerialDeviceEmulator {
   // Serves the host until `stop` is set. Returns early only if the pty cannot be re-created.
   std::error_code run(const std::atomic<bool>& stop);
   std::uint64_t unplugs() const { return unplugs_.load(); }
+  // A serial break on the line, which a pty cannot carry: tests call this where a real port
+  // would have sent one. Thread-safe; handled by run() on the device's thread.
+  void serial_break() { break_pending_.store(true); }
+  // The RTS line, likewise (a bird is held in reset while RTS is high).
+  void set_rts(bool asserted) { rts_level_.store(asserted ? 1 : 0); }
 
  protected:
   virtual void on_bytes(std::span<const std::uint8_t> bytes) = 0;
@@ -37,6 +42,8 @@ class SerialDeviceEmulator {
   virtual void on_power_cycle() = 0;
   // Bytes sent at a rate other than the device's arrive as framing errors.
   virtual void on_noise() {}
+  virtual void on_break() {}
+  virtual void on_rts(bool /*asserted*/) {}
   virtual int device_baud() const = 0;
 
   void send(std::span<const std::uint8_t> bytes);
@@ -58,6 +65,9 @@ class SerialDeviceEmulator {
   std::int64_t tracking_start_ns_ = -1;
   bool unplug_done_ = false;
   std::atomic<std::uint64_t> unplugs_{0};
+  std::atomic<bool> break_pending_{false};
+  std::atomic<int> rts_level_{0};
+  int rts_seen_ = 0;
   std::atomic<std::int64_t> last_write_ns_{0};
 };
 
