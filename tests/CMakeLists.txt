@@ -45,9 +45,9 @@ set_tests_properties(hil_pytest PROPERTIES ENVIRONMENT "LAPNAV_BIN=$<TARGET_FILE
 
 # Short fuzz runs of every parser (clang's libFuzzer; the ci preset builds them).
 if(LAPNAV_FUZZ)
-  foreach(target fuzz_ndi_reply fuzz_bird_record)
+  foreach(target fuzz_ndi_reply fuzz_bird_record fuzz_text_inputs)
     add_executable(${target} fuzz/${target}.cpp)
-    target_link_libraries(${target} PRIVATE emtracker_codec)
+    target_link_libraries(${target} PRIVATE emtracker_codec sim io)
     target_link_options(${target} PRIVATE -fsanitize=fuzzer)
     add_test(NAME ${target} COMMAND ${target} -max_total_time=20 -rss_limit_mb=1024)
     set_tests_properties(${target} PROPERTIES TIMEOUT 120)

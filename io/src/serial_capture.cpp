@@ -1,5 +1,6 @@
 #include "lapnav/io/serial_capture.hpp"
 
+#include <algorithm>
 #include <cctype>
 #include <fstream>
 #include <iterator>
@@ -35,12 +36,13 @@ bool next_marker(const std::string& s, std::size_t& pos, Marker& m) {
     const std::size_t open = at + 9;  // index of '['
     const std::size_t close = s.find(']', open);
     if (d == at || close == std::string::npos || close + 1 >= s.size() || s[close + 1] != ' ') continue;
-    try {
-      m.number = std::stoi(s.substr(d, at - d));
-      m.length = std::stoul(s.substr(open + 1, close - open - 1));
-    } catch (...) {
+    // Digits only (stoul would take "-8" and wrap), and few enough not to overflow.
+    const std::string_view len = std::string_view(s).substr(open + 1, close - open - 1);
+    if (len.empty() || len.size() > 9 || at - d > 9 ||
+        !std::all_of(len.begin(), len.end(), [](char c) { return c >= '0' && c <= '9'; }))
       continue;
-    }
+    m.number = std::stoi(s.substr(d, at - d));
+    m.length = std::stoul(std::string(len));
     m.is_command = at == c;
     m.begin = close + 2;
     return true;
@@ -65,7 +67,7 @@ core::Result<SerialCapture> read_serial_capture(const std::filesystem::path& pat
   while (next_marker(s, pos, m)) {
     std::vector<std::uint8_t> bytes;
     if (enc == CaptureEncoding::raw) {
-      const std::size_t end = std::min(s.size(), m.begin + m.length);
+      const std::size_t end = m.begin + std::min(m.length, s.size() - m.begin);
       bytes.assign(s.begin() + static_cast<std::ptrdiff_t>(m.begin), s.begin() + static_cast<std::ptrdiff_t>(end));
       pos = end;
     } else {

@@ -46,6 +46,15 @@ TEST(SerialCapture, ReportsEntriesWhoseLengthDisagrees) {
   EXPECT_NE(cap.value().length_mismatches[0].find("entry 3 receive logs 9 bytes but holds 8"), std::string::npos);
 }
 
+TEST(SerialCapture, NegativeOrHugeLengthsAreNotEntries) {  // found by fuzz_text_inputs
+  const auto p = write_file("cap-neg", "8. command[-8] xx\n9. command[99999999999999] yy\n3. receive[4] OKAY");
+  auto cap = lapnav::io::read_serial_capture(p, CaptureEncoding::raw);
+  fs::remove(p);
+  ASSERT_TRUE(cap);
+  ASSERT_EQ(cap.value().exchanges.size(), 1u);
+  EXPECT_EQ(cap.value().exchanges[0].reply(), (std::vector<std::uint8_t>{'O', 'K', 'A', 'Y'}));
+}
+
 TEST(SerialCapture, RefusesFilesThatAreNotCaptures) {
   static constexpr char kBinary[] = "\x7f" "ELF\x02\x01\0\0 not a log ]] [[ 5. command[";
   const auto garbage = write_file("cap-garbage", std::string(kBinary, sizeof kBinary - 1));  // NULs included
