@@ -18,6 +18,21 @@ def run_track(args, timeout=20):
     return subprocess.run([LAPNAV, "track", *args], capture_output=True, text=True, timeout=timeout)
 
 
+def track_with(emu, tmp_path, args, config=None):
+    """Runs lapnav track against a started emulator (with a device file if given), stops the
+    emulator, and returns the process result and the CSV rows it printed."""
+    if config is not None:
+        cfg = tmp_path / "device.yaml"
+        cfg.write_text(config)
+        args = [*args, "--config", str(cfg)]
+    try:
+        r = run_track(["--port", emu.slave_path, *args])
+    finally:
+        emu.stop()
+    assert r.returncode == 0, r.stderr
+    return r, list(csv.DictReader(io.StringIO(r.stdout)))
+
+
 def angle_between(q1, q2):
     # Rotation angle of q1^-1 q2, via atan2 (acos near 1 loses the small angles we test).
     w, x, y, z = quat_mul((q1[0], -q1[1], -q1[2], -q1[3]), q2)
@@ -41,14 +56,8 @@ def test_python_emulator_speaks_the_documented_golden_vectors():
 @pytest.mark.parametrize("reply", ["bx", "tx"])
 def test_track_aurora_poses_match_the_python_truth(tmp_path, reply):
     emu = PyAurora(tools=2, seed=5).start()
-    cfg = tmp_path / "aurora.yaml"
-    cfg.write_text("aurora:\n  baud: 115200\n  reply: %s\n" % reply)
-    try:
-        r = run_track(["--tracker", "aurora", "--port", emu.slave_path, "--frames", "30", "--config", str(cfg)])
-    finally:
-        emu.stop()
-    assert r.returncode == 0, r.stderr
-    rows = list(csv.DictReader(io.StringIO(r.stdout)))
+    r, rows = track_with(emu, tmp_path, ["--tracker", "aurora", "--frames", "30"],
+                         "aurora:\n  baud: 115200\n  reply: %s\n" % reply)
     assert len(rows) >= 60
     pos_tol = 0.0087 if reply == "tx" else 1e-3  # TX: 0.01 mm digits; BX: float32
     rot_tol = 4e-4 if reply == "tx" else 1e-5
@@ -65,31 +74,19 @@ def test_track_aurora_poses_match_the_python_truth(tmp_path, reply):
 @pytest.mark.parametrize("reply", ["bx", "tx"])
 def test_corrupted_replies_are_counted_and_never_printed(tmp_path, reply):
     emu = PyAurora(tools=2, seed=11, corrupt=0.15, garbage=0.1).start()
-    cfg = tmp_path / "aurora.yaml"
-    cfg.write_text("aurora:\n  reply: %s\n" % reply)
-    try:
-        r = run_track(["--tracker", "aurora", "--port", emu.slave_path, "--frames", "40", "--config", str(cfg)])
-    finally:
-        emu.stop()
-    assert r.returncode == 0, r.stderr
+    r, rows = track_with(emu, tmp_path, ["--tracker", "aurora", "--frames", "40"], "aurora:\n  reply: %s\n" % reply)
     assert emu.faults_injected > 5
     counters = dict(kv.split("=") for kv in r.stderr.strip().splitlines()[-1].split())
     assert int(counters["crc_errors"]) + int(counters["resyncs"]) > 0
-    rows = list(csv.DictReader(io.StringIO(r.stdout)))
     assert len(rows) >= 70
     for row in rows:  # every printed pose is one the emulator really sent, bit for bit in tolerance
         pos, q = emu.truth[(row["tool"], int(row["frame"]))]
         assert math.dist([float(row[k]) for k in ("x_mm", "y_mm", "z_mm")], pos) <= 0.0087
 
 
-def test_minibird_lost_bytes_cost_records_not_correctness():
+def test_minibird_lost_bytes_cost_records_not_correctness(tmp_path):
     emu = PyMiniBird(seed=4, drop=0.1).start()
-    try:
-        r = run_track(["--tracker", "minibird", "--port", emu.slave_path, "--frames", "80"])
-    finally:
-        emu.stop()
-    assert r.returncode == 0, r.stderr
-    rows = list(csv.DictReader(io.StringIO(r.stdout)))
+    r, rows = track_with(emu, tmp_path, ["--tracker", "minibird", "--frames", "80"])
     assert "resyncs=0" not in r.stderr
     step = 36 * 25.4 * 4 / 32768
     sent = [p for p, _ in emu.sent]
@@ -103,14 +100,7 @@ def test_minibird_lost_bytes_cost_records_not_correctness():
 @pytest.mark.parametrize("fmt, rot_tol", [("position_quaternion", 1.5e-3), ("position_angles", 1.5e-3)])
 def test_track_minibird_records_match_the_python_truth(tmp_path, fmt, rot_tol):
     emu = PyMiniBird(seed=3).start()
-    cfg = tmp_path / "bird.yaml"
-    cfg.write_text("minibird:\n  format: %s\n" % fmt)
-    try:
-        r = run_track(["--tracker", "minibird", "--port", emu.slave_path, "--frames", "50", "--config", str(cfg)])
-    finally:
-        emu.stop()
-    assert r.returncode == 0, r.stderr
-    rows = list(csv.DictReader(io.StringIO(r.stdout)))
+    r, rows = track_with(emu, tmp_path, ["--tracker", "minibird", "--frames", "50"], "minibird:\n  format: %s\n" % fmt)
     assert len(rows) >= 50
     step = 36 * 25.4 * 4 / 32768  # one 14-bit step
     for row in rows:

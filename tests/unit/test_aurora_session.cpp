@@ -210,6 +210,21 @@ TEST(AuroraSession, ReconnectsAfterACablePull) {
   EXPECT_GT(t.ok, 40);  // tracking resumed after the pull
 }
 
+namespace {
+// Opens the driver against an emulator built from `cfg`: what open() said, and which
+// handles it enabled.
+std::pair<core::Status, std::vector<std::uint8_t>> open_against(sim::AuroraEmulatorConfig cfg,
+                                                                  emtracker::AuroraConfig driver = {}) {
+  Rig rig(std::move(cfg));
+  hal::PosixSerialPort port(rig.emulator.port_path());
+  emtracker::AuroraTracker tracker(port, hal::monotonic_clock(), driver);
+  auto s = tracker.open();
+  auto enabled = tracker.enabled_handles();
+  tracker.stop();
+  return {std::move(s), enabled};
+}
+}  // namespace
+
 TEST(AuroraSession, ClearErrorsForTheCommonConnectionFailures) {
   {  // a port that does not exist
     hal::PosixSerialPort port("/dev/ttyLAPNAV-does-not-exist");
@@ -238,58 +253,43 @@ TEST(AuroraSession, ClearErrorsForTheCommonConnectionFailures) {
     ASSERT_FALSE(s);
     EXPECT_EQ(s.error().kind, core::ErrorKind::port_busy);
   }
+  sim::AuroraEmulatorConfig one_tool{.tools = 1}, two_tools{.tools = 2};
   {  // a tool without SROM: PINIT ERROR13, named in the message
-    sim::AuroraEmulatorConfig cfg{.tools = 1};
+    auto cfg = one_tool;
     cfg.faults.no_srom_handle = 0x0A;
-    Rig rig(cfg);
-    hal::PosixSerialPort port(rig.emulator.port_path());
-    emtracker::AuroraTracker tracker(port, hal::monotonic_clock());
-    const auto s = tracker.open();
+    const auto [s, enabled] = open_against(cfg);
     ASSERT_FALSE(s);
-    EXPECT_NE(s.error().message.find("ERROR13"), std::string::npos);
+    EXPECT_NE(s.error().message.find("port handle 0A: the tool could not be initialised (PINIT ERROR13)"),
+              std::string::npos) << s.error().message;
     EXPECT_NE(s.error().message.find("SROM"), std::string::npos);
-    tracker.stop();
   }
   {  // a tool that enables on one handle and not on the other: tracking goes on with one
-    sim::AuroraEmulatorConfig cfg{.tools = 2};
+    auto cfg = two_tools;
     cfg.faults.no_tool_handle = 0x0B;
-    Rig rig(cfg);
-    hal::PosixSerialPort port(rig.emulator.port_path());
-    emtracker::AuroraTracker tracker(port, hal::monotonic_clock());
-    ASSERT_TRUE(tracker.open());
-    EXPECT_EQ(tracker.enabled_handles(), (std::vector<std::uint8_t>{0x0A}));
-    tracker.stop();
+    const auto [s, enabled] = open_against(cfg);
+    EXPECT_TRUE(s);
+    EXPECT_EQ(enabled, (std::vector<std::uint8_t>{0x0A}));
   }
   {  // ... and on none: the message says which and why
-    sim::AuroraEmulatorConfig cfg{.tools = 1};
+    auto cfg = one_tool;
     cfg.faults.no_tool_handle = 0x0A;
-    Rig rig(cfg);
-    hal::PosixSerialPort port(rig.emulator.port_path());
-    emtracker::AuroraTracker tracker(port, hal::monotonic_clock());
-    const auto s = tracker.open();
+    const auto [s, enabled] = open_against(cfg);
     ASSERT_FALSE(s);
     EXPECT_NE(s.error().message.find("port handle 0A: no tool is assigned to it (PENA ERROR0D)"), std::string::npos)
         << s.error().message;
-    tracker.stop();
   }
   {  // firmware that refuses 921600 baud (ERROR06): the message suggests a lower rate
-    Rig rig({.tools = 1, .max_baud = 115200});
-    hal::PosixSerialPort port(rig.emulator.port_path());
-    emtracker::AuroraTracker tracker(port, hal::monotonic_clock(), {.baud = 921600});
-    const auto s = tracker.open();
+    auto cfg = one_tool;
+    cfg.max_baud = 115200;
+    const auto [s, enabled] = open_against(cfg, {.baud = 921600});
     ASSERT_FALSE(s);
     EXPECT_EQ(s.error().kind, core::ErrorKind::unsupported);
     EXPECT_EQ(s.error().device_code, 0x06);
     EXPECT_NE(s.error().message.find("refused 921600 baud (COMM answered ERROR06)"), std::string::npos);
-    tracker.stop();
   }
   {  // a rate the Aurora has no code for
-    Rig rig({.tools = 1});
-    hal::PosixSerialPort port(rig.emulator.port_path());
-    emtracker::AuroraTracker tracker(port, hal::monotonic_clock(), {.baud = 460800});
-    const auto s = tracker.open();
+    const auto [s, enabled] = open_against(one_tool, {.baud = 460800});
     ASSERT_FALSE(s);
     EXPECT_EQ(s.error().kind, core::ErrorKind::unsupported);
-    tracker.stop();
   }
 }
