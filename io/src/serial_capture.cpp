@@ -39,7 +39,7 @@ bool next_marker(const std::string& s, std::size_t& pos, Marker& m) {
     // Digits only (stoul would take "-8" and wrap), and few enough not to overflow.
     const std::string_view len = std::string_view(s).substr(open + 1, close - open - 1);
     if (len.empty() || len.size() > 9 || at - d > 9 ||
-        !std::all_of(len.begin(), len.end(), [](char c) { return c >= '0' && c <= '9'; }))
+        !std::all_of(len.begin(), len.end(), [](char digit) { return digit >= '0' && digit <= '9'; }))
       continue;
     m.number = std::stoi(s.substr(d, at - d));
     m.length = std::stoul(std::string(len));
