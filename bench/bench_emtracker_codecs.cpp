@@ -10,6 +10,7 @@
 #include <map>
 #include <string>
 
+#include "lapnav/core/rotation.hpp"
 #include "lapnav/emtracker/bird_codec.hpp"
 #include "lapnav/emtracker/ndi_codec.hpp"
 
@@ -63,7 +64,7 @@ void BM_BirdDecode(benchmark::State& st, bird::RecordFormat format) {
   const bird::RecordLayout layout{format, false, true};
   bird::BirdRecord in;
   in.position_mm = {100, -50, 200};
-  in.orientation = bird::quaternion_from_angles(0.3, -0.2, 1.0);
+  in.orientation = lapnav::core::quaternion_from_euler_zyx(0.3, -0.2, 1.0);
   in.address = 1;
   const auto wire = bird::encode_record(in, layout, bird::full_scale_mm(false));
   bird::BirdRecord out;

@@ -13,6 +13,8 @@ function(lapnav_unit_test name)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120)
 endfunction()
 
+lapnav_unit_test(test_geometry)
+target_link_libraries(test_geometry PRIVATE core)
 lapnav_unit_test(test_ndi_codec)
 target_link_libraries(test_ndi_codec PRIVATE emtracker_codec)
 lapnav_unit_test(test_bird_codec)

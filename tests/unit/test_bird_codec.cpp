@@ -8,6 +8,7 @@
 
 #include <Eigen/SVD>
 
+#include "lapnav/core/rotation.hpp"
 #include "lapnav/emtracker/bird_codec.hpp"
 
 namespace bird = lapnav::emtracker::bird;
@@ -49,7 +50,7 @@ TEST(BirdRecord, SynthesizedAngles) {  // §3.5: azimuth +90, elevation -45, rol
   const std::vector<std::uint8_t> rec{0x80, 0x20, 0x00, 0x70, 0x7F, 0x3F};
   bird::BirdRecord out;
   ASSERT_EQ(bird::decode_record(rec, {RecordFormat::angles}, kFs36, out), bird::RecordError::ok);
-  const auto expected = bird::quaternion_from_angles(90 * kDeg, -45 * kDeg, 179.978 * kDeg);
+  const auto expected = lapnav::core::quaternion_from_euler_zyx(90 * kDeg, -45 * kDeg, 179.978 * kDeg);
   EXPECT_LT(rotation_distance(out.orientation, expected), 1e-3);
   EXPECT_FALSE(out.has_position);
 }
@@ -57,7 +58,7 @@ TEST(BirdRecord, SynthesizedAngles) {  // §3.5: azimuth +90, elevation -45, rol
 TEST(BirdAngles, HalfAngleConstructionIsExactAtGimbalLock) {
   for (double el : {90.0, -90.0, 89.9999, -89.9999}) {
     for (double az : {-179.0, 0.0, 45.0, 170.0}) {
-      const auto q = bird::quaternion_from_angles(az * kDeg, el * kDeg, 30 * kDeg);
+      const auto q = lapnav::core::quaternion_from_euler_zyx(az * kDeg, el * kDeg, 30 * kDeg);
       ASSERT_TRUE(q.coeffs().allFinite());
       EXPECT_NEAR(q.norm(), 1.0, 1e-12);
       const Eigen::Matrix3d r = (Eigen::AngleAxisd(az * kDeg, Eigen::Vector3d::UnitZ()) *
@@ -66,9 +67,9 @@ TEST(BirdAngles, HalfAngleConstructionIsExactAtGimbalLock) {
                                     .toRotationMatrix();
       EXPECT_LT((q.toRotationMatrix() - r).norm(), 1e-12);
       // Back to angles and forward again gives the same rotation even where roll is lost.
-      const Eigen::Vector3d a = bird::angles_from_quaternion(q);
+      const Eigen::Vector3d a = lapnav::core::euler_zyx_from_quaternion(q);
       ASSERT_TRUE(a.allFinite());
-      EXPECT_LT(rotation_distance(bird::quaternion_from_angles(a[0], a[1], a[2]), q), 1e-6);
+      EXPECT_LT(rotation_distance(lapnav::core::quaternion_from_euler_zyx(a[0], a[1], a[2]), q), 1e-6);
     }
   }
 }
@@ -126,7 +127,7 @@ TEST(BirdMatrix, NearestRotationEqualsTheSvdPolarFactor) {
   for (const auto& m : cases) {
     const Eigen::JacobiSVD<Eigen::Matrix3d> svd(m, Eigen::ComputeFullU | Eigen::ComputeFullV);
     const Eigen::Matrix3d polar = svd.matrixU() * svd.matrixV().transpose();
-    const Eigen::Matrix3d r = bird::nearest_rotation(m);
+    const Eigen::Matrix3d r = lapnav::core::nearest_rotation(m);
     EXPECT_LT((r - polar).cwiseAbs().maxCoeff(), 1e-12);
     EXPECT_NEAR(r.determinant(), 1.0, 1e-12);
   }
@@ -150,7 +151,7 @@ TEST(BirdFramer, ResynchronisesAfterLostBytesAndNeverEmitsAWrongRecord) {
   for (int i = 0; i < 400; ++i) {
     bird::BirdRecord r;
     r.position_mm = {double(i % 50), -double(i % 30), 100.0};
-    r.orientation = bird::quaternion_from_angles(0.01 * i, 0.2, -0.3);
+    r.orientation = lapnav::core::quaternion_from_euler_zyx(0.01 * i, 0.2, -0.3);
     r.address = static_cast<std::uint8_t>(1 + i % 2);
     const auto w = bird::encode_record(r, layout, kFs36);
     std::vector<std::uint8_t> rec(w.begin(), w.begin() + static_cast<long>(layout.bytes()));

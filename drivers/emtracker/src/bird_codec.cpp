@@ -6,6 +6,8 @@
 
 #include <Eigen/LU>
 
+#include "lapnav/core/rotation.hpp"
+
 namespace lapnav::emtracker::bird {
 namespace {
 
@@ -16,12 +18,6 @@ std::int16_t to_word(double value, double full_scale) {
   // The bird's 14-bit value: round to a multiple of 4, clamp to the representable range.
   const double w = std::round(value / full_scale * 32768.0 / 4.0) * 4.0;
   return static_cast<std::int16_t>(std::clamp(w, -32768.0, 32764.0));
-}
-
-Eigen::Quaterniond canonical(Eigen::Quaterniond q) {
-  q.normalize();
-  if (q.w() < 0) q.coeffs() = -q.coeffs();
-  return q;
 }
 
 }  // namespace
@@ -96,37 +92,6 @@ void encode_word(std::int16_t w, bool first, std::uint8_t* out) {
   out[1] = static_cast<std::uint8_t>((u >> 9) & 0x7F);
 }
 
-Eigen::Quaterniond quaternion_from_angles(double az, double el, double roll) {
-  // q = qz(az) qy(el) qx(roll) multiplied out: half-angle sines and cosines only, no division,
-  // so nothing degenerates at elevation +-90 deg.
-  const double cz = std::cos(az / 2), sz = std::sin(az / 2), cy = std::cos(el / 2), sy = std::sin(el / 2),
-               cx = std::cos(roll / 2), sx = std::sin(roll / 2);
-  return canonical(Eigen::Quaterniond(cz * cy * cx + sz * sy * sx, cz * cy * sx - sz * sy * cx,
-                                      cz * sy * cx + sz * cy * sx, sz * cy * cx - cz * sy * sx));
-}
-
-Eigen::Matrix3d nearest_rotation(const Eigen::Matrix3d& m) {
-  // Newton iteration for the orthogonal polar factor, X <- (X + X^-T) / 2 (Higham): the same
-  // Frobenius-nearest rotation as an SVD, converging quadratically from a near-rotation.
-  Eigen::Matrix3d x = m;
-  for (int i = 0; i < 8; ++i) {
-    const Eigen::Matrix3d next = 0.5 * (x + x.inverse().transpose());
-    const double change = (next - x).cwiseAbs().maxCoeff();
-    x = next;
-    if (change < 1e-14) break;
-  }
-  return x;
-}
-
-Eigen::Vector3d angles_from_quaternion(const Eigen::Quaterniond& q) {
-  const Eigen::Matrix3d r = q.normalized().toRotationMatrix();
-  const double sin_el = std::clamp(-r(2, 0), -1.0, 1.0);
-  const double el = std::asin(sin_el);
-  if (std::abs(sin_el) > 1.0 - 1e-12) {  // gimbal lock: only az -/+ roll is defined
-    return {std::atan2(-r(0, 1), r(1, 1)), el, 0.0};
-  }
-  return {std::atan2(r(1, 0), r(0, 0)), el, std::atan2(r(2, 1), r(2, 2))};
-}
 
 RecordError decode_record(std::span<const std::uint8_t> b, const RecordLayout& layout, double fs,
                           BirdRecord& out) {
@@ -147,7 +112,7 @@ RecordError decode_record(std::span<const std::uint8_t> b, const RecordLayout& l
   }
   if (f == RecordFormat::angles || f == RecordFormat::position_angles) {
     const double deg = std::numbers::pi;  // W/32768 x 180 deg, in radians
-    out.orientation = quaternion_from_angles(w[k] * deg, w[k + 1] * deg, w[k + 2] * deg);
+    out.orientation = core::quaternion_from_euler_zyx(w[k] * deg, w[k + 1] * deg, w[k + 2] * deg);
     out.has_orientation = true;
   } else if (f == RecordFormat::matrix || f == RecordFormat::position_matrix) {
     Eigen::Matrix3d r;
@@ -160,12 +125,12 @@ RecordError decode_record(std::span<const std::uint8_t> b, const RecordLayout& l
     if ((r * r.transpose() - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff() > kMaxMatrixDeviation ||
         r.determinant() < 0.5)
       return RecordError::bad_rotation;
-    out.orientation = canonical(Eigen::Quaterniond(nearest_rotation(r)));
+    out.orientation = core::canonical(Eigen::Quaterniond(core::nearest_rotation(r)).normalized());
     out.has_orientation = true;
   } else if (f == RecordFormat::quaternion || f == RecordFormat::position_quaternion) {
     const Eigen::Quaterniond qm(w[k], w[k + 1], w[k + 2], w[k + 3]);
     if (std::abs(qm.norm() - 1.0) > 2e-3) return RecordError::bad_rotation;
-    out.orientation = canonical(qm.conjugate());
+    out.orientation = core::canonical(qm.conjugate().normalized());
     out.has_orientation = true;
   }
   std::size_t pos = 2 * n;
@@ -182,9 +147,9 @@ std::array<std::uint8_t, kMaxRecordBytes> encode_record(const BirdRecord& rec, c
   if (has_position(f)) {
     for (int i = 0; i < 3; ++i) w[k++] = to_word(rec.position_mm[i], fs);
   }
-  const Eigen::Quaterniond q = canonical(rec.orientation);
+  const Eigen::Quaterniond q = core::canonical(rec.orientation.normalized());
   if (f == RecordFormat::angles || f == RecordFormat::position_angles) {
-    const Eigen::Vector3d a = angles_from_quaternion(q);
+    const Eigen::Vector3d a = core::euler_zyx_from_quaternion(q);
     for (int i = 0; i < 3; ++i) w[k++] = to_word(a[i], std::numbers::pi);
   } else if (f == RecordFormat::matrix || f == RecordFormat::position_matrix) {
     const Eigen::Matrix3d r = q.toRotationMatrix();

@@ -76,13 +76,7 @@ RecordError decode_record(std::span<const std::uint8_t> bytes, const RecordLayou
 std::array<std::uint8_t, kMaxRecordBytes> encode_record(const BirdRecord& rec, const RecordLayout& layout,
                                                          double full_scale_mm);
 
-// R = Rz(az) Ry(el) Rx(roll) built from half angles: well defined at elevation +-90 deg.
-Eigen::Quaterniond quaternion_from_angles(double azimuth_rad, double elevation_rad, double roll_rad);
-// The rotation nearest (Frobenius) to a matrix with positive determinant: the bird's own
-// matrices are a few percent off orthonormal.
-Eigen::Matrix3d nearest_rotation(const Eigen::Matrix3d& m);
-// The inverse; at gimbal lock (|elevation| = 90 deg) roll is set to 0 and azimuth takes it all.
-Eigen::Vector3d angles_from_quaternion(const Eigen::Quaterniond& q);
+// Angles are R = Rz(azimuth) Ry(elevation) Rx(roll): core::quaternion_from_euler_zyx.
 
 // Byte-fed record framing on the phasing bit, with resynchronisation (§4.3 item 19).
 class RecordFramer {
