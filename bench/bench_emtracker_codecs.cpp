@@ -10,7 +10,7 @@
 #include <map>
 #include <string>
 
-#include "lapnav/core/rotation.hpp"
+#include "lapnav/core/geometry/rotation.hpp"
 #include "lapnav/emtracker/bird_codec.hpp"
 #include "lapnav/emtracker/ndi_codec.hpp"
 

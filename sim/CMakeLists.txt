@@ -1,5 +1,6 @@
 add_library(sim
   src/trajectory.cpp
+  src/sample_stream.cpp
   src/faults.cpp
   src/serial_device_emulator.cpp
   src/aurora_emulator.cpp

@@ -15,6 +15,8 @@ endfunction()
 
 lapnav_unit_test(test_geometry)
 target_link_libraries(test_geometry PRIVATE core)
+lapnav_unit_test(test_pose_filter)
+target_link_libraries(test_pose_filter PRIVATE core sim)
 lapnav_unit_test(test_ndi_codec)
 target_link_libraries(test_ndi_codec PRIVATE emtracker_codec)
 lapnav_unit_test(test_bird_codec)

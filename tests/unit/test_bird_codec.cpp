@@ -8,7 +8,7 @@
 
 #include <Eigen/SVD>
 
-#include "lapnav/core/rotation.hpp"
+#include "lapnav/core/geometry/rotation.hpp"
 #include "lapnav/emtracker/bird_codec.hpp"
 
 namespace bird = lapnav::emtracker::bird;

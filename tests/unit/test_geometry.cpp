@@ -6,9 +6,9 @@
 #include <random>
 #include <vector>
 
-#include "lapnav/core/frame_graph.hpp"
-#include "lapnav/core/pose.hpp"
-#include "lapnav/core/rotation.hpp"
+#include "lapnav/core/geometry/frame_graph.hpp"
+#include "lapnav/core/geometry/pose.hpp"
+#include "lapnav/core/geometry/rotation.hpp"
 
 namespace lapnav::core {
 namespace {

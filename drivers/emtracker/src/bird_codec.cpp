@@ -6,7 +6,7 @@
 
 #include <Eigen/LU>
 
-#include "lapnav/core/rotation.hpp"
+#include "lapnav/core/geometry/rotation.hpp"
 
 namespace lapnav::emtracker::bird {
 namespace {

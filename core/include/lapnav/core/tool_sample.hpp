@@ -20,7 +20,9 @@ enum class ToolStatus : std::uint8_t {
 std::string_view to_string(ToolStatus s);
 
 struct ToolSample {
+  std::int64_t t_sample_ns = 0;      // host CLOCK_MONOTONIC when the device measured (clock model)
   std::int64_t t_receive_ns = 0;     // host CLOCK_MONOTONIC when the reply was complete
+  bool clock_suspect = false;        // t_receive disagreed with the device clock model (counted)
   std::uint32_t device_frame = 0;    // Aurora frame number; for birds, the driver's record count
   std::array<char, 12> tool{};       // NUL-terminated name: NDI port handle "0A", bird "bird1"
   ToolStatus status = ToolStatus::missing;

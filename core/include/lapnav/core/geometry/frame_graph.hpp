@@ -14,7 +14,7 @@
 #include <string_view>
 #include <vector>
 
-#include "lapnav/core/pose.hpp"
+#include "lapnav/core/geometry/pose.hpp"
 
 namespace lapnav::core {
 

@@ -1,9 +1,9 @@
-#include "lapnav/core/pose.hpp"
+#include "lapnav/core/geometry/pose.hpp"
 
 #include <cmath>
 #include <string>
 
-#include "lapnav/core/rotation.hpp"
+#include "lapnav/core/geometry/rotation.hpp"
 
 namespace lapnav::core {
 

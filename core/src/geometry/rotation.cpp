@@ -1,4 +1,4 @@
-#include "lapnav/core/rotation.hpp"
+#include "lapnav/core/geometry/rotation.hpp"
 
 #include <Eigen/Eigenvalues>
 #include <algorithm>

@@ -1,4 +1,4 @@
-#include "lapnav/core/frame_graph.hpp"
+#include "lapnav/core/geometry/frame_graph.hpp"
 
 #include <algorithm>
 

@@ -1,0 +1,140 @@
+#pragma once
+// Per-tool pose filter (DESIGN.md "The real-time loop": ToolSample -> filter.update -> history).
+//
+// Position: linear Kalman filter, per axis, state [p, v] (constant velocity, white acceleration
+// of spectral density q_p) or [p, v, a] (constant acceleration, white jerk). F, Q, H and R are
+// all (N x N matrix) (x) I_3 when the measurement noise is isotropic, so the covariance stays
+// P (x) I_3 and one N x N covariance serves the three axes exactly. Discrete Q for step dt:
+//   CV: q_p [dt^3/3 dt^2/2; dt^2/2 dt]
+//   CA: q_p [dt^5/20 dt^4/8 dt^3/6; dt^4/8 dt^3/3 dt^2/2; dt^3/6 dt^2/2 dt]
+//
+// Orientation: error-state (multiplicative) Kalman filter on SO(3). Nominal state q
+// (rotation of T_field_sensor) and body angular velocity w; error state [dtheta, dw] with
+// q_true = q * exp(dtheta), so the 6 x 6 covariance lives in the sensor's tangent space.
+//   predict: q <- q * exp(w dt), F = [exp(-w dt) I dt; 0 I], Q = q_r [dt^3/3 I, dt^2/2 I; ., dt I]
+//   6-DOF measurement: residual r = log(q^-1 q_meas), H = [I 0]
+//   5-DOF measurement (a single coil, no roll): only the coil axis z_meas = q_meas e_z counts;
+//     r = the (x, y) part of the rotation vector taking e_z to q^-1 z_meas, H = [I_2 0 0 0 0];
+//     roll is not a state: after each step the nominal is reduced to its swing about the body
+//     z axis (NDI's own convention, qz = 0) and the roll rows of P are pinned.
+//   inject: q <- q * exp(dtheta), w <- w + dw; reset P <- G P G^T with G = I - [dtheta/2]x.
+// Every update is in Joseph form, P = (I-KH) P (I-KH)^T + K R K^T, then symmetrised, so P stays
+// symmetric positive definite for noise ratios from 1e-12 to 1e12.
+//
+// Noise. Measurement: sigma = sigma_0 * max(1, quality / quality_reference), on position and
+// rotation alike (NDI's quality is the RMS fit error of the coil model in mm).
+// Process: one setting per tool, responsiveness_hz = f. A steady-state CV Kalman filter fed
+// at rate 1/T is a critically shaped 2nd-order loop with natural frequency
+// w_n = (q / (sigma^2 T))^(1/4) (CA: (q / (sigma^2 T))^(1/6)), so f sets
+//   q = (2 pi f)^4 sigma^2 T  (CV),  q = (2 pi f)^6 sigma^2 T  (CA).
+// Higher f follows motion with less lag and passes more jitter. q_p, q_r may be given directly.
+//
+// Gate: the squared Mahalanobis distance of each innovation (position, 3 dof; orientation, 3 or
+// 2 dof) against the chi-square quantile for gate_probability. A rejected sample leaves the
+// state predicted to its time and is counted; after reinit_after_rejections rejections in a
+// row the filter restarts from the measurement (the tool really moved, or the field changed).
+// A gap longer than reinit_gap restarts it too. Samples older than the state, or exact repeats,
+// are refused and counted; non-finite or non-unit input never enters the state.
+#include <cstdint>
+#include <optional>
+
+#include "lapnav/core/filter/filtered_pose.hpp"
+#include "lapnav/core/tool_sample.hpp"
+
+namespace lapnav::core {
+
+enum class MotionModel : std::uint8_t { constant_velocity, constant_acceleration };
+
+struct PoseFilterConfig {
+  MotionModel model = MotionModel::constant_velocity;
+  double responsiveness_hz = 2.0;                  // see the header comment; bench/ sweeps it
+  double nominal_rate_hz = 40.0;                   // the tracker's update rate (Aurora: 40 Hz)
+  std::optional<double> position_process_noise;    // q_p: mm^2/s^3 (CV) or mm^2/s^5 (CA)
+  std::optional<double> rotation_process_noise;    // q_r: rad^2/s^3
+  // Measurement noise per axis at nominal quality: 0.29 mm and 0.17 deg per axis make the
+  // Aurora's 0.5 mm and 0.3 deg RMS (3D).
+  double position_sigma_mm = 0.29;
+  double rotation_sigma_rad = 0.17 * 3.14159265358979323846 / 180;
+  double quality_reference_mm = 0.5;
+  double gate_probability = 0.9999;                // 0 < p < 1; 1 turns the gate off
+  int reinit_after_rejections = 5;
+  std::int64_t reinit_gap_ns = 500'000'000;        // a gap this long restarts the filter
+  std::int64_t horizon_ns = 100'000'000;           // how far past the newest sample predict() goes
+  bool five_dof = false;                           // a single-coil sensor: no roll
+  double initial_speed_sigma_mm_s = 300.0;         // prior on a new track's velocity
+  double initial_rate_sigma_rad_s = 3.0;
+};
+
+enum class UpdateOutcome : std::uint8_t {
+  accepted,
+  initialised,    // first sample, or restarted after a gap or repeated rejections
+  rejected_gate,  // innovation too large for the model: predicted, not updated
+  out_of_order,   // older than the filter's state
+  duplicate,      // the same time and values as the last sample
+  invalid,        // NaN, infinite, absurd position or non-unit quaternion
+  no_pose,        // the sample carries no pose (tool missing, out of volume)
+};
+
+struct PoseFilterCounters {
+  std::uint64_t accepted = 0, initialised = 0, reinit_after_gap = 0, reinit_after_rejections = 0;
+  std::uint64_t rejected_gate = 0, out_of_order = 0, duplicate = 0, invalid = 0, no_pose = 0;
+};
+
+// Normalised innovation squared of the last gated sample, for consistency checks: over a
+// well-tuned run its mean is the number of degrees of freedom.
+struct Innovation {
+  double position_nis = 0, rotation_nis = 0;
+  int position_dof = 0, rotation_dof = 0;
+};
+
+class PoseFilter {
+ public:
+  explicit PoseFilter(const PoseFilterConfig& config = {});
+
+  UpdateOutcome update(const ToolSample& sample);  // uses sample.t_sample_ns
+  // The state at t (t_state <= t <= t_state + horizon), or why not. const, no heap.
+  PoseAnswer predict(std::int64_t t_ns) const;
+  // The state at the last processed sample's time.
+  FilteredPose state() const;
+
+  const PoseFilterCounters& counters() const { return counters_; }
+  const Innovation& last_innovation() const { return innovation_; }
+  const PoseFilterConfig& config() const { return config_; }
+  bool initialised() const { return have_position_ || have_orientation_; }
+  void reset();
+
+  // Covariances, for tests and diagnostics: position per axis (N x N, top-left N used) and the
+  // orientation error state [dtheta, dw].
+  Eigen::Matrix3d position_covariance() const;
+  Eigen::Matrix<double, 6, 6> rotation_covariance() const { return Pr_; }
+
+ private:
+  double position_q() const;
+  double rotation_q() const;
+  void initialise(const ToolSample& s, double scale);
+  void propagate(double dt);
+  void finish_five_dof();
+
+  PoseFilterConfig config_;
+  double gate_position_ = 0, gate_rotation_ = 0;  // chi-square thresholds
+  PoseFilterCounters counters_;
+  Innovation innovation_;
+  std::int64_t t_ns_ = 0;
+  int consecutive_rejections_ = 0;
+  std::uint8_t flags_ = 0;
+  bool have_position_ = false, have_orientation_ = false;
+  // Position: x_ columns p, v, a (a unused for CV); per-axis covariance Pp_ (N x N used).
+  Eigen::Matrix3d x_ = Eigen::Matrix3d::Zero();
+  Eigen::Matrix3d Pp_ = Eigen::Matrix3d::Zero();
+  // Orientation: nominal and its error covariance.
+  Eigen::Quaterniond q_ = Eigen::Quaterniond::Identity();
+  Eigen::Vector3d w_ = Eigen::Vector3d::Zero();
+  Eigen::Matrix<double, 6, 6> Pr_ = Eigen::Matrix<double, 6, 6>::Zero();
+  // The last sample's values, to recognise exact repeats.
+  Eigen::Vector3d last_position_ = Eigen::Vector3d::Constant(NAN);
+  Eigen::Vector4d last_orientation_ = Eigen::Vector4d::Constant(NAN);
+};
+
+std::string_view to_string(UpdateOutcome o);
+
+}  // namespace lapnav::core

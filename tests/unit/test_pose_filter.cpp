@@ -1,0 +1,417 @@
+// The pose filter against simulated truth (an Aurora-like stream: 40 Hz, 0.5 mm and 0.3 deg
+// RMS, optional 5 mm spikes), and the stiff and extreme catalogue of DESIGN.md.
+#include <gtest/gtest.h>
+
+#include <Eigen/Cholesky>
+#include <cmath>
+#include <numbers>
+#include <vector>
+
+#include "lapnav/core/filter/chi_square.hpp"
+#include "lapnav/core/filter/pose_filter.hpp"
+#include "lapnav/core/geometry/rotation.hpp"
+#include "lapnav/sim/sample_stream.hpp"
+
+namespace lapnav::core {
+namespace {
+
+constexpr double kDeg = std::numbers::pi / 180;
+constexpr std::int64_t kMs = 1'000'000;
+// A hand-held laparoscope: peaks of ~45 mm/s and ~0.9 rad/s (sim::SampleStreamConfig).
+constexpr double kLaparoscope = 0.4;
+
+struct Rms {
+  double sum_p = 0, sum_r = 0;
+  int n = 0;
+  void add(const Pose& a, const Pose& b) {
+    sum_p += (a.translation_mm - b.translation_mm).squaredNorm();
+    sum_r += std::pow(angle_between(a.rotation, b.rotation), 2);
+    ++n;
+  }
+  double position() const { return std::sqrt(sum_p / n); }
+  double rotation() const { return std::sqrt(sum_r / n); }
+};
+
+// The checks every state must pass, whatever went in.
+void expect_sound(const PoseFilter& f) {
+  const FilteredPose s = f.state();
+  ASSERT_TRUE(s.T_field_sensor.is_finite());
+  ASSERT_TRUE(s.velocity_mm_s.allFinite());
+  ASSERT_TRUE(s.angular_velocity_rad_s.allFinite());
+  ASSERT_NEAR(s.T_field_sensor.rotation.norm(), 1.0, 1e-12);
+  const int n = f.config().model == MotionModel::constant_velocity ? 2 : 3;
+  const Eigen::MatrixXd pp = f.position_covariance().topLeftCorner(n, n);
+  const Eigen::Matrix<double, 6, 6> pr = f.rotation_covariance();
+  ASSERT_TRUE(pp.allFinite() && pr.allFinite());
+  ASSERT_LT((pp - pp.transpose()).cwiseAbs().maxCoeff(), 1e-12 * pp.cwiseAbs().maxCoeff());
+  ASSERT_LT((pr - pr.transpose()).cwiseAbs().maxCoeff(), 1e-12 * pr.cwiseAbs().maxCoeff());
+  ASSERT_EQ(Eigen::LLT<Eigen::MatrixXd>(pp).info(), Eigen::Success) << pp;
+  using Llt6 = Eigen::LLT<Eigen::Matrix<double, 6, 6>>;
+  ASSERT_EQ(Llt6(pr).info(), Eigen::Success) << pr;
+}
+
+struct StreamRun {
+  Rms raw, filtered;
+  PoseFilterCounters counters;
+  double mean_nis_position = 0, mean_nis_rotation = 0;
+};
+
+StreamRun run_stream(const sim::SampleStreamConfig& sc, const PoseFilterConfig& fc, int n, int skip = 40) {
+  const sim::SampleStream stream(sc);
+  PoseFilter f(fc);
+  StreamRun r;
+  int nis_n = 0;
+  for (int i = 0; i < n; ++i) {
+    const auto s = stream.at(static_cast<std::uint64_t>(i));
+    const UpdateOutcome o = f.update(s.sample);
+    if (o == UpdateOutcome::accepted) {
+      r.mean_nis_position += f.last_innovation().position_nis;
+      r.mean_nis_rotation += f.last_innovation().rotation_nis;
+      ++nis_n;
+    }
+    if (i < skip || s.jump) continue;  // let the filter converge; spikes are not "raw error"
+    r.raw.add({s.sample.orientation, s.sample.position_mm}, s.truth);
+    r.filtered.add(f.state().T_field_sensor, s.truth);
+  }
+  r.counters = f.counters();
+  r.mean_nis_position /= nis_n;
+  r.mean_nis_rotation /= nis_n;
+  expect_sound(f);
+  return r;
+}
+
+TEST(ChiSquare, QuantilesMatchTables) {
+  EXPECT_NEAR(chi_square_quantile(0.95, 1), 3.841459, 1e-5);
+  EXPECT_NEAR(chi_square_quantile(0.99, 2), 9.210340, 1e-5);
+  EXPECT_NEAR(chi_square_quantile(0.95, 3), 7.814728, 1e-5);
+  EXPECT_NEAR(chi_square_quantile(0.9999, 3), 21.10751, 1e-4);
+}
+
+TEST(PoseFilter, ReducesErrorAgainstTruthOnAnAuroraLikeStream) {
+  const StreamRun r = run_stream({.seed = 3, .motion_speed = kLaparoscope}, {}, 4000);
+  // Raw: 0.5 mm and 0.3 deg RMS by construction.
+  EXPECT_NEAR(r.raw.position(), 0.5, 0.03);
+  EXPECT_NEAR(r.raw.rotation(), 0.3 * kDeg, 0.02 * kDeg);
+  EXPECT_LT(r.filtered.position(), 0.6 * r.raw.position()) << r.filtered.position();
+  EXPECT_LT(r.filtered.rotation(), 0.6 * r.raw.rotation()) << r.filtered.rotation() / kDeg;
+  // Plausible motion is gated no more often than the gate's 1e-4 false-alarm rate allows
+  // (two gates, 4000 samples: 0.8 expected).
+  EXPECT_LE(r.counters.rejected_gate, 4u);
+  EXPECT_EQ(r.counters.initialised, 1u);
+  // Consistency: the normalised innovations average about their degrees of freedom.
+  EXPECT_NEAR(r.mean_nis_position, 3.0, 0.75);
+  EXPECT_NEAR(r.mean_nis_rotation, 3.0, 0.75);
+}
+
+// Effective lag: the time shift that best aligns the filtered track with the truth.
+double effective_lag_s(const sim::SampleStream& stream, const std::vector<Eigen::Vector3d>& filtered) {
+  double best = INFINITY, best_lag = 0;
+  for (int lag_ms = -20; lag_ms <= 40; ++lag_ms) {
+    double e = 0;
+    for (std::size_t i = 40; i < filtered.size(); ++i)
+      e += (filtered[i] - stream.truth_at(stream.t_ns(i) - lag_ms * kMs).translation_mm).squaredNorm();
+    if (e < best) best = e, best_lag = lag_ms * 1e-3;
+  }
+  return best_lag;
+}
+
+TEST(PoseFilter, HalvesTheJitterWithinFiveMillisecondsOfLag) {
+  PoseFilterConfig c;
+  c.responsiveness_hz = 1.5;
+  // Jitter: a still tool, so all of the error is noise.
+  const sim::SampleStream still({.seed = 3, .motion_speed = 0.0});
+  const StreamRun r = run_stream(still.config(), c, 4000);
+  EXPECT_LT(r.filtered.position(), 0.5 * r.raw.position());
+  EXPECT_LT(r.filtered.rotation(), 0.5 * r.raw.rotation());
+  // Lag: the same filter on the moving stream.
+  const sim::SampleStream moving({.seed = 3, .motion_speed = kLaparoscope});
+  PoseFilter f(c);
+  std::vector<Eigen::Vector3d> track;
+  for (int i = 0; i < 4000; ++i) {
+    (void)f.update(moving.at(static_cast<std::uint64_t>(i)).sample);
+    track.push_back(f.state().T_field_sensor.translation_mm);
+  }
+  EXPECT_LE(std::abs(effective_lag_s(moving, track)), 0.005);
+}
+
+TEST(PoseFilter, ConstantAccelerationModelAlsoReducesJitter) {
+  const StreamRun r = run_stream({.seed = 4, .motion_speed = kLaparoscope}, {.model = MotionModel::constant_acceleration}, 4000);
+  EXPECT_LT(r.filtered.position(), 0.7 * r.raw.position());
+  EXPECT_EQ(r.counters.rejected_gate, 0u);
+}
+
+TEST(PoseFilter, GateRejectsDistortionSpikesAndNothingElse) {
+  const sim::SampleStreamConfig sc{.seed = 5, .motion_speed = kLaparoscope, .jump_probability = 0.02};
+  const sim::SampleStream stream(sc);
+  PoseFilter f;
+  int jumps = 0, rejected_jumps = 0, rejected_other = 0;
+  Rms during;
+  for (int i = 0; i < 8000; ++i) {
+    const auto s = stream.at(static_cast<std::uint64_t>(i));
+    const UpdateOutcome o = f.update(s.sample);
+    if (i < 40) continue;
+    if (s.jump) {
+      ++jumps;
+      rejected_jumps += o == UpdateOutcome::rejected_gate;
+      during.add(f.state().T_field_sensor, s.truth);
+      EXPECT_TRUE(o != UpdateOutcome::rejected_gate || (f.state().flags & kPoseRejected));
+    } else {
+      rejected_other += o == UpdateOutcome::rejected_gate;
+    }
+  }
+  ASSERT_GT(jumps, 100);
+  EXPECT_EQ(rejected_jumps, jumps);
+  EXPECT_LE(rejected_other, 4);  // the gate's false-alarm rate: 1e-4 per gate and sample
+  EXPECT_GE(f.counters().rejected_gate, static_cast<std::uint64_t>(rejected_jumps + rejected_other));
+  // The 5 mm / 3 deg spikes did not reach the state: at a rejected sample the pose is the
+  // prediction, as good as the filter is elsewhere (~0.3 mm, ~0.2 deg).
+  EXPECT_LT(during.position(), 0.6);
+  EXPECT_LT(during.rotation(), 0.4 * kDeg);
+}
+
+ToolSample static_sample(std::int64_t t, const Eigen::Vector3d& p, const Eigen::Quaterniond& q = Eigen::Quaterniond::Identity()) {
+  ToolSample s;
+  s.t_sample_ns = s.t_receive_ns = t;
+  s.status = ToolStatus::ok;
+  s.has_position = s.has_orientation = true;
+  s.position_mm = p;
+  s.orientation = q;
+  return s;
+}
+
+TEST(PoseFilter, RealMoveIsFollowedAfterTheConfiguredRejections) {
+  PoseFilterConfig c;
+  c.reinit_after_rejections = 4;
+  PoseFilter f(c);
+  std::int64_t t = 0;
+  for (int i = 0; i < 100; ++i) ASSERT_NE(f.update(static_sample(t += 25 * kMs, {0, 0, 0})), UpdateOutcome::invalid);
+  const Eigen::Vector3d moved(30, 0, 0);
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_EQ(f.update(static_sample(t += 25 * kMs, moved)), UpdateOutcome::rejected_gate);
+    EXPECT_LT(f.state().T_field_sensor.translation_mm.norm(), 0.1);
+    EXPECT_TRUE(f.state().flags & kPoseRejected);
+  }
+  EXPECT_EQ(f.update(static_sample(t += 25 * kMs, moved)), UpdateOutcome::initialised);
+  EXPECT_LT((f.state().T_field_sensor.translation_mm - moved).norm(), 1e-9);
+  EXPECT_TRUE(f.state().flags & kPoseReinitialised);
+  EXPECT_EQ(f.counters().reinit_after_rejections, 1u);
+  EXPECT_EQ(f.update(static_sample(t += 25 * kMs, moved)), UpdateOutcome::accepted);
+}
+
+TEST(PoseFilter, StepResponseIsFastAndDamped) {
+  // Gate off: a 2 mm step, as a real small move; responsiveness 6 Hz.
+  PoseFilterConfig c;
+  c.gate_probability = 1.0;
+  PoseFilter f(c);
+  std::int64_t t = 0;
+  for (int i = 0; i < 200; ++i) (void)f.update(static_sample(t += 25 * kMs, {0, 0, 0}));
+  double peak = 0;
+  int rise_samples = -1;
+  for (int i = 1; i <= 80; ++i) {
+    (void)f.update(static_sample(t += 25 * kMs, {2, 0, 0}));
+    const double x = f.state().T_field_sensor.translation_mm.x();
+    if (rise_samples < 0 && x >= 1.8) rise_samples = i;
+    peak = std::max(peak, x);
+  }
+  EXPECT_GT(rise_samples, 0);
+  EXPECT_LE(rise_samples, 5);        // 90 % within 125 ms
+  EXPECT_LT(peak, 2.0 * 1.3);        // overshoot under 30 %
+  EXPECT_NEAR(f.state().T_field_sensor.translation_mm.x(), 2.0, 1e-3);
+}
+
+TEST(PoseFilter, LargerQualityValueWidensTheGate) {
+  PoseFilter f;
+  std::int64_t t = 0;
+  for (int i = 0; i < 100; ++i) (void)f.update(static_sample(t += 25 * kMs, {0, 0, 0}));
+  ToolSample off = static_sample(t += 25 * kMs, {2.5, 0, 0});
+  PoseFilter g = f;
+  EXPECT_EQ(f.update(off), UpdateOutcome::rejected_gate);
+  off.quality = 5.0;  // ten times the reference: sigma x10
+  EXPECT_EQ(g.update(off), UpdateOutcome::accepted);
+  EXPECT_LT(g.state().T_field_sensor.translation_mm.x(), 0.5);  // and weighted little
+}
+
+TEST(PoseFilter, PredictsUpToTheHorizonAndRefusesBeyond) {
+  // Constant velocity 100 mm/s along x, constant rate 1 rad/s about z: the model is exact.
+  PoseFilterConfig c;
+  c.horizon_ns = 50 * kMs;
+  PoseFilter f(c);
+  for (int i = 0; i < 400; ++i) {
+    const std::int64_t t = i * 25 * kMs;
+    const double ts = static_cast<double>(t) * 1e-9;
+    (void)f.update(static_sample(t, {100 * ts, 0, 0}, so3_exp({0, 0, ts})));
+  }
+  const std::int64_t last = 399 * 25 * kMs;
+  const auto p = f.predict(last + 40 * kMs);
+  ASSERT_TRUE(p.ok());
+  EXPECT_TRUE(p.pose.predicted);
+  const double ts = static_cast<double>(last + 40 * kMs) * 1e-9;
+  EXPECT_NEAR(p.pose.T_field_sensor.translation_mm.x(), 100 * ts, 0.01);
+  EXPECT_LT(angle_between(p.pose.T_field_sensor.rotation, so3_exp({0, 0, ts})), 1e-4);
+  EXPECT_GT(p.pose.position_sigma_mm, f.state().position_sigma_mm);  // uncertainty grows
+  EXPECT_EQ(f.predict(last + 51 * kMs).reason, NoPose::not_yet);
+  EXPECT_EQ(f.predict(last - 1).reason, NoPose::before_oldest);
+  EXPECT_EQ(PoseFilter().predict(0).reason, NoPose::not_initialised);
+}
+
+TEST(PoseFilter, NoiseRatiosFrom1e_12To1e12StaySoundAndBounded) {
+  const sim::SampleStreamConfig sc{.seed = 8, .motion_speed = kLaparoscope};
+  for (int e = -12; e <= 12; e += 3) {
+    const double ratio = std::pow(10.0, e);
+    PoseFilterConfig c;
+    c.position_process_noise = ratio * c.position_sigma_mm * c.position_sigma_mm;
+    c.rotation_process_noise = ratio * c.rotation_sigma_rad * c.rotation_sigma_rad;
+    c.gate_probability = 1.0;  // judge the numerics, not the gate
+    const StreamRun r = run_stream(sc, c, 3000);
+    SCOPED_TRACE(e);
+    EXPECT_TRUE(std::isfinite(r.filtered.position()) && std::isfinite(r.filtered.rotation()));
+    if (e >= 3) {  // fast filters track the measurements
+      EXPECT_LT(r.filtered.position(), 1.1 * r.raw.position());
+    }
+    // Stiff ones lag a moving tool but stay within its range of motion.
+    EXPECT_LT(r.filtered.position(), 150.0);
+    EXPECT_LT(r.filtered.rotation(), std::numbers::pi);
+  }
+}
+
+TEST(PoseFilter, TimeStepsFromAMicrosecondToTenSeconds) {
+  for (std::int64_t dt : {std::int64_t{1'000}, std::int64_t{100'000}, 25 * kMs, 1'000 * kMs, 10'000 * kMs}) {
+    PoseFilterConfig c;
+    c.reinit_gap_ns = 20'000 * kMs;  // let the 10 s steps propagate rather than restart
+    PoseFilter f(c);
+    const sim::SampleStream stream({.seed = 9, .motion_speed = kLaparoscope});
+    for (int i = 0; i < 500; ++i) {
+      auto s = stream.at(static_cast<std::uint64_t>(i));
+      s.sample.t_sample_ns = i * dt;
+      s.sample.position_mm = s.truth.translation_mm + (s.sample.position_mm - s.truth.translation_mm);
+      (void)f.update(s.sample);
+      expect_sound(f);
+    }
+    SCOPED_TRACE(dt);
+    EXPECT_EQ(f.counters().invalid, 0u);
+    EXPECT_LT(f.state().position_sigma_mm, 10.0);
+  }
+}
+
+TEST(PoseFilter, BurstsWithOneTimestampDuplicatesAndOutOfOrder) {
+  PoseFilter f;
+  std::int64_t t = 0;
+  for (int i = 0; i < 50; ++i) (void)f.update(static_sample(t += 25 * kMs, {0, 0, 0}));
+  // A burst: five different readings stamped alike (USB delivered them together).
+  for (int i = 0; i < 5; ++i)
+    EXPECT_EQ(f.update(static_sample(t, {0.1 * (i + 1), 0, 0})), UpdateOutcome::accepted) << i;
+  expect_sound(f);
+  EXPECT_EQ(f.update(static_sample(t, {0.5, 0, 0})), UpdateOutcome::duplicate);
+  const FilteredPose before = f.state();
+  EXPECT_EQ(f.update(static_sample(t - 1, {9, 9, 9})), UpdateOutcome::out_of_order);
+  EXPECT_EQ(f.state().T_field_sensor.translation_mm, before.T_field_sensor.translation_mm);
+  EXPECT_EQ(f.counters().duplicate, 1u);
+  EXPECT_EQ(f.counters().out_of_order, 1u);
+}
+
+TEST(PoseFilter, GapOfSecondsRestartsTheTrack) {
+  PoseFilter f;
+  std::int64_t t = 0;
+  for (int i = 0; i < 50; ++i) (void)f.update(static_sample(t += 25 * kMs, {0, 0, 0}));
+  EXPECT_EQ(f.update(static_sample(t += 3'000 * kMs, {40, 0, 0})), UpdateOutcome::initialised);
+  EXPECT_EQ(f.counters().reinit_after_gap, 1u);
+  EXPECT_EQ(f.state().T_field_sensor.translation_mm.x(), 40.0);
+  EXPECT_TRUE(f.state().flags & kPoseReinitialised);
+}
+
+TEST(PoseFilter, NonFiniteAndNonUnitInputNeverEnterTheState) {
+  PoseFilter f;
+  std::int64_t t = 0;
+  for (int i = 0; i < 50; ++i) (void)f.update(static_sample(t += 25 * kMs, {1, 2, 3}));
+  const FilteredPose before = f.state();
+  ToolSample s = static_sample(t += 25 * kMs, {NAN, 0, 0});
+  EXPECT_EQ(f.update(s), UpdateOutcome::invalid);
+  s = static_sample(t, {INFINITY, 0, 0});
+  EXPECT_EQ(f.update(s), UpdateOutcome::invalid);
+  s = static_sample(t, {1, 2, 3}, Eigen::Quaterniond(2, 0, 0, 0));
+  EXPECT_EQ(f.update(s), UpdateOutcome::invalid);
+  s = static_sample(t, {1, 2, 3}, Eigen::Quaterniond(NAN, 0, 0, 0));
+  EXPECT_EQ(f.update(s), UpdateOutcome::invalid);
+  s = static_sample(t, {1, 2, 3});
+  s.quality = NAN;
+  EXPECT_EQ(f.update(s), UpdateOutcome::invalid);
+  EXPECT_EQ(f.counters().invalid, 5u);
+  EXPECT_EQ(f.state().T_field_sensor.translation_mm, before.T_field_sensor.translation_mm);
+  expect_sound(f);
+  // No pose in the sample (tool missing) is counted, not an error.
+  s.status = ToolStatus::missing;
+  EXPECT_EQ(f.update(s), UpdateOutcome::no_pose);
+}
+
+TEST(PoseFilter, RotationsThroughHalfTurns) {
+  // 2 rad/s about a tilted axis for 10 s: the orientation passes 180 deg many times.
+  PoseFilter f;
+  const Eigen::Vector3d axis = Eigen::Vector3d(1, 1, 0.3).normalized();
+  Rms err;
+  for (int i = 0; i < 400; ++i) {
+    const double ts = i * 0.025;
+    const Eigen::Quaterniond truth = so3_exp(2.0 * ts * axis);
+    const Eigen::Quaterniond meas = truth * so3_exp(0.1 * kDeg * Eigen::Vector3d(std::sin(i), std::cos(3 * i), 0.5));
+    ASSERT_NE(f.update(static_sample(i * 25 * kMs, {0, 0, 0}, meas)), UpdateOutcome::rejected_gate) << i;
+    if (i > 40) err.add(f.state().T_field_sensor, {truth, {0, 0, 0}});
+    expect_sound(f);
+  }
+  EXPECT_LT(err.rotation(), 0.2 * kDeg);
+  EXPECT_NEAR(f.state().angular_velocity_rad_s.norm(), 2.0, 0.01);
+}
+
+TEST(PoseFilter, FarFromTheOriginBehavesAsNearIt) {
+  const StreamRun near = run_stream({.seed = 6, .motion_speed = kLaparoscope}, {}, 2000);
+  const StreamRun far = run_stream({.seed = 6, .motion_speed = kLaparoscope, .offset_mm = Eigen::Vector3d(1e4, -1e4, 1e4)}, {}, 2000);
+  EXPECT_NEAR(far.filtered.position(), near.filtered.position(), 1e-6);
+  EXPECT_NEAR(far.filtered.rotation(), near.filtered.rotation(), 1e-9);
+}
+
+TEST(PoseFilter, FiveDofSensorHasNoRollAndFiltersItsAxis) {
+  PoseFilterConfig c;
+  c.five_dof = true;
+  const sim::SampleStream stream({.seed = 10, .motion_speed = kLaparoscope, .five_dof = true});
+  PoseFilter f(c);
+  double raw = 0, filtered = 0;
+  int n = 0, rejected = 0;
+  for (int i = 0; i < 4000; ++i) {
+    const auto s = stream.at(static_cast<std::uint64_t>(i));
+    rejected += f.update(s.sample) == UpdateOutcome::rejected_gate;
+    const Eigen::Quaterniond q = f.state().T_field_sensor.rotation;
+    ASSERT_NEAR(q.z(), 0.0, 1e-9);  // NDI's 5-DOF convention
+    if (i < 40) continue;
+    const Eigen::Vector3d axis_true = s.truth.rotation * Eigen::Vector3d::UnitZ();
+    raw += std::pow(std::acos(std::clamp(axis_true.dot(s.sample.orientation * Eigen::Vector3d::UnitZ()), -1.0, 1.0)), 2);
+    filtered += std::pow(std::acos(std::clamp(axis_true.dot(q * Eigen::Vector3d::UnitZ()), -1.0, 1.0)), 2);
+    ++n;
+  }
+  expect_sound(f);
+  EXPECT_EQ(f.last_innovation().rotation_dof, 2);
+  EXPECT_EQ(rejected, 0);
+  EXPECT_LT(std::sqrt(filtered / n), 0.75 * std::sqrt(raw / n));
+}
+
+TEST(PoseFilter, TenMillionUpdatesStaySound) {
+  PoseFilter f;
+  ToolSample s = static_sample(0, {100, -50, -200}, quaternion_from_euler_zyx(0.3, 0.2, 0.1));
+  const Eigen::Vector3d centre = s.position_mm;
+  std::uint64_t state = 1;
+  auto noise = [&] {  // xorshift: cheap, so the filter dominates the run time
+    state ^= state << 13;
+    state ^= state >> 7;
+    state ^= state << 17;
+    return (static_cast<double>(state >> 11) / 9007199254740992.0 - 0.5) * 1.0;
+  };
+  for (std::int64_t i = 0; i < 10'000'000; ++i) {
+    s.t_sample_ns = i * 25 * kMs;
+    s.position_mm = centre + Eigen::Vector3d(noise(), noise(), noise());
+    (void)f.update(s);
+  }
+  expect_sound(f);
+  EXPECT_EQ(f.counters().accepted + f.counters().rejected_gate + f.counters().initialised, 10'000'000u);
+  EXPECT_LT((f.state().T_field_sensor.translation_mm - centre).norm(), 0.5);
+  EXPECT_LT(f.state().position_sigma_mm, 0.29);
+}
+
+}  // namespace
+}  // namespace lapnav::core
