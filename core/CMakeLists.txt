@@ -4,6 +4,8 @@ add_library(core
   src/geometry/pose.cpp
   src/geometry/frame_graph.cpp
   src/filter/chi_square.cpp
-  src/filter/pose_filter.cpp)
+  src/filter/pose_filter.cpp
+  src/time/pose_history.cpp
+  src/time/clock_alignment.cpp)
 target_include_directories(core PUBLIC include)
 target_link_libraries(core PUBLIC Eigen3::Eigen)

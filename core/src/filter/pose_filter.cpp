@@ -82,6 +82,26 @@ bool valid_orientation(const Eigen::Quaterniond& q) {
 
 }  // namespace
 
+double PoseFilter::Manoeuvre::needed(double innovation_sq_per_dof, double s_predicted, double q_used) const {
+  // Covariance matching (Mehra 1972): the scale at which the predicted innovation variance
+  // would equal the one observed, q_used being this step's (scaled) process-noise share of it.
+  if (!(q_used > 0)) return scale;
+  return scale + (innovation_sq_per_dof - s_predicted) * scale / q_used;
+}
+
+void PoseFilter::Manoeuvre::accepted(double need, bool significant, const PoseFilterConfig& c) {
+  const double decayed = scale * std::exp(-1.0 / std::max(c.manoeuvre_memory, 1e-9));
+  scale = std::clamp(significant ? std::max(decayed, need) : decayed, 1.0, c.manoeuvre_max_scale);
+  run_max = 1.0;
+}
+
+void PoseFilter::Manoeuvre::rejected(double need) { run_max = std::max(run_max, need); }
+
+void PoseFilter::Manoeuvre::confirmed(const PoseFilterConfig& c) {
+  scale = std::clamp(std::max(scale, run_max), 1.0, c.manoeuvre_max_scale);
+  run_max = 1.0;
+}
+
 std::string_view to_string(UpdateOutcome o) {
   switch (o) {
     case UpdateOutcome::accepted: return "accepted";
@@ -99,6 +119,8 @@ PoseFilter::PoseFilter(const PoseFilterConfig& config) : config_(config) {
   const double p = std::clamp(config_.gate_probability, 1e-6, 1.0);
   gate_position_ = p >= 1.0 ? INFINITY : chi_square_quantile(p, 3);
   gate_rotation_ = p >= 1.0 ? INFINITY : chi_square_quantile(p, config_.five_dof ? 2 : 3);
+  significant_position_ = chi_square_quantile(config_.manoeuvre_significance, 3);
+  significant_rotation_ = chi_square_quantile(config_.manoeuvre_significance, config_.five_dof ? 2 : 3);
 }
 
 void PoseFilter::reset() {
@@ -106,13 +128,21 @@ void PoseFilter::reset() {
 }
 
 double PoseFilter::position_q() const {
+  return base_position_q() * manoeuvre_p_.scale;
+}
+
+double PoseFilter::rotation_q() const {
+  return base_rotation_q() * manoeuvre_r_.scale;
+}
+
+double PoseFilter::base_position_q() const {
   if (config_.position_process_noise) return *config_.position_process_noise;
   const double wn = 2 * std::numbers::pi * config_.responsiveness_hz;
   const double r_density = config_.position_sigma_mm * config_.position_sigma_mm / config_.nominal_rate_hz;
   return config_.model == MotionModel::constant_velocity ? std::pow(wn, 4) * r_density : std::pow(wn, 6) * r_density;
 }
 
-double PoseFilter::rotation_q() const {
+double PoseFilter::base_rotation_q() const {
   if (config_.rotation_process_noise) return *config_.rotation_process_noise;
   const double wn = 2 * std::numbers::pi * config_.responsiveness_hz;
   return std::pow(wn, 4) * config_.rotation_sigma_rad * config_.rotation_sigma_rad / config_.nominal_rate_hz;
@@ -151,8 +181,40 @@ void PoseFilter::initialise(const ToolSample& s, double scale) {
   innovation_ = {};
 }
 
-void PoseFilter::propagate(double dt) {
+void PoseFilter::reacquire(const ToolSample& s, double scale) {
+  // Two-point initialisation (Bar-Shalom): the velocities come from the two rejected
+  // measurements that made the run, so a real fast move is followed from here on, not
+  // restarted at rest.
+  const Rejected prev = rejected_;
+  initialise(s, scale);
+  // The run showed the model too slow for this motion: open the filter to what it needed.
+  manoeuvre_p_.confirmed(config_);
+  manoeuvre_r_.confirmed(config_);
+  const double dt = seconds(s.t_sample_ns - prev.t_ns);
   if (dt <= 0) return;
+  if (have_position_ && prev.has_position) {
+    const double sp2 = std::pow(config_.position_sigma_mm * scale, 2);
+    x_.col(1) = (s.position_mm - prev.position_mm) / dt;
+    Pp_(1, 1) = 2 * sp2 / (dt * dt);
+    Pp_(0, 1) = Pp_(1, 0) = sp2 / dt;
+  }
+  if (have_orientation_ && prev.has_orientation) {
+    const double sr2 = std::pow(config_.rotation_sigma_rad * scale, 2);
+    w_ = so3_log(prev.orientation.conjugate() * q_) / dt;
+    for (int i = 0; i < 3; ++i) {
+      Pr_(3 + i, 3 + i) = 2 * sr2 / (dt * dt);
+      Pr_(i, 3 + i) = Pr_(3 + i, i) = sr2 / dt;
+    }
+    if (config_.five_dof) finish_five_dof();
+  }
+}
+
+void PoseFilter::propagate(double dt) {
+  q_share_p_ = q_share_r_ = 0;
+  if (dt <= 0) return;
+  const bool ca = config_.model == MotionModel::constant_acceleration;
+  q_share_p_ = position_q() * (ca ? std::pow(dt, 5) / 20 : dt * dt * dt / 3);
+  q_share_r_ = rotation_q() * dt * dt * dt / 3;
   if (have_position_) {
     if (config_.model == MotionModel::constant_velocity) {
       predict_position<2>(x_, Pp_, dt, position_q());
@@ -269,19 +331,33 @@ UpdateOutcome PoseFilter::update(const ToolSample& s) {
     }
     pass = pass && innovation_.rotation_nis <= gate_rotation_;
   }
+  // What process-noise scale each innovation asks for (the header's "Manoeuvres").
+  double need_p = manoeuvre_p_.scale, need_r = manoeuvre_r_.scale;
+  if (innovation_.position_dof > 0)
+    need_p = manoeuvre_p_.needed((s.position_mm - x_.col(0)).squaredNorm() / 3, Pp_(0, 0) + rp, q_share_p_);
+  if (innovation_.rotation_dof > 0) {
+    const int d = innovation_.rotation_dof;
+    need_r = manoeuvre_r_.needed(rot_residual.head(d).squaredNorm() / d,
+                                 Pr_.topLeftCorner(d, d).trace() / d + rr, q_share_r_);
+  }
   if (!pass) {
-    ++counters_.rejected_gate;
+    manoeuvre_p_.rejected(need_p);
+    manoeuvre_r_.rejected(need_r);
     if (++consecutive_rejections_ >= config_.reinit_after_rejections) {
       ++counters_.reinit_after_rejections;
-      initialise(s, scale);
+      reacquire(s, scale);
       flags_ = sample_flags | kPoseReinitialised;
       ++counters_.initialised;
       return UpdateOutcome::initialised;
     }
+    ++counters_.rejected_gate;
+    rejected_ = {t, s.has_position, s.has_orientation, s.position_mm, canonical(s.orientation.normalized())};
     flags_ = sample_flags | kPoseRejected;
     return UpdateOutcome::rejected_gate;
   }
   consecutive_rejections_ = 0;
+  manoeuvre_p_.accepted(need_p, innovation_.position_nis > significant_position_, config_);
+  manoeuvre_r_.accepted(need_r, innovation_.rotation_nis > significant_rotation_, config_);
   if (s.has_position && have_position_) {
     if (config_.model == MotionModel::constant_velocity) {
       update_position<2>(x_, Pp_, s.position_mm, rp);

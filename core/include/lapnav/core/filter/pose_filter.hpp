@@ -29,10 +29,19 @@
 //   q = (2 pi f)^4 sigma^2 T  (CV),  q = (2 pi f)^6 sigma^2 T  (CA).
 // Higher f follows motion with less lag and passes more jitter. q_p, q_r may be given directly.
 //
+// Manoeuvres: a hand tool is still for seconds, then moves fast, and no single process noise
+// suits both. Q is multiplied by a scale s >= 1 found by covariance matching (Mehra 1972):
+// the s at which this step's predicted innovation variance equals the one observed. It rises
+// at once on an accepted innovation beyond the manoeuvre_significance quantile, and on a
+// re-acquisition to what the rejected run asked for; otherwise it decays by e every
+// manoeuvre_memory samples back to 1 (full smoothing). Rejected samples alone never open the
+// filter, so a spike cannot widen the gate for the next one.
+//
 // Gate: the squared Mahalanobis distance of each innovation (position, 3 dof; orientation, 3 or
 // 2 dof) against the chi-square quantile for gate_probability. A rejected sample leaves the
 // state predicted to its time and is counted; after reinit_after_rejections rejections in a
-// row the filter restarts from the measurement (the tool really moved, or the field changed).
+// row the filter restarts from the measurement (the tool really moved, or the field changed),
+// with velocities from the last two measurements (two-point initialisation).
 // A gap longer than reinit_gap restarts it too. Samples older than the state, or exact repeats,
 // are refused and counted; non-finite or non-unit input never enters the state.
 #include <cstdint>
@@ -57,10 +66,13 @@ struct PoseFilterConfig {
   double rotation_sigma_rad = 0.17 * 3.14159265358979323846 / 180;
   double quality_reference_mm = 0.5;
   double gate_probability = 0.9999;                // 0 < p < 1; 1 turns the gate off
-  int reinit_after_rejections = 5;
+  int reinit_after_rejections = 2;                 // 1 sample is a spike; 2 in a row, a move
   std::int64_t reinit_gap_ns = 500'000'000;        // a gap this long restarts the filter
   std::int64_t horizon_ns = 100'000'000;           // how far past the newest sample predict() goes
   bool five_dof = false;                           // a single-coil sensor: no roll
+  double manoeuvre_memory = 20.0;                  // samples for the scale to fall by e
+  double manoeuvre_significance = 0.999;           // NIS quantile that counts as "too large"
+  double manoeuvre_max_scale = 1e6;                // 1 turns the adaptation off
   double initial_speed_sigma_mm_s = 300.0;         // prior on a new track's velocity
   double initial_rate_sigma_rad_s = 3.0;
 };
@@ -69,6 +81,7 @@ enum class UpdateOutcome : std::uint8_t {
   accepted,
   initialised,    // first sample, or restarted after a gap or repeated rejections
   rejected_gate,  // innovation too large for the model: predicted, not updated
+                  // (the sample that confirms a run and restarts the filter is `initialised`)
   out_of_order,   // older than the filter's state
   duplicate,      // the same time and values as the last sample
   invalid,        // NaN, infinite, absurd position or non-unit quaternion
@@ -109,18 +122,39 @@ class PoseFilter {
   Eigen::Matrix<double, 6, 6> rotation_covariance() const { return Pr_; }
 
  private:
+  // Process-noise scale for manoeuvres (one for position, one for orientation).
+  struct Manoeuvre {
+    double scale = 1.0;
+    double run_max = 1.0;  // the most a run of rejected samples asked for
+    double needed(double innovation_sq_per_dof, double s_predicted, double q_used) const;
+    void accepted(double need, bool significant, const PoseFilterConfig& c);
+    void rejected(double need);
+    void confirmed(const PoseFilterConfig& c);
+  };
+  double base_position_q() const;
+  double base_rotation_q() const;
   double position_q() const;
   double rotation_q() const;
   void initialise(const ToolSample& s, double scale);
+  void reacquire(const ToolSample& s, double scale);
   void propagate(double dt);
   void finish_five_dof();
 
   PoseFilterConfig config_;
   double gate_position_ = 0, gate_rotation_ = 0;  // chi-square thresholds
+  double significant_position_ = 0, significant_rotation_ = 0;
+  double q_share_p_ = 0, q_share_r_ = 0;  // this step's process noise in the innovation variance
   PoseFilterCounters counters_;
   Innovation innovation_;
   std::int64_t t_ns_ = 0;
   int consecutive_rejections_ = 0;
+  Manoeuvre manoeuvre_p_, manoeuvre_r_;
+  struct Rejected {  // the last gated measurement, for the two-point restart
+    std::int64_t t_ns = 0;
+    bool has_position = false, has_orientation = false;
+    Eigen::Vector3d position_mm = Eigen::Vector3d::Zero();
+    Eigen::Quaterniond orientation = Eigen::Quaterniond::Identity();
+  } rejected_;
   std::uint8_t flags_ = 0;
   bool have_position_ = false, have_orientation_ = false;
   // Position: x_ columns p, v, a (a unused for CV); per-axis covariance Pp_ (N x N used).

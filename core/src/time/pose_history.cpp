@@ -1,0 +1,100 @@
+#include "lapnav/core/time/pose_history.hpp"
+
+#include <algorithm>
+
+#include "lapnav/core/geometry/rotation.hpp"
+
+namespace lapnav::core {
+
+PoseHistory::PoseHistory(std::size_t capacity, std::int64_t horizon_ns)
+    : ring_(std::max<std::size_t>(capacity, 2)), horizon_ns_(horizon_ns) {}
+
+bool PoseHistory::push(const FilteredPose& s) {
+  if (count_ > 0 && s.t_ns < item(count_ - 1).t_ns) {
+    ++refused_;
+    return false;
+  }
+  if (count_ < ring_.size()) {
+    ring_[(start_ + count_++) % ring_.size()] = s;
+  } else {
+    ring_[start_] = s;
+    start_ = (start_ + 1) % ring_.size();
+  }
+  return true;
+}
+
+bool PoseHistory::push_missing(std::int64_t t_ns) {
+  FilteredPose mark;
+  mark.t_ns = t_ns;
+  return push(mark);
+}
+
+FilteredPose extrapolate(const FilteredPose& s, std::int64_t t_ns) {
+  FilteredPose p = s;
+  const double dt = static_cast<double>(t_ns - s.t_ns) * 1e-9;
+  p.t_ns = t_ns;
+  p.predicted = t_ns > s.t_ns;
+  p.T_field_sensor.translation_mm += dt * s.velocity_mm_s;
+  p.T_field_sensor.rotation = canonical((s.T_field_sensor.rotation * so3_exp(dt * s.angular_velocity_rad_s)).normalized());
+  return p;
+}
+
+PoseAnswer PoseHistory::at(std::int64_t t) const {
+  PoseAnswer a;
+  if (count_ == 0) {
+    a.reason = NoPose::not_initialised;
+    return a;
+  }
+  if (t < item(0).t_ns) {
+    a.reason = NoPose::before_oldest;
+    return a;
+  }
+  const FilteredPose& newest = item(count_ - 1);
+  if (t >= newest.t_ns) {
+    if (is_missing(newest)) {
+      a.reason = NoPose::tool_missing;
+    } else if (t - newest.t_ns > horizon_ns_) {
+      a.reason = NoPose::not_yet;
+    } else {
+      a.pose = extrapolate(newest, t);
+    }
+    return a;
+  }
+  // Binary search for the first state later than t: states k-1 <= t < k.
+  std::size_t lo = 0, hi = count_ - 1;
+  while (lo < hi) {
+    const std::size_t mid = (lo + hi) / 2;
+    if (item(mid).t_ns > t) {
+      hi = mid;
+    } else {
+      lo = mid + 1;
+    }
+  }
+  const FilteredPose &s0 = item(lo - 1), &s1 = item(lo);
+  if (is_missing(s0) || is_missing(s1)) {
+    a.reason = NoPose::tool_missing;
+    return a;
+  }
+  const double h = static_cast<double>(s1.t_ns - s0.t_ns) * 1e-9;
+  const double u = static_cast<double>(t - s0.t_ns) * 1e-9 / h;
+  // Cubic Hermite basis on [0, 1]; velocities scaled by the interval.
+  const double u2 = u * u, u3 = u2 * u;
+  const double h00 = 2 * u3 - 3 * u2 + 1, h10 = u3 - 2 * u2 + u, h01 = -2 * u3 + 3 * u2, h11 = u3 - u2;
+  FilteredPose& p = a.pose;
+  p = s0;
+  p.t_ns = t;
+  p.predicted = false;
+  p.flags = s0.flags | s1.flags;
+  p.has_position = s0.has_position && s1.has_position;
+  p.has_orientation = s0.has_orientation && s1.has_orientation;
+  p.T_field_sensor.translation_mm = h00 * s0.T_field_sensor.translation_mm + h10 * h * s0.velocity_mm_s +
+                                    h01 * s1.T_field_sensor.translation_mm + h11 * h * s1.velocity_mm_s;
+  p.velocity_mm_s = (1 - u) * s0.velocity_mm_s + u * s1.velocity_mm_s;
+  p.T_field_sensor.rotation = canonical(slerp(s0.T_field_sensor.rotation, s1.T_field_sensor.rotation, u));
+  p.angular_velocity_rad_s = (1 - u) * s0.angular_velocity_rad_s + u * s1.angular_velocity_rad_s;
+  p.position_sigma_mm = std::max(s0.position_sigma_mm, s1.position_sigma_mm);
+  p.rotation_sigma_rad = std::max(s0.rotation_sigma_rad, s1.rotation_sigma_rad);
+  return a;
+}
+
+}  // namespace lapnav::core
