@@ -87,6 +87,39 @@ TEST(AuroraSession, BxPosesMatchTheEmulatorTruth) {
   EXPECT_GT(c.duplicates, 0u);  // 50 Hz polling of a 40 Hz device sees repeated frames, never emitted
 }
 
+TEST(AuroraSession, SamplesAreDatedByTheFrameCounterNotByArrival) {
+  Rig rig({.tools = 1, .seed = 9});
+  hal::PosixSerialPort port(rig.emulator.port_path());
+  emtracker::AuroraTracker tracker(port, hal::monotonic_clock(), {.baud = 115200});
+  emtracker::LinkSupervisor sup(tracker, hal::monotonic_clock());
+  ASSERT_TRUE(sup.connect());
+  std::array<core::ToolSample, 16> buf;
+  std::vector<core::ToolSample> got;
+  const auto& clock = hal::monotonic_clock();
+  const std::int64_t end = clock.now_ns() + 2 * hal::kNsPerS;
+  while (clock.now_ns() < end) {
+    const std::size_t n = sup.poll(buf);
+    got.insert(got.end(), buf.begin(), buf.begin() + static_cast<std::ptrdiff_t>(n));
+    clock.sleep_for_ns(7 * hal::kNsPerMs);  // polls out of step with the 40 Hz frames
+  }
+  ASSERT_GT(got.size(), 60u);
+  double worst_sample = 0, worst_receive = 0;
+  const core::ToolSample& last = got.back();
+  for (std::size_t i = 0; i < got.size(); ++i) {
+    EXPECT_LE(got[i].t_sample_ns, got[i].t_receive_ns);
+    if (i < 10) continue;  // the first frames' arrivals are all the model has yet
+    const double frames = static_cast<double>(static_cast<std::int32_t>(last.device_frame - got[i].device_frame));
+    const double expected = frames * 25e6;  // the emulator's frames are exactly 40 Hz
+    worst_sample = std::max(worst_sample, std::abs(static_cast<double>(last.t_sample_ns - got[i].t_sample_ns) - expected));
+    worst_receive = std::max(worst_receive, std::abs(static_cast<double>(last.t_receive_ns - got[i].t_receive_ns) - expected));
+  }
+  // Polls land anywhere in a 25 ms frame, so arrival dates are off by up to a frame; the
+  // frame counter dates every sample to its frame.
+  EXPECT_LT(worst_sample, 5e5);    // 0.5 ms
+  EXPECT_GT(worst_receive, 2e6);   // 2 ms: a poll lands up to 7 ms into its frame
+  EXPECT_EQ(tracker.counters().clock_suspect, 0u);
+}
+
 TEST(AuroraSession, TxPosesMatchWithinTheAsciiQuantisationIncludingFiveDofSplitter) {
   Rig rig({.tools = 1, .dual_5dof = true, .seed = 7});
   hal::PosixSerialPort port(rig.emulator.port_path());

@@ -25,7 +25,7 @@ std::string render(lapnav::io::PoseStreamFormat format, const std::vector<ToolSa
 
 ToolSample sample(ToolStatus status) {
   ToolSample s;
-  s.t_receive_ns = 123456789012;
+  s.t_sample_ns = 123456789012;
   s.device_frame = 42;
   s.set_tool_name("0A");
   s.status = status;

@@ -40,7 +40,7 @@ int ndi_baud_code(int baud) {
 }
 
 AuroraTracker::AuroraTracker(hal::SerialPort& port, const hal::Clock& clock, AuroraConfig config)
-    : port_(port), clock_(clock), cfg_(config) {
+    : port_(port), clock_(clock), cfg_(config), device_clock_({.nominal_tick_hz = config.frame_rate_hz}) {
   poll_command_ = ndi::make_command(cfg_.use_bx ? "BX" : "TX", hex4(cfg_.reply_option));
 }
 
@@ -270,13 +270,16 @@ core::Status AuroraTracker::start() {
   return {};
 }
 
-std::size_t AuroraTracker::to_samples(std::int64_t t_ns, std::span<core::ToolSample> out) {
+std::size_t AuroraTracker::to_samples(std::int64_t t_ns, const core::ClockMapping& sampled,
+                                      std::span<core::ToolSample> out) {
   std::size_t n = 0;
   for (std::size_t i = 0; i < reply_.count && n < out.size(); ++i) {
     const ndi::HandleRecord& r = reply_.handles[i];
     core::ToolSample& s = out[n++];
     s = core::ToolSample{};
     s.t_receive_ns = t_ns;
+    s.t_sample_ns = sampled.t_sample_ns;
+    s.clock_suspect = sampled.suspect;
     s.device_frame = r.frame;
     s.set_tool_name(ndi::hex2(r.handle));
     s.device_flags = r.port_status;
@@ -314,6 +317,9 @@ core::Result<std::size_t> AuroraTracker::read(std::span<core::ToolSample> out) {
   auto raw = read_reply(cfg_.tracking_timeout_ms);
   if (!raw) return raw.error();
   const std::int64_t t_ns = clock_.now_ns();
+  // The device measured before it sent: take off the reply's time on the wire (10 bits a byte).
+  const std::int64_t sent_ns =
+      t_ns - static_cast<std::int64_t>(raw.value().bytes.size()) * 10 * hal::kNsPerS / port_.settings().baud;
   ndi::ParseError pe;
   if (raw.value().binary) {
     pe = ndi::parse_bx(raw.value().bytes, reply_, cfg_.reply_option);
@@ -355,7 +361,11 @@ core::Result<std::size_t> AuroraTracker::read(std::span<core::ToolSample> out) {
     have_frame_ = true;
     last_frame_ = frame;
   }
-  const std::size_t n = to_samples(t_ns, out);
+  // Date the frame by the device's frame counter (§4.1 item 15), not by its arrival.
+  core::ClockMapping sampled{sent_ns, false};
+  if (found) sampled = device_clock_.add(frame_ticks_.unwrap(frame), sent_ns);
+  counters_.clock_suspect += sampled.suspect;
+  const std::size_t n = to_samples(t_ns, sampled, out);
   counters_.samples += n;
   return n;
 }

@@ -140,6 +140,8 @@ core::Result<std::size_t> BirdTracker::read(std::span<core::ToolSample> out) {
       core::ToolSample& s = out[n++];
       s = core::ToolSample{};
       s.t_receive_ns = t_ns;
+      // Birds keep no clock: the record was measured before its bytes crossed the wire.
+      s.t_sample_ns = t_ns - static_cast<std::int64_t>(rec.size()) * 10 * hal::kNsPerS / port_.settings().baud;
       s.device_frame = records_[static_cast<std::size_t>(address)]++;
       s.set_tool_name("bird" + std::to_string(address));
       s.status = core::ToolStatus::ok;

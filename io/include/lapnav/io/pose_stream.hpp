@@ -1,5 +1,6 @@
 #pragma once
-// Pose stream writer: the `lapnav track` output (DESIGN.md "Files"). CSV columns
+// Pose stream: the `lapnav track` output (DESIGN.md "Files"); t_ns is the sample time
+// (t_sample_ns: when the device measured, on the host clock). CSV columns
 //   t_ns,tool,status,x_mm,y_mm,z_mm,qw,qx,qy,qz,quality,frame
 // with pose fields empty unless status is ok or partial, quality empty where the device
 // reports none; or the same keys as one JSON object per line (null for empty fields).

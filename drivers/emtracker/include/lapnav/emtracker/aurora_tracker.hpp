@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "lapnav/emtracker/ndi_codec.hpp"
+#include "lapnav/core/time/clock_alignment.hpp"
 #include "lapnav/emtracker/tracker.hpp"
 #include "lapnav/hal/clock.hpp"
 
@@ -26,6 +27,7 @@ struct AuroraConfig {
   int command_timeout_ms = 1000;
   int tracking_timeout_ms = 100;   // one BX/TX reply while tracking (§1.9)
   int comm_settle_ms = 100;        // after COMM's OKAY, before reprogramming the host
+  double frame_rate_hz = 40.0;     // the frame counter's rate: samples are dated by it (§4.1 item 15)
 };
 
 // NDI COMM baud code (§1.6), or -1 when the Aurora has none for the rate.
@@ -43,6 +45,8 @@ class AuroraTracker final : public Tracker {
 
   const std::string& firmware() const { return firmware_; }
   const std::vector<std::uint8_t>& enabled_handles() const { return enabled_handles_; }
+  // Frame numbers to host time (t_sample_ns of every sample).
+  const core::ClockAlignment& device_clock() const { return device_clock_; }
 
  private:
   struct RawReply {
@@ -56,7 +60,7 @@ class AuroraTracker final : public Tracker {
   core::Status initialise();
   core::Status change_baud();
   core::Status setup_handles();
-  std::size_t to_samples(std::int64_t t_ns, std::span<core::ToolSample> out);
+  std::size_t to_samples(std::int64_t t_ns, const core::ClockMapping& sampled, std::span<core::ToolSample> out);
 
   hal::SerialPort& port_;
   const hal::Clock& clock_;
@@ -70,6 +74,8 @@ class AuroraTracker final : public Tracker {
   bool resetup_ = false;
   bool have_frame_ = false;
   std::uint32_t last_frame_ = 0;
+  core::TickUnwrapper frame_ticks_;
+  core::ClockAlignment device_clock_;
 };
 
 }  // namespace lapnav::emtracker

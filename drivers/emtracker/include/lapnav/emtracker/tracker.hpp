@@ -23,6 +23,7 @@ struct LinkCounters {
   std::uint64_t duplicates = 0;     // frames not newer than the last one (not emitted)
   std::uint64_t link_losses = 0;    // the port failed (cable pull, device gone)
   std::uint64_t reconnects = 0;     // successful re-opens after a link loss
+  std::uint64_t clock_suspect = 0;  // samples whose arrival disagreed with the device clock model
 };
 
 class Tracker {
