@@ -30,6 +30,7 @@ int main(int argc, char** argv) {
   app.add_option("--log-level", log_level, "trace, debug, info, warn, error, off")
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error", "off"}));
   auto track = lapnav::app::add_track_command(app);
+  auto filter = lapnav::app::add_filter_command(app);
   CLI::App* sim = app.add_subcommand("sim", "simulated devices");
   sim->require_subcommand(1);
   auto sim_tracker = lapnav::app::add_sim_tracker_command(*sim);
@@ -42,5 +43,6 @@ int main(int argc, char** argv) {
   spdlog::set_level(spdlog::level::from_str(log_level));
   lapnav::app::install_stop_handlers();
   if (app.got_subcommand("track")) return track();
+  if (app.got_subcommand("filter")) return filter();
   return sim->got_subcommand("replay") ? sim_replay() : sim_tracker();
 }

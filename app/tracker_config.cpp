@@ -1,65 +1,8 @@
 #include "tracker_config.hpp"
 
-#include <yaml-cpp/yaml.h>
-
-#include <set>
+#include "yaml_fields.hpp"
 
 namespace lapnav::app {
-namespace {
-
-core::Error config_error(const std::string& path, const YAML::Mark& mark, const std::string& field,
-                         const std::string& what) {
-  return core::Error{core::ErrorKind::invalid_argument,
-                     path + ":" + std::to_string(mark.line + 1) + ": field '" + field + "': " + what};
-}
-
-// Reads the top-level section and refuses unknown keys (a typo must not pass silently).
-core::Result<YAML::Node> section(const std::string& path, const char* name, const std::set<std::string>& keys) {
-  YAML::Node root;
-  try {
-    root = YAML::LoadFile(path);
-  } catch (const YAML::BadFile&) {
-    return core::Error{core::ErrorKind::invalid_argument, path + ": cannot read the file"};
-  } catch (const YAML::ParserException& e) {
-    return config_error(path, e.mark, name, "not valid YAML: " + e.msg);
-  }
-  const YAML::Node s = root[name];
-  if (!s || !s.IsMap()) return config_error(path, root.Mark(), name, std::string("expected a '") + name + ":' mapping");
-  for (const auto& kv : s) {
-    const auto key = kv.first.as<std::string>();
-    if (!keys.count(key)) {
-      std::string known;
-      for (const auto& k : keys) known += (known.empty() ? "" : ", ") + k;
-      return config_error(path, kv.first.Mark(), std::string(name) + "." + key, "unknown field (known: " + known + ")");
-    }
-  }
-  return s;
-}
-
-template <class T>
-core::Status read(const std::string& path, const YAML::Node& s, const char* sec, const char* key, T& out,
-                  const char* expected) {
-  const YAML::Node n = s[key];
-  if (!n) return {};
-  try {
-    out = n.as<T>();
-  } catch (const YAML::Exception&) {
-    return config_error(path, n.Mark(), std::string(sec) + "." + key, std::string("expected ") + expected);
-  }
-  return {};
-}
-
-core::Status read_ms(const std::string& path, const YAML::Node& s, const char* sec, const char* key, int& out) {
-  if (auto st = read(path, s, sec, key, out, "a whole number of milliseconds"); !st) return st;
-  if (out < 1 || out > 60000)
-    return config_error(path, s[key].Mark(), std::string(sec) + "." + key, "expected 1 to 60000 ms");
-  return {};
-}
-
-#define LAPNAV_TRY(expr) \
-  if (auto st_ = (expr); !st_) return st_
-
-}  // namespace
 
 core::Status load_aurora_config(const std::string& path, emtracker::AuroraConfig& cfg) {
   auto s = section(path, "aurora",

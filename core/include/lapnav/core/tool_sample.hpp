@@ -15,9 +15,12 @@ enum class ToolStatus : std::uint8_t {
   disabled,       // port handle not enabled
   out_of_volume,  // outside the characterised volume: pose not trustworthy, not reported
   partial,        // partially out of volume: pose reported, flagged
+  rejected,       // filtered streams only: the filter's gate refused the measurement; the pose
+                  // given is the filter's prediction, flagged (DESIGN.md safety rules)
 };
 
 std::string_view to_string(ToolStatus s);
+std::optional<ToolStatus> tool_status_from_string(std::string_view name);
 
 struct ToolSample {
   std::int64_t t_sample_ns = 0;      // host CLOCK_MONOTONIC when the device measured (clock model)
@@ -45,8 +48,16 @@ inline std::string_view to_string(ToolStatus s) {
     case ToolStatus::disabled: return "disabled";
     case ToolStatus::out_of_volume: return "out_of_volume";
     case ToolStatus::partial: return "partial";
+    case ToolStatus::rejected: return "rejected";
   }
   return "?";
+}
+
+inline std::optional<ToolStatus> tool_status_from_string(std::string_view name) {
+  for (auto s : {ToolStatus::ok, ToolStatus::missing, ToolStatus::disabled, ToolStatus::out_of_volume,
+                 ToolStatus::partial, ToolStatus::rejected})
+    if (to_string(s) == name) return s;
+  return std::nullopt;
 }
 
 inline void ToolSample::set_tool_name(std::string_view name) {

@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <string_view>
 
+#include "lapnav/core/result.hpp"
 #include "lapnav/core/tool_sample.hpp"
 
 namespace lapnav::io {
@@ -27,5 +28,12 @@ class PoseStreamWriter {
 
 inline constexpr std::string_view kPoseStreamCsvHeader =
     "t_ns,tool,status,x_mm,y_mm,z_mm,qw,qx,qy,qz,quality,frame";
+
+// Reading it back (`lapnav filter`). One row per call; the error names the column and what
+// was expected, and the caller adds file and line. A row with a pose status must carry a
+// position or an orientation (both, or neither, of its three or four numbers); numbers must be
+// finite and the quaternion unit to the six printed decimals. t_ns goes to t_sample_ns.
+core::Status check_pose_stream_header(std::string_view line);
+core::Result<core::ToolSample> parse_pose_stream_row(std::string_view line);
 
 }  // namespace lapnav::io

@@ -1,0 +1,39 @@
+#pragma once
+// Reading YAML config files so that every error names the file, the line and the field, and
+// says what was expected (DESIGN.md safety rules). Shared by every config the app reads.
+#include <yaml-cpp/yaml.h>
+
+#include <set>
+#include <string>
+
+#include "lapnav/core/result.hpp"
+
+namespace lapnav::app {
+
+core::Error config_error(const std::string& path, const YAML::Mark& mark, const std::string& field,
+                         const std::string& what);
+// Refuses keys of `node` (a mapping named `name`) that are not in `keys`: a typo must not pass.
+core::Status check_keys(const std::string& path, const YAML::Node& node, const std::string& name,
+                        const std::set<std::string>& keys);
+// Loads `path` and returns its top-level mapping `name`, checked against `keys`.
+core::Result<YAML::Node> section(const std::string& path, const char* name, const std::set<std::string>& keys);
+
+template <class T>
+core::Status read(const std::string& path, const YAML::Node& s, const std::string& sec, const char* key, T& out,
+                  const char* expected) {
+  const YAML::Node n = s[key];
+  if (!n) return {};
+  try {
+    out = n.as<T>();
+  } catch (const YAML::Exception&) {
+    return config_error(path, n.Mark(), sec + "." + key, std::string("expected ") + expected);
+  }
+  return {};
+}
+
+core::Status read_ms(const std::string& path, const YAML::Node& s, const char* sec, const char* key, int& out);
+
+#define LAPNAV_TRY(expr) \
+  if (auto st_ = (expr); !st_) return st_
+
+}  // namespace lapnav::app
