@@ -7,6 +7,8 @@
 namespace lapnav::io {
 namespace {
 
+constexpr std::size_t kMaxFrames = 1'000'000;  // 7 hours at 40 Hz; a larger index is a damaged file
+
 core::Error bad(const std::filesystem::path& path, int line, const std::string& what) {
   return {core::ErrorKind::invalid_argument, path.string() + ":" + std::to_string(line) + ": " + what};
 }
@@ -42,10 +44,11 @@ core::Result<PlusSequence> read_plus_sequence(const std::filesystem::path& path)
     if (key == "ElementDataFile") break;  // pixel data follows
     if (key.rfind("Seq_Frame", 0) != 0) continue;
     const auto us = key.find('_', 9);
+    if (us == std::string::npos) return bad(path, n, "frame field '" + key + "' has no frame number");
     std::size_t index = 0;
     const auto [p, ec] = std::from_chars(key.data() + 9, key.data() + us, index);
-    if (us == std::string::npos || ec != std::errc() || p != key.data() + us)
-      return bad(path, n, "frame field '" + key + "' has no frame number");
+    if (ec != std::errc() || p != key.data() + us) return bad(path, n, "frame field '" + key + "' has no frame number");
+    if (index >= kMaxFrames) return bad(path, n, "frame number " + std::to_string(index) + " is beyond 10^6 frames");
     if (index >= seq.frames.size()) seq.frames.resize(index + 1);
     PlusFrame& f = seq.frames[index];
     const std::string field = key.substr(us + 1);

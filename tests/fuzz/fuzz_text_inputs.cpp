@@ -1,5 +1,6 @@
-// libFuzzer: the text formats an engineer types or hands over: fault specs and IGSTK serial
-// captures (through a real file, a memfd). Nothing may crash; a parsed spec is in range.
+// libFuzzer: the text formats an engineer types or hands over: fault specs, pose-stream rows,
+// IGSTK serial captures and PLUS sequence files (through a real file, a memfd). Nothing may
+// crash; what parses is in range (a spec's rates, a row's finite unit pose, a rigid transform).
 #include <sys/mman.h>
 #include <unistd.h>
 
@@ -7,6 +8,10 @@
 #include <string>
 #include <string_view>
 
+#include <cmath>
+
+#include "lapnav/io/plus_sequence.hpp"
+#include "lapnav/io/pose_stream.hpp"
 #include "lapnav/io/serial_capture.hpp"
 #include "lapnav/sim/faults.hpp"
 
@@ -18,6 +23,10 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
       if (!(r >= 0 && r <= 1)) __builtin_trap();
     (void)lapnav::sim::check_bird_faults(s);
   }
+  if (auto row = lapnav::io::parse_pose_stream_row(text)) {
+    const auto& r = row.value();
+    if (!r.position_mm.allFinite() || std::abs(r.orientation.norm() - 1) > 1e-12) __builtin_trap();
+  }
   const int fd = memfd_create("capture", 0);
   if (fd < 0) return 0;
   if (write(fd, data, size) == static_cast<ssize_t>(size)) {
@@ -26,6 +35,11 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
       if (auto cap = lapnav::io::read_serial_capture(path, enc)) {
         for (const auto& ex : cap.value().exchanges) (void)ex.reply();
       }
+    }
+    if (auto seq = lapnav::io::read_plus_sequence(path)) {
+      for (const auto& frame : seq.value().frames)
+        for (const auto& [name, t] : frame.transforms)
+          if (!t.pose.is_finite() || std::abs(t.pose.rotation.norm() - 1) > 1e-9) __builtin_trap();
     }
   }
   close(fd);

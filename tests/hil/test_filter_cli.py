@@ -5,6 +5,7 @@ import csv
 import math
 import os
 import subprocess
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -150,6 +151,16 @@ def test_bad_inputs_get_one_clear_sentence(tmp_path):
     assert r.returncode == 1 and "cannot open" in r.stderr
     r = run_filter("--in", raw, "--out", out, "--model", "kalman")
     assert r.returncode != 0 and "--model" in r.stderr
+
+
+def test_the_shipped_config_gives_the_defaults(tmp_path):
+    raw, with_cfg, without = tmp_path / "raw.csv", tmp_path / "a.csv", tmp_path / "b.csv"
+    write_stream(raw)
+    shipped = Path(__file__).resolve().parents[2] / "config" / "filter.yaml"
+    r = run_filter("--in", raw, "--out", with_cfg, "--config", shipped)
+    assert r.returncode == 0, r.stderr
+    assert run_filter("--in", raw, "--out", without).returncode == 0
+    assert with_cfg.read_text() == without.read_text()
 
 
 def test_a_config_file_sets_tools_apart(tmp_path):

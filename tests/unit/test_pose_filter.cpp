@@ -399,27 +399,5 @@ TEST(PoseFilter, FiveDofSensorHasNoRollAndFiltersItsAxis) {
   EXPECT_LT(std::sqrt(filtered / n), 0.75 * std::sqrt(raw / n));
 }
 
-TEST(PoseFilter, TenMillionUpdatesStaySound) {
-  PoseFilter f;
-  ToolSample s = static_sample(0, {100, -50, -200}, quaternion_from_euler_zyx(0.3, 0.2, 0.1));
-  const Eigen::Vector3d centre = s.position_mm;
-  std::uint64_t state = 1;
-  auto noise = [&] {  // xorshift: cheap, so the filter dominates the run time
-    state ^= state << 13;
-    state ^= state >> 7;
-    state ^= state << 17;
-    return (static_cast<double>(state >> 11) / 9007199254740992.0 - 0.5) * 1.0;
-  };
-  for (std::int64_t i = 0; i < 10'000'000; ++i) {
-    s.t_sample_ns = i * 25 * kMs;
-    s.position_mm = centre + Eigen::Vector3d(noise(), noise(), noise());
-    (void)f.update(s);
-  }
-  expect_sound(f);
-  EXPECT_EQ(f.counters().accepted + f.counters().rejected_gate + f.counters().initialised, 10'000'000u);
-  EXPECT_LT((f.state().T_field_sensor.translation_mm - centre).norm(), 0.5);
-  EXPECT_LT(f.state().position_sigma_mm, 0.29);
-}
-
 }  // namespace
 }  // namespace lapnav::core

@@ -73,6 +73,12 @@ TEST(PlusSequence, BadFilesGetTheLineAndTheField) {
   std::ofstream(path) << "ObjectType = Image\nSeq_Frame0000_ProbeToTrackerTransform = 2 0 0 0 0 2 0 0 0 0 2 0 0 0 0 1\n";
   EXPECT_NE(io::read_plus_sequence(path).error().message.find("not orthonormal"), std::string::npos);
   EXPECT_FALSE(io::read_plus_sequence(dir / "absent.mha").ok());
+  // Found by fuzz_text_inputs: a frame field without its '_', and an index that would
+  // allocate gigabytes.
+  std::ofstream(path) << "ObjectType = Image\nSeq_Frame12 = 1\n";
+  EXPECT_NE(io::read_plus_sequence(path).error().message.find("has no frame number"), std::string::npos);
+  std::ofstream(path) << "ObjectType = Image\nSeq_Frame999999999_Timestamp = 1\n";
+  EXPECT_NE(io::read_plus_sequence(path).error().message.find("beyond 10^6 frames"), std::string::npos);
   std::filesystem::remove_all(dir);
 }
 

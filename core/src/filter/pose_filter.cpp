@@ -63,9 +63,11 @@ void update_rotation(Eigen::Quaterniond& q, Eigen::Vector3d& w, Mat6& P, const E
                      const Eigen::LLT<Eigen::Matrix<double, M, M>>& s_llt, double var) {
   const Eigen::Matrix<double, 6, M> k = s_llt.solve(P.topRows<M>()).transpose();  // P H^T S^-1
   const Eigen::Matrix<double, 6, 1> dx = k * r;
-  Mat6 ikh = Mat6::Identity();
-  ikh.leftCols<M>() -= k;
-  Mat6 next = ikh * P * ikh.transpose() + var * (k * k.transpose());
+  // Joseph form (I-KH) P (I-KH)^T + K R K^T with H = [I_M 0] and R = var I, in blocks: A = (I-KH) P
+  // is P less K times P's first M rows; A (I-KH)^T + var K K^T is A less (A's first M columns
+  // less var K) times K^T.
+  const Mat6 a = P - k * P.topRows<M>();
+  Mat6 next = a - (a.leftCols<M>() - var * k) * k.transpose();
   // Reset to the injected nominal: G = I - [dtheta/2]x on the attitude block.
   const Eigen::Vector3d dtheta = dx.head<3>();
   const Eigen::Matrix3d g = Eigen::Matrix3d::Identity() - 0.5 * skew(dtheta);
@@ -115,7 +117,8 @@ std::string_view to_string(UpdateOutcome o) {
   return "?";
 }
 
-PoseFilter::PoseFilter(const PoseFilterConfig& config) : config_(config) {
+PoseFilter::PoseFilter(const PoseFilterConfig& config)
+    : config_(config), base_q_p_(base_position_q(config)), base_q_r_(base_rotation_q(config)) {
   const double p = std::clamp(config_.gate_probability, 1e-6, 1.0);
   gate_position_ = p >= 1.0 ? INFINITY : chi_square_quantile(p, 3);
   gate_rotation_ = p >= 1.0 ? INFINITY : chi_square_quantile(p, config_.five_dof ? 2 : 3);
@@ -128,24 +131,24 @@ void PoseFilter::reset() {
 }
 
 double PoseFilter::position_q() const {
-  return base_position_q() * manoeuvre_p_.scale;
+  return base_q_p_ * manoeuvre_p_.scale;
 }
 
 double PoseFilter::rotation_q() const {
-  return base_rotation_q() * manoeuvre_r_.scale;
+  return base_q_r_ * manoeuvre_r_.scale;
 }
 
-double PoseFilter::base_position_q() const {
-  if (config_.position_process_noise) return *config_.position_process_noise;
-  const double wn = 2 * std::numbers::pi * config_.responsiveness_hz;
-  const double r_density = config_.position_sigma_mm * config_.position_sigma_mm / config_.nominal_rate_hz;
-  return config_.model == MotionModel::constant_velocity ? std::pow(wn, 4) * r_density : std::pow(wn, 6) * r_density;
+double PoseFilter::base_position_q(const PoseFilterConfig& c) {
+  if (c.position_process_noise) return *c.position_process_noise;
+  const double wn = 2 * std::numbers::pi * c.responsiveness_hz;
+  const double r_density = c.position_sigma_mm * c.position_sigma_mm / c.nominal_rate_hz;
+  return (c.model == MotionModel::constant_velocity ? std::pow(wn, 4) : std::pow(wn, 6)) * r_density;
 }
 
-double PoseFilter::base_rotation_q() const {
-  if (config_.rotation_process_noise) return *config_.rotation_process_noise;
-  const double wn = 2 * std::numbers::pi * config_.responsiveness_hz;
-  return std::pow(wn, 4) * config_.rotation_sigma_rad * config_.rotation_sigma_rad / config_.nominal_rate_hz;
+double PoseFilter::base_rotation_q(const PoseFilterConfig& c) {
+  if (c.rotation_process_noise) return *c.rotation_process_noise;
+  const double wn = 2 * std::numbers::pi * c.responsiveness_hz;
+  return std::pow(wn, 4) * c.rotation_sigma_rad * c.rotation_sigma_rad / c.nominal_rate_hz;
 }
 
 Eigen::Matrix3d PoseFilter::position_covariance() const {
@@ -213,8 +216,9 @@ void PoseFilter::propagate(double dt) {
   q_share_p_ = q_share_r_ = 0;
   if (dt <= 0) return;
   const bool ca = config_.model == MotionModel::constant_acceleration;
-  q_share_p_ = position_q() * (ca ? std::pow(dt, 5) / 20 : dt * dt * dt / 3);
-  q_share_r_ = rotation_q() * dt * dt * dt / 3;
+  const double d3 = dt * dt * dt;
+  q_share_p_ = position_q() * (ca ? d3 * dt * dt / 20 : d3 / 3);
+  q_share_r_ = rotation_q() * d3 / 3;
   if (have_position_) {
     if (config_.model == MotionModel::constant_velocity) {
       predict_position<2>(x_, Pp_, dt, position_q());
@@ -226,11 +230,17 @@ void PoseFilter::propagate(double dt) {
     const Eigen::Vector3d step = w_ * dt;
     const Eigen::Quaterniond dq = so3_exp(step);
     q_ = (q_ * dq).normalized();
-    Mat6 f = Mat6::Identity();
-    f.topLeftCorner<3, 3>() = dq.conjugate().toRotationMatrix();
-    f.topRightCorner<3, 3>() = Eigen::Matrix3d::Identity() * dt;
+    // F P F^T for F = [R I dt; 0 I], R = exp(-w dt), in 3 x 3 blocks.
+    const Eigen::Matrix3d r = dq.conjugate().toRotationMatrix();
     const double qr = rotation_q(), d2 = dt * dt;
-    Mat6 next = f * Pr_ * f.transpose();
+    const auto p11 = Pr_.topLeftCorner<3, 3>(), p12 = Pr_.topRightCorner<3, 3>(), p22 = Pr_.bottomRightCorner<3, 3>();
+    const Eigen::Matrix3d rp12 = r * p12;
+    const Eigen::Matrix3d p12_next = rp12 + dt * p22;
+    Mat6 next;
+    next.topLeftCorner<3, 3>() = r * p11 * r.transpose() + dt * (rp12 + rp12.transpose()) + d2 * p22;
+    next.topRightCorner<3, 3>() = p12_next;
+    next.bottomLeftCorner<3, 3>() = p12_next.transpose();
+    next.bottomRightCorner<3, 3>() = p22;
     next.topLeftCorner<3, 3>().diagonal().array() += qr * d2 * dt / 3;
     next.topRightCorner<3, 3>().diagonal().array() += qr * d2 / 2;
     next.bottomLeftCorner<3, 3>().diagonal().array() += qr * d2 / 2;
@@ -299,8 +309,8 @@ UpdateOutcome PoseFilter::update(const ToolSample& s) {
   t_ns_ = t;
 
   // Innovations and their gates, before touching the state.
-  const double rp = std::pow(config_.position_sigma_mm * scale, 2);
-  const double rr = std::pow(config_.rotation_sigma_rad * scale, 2);
+  const double sp = config_.position_sigma_mm * scale, sr = config_.rotation_sigma_rad * scale;
+  const double rp = sp * sp, rr = sr * sr;
   bool pass = true;
   innovation_ = {};
   Eigen::Vector3d rot_residual = Eigen::Vector3d::Zero();
@@ -335,10 +345,11 @@ UpdateOutcome PoseFilter::update(const ToolSample& s) {
   double need_p = manoeuvre_p_.scale, need_r = manoeuvre_r_.scale;
   if (innovation_.position_dof > 0)
     need_p = manoeuvre_p_.needed((s.position_mm - x_.col(0)).squaredNorm() / 3, Pp_(0, 0) + rp, q_share_p_);
-  if (innovation_.rotation_dof > 0) {
-    const int d = innovation_.rotation_dof;
-    need_r = manoeuvre_r_.needed(rot_residual.head(d).squaredNorm() / d,
-                                 Pr_.topLeftCorner(d, d).trace() / d + rr, q_share_r_);
+  if (innovation_.rotation_dof == 3) {
+    need_r = manoeuvre_r_.needed(rot_residual.squaredNorm() / 3, Pr_.topLeftCorner<3, 3>().trace() / 3 + rr, q_share_r_);
+  } else if (innovation_.rotation_dof == 2) {
+    need_r = manoeuvre_r_.needed(rot_residual.head<2>().squaredNorm() / 2,
+                                 Pr_.topLeftCorner<2, 2>().trace() / 2 + rr, q_share_r_);
   }
   if (!pass) {
     manoeuvre_p_.rejected(need_p);

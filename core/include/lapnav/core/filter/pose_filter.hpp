@@ -131,8 +131,8 @@ class PoseFilter {
     void rejected(double need);
     void confirmed(const PoseFilterConfig& c);
   };
-  double base_position_q() const;
-  double base_rotation_q() const;
+  static double base_position_q(const PoseFilterConfig& c);  // from responsiveness, or given
+  static double base_rotation_q(const PoseFilterConfig& c);
   double position_q() const;
   double rotation_q() const;
   void initialise(const ToolSample& s, double scale);
@@ -141,6 +141,7 @@ class PoseFilter {
   void finish_five_dof();
 
   PoseFilterConfig config_;
+  double base_q_p_, base_q_r_;
   double gate_position_ = 0, gate_rotation_ = 0;  // chi-square thresholds
   double significant_position_ = 0, significant_rotation_ = 0;
   double q_share_p_ = 0, q_share_r_ = 0;  // this step's process noise in the innovation variance
