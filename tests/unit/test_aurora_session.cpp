@@ -5,6 +5,7 @@
 #include "emulator_rig.hpp"
 #include "line_signal_port.hpp"
 
+#include <algorithm>
 #include <atomic>
 #include <filesystem>
 #include <thread>
@@ -103,20 +104,26 @@ TEST(AuroraSession, SamplesAreDatedByTheFrameCounterNotByArrival) {
     clock.sleep_for_ns(7 * hal::kNsPerMs);  // polls out of step with the 40 Hz frames
   }
   ASSERT_GT(got.size(), 60u);
-  double worst_sample = 0, worst_receive = 0;
-  const core::ToolSample& last = got.back();
+  // Spacing of consecutive samples against the frames between them (the emulator's frames
+  // are exactly 40 Hz). Polls land anywhere in a 25 ms frame, so arrival spacing is off by
+  // up to a poll period; the frame counter dates every sample to its frame. (The model's line
+  // still steps down when an arrival sets a new minimum delay; on a loaded machine that step
+  // can reach a fraction of a millisecond, hence the percentiles.)
+  std::vector<double> by_sample, by_receive;
   for (std::size_t i = 0; i < got.size(); ++i) {
     EXPECT_LE(got[i].t_sample_ns, got[i].t_receive_ns);
     if (i < 10) continue;  // the first frames' arrivals are all the model has yet
-    const double frames = static_cast<double>(static_cast<std::int32_t>(last.device_frame - got[i].device_frame));
-    const double expected = frames * 25e6;  // the emulator's frames are exactly 40 Hz
-    worst_sample = std::max(worst_sample, std::abs(static_cast<double>(last.t_sample_ns - got[i].t_sample_ns) - expected));
-    worst_receive = std::max(worst_receive, std::abs(static_cast<double>(last.t_receive_ns - got[i].t_receive_ns) - expected));
+    const double expected = static_cast<std::int32_t>(got[i].device_frame - got[i - 1].device_frame) * 25e6;
+    by_sample.push_back(std::abs(static_cast<double>(got[i].t_sample_ns - got[i - 1].t_sample_ns) - expected));
+    by_receive.push_back(std::abs(static_cast<double>(got[i].t_receive_ns - got[i - 1].t_receive_ns) - expected));
   }
-  // Polls land anywhere in a 25 ms frame, so arrival dates are off by up to a frame; the
-  // frame counter dates every sample to its frame.
-  EXPECT_LT(worst_sample, 5e5);    // 0.5 ms
-  EXPECT_GT(worst_receive, 2e6);   // 2 ms: a poll lands up to 7 ms into its frame
+  std::sort(by_sample.begin(), by_sample.end());
+  std::sort(by_receive.begin(), by_receive.end());
+  const auto pct = [](const std::vector<double>& v, double p) { return v[static_cast<std::size_t>(p * (v.size() - 1))]; };
+  EXPECT_LT(pct(by_sample, 0.5), 1e4);    // 0.01 ms: one tick of the nominal line's rounding
+  EXPECT_LT(pct(by_sample, 0.95), 1e6);   // 1 ms
+  EXPECT_GT(pct(by_receive, 0.5), 1e6);   // 1 ms
+  EXPECT_GT(pct(by_receive, 1.0), 3e6);   // 3 ms
   EXPECT_EQ(tracker.counters().clock_suspect, 0u);
 }
 

@@ -417,27 +417,28 @@ PoseAnswer PoseFilter::predict(std::int64_t t) const {
     a.reason = NoPose::not_yet;
     return a;
   }
-  a.pose = state();
+  a.pose = extrapolate(state(), t);
   if (t == t_ns_) return a;
   const double dt = seconds(t - t_ns_), d2 = dt * dt, d3 = d2 * dt;
-  a.pose.t_ns = t;
-  a.pose.predicted = true;
+  const bool ca = config_.model == MotionModel::constant_acceleration;
   if (have_position_) {
-    const bool ca = config_.model == MotionModel::constant_acceleration;
-    a.pose.T_field_sensor.translation_mm = x_.col(0) + dt * x_.col(1) + (ca ? 0.5 * d2 : 0.0) * x_.col(2);
-    a.pose.velocity_mm_s = x_.col(1) + (ca ? dt : 0.0) * x_.col(2);
+    if (ca) {
+      a.pose.T_field_sensor.translation_mm += 0.5 * d2 * x_.col(2);
+      a.pose.velocity_mm_s += dt * x_.col(2);
+    }
     // Only the p-p element of F P F^T + Q is needed for the reported sigma.
     double ppp = Pp_(0, 0) + 2 * dt * Pp_(0, 1) + d2 * Pp_(1, 1) + position_q() * (ca ? d2 * d3 / 20 : d3 / 3);
     if (ca) ppp += d2 * Pp_(0, 2) + d3 * Pp_(1, 2) + 0.25 * d2 * d2 * Pp_(2, 2);
     a.pose.position_sigma_mm = std::sqrt(ppp);
   }
   if (have_orientation_) {
-    Eigen::Quaterniond q = (q_ * so3_exp(w_ * dt)).normalized();
-    if (config_.five_dof) q = swing_about(q, Eigen::Vector3d::UnitZ());
-    a.pose.T_field_sensor.rotation = canonical(q);
-    // trace of the attitude block of F P F^T + Q (the rotation in F leaves the trace alone)
-    const double tr = Pr_.topLeftCorner<3, 3>().trace() + 2 * dt * Pr_.topRightCorner<3, 3>().trace() +
-                      d2 * Pr_.bottomRightCorner<3, 3>().trace() + 3 * rotation_q() * d3 / 3;
+    if (config_.five_dof) a.pose.T_field_sensor.rotation = swing_about(a.pose.T_field_sensor.rotation, Eigen::Vector3d::UnitZ());
+    // Trace of the attitude block of F P F^T + Q: R P11 R^T keeps P11's trace, the cross
+    // terms are 2 dt tr(R P12).
+    const Eigen::Matrix3d r = so3_exp(-dt * w_).toRotationMatrix();
+    const double cross = (r.array() * Pr_.topRightCorner<3, 3>().transpose().array()).sum();
+    const double tr = Pr_.topLeftCorner<3, 3>().trace() + 2 * dt * cross + d2 * Pr_.bottomRightCorner<3, 3>().trace() +
+                      rotation_q() * d3;
     a.pose.rotation_sigma_rad = std::sqrt(tr / 3);
   }
   return a;

@@ -49,6 +49,10 @@ constexpr std::string_view describe(NoPose r) {
   return "?";
 }
 
+// The pose a state implies at t by its own velocities (constant velocity and rate):
+// p + v dt and q exp(w dt); flagged predicted when t is past the state.
+FilteredPose extrapolate(const FilteredPose& s, std::int64_t t_ns);
+
 struct PoseAnswer {
   FilteredPose pose;
   NoPose reason = NoPose::none;

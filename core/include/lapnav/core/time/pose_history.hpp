@@ -39,7 +39,4 @@ class PoseHistory {
   std::uint64_t refused_ = 0;
 };
 
-// The pose a state implies at t by its own velocities (constant velocity and rate).
-FilteredPose extrapolate(const FilteredPose& s, std::int64_t t_ns);
-
 }  // namespace lapnav::core
