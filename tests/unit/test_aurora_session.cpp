@@ -119,7 +119,7 @@ TEST(AuroraSession, SamplesAreDatedByTheFrameCounterNotByArrival) {
   }
   std::sort(by_sample.begin(), by_sample.end());
   std::sort(by_receive.begin(), by_receive.end());
-  const auto pct = [](const std::vector<double>& v, double p) { return v[static_cast<std::size_t>(p * (v.size() - 1))]; };
+  const auto pct = [](const std::vector<double>& v, double p) { return v[static_cast<std::size_t>(p * static_cast<double>(v.size() - 1))]; };
   EXPECT_LT(pct(by_sample, 0.5), 1e4);    // 0.01 ms: one tick of the nominal line's rounding
   EXPECT_LT(pct(by_sample, 0.95), 1e6);   // 1 ms
   EXPECT_GT(pct(by_receive, 0.5), 1e6);   // 1 ms
