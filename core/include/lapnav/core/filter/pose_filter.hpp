@@ -24,7 +24,7 @@
 // Noise. Measurement: sigma = sigma_0 * max(1, quality / quality_reference), on position and
 // rotation alike (NDI's quality is the RMS fit error of the coil model in mm).
 // Process: one setting per tool, responsiveness_hz = f. A steady-state CV Kalman filter fed
-// at rate 1/T is a critically shaped 2nd-order loop with natural frequency
+// at rate 1/T is a 2nd-order loop (damping 1/sqrt 2) with natural frequency
 // w_n = (q / (sigma^2 T))^(1/4) (CA: (q / (sigma^2 T))^(1/6)), so f sets
 //   q = (2 pi f)^4 sigma^2 T  (CV),  q = (2 pi f)^6 sigma^2 T  (CA).
 // Higher f follows motion with less lag and passes more jitter. q_p, q_r may be given directly.
