@@ -99,12 +99,13 @@ class SimulatedDevice {
 void print_counters(const emtracker::LinkCounters& c) {
   std::fprintf(stderr,
                "samples=%llu replies=%llu crc_errors=%llu malformed=%llu resyncs=%llu timeouts=%llu "
-               "device_errors=%llu duplicates=%llu link_losses=%llu reconnects=%llu\n",
+               "device_errors=%llu duplicates=%llu link_losses=%llu reconnects=%llu clock_suspect=%llu\n",
                static_cast<unsigned long long>(c.samples), static_cast<unsigned long long>(c.replies),
                static_cast<unsigned long long>(c.crc_errors), static_cast<unsigned long long>(c.malformed),
                static_cast<unsigned long long>(c.resyncs), static_cast<unsigned long long>(c.timeouts),
                static_cast<unsigned long long>(c.device_errors), static_cast<unsigned long long>(c.duplicates),
-               static_cast<unsigned long long>(c.link_losses), static_cast<unsigned long long>(c.reconnects));
+               static_cast<unsigned long long>(c.link_losses), static_cast<unsigned long long>(c.reconnects),
+               static_cast<unsigned long long>(c.clock_suspect));
 }
 
 int run_track(const TrackOptions& o) {
