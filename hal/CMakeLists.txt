@@ -3,6 +3,7 @@ add_library(hal
   src/posix_serial_port.cpp
   src/termios_baud.cpp
   src/pty.cpp
-  src/usb_discovery.cpp)
+  src/usb_discovery.cpp
+  src/linux_video_device.cpp)
 target_include_directories(hal PUBLIC include)
 target_link_libraries(hal PUBLIC Threads::Threads PRIVATE PkgConfig::LIBUSB)

@@ -1,6 +1,7 @@
 add_library(sim
   src/trajectory.cpp
   src/sample_stream.cpp
+  src/sim_capture_card.cpp
   src/faults.cpp
   src/serial_device_emulator.cpp
   src/aurora_emulator.cpp

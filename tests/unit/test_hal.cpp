@@ -11,6 +11,9 @@
 #include "lapnav/hal/posix_serial_port.hpp"
 #include "lapnav/hal/pty.hpp"
 #include "lapnav/hal/usb_discovery.hpp"
+#include "lapnav/hal/video_device.hpp"
+
+#include <linux/videodev2.h>
 
 using namespace lapnav::hal;
 namespace fs = std::filesystem;
@@ -84,4 +87,19 @@ TEST(UsbDiscovery, TheUdevRulesGrantAccessToExactlyTheIdsDiscoveryLooksFor) {
   for (const auto& id : known_tracker_usb_ids()) in_code.insert({id.vendor, id.product});
   EXPECT_EQ(in_rules, in_code);
   EXPECT_EQ(in_code.count({0x0403, 0x6001}), 1u);  // FTDI FT232
+}
+
+// The Linux video backend against the real kernel: no V4L2 device exists here, so what can
+// be checked is that kernel errors come back as -errno and nothing is left open.
+TEST(LinuxVideoDevice, KernelErrorsComeBackAsNegativeErrno) {
+  lapnav::hal::LinuxVideoDevice dev;
+  v4l2_capability cap{};
+  EXPECT_EQ(dev.ioctl(VIDIOC_QUERYCAP, &cap), -EBADF);  // not open
+  EXPECT_EQ(dev.open("/dev/video-lapnav-absent"), -ENOENT);
+  EXPECT_FALSE(dev.is_open());
+  ASSERT_EQ(dev.open("/dev/null"), 0);  // a character device that is no video device
+  EXPECT_EQ(dev.ioctl(VIDIOC_QUERYCAP, &cap), -ENOTTY);
+  dev.close();
+  EXPECT_FALSE(dev.is_open());
+  EXPECT_EQ(dev.poll(0), -EBADF);
 }

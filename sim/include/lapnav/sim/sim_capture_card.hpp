@@ -1,0 +1,129 @@
+#pragma once
+// A simulated V4L2 capture card behind hal::VideoDevice (issue 4): the calls a capture driver
+// makes, with the kernel's semantics, in user space.
+//   QUERYCAP; ENUM_FMT, ENUM_FRAMESIZES, ENUM_FRAMEINTERVALS (discrete); G/S/TRY_FMT, which
+//   adjust what they cannot do to the nearest mode and report it, as drivers do; G/S_PARM;
+//   REQBUFS (count clamped to 2..max; 0 frees; EBUSY while streaming or mapped), QUERYBUF,
+//   mmap/munmap, QBUF (EINVAL for a bad index or a buffer already queued), DQBUF (EAGAIN when
+//   nothing is ready, the device being non-blocking), STREAMON/STREAMOFF (STREAMOFF returns
+//   every buffer to the application and restarts the sequence). Anything else: ENOTTY.
+// Frames fall due on the card's own schedule at the configured rate, whether or not a buffer
+// is queued; a frame with no buffer to land in is lost and its sequence number skipped, as on
+// real hardware. Timestamps are CLOCK_MONOTONIC at start (or end) of frame with Gaussian
+// jitter. Faults: dropped frames, late delivery, unplug (every call then fails with ENODEV
+// until close; open fails until the re-plug time).
+// Frames are produced when the driver asks (poll, DQBUF), from the injected clock: no thread.
+#include <linux/videodev2.h>
+
+#include <cstdint>
+#include <deque>
+#include <functional>
+#include <memory>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "lapnav/hal/clock.hpp"
+#include "lapnav/hal/video_device.hpp"
+
+namespace lapnav::sim {
+
+struct CaptureMode {
+  std::uint32_t width, height;
+  v4l2_field field;
+  std::vector<int> fps;
+};
+
+// What a frame shows: fills `image` (the format's layout, sizeimage bytes).
+using FramePainter =
+    std::function<void(std::span<std::uint8_t> image, const v4l2_pix_format& fmt, std::uint32_t sequence, std::int64_t t_ns)>;
+
+struct SimCaptureConfig {
+  std::vector<std::uint32_t> formats = {V4L2_PIX_FMT_YUYV, V4L2_PIX_FMT_UYVY, V4L2_PIX_FMT_NV12, V4L2_PIX_FMT_RGB24,
+                                        V4L2_PIX_FMT_BGR24};
+  // PAL (interlaced) and HD, as a capture card offers them.
+  std::vector<CaptureMode> modes = {{720, 576, V4L2_FIELD_INTERLACED, {25, 50}},
+                                    {768, 576, V4L2_FIELD_INTERLACED, {25, 50}},
+                                    {1280, 720, V4L2_FIELD_NONE, {25, 30, 50, 60}},
+                                    {1920, 1080, V4L2_FIELD_NONE, {25, 30, 50, 60}}};
+  std::uint32_t max_buffers = 32;
+  bool timestamp_end_of_frame = false;  // V4L2_BUF_FLAG_TSTAMP_SRC_EOF instead of SOE
+  double timestamp_jitter_us = 150.0;
+  std::uint64_t seed = 1;
+  double drop_probability = 0.0;  // the card loses the frame (sequence skipped)
+  double late_probability = 0.0;  // delivered late_ms after its timestamp
+  double late_ms = 30.0;
+  double unplug_after_s = -1;     // from the first STREAMON; < 0: never
+  double replug_after_s = 1.0;    // after the unplug
+};
+
+struct SimCaptureCounters {
+  std::uint64_t frames_filled = 0, frames_lost_no_buffer = 0, frames_dropped = 0, frames_late = 0;
+};
+
+class SimCaptureCard final : public hal::VideoDevice {
+ public:
+  SimCaptureCard(const hal::Clock& clock, SimCaptureConfig config = {}, FramePainter painter = {});
+  ~SimCaptureCard() override;
+
+  int open(const char* path) override;
+  int ioctl(unsigned long request, void* arg) override;
+  void* mmap(std::size_t length, std::int64_t offset) override;
+  int munmap(void* addr, std::size_t length) override;
+  int poll(int timeout_ms) override;
+  void close() override;
+  bool is_open() const override { return open_; }
+
+  const SimCaptureCounters& counters() const { return counters_; }
+  std::uint32_t frame_period_ns() const;
+  // The true start-of-frame time of frame `sequence` of the current stream (before jitter).
+  std::int64_t frame_due_ns(std::uint32_t sequence) const;
+
+ private:
+  struct Buffer {
+    std::unique_ptr<std::uint8_t[]> data;
+    std::size_t length = 0;
+    std::int64_t offset = 0;
+    bool queued = false, done = false;
+    int mappings = 0;
+    v4l2_buffer info{};
+    std::int64_t deliver_ns = 0;  // a late frame becomes dequeuable only then
+  };
+
+  int query_cap(v4l2_capability& cap) const;
+  int enum_fmt(v4l2_fmtdesc& d) const;
+  int enum_sizes(v4l2_frmsizeenum& s) const;
+  int enum_intervals(v4l2_frmivalenum& f) const;
+  int try_fmt(v4l2_format& f) const;
+  int set_fmt(v4l2_format& f);
+  int parm(v4l2_streamparm& p, bool set);
+  int reqbufs(v4l2_requestbuffers& r);
+  int querybuf(v4l2_buffer& b) const;
+  int qbuf(v4l2_buffer& b);
+  int dqbuf(v4l2_buffer& b);
+  int streamon(const int& type);
+  int streamoff(const int& type);
+  // Produces every frame due by `now`; true once the card is unplugged.
+  bool advance(std::int64_t now);
+  const CaptureMode* mode_for(std::uint32_t w, std::uint32_t h) const;
+  void fill(Buffer& b, std::uint32_t sequence, std::int64_t t_ns);
+
+  const hal::Clock& clock_;
+  SimCaptureConfig cfg_;
+  FramePainter painter_;
+  SimCaptureCounters counters_;
+  bool open_ = false, streaming_ = false, unplugged_ = false;
+  std::int64_t first_streamon_ns_ = -1, unplugged_at_ns_ = 0;
+  v4l2_pix_format fmt_{};
+  int fps_ = 25;
+  std::vector<Buffer> buffers_;
+  std::deque<std::uint32_t> incoming_;  // queued by the application, in order
+  std::int64_t stream_t0_ns_ = 0;
+  std::uint32_t next_sequence_ = 0;
+};
+
+// Bytes per line and image size of a format (the layouts this card produces).
+bool pixel_layout(std::uint32_t fourcc, std::uint32_t width, std::uint32_t height, std::uint32_t& bytesperline,
+                  std::uint32_t& sizeimage);
+
+}  // namespace lapnav::sim

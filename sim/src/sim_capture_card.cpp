@@ -1,0 +1,371 @@
+#include "lapnav/sim/sim_capture_card.hpp"
+
+#include <algorithm>
+#include <cerrno>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+
+#include "lapnav/sim/trajectory.hpp"
+
+namespace lapnav::sim {
+namespace {
+
+constexpr std::int64_t kPage = 4096;
+constexpr std::uint64_t kJitterStream = 0x5643;  // keeps these draws apart from the others'
+
+void copy_name(__u8* dst, std::size_t n, const char* src) {
+  std::memset(dst, 0, n);
+  std::snprintf(reinterpret_cast<char*>(dst), n, "%s", src);
+}
+
+}  // namespace
+
+bool pixel_layout(std::uint32_t fourcc, std::uint32_t w, std::uint32_t h, std::uint32_t& bpl, std::uint32_t& size) {
+  switch (fourcc) {
+    case V4L2_PIX_FMT_YUYV:
+    case V4L2_PIX_FMT_UYVY: bpl = 2 * w, size = bpl * h; return true;
+    case V4L2_PIX_FMT_NV12: bpl = w, size = w * h * 3 / 2; return true;
+    case V4L2_PIX_FMT_RGB24:
+    case V4L2_PIX_FMT_BGR24: bpl = 3 * w, size = bpl * h; return true;
+    default: return false;
+  }
+}
+
+SimCaptureCard::SimCaptureCard(const hal::Clock& clock, SimCaptureConfig config, FramePainter painter)
+    : clock_(clock), cfg_(std::move(config)), painter_(std::move(painter)) {
+  // Power-up format: the first format at the first mode.
+  fmt_.width = cfg_.modes.front().width;
+  fmt_.height = cfg_.modes.front().height;
+  fmt_.pixelformat = cfg_.formats.front();
+  fmt_.field = cfg_.modes.front().field;
+  fmt_.colorspace = V4L2_COLORSPACE_SMPTE170M;
+  pixel_layout(fmt_.pixelformat, fmt_.width, fmt_.height, fmt_.bytesperline, fmt_.sizeimage);
+  fps_ = cfg_.modes.front().fps.front();
+}
+
+SimCaptureCard::~SimCaptureCard() = default;
+
+std::uint32_t SimCaptureCard::frame_period_ns() const { return static_cast<std::uint32_t>(hal::kNsPerS / fps_); }
+
+std::int64_t SimCaptureCard::frame_due_ns(std::uint32_t sequence) const {
+  return stream_t0_ns_ + static_cast<std::int64_t>(sequence) * frame_period_ns();
+}
+
+int SimCaptureCard::open(const char*) {
+  const std::int64_t now = clock_.now_ns();
+  if (unplugged_) {
+    if (open_ || now < unplugged_at_ns_ + static_cast<std::int64_t>(cfg_.replug_after_s * 1e9)) return -ENOENT;
+    unplugged_ = false;  // plugged back in: a fresh device
+    first_streamon_ns_ = -1;
+  }
+  if (open_) return -EBUSY;
+  open_ = true;
+  return 0;
+}
+
+void SimCaptureCard::close() {
+  if (!open_) return;
+  streaming_ = false;
+  incoming_.clear();
+  // Mapped buffers stay valid until munmap, as the kernel keeps them.
+  std::erase_if(buffers_, [](const Buffer& b) { return b.mappings == 0; });
+  if (buffers_.empty()) buffers_.shrink_to_fit();
+  open_ = false;
+}
+
+const CaptureMode* SimCaptureCard::mode_for(std::uint32_t w, std::uint32_t h) const {
+  for (const auto& m : cfg_.modes)
+    if (m.width == w && m.height == h) return &m;
+  return nullptr;
+}
+
+int SimCaptureCard::ioctl(unsigned long request, void* arg) {
+  if (!open_) return -EBADF;
+  if (advance(clock_.now_ns())) return -ENODEV;
+  switch (request) {
+    case VIDIOC_QUERYCAP: return query_cap(*static_cast<v4l2_capability*>(arg));
+    case VIDIOC_ENUM_FMT: return enum_fmt(*static_cast<v4l2_fmtdesc*>(arg));
+    case VIDIOC_ENUM_FRAMESIZES: return enum_sizes(*static_cast<v4l2_frmsizeenum*>(arg));
+    case VIDIOC_ENUM_FRAMEINTERVALS: return enum_intervals(*static_cast<v4l2_frmivalenum*>(arg));
+    case VIDIOC_G_FMT: {
+      auto& f = *static_cast<v4l2_format*>(arg);
+      if (f.type != V4L2_BUF_TYPE_VIDEO_CAPTURE) return -EINVAL;
+      f.fmt.pix = fmt_;
+      return 0;
+    }
+    case VIDIOC_TRY_FMT: return try_fmt(*static_cast<v4l2_format*>(arg));
+    case VIDIOC_S_FMT: return set_fmt(*static_cast<v4l2_format*>(arg));
+    case VIDIOC_G_PARM: return parm(*static_cast<v4l2_streamparm*>(arg), false);
+    case VIDIOC_S_PARM: return parm(*static_cast<v4l2_streamparm*>(arg), true);
+    case VIDIOC_REQBUFS: return reqbufs(*static_cast<v4l2_requestbuffers*>(arg));
+    case VIDIOC_QUERYBUF: return querybuf(*static_cast<v4l2_buffer*>(arg));
+    case VIDIOC_QBUF: return qbuf(*static_cast<v4l2_buffer*>(arg));
+    case VIDIOC_DQBUF: return dqbuf(*static_cast<v4l2_buffer*>(arg));
+    case VIDIOC_STREAMON: return streamon(*static_cast<const int*>(arg));
+    case VIDIOC_STREAMOFF: return streamoff(*static_cast<const int*>(arg));
+    default: return -ENOTTY;
+  }
+}
+
+int SimCaptureCard::query_cap(v4l2_capability& cap) const {
+  std::memset(&cap, 0, sizeof cap);
+  copy_name(cap.driver, sizeof cap.driver, "lapnav-sim");
+  copy_name(cap.card, sizeof cap.card, "lapnav simulated capture card");
+  copy_name(cap.bus_info, sizeof cap.bus_info, "platform:lapnav-sim");
+  cap.version = 0x060100;
+  cap.device_caps = V4L2_CAP_VIDEO_CAPTURE | V4L2_CAP_STREAMING;
+  cap.capabilities = cap.device_caps | V4L2_CAP_DEVICE_CAPS;
+  return 0;
+}
+
+int SimCaptureCard::enum_fmt(v4l2_fmtdesc& d) const {
+  if (d.type != V4L2_BUF_TYPE_VIDEO_CAPTURE || d.index >= cfg_.formats.size()) return -EINVAL;
+  const std::uint32_t index = d.index, type = d.type;
+  std::memset(&d, 0, sizeof d);
+  d.index = index;
+  d.type = type;
+  d.pixelformat = cfg_.formats[index];
+  char name[32];
+  std::snprintf(name, sizeof name, "%.4s", reinterpret_cast<const char*>(&d.pixelformat));
+  copy_name(d.description, sizeof d.description, name);
+  return 0;
+}
+
+int SimCaptureCard::enum_sizes(v4l2_frmsizeenum& s) const {
+  if (std::find(cfg_.formats.begin(), cfg_.formats.end(), s.pixel_format) == cfg_.formats.end() ||
+      s.index >= cfg_.modes.size())
+    return -EINVAL;
+  s.type = V4L2_FRMSIZE_TYPE_DISCRETE;
+  s.discrete = {cfg_.modes[s.index].width, cfg_.modes[s.index].height};
+  return 0;
+}
+
+int SimCaptureCard::enum_intervals(v4l2_frmivalenum& f) const {
+  const CaptureMode* m = mode_for(f.width, f.height);
+  if (!m || std::find(cfg_.formats.begin(), cfg_.formats.end(), f.pixel_format) == cfg_.formats.end() ||
+      f.index >= m->fps.size())
+    return -EINVAL;
+  f.type = V4L2_FRMIVAL_TYPE_DISCRETE;
+  f.discrete = {1, static_cast<std::uint32_t>(m->fps[f.index])};
+  return 0;
+}
+
+int SimCaptureCard::try_fmt(v4l2_format& f) const {
+  if (f.type != V4L2_BUF_TYPE_VIDEO_CAPTURE) return -EINVAL;
+  v4l2_pix_format& p = f.fmt.pix;
+  // A driver adjusts what it cannot do and says what it did, rather than refusing.
+  if (std::find(cfg_.formats.begin(), cfg_.formats.end(), p.pixelformat) == cfg_.formats.end())
+    p.pixelformat = cfg_.formats.front();
+  const CaptureMode* best = &cfg_.modes.front();
+  auto distance = [&](const CaptureMode& m) {
+    return std::abs(static_cast<long>(m.width) - static_cast<long>(p.width)) +
+           std::abs(static_cast<long>(m.height) - static_cast<long>(p.height));
+  };
+  for (const auto& m : cfg_.modes)
+    if (distance(m) < distance(*best)) best = &m;
+  p.width = best->width;
+  p.height = best->height;
+  p.field = best->field;
+  p.colorspace = V4L2_COLORSPACE_SMPTE170M;
+  pixel_layout(p.pixelformat, p.width, p.height, p.bytesperline, p.sizeimage);
+  return 0;
+}
+
+int SimCaptureCard::set_fmt(v4l2_format& f) {
+  if (const int r = try_fmt(f); r < 0) return r;
+  if (!buffers_.empty()) return -EBUSY;  // the buffers were sized for the old format
+  fmt_ = f.fmt.pix;
+  const CaptureMode* m = mode_for(fmt_.width, fmt_.height);
+  if (std::find(m->fps.begin(), m->fps.end(), fps_) == m->fps.end()) fps_ = m->fps.front();
+  return 0;
+}
+
+int SimCaptureCard::parm(v4l2_streamparm& p, bool set) {
+  if (p.type != V4L2_BUF_TYPE_VIDEO_CAPTURE) return -EINVAL;
+  const CaptureMode* m = mode_for(fmt_.width, fmt_.height);
+  if (set) {
+    if (streaming_) return -EBUSY;
+    const v4l2_fract t = p.parm.capture.timeperframe;
+    const double wanted = t.numerator == 0 ? m->fps.back() : static_cast<double>(t.denominator) / t.numerator;
+    fps_ = *std::min_element(m->fps.begin(), m->fps.end(),
+                             [&](int a, int b) { return std::abs(a - wanted) < std::abs(b - wanted); });
+  }
+  std::memset(&p.parm, 0, sizeof p.parm);
+  p.parm.capture.capability = V4L2_CAP_TIMEPERFRAME;
+  p.parm.capture.timeperframe = {1, static_cast<std::uint32_t>(fps_)};
+  return 0;
+}
+
+int SimCaptureCard::reqbufs(v4l2_requestbuffers& r) {
+  if (r.type != V4L2_BUF_TYPE_VIDEO_CAPTURE || r.memory != V4L2_MEMORY_MMAP) return -EINVAL;
+  if (streaming_) return -EBUSY;
+  for (const auto& b : buffers_)
+    if (b.mappings > 0) return -EBUSY;
+  buffers_.clear();
+  incoming_.clear();
+  if (r.count == 0) return 0;
+  r.count = std::clamp<std::uint32_t>(r.count, 2, cfg_.max_buffers);
+  const auto stride = (static_cast<std::int64_t>(fmt_.sizeimage) + kPage - 1) / kPage * kPage;
+  buffers_.resize(r.count);
+  for (std::uint32_t i = 0; i < r.count; ++i) {
+    Buffer& b = buffers_[i];
+    b.length = fmt_.sizeimage;
+    b.data = std::make_unique<std::uint8_t[]>(b.length);
+    b.offset = i * stride;
+    b.info.index = i;
+    b.info.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
+    b.info.memory = V4L2_MEMORY_MMAP;
+    b.info.length = static_cast<std::uint32_t>(b.length);
+    b.info.m.offset = static_cast<std::uint32_t>(b.offset);
+  }
+  r.capabilities = V4L2_BUF_CAP_SUPPORTS_MMAP;
+  return 0;
+}
+
+int SimCaptureCard::querybuf(v4l2_buffer& b) const {
+  if (b.type != V4L2_BUF_TYPE_VIDEO_CAPTURE || b.index >= buffers_.size()) return -EINVAL;
+  const Buffer& buf = buffers_[b.index];
+  b = buf.info;
+  b.flags = (buf.info.flags & ~(V4L2_BUF_FLAG_QUEUED | V4L2_BUF_FLAG_DONE | V4L2_BUF_FLAG_MAPPED)) |
+            (buf.queued ? V4L2_BUF_FLAG_QUEUED : 0) | (buf.done ? V4L2_BUF_FLAG_DONE : 0) |
+            (buf.mappings > 0 ? V4L2_BUF_FLAG_MAPPED : 0);
+  return 0;
+}
+
+void* SimCaptureCard::mmap(std::size_t length, std::int64_t offset) {
+  if (!open_ || unplugged_) return nullptr;
+  for (Buffer& b : buffers_)
+    if (b.offset == offset && length <= b.length && length > 0) {
+      ++b.mappings;
+      return b.data.get();
+    }
+  return nullptr;
+}
+
+int SimCaptureCard::munmap(void* addr, std::size_t) {
+  for (auto it = buffers_.begin(); it != buffers_.end(); ++it)
+    if (it->data.get() == addr && it->mappings > 0) {
+      --it->mappings;
+      if (!open_ && it->mappings == 0) buffers_.erase(it);  // freed with its last mapping
+      return 0;
+    }
+  return -EINVAL;
+}
+
+int SimCaptureCard::qbuf(v4l2_buffer& b) {
+  if (b.type != V4L2_BUF_TYPE_VIDEO_CAPTURE || b.memory != V4L2_MEMORY_MMAP || b.index >= buffers_.size())
+    return -EINVAL;
+  Buffer& buf = buffers_[b.index];
+  if (buf.queued || buf.done) return -EINVAL;  // already with the driver
+  buf.queued = true;
+  incoming_.push_back(b.index);
+  b.flags = (b.flags & ~V4L2_BUF_FLAG_DONE) | V4L2_BUF_FLAG_QUEUED;
+  return 0;
+}
+
+int SimCaptureCard::dqbuf(v4l2_buffer& b) {
+  if (b.type != V4L2_BUF_TYPE_VIDEO_CAPTURE || b.memory != V4L2_MEMORY_MMAP) return -EINVAL;
+  if (!streaming_) return -EINVAL;
+  const std::int64_t now = clock_.now_ns();
+  // The oldest filled buffer that has been delivered.
+  Buffer* best = nullptr;
+  for (Buffer& buf : buffers_)
+    if (buf.done && buf.deliver_ns <= now && (!best || buf.info.sequence < best->info.sequence)) best = &buf;
+  if (!best) return -EAGAIN;
+  best->done = false;
+  b = best->info;
+  b.flags &= ~(V4L2_BUF_FLAG_QUEUED | V4L2_BUF_FLAG_DONE);
+  b.flags |= best->mappings > 0 ? V4L2_BUF_FLAG_MAPPED : 0;
+  return 0;
+}
+
+int SimCaptureCard::streamon(const int& type) {
+  if (type != V4L2_BUF_TYPE_VIDEO_CAPTURE || buffers_.empty()) return -EINVAL;
+  if (streaming_) return 0;
+  streaming_ = true;
+  stream_t0_ns_ = clock_.now_ns() + frame_period_ns();  // the first frame needs a frame time
+  next_sequence_ = 0;
+  if (first_streamon_ns_ < 0) first_streamon_ns_ = clock_.now_ns();
+  return 0;
+}
+
+int SimCaptureCard::streamoff(const int& type) {
+  if (type != V4L2_BUF_TYPE_VIDEO_CAPTURE) return -EINVAL;
+  streaming_ = false;
+  incoming_.clear();
+  for (Buffer& b : buffers_) b.queued = b.done = false;
+  return 0;
+}
+
+void SimCaptureCard::fill(Buffer& b, std::uint32_t sequence, std::int64_t t_ns) {
+  if (painter_) {
+    painter_({b.data.get(), b.length}, fmt_, sequence, t_ns);
+  } else {
+    std::memset(b.data.get(), static_cast<int>(sequence & 0xFF), b.length);
+  }
+}
+
+bool SimCaptureCard::advance(std::int64_t now) {
+  if (unplugged_) return true;
+  if (cfg_.unplug_after_s >= 0 && first_streamon_ns_ >= 0 &&
+      now >= first_streamon_ns_ + static_cast<std::int64_t>(cfg_.unplug_after_s * 1e9)) {
+    unplugged_ = true;
+    unplugged_at_ns_ = now;
+    streaming_ = false;
+    return true;
+  }
+  if (!streaming_) return false;
+  const std::int64_t readout = cfg_.timestamp_end_of_frame ? frame_period_ns() : 0;
+  for (; frame_due_ns(next_sequence_) + readout <= now; ++next_sequence_) {
+    const std::uint32_t seq = next_sequence_;
+    if (cfg_.drop_probability > 0 && uniform01(cfg_.seed, kJitterStream, seq, 1) < cfg_.drop_probability) {
+      ++counters_.frames_dropped;
+      continue;
+    }
+    if (incoming_.empty()) {
+      ++counters_.frames_lost_no_buffer;
+      continue;
+    }
+    Buffer& b = buffers_[incoming_.front()];
+    incoming_.pop_front();
+    const double jitter = cfg_.timestamp_jitter_us * 1e3 * gaussian(cfg_.seed, kJitterStream, seq, 2);
+    const std::int64_t t = frame_due_ns(seq) + readout + std::llround(jitter);
+    fill(b, seq, t);
+    b.queued = false;
+    b.done = true;
+    b.info.sequence = seq;
+    b.info.field = fmt_.field;
+    b.info.bytesused = fmt_.sizeimage;
+    b.info.timestamp.tv_sec = t / hal::kNsPerS;
+    b.info.timestamp.tv_usec = (t % hal::kNsPerS) / 1000;
+    b.info.flags = V4L2_BUF_FLAG_TIMESTAMP_MONOTONIC |
+                   (cfg_.timestamp_end_of_frame ? V4L2_BUF_FLAG_TSTAMP_SRC_EOF : V4L2_BUF_FLAG_TSTAMP_SRC_SOE);
+    const bool late = cfg_.late_probability > 0 && uniform01(cfg_.seed, kJitterStream, seq, 3) < cfg_.late_probability;
+    counters_.frames_late += late;
+    b.deliver_ns = frame_due_ns(seq) + readout + (late ? static_cast<std::int64_t>(cfg_.late_ms * 1e6) : 0);
+    ++counters_.frames_filled;
+  }
+  return false;
+}
+
+int SimCaptureCard::poll(int timeout_ms) {
+  if (!open_) return -EBADF;
+  const std::int64_t deadline = clock_.now_ns() + static_cast<std::int64_t>(timeout_ms) * hal::kNsPerMs;
+  for (;;) {
+    const std::int64_t now = clock_.now_ns();
+    if (advance(now)) return -ENODEV;
+    if (!streaming_ || (incoming_.empty() && std::none_of(buffers_.begin(), buffers_.end(), [](const Buffer& b) { return b.done; })))
+      return -EINVAL;  // V4L2's POLLERR: nothing can ever arrive
+    std::int64_t next = frame_due_ns(next_sequence_) + (cfg_.timestamp_end_of_frame ? frame_period_ns() : 0);
+    for (const Buffer& b : buffers_) {
+      if (b.done && b.deliver_ns <= now) return 1;
+      if (b.done) next = std::min(next, b.deliver_ns);
+    }
+    if (now >= deadline) return 0;
+    clock_.sleep_until_ns(std::min(next, deadline));
+  }
+}
+
+}  // namespace lapnav::sim

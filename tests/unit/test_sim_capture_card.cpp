@@ -1,0 +1,340 @@
+// The simulated capture card against V4L2's semantics (what the kernel and its drivers do),
+// on a lockstep clock: enumeration, format negotiation, buffer bookkeeping and its error
+// paths, streaming on schedule, losses, faults, unplug and re-plug.
+#include <gtest/gtest.h>
+
+#include <cerrno>
+#include <cmath>
+#include <vector>
+
+#include "lapnav/sim/lockstep_clock.hpp"
+#include "lapnav/sim/sim_capture_card.hpp"
+
+namespace lapnav::sim {
+namespace {
+
+constexpr int kCapture = V4L2_BUF_TYPE_VIDEO_CAPTURE;
+
+struct Rig {
+  explicit Rig(SimCaptureConfig c = {}, FramePainter p = {}) : card(clock, std::move(c), std::move(p)) {
+    EXPECT_EQ(card.open("sim"), 0);
+  }
+  int set_format(std::uint32_t fourcc, std::uint32_t w, std::uint32_t h, v4l2_format* out = nullptr) {
+    v4l2_format f{};
+    f.type = kCapture;
+    f.fmt.pix.pixelformat = fourcc;
+    f.fmt.pix.width = w;
+    f.fmt.pix.height = h;
+    const int r = card.ioctl(VIDIOC_S_FMT, &f);
+    if (out) *out = f;
+    return r;
+  }
+  int set_fps(int fps) {
+    v4l2_streamparm p{};
+    p.type = kCapture;
+    p.parm.capture.timeperframe = {1, static_cast<std::uint32_t>(fps)};
+    return card.ioctl(VIDIOC_S_PARM, &p);
+  }
+  // REQBUFS, map and queue every buffer; returns the count granted.
+  std::uint32_t start(std::uint32_t count) {
+    v4l2_requestbuffers r{};
+    r.count = count;
+    r.type = kCapture;
+    r.memory = V4L2_MEMORY_MMAP;
+    EXPECT_EQ(card.ioctl(VIDIOC_REQBUFS, &r), 0);
+    maps.assign(r.count, nullptr);
+    for (std::uint32_t i = 0; i < r.count; ++i) {
+      v4l2_buffer b = buffer(i);
+      EXPECT_EQ(card.ioctl(VIDIOC_QUERYBUF, &b), 0);
+      lengths.push_back(b.length);
+      maps[i] = card.mmap(b.length, b.m.offset);
+      EXPECT_NE(maps[i], nullptr);
+      EXPECT_EQ(card.ioctl(VIDIOC_QBUF, &b), 0);
+    }
+    int type = kCapture;
+    EXPECT_EQ(card.ioctl(VIDIOC_STREAMON, &type), 0);
+    return r.count;
+  }
+  static v4l2_buffer buffer(std::uint32_t index) {
+    v4l2_buffer b{};
+    b.index = index;
+    b.type = kCapture;
+    b.memory = V4L2_MEMORY_MMAP;
+    return b;
+  }
+  // Waits for and dequeues the next frame.
+  int next(v4l2_buffer& b, int timeout_ms = 1000) {
+    const int p = card.poll(timeout_ms);
+    if (p <= 0) return p == 0 ? -ETIMEDOUT : p;
+    b = buffer(0);
+    return card.ioctl(VIDIOC_DQBUF, &b);
+  }
+  LockstepClock clock;
+  SimCaptureCard card;
+  std::vector<void*> maps;
+  std::vector<std::uint32_t> lengths;
+};
+
+std::int64_t timestamp_ns(const v4l2_buffer& b) {
+  return static_cast<std::int64_t>(b.timestamp.tv_sec) * 1'000'000'000 + b.timestamp.tv_usec * 1000;
+}
+
+TEST(SimCaptureCard, EnumeratesCapabilitiesFormatsSizesAndIntervals) {
+  Rig rig;
+  v4l2_capability cap{};
+  ASSERT_EQ(rig.card.ioctl(VIDIOC_QUERYCAP, &cap), 0);
+  EXPECT_TRUE(cap.device_caps & V4L2_CAP_VIDEO_CAPTURE);
+  EXPECT_TRUE(cap.device_caps & V4L2_CAP_STREAMING);
+  EXPECT_STREQ(reinterpret_cast<const char*>(cap.driver), "lapnav-sim");
+  std::vector<std::uint32_t> formats;
+  for (v4l2_fmtdesc d{.index = 0, .type = kCapture}; rig.card.ioctl(VIDIOC_ENUM_FMT, &d) == 0; d = {.index = d.index + 1, .type = kCapture})
+    formats.push_back(d.pixelformat);
+  EXPECT_EQ(formats, (std::vector<std::uint32_t>{V4L2_PIX_FMT_YUYV, V4L2_PIX_FMT_UYVY, V4L2_PIX_FMT_NV12,
+                                                  V4L2_PIX_FMT_RGB24, V4L2_PIX_FMT_BGR24}));
+  std::vector<std::pair<std::uint32_t, std::uint32_t>> sizes;
+  for (v4l2_frmsizeenum s{.index = 0, .pixel_format = V4L2_PIX_FMT_NV12}; rig.card.ioctl(VIDIOC_ENUM_FRAMESIZES, &s) == 0;
+       s = {.index = s.index + 1, .pixel_format = V4L2_PIX_FMT_NV12}) {
+    EXPECT_EQ(s.type, V4L2_FRMSIZE_TYPE_DISCRETE);
+    sizes.emplace_back(s.discrete.width, s.discrete.height);
+  }
+  EXPECT_EQ(sizes.size(), 4u);
+  EXPECT_EQ(sizes[1], std::make_pair(768u, 576u));
+  std::vector<std::uint32_t> fps;
+  for (v4l2_frmivalenum f{.index = 0, .pixel_format = V4L2_PIX_FMT_YUYV, .width = 1920, .height = 1080};
+       rig.card.ioctl(VIDIOC_ENUM_FRAMEINTERVALS, &f) == 0; ++f.index)
+    fps.push_back(f.discrete.denominator / f.discrete.numerator);
+  EXPECT_EQ(fps, (std::vector<std::uint32_t>{25, 30, 50, 60}));
+  v4l2_frmivalenum bad{.index = 0, .pixel_format = V4L2_PIX_FMT_YUYV, .width = 640, .height = 480};
+  EXPECT_EQ(rig.card.ioctl(VIDIOC_ENUM_FRAMEINTERVALS, &bad), -EINVAL);
+  EXPECT_EQ(rig.card.ioctl(VIDIOC_LOG_STATUS, nullptr), -ENOTTY);
+}
+
+TEST(SimCaptureCard, FormatRequestsAreAdjustedAndReportedNotRefused) {
+  Rig rig;
+  v4l2_format f{};
+  ASSERT_EQ(rig.set_format(V4L2_PIX_FMT_MJPEG, 1900, 1000, &f), 0);  // neither is offered
+  EXPECT_EQ(f.fmt.pix.pixelformat, V4L2_PIX_FMT_YUYV);
+  EXPECT_EQ(f.fmt.pix.width, 1920u);
+  EXPECT_EQ(f.fmt.pix.height, 1080u);
+  EXPECT_EQ(f.fmt.pix.field, V4L2_FIELD_NONE);
+  EXPECT_EQ(f.fmt.pix.bytesperline, 3840u);
+  EXPECT_EQ(f.fmt.pix.sizeimage, 3840u * 1080);
+  ASSERT_EQ(rig.set_format(V4L2_PIX_FMT_NV12, 720, 576, &f), 0);
+  EXPECT_EQ(f.fmt.pix.field, V4L2_FIELD_INTERLACED);  // PAL comes interlaced
+  EXPECT_EQ(f.fmt.pix.sizeimage, 720u * 576 * 3 / 2);
+  v4l2_format g{.type = kCapture};
+  ASSERT_EQ(rig.card.ioctl(VIDIOC_G_FMT, &g), 0);
+  EXPECT_EQ(g.fmt.pix.pixelformat, V4L2_PIX_FMT_NV12);
+  // Frame rates snap to what the mode offers.
+  ASSERT_EQ(rig.set_fps(60), 0);
+  EXPECT_EQ(rig.card.frame_period_ns(), 20'000'000u);  // PAL: 50 at most
+  ASSERT_EQ(rig.set_format(V4L2_PIX_FMT_RGB24, 1280, 720), 0);
+  ASSERT_EQ(rig.set_fps(59), 0);
+  EXPECT_EQ(rig.card.frame_period_ns(), 1'000'000'000u / 60);
+  // Once buffers exist, the format is fixed.
+  rig.start(4);
+  EXPECT_EQ(rig.set_format(V4L2_PIX_FMT_YUYV, 1920, 1080), -EBUSY);
+  v4l2_format t{.type = kCapture};
+  t.fmt.pix.pixelformat = V4L2_PIX_FMT_BGR24;
+  t.fmt.pix.width = 1920;
+  t.fmt.pix.height = 1080;
+  EXPECT_EQ(rig.card.ioctl(VIDIOC_TRY_FMT, &t), 0);  // TRY never changes the device
+  EXPECT_EQ(rig.set_fps(25), -EBUSY);
+}
+
+TEST(SimCaptureCard, BufferBookkeepingAndItsErrors) {
+  Rig rig;
+  ASSERT_EQ(rig.set_format(V4L2_PIX_FMT_YUYV, 768, 576), 0);
+  int type = kCapture;
+  EXPECT_EQ(rig.card.ioctl(VIDIOC_STREAMON, &type), -EINVAL);  // no buffers
+  v4l2_requestbuffers r{.count = 100, .type = kCapture, .memory = V4L2_MEMORY_MMAP};
+  ASSERT_EQ(rig.card.ioctl(VIDIOC_REQBUFS, &r), 0);
+  EXPECT_EQ(r.count, 32u);  // clamped to what the card has
+  r = {.count = 1, .type = kCapture, .memory = V4L2_MEMORY_MMAP};
+  ASSERT_EQ(rig.card.ioctl(VIDIOC_REQBUFS, &r), 0);
+  EXPECT_EQ(r.count, 2u);
+  r = {.count = 3, .type = kCapture, .memory = V4L2_MEMORY_USERPTR};
+  EXPECT_EQ(rig.card.ioctl(VIDIOC_REQBUFS, &r), -EINVAL);
+  r = {.count = 3, .type = kCapture, .memory = V4L2_MEMORY_MMAP};
+  ASSERT_EQ(rig.card.ioctl(VIDIOC_REQBUFS, &r), 0);
+  std::vector<std::uint32_t> offsets;
+  for (std::uint32_t i = 0; i < r.count; ++i) {
+    v4l2_buffer b = Rig::buffer(i);
+    ASSERT_EQ(rig.card.ioctl(VIDIOC_QUERYBUF, &b), 0);
+    EXPECT_EQ(b.length, 768u * 576 * 2);
+    EXPECT_EQ(b.m.offset % 4096, 0u);
+    offsets.push_back(b.m.offset);
+  }
+  EXPECT_NE(offsets[0], offsets[1]);
+  EXPECT_EQ(rig.card.mmap(100, offsets[1] + 4096), nullptr);  // no buffer there
+  void* m = rig.card.mmap(768 * 576 * 2, offsets[1]);
+  ASSERT_NE(m, nullptr);
+  EXPECT_EQ(rig.card.ioctl(VIDIOC_REQBUFS, &r), -EBUSY);  // still mapped
+  v4l2_buffer b = Rig::buffer(1);
+  ASSERT_EQ(rig.card.ioctl(VIDIOC_QBUF, &b), 0);
+  EXPECT_EQ(rig.card.ioctl(VIDIOC_QBUF, &b), -EINVAL);  // already queued
+  b = Rig::buffer(7);
+  EXPECT_EQ(rig.card.ioctl(VIDIOC_QBUF, &b), -EINVAL);  // no such buffer
+  b = Rig::buffer(1);
+  EXPECT_EQ(rig.card.ioctl(VIDIOC_DQBUF, &b), -EINVAL);  // not streaming
+  b = Rig::buffer(1);
+  ASSERT_EQ(rig.card.ioctl(VIDIOC_QUERYBUF, &b), 0);
+  EXPECT_TRUE(b.flags & V4L2_BUF_FLAG_QUEUED);
+  EXPECT_TRUE(b.flags & V4L2_BUF_FLAG_MAPPED);
+  ASSERT_EQ(rig.card.ioctl(VIDIOC_STREAMON, &type), 0);
+  EXPECT_EQ(rig.card.ioctl(VIDIOC_STREAMON, &type), 0);  // already on: not an error
+  EXPECT_EQ(rig.card.ioctl(VIDIOC_REQBUFS, &r), -EBUSY);  // streaming
+  ASSERT_EQ(rig.card.ioctl(VIDIOC_STREAMOFF, &type), 0);
+  ASSERT_EQ(rig.card.munmap(m, 768 * 576 * 2), 0);
+  EXPECT_EQ(rig.card.munmap(m, 768 * 576 * 2), -EINVAL);
+  r.count = 0;
+  EXPECT_EQ(rig.card.ioctl(VIDIOC_REQBUFS, &r), 0);  // frees
+}
+
+TEST(SimCaptureCard, StreamsThousandsOfFramesOnScheduleWithoutLosingBuffers) {
+  std::vector<std::uint32_t> painted;
+  Rig rig({}, [&](std::span<std::uint8_t> img, const v4l2_pix_format& fmt, std::uint32_t seq, std::int64_t) {
+    EXPECT_EQ(img.size(), fmt.sizeimage);
+    img[0] = static_cast<std::uint8_t>(seq);
+    painted.push_back(seq);
+  });
+  ASSERT_EQ(rig.set_format(V4L2_PIX_FMT_NV12, 1920, 1080), 0);
+  ASSERT_EQ(rig.set_fps(60), 0);
+  const std::uint32_t n = rig.start(4);
+  std::int64_t last_t = 0;
+  double worst_jitter_ns = 0;
+  for (std::uint32_t i = 0; i < 5000; ++i) {
+    v4l2_buffer b{};
+    ASSERT_EQ(rig.next(b), 0) << i;
+    EXPECT_EQ(b.sequence, i);  // requeued at once: nothing lost
+    EXPECT_EQ(b.bytesused, 1920u * 1080 * 3 / 2);
+    EXPECT_EQ(b.flags & V4L2_BUF_FLAG_TIMESTAMP_MASK, V4L2_BUF_FLAG_TIMESTAMP_MONOTONIC);
+    EXPECT_EQ(b.flags & V4L2_BUF_FLAG_TSTAMP_SRC_MASK, V4L2_BUF_FLAG_TSTAMP_SRC_SOE);
+    EXPECT_EQ(static_cast<std::uint8_t*>(rig.maps[b.index])[0], static_cast<std::uint8_t>(i));
+    const std::int64_t t = timestamp_ns(b);
+    EXPECT_GT(t, last_t);
+    last_t = t;
+    worst_jitter_ns = std::max(worst_jitter_ns, std::abs(static_cast<double>(t - rig.card.frame_due_ns(b.sequence))));
+    ASSERT_EQ(rig.card.ioctl(VIDIOC_QBUF, &b), 0);
+  }
+  EXPECT_LT(worst_jitter_ns, 6 * 150e3);  // 6 sigma of the configured 150 us
+  EXPECT_GT(worst_jitter_ns, 150e3);      // and there is jitter
+  // Frames are painted when they fall due, once each: exactly the ones dequeued.
+  ASSERT_EQ(painted.size(), 5000u);
+  for (std::uint32_t i = 0; i < 5000; ++i) ASSERT_EQ(painted[i], i);
+  EXPECT_EQ(rig.card.counters().frames_lost_no_buffer + rig.card.counters().frames_dropped, 0u);
+  // 5000 frames at 60 fps took 83.3 s of the card's time.
+  EXPECT_NEAR(static_cast<double>(last_t - rig.card.frame_due_ns(0)), 4999 / 60.0 * 1e9, 1e6);
+  // Every buffer is either queued again or was just dequeued: none leaked.
+  std::uint32_t queued = 0;
+  for (std::uint32_t i = 0; i < n; ++i) {
+    v4l2_buffer b = Rig::buffer(i);
+    ASSERT_EQ(rig.card.ioctl(VIDIOC_QUERYBUF, &b), 0);
+    queued += (b.flags & (V4L2_BUF_FLAG_QUEUED | V4L2_BUF_FLAG_DONE)) != 0;
+  }
+  EXPECT_EQ(queued, n);
+}
+
+TEST(SimCaptureCard, FramesWithNoBufferAreLostAndShowAsSequenceGaps) {
+  SimCaptureConfig c;
+  c.drop_probability = 0.05;
+  Rig rig(c);
+  const std::uint32_t n = rig.start(3);
+  (void)n;
+  std::uint32_t expected = 0, gaps = 0;
+  for (int i = 0; i < 2000; ++i) {
+    v4l2_buffer b{};
+    ASSERT_EQ(rig.next(b), 0);
+    gaps += b.sequence - expected;
+    expected = b.sequence + 1;
+    if (i % 100 == 0) rig.clock.advance_ns(200'000'000);  // the consumer stalls: 5 frames, 3 buffers
+    ASSERT_EQ(rig.card.ioctl(VIDIOC_QBUF, &b), 0);
+  }
+  const auto& k = rig.card.counters();
+  EXPECT_GT(k.frames_dropped, 50u);
+  EXPECT_GT(k.frames_lost_no_buffer, 20u);
+  EXPECT_EQ(gaps, k.frames_dropped + k.frames_lost_no_buffer);
+}
+
+TEST(SimCaptureCard, StreamoffReturnsEveryBufferAndRestartsTheSequence) {
+  Rig rig;
+  const std::uint32_t n = rig.start(4);
+  v4l2_buffer b{};
+  for (int i = 0; i < 10; ++i) {
+    ASSERT_EQ(rig.next(b), 0);
+    ASSERT_EQ(rig.card.ioctl(VIDIOC_QBUF, &b), 0);
+  }
+  int type = kCapture;
+  ASSERT_EQ(rig.card.ioctl(VIDIOC_STREAMOFF, &type), 0);
+  b = Rig::buffer(0);
+  EXPECT_EQ(rig.card.ioctl(VIDIOC_DQBUF, &b), -EINVAL);
+  EXPECT_EQ(rig.card.poll(10), -EINVAL);
+  for (std::uint32_t i = 0; i < n; ++i) {
+    b = Rig::buffer(i);
+    ASSERT_EQ(rig.card.ioctl(VIDIOC_QUERYBUF, &b), 0);
+    EXPECT_FALSE(b.flags & (V4L2_BUF_FLAG_QUEUED | V4L2_BUF_FLAG_DONE));
+    ASSERT_EQ(rig.card.ioctl(VIDIOC_QBUF, &b), 0);
+  }
+  ASSERT_EQ(rig.card.ioctl(VIDIOC_STREAMON, &type), 0);
+  ASSERT_EQ(rig.next(b), 0);
+  EXPECT_EQ(b.sequence, 0u);
+}
+
+TEST(SimCaptureCard, LateDeliveryKeepsTheCaptureTimestamp) {
+  SimCaptureConfig c;
+  c.late_probability = 0.2;
+  c.late_ms = 30;
+  c.timestamp_end_of_frame = true;
+  Rig rig(c);
+  rig.start(8);
+  int late = 0;
+  for (int i = 0; i < 500; ++i) {
+    v4l2_buffer b{};
+    ASSERT_EQ(rig.next(b), 0);
+    EXPECT_EQ(b.flags & V4L2_BUF_FLAG_TSTAMP_SRC_MASK, V4L2_BUF_FLAG_TSTAMP_SRC_EOF);
+    // End of frame: one frame time after the frame began.
+    const double since_start = static_cast<double>(timestamp_ns(b) - rig.card.frame_due_ns(b.sequence));
+    EXPECT_NEAR(since_start, 40e6, 1e6);
+    late += rig.clock.now_ns() - timestamp_ns(b) > 25'000'000;
+    ASSERT_EQ(rig.card.ioctl(VIDIOC_QBUF, &b), 0);
+  }
+  EXPECT_GT(late, 50);
+  EXPECT_EQ(rig.card.counters().frames_late, static_cast<std::uint64_t>(late));
+}
+
+TEST(SimCaptureCard, UnplugFailsEveryCallUntilReplugged) {
+  SimCaptureConfig c;
+  c.unplug_after_s = 2.0;
+  c.replug_after_s = 1.0;
+  Rig rig(c);
+  rig.start(4);
+  int frames = 0, result = 0;
+  for (;;) {
+    v4l2_buffer b{};
+    result = rig.next(b);
+    if (result != 0) break;
+    ++frames;
+    ASSERT_EQ(rig.card.ioctl(VIDIOC_QBUF, &b), 0);
+  }
+  EXPECT_EQ(result, -ENODEV);
+  EXPECT_NEAR(frames, 50, 2);  // two seconds at 25 fps
+  v4l2_capability cap{};
+  EXPECT_EQ(rig.card.ioctl(VIDIOC_QUERYCAP, &cap), -ENODEV);
+  EXPECT_EQ(rig.card.mmap(rig.lengths[0], 0), nullptr);
+  // The application's mappings stay valid until it unmaps them.
+  static_cast<std::uint8_t*>(rig.maps[0])[0] = 7;
+  rig.card.close();
+  EXPECT_EQ(rig.card.open("sim"), -ENOENT);
+  rig.clock.advance_ns(1'100'000'000);
+  ASSERT_EQ(rig.card.open("sim"), 0);
+  for (std::size_t i = 0; i < rig.maps.size(); ++i) EXPECT_EQ(rig.card.munmap(rig.maps[i], rig.lengths[i]), 0);
+  rig.maps.clear();
+  rig.lengths.clear();
+  rig.start(4);
+  v4l2_buffer b{};
+  EXPECT_EQ(rig.next(b), 0);
+  EXPECT_EQ(b.sequence, 0u);
+}
+
+}  // namespace
+}  // namespace lapnav::sim
