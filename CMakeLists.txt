@@ -32,10 +32,11 @@ pkg_check_modules(LIBUSB REQUIRED IMPORTED_TARGET libusb-1.0)
 
 enable_testing()
 
-# Layers, bottom up (DESIGN.md "Layers"). camera/ and render/ arrive with their issues.
+# Layers, bottom up (DESIGN.md "Layers"). render/ arrives with its issue.
 add_subdirectory(hal)
 add_subdirectory(core)
 add_subdirectory(drivers/emtracker)
+add_subdirectory(drivers/camera)
 add_subdirectory(io)
 add_subdirectory(sim)
 add_subdirectory(app)

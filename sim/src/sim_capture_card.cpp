@@ -57,8 +57,7 @@ int SimCaptureCard::open(const char*) {
   const std::int64_t now = clock_.now_ns();
   if (unplugged_) {
     if (open_ || now < unplugged_at_ns_ + static_cast<std::int64_t>(cfg_.replug_after_s * 1e9)) return -ENOENT;
-    unplugged_ = false;  // plugged back in: a fresh device
-    first_streamon_ns_ = -1;
+    unplugged_ = false;  // plugged back in: a fresh device (and it stays in)
   }
   if (open_) return -EBUSY;
   open_ = true;
@@ -309,7 +308,7 @@ void SimCaptureCard::fill(Buffer& b, std::uint32_t sequence, std::int64_t t_ns) 
 
 bool SimCaptureCard::advance(std::int64_t now) {
   if (unplugged_) return true;
-  if (cfg_.unplug_after_s >= 0 && first_streamon_ns_ >= 0 &&
+  if (cfg_.unplug_after_s >= 0 && first_streamon_ns_ >= 0 && unplugged_at_ns_ == 0 &&
       now >= first_streamon_ns_ + static_cast<std::int64_t>(cfg_.unplug_after_s * 1e9)) {
     unplugged_ = true;
     unplugged_at_ns_ = now;
@@ -317,8 +316,11 @@ bool SimCaptureCard::advance(std::int64_t now) {
     return true;
   }
   if (!streaming_) return false;
-  const std::int64_t readout = cfg_.timestamp_end_of_frame ? frame_period_ns() : 0;
-  for (; frame_due_ns(next_sequence_) + readout <= now; ++next_sequence_) {
+  // A frame is complete (and can be delivered) one period after it starts; its stamp is the
+  // start or the end, plus the jitter of the driver's interrupt.
+  const std::int64_t period = frame_period_ns();
+  const std::int64_t stamp_at = cfg_.timestamp_end_of_frame ? period : 0;
+  for (; frame_due_ns(next_sequence_) + period <= now; ++next_sequence_) {
     const std::uint32_t seq = next_sequence_;
     if (cfg_.drop_probability > 0 && uniform01(cfg_.seed, kJitterStream, seq, 1) < cfg_.drop_probability) {
       ++counters_.frames_dropped;
@@ -330,8 +332,8 @@ bool SimCaptureCard::advance(std::int64_t now) {
     }
     Buffer& b = buffers_[incoming_.front()];
     incoming_.pop_front();
-    const double jitter = cfg_.timestamp_jitter_us * 1e3 * gaussian(cfg_.seed, kJitterStream, seq, 2);
-    const std::int64_t t = frame_due_ns(seq) + readout + std::llround(jitter);
+    const std::int64_t jitter = std::llround(cfg_.timestamp_jitter_us * 1e3 * gaussian(cfg_.seed, kJitterStream, seq, 2));
+    const std::int64_t t = frame_due_ns(seq) + stamp_at + jitter;
     fill(b, seq, t);
     b.queued = false;
     b.done = true;
@@ -344,7 +346,7 @@ bool SimCaptureCard::advance(std::int64_t now) {
                    (cfg_.timestamp_end_of_frame ? V4L2_BUF_FLAG_TSTAMP_SRC_EOF : V4L2_BUF_FLAG_TSTAMP_SRC_SOE);
     const bool late = cfg_.late_probability > 0 && uniform01(cfg_.seed, kJitterStream, seq, 3) < cfg_.late_probability;
     counters_.frames_late += late;
-    b.deliver_ns = frame_due_ns(seq) + readout + (late ? static_cast<std::int64_t>(cfg_.late_ms * 1e6) : 0);
+    b.deliver_ns = std::max(frame_due_ns(seq) + period, t) + (late ? static_cast<std::int64_t>(cfg_.late_ms * 1e6) : 0);
     ++counters_.frames_filled;
   }
   return false;
@@ -358,7 +360,7 @@ int SimCaptureCard::poll(int timeout_ms) {
     if (advance(now)) return -ENODEV;
     if (!streaming_ || (incoming_.empty() && std::none_of(buffers_.begin(), buffers_.end(), [](const Buffer& b) { return b.done; })))
       return -EINVAL;  // V4L2's POLLERR: nothing can ever arrive
-    std::int64_t next = frame_due_ns(next_sequence_) + (cfg_.timestamp_end_of_frame ? frame_period_ns() : 0);
+    std::int64_t next = frame_due_ns(next_sequence_) + frame_period_ns();
     for (const Buffer& b : buffers_) {
       if (b.done && b.deliver_ns <= now) return 1;
       if (b.done) next = std::min(next, b.deliver_ns);

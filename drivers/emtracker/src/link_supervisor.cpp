@@ -2,8 +2,6 @@
 
 #include <spdlog/spdlog.h>
 
-#include <algorithm>
-
 namespace lapnav::emtracker {
 
 core::Status LinkSupervisor::connect() {
@@ -22,20 +20,18 @@ void LinkSupervisor::lose_link(const core::Error& why) {
   last_error_ = why;
   tracker_.stop();
   state_ = State::reconnecting;
-  backoff_ns_ = policy_.initial_backoff_ns;
-  next_attempt_ns_ = clock_.now_ns() + backoff_ns_;
+  backoff_.start(clock_.now_ns());
 }
 
 std::size_t LinkSupervisor::poll(std::span<core::ToolSample> out) {
   if (state_ == State::reconnecting) {
-    if (clock_.now_ns() < next_attempt_ns_) return 0;
+    if (!backoff_.due(clock_.now_ns())) return 0;
     if (auto s = connect(); !s) {
       tracker_.stop();
       last_error_ = s.error();
-      backoff_ns_ = std::min(backoff_ns_ * 2, policy_.max_backoff_ns);
-      next_attempt_ns_ = clock_.now_ns() + backoff_ns_;
+      backoff_.failed(clock_.now_ns());
       spdlog::debug("{}: reconnect failed ({}); next try in {} ms", tracker_.protocol(), s.error().message,
-                    backoff_ns_ / hal::kNsPerMs);
+                    backoff_.current_ns / hal::kNsPerMs);
       return 0;
     }
     spdlog::info("{}: reconnected", tracker_.protocol());

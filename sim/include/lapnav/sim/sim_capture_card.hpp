@@ -9,8 +9,8 @@
 //   every buffer to the application and restarts the sequence). Anything else: ENOTTY.
 // Frames fall due on the card's own schedule at the configured rate, whether or not a buffer
 // is queued; a frame with no buffer to land in is lost and its sequence number skipped, as on
-// real hardware. Timestamps are CLOCK_MONOTONIC at start (or end) of frame with Gaussian
-// jitter. Faults: dropped frames, late delivery, unplug (every call then fails with ENODEV
+// real hardware. A frame can be dequeued once complete, a frame period after it started;
+// its timestamp is CLOCK_MONOTONIC at its start (or end) with Gaussian jitter. Faults: dropped frames, late delivery, unplug (every call then fails with ENODEV
 // until close; open fails until the re-plug time).
 // Frames are produced when the driver asks (poll, DQBUF), from the injected clock: no thread.
 #include <linux/videodev2.h>
@@ -53,7 +53,7 @@ struct SimCaptureConfig {
   double drop_probability = 0.0;  // the card loses the frame (sequence skipped)
   double late_probability = 0.0;  // delivered late_ms after its timestamp
   double late_ms = 30.0;
-  double unplug_after_s = -1;     // from the first STREAMON; < 0: never
+  double unplug_after_s = -1;     // once, this long after the first STREAMON; < 0: never
   double replug_after_s = 1.0;    // after the unplug
 };
 

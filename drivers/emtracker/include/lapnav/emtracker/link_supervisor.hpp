@@ -7,6 +7,7 @@
 #include <optional>
 #include <span>
 
+#include "lapnav/core/time/backoff.hpp"
 #include "lapnav/emtracker/tracker.hpp"
 #include "lapnav/hal/clock.hpp"
 
@@ -23,7 +24,7 @@ class LinkSupervisor {
   enum class State { idle, tracking, reconnecting };
 
   LinkSupervisor(Tracker& tracker, const hal::Clock& clock, ReconnectPolicy policy = {})
-      : tracker_(tracker), clock_(clock), policy_(policy) {}
+      : tracker_(tracker), clock_(clock), policy_(policy), backoff_{policy.initial_backoff_ns, policy.max_backoff_ns} {}
 
   // First connection: errors are returned as they are (a clear sentence for the user).
   core::Status connect();
@@ -43,8 +44,7 @@ class LinkSupervisor {
   ReconnectPolicy policy_;
   State state_ = State::idle;
   int failed_reads_ = 0;
-  std::int64_t backoff_ns_ = 0;
-  std::int64_t next_attempt_ns_ = 0;
+  core::Backoff backoff_;
   std::int64_t last_warning_ns_ = INT64_MIN / 2;
   std::optional<core::Error> last_error_;
 };

@@ -1,0 +1,203 @@
+#include "lapnav/camera/v4l2_capture.hpp"
+
+#include <cerrno>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+
+namespace lapnav::camera {
+namespace {
+
+constexpr int kCapture = V4L2_BUF_TYPE_VIDEO_CAPTURE;
+
+FieldOrder field_order(std::uint32_t f) {
+  switch (f) {
+    case V4L2_FIELD_NONE: return FieldOrder::progressive;
+    case V4L2_FIELD_INTERLACED: return FieldOrder::interlaced;
+    case V4L2_FIELD_INTERLACED_TB: return FieldOrder::top_first;
+    case V4L2_FIELD_INTERLACED_BT: return FieldOrder::bottom_first;
+    default: return FieldOrder::other;
+  }
+}
+
+std::string mode_text(std::uint32_t fourcc, std::uint32_t w, std::uint32_t h, double fps) {
+  char s[64];
+  std::snprintf(s, sizeof s, "%s %ux%u at %g fps", fourcc_name(fourcc).c_str(), w, h, fps);
+  return s;
+}
+
+}  // namespace
+
+core::Error V4l2Capture::failure(const char* call, int err) const {
+  std::string m = path_ + ": " + call + " failed: " + std::strerror(-err);
+  core::ErrorKind kind = core::ErrorKind::protocol;
+  if (err == -ENODEV || err == -EIO || err == -ENXIO) {
+    kind = core::ErrorKind::port_io;
+    m = path_ + ": the video device is gone (" + call + ": " + std::strerror(-err) + "): unplugged or powered off";
+  }
+  return {kind, std::move(m)};
+}
+
+core::Result<DeviceInfo> V4l2Capture::open() {
+  close();
+  if (const int r = dev_.open(path_.c_str()); r < 0) {
+    const core::ErrorKind kind = r == -ENOENT  ? core::ErrorKind::port_not_found
+                                 : r == -EACCES ? core::ErrorKind::port_permission
+                                 : r == -EBUSY  ? core::ErrorKind::port_busy
+                                                : core::ErrorKind::port_io;
+    const char* hint = r == -ENOENT ? " (no such video device)" : r == -EACCES ? " (add the user to the video group)" : "";
+    return core::Error{kind, "cannot open " + path_ + ": " + std::strerror(-r) + hint};
+  }
+  v4l2_capability cap{};
+  if (const int r = dev_.ioctl(VIDIOC_QUERYCAP, &cap); r < 0) {
+    dev_.close();
+    if (r == -ENOTTY) return core::Error{core::ErrorKind::unsupported, path_ + " is not a V4L2 device"};
+    return failure("VIDIOC_QUERYCAP", r);
+  }
+  const std::uint32_t caps = (cap.capabilities & V4L2_CAP_DEVICE_CAPS) ? cap.device_caps : cap.capabilities;
+  if (!(caps & V4L2_CAP_VIDEO_CAPTURE) || !(caps & V4L2_CAP_STREAMING)) {
+    dev_.close();
+    return core::Error{core::ErrorKind::unsupported,
+                       path_ + " (" + reinterpret_cast<const char*>(cap.card) +
+                           ") is not a streaming capture device (it may be the metadata node of a camera)"};
+  }
+  DeviceInfo info{reinterpret_cast<const char*>(cap.driver), reinterpret_cast<const char*>(cap.card),
+                  reinterpret_cast<const char*>(cap.bus_info), {}};
+  for (v4l2_fmtdesc d{.index = 0, .type = kCapture}; dev_.ioctl(VIDIOC_ENUM_FMT, &d) == 0;
+       d = v4l2_fmtdesc{.index = d.index + 1, .type = kCapture}) {
+    for (v4l2_frmsizeenum s{.index = 0, .pixel_format = d.pixelformat};
+         dev_.ioctl(VIDIOC_ENUM_FRAMESIZES, &s) == 0 && s.type == V4L2_FRMSIZE_TYPE_DISCRETE;
+         s = v4l2_frmsizeenum{.index = s.index + 1, .pixel_format = d.pixelformat}) {
+      DeviceMode m{d.pixelformat, s.discrete.width, s.discrete.height, {}};
+      for (v4l2_frmivalenum f{.index = 0, .pixel_format = d.pixelformat, .width = m.width, .height = m.height};
+           dev_.ioctl(VIDIOC_ENUM_FRAMEINTERVALS, &f) == 0 && f.type == V4L2_FRMIVAL_TYPE_DISCRETE; ++f.index)
+        m.fps.push_back(static_cast<double>(f.discrete.denominator) / f.discrete.numerator);
+      info.modes.push_back(std::move(m));
+    }
+  }
+  return info;
+}
+
+core::Result<Negotiated> V4l2Capture::configure(const CaptureRequest& req) {
+  v4l2_format f{};
+  f.type = kCapture;
+  f.fmt.pix.pixelformat = req.fourcc;
+  f.fmt.pix.width = req.width;
+  f.fmt.pix.height = req.height;
+  f.fmt.pix.field = V4L2_FIELD_ANY;
+  if (const int r = dev_.ioctl(VIDIOC_S_FMT, &f); r < 0) return failure("VIDIOC_S_FMT", r);
+  v4l2_streamparm p{};
+  p.type = kCapture;
+  p.parm.capture.timeperframe = {1000, static_cast<std::uint32_t>(std::lround(req.fps * 1000))};
+  if (const int r = dev_.ioctl(VIDIOC_S_PARM, &p); r < 0) return failure("VIDIOC_S_PARM", r);
+  Negotiated n;
+  n.fourcc = f.fmt.pix.pixelformat;
+  n.width = f.fmt.pix.width;
+  n.height = f.fmt.pix.height;
+  n.bytesperline = f.fmt.pix.bytesperline;
+  n.sizeimage = f.fmt.pix.sizeimage;
+  n.field = field_order(f.fmt.pix.field);
+  const v4l2_fract t = p.parm.capture.timeperframe;
+  n.fps = t.numerator ? static_cast<double>(t.denominator) / t.numerator : req.fps;
+  if (n.fourcc != req.fourcc || n.width != req.width || n.height != req.height || std::abs(n.fps - req.fps) > 0.01)
+    n.adjusted = "asked for " + mode_text(req.fourcc, req.width, req.height, req.fps) + ", the device gives " +
+                 mode_text(n.fourcc, n.width, n.height, n.fps);
+
+  v4l2_requestbuffers rb{};
+  rb.count = req.buffers;
+  rb.type = kCapture;
+  rb.memory = V4L2_MEMORY_MMAP;
+  if (const int r = dev_.ioctl(VIDIOC_REQBUFS, &rb); r < 0) return failure("VIDIOC_REQBUFS", r);
+  if (rb.count < 2) return core::Error{core::ErrorKind::unsupported, path_ + ": the device granted fewer than 2 buffers"};
+  n.buffers = rb.count;
+  maps_.assign(rb.count, {});
+  for (std::uint32_t i = 0; i < rb.count; ++i) {
+    v4l2_buffer b{};
+    b.index = i;
+    b.type = kCapture;
+    b.memory = V4L2_MEMORY_MMAP;
+    if (const int r = dev_.ioctl(VIDIOC_QUERYBUF, &b); r < 0) return failure("VIDIOC_QUERYBUF", r);
+    maps_[i] = {dev_.mmap(b.length, b.m.offset), b.length};
+    if (!maps_[i].data) return core::Error{core::ErrorKind::port_io, path_ + ": cannot map buffer " + std::to_string(i)};
+    if (const int r = dev_.ioctl(VIDIOC_QBUF, &b); r < 0) return failure("VIDIOC_QBUF", r);
+  }
+  const int type = kCapture;
+  if (const int r = dev_.ioctl(VIDIOC_STREAMON, const_cast<int*>(&type)); r < 0) return failure("VIDIOC_STREAMON", r);
+  streaming_ = true;
+  have_sequence_ = false;
+  negotiated_ = n;
+  return n;
+}
+
+core::Result<Frame> V4l2Capture::next(int timeout_ms) {
+  if (!streaming_) return core::Error{core::ErrorKind::invalid_argument, path_ + ": not streaming"};
+  const int p = dev_.poll(timeout_ms);
+  if (p == 0) {
+    ++counters_.timeouts;
+    return core::Error{core::ErrorKind::timeout, path_ + ": no frame within " + std::to_string(timeout_ms) + " ms"};
+  }
+  if (p < 0) return failure("poll", p);
+  v4l2_buffer b{};
+  b.type = kCapture;
+  b.memory = V4L2_MEMORY_MMAP;
+  if (const int r = dev_.ioctl(VIDIOC_DQBUF, &b); r < 0) {
+    if (r == -EAGAIN) {
+      ++counters_.timeouts;
+      return core::Error{core::ErrorKind::timeout, path_ + ": poll said ready but DQBUF had nothing"};
+    }
+    return failure("VIDIOC_DQBUF", r);
+  }
+  Frame fr;
+  fr.t_dequeued_ns = clock_.now_ns();
+  fr.t_capture_ns = static_cast<std::int64_t>(b.timestamp.tv_sec) * hal::kNsPerS + static_cast<std::int64_t>(b.timestamp.tv_usec) * 1000;
+  if ((b.flags & V4L2_BUF_FLAG_TSTAMP_SRC_MASK) == V4L2_BUF_FLAG_TSTAMP_SRC_EOF)
+    fr.t_capture_ns -= std::llround(1e9 / negotiated_.fps);  // stamped at the end: back to the start
+  fr.sequence = b.sequence;
+  fr.buffer = b.index;
+  fr.fourcc = negotiated_.fourcc;
+  fr.width = negotiated_.width;
+  fr.height = negotiated_.height;
+  fr.bytesperline = negotiated_.bytesperline;
+  fr.field = field_order(b.field);
+  fr.data = {static_cast<const std::uint8_t*>(maps_.at(b.index).data), b.bytesused};
+  if (have_sequence_ && b.sequence > last_sequence_ + 1) counters_.dropped += b.sequence - last_sequence_ - 1;
+  have_sequence_ = true;
+  last_sequence_ = b.sequence;
+  ++counters_.frames;
+  return fr;
+}
+
+core::Status V4l2Capture::release(const Frame& fr) {
+  v4l2_buffer b{};
+  b.index = fr.buffer;
+  b.type = kCapture;
+  b.memory = V4L2_MEMORY_MMAP;
+  if (const int r = dev_.ioctl(VIDIOC_QBUF, &b); r < 0) return failure("VIDIOC_QBUF", r);
+  return {};
+}
+
+void V4l2Capture::unmap_all() {
+  for (const Mapping& m : maps_)
+    if (m.data) (void)dev_.munmap(m.data, m.length);
+  maps_.clear();
+}
+
+void V4l2Capture::close() {
+  if (!dev_.is_open()) {
+    unmap_all();
+    return;
+  }
+  if (streaming_) {
+    const int type = kCapture;
+    (void)dev_.ioctl(VIDIOC_STREAMOFF, const_cast<int*>(&type));
+  }
+  streaming_ = false;
+  unmap_all();
+  v4l2_requestbuffers rb{};
+  rb.type = kCapture;
+  rb.memory = V4L2_MEMORY_MMAP;
+  (void)dev_.ioctl(VIDIOC_REQBUFS, &rb);  // count 0: free them
+  dev_.close();
+}
+
+}  // namespace lapnav::camera
