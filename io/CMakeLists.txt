@@ -1,3 +1,3 @@
-add_library(io src/serial_capture.cpp src/pose_stream.cpp src/plus_sequence.cpp)
+add_library(io src/serial_capture.cpp src/pose_stream.cpp src/plus_sequence.cpp src/png.cpp)
 target_include_directories(io PUBLIC include)
-target_link_libraries(io PUBLIC core)
+target_link_libraries(io PUBLIC core PRIVATE PNG::PNG)

@@ -218,6 +218,7 @@ int SimCaptureCard::reqbufs(v4l2_requestbuffers& r) {
     b.info.memory = V4L2_MEMORY_MMAP;
     b.info.length = static_cast<std::uint32_t>(b.length);
     b.info.m.offset = static_cast<std::uint32_t>(b.offset);
+    fill(b, 0, 0);  // primes the painter for this format, so the first frame costs no more than the rest
   }
   r.capabilities = V4L2_BUF_CAP_SUPPORTS_MMAP;
   return 0;

@@ -21,14 +21,17 @@ constexpr int kBarcodeRows = 3, kBarcodeBits = 32;
 
 }  // namespace
 
-void encode_rgb(std::span<const std::uint8_t> rgb, const v4l2_pix_format& fmt, std::span<std::uint8_t> out) {
+void encode_rgb(std::span<const std::uint8_t> rgb, const v4l2_pix_format& fmt, std::span<std::uint8_t> out,
+                std::uint32_t row_begin, std::uint32_t row_end) {
   const std::uint32_t w = fmt.width, h = fmt.height;
+  row_end = std::min(row_end, h);
+  row_begin &= ~1u;  // whole 2x2 chroma blocks
   auto px = [&](std::uint32_t x, std::uint32_t y, int c) { return static_cast<double>(rgb[(y * w + x) * 3 + c]); };
   switch (fmt.pixelformat) {
     case V4L2_PIX_FMT_RGB24:
     case V4L2_PIX_FMT_BGR24: {
       const bool bgr = fmt.pixelformat == V4L2_PIX_FMT_BGR24;
-      for (std::uint32_t y = 0; y < h; ++y)
+      for (std::uint32_t y = row_begin; y < row_end; ++y)
         for (std::uint32_t x = 0; x < w; ++x)
           for (int c = 0; c < 3; ++c) out[y * fmt.bytesperline + x * 3 + c] = rgb[(y * w + x) * 3 + (bgr ? 2 - c : c)];
       return;
@@ -36,7 +39,7 @@ void encode_rgb(std::span<const std::uint8_t> rgb, const v4l2_pix_format& fmt, s
     case V4L2_PIX_FMT_YUYV:
     case V4L2_PIX_FMT_UYVY: {
       const bool uyvy = fmt.pixelformat == V4L2_PIX_FMT_UYVY;
-      for (std::uint32_t y = 0; y < h; ++y)
+      for (std::uint32_t y = row_begin; y < row_end; ++y)
         for (std::uint32_t x = 0; x < w; x += 2) {
           double y0, u0, v0, y1, u1, v1;
           rgb_to_yuv(px(x, y, 0), px(x, y, 1), px(x, y, 2), y0, u0, v0);
@@ -53,7 +56,7 @@ void encode_rgb(std::span<const std::uint8_t> rgb, const v4l2_pix_format& fmt, s
     }
     case V4L2_PIX_FMT_NV12: {
       std::uint8_t* uv = out.data() + static_cast<std::size_t>(fmt.bytesperline) * h;
-      for (std::uint32_t y = 0; y < h; y += 2)
+      for (std::uint32_t y = row_begin; y < row_end; y += 2)  // h is even for every mode
         for (std::uint32_t x = 0; x < w; x += 2) {
           double su = 0, sv = 0;
           for (std::uint32_t dy = 0; dy < 2; ++dy)
@@ -73,28 +76,37 @@ void encode_rgb(std::span<const std::uint8_t> rgb, const v4l2_pix_format& fmt, s
 }
 
 FramePainter test_pattern_painter() {
-  auto scratch = std::make_shared<std::vector<std::uint8_t>>();
-  return [scratch](std::span<std::uint8_t> image, const v4l2_pix_format& fmt, std::uint32_t seq, std::int64_t t_ns) {
-    const std::uint32_t w = fmt.width, h = fmt.height;
-    scratch->resize(static_cast<std::size_t>(w) * h * 3);  // allocates once per format
-    std::uint8_t* rgb = scratch->data();
-    // Colour bars: white, yellow, cyan, green, magenta, red, blue, black (75 %).
-    static constexpr std::uint8_t bars[8][3] = {{191, 191, 191}, {191, 191, 0}, {0, 191, 191}, {0, 191, 0},
-                                                {191, 0, 191},   {191, 0, 0},   {0, 0, 191},   {0, 0, 0}};
-    for (std::uint32_t y = 0; y < h; ++y)
-      for (std::uint32_t x = 0; x < w; ++x)
-        std::copy_n(bars[x * 8 / w], 3, rgb + (static_cast<std::size_t>(y) * w + x) * 3);
-    const std::uint32_t block = w / 40;
+  // The colour bars are encoded once per format; each frame copies them and re-encodes only
+  // the barcode's rows, so the card keeps up with 1080p60 in real time.
+  struct Cache {
+    v4l2_pix_format fmt{};
+    std::vector<std::uint8_t> rgb, base;
+  };
+  auto cache = std::make_shared<Cache>();
+  return [cache](std::span<std::uint8_t> image, const v4l2_pix_format& fmt, std::uint32_t seq, std::int64_t t_ns) {
+    const std::uint32_t w = fmt.width, h = fmt.height, block = w / 40;
+    Cache& c = *cache;
+    if (c.fmt.width != w || c.fmt.height != h || c.fmt.pixelformat != fmt.pixelformat) {
+      c.fmt = fmt;
+      c.rgb.resize(static_cast<std::size_t>(w) * h * 3);
+      // Colour bars: white, yellow, cyan, green, magenta, red, blue, black (75 %).
+      static constexpr std::uint8_t bars[8][3] = {{191, 191, 191}, {191, 191, 0}, {0, 191, 191}, {0, 191, 0},
+                                                  {191, 0, 191},   {191, 0, 0},   {0, 0, 191},   {0, 0, 0}};
+      for (std::uint32_t y = 0; y < h; ++y)
+        for (std::uint32_t x = 0; x < w; ++x) std::copy_n(bars[x * 8 / w], 3, &c.rgb[(static_cast<std::size_t>(y) * w + x) * 3]);
+      c.base.resize(fmt.sizeimage);
+      encode_rgb(c.rgb, fmt, c.base);
+    }
+    std::copy_n(c.base.begin(), std::min<std::size_t>(image.size(), c.base.size()), image.begin());
     const std::uint64_t t = static_cast<std::uint64_t>(t_ns);
     const std::uint32_t words[kBarcodeRows] = {seq, static_cast<std::uint32_t>(t >> 32), static_cast<std::uint32_t>(t)};
     for (int row = 0; row < kBarcodeRows; ++row)
       for (int bit = 0; bit < kBarcodeBits; ++bit) {
         const std::uint8_t v = (words[row] >> (31 - bit)) & 1 ? 255 : 0;
         for (std::uint32_t y = row * block; y < (row + 1) * block; ++y)
-          for (std::uint32_t x = bit * block; x < (bit + 1) * block; ++x)
-            std::fill_n(rgb + (static_cast<std::size_t>(y) * w + x) * 3, 3, v);
+          std::fill_n(&c.rgb[(static_cast<std::size_t>(y) * w + bit * block) * 3], 3 * block, v);
       }
-    encode_rgb({rgb, scratch->size()}, fmt, image);
+    encode_rgb(c.rgb, fmt, image, 0, kBarcodeRows * block + 1);
   };
 }
 

@@ -4,11 +4,13 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <filesystem>
 #include <random>
 #include <vector>
 
 #include "lapnav/camera/convert.hpp"
 #include "lapnav/camera/v4l2_capture.hpp"
+#include "lapnav/io/png.hpp"
 #include "lapnav/sim/lockstep_clock.hpp"
 #include "lapnav/sim/test_pattern.hpp"
 
@@ -124,6 +126,21 @@ TEST(FrameConversion, RoundTripsFromRgbLoseOnlyTheQuantisation) {
       // Greys: Y alone, 219 codes for 256 levels. Colours: 8-bit chroma adds up to ~2 levels.
       EXPECT_LE(worst, grey ? 1 : 3);
     }
+}
+
+TEST(Png, WritesAndReadsBackEveryByte) {
+  const auto src = blocks(64, 48, false, 9);
+  const std::string path = (std::filesystem::temp_directory_path() / "lapnav_png_test.png").string();
+  ASSERT_TRUE(io::write_png_rgb(path, 64, 48, src).ok());
+  const auto back = io::read_png_rgb(path);
+  ASSERT_TRUE(back.ok()) << back.error().message;
+  EXPECT_EQ(back.value().width, 64u);
+  EXPECT_EQ(back.value().height, 48u);
+  EXPECT_EQ(back.value().rgb, src);
+  std::filesystem::remove(path);
+  EXPECT_FALSE(io::write_png_rgb("/nonexistent-dir/x.png", 64, 48, src).ok());
+  EXPECT_FALSE(io::write_png_rgb(path, 64, 49, src).ok());  // too little data
+  EXPECT_FALSE(io::read_png_rgb("/nonexistent-dir/x.png").ok());
 }
 
 TEST(FrameConversion, UnknownFormatsAndShortBuffersAreRefused) {

@@ -219,9 +219,10 @@ TEST(SimCaptureCard, StreamsThousandsOfFramesOnScheduleWithoutLosingBuffers) {
   }
   EXPECT_LT(worst_jitter_ns, 6 * 150e3);  // 6 sigma of the configured 150 us
   EXPECT_GT(worst_jitter_ns, 150e3);      // and there is jitter
-  // Frames are painted when they fall due, once each: exactly the ones dequeued.
-  ASSERT_EQ(painted.size(), 5000u);
-  for (std::uint32_t i = 0; i < 5000; ++i) ASSERT_EQ(painted[i], i);
+  // REQBUFS primes each buffer once; then frames are painted when they fall due, once each:
+  // exactly the ones dequeued.
+  ASSERT_EQ(painted.size(), 5000u + n);
+  for (std::uint32_t i = 0; i < 5000; ++i) ASSERT_EQ(painted[n + i], i);
   EXPECT_EQ(rig.card.counters().frames_lost_no_buffer + rig.card.counters().frames_dropped, 0u);
   // 5000 frames at 60 fps took 83.3 s of the card's time.
   EXPECT_NEAR(static_cast<double>(last_t - rig.card.frame_due_ns(0)), 4999 / 60.0 * 1e9, 1e6);

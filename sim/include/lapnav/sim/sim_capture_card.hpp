@@ -3,7 +3,8 @@
 // makes, with the kernel's semantics, in user space.
 //   QUERYCAP; ENUM_FMT, ENUM_FRAMESIZES, ENUM_FRAMEINTERVALS (discrete); G/S/TRY_FMT, which
 //   adjust what they cannot do to the nearest mode and report it, as drivers do; G/S_PARM;
-//   REQBUFS (count clamped to 2..max; 0 frees; EBUSY while streaming or mapped), QUERYBUF,
+//   REQBUFS (count clamped to 2..max; 0 frees; EBUSY while streaming or mapped; each buffer is
+//   painted once, which primes the painter for the format), QUERYBUF,
 //   mmap/munmap, QBUF (EINVAL for a bad index or a buffer already queued), DQBUF (EAGAIN when
 //   nothing is ready, the device being non-blocking), STREAMON/STREAMOFF (STREAMOFF returns
 //   every buffer to the application and restarts the sequence). Anything else: ENOTTY.

@@ -11,6 +11,7 @@
 #include <linux/videodev2.h>
 
 #include <cstdint>
+#include <climits>
 #include <optional>
 #include <span>
 
@@ -18,7 +19,9 @@
 
 namespace lapnav::sim {
 
-void encode_rgb(std::span<const std::uint8_t> rgb, const v4l2_pix_format& fmt, std::span<std::uint8_t> out);
+// Rows [row_begin, row_end) only (rounded out to whole chroma blocks), or the whole image.
+void encode_rgb(std::span<const std::uint8_t> rgb, const v4l2_pix_format& fmt, std::span<std::uint8_t> out,
+                std::uint32_t row_begin = 0, std::uint32_t row_end = UINT32_MAX);
 
 FramePainter test_pattern_painter();
 

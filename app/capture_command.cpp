@@ -1,0 +1,166 @@
+// lapnav capture: lists or opens a video device (V4L2, or the simulated card), captures,
+// and writes PNGs and frames.csv; prints frames received, dropped and the measured rate.
+#include <glob.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "commands.hpp"
+#include "lapnav/camera/capture_supervisor.hpp"
+#include "lapnav/camera/convert.hpp"
+#include "lapnav/io/png.hpp"
+#include "lapnav/sim/sim_capture_card.hpp"
+#include "lapnav/sim/test_pattern.hpp"
+
+namespace lapnav::app {
+namespace {
+
+struct CaptureOptions {
+  std::string device = "sim:pattern", format = "YUYV", size = "1920x1080", out;
+  double fps = 60;
+  int frames = 100;
+  bool list = false;
+};
+
+int fail(const std::string& sentence) {
+  std::fprintf(stderr, "lapnav capture: %s\n", sentence.c_str());
+  return 1;
+}
+
+// The device behind a --device value: the simulated card, or the kernel's.
+core::Result<std::unique_ptr<hal::VideoDevice>> make_device(const std::string& spec) {
+  if (spec == "sim" || spec == "sim:pattern")
+    return std::unique_ptr<hal::VideoDevice>(
+        std::make_unique<sim::SimCaptureCard>(hal::monotonic_clock(), sim::SimCaptureConfig{}, sim::test_pattern_painter()));
+  if (spec.rfind("sim:", 0) == 0)
+    return core::Error{core::ErrorKind::invalid_argument,
+                       "--device " + spec + ": the simulated card offers sim:pattern (the chessboard target is not built yet)"};
+  return std::unique_ptr<hal::VideoDevice>(std::make_unique<hal::LinuxVideoDevice>());
+}
+
+void print_modes(const std::string& path, const camera::DeviceInfo& info) {
+  std::printf("%s: %s (%s, %s)\n", path.c_str(), info.card.c_str(), info.driver.c_str(), info.bus.c_str());
+  for (const auto& m : info.modes) {
+    std::printf("  %s %ux%u fps", camera::fourcc_name(m.fourcc).c_str(), m.width, m.height);
+    for (double f : m.fps) std::printf(" %g", f);
+    std::printf("\n");
+  }
+}
+
+int list_devices(const CaptureOptions& o, bool device_given) {
+  std::vector<std::string> paths;
+  if (device_given) {
+    paths.push_back(o.device);
+  } else {
+    glob_t g{};
+    if (glob("/dev/video*", 0, nullptr, &g) == 0)
+      for (std::size_t i = 0; i < g.gl_pathc; ++i) paths.emplace_back(g.gl_pathv[i]);
+    globfree(&g);
+    if (paths.empty()) std::printf("no video devices (/dev/video*)\n");
+    paths.push_back("sim:pattern");
+  }
+  int status = 0;
+  for (const auto& p : paths) {
+    auto dev = make_device(p);
+    if (!dev) return fail(dev.error().message);
+    camera::V4l2Capture cap(*dev.value(), hal::monotonic_clock(), p);
+    auto info = cap.open();
+    if (!info) {
+      std::fprintf(stderr, "lapnav capture: %s\n", info.error().message.c_str());
+      status = device_given ? 1 : status;
+      continue;
+    }
+    print_modes(p, info.value());
+  }
+  return status;
+}
+
+int run_capture(const CaptureOptions& o, bool device_given) {
+  if (o.list) return list_devices(o, device_given);
+  unsigned w = 0, h = 0;
+  char extra = 0;
+  if (std::sscanf(o.size.c_str(), "%ux%u%c", &w, &h, &extra) != 2 || w == 0 || h == 0)
+    return fail("--size: expected WIDTHxHEIGHT such as 1920x1080, got '" + o.size + "'");
+  const std::uint32_t fourcc = camera::fourcc_from_name(o.format);
+  if (fourcc == 0) return fail("--format: expected a four-character code such as YUYV or NV12, got '" + o.format + "'");
+  if (!o.out.empty()) {
+    std::error_code ec;
+    std::filesystem::create_directories(o.out, ec);
+    if (ec) return fail("cannot create " + o.out + ": " + ec.message());
+  }
+  auto dev = make_device(o.device);
+  if (!dev) return fail(dev.error().message);
+  const auto& clock = hal::monotonic_clock();
+  camera::V4l2Capture cap(*dev.value(), clock, o.device);
+  camera::CaptureSupervisor sup(cap, clock, {.fourcc = fourcc, .width = w, .height = h, .fps = o.fps});
+  auto n = sup.connect();
+  if (!n) return fail(n.error().message);
+  if (!n.value().adjusted.empty()) std::fprintf(stderr, "lapnav capture: %s\n", n.value().adjusted.c_str());
+  std::FILE* csv = nullptr;
+  if (!o.out.empty()) {
+    csv = std::fopen((o.out + "/frames.csv").c_str(), "w");
+    if (!csv) return fail("cannot write " + o.out + "/frames.csv");
+    std::fprintf(csv, "sequence,t_capture_ns,t_dequeued_ns,width,height,format\n");
+  }
+  std::vector<std::uint8_t> rgb(static_cast<std::size_t>(n.value().width) * n.value().height * 3);
+  int got = 0;
+  std::int64_t first = 0, last = 0, last_frame_ns = clock.now_ns();
+  int status = 0;
+  while (got < o.frames && !stop_requested()) {
+    auto f = sup.next(200);
+    if (!f) {
+      if (clock.now_ns() - last_frame_ns > 4 * hal::kNsPerS) {
+        status = fail("no frame for 4 s: " + (sup.last_error() ? sup.last_error()->message : std::string("no error")));
+        break;
+      }
+      continue;
+    }
+    last_frame_ns = clock.now_ns();
+    if (got == 0) first = f->t_capture_ns;
+    last = f->t_capture_ns;
+    ++got;
+    if (csv) {
+      std::fprintf(csv, "%u,%lld,%lld,%u,%u,%s\n", f->sequence, static_cast<long long>(f->t_capture_ns),
+                   static_cast<long long>(f->t_dequeued_ns), f->width, f->height, camera::fourcc_name(f->fourcc).c_str());
+      char name[64];
+      std::snprintf(name, sizeof name, "/frame_%06u.png", f->sequence);
+      // Converted and written before the buffer goes back; a recording would copy instead.
+      if (auto c = camera::convert_to_rgb(*f, rgb); !c) {
+        status = fail(c.error().message);
+        break;
+      }
+      if (auto s = io::write_png_rgb(o.out + name, f->width, f->height, rgb); !s) {
+        status = fail(s.error().message);
+        break;
+      }
+    }
+    if (auto r = sup.release(*f); !r) std::fprintf(stderr, "lapnav capture: %s\n", r.error().message.c_str());
+  }
+  if (csv) std::fclose(csv);
+  const auto& c = sup.counters();
+  const double rate = got > 1 ? (got - 1) / (static_cast<double>(last - first) * 1e-9) : 0.0;
+  std::printf("frames=%d dropped=%llu rate=%.2f fps timeouts=%llu device_losses=%llu reconnects=%llu\n", got,
+              static_cast<unsigned long long>(c.dropped), rate, static_cast<unsigned long long>(c.timeouts),
+              static_cast<unsigned long long>(c.device_losses), static_cast<unsigned long long>(c.reconnects));
+  return status;
+}
+
+}  // namespace
+
+Command add_capture_command(CLI::App& app) {
+  auto o = std::make_shared<CaptureOptions>();
+  CLI::App* cmd = app.add_subcommand("capture", "capture video frames (V4L2 or the simulated card)");
+  auto* device = cmd->add_option("--device", o->device, "/dev/videoN or sim:pattern");
+  cmd->add_option("--format", o->format, "four-character code: YUYV, UYVY, NV12, RGB3, BGR3");
+  cmd->add_option("--size", o->size, "WIDTHxHEIGHT");
+  cmd->add_option("--fps", o->fps, "frames per second")->check(CLI::PositiveNumber);
+  cmd->add_option("--frames", o->frames, "stop after this many frames")->check(CLI::PositiveNumber);
+  cmd->add_option("--out", o->out, "directory for PNGs and frames.csv");
+  cmd->add_flag("--list", o->list, "list devices and their formats");
+  return [o, device] { return run_capture(*o, device->count() > 0); };
+}
+
+}  // namespace lapnav::app

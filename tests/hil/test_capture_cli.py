@@ -1,0 +1,120 @@
+"""`lapnav capture` as a separate process on the simulated capture card: files and timing,
+the barcode read back from the PNGs it wrote, negotiation notes, and the error sentences."""
+import csv
+import os
+import struct
+import subprocess
+import zlib
+
+import numpy as np
+
+LAPNAV = os.environ.get("LAPNAV_BIN", "build/release/app/lapnav")
+
+
+def run_capture(*args):
+    return subprocess.run([LAPNAV, "capture", *map(str, args)], capture_output=True, text=True, timeout=60)
+
+
+def read_png(path):
+    """8-bit RGB, non-interlaced PNG to an (h, w, 3) array: chunks, zlib, the five filters."""
+    data = path.read_bytes()
+    assert data[:8] == b"\x89PNG\r\n\x1a\n"
+    pos, idat, w = 8, b"", 0
+    while pos < len(data):
+        n, kind = struct.unpack(">I4s", data[pos:pos + 8])
+        body = data[pos + 8:pos + 8 + n]
+        if kind == b"IHDR":
+            w, h, depth, colour, _, _, interlace = struct.unpack(">IIBBBBB", body)
+            assert (depth, colour, interlace) == (8, 2, 0)
+        elif kind == b"IDAT":
+            idat += body
+        pos += 12 + n
+    raw = np.frombuffer(zlib.decompress(idat), np.uint8).reshape(h, 1 + 3 * w)
+    out = np.zeros((h, 3 * w), np.int32)
+    for y in range(h):
+        f, line = raw[y, 0], raw[y, 1:].astype(np.int32)
+        up = out[y - 1] if y else np.zeros(3 * w, np.int32)
+        if f in (0, 2):
+            out[y] = (line + (up if f == 2 else 0)) % 256
+        else:
+            row = np.zeros(3 * w, np.int32)
+            for x in range(3 * w):
+                a = row[x - 3] if x >= 3 else 0
+                b, c = up[x], (up[x - 3] if x >= 3 else 0)
+                if f == 1:
+                    pred = a
+                elif f == 3:
+                    pred = (a + b) // 2
+                else:
+                    p = a + b - c
+                    pa, pb, pc = abs(p - a), abs(p - b), abs(p - c)
+                    pred = a if pa <= pb and pa <= pc else (b if pb <= pc else c)
+                row[x] = (line[x] + pred) % 256
+            out[y] = row
+    return out.reshape(h, w, 3).astype(np.uint8)
+
+
+def read_barcode(img):
+    """The test pattern's three rows of 32 blocks (sim/include/lapnav/sim/test_pattern.hpp)."""
+    block = img.shape[1] // 40
+    words = []
+    for row in range(3):
+        v = 0
+        for bit in range(32):
+            luma = img[row * block + block // 2, bit * block + block // 2].mean()
+            v = (v << 1) | (1 if luma >= 192 else 0)
+        words.append(v)
+    return words[0], (words[1] << 32) | words[2]
+
+
+def test_captures_frames_pngs_and_their_times(tmp_path):
+    r = run_capture("--device", "sim:pattern", "--size", "720x576", "--fps", 25, "--frames", 12, "--out", tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.startswith("frames=12 dropped=0 rate=25.")
+    with open(tmp_path / "frames.csv") as f:
+        rows = list(csv.DictReader(f))
+    assert [int(x["sequence"]) for x in rows] == list(range(12))
+    t = [int(x["t_capture_ns"]) for x in rows]
+    assert all(abs((b - a) - 40_000_000) < 1_000_000 for a, b in zip(t, t[1:]))
+    assert all(int(x["t_dequeued_ns"]) >= int(x["t_capture_ns"]) for x in rows)
+    assert {(x["width"], x["height"], x["format"]) for x in rows} == {("720", "576", "YUYV")}
+    for x in rows[::4]:
+        img = read_png(tmp_path / ("frame_%06d.png" % int(x["sequence"])))
+        assert img.shape == (576, 720, 3)
+        seq, t_ns = read_barcode(img)
+        assert seq == int(x["sequence"])
+        assert abs(t_ns - int(x["t_capture_ns"])) < 1000  # the buffer stamp has microseconds
+
+
+def test_other_formats_and_what_the_device_changed(tmp_path):
+    r = run_capture("--device", "sim", "--format", "NV12", "--size", "1920x1080", "--fps", 60, "--frames", 5)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.startswith("frames=5 dropped=0")
+    assert r.stderr == ""
+    r = run_capture("--device", "sim", "--format", "MJPG", "--size", "1280x720", "--fps", 30, "--frames", 3)
+    assert r.returncode == 0, r.stderr
+    assert "asked for MJPG 1280x720 at 30 fps, the device gives YUYV 1280x720 at 30 fps" in r.stderr
+
+
+def test_list_shows_the_simulated_card():
+    r = run_capture("--list")
+    assert r.returncode == 0, r.stderr
+    assert "sim:pattern: lapnav simulated capture card" in r.stdout
+    assert "  NV12 1920x1080 fps 25 30 50 60" in r.stdout
+
+
+def test_bad_arguments_and_devices_get_one_sentence(tmp_path):
+    cases = [
+        (("--size", "1920"), "--size: expected WIDTHxHEIGHT such as 1920x1080, got '1920'"),
+        (("--format", "YU"), "--format: expected a four-character code such as YUYV or NV12, got 'YU'"),
+        (("--device", "/dev/video-lapnav-absent"),
+         "cannot open /dev/video-lapnav-absent: No such file or directory (no such video device)"),
+        (("--device", "/dev/null"), "/dev/null is not a V4L2 device"),
+        (("--device", "sim:chessboard"), "the simulated card offers sim:pattern"),
+    ]
+    for args, sentence in cases:
+        r = run_capture(*args, "--frames", 1)
+        assert r.returncode == 1, (args, r.stdout, r.stderr)
+        assert sentence in r.stderr, (args, r.stderr)
+    r = run_capture("--fps", -3)
+    assert r.returncode != 0 and "--fps" in r.stderr
