@@ -1,0 +1,124 @@
+// Capture-path cost (issue 4): CPU per frame from poll + DQBUF to a frame the renderer can
+// use, and back (QBUF), through the V4L2 driver on the simulated card with a painter that
+// does nothing (so the card's content costs nothing), against copying that frame once (what
+// a copy on the capture path would add). And the reference RGB conversion per format, which
+// is OpenCV's cvtColor itself: reported against a plain copy of the RGB result, the floor
+// for any conversion. Writes build/reports/capture_cost.csv. Goal: under 0.3 ms of CPU per
+// frame on the capture path at 1080p60, no copy.
+#include <benchmark/benchmark.h>
+
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <map>
+#include <vector>
+
+#include "lapnav/camera/convert.hpp"
+#include "lapnav/camera/v4l2_capture.hpp"
+#include "lapnav/sim/lockstep_clock.hpp"
+#include "lapnav/sim/sim_capture_card.hpp"
+#include "lapnav/sim/test_pattern.hpp"
+
+namespace {
+using namespace lapnav;
+
+void BM_CapturePath(benchmark::State& st) {
+  sim::LockstepClock clock;
+  sim::SimCaptureConfig c;
+  c.timestamp_jitter_us = 0;
+  sim::SimCaptureCard card(clock, c, [](std::span<std::uint8_t>, const v4l2_pix_format&, std::uint32_t, std::int64_t) {});
+  camera::V4l2Capture cap(card, clock, "sim");
+  (void)cap.open();
+  (void)cap.configure({.fourcc = V4L2_PIX_FMT_YUYV, .width = static_cast<std::uint32_t>(st.range(0)),
+                       .height = static_cast<std::uint32_t>(st.range(1)), .fps = 60});
+  for (auto _ : st) {
+    auto f = cap.next(100);
+    benchmark::DoNotOptimize(f.value().data.data());
+    (void)cap.release(f.value());
+  }
+  st.counters["dropped"] = static_cast<double>(cap.counters().dropped);
+}
+
+void BM_CopyFrameBaseline(benchmark::State& st) {
+  const std::size_t n = static_cast<std::size_t>(st.range(0) * st.range(1) * 2);
+  std::vector<std::uint8_t> src(n, 7), dst(n);
+  for (auto _ : st) {
+    std::memcpy(dst.data(), src.data(), n);
+    benchmark::DoNotOptimize(dst.data());
+  }
+}
+
+void BM_ConvertToRgb(benchmark::State& st, std::uint32_t fourcc) {
+  const auto w = static_cast<std::uint32_t>(st.range(0)), h = static_cast<std::uint32_t>(st.range(1));
+  v4l2_pix_format f{};
+  f.pixelformat = fourcc;
+  f.width = w;
+  f.height = h;
+  sim::pixel_layout(fourcc, w, h, f.bytesperline, f.sizeimage);
+  std::vector<std::uint8_t> bytes(f.sizeimage), rgb(static_cast<std::size_t>(w) * h * 3);
+  sim::test_pattern_painter()(bytes, f, 1, 1);
+  camera::Frame fr;
+  fr.fourcc = fourcc;
+  fr.width = w;
+  fr.height = h;
+  fr.bytesperline = f.bytesperline;
+  fr.data = bytes;
+  for (auto _ : st) {
+    (void)camera::convert_to_rgb(fr, rgb);
+    benchmark::DoNotOptimize(rgb.data());
+  }
+}
+
+void BM_CopyRgbBaseline(benchmark::State& st) {
+  const std::size_t n = static_cast<std::size_t>(st.range(0) * st.range(1) * 3);
+  std::vector<std::uint8_t> src(n, 7), dst(n);
+  for (auto _ : st) {
+    std::memcpy(dst.data(), src.data(), n);
+    benchmark::DoNotOptimize(dst.data());
+  }
+}
+
+class RatioReporter : public benchmark::ConsoleReporter {
+ public:
+  void ReportRuns(const std::vector<Run>& runs) override {
+    for (const auto& r : runs) ns_[r.benchmark_name()] = r.GetAdjustedCPUTime();
+    ConsoleReporter::ReportRuns(runs);
+  }
+  void write_csv(const std::string& path) const {
+    std::FILE* f = std::fopen(path.c_str(), "w");
+    if (!f) return;
+    std::fprintf(f, "benchmark,cpu_us,baseline,baseline_us,ratio\n");
+    std::printf("\n%-40s %10s %10s\n", "", "cpu us", "x baseline");
+    for (const auto& [name, ns] : ns_) {
+      if (name.find("Baseline") != std::string::npos) continue;
+      const std::string size = name.substr(name.find('/'));
+      const std::string base = (name.rfind("BM_CapturePath", 0) == 0 ? "BM_CopyFrameBaseline" : "BM_CopyRgbBaseline") + size;
+      if (!ns_.count(base)) continue;
+      std::fprintf(f, "%s,%.2f,%s,%.2f,%.3f\n", name.c_str(), ns / 1e3, base.c_str(), ns_.at(base) / 1e3, ns / ns_.at(base));
+      std::printf("%-40s %10.2f %10.3f\n", name.c_str(), ns / 1e3, ns / ns_.at(base));
+    }
+    std::fclose(f);
+  }
+
+ private:
+  std::map<std::string, double> ns_;
+};
+}  // namespace
+
+BENCHMARK(BM_CapturePath)->Args({720, 576})->Args({1920, 1080});
+BENCHMARK(BM_CopyFrameBaseline)->Args({720, 576})->Args({1920, 1080});
+BENCHMARK_CAPTURE(BM_ConvertToRgb, YUYV, V4L2_PIX_FMT_YUYV)->Args({720, 576})->Args({1920, 1080});
+BENCHMARK_CAPTURE(BM_ConvertToRgb, UYVY, V4L2_PIX_FMT_UYVY)->Args({720, 576})->Args({1920, 1080});
+BENCHMARK_CAPTURE(BM_ConvertToRgb, NV12, V4L2_PIX_FMT_NV12)->Args({720, 576})->Args({1920, 1080});
+BENCHMARK_CAPTURE(BM_ConvertToRgb, BGR24, V4L2_PIX_FMT_BGR24)->Args({720, 576})->Args({1920, 1080});
+BENCHMARK(BM_CopyRgbBaseline)->Args({720, 576})->Args({1920, 1080});
+
+int main(int argc, char** argv) {
+  benchmark::Initialize(&argc, argv);
+  RatioReporter reporter;
+  benchmark::RunSpecifiedBenchmarks(&reporter);
+  std::filesystem::create_directories("build/reports");
+  reporter.write_csv("build/reports/capture_cost.csv");
+  benchmark::Shutdown();
+  return 0;
+}
