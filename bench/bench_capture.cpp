@@ -7,6 +7,8 @@
 // frame on the capture path at 1080p60, no copy.
 #include <benchmark/benchmark.h>
 
+#include "timing_reporter.hpp"
+
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
@@ -78,31 +80,22 @@ void BM_CopyRgbBaseline(benchmark::State& st) {
   }
 }
 
-class RatioReporter : public benchmark::ConsoleReporter {
- public:
-  void ReportRuns(const std::vector<Run>& runs) override {
-    for (const auto& r : runs) ns_[r.benchmark_name()] = r.GetAdjustedCPUTime();
-    ConsoleReporter::ReportRuns(runs);
+void write_report(const lapnav::bench::Timings& t, const std::string& path) {
+  std::FILE* f = std::fopen(path.c_str(), "w");
+  if (!f) return;
+  std::fprintf(f, "benchmark,cpu_us,baseline,baseline_us,ratio\n");
+  std::printf("\n%-40s %10s %10s\n", "", "cpu us", "x baseline");
+  for (const auto& [name, timing] : t) {
+    if (name.find("Baseline") != std::string::npos) continue;
+    const std::string size = name.substr(name.rfind('/', name.rfind('/') - 1));
+    const std::string base = (name.rfind("BM_CapturePath", 0) == 0 ? "BM_CopyFrameBaseline" : "BM_CopyRgbBaseline") + size;
+    if (!t.count(base)) continue;
+    const double us = timing.cpu_ns / 1e3, base_us = t.at(base).cpu_ns / 1e3;
+    std::fprintf(f, "%s,%.2f,%s,%.2f,%.3f\n", name.c_str(), us, base.c_str(), base_us, us / base_us);
+    std::printf("%-40s %10.2f %10.3f\n", name.c_str(), us, us / base_us);
   }
-  void write_csv(const std::string& path) const {
-    std::FILE* f = std::fopen(path.c_str(), "w");
-    if (!f) return;
-    std::fprintf(f, "benchmark,cpu_us,baseline,baseline_us,ratio\n");
-    std::printf("\n%-40s %10s %10s\n", "", "cpu us", "x baseline");
-    for (const auto& [name, ns] : ns_) {
-      if (name.find("Baseline") != std::string::npos) continue;
-      const std::string size = name.substr(name.find('/'));
-      const std::string base = (name.rfind("BM_CapturePath", 0) == 0 ? "BM_CopyFrameBaseline" : "BM_CopyRgbBaseline") + size;
-      if (!ns_.count(base)) continue;
-      std::fprintf(f, "%s,%.2f,%s,%.2f,%.3f\n", name.c_str(), ns / 1e3, base.c_str(), ns_.at(base) / 1e3, ns / ns_.at(base));
-      std::printf("%-40s %10.2f %10.3f\n", name.c_str(), ns / 1e3, ns / ns_.at(base));
-    }
-    std::fclose(f);
-  }
-
- private:
-  std::map<std::string, double> ns_;
-};
+  std::fclose(f);
+}
 }  // namespace
 
 BENCHMARK(BM_CapturePath)->Args({720, 576})->Args({1920, 1080});
@@ -113,12 +106,4 @@ BENCHMARK_CAPTURE(BM_ConvertToRgb, NV12, V4L2_PIX_FMT_NV12)->Args({720, 576})->A
 BENCHMARK_CAPTURE(BM_ConvertToRgb, BGR24, V4L2_PIX_FMT_BGR24)->Args({720, 576})->Args({1920, 1080});
 BENCHMARK(BM_CopyRgbBaseline)->Args({720, 576})->Args({1920, 1080});
 
-int main(int argc, char** argv) {
-  benchmark::Initialize(&argc, argv);
-  RatioReporter reporter;
-  benchmark::RunSpecifiedBenchmarks(&reporter);
-  std::filesystem::create_directories("build/reports");
-  reporter.write_csv("build/reports/capture_cost.csv");
-  benchmark::Shutdown();
-  return 0;
-}
+int main(int argc, char** argv) { return lapnav::bench::run_benchmarks(argc, argv, "capture_cost.csv", write_report); }

@@ -5,6 +5,8 @@
 // The CRC baseline is itself slicing-by-8, so a ratio near 1 means parsing adds little.
 #include <benchmark/benchmark.h>
 
+#include "timing_reporter.hpp"
+
 #include <cstdio>
 #include <filesystem>
 #include <map>
@@ -86,39 +88,26 @@ BENCHMARK(BM_TxParse)->Arg(1)->Arg(4)->Arg(8);
 BENCHMARK(BM_TxCrcBaseline)->Arg(1)->Arg(4)->Arg(8);
 
 namespace {
-class RatioReporter : public benchmark::ConsoleReporter {
- public:
-  void ReportRuns(const std::vector<Run>& runs) override {
-    for (const auto& r : runs) {
-      ns_[r.benchmark_name()] = r.GetAdjustedRealTime();
-      bytes_[r.benchmark_name()] = r.counters.at("bytes").value;
-    }
-    ConsoleReporter::ReportRuns(runs);
+void write_report(const lapnav::bench::Timings& t, const std::string& path) {
+  std::FILE* f = std::fopen(path.c_str(), "w");
+  if (!f) return;
+  std::fprintf(f, "benchmark,ns_per_reply,ratio_to_crc_baseline,bytes,wire_us_115200,wire_us_921600\n");
+  std::printf("\n%-34s %10s %8s %10s %10s\n", "parse", "ns", "x CRC", "wire@115k", "wire@921k");
+  for (const auto& [name, timing] : t) {
+    const auto slash = name.find('/');
+    const std::string kind = name.substr(0, slash), arg = name.substr(slash);
+    if (kind.find("Baseline") != std::string::npos) continue;
+    const std::string base = kind.substr(0, kind.find("Parse") != std::string::npos ? kind.find("Parse")
+                                                                                      : kind.find("Decode")) +
+                             "CrcBaseline" + arg;
+    const double ns = timing.real_ns, ratio = ns / t.at(base).real_ns;
+    const double bytes = timing.counters.at("bytes");
+    const double w1 = bytes * 10 / 115200 * 1e6, w2 = bytes * 10 / 921600 * 1e6;  // 8N1: 10 bits a byte
+    std::fprintf(f, "%s,%.1f,%.2f,%.0f,%.1f,%.1f\n", name.c_str(), ns, ratio, bytes, w1, w2);
+    std::printf("%-34s %10.1f %8.2f %9.0fus %9.0fus\n", name.c_str(), ns, ratio, w1, w2);
   }
-  void write_csv(const std::string& path) const {
-    std::FILE* f = std::fopen(path.c_str(), "w");
-    if (!f) return;
-    std::fprintf(f, "benchmark,ns_per_reply,ratio_to_crc_baseline,bytes,wire_us_115200,wire_us_921600\n");
-    std::printf("\n%-34s %10s %8s %10s %10s\n", "parse", "ns", "x CRC", "wire@115k", "wire@921k");
-    for (const auto& [name, ns] : ns_) {
-      const auto slash = name.find('/');
-      const std::string kind = name.substr(0, slash), arg = name.substr(slash);
-      if (kind.find("Baseline") != std::string::npos) continue;
-      const std::string base = kind.substr(0, kind.find("Parse") != std::string::npos ? kind.find("Parse")
-                                                                                        : kind.find("Decode")) +
-                               "CrcBaseline" + arg;
-      const double ratio = ns / ns_.at(base);
-      const double bytes = bytes_.at(name);
-      const double w1 = bytes * 10 / 115200 * 1e6, w2 = bytes * 10 / 921600 * 1e6;  // 8N1: 10 bits a byte
-      std::fprintf(f, "%s,%.1f,%.2f,%.0f,%.1f,%.1f\n", name.c_str(), ns, ratio, bytes, w1, w2);
-      std::printf("%-34s %10.1f %8.2f %9.0fus %9.0fus\n", name.c_str(), ns, ratio, w1, w2);
-    }
-    std::fclose(f);
-  }
-
- private:
-  std::map<std::string, double> ns_, bytes_;
-};
+  std::fclose(f);
+}
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -129,11 +118,5 @@ int main(int argc, char** argv) {
     benchmark::RegisterBenchmark(("BM_BirdDecode" + arg).c_str(), BM_BirdDecode, f);
     benchmark::RegisterBenchmark(("BM_BirdCrcBaseline" + arg).c_str(), BM_BirdCrcBaseline, f);
   }
-  benchmark::Initialize(&argc, argv);
-  RatioReporter reporter;
-  benchmark::RunSpecifiedBenchmarks(&reporter);
-  std::filesystem::create_directories("build/reports");
-  reporter.write_csv("build/reports/emtracker_codecs.csv");
-  benchmark::Shutdown();
-  return 0;
+  return lapnav::bench::run_benchmarks(argc, argv, "emtracker_codecs.csv", write_report);
 }

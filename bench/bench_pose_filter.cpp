@@ -6,6 +6,8 @@
 // on one core, and at least 10x faster than the OpenCV baseline.
 #include <benchmark/benchmark.h>
 
+#include "timing_reporter.hpp"
+
 #include <cstdio>
 #include <filesystem>
 #include <map>
@@ -136,44 +138,28 @@ BENCHMARK(BM_PoseHistoryAt);
 BENCHMARK(BM_OpenCvKalmanFullPose);
 BENCHMARK(BM_OpenCvKalmanPositionOnly);
 
-class RatioReporter : public benchmark::ConsoleReporter {
- public:
-  void ReportRuns(const std::vector<Run>& runs) override {
-    for (const auto& r : runs) ns_[r.benchmark_name()] = r.GetAdjustedRealTime();
-    ConsoleReporter::ReportRuns(runs);
+void write_report(const lapnav::bench::Timings& t, const std::string& path) {
+  std::FILE* f = std::fopen(path.c_str(), "w");
+  if (!f) return;
+  std::fprintf(f, "benchmark,ns,opencv_baseline,ns_baseline,speedup\n");
+  const std::map<std::string, std::string> baseline = {
+      {"BM_PoseFilterUpdateCv", "BM_OpenCvKalmanFullPose"},
+      {"BM_PoseFilterUpdateCa", "BM_OpenCvKalmanFullPose"},
+      {"BM_PoseFilterUpdateFiveDof", "BM_OpenCvKalmanFullPose"},
+      {"BM_PoseFilterUpdatePositionOnly", "BM_OpenCvKalmanPositionOnly"},
+      {"BM_PoseFilterPredict", "BM_OpenCvKalmanFullPose"},
+      {"BM_PoseHistoryAt", "BM_OpenCvKalmanFullPose"}};
+  std::printf("\n%-34s %9s %12s\n", "", "ns", "x faster");
+  for (const auto& [name, base] : baseline) {
+    if (!t.count(name) || !t.count(base)) continue;
+    const double ns = t.at(name).real_ns, nb = t.at(base).real_ns;
+    std::fprintf(f, "%s,%.1f,%s,%.1f,%.2f\n", name.c_str(), ns, base.c_str(), nb, nb / ns);
+    std::printf("%-34s %9.1f %9.1fx than %s\n", name.c_str(), ns, nb / ns, base.c_str());
   }
-  void write_csv(const std::string& path) const {
-    std::FILE* f = std::fopen(path.c_str(), "w");
-    if (!f) return;
-    std::fprintf(f, "benchmark,ns,opencv_baseline,ns_baseline,speedup\n");
-    const std::map<std::string, std::string> baseline = {
-        {"BM_PoseFilterUpdateCv", "BM_OpenCvKalmanFullPose"},
-        {"BM_PoseFilterUpdateCa", "BM_OpenCvKalmanFullPose"},
-        {"BM_PoseFilterUpdateFiveDof", "BM_OpenCvKalmanFullPose"},
-        {"BM_PoseFilterUpdatePositionOnly", "BM_OpenCvKalmanPositionOnly"},
-        {"BM_PoseFilterPredict", "BM_OpenCvKalmanFullPose"},
-        {"BM_PoseHistoryAt", "BM_OpenCvKalmanFullPose"}};
-    std::printf("\n%-34s %9s %12s\n", "", "ns", "x faster");
-    for (const auto& [name, base] : baseline) {
-      if (!ns_.count(name) || !ns_.count(base)) continue;
-      const double ns = ns_.at(name), nb = ns_.at(base);
-      std::fprintf(f, "%s,%.1f,%s,%.1f,%.2f\n", name.c_str(), ns, base.c_str(), nb, nb / ns);
-      std::printf("%-34s %9.1f %9.1fx than %s\n", name.c_str(), ns, nb / ns, base.c_str());
-    }
-    std::fclose(f);
-  }
-
- private:
-  std::map<std::string, double> ns_;
-};
+  std::fclose(f);
+}
 }  // namespace
 
 int main(int argc, char** argv) {
-  benchmark::Initialize(&argc, argv);
-  RatioReporter reporter;
-  benchmark::RunSpecifiedBenchmarks(&reporter);
-  std::filesystem::create_directories("build/reports");
-  reporter.write_csv("build/reports/pose_filter_cost.csv");
-  benchmark::Shutdown();
-  return 0;
+  return lapnav::bench::run_benchmarks(argc, argv, "pose_filter_cost.csv", write_report);
 }
