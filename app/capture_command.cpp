@@ -12,6 +12,7 @@
 #include "lapnav/camera/capture_supervisor.hpp"
 #include "lapnav/camera/convert.hpp"
 #include "lapnav/io/png.hpp"
+#include "lapnav/sim/chessboard_target.hpp"
 #include "lapnav/sim/sim_capture_card.hpp"
 #include "lapnav/sim/test_pattern.hpp"
 
@@ -35,9 +36,13 @@ core::Result<std::unique_ptr<hal::VideoDevice>> make_device(const std::string& s
   if (spec == "sim" || spec == "sim:pattern")
     return std::unique_ptr<hal::VideoDevice>(
         std::make_unique<sim::SimCaptureCard>(hal::monotonic_clock(), sim::SimCaptureConfig{}, sim::test_pattern_painter()));
+  if (spec == "sim:chessboard")  // a 9x6 board before a PAL laparoscope-like lens, scaled to the size asked for
+    return std::unique_ptr<hal::VideoDevice>(std::make_unique<sim::SimCaptureCard>(
+        hal::monotonic_clock(), sim::SimCaptureConfig{},
+        sim::chessboard_painter(sim::default_sim_chessboard(), sim::default_sim_camera(720, 576))));
   if (spec.rfind("sim:", 0) == 0)
     return core::Error{core::ErrorKind::invalid_argument,
-                       "--device " + spec + ": the simulated card offers sim:pattern (the chessboard target is not built yet)"};
+                       "--device " + spec + ": the simulated card offers sim:pattern and sim:chessboard"};
   return std::unique_ptr<hal::VideoDevice>(std::make_unique<hal::LinuxVideoDevice>());
 }
 
@@ -153,7 +158,7 @@ int run_capture(const CaptureOptions& o, bool device_given) {
 Command add_capture_command(CLI::App& app) {
   auto o = std::make_shared<CaptureOptions>();
   CLI::App* cmd = app.add_subcommand("capture", "capture video frames (V4L2 or the simulated card)");
-  auto* device = cmd->add_option("--device", o->device, "/dev/videoN or sim:pattern");
+  auto* device = cmd->add_option("--device", o->device, "/dev/videoN, sim:pattern or sim:chessboard");
   cmd->add_option("--format", o->format, "four-character code: YUYV, UYVY, NV12, RGB3, BGR3");
   cmd->add_option("--size", o->size, "WIDTHxHEIGHT");
   cmd->add_option("--fps", o->fps, "frames per second")->check(CLI::PositiveNumber);

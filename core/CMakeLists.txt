@@ -7,6 +7,7 @@ add_library(core
   src/filter/filtered_pose.cpp
   src/filter/pose_filter.cpp
   src/time/pose_history.cpp
-  src/time/clock_alignment.cpp)
+  src/time/clock_alignment.cpp
+  src/camera/camera_model.cpp)
 target_include_directories(core PUBLIC include)
 target_link_libraries(core PUBLIC Eigen3::Eigen)

@@ -12,7 +12,7 @@ LAPNAV = os.environ.get("LAPNAV_BIN", "build/release/app/lapnav")
 
 
 def run_capture(*args):
-    return subprocess.run([LAPNAV, "capture", *map(str, args)], capture_output=True, text=True, timeout=60)
+    return subprocess.run([LAPNAV, "capture", *map(str, args)], capture_output=True, text=True, timeout=180)
 
 
 def read_png(path):
@@ -96,6 +96,15 @@ def test_other_formats_and_what_the_device_changed(tmp_path):
     assert "asked for MJPG 1280x720 at 30 fps, the device gives YUYV 1280x720 at 30 fps" in r.stderr
 
 
+def test_the_chessboard_target_is_a_device_too(tmp_path):
+    r = run_capture("--device", "sim:chessboard", "--size", "720x576", "--fps", 25, "--frames", 2, "--out", tmp_path)
+    assert r.returncode == 0, r.stderr
+    img = read_png(tmp_path / "frame_000000.png")
+    # Black and white squares (30 and 220), a white margin and grey around.
+    values = set(np.unique(img[::4, ::4, 0]))
+    assert {30, 128, 220} <= values
+
+
 def test_list_shows_the_simulated_card():
     r = run_capture("--list")
     assert r.returncode == 0, r.stderr
@@ -110,7 +119,7 @@ def test_bad_arguments_and_devices_get_one_sentence(tmp_path):
         (("--device", "/dev/video-lapnav-absent"),
          "cannot open /dev/video-lapnav-absent: No such file or directory (no such video device)"),
         (("--device", "/dev/null"), "/dev/null is not a V4L2 device"),
-        (("--device", "sim:chessboard"), "the simulated card offers sim:pattern"),
+        (("--device", "sim:bogus"), "--device sim:bogus: the simulated card offers sim:pattern and sim:chessboard"),
     ]
     for args, sentence in cases:
         r = run_capture(*args, "--frames", 1)

@@ -1,0 +1,30 @@
+#pragma once
+// Pinhole camera with radial and tangential lens distortion, the thesis' eq. 4.1-4.5:
+//   camera point (xc, yc, zc)  ->  Xu = xc / zc, Yu = yc / zc                      (4.3)
+//   Xd = (1 + k1 r^2 + k2 r^4 + k3 r^6) Xu + 2 p1 Xu Yu + p2 (r^2 + 2 Xu^2)         (4.4)
+//   Yd = (1 + k1 r^2 + k2 r^4 + k3 r^6) Yu + p1 (r^2 + 2 Yu^2) + 2 p2 Xu Yu,  r^2 = Xu^2 + Yu^2
+//   u = fx Xd + skew Yd + cx,  v = fy Yd + cy                                        (4.5)
+// The thesis' kappa1..kappa5 are k1, k2, p1, p2, k3 here (Bouguet's order, OpenCV's names).
+// Pixel coordinates put the centre of pixel (0, 0) at (0, 0), as OpenCV does.
+#include <Eigen/Core>
+#include <cstdint>
+#include <optional>
+
+namespace lapnav::core {
+
+struct CameraModel {
+  std::uint32_t width = 0, height = 0;
+  double fx = 1, fy = 1, cx = 0, cy = 0, skew = 0;
+  double k1 = 0, k2 = 0, p1 = 0, p2 = 0, k3 = 0;
+
+  Eigen::Vector2d distort(const Eigen::Vector2d& undistorted) const;      // (4.4)
+  Eigen::Vector2d to_pixel(const Eigen::Vector2d& distorted) const;       // (4.5)
+  Eigen::Vector2d from_pixel(const Eigen::Vector2d& pixel) const;         // (4.5) inverted
+  // The undistorted normalised point whose distortion is `distorted` (Newton's method), or
+  // nullopt where the model folds over and has no inverse.
+  std::optional<Eigen::Vector2d> undistort(const Eigen::Vector2d& distorted) const;
+  // A camera-frame point to its pixel; nullopt behind the camera.
+  std::optional<Eigen::Vector2d> project(const Eigen::Vector3d& p_camera) const;
+};
+
+}  // namespace lapnav::core

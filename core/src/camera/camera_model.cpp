@@ -1,0 +1,49 @@
+#include "lapnav/core/camera/camera_model.hpp"
+
+#include <Eigen/LU>
+#include <cmath>
+
+namespace lapnav::core {
+
+Eigen::Vector2d CameraModel::distort(const Eigen::Vector2d& u) const {
+  const double x = u.x(), y = u.y(), r2 = x * x + y * y;
+  const double radial = 1 + r2 * (k1 + r2 * (k2 + r2 * k3));
+  return {radial * x + 2 * p1 * x * y + p2 * (r2 + 2 * x * x), radial * y + p1 * (r2 + 2 * y * y) + 2 * p2 * x * y};
+}
+
+Eigen::Vector2d CameraModel::to_pixel(const Eigen::Vector2d& d) const {
+  return {fx * d.x() + skew * d.y() + cx, fy * d.y() + cy};
+}
+
+Eigen::Vector2d CameraModel::from_pixel(const Eigen::Vector2d& px) const {
+  const double y = (px.y() - cy) / fy;
+  return {(px.x() - cx - skew * y) / fx, y};
+}
+
+std::optional<Eigen::Vector2d> CameraModel::undistort(const Eigen::Vector2d& d) const {
+  Eigen::Vector2d u = d;  // distortion is a perturbation of the identity: start there
+  for (int i = 0; i < 50; ++i) {
+    const Eigen::Vector2d f = distort(u) - d;
+    if (f.norm() < 1e-14) return u;
+    // Jacobian of (4.4), analytic.
+    const double x = u.x(), y = u.y(), r2 = x * x + y * y;
+    const double radial = 1 + r2 * (k1 + r2 * (k2 + r2 * k3));
+    const double dradial = k1 + r2 * (2 * k2 + 3 * k3 * r2);  // d radial / d r2
+    Eigen::Matrix2d j;
+    j(0, 0) = radial + 2 * x * x * dradial + 2 * p1 * y + 6 * p2 * x;
+    j(0, 1) = 2 * x * y * dradial + 2 * p1 * x + 2 * p2 * y;
+    j(1, 0) = 2 * x * y * dradial + 2 * p1 * x + 2 * p2 * y;
+    j(1, 1) = radial + 2 * y * y * dradial + 6 * p1 * y + 2 * p2 * x;
+    if (std::abs(j.determinant()) < 1e-12) return std::nullopt;  // folded over
+    u -= j.inverse() * f;
+    if (!u.allFinite()) return std::nullopt;
+  }
+  return (distort(u) - d).norm() < 1e-9 ? std::optional<Eigen::Vector2d>(u) : std::nullopt;
+}
+
+std::optional<Eigen::Vector2d> CameraModel::project(const Eigen::Vector3d& p) const {
+  if (!(p.z() > 0)) return std::nullopt;
+  return to_pixel(distort(p.head<2>() / p.z()));
+}
+
+}  // namespace lapnav::core
