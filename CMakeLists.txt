@@ -30,14 +30,15 @@ find_package(CLI11 REQUIRED)
 find_package(PNG REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(LIBUSB REQUIRED IMPORTED_TARGET libusb-1.0)
-# OpenCV's math modules (DESIGN.md "Chosen libraries"). Debian's split -dev packages ship no
+# OpenCV's image modules (DESIGN.md "Chosen libraries"): imgproc, and imgcodecs for MJPEG. Debian's split -dev packages ship no
 # CMake config, so the headers and libraries are found directly.
 find_path(OPENCV_INCLUDE_DIR opencv2/imgproc.hpp PATH_SUFFIXES opencv4 REQUIRED)
 find_library(OPENCV_CORE_LIB opencv_core REQUIRED)
 find_library(OPENCV_IMGPROC_LIB opencv_imgproc REQUIRED)
+find_library(OPENCV_IMGCODECS_LIB opencv_imgcodecs REQUIRED)
 add_library(lapnav::opencv_imgproc INTERFACE IMPORTED)
 target_include_directories(lapnav::opencv_imgproc SYSTEM INTERFACE ${OPENCV_INCLUDE_DIR})
-target_link_libraries(lapnav::opencv_imgproc INTERFACE ${OPENCV_IMGPROC_LIB} ${OPENCV_CORE_LIB})
+target_link_libraries(lapnav::opencv_imgproc INTERFACE ${OPENCV_IMGCODECS_LIB} ${OPENCV_IMGPROC_LIB} ${OPENCV_CORE_LIB})
 
 enable_testing()
 

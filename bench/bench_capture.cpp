@@ -28,7 +28,9 @@ void BM_CapturePath(benchmark::State& st) {
   sim::LockstepClock clock;
   sim::SimCaptureConfig c;
   c.timestamp_jitter_us = 0;
-  sim::SimCaptureCard card(clock, c, [](std::span<std::uint8_t>, const v4l2_pix_format&, std::uint32_t, std::int64_t) {});
+  sim::SimCaptureCard card(clock, c, [](std::span<std::uint8_t> img, const v4l2_pix_format&, std::uint32_t, std::int64_t) {
+    return img.size();
+  });
   camera::V4l2Capture cap(card, clock, "sim");
   (void)cap.open();
   (void)cap.configure({.fourcc = V4L2_PIX_FMT_YUYV, .width = static_cast<std::uint32_t>(st.range(0)),

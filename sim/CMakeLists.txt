@@ -10,4 +10,4 @@ add_library(sim
   src/bird_emulator.cpp
   src/ndi_capture_replay.cpp)
 target_include_directories(sim PUBLIC include)
-target_link_libraries(sim PUBLIC hal core emtracker_codec io)
+target_link_libraries(sim PUBLIC hal core emtracker_codec io PRIVATE lapnav::opencv_imgproc)

@@ -69,9 +69,11 @@ FramePainter chessboard_painter(ChessboardTarget board, core::CameraModel camera
   struct Cache {
     v4l2_pix_format fmt{};
     std::vector<std::uint8_t> rgb, encoded;
+    std::size_t used = 0;
   };
   auto cache = std::make_shared<Cache>();
-  return [cache, board, camera](std::span<std::uint8_t> image, const v4l2_pix_format& fmt, std::uint32_t, std::int64_t) {
+  return [cache, board, camera](std::span<std::uint8_t> image, const v4l2_pix_format& fmt, std::uint32_t,
+                                std::int64_t) -> std::size_t {
     Cache& c = *cache;
     if (c.fmt.width != fmt.width || c.fmt.height != fmt.height || c.fmt.pixelformat != fmt.pixelformat) {
       core::CameraModel cam = camera;  // the same lens, scaled to the frame size asked for
@@ -81,10 +83,12 @@ FramePainter chessboard_painter(ChessboardTarget board, core::CameraModel camera
       cam.fy *= sy, cam.cy = (camera.cy + 0.5) * sy - 0.5;
       render_chessboard(board, cam, c.rgb);
       c.encoded.resize(fmt.sizeimage);
-      encode_rgb(c.rgb, fmt, c.encoded);
+      c.used = encode_rgb(c.rgb, fmt, c.encoded);
       c.fmt = fmt;
     }
-    std::copy_n(c.encoded.begin(), std::min(image.size(), c.encoded.size()), image.begin());
+    const std::size_t n = std::min(image.size(), c.used);
+    std::copy_n(c.encoded.begin(), n, image.begin());
+    return n;
   };
 }
 

@@ -29,6 +29,7 @@ bool pixel_layout(std::uint32_t fourcc, std::uint32_t w, std::uint32_t h, std::u
     case V4L2_PIX_FMT_NV12: bpl = w, size = w * h * 3 / 2; return true;
     case V4L2_PIX_FMT_RGB24:
     case V4L2_PIX_FMT_BGR24: bpl = 3 * w, size = bpl * h; return true;
+    case V4L2_PIX_FMT_MJPEG: bpl = 0, size = 2 * w * h; return true;
     default: return false;
   }
 }
@@ -301,9 +302,10 @@ int SimCaptureCard::streamoff(const int& type) {
 
 void SimCaptureCard::fill(Buffer& b, std::uint32_t sequence, std::int64_t t_ns) {
   if (painter_) {
-    painter_({b.data.get(), b.length}, fmt_, sequence, t_ns);
+    b.info.bytesused = static_cast<std::uint32_t>(std::min(b.length, painter_({b.data.get(), b.length}, fmt_, sequence, t_ns)));
   } else {
     std::memset(b.data.get(), static_cast<int>(sequence & 0xFF), b.length);
+    b.info.bytesused = static_cast<std::uint32_t>(b.length);
   }
 }
 
@@ -340,7 +342,6 @@ bool SimCaptureCard::advance(std::int64_t now) {
     b.done = true;
     b.info.sequence = seq;
     b.info.field = fmt_.field;
-    b.info.bytesused = fmt_.sizeimage;
     b.info.timestamp.tv_sec = t / hal::kNsPerS;
     b.info.timestamp.tv_usec = (t % hal::kNsPerS) / 1000;
     b.info.flags = V4L2_BUF_FLAG_TIMESTAMP_MONOTONIC |

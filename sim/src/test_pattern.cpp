@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 #include <memory>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 #include <vector>
 
 namespace lapnav::sim {
@@ -21,8 +23,8 @@ constexpr int kBarcodeRows = 3, kBarcodeBits = 32;
 
 }  // namespace
 
-void encode_rgb(std::span<const std::uint8_t> rgb, const v4l2_pix_format& fmt, std::span<std::uint8_t> out,
-                std::uint32_t row_begin, std::uint32_t row_end) {
+std::size_t encode_rgb(std::span<const std::uint8_t> rgb, const v4l2_pix_format& fmt, std::span<std::uint8_t> out,
+                       std::uint32_t row_begin, std::uint32_t row_end) {
   const std::uint32_t w = fmt.width, h = fmt.height;
   row_end = std::min(row_end, h);
   row_begin &= ~1u;  // whole 2x2 chroma blocks
@@ -34,7 +36,7 @@ void encode_rgb(std::span<const std::uint8_t> rgb, const v4l2_pix_format& fmt, s
       for (std::uint32_t y = row_begin; y < row_end; ++y)
         for (std::uint32_t x = 0; x < w; ++x)
           for (int c = 0; c < 3; ++c) out[y * fmt.bytesperline + x * 3 + c] = rgb[(y * w + x) * 3 + (bgr ? 2 - c : c)];
-      return;
+      return fmt.sizeimage;
     }
     case V4L2_PIX_FMT_YUYV:
     case V4L2_PIX_FMT_UYVY: {
@@ -52,7 +54,7 @@ void encode_rgb(std::span<const std::uint8_t> rgb, const v4l2_pix_format& fmt, s
             o[0] = yy0, o[1] = u, o[2] = yy1, o[3] = v;
           }
         }
-      return;
+      return fmt.sizeimage;
     }
     case V4L2_PIX_FMT_NV12: {
       std::uint8_t* uv = out.data() + static_cast<std::size_t>(fmt.bytesperline) * h;
@@ -69,9 +71,19 @@ void encode_rgb(std::span<const std::uint8_t> rgb, const v4l2_pix_format& fmt, s
           uv[(y / 2) * fmt.bytesperline + x] = clamp8(su / 4);
           uv[(y / 2) * fmt.bytesperline + x + 1] = clamp8(sv / 4);
         }
-      return;
+      return fmt.sizeimage;
     }
-    default: return;
+    case V4L2_PIX_FMT_MJPEG: {  // always the whole frame
+      cv::Mat bgr;
+      cv::cvtColor(cv::Mat(static_cast<int>(h), static_cast<int>(w), CV_8UC3, const_cast<std::uint8_t*>(rgb.data())), bgr,
+                   cv::COLOR_RGB2BGR);
+      std::vector<std::uint8_t> jpeg;
+      cv::imencode(".jpg", bgr, jpeg, {cv::IMWRITE_JPEG_QUALITY, 95});
+      if (jpeg.size() > out.size()) return 0;  // cannot happen at sizeimage = 2 w h
+      std::copy(jpeg.begin(), jpeg.end(), out.begin());
+      return jpeg.size();
+    }
+    default: return 0;
   }
 }
 
@@ -83,7 +95,7 @@ FramePainter test_pattern_painter() {
     std::vector<std::uint8_t> rgb, base;
   };
   auto cache = std::make_shared<Cache>();
-  return [cache](std::span<std::uint8_t> image, const v4l2_pix_format& fmt, std::uint32_t seq, std::int64_t t_ns) {
+  return [cache](std::span<std::uint8_t> image, const v4l2_pix_format& fmt, std::uint32_t seq, std::int64_t t_ns) -> std::size_t {
     const std::uint32_t w = fmt.width, h = fmt.height, block = w / 40;
     Cache& c = *cache;
     if (c.fmt.width != w || c.fmt.height != h || c.fmt.pixelformat != fmt.pixelformat) {
@@ -97,7 +109,8 @@ FramePainter test_pattern_painter() {
       c.base.resize(fmt.sizeimage);
       encode_rgb(c.rgb, fmt, c.base);
     }
-    std::copy_n(c.base.begin(), std::min<std::size_t>(image.size(), c.base.size()), image.begin());
+    if (fmt.pixelformat != V4L2_PIX_FMT_MJPEG)
+      std::copy_n(c.base.begin(), std::min<std::size_t>(image.size(), c.base.size()), image.begin());
     const std::uint64_t t = static_cast<std::uint64_t>(t_ns);
     const std::uint32_t words[kBarcodeRows] = {seq, static_cast<std::uint32_t>(t >> 32), static_cast<std::uint32_t>(t)};
     for (int row = 0; row < kBarcodeRows; ++row)
@@ -106,7 +119,8 @@ FramePainter test_pattern_painter() {
         for (std::uint32_t y = row * block; y < (row + 1) * block; ++y)
           std::fill_n(&c.rgb[(static_cast<std::size_t>(y) * w + bit * block) * 3], 3 * block, v);
       }
-    encode_rgb(c.rgb, fmt, image, 0, kBarcodeRows * block + 1);
+    // A compressed frame is encoded whole; the raw layouts only where the barcode changed.
+    return encode_rgb(c.rgb, fmt, image, 0, kBarcodeRows * block + 1);
   };
 }
 

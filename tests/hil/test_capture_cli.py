@@ -91,9 +91,14 @@ def test_other_formats_and_what_the_device_changed(tmp_path):
     assert r.returncode == 0, r.stderr
     assert r.stdout.startswith("frames=5 dropped=0")
     assert r.stderr == ""
-    r = run_capture("--device", "sim", "--format", "MJPG", "--size", "1280x720", "--fps", 30, "--frames", 3)
+    r = run_capture("--device", "sim", "--format", "H264", "--size", "1280x720", "--fps", 30, "--frames", 3)
     assert r.returncode == 0, r.stderr
-    assert "asked for MJPG 1280x720 at 30 fps, the device gives YUYV 1280x720 at 30 fps" in r.stderr
+    assert "asked for H264 1280x720 at 30 fps, the device gives YUYV 1280x720 at 30 fps" in r.stderr
+    r = run_capture("--device", "sim", "--format", "MJPG", "--size", "720x576", "--fps", 25, "--frames", 3, "--out", tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert r.stderr == ""
+    seq, _ = read_barcode(read_png(tmp_path / "frame_000002.png"))
+    assert seq == 2
 
 
 def test_the_chessboard_target_is_a_device_too(tmp_path):

@@ -149,14 +149,41 @@ TEST(FrameConversion, UnknownFormatsAndShortBuffersAreRefused) {
   auto fr = frame_of(f, bytes);
   EXPECT_FALSE(camera::convert_to_rgb(fr, rgb).ok());
   rgb.resize(720 * 576 * 3);
-  fr.fourcc = V4L2_PIX_FMT_MJPEG;
-  const auto r = camera::convert_to_rgb(fr, rgb);
+  fr.fourcc = V4L2_PIX_FMT_H264;
+  auto r = camera::convert_to_rgb(fr, rgb);
   ASSERT_FALSE(r.ok());
-  EXPECT_EQ(r.error().message, "no conversion from MJPG to RGB");
+  EXPECT_EQ(r.error().message, "no conversion from H264 to RGB");
+  fr.fourcc = V4L2_PIX_FMT_MJPEG;  // zeros are no JPEG
+  r = camera::convert_to_rgb(fr, rgb);
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.error().message, "MJPEG frame 0 does not decode");
+}
+
+TEST(FrameConversion, MjpegRoundTripIsCloseAndTheWrongSizeIsRefused) {
+  v4l2_pix_format f = layout(V4L2_PIX_FMT_MJPEG, 720, 576);
+  std::vector<std::uint8_t> bytes(f.sizeimage), rgb(720 * 576 * 3);
+  // The card's own pattern: flat bars and blocks, what a JPEG keeps well.
+  const std::size_t used = sim::test_pattern_painter()(bytes, f, 7, 123456789);
+  ASSERT_GT(used, 0u);
+  ASSERT_LT(used, f.sizeimage);
+  bytes.resize(used);
+  ASSERT_TRUE(camera::convert_to_rgb(frame_of(f, bytes), rgb).ok());
+  const auto code = sim::read_barcode(rgb, 720, 576);
+  ASSERT_TRUE(code.has_value());
+  EXPECT_EQ(code->sequence, 7u);
+  EXPECT_EQ(code->t_ns, 123456789);
+  camera::Frame wrong = frame_of(f, bytes);
+  wrong.width = 1280;
+  wrong.height = 720;
+  std::vector<std::uint8_t> big(1280 * 720 * 3);
+  const auto r = camera::convert_to_rgb(wrong, big);
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.error().message, "MJPEG frame 0 decodes to 720x576, not the negotiated 1280x720");
 }
 
 TEST(TestPattern, BarcodeCarriesSequenceAndCaptureTimeThroughCardDriverAndConversion) {
-  for (std::uint32_t fourcc : kFormats) {
+  for (std::uint32_t fourcc : {V4L2_PIX_FMT_YUYV, V4L2_PIX_FMT_UYVY, V4L2_PIX_FMT_NV12, V4L2_PIX_FMT_RGB24,
+                               V4L2_PIX_FMT_BGR24, V4L2_PIX_FMT_MJPEG}) {
     SCOPED_TRACE(camera::fourcc_name(fourcc));
     sim::LockstepClock clock(1'234'567'890'123);
     sim::SimCaptureCard card(clock, {}, sim::test_pattern_painter());

@@ -90,7 +90,7 @@ TEST(SimCaptureCard, EnumeratesCapabilitiesFormatsSizesAndIntervals) {
   for (v4l2_fmtdesc d{.index = 0, .type = kCapture}; rig.card.ioctl(VIDIOC_ENUM_FMT, &d) == 0; d = {.index = d.index + 1, .type = kCapture})
     formats.push_back(d.pixelformat);
   EXPECT_EQ(formats, (std::vector<std::uint32_t>{V4L2_PIX_FMT_YUYV, V4L2_PIX_FMT_UYVY, V4L2_PIX_FMT_NV12,
-                                                  V4L2_PIX_FMT_RGB24, V4L2_PIX_FMT_BGR24}));
+                                                  V4L2_PIX_FMT_RGB24, V4L2_PIX_FMT_BGR24, V4L2_PIX_FMT_MJPEG}));
   std::vector<std::pair<std::uint32_t, std::uint32_t>> sizes;
   for (v4l2_frmsizeenum s{.index = 0, .pixel_format = V4L2_PIX_FMT_NV12}; rig.card.ioctl(VIDIOC_ENUM_FRAMESIZES, &s) == 0;
        s = {.index = s.index + 1, .pixel_format = V4L2_PIX_FMT_NV12}) {
@@ -112,7 +112,7 @@ TEST(SimCaptureCard, EnumeratesCapabilitiesFormatsSizesAndIntervals) {
 TEST(SimCaptureCard, FormatRequestsAreAdjustedAndReportedNotRefused) {
   Rig rig;
   v4l2_format f{};
-  ASSERT_EQ(rig.set_format(V4L2_PIX_FMT_MJPEG, 1900, 1000, &f), 0);  // neither is offered
+  ASSERT_EQ(rig.set_format(V4L2_PIX_FMT_H264, 1900, 1000, &f), 0);  // neither is offered
   EXPECT_EQ(f.fmt.pix.pixelformat, V4L2_PIX_FMT_YUYV);
   EXPECT_EQ(f.fmt.pix.width, 1920u);
   EXPECT_EQ(f.fmt.pix.height, 1080u);
@@ -197,6 +197,7 @@ TEST(SimCaptureCard, StreamsThousandsOfFramesOnScheduleWithoutLosingBuffers) {
     EXPECT_EQ(img.size(), fmt.sizeimage);
     img[0] = static_cast<std::uint8_t>(seq);
     painted.push_back(seq);
+    return img.size();
   });
   ASSERT_EQ(rig.set_format(V4L2_PIX_FMT_NV12, 1920, 1080), 0);
   ASSERT_EQ(rig.set_fps(60), 0);

@@ -17,8 +17,9 @@ namespace lapnav::camera {
 namespace {
 
 // The card paints each frame's sequence number into its first four bytes.
-void paint_sequence(std::span<std::uint8_t> img, const v4l2_pix_format&, std::uint32_t seq, std::int64_t) {
+std::size_t paint_sequence(std::span<std::uint8_t> img, const v4l2_pix_format&, std::uint32_t seq, std::int64_t) {
   std::memcpy(img.data(), &seq, sizeof seq);
+  return img.size();
 }
 
 struct Rig {
@@ -33,9 +34,9 @@ TEST(V4l2Capture, EnumeratesEveryModeOfTheCard) {
   auto info = rig.capture.open();
   ASSERT_TRUE(info.ok()) << info.error().message;
   EXPECT_EQ(info.value().driver, "lapnav-sim");
-  EXPECT_EQ(info.value().modes.size(), 5u * 4u);  // 5 formats x 4 sizes
+  EXPECT_EQ(info.value().modes.size(), 6u * 4u);  // 6 formats x 4 sizes
   const auto& m = info.value().modes.back();
-  EXPECT_EQ(fourcc_name(m.fourcc), "BGR3");
+  EXPECT_EQ(fourcc_name(m.fourcc), "MJPG");
   EXPECT_EQ(m.width, 1920u);
   EXPECT_EQ(m.fps, (std::vector<double>{25, 30, 50, 60}));
 }
@@ -49,9 +50,9 @@ TEST(V4l2Capture, NegotiationSaysWhatTheDeviceChanged) {
   EXPECT_EQ(exact.value().sizeimage, 1280u * 720 * 3 / 2);
   rig.capture.close();
   ASSERT_TRUE(rig.capture.open().ok());
-  auto adjusted = rig.capture.configure({.fourcc = V4L2_PIX_FMT_MJPEG, .width = 720, .height = 576, .fps = 60, .buffers = 4});
+  auto adjusted = rig.capture.configure({.fourcc = V4L2_PIX_FMT_H264, .width = 720, .height = 576, .fps = 60, .buffers = 4});
   ASSERT_TRUE(adjusted.ok());
-  EXPECT_EQ(adjusted.value().adjusted, "asked for MJPG 720x576 at 60 fps, the device gives YUYV 720x576 at 50 fps");
+  EXPECT_EQ(adjusted.value().adjusted, "asked for H264 720x576 at 60 fps, the device gives YUYV 720x576 at 50 fps");
   EXPECT_EQ(adjusted.value().field, FieldOrder::interlaced);
 }
 

@@ -35,13 +35,14 @@ struct CaptureMode {
   std::vector<int> fps;
 };
 
-// What a frame shows: fills `image` (the format's layout, sizeimage bytes).
-using FramePainter =
-    std::function<void(std::span<std::uint8_t> image, const v4l2_pix_format& fmt, std::uint32_t sequence, std::int64_t t_ns)>;
+// What a frame shows: fills `image` (the format's layout, at most sizeimage bytes) and returns
+// the bytes it used (a compressed frame uses fewer).
+using FramePainter = std::function<std::size_t(std::span<std::uint8_t> image, const v4l2_pix_format& fmt,
+                                               std::uint32_t sequence, std::int64_t t_ns)>;
 
 struct SimCaptureConfig {
-  std::vector<std::uint32_t> formats = {V4L2_PIX_FMT_YUYV, V4L2_PIX_FMT_UYVY, V4L2_PIX_FMT_NV12, V4L2_PIX_FMT_RGB24,
-                                        V4L2_PIX_FMT_BGR24};
+  std::vector<std::uint32_t> formats = {V4L2_PIX_FMT_YUYV,  V4L2_PIX_FMT_UYVY,  V4L2_PIX_FMT_NV12,
+                                        V4L2_PIX_FMT_RGB24, V4L2_PIX_FMT_BGR24, V4L2_PIX_FMT_MJPEG};
   // PAL (interlaced) and HD, as a capture card offers them.
   std::vector<CaptureMode> modes = {{720, 576, V4L2_FIELD_INTERLACED, {25, 50}},
                                     {768, 576, V4L2_FIELD_INTERLACED, {25, 50}},
@@ -123,7 +124,8 @@ class SimCaptureCard final : public hal::VideoDevice {
   std::uint32_t next_sequence_ = 0;
 };
 
-// Bytes per line and image size of a format (the layouts this card produces).
+// Bytes per line and image size of a format (the layouts this card produces; for MJPEG, no
+// lines and the most a frame may take).
 bool pixel_layout(std::uint32_t fourcc, std::uint32_t width, std::uint32_t height, std::uint32_t& bytesperline,
                   std::uint32_t& sizeimage);
 

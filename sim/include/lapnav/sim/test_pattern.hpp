@@ -1,7 +1,8 @@
 #pragma once
 // Frame content for the simulated capture card (issue 4):
 //   encode_rgb: an RGB24 image into any of the card's layouts (YUYV, UYVY, NV12 as ITU-R
-//     BT.601 limited range, chroma averaged over each 2x1 or 2x2 block; RGB24, BGR24).
+//     BT.601 limited range, chroma averaged over each 2x1 or 2x2 block; RGB24, BGR24; MJPEG,
+//     a JPEG at quality 95 through OpenCV). Returns the bytes used.
 //   test_pattern_painter: colour bars under a barcode of the frame's sequence number and
 //     capture timestamp, so a consumer can measure latency from the picture alone.
 //   read_barcode: decodes that barcode from an RGB24 image.
@@ -20,8 +21,8 @@
 namespace lapnav::sim {
 
 // Rows [row_begin, row_end) only (rounded out to whole chroma blocks), or the whole image.
-void encode_rgb(std::span<const std::uint8_t> rgb, const v4l2_pix_format& fmt, std::span<std::uint8_t> out,
-                std::uint32_t row_begin = 0, std::uint32_t row_end = UINT32_MAX);
+std::size_t encode_rgb(std::span<const std::uint8_t> rgb, const v4l2_pix_format& fmt, std::span<std::uint8_t> out,
+                       std::uint32_t row_begin = 0, std::uint32_t row_end = UINT32_MAX);
 
 FramePainter test_pattern_painter();
 

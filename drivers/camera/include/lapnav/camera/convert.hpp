@@ -1,6 +1,6 @@
 #pragma once
 // Reference conversion of a captured frame to RGB24 on the CPU (OpenCV's cvtColor: ITU-R
-// BT.601 limited range for the YUV formats), for tests and recording. The renderer converts
+// BT.601 limited range for the YUV formats; imdecode for MJPEG), for tests and recording. The renderer converts
 // on the GPU and is checked against this.
 #include <span>
 
