@@ -43,8 +43,9 @@ void BM_CapturePath(benchmark::State& st) {
   st.counters["dropped"] = static_cast<double>(cap.counters().dropped);
 }
 
-void BM_CopyFrameBaseline(benchmark::State& st) {
-  const std::size_t n = static_cast<std::size_t>(st.range(0) * st.range(1) * 2);
+// Copying a width x height image of `bytes_per_pixel` once: the baseline of both reports.
+void BM_CopyBaseline(benchmark::State& st, int bytes_per_pixel) {
+  const auto n = static_cast<std::size_t>(st.range(0) * st.range(1) * bytes_per_pixel);
   std::vector<std::uint8_t> src(n, 7), dst(n);
   for (auto _ : st) {
     std::memcpy(dst.data(), src.data(), n);
@@ -73,15 +74,6 @@ void BM_ConvertToRgb(benchmark::State& st, std::uint32_t fourcc) {
   }
 }
 
-void BM_CopyRgbBaseline(benchmark::State& st) {
-  const std::size_t n = static_cast<std::size_t>(st.range(0) * st.range(1) * 3);
-  std::vector<std::uint8_t> src(n, 7), dst(n);
-  for (auto _ : st) {
-    std::memcpy(dst.data(), src.data(), n);
-    benchmark::DoNotOptimize(dst.data());
-  }
-}
-
 void write_report(const lapnav::bench::Timings& t, const std::string& path) {
   std::FILE* f = std::fopen(path.c_str(), "w");
   if (!f) return;
@@ -90,7 +82,7 @@ void write_report(const lapnav::bench::Timings& t, const std::string& path) {
   for (const auto& [name, timing] : t) {
     if (name.find("Baseline") != std::string::npos) continue;
     const std::string size = name.substr(name.rfind('/', name.rfind('/') - 1));
-    const std::string base = (name.rfind("BM_CapturePath", 0) == 0 ? "BM_CopyFrameBaseline" : "BM_CopyRgbBaseline") + size;
+    const std::string base = (name.rfind("BM_CapturePath", 0) == 0 ? "BM_CopyBaseline/yuyv" : "BM_CopyBaseline/rgb") + size;
     if (!t.count(base)) continue;
     const double us = timing.cpu_ns / 1e3, base_us = t.at(base).cpu_ns / 1e3;
     std::fprintf(f, "%s,%.2f,%s,%.2f,%.3f\n", name.c_str(), us, base.c_str(), base_us, us / base_us);
@@ -101,11 +93,11 @@ void write_report(const lapnav::bench::Timings& t, const std::string& path) {
 }  // namespace
 
 BENCHMARK(BM_CapturePath)->Args({720, 576})->Args({1920, 1080});
-BENCHMARK(BM_CopyFrameBaseline)->Args({720, 576})->Args({1920, 1080});
+BENCHMARK_CAPTURE(BM_CopyBaseline, yuyv, 2)->Args({720, 576})->Args({1920, 1080});
 BENCHMARK_CAPTURE(BM_ConvertToRgb, YUYV, V4L2_PIX_FMT_YUYV)->Args({720, 576})->Args({1920, 1080});
 BENCHMARK_CAPTURE(BM_ConvertToRgb, UYVY, V4L2_PIX_FMT_UYVY)->Args({720, 576})->Args({1920, 1080});
 BENCHMARK_CAPTURE(BM_ConvertToRgb, NV12, V4L2_PIX_FMT_NV12)->Args({720, 576})->Args({1920, 1080});
 BENCHMARK_CAPTURE(BM_ConvertToRgb, BGR24, V4L2_PIX_FMT_BGR24)->Args({720, 576})->Args({1920, 1080});
-BENCHMARK(BM_CopyRgbBaseline)->Args({720, 576})->Args({1920, 1080});
+BENCHMARK_CAPTURE(BM_CopyBaseline, rgb, 3)->Args({720, 576})->Args({1920, 1080});
 
 int main(int argc, char** argv) { return lapnav::bench::run_benchmarks(argc, argv, "capture_cost.csv", write_report); }

@@ -132,3 +132,7 @@ def test_bad_arguments_and_devices_get_one_sentence(tmp_path):
         assert sentence in r.stderr, (args, r.stderr)
     r = run_capture("--fps", -3)
     assert r.returncode != 0 and "--fps" in r.stderr
+    blocker = tmp_path / "a-file"
+    blocker.write_text("")
+    r = run_capture("--device", "sim", "--frames", 1, "--out", blocker / "frames")
+    assert r.returncode == 1 and f"cannot create {blocker}/frames" in r.stderr

@@ -151,6 +151,15 @@ def test_bad_inputs_get_one_clear_sentence(tmp_path):
     assert r.returncode == 1 and "cannot open" in r.stderr
     r = run_filter("--in", raw, "--out", out, "--model", "kalman")
     assert r.returncode != 0 and "--model" in r.stderr
+    times = tmp_path / "times.csv"
+    times.write_text("t_ns\n5000000000\n12.5e9\n")
+    r = run_filter("--in", raw, "--out", out, "--at-times", times)
+    assert r.returncode == 1 and f"{times}:3: expected integer nanoseconds, got '12.5e9'" in r.stderr
+    times.write_text("time\n1\n")
+    r = run_filter("--in", raw, "--out", out, "--at-times", times)
+    assert r.returncode == 1 and f"{times}:1: the header must be 't_ns'" in r.stderr
+    r = run_filter("--in", raw, "--out", tmp_path / "no-such-dir" / "o.csv")
+    assert r.returncode == 1 and "cannot write" in r.stderr
 
 
 def test_the_shipped_config_gives_the_defaults(tmp_path):

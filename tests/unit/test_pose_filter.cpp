@@ -291,7 +291,6 @@ TEST(PoseFilter, TimeStepsFromAMicrosecondToTenSeconds) {
     for (int i = 0; i < 500; ++i) {
       auto s = stream.at(static_cast<std::uint64_t>(i));
       s.sample.t_sample_ns = i * dt;
-      s.sample.position_mm = s.truth.translation_mm + (s.sample.position_mm - s.truth.translation_mm);
       (void)f.update(s.sample);
       expect_sound(f);
     }

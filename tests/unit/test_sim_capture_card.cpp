@@ -241,8 +241,7 @@ TEST(SimCaptureCard, FramesWithNoBufferAreLostAndShowAsSequenceGaps) {
   SimCaptureConfig c;
   c.drop_probability = 0.05;
   Rig rig(c);
-  const std::uint32_t n = rig.start(3);
-  (void)n;
+  ASSERT_EQ(rig.start(3), 3u);
   std::uint32_t expected = 0, gaps = 0;
   for (int i = 0; i < 2000; ++i) {
     v4l2_buffer b{};

@@ -126,10 +126,6 @@ PoseFilter::PoseFilter(const PoseFilterConfig& config)
   significant_rotation_ = chi_square_quantile(config_.manoeuvre_significance, config_.five_dof ? 2 : 3);
 }
 
-void PoseFilter::reset() {
-  *this = PoseFilter(config_);
-}
-
 double PoseFilter::position_q() const {
   return base_q_p_ * manoeuvre_p_.scale;
 }

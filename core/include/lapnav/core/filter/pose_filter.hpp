@@ -114,7 +114,6 @@ class PoseFilter {
   const Innovation& last_innovation() const { return innovation_; }
   const PoseFilterConfig& config() const { return config_; }
   bool initialised() const { return have_position_ || have_orientation_; }
-  void reset();
 
   // Covariances, for tests and diagnostics: position per axis (N x N, top-left N used) and the
   // orientation error state [dtheta, dw].
