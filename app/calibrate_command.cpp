@@ -87,7 +87,9 @@ void print_camera_report(const core::calib::CameraCalibration& c) {
               "where it was seen (on a sharp, well-lit pattern 0.1-0.5 px is usual)\n",
               c.rms_px, c.view_names.size());
   for (const auto& p : c.parameters) std::printf("  %-3s %12.6g +- %.3g\n", p.name.c_str(), p.value, p.sd);
-  std::printf("(+- one standard deviation; fx fy cx cy in pixels; k, p the lens distortion, eq. 4.4)\n\nviews:\n");
+  std::printf("(+- one standard deviation; fx fy cx cy in pixels; %s)\n\nviews:\n",
+              c.model == core::calib::LensModel::fisheye ? "k1..k4 the fisheye's terms in the ray angle theta"
+                                                          : "k, p the lens distortion, eq. 4.4");
   for (std::size_t i = 0; i < c.view_names.size(); ++i)
     std::printf("  %-28s %.3f px, tilted %.0f deg\n", c.view_names[i].c_str(), c.view_rms_px[i], c.view_tilt_deg[i]);
   std::printf("\ncoverage: features seen per cell of the image (. none), %.0f %% of cells\n", 100 * c.coverage_fraction);
@@ -145,7 +147,9 @@ int run_camera(const CameraOptions& o) {
     views.push_back({name, std::move(d.value().image_px), points});
   }
   if (stop_requested()) return fail("interrupted; nothing written");
-  const auto model = o.model == "rational" ? core::calib::LensModel::rational : core::calib::LensModel::standard;
+  const auto model = o.model == "rational" ? core::calib::LensModel::rational
+                     : o.model == "fisheye"  ? core::calib::LensModel::fisheye
+                                             : core::calib::LensModel::standard;
   auto c = core::calib::calibrate_camera(views, static_cast<std::uint32_t>(width), static_cast<std::uint32_t>(height),
                                          {.model = model});
   if (!c) return fail(c.error().message);
@@ -326,8 +330,8 @@ Command add_calibrate_command(CLI::App& app) {
   camera->add_option("--images", cam->images, "a folder of images of the pattern")->required();
   camera->add_option("--pattern", cam->pattern, "chessboard:COLSxROWS:SQUARE_MM or circles:COLSxROWS:SPACING_MM")->required();
   camera->add_option("--out", cam->out, "the calibration file to write (OpenCV YAML)")->required();
-  camera->add_option("--model", cam->model, "standard (k1 k2 p1 p2 k3) or rational (+ k4 k5 k6)")
-      ->check(CLI::IsMember({"standard", "rational"}));
+  camera->add_option("--model", cam->model, "standard (k1 k2 p1 p2 k3), rational (+ k4 k5 k6) or fisheye (equidistant, k1..k4)")
+      ->check(CLI::IsMember({"standard", "rational", "fisheye"}));
   camera->add_option("--max-blur", cam->max_blur, "the widest edge accepted, as a fraction of a square")->check(CLI::PositiveNumber);
   auto piv = std::make_shared<PivotOptions>();
   CLI::App* pivot = cmd->add_subcommand("pivot", "a pointer's tip offset from pivoting samples");

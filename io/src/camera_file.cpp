@@ -10,6 +10,15 @@
 
 namespace lapnav::io {
 
+const char* lens_model_name(core::calib::LensModel model) {
+  switch (model) {
+    case core::calib::LensModel::standard: return "standard";
+    case core::calib::LensModel::rational: return "rational";
+    case core::calib::LensModel::fisheye: return "fisheye";
+  }
+  return "";
+}
+
 core::Status write_camera_calibration(const std::string& path, const core::calib::CameraCalibration& c,
                                       const CameraFileInfo& info) {
   try {
@@ -18,11 +27,10 @@ core::Status write_camera_calibration(const std::string& path, const core::calib
     const core::CameraModel& m = c.camera;
     fs << "image_width" << static_cast<int>(m.width) << "image_height" << static_cast<int>(m.height);
     fs << "camera_matrix" << cv::Mat(core::calib::camera_matrix(m));
-    cv::Mat dist = c.model == core::calib::LensModel::rational
-                       ? cv::Mat(cv::Matx<double, 1, 8>(m.k1, m.k2, m.p1, m.p2, m.k3, m.k4, m.k5, m.k6))
-                       : cv::Mat(cv::Matx<double, 1, 5>(m.k1, m.k2, m.p1, m.p2, m.k3));
-    fs << "distortion_coefficients" << dist;
-    fs << "lens_model" << (c.model == core::calib::LensModel::rational ? "rational" : "standard");
+    std::vector<double> dist = core::calib::distortion_vector(m);
+    if (c.model == core::calib::LensModel::standard) dist.resize(5);
+    fs << "distortion_coefficients" << cv::Mat(dist).reshape(1, 1);
+    fs << "lens_model" << lens_model_name(c.model);
     fs << "rms_px" << c.rms_px;
     // Where the model's inverse is unique (core/camera/undistortion.hpp), in pixels from the
     // principal point; 1.5 times the farthest corner's distance when it inverts beyond that.
@@ -55,10 +63,14 @@ core::Result<core::CameraModel> read_camera_model(const std::string& path) {
     cv::Mat k, d;
     fs["camera_matrix"] >> k;
     fs["distortion_coefficients"] >> d;
-    const cv::FileNode w = fs["image_width"], h = fs["image_height"];
+    const cv::FileNode w = fs["image_width"], h = fs["image_height"], lens = fs["lens_model"];
+    const bool fisheye = lens.isString() && lens.string() == "fisheye";
+    if (!lens.empty() && (!lens.isString() || (lens.string() != "standard" && lens.string() != "rational" && !fisheye)))
+      return refuse("lens_model must be standard, rational or fisheye");
     if (k.empty()) return refuse("camera_matrix is missing");
     if (k.rows != 3 || k.cols != 3) return refuse("camera_matrix must be 3x3");
     if (d.empty()) return refuse("distortion_coefficients is missing");
+    if (fisheye && d.total() != 4) return refuse("distortion_coefficients of a fisheye lens must hold 4 numbers (k1..k4)");
     if (d.total() != 4 && d.total() != 5 && d.total() != 8) return refuse("distortion_coefficients must hold 4, 5 or 8 numbers");
     if (!w.isInt() || !h.isInt() || static_cast<int>(w) <= 0 || static_cast<int>(h) <= 0)
       return refuse("image_width and image_height must be positive integers");
@@ -74,7 +86,12 @@ core::Result<core::CameraModel> read_camera_model(const std::string& path) {
     if (k.at<double>(1, 0) != 0 || k.at<double>(2, 0) != 0 || k.at<double>(2, 1) != 0 || k.at<double>(2, 2) != 1)
       return refuse("camera_matrix must be upper triangular with a 1 in its corner");
     const auto c = [&](int i) { return i < static_cast<int>(d.total()) ? d.at<double>(i) : 0.0; };
-    m.k1 = c(0), m.k2 = c(1), m.p1 = c(2), m.p2 = c(3), m.k3 = c(4), m.k4 = c(5), m.k5 = c(6), m.k6 = c(7);
+    if (fisheye) {
+      m.distortion = core::DistortionModel::fisheye;
+      m.k1 = c(0), m.k2 = c(1), m.k3 = c(2), m.k4 = c(3);
+    } else {
+      m.k1 = c(0), m.k2 = c(1), m.p1 = c(2), m.p2 = c(3), m.k3 = c(4), m.k4 = c(5), m.k5 = c(6), m.k6 = c(7);
+    }
     return m;
   } catch (const cv::Exception& e) {
     return refuse(std::string("not an OpenCV calibration file (") + e.err + ")");

@@ -135,6 +135,14 @@ core::CameraModel default_sim_camera(std::uint32_t w, std::uint32_t h) {
   return c;
 }
 
+core::CameraModel default_sim_fisheye(std::uint32_t w, std::uint32_t h) {
+  core::CameraModel c = default_sim_camera(w, h);
+  c.distortion = core::DistortionModel::fisheye;
+  c.fx = c.fy = 0.46 * w;
+  c.k1 = 0.03, c.k2 = -0.01, c.k3 = 0.002, c.k4 = 0, c.p1 = c.p2 = 0;
+  return c;
+}
+
 namespace {
 // 300 mm in front, tilted 25 deg about x and 15 deg about y, the pattern's centre on the axis.
 core::Pose facing_camera(const Eigen::Vector3d& centre_mm) {

@@ -20,6 +20,10 @@ core::calib::CameraCalibration sample(core::calib::LensModel model) {
   c.camera.fx = 648.123456789, c.camera.fy = 649.5, c.camera.cx = 362.7, c.camera.cy = 285.4;
   c.camera.k1 = -0.25, c.camera.k2 = 0.08, c.camera.p1 = 0.001, c.camera.p2 = -0.0005, c.camera.k3 = 0.01;
   if (model == core::calib::LensModel::rational) c.camera.k4 = 0.2, c.camera.k5 = 0.03, c.camera.k6 = -0.001;
+  if (model == core::calib::LensModel::fisheye) {
+    c.camera.distortion = core::DistortionModel::fisheye;
+    c.camera.k1 = 0.03, c.camera.k2 = -0.01, c.camera.p1 = c.camera.p2 = 0, c.camera.k3 = 0.002, c.camera.k4 = -0.0004;
+  }
   c.rms_px = 0.14;
   c.parameters = {{"fx", c.camera.fx, 0.3}, {"fy", c.camera.fy, 0.3}};
   c.view_names = {"a.png", "b.png"};
@@ -38,7 +42,7 @@ struct TempDir {
 
 TEST(CameraFile, OpenCVReadsWhatLapnavWrites) {
   TempDir dir;
-  for (auto model : {core::calib::LensModel::standard, core::calib::LensModel::rational}) {
+  for (auto model : {core::calib::LensModel::standard, core::calib::LensModel::rational, core::calib::LensModel::fisheye}) {
     const auto c = sample(model);
     const std::string path = (dir.path / "camera.yaml").string();
     ASSERT_TRUE(write_camera_calibration(path, c, {"chessboard:9x6:20", "2026-12-12T00:00:00Z"}).ok());
@@ -49,7 +53,8 @@ TEST(CameraFile, OpenCVReadsWhatLapnavWrites) {
     fs["distortion_coefficients"] >> d;
     EXPECT_EQ(k.at<double>(0, 0), c.camera.fx);  // every digit
     EXPECT_EQ(k.at<double>(1, 2), c.camera.cy);
-    EXPECT_EQ(d.total(), model == core::calib::LensModel::rational ? 8u : 5u);
+    EXPECT_EQ(d.total(), model == core::calib::LensModel::rational ? 8u : model == core::calib::LensModel::fisheye ? 4u : 5u);
+    EXPECT_EQ(static_cast<std::string>(fs["lens_model"]), lens_model_name(model));
     EXPECT_EQ(static_cast<int>(fs["image_width"]), 720);
     EXPECT_EQ(static_cast<std::string>(fs["pattern"]), "chessboard:9x6:20");
     EXPECT_EQ(static_cast<double>(fs["parameter_sd"]["fx"]), 0.3);
@@ -59,7 +64,9 @@ TEST(CameraFile, OpenCVReadsWhatLapnavWrites) {
     ASSERT_TRUE(m.ok()) << m.error().message;
     EXPECT_EQ(m.value().fx, c.camera.fx);
     EXPECT_EQ(m.value().k3, c.camera.k3);
+    EXPECT_EQ(m.value().k4, c.camera.k4);
     EXPECT_EQ(m.value().k6, c.camera.k6);
+    EXPECT_EQ(m.value().distortion, c.camera.distortion);
     EXPECT_EQ(m.value().height, 576u);
   }
 }
@@ -87,6 +94,8 @@ TEST(CameraFile, BrokenFilesAreRefusedByKey) {
        "distortion_coefficients must hold 4, 5 or 8 numbers"},
       {head + k + "distortion_coefficients: !!opencv-matrix\n   rows: 1\n   cols: 5\n   dt: d\n   data: [ .nan, 0., 0., 0., 0. ]\n",
        "camera_matrix and distortion_coefficients must be finite"},
+      {head + k + d5 + "lens_model: fisheye\n", "distortion_coefficients of a fisheye lens must hold 4 numbers (k1..k4)"},
+      {head + k + d5 + "lens_model: spherical\n", "lens_model must be standard, rational or fisheye"},
   };
   for (const auto& [text, why] : cases) {
     const std::string path = write(text);

@@ -55,20 +55,33 @@ Result<TargetPose> target_pose(const CameraModel& lens, const std::vector<Eigen:
   if (image_px.size() != target_mm.size() || image_px.size() < 4)
     return Error{ErrorKind::invalid_argument, "a target pose needs 4 or more features, each with its target point"};
   std::vector<cv::Point3d> object;
-  std::vector<cv::Point2d> image, projected;
+  std::vector<cv::Point2d> image;
+  const bool fisheye = lens.distortion == DistortionModel::fisheye;
   for (std::size_t i = 0; i < image_px.size(); ++i) {
     object.emplace_back(target_mm[i].x(), target_mm[i].y(), target_mm[i].z());
-    image.emplace_back(image_px[i].x(), image_px[i].y());
+    if (!fisheye) {
+      image.emplace_back(image_px[i].x(), image_px[i].y());
+      continue;
+    }
+    // solvePnP knows only (4.4): a fisheye's features are undistorted to the pinhole first.
+    const auto u = lens.undistort(lens.from_pixel(image_px[i]));
+    if (!u) return Error{ErrorKind::invalid_argument, "feature " + std::to_string(i) + " lies where the lens has no inverse"};
+    const Eigen::Vector2d p = lens.to_pixel(*u);
+    image.emplace_back(p.x(), p.y());
   }
   const cv::Matx33d k = camera_matrix(lens);
-  const std::vector<double> d = distortion_vector(lens);
+  const std::vector<double> d = fisheye ? std::vector<double>{} : distortion_vector(lens);
   cv::Vec3d r, t;
   if (!cv::solvePnP(object, image, k, d, r, t, false, cv::SOLVEPNP_IPPE) || !cv::solvePnP(object, image, k, d, r, t, true))
     return Error{ErrorKind::ill_conditioned, "the target's pose cannot be found from these features"};
-  cv::projectPoints(object, r, t, k, d, projected);
+  const Pose pose = pose_from_rodrigues(r, t);
   double sum2 = 0;
-  for (std::size_t i = 0; i < image.size(); ++i) sum2 += std::pow(cv::norm(image[i] - projected[i]), 2);
-  return TargetPose{pose_from_rodrigues(r, t), std::sqrt(sum2 / static_cast<double>(image.size()))};
+  for (std::size_t i = 0; i < image_px.size(); ++i) {
+    const auto projected = lens.project(pose.apply(target_mm[i]));
+    if (!projected) return Error{ErrorKind::ill_conditioned, "the target's pose puts a feature behind the camera"};
+    sum2 += (*projected - image_px[i]).squaredNorm();
+  }
+  return TargetPose{pose, std::sqrt(sum2 / static_cast<double>(image_px.size()))};
 }
 
 }  // namespace lapnav::core::calib

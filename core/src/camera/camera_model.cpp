@@ -1,7 +1,9 @@
 #include "lapnav/core/camera/camera_model.hpp"
 
 #include <Eigen/LU>
+#include <algorithm>
 #include <cmath>
+#include <numbers>
 
 namespace lapnav::core {
 namespace {
@@ -17,9 +19,40 @@ Radial radial_factor(const CameraModel& c, double r2) {
   return {n / d, (dn * d - n * dd) / (d * d)};
 }
 
+// The fisheye model's theta_d(theta) and its derivative.
+struct Equidistant {
+  double value, d_dtheta;
+};
+
+Equidistant equidistant(const CameraModel& c, double t) {
+  const double t2 = t * t;
+  const double poly = 1 + t2 * (c.k1 + t2 * (c.k2 + t2 * (c.k3 + t2 * c.k4)));
+  const double dpoly = t2 * (2 * c.k1 + t2 * (4 * c.k2 + t2 * (6 * c.k3 + t2 * 8 * c.k4)));
+  return {t * poly, poly + dpoly};
+}
+
+// The fisheye inverse: the ray angle theta in [0, pi/2) whose image radius is rd, by Newton's
+// method from theta = rd, refusing where theta_d stops increasing (the model folds).
+std::optional<double> fisheye_angle(const CameraModel& c, double rd) {
+  double t = std::min(rd, 1.5);
+  for (int i = 0; i < 50; ++i) {
+    const auto [value, slope] = equidistant(c, t);
+    if (std::abs(value - rd) < 1e-14) break;
+    if (!(slope > 1e-9)) return std::nullopt;
+    t = std::clamp(t - (value - rd) / slope, 0.0, std::numbers::pi / 2);
+  }
+  const auto [value, slope] = equidistant(c, t);
+  if (!(std::abs(value - rd) < 1e-9) || !(slope > 1e-9) || !(t < std::numbers::pi / 2)) return std::nullopt;
+  return t;
+}
+
 }  // namespace
 
 Eigen::Vector2d CameraModel::distort(const Eigen::Vector2d& u) const {
+  if (distortion == DistortionModel::fisheye) {
+    const double r = u.norm();
+    return r > 0 ? Eigen::Vector2d(equidistant(*this, std::atan(r)).value / r * u) : u;
+  }
   const double x = u.x(), y = u.y(), r2 = x * x + y * y;
   const double radial = radial_factor(*this, r2).value;
   return {radial * x + 2 * p1 * x * y + p2 * (r2 + 2 * x * x), radial * y + p1 * (r2 + 2 * y * y) + 2 * p2 * x * y};
@@ -35,6 +68,14 @@ Eigen::Vector2d CameraModel::from_pixel(const Eigen::Vector2d& px) const {
 }
 
 std::optional<Eigen::Vector2d> CameraModel::undistort(const Eigen::Vector2d& d) const {
+  if (distortion == DistortionModel::fisheye) {
+    const double rd = d.norm();
+    if (!std::isfinite(rd)) return std::nullopt;
+    if (rd == 0) return d;
+    const auto theta = fisheye_angle(*this, rd);
+    if (!theta) return std::nullopt;
+    return Eigen::Vector2d(std::tan(*theta) / rd * d);
+  }
   Eigen::Vector2d u = d;  // distortion is a perturbation of the identity: start there
   for (int i = 0; i < 50; ++i) {
     const Eigen::Vector2d f = distort(u) - d;

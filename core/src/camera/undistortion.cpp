@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numbers>
 
 namespace lapnav::core {
 
@@ -58,15 +59,16 @@ GridError grid_error(const CameraModel& lens, const CameraModel& corrected, int 
 }
 
 double invertible_radius(const CameraModel& lens, double limit) {
-  // The radial image r_d(r) = r * radial(r^2) along the axis (tangential terms are small
-  // beside it): the first r where it stops increasing, or where it passes the limit.
-  const auto rd = [&](double r) { return lens.distort({r, 0}).x(); };
-  constexpr double kStep = 1e-3;
-  for (double r = kStep; r < 1e3; r += kStep) {
-    if (rd(r) >= limit) return limit;
-    if (!(rd(r + kStep) > rd(r))) return rd(r);
+  // The image radius r_d along the axis as the ray's angle theta off the optical axis grows
+  // (tangential terms are small beside it): the first theta where it stops increasing, or
+  // where it passes the limit. A fisheye images the rays up to 90 deg, at r_d(pi/2).
+  const auto rd = [&](double theta) { return lens.distort({std::tan(theta), 0}).x(); };
+  constexpr double kStep = 1e-4, kRightAngle = std::numbers::pi / 2;
+  for (double t = kStep; t + kStep < kRightAngle; t += kStep) {
+    if (rd(t) >= limit) return limit;
+    if (!(rd(t + kStep) > rd(t))) return rd(t);
   }
-  return limit;
+  return std::min(limit, rd(kRightAngle - kStep));
 }
 
 double beyond_the_image(const CameraModel& lens) {

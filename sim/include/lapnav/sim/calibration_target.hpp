@@ -37,6 +37,8 @@ FramePainter target_painter(CalibrationTarget target, core::CameraModel camera);
 // A PAL laparoscope-like camera, and targets in front of it for `sim:chessboard` and
 // `sim:circles`: about 300 mm away, tilted 25 deg about x and 15 deg about y, centred.
 core::CameraModel default_sim_camera(std::uint32_t width, std::uint32_t height);
+// A fisheye laparoscope (equidistant model): 120 deg across the width, 155 deg corner to corner.
+core::CameraModel default_sim_fisheye(std::uint32_t width, std::uint32_t height);
 CalibrationTarget default_sim_chessboard();
 CalibrationTarget default_sim_circle_grid();
 

@@ -15,6 +15,7 @@ namespace lapnav::core::calib {
 enum class LensModel {
   standard,  // k1 k2 p1 p2 k3: the thesis' eq. 4.4
   rational,  // plus k4 k5 k6 in the radial factor's denominator: wide-angle laparoscopes
+  fisheye,   // equidistant, k1..k4 of theta (cv::fisheye): beyond about 120 deg
 };
 
 struct TargetView {
@@ -46,7 +47,7 @@ struct CameraCalibration {
   std::vector<double> view_rms_px;
   std::vector<double> view_tilt_deg;  // angle between the target's normal and the optical axis
   std::vector<Pose> T_camera_target;
-  std::vector<ParameterEstimate> parameters;  // fx fy cx cy k1 k2 p1 p2 k3 [k4 k5 k6]
+  std::vector<ParameterEstimate> parameters;  // fx fy cx cy k1 k2 p1 p2 k3 [k4 k5 k6]; fisheye fx fy cx cy k1..k4
   int coverage_cols = 0, coverage_rows = 0;
   std::vector<int> coverage;  // features per cell, row-major
   double coverage_fraction = 0;

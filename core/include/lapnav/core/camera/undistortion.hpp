@@ -35,7 +35,8 @@ GridError grid_error(const CameraModel& lens, const CameraModel& corrected, int 
 // How far from the principal point (in normalised image coordinates, distorted) the model can
 // be inverted: the distorted radius where the radial part r (1 + k1 r^2 + ...) stops growing.
 // Inside it the inverse (CameraModel::undistort) is unique; beyond it a lens model fitted to
-// data is extrapolating and folds back. Searched out to the distorted radius `limit`, which is
+// data is extrapolating and folds back. A fisheye inverts at most out to the radius where its
+// rays are 90 deg off the axis. Searched out to the distorted radius `limit`, which is
 // returned when the model does not fold before it.
 double invertible_radius(const CameraModel& lens, double limit);
 
