@@ -44,6 +44,15 @@ find_library(OPENCV_CALIB3D_LIB opencv_calib3d REQUIRED)
 find_library(OPENCV_FEATURES2D_LIB opencv_features2d REQUIRED)
 add_library(lapnav::opencv_calib3d INTERFACE IMPORTED)
 target_link_libraries(lapnav::opencv_calib3d INTERFACE ${OPENCV_CALIB3D_LIB} ${OPENCV_FEATURES2D_LIB} lapnav::opencv_imgproc)
+# ChArUco boards need the contrib aruco module (libopencv-contrib-dev); without it they are refused by name.
+find_library(OPENCV_ARUCO_LIB opencv_aruco)
+find_path(OPENCV_ARUCO_INCLUDE opencv2/aruco/charuco.hpp PATH_SUFFIXES opencv4)
+if(OPENCV_ARUCO_LIB AND OPENCV_ARUCO_INCLUDE)
+  add_library(lapnav::opencv_aruco INTERFACE IMPORTED)
+  target_link_libraries(lapnav::opencv_aruco INTERFACE ${OPENCV_ARUCO_LIB} lapnav::opencv_calib3d)
+else()
+  message(STATUS "OpenCV's aruco module not found: no ChArUco boards")
+endif()
 
 enable_testing()
 

@@ -118,7 +118,6 @@ int run_camera(const CameraOptions& o) {
   if (auto why = unwritable(o.out)) return fail(*why);
   const auto files = image_files(o.images);
   if (files.empty()) return fail("--images " + o.images + ": no images (.png, .jpg, .bmp, .tif) in it");
-  const auto points = core::calib::pattern_points_mm(pattern.value());
   std::vector<core::calib::TargetView> views;
   int width = 0, height = 0;
   for (std::size_t i = 0; i < files.size() && !stop_requested(); ++i) {
@@ -144,7 +143,7 @@ int run_camera(const CameraOptions& o) {
       std::printf(", edges %.1f px (%.2f of a square)", *d.value().edge_width_px, *d.value().edge_width_px / *d.value().square_px);
     std::printf("\n");
     std::fflush(stdout);
-    views.push_back({name, std::move(d.value().image_px), points});
+    views.push_back({name, d.value().image_px, core::calib::target_points_mm(pattern.value(), d.value())});
   }
   if (stop_requested()) return fail("interrupted; nothing written");
   const auto model = o.model == "rational" ? core::calib::LensModel::rational

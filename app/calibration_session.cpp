@@ -122,7 +122,6 @@ core::Result<Session> read_session(const std::string& dir, const core::calib::Pa
   std::string line;
   if (!std::getline(frames, line) || line != "sequence,t_capture_ns,t_dequeued_ns,width,height,format")
     return refuse(dir + "/frames.csv:1: expected the header sequence,t_capture_ns,t_dequeued_ns,width,height,format");
-  const auto points = core::calib::pattern_points_mm(pattern);
   for (int n = 2; std::getline(frames, line); ++n) {
     unsigned sequence = 0, width = 0, height = 0;
     long long t_capture = 0, t_dequeued = 0;
@@ -144,7 +143,7 @@ core::Result<Session> read_session(const std::string& dir, const core::calib::Pa
       std::printf("frame %u: skipped: %s\n", sequence, d.error().message.c_str());
       continue;
     }
-    auto pose = core::calib::target_pose(lens.value(), d.value().image_px, points);
+    auto pose = core::calib::target_pose(lens.value(), d.value().image_px, core::calib::target_points_mm(pattern, d.value()));
     if (!pose || pose.value().rms_px > 2.0) {
       std::printf("frame %u: skipped: %s\n", sequence,
                   pose ? ("its pose reprojects " + std::to_string(pose.value().rms_px) + " px RMS").c_str() : pose.error().message.c_str());

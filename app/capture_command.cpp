@@ -15,6 +15,7 @@
 #ifdef LAPNAV_HAVE_LIBCAMERA
 #include "lapnav/camera/libcamera_capture.hpp"
 #endif
+#include "lapnav/core/calib/charuco.hpp"
 #include "lapnav/io/png.hpp"
 #include "lapnav/sim/calibration_target.hpp"
 #include "lapnav/sim/sim_capture_card.hpp"
@@ -53,9 +54,11 @@ core::Result<std::unique_ptr<hal::VideoDevice>> make_device(const std::string& s
   };
   if (spec == "sim:chessboard") return target_card(sim::default_sim_chessboard());
   if (spec == "sim:circles") return target_card(sim::default_sim_circle_grid());
+  if (spec == "sim:charuco" && core::calib::charuco_available()) return target_card(sim::default_sim_charuco());
   if (spec.rfind("sim:", 0) == 0)
     return core::Error{core::ErrorKind::invalid_argument,
-                       "--device " + spec + ": the simulated card offers sim:pattern, sim:chessboard and sim:circles"};
+                       "--device " + spec + ": the simulated card offers sim:pattern, sim:chessboard, sim:circles" +
+                           (core::calib::charuco_available() ? " and sim:charuco" : " (and sim:charuco in a build with OpenCV's aruco)")};
   return std::unique_ptr<hal::VideoDevice>(std::make_unique<hal::LinuxVideoDevice>());
 }
 
@@ -195,7 +198,7 @@ int run_capture(const CaptureOptions& o, bool device_given) {
 Command add_capture_command(CLI::App& app) {
   auto o = std::make_shared<CaptureOptions>();
   CLI::App* cmd = app.add_subcommand("capture", "capture video frames (V4L2, libcamera or the simulated card)");
-  auto* device = cmd->add_option("--device", o->device, "/dev/videoN, sim:pattern, sim:chessboard, sim:circles, libcamera or libcamera:ID");
+  auto* device = cmd->add_option("--device", o->device, "/dev/videoN, sim:pattern, sim:chessboard, sim:circles, sim:charuco, libcamera or libcamera:ID");
   cmd->add_option("--format", o->format, "four-character code: YUYV, UYVY, NV12, RGB3, BGR3");
   cmd->add_option("--size", o->size, "WIDTHxHEIGHT");
   cmd->add_option("--fps", o->fps, "frames per second")->check(CLI::PositiveNumber);

@@ -3,7 +3,10 @@
 #include <cmath>
 #include <memory>
 #include <numbers>
+#include <optional>
+#include <stdexcept>
 
+#include "lapnav/core/calib/charuco.hpp"
 #include "lapnav/core/geometry/rotation.hpp"
 #include "lapnav/sim/test_pattern.hpp"
 
@@ -22,14 +25,16 @@ struct Extent {
 Extent extent(const CalibrationTarget& t) {
   const double s = t.pattern.spacing_mm;
   if (t.pattern.kind == PatternKind::chessboard) return {-2 * s, (t.pattern.cols + 1) * s, -2 * s, (t.pattern.rows + 1) * s};
+  if (t.pattern.kind == PatternKind::charuco) return {-s, (t.pattern.cols + 1) * s, -s, (t.pattern.rows + 1) * s};
   const double last_x = (2 * (t.pattern.cols - 1) + (t.pattern.rows > 1 ? 1 : 0)) * s;
   return {-s, last_x + s, -s, (t.pattern.rows - 1) * s + s};
 }
 
-// The shade of target point (x, y).
-double pattern_shade(const CalibrationTarget& t, double x, double y) {
+// The shade of target point (x, y); `charuco` is the board's artwork when it is one.
+double pattern_shade(const CalibrationTarget& t, const core::calib::CharucoArtwork* charuco, double x, double y) {
   const Extent e = extent(t);
   if (x < e.x0 || x >= e.x1 || y < e.y0 || y >= e.y1) return kGrey;
+  if (charuco) return core::calib::charuco_black(*charuco, x, y) ? kBlack : kWhite;
   const double s = t.pattern.spacing_mm;
   if (t.pattern.kind == PatternKind::chessboard) {
     const double a = std::floor(x / s), c = std::floor(y / s);
@@ -60,6 +65,12 @@ std::vector<Eigen::Vector2d> target_points_px(const CalibrationTarget& t, const 
 
 void render_target(const CalibrationTarget& t, const core::CameraModel& cam, std::vector<std::uint8_t>& rgb) {
   rgb.assign(static_cast<std::size_t>(cam.width) * cam.height * 3, 0);
+  std::optional<core::calib::CharucoArtwork> charuco;
+  if (t.pattern.kind == PatternKind::charuco) {
+    auto artwork = core::calib::charuco_artwork(t.pattern);
+    if (!artwork) throw std::invalid_argument(artwork.error().message);
+    charuco = std::move(artwork.value());
+  }
   const core::Pose T_target_camera = t.T_camera_target.inverse();
   // The ray o + k d in the target frame meets z = 0 at k = -o.z / d.z.
   const Eigen::Vector3d origin = T_target_camera.translation_mm;
@@ -70,7 +81,7 @@ void render_target(const CalibrationTarget& t, const core::CameraModel& cam, std
     const double k = -origin.z() / d.z();
     if (!(k > 0)) return kGrey;
     const Eigen::Vector3d p = origin + k * d;
-    return pattern_shade(t, p.x(), p.y());
+    return pattern_shade(t, charuco ? &*charuco : nullptr, p.x(), p.y());
   };
   // Mean over an n x n grid of sample points inside pixel (u, v).
   auto coverage = [&](std::uint32_t u, std::uint32_t v, int n, bool& uniform) {
@@ -164,6 +175,15 @@ CalibrationTarget default_sim_circle_grid() {
   t.pattern.cols = 4, t.pattern.rows = 11;
   t.pattern.spacing_mm = 15, t.circle_diameter_mm = 10;
   t.T_camera_target = facing_camera({3.5 * t.pattern.spacing_mm, 5 * t.pattern.spacing_mm, 0});
+  return t;
+}
+
+CalibrationTarget default_sim_charuco() {
+  CalibrationTarget t;
+  t.pattern.kind = PatternKind::charuco;
+  t.pattern.cols = 7, t.pattern.rows = 5;
+  t.pattern.spacing_mm = 30, t.pattern.marker_mm = 22;
+  t.T_camera_target = facing_camera({3.5 * t.pattern.spacing_mm, 2.5 * t.pattern.spacing_mm, 0});
   return t;
 }
 

@@ -3,6 +3,7 @@
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "lapnav/core/calib/charuco.hpp"
 #include "lapnav/core/calib/opencv_conversions.hpp"
 
 #include <algorithm>
@@ -13,6 +14,7 @@ namespace lapnav::core::calib {
 
 Result<Detection> detect_pattern(const cv::Mat& grey, const Pattern& pattern, const DetectionOptions& options) {
   if (grey.empty() || grey.type() != CV_8UC1) return Error{ErrorKind::invalid_argument, "detection needs an 8-bit grey image"};
+  if (pattern.kind == PatternKind::charuco) return detect_charuco(grey, pattern);
   const cv::Size size(pattern.cols, pattern.rows);
   std::vector<cv::Point2f> found;
   Detection d;
@@ -46,8 +48,18 @@ Result<Detection> detect_pattern(const cv::Mat& grey, const Pattern& pattern, co
   } else if (!cv::findCirclesGrid(grey, size, found, cv::CALIB_CB_ASYMMETRIC_GRID)) {
     return Error{ErrorKind::not_found, "no " + describe(pattern) + " circle grid in view (every circle must be visible)"};
   }
-  for (const auto& p : found) d.image_px.emplace_back(p.x, p.y);
+  for (const auto& p : found) {
+    d.ids.push_back(static_cast<int>(d.image_px.size()));
+    d.image_px.emplace_back(p.x, p.y);
+  }
   return d;
+}
+
+std::vector<Eigen::Vector3d> target_points_mm(const Pattern& pattern, const Detection& detection) {
+  const auto all = pattern_points_mm(pattern);
+  std::vector<Eigen::Vector3d> out;
+  for (const int id : detection.ids) out.push_back(all[static_cast<std::size_t>(id)]);
+  return out;
 }
 
 Result<TargetPose> target_pose(const CameraModel& lens, const std::vector<Eigen::Vector2d>& image_px,

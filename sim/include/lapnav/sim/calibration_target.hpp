@@ -1,6 +1,7 @@
 #pragma once
-// Calibration targets seen by a known camera (issue 4): a chessboard and OpenCV's asymmetric
-// circle grid. Every pixel is rendered by casting its ray through the exact inverse of the
+// Calibration targets seen by a known camera (issue 4): a chessboard, OpenCV's asymmetric
+// circle grid, and a ChArUco board (its markers' bits from OpenCV's dictionary; builds with
+// the aruco module only). Every pixel is rendered by casting its ray through the exact inverse of the
 // lens model (core::CameraModel, thesis eq. 4.1-4.5) onto the target plane, supersampled
 // S x S, and 4S x 4S where those samples disagree (an edge crosses the pixel), for the area
 // coverage of the pattern's edges. So the features' true pixels are known exactly:
@@ -41,5 +42,6 @@ core::CameraModel default_sim_camera(std::uint32_t width, std::uint32_t height);
 core::CameraModel default_sim_fisheye(std::uint32_t width, std::uint32_t height);
 CalibrationTarget default_sim_chessboard();
 CalibrationTarget default_sim_circle_grid();
+CalibrationTarget default_sim_charuco();  // 7 x 5 squares of 30 mm, 22-mm markers of DICT_5X5_100
 
 }  // namespace lapnav::sim

@@ -1,6 +1,7 @@
 #pragma once
 // Finding a calibration pattern in a grey image (issue 5), with OpenCV: chessboard corners
-// (findChessboardCorners, then cornerSubPix) and asymmetric circle grids (findCirclesGrid).
+// (findChessboardCorners, then cornerSubPix), asymmetric circle grids (findCirclesGrid), and
+// ChArUco boards where the build has them (charuco.hpp), which may be seen in part.
 // A chessboard view is refused as blurred when OpenCV's edge-width estimate
 // (estimateChessboardSharpness: pixels from 10 % to 90 % of a black-to-white step) is too
 // large a fraction of a square as imaged. OpenCV's guidance, "below about 3 pixels", holds
@@ -22,7 +23,8 @@ struct DetectionOptions {
 };
 
 struct Detection {
-  std::vector<Eigen::Vector2d> image_px;  // in pattern_points_mm() order
+  std::vector<Eigen::Vector2d> image_px;
+  std::vector<int> ids;                   // which of pattern_points_mm() each is
   std::optional<double> edge_width_px;    // chessboards only
   std::optional<double> square_px;        // the median distance between neighbouring corners
 };
@@ -30,6 +32,9 @@ struct Detection {
 // The detection, or why there is none: the pattern is not (fully) in view, or the view is
 // too blurred to trust. `grey` is 8-bit, one channel.
 Result<Detection> detect_pattern(const cv::Mat& grey, const Pattern& pattern, const DetectionOptions& options = {});
+
+// The target points of a detection's features, in its order.
+std::vector<Eigen::Vector3d> target_points_mm(const Pattern& pattern, const Detection& detection);
 
 // The target's pose in the camera (T_camera_target) from its detected features through a
 // calibrated lens: OpenCV's solvePnP (IPPE for a planar target, then Levenberg-Marquardt),
