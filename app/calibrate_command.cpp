@@ -19,8 +19,11 @@
 #include <vector>
 
 #include "calibration_session.hpp"
+#include "camera_views.hpp"
+#include "video_source.hpp"
 #include "commands.hpp"
 #include "lapnav/core/calib/camera_calibration.hpp"
+#include "lapnav/core/calib/charuco.hpp"
 #include "lapnav/core/calib/hand_eye.hpp"
 #include "lapnav/core/calib/pivot_calibration.hpp"
 #include "lapnav/core/calib/target_detection.hpp"
@@ -68,19 +71,8 @@ std::string utc_now() {
 struct CameraOptions {
   std::string images, pattern, out, model = "standard";
   double max_blur = 0.25;
+  LiveOptions live;  // --device
 };
-
-std::vector<fs::path> image_files(const fs::path& dir) {
-  std::vector<fs::path> out;
-  for (const auto& e : fs::directory_iterator(dir)) {
-    std::string ext = e.path().extension().string();
-    std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
-    if (e.is_regular_file() && (ext == ".png" || ext == ".jpg" || ext == ".jpeg" || ext == ".bmp" || ext == ".tif" || ext == ".tiff"))
-      out.push_back(e.path());
-  }
-  std::sort(out.begin(), out.end());
-  return out;
-}
 
 void print_camera_report(const core::calib::CameraCalibration& c) {
   std::printf("\nRMS reprojection error %.3f px over %zu views: how far the fitted camera puts a feature from\n"
@@ -112,45 +104,22 @@ void print_camera_report(const core::calib::CameraCalibration& c) {
 }
 
 int run_camera(const CameraOptions& o) {
+  if (o.images.empty() == o.live.device.empty()) return fail("camera: give --images DIR or --device URI");
   auto pattern = core::calib::parse_pattern(o.pattern);
   if (!pattern) return fail(pattern.error().message);
-  if (!fs::is_directory(o.images)) return fail("--images " + o.images + ": not a directory");
+  if (pattern.value().kind == core::calib::PatternKind::charuco && !core::calib::charuco_available())
+    return fail("--pattern " + o.pattern + ": this build has no ChArUco support (OpenCV's contrib aruco, libopencv-contrib-dev, was not found)");
   if (auto why = unwritable(o.out)) return fail(*why);
-  const auto files = image_files(o.images);
-  if (files.empty()) return fail("--images " + o.images + ": no images (.png, .jpg, .bmp, .tif) in it");
-  std::vector<core::calib::TargetView> views;
-  int width = 0, height = 0;
-  for (std::size_t i = 0; i < files.size() && !stop_requested(); ++i) {
-    const std::string name = files[i].filename().string();
-    std::printf("[%zu/%zu] %s: ", i + 1, files.size(), name.c_str());
-    const cv::Mat grey = cv::imread(files[i].string(), cv::IMREAD_GRAYSCALE);
-    if (grey.empty()) {
-      std::printf("skipped: not an image OpenCV can read\n");
-      continue;
-    }
-    if (width == 0) width = grey.cols, height = grey.rows;
-    if (grey.cols != width || grey.rows != height) {
-      std::printf("skipped: %dx%d, the first image is %dx%d\n", grey.cols, grey.rows, width, height);
-      continue;
-    }
-    auto d = core::calib::detect_pattern(grey, pattern.value(), {.max_edge_fraction = o.max_blur});
-    if (!d) {
-      std::printf("skipped: %s\n", d.error().message.c_str());
-      continue;
-    }
-    std::printf("%zu features", d.value().image_px.size());
-    if (d.value().edge_width_px)
-      std::printf(", edges %.1f px (%.2f of a square)", *d.value().edge_width_px, *d.value().edge_width_px / *d.value().square_px);
-    std::printf("\n");
-    std::fflush(stdout);
-    views.push_back({name, d.value().image_px, core::calib::target_points_mm(pattern.value(), d.value())});
-  }
+  LiveOptions live = o.live;
+  live.max_blur = o.max_blur;
+  auto collected = o.images.empty() ? views_from_device(live, pattern.value()) : views_from_images(o.images, pattern.value(), o.max_blur);
+  if (!collected) return fail(collected.error().message);
   if (stop_requested()) return fail("interrupted; nothing written");
   const auto model = o.model == "rational" ? core::calib::LensModel::rational
                      : o.model == "fisheye"  ? core::calib::LensModel::fisheye
                                              : core::calib::LensModel::standard;
-  auto c = core::calib::calibrate_camera(views, static_cast<std::uint32_t>(width), static_cast<std::uint32_t>(height),
-                                         {.model = model});
+  const auto& c0 = collected.value();
+  auto c = core::calib::calibrate_camera(c0.views, c0.width, c0.height, {.model = model});
   if (!c) return fail(c.error().message);
   print_camera_report(c.value());
   if (auto s = io::write_camera_calibration(o.out, c.value(), {core::calib::describe(pattern.value()), utc_now()}); !s)
@@ -326,8 +295,17 @@ Command add_calibrate_command(CLI::App& app) {
   cmd->require_subcommand(1);
   auto cam = std::make_shared<CameraOptions>();
   CLI::App* camera = cmd->add_subcommand("camera", "intrinsics and lens distortion from images of a pattern");
-  camera->add_option("--images", cam->images, "a folder of images of the pattern")->required();
-  camera->add_option("--pattern", cam->pattern, "chessboard:COLSxROWS:SQUARE_MM or circles:COLSxROWS:SPACING_MM")->required();
+  auto* images = camera->add_option("--images", cam->images, "a folder of images of the pattern");
+  auto* device = camera->add_option("--device", cam->live.device, std::string("live from a capture device: ") + kVideoDeviceHelp);
+  images->excludes(device);
+  camera->add_option("--views", cam->live.views, "--device: views to take")->check(CLI::Range(3, 200));
+  camera->add_option("--size", cam->live.size, "--device: WIDTHxHEIGHT");
+  camera->add_option("--format", cam->live.format, "--device: four-character code (YUYV, UYVY, NV12, RGB3, BGR3)");
+  camera->add_option("--fps", cam->live.fps, "--device: frames per second")->check(CLI::PositiveNumber);
+  camera->add_option("--timeout-s", cam->live.timeout_s, "--device: give up after this long")->check(CLI::PositiveNumber);
+  camera->add_option("--save-views", cam->live.save_dir, "--device: write the views taken here as PNGs (for --images later)");
+  camera->add_option("--pattern", cam->pattern, "chessboard:COLSxROWS:SQUARE_MM, circles:COLSxROWS:SPACING_MM or charuco:COLSxROWS:SQUARE_MM:MARKER_MM[:DICT]")
+      ->required();
   camera->add_option("--out", cam->out, "the calibration file to write (OpenCV YAML)")->required();
   camera->add_option("--model", cam->model, "standard (k1 k2 p1 p2 k3), rational (+ k4 k5 k6) or fisheye (equidistant, k1..k4)")
       ->check(CLI::IsMember({"standard", "rational", "fisheye"}));

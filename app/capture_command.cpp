@@ -11,15 +11,11 @@
 #include "commands.hpp"
 #include "lapnav/camera/capture_supervisor.hpp"
 #include "lapnav/camera/convert.hpp"
-#include "lapnav/camera/v4l2_capture.hpp"
 #ifdef LAPNAV_HAVE_LIBCAMERA
 #include "lapnav/camera/libcamera_capture.hpp"
 #endif
-#include "lapnav/core/calib/charuco.hpp"
 #include "lapnav/io/png.hpp"
-#include "lapnav/sim/calibration_target.hpp"
-#include "lapnav/sim/sim_capture_card.hpp"
-#include "lapnav/sim/test_pattern.hpp"
+#include "video_source.hpp"
 
 namespace lapnav::app {
 namespace {
@@ -34,52 +30,6 @@ struct CaptureOptions {
 int fail(const std::string& sentence) {
   std::fprintf(stderr, "lapnav capture: %s\n", sentence.c_str());
   return 1;
-}
-
-// A --device value's capture: the simulated card or the kernel's device through V4L2, or a
-// libcamera camera.
-struct Source {
-  std::unique_ptr<hal::VideoDevice> device;  // V4L2 only
-  std::unique_ptr<camera::FrameSource> capture;
-};
-
-core::Result<std::unique_ptr<hal::VideoDevice>> make_device(const std::string& spec) {
-  if (spec == "sim" || spec == "sim:pattern")
-    return std::unique_ptr<hal::VideoDevice>(
-        std::make_unique<sim::SimCaptureCard>(hal::monotonic_clock(), sim::SimCaptureConfig{}, sim::test_pattern_painter()));
-  // Calibration targets before a PAL laparoscope-like lens, scaled to the size asked for.
-  auto target_card = [](const sim::CalibrationTarget& target) {
-    return std::unique_ptr<hal::VideoDevice>(std::make_unique<sim::SimCaptureCard>(
-        hal::monotonic_clock(), sim::SimCaptureConfig{}, sim::target_painter(target, sim::default_sim_camera(720, 576))));
-  };
-  if (spec == "sim:chessboard") return target_card(sim::default_sim_chessboard());
-  if (spec == "sim:circles") return target_card(sim::default_sim_circle_grid());
-  if (spec == "sim:charuco" && core::calib::charuco_available()) return target_card(sim::default_sim_charuco());
-  if (spec.rfind("sim:", 0) == 0)
-    return core::Error{core::ErrorKind::invalid_argument,
-                       "--device " + spec + ": the simulated card offers sim:pattern, sim:chessboard, sim:circles" +
-                           (core::calib::charuco_available() ? " and sim:charuco" : " (and sim:charuco in a build with OpenCV's aruco)")};
-  return std::unique_ptr<hal::VideoDevice>(std::make_unique<hal::LinuxVideoDevice>());
-}
-
-bool is_libcamera(const std::string& spec) { return spec == "libcamera" || spec.rfind("libcamera:", 0) == 0; }
-
-core::Result<Source> make_source(const std::string& spec) {
-  Source s;
-  if (is_libcamera(spec)) {
-#ifdef LAPNAV_HAVE_LIBCAMERA
-    s.capture = std::make_unique<camera::LibcameraCapture>(hal::monotonic_clock(), spec);
-    return s;
-#else
-    return core::Error{core::ErrorKind::unsupported,
-                       "--device " + spec + ": this build has no libcamera backend (libcamera-dev was not found)"};
-#endif
-  }
-  auto dev = make_device(spec);
-  if (!dev) return dev.error();
-  s.device = std::move(dev.value());
-  s.capture = std::make_unique<camera::V4l2Capture>(*s.device, hal::monotonic_clock(), spec);
-  return s;
 }
 
 void print_modes(const std::string& name, const camera::DeviceInfo& info) {
@@ -111,7 +61,7 @@ int list_devices(const CaptureOptions& o, bool device_given) {
   }
   int status = 0;
   for (const auto& name : names) {
-    auto source = make_source(name);
+    auto source = make_video_source(name);
     if (!source) return fail(source.error().message);
     auto info = source.value().capture->open();
     if (!info) {
@@ -137,7 +87,7 @@ int run_capture(const CaptureOptions& o, bool device_given) {
     std::filesystem::create_directories(o.out, ec);
     if (ec) return fail("cannot create " + o.out + ": " + ec.message());
   }
-  auto source = make_source(o.device);
+  auto source = make_video_source(o.device);
   if (!source) return fail(source.error().message);
   const auto& clock = hal::monotonic_clock();
   camera::CaptureSupervisor sup(*source.value().capture, clock, {.fourcc = fourcc, .width = w, .height = h, .fps = o.fps});
@@ -198,7 +148,7 @@ int run_capture(const CaptureOptions& o, bool device_given) {
 Command add_capture_command(CLI::App& app) {
   auto o = std::make_shared<CaptureOptions>();
   CLI::App* cmd = app.add_subcommand("capture", "capture video frames (V4L2, libcamera or the simulated card)");
-  auto* device = cmd->add_option("--device", o->device, "/dev/videoN, sim:pattern, sim:chessboard, sim:circles, sim:charuco, libcamera or libcamera:ID");
+  auto* device = cmd->add_option("--device", o->device, kVideoDeviceHelp);
   cmd->add_option("--format", o->format, "four-character code: YUYV, UYVY, NV12, RGB3, BGR3");
   cmd->add_option("--size", o->size, "WIDTHxHEIGHT");
   cmd->add_option("--fps", o->fps, "frames per second")->check(CLI::PositiveNumber);

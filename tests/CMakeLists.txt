@@ -50,6 +50,8 @@ lapnav_unit_test(test_camera_file)
 target_link_libraries(test_camera_file PRIVATE io)
 lapnav_unit_test(test_camera_calibration)
 target_link_libraries(test_camera_calibration PRIVATE core_calib sim)
+lapnav_unit_test(test_view_guide)
+target_link_libraries(test_view_guide PRIVATE core_calib sim)
 lapnav_unit_test(test_fisheye)
 target_link_libraries(test_fisheye PRIVATE core_calib sim)
 if(TARGET lapnav::opencv_aruco)
@@ -84,9 +86,14 @@ target_link_libraries(test_serial_capture PRIVATE io)
 
 # tests/hil: the Python emulators against the lapnav executable (Debian's python3 has
 # pyserial and pytest; the python3 first on PATH may not).
-add_test(NAME hil_pytest
-  COMMAND /usr/bin/python3 -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/hil)
-set_tests_properties(hil_pytest PROPERTIES ENVIRONMENT "LAPNAV_BIN=$<TARGET_FILE:lapnav>" TIMEOUT 300)
+# One ctest entry per file, so each has its own time limit and they run in parallel.
+file(GLOB hil_files CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/hil/test_*.py)
+foreach(hil_file ${hil_files})
+  get_filename_component(hil_name ${hil_file} NAME_WE)
+  add_test(NAME hil_${hil_name}
+    COMMAND /usr/bin/python3 -m pytest -q -p no:cacheprovider ${hil_file})
+  set_tests_properties(hil_${hil_name} PROPERTIES ENVIRONMENT "LAPNAV_BIN=$<TARGET_FILE:lapnav>" TIMEOUT 900 LABELS hil)
+endforeach()
 
 # Short fuzz runs of every parser (clang's libFuzzer; the ci preset builds them).
 if(LAPNAV_FUZZ)

@@ -1,13 +1,16 @@
 #include "lapnav/sim/calibration_target.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <memory>
+#include <random>
 #include <numbers>
 #include <optional>
 #include <stdexcept>
 
 #include "lapnav/core/calib/charuco.hpp"
 #include "lapnav/core/geometry/rotation.hpp"
+#include "lapnav/sim/calibration_scenes.hpp"
 #include "lapnav/sim/test_pattern.hpp"
 
 namespace lapnav::sim {
@@ -109,30 +112,88 @@ void render_target(const CalibrationTarget& t, const core::CameraModel& cam, std
     }
 }
 
-FramePainter target_painter(CalibrationTarget target, core::CameraModel camera) {
-  struct Cache {
-    v4l2_pix_format fmt{};
-    std::vector<std::uint8_t> rgb, encoded;
-    std::size_t used = 0;
-  };
-  auto cache = std::make_shared<Cache>();
-  return [cache, target, camera](std::span<std::uint8_t> image, const v4l2_pix_format& fmt, std::uint32_t,
-                                 std::int64_t) -> std::size_t {
-    Cache& c = *cache;
-    if (c.fmt.width != fmt.width || c.fmt.height != fmt.height || c.fmt.pixelformat != fmt.pixelformat) {
-      core::CameraModel cam = camera;  // the same lens, scaled to the frame size asked for
-      const double sx = static_cast<double>(fmt.width) / camera.width, sy = static_cast<double>(fmt.height) / camera.height;
-      cam.width = fmt.width, cam.height = fmt.height;
-      cam.fx *= sx, cam.skew *= sx, cam.cx = (camera.cx + 0.5) * sx - 0.5;
-      cam.fy *= sy, cam.cy = (camera.cy + 0.5) * sy - 0.5;
-      render_target(target, cam, c.rgb);
-      c.encoded.resize(fmt.sizeimage);
-      c.used = encode_rgb(c.rgb, fmt, c.encoded);
-      c.fmt = fmt;
+namespace {
+
+// The same lens, scaled to the frame size asked for.
+core::CameraModel scaled_to(const core::CameraModel& camera, const v4l2_pix_format& fmt) {
+  core::CameraModel cam = camera;
+  const double sx = static_cast<double>(fmt.width) / camera.width, sy = static_cast<double>(fmt.height) / camera.height;
+  cam.width = fmt.width, cam.height = fmt.height;
+  cam.fx *= sx, cam.skew *= sx, cam.cx = (camera.cx + 0.5) * sx - 0.5;
+  cam.fy *= sy, cam.cy = (camera.cy + 0.5) * sy - 0.5;
+  return cam;
+}
+
+// A rendering encoded in the card's format, kept while the format and pose stay the same.
+struct EncodedFrame {
+  v4l2_pix_format fmt{};
+  core::Pose pose;
+  bool valid = false;
+  std::vector<std::uint8_t> rgb, encoded;
+  std::size_t used = 0;
+
+  std::size_t paint(const CalibrationTarget& target, const core::CameraModel& camera, const v4l2_pix_format& f,
+                    std::span<std::uint8_t> image) {
+    const bool same = valid && fmt.width == f.width && fmt.height == f.height && fmt.pixelformat == f.pixelformat &&
+                      pose.rotation.coeffs() == target.T_camera_target.rotation.coeffs() &&
+                      pose.translation_mm == target.T_camera_target.translation_mm;
+    if (!same) {
+      render_target(target, scaled_to(camera, f), rgb);
+      encoded.resize(f.sizeimage);
+      used = encode_rgb(rgb, f, encoded);
+      fmt = f, pose = target.T_camera_target, valid = true;
     }
-    const std::size_t n = std::min(image.size(), c.used);
-    std::copy_n(c.encoded.begin(), n, image.begin());
+    const std::size_t n = std::min(image.size(), used);
+    std::copy_n(encoded.begin(), n, image.begin());
     return n;
+  }
+};
+
+}  // namespace
+
+FramePainter target_painter(CalibrationTarget target, core::CameraModel camera) {
+  auto cache = std::make_shared<EncodedFrame>();
+  return [cache, target, camera](std::span<std::uint8_t> image, const v4l2_pix_format& fmt, std::uint32_t,
+                                 std::int64_t) { return cache->paint(target, camera, fmt, image); };
+}
+
+HandheldPose handheld_pose(const CalibrationTarget& target, const core::CameraModel& camera, const HandheldMotion& m,
+                           double t_s) {
+  const double period = m.hold_s + m.move_s;
+  const auto k = static_cast<unsigned>(std::floor(std::max(0.0, t_s) / period));
+  const auto station = [&](unsigned n) {
+    std::mt19937 rng(m.seed * 1000003u + n);
+    CalibrationTarget t = target;
+    for (;;) {
+      t.T_camera_target = random_target_pose(rng, target.pattern, m.tilt_max_deg, 1.0);
+      bool inside = true;
+      for (const auto& px : target_points_px(t, camera))
+        inside = inside && px.x() > 10 && px.y() > 10 && px.x() < camera.width - 11.0 && px.y() < camera.height - 11.0;
+      if (inside) return t.T_camera_target;
+    }
+  };
+  const double into = t_s - k * period;
+  const core::Pose from = station(k);
+  if (into < m.hold_s) return {from, true};
+  const double a = (into - m.hold_s) / m.move_s;
+  const core::Pose to = station(k + 1);
+  return {{from.rotation.slerp(a, to.rotation), (1 - a) * from.translation_mm + a * to.translation_mm}, false};
+}
+
+FramePainter handheld_target_painter(CalibrationTarget target, core::CameraModel camera, HandheldMotion motion) {
+  struct State {
+    std::int64_t t0_ns = -1;
+    EncodedFrame frame;
+  };
+  auto state = std::make_shared<State>();
+  return [state, target, camera, motion](std::span<std::uint8_t> image, const v4l2_pix_format& fmt, std::uint32_t,
+                                         std::int64_t t_ns) {
+    if (state->t0_ns < 0) state->t0_ns = t_ns;
+    const auto pose = handheld_pose(target, camera, motion, static_cast<double>(t_ns - state->t0_ns) * 1e-9);
+    CalibrationTarget t = target;
+    t.T_camera_target = pose.T_camera_target;
+    if (!pose.still) t.supersample = 1;
+    return state->frame.paint(t, camera, fmt, image);
   };
 }
 

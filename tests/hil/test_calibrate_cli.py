@@ -128,7 +128,8 @@ def test_camera_errors_are_one_sentence(tmp_path):
     (tmp_path / "broken.png").write_bytes(b"not a png")
     cases = [
         (("--images", tmp_path, "--pattern", "chessboard:9x6", "--out", tmp_path / "c.yaml"),
-         "--pattern: expected chessboard:COLSxROWS:SQUARE_MM or circles:COLSxROWS:SPACING_MM (e.g. chessboard:9x6:25), "
+         "--pattern: expected chessboard:COLSxROWS:SQUARE_MM, circles:COLSxROWS:SPACING_MM or "
+         "charuco:COLSxROWS:SQUARE_MM:MARKER_MM[:DICT] (e.g. chessboard:9x6:25), "
          "got 'chessboard:9x6'"),
         (("--images", tmp_path / "absent", "--pattern", "chessboard:9x6:20", "--out", tmp_path / "c.yaml"),
          f"--images {tmp_path / 'absent'}: not a directory"),

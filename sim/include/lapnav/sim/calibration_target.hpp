@@ -35,6 +35,25 @@ void render_target(const CalibrationTarget& target, const core::CameraModel& cam
 // The card's painter: the rendering, computed once per format, encoded into each frame.
 FramePainter target_painter(CalibrationTarget target, core::CameraModel camera);
 
+// A technician holding the target before the camera for live calibration: still for hold_s
+// at a pose, then moving for move_s to the next; the poses are drawn at random (seeded), each
+// with every feature in view. Frames in motion are rendered without supersampling (they are
+// for rejecting).
+struct HandheldMotion {
+  double hold_s = 1.2, move_s = 0.4;
+  unsigned seed = 1;
+  double tilt_max_deg = 40;
+};
+// The target's pose t_s seconds into the motion (t_s >= 0), and whether it is held still then.
+struct HandheldPose {
+  core::Pose T_camera_target;
+  bool still = false;
+};
+HandheldPose handheld_pose(const CalibrationTarget& target, const core::CameraModel& camera, const HandheldMotion& motion,
+                           double t_s);
+// The painter: t = 0 is the first frame it paints.
+FramePainter handheld_target_painter(CalibrationTarget target, core::CameraModel camera, HandheldMotion motion);
+
 // A PAL laparoscope-like camera, and targets in front of it for `sim:chessboard` and
 // `sim:circles`: about 300 mm away, tilted 25 deg about x and 15 deg about y, centred.
 core::CameraModel default_sim_camera(std::uint32_t width, std::uint32_t height);
