@@ -25,6 +25,7 @@
 #include "lapnav/core/calib/camera_calibration.hpp"
 #include "lapnav/core/calib/charuco.hpp"
 #include "lapnav/core/calib/hand_eye.hpp"
+#include "lapnav/core/calib/hand_eye_images.hpp"
 #include "lapnav/core/calib/pivot_calibration.hpp"
 #include "lapnav/core/calib/target_detection.hpp"
 #include "lapnav/core/calib/temporal_calibration.hpp"
@@ -187,6 +188,8 @@ struct HandEyeOptions {
   SessionOptions session;
   double offset_ms = 0;
   core::calib::HandEyeNoise noise;
+  bool refine_on_images = false;
+  double pixel_sd = 0.2;
 };
 
 void emit_pose(YAML::Emitter& y, const char* name, const core::Pose& p) {
@@ -200,35 +203,62 @@ void emit_pose(YAML::Emitter& y, const char* name, const core::Pose& p) {
 
 int run_hand_eye(const HandEyeOptions& o) {
   if (o.poses.empty() == o.session.dir.empty()) return fail("give either --poses or --session");
-  core::Result<std::vector<core::calib::HandEyeStation>> stations = std::vector<core::calib::HandEyeStation>{};
+  if (o.refine_on_images && o.session.dir.empty()) return fail("--refine-on-images needs --session (the features come from its frames)");
+  SessionStations all;
+  core::CameraModel lens;
   if (!o.poses.empty()) {
-    stations = read_pairs(o.poses);
-  } else if (auto session = open_session(o.session); session) {
-    stations = session_stations(session.value(), o.offset_ms);
+    auto pairs = read_pairs(o.poses);
+    if (!pairs) return fail(pairs.error().message);
+    all.poses = std::move(pairs.value());
   } else {
-    stations = session.error();
+    auto session = open_session(o.session);
+    if (!session) return fail(session.error().message);
+    all = session_stations(session.value(), o.offset_ms);
+    lens = session.value().lens;
   }
-  if (!stations) return fail(stations.error().message);
   const std::string source = o.poses.empty() ? o.session.dir : o.poses;
   if (auto why = unwritable(o.out)) return fail(*why);
   const core::calib::HandEyeOptions options{.noise = o.noise};
-  auto c = core::calib::calibrate_hand_eye(stations.value(), options);
+  auto c = core::calib::calibrate_hand_eye(all.poses, options);
   if (!c) return fail(source + ": " + c.error().message);
-  const auto& r = c.value();
-  const core::Pose x{core::canonical(r.T_sensor_camera.rotation), r.T_sensor_camera.translation_mm};
-  std::printf("%zu stations, %zu pairs that turn at least %.0f deg\n", stations.value().size(), r.pairs,
+  auto& r = c.value();
+  std::printf("%zu stations, %zu pairs that turn at least %.0f deg\n", all.poses.size(), r.pairs,
               options.min_pair_rotation_deg);
+  std::printf("their rotation axes spread %.0f deg (0: all about one axis, 90: about every direction alike)\n", r.axis_spread_deg);
+  if (r.axis_spread_deg < 20)
+    std::printf("warning: the motions turn mostly about one axis; add stations turned about the sensor's (%.2f %.2f %.2f)\n",
+                r.least_turned_axis.x(), r.least_turned_axis.y(), r.least_turned_axis.z());
+  double reprojection_rms_px = -1;
+  if (o.refine_on_images) {
+    std::vector<core::calib::HandEyeImageStation> kept;
+    for (std::size_t i = 0; i < all.images.size(); ++i)
+      if (std::find(r.set_aside.begin(), r.set_aside.end(), i) == r.set_aside.end()) kept.push_back(all.images[i]);
+    auto refined = core::calib::refine_hand_eye_on_images(
+        kept, lens, r.T_sensor_camera, r.T_field_target,
+        {.pixel_sd = o.pixel_sd, .tracker_mm = o.noise.tracker_mm, .tracker_deg = o.noise.tracker_deg});
+    if (!refined) return fail(source + ": " + refined.error().message);
+    const auto& f = refined.value();
+    std::printf("refined on the features' reprojection: %.3f px RMS, the readings moved %.2f mm RMS; X moved %.3f deg, %.2f mm\n",
+                f.reprojection_rms_px, f.tracker_correction_rms_mm,
+                core::rotation_distance_rad(f.T_sensor_camera, r.T_sensor_camera) * 180 / std::numbers::pi,
+                core::translation_distance_mm(f.T_sensor_camera, r.T_sensor_camera));
+    r.T_sensor_camera = f.T_sensor_camera, r.T_field_target = f.T_field_target;
+    r.rotation_sd_deg = f.rotation_sd_deg, r.translation_sd_mm = f.translation_sd_mm;
+    reprojection_rms_px = f.reprojection_rms_px;
+  }
+  const core::Pose x{core::canonical(r.T_sensor_camera.rotation), r.T_sensor_camera.translation_mm};
   std::printf("closed forms (for comparison):\n");
   const std::pair<const char*, core::calib::HandEyeMethod> methods[] = {{"Tsai-Lenz", core::calib::HandEyeMethod::tsai_lenz},
                                                                          {"Park-Martin", core::calib::HandEyeMethod::park_martin},
                                                                          {"Daniilidis", core::calib::HandEyeMethod::daniilidis}};
   for (const auto& [name, m] : methods)
-    if (auto cf = core::calib::solve_hand_eye(stations.value(), m, options); cf)
+    if (auto cf = core::calib::solve_hand_eye(all.poses, m, options); cf)
       std::printf("  %-12s %.2f deg and %.2f mm from the result\n", name, core::rotation_distance_rad(cf.value(), x) * 180 / std::numbers::pi,
                   core::translation_distance_mm(cf.value(), x));
   std::printf("T_sensor_camera: translation %.2f %.2f %.2f mm, rotation (w x y z) %.6f %.6f %.6f %.6f\n", x.translation_mm.x(),
               x.translation_mm.y(), x.translation_mm.z(), x.rotation.w(), x.rotation.x(), x.rotation.y(), x.rotation.z());
-  std::printf("uncertainty (bootstrap, one sd): %.3f deg, %.2f %.2f %.2f mm\n", r.rotation_sd_deg, r.translation_sd_mm.x(),
+  std::printf("uncertainty (%s, one sd): %.3f deg, %.2f %.2f %.2f mm\n",
+              o.refine_on_images ? "from the image fit's information" : "bootstrap", r.rotation_sd_deg, r.translation_sd_mm.x(),
               r.translation_sd_mm.y(), r.translation_sd_mm.z());
   std::printf("closure RMS %.2f mm, %.3f deg: how far the target, seen through each station, lands from where the others put it\n",
               r.closure_rms_mm, r.closure_rms_deg);
@@ -243,7 +273,9 @@ int run_hand_eye(const HandEyeOptions& o) {
   emit_pose(y, "T_field_target", r.T_field_target);
   y << YAML::Key << "closure_rms_mm" << YAML::Value << r.closure_rms_mm << YAML::Key << "closure_rms_deg" << YAML::Value
     << r.closure_rms_deg;
-  y << YAML::Key << "stations" << YAML::Value << stations.value().size();
+  if (o.refine_on_images) y << YAML::Key << "reprojection_rms_px" << YAML::Value << reprojection_rms_px;
+  y << YAML::Key << "refined_on" << YAML::Value << (o.refine_on_images ? "images" : "closures");
+  y << YAML::Key << "stations" << YAML::Value << all.poses.size();
   y << YAML::Key << "set_aside" << YAML::Value << YAML::Flow << YAML::BeginSeq;
   for (std::size_t i : r.set_aside) y << i + 1;
   y << YAML::EndSeq << YAML::Key << "calibrated_at" << YAML::Value << utc_now() << YAML::EndMap;
@@ -324,6 +356,9 @@ Command add_calibrate_command(CLI::App& app) {
   handeye->add_option("--intrinsics", he->session.intrinsics, "the session camera's calibration file");
   handeye->add_option("--tool", he->session.tool, "the laparoscope sensor's tool when tracker.csv holds several");
   handeye->add_option("--offset-ms", he->offset_ms, "the temporal calibration's video-to-tracker offset");
+  handeye->add_flag("--refine-on-images", he->refine_on_images,
+                    "--session: refine on the target's reprojection error in every frame (maximum likelihood)");
+  handeye->add_option("--pixel-sd", he->pixel_sd, "--refine-on-images: a feature's detection noise, px")->check(CLI::PositiveNumber);
   handeye->add_option("--out", he->out, "the hand-eye file to write (YAML)")->required();
   handeye->add_option("--tracker-noise-mm", he->noise.tracker_mm, "the tracker's position noise (1 sd)")->check(CLI::PositiveNumber);
   handeye->add_option("--tracker-noise-deg", he->noise.tracker_deg, "the tracker's angular noise (1 sd)")->check(CLI::PositiveNumber);

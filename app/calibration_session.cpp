@@ -116,7 +116,7 @@ core::Result<Session> read_session(const std::string& dir, const core::calib::Pa
   if (!lens) return lens.error();
   auto tracker = read_tool_poses(dir + "/tracker.csv", tool);
   if (!tracker) return tracker.error();
-  Session s{tracker.value().tool, std::move(tracker.value().poses), {}};
+  Session s{tracker.value().tool, std::move(tracker.value().poses), {}, {}, lens.value()};
   std::ifstream frames(dir + "/frames.csv");
   if (!frames) return refuse("cannot read " + dir + "/frames.csv (a session is what lapnav capture --out writes)");
   std::string line;
@@ -143,25 +143,31 @@ core::Result<Session> read_session(const std::string& dir, const core::calib::Pa
       std::printf("frame %u: skipped: %s\n", sequence, d.error().message.c_str());
       continue;
     }
-    auto pose = core::calib::target_pose(lens.value(), d.value().image_px, core::calib::target_points_mm(pattern, d.value()));
+    const auto target_mm = core::calib::target_points_mm(pattern, d.value());
+    auto pose = core::calib::target_pose(lens.value(), d.value().image_px, target_mm);
     if (!pose || pose.value().rms_px > 2.0) {
       std::printf("frame %u: skipped: %s\n", sequence,
                   pose ? ("its pose reprojects " + std::to_string(pose.value().rms_px) + " px RMS").c_str() : pose.error().message.c_str());
       continue;
     }
     s.target.push_back({static_cast<std::int64_t>(t_capture), pose.value().T_camera_target});
+    s.features.push_back({name + 1, d.value().image_px, target_mm});
   }
   std::printf("session %s: %zu frames with the target, %zu tracker poses of tool %s\n", dir.c_str(), s.target.size(),
               s.tracker.size(), s.tool.c_str());
   return s;
 }
 
-std::vector<core::calib::HandEyeStation> session_stations(const Session& session, double offset_ms) {
-  std::vector<core::calib::HandEyeStation> out;
+SessionStations session_stations(const Session& session, double offset_ms) {
+  SessionStations out;
   const auto offset_ns = static_cast<std::int64_t>(offset_ms * 1e6);
-  for (const auto& f : session.target)
-    if (const auto sensor = core::calib::pose_at(session.tracker, f.t_ns + offset_ns, 100'000'000))
-      out.push_back({*sensor, f.pose});
+  for (std::size_t i = 0; i < session.target.size(); ++i) {
+    const auto& f = session.target[i];
+    const auto sensor = core::calib::pose_at(session.tracker, f.t_ns + offset_ns, 100'000'000);
+    if (!sensor) continue;
+    out.poses.push_back({*sensor, f.pose});
+    if (i < session.features.size()) out.images.push_back({*sensor, session.features[i].image_px, session.features[i].target_mm});
+  }
   return out;
 }
 

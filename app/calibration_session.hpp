@@ -10,7 +10,9 @@
 #include <string>
 #include <vector>
 
+#include "lapnav/core/calib/camera_calibration.hpp"
 #include "lapnav/core/calib/hand_eye.hpp"
+#include "lapnav/core/calib/hand_eye_images.hpp"
 #include "lapnav/core/calib/pattern.hpp"
 #include "lapnav/core/calib/temporal_calibration.hpp"
 
@@ -37,6 +39,8 @@ struct Session {
   std::string tool;
   std::vector<core::calib::TimedPose> tracker;      // T_field_sensor
   std::vector<core::calib::TimedPose> target;       // T_camera_target at each usable frame's capture time
+  std::vector<core::calib::TargetView> features;    // the detections each target pose was found from (session folders only)
+  core::CameraModel lens;                           // the camera file's (session folders only)
 };
 
 // Frames without the whole pattern, or whose pose reprojects worse than 2 px, are skipped and
@@ -45,7 +49,12 @@ core::Result<Session> read_session(const std::string& dir, const core::calib::Pa
                                    const std::string& tool);
 
 // Stations: each usable frame with the sensor's pose at (capture time + offset), interpolated
-// between tracker samples no more than 100 ms apart.
-std::vector<core::calib::HandEyeStation> session_stations(const Session& session, double offset_ms);
+// between tracker samples no more than 100 ms apart; as camera poses, and (from a session
+// folder) as the features seen.
+struct SessionStations {
+  std::vector<core::calib::HandEyeStation> poses;
+  std::vector<core::calib::HandEyeImageStation> images;
+};
+SessionStations session_stations(const Session& session, double offset_ms);
 
 }  // namespace lapnav::app

@@ -19,7 +19,7 @@ target_link_libraries(core PUBLIC Eigen3::Eigen)
 # Calibration against OpenCV's calib3d (DESIGN.md: core may use OpenCV's math modules).
 add_library(core_calib src/calib/target_detection.cpp src/calib/charuco.cpp src/calib/view_guide.cpp src/calib/camera_calibration.cpp
             src/calib/fisheye_fit.cpp src/calib/hand_eye_opencv.cpp)
-add_library(core_hand_eye src/calib/hand_eye.cpp)
+add_library(core_hand_eye src/calib/hand_eye.cpp src/calib/hand_eye_images.cpp)
 target_link_libraries(core_hand_eye PUBLIC core)
 target_link_libraries(core_calib PUBLIC core core_hand_eye lapnav::opencv_calib3d)
 if(TARGET lapnav::opencv_aruco)

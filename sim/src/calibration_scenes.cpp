@@ -4,6 +4,7 @@
 #include <numbers>
 #include <string>
 
+#include "lapnav/core/calib/target_detection.hpp"
 #include "lapnav/core/geometry/rotation.hpp"
 
 namespace lapnav::sim {
@@ -64,6 +65,36 @@ std::vector<core::calib::HandEyeStation> simulated_hand_eye_stations(const HandE
     out.push_back({jitter(N, noise.tracker_mm, noise.tracker_deg, rng), jitter(E, noise.camera_mm, noise.camera_deg, rng)});
   }
   return out;
+}
+
+HandEyeImageScene simulated_hand_eye_images(const HandEyeWorld& w, const core::CameraModel& camera,
+                                            const core::calib::Pattern& pattern, int n, double pixel_sd,
+                                            const core::calib::HandEyeNoise& tracker_noise, unsigned seed, double tilt_deg) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> u(-1, 1);
+  std::normal_distribution<double> noise(0, pixel_sd);
+  const auto points = core::calib::pattern_points_mm(pattern);
+  const Eigen::Vector3d centre = 0.5 * (points.front() + points.back());
+  HandEyeImageScene scene;
+  while (static_cast<int>(scene.images.size()) < n) {
+    const Eigen::Vector3d axis = Eigen::Vector3d(u(rng), u(rng), 0.3 * u(rng)).normalized();
+    const Eigen::Quaterniond r(Eigen::AngleAxisd(tilt_deg * kDeg * u(rng), axis));
+    const core::Pose E{r, Eigen::Vector3d(20 * u(rng), 20 * u(rng), 300 + 50 * u(rng)) - r * centre};  // T_camera_target
+    const core::Pose N = w.T_field_target * E.inverse() * w.T_sensor_camera.inverse();
+    core::calib::HandEyeImageStation st{jitter(N, tracker_noise.tracker_mm, tracker_noise.tracker_deg, rng), {}, points};
+    bool inside = true;
+    for (const auto& p : points) {
+      const auto px = camera.project(E.apply(p));
+      inside = inside && px && px->x() > 5 && px->y() > 5 && px->x() < camera.width - 6 && px->y() < camera.height - 6;
+      if (inside) st.image_px.push_back(*px + Eigen::Vector2d(noise(rng), noise(rng)));
+    }
+    if (!inside) continue;
+    const auto seen = core::calib::target_pose(camera, st.image_px, points);
+    if (!seen) continue;
+    scene.poses.push_back({st.T_field_sensor, seen.value().T_camera_target});
+    scene.images.push_back(std::move(st));
+  }
+  return scene;
 }
 
 }  // namespace lapnav::sim

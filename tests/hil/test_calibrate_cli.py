@@ -391,6 +391,20 @@ def test_handeye_from_a_recorded_session(tmp_path):
     got = read_pose_yaml(out.read_text(), "T_sensor_camera")
     assert np.linalg.norm(got[:3, 3] - x[:3, 3]) < 1.5, got
     assert angle_deg(got, x) < 0.3
+    assert "refined_on: closures" in out.read_text()
+    # On the features themselves: the same camera, and the rendering's own error as the fit's.
+    p = run("handeye", "--session", tmp_path, "--pattern", "chessboard:9x6:20", "--intrinsics", tmp_path / "camera.yaml",
+            "--out", out, "--refine-on-images", "--pixel-sd", 0.05)
+    assert p.returncode == 0, p.stderr
+    assert "refined on the features' reprojection" in p.stdout
+    text = out.read_text()
+    assert "refined_on: images" in text
+    assert float(re.search(r"reprojection_rms_px: ([0-9.e-]+)", text).group(1)) < 0.15
+    got = read_pose_yaml(text, "T_sensor_camera")
+    assert np.linalg.norm(got[:3, 3] - x[:3, 3]) < 1.5, got
+    assert angle_deg(got, x) < 0.3
+    p = run("handeye", "--poses", tmp_path / "x.csv", "--out", out, "--refine-on-images")
+    assert p.stderr == "lapnav calibrate: --refine-on-images needs --session (the features come from its frames)\n"
     p = run("handeye", "--session", tmp_path, "--out", out)
     assert p.returncode == 1
     assert p.stderr == "lapnav calibrate: --session needs --pattern and --intrinsics (the camera file)\n"
@@ -413,3 +427,41 @@ def test_handeye_from_a_recorded_session(tmp_path):
     (broken / "frames.csv").write_text(frames[0] + "\n0,1000,x,640,480,YUYV\n")
     p = run(*args)
     assert p.stderr.startswith(f"lapnav calibrate: {broken}/frames.csv:2: expected "), p.stderr
+
+
+def test_temporal_from_a_recorded_session(tmp_path):
+    """A session recorded while the laparoscope swings before the board: each frame is stamped
+    late_ms after it was taken (the capture path's delay), the tracker stream is on time."""
+    k = np.array([[560.0, 0, 319.5], [0, 560.0, 239.5], [0, 0, 1]])
+    x = homogeneous(rotation(0.2, -0.4, 0.3), [8.0, -5.0, 25.0])       # T_sensor_camera
+    y = homogeneous(rotation(2.2, 0.1, -0.3), [-30.0, 80.0, -220.0])   # T_field_target
+    late_ms = 60.0
+
+    def camera_from_target(t):  # the camera swings about the board's centre, 350 mm away
+        r = rotation(0.3 * math.sin(2.1 * t), 0.25 * math.sin(1.3 * t + 1), 0.3 * math.sin(1.7 * t + 2))
+        return homogeneous(r, np.array([0, 0, 350.0]) - r @ np.array([80.0, 50.0, 0]))
+
+    frames, tracker = ["sequence,t_capture_ns,t_dequeued_ns,width,height,format"], []
+    for seq in range(250):  # 10 s at 25 fps
+        t = 1 + seq / 25
+        m = camera_from_target(t)
+        write_grey_png(tmp_path / f"frame_{seq:06d}.png", render_board(k, m[:3, :3], m[:3, 3], ss=2))
+        t_ns = int((t + late_ms / 1000) * 1e9)
+        frames.append(f"{seq},{t_ns},{t_ns + 5_000_000},640,480,YUYV")
+    for i in range(440):  # 40 Hz, on time
+        t = 0.9 + i / 40
+        n = y @ np.linalg.inv(camera_from_target(t)) @ np.linalg.inv(x)  # T_field_sensor
+        p, q = n[:3, 3], quaternion(n[:3, :3])
+        tracker.append(f"{int(t * 1e9)},0A,ok,{p[0]:.4f},{p[1]:.4f},{p[2]:.4f},{q[0]:.7f},{q[1]:.7f},{q[2]:.7f},{q[3]:.7f},0.1,{i}")
+    (tmp_path / "frames.csv").write_text("\n".join(frames) + "\n")
+    (tmp_path / "tracker.csv").write_text("\n".join([HEADER, *tracker]) + "\n")
+    write_opencv_camera(tmp_path / "camera.yaml", k, 640, 480)
+    out = tmp_path / "temporal.yaml"
+    p = run("temporal", "--session", tmp_path, "--pattern", "chessboard:9x6:20", "--intrinsics", tmp_path / "camera.yaml",
+            "--out", out)
+    assert p.returncode == 0, p.stderr
+    assert "250 frames with the target" in p.stdout
+    offset = float(re.search(r"video_to_tracker_offset_ms: (-?[0-9.e-]+)", out.read_text()).group(1))
+    sd = float(re.search(r"offset_sd_ms: ([0-9.e-]+)", out.read_text()).group(1))
+    assert abs(offset + late_ms) < max(3.5 * sd, 1.0), (offset, sd)
+    assert abs(offset + late_ms) < 3.0, (offset, sd)

@@ -130,6 +130,25 @@ TEST(HandEye, DegenerateMotionIsRefusedWhereOpenCVAnswersGarbage) {
   EXPECT_EQ(zero_noise.error().message, "the hand-eye noise model needs positive, finite standard deviations");
 }
 
+TEST(HandEye, ReportsHowDistinctTheRotationAxesAreAndWhichIsMissing) {
+  const World w;
+  auto varied = calibrate_hand_eye(sim::simulated_hand_eye_stations(w, 12, Noise{}, 40), {.bootstrap = 0});
+  ASSERT_TRUE(varied.ok());
+  EXPECT_GT(varied.value().axis_spread_deg, 30);
+  // Turned about one camera axis, and about others at four stations: accepted, but the
+  // spread is small, and the axis turned about least is across the one used.
+  const Eigen::Vector3d axis = Eigen::Vector3d(1, 0.3, 0).normalized();
+  auto mostly = sim::simulated_hand_eye_stations(w, 10, Noise{}, 41, 35, &axis);
+  for (const auto& st : sim::simulated_hand_eye_stations(w, 4, Noise{}, 42, 20)) mostly.push_back(st);
+  auto narrow = calibrate_hand_eye(mostly, {.bootstrap = 0});
+  ASSERT_TRUE(narrow.ok()) << narrow.error().message;
+  std::printf("axis spread: varied %.1f deg, mostly one axis %.1f deg\n", varied.value().axis_spread_deg,
+              narrow.value().axis_spread_deg);
+  EXPECT_LT(narrow.value().axis_spread_deg, 20);
+  const Eigen::Vector3d used_in_sensor = w.T_sensor_camera.rotation * axis;  // the camera's axis, seen from the sensor
+  EXPECT_LT(std::abs(narrow.value().least_turned_axis.dot(used_in_sensor)), 0.3);
+}
+
 TEST(HandEye, AStationThatDoesNotCloseIsSetAside) {
   const World w;
   auto s = sim::simulated_hand_eye_stations(w, 15, Noise{}, 30);

@@ -37,6 +37,25 @@ std::string fmt(const char* f, double a, double b = 0) {
   return s;
 }
 
+// The spread of the motions' rotation axes (in the sensor's frame): from the eigenvalues of
+// their scatter, the angle s such that with every axis within s of one line the second
+// eigenvalue is sin^2(s) of the first; and the direction turned about least.
+struct AxisSpread {
+  double deg = 0;
+  Eigen::Vector3d least_turned = Eigen::Vector3d::UnitZ();
+};
+
+AxisSpread axis_spread(const std::vector<Motion>& m) {
+  Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
+  for (const auto& x : m) {
+    const Eigen::Vector3d n = so3_log(x.a.rotation).normalized();
+    scatter += n * n.transpose();
+  }
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eigen(scatter);
+  const Eigen::Vector3d ev = eigen.eigenvalues();  // ascending
+  return {std::asin(std::sqrt(std::clamp(ev(1) / ev(2), 0.0, 1.0))) / kDeg, eigen.eigenvectors().col(0)};
+}
+
 // X is determined only if the motions turn enough, about at least two distinct axes.
 Status check_motions(const std::vector<HandEyeStation>& s, const std::vector<Motion>& m, const HandEyeOptions& o) {
   if (s.size() < 3)
@@ -45,13 +64,7 @@ Status check_motions(const std::vector<HandEyeStation>& s, const std::vector<Mot
     if (!s[i].T_field_sensor.is_finite() || !s[i].T_camera_target.is_finite())
       return Error{ErrorKind::invalid_argument, "station " + std::to_string(i) + " is not a finite pose pair"};
   double largest = 0;
-  Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
-  for (const auto& x : m) {
-    const Eigen::Vector3d v = so3_log(x.a.rotation);
-    largest = std::max(largest, v.norm());
-    const Eigen::Vector3d n = v.normalized();
-    scatter += n * n.transpose();
-  }
+  for (const auto& x : m) largest = std::max(largest, so3_log(x.a.rotation).norm());
   if (largest < o.min_rotation_deg * kDeg) {
     double any = 0;
     for (std::size_t i = 1; i < s.size(); ++i)
@@ -60,10 +73,7 @@ Status check_motions(const std::vector<HandEyeStation>& s, const std::vector<Mot
                  fmt("the laparoscope turned at most %.1f deg between stations; turn it at least %.0f deg between views",
                      any / kDeg, o.min_rotation_deg)};
   }
-  // Eigenvalues of the axes' scatter: with every axis within s of one line, the second is
-  // at most about sin^2(s) of the first.
-  const Eigen::Vector3d ev = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(scatter).eigenvalues();
-  const double spread = std::asin(std::sqrt(std::max(0.0, ev(1) / ev(2)))) / kDeg;
+  const double spread = axis_spread(m).deg;
   if (spread < o.min_axis_spread_deg)
     return Error{ErrorKind::ill_conditioned,
                  fmt("every motion turns about one axis (within %.1f deg): the camera's offset along it is not "
@@ -379,7 +389,10 @@ Result<HandEyeCalibration> calibrate_hand_eye(const std::vector<HandEyeStation>&
   }
   c.T_sensor_camera = solved.value().first;
   c.T_field_target = solved.value().second;
-  c.pairs = motions(kept, o).size();
+  const auto used_motions = motions(kept, o);
+  c.pairs = used_motions.size();
+  const AxisSpread spread = axis_spread(used_motions);
+  c.axis_spread_deg = spread.deg, c.least_turned_axis = spread.least_turned;
   const Closure fin = closure_errors(stations, c.T_sensor_camera, c.T_field_target);
   c.closure_mm = fin.mm, c.closure_deg = fin.deg;
   const Closure used = closure_errors(kept, c.T_sensor_camera, c.T_field_target);

@@ -7,6 +7,7 @@
 
 #include "lapnav/core/calib/camera_calibration.hpp"
 #include "lapnav/core/calib/hand_eye.hpp"
+#include "lapnav/core/calib/hand_eye_images.hpp"
 #include "lapnav/core/calib/pattern.hpp"
 
 namespace lapnav::sim {
@@ -33,5 +34,16 @@ std::vector<core::calib::HandEyeStation> simulated_hand_eye_stations(const HandE
                                                                      const core::calib::HandEyeNoise& noise, unsigned seed,
                                                                      double tilt_deg = 35,
                                                                      const Eigen::Vector3d* only_axis = nullptr);
+
+// Stations of the same world seen through a lens: the target's features detected with pixel
+// noise (pixel_sd per axis) and each camera pose found from them by solvePnP, as the unit does;
+// the tracker's readings disturbed as above. The pattern's centre is near the optical axis.
+struct HandEyeImageScene {
+  std::vector<core::calib::HandEyeImageStation> images;
+  std::vector<core::calib::HandEyeStation> poses;  // the same stations, T_camera_target from solvePnP
+};
+HandEyeImageScene simulated_hand_eye_images(const HandEyeWorld& world, const core::CameraModel& camera,
+                                            const core::calib::Pattern& pattern, int n, double pixel_sd,
+                                            const core::calib::HandEyeNoise& tracker_noise, unsigned seed, double tilt_deg = 35);
 
 }  // namespace lapnav::sim

@@ -59,6 +59,11 @@ struct HandEyeCalibration {
   std::vector<double> closure_mm, closure_deg;            // per station
   std::vector<std::size_t> set_aside;                     // stations that did not close
   std::size_t pairs = 0;                                  // station pairs with enough rotation
+  // How distinct the pairs' rotation axes are: s with every axis within s of one line (0: all
+  // parallel, refused below min_axis_spread_deg; 90: turned about all directions alike), and
+  // the sensor's axis it was turned about least: where another station would help most.
+  double axis_spread_deg = 0;
+  Eigen::Vector3d least_turned_axis = Eigen::Vector3d::UnitZ();
   HandEyeMethod initial = HandEyeMethod::park_martin;     // the closed form the refinement started from
 };
 

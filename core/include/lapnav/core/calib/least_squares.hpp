@@ -8,19 +8,26 @@
 
 namespace lapnav::core::calib {
 
+// The residual's Jacobian at `state` in the retraction's coordinates, by central differences.
+template <class State, class Residual, class Retract>
+Eigen::MatrixXd numeric_jacobian(const State& state, const Eigen::VectorXd& h, const Residual& residual, const Retract& retract,
+                                 Eigen::Index rows) {
+  Eigen::MatrixXd j(rows, h.size());
+  for (Eigen::Index k = 0; k < h.size(); ++k) {
+    Eigen::VectorXd d = Eigen::VectorXd::Zero(h.size());
+    d(k) = h(k);
+    j.col(k) = (residual(retract(state, d)) - residual(retract(state, -d))) / (2 * h(k));
+  }
+  return j;
+}
+
 template <class State, class Residual, class Retract>
 State levenberg_marquardt(State state, const Eigen::VectorXd& h, const Residual& residual, const Retract& retract,
                           int iterations = 30, double tolerance = 1e-14) {
-  const auto dims = h.size();
   double lambda = 1e-6;
   Eigen::VectorXd r = residual(state);
   for (int it = 0; it < iterations; ++it) {
-    Eigen::MatrixXd j(r.size(), dims);
-    for (Eigen::Index k = 0; k < dims; ++k) {
-      Eigen::VectorXd d = Eigen::VectorXd::Zero(dims);
-      d(k) = h(k);
-      j.col(k) = (residual(retract(state, d)) - residual(retract(state, -d))) / (2 * h(k));
-    }
+    const Eigen::MatrixXd j = numeric_jacobian(state, h, residual, retract, r.size());
     const Eigen::MatrixXd jtj = j.transpose() * j;
     const Eigen::VectorXd g = j.transpose() * r;
     bool improved = false;
