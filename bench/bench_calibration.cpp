@@ -3,8 +3,12 @@
 //   hand-eye: rotation and translation error of X and the time per solve, for lapnav (the
 //     refined result, and each of its closed forms) and OpenCV's five methods, against the
 //     tracker's angular noise and against the rotation span of the stations, 20 sets a point;
+//     And on stations seen through the lens (features with 0.2 px noise): the closure
+//     refinement against the refinement on reprojection error, error and time, against the
+//     tracker's noise (the "pixels" sweep);
 //   camera: focal-length and principal-point error and the time per calibration against the
-//     number of views and the detection noise, 10 sets a point.
+//     number of views and the detection noise, 10 sets a point, for the standard model on the
+//     PAL lens and the fisheye model on the fisheye lens.
 //   undistortion: the grid-of-quads approximation's error against the number of quads.
 // Writes build/reports/handeye_error.csv, camera_calibration_error.csv and
 // undistortion_grid_error.csv; times
@@ -73,6 +77,33 @@ std::map<std::string, Sum> hand_eye_point(double noise_deg, double span_deg) {
   return sums;
 }
 
+// Closures against reprojection error on the same image stations, 12 sets a point.
+std::map<std::string, Sum> hand_eye_images_point(double noise_deg) {
+  const sim::HandEyeWorld world;
+  const core::CameraModel lens = sim::default_sim_camera(720, 576);
+  calib::HandEyeNoise noise;
+  noise.tracker_deg = noise_deg, noise.tracker_mm = 2 * noise_deg;
+  std::map<std::string, Sum> sums;
+  for (unsigned seed = 1; seed <= 12; ++seed) {
+    const auto scene = sim::simulated_hand_eye_images(world, lens, calib::Pattern{}, 12, 0.2, noise, seed);
+    auto t0 = Clock::now();
+    auto c = calib::calibrate_hand_eye(scene.poses, {.noise = noise, .bootstrap = 0});
+    const double closures_us = since_us(t0);
+    if (!c) continue;
+    add(sums["lapnav"], c.value().T_sensor_camera, world.T_sensor_camera, closures_us);
+    t0 = Clock::now();
+    auto r = calib::refine_hand_eye_on_images(scene.images, lens, c.value().T_sensor_camera, c.value().T_field_target,
+                                              {.pixel_sd = 0.2, .tracker_mm = noise.tracker_mm, .tracker_deg = noise.tracker_deg});
+    if (r) add(sums["lapnav_images"], r.value().T_sensor_camera, world.T_sensor_camera, closures_us + since_us(t0));
+    t0 = Clock::now();
+    const auto cv = calib::opencv_hand_eye(scene.poses);
+    const double all_five = since_us(t0);
+    for (const auto& o : cv)
+      if (o.method == "Tsai") add(sums["opencv_Tsai"], o.T_sensor_camera, world.T_sensor_camera, all_five / 5);
+  }
+  return sums;
+}
+
 }  // namespace
 
 int main() {
@@ -89,30 +120,42 @@ int main() {
     const Sum& ours = sums.at("lapnav");
     std::printf("hand-eye %-6s noise %.2f deg span %2.0f deg: lapnav %.3f deg %.2f mm %.0f us", sweep, noise, span,
                 ours.deg / ours.n, ours.mm / ours.n, ours.us / ours.n);
-    std::printf(" | OpenCV Tsai %.3f deg %.2f mm %.0f us\n", sums.at("opencv_Tsai").deg / 20, sums.at("opencv_Tsai").mm / 20, base);
+    const Sum& tsai = sums.at("opencv_Tsai");
+    std::printf(" | OpenCV Tsai %.3f deg %.2f mm %.0f us", tsai.deg / tsai.n, tsai.mm / tsai.n, base);
+    if (sums.count("lapnav_images")) {
+      const Sum& im = sums.at("lapnav_images");
+      std::printf(" | on images %.3f deg %.2f mm %.0f us", im.deg / im.n, im.mm / im.n, im.us / im.n);
+    }
+    std::printf("\n");
   };
   for (double noise : {0.05, 0.1, 0.2, 0.4}) write("noise", noise, 35, hand_eye_point(noise, 35));
   for (double span : {8.0, 15.0, 25.0, 45.0}) write("span", 0.15, span, hand_eye_point(0.15, span));
+  for (double noise : {0.02, 0.05, 0.15}) write("pixels", noise, 35, hand_eye_images_point(noise));
 
-  std::fprintf(cam, "views,noise_px,fx_error_percent,principal_point_error_px,rms_px,ms_per_calibration\n");
-  const core::CameraModel truth = sim::default_sim_camera(720, 576);
+  std::fprintf(cam, "model,views,noise_px,fx_error_percent,principal_point_error_px,rms_px,ms_per_calibration\n");
+  for (const auto& [model, truth] : {std::pair{calib::LensModel::standard, sim::default_sim_camera(720, 576)},
+                                     std::pair{calib::LensModel::fisheye, sim::default_sim_fisheye(720, 576)}})
   for (int views : {4, 6, 8, 12, 20})
     for (double noise : {0.05, 0.1, 0.3, 0.5}) {
       double fx = 0, pp = 0, rms = 0, ms = 0;
       int n = 0;
+      const bool fisheye = model == calib::LensModel::fisheye;
       for (unsigned seed = 1; seed <= 10; ++seed) {
-        const auto v = sim::simulated_target_views(truth, calib::Pattern{}, views, noise, seed);
+        const auto v = fisheye ? sim::simulated_target_views(truth, calib::Pattern{}, views, noise, seed, 50, 2.4)
+                               : sim::simulated_target_views(truth, calib::Pattern{}, views, noise, seed);
         const auto t0 = Clock::now();
-        auto c = calib::calibrate_camera(v, 720, 576);
+        auto c = calib::calibrate_camera(v, 720, 576, {.model = model});
         const double t = since_us(t0) / 1000;
         if (!c) continue;
         fx += 100 * std::abs(c.value().camera.fx - truth.fx) / truth.fx;
         pp += std::hypot(c.value().camera.cx - truth.cx, c.value().camera.cy - truth.cy);
         rms += c.value().rms_px, ms += t, ++n;
       }
-      std::fprintf(cam, "%d,%.2f,%.4f,%.4f,%.4f,%.2f\n", views, noise, fx / n, pp / n, rms / n, ms / n);
-      std::printf("camera %2d views noise %.2f px: fx %.3f %%, principal point %.2f px, %.1f ms\n", views, noise, fx / n, pp / n,
-                  ms / n);
+      if (n == 0) continue;
+      const char* name = fisheye ? "fisheye" : "standard";
+      std::fprintf(cam, "%s,%d,%.2f,%.4f,%.4f,%.4f,%.2f\n", name, views, noise, fx / n, pp / n, rms / n, ms / n);
+      std::printf("camera %-8s %2d views noise %.2f px: fx %.3f %%, principal point %.2f px, %.1f ms (%d of 10 sets)\n", name, views,
+                  noise, fx / n, pp / n, ms / n, n);
     }
   // The renderer's grid of quads (thesis sec. 4.3.2): its error against the exact map for the
   // PAL lens and a 1080p one, against the vertices drawn per frame (the cost knob).

@@ -89,37 +89,44 @@ def filter_lag():
 def handeye():
     r = rows("handeye_error.csv")
     methods = sorted({x["method"] for x in r})
-    fig, axes = plt.subplots(2, 3, figsize=(15, 8))
+    fig, axes = plt.subplots(3, 3, figsize=(15, 12))
     for row, (sweep, key, label) in enumerate((("noise", "tracker_noise_deg", "tracker angular noise (deg, 1 sd)"),
-                                               ("span", "span_deg", "station tilt span (deg)"))):
+                                               ("span", "span_deg", "station tilt span (deg)"),
+                                               ("pixels", "tracker_noise_deg",
+                                                "tracker angular noise (deg), features at 0.2 px: closures vs images"))):
         for m in methods:
             pts = [x for x in r if x["sweep"] == sweep and x["method"] == m]
+            if not pts:
+                continue
             xs = [float(x[key]) for x in pts]
-            style = dict(lw=2.5, color="black") if m == "lapnav" else dict(lw=1, ls="--" if m.startswith("opencv") else ":")
+            style = (dict(lw=2.5, color="black") if m == "lapnav" else dict(lw=2.5, color="tab:red") if m == "lapnav_images"
+                     else dict(lw=1, ls="--" if m.startswith("opencv") else ":"))
             for col, (y, unit) in enumerate((("rotation_error_deg", "deg"), ("translation_error_mm", "mm"),
                                              ("us_per_solve", "us"))):
                 axes[row][col].plot(xs, [float(x[y]) for x in pts], marker="o", ms=3, label=m, **style)
                 axes[row][col].set_xlabel(label)
                 axes[row][col].set_ylabel("mean %s (%s)" % (y.split("_")[0], unit) if col < 2 else "time per solve (us)")
         axes[row][0].legend(fontsize=7)
-    fig.suptitle("Hand-eye: error of X against the truth and time, 20 simulated sets of 15 stations per point")
+    fig.suptitle("Hand-eye: error of X against the truth and time (20 sets of 15 stations a point; pixels: 12 sets of 12)")
     fig.tight_layout()
     fig.savefig(reports / "handeye_error.png", dpi=120)
 
 
 def camera_calibration():
     r = rows("camera_calibration_error.csv")
-    fig, axes = plt.subplots(1, 3, figsize=(15, 4))
-    for noise in sorted({x["noise_px"] for x in r}, key=float):
-        pts = [x for x in r if x["noise_px"] == noise]
-        v = [int(x["views"]) for x in pts]
-        for col, (key, label) in enumerate((("fx_error_percent", "fx error (%)"),
-                                            ("principal_point_error_px", "principal point error (px)"),
-                                            ("ms_per_calibration", "time per calibration (ms)"))):
-            axes[col].plot(v, [float(x[key]) for x in pts], "o-", label="noise %s px" % noise)
-            axes[col].set_xlabel("views")
-            axes[col].set_ylabel(label)
-    axes[0].legend(fontsize=8)
+    models = sorted({x["model"] for x in r})
+    fig, axes = plt.subplots(len(models), 3, figsize=(15, 4 * len(models)), squeeze=False)
+    for row, model in enumerate(models):
+        for noise in sorted({x["noise_px"] for x in r}, key=float):
+            pts = [x for x in r if x["noise_px"] == noise and x["model"] == model]
+            v = [int(x["views"]) for x in pts]
+            for col, (key, label) in enumerate((("fx_error_percent", "fx error (%)"),
+                                                ("principal_point_error_px", "principal point error (px)"),
+                                                ("ms_per_calibration", "time per calibration (ms)"))):
+                axes[row][col].plot(v, [float(x[key]) for x in pts], "o-", label="noise %s px" % noise)
+                axes[row][col].set_xlabel("views (%s model)" % model)
+                axes[row][col].set_ylabel(label)
+        axes[row][0].legend(fontsize=8)
     fig.suptitle("Camera calibration against ground truth: error and time vs views and detection noise (10 sets a point)")
     fig.tight_layout()
     fig.savefig(reports / "camera_calibration_error.png", dpi=120)
