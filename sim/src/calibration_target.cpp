@@ -77,8 +77,12 @@ void render_target(const CalibrationTarget& t, const core::CameraModel& cam, std
   const core::Pose T_target_camera = t.T_camera_target.inverse();
   // The ray o + k d in the target frame meets z = 0 at k = -o.z / d.z.
   const Eigen::Vector3d origin = T_target_camera.translation_mm;
+  // Samples are visited in raster order: each inversion starts from the last one's result.
+  std::optional<Eigen::Vector2d> last;
   auto shade = [&](double px, double py) {
-    const auto xu = cam.undistort(cam.from_pixel({px, py}));
+    const Eigen::Vector2d xd = cam.from_pixel({px, py});
+    const auto xu = cam.undistort(xd, last.value_or(xd));
+    last = xu;
     if (!xu) return kGrey;
     const Eigen::Vector3d d = T_target_camera.rotation * Eigen::Vector3d(xu->x(), xu->y(), 1.0);
     const double k = -origin.z() / d.z();
@@ -87,29 +91,37 @@ void render_target(const CalibrationTarget& t, const core::CameraModel& cam, std
     return pattern_shade(t, charuco ? &*charuco : nullptr, p.x(), p.y());
   };
   // Mean over an n x n grid of sample points inside pixel (u, v).
-  auto coverage = [&](std::uint32_t u, std::uint32_t v, int n, bool& uniform) {
-    double sum = 0, first = -1;
-    uniform = true;
+  auto coverage = [&](std::uint32_t u, std::uint32_t v, int n) {
+    double sum = 0;
     for (int sy = 0; sy < n; ++sy)
-      for (int sx = 0; sx < n; ++sx) {
-        const double value = shade(u + (sx + 0.5) / n - 0.5, v + (sy + 0.5) / n - 0.5);
-        if (first < 0) first = value;
-        uniform = uniform && value == first;
-        sum += value;
-      }
+      for (int sx = 0; sx < n; ++sx) sum += shade(u + (sx + 0.5) / n - 0.5, v + (sy + 0.5) / n - 0.5);
     return sum / (n * n);
   };
-  const int fine = 4 * t.supersample;
-  for (std::uint32_t v = 0; v < cam.height; ++v)
+  // Adaptive: a pixel is uniform when the (S + 1) x (S + 1) lattice over it, its corners and
+  // edges included, is one shade. An edge that crosses the pixel crosses its boundary, so
+  // such a pixel is never taken for uniform (a lattice of centres misses edges that pass near
+  // the border, which biases features by up to 1 / 2S px). Other pixels are sampled 4S x 4S.
+  // Corner shades are shared between neighbours: two rows of them are kept.
+  const int s_coarse = std::max(1, t.supersample), fine = std::max(8, 4 * s_coarse);
+  std::vector<double> top(cam.width + 1), bottom(cam.width + 1);
+  for (std::uint32_t u = 0; u <= cam.width; ++u) top[u] = shade(u - 0.5, -0.5);
+  for (std::uint32_t v = 0; v < cam.height; ++v) {
+    for (std::uint32_t u = 0; u <= cam.width; ++u) bottom[u] = shade(u - 0.5, v + 0.5);
     for (std::uint32_t u = 0; u < cam.width; ++u) {
-      // Adaptive: a pixel whose coarse samples disagree holds an edge and is sampled finely.
-      bool uniform = true;
-      double value = coverage(u, v, t.supersample, uniform);
-      if (!uniform) value = coverage(u, v, fine, uniform);
+      const double first = top[u];
+      bool uniform = top[u + 1] == first && bottom[u] == first && bottom[u + 1] == first;
+      for (int sy = 0; sy <= s_coarse && uniform; ++sy)
+        for (int sx = 0; sx <= s_coarse && uniform; ++sx) {
+          if ((sx == 0 || sx == s_coarse) && (sy == 0 || sy == s_coarse)) continue;  // a corner: done
+          uniform = shade(u - 0.5 + static_cast<double>(sx) / s_coarse, v - 0.5 + static_cast<double>(sy) / s_coarse) == first;
+        }
+      const double value = uniform ? first : coverage(u, v, fine);
       const auto g = static_cast<std::uint8_t>(std::lround(value));
       std::uint8_t* p = &rgb[(static_cast<std::size_t>(v) * cam.width + u) * 3];
       p[0] = p[1] = p[2] = g;
     }
+    std::swap(top, bottom);
+  }
 }
 
 namespace {
@@ -192,7 +204,7 @@ FramePainter handheld_target_painter(CalibrationTarget target, core::CameraModel
     const auto pose = handheld_pose(target, camera, motion, static_cast<double>(t_ns - state->t0_ns) * 1e-9);
     CalibrationTarget t = target;
     t.T_camera_target = pose.T_camera_target;
-    if (!pose.still) t.supersample = 1;
+    t.supersample = pose.still ? motion.supersample : 1;
     return state->frame.paint(t, camera, fmt, image);
   };
 }

@@ -91,6 +91,7 @@ double worst_error_px(const Detection& d, const sim::CalibrationTarget& target, 
 TEST(Charuco, CornersAreFoundWhereTheTruthPutsThemInWholeAndPartialViews) {
   const CameraModel camera = sim::default_sim_camera(720, 576);
   sim::CalibrationTarget target = sim::default_sim_charuco();
+  target.supersample = 4;  // 16 x 16 samples on edges: the small refinement windows see the rendering's quantisation
   auto whole = detect_pattern(grey_of(target, camera), target.pattern);
   ASSERT_TRUE(whole.ok()) << whole.error().message;
   EXPECT_EQ(whole.value().ids.size(), 24u);

@@ -67,7 +67,7 @@ Eigen::Vector2d CameraModel::from_pixel(const Eigen::Vector2d& px) const {
   return {(px.x() - cx - skew * y) / fx, y};
 }
 
-std::optional<Eigen::Vector2d> CameraModel::undistort(const Eigen::Vector2d& d) const {
+std::optional<Eigen::Vector2d> CameraModel::undistort(const Eigen::Vector2d& d, const Eigen::Vector2d& start) const {
   if (distortion == DistortionModel::fisheye) {
     const double rd = d.norm();
     if (!std::isfinite(rd)) return std::nullopt;
@@ -76,7 +76,7 @@ std::optional<Eigen::Vector2d> CameraModel::undistort(const Eigen::Vector2d& d) 
     if (!theta) return std::nullopt;
     return Eigen::Vector2d(std::tan(*theta) / rd * d);
   }
-  Eigen::Vector2d u = d;  // distortion is a perturbation of the identity: start there
+  Eigen::Vector2d u = start;  // by default d: distortion is a perturbation of the identity
   for (int i = 0; i < 50; ++i) {
     const Eigen::Vector2d f = distort(u) - d;
     if (f.norm() < 1e-14) return u;

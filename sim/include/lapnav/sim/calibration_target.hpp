@@ -1,11 +1,11 @@
 #pragma once
 // Calibration targets seen by a known camera (issue 4): a chessboard, OpenCV's asymmetric
 // circle grid, and a ChArUco board (its markers' bits from OpenCV's dictionary; builds with
-// the aruco module only). Every pixel is rendered by casting its ray through the exact inverse of the
-// lens model (core::CameraModel, thesis eq. 4.1-4.5) onto the target plane, supersampled
-// S x S, and 4S x 4S where those samples disagree (an edge crosses the pixel), for the area
-// coverage of the pattern's edges. So the features' true pixels are known exactly:
-// target_points_px().
+// the aruco module only). Every sample is rendered by casting its ray through the exact
+// inverse of the lens model (core::CameraModel, thesis eq. 4.1-4.5) onto the target plane: a
+// pixel whose (S + 1) x (S + 1) lattice, corners and edges included, is one shade is that
+// shade, any other is the mean of 4S x 4S samples (at least 8 x 8), the area coverage of the
+// pattern's edges. So the features' true pixels are known exactly: target_points_px().
 #include <vector>
 
 #include "lapnav/core/calib/pattern.hpp"
@@ -19,7 +19,7 @@ struct CalibrationTarget {
   core::calib::Pattern pattern;
   double circle_diameter_mm = 14;  // circle grid only; below sqrt(2) s, so circles never touch
   core::Pose T_camera_target;
-  int supersample = 4;  // S
+  int supersample = 2;  // S; corners are then found 0.05 px RMS from the truth, as with 4 (the detector's own error)
 };
 
 // The pixels of the pattern's features (core::calib::pattern_points_mm) through the camera:
@@ -37,12 +37,13 @@ FramePainter target_painter(CalibrationTarget target, core::CameraModel camera);
 
 // A technician holding the target before the camera for live calibration: still for hold_s
 // at a pose, then moving for move_s to the next; the poses are drawn at random (seeded), each
-// with every feature in view. Frames in motion are rendered without supersampling (they are
-// for rejecting).
+// with every feature in view. Held frames are rendered with `supersample`, frames in motion
+// without (they are for rejecting).
 struct HandheldMotion {
   double hold_s = 1.2, move_s = 0.4;
   unsigned seed = 1;
   double tilt_max_deg = 40;
+  int supersample = 2;
 };
 // The target's pose t_s seconds into the motion (t_s >= 0), and whether it is held still then.
 struct HandheldPose {

@@ -36,7 +36,9 @@ struct CameraModel {
   // The undistorted normalised point whose distortion is `distorted` (Newton's method), or
   // nullopt where the model folds over and has no inverse (and, fisheye, where the ray would
   // point 90 deg or more off the axis, which no normalised point represents).
-  std::optional<Eigen::Vector2d> undistort(const Eigen::Vector2d& distorted) const;
+  std::optional<Eigen::Vector2d> undistort(const Eigen::Vector2d& distorted) const { return undistort(distorted, distorted); }
+  // The same from a starting point: the inverse of a nearby point converges in a step or two.
+  std::optional<Eigen::Vector2d> undistort(const Eigen::Vector2d& distorted, const Eigen::Vector2d& start) const;
   // A camera-frame point to its pixel; nullopt behind the camera.
   std::optional<Eigen::Vector2d> project(const Eigen::Vector3d& p_camera) const;
 };
