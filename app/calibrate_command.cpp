@@ -336,6 +336,7 @@ Command add_calibrate_command(CLI::App& app) {
   camera->add_option("--fps", cam->live.fps, "--device: frames per second")->check(CLI::PositiveNumber);
   camera->add_option("--timeout-s", cam->live.timeout_s, "--device: give up after this long")->check(CLI::PositiveNumber);
   camera->add_option("--save-views", cam->live.save_dir, "--device: write the views taken here as PNGs (for --images later)");
+  camera->add_option("--preview", cam->live.preview, "--device: keep this PNG showing the guidance (frame, coverage, what to do)");
   camera->add_option("--pattern", cam->pattern, "chessboard:COLSxROWS:SQUARE_MM, circles:COLSxROWS:SPACING_MM or charuco:COLSxROWS:SQUARE_MM:MARKER_MM[:DICT]")
       ->required();
   camera->add_option("--out", cam->out, "the calibration file to write (OpenCV YAML)")->required();

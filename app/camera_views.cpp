@@ -8,6 +8,7 @@
 #include <filesystem>
 
 #include "commands.hpp"
+#include "guidance_image.hpp"
 #include "lapnav/camera/capture_supervisor.hpp"
 #include "lapnav/camera/convert.hpp"
 #include "lapnav/core/calib/target_detection.hpp"
@@ -96,6 +97,7 @@ core::Result<CollectedViews> views_from_device(const LiveOptions& o, const core:
   const std::int64_t deadline = clock.now_ns() + static_cast<std::int64_t>(o.timeout_s * 1e9);
   std::int64_t last_frame_ns = clock.now_ns();
   std::string last_said;
+  std::int64_t next_preview_ns = 0;
   while (!guide.done() && !stop_requested()) {
     if (clock.now_ns() > deadline)
       return Error{ErrorKind::timeout, "--timeout-s: " + std::to_string(guide.views().size()) + " of " + std::to_string(o.views) +
@@ -117,6 +119,12 @@ core::Result<CollectedViews> views_from_device(const LiveOptions& o, const core:
     std::snprintf(name, sizeof name, "frame_%06u.png", sequence);
     auto d = core::calib::detect_pattern(grey, pattern, {.max_edge_fraction = o.max_blur});
     const auto step = guide.offer(name, d ? std::optional(d.value()) : std::nullopt, d ? "" : d.error().message);
+    if (!o.preview.empty() && (step.verdict == core::calib::GuideVerdict::taken || clock.now_ns() >= next_preview_ns)) {
+      cv::Mat picture = cv::Mat(static_cast<int>(c.height), static_cast<int>(c.width), CV_8UC3, rgb.data()).clone();
+      draw_guidance(picture, d ? std::optional(d.value()) : std::nullopt, step, guide);
+      if (auto s = write_guidance(o.preview, picture); !s) return s.error();
+      next_preview_ns = clock.now_ns() + hal::kNsPerS / 2;
+    }
     if (step.verdict == core::calib::GuideVerdict::taken) {
       std::printf("[%zu/%zu] %s: %s\n", guide.views().size(), o.views, name, step.say.c_str());
       if (!o.save_dir.empty())

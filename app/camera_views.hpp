@@ -18,7 +18,9 @@ struct CollectedViews {
 core::Result<CollectedViews> views_from_images(const std::string& dir, const core::calib::Pattern& pattern, double max_blur);
 
 struct LiveOptions {
-  std::string device, format = "YUYV", size = "720x576", save_dir;  // save_dir: the views taken, as PNGs
+  std::string device, format = "YUYV", size = "720x576";
+  std::string save_dir;  // the views taken, as PNGs
+  std::string preview;   // the guidance picture (guidance_image.hpp), kept up to date at 2 Hz
   std::size_t views = 15;
   double fps = 25, timeout_s = 300, max_blur = 0.25;
 };

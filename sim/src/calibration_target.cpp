@@ -204,7 +204,7 @@ FramePainter handheld_target_painter(CalibrationTarget target, core::CameraModel
     const auto pose = handheld_pose(target, camera, motion, static_cast<double>(t_ns - state->t0_ns) * 1e-9);
     CalibrationTarget t = target;
     t.T_camera_target = pose.T_camera_target;
-    t.supersample = pose.still ? motion.supersample : 1;
+    t.supersample = motion.supersample;
     return state->frame.paint(t, camera, fmt, image);
   };
 }

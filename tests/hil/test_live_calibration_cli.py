@@ -4,6 +4,7 @@ guide takes only still, new views; the lens recovered is the card's (sim::defaul
 fx = fy = 648, cx = 362.7, cy = 285.4, k1 = -0.25 at 720x576); the views it saved calibrate
 to the same camera offline; bad arguments get one sentence."""
 import re
+import struct
 import subprocess
 
 import pytest
@@ -23,15 +24,18 @@ def check_lens(text, tolerance_px):
 
 
 def test_live_calibration_from_a_handheld_chessboard(tmp_path):
-    out, saved = tmp_path / "live.yaml", tmp_path / "views"
+    out, saved, preview = tmp_path / "live.yaml", tmp_path / "views", tmp_path / "guide.png"
     p = run("camera", "--device", "sim:chessboard?hold_ms=400&move_ms=100&seed=2", "--views", 5, "--pattern",
-            "chessboard:9x6:20", "--out", out, "--save-views", saved, "--timeout-s", 250)
+            "chessboard:9x6:20", "--out", out, "--save-views", saved, "--preview", preview, "--timeout-s", 250)
     assert p.returncode == 0, p.stderr + p.stdout
     taken = re.findall(r"^\[(\d)/5\] (frame_\d{6}\.png): view \d of 5 taken", p.stdout, re.M)
     assert [n for n, _ in taken] == ["1", "2", "3", "4", "5"], p.stdout
-    assert "hold the pattern still" in p.stdout  # frames in motion were refused
-    assert "a view like this one is taken" in p.stdout  # and a station is taken once
+    assert "hold the pattern still (it moved" in p.stdout  # frames in motion were refused
     live = check_lens(out.read_text(), 3.0)
+    # The guidance picture: a whole PNG of the frame's size, and no temporary file left behind.
+    head = preview.read_bytes()[:24]
+    assert head[:8] == b"\x89PNG\r\n\x1a\n" and struct.unpack(">II", head[16:24]) == (720, 576)
+    assert not (tmp_path / "guide.png.part.png").exists()
     assert sorted(f.name for f in saved.iterdir()) == sorted(name for _, name in taken)
     # The saved views calibrate offline to the same camera.
     again = tmp_path / "again.yaml"

@@ -37,13 +37,12 @@ FramePainter target_painter(CalibrationTarget target, core::CameraModel camera);
 
 // A technician holding the target before the camera for live calibration: still for hold_s
 // at a pose, then moving for move_s to the next; the poses are drawn at random (seeded), each
-// with every feature in view. Held frames are rendered with `supersample`, frames in motion
-// without (they are for rejecting).
+// with every feature in view.
 struct HandheldMotion {
   double hold_s = 1.2, move_s = 0.4;
   unsigned seed = 1;
   double tilt_max_deg = 40;
-  int supersample = 2;
+  int supersample = 1;  // the lattice is then the pixel corners; corners are found as accurately
 };
 // The target's pose t_s seconds into the motion (t_s >= 0), and whether it is held still then.
 struct HandheldPose {

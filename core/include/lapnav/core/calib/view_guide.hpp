@@ -43,6 +43,9 @@ class ViewGuide {
   bool done() const { return views_.size() >= options_.views; }
   const std::vector<TargetView>& views() const { return views_; }
   double coverage_fraction() const;
+  // Features taken per cell of the coverage map, row-major, and its size.
+  const std::vector<int>& coverage() const { return coverage_; }
+  const ViewGuideOptions& options() const { return options_; }
   // What to do next: the emptiest region of the image, or more tilt.
   std::string hint() const;
 
