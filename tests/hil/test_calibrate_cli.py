@@ -358,6 +358,30 @@ def write_opencv_camera(path, k, w, h):
                     "   data: [ 0., 0., 0., 0., 0. ]\n")
 
 
+FRAMES_HEADER = "sequence,t_capture_ns,t_dequeued_ns,width,height,format"
+
+
+def tracker_row(t_ns, n, frame):
+    """A `lapnav track` row of tool 0A at pose n (4x4)."""
+    p, q = n[:3, 3], quaternion(n[:3, :3])
+    return f"{t_ns},0A,ok,{p[0]:.4f},{p[1]:.4f},{p[2]:.4f},{q[0]:.7f},{q[1]:.7f},{q[2]:.7f},{q[3]:.7f},0.1,{frame}"
+
+
+def write_session(folder, frames, tracker, k):
+    """frames.csv and tracker.csv as lapnav capture and lapnav track write them, and the camera file."""
+    (folder / "frames.csv").write_text("\n".join([FRAMES_HEADER, *frames]) + "\n")
+    (folder / "tracker.csv").write_text("\n".join([HEADER, *tracker]) + "\n")
+    write_opencv_camera(folder / "camera.yaml", k, 640, 480)
+
+
+def run_on_session(kind, folder, out, *extra):
+    """lapnav calibrate KIND --session FOLDER (as write_session left it), which must succeed."""
+    p = run(kind, "--session", folder, "--pattern", "chessboard:9x6:20", "--intrinsics", folder / "camera.yaml", "--out", out,
+            *extra)
+    assert p.returncode == 0, p.stderr
+    return p
+
+
 def test_handeye_from_a_recorded_session(tmp_path):
     """What lapnav capture --out and lapnav track write while the laparoscope visits stations:
     frames of the board, their frames.csv, and the sensor's pose stream."""
@@ -365,7 +389,7 @@ def test_handeye_from_a_recorded_session(tmp_path):
     x = homogeneous(rotation(0.2, -0.4, 0.3), [8.0, -5.0, 25.0])       # T_sensor_camera
     y = homogeneous(rotation(2.2, 0.1, -0.3), [-30.0, 80.0, -220.0])   # T_field_target
     rng = np.random.default_rng(12)
-    frames, tracker, seq = ["sequence,t_capture_ns,t_dequeued_ns,width,height,format"], [], 0
+    frames, tracker, seq = [], [], 0
     while seq < 10:
         r = rotation(*rng.uniform(-0.45, 0.45, 2), rng.uniform(-0.4, 0.4))
         t = np.array([rng.uniform(-30, 30), rng.uniform(-20, 20), rng.uniform(330, 400)]) - r @ np.array([80.0, 50.0, 0])
@@ -376,26 +400,18 @@ def test_handeye_from_a_recorded_session(tmp_path):
         t_ns = (seq + 1) * 1_000_000_000
         frames.append(f"{seq},{t_ns},{t_ns + 5_000_000},640,480,YUYV")
         n = y @ np.linalg.inv(homogeneous(r, t)) @ np.linalg.inv(x)  # T_field_sensor, held still at each station
-        for dt in (-20_000_000, 0, 20_000_000):
-            p, q = n[:3, 3], quaternion(n[:3, :3])
-            tracker.append(f"{t_ns + dt},0A,ok,{p[0]:.4f},{p[1]:.4f},{p[2]:.4f},{q[0]:.7f},{q[1]:.7f},{q[2]:.7f},{q[3]:.7f},0.1,{seq}")
+        tracker += [tracker_row(t_ns + dt, n, seq) for dt in (-20_000_000, 0, 20_000_000)]
         seq += 1
-    (tmp_path / "frames.csv").write_text("\n".join(frames) + "\n")
-    (tmp_path / "tracker.csv").write_text("\n".join([HEADER, *tracker]) + "\n")
-    write_opencv_camera(tmp_path / "camera.yaml", k, 640, 480)
+    write_session(tmp_path, frames, tracker, k)
     out = tmp_path / "he.yaml"
-    p = run("handeye", "--session", tmp_path, "--pattern", "chessboard:9x6:20", "--intrinsics", tmp_path / "camera.yaml",
-            "--out", out)
-    assert p.returncode == 0, p.stderr
+    p = run_on_session("handeye", tmp_path, out)
     assert "10 frames with the target" in p.stdout
     got = read_pose_yaml(out.read_text(), "T_sensor_camera")
     assert np.linalg.norm(got[:3, 3] - x[:3, 3]) < 1.5, got
     assert angle_deg(got, x) < 0.3
     assert "refined_on: closures" in out.read_text()
     # On the features themselves: the same camera, and the rendering's own error as the fit's.
-    p = run("handeye", "--session", tmp_path, "--pattern", "chessboard:9x6:20", "--intrinsics", tmp_path / "camera.yaml",
-            "--out", out, "--refine-on-images", "--pixel-sd", 0.05)
-    assert p.returncode == 0, p.stderr
+    p = run_on_session("handeye", tmp_path, out, "--refine-on-images", "--pixel-sd", 0.05)
     assert "refined on the features' reprojection" in p.stdout
     text = out.read_text()
     assert "refined_on: images" in text
@@ -421,10 +437,10 @@ def test_handeye_from_a_recorded_session(tmp_path):
     p = run(*args)
     assert p.stderr == (f"lapnav calibrate: {broken}/frames.csv:1: expected the header "
                         "sequence,t_capture_ns,t_dequeued_ns,width,height,format\n")
-    (broken / "frames.csv").write_text(frames[0] + "\n0,1000,1001,720,576,YUYV\n")
+    (broken / "frames.csv").write_text(FRAMES_HEADER + "\n0,1000,1001,720,576,YUYV\n")
     p = run(*args)
     assert p.stderr == f"lapnav calibrate: {broken}/frames.csv:2: frames are 720x576, the camera file is for 640x480\n"
-    (broken / "frames.csv").write_text(frames[0] + "\n0,1000,x,640,480,YUYV\n")
+    (broken / "frames.csv").write_text(FRAMES_HEADER + "\n0,1000,x,640,480,YUYV\n")
     p = run(*args)
     assert p.stderr.startswith(f"lapnav calibrate: {broken}/frames.csv:2: expected "), p.stderr
 
@@ -441,7 +457,7 @@ def test_temporal_from_a_recorded_session(tmp_path):
         r = rotation(0.3 * math.sin(2.1 * t), 0.25 * math.sin(1.3 * t + 1), 0.3 * math.sin(1.7 * t + 2))
         return homogeneous(r, np.array([0, 0, 350.0]) - r @ np.array([80.0, 50.0, 0]))
 
-    frames, tracker = ["sequence,t_capture_ns,t_dequeued_ns,width,height,format"], []
+    frames, tracker = [], []
     for seq in range(250):  # 10 s at 25 fps
         t = 1 + seq / 25
         m = camera_from_target(t)
@@ -450,16 +466,10 @@ def test_temporal_from_a_recorded_session(tmp_path):
         frames.append(f"{seq},{t_ns},{t_ns + 5_000_000},640,480,YUYV")
     for i in range(440):  # 40 Hz, on time
         t = 0.9 + i / 40
-        n = y @ np.linalg.inv(camera_from_target(t)) @ np.linalg.inv(x)  # T_field_sensor
-        p, q = n[:3, 3], quaternion(n[:3, :3])
-        tracker.append(f"{int(t * 1e9)},0A,ok,{p[0]:.4f},{p[1]:.4f},{p[2]:.4f},{q[0]:.7f},{q[1]:.7f},{q[2]:.7f},{q[3]:.7f},0.1,{i}")
-    (tmp_path / "frames.csv").write_text("\n".join(frames) + "\n")
-    (tmp_path / "tracker.csv").write_text("\n".join([HEADER, *tracker]) + "\n")
-    write_opencv_camera(tmp_path / "camera.yaml", k, 640, 480)
+        tracker.append(tracker_row(int(t * 1e9), y @ np.linalg.inv(camera_from_target(t)) @ np.linalg.inv(x), i))  # T_field_sensor
+    write_session(tmp_path, frames, tracker, k)
     out = tmp_path / "temporal.yaml"
-    p = run("temporal", "--session", tmp_path, "--pattern", "chessboard:9x6:20", "--intrinsics", tmp_path / "camera.yaml",
-            "--out", out)
-    assert p.returncode == 0, p.stderr
+    p = run_on_session("temporal", tmp_path, out)
     assert "250 frames with the target" in p.stdout
     offset = float(re.search(r"video_to_tracker_offset_ms: (-?[0-9.e-]+)", out.read_text()).group(1))
     sd = float(re.search(r"offset_sd_ms: ([0-9.e-]+)", out.read_text()).group(1))

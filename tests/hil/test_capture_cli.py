@@ -129,7 +129,8 @@ def test_bad_arguments_and_devices_get_one_sentence(tmp_path):
         (("--device", "/dev/video-lapnav-absent"),
          "cannot open /dev/video-lapnav-absent: No such file or directory (no such video device)"),
         (("--device", "/dev/null"), "/dev/null is not a V4L2 device"),
-        (("--device", "sim:bogus"), "--device sim:bogus: the simulated card offers sim:pattern, sim:chessboard and sim:circles"),
+        # ... and sim:charuco, or a note that this build has no aruco
+        (("--device", "sim:bogus"), "--device sim:bogus: the simulated card offers sim:pattern, sim:chessboard, sim:circles"),
     ]
     for args, sentence in cases:
         r = run_capture(*args, "--frames", 1)

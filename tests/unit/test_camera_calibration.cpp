@@ -15,6 +15,7 @@
 #include <numbers>
 #include <random>
 
+#include "calibration_checks.hpp"
 #include "lapnav/core/calib/camera_calibration.hpp"
 #include "lapnav/core/calib/opencv_conversions.hpp"
 #include "lapnav/core/calib/target_detection.hpp"
@@ -53,22 +54,15 @@ TEST(CameraCalibration, ReportedUncertaintyMatchesTheSpreadOverTrials) {
   const CameraModel truth = sim::default_sim_camera(720, 576);
   const Pattern board;
   constexpr int kTrials = 24;
-  std::map<std::string, std::pair<double, double>> spread;  // sum of squared errors, sum of reported variances
+  testing::Spread spread;
   for (int t = 0; t < kTrials; ++t) {
     auto c = calibrate_camera(sim::simulated_target_views(truth, board, 12, 0.2, 100 + static_cast<unsigned>(t)), 720, 576);
     ASSERT_TRUE(c.ok());
     for (const auto& p : c.value().parameters) {
-      const double e = p.value - truth_of(truth, p.name);
-      spread[p.name].first += e * e;
-      spread[p.name].second += p.sd * p.sd;
+      spread.add(p.name, p.value - truth_of(truth, p.name), p.sd);
     }
   }
-  for (const auto& [name, sums] : spread) {
-    const double ratio = std::sqrt(sums.first / sums.second);  // 1 when the sd is honest
-    std::printf("%s: spread / reported sd = %.2f\n", name.c_str(), ratio);
-    EXPECT_GT(ratio, 0.6) << name;
-    EXPECT_LT(ratio, 1.6) << name;
-  }
+  testing::expect_honest(spread, 0.6, 1.6);
 }
 
 TEST(CameraCalibration, RenderedViewsThroughTheDetectorRecoverTheLens) {
@@ -83,11 +77,7 @@ TEST(CameraCalibration, RenderedViewsThroughTheDetectorRecoverTheLens) {
     for (const auto& px : sim::target_points_px(target, truth))
       inside = inside && px.x() > 12 && px.y() > 12 && px.x() < 348 && px.y() < 276;
     if (!inside) continue;
-    std::vector<std::uint8_t> rgb;
-    sim::render_target(target, truth, rgb);
-    cv::Mat colour(288, 360, CV_8UC3, rgb.data()), grey;
-    cv::cvtColor(colour, grey, cv::COLOR_RGB2GRAY);
-    auto d = detect_pattern(grey, target.pattern);
+    auto d = detect_pattern(testing::rendered_grey(target, truth), target.pattern);
     ASSERT_TRUE(d.ok()) << d.error().message;
     EXPECT_LT(*d.value().edge_width_px, 0.25 * *d.value().square_px);
     views.push_back({"render" + std::to_string(i), d.value().image_px, pattern_points_mm(target.pattern)});

@@ -4,10 +4,10 @@
 #include <gtest/gtest.h>
 
 #include <opencv2/aruco/charuco.hpp>
-#include <opencv2/imgproc.hpp>
 
 #include <random>
 
+#include "calibration_checks.hpp"
 #include "lapnav/core/calib/camera_calibration.hpp"
 #include "lapnav/core/calib/charuco.hpp"
 #include "lapnav/core/calib/target_detection.hpp"
@@ -71,14 +71,6 @@ TEST(Charuco, TheSimulatedBoardIsOpenCVsDrawingOfIt) {
   }
 }
 
-cv::Mat grey_of(const sim::CalibrationTarget& target, const CameraModel& camera) {
-  std::vector<std::uint8_t> rgb;
-  sim::render_target(target, camera, rgb);
-  cv::Mat colour(static_cast<int>(camera.height), static_cast<int>(camera.width), CV_8UC3, rgb.data()), grey;
-  cv::cvtColor(colour, grey, cv::COLOR_RGB2GRAY);
-  return grey;
-}
-
 // The worst distance of the detected corners from their true pixels.
 double worst_error_px(const Detection& d, const sim::CalibrationTarget& target, const CameraModel& camera) {
   const auto truth = sim::target_points_px(target, camera);
@@ -92,13 +84,13 @@ TEST(Charuco, CornersAreFoundWhereTheTruthPutsThemInWholeAndPartialViews) {
   const CameraModel camera = sim::default_sim_camera(720, 576);
   sim::CalibrationTarget target = sim::default_sim_charuco();
   target.supersample = 4;  // 16 x 16 samples on edges: the small refinement windows see the rendering's quantisation
-  auto whole = detect_pattern(grey_of(target, camera), target.pattern);
+  auto whole = detect_pattern(testing::rendered_grey(target, camera), target.pattern);
   ASSERT_TRUE(whole.ok()) << whole.error().message;
   EXPECT_EQ(whole.value().ids.size(), 24u);
   EXPECT_LT(worst_error_px(whole.value(), target, camera), 0.1);
   // Half the board beyond the image's left edge: what a laparoscope at close range sees.
   target.T_camera_target.translation_mm.x() -= 170;
-  const cv::Mat part_image = grey_of(target, camera);
+  const cv::Mat part_image = testing::rendered_grey(target, camera);
   auto part = detect_pattern(part_image, target.pattern);
   ASSERT_TRUE(part.ok()) << part.error().message;
   EXPECT_GE(part.value().ids.size(), 8u);
@@ -108,7 +100,7 @@ TEST(Charuco, CornersAreFoundWhereTheTruthPutsThemInWholeAndPartialViews) {
   EXPECT_FALSE(chessboard.ok());  // a plain chessboard must be seen whole
   // A view with one row of corners or none is refused with the reason.
   target.T_camera_target.translation_mm.x() -= 200;
-  auto gone = detect_pattern(grey_of(target, camera), target.pattern);
+  auto gone = detect_pattern(testing::rendered_grey(target, camera), target.pattern);
   ASSERT_FALSE(gone.ok());
   EXPECT_EQ(gone.error().kind, ErrorKind::not_found);
 }
@@ -125,7 +117,7 @@ TEST(Charuco, PartialViewsCalibrateTheCamera) {
     target.T_camera_target = sim::random_target_pose(rng, target.pattern, 40, 1.2);
     target.T_camera_target.translation_mm.z() -= 60;
     if (target.T_camera_target.translation_mm.z() < 150) continue;
-    auto d = detect_pattern(grey_of(target, truth), target.pattern);
+    auto d = detect_pattern(testing::rendered_grey(target, truth), target.pattern);
     if (!d) continue;
     // Squares of 25-35 px leave a white rim of 4 px between corner and marker: a 5 x 5 window.
     EXPECT_LT(worst_error_px(d.value(), target, truth), 0.25);

@@ -5,7 +5,6 @@
 #include <gtest/gtest.h>
 
 #include <opencv2/calib3d.hpp>
-#include <opencv2/imgproc.hpp>
 
 #include <algorithm>
 #include <cmath>
@@ -13,6 +12,7 @@
 #include <numbers>
 #include <random>
 
+#include "calibration_checks.hpp"
 #include "lapnav/core/calib/camera_calibration.hpp"
 #include "lapnav/core/calib/opencv_conversions.hpp"
 #include "lapnav/core/calib/target_detection.hpp"
@@ -73,14 +73,7 @@ TEST(Fisheye, TheUndistortionMapIsOpenCVs) {
   cv::Mat mx, my;
   cv::fisheye::initUndistortRectifyMap(camera_matrix(lens), distortion_vector(lens), cv::Matx33d::eye(),
                                        camera_matrix(corrected), {720, 576}, CV_32FC1, mx, my);
-  double worst = 0;
-  for (int v = 0; v < 576; ++v)
-    for (int u = 0; u < 720; ++u) {
-      const std::size_t i = static_cast<std::size_t>(v) * 720 + static_cast<std::size_t>(u);
-      worst = std::max({worst, static_cast<double>(std::abs(map.source_x[i] - mx.at<float>(v, u))),
-                        static_cast<double>(std::abs(map.source_y[i] - my.at<float>(v, u)))});
-    }
-  EXPECT_LT(worst, 2e-3);
+  EXPECT_LT(testing::worst_difference(map, mx, my), 2e-3);
 }
 
 // Views spread across the wide field and tilted, as one calibrates a fisheye.
@@ -91,7 +84,7 @@ std::vector<TargetView> fisheye_views(const CameraModel& lens, int n, double noi
 TEST(Fisheye, CalibrationRecoversTheLensAndItsUncertaintyIsHonest) {
   const CameraModel truth = sim::default_sim_fisheye(720, 576);
   constexpr int kTrials = 16;
-  std::map<std::string, std::pair<double, double>> spread;  // squared errors, reported variances
+  testing::Spread spread;
   for (int t = 0; t < kTrials; ++t) {
     auto c = calibrate_camera(fisheye_views(truth, 15, 0.15, 40 + static_cast<unsigned>(t)), 720, 576, {.model = LensModel::fisheye});
     ASSERT_TRUE(c.ok()) << c.error().message;
@@ -102,17 +95,11 @@ TEST(Fisheye, CalibrationRecoversTheLensAndItsUncertaintyIsHonest) {
       ASSERT_GT(p.sd, 0) << p.name;
       const double e = p.value - truth_of(truth, p.name);
       EXPECT_LT(std::abs(e), 4.5 * p.sd) << p.name << " = " << p.value << " +- " << p.sd;
-      spread[p.name].first += e * e;
-      spread[p.name].second += p.sd * p.sd;
+      spread.add(p.name, e, p.sd);
     }
     for (double rms : c.value().view_rms_px) EXPECT_LT(rms, 0.4);
   }
-  for (const auto& [name, sums] : spread) {
-    const double ratio = std::sqrt(sums.first / sums.second);  // 1 when the sd is honest
-    std::printf("%s: spread / reported sd = %.2f\n", name.c_str(), ratio);
-    EXPECT_GT(ratio, 0.55) << name;
-    EXPECT_LT(ratio, 1.6) << name;
-  }
+  testing::expect_honest(spread, 0.55, 1.6);
 }
 
 TEST(Fisheye, ARenderedViewGivesTheTargetsPose) {
@@ -123,11 +110,7 @@ TEST(Fisheye, ARenderedViewGivesTheTargetsPose) {
   // The board 30 deg off the axis, where the fisheye compresses it, turned partly towards the camera.
   const Eigen::Quaterniond r(Eigen::AngleAxisd(-20 * kDeg, Eigen::Vector3d(0.2, 1, 0).normalized()));
   target.T_camera_target = {r, Eigen::Vector3d(-90, 0, 160) - r * centre};
-  std::vector<std::uint8_t> rgb;
-  sim::render_target(target, lens, rgb);
-  cv::Mat colour(576, 720, CV_8UC3, rgb.data()), grey;
-  cv::cvtColor(colour, grey, cv::COLOR_RGB2GRAY);
-  auto d = detect_pattern(grey, target.pattern);
+  auto d = detect_pattern(testing::rendered_grey(target, lens), target.pattern);
   ASSERT_TRUE(d.ok()) << d.error().message;
   const auto truth_px = sim::target_points_px(target, lens);
   double worst = 0;

@@ -9,6 +9,7 @@
 #include <cmath>
 #include <cstdio>
 
+#include "calibration_checks.hpp"
 #include "lapnav/core/calib/opencv_conversions.hpp"
 #include "lapnav/core/camera/undistortion.hpp"
 #include "lapnav/sim/calibration_target.hpp"
@@ -24,14 +25,7 @@ TEST(Undistortion, TheExactMapIsOpenCVs) {
   const std::vector<double> d = calib::distortion_vector(lens);
   cv::Mat mx, my;
   cv::initUndistortRectifyMap(k, d, cv::noArray(), k, {720, 576}, CV_32FC1, mx, my);
-  double worst = 0;
-  for (int v = 0; v < 576; ++v)
-    for (int u = 0; u < 720; ++u) {
-      const std::size_t i = static_cast<std::size_t>(v) * 720 + static_cast<std::size_t>(u);
-      worst = std::max({worst, static_cast<double>(std::abs(map.source_x[i] - mx.at<float>(v, u))),
-                        static_cast<double>(std::abs(map.source_y[i] - my.at<float>(v, u)))});
-    }
-  EXPECT_LT(worst, 2e-3);  // float rounding of coordinates in the hundreds
+  EXPECT_LT(testing::worst_difference(map, mx, my), 2e-3);  // float rounding of coordinates in the hundreds
 }
 
 TEST(Undistortion, GridOfQuadsErrorFallsAsOneOverNSquared) {
