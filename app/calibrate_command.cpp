@@ -20,6 +20,7 @@
 
 #include "calibration_session.hpp"
 #include "camera_views.hpp"
+#include "result_files.hpp"
 #include "video_source.hpp"
 #include "commands.hpp"
 #include "lapnav/core/calib/camera_calibration.hpp"
@@ -42,31 +43,6 @@ namespace fs = std::filesystem;
 int fail(const std::string& sentence) {
   std::fprintf(stderr, "lapnav calibrate: %s\n", sentence.c_str());
   return 1;
-}
-
-// An output's directory must exist and be writable before the work starts, so nothing is
-// computed only to be lost.
-std::optional<std::string> unwritable(const std::string& out) {
-  const fs::path dir = fs::path(out).has_parent_path() ? fs::path(out).parent_path() : fs::path(".");
-  if (!fs::is_directory(dir)) return "cannot write " + out + ": " + dir.string() + " is not a directory";
-  if (::access(dir.c_str(), W_OK) != 0) return "cannot write " + out + ": " + dir.string() + " is not writable";
-  return std::nullopt;
-}
-
-// Writes a result file and says so.
-int write_result(const std::string& path, const YAML::Emitter& y) {
-  std::ofstream out(path);
-  out << y.c_str() << "\n";
-  if (!out) return fail("cannot write " + path);
-  std::printf("wrote %s\n", path.c_str());
-  return 0;
-}
-
-std::string utc_now() {
-  const std::time_t t = std::time(nullptr);
-  char s[32];
-  std::strftime(s, sizeof s, "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&t));
-  return s;
 }
 
 struct CameraOptions {
@@ -167,7 +143,8 @@ int run_pivot(const PivotOptions& o) {
   y << YAML::Key << "spread_deg" << YAML::Value << r.spread_deg << YAML::Key << "samples" << YAML::Value << poses.size();
   y << YAML::Key << "inliers" << YAML::Value << r.inliers << YAML::Key << "calibrated_at" << YAML::Value << utc_now();
   y << YAML::EndMap;
-  return write_result(o.out, y);
+  if (auto why = write_result(o.out, y)) return fail(*why);
+  return 0;
 }
 
 // Either a pairs file, or a session folder with the pattern and the calibrated lens.
@@ -191,15 +168,6 @@ struct HandEyeOptions {
   bool refine_on_images = false;
   double pixel_sd = 0.2;
 };
-
-void emit_pose(YAML::Emitter& y, const char* name, const core::Pose& p) {
-  const Eigen::Quaterniond q = core::canonical(p.rotation);
-  y << YAML::Key << name << YAML::Value << YAML::Flow << YAML::BeginMap;
-  y << YAML::Key << "translation_mm" << YAML::Value << YAML::BeginSeq << p.translation_mm.x() << p.translation_mm.y()
-    << p.translation_mm.z() << YAML::EndSeq;
-  y << YAML::Key << "rotation_wxyz" << YAML::Value << YAML::BeginSeq << q.w() << q.x() << q.y() << q.z() << YAML::EndSeq;
-  y << YAML::EndMap;
-}
 
 int run_hand_eye(const HandEyeOptions& o) {
   if (o.poses.empty() == o.session.dir.empty()) return fail("give either --poses or --session");
@@ -279,7 +247,8 @@ int run_hand_eye(const HandEyeOptions& o) {
   y << YAML::Key << "set_aside" << YAML::Value << YAML::Flow << YAML::BeginSeq;
   for (std::size_t i : r.set_aside) y << i + 1;
   y << YAML::EndSeq << YAML::Key << "calibrated_at" << YAML::Value << utc_now() << YAML::EndMap;
-  return write_result(o.out, y);
+  if (auto why = write_result(o.out, y)) return fail(*why);
+  return 0;
 }
 
 struct TemporalOptions {
@@ -317,7 +286,8 @@ int run_temporal(const TemporalOptions& o) {
   y << YAML::Key << "offset_sd_ms" << YAML::Value << r.sd_ms << YAML::Key << "correlation" << YAML::Value << r.correlation;
   y << YAML::Key << "tool" << YAML::Value << s.tool << YAML::Key << "calibrated_at" << YAML::Value << utc_now();
   y << YAML::EndMap;
-  return write_result(o.out, y);
+  if (auto why = write_result(o.out, y)) return fail(*why);
+  return 0;
 }
 
 }  // namespace

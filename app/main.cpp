@@ -36,6 +36,7 @@ int main(int argc, char** argv) {
   auto filter = lapnav::app::add_filter_command(app);
   auto capture = lapnav::app::add_capture_command(app);
   auto calibrate = lapnav::app::add_calibrate_command(app);
+  auto register_ = lapnav::app::add_register_command(app);
   CLI::App* sim = app.add_subcommand("sim", "simulated devices");
   sim->require_subcommand(1);
   auto sim_tracker = lapnav::app::add_sim_tracker_command(*sim);
@@ -51,5 +52,6 @@ int main(int argc, char** argv) {
   if (app.got_subcommand("filter")) return filter();
   if (app.got_subcommand("capture")) return capture();
   if (app.got_subcommand("calibrate")) return calibrate();
+  if (app.got_subcommand("register")) return register_();
   return sim->got_subcommand("replay") ? sim_replay() : sim_tracker();
 }

@@ -12,7 +12,9 @@ add_library(core
   src/camera/undistortion.cpp
   src/calib/pattern.cpp
   src/calib/pivot_calibration.cpp
-  src/calib/temporal_calibration.cpp)
+  src/calib/temporal_calibration.cpp
+  src/registration/point_registration.cpp
+  src/registration/overlay_error.cpp)
 target_include_directories(core PUBLIC include)
 target_link_libraries(core PUBLIC Eigen3::Eigen)
 

@@ -1,0 +1,109 @@
+// lapnav register (issue 6; thesis sec. 4.5.1): the CT to the tracker's field from paired
+// fiducials, with FRE, each fiducial's residual and leave-one-out error, and the predicted TRE
+// at the targets, printed with what they mean and written to a YAML file.
+#include <yaml-cpp/yaml.h>
+
+#include <cstdio>
+#include <memory>
+#include <optional>
+#include <string>
+
+#include "commands.hpp"
+#include "lapnav/core/registration/point_registration.hpp"
+#include "lapnav/io/fiducial_file.hpp"
+#include "result_files.hpp"
+
+namespace lapnav::app {
+namespace {
+
+struct RegisterOptions {
+  std::string ct, tracker, targets, out;
+  double fle_mm = 0;  // 0: estimate from FRE
+};
+
+int fail(const std::string& sentence) {
+  std::fprintf(stderr, "lapnav register: %s\n", sentence.c_str());
+  return 1;
+}
+
+void print_report(const core::registration::PointRegistration& r) {
+  const core::Pose& t = r.T_field_ct;
+  std::printf("T_field_ct: translation %.2f %.2f %.2f mm, rotation (w x y z) %.6f %.6f %.6f %.6f\n", t.translation_mm.x(),
+              t.translation_mm.y(), t.translation_mm.z(), t.rotation.w(), t.rotation.x(), t.rotation.y(), t.rotation.z());
+  std::printf("FRE %.2f mm RMS over %zu fiducials: how far the registered CT fiducials lie from the digitised ones\n", r.fre_rms_mm,
+              r.names.size());
+  std::printf("  %-12s %10s %14s\n", "fiducial", "residual", "left out");
+  for (std::size_t i = 0; i < r.names.size(); ++i) {
+    std::printf("  %-12s %7.2f mm", r.names[i].c_str(), r.residual_mm[i]);
+    if (i < r.leave_one_out_mm.size()) std::printf(" %11.2f mm", r.leave_one_out_mm[i]);
+    std::printf("\n");
+  }
+  std::printf("(left out: the fiducial's distance from where the others' registration puts it, a measured TRE)\n");
+  std::printf("FLE %.2f mm RMS (%s)\n", r.fle_rms_mm, r.fle_estimated ? "estimated from FRE: FRE sqrt(N / (N - 2))" : "given");
+  if (!r.targets.empty()) std::printf("predicted TRE (Fitzpatrick, West and Maurer 1998), RMS:\n");
+  for (const auto& p : r.targets)
+    std::printf("  %-12s %6.2f mm%s\n", p.name.c_str(), p.predicted_tre_mm, p.outside ? "  (beyond the fiducials' span)" : "");
+  if (r.warnings.empty()) std::printf("no warnings\n");
+  for (const auto& w : r.warnings) std::printf("warning: %s\n", w.c_str());
+}
+
+int run_register(const RegisterOptions& o) {
+  auto ct = io::read_fiducials(o.ct);
+  if (!ct) return fail(ct.error().message);
+  auto tracker = io::read_fiducials(o.tracker);
+  if (!tracker) return fail(tracker.error().message);
+  std::vector<core::registration::Fiducial> targets;
+  if (!o.targets.empty()) {
+    auto t = io::read_fiducials(o.targets);
+    if (!t) return fail(t.error().message);
+    targets = std::move(t.value());
+  }
+  if (auto why = unwritable(o.out)) return fail(*why);
+  core::registration::RegistrationOptions options;
+  if (o.fle_mm > 0) options.fle_rms_mm = o.fle_mm;
+  auto r = core::registration::register_fiducials(ct.value(), tracker.value(), targets, options);
+  if (!r) return fail(r.error().message);
+  print_report(r.value());
+  const auto& g = r.value();
+  YAML::Emitter y;
+  y << YAML::BeginMap;
+  emit_pose(y, "T_field_ct", g.T_field_ct);
+  y << YAML::Key << "fre_rms_mm" << YAML::Value << g.fre_rms_mm;
+  y << YAML::Key << "fle_rms_mm" << YAML::Value << g.fle_rms_mm << YAML::Key << "fle_estimated" << YAML::Value << g.fle_estimated;
+  y << YAML::Key << "fiducials" << YAML::Value << YAML::BeginSeq;
+  for (std::size_t i = 0; i < g.names.size(); ++i) {
+    y << YAML::Flow << YAML::BeginMap << YAML::Key << "name" << YAML::Value << g.names[i] << YAML::Key << "residual_mm"
+      << YAML::Value << g.residual_mm[i];
+    if (i < g.leave_one_out_mm.size()) y << YAML::Key << "leave_one_out_mm" << YAML::Value << g.leave_one_out_mm[i];
+    y << YAML::EndMap;
+  }
+  y << YAML::EndSeq << YAML::Key << "targets" << YAML::Value << YAML::BeginSeq;
+  for (const auto& p : g.targets) {
+    y << YAML::Flow << YAML::BeginMap << YAML::Key << "name" << YAML::Value << p.name;
+    emit_vector(y, "ct_mm", p.ct_mm);
+    emit_vector(y, "field_mm", p.field_mm);
+    y << YAML::Key << "predicted_tre_mm" << YAML::Value << p.predicted_tre_mm << YAML::Key << "outside_span" << YAML::Value
+      << p.outside << YAML::EndMap;
+  }
+  y << YAML::EndSeq << YAML::Key << "warnings" << YAML::Value << YAML::BeginSeq;
+  for (const auto& w : g.warnings) y << w;
+  y << YAML::EndSeq << YAML::Key << "registered_at" << YAML::Value << utc_now() << YAML::EndMap;
+  if (auto why = write_result(o.out, y)) return fail(*why);
+  return 0;
+}
+
+}  // namespace
+
+Command add_register_command(CLI::App& app) {
+  auto o = std::make_shared<RegisterOptions>();
+  CLI::App* cmd = app.add_subcommand("register", "register the CT to the tracker's field from paired fiducials");
+  cmd->add_option("--ct-fiducials", o->ct, "the fiducials in the CT (CSV: name,x_mm,y_mm,z_mm, LPS)")->required();
+  cmd->add_option("--tracker-fiducials", o->tracker, "the same fiducials digitised in the field (CSV)")->required();
+  cmd->add_option("--targets", o->targets, "points in the CT to predict the error at (CSV)");
+  cmd->add_option("--fle-mm", o->fle_mm, "the fiducial localisation error, RMS (estimated from FRE if not given)")
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("--out", o->out, "the registration file to write (YAML)")->required();
+  return [o] { return run_register(*o); };
+}
+
+}  // namespace lapnav::app

@@ -1,0 +1,15 @@
+#pragma once
+// Fiducial and target lists (issue 6): CSV with the header `name,x_mm,y_mm,z_mm`, one point per
+// row, in the list's frame (CT: LPS millimetres; tracker: the field). Blank lines and lines
+// starting with # are skipped. A malformed row, a non-finite coordinate, a repeated name or an
+// empty list is refused as FILE:LINE: what was wrong.
+#include <string>
+#include <vector>
+
+#include "lapnav/core/registration/point_registration.hpp"
+
+namespace lapnav::io {
+
+core::Result<std::vector<core::registration::Fiducial>> read_fiducials(const std::string& path);
+
+}  // namespace lapnav::io
