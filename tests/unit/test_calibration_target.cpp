@@ -203,3 +203,36 @@ TEST(CircleGridTarget, OpenCVFindsTheGridInTheTargetsOrder) {
 
 }  // namespace
 }  // namespace lapnav
+
+namespace lapnav::sim {
+namespace {
+
+TEST(HandheldTarget, HoldsStillAtEachStationThenMovesWithEveryFeatureInView) {
+  const core::CameraModel camera = default_sim_camera(720, 576);
+  const CalibrationTarget target = default_sim_chessboard();
+  const HandheldMotion motion{.hold_s = 0.5, .move_s = 0.2, .seed = 4};
+  const auto in_view = [&](const core::Pose& pose) {
+    CalibrationTarget t = target;
+    t.T_camera_target = pose;
+    for (const auto& px : target_points_px(t, camera))
+      if (!(px.x() > 0 && px.y() > 0 && px.x() < 719 && px.y() < 575)) return false;
+    return true;
+  };
+  for (int station = 0; station < 5; ++station) {
+    const double t0 = station * 0.7;
+    const HandheldPose start = handheld_pose(target, camera, motion, t0 + 0.01), end = handheld_pose(target, camera, motion, t0 + 0.49);
+    EXPECT_TRUE(start.still && end.still);
+    EXPECT_EQ(start.T_camera_target.translation_mm, end.T_camera_target.translation_mm);
+    EXPECT_TRUE(in_view(start.T_camera_target));
+    // Half-way through the move: between this station and the next, and not still.
+    const HandheldPose moving = handheld_pose(target, camera, motion, t0 + 0.6);
+    const HandheldPose next = handheld_pose(target, camera, motion, t0 + 0.71);
+    EXPECT_FALSE(moving.still);
+    EXPECT_GT((moving.T_camera_target.translation_mm - start.T_camera_target.translation_mm).norm(), 1.0);
+    EXPECT_GT((next.T_camera_target.translation_mm - moving.T_camera_target.translation_mm).norm(), 1.0);
+    EXPECT_TRUE(in_view(next.T_camera_target));
+  }
+}
+
+}  // namespace
+}  // namespace lapnav::sim
