@@ -1,3 +1,4 @@
+#include "lapnav/core/sentence.hpp"
 #include "lapnav/core/calib/camera_calibration.hpp"
 
 #include <opencv2/calib3d.hpp>
@@ -15,12 +16,6 @@
 
 namespace lapnav::core::calib {
 namespace {
-
-std::string format(const char* fmt, double a, double b = 0) {
-  char s[256];
-  std::snprintf(s, sizeof s, fmt, a, b);
-  return s;
-}
 
 Status check_views(const std::vector<TargetView>& views) {
   if (views.size() < 3)
@@ -41,11 +36,11 @@ void add_warnings(CameraCalibration& c, std::size_t views, const CameraCalibrati
     c.warnings.push_back(std::to_string(views) + " views: " + std::to_string(o.recommended_views) +
                          " or more, tilted in different directions, pin the parameters down");
   if (c.coverage_fraction < o.min_coverage)
-    c.warnings.push_back(format("poor coverage: features in %.0f %% of the image's cells; move the pattern into the corners, "
+    c.warnings.push_back(sentence("poor coverage: features in %.0f %% of the image's cells; move the pattern into the corners, "
                                 "where the distortion is strongest",
                                 100 * c.coverage_fraction));
   if (*std::max_element(c.view_tilt_deg.begin(), c.view_tilt_deg.end()) < o.min_tilt_deg)
-    c.warnings.push_back(format("too little tilt: no view is tilted %.0f deg or more; the focal length is then "
+    c.warnings.push_back(sentence("too little tilt: no view is tilted %.0f deg or more; the focal length is then "
                                 "confounded with the distance",
                                 o.min_tilt_deg));
   std::vector<double> sorted = c.view_rms_px;
@@ -53,7 +48,7 @@ void add_warnings(CameraCalibration& c, std::size_t views, const CameraCalibrati
   const double median = sorted[sorted.size() / 2];
   for (std::size_t i = 0; i < c.view_rms_px.size(); ++i)
     if (c.view_rms_px[i] > o.outlier_view_factor * median && c.view_rms_px[i] > 0.5)
-      c.warnings.push_back(c.view_names[i] + format(": %.2f px RMS, %.1f times the median view; remove it or check its "
+      c.warnings.push_back(c.view_names[i] + sentence(": %.2f px RMS, %.1f times the median view; remove it or check its "
                                                     "detection",
                                                     c.view_rms_px[i], c.view_rms_px[i] / median));
   if (const int folds = points_without_undistortion(c.camera, c.coverage, c.coverage_cols, c.coverage_rows); folds > 0)
@@ -61,7 +56,7 @@ void add_warnings(CameraCalibration& c, std::size_t views, const CameraCalibrati
                                                  "fitted lens folds over; use the standard model or more views");
   for (const auto& p : c.parameters)
     if ((p.name == "fx" || p.name == "fy") && p.sd > 0.01 * p.value)
-      c.warnings.push_back(p.name + format(" is uncertain by %.1f %%; add views", 100 * p.sd / p.value));
+      c.warnings.push_back(p.name + sentence(" is uncertain by %.1f %%; add views", 100 * p.sd / p.value));
 }
 
 }  // namespace
@@ -154,7 +149,7 @@ Result<CameraCalibration> calibrate_camera(const std::vector<TargetView>& views,
   if (!fitted) return fitted.error();
   const LensFit& fit = fitted.value();
   if (fit.rms_px > o.max_rms_px)
-    return Error{ErrorKind::ill_conditioned, format("the views do not fit one camera (%.1f px RMS): check the pattern's size "
+    return Error{ErrorKind::ill_conditioned, sentence("the views do not fit one camera (%.1f px RMS): check the pattern's size "
                                                     "and spacing and that every view shows the same pattern",
                                                     fit.rms_px)};
   CameraCalibration c;

@@ -1,3 +1,4 @@
+#include "lapnav/core/sentence.hpp"
 #include "lapnav/core/calib/hand_eye.hpp"
 
 #include <Eigen/Dense>
@@ -29,12 +30,6 @@ std::vector<Motion> motions(const std::vector<HandEyeStation>& s, const HandEyeO
       if (so3_log(m.a.rotation).norm() >= o.min_pair_rotation_deg * kDeg) out.push_back(m);
     }
   return out;
-}
-
-std::string fmt(const char* f, double a, double b = 0) {
-  char s[240];
-  std::snprintf(s, sizeof s, f, a, b);
-  return s;
 }
 
 // The spread of the motions' rotation axes (in the sensor's frame): from the eigenvalues of
@@ -70,13 +65,13 @@ Status check_motions(const std::vector<HandEyeStation>& s, const std::vector<Mot
     for (std::size_t i = 1; i < s.size(); ++i)
       any = std::max(any, angle_between(s[0].T_field_sensor.rotation, s[i].T_field_sensor.rotation));
     return Error{ErrorKind::ill_conditioned,
-                 fmt("the laparoscope turned at most %.1f deg between stations; turn it at least %.0f deg between views",
+                 sentence("the laparoscope turned at most %.1f deg between stations; turn it at least %.0f deg between views",
                      any / kDeg, o.min_rotation_deg)};
   }
   const double spread = axis_spread(m).deg;
   if (spread < o.min_axis_spread_deg)
     return Error{ErrorKind::ill_conditioned,
-                 fmt("every motion turns about one axis (within %.1f deg): the camera's offset along it is not "
+                 sentence("every motion turns about one axis (within %.1f deg): the camera's offset along it is not "
                      "determined; tilt the laparoscope about a second axis",
                      spread)};
   return {};

@@ -1,3 +1,4 @@
+#include "lapnav/core/sentence.hpp"
 #include "lapnav/core/registration/point_registration.hpp"
 
 #include <Eigen/Dense>
@@ -9,12 +10,6 @@
 
 namespace lapnav::core::registration {
 namespace {
-
-std::string format(const char* f, double a, double b = 0) {
-  char s[200];
-  std::snprintf(s, sizeof s, f, a, b);
-  return s;
-}
 
 // The configuration's extents: singular values of the centred points (descending) and the
 // principal axes (columns).
@@ -119,7 +114,7 @@ Result<PointRegistration> register_fiducials(const std::vector<Fiducial>& ct, co
     return Error{ErrorKind::invalid_argument, "the fiducial localisation error must be a positive number of mm"};
   const Extent shape = extent(from);
   if (from.size() >= 3 && shape.sigma(1) < o.collinear_ratio * shape.sigma(0))
-    return Error{ErrorKind::ill_conditioned, format("the fiducials are nearly on one line (their second extent is %.1f %% of the "
+    return Error{ErrorKind::ill_conditioned, sentence("the fiducials are nearly on one line (their second extent is %.1f %% of the "
                                                     "first): the rotation about it is not determined; add fiducials off that line",
                                                     100 * shape.sigma(1) / std::max(shape.sigma(0), 1e-300))};
   auto fit = rigid_fit(from, to);
@@ -153,7 +148,7 @@ Result<PointRegistration> register_fiducials(const std::vector<Fiducial>& ct, co
     const double m = median(r.leave_one_out_mm);
     for (std::size_t i = 0; i < n; ++i)
       if (r.leave_one_out_mm[i] > o.outlier_factor * m && r.leave_one_out_mm[i] > 1.0)
-        r.warnings.push_back(r.names[i] + format(" disagrees with the others: %.1f mm off when left out (the median is %.1f mm); "
+        r.warnings.push_back(r.names[i] + sentence(" disagrees with the others: %.1f mm off when left out (the median is %.1f mm); "
                                                  "check its localisation",
                                                  r.leave_one_out_mm[i], m));
   }
@@ -164,7 +159,7 @@ Result<PointRegistration> register_fiducials(const std::vector<Fiducial>& ct, co
     TargetPrediction p{t.name, t.position_mm, r.T_field_ct.apply(t.position_mm), predicted_tre_mm(from, t.position_mm, r.fle_rms_mm),
                        (t.position_mm - shape.centroid).norm() > o.outside_factor * span};
     if (p.outside)
-      r.warnings.push_back(t.name + format(" is %.0f mm from the fiducials' centre, beyond their span (%.0f mm): its error is "
+      r.warnings.push_back(t.name + sentence(" is %.0f mm from the fiducials' centre, beyond their span (%.0f mm): its error is "
                                            "extrapolated",
                                            (t.position_mm - shape.centroid).norm(), span));
     r.targets.push_back(p);
