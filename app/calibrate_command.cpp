@@ -133,12 +133,9 @@ int run_pivot(const PivotOptions& o) {
   std::printf("swing spread %.1f deg RMS in its least-spread direction\n", r.spread_deg);
   YAML::Emitter y;
   y << YAML::BeginMap << YAML::Key << "tool" << YAML::Value << tool;
-  auto vec = [&](const char* key, const Eigen::Vector3d& v) {
-    y << YAML::Key << key << YAML::Value << YAML::Flow << YAML::BeginSeq << v.x() << v.y() << v.z() << YAML::EndSeq;
-  };
-  vec("tip_mm", r.tip_mm);
-  vec("tip_sd_mm", r.tip_sd_mm);
-  vec("pivot_mm", r.pivot_mm);
+  emit_vector(y, "tip_mm", r.tip_mm);
+  emit_vector(y, "tip_sd_mm", r.tip_sd_mm);
+  emit_vector(y, "pivot_mm", r.pivot_mm);
   y << YAML::Key << "five_dof" << YAML::Value << five_dof << YAML::Key << "rms_mm" << YAML::Value << r.rms_mm;
   y << YAML::Key << "spread_deg" << YAML::Value << r.spread_deg << YAML::Key << "samples" << YAML::Value << poses.size();
   y << YAML::Key << "inliers" << YAML::Value << r.inliers << YAML::Key << "calibrated_at" << YAML::Value << utc_now();

@@ -1,6 +1,8 @@
 // lapnav register (issue 6; thesis sec. 4.5.1): the CT to the tracker's field from paired
 // fiducials, with FRE, each fiducial's residual and leave-one-out error, and the predicted TRE
-// at the targets, printed with what they mean and written to a YAML file.
+// at the targets, printed with what they mean and written to a YAML file. The fiducials in the
+// field come from a list, or are digitised from a pointer's pose stream: each still window is
+// one fiducial, touched in the CT list's order.
 #include <yaml-cpp/yaml.h>
 
 #include <cstdio>
@@ -9,6 +11,8 @@
 #include <string>
 
 #include "commands.hpp"
+#include "calibration_session.hpp"
+#include "lapnav/core/registration/digitisation.hpp"
 #include "lapnav/core/registration/point_registration.hpp"
 #include "lapnav/io/fiducial_file.hpp"
 #include "result_files.hpp"
@@ -18,7 +22,9 @@ namespace {
 
 struct RegisterOptions {
   std::string ct, tracker, targets, out;
+  std::string pointer_stream, pointer, tool, save_digitised;  // digitising instead of --tracker-fiducials
   double fle_mm = 0;  // 0: estimate from FRE
+  core::registration::StillWindowOptions still;
 };
 
 int fail(const std::string& sentence) {
@@ -47,18 +53,65 @@ void print_report(const core::registration::PointRegistration& r) {
   for (const auto& w : r.warnings) std::printf("warning: %s\n", w.c_str());
 }
 
+// The tip offset `lapnav calibrate pivot` wrote (tip_mm: [x, y, z], in the pointer's frame).
+core::Result<Eigen::Vector3d> read_tip(const std::string& path) {
+  const auto refuse = [&](const std::string& what) { return core::Error{core::ErrorKind::invalid_argument, path + ": " + what}; };
+  try {
+    const YAML::Node tip = YAML::LoadFile(path)["tip_mm"];
+    if (!tip || !tip.IsSequence() || tip.size() != 3) return refuse("expected tip_mm: [x, y, z], as lapnav calibrate pivot writes it");
+    const Eigen::Vector3d v(tip[0].as<double>(), tip[1].as<double>(), tip[2].as<double>());
+    if (!v.allFinite()) return refuse("tip_mm is not finite");
+    return v;
+  } catch (const YAML::Exception& e) {
+    return refuse(std::string("not a pointer file (") + e.msg + ")");
+  }
+}
+
+// The field's fiducials digitised from the pointer's still windows, named after the CT's in order.
+core::Result<std::vector<core::registration::Fiducial>> digitise(const RegisterOptions& o,
+                                                                const std::vector<core::registration::Fiducial>& ct) {
+  auto tip = read_tip(o.pointer);
+  if (!tip) return tip.error();
+  auto stream = read_tool_poses(o.pointer_stream, o.tool);
+  if (!stream) return stream.error();
+  const auto points = core::registration::still_points(stream.value().poses, tip.value(), o.still);
+  std::printf("pointer %s: %zu still windows (%.1f s or more within %.2f mm RMS)\n", stream.value().tool.c_str(), points.size(),
+              o.still.window_s, o.still.still_rms_mm);
+  const std::int64_t t0 = stream.value().poses.empty() ? 0 : stream.value().poses.front().t_ns;
+  for (std::size_t i = 0; i < points.size(); ++i)
+    std::printf("  %-12s %9.2f %9.2f %9.2f mm, spread %.2f mm over %zu samples, %.1f-%.1f s\n",
+                i < ct.size() ? ct[i].name.c_str() : "(extra)", points[i].tip_mm.x(), points[i].tip_mm.y(), points[i].tip_mm.z(),
+                points[i].spread_rms_mm, points[i].samples, static_cast<double>(points[i].t_first_ns - t0) * 1e-9,
+                static_cast<double>(points[i].t_last_ns - t0) * 1e-9);
+  if (points.size() != ct.size())
+    return core::Error{core::ErrorKind::invalid_argument,
+                       o.pointer_stream + ": " + std::to_string(points.size()) + " still windows, but the CT lists " +
+                           std::to_string(ct.size()) + " fiducials; hold the pointer still on each, in the list's order"};
+  std::vector<core::registration::Fiducial> field;
+  for (std::size_t i = 0; i < points.size(); ++i) field.push_back({ct[i].name, points[i].tip_mm});
+  return field;
+}
+
 int run_register(const RegisterOptions& o) {
+  if (o.tracker.empty() == o.pointer_stream.empty()) return fail("give --tracker-fiducials, or --pointer-stream and --pointer");
+  if (!o.pointer_stream.empty() && o.pointer.empty()) return fail("--pointer-stream needs --pointer (the pivot calibration's file)");
+  if (!o.save_digitised.empty() && o.pointer_stream.empty()) return fail("--save-digitised goes with --pointer-stream");
+  for (const auto* out : {&o.out, &o.save_digitised})
+    if (auto why = out->empty() ? std::nullopt : unwritable(*out)) return fail(*why);
   auto ct = io::read_fiducials(o.ct);
   if (!ct) return fail(ct.error().message);
-  auto tracker = io::read_fiducials(o.tracker);
+  auto tracker = o.tracker.empty() ? digitise(o, ct.value()) : io::read_fiducials(o.tracker);
   if (!tracker) return fail(tracker.error().message);
+  if (!o.save_digitised.empty()) {
+    if (auto s = io::write_fiducials(o.save_digitised, tracker.value()); !s) return fail(s.error().message);
+    std::printf("wrote %s\n", o.save_digitised.c_str());
+  }
   std::vector<core::registration::Fiducial> targets;
   if (!o.targets.empty()) {
     auto t = io::read_fiducials(o.targets);
     if (!t) return fail(t.error().message);
     targets = std::move(t.value());
   }
-  if (auto why = unwritable(o.out)) return fail(*why);
   core::registration::RegistrationOptions options;
   if (o.fle_mm > 0) options.fle_rms_mm = o.fle_mm;
   auto r = core::registration::register_fiducials(ct.value(), tracker.value(), targets, options);
@@ -98,7 +151,13 @@ Command add_register_command(CLI::App& app) {
   auto o = std::make_shared<RegisterOptions>();
   CLI::App* cmd = app.add_subcommand("register", "register the CT to the tracker's field from paired fiducials");
   cmd->add_option("--ct-fiducials", o->ct, "the fiducials in the CT (CSV: name,x_mm,y_mm,z_mm, LPS)")->required();
-  cmd->add_option("--tracker-fiducials", o->tracker, "the same fiducials digitised in the field (CSV)")->required();
+  cmd->add_option("--tracker-fiducials", o->tracker, "the same fiducials digitised in the field (CSV)");
+  cmd->add_option("--pointer-stream", o->pointer_stream, "instead: the pointer's poses (`lapnav track` CSV), held still on each fiducial in turn");
+  cmd->add_option("--pointer", o->pointer, "--pointer-stream: the pointer's tip offset (`lapnav calibrate pivot` YAML)");
+  cmd->add_option("--tool", o->tool, "--pointer-stream: the pointer's tool when the stream holds several");
+  cmd->add_option("--still-s", o->still.window_s, "--pointer-stream: how long a hold must last")->check(CLI::PositiveNumber);
+  cmd->add_option("--still-mm", o->still.still_rms_mm, "--pointer-stream: how still, RMS tip spread")->check(CLI::PositiveNumber);
+  cmd->add_option("--save-digitised", o->save_digitised, "--pointer-stream: write the digitised fiducials here (CSV)");
   cmd->add_option("--targets", o->targets, "points in the CT to predict the error at (CSV)");
   cmd->add_option("--fle-mm", o->fle_mm, "the fiducial localisation error, RMS (estimated from FRE if not given)")
       ->check(CLI::PositiveNumber);

@@ -14,7 +14,8 @@ add_library(core
   src/calib/pivot_calibration.cpp
   src/calib/temporal_calibration.cpp
   src/registration/point_registration.cpp
-  src/registration/overlay_error.cpp)
+  src/registration/overlay_error.cpp
+  src/registration/digitisation.cpp)
 target_include_directories(core PUBLIC include)
 target_link_libraries(core PUBLIC Eigen3::Eigen)
 

@@ -1,6 +1,7 @@
 #include "lapnav/io/fiducial_file.hpp"
 
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <fstream>
 #include <set>
@@ -47,6 +48,18 @@ core::Result<std::vector<core::registration::Fiducial>> read_fiducials(const std
   }
   if (out.empty()) return refuse(0, "holds no points");
   return out;
+}
+
+core::Status write_fiducials(const std::string& path, const std::vector<core::registration::Fiducial>& points) {
+  std::ofstream out(path);
+  out << "name,x_mm,y_mm,z_mm\n";
+  char row[160];
+  for (const auto& p : points) {
+    std::snprintf(row, sizeof row, ",%.4f,%.4f,%.4f\n", p.position_mm.x(), p.position_mm.y(), p.position_mm.z());
+    out << p.name << row;
+  }
+  if (!out) return core::Error{core::ErrorKind::invalid_argument, "cannot write " + path};
+  return {};
 }
 
 }  // namespace lapnav::io

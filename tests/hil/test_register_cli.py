@@ -2,12 +2,13 @@
 origin) and the same markers digitised in the tracker's field through a known transform with
 noise; the transform, FRE and per-fiducial figures come back, the file holds them, and bad
 lists get one sentence naming the file and line."""
+import math
 import re
 import subprocess
 
 import numpy as np
 
-from test_calibrate_cli import LAPNAV, angle_deg, homogeneous, read_pose_yaml, rotation
+from test_calibrate_cli import HEADER, LAPNAV, angle_deg, homogeneous, quaternion, read_pose_yaml, rotation
 
 CT = {"F1": (-160, -310, -180), "F2": (-40, -330, -175), "F3": (80, -300, -185), "F4": (-150, -180, -120),
       "F5": (70, -190, -110), "F6": (-50, -260, -60)}
@@ -75,3 +76,53 @@ def test_register_errors_are_one_sentence(tmp_path):
     assert not out.exists()
     p = run("--ct-fiducials", ct, "--tracker-fiducials", ct, "--out", tmp_path / "nodir" / "r.yaml")
     assert p.stderr == f"lapnav register: cannot write {tmp_path / 'nodir' / 'r.yaml'}: {tmp_path / 'nodir'} is not a directory\n"
+
+
+def test_register_from_a_pointer_held_on_each_fiducial(tmp_path):
+    """The pointer's pose stream as `lapnav track` writes it (tool 0B, 40 Hz), held 2 s on each
+    fiducial in the CT list's order with tremor, moving 1.5 s between them; its tip offset as
+    `lapnav calibrate pivot` writes it."""
+    truth = homogeneous(rotation(0.4, -1.1, 2.0), [-412.5, 88.25, 1305.0])  # T_field_ct
+    tip = np.array([2.0, -1.5, 160.0])
+    rng = np.random.default_rng(9)
+    targets = [(truth @ np.array([*p, 1.0]))[:3] for p in CT.values()]
+    rows, t = [], 0
+
+    def pose_row(at, tilt):
+        r = rotation(tilt, 0.3, 0.1)
+        p, q = at - r @ tip, quaternion(r)
+        return f"{t},0B,ok,{p[0]:.4f},{p[1]:.4f},{p[2]:.4f},{q[0]:.7f},{q[1]:.7f},{q[2]:.7f},{q[3]:.7f},0.1,{len(rows)}"
+
+    for i, at in enumerate(targets):
+        for k in range(80):
+            rows.append(pose_row(at + rng.normal(0, 0.08, 3), 0.3 + 0.05 * math.sin(k / 5)))
+            t += 25_000_000
+        if i + 1 < len(targets):
+            for k in range(60):
+                a = k / 60
+                rows.append(pose_row((1 - a) * at + a * targets[i + 1] + [0, 0, 40 * math.sin(math.pi * a)], 0.3))
+                t += 25_000_000
+    (tmp_path / "pointer.csv").write_text("\n".join([HEADER, *rows]) + "\n")
+    (tmp_path / "pointer.yaml").write_text(f"tool: 0B\ntip_mm: [{tip[0]}, {tip[1]}, {tip[2]}]\n")
+    write_points(tmp_path / "ct.csv", CT)
+    out, saved = tmp_path / "registration.yaml", tmp_path / "digitised.csv"
+    p = run("--ct-fiducials", tmp_path / "ct.csv", "--pointer-stream", tmp_path / "pointer.csv", "--pointer",
+            tmp_path / "pointer.yaml", "--save-digitised", saved, "--out", out)
+    assert p.returncode == 0, p.stderr
+    assert "pointer 0B: 6 still windows" in p.stdout
+    got = read_pose_yaml(out.read_text(), "T_field_ct")
+    assert angle_deg(got, truth) < 0.2
+    assert float(re.search(r"fre_rms_mm: ([0-9.e-]+)", out.read_text()).group(1)) < 0.15
+    assert saved.read_text().splitlines()[0] == "name,x_mm,y_mm,z_mm" and len(saved.read_text().splitlines()) == 7
+    # One fiducial fewer in the CT list than holds: refused, saying what was found.
+    write_points(tmp_path / "five.csv", dict(list(CT.items())[:5]))
+    p = run("--ct-fiducials", tmp_path / "five.csv", "--pointer-stream", tmp_path / "pointer.csv", "--pointer",
+            tmp_path / "pointer.yaml", "--out", out)
+    assert p.stderr == (f"lapnav register: {tmp_path / 'pointer.csv'}: 6 still windows, but the CT lists 5 fiducials; "
+                        "hold the pointer still on each, in the list's order\n"), p.stderr
+    (tmp_path / "bad.yaml").write_text("tool: 0B\ntip: [1, 2, 3]\n")
+    p = run("--ct-fiducials", tmp_path / "ct.csv", "--pointer-stream", tmp_path / "pointer.csv", "--pointer", tmp_path / "bad.yaml",
+            "--out", out)
+    assert p.stderr == f"lapnav register: {tmp_path / 'bad.yaml'}: expected tip_mm: [x, y, z], as lapnav calibrate pivot writes it\n"
+    p = run("--ct-fiducials", tmp_path / "ct.csv", "--out", out)
+    assert p.stderr == "lapnav register: give --tracker-fiducials, or --pointer-stream and --pointer\n"

@@ -11,5 +11,6 @@
 namespace lapnav::io {
 
 core::Result<std::vector<core::registration::Fiducial>> read_fiducials(const std::string& path);
+core::Status write_fiducials(const std::string& path, const std::vector<core::registration::Fiducial>& points);
 
 }  // namespace lapnav::io
