@@ -1,6 +1,8 @@
-// libFuzzer: the text formats an engineer types or hands over: fault specs, pose-stream rows,
-// IGSTK serial captures and PLUS sequence files (through a real file, a memfd). Nothing may
-// crash; what parses is in range (a spec's rates, a row's finite unit pose, a rigid transform).
+// libFuzzer: the text formats an engineer types or hands over: fault specs, calibration
+// patterns, pose-stream rows, and (through a real file, a memfd) IGSTK serial captures, PLUS
+// sequence files, fiducial lists and camera calibration files. Nothing may crash; what parses
+// is in range (a spec's rates, a pattern's sizes, a row's finite unit pose, a rigid transform,
+// finite fiducials, a camera with positive focal lengths).
 #include <sys/mman.h>
 #include <unistd.h>
 
@@ -10,6 +12,9 @@
 
 #include <cmath>
 
+#include "lapnav/core/calib/pattern.hpp"
+#include "lapnav/io/camera_file.hpp"
+#include "lapnav/io/fiducial_file.hpp"
 #include "lapnav/io/plus_sequence.hpp"
 #include "lapnav/io/pose_stream.hpp"
 #include "lapnav/io/serial_capture.hpp"
@@ -22,6 +27,11 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     for (double r : {s.crc, s.garbage, s.drop, s.late, s.error})
       if (!(r >= 0 && r <= 1)) __builtin_trap();
     (void)lapnav::sim::check_bird_faults(s);
+  }
+  if (auto p = lapnav::core::calib::parse_pattern(std::string(text))) {
+    const auto& q = p.value();
+    if (q.cols < 2 || q.rows < 2 || q.cols > 100 || q.rows > 100 || !(q.spacing_mm > 0) || !std::isfinite(q.spacing_mm)) __builtin_trap();
+    if (q.kind == lapnav::core::calib::PatternKind::charuco && !(q.marker_mm > 0 && q.marker_mm < q.spacing_mm)) __builtin_trap();
   }
   if (auto row = lapnav::io::parse_pose_stream_row(text)) {
     const auto& r = row.value();
@@ -40,6 +50,16 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
       for (const auto& frame : seq.value().frames)
         for (const auto& [name, t] : frame.transforms)
           if (!t.pose.is_finite() || std::abs(t.pose.rotation.norm() - 1) > 1e-9) __builtin_trap();
+    }
+    if (auto fiducials = lapnav::io::read_fiducials(path)) {
+      if (fiducials.value().empty()) __builtin_trap();
+      for (const auto& f : fiducials.value())
+        if (!f.position_mm.allFinite()) __builtin_trap();
+    }
+    if (auto camera = lapnav::io::read_camera_model(path)) {
+      const auto& c = camera.value();
+      if (!(c.fx > 0) || !(c.fy > 0) || !std::isfinite(c.fx + c.fy + c.cx + c.cy + c.k1 + c.k2 + c.k3 + c.p1 + c.p2) || c.width == 0)
+        __builtin_trap();
     }
   }
   close(fd);
