@@ -225,8 +225,8 @@ int run_hand_eye(const HandEyeOptions& o) {
   std::printf("uncertainty (%s, one sd): %.3f deg, %.2f %.2f %.2f mm\n",
               o.refine_on_images ? "from the image fit's information" : "bootstrap", r.rotation_sd_deg, r.translation_sd_mm.x(),
               r.translation_sd_mm.y(), r.translation_sd_mm.z());
-  std::printf("closure RMS %.2f mm, %.3f deg: how far the target, seen through each station, lands from where the others put it\n",
-              r.closure_rms_mm, r.closure_rms_deg);
+  std::printf("closure RMS %.2f mm, %.3f deg%s: how far the target, seen through each station, lands from where the others put it\n",
+              r.closure_rms_mm, r.closure_rms_deg, o.refine_on_images ? " (of the closure fit the image fit started from)" : "");
   for (std::size_t i : r.set_aside)
     std::printf("station %zu set aside: it closes %.1f mm, %.2f deg off\n", i + 1, r.closure_mm[i], r.closure_deg[i]);
   YAML::Emitter y;
