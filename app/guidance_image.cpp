@@ -43,9 +43,15 @@ core::Status write_guidance(const std::string& path, const cv::Mat& rgb) {
   const std::string part = path + ".part.png";
   cv::Mat bgr;
   cv::cvtColor(rgb, bgr, cv::COLOR_RGB2BGR);
+  const core::Error cannot{core::ErrorKind::invalid_argument, "--preview: cannot write " + path};
+  try {
+    if (!cv::imwrite(part, bgr)) return cannot;
+  } catch (const cv::Exception&) {
+    return cannot;
+  }
   std::error_code ec;
-  if (!cv::imwrite(part, bgr) || (std::filesystem::rename(part, path, ec), ec))
-    return core::Error{core::ErrorKind::invalid_argument, "--preview: cannot write " + path};
+  std::filesystem::rename(part, path, ec);
+  if (ec) return cannot;
   return {};
 }
 

@@ -176,13 +176,16 @@ HandheldPose handheld_pose(const CalibrationTarget& target, const core::CameraMo
   const auto station = [&](unsigned n) {
     std::mt19937 rng(m.seed * 1000003u + n);
     CalibrationTarget t = target;
-    for (;;) {
+    // A pose with every feature in view; after 1000 draws (a pattern too large for the
+    // image) the last one, partly out of view, as a technician's would be.
+    for (int tries = 0; tries < 1000; ++tries) {
       t.T_camera_target = random_target_pose(rng, target.pattern, m.tilt_max_deg, 1.0);
       bool inside = true;
       for (const auto& px : target_points_px(t, camera))
         inside = inside && px.x() > 10 && px.y() > 10 && px.x() < camera.width - 11.0 && px.y() < camera.height - 11.0;
-      if (inside) return t.T_camera_target;
+      if (inside) break;
     }
+    return t.T_camera_target;
   };
   const double into = t_s - k * period;
   const core::Pose from = station(k);

@@ -21,6 +21,15 @@ def run(*args):
     return subprocess.run([LAPNAV, "calibrate", *map(str, args)], capture_output=True, text=True, timeout=300)
 
 
+def expect_one_sentence(p, command, sentence):
+    """A refusal: exit status 1 and the one sentence on stderr (its start, when it ends in ...)."""
+    assert p.returncode == 1, (sentence, p.stdout)
+    if sentence.endswith("..."):
+        assert p.stderr.startswith(f"lapnav {command}: {sentence[:-3]}"), p.stderr
+    else:
+        assert p.stderr == f"lapnav {command}: {sentence}\n", p.stderr
+
+
 def write_grey_png(path, img):
     h, w = img.shape
     raw = b"".join(b"\x00" + img[y].tobytes() for y in range(h))

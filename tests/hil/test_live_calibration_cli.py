@@ -9,7 +9,7 @@ import subprocess
 
 import pytest
 
-from test_calibrate_cli import LAPNAV, opencv_yaml_matrix, run
+from test_calibrate_cli import LAPNAV, expect_one_sentence, opencv_yaml_matrix, run
 
 TRUTH = {"fx": 648.0, "fy": 648.0, "cx": 362.7, "cy": 285.4, "k1": -0.25}
 
@@ -65,20 +65,18 @@ def test_live_calibration_errors_are_one_sentence(tmp_path):
          "--device sim:chessboard?hold=3: unknown parameter 'hold' (hold_ms, move_ms, seed)"),
         (("--device", "sim:chessboard?hold_ms=-4", "--pattern", "chessboard:9x6:20", "--out", out),
          "--device sim:chessboard?hold_ms=-4: 'hold_ms=-4': expected hold_ms, move_ms or seed with a positive number"),
-        (("--device", "sim:teapot", "--pattern", "chessboard:9x6:20", "--out", out), None),
+        (("--device", "sim:teapot", "--pattern", "chessboard:9x6:20", "--out", out),
+         "--device sim:teapot: the simulated card offers sim:pattern..."),
         (("--pattern", "chessboard:9x6:20", "--out", out), "camera: give --images DIR or --device URI"),
         (("--device", "sim:pattern", "--pattern", "chessboard:9x6:20", "--out", out, "--timeout-s", 1),
          "--timeout-s: 0 of 15 views after 1 s; nothing written"),
         (("--device", "sim:chessboard", "--size", "big", "--pattern", "chessboard:9x6:20", "--out", out),
          "--size: expected WIDTHxHEIGHT such as 720x576, got 'big'"),
+        (("--device", "sim:chessboard", "--pattern", "chessboard:9x6:20", "--out", out, "--preview", tmp_path / "no" / "g.png"),
+         f"--preview: cannot write {tmp_path / 'no' / 'g.png'}"),
     ]
     for args, sentence in cases:
-        p = run("camera", *args)
-        assert p.returncode == 1, (args, p.stdout)
-        if sentence is None:
-            assert p.stderr.startswith("lapnav calibrate: --device sim:teapot: the simulated card offers sim:pattern"), p.stderr
-        else:
-            assert p.stderr == f"lapnav calibrate: {sentence}\n", p.stderr
+        expect_one_sentence(run("camera", *args), "calibrate", sentence)
     assert not out.exists()
     p = subprocess.run([LAPNAV, "calibrate", "camera", "--images", tmp_path, "--device", "sim:chessboard", "--pattern",
                         "chessboard:9x6:20", "--out", out], capture_output=True, text=True, timeout=60)

@@ -8,7 +8,7 @@ import subprocess
 
 import numpy as np
 
-from test_calibrate_cli import HEADER, LAPNAV, angle_deg, homogeneous, quaternion, read_pose_yaml, rotation
+from test_calibrate_cli import HEADER, LAPNAV, angle_deg, expect_one_sentence, homogeneous, quaternion, read_pose_yaml, rotation
 
 CT = {"F1": (-160, -310, -180), "F2": (-40, -330, -175), "F3": (80, -300, -185), "F4": (-150, -180, -120),
       "F5": (70, -190, -110), "F6": (-50, -260, -60)}
@@ -64,15 +64,10 @@ def test_register_errors_are_one_sentence(tmp_path):
         ((tmp_path / "row.csv", ct), f"{tmp_path / 'row.csv'}:3: 'two' is not a number"),
         ((tmp_path / "twice.csv", ct), f"{tmp_path / 'twice.csv'}:3: F1 appears twice"),
         ((tmp_path / "nan.csv", ct), f"{tmp_path / 'nan.csv'}:2: the position is not finite"),
-        ((tmp_path / "line.csv", tmp_path / "line.csv"), None),
+        ((tmp_path / "line.csv", tmp_path / "line.csv"), "the fiducials are nearly on one line..."),
     ]
     for (a, b), sentence in cases:
-        p = run("--ct-fiducials", a, "--tracker-fiducials", b, "--out", out)
-        assert p.returncode == 1, (a, p.stdout)
-        if sentence is None:
-            assert p.stderr.startswith("lapnav register: the fiducials are nearly on one line"), p.stderr
-        else:
-            assert p.stderr == f"lapnav register: {sentence}\n", p.stderr
+        expect_one_sentence(run("--ct-fiducials", a, "--tracker-fiducials", b, "--out", out), "register", sentence)
     assert not out.exists()
     p = run("--ct-fiducials", ct, "--tracker-fiducials", ct, "--out", tmp_path / "nodir" / "r.yaml")
     assert p.stderr == f"lapnav register: cannot write {tmp_path / 'nodir' / 'r.yaml'}: {tmp_path / 'nodir'} is not a directory\n"

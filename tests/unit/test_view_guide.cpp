@@ -92,6 +92,10 @@ TEST(ViewGuide, TiltEstimateBeforeTheCameraIsKnownIsClose) {
     const double estimate = tilt_deg(approximate_normal(d.image_px, pattern_points_mm(Pattern{}), 720, 576));
     EXPECT_NEAR(estimate, tilt, 4.0) << tilt;
   }
+  // Fewer than four features determine no homography: taken as face-on, not thrown.
+  const std::vector<Eigen::Vector2d> three_px = {{1, 2}, {30, 2}, {1, 40}};
+  const std::vector<Eigen::Vector3d> three_mm = {{0, 0, 0}, {20, 0, 0}, {0, 20, 0}};
+  EXPECT_EQ(approximate_normal(three_px, three_mm, 720, 576), Eigen::Vector3d::UnitZ());
 }
 
 }  // namespace

@@ -30,6 +30,7 @@ double tilt_deg(const Eigen::Vector3d& normal) { return std::acos(std::clamp(nor
 
 Eigen::Vector3d approximate_normal(const std::vector<Eigen::Vector2d>& image_px, const std::vector<Eigen::Vector3d>& target_mm,
                                    std::uint32_t width, std::uint32_t height) {
+  if (image_px.size() < 4 || image_px.size() != target_mm.size()) return Eigen::Vector3d::UnitZ();  // no homography: face-on
   std::vector<cv::Point2d> from, to;
   for (std::size_t i = 0; i < image_px.size(); ++i) {
     from.emplace_back(target_mm[i].x(), target_mm[i].y());
