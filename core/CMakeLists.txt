@@ -15,7 +15,10 @@ add_library(core
   src/calib/temporal_calibration.cpp
   src/registration/point_registration.cpp
   src/registration/overlay_error.cpp
-  src/registration/digitisation.cpp)
+  src/registration/digitisation.cpp
+  src/registration/marker_detection.cpp
+  src/volume/volume.cpp
+  src/volume/labels.cpp)
 target_include_directories(core PUBLIC include)
 target_link_libraries(core PUBLIC Eigen3::Eigen)
 

@@ -1,0 +1,36 @@
+#pragma once
+// Label maps (issue 6): the planning result as an integer volume, 0 the background, each other
+// value one structure (parenchyma, a vessel system, a tumour, a Couinaud territory), described
+// by a label table.
+#include <array>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "lapnav/core/result.hpp"
+#include "lapnav/core/volume/volume.hpp"
+
+namespace lapnav::core {
+
+struct Label {
+  std::uint16_t value = 0;
+  std::string name;
+  std::array<std::uint8_t, 3> colour{};  // sRGB
+  double opacity = 1;                    // 0 transparent .. 1 opaque
+};
+
+struct LabelTable {
+  std::vector<Label> labels;
+  const Label* find(std::uint16_t value) const;
+};
+
+struct LabelCount {
+  std::uint16_t value = 0;
+  std::size_t voxels = 0;
+};
+
+// The non-zero values present, ascending, with their voxel counts. Label maps are 8- or 16-bit
+// unsigned volumes (signed ones too, when no voxel is negative); anything else is refused.
+Result<std::vector<LabelCount>> count_labels(const Volume& labels);
+
+}  // namespace lapnav::core

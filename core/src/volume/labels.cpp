@@ -1,0 +1,42 @@
+#include "lapnav/core/volume/labels.hpp"
+
+#include <algorithm>
+
+#include "lapnav/core/sentence.hpp"
+
+namespace lapnav::core {
+
+const Label* LabelTable::find(std::uint16_t value) const {
+  const auto it = std::find_if(labels.begin(), labels.end(), [&](const Label& l) { return l.value == value; });
+  return it == labels.end() ? nullptr : &*it;
+}
+
+namespace {
+template <class T>
+Result<std::vector<LabelCount>> histogram(std::span<const T> voxels) {
+  std::vector<std::size_t> counts(std::size_t{1} << (8 * sizeof(T)), 0);
+  for (const T v : voxels) {
+    if (v < 0)
+      return Error{ErrorKind::invalid_argument, sentence("a label map holds the negative value %.0f; labels are 1 to 65535", v)};
+    ++counts[static_cast<std::size_t>(v)];
+  }
+  std::vector<LabelCount> present;
+  for (std::size_t value = 1; value < counts.size(); ++value)
+    if (counts[value] > 0) present.push_back({static_cast<std::uint16_t>(value), counts[value]});
+  return present;
+}
+}  // namespace
+
+Result<std::vector<LabelCount>> count_labels(const Volume& labels) {
+  switch (labels.type) {
+    case VoxelType::uint8: return histogram(labels.voxels<std::uint8_t>());
+    case VoxelType::int8: return histogram(labels.voxels<std::int8_t>());
+    case VoxelType::uint16: return histogram(labels.voxels<std::uint16_t>());
+    case VoxelType::int16: return histogram(labels.voxels<std::int16_t>());
+    default:
+      return Error{ErrorKind::invalid_argument, std::string("a label map must hold 8- or 16-bit integers, not ")
+                                                    .append(voxel_type_name(labels.type))};
+  }
+}
+
+}  // namespace lapnav::core

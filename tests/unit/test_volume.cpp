@@ -1,0 +1,117 @@
+// The Volume type (issue 6): index <-> physical conversion, geometry checks, label counts.
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
+#include <random>
+
+#include "lapnav/core/volume/labels.hpp"
+#include "lapnav/core/volume/volume.hpp"
+
+namespace lapnav::core {
+namespace {
+
+VolumeGeometry oblique() {
+  VolumeGeometry g;
+  g.size = {7, 5, 3};
+  g.spacing_mm = {0.7, 0.9, 2.5};
+  g.origin_mm = {-153.7, -307.7, 1200.0};  // far from the origin, as scanner tables put it
+  g.direction = Eigen::AngleAxisd(0.4, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
+  return g;
+}
+
+TEST(VolumeGeometry, FirstVoxelCentreIsTheOriginAndAxesStepBySpacingAlongTheirDirection) {
+  const VolumeGeometry g = oblique();
+  EXPECT_LT((g.physical(Eigen::Vector3d::Zero()) - g.origin_mm).norm(), 1e-12);
+  for (int a = 0; a < 3; ++a) {
+    Eigen::Vector3d step = Eigen::Vector3d::Zero();
+    step[a] = 1;
+    const Eigen::Vector3d d = g.physical(step) - g.origin_mm;
+    EXPECT_NEAR(d.norm(), g.spacing_mm[a], 1e-12);
+    EXPECT_LT((d.normalized() - g.direction.col(a)).norm(), 1e-12);
+  }
+}
+
+TEST(VolumeGeometry, IndexAndPhysicalAreInversesAndAgreeWithTheMatrix) {
+  const VolumeGeometry g = oblique();
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> u(-2, 8);
+  for (int t = 0; t < 100; ++t) {
+    const Eigen::Vector3d ijk(u(rng), u(rng), u(rng));
+    const Eigen::Vector3d p = g.physical(ijk);
+    EXPECT_LT((g.index(p) - ijk).norm(), 1e-9);
+    EXPECT_LT(((g.index_to_physical() * ijk.homogeneous()).head<3>() - p).norm(), 1e-9);
+  }
+}
+
+TEST(VolumeGeometry, ContainsTheVoxelsOwnHalfWidthAndNoMore) {
+  const VolumeGeometry g = oblique();
+  EXPECT_TRUE(g.contains(g.physical(Eigen::Vector3d(-0.49, 0, 0))));
+  EXPECT_TRUE(g.contains(g.physical(Eigen::Vector3d(6.49, 4.49, 2.49))));
+  EXPECT_FALSE(g.contains(g.physical(Eigen::Vector3d(-0.51, 0, 0))));
+  EXPECT_FALSE(g.contains(g.physical(Eigen::Vector3d(0, 0, 2.51))));
+}
+
+TEST(VolumeGeometry, RefusesWhatTheOverlayCannotUse) {
+  EXPECT_FALSE(oblique().invalid());
+  VolumeGeometry g = oblique();
+  g.size[1] = 0;
+  EXPECT_NE(g.invalid()->find("no voxels"), std::string::npos);
+  g = oblique();
+  g.spacing_mm[2] = 0;
+  EXPECT_NE(g.invalid()->find("spacing along index axis 2"), std::string::npos);
+  g = oblique();
+  g.spacing_mm[0] = std::nan("");
+  EXPECT_TRUE(g.invalid());
+  g = oblique();
+  g.direction(0, 1) += 0.01;  // sheared
+  EXPECT_NE(g.invalid()->find("not orthonormal"), std::string::npos);
+  g = oblique();
+  g.direction.col(2) *= -1;  // a left-handed index frame is still a valid geometry
+  EXPECT_FALSE(g.invalid());
+}
+
+TEST(Volume, TypedAccessRefusesTheWrongType) {
+  Volume v = Volume::zeros(oblique(), VoxelType::int16);
+  v.voxels<std::int16_t>()[3] = -1000;
+  v.voxels<std::int16_t>()[4] = 3071;
+  EXPECT_EQ(v.value(3), -1000);
+  EXPECT_EQ(v.range(), std::make_pair(-1000.0, 3071.0));
+  EXPECT_THROW(v.voxels<float>(), std::logic_error);
+  EXPECT_THROW(v.voxels<std::uint16_t>(), std::logic_error);
+}
+
+TEST(Labels, CountsEachPresentValue) {
+  Volume v = Volume::zeros(oblique(), VoxelType::uint8);
+  auto x = v.voxels<std::uint8_t>();
+  x[0] = 1;
+  x[1] = 1;
+  x[2] = 7;
+  x[104] = 255;
+  const auto counts = count_labels(v);
+  ASSERT_TRUE(counts);
+  ASSERT_EQ(counts.value().size(), 3u);
+  EXPECT_EQ(counts.value()[0].value, 1);
+  EXPECT_EQ(counts.value()[0].voxels, 2u);
+  EXPECT_EQ(counts.value()[1].value, 7);
+  EXPECT_EQ(counts.value()[2].value, 255);
+  EXPECT_EQ(counts.value()[2].voxels, 1u);
+}
+
+TEST(Labels, RefusesFloatsAndNegativeLabels) {
+  EXPECT_FALSE(count_labels(Volume::zeros(oblique(), VoxelType::float32)));
+  Volume v = Volume::zeros(oblique(), VoxelType::int16);
+  v.voxels<std::int16_t>()[9] = -2;
+  const auto counts = count_labels(v);
+  ASSERT_FALSE(counts);
+  EXPECT_NE(counts.error().message.find("negative value -2"), std::string::npos);
+}
+
+TEST(Labels, TableFindsByValue) {
+  LabelTable t{{{1, "parenchyma", {200, 100, 90}, 0.3}, {4, "tumour", {250, 250, 0}, 1}}};
+  ASSERT_TRUE(t.find(4));
+  EXPECT_EQ(t.find(4)->name, "tumour");
+  EXPECT_FALSE(t.find(2));
+}
+
+}  // namespace
+}  // namespace lapnav::core
