@@ -1,5 +1,6 @@
 cmake_minimum_required(VERSION 3.25)
-project(lapnav VERSION 0.1.0 LANGUAGES CXX)
+# C as well: Debian's ITK configuration probes HDF5 with a C compiler.
+project(lapnav VERSION 0.1.0 LANGUAGES C CXX)
 
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -53,6 +54,25 @@ if(OPENCV_ARUCO_LIB AND OPENCV_ARUCO_INCLUDE)
 else()
   message(STATUS "OpenCV's aruco module not found: no ChArUco boards")
 endif()
+
+# Volume files (DESIGN.md "Chosen libraries"): GDCM for DICOM series; each other format on its
+# own library: NrrdIO and MetaIO as ITK builds them (C and plain C++: Debian's ITK 5.2 headers
+# refuse clang, so ITK's ImageIO classes cannot be used), nifticlib for NIfTI.
+find_package(GDCM REQUIRED)
+add_library(lapnav::gdcm INTERFACE IMPORTED)
+target_include_directories(lapnav::gdcm SYSTEM INTERFACE ${GDCM_INCLUDE_DIRS})
+target_link_libraries(lapnav::gdcm INTERFACE gdcmMSFF)
+find_package(ITK REQUIRED COMPONENTS ITKNrrdIO ITKMetaIO)
+find_library(NIFTI_IO_LIB niftiio REQUIRED)
+find_library(ZNZ_LIB znz REQUIRED)
+find_path(NIFTI_INCLUDE_DIR nifti1_io.h PATH_SUFFIXES nifti REQUIRED)
+add_library(lapnav::itk_formats INTERFACE IMPORTED)
+target_include_directories(lapnav::itk_formats SYSTEM INTERFACE ${ITK_INCLUDE_DIRS})
+target_link_libraries(lapnav::itk_formats INTERFACE ITKNrrdIO ITKMetaIO)
+add_library(lapnav::nifti INTERFACE IMPORTED)
+target_include_directories(lapnav::nifti SYSTEM INTERFACE ${NIFTI_INCLUDE_DIR})
+target_link_libraries(lapnav::nifti INTERFACE ${NIFTI_IO_LIB} ${ZNZ_LIB})
+find_package(nlohmann_json REQUIRED)
 
 enable_testing()
 

@@ -9,6 +9,7 @@ add_library(sim
   src/serial_device_emulator.cpp
   src/aurora_emulator.cpp
   src/bird_emulator.cpp
-  src/ndi_capture_replay.cpp)
+  src/ndi_capture_replay.cpp
+  src/dicom_writer.cpp)
 target_include_directories(sim PUBLIC include)
-target_link_libraries(sim PUBLIC hal core core_hand_eye emtracker_codec io PRIVATE lapnav::opencv_imgproc)
+target_link_libraries(sim PUBLIC hal core core_hand_eye emtracker_codec io PRIVATE lapnav::opencv_imgproc lapnav::gdcm)

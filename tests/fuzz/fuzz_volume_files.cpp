@@ -1,0 +1,52 @@
+// libFuzzer: volume files from a disk or a colleague, corrupt or not. The input is written as a
+// NRRD, a MetaImage, a NIfTI-1 and a DICOM file (in a folder of its own, which then holds one
+// file) and read; nothing may crash, and what reads has a usable geometry, exactly the voxels
+// its sizes need and no non-finite voxel. NRRD, MetaImage and NIfTI are read in this process,
+// so that their libraries' faults are found; DICOM in the child process lapnav always uses for
+// it, because GDCM aborts on some corrupt meta headers (its assertions, kept in Debian's build).
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdint>
+#include <filesystem>
+#include <fstream>
+
+#include "lapnav/io/volume_file.hpp"
+
+namespace fs = std::filesystem;
+
+namespace {
+
+const fs::path& folder() {
+  static const fs::path f = [] {
+    const fs::path p = fs::temp_directory_path() / ("lapnav_fuzz_volume_" + std::to_string(::getpid()));
+    fs::create_directories(p / "dicom");
+    return p;
+  }();
+  return f;
+}
+
+void check(const fs::path& path, bool in_child) {
+  lapnav::io::VolumeReadOptions options;
+  options.in_child = in_child;
+  auto v = lapnav::io::read_volume(path.string(), options);
+  if (!v) return;
+  const lapnav::core::Volume& volume = v.value().volume;
+  if (volume.geometry.invalid()) __builtin_trap();
+  if (volume.data.size() != volume.geometry.voxel_count() * lapnav::core::voxel_bytes(volume.type)) __builtin_trap();
+  if (volume.type == lapnav::core::VoxelType::float32)
+    for (const float x : volume.voxels<float>())
+      if (!std::isfinite(x)) __builtin_trap();
+}
+
+}  // namespace
+
+extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
+  for (const char* name : {"v.nrrd", "v.mha", "v.nii", "dicom/v.dcm"}) {
+    const fs::path path = folder() / name;
+    std::ofstream(path, std::ios::binary | std::ios::trunc).write(reinterpret_cast<const char*>(data), static_cast<std::streamsize>(size));
+    const bool dicom = name == std::string("dicom/v.dcm");
+    check(dicom ? folder() / "dicom" : path, dicom);
+  }
+  return 0;
+}
