@@ -13,8 +13,10 @@
 #include "commands.hpp"
 #include "calibration_session.hpp"
 #include "lapnav/core/registration/digitisation.hpp"
+#include "lapnav/core/registration/marker_detection.hpp"
 #include "lapnav/core/registration/point_registration.hpp"
 #include "lapnav/io/fiducial_file.hpp"
+#include "lapnav/io/volume_file.hpp"
 #include "result_files.hpp"
 
 namespace lapnav::app {
@@ -25,6 +27,8 @@ struct RegisterOptions {
   std::string pointer_stream, pointer, tool, save_digitised;  // digitising instead of --tracker-fiducials
   double fle_mm = 0;  // 0: estimate from FRE
   core::registration::StillWindowOptions still;
+  std::string detect_ct, series, save_detected;  // --detect-ct: find the markers in a CT instead
+  core::registration::MarkerDetectionOptions markers;
 };
 
 int fail(const std::string& sentence) {
@@ -92,7 +96,54 @@ core::Result<std::vector<core::registration::Fiducial>> digitise(const RegisterO
   return field;
 }
 
+// The skin markers in a CT, every candidate reported with its verdict; the accepted ones,
+// named F1, F2, ... in scan order, become the CT fiducial list (--save-detected).
+int run_detect(const RegisterOptions& o) {
+  if (auto why = o.save_detected.empty() ? std::nullopt : unwritable(o.save_detected)) return fail(*why);
+  auto file = io::read_volume(o.detect_ct, {o.series});
+  if (!file) return fail(file.error().message);
+  const core::Volume& ct = file.value().volume;
+  const auto& m = o.markers;
+  std::printf("%s: %s, %zu x %zu x %zu voxels\n", o.detect_ct.c_str(), file.value().format.c_str(), ct.geometry.size[0],
+              ct.geometry.size[1], ct.geometry.size[2]);
+  if (ct.units != "HU")
+    std::printf("warning: the values are not in HU (%s): the threshold applies to them as they are\n",
+                ct.units.empty() ? "no units given" : ct.units.c_str());
+  std::printf("markers: above %g, %.1f mm across (within %.0f %%), at most %.1f times longer than wide\n", m.threshold, m.diameter_mm,
+              m.size_tolerance * 100, m.max_elongation);
+  const auto found = core::registration::detect_markers(ct, m);
+  std::printf("  %-5s %9s %9s %9s %9s %6s %8s %7s  %s\n", "name", "x_mm", "y_mm", "z_mm", "diam_mm", "elong", "peak", "voxels",
+              "verdict");
+  std::vector<core::registration::Fiducial> accepted;
+  for (const auto& c : found.candidates) {
+    std::string name = "-";
+    if (c.accepted) {
+      name = "F" + std::to_string(accepted.size() + 1);
+      accepted.push_back({name, c.centre_mm});
+    }
+    std::printf("  %-5s %9.2f %9.2f %9.2f %9.2f %6.2f %8g %7zu  %s\n", name.c_str(), c.centre_mm.x(), c.centre_mm.y(), c.centre_mm.z(),
+                c.diameter_mm, c.elongation, c.peak, c.voxels, c.verdict.c_str());
+  }
+  std::printf("%zu markers among %zu candidates; %zu specks too small to be one were not listed\n", accepted.size(),
+              found.candidates.size(), found.specks);
+  if (accepted.size() < 3) std::printf("warning: a registration needs at least 3 fiducials (4 or more recommended)\n");
+  if (!o.save_detected.empty()) {
+    if (accepted.empty()) return fail("no marker found: " + o.save_detected + " not written");
+    if (auto s = io::write_fiducials(o.save_detected, accepted); !s) return fail(s.error().message);
+    std::printf("wrote %s\n", o.save_detected.c_str());
+  }
+  return 0;
+}
+
 int run_register(const RegisterOptions& o) {
+  if (!o.detect_ct.empty()) {
+    if (!o.ct.empty() || !o.tracker.empty() || !o.pointer_stream.empty() || !o.out.empty())
+      return fail("--detect-ct finds markers in a CT; it does not register (leave out --ct-fiducials, --tracker-fiducials, "
+                  "--pointer-stream and --out)");
+    return run_detect(o);
+  }
+  if (!o.series.empty() || !o.save_detected.empty()) return fail("--series and --save-detected go with --detect-ct");
+  if (o.ct.empty() || o.out.empty()) return fail("give --ct-fiducials and --out (or --detect-ct CT to find the markers)");
   if (o.tracker.empty() == o.pointer_stream.empty()) return fail("give --tracker-fiducials, or --pointer-stream and --pointer");
   if (!o.pointer_stream.empty() && o.pointer.empty()) return fail("--pointer-stream needs --pointer (the pivot calibration's file)");
   if (!o.save_digitised.empty() && o.pointer_stream.empty()) return fail("--save-digitised goes with --pointer-stream");
@@ -150,7 +201,7 @@ int run_register(const RegisterOptions& o) {
 Command add_register_command(CLI::App& app) {
   auto o = std::make_shared<RegisterOptions>();
   CLI::App* cmd = app.add_subcommand("register", "register the CT to the tracker's field from paired fiducials");
-  cmd->add_option("--ct-fiducials", o->ct, "the fiducials in the CT (CSV: name,x_mm,y_mm,z_mm, LPS)")->required();
+  cmd->add_option("--ct-fiducials", o->ct, "the fiducials in the CT (CSV: name,x_mm,y_mm,z_mm, LPS)");
   cmd->add_option("--tracker-fiducials", o->tracker, "the same fiducials digitised in the field (CSV)");
   cmd->add_option("--pointer-stream", o->pointer_stream, "instead: the pointer's poses (`lapnav track` CSV), held still on each fiducial in turn");
   cmd->add_option("--pointer", o->pointer, "--pointer-stream: the pointer's tip offset (`lapnav calibrate pivot` YAML)");
@@ -161,7 +212,12 @@ Command add_register_command(CLI::App& app) {
   cmd->add_option("--targets", o->targets, "points in the CT to predict the error at (CSV)");
   cmd->add_option("--fle-mm", o->fle_mm, "the fiducial localisation error, RMS (estimated from FRE if not given)")
       ->check(CLI::PositiveNumber);
-  cmd->add_option("--out", o->out, "the registration file to write (YAML)")->required();
+  cmd->add_option("--out", o->out, "the registration file to write (YAML)");
+  cmd->add_option("--detect-ct", o->detect_ct, "instead: list the skin-marker candidates in this CT (a volume lapnav reads)");
+  cmd->add_option("--series", o->series, "--detect-ct: the DICOM series UID, when the folder holds several");
+  cmd->add_option("--marker-mm", o->markers.diameter_mm, "--detect-ct: the markers' diameter")->check(CLI::PositiveNumber);
+  cmd->add_option("--threshold", o->markers.threshold, "--detect-ct: the markers lie above this value (HU for CT)");
+  cmd->add_option("--save-detected", o->save_detected, "--detect-ct: write the markers found as the CT fiducial list (CSV)");
   return [o] { return run_register(*o); };
 }
 
