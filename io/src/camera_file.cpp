@@ -6,7 +6,9 @@
 #include <opencv2/core.hpp>
 
 #include <cmath>
+#include <cctype>
 #include <filesystem>
+#include <fstream>
 
 namespace lapnav::io {
 
@@ -58,7 +60,14 @@ core::Result<core::CameraModel> read_camera_model(const std::string& path) {
   const auto refuse = [&](const std::string& what) { return core::Error{core::ErrorKind::invalid_argument, path + ": " + what}; };
   try {
     if (!std::filesystem::is_regular_file(path)) return refuse("no such file");
-    cv::FileStorage fs(path, cv::FileStorage::READ | cv::FileStorage::FORMAT_AUTO);
+    // YAML only, as lapnav writes them: OpenCV 4.6's XML reader dereferences null on some
+    // malformed headers (found by tests/fuzz/fuzz_text_inputs), and would choose it by content.
+    std::ifstream head(path, std::ios::binary);
+    char first = ' ';
+    while (head.get(first) && std::isspace(static_cast<unsigned char>(first))) {
+    }
+    if (first == '<' || first == '{') return refuse("is XML or JSON; camera files are YAML, as lapnav calibrate writes them");
+    cv::FileStorage fs(path, cv::FileStorage::READ | cv::FileStorage::FORMAT_YAML);
     if (!fs.isOpened()) return refuse("cannot be read as an OpenCV calibration file");
     cv::Mat k, d;
     fs["camera_matrix"] >> k;

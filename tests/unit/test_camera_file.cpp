@@ -107,6 +107,11 @@ TEST(CameraFile, BrokenFilesAreRefusedByKey) {
   ASSERT_FALSE(garbage.ok());
   EXPECT_EQ(garbage.error().message.rfind(dir.path.string() + "/bad.yaml: ", 0), 0u) << garbage.error().message;
   EXPECT_FALSE(read_camera_model((dir.path / "absent.yaml").string()).ok());
+  // The input on which OpenCV 4.6's XML reader dereferences null (fuzz_text_inputs found it).
+  const std::string xml = write("<?xml   " + std::string(120, 'e') + " = ");
+  auto refused = read_camera_model(xml);
+  ASSERT_FALSE(refused.ok());
+  EXPECT_EQ(refused.error().message, xml + ": is XML or JSON; camera files are YAML, as lapnav calibrate writes them");
 }
 
 }  // namespace
