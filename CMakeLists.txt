@@ -76,12 +76,13 @@ find_package(nlohmann_json REQUIRED)
 
 enable_testing()
 
-# Layers, bottom up (DESIGN.md "Layers"). render/ arrives with its issue.
+# Layers, bottom up (DESIGN.md "Layers").
 add_subdirectory(hal)
 add_subdirectory(core)
 add_subdirectory(drivers/emtracker)
 add_subdirectory(drivers/camera)
 add_subdirectory(io)
+add_subdirectory(render)
 add_subdirectory(sim)
 add_subdirectory(app)
 add_subdirectory(tests)
