@@ -150,10 +150,29 @@ def undistortion_grid():
     fig.savefig(reports / "undistortion_grid_error.png", dpi=120)
 
 
+def undistortion_gpu():
+    r = rows("undistortion_gpu.csv")
+    fig, ax = plt.subplots(figsize=(7, 4))
+    grid = [x for x in r if x["method"] == "grid"]
+    ax.loglog([float(x["ms_per_frame"]) for x in grid], [float(x["max_px"]) for x in grid], "o-", label="grid, max")
+    ax.loglog([float(x["ms_per_frame"]) for x in grid], [float(x["rms_px"]) for x in grid], "s--", label="grid, RMS")
+    for x in grid:
+        ax.annotate("N=%s" % x["n"], (float(x["ms_per_frame"]), float(x["max_px"])), fontsize=7)
+    for x in r:
+        if x["method"] == "map":
+            ax.axvline(float(x["ms_per_frame"]), color="grey", ls=":", label="per-pixel map (exact)")
+    ax.set_xlabel("ms per 768x576 frame (YUYV upload, conversion, undistortion)")
+    ax.set_ylabel("sampled point against the exact model (px)")
+    ax.set_title("Undistortion on the GPU: error against frame time")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(reports / "undistortion_gpu.png", dpi=120)
+
+
 for plot, csv_name in ((codecs, "emtracker_codecs.csv"), (latency, "tracker_latency.csv"),
                        (filter_cost, "pose_filter_cost.csv"), (filter_lag, "filter_error_vs_lag.csv"),
                        (handeye, "handeye_error.csv"), (camera_calibration, "camera_calibration_error.csv"),
-                       (undistortion_grid, "undistortion_grid_error.csv")):
+                       (undistortion_grid, "undistortion_grid_error.csv"), (undistortion_gpu, "undistortion_gpu.csv")):
     if (reports / csv_name).exists():
         plot()
         print("wrote", reports / csv_name.replace(".csv", ".png"))

@@ -13,11 +13,9 @@ CameraModel pinhole_of(const CameraModel& lens) {
   return c;
 }
 
-namespace {
-Eigen::Vector2d source_of(const CameraModel& lens, const CameraModel& corrected, double u, double v) {
-  return lens.to_pixel(lens.distort(corrected.from_pixel({u, v})));
+Eigen::Vector2d undistortion_source(const CameraModel& lens, const CameraModel& corrected, const Eigen::Vector2d& corrected_pixel) {
+  return lens.to_pixel(lens.distort(corrected.from_pixel(corrected_pixel)));
 }
-}  // namespace
 
 UndistortionMap make_undistortion_map(const CameraModel& lens, const CameraModel& corrected) {
   UndistortionMap m;
@@ -26,7 +24,7 @@ UndistortionMap make_undistortion_map(const CameraModel& lens, const CameraModel
   m.source_x.resize(n), m.source_y.resize(n);
   for (std::uint32_t v = 0; v < m.height; ++v)
     for (std::uint32_t u = 0; u < m.width; ++u) {
-      const Eigen::Vector2d s = source_of(lens, corrected, u, v);
+      const Eigen::Vector2d s = undistortion_source(lens, corrected, {u, v});
       m.source_x[static_cast<std::size_t>(v) * m.width + u] = static_cast<float>(s.x());
       m.source_y[static_cast<std::size_t>(v) * m.width + u] = static_cast<float>(s.y());
     }
@@ -39,7 +37,7 @@ GridError grid_error(const CameraModel& lens, const CameraModel& corrected, int 
   std::vector<Eigen::Vector2d> vertex(static_cast<std::size_t>((n + 1) * (n + 1)));
   for (int j = 0; j <= n; ++j)
     for (int i = 0; i <= n; ++i)
-      vertex[static_cast<std::size_t>(j * (n + 1) + i)] = source_of(lens, corrected, -0.5 + w * i / n, -0.5 + h * j / n);
+      vertex[static_cast<std::size_t>(j * (n + 1) + i)] = undistortion_source(lens, corrected, {-0.5 + w * i / n, -0.5 + h * j / n});
   GridError e;
   double sum2 = 0;
   for (std::uint32_t v = 0; v < corrected.height; ++v)
@@ -50,7 +48,7 @@ GridError grid_error(const CameraModel& lens, const CameraModel& corrected, int 
       const auto at = [&](int a, int b) { return vertex[static_cast<std::size_t>(b * (n + 1) + a)]; };
       const Eigen::Vector2d interpolated = (1 - fy) * ((1 - fx) * at(i, j) + fx * at(i + 1, j)) +
                                            fy * ((1 - fx) * at(i, j + 1) + fx * at(i + 1, j + 1));
-      const double d = (interpolated - source_of(lens, corrected, u, v)).norm();
+      const double d = (interpolated - undistortion_source(lens, corrected, {u, v})).norm();
       e.max_px = std::max(e.max_px, d);
       sum2 += d * d;
     }

@@ -19,6 +19,10 @@ struct UndistortionMap {
 
 UndistortionMap make_undistortion_map(const CameraModel& lens, const CameraModel& corrected);
 
+// The captured pixel that the corrected image's point `corrected_pixel` shows (the map at any
+// point: pixel centres at whole numbers).
+Eigen::Vector2d undistortion_source(const CameraModel& lens, const CameraModel& corrected, const Eigen::Vector2d& corrected_pixel);
+
 // The corrected image's pinhole for a lens: the same focal lengths and principal point, no
 // distortion (the thesis' choice; parts of the corrected image fall outside the capture).
 CameraModel pinhole_of(const CameraModel& lens);
