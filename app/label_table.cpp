@@ -39,14 +39,9 @@ core::Status read_label(const std::string& path, const YAML::Node& entry, const 
 }  // namespace
 
 core::Result<core::LabelTable> read_label_table(const std::string& path) {
-  YAML::Node root;
-  try {
-    root = YAML::LoadFile(path);
-  } catch (const YAML::BadFile&) {
-    return core::Error{core::ErrorKind::invalid_argument, path + ": cannot read the file"};
-  } catch (const YAML::ParserException& e) {
-    return config_error(path, e.mark, "labels", "not valid YAML: " + e.msg);
-  }
+  auto loaded = load_yaml(path, "labels");
+  if (!loaded) return loaded.error();
+  const YAML::Node root = loaded.value();
   const YAML::Node list = root["labels"];
   if (!list || !list.IsSequence() || list.size() == 0)
     return config_error(path, root.Mark(), "labels", "expected a non-empty 'labels:' list");

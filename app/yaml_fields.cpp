@@ -21,15 +21,20 @@ core::Status check_keys(const std::string& path, const YAML::Node& node, const s
   return {};
 }
 
-core::Result<YAML::Node> section(const std::string& path, const char* name, const std::set<std::string>& keys) {
-  YAML::Node root;
+core::Result<YAML::Node> load_yaml(const std::string& path, const std::string& name) {
   try {
-    root = YAML::LoadFile(path);
+    return YAML::LoadFile(path);
   } catch (const YAML::BadFile&) {
     return core::Error{core::ErrorKind::invalid_argument, path + ": cannot read the file"};
   } catch (const YAML::ParserException& e) {
     return config_error(path, e.mark, name, "not valid YAML: " + e.msg);
   }
+}
+
+core::Result<YAML::Node> section(const std::string& path, const char* name, const std::set<std::string>& keys) {
+  auto loaded = load_yaml(path, name);
+  if (!loaded) return loaded.error();
+  const YAML::Node root = loaded.value();
   const YAML::Node s = root[name];
   if (!s || !s.IsMap()) return config_error(path, root.Mark(), name, std::string("expected a '") + name + ":' mapping");
   if (auto st = check_keys(path, s, name, keys); !st) return st.error();

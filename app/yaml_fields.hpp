@@ -15,6 +15,8 @@ core::Error config_error(const std::string& path, const YAML::Mark& mark, const 
 // Refuses keys of `node` (a mapping named `name`) that are not in `keys`: a typo must not pass.
 core::Status check_keys(const std::string& path, const YAML::Node& node, const std::string& name,
                         const std::set<std::string>& keys);
+// Loads `path`; a file that cannot be read or parsed is refused, naming `name` as the field.
+core::Result<YAML::Node> load_yaml(const std::string& path, const std::string& name);
 // Loads `path` and returns its top-level mapping `name`, checked against `keys`.
 core::Result<YAML::Node> section(const std::string& path, const char* name, const std::set<std::string>& keys);
 
