@@ -1,0 +1,51 @@
+#pragma once
+// Direct volume rendering of the CT (issue 7; thesis sec. 3.1): GL ES 3 ray casting through a 3D
+// texture of the volume (32-bit float, so 16-bit CT values stay exact), from the camera of
+// camera_projection.hpp: each pixel's ray leaves the camera centre through the pixel (the
+// pinhole's inverse, eq. 4.5), is clipped to the volume's box and sampled every `step_mm`.
+//   emission-absorption: a transfer function over the value gives colour and extinction sigma
+//     (1/mm); front to back, alpha_i = 1 - exp(-sigma step), C += (1 - A) alpha_i c,
+//     A += (1 - A) alpha_i, each sample at the middle of its step (the last step as long as
+//     the box leaves it), stopped once A reaches `termination` (early ray termination);
+//   maximum intensity: the largest value along the ray, through the transfer function's colour,
+//     opaque where the function's sigma is non-zero.
+// Output is premultiplied colour and alpha, to be blended over the video.
+#include <cstdint>
+#include <vector>
+
+#include "lapnav/core/camera/camera_model.hpp"
+#include "lapnav/core/geometry/pose.hpp"
+#include "lapnav/core/volume/volume.hpp"
+#include "lapnav/render/gl_objects.hpp"
+
+namespace lapnav::render {
+
+enum class Compositing { emission_absorption, maximum_intensity };
+
+// Colour and extinction at evenly spaced values from `low` to `high` (clamped beyond).
+struct TransferFunction {
+  double low = -1000, high = 3000;
+  std::vector<Eigen::Vector4f> colour_sigma;  // r, g, b in 0..1; sigma in 1/mm
+};
+
+struct VolumeLayerOptions {
+  Compositing compositing = Compositing::emission_absorption;
+  double step_mm = 0.5;
+  double termination = 0.99;  // early ray termination at this opacity
+};
+
+class VolumeLayer {
+ public:
+  static core::Result<VolumeLayer> create(const core::Volume& volume, const TransferFunction& transfer,
+                                          const VolumeLayerOptions& options = {});
+  // Draws into the bound target (its viewport the camera's image) for the camera at T_camera_ct.
+  void draw(const core::CameraModel& camera, const core::Pose& T_camera_ct) const;
+
+ private:
+  VolumeLayer() = default;
+  core::VolumeGeometry geometry_;
+  VolumeLayerOptions options_;
+  GlObject volume_, transfer_, program_;
+};
+
+}  // namespace lapnav::render

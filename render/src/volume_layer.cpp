@@ -1,0 +1,167 @@
+#include "lapnav/render/volume_layer.hpp"
+
+#include <Eigen/Dense>
+#include <cstring>
+#include <string>
+
+namespace lapnav::render {
+namespace {
+
+const char* const vertex_source = R"(#version 300 es
+void main() {
+  vec2 p = vec2(float((gl_VertexID & 1) << 2) - 1.0, float((gl_VertexID & 2) << 1) - 1.0);
+  gl_Position = vec4(p, 0.0, 1.0);
+})";
+
+const char* const fragment_source = R"(#version 300 es
+precision highp float;
+precision highp sampler3D;
+uniform highp sampler3D volume;
+uniform highp sampler2D transfer;
+uniform vec2 window;            // the values at the transfer function's first and last entry
+uniform mat3 ct_from_camera;     // R_ct_camera
+uniform vec3 camera_in_ct;       // the camera centre, CT mm
+uniform vec4 intrinsics;         // fx, fy, cx, cy
+uniform float skew;
+uniform float image_height;
+uniform mat4 ct_to_texture;      // CT mm to 3D texture coordinates (voxel centres at (i + 1/2) / n)
+uniform float step_mm;
+uniform float termination;
+uniform int maximum_intensity;
+out vec4 colour;
+
+vec4 classify(float value) {
+  float x = clamp((value - window.x) / (window.y - window.x), 0.0, 1.0);
+  float n = float(textureSize(transfer, 0).x);
+  return texture(transfer, vec2((x * (n - 1.0) + 0.5) / n, 0.5));
+}
+
+void main() {
+  // The pixel's ray (eq. 4.5 inverted, no distortion: the corrected image's pinhole).
+  float u = gl_FragCoord.x - 0.5, v = image_height - gl_FragCoord.y - 0.5;
+  float yc = (v - intrinsics.w) / intrinsics.y;
+  float xc = (u - intrinsics.z - skew * yc) / intrinsics.x;
+  vec3 d = normalize(ct_from_camera * vec3(xc, yc, 1.0));
+  vec3 o = (ct_to_texture * vec4(camera_in_ct, 1.0)).xyz;
+  vec3 dt = (ct_to_texture * vec4(d, 0.0)).xyz;  // texture units per mm along the ray
+  dt = mix(dt, vec3(1e-20), lessThan(abs(dt), vec3(1e-20)));
+  vec3 a = -o / dt, b = (vec3(1.0) - o) / dt;
+  vec3 near = min(a, b), far = max(a, b);
+  float enter = max(max(near.x, near.y), max(near.z, 0.0));
+  float leave = min(min(far.x, far.y), far.z);
+  colour = vec4(0.0);
+  if (!(leave > enter)) return;
+  if (maximum_intensity == 1) {
+    float m = -3.4e38;
+    for (float t = enter; t < leave; t += step_mm) m = max(m, texture(volume, o + (t + 0.5 * min(step_mm, leave - t)) * dt).r);
+    vec4 c = classify(m);
+    if (c.a > 0.0) colour = vec4(c.rgb, 1.0);
+    return;
+  }
+  vec3 c = vec3(0.0);
+  float opacity = 0.0;
+  for (float t = enter; t < leave; t += step_mm) {
+    float length = min(step_mm, leave - t);
+    vec4 s = classify(texture(volume, o + (t + 0.5 * length) * dt).r);
+    float alpha = 1.0 - exp(-s.a * length);
+    c += (1.0 - opacity) * alpha * s.rgb;
+    opacity += (1.0 - opacity) * alpha;
+    if (opacity >= termination) break;
+  }
+  colour = vec4(c, opacity);
+})";
+
+bool has_extension(const char* name) {
+  GLint n = 0;
+  glGetIntegerv(GL_NUM_EXTENSIONS, &n);
+  for (GLint i = 0; i < n; ++i)
+    if (std::strcmp(reinterpret_cast<const char*>(glGetStringi(GL_EXTENSIONS, static_cast<GLuint>(i))), name) == 0) return true;
+  return false;
+}
+
+}  // namespace
+
+core::Result<VolumeLayer> VolumeLayer::create(const core::Volume& volume, const TransferFunction& transfer,
+                                              const VolumeLayerOptions& options) {
+  const auto refuse = [](const std::string& what) { return core::Error{core::ErrorKind::invalid_argument, "volume layer: " + what}; };
+  if (const auto why = volume.geometry.invalid()) return refuse(*why);
+  if (transfer.colour_sigma.size() < 2 || !(transfer.high > transfer.low)) return refuse("the transfer function needs two entries or more over a window");
+  if (!(options.step_mm > 0) || !(options.termination > 0 && options.termination <= 1)) return refuse("the step must be positive and the termination opacity in (0, 1]");
+  if (!has_extension("GL_OES_texture_float_linear"))
+    return core::Error{core::ErrorKind::unsupported, "volume layer: this GL cannot filter float textures (OES_texture_float_linear)"};
+  GLint largest = 0;
+  glGetIntegerv(GL_MAX_3D_TEXTURE_SIZE, &largest);
+  const auto& size = volume.geometry.size;
+  for (const std::size_t n : size)
+    if (n > static_cast<std::size_t>(largest)) return refuse("a volume of " + std::to_string(n) + " voxels along an axis is beyond this GL's " + std::to_string(largest));
+
+  VolumeLayer layer;
+  layer.geometry_ = volume.geometry;
+  layer.options_ = options;
+  std::vector<float> values(volume.geometry.voxel_count());
+  for (std::size_t i = 0; i < values.size(); ++i) values[i] = static_cast<float>(volume.value(i));  // 16-bit values stay exact
+  layer.volume_ = make_texture(GL_TEXTURE_3D);
+  glBindTexture(GL_TEXTURE_3D, layer.volume_.name());
+  glTexStorage3D(GL_TEXTURE_3D, 1, GL_R32F, static_cast<GLsizei>(size[0]), static_cast<GLsizei>(size[1]), static_cast<GLsizei>(size[2]));
+  glPixelStorei(GL_UNPACK_ALIGNMENT, 4);
+  glTexSubImage3D(GL_TEXTURE_3D, 0, 0, 0, 0, static_cast<GLsizei>(size[0]), static_cast<GLsizei>(size[1]), static_cast<GLsizei>(size[2]),
+                  GL_RED, GL_FLOAT, values.data());
+  for (const GLenum wrap : {GL_TEXTURE_WRAP_S, GL_TEXTURE_WRAP_T, GL_TEXTURE_WRAP_R}) glTexParameteri(GL_TEXTURE_3D, wrap, GL_CLAMP_TO_EDGE);
+  glTexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MIN_FILTER, GL_LINEAR);
+  glTexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
+
+  layer.transfer_ = make_texture(GL_TEXTURE_2D);
+  glBindTexture(GL_TEXTURE_2D, layer.transfer_.name());
+  const auto entries = static_cast<GLsizei>(transfer.colour_sigma.size());
+  glTexStorage2D(GL_TEXTURE_2D, 1, GL_RGBA32F, entries, 1);
+  glTexSubImage2D(GL_TEXTURE_2D, 0, 0, 0, entries, 1, GL_RGBA, GL_FLOAT, transfer.colour_sigma.data());
+  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_LINEAR);
+  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
+  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
+
+  auto program = make_program("volume ray casting", vertex_source, fragment_source);
+  if (!program) return program.error();
+  layer.program_ = std::move(program.value());
+  const GLuint p = layer.program_.name();
+  glUseProgram(p);
+  glUniform1i(glGetUniformLocation(p, "volume"), 0);
+  glUniform1i(glGetUniformLocation(p, "transfer"), 1);
+  glUniform2f(glGetUniformLocation(p, "window"), static_cast<float>(transfer.low), static_cast<float>(transfer.high));
+  glUniform1f(glGetUniformLocation(p, "step_mm"), static_cast<float>(options.step_mm));
+  glUniform1f(glGetUniformLocation(p, "termination"), static_cast<float>(options.termination));
+  glUniform1i(glGetUniformLocation(p, "maximum_intensity"), options.compositing == Compositing::maximum_intensity);
+  // CT mm -> index (the geometry's inverse) -> texture coordinates.
+  Eigen::Matrix4d to_texture = Eigen::Matrix4d::Identity();
+  for (int a = 0; a < 3; ++a) {
+    to_texture(a, a) = 1.0 / static_cast<double>(size[static_cast<std::size_t>(a)]);
+    to_texture(a, 3) = 0.5 / static_cast<double>(size[static_cast<std::size_t>(a)]);
+  }
+  const Eigen::Matrix4f m = (to_texture * volume.geometry.index_to_physical().inverse()).cast<float>();
+  glUniformMatrix4fv(glGetUniformLocation(p, "ct_to_texture"), 1, GL_FALSE, m.data());
+  if (const GLenum e = glGetError(); e != GL_NO_ERROR)
+    return core::Error{core::ErrorKind::unsupported, "volume layer: GL setup failed (GL error " + std::to_string(e) + ")"};
+  return layer;
+}
+
+void VolumeLayer::draw(const core::CameraModel& camera, const core::Pose& T_camera_ct) const {
+  const GLuint p = program_.name();
+  glUseProgram(p);
+  const core::Pose T_ct_camera = T_camera_ct.inverse();
+  const Eigen::Matrix3f r = T_ct_camera.rotation.toRotationMatrix().cast<float>();
+  glUniformMatrix3fv(glGetUniformLocation(p, "ct_from_camera"), 1, GL_FALSE, r.data());
+  const Eigen::Vector3f centre = T_ct_camera.translation_mm.cast<float>();
+  glUniform3f(glGetUniformLocation(p, "camera_in_ct"), centre.x(), centre.y(), centre.z());
+  glUniform4f(glGetUniformLocation(p, "intrinsics"), static_cast<float>(camera.fx), static_cast<float>(camera.fy),
+              static_cast<float>(camera.cx), static_cast<float>(camera.cy));
+  glUniform1f(glGetUniformLocation(p, "skew"), static_cast<float>(camera.skew));
+  glUniform1f(glGetUniformLocation(p, "image_height"), static_cast<float>(camera.height));
+  glActiveTexture(GL_TEXTURE0);
+  glBindTexture(GL_TEXTURE_3D, volume_.name());
+  glActiveTexture(GL_TEXTURE1);
+  glBindTexture(GL_TEXTURE_2D, transfer_.name());
+  glActiveTexture(GL_TEXTURE0);
+  glDisable(GL_DEPTH_TEST);
+  glDrawArrays(GL_TRIANGLES, 0, 3);
+}
+
+}  // namespace lapnav::render

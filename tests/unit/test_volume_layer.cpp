@@ -1,0 +1,183 @@
+// Volume ray casting (issue 7) against analytic volumes: a ball of density
+// rho(r) = rho0 (1 - r^2 / R^2) in an oblique, anisotropic grid far from the origin. With a
+// linear transfer function sigma = k value, the ray that passes b from the centre has optical
+// depth  k rho0 (4/3) (R^2 - b^2)^(3/2) / R^2,  so its opacity is 1 - exp(-that); its maximum
+// is rho0 (1 - b^2 / R^2). Every pixel's rendered opacity (and maximum) is checked.
+#include <gtest/gtest.h>
+#include <linux/videodev2.h>
+
+#include <Eigen/Geometry>
+#include <cmath>
+#include <cstdlib>
+
+#include "lapnav/render/egl_context.hpp"
+#include "lapnav/render/render_target.hpp"
+#include "lapnav/render/video_layer.hpp"
+#include "lapnav/render/volume_layer.hpp"
+
+namespace lapnav::render {
+namespace {
+
+class VolumeRendering : public ::testing::Test {
+ protected:
+  // One context for the process, never terminated (see test_render_basics.cpp).
+  static void SetUpTestSuite() {
+    if (context_) return;
+    ::setenv("LP_NUM_THREADS", "0", 0);
+    auto c = EglContext::create_headless();
+    ASSERT_TRUE(c) << c.error().message;
+    context_ = c.value().release();
+  }
+  static inline EglContext* context_ = nullptr;
+};
+
+constexpr double rho0 = 1000, radius = 20, k = 2.0 / (rho0 * 4.0 / 3.0 * radius);  // optical depth 2 through the centre
+
+struct Ball {
+  core::Volume volume;
+  Eigen::Vector3d centre_mm;
+};
+
+Ball ball() {
+  core::VolumeGeometry g;
+  g.size = {60, 56, 32};
+  g.spacing_mm = {0.8, 0.9, 1.5};
+  g.origin_mm = {-140, -260, 900};
+  g.direction = Eigen::AngleAxisd(0.6, Eigen::Vector3d(1, 1, 0.3).normalized()).toRotationMatrix();
+  Ball b{core::Volume::zeros(g, core::VoxelType::float32), g.physical(Eigen::Vector3d(29.5, 27.5, 15.5))};
+  auto v = b.volume.voxels<float>();
+  for (std::size_t kk = 0; kk < g.size[2]; ++kk)
+    for (std::size_t j = 0; j < g.size[1]; ++j)
+      for (std::size_t i = 0; i < g.size[0]; ++i) {
+        const Eigen::Vector3d ijk(static_cast<double>(i), static_cast<double>(j), static_cast<double>(kk));
+        const double r = (g.physical(ijk) - b.centre_mm).norm();
+        v[g.linear(i, j, kk)] = static_cast<float>(rho0 * std::max(0.0, 1 - r * r / (radius * radius)));
+      }
+  return b;
+}
+
+// White, sigma = k value, over 0 .. rho0.
+TransferFunction linear_transfer() {
+  TransferFunction t;
+  t.low = 0;
+  t.high = rho0;
+  for (int i = 0; i < 64; ++i) {
+    const float x = static_cast<float>(i) / 63.0f;
+    t.colour_sigma.emplace_back(x, x, x, static_cast<float>(k * rho0) * x);
+  }
+  return t;
+}
+
+struct View {
+  core::CameraModel camera;
+  core::Pose T_camera_ct;
+};
+
+// A 200 x 160 camera 150 mm from the ball's centre, looking at it.
+View view(const Ball& b) {
+  View v;
+  v.camera.width = 200, v.camera.height = 160, v.camera.fx = 260, v.camera.fy = 255, v.camera.cx = 101.3, v.camera.cy = 78.6;
+  const Eigen::Quaterniond q(Eigen::AngleAxisd(-2.3, Eigen::Vector3d(0.2, 1, -0.5).normalized()));
+  v.T_camera_ct = {q, Eigen::Vector3d(1.5, -2, 150) - q * b.centre_mm};
+  return v;
+}
+
+std::vector<float> render(const VolumeLayer& layer, const View& v) {
+  auto target = RenderTarget::create(v.camera.width, v.camera.height, ColourFormat::rgba32f);
+  EXPECT_TRUE(target);
+  target.value().bind();
+  glClearColor(0, 0, 0, 0);
+  glClear(GL_COLOR_BUFFER_BIT);
+  layer.draw(v.camera, v.T_camera_ct);
+  return target.value().read_rgba32f();
+}
+
+// The distance from the ball's centre to pixel (u, v)'s ray.
+double miss_distance(const View& v, const Ball& b, double u, double w) {
+  const Eigen::Vector2d xy = v.camera.from_pixel({u, w});
+  const core::Pose T_ct_camera = v.T_camera_ct.inverse();
+  const Eigen::Vector3d d = (T_ct_camera.rotation * Eigen::Vector3d(xy.x(), xy.y(), 1)).normalized();
+  const Eigen::Vector3d to_centre = b.centre_mm - T_ct_camera.translation_mm;
+  return (to_centre - to_centre.dot(d) * d).norm();
+}
+
+TEST_F(VolumeRendering, OpacityAlongEachRayIsTheIntegral) {
+  const Ball b = ball();
+  const View v = view(b);
+  auto layer = VolumeLayer::create(b.volume, linear_transfer(), {Compositing::emission_absorption, 0.25, 1.0});
+  ASSERT_TRUE(layer) << layer.error().message;
+  const auto rgba = render(layer.value(), v);
+  double worst = 0, worst_rim = 0;
+  int inside = 0;
+  for (std::uint32_t w = 0; w < v.camera.height; ++w)
+    for (std::uint32_t u = 0; u < v.camera.width; ++u) {
+      const double miss = miss_distance(v, b, u, w);
+      const double depth = miss < radius ? k * rho0 * 4.0 / 3.0 * std::pow(radius * radius - miss * miss, 1.5) / (radius * radius) : 0;
+      const double expected = 1 - std::exp(-depth);
+      const double e = std::abs(rgba[(std::size_t{w} * v.camera.width + u) * 4 + 3] - expected);
+      // Within a voxel (1.5 mm) of the rim, the sampled field is not the continuous ball: the
+      // interpolation across its edge adds up to 0.03 there.
+      (miss < radius - 1.5 ? worst : worst_rim) = std::max(miss < radius - 1.5 ? worst : worst_rim, e);
+      inside += miss < radius;
+    }
+  std::printf("emission-absorption opacity against the integral: worst %.5f over %d rays through the ball (%.5f at its rim)\n", worst,
+              inside, worst_rim);
+  EXPECT_GT(inside, 3000);
+  EXPECT_LT(worst, 0.01);  // one per cent of opacity
+  EXPECT_LT(worst_rim, 0.03);
+}
+
+TEST_F(VolumeRendering, MaximumIntensityIsTheRaysPeak) {
+  const Ball b = ball();
+  const View v = view(b);
+  auto layer = VolumeLayer::create(b.volume, linear_transfer(), {Compositing::maximum_intensity, 0.25, 1.0});
+  ASSERT_TRUE(layer) << layer.error().message;
+  const auto rgba = render(layer.value(), v);
+  double worst = 0;
+  for (std::uint32_t w = 0; w < v.camera.height; ++w)
+    for (std::uint32_t u = 0; u < v.camera.width; ++u) {
+      const double miss = miss_distance(v, b, u, w);
+      if (miss > radius - 1) continue;  // the rim, where the peak is a sliver
+      worst = std::max(worst, std::abs(rgba[(std::size_t{w} * v.camera.width + u) * 4] - (1 - miss * miss / (radius * radius))));
+    }
+  std::printf("maximum intensity against the peak: worst %.5f (of 1)\n", worst);
+  EXPECT_LT(worst, 0.01);
+}
+
+TEST_F(VolumeRendering, EarlyTerminationStopsAtItsOpacity) {
+  const Ball b = ball();
+  const View v = view(b);
+  auto layer = VolumeLayer::create(b.volume, linear_transfer(), {Compositing::emission_absorption, 0.25, 0.5});
+  ASSERT_TRUE(layer);
+  const auto rgba = render(layer.value(), v);
+  float most = 0;
+  for (std::size_t i = 0; i < rgba.size(); i += 4) most = std::max(most, rgba[i + 3]);
+  EXPECT_GE(most, 0.5f);
+  EXPECT_LT(most, 0.52f);  // one 0.25 mm step past 0.5 at most
+}
+
+TEST_F(VolumeRendering, OnlyAVolumeLayerMakesA3dTexture) {
+  core::CameraModel c;
+  c.width = 64, c.height = 48, c.fx = c.fy = 60, c.cx = 31.5, c.cy = 23.5;
+  const int before = live_objects(GlKind::texture_3d);
+  {
+    auto video = VideoLayer::create(c, c, V4L2_PIX_FMT_YUYV);
+    ASSERT_TRUE(video);
+    EXPECT_EQ(live_objects(GlKind::texture_3d), before);
+    const Ball b = ball();
+    auto volume = VolumeLayer::create(b.volume, linear_transfer());
+    ASSERT_TRUE(volume);
+    EXPECT_EQ(live_objects(GlKind::texture_3d), before + 1);
+  }
+  EXPECT_EQ(live_objects(GlKind::texture_3d), before);
+}
+
+TEST_F(VolumeRendering, RefusesBadSettings) {
+  const Ball b = ball();
+  EXPECT_FALSE(VolumeLayer::create(b.volume, TransferFunction{}));
+  EXPECT_FALSE(VolumeLayer::create(b.volume, linear_transfer(), {Compositing::emission_absorption, 0, 0.99}));
+  EXPECT_FALSE(VolumeLayer::create(b.volume, linear_transfer(), {Compositing::emission_absorption, 0.5, 1.5}));
+}
+
+}  // namespace
+}  // namespace lapnav::render
