@@ -27,8 +27,27 @@ uniform float image_height;
 uniform mat4 ct_to_texture;      // CT mm to 3D texture coordinates (voxel centres at (i + 1/2) / n)
 uniform float step_mm;
 uniform float termination;
-uniform int maximum_intensity;
+uniform int mode;                // 0 emission-absorption, 1 maximum intensity, 2 isosurface
+uniform float iso_value;
+uniform int shading;             // emission-absorption: shade each sample by its gradient
+uniform int hit_positions;       // isosurface: write the surface point (CT mm) instead of its shade
 out vec4 colour;
+
+// The value's gradient in CT coordinates: central differences in the texture, through the
+// transpose of CT -> texture's linear part (a gradient transforms as a covector).
+vec3 gradient(vec3 p) {
+  vec3 h = 1.0 / vec3(textureSize(volume, 0));
+  vec3 g = vec3(texture(volume, p + vec3(h.x, 0.0, 0.0)).r - texture(volume, p - vec3(h.x, 0.0, 0.0)).r,
+                texture(volume, p + vec3(0.0, h.y, 0.0)).r - texture(volume, p - vec3(0.0, h.y, 0.0)).r,
+                texture(volume, p + vec3(0.0, 0.0, h.z)).r - texture(volume, p - vec3(0.0, 0.0, h.z)).r) / (2.0 * h);
+  return transpose(mat3(ct_to_texture)) * g;
+}
+
+// Headlight Phong without the specular term: ambient 0.2, diffuse 0.8 |n . l|.
+float shade(vec3 g, vec3 towards_camera) {
+  float m = length(g);
+  return m > 0.0 ? 0.2 + 0.8 * abs(dot(g / m, towards_camera)) : 1.0;
+}
 
 vec4 classify(float value) {
   float x = clamp((value - window.x) / (window.y - window.x), 0.0, 1.0);
@@ -51,19 +70,41 @@ void main() {
   float leave = min(min(far.x, far.y), far.z);
   colour = vec4(0.0);
   if (!(leave > enter)) return;
-  if (maximum_intensity == 1) {
+  if (mode == 1) {
     float m = -3.4e38;
     for (float t = enter; t < leave; t += step_mm) m = max(m, texture(volume, o + (t + 0.5 * min(step_mm, leave - t)) * dt).r);
     vec4 c = classify(m);
     if (c.a > 0.0) colour = vec4(c.rgb, 1.0);
     return;
   }
+  if (mode == 2) {
+    // The first crossing of the iso value, found between two samples by bisection.
+    float before = texture(volume, o + enter * dt).r;
+    for (float t = enter + step_mm; t < leave + step_mm; t += step_mm) {
+      float t1 = min(t, leave), now = texture(volume, o + t1 * dt).r;
+      if ((before < iso_value) != (now < iso_value)) {
+        float lo = t1 - step_mm, hi = t1;
+        for (int i = 0; i < 12; ++i) {
+          float mid = 0.5 * (lo + hi);
+          if ((texture(volume, o + mid * dt).r < iso_value) == (before < iso_value)) lo = mid; else hi = mid;
+        }
+        float hit = 0.5 * (lo + hi);
+        vec3 c = classify(iso_value).rgb * shade(gradient(o + hit * dt), -d);
+        colour = hit_positions == 1 ? vec4(camera_in_ct + hit * d, 1.0) : vec4(c, 1.0);
+        return;
+      }
+      before = now;
+    }
+    return;
+  }
   vec3 c = vec3(0.0);
   float opacity = 0.0;
   for (float t = enter; t < leave; t += step_mm) {
     float length = min(step_mm, leave - t);
-    vec4 s = classify(texture(volume, o + (t + 0.5 * length) * dt).r);
+    vec3 p = o + (t + 0.5 * length) * dt;
+    vec4 s = classify(texture(volume, p).r);
     float alpha = 1.0 - exp(-s.a * length);
+    if (shading == 1 && alpha > 0.0) s.rgb *= shade(gradient(p), -d);
     c += (1.0 - opacity) * alpha * s.rgb;
     opacity += (1.0 - opacity) * alpha;
     if (opacity >= termination) break;
@@ -129,7 +170,9 @@ core::Result<VolumeLayer> VolumeLayer::create(const core::Volume& volume, const 
   glUniform2f(glGetUniformLocation(p, "window"), static_cast<float>(transfer.low), static_cast<float>(transfer.high));
   glUniform1f(glGetUniformLocation(p, "step_mm"), static_cast<float>(options.step_mm));
   glUniform1f(glGetUniformLocation(p, "termination"), static_cast<float>(options.termination));
-  glUniform1i(glGetUniformLocation(p, "maximum_intensity"), options.compositing == Compositing::maximum_intensity);
+  glUniform1i(glGetUniformLocation(p, "mode"), static_cast<GLint>(options.compositing));
+  glUniform1f(glGetUniformLocation(p, "iso_value"), static_cast<float>(options.iso_value));
+  glUniform1i(glGetUniformLocation(p, "shading"), options.shading);
   // CT mm -> index (the geometry's inverse) -> texture coordinates.
   Eigen::Matrix4d to_texture = Eigen::Matrix4d::Identity();
   for (int a = 0; a < 3; ++a) {
@@ -143,9 +186,16 @@ core::Result<VolumeLayer> VolumeLayer::create(const core::Volume& volume, const 
   return layer;
 }
 
-void VolumeLayer::draw(const core::CameraModel& camera, const core::Pose& T_camera_ct) const {
+void VolumeLayer::draw(const core::CameraModel& camera, const core::Pose& T_camera_ct) const { draw(camera, T_camera_ct, false); }
+
+void VolumeLayer::draw_hit_positions(const core::CameraModel& camera, const core::Pose& T_camera_ct) const {
+  draw(camera, T_camera_ct, true);
+}
+
+void VolumeLayer::draw(const core::CameraModel& camera, const core::Pose& T_camera_ct, bool hit_positions) const {
   const GLuint p = program_.name();
   glUseProgram(p);
+  glUniform1i(glGetUniformLocation(p, "hit_positions"), hit_positions);
   const core::Pose T_ct_camera = T_camera_ct.inverse();
   const Eigen::Matrix3f r = T_ct_camera.rotation.toRotationMatrix().cast<float>();
   glUniformMatrix3fv(glGetUniformLocation(p, "ct_from_camera"), 1, GL_FALSE, r.data());

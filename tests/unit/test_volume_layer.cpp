@@ -2,7 +2,8 @@
 // rho(r) = rho0 (1 - r^2 / R^2) in an oblique, anisotropic grid far from the origin. With a
 // linear transfer function sigma = k value, the ray that passes b from the centre has optical
 // depth  k rho0 (4/3) (R^2 - b^2)^(3/2) / R^2,  so its opacity is 1 - exp(-that); its maximum
-// is rho0 (1 - b^2 / R^2). Every pixel's rendered opacity (and maximum) is checked.
+// is rho0 (1 - b^2 / R^2). Every pixel's rendered opacity (and maximum) is checked. A cone
+// rho0 (1 - r / R0) has spheres for isosurfaces: every hit must lie on one, shaded by its normal.
 #include <gtest/gtest.h>
 #include <linux/videodev2.h>
 
@@ -38,7 +39,11 @@ struct Ball {
   Eigen::Vector3d centre_mm;
 };
 
-Ball ball() {
+// The ball of the file's header; `cone`: rho0 (1 - r / cone_radius) instead, whose iso value
+// rho0 (1 - radius / cone_radius) is a sphere of `radius`.
+constexpr double cone_radius = 24;
+
+Ball ball(bool cone = false) {
   core::VolumeGeometry g;
   g.size = {60, 56, 32};
   g.spacing_mm = {0.8, 0.9, 1.5};
@@ -51,7 +56,7 @@ Ball ball() {
       for (std::size_t i = 0; i < g.size[0]; ++i) {
         const Eigen::Vector3d ijk(static_cast<double>(i), static_cast<double>(j), static_cast<double>(kk));
         const double r = (g.physical(ijk) - b.centre_mm).norm();
-        v[g.linear(i, j, kk)] = static_cast<float>(rho0 * std::max(0.0, 1 - r * r / (radius * radius)));
+        v[g.linear(i, j, kk)] = static_cast<float>(rho0 * std::max(0.0, cone ? 1 - r / cone_radius : 1 - r * r / (radius * radius)));
       }
   return b;
 }
@@ -142,6 +147,78 @@ TEST_F(VolumeRendering, MaximumIntensityIsTheRaysPeak) {
     }
   std::printf("maximum intensity against the peak: worst %.5f (of 1)\n", worst);
   EXPECT_LT(worst, 0.01);
+}
+
+// White everywhere, opaque from the iso value up.
+TransferFunction white() {
+  TransferFunction t;
+  t.low = 0;
+  t.high = rho0;
+  for (int i = 0; i < 2; ++i) t.colour_sigma.emplace_back(1, 1, 1, 1);
+  return t;
+}
+
+std::vector<float> render_hits(const VolumeLayer& layer, const View& v) {
+  auto target = RenderTarget::create(v.camera.width, v.camera.height, ColourFormat::rgba32f);
+  EXPECT_TRUE(target);
+  target.value().bind();
+  glClearColor(0, 0, 0, 0);
+  glClear(GL_COLOR_BUFFER_BIT);
+  layer.draw_hit_positions(v.camera, v.T_camera_ct);
+  return target.value().read_rgba32f();
+}
+
+TEST_F(VolumeRendering, IsosurfaceLiesOnTheAnalyticSphereWithinAFractionOfAVoxel) {
+  const Ball b = ball(true);
+  const View v = view(b);
+  VolumeLayerOptions options{Compositing::isosurface, 0.5, 0.99, rho0 * (1 - radius / cone_radius)};
+  auto layer = VolumeLayer::create(b.volume, white(), options);
+  ASSERT_TRUE(layer) << layer.error().message;
+  const auto hits = render_hits(layer.value(), v);
+  double worst = 0, sum2 = 0;
+  int n = 0;
+  for (std::uint32_t w = 0; w < v.camera.height; ++w)
+    for (std::uint32_t u = 0; u < v.camera.width; ++u) {
+      const float* p = &hits[(std::size_t{w} * v.camera.width + u) * 4];
+      const double miss = miss_distance(v, b, u, w);
+      if (miss < radius - 0.5) {
+        EXPECT_EQ(p[3], 1.0f) << "the ray " << miss << " mm from the centre misses";
+      }
+      if (miss > radius + 0.5) {
+        EXPECT_EQ(p[3], 0.0f) << "the ray " << miss << " mm from the centre hits";
+      }
+      if (p[3] != 1.0f) continue;
+      const double e = std::abs((Eigen::Vector3d(p[0], p[1], p[2]) - b.centre_mm).norm() - radius);
+      worst = std::max(worst, e);
+      sum2 += e * e;
+      ++n;
+    }
+  std::printf("isosurface against the analytic sphere: RMS %.4f mm, worst %.4f mm over %d hits (voxels 0.8 x 0.9 x 1.5 mm)\n",
+              std::sqrt(sum2 / n), worst, n);
+  EXPECT_GT(n, 3000);
+  EXPECT_LT(worst, 0.05);  // a thirtieth of the thickest voxel
+}
+
+TEST_F(VolumeRendering, IsosurfaceShadingFollowsTheSurfaceNormal) {
+  const Ball b = ball(true);
+  const View v = view(b);
+  VolumeLayerOptions options{Compositing::isosurface, 0.5, 0.99, rho0 * (1 - radius / cone_radius)};
+  auto layer = VolumeLayer::create(b.volume, white(), options);
+  ASSERT_TRUE(layer);
+  const auto hits = render_hits(layer.value(), v);
+  const auto shaded = render(layer.value(), v);
+  const core::Pose T_ct_camera = v.T_camera_ct.inverse();
+  double worst = 0;
+  for (std::uint32_t w = 0; w < v.camera.height; ++w)
+    for (std::uint32_t u = 0; u < v.camera.width; ++u) {
+      const std::size_t i = (std::size_t{w} * v.camera.width + u) * 4;
+      if (hits[i + 3] != 1.0f) continue;
+      const Eigen::Vector3d hit(hits[i], hits[i + 1], hits[i + 2]);
+      const Eigen::Vector3d normal = (hit - b.centre_mm).normalized(), towards_camera = (T_ct_camera.translation_mm - hit).normalized();
+      worst = std::max(worst, std::abs(shaded[i] - (0.2 + 0.8 * std::abs(normal.dot(towards_camera)))));
+    }
+  std::printf("isosurface shading against the analytic normal: worst %.4f (of 1)\n", worst);
+  EXPECT_LT(worst, 0.02);
 }
 
 TEST_F(VolumeRendering, EarlyTerminationStopsAtItsOpacity) {

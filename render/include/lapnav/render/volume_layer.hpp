@@ -8,7 +8,11 @@
 //     A += (1 - A) alpha_i, each sample at the middle of its step (the last step as long as
 //     the box leaves it), stopped once A reaches `termination` (early ray termination);
 //   maximum intensity: the largest value along the ray, through the transfer function's colour,
-//     opaque where the function's sigma is non-zero.
+//     opaque where the function's sigma is non-zero;
+//   isosurface (non-polygonal): the first point where the ray crosses `iso_value`, found
+//     between two samples by bisection, opaque, in the transfer function's colour at that value.
+// Shading (isosurface always, emission-absorption when asked): a headlight, ambient 0.2 and
+// diffuse 0.8 |n . l|, n the value's gradient by central differences.
 // Output is premultiplied colour and alpha, to be blended over the video.
 #include <cstdint>
 #include <vector>
@@ -20,7 +24,7 @@
 
 namespace lapnav::render {
 
-enum class Compositing { emission_absorption, maximum_intensity };
+enum class Compositing { emission_absorption, maximum_intensity, isosurface };  // the shader's mode numbers
 
 // Colour and extinction at evenly spaced values from `low` to `high` (clamped beyond).
 struct TransferFunction {
@@ -32,6 +36,8 @@ struct VolumeLayerOptions {
   Compositing compositing = Compositing::emission_absorption;
   double step_mm = 0.5;
   double termination = 0.99;  // early ray termination at this opacity
+  double iso_value = 0;       // isosurface
+  bool shading = false;       // emission-absorption
 };
 
 class VolumeLayer {
@@ -40,9 +46,13 @@ class VolumeLayer {
                                           const VolumeLayerOptions& options = {});
   // Draws into the bound target (its viewport the camera's image) for the camera at T_camera_ct.
   void draw(const core::CameraModel& camera, const core::Pose& T_camera_ct) const;
+  // Isosurface: the surface point each pixel's ray hits (CT mm in red, green, blue of a float
+  // target; alpha 1 where it hits), to be measured.
+  void draw_hit_positions(const core::CameraModel& camera, const core::Pose& T_camera_ct) const;
 
  private:
   VolumeLayer() = default;
+  void draw(const core::CameraModel& camera, const core::Pose& T_camera_ct, bool hit_positions) const;
   core::VolumeGeometry geometry_;
   VolumeLayerOptions options_;
   GlObject volume_, transfer_, program_;
