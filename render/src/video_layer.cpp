@@ -5,17 +5,13 @@
 #include <string>
 #include <vector>
 
+#include "full_screen.hpp"
 #include "lapnav/core/camera/undistortion.hpp"
 
 namespace lapnav::render {
 namespace {
 
-// A triangle covering the viewport, from gl_VertexID alone.
-const char* const full_screen_vertex = R"(#version 300 es
-void main() {
-  vec2 p = vec2(float((gl_VertexID & 1) << 2) - 1.0, float((gl_VertexID & 2) << 1) - 1.0);
-  gl_Position = vec4(p, 0.0, 1.0);
-})";
+using detail::full_screen_vertex;
 
 // One texel of the captured layout to RGB, texel for texel (the texture's row 0 is the
 // image's top row, as the frame's memory is).

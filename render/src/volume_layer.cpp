@@ -4,14 +4,10 @@
 #include <cstring>
 #include <string>
 
+#include "full_screen.hpp"
+
 namespace lapnav::render {
 namespace {
-
-const char* const vertex_source = R"(#version 300 es
-void main() {
-  vec2 p = vec2(float((gl_VertexID & 1) << 2) - 1.0, float((gl_VertexID & 2) << 1) - 1.0);
-  gl_Position = vec4(p, 0.0, 1.0);
-})";
 
 const char* const fragment_source = R"(#version 300 es
 precision highp float;
@@ -160,7 +156,7 @@ core::Result<VolumeLayer> VolumeLayer::create(const core::Volume& volume, const 
   glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
   glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
 
-  auto program = make_program("volume ray casting", vertex_source, fragment_source);
+  auto program = make_program("volume ray casting", detail::full_screen_vertex, fragment_source);
   if (!program) return program.error();
   layer.program_ = std::move(program.value());
   const GLuint p = layer.program_.name();

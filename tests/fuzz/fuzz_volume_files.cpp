@@ -4,6 +4,8 @@
 // its sizes need and no non-finite voxel. NRRD, MetaImage and NIfTI are read in this process,
 // so that their libraries' faults are found; DICOM in the child process lapnav always uses for
 // it, because GDCM aborts on some corrupt meta headers (its assertions, kept in Debian's build).
+// The seeds, a small oblique volume in each format, are written into the corpus folder the
+// run is given (its first argument that is not an option) when it is empty.
 #include <unistd.h>
 
 #include <cmath>
@@ -12,6 +14,7 @@
 #include <fstream>
 
 #include "lapnav/io/volume_file.hpp"
+#include "lapnav/sim/dicom_writer.hpp"
 
 namespace fs = std::filesystem;
 
@@ -39,7 +42,34 @@ void check(const fs::path& path, bool in_child) {
       if (!std::isfinite(x)) __builtin_trap();
 }
 
+void write_seeds(const fs::path& corpus) {
+  lapnav::core::VolumeGeometry g;
+  g.size = {4, 3, 2};
+  g.spacing_mm = {0.7, 0.8, 2.0};
+  g.origin_mm = {10, -20, 30};
+  g.direction << 0, 0, 1, 0.8, -0.6, 0, 0.6, 0.8, 0;
+  lapnav::core::Volume v = lapnav::core::Volume::zeros(g, lapnav::core::VoxelType::int16);
+  for (std::size_t i = 0; i < g.voxel_count(); ++i) v.voxels<std::int16_t>()[i] = static_cast<std::int16_t>(100 * static_cast<int>(i) - 1000);
+  for (const char* name : {"seed.nrrd", "seed.mha", "seed.nii"}) (void)lapnav::io::write_volume((corpus / name).string(), v);
+  const fs::path dicom = folder() / "seed_dicom";
+  fs::create_directories(dicom);
+  (void)lapnav::sim::write_dicom_series(dicom.string(), v);
+  for (const auto& e : fs::directory_iterator(dicom)) fs::copy_file(e.path(), corpus / ("seed_" + e.path().filename().string()));
+  fs::remove_all(dicom);
+}
+
 }  // namespace
+
+extern "C" int LLVMFuzzerInitialize(int* argc, char*** argv) {
+  for (int i = 1; i < *argc; ++i) {
+    const fs::path corpus = (*argv)[i];
+    if ((*argv)[i][0] == '-') continue;
+    std::error_code ec;
+    if (fs::is_directory(corpus, ec) && fs::is_empty(corpus, ec)) write_seeds(corpus);
+    break;
+  }
+  return 0;
+}
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   for (const char* name : {"v.nrrd", "v.mha", "v.nii", "dicom/v.dcm"}) {

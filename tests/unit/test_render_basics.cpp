@@ -4,29 +4,16 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
-#include <cstdlib>
 #include <opencv2/calib3d.hpp>
 
 #include "lapnav/render/camera_projection.hpp"
-#include "lapnav/render/egl_context.hpp"
 #include "lapnav/render/render_target.hpp"
+#include "gl_fixture.hpp"
 
 namespace lapnav::render {
 namespace {
 
-class Gl : public ::testing::Test {
- protected:
-  // One context for the process, never terminated: Mesa 22.3 leaks two small blocks inside the
-  // driver that eglTerminate unloads, which LeakSanitizer would report against this test.
-  static void SetUpTestSuite() {
-    if (context_) return;
-    ::setenv("LP_NUM_THREADS", "0", 0);  // llvmpipe draws on this thread: the sanitizers see all of it
-    auto c = EglContext::create_headless();
-    ASSERT_TRUE(c) << c.error().message;
-    context_ = c.value().release();
-  }
-  static inline EglContext* context_ = nullptr;
-};
+using Gl = GlTest;
 
 // Draws the triangles (x, y, z) of `vertices` (CT millimetres) through `ct_to_clip`; the
 // fragment's colour is its interpolated CT point.

@@ -4,32 +4,20 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
-#include <cstdlib>
 #include <opencv2/imgproc.hpp>
 #include <random>
 
 #include "lapnav/camera/convert.hpp"
 #include "lapnav/core/camera/undistortion.hpp"
-#include "lapnav/render/egl_context.hpp"
 #include "lapnav/render/render_target.hpp"
 #include "lapnav/render/video_layer.hpp"
 #include "lapnav/sim/test_pattern.hpp"
+#include "gl_fixture.hpp"
 
 namespace lapnav::render {
 namespace {
 
-class Video : public ::testing::Test {
- protected:
-  // One context for the process, never terminated (see test_render_basics.cpp).
-  static void SetUpTestSuite() {
-    if (context_) return;
-    ::setenv("LP_NUM_THREADS", "0", 0);
-    auto c = EglContext::create_headless();
-    ASSERT_TRUE(c) << c.error().message;
-    context_ = c.value().release();
-  }
-  static inline EglContext* context_ = nullptr;
-};
+using Video = GlTest;
 
 // A PAL laparoscope with strong barrel distortion (as test_undistortion.cpp's).
 core::CameraModel pal_lens() {

@@ -9,28 +9,16 @@
 
 #include <Eigen/Geometry>
 #include <cmath>
-#include <cstdlib>
 
-#include "lapnav/render/egl_context.hpp"
 #include "lapnav/render/render_target.hpp"
 #include "lapnav/render/video_layer.hpp"
 #include "lapnav/render/volume_layer.hpp"
+#include "gl_fixture.hpp"
 
 namespace lapnav::render {
 namespace {
 
-class VolumeRendering : public ::testing::Test {
- protected:
-  // One context for the process, never terminated (see test_render_basics.cpp).
-  static void SetUpTestSuite() {
-    if (context_) return;
-    ::setenv("LP_NUM_THREADS", "0", 0);
-    auto c = EglContext::create_headless();
-    ASSERT_TRUE(c) << c.error().message;
-    context_ = c.value().release();
-  }
-  static inline EglContext* context_ = nullptr;
-};
+using VolumeRendering = GlTest;
 
 constexpr double rho0 = 1000, radius = 20, k = 2.0 / (rho0 * 4.0 / 3.0 * radius);  // optical depth 2 through the centre
 
@@ -87,13 +75,14 @@ View view(const Ball& b) {
   return v;
 }
 
-std::vector<float> render(const VolumeLayer& layer, const View& v) {
+// The layer's float image, or (`hit_positions`) the isosurface points it hits.
+std::vector<float> render(const VolumeLayer& layer, const View& v, bool hit_positions = false) {
   auto target = RenderTarget::create(v.camera.width, v.camera.height, ColourFormat::rgba32f);
   EXPECT_TRUE(target);
   target.value().bind();
   glClearColor(0, 0, 0, 0);
   glClear(GL_COLOR_BUFFER_BIT);
-  layer.draw(v.camera, v.T_camera_ct);
+  hit_positions ? layer.draw_hit_positions(v.camera, v.T_camera_ct) : layer.draw(v.camera, v.T_camera_ct);
   return target.value().read_rgba32f();
 }
 
@@ -158,23 +147,13 @@ TransferFunction white() {
   return t;
 }
 
-std::vector<float> render_hits(const VolumeLayer& layer, const View& v) {
-  auto target = RenderTarget::create(v.camera.width, v.camera.height, ColourFormat::rgba32f);
-  EXPECT_TRUE(target);
-  target.value().bind();
-  glClearColor(0, 0, 0, 0);
-  glClear(GL_COLOR_BUFFER_BIT);
-  layer.draw_hit_positions(v.camera, v.T_camera_ct);
-  return target.value().read_rgba32f();
-}
-
 TEST_F(VolumeRendering, IsosurfaceLiesOnTheAnalyticSphereWithinAFractionOfAVoxel) {
   const Ball b = ball(true);
   const View v = view(b);
   VolumeLayerOptions options{Compositing::isosurface, 0.5, 0.99, rho0 * (1 - radius / cone_radius)};
   auto layer = VolumeLayer::create(b.volume, white(), options);
   ASSERT_TRUE(layer) << layer.error().message;
-  const auto hits = render_hits(layer.value(), v);
+  const auto hits = render(layer.value(), v, true);
   double worst = 0, sum2 = 0;
   int n = 0;
   for (std::uint32_t w = 0; w < v.camera.height; ++w)
@@ -205,7 +184,7 @@ TEST_F(VolumeRendering, IsosurfaceShadingFollowsTheSurfaceNormal) {
   VolumeLayerOptions options{Compositing::isosurface, 0.5, 0.99, rho0 * (1 - radius / cone_radius)};
   auto layer = VolumeLayer::create(b.volume, white(), options);
   ASSERT_TRUE(layer);
-  const auto hits = render_hits(layer.value(), v);
+  const auto hits = render(layer.value(), v, true);
   const auto shaded = render(layer.value(), v);
   const core::Pose T_ct_camera = v.T_camera_ct.inverse();
   double worst = 0;
