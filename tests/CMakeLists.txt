@@ -123,15 +123,16 @@ if(LAPNAV_FUZZ)
     target_link_options(${target} PRIVATE -fsanitize=fuzzer)
     # Inputs go to a folder in the build (a target may seed it itself, as fuzz_volume_files does).
     file(MAKE_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}/${target}_corpus)
-    # GDCM allocates a corrupt element's claimed length (up to 4 GiB) before it finds the file
-    # shorter; lapnav then refuses the file, so the volume fuzzer may use that much. NrrdIO
-    # leaks a few hundred bytes (airArray, airStrdup) on some corrupt headers, inside the
-    # library, which would stop the run: leaks are checked by the unit tests instead.
     set(memory -rss_limit_mb=1024)
     if(target STREQUAL fuzz_volume_files)
-      set(memory -rss_limit_mb=6144 -malloc_limit_mb=4200 -detect_leaks=0)
+      # GDCM allocates a corrupt element's claimed length (up to 4 GiB) before it finds the
+      # file shorter, and lapnav then refuses the file, so this fuzzer may use that much.
+      set(memory -rss_limit_mb=6144 -malloc_limit_mb=4200)
     endif()
     add_test(NAME ${target} COMMAND ${target} -max_total_time=20 ${memory} ${CMAKE_CURRENT_BINARY_DIR}/${target}_corpus)
     set_tests_properties(${target} PROPERTIES TIMEOUT 120)
   endforeach()
+  # NrrdIO and MetaIO leak a little (airArray, MetaImage::ReadStream) on some corrupt headers,
+  # inside the libraries, which would fail the run: leaks are checked by the unit tests instead.
+  set_tests_properties(fuzz_volume_files PROPERTIES ENVIRONMENT "ASAN_OPTIONS=detect_leaks=0")
 endif()
