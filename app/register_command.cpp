@@ -5,6 +5,7 @@
 // one fiducial, touched in the CT list's order.
 #include <yaml-cpp/yaml.h>
 
+#include <cmath>
 #include <cstdio>
 #include <memory>
 #include <optional>
@@ -99,6 +100,7 @@ core::Result<std::vector<core::registration::Fiducial>> digitise(const RegisterO
 // The skin markers in a CT, every candidate reported with its verdict; the accepted ones,
 // named F1, F2, ... in scan order, become the CT fiducial list (--save-detected).
 int run_detect(const RegisterOptions& o) {
+  if (!std::isfinite(o.markers.threshold)) return fail("--threshold must be a finite value (HU for CT)");
   if (auto why = o.save_detected.empty() ? std::nullopt : unwritable(o.save_detected)) return fail(*why);
   auto file = io::read_volume(o.detect_ct, {o.series});
   if (!file) return fail(file.error().message);

@@ -199,5 +199,9 @@ def test_detect_refuses_registration_options(tmp_path):
     write_nrrd(tmp_path / "ct.nrrd", np.zeros((4, 4, 4), np.int16), [1, 1, 1], np.eye(3), [0, 0, 0])
     p = run("register", "--detect-ct", tmp_path / "ct.nrrd", "--ct-fiducials", tmp_path / "ct.csv")
     expect_one_sentence(p, "register", "--detect-ct finds markers in a CT; it does not register...")
+    p = run("register", "--detect-ct", tmp_path / "ct.nrrd", "--threshold", "nan")
+    expect_one_sentence(p, "register", "--threshold must be a finite value (HU for CT)")
+    p = run("register", "--detect-ct", tmp_path / "ct.nrrd", "--marker-mm", "-4")
+    assert p.returncode != 0 and "--marker-mm" in p.stderr, p.stderr
     p = run("register", "--detect-ct", tmp_path / "ct.nrrd", "--save-detected", tmp_path / "f.csv")
     expect_one_sentence(p, "register", f"no marker found: {tmp_path / 'f.csv'} not written")
