@@ -129,7 +129,8 @@ if(LAPNAV_FUZZ)
       # file shorter, and lapnav then refuses the file, so this fuzzer may use that much.
       set(memory -rss_limit_mb=6144 -malloc_limit_mb=4200)
     endif()
-    add_test(NAME ${target} COMMAND ${target} -max_total_time=20 ${memory} ${CMAKE_CURRENT_BINARY_DIR}/${target}_corpus)
+    # -timeout: an input that hangs is reported, with the input, instead of stopping ctest's clock.
+    add_test(NAME ${target} COMMAND ${target} -max_total_time=20 -timeout=20 ${memory} ${CMAKE_CURRENT_BINARY_DIR}/${target}_corpus)
     set_tests_properties(${target} PROPERTIES TIMEOUT 120)
   endforeach()
   # NrrdIO and MetaIO leak a little (airArray, MetaImage::ReadStream) on some corrupt headers,

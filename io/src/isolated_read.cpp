@@ -1,13 +1,18 @@
 #include "isolated_read.hpp"
 
 #include <fcntl.h>
+#include <poll.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
+#include <chrono>
+#include <cmath>
 #include <csignal>
 #include <cstring>
 
+#include "lapnav/core/sentence.hpp"
 #include "volume_formats.hpp"
 
 namespace lapnav::io::detail {
@@ -38,12 +43,14 @@ class Writer {
   int fd_;
 };
 
+// Reads until a deadline; expired() says whether a read failed because it passed.
 class Reader {
  public:
-  explicit Reader(int fd) : fd_(fd) {}
+  Reader(int fd, std::chrono::steady_clock::time_point deadline) : fd_(fd), deadline_(deadline) {}
   bool bytes(void* p, std::size_t n) {
     char* c = static_cast<char*>(p);
     while (n > 0) {
+      if (!wait_readable()) return false;
       const ssize_t r = ::read(fd_, c, n);
       if (r < 0 && errno == EINTR) continue;
       if (r <= 0) return false;
@@ -62,9 +69,23 @@ class Reader {
     return bytes(c.data(), n);
   }
   bool text(std::string& s) { return block(s, 1 << 20); }
+  bool expired() const { return expired_; }
 
  private:
+  bool wait_readable() {
+    for (;;) {
+      const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline_ - std::chrono::steady_clock::now());
+      pollfd p{fd_, POLLIN, 0};
+      const int ready = left.count() > 0 ? ::poll(&p, 1, static_cast<int>(std::min<long long>(left.count(), 1 << 30))) : 0;
+      if (ready > 0) return true;
+      if (ready < 0 && errno == EINTR) continue;
+      expired_ = ready == 0;
+      return false;
+    }
+  }
   int fd_;
+  std::chrono::steady_clock::time_point deadline_;
+  bool expired_ = false;
 };
 
 bool send(Writer& w, const core::Result<VolumeFile>& r) {
@@ -101,7 +122,9 @@ std::optional<core::Result<VolumeFile>> receive(Reader& r) {
 
 }  // namespace
 
-core::Result<VolumeFile> read_in_child(const std::string& path, const std::function<core::Result<VolumeFile>()>& read) {
+core::Result<VolumeFile> read_in_child(const std::string& path, const std::function<core::Result<VolumeFile>()>& read,
+                                       double time_limit_s) {
+  if (!(time_limit_s > 0) || !std::isfinite(time_limit_s)) return refuse(path, "cannot be read: the read's time limit must be positive");
   int fds[2];
   if (::pipe(fds) != 0) return refuse(path, std::string("cannot be read: pipe: ") + std::strerror(errno));
   const pid_t child = ::fork();
@@ -125,12 +148,18 @@ core::Result<VolumeFile> read_in_child(const std::string& path, const std::funct
     ::_exit(sent ? 0 : 1);  // no destructors, no atexit: the parent owns those
   }
   ::close(fds[1]);
-  Reader r(fds[0]);
+  Reader r(fds[0], std::chrono::steady_clock::now() +
+                      std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(time_limit_s)));
   std::optional<core::Result<VolumeFile>> result = receive(r);
   ::close(fds[0]);
+  if (r.expired()) ::kill(child, SIGKILL);
   int status = 0;
   while (::waitpid(child, &status, 0) < 0 && errno == EINTR) {
   }
+  if (r.expired())
+    return refuse(path, core::sentence("is probably corrupt: reading it took longer than %g s and was given up (a corrupt "
+                                       "length makes the format library allocate gigabytes)",
+                                       time_limit_s));
   if (WIFSIGNALED(status))
     return refuse(path, "is corrupt: the format library reading it stopped (" + std::string(strsignal(WTERMSIG(status))) + ")");
   if (!result) return refuse(path, "cannot be read: the reader's result did not arrive");

@@ -63,7 +63,7 @@ core::Result<VolumeFile> read_volume(const std::string& path, const VolumeReadOp
       return refuse(path, std::string("cannot be read: ") + e.what());
     }
   };
-  core::Result<VolumeFile> read = options.in_child ? detail::read_in_child(path, read_format) : read_format();
+  core::Result<VolumeFile> read = options.in_child ? detail::read_in_child(path, read_format, options.time_limit_s) : read_format();
   if (!read) {
     if (format.empty() && !std::filesystem::is_directory(path, ec) && read.error().message == path + ": is not a DICOM file")
       return refuse(path, "is not a volume lapnav reads (a DICOM folder or file, .nrrd, .nhdr, .nii, .nii.gz, .mhd, .mha)");

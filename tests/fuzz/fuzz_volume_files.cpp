@@ -3,7 +3,9 @@
 // file) and read; nothing may crash, and what reads has a usable geometry, exactly the voxels
 // its sizes need and no non-finite voxel. NRRD, MetaImage and NIfTI are read in this process,
 // so that their libraries' faults are found; DICOM in the child process lapnav always uses for
-// it, because GDCM aborts on some corrupt meta headers (its assertions, kept in Debian's build).
+// it, because GDCM aborts on some corrupt meta headers (its assertions, kept in Debian's build),
+// and given a second: a corrupt length makes GDCM allocate and zero gigabytes, which lapnav
+// gives up at its time limit (tested in test_volume_files), and would slow the run to a crawl.
 // The seeds, a small oblique volume in each format, are written into the corpus folder the
 // run is given (its first argument that is not an option) when it is empty.
 #include <unistd.h>
@@ -32,6 +34,7 @@ const fs::path& folder() {
 void check(const fs::path& path, bool in_child) {
   lapnav::io::VolumeReadOptions options;
   options.in_child = in_child;
+  options.time_limit_s = 1;
   auto v = lapnav::io::read_volume(path.string(), options);
   if (!v) return;
   const lapnav::core::Volume& volume = v.value().volume;

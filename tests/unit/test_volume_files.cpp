@@ -8,10 +8,12 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <random>
+#include <vector>
 
 #include "lapnav/io/volume_file.hpp"
 #include "lapnav/sim/dicom_writer.hpp"
@@ -366,6 +368,29 @@ TEST_F(BrokenSeries, MetaHeaderThatMakesGdcmAbortIsRefusedAndTheCallerLivesOn) {
   f.close();
   const std::string why = refused();
   EXPECT_NE(why.find(dir_.path().string() + ": is corrupt: the format library reading it stopped"), std::string::npos) << why;
+}
+
+TEST_F(BrokenSeries, LengthThatMakesGdcmAllocateGigabytesIsGivenUpAtTheTimeLimit) {
+  // (0008,0016)'s length made 4 GB, as the fuzzer found: GDCM allocates and zeroes what the
+  // length claims before it finds the file short, seconds of work the read is not allowed.
+  std::fstream f(slice(3), std::ios::binary | std::ios::in | std::ios::out);
+  std::vector<char> bytes(512);
+  f.read(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+  const std::string tag("\x08\x00\x16\x00", 4);  // implicit VR little endian: tag, 32-bit length
+  const auto at = std::search(bytes.begin(), bytes.end(), tag.begin(), tag.end()) - bytes.begin();
+  ASSERT_LT(at, 500);
+  f.clear();
+  f.seekp(at + 4);
+  f.write("\x00\x00\x00\xf0", 4);
+  f.close();
+  VolumeReadOptions options;
+  options.time_limit_s = 0.2;
+  const auto read = read_volume(dir_.path().string(), options);
+  ASSERT_FALSE(read);
+  EXPECT_NE(read.error().message.find("reading it took longer than 0.2 s and was given up"), std::string::npos)
+      << read.error().message;
+  options.time_limit_s = std::nan("");
+  EXPECT_FALSE(read_volume(dir_.path().string(), options));
 }
 
 TEST_F(BrokenSeries, TwoSeriesAreListedAndOneCanBeChosen) {

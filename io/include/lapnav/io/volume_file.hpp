@@ -18,6 +18,9 @@ namespace lapnav::io {
 struct VolumeReadOptions {
   std::string series_uid;  // DICOM: the series to read when a folder holds several
   bool in_child = true;    // false: in this process, where a library's fault is the caller's (fuzzing)
+  // In a child, the read is given up after this long: a corrupt length field makes GDCM
+  // allocate and zero up to 4 GiB (seconds), and a library that loops must not hang the unit.
+  double time_limit_s = 120;
 };
 
 struct VolumeFile {
