@@ -73,6 +73,7 @@ add_library(lapnav::nifti INTERFACE IMPORTED)
 target_include_directories(lapnav::nifti SYSTEM INTERFACE ${NIFTI_INCLUDE_DIR})
 target_link_libraries(lapnav::nifti INTERFACE ${NIFTI_IO_LIB} ${ZNZ_LIB})
 find_package(nlohmann_json REQUIRED)
+find_package(meshoptimizer REQUIRED)
 
 enable_testing()
 

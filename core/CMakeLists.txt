@@ -32,3 +32,7 @@ if(TARGET lapnav::opencv_aruco)
   target_link_libraries(core_calib PUBLIC lapnav::opencv_aruco)
   target_compile_definitions(core_calib PUBLIC LAPNAV_HAVE_ARUCO)
 endif()
+
+# Label surfaces: extraction and smoothing here, decimation by meshoptimizer.
+add_library(core_mesh src/volume/label_surface.cpp)
+target_link_libraries(core_mesh PUBLIC core PRIVATE meshoptimizer::meshoptimizer)
