@@ -2,6 +2,7 @@
 
 #include <array>
 #include <atomic>
+#include <cstring>
 #include <vector>
 
 namespace lapnav::render {
@@ -40,6 +41,14 @@ core::Result<GLuint> compile(const std::string& name, GLenum type, const char* s
 }
 
 }  // namespace
+
+bool gl_has_extension(const char* name) {
+  GLint n = 0;
+  glGetIntegerv(GL_NUM_EXTENSIONS, &n);
+  for (GLint i = 0; i < n; ++i)
+    if (std::strcmp(reinterpret_cast<const char*>(glGetStringi(GL_EXTENSIONS, static_cast<GLuint>(i))), name) == 0) return true;
+  return false;
+}
 
 int live_objects(GlKind kind) { return counts[static_cast<std::size_t>(kind)]; }
 

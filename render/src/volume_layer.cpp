@@ -1,7 +1,6 @@
 #include "lapnav/render/volume_layer.hpp"
 
 #include <Eigen/Dense>
-#include <cstring>
 #include <string>
 
 #include "full_screen.hpp"
@@ -108,14 +107,6 @@ void main() {
   colour = vec4(c, opacity);
 })";
 
-bool has_extension(const char* name) {
-  GLint n = 0;
-  glGetIntegerv(GL_NUM_EXTENSIONS, &n);
-  for (GLint i = 0; i < n; ++i)
-    if (std::strcmp(reinterpret_cast<const char*>(glGetStringi(GL_EXTENSIONS, static_cast<GLuint>(i))), name) == 0) return true;
-  return false;
-}
-
 }  // namespace
 
 core::Result<VolumeLayer> VolumeLayer::create(const core::Volume& volume, const TransferFunction& transfer,
@@ -124,7 +115,7 @@ core::Result<VolumeLayer> VolumeLayer::create(const core::Volume& volume, const 
   if (const auto why = volume.geometry.invalid()) return refuse(*why);
   if (transfer.colour_sigma.size() < 2 || !(transfer.high > transfer.low)) return refuse("the transfer function needs two entries or more over a window");
   if (!(options.step_mm > 0) || !(options.termination > 0 && options.termination <= 1)) return refuse("the step must be positive and the termination opacity in (0, 1]");
-  if (!has_extension("GL_OES_texture_float_linear"))
+  if (!gl_has_extension("GL_OES_texture_float_linear"))
     return core::Error{core::ErrorKind::unsupported, "volume layer: this GL cannot filter float textures (OES_texture_float_linear)"};
   GLint largest = 0;
   glGetIntegerv(GL_MAX_3D_TEXTURE_SIZE, &largest);

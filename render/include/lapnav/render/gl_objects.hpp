@@ -13,6 +13,9 @@ namespace lapnav::render {
 
 enum class GlKind { texture_2d, texture_3d, buffer, framebuffer, renderbuffer, program, count_ };
 
+// Whether the current context offers an extension (GL_NUM_EXTENSIONS, glGetStringi).
+bool gl_has_extension(const char* name);
+
 // How many objects of each kind exist now (made here and not yet destroyed).
 int live_objects(GlKind kind);
 
