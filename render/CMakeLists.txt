@@ -3,6 +3,6 @@
 pkg_check_modules(EGL REQUIRED IMPORTED_TARGET egl)
 pkg_check_modules(GLES REQUIRED IMPORTED_TARGET glesv2)
 add_library(render src/egl_context.cpp src/gl_objects.cpp src/render_target.cpp src/camera_projection.cpp src/video_layer.cpp
-            src/volume_layer.cpp src/label_layer.cpp)
+            src/volume_layer.cpp src/label_layer.cpp src/scene.cpp)
 target_include_directories(render PUBLIC include)
 target_link_libraries(render PUBLIC core camera core_mesh PkgConfig::EGL PkgConfig::GLES)

@@ -10,6 +10,7 @@ add_library(sim
   src/aurora_emulator.cpp
   src/bird_emulator.cpp
   src/ndi_capture_replay.cpp
-  src/dicom_writer.cpp)
+  src/dicom_writer.cpp
+  src/liver_phantom.cpp)
 target_include_directories(sim PUBLIC include)
 target_link_libraries(sim PUBLIC hal core core_hand_eye emtracker_codec io PRIVATE lapnav::opencv_imgproc lapnav::gdcm)

@@ -1,0 +1,65 @@
+#pragma once
+// A scene's renderer (issue 7; DESIGN.md "Scenes: leave out what a scene does not need"): the
+// layers a scene lists, and only those, made once and drawn in the overlay's order,
+//   video   the undistorted frame, opaque (black where a scene has no video);
+//   volume  the CT's ray casting, premultiplied over it;
+//   labels  the planning's surfaces, order-independent, over both.
+// A layer the scene does not list has no GL object at all: no volume, no 3D texture and no
+// ray-casting program. All layers draw for the corrected image's pinhole, the overlay's camera.
+#include <cstdint>
+#include <optional>
+#include <vector>
+
+#include "lapnav/camera/frame.hpp"
+#include "lapnav/core/camera/camera_model.hpp"
+#include "lapnav/core/geometry/pose.hpp"
+#include "lapnav/core/volume/volume.hpp"
+#include "lapnav/render/label_layer.hpp"
+#include "lapnav/render/video_layer.hpp"
+#include "lapnav/render/volume_layer.hpp"
+
+namespace lapnav::render {
+
+struct SceneVideo {
+  core::CameraModel lens;  // the laparoscope's model, distortion included
+  std::uint32_t fourcc = 0;
+  VideoLayerOptions options;
+};
+
+struct SceneVolume {
+  const core::Volume* volume = nullptr;  // read while the renderer is made, not kept
+  TransferFunction transfer;
+  VolumeLayerOptions options;
+};
+
+struct SceneLayers {
+  std::optional<SceneVideo> video;
+  std::optional<SceneVolume> volume;
+  std::vector<LabelMesh> labels;  // none: no label layer
+};
+
+class SceneRenderer {
+ public:
+  // `corrected` is the overlay's camera: the undistorted image's pinhole and size.
+  static core::Result<SceneRenderer> create(const core::CameraModel& corrected, const SceneLayers& layers);
+
+  // The next video frame (refused when the scene has no video).
+  core::Status upload(const camera::Frame& frame);
+  // Draws into the bound target (the corrected image's size): the video, and with a pose the
+  // CT's layers over it; without one (no pose fit to use) the video alone.
+  void draw(const std::optional<core::Pose>& T_camera_ct) const;
+
+  const core::CameraModel& camera() const { return camera_; }
+  bool has_video() const { return video_.has_value(); }
+  bool has_volume() const { return volume_.has_value(); }
+  bool has_labels() const { return labels_.has_value(); }
+
+ private:
+  SceneRenderer() = default;
+  core::CameraModel camera_;
+  std::optional<VideoLayer> video_;
+  std::optional<VolumeLayer> volume_;
+  std::optional<LabelLayer> labels_;
+};
+
+}  // namespace lapnav::render

@@ -1,0 +1,210 @@
+// The scene renderer (render/scene.hpp) on the simulated liver: GL objects only for the layers a
+// scene lists, the video alone when there is no pose, and golden images of the overlay.
+#include "lapnav/render/scene.hpp"
+
+#include <linux/videodev2.h>
+
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
+#include <cmath>
+#include <vector>
+
+#include "gl_fixture.hpp"
+#include "golden_image.hpp"
+#include "lapnav/core/volume/label_surface.hpp"
+#include "lapnav/render/render_target.hpp"
+#include "lapnav/sim/liver_phantom.hpp"
+
+namespace lapnav::render {
+namespace {
+
+constexpr std::uint32_t W = 192, H = 144;
+
+const sim::LiverPhantom& phantom() {
+  static const sim::LiverPhantom p = [] {
+    sim::LiverPhantomOptions o;
+    o.size = {180, 180, 90};
+    o.spacing_mm = {2, 2, 2.5};
+    return sim::make_liver_phantom(o);
+  }();
+  return p;
+}
+
+core::CameraModel corrected() {
+  core::CameraModel c;
+  c.width = W, c.height = H, c.fx = 170, c.fy = 170, c.cx = 95.5, c.cy = 71.5;
+  return c;
+}
+
+core::CameraModel lens() {
+  core::CameraModel c = corrected();
+  c.k1 = -0.25;
+  c.k2 = 0.08;
+  return c;
+}
+
+// The camera 150 mm in front of the liver, looking posterior: image right is the patient's left
+// (+x, LPS), image down is inferior (-z).
+core::Pose T_camera_ct() {
+  Eigen::Matrix3d R_ct_camera;
+  R_ct_camera.col(0) = Eigen::Vector3d::UnitX();
+  R_ct_camera.col(1) = -Eigen::Vector3d::UnitZ();
+  R_ct_camera.col(2) = Eigen::Vector3d::UnitY();
+  const core::Pose T_ct_camera{Eigen::Quaterniond(R_ct_camera), phantom().liver_centre_mm - Eigen::Vector3d(0, 150, 0)};
+  return T_ct_camera.inverse();
+}
+
+std::vector<LabelMesh> label_meshes(std::initializer_list<std::uint16_t> values) {
+  std::vector<LabelMesh> meshes;
+  for (const std::uint16_t value : values) {
+    core::LabelSurfaceOptions o;
+    o.triangle_budget = 20000;
+    auto s = core::label_surface(phantom().labels, value, o);
+    EXPECT_TRUE(s) << s.error().message;
+    const core::Label* l = phantom().table.find(value);
+    meshes.push_back({std::move(s.value().mesh), Eigen::Vector3f(l->colour[0], l->colour[1], l->colour[2]) / 255.0f,
+                      static_cast<float>(l->opacity)});
+  }
+  return meshes;
+}
+
+// Contrast-filled vessels (140..220 HU) in red; everything else clear.
+SceneVolume vessels_volume() {
+  SceneVolume v;
+  v.volume = &phantom().ct;
+  v.transfer.low = -200;
+  v.transfer.high = 400;
+  for (int hu = -200; hu <= 400; hu += 10) v.transfer.colour_sigma.emplace_back(0.9f, 0.3f, 0.3f, hu >= 140 && hu <= 220 ? 0.2f : 0.0f);
+  v.options.step_mm = 1;
+  return v;
+}
+
+// A smooth pink "tissue" frame, RGB24.
+std::vector<std::uint8_t> tissue_rgb() {
+  std::vector<std::uint8_t> rgb(std::size_t{W} * H * 3);
+  for (std::uint32_t y = 0; y < H; ++y)
+    for (std::uint32_t x = 0; x < W; ++x) {
+      const double s = 0.5 + 0.5 * std::sin(0.07 * x + 0.05 * y);
+      std::uint8_t* p = &rgb[(std::size_t{y} * W + x) * 3];
+      p[0] = static_cast<std::uint8_t>(150 + 80 * s);
+      p[1] = static_cast<std::uint8_t>(70 + 40 * s);
+      p[2] = static_cast<std::uint8_t>(70 + 30 * s);
+    }
+  return rgb;
+}
+
+camera::Frame rgb_frame(const std::vector<std::uint8_t>& rgb) {
+  camera::Frame f;
+  f.fourcc = V4L2_PIX_FMT_RGB24;
+  f.width = W;
+  f.height = H;
+  f.bytesperline = W * 3;
+  f.data = rgb;
+  return f;
+}
+
+std::vector<std::uint8_t> render(const SceneRenderer& scene, const std::optional<core::Pose>& pose) {
+  auto target = RenderTarget::create(W, H);
+  EXPECT_TRUE(target);
+  target.value().bind();
+  scene.draw(pose);
+  return target.value().read_rgba8();
+}
+
+class Scene : public GlTest {};
+
+struct Counts {
+  int textures_2d, textures_3d, programs, framebuffers, buffers;
+  static Counts now() {
+    return {live_objects(GlKind::texture_2d), live_objects(GlKind::texture_3d), live_objects(GlKind::program),
+            live_objects(GlKind::framebuffer), live_objects(GlKind::buffer)};
+  }
+  Counts operator-(const Counts& o) const {
+    return {textures_2d - o.textures_2d, textures_3d - o.textures_3d, programs - o.programs, framebuffers - o.framebuffers,
+            buffers - o.buffers};
+  }
+};
+
+Counts made_by(const SceneLayers& layers) {
+  const Counts before = Counts::now();
+  const auto scene = SceneRenderer::create(corrected(), layers);
+  EXPECT_TRUE(scene) << scene.error().message;
+  return Counts::now() - before;
+}
+
+TEST_F(Scene, MakesGlObjectsOnlyForTheLayersItLists) {
+  SceneLayers video_only;
+  video_only.video = SceneVideo{lens(), V4L2_PIX_FMT_RGB24, {}};
+  SceneLayers labels_only;
+  labels_only.labels = label_meshes({sim::tumour});
+  SceneLayers volume_only;
+  volume_only.volume = vessels_volume();
+  SceneLayers all = labels_only;
+  all.video = video_only.video;
+  all.volume = volume_only.volume;
+
+  const Counts video = made_by(video_only), labels = made_by(labels_only), volume = made_by(volume_only), every = made_by(all);
+  // No volume: no 3D texture and no ray-casting program.
+  EXPECT_EQ(video.textures_3d, 0);
+  EXPECT_EQ(labels.textures_3d, 0);
+  EXPECT_EQ(volume.textures_3d, 1);
+  EXPECT_EQ(volume.programs, 1);
+  EXPECT_EQ(volume.buffers, 0);
+  // No labels: no mesh buffers, no OIT targets.
+  EXPECT_EQ(video.buffers, 1);  // the undistortion grid
+  EXPECT_EQ(volume.framebuffers, 0);
+  EXPECT_EQ(labels.buffers, 2);
+  EXPECT_EQ(labels.programs, 2);
+  // A scene of every layer is exactly their sum.
+  EXPECT_EQ(every.textures_2d, video.textures_2d + labels.textures_2d + volume.textures_2d);
+  EXPECT_EQ(every.programs, video.programs + labels.programs + volume.programs);
+  EXPECT_EQ(every.framebuffers, video.framebuffers + labels.framebuffers + volume.framebuffers);
+  EXPECT_EQ(every.buffers, video.buffers + labels.buffers + volume.buffers);
+  // And all of it is released with the scene.
+  EXPECT_EQ(live_objects(GlKind::texture_3d), 0);
+}
+
+TEST_F(Scene, WithoutAPoseOnlyTheVideoIsDrawn) {
+  SceneLayers layers;
+  layers.video = SceneVideo{lens(), V4L2_PIX_FMT_RGB24, {}};
+  SceneLayers with_labels = layers;
+  with_labels.labels = label_meshes({sim::tumour});
+  auto video = SceneRenderer::create(corrected(), layers);
+  auto overlay = SceneRenderer::create(corrected(), with_labels);
+  ASSERT_TRUE(video && overlay);
+  const std::vector<std::uint8_t> rgb = tissue_rgb();
+  ASSERT_TRUE(video.value().upload(rgb_frame(rgb)));
+  ASSERT_TRUE(overlay.value().upload(rgb_frame(rgb)));
+  EXPECT_EQ(render(overlay.value(), std::nullopt), render(video.value(), std::nullopt));
+  const std::vector<std::uint8_t> shown = render(overlay.value(), T_camera_ct()), plain = render(video.value(), T_camera_ct());
+  std::size_t changed = 0;
+  for (std::size_t p = 0; p < shown.size(); p += 4) changed += shown[p] != plain[p] || shown[p + 2] != plain[p + 2];
+  EXPECT_GT(changed, 200u);  // the tumour's disc, some 14 mm across at 150 mm
+  SceneLayers no_video;
+  auto none = SceneRenderer::create(corrected(), no_video);
+  ASSERT_TRUE(none);
+  EXPECT_FALSE(none.value().upload(rgb_frame(rgb)));
+}
+
+TEST_F(Scene, GoldenLiverLabels) {
+  SceneLayers layers;
+  layers.labels = label_meshes({sim::liver, sim::portal_vein, sim::hepatic_vein, sim::tumour});
+  const auto scene = SceneRenderer::create(corrected(), layers);
+  ASSERT_TRUE(scene);
+  EXPECT_TRUE(testing::matches_golden("liver_labels", W, H, render(scene.value(), T_camera_ct())));
+}
+
+TEST_F(Scene, GoldenLiverOverlayOnVideo) {
+  SceneLayers layers;
+  layers.video = SceneVideo{lens(), V4L2_PIX_FMT_RGB24, {}};
+  layers.volume = vessels_volume();
+  layers.labels = label_meshes({sim::tumour});
+  auto scene = SceneRenderer::create(corrected(), layers);
+  ASSERT_TRUE(scene);
+  ASSERT_TRUE(scene.value().upload(rgb_frame(tissue_rgb())));
+  EXPECT_TRUE(testing::matches_golden("liver_overlay", W, H, render(scene.value(), T_camera_ct())));
+}
+
+}  // namespace
+}  // namespace lapnav::render
