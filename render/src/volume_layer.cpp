@@ -1,6 +1,10 @@
 #include "lapnav/render/volume_layer.hpp"
 
 #include <Eigen/Dense>
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <limits>
 #include <string>
 
 #include "full_screen.hpp"
@@ -26,6 +30,10 @@ uniform int mode;                // 0 emission-absorption, 1 maximum intensity, 
 uniform float iso_value;
 uniform int shading;             // emission-absorption: shade each sample by its gradient
 uniform int hit_positions;       // isosurface: write the surface point (CT mm) instead of its shade
+uniform vec3 box_low, box_high;  // the part of the volume drawn, texture coordinates (clipping)
+uniform highp usampler3D occupancy;  // per block: 1 where the transfer function is not clear
+uniform vec3 block_size;         // a block's extent, texture coordinates
+uniform int skipping;            // emission-absorption: skip the blocks occupancy says are clear
 out vec4 colour;
 
 // The value's gradient in CT coordinates: central differences in the texture, through the
@@ -59,7 +67,7 @@ void main() {
   vec3 o = (ct_to_texture * vec4(camera_in_ct, 1.0)).xyz;
   vec3 dt = (ct_to_texture * vec4(d, 0.0)).xyz;  // texture units per mm along the ray
   dt = mix(dt, vec3(1e-20), lessThan(abs(dt), vec3(1e-20)));
-  vec3 a = -o / dt, b = (vec3(1.0) - o) / dt;
+  vec3 a = (box_low - o) / dt, b = (box_high - o) / dt;
   vec3 near = min(a, b), far = max(a, b);
   float enter = max(max(near.x, near.y), max(near.z, 0.0));
   float leave = min(min(far.x, far.y), far.z);
@@ -97,6 +105,20 @@ void main() {
   for (float t = enter; t < leave; t += step_mm) {
     float length = min(step_mm, leave - t);
     vec3 p = o + (t + 0.5 * length) * dt;
+    if (skipping == 1) {
+      // Empty-space skipping: a sample in a clear block adds nothing, nor do the samples after
+      // it up to where the ray leaves the block, so the loop goes on from the first sample of
+      // the same lattice beyond: the image is the one without skipping.
+      vec3 block = floor(p / block_size);
+      if (texelFetch(occupancy, ivec3(block), 0).r == 0u) {
+        vec3 ta = (block * block_size - o) / dt, tb = ((block + 1.0) * block_size - o) / dt;
+        vec3 leaves = max(ta, tb);
+        float exit = min(min(leaves.x, leaves.y), leaves.z);
+        // Step k's sample is at enter + (k + 1/2) step; the loop's increment then takes t there.
+        t = max(t, enter + (ceil((exit - enter) / step_mm - 0.5) - 1.0) * step_mm);
+        continue;
+      }
+    }
     vec4 s = classify(texture(volume, p).r);
     float alpha = 1.0 - exp(-s.a * length);
     if (shading == 1 && alpha > 0.0) s.rgb *= shade(gradient(p), -d);
@@ -107,6 +129,42 @@ void main() {
   colour = vec4(c, opacity);
 })";
 
+// Per block of b^3 voxels, whether the transfer function gives any voxel it or its one-voxel
+// apron holds a non-zero extinction: the entries the range [min, max] touches, and their
+// neighbours (the transfer texture interpolates linearly).
+std::vector<std::uint8_t> block_occupancy(const std::vector<float>& values, const core::VolumeGeometry& g, const TransferFunction& tf,
+                                          std::size_t b, const std::array<std::size_t, 3>& blocks) {
+  const std::size_t entries = tf.colour_sigma.size();
+  std::vector<std::uint8_t> occupied(blocks[0] * blocks[1] * blocks[2], 0);
+  for (std::size_t bk = 0; bk < blocks[2]; ++bk)
+    for (std::size_t bj = 0; bj < blocks[1]; ++bj)
+      for (std::size_t bi = 0; bi < blocks[0]; ++bi) {
+        const std::array<std::size_t, 3> block{bi, bj, bk};
+        std::array<std::size_t, 3> first{}, last{};
+        for (std::size_t a = 0; a < 3; ++a) {
+          first[a] = block[a] * b > 0 ? block[a] * b - 1 : 0;
+          last[a] = std::min(g.size[a] - 1, (block[a] + 1) * b);
+        }
+        float lo = std::numeric_limits<float>::max(), hi = std::numeric_limits<float>::lowest();
+        for (std::size_t k = first[2]; k <= last[2]; ++k)
+          for (std::size_t j = first[1]; j <= last[1]; ++j)
+            for (std::size_t i = first[0]; i <= last[0]; ++i) {
+              const float v = values[g.linear(i, j, k)];
+              lo = std::min(lo, v);
+              hi = std::max(hi, v);
+            }
+        const auto entry = [&](float v) {
+          const double x = std::clamp((v - tf.low) / (tf.high - tf.low), 0.0, 1.0) * static_cast<double>(entries - 1);
+          return x;
+        };
+        const auto from = static_cast<std::size_t>(std::floor(entry(lo))), to = static_cast<std::size_t>(std::ceil(entry(hi)));
+        bool any = false;
+        for (std::size_t e = from; e <= std::min(to, entries - 1) && !any; ++e) any = tf.colour_sigma[e][3] > 0;
+        occupied[bi + blocks[0] * (bj + blocks[1] * bk)] = any;
+      }
+  return occupied;
+}
+
 }  // namespace
 
 core::Result<VolumeLayer> VolumeLayer::create(const core::Volume& volume, const TransferFunction& transfer,
@@ -115,6 +173,11 @@ core::Result<VolumeLayer> VolumeLayer::create(const core::Volume& volume, const 
   if (const auto why = volume.geometry.invalid()) return refuse(*why);
   if (transfer.colour_sigma.size() < 2 || !(transfer.high > transfer.low)) return refuse("the transfer function needs two entries or more over a window");
   if (!(options.step_mm > 0) || !(options.termination > 0 && options.termination <= 1)) return refuse("the step must be positive and the termination opacity in (0, 1]");
+  if (options.block_voxels < 0) return refuse("the skipping blocks' size must not be negative");
+  if (options.clip)
+    for (std::size_t a = 0; a < 3; ++a)
+      if (options.clip->first[a] > options.clip->last[a] || options.clip->last[a] >= volume.geometry.size[a])
+        return refuse("the clip box must lie within the volume's voxels");
   if (!gl_has_extension("GL_OES_texture_float_linear"))
     return core::Error{core::ErrorKind::unsupported, "volume layer: this GL cannot filter float textures (OES_texture_float_linear)"};
   GLint largest = 0;
@@ -147,6 +210,24 @@ core::Result<VolumeLayer> VolumeLayer::create(const core::Volume& volume, const 
   glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
   glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
 
+  // Empty-space skipping's blocks (an R8UI texture of one texel per block).
+  const bool skipping = options.compositing == Compositing::emission_absorption && options.block_voxels > 0;
+  const auto b = static_cast<std::size_t>(std::max(options.block_voxels, 1));
+  if (skipping) {
+    const std::array<std::size_t, 3> blocks{(size[0] + b - 1) / b, (size[1] + b - 1) / b, (size[2] + b - 1) / b};
+    const std::vector<std::uint8_t> occupied = block_occupancy(values, volume.geometry, transfer, b, blocks);
+    layer.occupancy_ = make_texture(GL_TEXTURE_3D);
+    glBindTexture(GL_TEXTURE_3D, layer.occupancy_.name());
+    glTexStorage3D(GL_TEXTURE_3D, 1, GL_R8UI, static_cast<GLsizei>(blocks[0]), static_cast<GLsizei>(blocks[1]),
+                   static_cast<GLsizei>(blocks[2]));
+    glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
+    glTexSubImage3D(GL_TEXTURE_3D, 0, 0, 0, 0, static_cast<GLsizei>(blocks[0]), static_cast<GLsizei>(blocks[1]),
+                    static_cast<GLsizei>(blocks[2]), GL_RED_INTEGER, GL_UNSIGNED_BYTE, occupied.data());
+    glPixelStorei(GL_UNPACK_ALIGNMENT, 4);
+    glTexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
+    glTexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
+  }
+
   auto program = make_program("volume ray casting", detail::full_screen_vertex, fragment_source);
   if (!program) return program.error();
   layer.program_ = std::move(program.value());
@@ -160,6 +241,19 @@ core::Result<VolumeLayer> VolumeLayer::create(const core::Volume& volume, const 
   glUniform1i(glGetUniformLocation(p, "mode"), static_cast<GLint>(options.compositing));
   glUniform1f(glGetUniformLocation(p, "iso_value"), static_cast<float>(options.iso_value));
   glUniform1i(glGetUniformLocation(p, "shading"), options.shading);
+  glUniform1i(glGetUniformLocation(p, "occupancy"), 2);
+  glUniform1i(glGetUniformLocation(p, "skipping"), skipping);
+  glUniform3f(glGetUniformLocation(p, "block_size"), static_cast<float>(b) / static_cast<float>(size[0]),
+              static_cast<float>(b) / static_cast<float>(size[1]), static_cast<float>(b) / static_cast<float>(size[2]));
+  // The clip box in texture coordinates: from the first voxel's low face to the last's high one.
+  Eigen::Vector3f low = Eigen::Vector3f::Zero(), high = Eigen::Vector3f::Ones();
+  if (options.clip)
+    for (std::size_t a = 0; a < 3; ++a) {
+      low[static_cast<int>(a)] = static_cast<float>(options.clip->first[a]) / static_cast<float>(size[a]);
+      high[static_cast<int>(a)] = static_cast<float>(options.clip->last[a] + 1) / static_cast<float>(size[a]);
+    }
+  glUniform3f(glGetUniformLocation(p, "box_low"), low.x(), low.y(), low.z());
+  glUniform3f(glGetUniformLocation(p, "box_high"), high.x(), high.y(), high.z());
   // CT mm -> index (the geometry's inverse) -> texture coordinates.
   Eigen::Matrix4d to_texture = Eigen::Matrix4d::Identity();
   for (int a = 0; a < 3; ++a) {
@@ -196,6 +290,8 @@ void VolumeLayer::draw(const core::CameraModel& camera, const core::Pose& T_came
   glBindTexture(GL_TEXTURE_3D, volume_.name());
   glActiveTexture(GL_TEXTURE1);
   glBindTexture(GL_TEXTURE_2D, transfer_.name());
+  glActiveTexture(GL_TEXTURE2);
+  glBindTexture(GL_TEXTURE_3D, occupancy_.name());
   glActiveTexture(GL_TEXTURE0);
   glDisable(GL_DEPTH_TEST);
   glDrawArrays(GL_TRIANGLES, 0, 3);

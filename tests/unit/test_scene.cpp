@@ -148,7 +148,7 @@ TEST_F(Scene, MakesGlObjectsOnlyForTheLayersItLists) {
   // No volume: no 3D texture and no ray-casting program.
   EXPECT_EQ(video.textures_3d, 0);
   EXPECT_EQ(labels.textures_3d, 0);
-  EXPECT_EQ(volume.textures_3d, 1);
+  EXPECT_EQ(volume.textures_3d, 2);  // the CT and its empty-space blocks
   EXPECT_EQ(volume.programs, 1);
   EXPECT_EQ(volume.buffers, 0);
   // No labels: no mesh buffers, no OIT targets.

@@ -106,6 +106,23 @@ TEST(Labels, RefusesFloatsAndNegativeLabels) {
   EXPECT_NE(counts.error().message.find("negative value -2"), std::string::npos);
 }
 
+TEST(Labels, BoundsHoldExactlyTheChosenLabels) {
+  Volume v = Volume::zeros(oblique(), VoxelType::uint16);
+  const VolumeGeometry& g = v.geometry;
+  auto x = v.voxels<std::uint16_t>();
+  x[g.linear(2, 3, 1)] = 4;
+  x[g.linear(5, 1, 2)] = 4;
+  x[g.linear(0, 0, 0)] = 2;
+  x[g.linear(g.size[0] - 1, g.size[1] - 1, g.size[2] - 1)] = 9;
+  const std::uint16_t tumour[] = {4}, both[] = {4, 9}, absent[] = {3};
+  const auto box = label_bounds(v, tumour);
+  ASSERT_TRUE(box);
+  EXPECT_EQ(box->first, (std::array<std::size_t, 3>{2, 1, 1}));
+  EXPECT_EQ(box->last, (std::array<std::size_t, 3>{5, 3, 2}));
+  EXPECT_EQ(label_bounds(v, both)->last, (std::array<std::size_t, 3>{g.size[0] - 1, g.size[1] - 1, g.size[2] - 1}));
+  EXPECT_FALSE(label_bounds(v, absent));
+}
+
 TEST(Labels, TableFindsByValue) {
   LabelTable t{{{1, "parenchyma", {200, 100, 90}, 0.3}, {4, "tumour", {250, 250, 0}, 1}}};
   ASSERT_TRUE(t.find(4));

@@ -212,6 +212,66 @@ TEST_F(VolumeRendering, EarlyTerminationStopsAtItsOpacity) {
   EXPECT_LT(most, 0.52f);  // one 0.25 mm step past 0.5 at most
 }
 
+double largest_difference(const std::vector<float>& a, const std::vector<float>& b) {
+  double worst = 0;
+  for (std::size_t i = 0; i < a.size(); ++i) worst = std::max(worst, static_cast<double>(std::abs(a[i] - b[i])));
+  return worst;
+}
+
+TEST_F(VolumeRendering, EmptySpaceSkippingChangesNoPixel) {
+  const Ball b = ball();
+  const View v = view(b);
+  TransferFunction core_only = linear_transfer();  // clear below half the peak: most blocks are
+  for (std::size_t e = 0; e < core_only.colour_sigma.size() / 2; ++e) core_only.colour_sigma[e][3] = 0;
+  VolumeLayerOptions none;
+  none.block_voxels = 0;
+  none.shading = true;
+  const std::vector<float> reference = render(VolumeLayer::create(b.volume, core_only, none).value(), v);
+  std::size_t drawn = 0;
+  for (std::size_t i = 3; i < reference.size(); i += 4) drawn += reference[i] > 0.01f;
+  EXPECT_GT(drawn, 1000u);
+  for (const int block : {1, 2, 3, 8, 16, 64}) {
+    VolumeLayerOptions o = none;
+    o.block_voxels = block;
+    EXPECT_LT(largest_difference(render(VolumeLayer::create(b.volume, core_only, o).value(), v), reference), 1e-5) << block;
+  }
+}
+
+TEST_F(VolumeRendering, ClipBoxDrawsOnlyItsVoxels) {
+  const Ball b = ball();
+  const View v = view(b);
+  const auto& size = b.volume.geometry.size;
+  const auto drawn = [&](const VolumeLayerOptions& o, const core::Volume& volume = {}) {
+    return render(VolumeLayer::create(volume.data.empty() ? b.volume : volume, linear_transfer(), o).value(), v);
+  };
+  const std::vector<float> whole = drawn({});
+  VolumeLayerOptions all;
+  all.clip = core::IndexBox{{0, 0, 0}, {size[0] - 1, size[1] - 1, size[2] - 1}};
+  EXPECT_LT(largest_difference(drawn(all), whole), 1e-6);
+  VolumeLayerOptions beside = all;  // voxels i <= 3: the ball begins at i = 4.5
+  beside.clip->last[0] = 3;
+  for (const float x : drawn(beside)) ASSERT_EQ(x, 0);
+  // Half the ball against the ball with the other half's voxels zeroed: the same but for the
+  // half-voxel slab at the cut, where the clipped rays still interpolate the voxels beyond.
+  VolumeLayerOptions half = all;
+  half.clip->first[0] = 30;
+  core::Volume cut = b.volume;
+  for (std::size_t kk = 0; kk < size[2]; ++kk)
+    for (std::size_t j = 0; j < size[1]; ++j)
+      for (std::size_t i = 0; i < 30; ++i) cut.voxels<float>()[cut.geometry.linear(i, j, kk)] = 0;
+  const std::vector<float> clipped = drawn(half), zeroed = drawn({}, cut);
+  double worst_alpha = 0, most = 0;
+  for (std::size_t i = 3; i < clipped.size(); i += 4) {
+    worst_alpha = std::max(worst_alpha, static_cast<double>(std::abs(clipped[i] - zeroed[i])));
+    most = std::max(most, static_cast<double>(zeroed[i]));
+  }
+  EXPECT_GT(most, 0.5);
+  EXPECT_LT(worst_alpha, 0.03);
+  VolumeLayerOptions outside = all;
+  outside.clip->last[2] = size[2];
+  EXPECT_FALSE(VolumeLayer::create(b.volume, linear_transfer(), outside));
+}
+
 TEST_F(VolumeRendering, OnlyAVolumeLayerMakesA3dTexture) {
   core::CameraModel c;
   c.width = 64, c.height = 48, c.fx = c.fy = 60, c.cx = 31.5, c.cy = 23.5;
@@ -223,7 +283,12 @@ TEST_F(VolumeRendering, OnlyAVolumeLayerMakesA3dTexture) {
     const Ball b = ball();
     auto volume = VolumeLayer::create(b.volume, linear_transfer());
     ASSERT_TRUE(volume);
-    EXPECT_EQ(live_objects(GlKind::texture_3d), before + 1);
+    EXPECT_EQ(live_objects(GlKind::texture_3d), before + 2);  // the values and the skipping blocks
+    VolumeLayerOptions mip;
+    mip.compositing = Compositing::maximum_intensity;  // skips nothing, so needs no blocks
+    auto other = VolumeLayer::create(b.volume, linear_transfer(), mip);
+    ASSERT_TRUE(other);
+    EXPECT_EQ(live_objects(GlKind::texture_3d), before + 3);
   }
   EXPECT_EQ(live_objects(GlKind::texture_3d), before);
 }

@@ -39,4 +39,19 @@ Result<std::vector<LabelCount>> count_labels(const Volume& labels) {
   }
 }
 
+std::optional<IndexBox> label_bounds(const Volume& labels, std::span<const std::uint16_t> values) {
+  const VolumeGeometry& g = labels.geometry;
+  std::optional<IndexBox> box;
+  for (std::size_t k = 0; k < g.size[2]; ++k)
+    for (std::size_t j = 0; j < g.size[1]; ++j)
+      for (std::size_t i = 0; i < g.size[0]; ++i) {
+        const double v = labels.value(g.linear(i, j, k));
+        if (std::find(values.begin(), values.end(), v) == values.end()) continue;
+        if (!box) box = IndexBox{{i, j, k}, {i, j, k}};
+        const std::array<std::size_t, 3> p{i, j, k};
+        for (std::size_t a = 0; a < 3; ++a) box->first[a] = std::min(box->first[a], p[a]), box->last[a] = std::max(box->last[a], p[a]);
+      }
+  return box;
+}
+
 }  // namespace lapnav::core

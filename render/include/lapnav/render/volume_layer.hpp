@@ -13,12 +13,20 @@
 //     between two samples by bisection, opaque, in the transfer function's colour at that value.
 // Shading (isosurface always, emission-absorption when asked): a headlight, ambient 0.2 and
 // diffuse 0.8 |n . l|, n the value's gradient by central differences.
+// Empty space is skipped (thesis sec. 6.2.5, there a pruned octree; here one level of blocks,
+// which a fragment shader walks without a stack): each block of B^3 voxels keeps the minimum and
+// maximum of its voxels and their one-voxel apron (all that trilinear interpolation inside it
+// reads), and is clear when the transfer function's extinction is zero over that range; a ray
+// sample in a clear block jumps to the first sample past the block. Skipped samples would have
+// added nothing, so the image is the same.
 // Output is premultiplied colour and alpha, to be blended over the video.
 #include <cstdint>
+#include <optional>
 #include <vector>
 
 #include "lapnav/core/camera/camera_model.hpp"
 #include "lapnav/core/geometry/pose.hpp"
+#include "lapnav/core/volume/labels.hpp"
 #include "lapnav/core/volume/volume.hpp"
 #include "lapnav/render/gl_objects.hpp"
 
@@ -38,6 +46,10 @@ struct VolumeLayerOptions {
   double termination = 0.99;  // early ray termination at this opacity
   double iso_value = 0;       // isosurface
   bool shading = false;       // emission-absorption
+  // Emission-absorption: empty-space skipping over blocks of this many voxels a side (0: none).
+  int block_voxels = 8;
+  // Only these voxels are drawn (a scene's: the bounding box of the labels it shows).
+  std::optional<core::IndexBox> clip;
 };
 
 class VolumeLayer {
@@ -55,7 +67,7 @@ class VolumeLayer {
   void draw(const core::CameraModel& camera, const core::Pose& T_camera_ct, bool hit_positions) const;
   core::VolumeGeometry geometry_;
   VolumeLayerOptions options_;
-  GlObject volume_, transfer_, program_;
+  GlObject volume_, transfer_, occupancy_, program_;
 };
 
 }  // namespace lapnav::render

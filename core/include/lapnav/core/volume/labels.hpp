@@ -4,6 +4,8 @@
 // by a label table.
 #include <array>
 #include <cstdint>
+#include <optional>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -28,6 +30,14 @@ struct LabelCount {
   std::uint16_t value = 0;
   std::size_t voxels = 0;
 };
+
+// A box of voxels, both ends included.
+struct IndexBox {
+  std::array<std::size_t, 3> first{}, last{};
+};
+
+// The smallest box holding every voxel whose value is one of `values`; none when no voxel is.
+std::optional<IndexBox> label_bounds(const Volume& labels, std::span<const std::uint16_t> values);
 
 // The non-zero values present, ascending, with their voxel counts. Label maps are 8- or 16-bit
 // unsigned volumes (signed ones too, when no voxel is negative); anything else is refused.
