@@ -38,10 +38,14 @@ core::Result<RenderTarget> RenderTarget::create(std::uint32_t width, std::uint32
   glBindRenderbuffer(GL_RENDERBUFFER, t.depth_.name());
   glRenderbufferStorage(GL_RENDERBUFFER, GL_DEPTH_COMPONENT24, w, h);
   t.framebuffer_ = make_framebuffer();
+  GLint bound = 0;  // making a target does not bind it: bind() does
+  glGetIntegerv(GL_FRAMEBUFFER_BINDING, &bound);
   glBindFramebuffer(GL_FRAMEBUFFER, t.framebuffer_.name());
   glFramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_TEXTURE_2D, t.colour_.name(), 0);
   glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_RENDERBUFFER, t.depth_.name());
-  if (glCheckFramebufferStatus(GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE)
+  const GLenum status = glCheckFramebufferStatus(GL_FRAMEBUFFER);
+  glBindFramebuffer(GL_FRAMEBUFFER, static_cast<GLuint>(bound));
+  if (status != GL_FRAMEBUFFER_COMPLETE)
     return core::Error{core::ErrorKind::unsupported, format == ColourFormat::rgba8
                                                          ? "this GL cannot render into an 8-bit RGBA texture"
                                                          : "this GL cannot render into a float RGBA texture (EXT_color_buffer_float)"};

@@ -137,11 +137,14 @@ core::Result<VideoLayer> VideoLayer::create(const core::CameraModel& lens, const
   }
   v.rgb_ = texture(GL_RGBA8, w, h, GL_LINEAR);
   v.rgb_framebuffer_ = make_framebuffer();
+  GLint bound = 0;  // the caller's target stays bound
+  glGetIntegerv(GL_FRAMEBUFFER_BINDING, &bound);
   glBindFramebuffer(GL_FRAMEBUFFER, v.rgb_framebuffer_.name());
   glFramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_TEXTURE_2D, v.rgb_.name(), 0);
-  if (glCheckFramebufferStatus(GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE)
+  const GLenum status = glCheckFramebufferStatus(GL_FRAMEBUFFER);
+  glBindFramebuffer(GL_FRAMEBUFFER, static_cast<GLuint>(bound));
+  if (status != GL_FRAMEBUFFER_COMPLETE)
     return core::Error{core::ErrorKind::unsupported, "this GL cannot render into the video layer's RGBA texture"};
-  glBindFramebuffer(GL_FRAMEBUFFER, 0);
 
   auto convert = make_program("video conversion", full_screen_vertex, convert_fragment);
   if (!convert) return convert.error();

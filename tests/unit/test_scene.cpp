@@ -187,6 +187,24 @@ TEST_F(Scene, WithoutAPoseOnlyTheVideoIsDrawn) {
   EXPECT_FALSE(none.value().upload(rgb_frame(rgb)));
 }
 
+TEST_F(Scene, MakingLayersLeavesTheCallersTargetBound) {
+  auto target = RenderTarget::create(W, H);
+  ASSERT_TRUE(target);
+  target.value().bind();
+  SceneLayers layers;
+  layers.video = SceneVideo{lens(), V4L2_PIX_FMT_RGB24, {}};
+  layers.volume = vessels_volume();
+  layers.labels = label_meshes({sim::tumour});
+  auto scene = SceneRenderer::create(corrected(), layers);
+  ASSERT_TRUE(scene);
+  auto other = RenderTarget::create(8, 8);
+  ASSERT_TRUE(other);
+  ASSERT_TRUE(scene.value().upload(rgb_frame(tissue_rgb())));
+  scene.value().draw(T_camera_ct());  // into `target`, bound before all of that
+  EXPECT_EQ(glGetError(), static_cast<GLenum>(GL_NO_ERROR));
+  EXPECT_EQ(target.value().read_rgba8(), render(scene.value(), T_camera_ct()));
+}
+
 TEST_F(Scene, GoldenLiverLabels) {
   SceneLayers layers;
   layers.labels = label_meshes({sim::liver, sim::portal_vein, sim::hepatic_vein, sim::tumour});

@@ -1,0 +1,239 @@
+// The liver scene on this machine's GL (issue 7; llvmpipe on two cores here, no GPU): the
+// simulated patient (sim/liver_phantom.hpp, 512 x 512 x 90) with its label layers (liver,
+// portal and hepatic veins, tumour) and its CT's contrast-filled vessels by ray casting,
+// clipped to the liver's box, with empty-space skipping, over YUYV video.
+//   frame rate at 768x576, 1280x720 and 1920x1080, the video with and without distortion
+//     correction (grid N = 32, or a lens without distortion), for labels alone and for labels
+//     and volume; each as a ratio to the frame time of the video alone, measured beside it;
+//   error against run time at 768x576: the skipping block size (image difference from no
+//     skipping, which should be nil) and the label meshes' triangle budget (image difference
+//     from the full meshes), each next to its frame time.
+// Writes build/reports/liver_scene_fps.csv, liver_block_size.csv and liver_mesh_budget.csv.
+#include <linux/videodev2.h>
+
+#include <Eigen/Geometry>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <functional>
+
+#include "lapnav/core/camera/undistortion.hpp"
+#include "lapnav/core/volume/label_surface.hpp"
+#include "lapnav/render/egl_context.hpp"
+#include "lapnav/render/render_target.hpp"
+#include "lapnav/render/scene.hpp"
+#include "lapnav/sim/liver_phantom.hpp"
+
+namespace core = lapnav::core;
+namespace render = lapnav::render;
+namespace sim = lapnav::sim;
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double seconds_since(Clock::time_point start) { return std::chrono::duration<double>(Clock::now() - start).count(); }
+
+std::vector<render::LabelMesh> label_meshes(const sim::LiverPhantom& p, std::size_t budget) {
+  std::vector<render::LabelMesh> meshes;
+  for (const core::Label& l : p.table.labels) {
+    core::LabelSurfaceOptions o;
+    o.triangle_budget = budget;
+    auto s = core::label_surface(p.labels, l.value, o);
+    if (!s) {
+      std::fprintf(stderr, "bench_liver_scene: %s\n", s.error().message.c_str());
+      std::exit(1);
+    }
+    meshes.push_back({std::move(s.value().mesh), Eigen::Vector3f(l.colour[0], l.colour[1], l.colour[2]) / 255.0f,
+                      static_cast<float>(l.opacity)});
+  }
+  return meshes;
+}
+
+// Contrast-filled vessels (140..220 HU) in red; everything else clear.
+render::SceneVolume vessels(const sim::LiverPhantom& p, int block_voxels) {
+  render::SceneVolume v;
+  v.volume = &p.ct;
+  v.transfer.low = -200, v.transfer.high = 400;
+  for (int hu = -200; hu <= 400; hu += 10) v.transfer.colour_sigma.emplace_back(0.9f, 0.3f, 0.3f, hu >= 140 && hu <= 220 ? 0.2f : 0.0f);
+  v.options.step_mm = p.ct.geometry.spacing_mm.minCoeff();
+  v.options.block_voxels = block_voxels;
+  const std::uint16_t shown[] = {sim::liver, sim::portal_vein, sim::hepatic_vein, sim::tumour};
+  v.options.clip = core::label_bounds(p.labels, shown);
+  return v;
+}
+
+// A laparoscope 150 mm in front of the liver, looking posterior (image right: the patient's left).
+core::Pose T_camera_ct(const sim::LiverPhantom& p) {
+  Eigen::Matrix3d r;
+  r.col(0) = Eigen::Vector3d::UnitX();
+  r.col(1) = -Eigen::Vector3d::UnitZ();
+  r.col(2) = Eigen::Vector3d::UnitY();
+  return core::Pose{Eigen::Quaterniond(r), p.liver_centre_mm - Eigen::Vector3d(0, 150, 0)}.inverse();
+}
+
+core::CameraModel lens(std::uint32_t w, std::uint32_t h, bool distorted) {
+  core::CameraModel c;
+  c.width = w, c.height = h;
+  c.fx = c.fy = 0.9 * w;
+  c.cx = (w - 1) / 2.0, c.cy = (h - 1) / 2.0;
+  if (distorted) c.k1 = -0.3, c.k2 = 0.1;
+  return c;
+}
+
+struct Video {
+  std::vector<std::uint8_t> yuyv;
+  lapnav::camera::Frame frame;
+  Video(std::uint32_t w, std::uint32_t h) : yuyv(std::size_t{w} * h * 2, 128) {
+    frame.fourcc = V4L2_PIX_FMT_YUYV, frame.width = w, frame.height = h, frame.bytesperline = w * 2;
+    frame.data = yuyv;
+  }
+};
+
+// One frame to warm up, then the mean of `frames`, each uploading the video frame and drawing.
+double frame_ms(render::SceneRenderer& scene, const Video& video, const std::optional<core::Pose>& pose, int frames) {
+  const auto once = [&] {
+    if (scene.has_video()) (void)scene.upload(video.frame);
+    scene.draw(pose);
+  };
+  once();
+  glFinish();
+  const auto start = Clock::now();
+  for (int i = 0; i < frames; ++i) once();
+  glFinish();
+  return 1000 * seconds_since(start) / frames;
+}
+
+struct Difference {
+  double rms = 0, max = 0;
+};
+Difference difference(const std::vector<float>& a, const std::vector<float>& b) {
+  Difference d;
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    const double e = std::abs(a[i] - b[i]);
+    d.rms += e * e;
+    d.max = std::max(d.max, e);
+  }
+  d.rms = std::sqrt(d.rms / static_cast<double>(a.size()));
+  return d;
+}
+
+render::SceneRenderer make_scene(const core::CameraModel& corrected, const render::SceneLayers& layers) {
+  auto scene = render::SceneRenderer::create(corrected, layers);
+  if (!scene) {
+    std::fprintf(stderr, "bench_liver_scene: %s\n", scene.error().message.c_str());
+    std::exit(1);
+  }
+  return std::move(scene.value());
+}
+
+}  // namespace
+
+int main() {
+  std::setvbuf(stdout, nullptr, _IOLBF, 0);
+  ::setenv("LP_NUM_THREADS", "2", 0);
+  auto context = render::EglContext::create_headless();
+  if (!context) {
+    std::fprintf(stderr, "bench_liver_scene: %s\n", context.error().message.c_str());
+    return 1;
+  }
+  std::printf("%s\n", context.value()->description().c_str());
+  auto start = Clock::now();
+  const sim::LiverPhantom phantom = sim::make_liver_phantom();
+  std::printf("phantom 512x512x90: %.2f s\n", seconds_since(start));
+  start = Clock::now();
+  const std::size_t budget = 60000;
+  const std::vector<render::LabelMesh> meshes = label_meshes(phantom, budget);
+  std::size_t triangles = 0;
+  for (const auto& m : meshes) triangles += m.mesh.triangle_count();
+  std::printf("label meshes (budget %zu each): %zu triangles in %.2f s\n", budget, triangles, seconds_since(start));
+  const core::Pose pose = T_camera_ct(phantom);
+  std::filesystem::create_directories("build/reports");
+
+  std::FILE* fps = std::fopen("build/reports/liver_scene_fps.csv", "w");
+  if (fps) std::fprintf(fps, "width,height,distortion_correction,layers,ms_per_frame,fps,ratio_to_video_alone\n");
+  std::printf("\n%-10s %-10s %-15s %10s %7s %14s\n", "image", "corrected", "layers", "ms/frame", "fps", "x video alone");
+  const std::uint32_t images[][2] = {{768, 576}, {1280, 720}, {1920, 1080}};
+  for (const auto& image : images) {
+    const Video video(image[0], image[1]);
+    for (const bool distorted : {false, true}) {
+      const core::CameraModel lens_model = lens(image[0], image[1], distorted);
+      const core::CameraModel corrected = core::pinhole_of(lens_model);
+      auto target = render::RenderTarget::create(image[0], image[1]);
+      if (!target) return 1;
+      target.value().bind();
+      render::SceneLayers layers;
+      layers.video = render::SceneVideo{lens_model, V4L2_PIX_FMT_YUYV, {}};
+      if (!distorted) layers.video->options.grid_n = 1;  // no correction: one textured quad
+      render::SceneRenderer video_alone = make_scene(corrected, layers);
+      const double baseline = frame_ms(video_alone, video, std::nullopt, 5);
+      layers.labels = meshes;
+      render::SceneRenderer labelled = make_scene(corrected, layers);
+      layers.volume = vessels(phantom, 8);
+      render::SceneRenderer full = make_scene(corrected, layers);
+      const struct {
+        const char* name;
+        render::SceneRenderer* scene;
+        int frames;
+      } runs[] = {{"video", &video_alone, 5}, {"labels", &labelled, 3}, {"labels+volume", &full, 1}};
+      for (const auto& run : runs) {
+        const double ms = run.scene == &video_alone ? baseline : frame_ms(*run.scene, video, pose, run.frames);
+        std::printf("%4ux%-5u %-10s %-15s %10.1f %7.2f %14.1f\n", image[0], image[1], distorted ? "yes" : "no", run.name, ms,
+                    1000 / ms, ms / baseline);
+        if (fps) std::fprintf(fps, "%u,%u,%d,%s,%.2f,%.3f,%.2f\n", image[0], image[1], distorted, run.name, ms, 1000 / ms, ms / baseline);
+      }
+    }
+  }
+  if (fps) std::fclose(fps);
+
+  // Error against run time at 768x576, into a float target.
+  const core::CameraModel corrected = core::pinhole_of(lens(768, 576, true));
+  auto target = render::RenderTarget::create(768, 576, render::ColourFormat::rgba32f);
+  if (!target) return 1;
+  target.value().bind();
+  const Video video(768, 576);
+  const auto measure = [&](const render::SceneLayers& layers, int frames) {
+    render::SceneRenderer scene = make_scene(corrected, layers);
+    const double ms = frame_ms(scene, video, pose, frames);
+    return std::make_pair(ms, target.value().read_rgba32f());
+  };
+
+  std::FILE* blocks = std::fopen("build/reports/liver_block_size.csv", "w");
+  if (blocks) std::fprintf(blocks, "block_voxels,rms_error,max_error,ms_per_frame,ratio_to_no_skipping\n");
+  std::printf("\n%-12s %10s %10s %10s %12s\n", "block", "RMS error", "max error", "ms/frame", "x no skipping");
+  std::vector<float> reference;
+  double unskipped = 0;
+  for (const int block : {0, 4, 8, 16, 32}) {
+    render::SceneLayers layers;
+    layers.volume = vessels(phantom, block);
+    const auto [ms, pixels] = measure(layers, 1);
+    if (reference.empty()) reference = pixels, unskipped = ms;
+    const Difference d = difference(pixels, reference);
+    std::printf("%-12d %10.2g %10.2g %10.1f %12.2f\n", block, d.rms, d.max, ms, ms / unskipped);
+    if (blocks) std::fprintf(blocks, "%d,%.3g,%.3g,%.2f,%.3f\n", block, d.rms, d.max, ms, ms / unskipped);
+  }
+  if (blocks) std::fclose(blocks);
+
+  std::FILE* budgets = std::fopen("build/reports/liver_mesh_budget.csv", "w");
+  if (budgets) std::fprintf(budgets, "budget_per_label,triangles,rms_error,max_error,ms_per_frame,ratio_to_full_mesh,mesh_seconds\n");
+  std::printf("\n%-12s %10s %10s %10s %10s %12s %8s\n", "budget", "triangles", "RMS error", "max error", "ms/frame", "x full mesh", "mesh s");
+  reference.clear();
+  double full_ms = 0;
+  for (const std::size_t b : {std::size_t{0}, std::size_t{200000}, std::size_t{60000}, std::size_t{20000}, std::size_t{5000}, std::size_t{1000}}) {
+    start = Clock::now();
+    render::SceneLayers layers;
+    layers.labels = label_meshes(phantom, b);
+    const double mesh_seconds = seconds_since(start);
+    std::size_t n = 0;
+    for (const auto& m : layers.labels) n += m.mesh.triangle_count();
+    const auto [ms, pixels] = measure(layers, 3);
+    if (reference.empty()) reference = pixels, full_ms = ms;
+    const Difference d = difference(pixels, reference);
+    std::printf("%-12zu %10zu %10.4f %10.4f %10.1f %12.2f %8.2f\n", b, n, d.rms, d.max, ms, ms / full_ms, mesh_seconds);
+    if (budgets) std::fprintf(budgets, "%zu,%zu,%.6f,%.6f,%.2f,%.3f,%.3f\n", b, n, d.rms, d.max, ms, ms / full_ms, mesh_seconds);
+  }
+  if (budgets) std::fclose(budgets);
+  return 0;
+}
