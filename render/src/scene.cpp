@@ -22,6 +22,11 @@ core::Result<SceneRenderer> SceneRenderer::create(const core::CameraModel& corre
     if (!labels) return labels.error();
     scene.labels_.emplace(std::move(labels.value()));
   }
+  if (layers.hud) {
+    auto hud = HudLayer::create(*layers.hud, corrected.width, corrected.height);
+    if (!hud) return hud.error();
+    scene.hud_.emplace(std::move(hud.value()));
+  }
   return scene;
 }
 
@@ -30,7 +35,15 @@ core::Status SceneRenderer::upload(const camera::Frame& frame) {
   return video_->upload(frame);
 }
 
-void SceneRenderer::draw(const std::optional<core::Pose>& T_camera_ct) const {
+void SceneRenderer::draw(const std::optional<core::Pose>& T_camera_ct, const HudState& hud) const {
+  draw_layers(T_camera_ct);
+  if (!hud_) return;
+  HudState shown = hud;
+  shown.overlay_shown = T_camera_ct.has_value();  // what was drawn, not what the caller thought
+  hud_->draw(shown);
+}
+
+void SceneRenderer::draw_layers(const std::optional<core::Pose>& T_camera_ct) const {
   glDisable(GL_BLEND);
   if (video_) {
     video_->draw();

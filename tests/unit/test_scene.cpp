@@ -104,11 +104,11 @@ camera::Frame rgb_frame(const std::vector<std::uint8_t>& rgb) {
   return f;
 }
 
-std::vector<std::uint8_t> render(const SceneRenderer& scene, const std::optional<core::Pose>& pose) {
+std::vector<std::uint8_t> render(const SceneRenderer& scene, const std::optional<core::Pose>& pose, const HudState& hud = {}) {
   auto target = RenderTarget::create(W, H);
   EXPECT_TRUE(target);
   target.value().bind();
-  scene.draw(pose);
+  scene.draw(pose, hud);
   return target.value().read_rgba8();
 }
 
@@ -218,10 +218,16 @@ TEST_F(Scene, GoldenLiverOverlayOnVideo) {
   layers.video = SceneVideo{lens(), V4L2_PIX_FMT_RGB24, {}};
   layers.volume = vessels_volume();
   layers.labels = label_meshes({sim::tumour});
+  layers.hud = HudFont{"/usr/share/fonts/truetype/dejavu/DejaVuSansMono.ttf", 11};
   auto scene = SceneRenderer::create(corrected(), layers);
   ASSERT_TRUE(scene);
   ASSERT_TRUE(scene.value().upload(rgb_frame(tissue_rgb())));
-  EXPECT_TRUE(testing::matches_golden("liver_overlay", W, H, render(scene.value(), T_camera_ct())));
+  HudState hud;
+  hud.tracking = "tracking ok";
+  hud.pose_age_ms = 14, hud.fre_mm = 0.82, hud.frames_per_second = 25.1, hud.latency_ms = 61;
+  EXPECT_TRUE(testing::matches_golden("liver_overlay", W, H, render(scene.value(), T_camera_ct(), hud)));
+  hud.hidden_because = "pose 180 ms old";
+  EXPECT_TRUE(testing::matches_golden("liver_overlay_hidden", W, H, render(scene.value(), std::nullopt, hud)));
 }
 
 }  // namespace

@@ -3,7 +3,8 @@
 // layers a scene lists, and only those, made once and drawn in the overlay's order,
 //   video   the undistorted frame, opaque (black where a scene has no video);
 //   volume  the CT's ray casting, premultiplied over it;
-//   labels  the planning's surfaces, order-independent, over both.
+//   labels  the planning's surfaces, order-independent, over both;
+//   HUD     the status line, and the banner saying why whenever the overlay is hidden.
 // A layer the scene does not list has no GL object at all: no volume, no 3D texture and no
 // ray-casting program. All layers draw for the corrected image's pinhole, the overlay's camera.
 #include <cstdint>
@@ -14,6 +15,7 @@
 #include "lapnav/core/camera/camera_model.hpp"
 #include "lapnav/core/geometry/pose.hpp"
 #include "lapnav/core/volume/volume.hpp"
+#include "lapnav/render/hud_layer.hpp"
 #include "lapnav/render/label_layer.hpp"
 #include "lapnav/render/video_layer.hpp"
 #include "lapnav/render/volume_layer.hpp"
@@ -36,6 +38,7 @@ struct SceneLayers {
   std::optional<SceneVideo> video;
   std::optional<SceneVolume> volume;
   std::vector<LabelMesh> labels;  // none: no label layer
+  std::optional<HudFont> hud;
 };
 
 class SceneRenderer {
@@ -46,20 +49,24 @@ class SceneRenderer {
   // The next video frame (refused when the scene has no video).
   core::Status upload(const camera::Frame& frame);
   // Draws into the bound target (the corrected image's size): the video, and with a pose the
-  // CT's layers over it; without one (no pose fit to use) the video alone.
-  void draw(const std::optional<core::Pose>& T_camera_ct) const;
+  // CT's layers over it; without one (no pose fit to use) the video alone. The HUD shows
+  // `hud`, with its banner exactly when there was no pose, whatever hud.overlay_shown says.
+  void draw(const std::optional<core::Pose>& T_camera_ct, const HudState& hud = {}) const;
 
   const core::CameraModel& camera() const { return camera_; }
   bool has_video() const { return video_.has_value(); }
   bool has_volume() const { return volume_.has_value(); }
   bool has_labels() const { return labels_.has_value(); }
+  bool has_hud() const { return hud_.has_value(); }
 
  private:
   SceneRenderer() = default;
+  void draw_layers(const std::optional<core::Pose>& T_camera_ct) const;
   core::CameraModel camera_;
   std::optional<VideoLayer> video_;
   std::optional<VolumeLayer> volume_;
   std::optional<LabelLayer> labels_;
+  std::optional<HudLayer> hud_;
 };
 
 }  // namespace lapnav::render
