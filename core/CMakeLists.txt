@@ -33,6 +33,6 @@ if(TARGET lapnav::opencv_aruco)
   target_compile_definitions(core_calib PUBLIC LAPNAV_HAVE_ARUCO)
 endif()
 
-# Label surfaces: extraction and smoothing here, decimation by meshoptimizer.
-add_library(core_mesh src/volume/label_surface.cpp)
+# Label surfaces: extraction and smoothing here, decimation by meshoptimizer; distances to them.
+add_library(core_mesh src/volume/label_surface.cpp src/volume/nearest_surface.cpp)
 target_link_libraries(core_mesh PUBLIC core PRIVATE meshoptimizer::meshoptimizer)

@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cstdio>
 #include <memory>
+#include <numbers>
 #include <sstream>
 
 namespace lapnav::render {
@@ -45,8 +46,10 @@ constexpr int white_size = 2;  // the white texels at the atlas' top left, for b
 }  // namespace
 
 std::vector<std::string> hud_status_fields(const HudState& s) {
-  return {s.tracking, "pose " + number(s.pose_age_ms, "%.0f ms"), "FRE " + number(s.fre_mm, "%.2f mm"),
-          number(s.frames_per_second, "%.1f") + " fps", "latency " + number(s.latency_ms, "%.0f ms")};
+  std::vector<std::string> fields{s.tracking, "pose " + number(s.pose_age_ms, "%.0f ms"), "FRE " + number(s.fre_mm, "%.2f mm"),
+                                  number(s.frames_per_second, "%.1f") + " fps", "latency " + number(s.latency_ms, "%.0f ms")};
+  if (!s.tip_nearest.empty()) fields.push_back("tip " + number(s.tip_distance_mm, "%.1f mm") + " from " + s.tip_nearest);
+  return fields;
 }
 
 std::string hud_status_line(const HudState& s) {
@@ -196,6 +199,40 @@ void HudLayer::flush(const std::vector<float>& quads, const Eigen::Vector4f& col
   glDisableVertexAttribArray(0);
   glDisableVertexAttribArray(1);
   glBindBuffer(GL_ARRAY_BUFFER, 0);
+}
+
+void HudLayer::append_flat_triangle(std::vector<float>& triangles, const Eigen::Vector2d& a, const Eigen::Vector2d& b,
+                                    const Eigen::Vector2d& c) const {
+  const double white = 1.0;  // the white texels' middle
+  for (const Eigen::Vector2d* p : {&a, &b, &c}) {
+    triangles.push_back(static_cast<float>(p->x()));
+    triangles.push_back(static_cast<float>(p->y()));
+    triangles.push_back(static_cast<float>(white / atlas_width_));
+    triangles.push_back(static_cast<float>(white / atlas_height_));
+  }
+}
+
+void HudLayer::draw_line(const Eigen::Vector2d& from, const Eigen::Vector2d& to, double width, const Eigen::Vector4f& colour) const {
+  const Eigen::Vector2d along = to - from;
+  if (!(along.norm() > 0) || !along.allFinite()) return;
+  const Eigen::Vector2d d = along.normalized() * (width / 2), n(-d.y(), d.x());
+  const Eigen::Vector2d a = from - d + n, b = to + d + n, c = to + d - n, e = from - d - n;
+  std::vector<float> triangles;
+  append_flat_triangle(triangles, a, b, c);
+  append_flat_triangle(triangles, a, c, e);
+  flush(triangles, colour);
+}
+
+void HudLayer::draw_disc(const Eigen::Vector2d& centre, double radius, const Eigen::Vector4f& colour) const {
+  if (!centre.allFinite() || !(radius > 0)) return;
+  std::vector<float> triangles;
+  const int sides = 24;
+  for (int i = 0; i < sides; ++i) {
+    const double a0 = 2 * std::numbers::pi * i / sides, a1 = 2 * std::numbers::pi * (i + 1) / sides;
+    append_flat_triangle(triangles, centre, centre + radius * Eigen::Vector2d(std::cos(a0), std::sin(a0)),
+                         centre + radius * Eigen::Vector2d(std::cos(a1), std::sin(a1)));
+  }
+  flush(triangles, colour);
 }
 
 void HudLayer::draw_text(const std::string& text, double x, double baseline_y, const Eigen::Vector4f& colour) const {

@@ -35,9 +35,10 @@ core::Status SceneRenderer::upload(const camera::Frame& frame) {
   return video_->upload(frame);
 }
 
-void SceneRenderer::draw(const std::optional<core::Pose>& T_camera_ct, const HudState& hud) const {
+void SceneRenderer::draw(const std::optional<core::Pose>& T_camera_ct, const HudState& hud, std::span<const ToolDrawing> tools) const {
   draw_layers(T_camera_ct);
   if (!hud_) return;
+  if (T_camera_ct) draw_tools(*T_camera_ct, tools);
   HudState shown = hud;
   shown.overlay_shown = T_camera_ct.has_value();  // what was drawn, not what the caller thought
   hud_->draw(shown);
@@ -59,6 +60,36 @@ void SceneRenderer::draw_layers(const std::optional<core::Pose>& T_camera_ct) co
     glDisable(GL_BLEND);
   }
   if (labels_) labels_->draw(camera_, *T_camera_ct);
+}
+
+namespace {
+
+// The part of segment a-b (camera frame) in front of the near plane, or none.
+std::optional<std::pair<Eigen::Vector3d, Eigen::Vector3d>> in_front(Eigen::Vector3d a, Eigen::Vector3d b) {
+  constexpr double near_mm = 1;
+  if (a.z() < near_mm && b.z() < near_mm) return std::nullopt;
+  if (a.z() < near_mm) a += (near_mm - a.z()) / (b.z() - a.z()) * (b - a);
+  if (b.z() < near_mm) b += (near_mm - b.z()) / (a.z() - b.z()) * (a - b);
+  return std::make_pair(a, b);
+}
+
+}  // namespace
+
+void SceneRenderer::draw_tools(const core::Pose& T_camera_ct, std::span<const ToolDrawing> tools) const {
+  // OpenCV's pixel (u, v) is centred at (u + 1/2, v + 1/2) of the HUD's plane, whose (0, 0) is the
+  // image's top left corner.
+  const auto pixel = [&](const Eigen::Vector3d& p) { return Eigen::Vector2d(camera_.to_pixel(p.head<2>() / p.z()).array() + 0.5); };
+  for (const ToolDrawing& tool : tools) {
+    const Eigen::Vector3d tip = T_camera_ct.apply(tool.tip_mm);
+    if (const auto shaft = in_front(tip, T_camera_ct.apply(tool.tip_mm + tool.shaft_mm * tool.shaft_direction.normalized())))
+      hud_->draw_line(pixel(shaft->first), pixel(shaft->second), 4, {0.85f, 0.85f, 0.9f, 1});
+    if (tool.nearest_mm)
+      if (const auto gap = in_front(tip, T_camera_ct.apply(*tool.nearest_mm))) {
+        hud_->draw_line(pixel(gap->first), pixel(gap->second), 2, {1, 0.9f, 0.2f, 1});
+        hud_->draw_disc(pixel(gap->second), 3, {1, 0.9f, 0.2f, 1});
+      }
+    if (tip.z() >= 1) hud_->draw_disc(pixel(tip), 5, {0.2f, 1, 0.3f, 1});
+  }
 }
 
 }  // namespace lapnav::render

@@ -29,6 +29,9 @@ TEST(HudText, StatusLineAndBannerSayWhatIsKnown) {
   s.overlay_shown = true;
   EXPECT_EQ(hud_status_line(s), "tracking ok  pose 12 ms  FRE 1.23 mm  25.0 fps  latency 49 ms");
   EXPECT_EQ(hud_banner(s), "");
+  s.tip_nearest = "portal vein";
+  s.tip_distance_mm = 4.26;
+  EXPECT_EQ(hud_status_fields(s).back(), "tip 4.3 mm from portal vein");
   HudState unknown;
   unknown.fre_mm = std::numeric_limits<double>::infinity();
   EXPECT_EQ(hud_status_line(unknown), "no tracker  pose --  FRE --  -- fps  latency --");

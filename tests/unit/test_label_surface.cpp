@@ -12,6 +12,7 @@
 #include <utility>
 
 #include "lapnav/core/volume/label_surface.hpp"
+#include "lapnav/core/volume/nearest_surface.hpp"
 
 namespace lapnav::core {
 namespace {
@@ -229,6 +230,40 @@ TEST(LabelSurface, RefusesWhatHasNoSurface) {
   LabelSurfaceOptions bad;
   bad.smoothing_iterations = -1;
   EXPECT_FALSE(label_surface(b.labels, 3, bad));
+}
+
+TEST(NearestSurface, ClosestPointOnATriangleInEachRegion) {
+  const Eigen::Vector3d a(0, 0, 0), b(4, 0, 0), c(0, 3, 0);
+  auto closest = [&](const Eigen::Vector3d& p) { return closest_point_on_triangle(p, a, b, c); };
+  EXPECT_TRUE(closest({1, 1, 5}).isApprox(Eigen::Vector3d(1, 1, 0)));          // above the face
+  EXPECT_TRUE(closest({-2, -1, 1}).isApprox(a));                               // beyond a vertex
+  EXPECT_TRUE(closest({6, -1, 0}).isApprox(b));
+  EXPECT_TRUE(closest({-1, 5, 2}).isApprox(c));
+  EXPECT_TRUE(closest({2, -3, 1}).isApprox(Eigen::Vector3d(2, 0, 0)));         // beside edge ab
+  EXPECT_TRUE(closest({-3, 1.5, 0}).isApprox(Eigen::Vector3d(0, 1.5, 0)));     // beside edge ac
+  EXPECT_TRUE(closest({4, 3, 0}).isApprox(Eigen::Vector3d(2.56, 1.08, 0)));    // beside edge bc: (4,3) onto 3x + 4y = 12
+  const Eigen::Vector3d on_line = closest_point_on_triangle({5, 1, 0}, a, b, Eigen::Vector3d(2, 0, 0));  // zero area
+  EXPECT_TRUE(on_line.isApprox(b)) << on_line.transpose();
+}
+
+TEST(NearestSurface, DistanceToABallsSurfaceIsTheAnalyticOne) {
+  const Ball b = ball(12, {0.8, 0.8, 1.6});
+  const auto s = label_surface(b.labels, 3).value();
+  // The mesh is off the sphere by up to this much (thick slices leave more of a staircase at the
+  // poles); a distance to the mesh can be off the analytic one by no more.
+  const double off = from_sphere(s.mesh, b).max + 0.02;
+  EXPECT_LT(off, 0.7);
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> u(-1, 1);
+  for (int i = 0; i < 40; ++i) {
+    const Eigen::Vector3d p = b.centre_mm + 20 * Eigen::Vector3d(u(rng), u(rng), u(rng));
+    const auto q = nearest_surface_point(s.mesh, p);
+    ASSERT_TRUE(q);
+    EXPECT_NEAR(q->distance_mm, std::abs((p - b.centre_mm).norm() - b.radius_mm), off) << p.transpose();
+    EXPECT_NEAR(q->distance_mm, (q->point_mm - p).norm(), 1e-9);
+    EXPECT_NEAR((q->point_mm - b.centre_mm).norm(), b.radius_mm, off);
+  }
+  EXPECT_FALSE(nearest_surface_point(TriangleMesh{}, b.centre_mm));
 }
 
 }  // namespace

@@ -1,10 +1,14 @@
 // The simulated patient (sim/liver_phantom.hpp) against the shapes it is made from.
 #include "lapnav/sim/liver_phantom.hpp"
 
+#include "lapnav/core/volume/label_surface.hpp"
+#include "lapnav/core/volume/nearest_surface.hpp"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <numbers>
+#include <random>
 
 namespace lapnav::sim {
 namespace {
@@ -53,6 +57,26 @@ TEST(LiverPhantom, LabelsHaveTheirShapesVolumesAndHounsfieldUnits) {
       }
   EXPECT_EQ(p.table.labels.size(), 4u);
   EXPECT_EQ(p.ct.units, "HU");
+}
+
+TEST(LiverPhantom, DistanceToTheVesselMeshIsTheDistanceToTheVesselWalls) {
+  // What the HUD will say for an instrument's tip: the portal vein's mesh against the capsules
+  // it was voxelised from (2 mm voxels; the surface lies within a voxel of the segmentation).
+  const LiverPhantom p = coarse();
+  const auto portal = core::label_surface(p.labels, portal_vein);
+  ASSERT_TRUE(portal);
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> u(-60, 60);
+  for (int i = 0; i < 30; ++i) {
+    const Eigen::Vector3d tip = p.liver_centre_mm + Eigen::Vector3d(u(rng), u(rng), u(rng));
+    double wall = 1e9;
+    for (const Capsule& c : p.vessels)
+      if (c.label == portal_vein) wall = std::min(wall, c.distance_mm(tip));
+    if (wall < 1) continue;  // inside or at the wall: the segmentation's staircase decides
+    const auto q = core::nearest_surface_point(portal.value().mesh, tip);
+    ASSERT_TRUE(q);
+    EXPECT_NEAR(q->distance_mm, wall, 1.2) << tip.transpose();
+  }
 }
 
 TEST(LiverPhantom, CapsuleDistanceIsToTheWall) {

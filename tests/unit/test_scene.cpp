@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <cmath>
 #include <vector>
 
@@ -104,11 +105,12 @@ camera::Frame rgb_frame(const std::vector<std::uint8_t>& rgb) {
   return f;
 }
 
-std::vector<std::uint8_t> render(const SceneRenderer& scene, const std::optional<core::Pose>& pose, const HudState& hud = {}) {
+std::vector<std::uint8_t> render(const SceneRenderer& scene, const std::optional<core::Pose>& pose, const HudState& hud = {},
+                                 std::span<const ToolDrawing> tools = {}) {
   auto target = RenderTarget::create(W, H);
   EXPECT_TRUE(target);
   target.value().bind();
-  scene.draw(pose, hud);
+  scene.draw(pose, hud, tools);
   return target.value().read_rgba8();
 }
 
@@ -203,6 +205,51 @@ TEST_F(Scene, MakingLayersLeavesTheCallersTargetBound) {
   scene.value().draw(T_camera_ct());  // into `target`, bound before all of that
   EXPECT_EQ(glGetError(), static_cast<GLenum>(GL_NO_ERROR));
   EXPECT_EQ(target.value().read_rgba8(), render(scene.value(), T_camera_ct()));
+}
+
+TEST_F(Scene, ToolTipAndShaftLandWhereTheyProject) {
+  SceneLayers layers;
+  layers.hud = HudFont{HudFont{}.path, 8};  // small: its status band stays below the tool
+  auto scene = SceneRenderer::create(corrected(), layers);
+  ASSERT_TRUE(scene);
+  const core::Pose T = T_camera_ct();
+  const core::Pose T_ct_camera = T.inverse();
+  // A tip 120 mm ahead, up and left of the image centre, its shaft going right and back.
+  ToolDrawing tool;
+  tool.tip_mm = T_ct_camera.apply(Eigen::Vector3d(-12, -14, 120));
+  tool.shaft_direction = T_ct_camera.rotation * Eigen::Vector3d(1, 0.1, 0.3).normalized();
+  tool.shaft_mm = 60;
+  const auto pixel = [&](const Eigen::Vector3d& ct) {
+    const Eigen::Vector3d c = T.apply(ct);
+    return corrected().to_pixel(c.head<2>() / c.z());
+  };
+  const Eigen::Vector2d tip = pixel(tool.tip_mm), end = pixel(tool.tip_mm + tool.shaft_mm * tool.shaft_direction);
+  const std::vector<ToolDrawing> tools{tool};
+  const std::vector<std::uint8_t> image = render(scene.value(), T, {}, tools);
+  Eigen::Vector2d green = Eigen::Vector2d::Zero();
+  double n = 0, worst_off_shaft = 0;
+  for (std::uint32_t y = 0; y < H / 2; ++y)
+    for (std::uint32_t x = 0; x < W; ++x) {
+      const std::uint8_t* p = &image[4 * (std::size_t{y} * W + x)];
+      const Eigen::Vector2d c(x, y);
+      if (p[1] > 200 && p[0] < 100) green += c, n += 1;
+      if (p[0] > 150 && p[1] > 150 && p[2] > 150) {  // the shaft's grey: within its 4 px width of the segment
+        const Eigen::Vector2d d = end - tip;
+        const double t = std::clamp((c - tip).dot(d) / d.squaredNorm(), 0.0, 1.0);
+        worst_off_shaft = std::max(worst_off_shaft, (c - (tip + t * d)).norm());
+      }
+    }
+  ASSERT_GT(n, 40);
+  EXPECT_LT((green / n - tip).norm(), 0.5) << (green / n).transpose() << " against " << tip.transpose();
+  EXPECT_LT(worst_off_shaft, 3.0);
+  // Behind the camera: nothing; without a pose: nothing either.
+  ToolDrawing behind = tool;
+  behind.tip_mm = T_ct_camera.apply(Eigen::Vector3d(0, 0, -50));
+  behind.shaft_direction = T_ct_camera.rotation * Eigen::Vector3d(0, 0, -1);
+  const std::vector<ToolDrawing> hidden{behind};
+  EXPECT_EQ(render(scene.value(), T, {}, hidden), render(scene.value(), T));
+  EXPECT_EQ(render(scene.value(), std::nullopt, {}, tools), render(scene.value(), std::nullopt));
+  EXPECT_EQ(glGetError(), static_cast<GLenum>(GL_NO_ERROR));
 }
 
 TEST_F(Scene, GoldenLiverLabels) {

@@ -27,6 +27,8 @@ struct HudState {
   double fre_mm = std::numeric_limits<double>::quiet_NaN();
   double frames_per_second = std::numeric_limits<double>::quiet_NaN();
   double latency_ms = std::numeric_limits<double>::quiet_NaN();
+  std::string tip_nearest;  // the structure nearest the instrument's tip; empty: no tool field
+  double tip_distance_mm = std::numeric_limits<double>::quiet_NaN();
   bool overlay_shown = false;
   std::string hidden_because;  // when the overlay is hidden; empty: "overlay hidden"
 };
@@ -58,6 +60,10 @@ class HudLayer {
   void draw(const HudState& state) const;
   // Draws one string with its pen starting at (x, baseline y), pixels from the top left.
   void draw_text(const std::string& text, double x, double baseline_y, const Eigen::Vector4f& colour) const;
+  // Flat shapes in pixels from the top left corner, pixel (x, y) covering [x, x + 1) x [y, y + 1)
+  // (the tools' axes and tips): a line `width` pixels wide with square ends, a disc.
+  void draw_line(const Eigen::Vector2d& from, const Eigen::Vector2d& to, double width, const Eigen::Vector4f& colour) const;
+  void draw_disc(const Eigen::Vector2d& centre, double radius, const Eigen::Vector4f& colour) const;
   TextBox measure(const std::string& text) const;  // the pen starting at (0, 0)
   // The text in lines no wider than `width` pixels, broken between words (a word wider than
   // that stands alone on its line); or pieces joined by `separator`, broken between pieces.
@@ -75,6 +81,7 @@ class HudLayer {
   const Glyph& glyph(char c) const;
   void append_quad(std::vector<float>& quads, double x0, double y0, double x1, double y1, double u0, double v0, double u1, double v1) const;
   void append_text(std::vector<float>& quads, const std::string& text, double x, double baseline_y) const;
+  void append_flat_triangle(std::vector<float>& triangles, const Eigen::Vector2d& a, const Eigen::Vector2d& b, const Eigen::Vector2d& c) const;
   void flush(const std::vector<float>& quads, const Eigen::Vector4f& colour) const;
 
   std::array<Glyph, 95> glyphs_{};  // ' ' .. '~'

@@ -4,11 +4,14 @@
 //   video   the undistorted frame, opaque (black where a scene has no video);
 //   volume  the CT's ray casting, premultiplied over it;
 //   labels  the planning's surfaces, order-independent, over both;
+//   tools   each tracked instrument's shaft and tip, and a line from the tip to the nearest
+//           structure's closest point (drawn by the HUD layer, which a scene with tools needs);
 //   HUD     the status line, and the banner saying why whenever the overlay is hidden.
 // A layer the scene does not list has no GL object at all: no volume, no 3D texture and no
 // ray-casting program. All layers draw for the corrected image's pinhole, the overlay's camera.
 #include <cstdint>
 #include <optional>
+#include <span>
 #include <vector>
 
 #include "lapnav/camera/frame.hpp"
@@ -34,6 +37,14 @@ struct SceneVolume {
   VolumeLayerOptions options;
 };
 
+// A tracked instrument, in CT coordinates (its pose composed with the registration).
+struct ToolDrawing {
+  Eigen::Vector3d tip_mm = Eigen::Vector3d::Zero();
+  Eigen::Vector3d shaft_direction = Eigen::Vector3d::UnitZ();  // unit, from the tip up the shaft
+  double shaft_mm = 100;                                        // how much of the shaft to draw
+  std::optional<Eigen::Vector3d> nearest_mm;                    // the nearest structure's closest point
+};
+
 struct SceneLayers {
   std::optional<SceneVideo> video;
   std::optional<SceneVolume> volume;
@@ -51,7 +62,9 @@ class SceneRenderer {
   // Draws into the bound target (the corrected image's size): the video, and with a pose the
   // CT's layers over it; without one (no pose fit to use) the video alone. The HUD shows
   // `hud`, with its banner exactly when there was no pose, whatever hud.overlay_shown says.
-  void draw(const std::optional<core::Pose>& T_camera_ct, const HudState& hud = {}) const;
+  // The tools are drawn with the overlay (so never without a pose), and only by a scene with a
+  // HUD.
+  void draw(const std::optional<core::Pose>& T_camera_ct, const HudState& hud = {}, std::span<const ToolDrawing> tools = {}) const;
 
   const core::CameraModel& camera() const { return camera_; }
   bool has_video() const { return video_.has_value(); }
@@ -62,6 +75,7 @@ class SceneRenderer {
  private:
   SceneRenderer() = default;
   void draw_layers(const std::optional<core::Pose>& T_camera_ct) const;
+  void draw_tools(const core::Pose& T_camera_ct, std::span<const ToolDrawing> tools) const;
   core::CameraModel camera_;
   std::optional<VideoLayer> video_;
   std::optional<VolumeLayer> volume_;
