@@ -1,12 +1,15 @@
 // Volume rendering on this machine's GL (issue 7; llvmpipe on two cores here, no GPU):
 //   frame rate for the thesis' volume sizes (fig. 4.9: 128x128x137, 256x256x64, 512x512x64,
 //     512x512x135) at 768x576, 1280x720 and 1920x1080, emission-absorption with early ray
-//     termination, without and with the video layer (YUYV, grid undistortion N = 32) under it;
-//   error against run time: the ray step swept on the 256x256x64 volume at 768x576, each image's
-//     RMS and largest difference (0..1 colour units) from a reference at an eighth of a voxel,
-//     next to the frame time.
-// The volumes are a synthetic abdomen-like phantom (soft tissue, a liver-sized ellipsoid with
-// vessels, bone) in HU. Writes build/reports/volume_render_fps.csv and volume_render_step.csv.
+//     termination and empty-space skipping, without and with the video layer (YUYV, grid
+//     undistortion N = 32) under it;
+//   error against run time on the thesis' liver size (512x512x90) at 768x576: the ray step
+//     swept, and the thesis' own 2D multi-texture slicing (sec. 3.4) with 1, 2 and 4 slices per
+//     voxel, each image's RMS and largest difference (0..1 colour units) from a ray-cast
+//     reference at an eighth of a voxel, next to the frame time and its ratio to ray casting at
+//     one voxel, measured in the same run.
+// The volumes are the simulated patient (sim/liver_phantom.hpp) on each grid, in HU. Writes
+// build/reports/volume_render_fps.csv and volume_render_step.csv.
 #include <linux/videodev2.h>
 
 #include <Eigen/Geometry>
@@ -16,41 +19,30 @@
 #include <cstdlib>
 #include <filesystem>
 #include <functional>
+#include <string>
 
 #include "lapnav/core/camera/undistortion.hpp"
 #include "lapnav/render/egl_context.hpp"
 #include "lapnav/render/render_target.hpp"
+#include "lapnav/render/sliced_volume_layer.hpp"
 #include "lapnav/render/video_layer.hpp"
 #include "lapnav/render/volume_layer.hpp"
+#include "lapnav/sim/liver_phantom.hpp"
 
 namespace core = lapnav::core;
 namespace render = lapnav::render;
+namespace sim = lapnav::sim;
 
 namespace {
 
-// A body 320 x 240 x extent mm: tissue (40 HU) in an ellipse, a liver (60 HU) with vessels
-// (200 HU), a spine (700 HU); air (-1000) outside.
-core::Volume phantom(std::size_t nx, std::size_t ny, std::size_t nz) {
-  core::VolumeGeometry g;
-  g.size = {nx, ny, nz};
-  g.spacing_mm = {320.0 / static_cast<double>(nx), 320.0 / static_cast<double>(ny), 200.0 / static_cast<double>(nz)};
-  g.origin_mm = {-160, -160, -100};
-  core::Volume v = core::Volume::zeros(g, core::VoxelType::int16);
-  auto voxels = v.voxels<std::int16_t>();
-  for (std::size_t k = 0; k < nz; ++k)
-    for (std::size_t j = 0; j < ny; ++j)
-      for (std::size_t i = 0; i < nx; ++i) {
-        const Eigen::Vector3d p = g.physical(Eigen::Vector3d(static_cast<double>(i), static_cast<double>(j), static_cast<double>(k)));
-        double hu = -1000;
-        if (std::pow(p.x() / 150, 2) + std::pow(p.y() / 110, 2) < 1) hu = 40;
-        if (std::pow((p.x() + 40) / 80, 2) + std::pow((p.y() + 20) / 60, 2) + std::pow(p.z() / 70, 2) < 1) {
-          hu = 60;
-          if (std::abs(std::sin(p.x() / 9) * std::sin(p.z() / 11)) > 0.93) hu = 200;  // vessels
-        }
-        if (std::pow((p.x()) / 20, 2) + std::pow((p.y() - 80) / 20, 2) < 1) hu = 700;
-        voxels[g.linear(i, j, k)] = static_cast<std::int16_t>(hu);
-      }
-  return v;
+// The simulated patient (sim/liver_phantom.hpp) on an nx x ny x nz grid over its usual extent.
+sim::LiverPhantom phantom(std::size_t nx, std::size_t ny, std::size_t nz) {
+  sim::LiverPhantomOptions o;
+  const Eigen::Vector3d extent = o.spacing_mm.cwiseProduct(Eigen::Vector3d(static_cast<double>(o.size[0]), static_cast<double>(o.size[1]),
+                                                                            static_cast<double>(o.size[2])));
+  o.size = {nx, ny, nz};
+  o.spacing_mm = extent.cwiseQuotient(Eigen::Vector3d(static_cast<double>(nx), static_cast<double>(ny), static_cast<double>(nz)));
+  return sim::make_liver_phantom(o);
 }
 
 // Tissue faint, vessels and bone bright and dense.
@@ -70,18 +62,24 @@ struct Camera {
   core::Pose T_camera_ct;
 };
 
-// A laparoscope 250 mm above the body's centre, looking down (its x along L, y along S).
-Camera laparoscope(std::uint32_t w, std::uint32_t h) {
+// A laparoscope 250 mm in front of the liver, looking posterior (its x along L, y along I).
+Camera laparoscope(std::uint32_t w, std::uint32_t h, const sim::LiverPhantom& p) {
   Camera c;
   c.model.width = w, c.model.height = h;
   c.model.fx = c.model.fy = 0.9 * w;
   c.model.cx = (w - 1) / 2.0, c.model.cy = (h - 1) / 2.0;
   c.model.k1 = -0.3, c.model.k2 = 0.1;
   Eigen::Matrix3d r;
-  r << 1, 0, 0, 0, 0, 1, 0, -1, 0;  // camera axes in CT: x = L, y = S, z = -P (towards the back)
-  const Eigen::Quaterniond q_ct_camera(r);
-  c.T_camera_ct = core::Pose{q_ct_camera, Eigen::Vector3d(0, -250, 0)}.inverse();
+  r.col(0) = Eigen::Vector3d::UnitX();
+  r.col(1) = -Eigen::Vector3d::UnitZ();
+  r.col(2) = Eigen::Vector3d::UnitY();
+  c.T_camera_ct = core::Pose{Eigen::Quaterniond(r), p.liver_centre_mm - Eigen::Vector3d(0, 250, 0)}.inverse();
   return c;
+}
+
+void clear() {
+  glClearColor(0, 0, 0, 0);
+  glClear(GL_COLOR_BUFFER_BIT);
 }
 
 // After one frame to warm up.
@@ -112,7 +110,8 @@ int main() {
   const std::size_t sizes[][3] = {{128, 128, 137}, {256, 256, 64}, {512, 512, 64}, {512, 512, 135}};
   const std::uint32_t images[][2] = {{768, 576}, {1280, 720}, {1920, 1080}};
   for (const auto& s : sizes) {
-    const core::Volume v = phantom(s[0], s[1], s[2]);
+    const sim::LiverPhantom p = phantom(s[0], s[1], s[2]);
+    const core::Volume& v = p.ct;
     render::VolumeLayerOptions options;
     options.step_mm = v.geometry.spacing_mm.minCoeff();
     auto volume = render::VolumeLayer::create(v, abdomen(), options);
@@ -121,7 +120,7 @@ int main() {
       return 1;
     }
     for (const auto& image : images) {
-      const Camera cam = laparoscope(image[0], image[1]);
+      const Camera cam = laparoscope(image[0], image[1], p);
       const core::CameraModel corrected = core::pinhole_of(cam.model);
       auto target = render::RenderTarget::create(image[0], image[1]);
       auto video = render::VideoLayer::create(cam.model, corrected, V4L2_PIX_FMT_YUYV);
@@ -154,24 +153,22 @@ int main() {
   }
   if (fps) std::fclose(fps);
 
-  // Error against run time: the ray step.
-  const core::Volume v = phantom(256, 256, 64);
-  const Camera cam = laparoscope(768, 576);
+  // Error against run time: the ray step, and the thesis' 2D slicing, on the thesis' liver size
+  // (512 x 512 x 90, sec. 8), against a ray-cast reference at an eighth of a voxel.
+  const sim::LiverPhantom p = phantom(512, 512, 90);
+  const core::Volume& v = p.ct;
+  const Camera cam = laparoscope(768, 576, p);
   const core::CameraModel corrected = core::pinhole_of(cam.model);
   auto target = render::RenderTarget::create(768, 576, render::ColourFormat::rgba32f);
   if (!target) return 1;
+  target.value().bind();
   const double voxel = v.geometry.spacing_mm.minCoeff();
   std::vector<float> reference;
   std::FILE* steps = std::fopen("build/reports/volume_render_step.csv", "w");
-  if (steps) std::fprintf(steps, "step_voxels,step_mm,rms_error,max_error,ms_per_frame\n");
-  std::printf("\n%-10s %10s %10s %10s\n", "step/voxel", "RMS error", "max error", "ms/frame");
-  for (const double fraction : {0.125, 0.25, 0.5, 1.0, 2.0, 4.0}) {
-    render::VolumeLayerOptions options;
-    options.step_mm = fraction * voxel;
-    auto volume = render::VolumeLayer::create(v, abdomen(), options);
-    if (!volume) return 1;
-    target.value().bind();
-    const double ms = frame_ms([&] { volume.value().draw(corrected, cam.T_camera_ct); }, 1);
+  if (steps) std::fprintf(steps, "method,step_voxels,rms_error,max_error,ms_per_frame,ratio_to_one_voxel_ray_casting\n");
+  std::printf("\n%-22s %10s %10s %10s %8s\n", "method", "RMS error", "max error", "ms/frame", "x 1-voxel");
+  double one_voxel_ms = 0;
+  const auto report = [&](const char* method, double step, double ms) {
     const auto pixels = target.value().read_rgba32f();
     if (reference.empty()) reference = pixels;
     double sum2 = 0, worst = 0;
@@ -181,8 +178,26 @@ int main() {
       worst = std::max(worst, d);
     }
     const double rms = std::sqrt(sum2 / static_cast<double>(pixels.size()));
-    std::printf("%-10.3f %10.5f %10.5f %10.1f\n", fraction, rms, worst, ms);
-    if (steps) std::fprintf(steps, "%.3f,%.4f,%.6f,%.6f,%.2f\n", fraction, options.step_mm, rms, worst, ms);
+    if (step == 1.0 && std::string(method) == "ray casting") one_voxel_ms = ms;
+    char name[40];
+    std::snprintf(name, sizeof name, "%s %.3g", method, step);
+    std::printf("%-22s %10.5f %10.5f %10.1f %8.2f\n", name, rms, worst, ms, one_voxel_ms > 0 ? ms / one_voxel_ms : 0.0);
+    if (steps) std::fprintf(steps, "%s,%.3f,%.6f,%.6f,%.2f,%.3f\n", method, step, rms, worst, ms, one_voxel_ms > 0 ? ms / one_voxel_ms : 0.0);
+  };
+  for (const double fraction : {0.125, 0.25, 0.5, 1.0, 2.0, 4.0}) {
+    render::VolumeLayerOptions options;
+    options.step_mm = fraction * voxel;
+    auto volume = render::VolumeLayer::create(v, abdomen(), options);
+    if (!volume) return 1;
+    const double ms = frame_ms([&] { clear(); volume.value().draw(corrected, cam.T_camera_ct); }, 1);
+    report("ray casting", fraction, ms);
+  }
+  // The slicer's step is the slices' spacing along their normal, in voxels of the stack's axis.
+  for (const int per_voxel : {1, 2, 4}) {
+    auto sliced = render::SlicedVolumeLayer::create(v, abdomen(), per_voxel);
+    if (!sliced) return 1;
+    const double ms = frame_ms([&] { clear(); sliced.value().draw(corrected, cam.T_camera_ct); }, 1);
+    report("2D slicing", 1.0 / per_voxel, ms);
   }
   if (steps) std::fclose(steps);
   return 0;

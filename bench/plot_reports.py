@@ -169,10 +169,61 @@ def undistortion_gpu():
     fig.savefig(reports / "undistortion_gpu.png", dpi=120)
 
 
+def error_against_time(name, x_key, label_key, label_format, title, groups=None):
+    """One error-against-frame-time plot: RMS and max image error (0..1) against ms per frame."""
+    r = rows(name + ".csv")
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for group in groups or [None]:
+        pts = [x for x in r if group is None or x["method"] == group]
+        ms = [float(x["ms_per_frame"]) for x in pts]
+        prefix = "" if group is None else group + ", "
+        ax.semilogx(ms, [max(float(x["max_error"]), 1e-7) for x in pts], "o-", label=prefix + "max")
+        ax.semilogx(ms, [max(float(x["rms_error"]), 1e-7) for x in pts], "s--", label=prefix + "RMS")
+        for x in pts:
+            ax.annotate(label_format % x[label_key], (float(x["ms_per_frame"]), max(float(x["max_error"]), 1e-7)), fontsize=7)
+    ax.set_yscale("log")
+    ax.set_xlabel("ms per %s frame (llvmpipe)" % x_key)
+    ax.set_ylabel("image difference from the reference (0..1)")
+    ax.set_title(title)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(reports / (name + ".png"), dpi=120)
+
+
+def volume_step():
+    error_against_time("volume_render_step", "768x576", "step_voxels", "%s vx", "Volume rendering: step against frame time",
+                       ["ray casting", "2D slicing"])
+
+
+def liver_blocks():
+    error_against_time("liver_block_size", "768x576", "block_voxels", "B=%s", "Empty-space skipping: block size (0: none)")
+
+
+def liver_budget():
+    error_against_time("liver_mesh_budget", "768x576", "triangles", "%s tris", "Label meshes: triangle budget against frame time")
+
+
+def liver_fps():
+    r = rows("liver_scene_fps.csv")
+    fig, ax = plt.subplots(figsize=(8, 4))
+    names = ["%sx%s %s %s" % (x["width"], x["height"], "corrected" if x["distortion_correction"] == "1" else "plain", x["layers"])
+             for x in r]
+    ax.barh(names, [float(x["fps"]) for x in r], color="tab:blue")
+    ax.axvline(25, color="red", lw=1, ls="--", label="goal 25 fps at 768x576")
+    ax.set_xscale("log")
+    ax.set_xlabel("frames per second (llvmpipe, two cores)")
+    ax.tick_params(axis="y", labelsize=6)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(reports / "liver_scene_fps.png", dpi=120)
+
+
 for plot, csv_name in ((codecs, "emtracker_codecs.csv"), (latency, "tracker_latency.csv"),
                        (filter_cost, "pose_filter_cost.csv"), (filter_lag, "filter_error_vs_lag.csv"),
                        (handeye, "handeye_error.csv"), (camera_calibration, "camera_calibration_error.csv"),
-                       (undistortion_grid, "undistortion_grid_error.csv"), (undistortion_gpu, "undistortion_gpu.csv")):
+                       (undistortion_grid, "undistortion_grid_error.csv"), (undistortion_gpu, "undistortion_gpu.csv"),
+                       (volume_step, "volume_render_step.csv"), (liver_blocks, "liver_block_size.csv"),
+                       (liver_budget, "liver_mesh_budget.csv"), (liver_fps, "liver_scene_fps.csv")):
     if (reports / csv_name).exists():
         plot()
         print("wrote", reports / csv_name.replace(".csv", ".png"))

@@ -8,16 +8,16 @@
 #include <string>
 
 #include "full_screen.hpp"
+#include "transfer_texture.hpp"
 
 namespace lapnav::render {
 namespace {
 
-const char* const fragment_source = R"(#version 300 es
+const std::string fragment_source = std::string(R"(#version 300 es
 precision highp float;
 precision highp sampler3D;
+)") + detail::classify_glsl + R"(
 uniform highp sampler3D volume;
-uniform highp sampler2D transfer;
-uniform vec2 window;            // the values at the transfer function's first and last entry
 uniform mat3 ct_from_camera;     // R_ct_camera
 uniform vec3 camera_in_ct;       // the camera centre, CT mm
 uniform vec4 intrinsics;         // fx, fy, cx, cy
@@ -52,11 +52,6 @@ float shade(vec3 g, vec3 towards_camera) {
   return m > 0.0 ? 0.2 + 0.8 * abs(dot(g / m, towards_camera)) : 1.0;
 }
 
-vec4 classify(float value) {
-  float x = clamp((value - window.x) / (window.y - window.x), 0.0, 1.0);
-  float n = float(textureSize(transfer, 0).x);
-  return texture(transfer, vec2((x * (n - 1.0) + 0.5) / n, 0.5));
-}
 
 void main() {
   // The pixel's ray (eq. 4.5 inverted, no distortion: the corrected image's pinhole).
@@ -201,14 +196,7 @@ core::Result<VolumeLayer> VolumeLayer::create(const core::Volume& volume, const 
   glTexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MIN_FILTER, GL_LINEAR);
   glTexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
 
-  layer.transfer_ = make_texture(GL_TEXTURE_2D);
-  glBindTexture(GL_TEXTURE_2D, layer.transfer_.name());
-  const auto entries = static_cast<GLsizei>(transfer.colour_sigma.size());
-  glTexStorage2D(GL_TEXTURE_2D, 1, GL_RGBA32F, entries, 1);
-  glTexSubImage2D(GL_TEXTURE_2D, 0, 0, 0, entries, 1, GL_RGBA, GL_FLOAT, transfer.colour_sigma.data());
-  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_LINEAR);
-  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
-  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
+  layer.transfer_ = detail::make_transfer_texture(transfer);
 
   // Empty-space skipping's blocks (an R8UI texture of one texel per block).
   const bool skipping = options.compositing == Compositing::emission_absorption && options.block_voxels > 0;
@@ -228,14 +216,13 @@ core::Result<VolumeLayer> VolumeLayer::create(const core::Volume& volume, const 
     glTexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
   }
 
-  auto program = make_program("volume ray casting", detail::full_screen_vertex, fragment_source);
+  auto program = make_program("volume ray casting", detail::full_screen_vertex, fragment_source.c_str());
   if (!program) return program.error();
   layer.program_ = std::move(program.value());
   const GLuint p = layer.program_.name();
   glUseProgram(p);
   glUniform1i(glGetUniformLocation(p, "volume"), 0);
-  glUniform1i(glGetUniformLocation(p, "transfer"), 1);
-  glUniform2f(glGetUniformLocation(p, "window"), static_cast<float>(transfer.low), static_cast<float>(transfer.high));
+  detail::set_transfer_uniforms(p, transfer, 1);
   glUniform1f(glGetUniformLocation(p, "step_mm"), static_cast<float>(options.step_mm));
   glUniform1f(glGetUniformLocation(p, "termination"), static_cast<float>(options.termination));
   glUniform1i(glGetUniformLocation(p, "mode"), static_cast<GLint>(options.compositing));

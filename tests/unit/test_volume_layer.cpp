@@ -9,8 +9,10 @@
 
 #include <Eigen/Geometry>
 #include <cmath>
+#include <functional>
 
 #include "lapnav/render/render_target.hpp"
+#include "lapnav/render/sliced_volume_layer.hpp"
 #include "lapnav/render/video_layer.hpp"
 #include "lapnav/render/volume_layer.hpp"
 #include "gl_fixture.hpp"
@@ -75,15 +77,20 @@ View view(const Ball& b) {
   return v;
 }
 
-// The layer's float image, or (`hit_positions`) the isosurface points it hits.
-std::vector<float> render(const VolumeLayer& layer, const View& v, bool hit_positions = false) {
+// What `draw` draws into a cleared float target of the view's size.
+std::vector<float> render_with(const View& v, const std::function<void()>& draw) {
   auto target = RenderTarget::create(v.camera.width, v.camera.height, ColourFormat::rgba32f);
   EXPECT_TRUE(target);
   target.value().bind();
   glClearColor(0, 0, 0, 0);
   glClear(GL_COLOR_BUFFER_BIT);
-  hit_positions ? layer.draw_hit_positions(v.camera, v.T_camera_ct) : layer.draw(v.camera, v.T_camera_ct);
+  draw();
   return target.value().read_rgba32f();
+}
+
+// The layer's float image, or (`hit_positions`) the isosurface points it hits.
+std::vector<float> render(const VolumeLayer& layer, const View& v, bool hit_positions = false) {
+  return render_with(v, [&] { hit_positions ? layer.draw_hit_positions(v.camera, v.T_camera_ct) : layer.draw(v.camera, v.T_camera_ct); });
 }
 
 // The distance from the ball's centre to pixel (u, v)'s ray.
@@ -119,6 +126,40 @@ TEST_F(VolumeRendering, OpacityAlongEachRayIsTheIntegral) {
   EXPECT_GT(inside, 3000);
   EXPECT_LT(worst, 0.01);  // one per cent of opacity
   EXPECT_LT(worst_rim, 0.03);
+}
+
+TEST_F(VolumeRendering, TheThesisSlicingGivesTheIntegralToo) {
+  // 2D multi-texturing (sec. 3.4): the same ball and view, slices across the axis nearest the
+  // view, with 0, 1 and 3 interpolated slices between stored ones (eq. 3.1). The ball's smooth
+  // density is integrated well by any of them (0.0064 worst for each); thin structures are
+  // where the intermediate slices count (bench_volume_render).
+  const Ball b = ball();
+  const View v = view(b);
+  for (const int m : {1, 2, 4}) {
+    auto layer = SlicedVolumeLayer::create(b.volume, linear_transfer(), m);
+    ASSERT_TRUE(layer) << layer.error().message;
+    const auto rgba = render_with(v, [&] { layer.value().draw(v.camera, v.T_camera_ct); });
+    double worst = 0;
+    for (std::uint32_t w = 0; w < v.camera.height; ++w)
+      for (std::uint32_t u = 0; u < v.camera.width; ++u) {
+        const double miss = miss_distance(v, b, u, w);
+        if (miss > radius - 1.5) continue;  // the rim, as above
+        const double expected = 1 - std::exp(-k * rho0 * 4.0 / 3.0 * std::pow(radius * radius - miss * miss, 1.5) / (radius * radius));
+        worst = std::max(worst, std::abs(rgba[(std::size_t{w} * v.camera.width + u) * 4 + 3] - expected));
+      }
+    std::printf("2D slicing, %d slice(s) per voxel: opacity against the integral, worst %.5f\n", m, worst);
+    EXPECT_LT(worst, 0.01) << m;  // as the ray caster's
+  }
+  // The stack follows the view: looking along each index axis picks that axis.
+  const auto layer = SlicedVolumeLayer::create(b.volume, linear_transfer());
+  ASSERT_TRUE(layer);
+  for (int a = 0; a < 3; ++a) {
+    const Eigen::Vector3d axis = b.volume.geometry.direction.col(a);
+    const Eigen::Quaterniond look = Eigen::Quaterniond::FromTwoVectors(Eigen::Vector3d::UnitZ(), axis);  // camera z along the axis
+    const core::Pose T_ct_camera{look, b.centre_mm - 150 * axis};
+    EXPECT_EQ(layer.value().axis_for(T_ct_camera.inverse()), a);
+  }
+  EXPECT_FALSE(SlicedVolumeLayer::create(b.volume, linear_transfer(), 0));
 }
 
 TEST_F(VolumeRendering, MaximumIntensityIsTheRaysPeak) {
