@@ -9,9 +9,6 @@
 namespace lapnav::render {
 namespace {
 
-// Surfaces closer than this to the camera centre are clipped; beyond the far plane too.
-constexpr double near_mm = 1, far_mm = 10000;
-
 const char* const surface_vertex = R"(#version 300 es
 layout(location = 0) in vec3 position;  // CT mm
 layout(location = 1) in vec3 normal;
@@ -153,21 +150,41 @@ void LabelLayer::draw(const core::CameraModel& camera, const core::Pose& T_camer
   glGetIntegerv(GL_FRAMEBUFFER_BINDING, &bound);
   glGetIntegerv(GL_VIEWPORT, viewport);
 
+  // The caller's depth, which the volume layer wrote (or a clear left far): surfaces behind it
+  // are hidden. Shared by attaching the caller's depth buffer to the sums' framebuffer.
+  GLint depth_type = GL_NONE, depth_name = 0;
+  if (bound != 0) {
+    glGetFramebufferAttachmentParameteriv(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_FRAMEBUFFER_ATTACHMENT_OBJECT_TYPE, &depth_type);
+    if (depth_type != GL_NONE)
+      glGetFramebufferAttachmentParameteriv(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_FRAMEBUFFER_ATTACHMENT_OBJECT_NAME, &depth_name);
+  }
   // Accumulate.
   glBindFramebuffer(GL_FRAMEBUFFER, framebuffer_.name());
+  if (depth_type == GL_RENDERBUFFER)
+    glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_RENDERBUFFER, static_cast<GLuint>(depth_name));
+  else if (depth_type == GL_TEXTURE)
+    glFramebufferTexture2D(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_TEXTURE_2D, static_cast<GLuint>(depth_name), 0);
+  const bool with_depth = depth_type != GL_NONE && glCheckFramebufferStatus(GL_FRAMEBUFFER) == GL_FRAMEBUFFER_COMPLETE;
+  if (depth_type != GL_NONE && !with_depth) glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_RENDERBUFFER, 0);  // another size
   const GLenum targets[2] = {GL_COLOR_ATTACHMENT0, GL_COLOR_ATTACHMENT1};
   glDrawBuffers(2, targets);
   glViewport(0, 0, static_cast<GLsizei>(width_), static_cast<GLsizei>(height_));
   const GLfloat clear_accumulation[4] = {0, 0, 0, 1}, clear_weights[4] = {0, 0, 0, 0};
   glClearBufferfv(GL_COLOR, 0, clear_accumulation);
   glClearBufferfv(GL_COLOR, 1, clear_weights);
-  glDisable(GL_DEPTH_TEST);
+  if (with_depth) {
+    glEnable(GL_DEPTH_TEST);
+    glDepthFunc(GL_LESS);
+    glDepthMask(GL_FALSE);  // tested, not written: transparent surfaces hide nothing
+  } else {
+    glDisable(GL_DEPTH_TEST);
+  }
   glDisable(GL_CULL_FACE);  // both faces: a closed surface seen through shows its far side
   glEnable(GL_BLEND);
   glBlendFuncSeparate(GL_ONE, GL_ONE, GL_ZERO, GL_ONE_MINUS_SRC_ALPHA);
   const GLuint p = surface_program_.name();
   glUseProgram(p);
-  const Eigen::Matrix4f to_clip = gl_ct_to_clip(camera, T_camera_ct, near_mm, far_mm).cast<float>();
+  const Eigen::Matrix4f to_clip = gl_ct_to_clip(camera, T_camera_ct, overlay_near_mm, overlay_far_mm).cast<float>();
   const Eigen::Matrix4f to_camera = T_camera_ct.matrix().cast<float>();
   glUniformMatrix4fv(glGetUniformLocation(p, "ct_to_clip"), 1, GL_FALSE, to_clip.data());
   glUniformMatrix4fv(glGetUniformLocation(p, "ct_to_camera"), 1, GL_FALSE, to_camera.data());
@@ -187,6 +204,10 @@ void LabelLayer::draw(const core::CameraModel& camera, const core::Pose& T_camer
   glDisableVertexAttribArray(1);
   glBindBuffer(GL_ARRAY_BUFFER, 0);
   glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, 0);
+
+  if (with_depth) glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_RENDERBUFFER, 0);
+  glDisable(GL_DEPTH_TEST);
+  glDepthMask(GL_TRUE);
 
   // Composite over the caller's target, premultiplied.
   glBindFramebuffer(GL_FRAMEBUFFER, static_cast<GLuint>(bound));

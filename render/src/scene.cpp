@@ -1,5 +1,7 @@
 #include "lapnav/render/scene.hpp"
 
+#include "lapnav/render/camera_projection.hpp"
+
 namespace lapnav::render {
 
 core::Result<SceneRenderer> SceneRenderer::create(const core::CameraModel& corrected, const SceneLayers& layers) {
@@ -46,6 +48,9 @@ void SceneRenderer::draw(const std::optional<core::Pose>& T_camera_ct, const Hud
 
 void SceneRenderer::draw_layers(const std::optional<core::Pose>& T_camera_ct) const {
   glDisable(GL_BLEND);
+  glDepthMask(GL_TRUE);
+  glClearDepthf(1);
+  glClear(GL_DEPTH_BUFFER_BIT);  // far, until the volume says where it is opaque
   if (video_) {
     video_->draw();
   } else {
@@ -66,10 +71,10 @@ namespace {
 
 // The part of segment a-b (camera frame) in front of the near plane, or none.
 std::optional<std::pair<Eigen::Vector3d, Eigen::Vector3d>> in_front(Eigen::Vector3d a, Eigen::Vector3d b) {
-  constexpr double near_mm = 1;
-  if (a.z() < near_mm && b.z() < near_mm) return std::nullopt;
-  if (a.z() < near_mm) a += (near_mm - a.z()) / (b.z() - a.z()) * (b - a);
-  if (b.z() < near_mm) b += (near_mm - b.z()) / (a.z() - b.z()) * (a - b);
+  const double near = overlay_near_mm;
+  if (a.z() < near && b.z() < near) return std::nullopt;
+  if (a.z() < near) a += (near - a.z()) / (b.z() - a.z()) * (b - a);
+  if (b.z() < near) b += (near - b.z()) / (a.z() - b.z()) * (a - b);
   return std::make_pair(a, b);
 }
 

@@ -11,8 +11,6 @@
 namespace lapnav::render {
 namespace {
 
-constexpr double near_mm = 1, far_mm = 10000;
-
 // The two index axes a slice across `axis` spans, in increasing order.
 std::array<int, 2> in_slice(int axis) { return axis == 0 ? std::array{1, 2} : axis == 1 ? std::array{0, 2} : std::array{0, 1}; }
 
@@ -126,7 +124,7 @@ void SlicedVolumeLayer::draw(const core::CameraModel& camera, const core::Pose& 
   const auto [u, v] = in_slice(a);
   const GLuint p = program_.name();
   glUseProgram(p);
-  const Eigen::Matrix4f to_clip = (gl_ct_to_clip(camera, T_camera_ct, near_mm, far_mm) * geometry_.index_to_physical()).cast<float>();
+  const Eigen::Matrix4f to_clip = (gl_ct_to_clip(camera, T_camera_ct, overlay_near_mm, overlay_far_mm) * geometry_.index_to_physical()).cast<float>();
   glUniformMatrix4fv(glGetUniformLocation(p, "index_to_clip"), 1, GL_FALSE, to_clip.data());
   glUniform1i(glGetUniformLocation(p, "axis"), a);
   glUniform2f(glGetUniformLocation(p, "slice_size"), static_cast<float>(geometry_.size[static_cast<std::size_t>(u)]),

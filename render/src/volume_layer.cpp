@@ -8,6 +8,7 @@
 #include <string>
 
 #include "full_screen.hpp"
+#include "lapnav/render/camera_projection.hpp"
 #include "transfer_texture.hpp"
 
 namespace lapnav::render {
@@ -34,7 +35,14 @@ uniform vec3 box_low, box_high;  // the part of the volume drawn, texture coordi
 uniform highp usampler3D occupancy;  // per block: 1 where the transfer function is not clear
 uniform vec3 block_size;         // a block's extent, texture coordinates
 uniform int skipping;            // emission-absorption: skip the blocks occupancy says are clear
+uniform mat4 ct_to_clip;         // for the depth the later layers test against
 out vec4 colour;
+
+// The window depth of the point t mm along the pixel's ray.
+float window_depth(vec3 camera, vec3 d, float t) {
+  vec4 c = ct_to_clip * vec4(camera + t * d, 1.0);
+  return clamp(0.5 * c.z / c.w + 0.5, 0.0, 1.0);
+}
 
 // The value's gradient in CT coordinates: central differences in the texture, through the
 // transpose of CT -> texture's linear part (a gradient transforms as a covector).
@@ -67,6 +75,7 @@ void main() {
   float enter = max(max(near.x, near.y), max(near.z, 0.0));
   float leave = min(min(far.x, far.y), far.z);
   colour = vec4(0.0);
+  gl_FragDepth = 1.0;  // nothing: as far as can be
   if (!(leave > enter)) return;
   if (mode == 1) {
     float m = -3.4e38;
@@ -87,6 +96,7 @@ void main() {
           if ((texture(volume, o + mid * dt).r < iso_value) == (before < iso_value)) lo = mid; else hi = mid;
         }
         float hit = 0.5 * (lo + hi);
+        gl_FragDepth = window_depth(camera_in_ct, d, hit);
         vec3 c = classify(iso_value).rgb * shade(gradient(o + hit * dt), -d);
         colour = hit_positions == 1 ? vec4(camera_in_ct + hit * d, 1.0) : vec4(c, 1.0);
         return;
@@ -118,7 +128,9 @@ void main() {
     float alpha = 1.0 - exp(-s.a * length);
     if (shading == 1 && alpha > 0.0) s.rgb *= shade(gradient(p), -d);
     c += (1.0 - opacity) * alpha * s.rgb;
+    float before = opacity;
     opacity += (1.0 - opacity) * alpha;
+    if (before < 0.5 && opacity >= 0.5) gl_FragDepth = window_depth(camera_in_ct, d, t + 0.5 * length);
     if (opacity >= termination) break;
   }
   colour = vec4(c, opacity);
@@ -280,8 +292,14 @@ void VolumeLayer::draw(const core::CameraModel& camera, const core::Pose& T_came
   glActiveTexture(GL_TEXTURE2);
   glBindTexture(GL_TEXTURE_3D, occupancy_.name());
   glActiveTexture(GL_TEXTURE0);
-  glDisable(GL_DEPTH_TEST);
+  const Eigen::Matrix4f to_clip = gl_ct_to_clip(camera, T_camera_ct, overlay_near_mm, overlay_far_mm).cast<float>();
+  glUniformMatrix4fv(glGetUniformLocation(p, "ct_to_clip"), 1, GL_FALSE, to_clip.data());
+  // The depth each pixel's ray gives, for a target with a depth buffer (written whatever was there).
+  glEnable(GL_DEPTH_TEST);
+  glDepthFunc(GL_ALWAYS);
+  glDepthMask(GL_TRUE);
   glDrawArrays(GL_TRIANGLES, 0, 3);
+  glDisable(GL_DEPTH_TEST);
 }
 
 }  // namespace lapnav::render

@@ -56,7 +56,7 @@ std::vector<float> render(const LabelLayer& layer, const View& v, std::span<cons
   EXPECT_TRUE(target);
   target.value().bind();
   glClearColor(0, 0, 0, 0);
-  glClear(GL_COLOR_BUFFER_BIT);
+  glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
   order.empty() ? layer.draw(v.camera, v.T_camera_ct) : layer.draw(v.camera, v.T_camera_ct, order);
   return target.value().read_rgba32f();
 }

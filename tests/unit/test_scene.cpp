@@ -252,6 +252,48 @@ TEST_F(Scene, ToolTipAndShaftLandWhereTheyProject) {
   EXPECT_EQ(glGetError(), static_cast<GLenum>(GL_NO_ERROR));
 }
 
+TEST_F(Scene, LabelsBehindWhereTheVolumeIsOpaqueAreHidden) {
+  // The CT frame is the camera's here: a dense ball 150 mm ahead, one label ball behind it on
+  // the same line of sight and one in front of it, a little aside.
+  core::VolumeGeometry g;
+  g.size = {40, 40, 100};
+  g.origin_mm = {-19.5, -19.5, 100};
+  core::Volume dense = core::Volume::zeros(g, core::VoxelType::float32);
+  core::Volume labels = core::Volume::zeros(g, core::VoxelType::uint8);
+  const Eigen::Vector3d ball(0, 0, 150), behind(0, 0, 180), in_front(5, 0, 120);
+  for (std::size_t k = 0; k < g.size[2]; ++k)
+    for (std::size_t j = 0; j < g.size[1]; ++j)
+      for (std::size_t i = 0; i < g.size[0]; ++i) {
+        const Eigen::Vector3d p = g.physical(Eigen::Vector3d(static_cast<double>(i), static_cast<double>(j), static_cast<double>(k)));
+        dense.voxels<float>()[g.linear(i, j, k)] = (p - ball).norm() < 10 ? 1.0f : 0.0f;
+        labels.voxels<std::uint8_t>()[g.linear(i, j, k)] = (p - behind).norm() < 5 ? 1 : (p - in_front).norm() < 4 ? 2 : 0;
+      }
+  SceneVolume opaque;
+  opaque.volume = &dense;
+  opaque.transfer.low = 0, opaque.transfer.high = 1;
+  opaque.transfer.colour_sigma = {{0.5f, 0.5f, 0.5f, 0}, {0.5f, 0.5f, 0.5f, 0}, {0.5f, 0.5f, 0.5f, 5}};  // opaque within 1 mm
+  std::vector<LabelMesh> meshes;
+  for (const std::uint16_t value : {std::uint16_t{1}, std::uint16_t{2}})
+    meshes.push_back({core::label_surface(labels, value).value().mesh, Eigen::Vector3f(0, 1, 0), 0.8f});
+  SceneLayers volume_only, both, labels_only;
+  volume_only.volume = opaque;
+  both.volume = opaque;
+  both.labels = meshes;
+  labels_only.labels = meshes;
+  const core::Pose camera_is_ct;
+  const auto image = [&](const SceneLayers& l) { return render(SceneRenderer::create(corrected(), l).value(), camera_is_ct); };
+  const std::vector<std::uint8_t> v = image(volume_only), vl = image(both), l = image(labels_only);
+  const auto at = [&](const std::vector<std::uint8_t>& rgba, const Eigen::Vector3d& p) {
+    const Eigen::Vector2d px = corrected().to_pixel(p.head<2>() / p.z());
+    return &rgba[4 * (static_cast<std::size_t>(std::lround(px.y())) * W + static_cast<std::size_t>(std::lround(px.x())))];
+  };
+  // Behind: hidden by the ball, though drawn where there is no volume.
+  EXPECT_GT(at(l, behind)[1], 150);
+  for (int c = 0; c < 3; ++c) EXPECT_NEAR(at(vl, behind)[c], at(v, behind)[c], 1) << c;
+  // In front: over the ball.
+  EXPECT_GT(at(vl, in_front)[1], at(v, in_front)[1] + 60);
+}
+
 TEST_F(Scene, GoldenLiverLabels) {
   SceneLayers layers;
   layers.labels = label_meshes({sim::liver, sim::portal_vein, sim::hepatic_vein, sim::tumour});

@@ -20,6 +20,10 @@
 
 namespace lapnav::render {
 
+// The overlay's clip planes, the same for every layer so that their depths compare: nothing
+// nearer the camera centre than 1 mm, nor beyond 10 m, is drawn.
+constexpr double overlay_near_mm = 1, overlay_far_mm = 10000;
+
 Eigen::Matrix4d gl_projection(const core::CameraModel& camera, double near_mm, double far_mm);
 
 // P T_camera_ct: the matrix a shader takes a CT point (LPS mm) through.

@@ -39,6 +39,8 @@ class LabelLayer {
   static core::Result<LabelLayer> create(std::span<const LabelMesh> meshes, std::uint32_t width, std::uint32_t height);
 
   // Draws over the bound target (its viewport the camera's image) for the camera at T_camera_ct.
+  // Where that target has a depth buffer of the layer's size, surfaces behind its depth are
+  // hidden: the caller clears it (far) or lets the volume layer write it.
   void draw(const core::CameraModel& camera, const core::Pose& T_camera_ct) const;
   // The same, the meshes drawn in the given order (indices into the list made with; one beyond
   // it throws std::out_of_range): the result must not depend on it.

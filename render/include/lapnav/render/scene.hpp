@@ -3,7 +3,8 @@
 // layers a scene lists, and only those, made once and drawn in the overlay's order,
 //   video   the undistorted frame, opaque (black where a scene has no video);
 //   volume  the CT's ray casting, premultiplied over it;
-//   labels  the planning's surfaces, order-independent, over both;
+//   labels  the planning's surfaces, order-independent, over both, hidden behind where the
+//           volume is opaque (its depth, in a target with a depth buffer);
 //   tools   each tracked instrument's shaft and tip, and a line from the tip to the nearest
 //           structure's closest point (drawn by the HUD layer, which a scene with tools needs);
 //   HUD     the status line, and the banner saying why whenever the overlay is hidden.

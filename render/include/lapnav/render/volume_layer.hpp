@@ -19,7 +19,10 @@
 // reads), and is clear when the transfer function's extinction is zero over that range; a ray
 // sample in a clear block jumps to the first sample past the block. Skipped samples would have
 // added nothing, so the image is the same.
-// Output is premultiplied colour and alpha, to be blended over the video.
+// Output is premultiplied colour and alpha, to be blended over the video, and, in a target with
+// a depth buffer, a depth for the layers drawn after it (the label meshes) to be hidden by: where
+// the ray's opacity reaches 1/2 (emission-absorption), the isosurface's hit, nothing for MIP
+// (the overlay's clip planes, camera_projection.hpp).
 #include <cstdint>
 #include <optional>
 #include <vector>
