@@ -3,32 +3,14 @@
 #include <EGL/eglext.h>
 #include <GLES3/gl3.h>
 
-#include <cstdio>
-#include <cstring>
+#include "egl_util.hpp"
 
 namespace lapnav::render {
-namespace {
-
-core::Error egl_error(const std::string& what) {
-  char code[16];
-  std::snprintf(code, sizeof code, "0x%04x", static_cast<unsigned>(eglGetError()));
-  return core::Error{core::ErrorKind::unsupported, "EGL: " + what + " (error " + code + ")"};
-}
-
-bool has_extension(const char* list, const char* name) {
-  if (!list) return false;
-  const std::size_t n = std::strlen(name);
-  for (const char* p = std::strstr(list, name); p; p = std::strstr(p + 1, name))
-    if ((p == list || p[-1] == ' ') && (p[n] == ' ' || p[n] == '\0')) return true;
-  return false;
-}
-
-}  // namespace
 
 core::Result<std::unique_ptr<EglContext>> EglContext::create_headless() {
   std::unique_ptr<EglContext> c(new EglContext);
   const char* client = eglQueryString(EGL_NO_DISPLAY, EGL_EXTENSIONS);
-  const bool surfaceless = has_extension(client, "EGL_MESA_platform_surfaceless");
+  const bool surfaceless = detail::has_extension(client, "EGL_MESA_platform_surfaceless");
   if (surfaceless) {
     const auto get_platform_display =
         reinterpret_cast<PFNEGLGETPLATFORMDISPLAYEXTPROC>(eglGetProcAddress("eglGetPlatformDisplayEXT"));
@@ -36,41 +18,49 @@ core::Result<std::unique_ptr<EglContext>> EglContext::create_headless() {
   } else {
     c->display_ = eglGetDisplay(EGL_DEFAULT_DISPLAY);
   }
-  if (c->display_ == EGL_NO_DISPLAY) return egl_error(surfaceless ? "no surfaceless display" : "no default display");
+  if (c->display_ == EGL_NO_DISPLAY) return detail::egl_error(surfaceless ? "no surfaceless display" : "no default display");
   EGLint major = 0, minor = 0;
   if (!eglInitialize(c->display_, &major, &minor)) {
     c->display_ = EGL_NO_DISPLAY;
-    return egl_error("the display does not initialise");
+    return detail::egl_error("the display does not initialise");
   }
-  if (!eglBindAPI(EGL_OPENGL_ES_API)) return egl_error("no OpenGL ES API");
+  if (!eglBindAPI(EGL_OPENGL_ES_API)) return detail::egl_error("no OpenGL ES API");
   const EGLint config_attributes[] = {EGL_RENDERABLE_TYPE, EGL_OPENGL_ES3_BIT, EGL_SURFACE_TYPE, surfaceless ? 0 : EGL_PBUFFER_BIT,
                                       EGL_NONE};
   EGLConfig config = nullptr;
   EGLint configs = 0;
   eglChooseConfig(c->display_, config_attributes, &config, 1, &configs);
-  const bool no_config = has_extension(eglQueryString(c->display_, EGL_EXTENSIONS), "EGL_KHR_no_config_context");
-  if (configs == 0 && !(surfaceless && no_config)) return egl_error("no GL ES 3 configuration");
+  const bool no_config = detail::has_extension(eglQueryString(c->display_, EGL_EXTENSIONS), "EGL_KHR_no_config_context");
+  if (configs == 0 && !(surfaceless && no_config)) return detail::egl_error("no GL ES 3 configuration");
   const EGLint context_attributes[] = {EGL_CONTEXT_MAJOR_VERSION, 3, EGL_CONTEXT_MINOR_VERSION, 0, EGL_NONE};
   c->context_ = eglCreateContext(c->display_, configs ? config : EGL_NO_CONFIG_KHR, EGL_NO_CONTEXT, context_attributes);
-  if (c->context_ == EGL_NO_CONTEXT) return egl_error("no GL ES 3.0 context");
+  if (c->context_ == EGL_NO_CONTEXT) return detail::egl_error("no GL ES 3.0 context");
   if (!surfaceless) {
     const EGLint pbuffer[] = {EGL_WIDTH, 1, EGL_HEIGHT, 1, EGL_NONE};
     c->surface_ = eglCreatePbufferSurface(c->display_, config, pbuffer);
-    if (c->surface_ == EGL_NO_SURFACE) return egl_error("no pbuffer surface");
+    if (c->surface_ == EGL_NO_SURFACE) return detail::egl_error("no pbuffer surface");
   }
-  if (!eglMakeCurrent(c->display_, c->surface_, c->surface_, c->context_)) return egl_error("the context cannot be made current");
+  if (!eglMakeCurrent(c->display_, c->surface_, c->surface_, c->context_)) return detail::egl_error("the context cannot be made current");
   c->description_ = std::string(surfaceless ? "EGL surfaceless, " : "EGL pbuffer, ") +
                     reinterpret_cast<const char*>(glGetString(GL_RENDERER)) + ", " +
                     reinterpret_cast<const char*>(glGetString(GL_VERSION));
   return c;
 }
 
+core::Status EglContext::present() {
+  if (x_window_ == 0) return core::Error{core::ErrorKind::invalid_argument, "EGL: a headless context has no window to present"};
+  if (!eglSwapBuffers(display_, surface_)) return detail::egl_error("the window's frame was not shown (eglSwapBuffers)");
+  return {};
+}
+
 EglContext::~EglContext() {
-  if (display_ == EGL_NO_DISPLAY) return;
-  eglMakeCurrent(display_, EGL_NO_SURFACE, EGL_NO_SURFACE, EGL_NO_CONTEXT);
-  if (surface_ != EGL_NO_SURFACE) eglDestroySurface(display_, surface_);
-  if (context_ != EGL_NO_CONTEXT) eglDestroyContext(display_, context_);
-  eglTerminate(display_);
+  if (display_ != EGL_NO_DISPLAY) {
+    eglMakeCurrent(display_, EGL_NO_SURFACE, EGL_NO_SURFACE, EGL_NO_CONTEXT);
+    if (surface_ != EGL_NO_SURFACE) eglDestroySurface(display_, surface_);
+    if (context_ != EGL_NO_CONTEXT) eglDestroyContext(display_, context_);
+    eglTerminate(display_);
+  }
+  if (x_display_) detail::close_x11_window(x_display_, x_window_);
 }
 
 }  // namespace lapnav::render

@@ -1,11 +1,15 @@
 #pragma once
-// A GL ES 3 context through EGL (issue 7; DESIGN.md render/). Headless: Mesa's surfaceless
-// platform (EGL_MESA_platform_surfaceless), which draws into framebuffer objects only; where
-// a driver lacks it, a 1x1 pbuffer on the default display. Tests, CI and the simulator use
-// these (Mesa llvmpipe here). The unit's monitor (GBM/KMS) and desktop windows are the
-// renderer issue's other backends and are not built yet.
+// A GL ES 3 context through EGL (issue 7; DESIGN.md render/).
+//   headless    Mesa's surfaceless platform (EGL_MESA_platform_surfaceless), which draws into
+//               framebuffer objects only; where a driver lacks it, a 1x1 pbuffer on the default
+//               display. Tests, CI and the simulator use these (Mesa llvmpipe here).
+//   X11 window  a window on the X display (EGL_EXT_platform_x11) for desktop use: the default
+//               framebuffer is the window, present() shows it at the display's refresh.
+// The unit's monitor (GBM/KMS) and Wayland are not built yet. A backend that cannot start says
+// which one and why.
 #include <EGL/egl.h>
 
+#include <cstdint>
 #include <memory>
 #include <string>
 
@@ -17,17 +21,25 @@ class EglContext {
  public:
   // Creates the context and makes it current on this thread; the reason when it cannot.
   static core::Result<std::unique_ptr<EglContext>> create_headless();
+  // A width x height window titled `title` on $DISPLAY.
+  static core::Result<std::unique_ptr<EglContext>> create_x11_window(std::uint32_t width, std::uint32_t height, const std::string& title);
   ~EglContext();
   EglContext(const EglContext&) = delete;
   EglContext& operator=(const EglContext&) = delete;
 
   const std::string& description() const { return description_; }  // platform, GL_RENDERER, GL_VERSION
+  // A window's: shows what was drawn into the default framebuffer (eglSwapBuffers, one frame
+  // per refresh); headless contexts have nothing to show.
+  core::Status present();
+  unsigned long x11_window() const { return x_window_; }  // for tests that read the window back
 
  private:
   EglContext() = default;
   EGLDisplay display_ = EGL_NO_DISPLAY;
   EGLContext context_ = EGL_NO_CONTEXT;
   EGLSurface surface_ = EGL_NO_SURFACE;
+  void* x_display_ = nullptr;  // Display*, kept out of this header with Xlib's macros
+  unsigned long x_window_ = 0;
   std::string description_;
 };
 
