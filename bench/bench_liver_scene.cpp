@@ -92,12 +92,14 @@ struct Video {
   }
 };
 
-// One frame to warm up, then the mean of `frames`, each uploading the video frame and drawing.
+// Two frames to warm up (llvmpipe compiles shader variants as it meets them), then the mean of
+// `frames`, each uploading the video frame and drawing.
 double frame_ms(render::SceneRenderer& scene, const Video& video, const std::optional<core::Pose>& pose, int frames) {
   const auto once = [&] {
     if (scene.has_video()) (void)scene.upload(video.frame);
     scene.draw(pose);
   };
+  once();
   once();
   glFinish();
   const auto start = Clock::now();
@@ -144,7 +146,7 @@ int main() {
   const sim::LiverPhantom phantom = sim::make_liver_phantom();
   std::printf("phantom 512x512x90: %.2f s\n", seconds_since(start));
   start = Clock::now();
-  const std::size_t budget = 60000;
+  const std::size_t budget = 20000;  // per label: the budget sweep below shows its price (RMS 0.004)
   const std::vector<render::LabelMesh> meshes = label_meshes(phantom, budget);
   std::size_t triangles = 0;
   for (const auto& m : meshes) triangles += m.mesh.triangle_count();
@@ -177,7 +179,7 @@ int main() {
         const char* name;
         render::SceneRenderer* scene;
         int frames;
-      } runs[] = {{"video", &video_alone, 5}, {"labels", &labelled, 3}, {"labels+volume", &full, 1}};
+      } runs[] = {{"video", &video_alone, 5}, {"labels", &labelled, 5}, {"labels+volume", &full, 1}};
       for (const auto& run : runs) {
         const double ms = run.scene == &video_alone ? baseline : frame_ms(*run.scene, video, pose, run.frames);
         std::printf("%4ux%-5u %-10s %-15s %10.1f %7.2f %14.1f\n", image[0], image[1], distorted ? "yes" : "no", run.name, ms,

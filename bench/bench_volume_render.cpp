@@ -163,12 +163,14 @@ int main() {
   if (!target) return 1;
   target.value().bind();
   const double voxel = v.geometry.spacing_mm.minCoeff();
+  // Each image against the first (the reference); the ratios once the one-voxel frame time is known.
+  struct Row {
+    std::string method;
+    double step, rms, worst, ms;
+  };
+  std::vector<Row> rows;
   std::vector<float> reference;
-  std::FILE* steps = std::fopen("build/reports/volume_render_step.csv", "w");
-  if (steps) std::fprintf(steps, "method,step_voxels,rms_error,max_error,ms_per_frame,ratio_to_one_voxel_ray_casting\n");
-  std::printf("\n%-22s %10s %10s %10s %8s\n", "method", "RMS error", "max error", "ms/frame", "x 1-voxel");
-  double one_voxel_ms = 0;
-  const auto report = [&](const char* method, double step, double ms) {
+  const auto measure = [&](const std::string& method, double step, double ms) {
     const auto pixels = target.value().read_rgba32f();
     if (reference.empty()) reference = pixels;
     double sum2 = 0, worst = 0;
@@ -177,27 +179,28 @@ int main() {
       sum2 += d * d;
       worst = std::max(worst, d);
     }
-    const double rms = std::sqrt(sum2 / static_cast<double>(pixels.size()));
-    if (step == 1.0 && std::string(method) == "ray casting") one_voxel_ms = ms;
-    char name[40];
-    std::snprintf(name, sizeof name, "%s %.3g", method, step);
-    std::printf("%-22s %10.5f %10.5f %10.1f %8.2f\n", name, rms, worst, ms, one_voxel_ms > 0 ? ms / one_voxel_ms : 0.0);
-    if (steps) std::fprintf(steps, "%s,%.3f,%.6f,%.6f,%.2f,%.3f\n", method, step, rms, worst, ms, one_voxel_ms > 0 ? ms / one_voxel_ms : 0.0);
+    rows.push_back({method, step, std::sqrt(sum2 / static_cast<double>(pixels.size())), worst, ms});
   };
   for (const double fraction : {0.125, 0.25, 0.5, 1.0, 2.0, 4.0}) {
     render::VolumeLayerOptions options;
     options.step_mm = fraction * voxel;
     auto volume = render::VolumeLayer::create(v, abdomen(), options);
     if (!volume) return 1;
-    const double ms = frame_ms([&] { clear(); volume.value().draw(corrected, cam.T_camera_ct); }, 1);
-    report("ray casting", fraction, ms);
+    measure("ray casting", fraction, frame_ms([&] { clear(); volume.value().draw(corrected, cam.T_camera_ct); }, 1));
   }
   // The slicer's step is the slices' spacing along their normal, in voxels of the stack's axis.
   for (const int per_voxel : {1, 2, 4}) {
     auto sliced = render::SlicedVolumeLayer::create(v, abdomen(), per_voxel);
     if (!sliced) return 1;
-    const double ms = frame_ms([&] { clear(); sliced.value().draw(corrected, cam.T_camera_ct); }, 1);
-    report("2D slicing", 1.0 / per_voxel, ms);
+    measure("2D slicing", 1.0 / per_voxel, frame_ms([&] { clear(); sliced.value().draw(corrected, cam.T_camera_ct); }, 1));
+  }
+  const double one_voxel_ms = rows[3].ms;  // ray casting at one voxel
+  std::FILE* steps = std::fopen("build/reports/volume_render_step.csv", "w");
+  if (steps) std::fprintf(steps, "method,step_voxels,rms_error,max_error,ms_per_frame,ratio_to_one_voxel_ray_casting\n");
+  std::printf("\n%-22s %10s %10s %10s %8s\n", "method", "RMS error", "max error", "ms/frame", "x 1-voxel");
+  for (const Row& r : rows) {
+    std::printf("%-12s %-9.3g %10.5f %10.5f %10.1f %8.2f\n", r.method.c_str(), r.step, r.rms, r.worst, r.ms, r.ms / one_voxel_ms);
+    if (steps) std::fprintf(steps, "%s,%.3f,%.6f,%.6f,%.2f,%.3f\n", r.method.c_str(), r.step, r.rms, r.worst, r.ms, r.ms / one_voxel_ms);
   }
   if (steps) std::fclose(steps);
   return 0;
