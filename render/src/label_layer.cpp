@@ -4,6 +4,7 @@
 #include <string>
 
 #include "full_screen.hpp"
+#include "headlight.hpp"
 #include "lapnav/render/camera_projection.hpp"
 
 namespace lapnav::render {
@@ -22,8 +23,8 @@ void main() {
   gl_Position = ct_to_clip * vec4(position, 1.0);
 })";
 
-const char* const surface_fragment = R"(#version 300 es
-precision highp float;
+const std::string surface_fragment = std::string(R"(#version 300 es
+precision highp float;)") + detail::headlight_glsl + R"(
 uniform vec3 colour;
 uniform float opacity;
 in vec3 in_camera;
@@ -31,10 +32,9 @@ in vec3 camera_normal;
 layout(location = 0) out vec4 accumulation;  // rgb: sum of c alpha w; alpha: the revealage, by blending
 layout(location = 1) out vec4 weights;       // red: sum of alpha w
 void main() {
-  float m = length(camera_normal);
-  float shade = m > 0.0 ? 0.2 + 0.8 * abs(dot(camera_normal / m, normalize(-in_camera))) : 1.0;
+  vec3 lit = headlight(colour, camera_normal, normalize(-in_camera));
   float w = opacity * clamp(0.03 / (1e-5 + pow(in_camera.z / 2000.0, 4.0)), 1e-2, 3e3);
-  accumulation = vec4(colour * shade * opacity * w, opacity);
+  accumulation = vec4(lit * opacity * w, opacity);
   weights = vec4(opacity * w);
 })";
 
@@ -119,7 +119,7 @@ core::Result<LabelLayer> LabelLayer::create(std::span<const LabelMesh> meshes, s
   if (status != GL_FRAMEBUFFER_COMPLETE)
     return core::Error{core::ErrorKind::unsupported, "label layer: the half-float targets are incomplete (status " + std::to_string(status) + ")"};
 
-  auto surface = make_program("label surfaces", surface_vertex, surface_fragment);
+  auto surface = make_program("label surfaces", surface_vertex, surface_fragment.c_str());
   if (!surface) return surface.error();
   layer.surface_program_ = std::move(surface.value());
   auto composite = make_program("label composite", detail::full_screen_vertex, composite_fragment);

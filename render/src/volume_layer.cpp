@@ -8,6 +8,7 @@
 #include <string>
 
 #include "full_screen.hpp"
+#include "headlight.hpp"
 #include "lapnav/render/camera_projection.hpp"
 #include "transfer_texture.hpp"
 
@@ -17,7 +18,7 @@ namespace {
 const std::string fragment_source = std::string(R"(#version 300 es
 precision highp float;
 precision highp sampler3D;
-)") + detail::classify_glsl + R"(
+)") + detail::classify_glsl + detail::headlight_glsl + R"(
 uniform highp sampler3D volume;
 uniform mat3 ct_from_camera;     // R_ct_camera
 uniform vec3 camera_in_ct;       // the camera centre, CT mm
@@ -54,11 +55,6 @@ vec3 gradient(vec3 p) {
   return transpose(mat3(ct_to_texture)) * g;
 }
 
-// Headlight Phong without the specular term: ambient 0.2, diffuse 0.8 |n . l|.
-float shade(vec3 g, vec3 towards_camera) {
-  float m = length(g);
-  return m > 0.0 ? 0.2 + 0.8 * abs(dot(g / m, towards_camera)) : 1.0;
-}
 
 
 void main() {
@@ -97,7 +93,7 @@ void main() {
         }
         float hit = 0.5 * (lo + hi);
         gl_FragDepth = window_depth(camera_in_ct, d, hit);
-        vec3 c = classify(iso_value).rgb * shade(gradient(o + hit * dt), -d);
+        vec3 c = headlight(classify(iso_value).rgb, gradient(o + hit * dt), -d);
         colour = hit_positions == 1 ? vec4(camera_in_ct + hit * d, 1.0) : vec4(c, 1.0);
         return;
       }
@@ -126,7 +122,7 @@ void main() {
     }
     vec4 s = classify(texture(volume, p).r);
     float alpha = 1.0 - exp(-s.a * length);
-    if (shading == 1 && alpha > 0.0) s.rgb *= shade(gradient(p), -d);
+    if (shading == 1 && alpha > 0.0) s.rgb = headlight(s.rgb, gradient(p), -d);
     c += (1.0 - opacity) * alpha * s.rgb;
     float before = opacity;
     opacity += (1.0 - opacity) * alpha;

@@ -98,10 +98,11 @@ TEST_F(LabelLayerTest, SphereCoversItsSilhouetteWithTheOpacityOfTwoFaces) {
       }
     }
   EXPECT_GT(inside, 1000);
-  // At the centre both faces face the camera: the colour unshaded, premultiplied.
+  // At the centre both faces face the camera: Phong's headlight at full strength,
+  // c (0.2 + 0.6) + 0.2, premultiplied.
   const Eigen::Vector2d c = v.camera.to_pixel((v.T_camera_ct.apply(centre) / v.T_camera_ct.apply(centre).z()).head<2>());
   const float* p = &image[4 * (static_cast<std::size_t>(std::lround(c.y())) * 160 + static_cast<std::size_t>(std::lround(c.x())))];
-  for (int k = 0; k < 3; ++k) EXPECT_NEAR(p[k], colour[k] * two_faces, 0.01 * two_faces) << k;
+  for (int k = 0; k < 3; ++k) EXPECT_NEAR(p[k], (0.8 * colour[k] + 0.2) * two_faces, 0.01 * two_faces) << k;
 }
 
 TEST_F(LabelLayerTest, AnyDrawOrderGivesTheSameImage) {

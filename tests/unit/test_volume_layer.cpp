@@ -235,7 +235,8 @@ TEST_F(VolumeRendering, IsosurfaceShadingFollowsTheSurfaceNormal) {
       if (hits[i + 3] != 1.0f) continue;
       const Eigen::Vector3d hit(hits[i], hits[i + 1], hits[i + 2]);
       const Eigen::Vector3d normal = (hit - b.centre_mm).normalized(), towards_camera = (T_ct_camera.translation_mm - hit).normalized();
-      worst = std::max(worst, std::abs(shaded[i] - (0.2 + 0.8 * std::abs(normal.dot(towards_camera)))));
+      const double d = std::abs(normal.dot(towards_camera));  // Phong with a headlight, white
+      worst = std::max(worst, std::abs(shaded[i] - (0.2 + 0.6 * d + 0.2 * std::pow(d, 20))));
     }
   std::printf("isosurface shading against the analytic normal: worst %.4f (of 1)\n", worst);
   EXPECT_LT(worst, 0.02);
