@@ -11,6 +11,7 @@ add_library(sim
   src/bird_emulator.cpp
   src/ndi_capture_replay.cpp
   src/dicom_writer.cpp
-  src/liver_phantom.cpp)
+  src/liver_phantom.cpp
+  src/scene_camera.cpp)
 target_include_directories(sim PUBLIC include)
-target_link_libraries(sim PUBLIC hal core core_hand_eye emtracker_codec io PRIVATE lapnav::opencv_imgproc lapnav::gdcm)
+target_link_libraries(sim PUBLIC hal core core_hand_eye core_mesh emtracker_codec io render PRIVATE lapnav::opencv_imgproc lapnav::gdcm)

@@ -3,8 +3,7 @@
 #include <numeric>
 #include <string>
 
-#include "full_screen.hpp"
-#include "headlight.hpp"
+#include "lapnav/render/shader_parts.hpp"
 #include "lapnav/render/camera_projection.hpp"
 
 namespace lapnav::render {
@@ -24,7 +23,7 @@ void main() {
 })";
 
 const std::string surface_fragment = std::string(R"(#version 300 es
-precision highp float;)") + detail::headlight_glsl + R"(
+precision highp float;)") + headlight_glsl + R"(
 uniform vec3 colour;
 uniform float opacity;
 in vec3 in_camera;
@@ -122,7 +121,7 @@ core::Result<LabelLayer> LabelLayer::create(std::span<const LabelMesh> meshes, s
   auto surface = make_program("label surfaces", surface_vertex, surface_fragment.c_str());
   if (!surface) return surface.error();
   layer.surface_program_ = std::move(surface.value());
-  auto composite = make_program("label composite", detail::full_screen_vertex, composite_fragment);
+  auto composite = make_program("label composite", full_screen_vertex, composite_fragment);
   if (!composite) return composite.error();
   layer.composite_program_ = std::move(composite.value());
   glUseProgram(layer.composite_program_.name());

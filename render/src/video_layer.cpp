@@ -5,13 +5,12 @@
 #include <string>
 #include <vector>
 
-#include "full_screen.hpp"
+#include "lapnav/render/shader_parts.hpp"
 #include "lapnav/core/camera/undistortion.hpp"
 
 namespace lapnav::render {
 namespace {
 
-using detail::full_screen_vertex;
 
 // One texel of the captured layout to RGB, texel for texel (the texture's row 0 is the
 // image's top row, as the frame's memory is).

@@ -7,8 +7,7 @@
 #include <limits>
 #include <string>
 
-#include "full_screen.hpp"
-#include "headlight.hpp"
+#include "lapnav/render/shader_parts.hpp"
 #include "lapnav/render/camera_projection.hpp"
 #include "transfer_texture.hpp"
 
@@ -18,7 +17,7 @@ namespace {
 const std::string fragment_source = std::string(R"(#version 300 es
 precision highp float;
 precision highp sampler3D;
-)") + detail::classify_glsl + detail::headlight_glsl + R"(
+)") + detail::classify_glsl + headlight_glsl + R"(
 uniform highp sampler3D volume;
 uniform mat3 ct_from_camera;     // R_ct_camera
 uniform vec3 camera_in_ct;       // the camera centre, CT mm
@@ -224,7 +223,7 @@ core::Result<VolumeLayer> VolumeLayer::create(const core::Volume& volume, const 
     glTexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
   }
 
-  auto program = make_program("volume ray casting", detail::full_screen_vertex, fragment_source.c_str());
+  auto program = make_program("volume ray casting", full_screen_vertex, fragment_source.c_str());
   if (!program) return program.error();
   layer.program_ = std::move(program.value());
   const GLuint p = layer.program_.name();

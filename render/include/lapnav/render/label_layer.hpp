@@ -1,7 +1,7 @@
 #pragma once
 // The label layer (issue 7): the planning's structures (core/volume/label_surface.hpp) as
 // semi-transparent surfaces over the video, each in its label's colour and opacity, shaded by
-// Phong's headlight (src/headlight.hpp), both faces, as the volume layer shades.
+// Phong's headlight (shader_parts.hpp), both faces, as the volume layer shades.
 //
 // Transparency is order-independent, by weighted blended OIT (McGuire and Bavoil 2013, "Weighted
 // Blended Order-Independent Transparency", JCGT 2(2)): every fragment adds its premultiplied

@@ -21,6 +21,8 @@ class RenderTarget {
   std::uint32_t height() const { return height_; }
   std::vector<std::uint8_t> read_rgba8() const;  // rgba8 targets: width * height * 4 bytes
   std::vector<float> read_rgba32f() const;       // rgba32f targets: width * height * 4 floats
+  // The colour texture, for a later pass to sample (texel row 0 is the image's bottom row).
+  GLuint colour_texture() const { return colour_.name(); }
 
  private:
   RenderTarget() = default;

@@ -12,7 +12,7 @@
 //   isosurface (non-polygonal): the first point where the ray crosses `iso_value`, found
 //     between two samples by bisection, opaque, in the transfer function's colour at that value.
 // Shading (isosurface always, emission-absorption when asked): Phong's with a headlight
-// (src/headlight.hpp), n the value's gradient by central differences.
+// (shader_parts.hpp), n the value's gradient by central differences.
 // Empty space is skipped (thesis sec. 6.2.5, there a pruned octree; here one level of blocks,
 // which a fragment shader walks without a stack): each block of B^3 voxels keeps the minimum and
 // maximum of its voxels and their one-voxel apron (all that trilinear interpolation inside it

@@ -1,0 +1,27 @@
+#pragma once
+// GLSL shared by the layers (and by the simulator's scene camera, which draws with them).
+//   full_screen_vertex  the vertex shader of a pass that draws every pixel of the viewport:
+//                       one triangle that covers it, from gl_VertexID alone (no buffers);
+//   headlight_glsl      the layers' lighting: Phong's model with the light at the camera (a
+//                       headlight, as an endoscope's), so that the half vector is the view
+//                       direction: colour (0.2 + 0.6 |n . l|) + 0.2 |n . l|^20, ambient, diffuse
+//                       and a white specular highlight, both faces lit alike, never above 1 for
+//                       colours within 0..1; a zero normal (no gradient) leaves the colour as is.
+namespace lapnav::render {
+
+inline const char* const full_screen_vertex = R"(#version 300 es
+void main() {
+  vec2 p = vec2(float((gl_VertexID & 1) << 2) - 1.0, float((gl_VertexID & 2) << 1) - 1.0);
+  gl_Position = vec4(p, 0.0, 1.0);
+})";
+
+inline const char* const headlight_glsl = R"(
+vec3 headlight(vec3 colour, vec3 normal, vec3 towards_camera) {
+  float m = length(normal);
+  if (!(m > 0.0)) return colour;
+  float d = abs(dot(normal / m, towards_camera));
+  return colour * (0.2 + 0.6 * d) + vec3(0.2 * pow(d, 20.0));
+}
+)";
+
+}  // namespace lapnav::render

@@ -1,0 +1,54 @@
+#pragma once
+// The simulated laparoscope's picture (issue 8, the simulated world): the phantom's liver as the
+// true camera sees it, through the true lens, with sensor noise. Drawn with the render layer in
+// the GL context current on the calling thread:
+//   1. the liver's surface mesh (label_surface.hpp), opaque and depth-tested, in a pinhole image
+//      wide enough to hold the whole lens' field; tissue-coloured with a faint pattern (so that
+//      image features exist), lit by the scope's own light: Phong's headlight with the light
+//      falling off as 1/d^2 beyond 150 mm; the abdominal wall behind it a dark uniform red;
+//   2. distorted into the lens' image: each lens pixel samples the pinhole image where its ray
+//      goes, the exact inverse of the model (CameraModel::undistort), bilinearly;
+//   3. Gaussian noise per channel, seeded, and rounded to 8-bit RGB.
+// render_surface_points() gives, per lens pixel, the liver point it shows: the truth a test
+// projects back through the lens model.
+#include <cstdint>
+#include <optional>
+#include <random>
+#include <vector>
+
+#include "lapnav/core/camera/camera_model.hpp"
+#include "lapnav/core/geometry/pose.hpp"
+#include "lapnav/render/gl_objects.hpp"
+#include "lapnav/render/render_target.hpp"
+#include "lapnav/sim/liver_phantom.hpp"
+
+namespace lapnav::sim {
+
+struct SceneCameraOptions {
+  double noise_sd = 2;  // 8-bit levels
+  unsigned seed = 1;
+  std::size_t triangle_budget = 60000;
+};
+
+class SceneCamera {
+ public:
+  static core::Result<SceneCamera> create(const LiverPhantom& phantom, const core::CameraModel& lens, const SceneCameraOptions& options = {});
+
+  // The lens image (RGB24, top row first) for the camera at T_camera_ct.
+  std::vector<std::uint8_t> render_rgb(const core::Pose& T_camera_ct);
+  // Per lens pixel: the CT point (mm) it shows and 1, or 0 where it shows no liver or mixes
+  // liver and wall (the bilinear sample straddles the outline). x, y, z, flag; top row first.
+  std::vector<float> render_surface_points(const core::Pose& T_camera_ct);
+
+ private:
+  SceneCamera() = default;
+  std::vector<float> draw(const core::Pose& T_camera_ct, bool positions);
+  core::CameraModel lens_, pinhole_;
+  std::optional<render::RenderTarget> wide_, image_;
+  render::GlObject vertices_, indices_, map_, surface_program_, distort_program_;
+  int index_count_ = 0;
+  double noise_sd_ = 0;
+  std::mt19937 rng_;
+};
+
+}  // namespace lapnav::sim

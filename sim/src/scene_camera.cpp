@@ -1,0 +1,224 @@
+#include "lapnav/sim/scene_camera.hpp"
+
+#include <GLES3/gl3.h>
+
+#include <algorithm>
+#include <cmath>
+#include <string>
+
+#include "lapnav/core/volume/label_surface.hpp"
+#include "lapnav/render/camera_projection.hpp"
+#include "lapnav/render/shader_parts.hpp"
+
+namespace lapnav::sim {
+namespace {
+
+const char* const surface_vertex = R"(#version 300 es
+layout(location = 0) in vec3 position;  // CT mm
+layout(location = 1) in vec3 normal;
+uniform mat4 ct_to_clip;
+uniform mat4 ct_to_camera;
+out vec3 in_ct;
+out vec3 in_camera;
+out vec3 camera_normal;
+void main() {
+  in_ct = position;
+  in_camera = (ct_to_camera * vec4(position, 1.0)).xyz;
+  camera_normal = mat3(ct_to_camera) * normal;
+  gl_Position = ct_to_clip * vec4(position, 1.0);
+})";
+
+// Lit as the overlay's layers light (shader_parts.hpp), with the scope's light falling off.
+const std::string surface_fragment = std::string(R"(#version 300 es
+precision highp float;)") + render::headlight_glsl + R"(
+uniform int positions;  // 1: the CT point instead of the colour
+in vec3 in_ct;
+in vec3 in_camera;
+in vec3 camera_normal;
+out vec4 result;
+void main() {
+  if (positions == 1) {
+    result = vec4(in_ct, 1.0);
+    return;
+  }
+  vec3 tissue = vec3(0.8, 0.36, 0.3) * (0.85 + 0.15 * sin(0.9 * in_ct.x) * sin(0.7 * in_ct.y) * sin(0.8 * in_ct.z));
+  float light = min(1.0, pow(150.0 / length(in_camera), 2.0));
+  result = vec4(headlight(tissue, camera_normal, normalize(-in_camera)) * light, 1.0);
+})";
+
+const char* const distort_fragment = R"(#version 300 es
+precision highp float;
+uniform highp sampler2D image;  // the pinhole image
+uniform highp sampler2D map;    // per lens pixel: where in it (texture coordinates), or < 0
+uniform float height;
+uniform vec4 background;
+out vec4 result;
+void main() {
+  ivec2 pixel = ivec2(int(gl_FragCoord.x), int(height) - 1 - int(gl_FragCoord.y));  // row 0 at the top
+  vec2 at = texelFetch(map, pixel, 0).xy;
+  result = at.x < 0.0 ? background : texture(image, at);
+})";
+
+const Eigen::Vector4f wall(0.2f, 0.04f, 0.04f, 1);
+
+}  // namespace
+
+core::Result<SceneCamera> SceneCamera::create(const LiverPhantom& phantom, const core::CameraModel& lens, const SceneCameraOptions& options) {
+  const auto refuse = [](const std::string& why) { return core::Error{core::ErrorKind::invalid_argument, "scene camera: " + why}; };
+  if (lens.width == 0 || lens.height == 0) return refuse("the lens has no pixels");
+  if (!(options.noise_sd >= 0)) return refuse("the noise must not be negative");
+  core::LabelSurfaceOptions mesh_options;
+  mesh_options.triangle_budget = options.triangle_budget;
+  const auto surface = core::label_surface(phantom.labels, PhantomLabel::liver, mesh_options);
+  if (!surface) return surface.error();
+  SceneCamera c;
+  c.lens_ = lens;
+  c.noise_sd_ = options.noise_sd;
+  c.rng_.seed(options.seed);
+  // Where each lens pixel's ray goes, undistorted; the pinhole wide enough for all of them.
+  std::vector<Eigen::Vector2d> rays(std::size_t{lens.width} * lens.height);
+  std::vector<bool> reached(rays.size());
+  double reach = 0;
+  for (std::uint32_t v = 0; v < lens.height; ++v)
+    for (std::uint32_t u = 0; u < lens.width; ++u) {
+      const std::size_t i = std::size_t{v} * lens.width + u;
+      const auto undistorted = lens.undistort(lens.from_pixel(Eigen::Vector2d(u, v)));
+      reached[i] = undistorted.has_value();
+      if (!undistorted) continue;
+      rays[i] = *undistorted;
+      reach = std::max(reach, rays[i].cwiseAbs().maxCoeff());
+    }
+  c.pinhole_.fx = lens.fx;
+  c.pinhole_.fy = lens.fy;
+  c.pinhole_.skew = lens.skew;
+  const auto side = static_cast<std::uint32_t>(std::ceil(2 * reach * std::max(lens.fx, lens.fy))) + 4;
+  c.pinhole_.width = c.pinhole_.height = std::min<std::uint32_t>(side, 4096);
+  c.pinhole_.cx = c.pinhole_.cy = (c.pinhole_.width - 1) / 2.0;
+  std::vector<float> map(2 * rays.size(), -1.0f);
+  for (std::size_t i = 0; i < rays.size(); ++i) {
+    if (!reached[i]) continue;
+    const Eigen::Vector2d p = c.pinhole_.to_pixel(rays[i]);  // (4.5) without distortion
+    map[2 * i] = static_cast<float>((p.x() + 0.5) / c.pinhole_.width);
+    map[2 * i + 1] = static_cast<float>((c.pinhole_.height - 0.5 - p.y()) / c.pinhole_.height);  // texel row 0 at the bottom
+  }
+  auto wide = render::RenderTarget::create(c.pinhole_.width, c.pinhole_.height, render::ColourFormat::rgba32f);
+  auto image = render::RenderTarget::create(lens.width, lens.height, render::ColourFormat::rgba32f);
+  if (!wide) return wide.error();
+  if (!image) return image.error();
+  c.wide_.emplace(std::move(wide.value()));
+  c.image_.emplace(std::move(image.value()));
+  glBindTexture(GL_TEXTURE_2D, c.wide_->colour_texture());
+  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_LINEAR);
+  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
+  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
+  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
+  c.map_ = render::make_texture(GL_TEXTURE_2D);
+  glBindTexture(GL_TEXTURE_2D, c.map_.name());
+  glTexStorage2D(GL_TEXTURE_2D, 1, GL_RG32F, static_cast<GLsizei>(lens.width), static_cast<GLsizei>(lens.height));
+  glPixelStorei(GL_UNPACK_ALIGNMENT, 4);
+  glTexSubImage2D(GL_TEXTURE_2D, 0, 0, 0, static_cast<GLsizei>(lens.width), static_cast<GLsizei>(lens.height), GL_RG, GL_FLOAT, map.data());
+  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
+  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
+
+  const core::TriangleMesh& mesh = surface.value().mesh;
+  std::vector<float> interleaved;
+  interleaved.reserve(6 * mesh.positions_mm.size());
+  for (std::size_t v = 0; v < mesh.positions_mm.size(); ++v) {
+    interleaved.insert(interleaved.end(), mesh.positions_mm[v].data(), mesh.positions_mm[v].data() + 3);
+    interleaved.insert(interleaved.end(), mesh.normals[v].data(), mesh.normals[v].data() + 3);
+  }
+  c.vertices_ = render::make_buffer();
+  glBindBuffer(GL_ARRAY_BUFFER, c.vertices_.name());
+  glBufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(interleaved.size() * sizeof(float)), interleaved.data(), GL_STATIC_DRAW);
+  c.indices_ = render::make_buffer();
+  glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, c.indices_.name());
+  glBufferData(GL_ELEMENT_ARRAY_BUFFER, static_cast<GLsizeiptr>(mesh.indices.size() * sizeof(std::uint32_t)), mesh.indices.data(),
+               GL_STATIC_DRAW);
+  glBindBuffer(GL_ARRAY_BUFFER, 0);
+  glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, 0);
+  c.index_count_ = static_cast<int>(mesh.indices.size());
+
+  auto surface_program = render::make_program("scene camera surfaces", surface_vertex, surface_fragment.c_str());
+  if (!surface_program) return surface_program.error();
+  c.surface_program_ = std::move(surface_program.value());
+  auto distort = render::make_program("scene camera lens", render::full_screen_vertex, distort_fragment);
+  if (!distort) return distort.error();
+  c.distort_program_ = std::move(distort.value());
+  glUseProgram(c.distort_program_.name());
+  glUniform1i(glGetUniformLocation(c.distort_program_.name(), "image"), 0);
+  glUniform1i(glGetUniformLocation(c.distort_program_.name(), "map"), 1);
+  glUniform1f(glGetUniformLocation(c.distort_program_.name(), "height"), static_cast<float>(lens.height));
+  if (const GLenum e = glGetError(); e != GL_NO_ERROR) return refuse("GL setup failed (GL error " + std::to_string(e) + ")");
+  return c;
+}
+
+std::vector<float> SceneCamera::draw(const core::Pose& T_camera_ct, bool positions) {
+  GLint bound = 0, viewport[4];
+  glGetIntegerv(GL_FRAMEBUFFER_BINDING, &bound);
+  glGetIntegerv(GL_VIEWPORT, viewport);
+  // 1. The pinhole image.
+  wide_->bind();
+  const Eigen::Vector4f background = positions ? Eigen::Vector4f::Zero() : wall;
+  glClearColor(background[0], background[1], background[2], background[3]);
+  glClearDepthf(1);
+  glDepthMask(GL_TRUE);
+  glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
+  glEnable(GL_DEPTH_TEST);
+  glDepthFunc(GL_LESS);
+  glDisable(GL_BLEND);
+  const GLuint p = surface_program_.name();
+  glUseProgram(p);
+  const Eigen::Matrix4f to_clip =
+      render::gl_ct_to_clip(pinhole_, T_camera_ct, render::overlay_near_mm, render::overlay_far_mm).cast<float>();
+  const Eigen::Matrix4f to_camera = T_camera_ct.matrix().cast<float>();
+  glUniformMatrix4fv(glGetUniformLocation(p, "ct_to_clip"), 1, GL_FALSE, to_clip.data());
+  glUniformMatrix4fv(glGetUniformLocation(p, "ct_to_camera"), 1, GL_FALSE, to_camera.data());
+  glUniform1i(glGetUniformLocation(p, "positions"), positions);
+  glBindBuffer(GL_ARRAY_BUFFER, vertices_.name());
+  glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, indices_.name());
+  glEnableVertexAttribArray(0);
+  glEnableVertexAttribArray(1);
+  glVertexAttribPointer(0, 3, GL_FLOAT, GL_FALSE, 6 * sizeof(float), nullptr);
+  glVertexAttribPointer(1, 3, GL_FLOAT, GL_FALSE, 6 * sizeof(float), reinterpret_cast<const void*>(3 * sizeof(float)));
+  glDrawElements(GL_TRIANGLES, index_count_, GL_UNSIGNED_INT, nullptr);
+  glDisableVertexAttribArray(0);
+  glDisableVertexAttribArray(1);
+  glBindBuffer(GL_ARRAY_BUFFER, 0);
+  glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, 0);
+  glDisable(GL_DEPTH_TEST);
+  // 2. Through the lens.
+  image_->bind();
+  const GLuint d = distort_program_.name();
+  glUseProgram(d);
+  glUniform4f(glGetUniformLocation(d, "background"), background[0], background[1], background[2], background[3]);
+  glActiveTexture(GL_TEXTURE1);
+  glBindTexture(GL_TEXTURE_2D, map_.name());
+  glActiveTexture(GL_TEXTURE0);
+  glBindTexture(GL_TEXTURE_2D, wide_->colour_texture());
+  glDrawArrays(GL_TRIANGLES, 0, 3);
+  std::vector<float> pixels = image_->read_rgba32f();
+  glBindFramebuffer(GL_FRAMEBUFFER, static_cast<GLuint>(bound));
+  glViewport(viewport[0], viewport[1], viewport[2], viewport[3]);
+  return pixels;
+}
+
+std::vector<std::uint8_t> SceneCamera::render_rgb(const core::Pose& T_camera_ct) {
+  const std::vector<float> rgba = draw(T_camera_ct, false);
+  std::normal_distribution<double> noise(0, noise_sd_ > 0 ? noise_sd_ : 1);
+  std::vector<std::uint8_t> rgb(rgba.size() / 4 * 3);
+  for (std::size_t i = 0; i < rgba.size() / 4; ++i)
+    for (std::size_t k = 0; k < 3; ++k) {
+      const double level = 255 * rgba[4 * i + k] + (noise_sd_ > 0 ? noise(rng_) : 0);
+      rgb[3 * i + k] = static_cast<std::uint8_t>(std::clamp(std::lround(level), 0L, 255L));
+    }
+  return rgb;
+}
+
+std::vector<float> SceneCamera::render_surface_points(const core::Pose& T_camera_ct) {
+  std::vector<float> points = draw(T_camera_ct, true);
+  for (std::size_t i = 3; i < points.size(); i += 4)
+    if (points[i] != 1.0f) points[i - 3] = points[i - 2] = points[i - 1] = points[i] = 0;  // straddles the outline
+  return points;
+}
+
+}  // namespace lapnav::sim

@@ -1,0 +1,101 @@
+// The simulated laparoscope's picture (sim/scene_camera.hpp): every liver point it shows lies
+// where the lens model projects it (the chain of pinhole render, inverse distortion and
+// sampling checked against CameraModel::project), the picture is the liver where it should be,
+// and its noise is the noise asked for.
+#include "lapnav/sim/scene_camera.hpp"
+
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
+#include <cmath>
+
+#include "gl_fixture.hpp"
+
+namespace lapnav::sim {
+namespace {
+
+const LiverPhantom& phantom() {
+  static const LiverPhantom p = [] {
+    LiverPhantomOptions o;
+    o.size = {180, 180, 90};
+    o.spacing_mm = {2, 2, 2.5};
+    return make_liver_phantom(o);
+  }();
+  return p;
+}
+
+// A PAL laparoscope with strong barrel distortion.
+core::CameraModel lens() {
+  core::CameraModel c;
+  c.width = 192, c.height = 144, c.fx = 160, c.fy = 158, c.cx = 96.3, c.cy = 71.2;
+  c.k1 = -0.3, c.k2 = 0.1, c.p1 = 0.001, c.p2 = -0.0005;
+  return c;
+}
+
+// 90 mm in front of the liver's centre, looking posterior and a little up, rolled.
+core::Pose T_camera_ct() {
+  const Eigen::Matrix3d look = (Eigen::AngleAxisd(0.2, Eigen::Vector3d::UnitZ()) * Eigen::AngleAxisd(-1.4, Eigen::Vector3d::UnitX())).toRotationMatrix();
+  const core::Pose T_ct_camera{Eigen::Quaterniond(look), phantom().liver_centre_mm + Eigen::Vector3d(5, -130, -15)};
+  return T_ct_camera.inverse();
+}
+
+class SceneCameraTest : public render::GlTest {};
+
+TEST_F(SceneCameraTest, EveryLiverPointShownLiesWhereTheLensProjectsIt) {
+  auto camera = SceneCamera::create(phantom(), lens());
+  ASSERT_TRUE(camera) << camera.error().message;
+  const core::Pose T = T_camera_ct();
+  const std::vector<float> points = camera.value().render_surface_points(T);
+  double worst = 0, sum2 = 0;
+  int shown = 0;
+  for (std::uint32_t v = 0; v < lens().height; ++v)
+    for (std::uint32_t u = 0; u < lens().width; ++u) {
+      const float* p = &points[4 * (std::size_t{v} * lens().width + u)];
+      if (p[3] != 1.0f) continue;
+      const auto projected = lens().project(T.apply(Eigen::Vector3d(p[0], p[1], p[2])));
+      ASSERT_TRUE(projected);
+      const double e = (*projected - Eigen::Vector2d(u, v)).norm();
+      worst = std::max(worst, e);
+      sum2 += e * e;
+      ++shown;
+    }
+  std::printf("scene camera: %d liver pixels, reprojection RMS %.4f px, worst %.4f px\n", shown, std::sqrt(sum2 / shown), worst);
+  EXPECT_GT(shown, 5000);
+  EXPECT_LT(worst, 0.1);
+}
+
+TEST_F(SceneCameraTest, PictureIsTheLiverOverTheWallWithTheNoiseAsked) {
+  SceneCameraOptions o;
+  o.noise_sd = 3;
+  auto camera = SceneCamera::create(phantom(), lens(), o);
+  ASSERT_TRUE(camera);
+  const core::Pose T = T_camera_ct();
+  const std::vector<float> points = camera.value().render_surface_points(T);
+  const std::vector<std::uint8_t> a = camera.value().render_rgb(T), b = camera.value().render_rgb(T);
+  ASSERT_EQ(a.size(), std::size_t{lens().width} * lens().height * 3);
+  double liver_red = 0, wall_red = 0, sum = 0, sum2 = 0;
+  int liver = 0, wall = 0, n = 0;
+  for (std::size_t i = 0; i < a.size() / 3; ++i) {
+    const bool on_liver = points[4 * i + 3] == 1.0f;
+    (on_liver ? liver_red : wall_red) += a[3 * i];
+    (on_liver ? liver : wall) += 1;
+    for (std::size_t k = 0; k < 3; ++k) {
+      const double d = static_cast<double>(a[3 * i + k]) - static_cast<double>(b[3 * i + k]);  // the same picture, other noise
+      sum += d, sum2 += d * d, ++n;
+    }
+  }
+  ASSERT_GT(liver, 5000);
+  ASSERT_GT(wall, 500);
+  EXPECT_GT(liver_red / liver, wall_red / wall + 30);  // lit tissue against the dark wall (51)
+  const double sd = std::sqrt(sum2 / n - (sum / n) * (sum / n)) / std::sqrt(2.0);
+  EXPECT_NEAR(sd, 3, 0.15);
+  o.noise_sd = 0;
+  auto clean = SceneCamera::create(phantom(), lens(), o);
+  ASSERT_TRUE(clean);
+  EXPECT_EQ(clean.value().render_rgb(T), clean.value().render_rgb(T));  // no noise: the same picture
+  o.noise_sd = -1;
+  EXPECT_FALSE(SceneCamera::create(phantom(), lens(), o));
+}
+
+}  // namespace
+}  // namespace lapnav::sim
