@@ -3,9 +3,48 @@
 #include <EGL/eglext.h>
 #include <GLES3/gl3.h>
 
+#include <map>
+#include <mutex>
+
 #include "egl_util.hpp"
 
 namespace lapnav::render {
+namespace detail {
+namespace {
+// Made on first use: contexts may be made during other files' static initialisation.
+struct DisplayUsers {
+  std::mutex mutex;
+  std::map<EGLDisplay, int> count;
+};
+DisplayUsers& display_users() {
+  static DisplayUsers users;
+  return users;
+}
+}  // namespace
+
+bool initialise_display(EGLDisplay display) {
+  DisplayUsers& all = display_users();
+  const std::lock_guard lock(all.mutex);
+  int& users = all.count[display];
+  EGLint major = 0, minor = 0;
+  if (users == 0 && !eglInitialize(display, &major, &minor)) {
+    all.count.erase(display);
+    return false;
+  }
+  ++users;
+  return true;
+}
+
+void release_display(EGLDisplay display) {
+  DisplayUsers& all = display_users();
+  const std::lock_guard lock(all.mutex);
+  const auto it = all.count.find(display);
+  if (it == all.count.end() || --it->second > 0) return;
+  all.count.erase(it);
+  eglTerminate(display);
+}
+
+}  // namespace detail
 
 core::Result<std::unique_ptr<EglContext>> EglContext::create_headless() {
   std::unique_ptr<EglContext> c(new EglContext);
@@ -19,8 +58,7 @@ core::Result<std::unique_ptr<EglContext>> EglContext::create_headless() {
     c->display_ = eglGetDisplay(EGL_DEFAULT_DISPLAY);
   }
   if (c->display_ == EGL_NO_DISPLAY) return detail::egl_error(surfaceless ? "no surfaceless display" : "no default display");
-  EGLint major = 0, minor = 0;
-  if (!eglInitialize(c->display_, &major, &minor)) {
+  if (!detail::initialise_display(c->display_)) {
     c->display_ = EGL_NO_DISPLAY;
     return detail::egl_error("the display does not initialise");
   }
@@ -55,10 +93,11 @@ core::Status EglContext::present() {
 
 EglContext::~EglContext() {
   if (display_ != EGL_NO_DISPLAY) {
-    eglMakeCurrent(display_, EGL_NO_SURFACE, EGL_NO_SURFACE, EGL_NO_CONTEXT);
+    // Released only where it is current: another context may be current on this thread.
+    if (eglGetCurrentContext() == context_) eglMakeCurrent(display_, EGL_NO_SURFACE, EGL_NO_SURFACE, EGL_NO_CONTEXT);
     if (surface_ != EGL_NO_SURFACE) eglDestroySurface(display_, surface_);
     if (context_ != EGL_NO_CONTEXT) eglDestroyContext(display_, context_);
-    eglTerminate(display_);
+    detail::release_display(display_);
   }
   if (x_display_) detail::close_x11_window(x_display_, x_window_);
 }

@@ -29,8 +29,7 @@ core::Result<std::unique_ptr<EglContext>> EglContext::create_x11_window(std::uin
   c->x_display_ = x;
   const auto get_platform_display = reinterpret_cast<PFNEGLGETPLATFORMDISPLAYEXTPROC>(eglGetProcAddress("eglGetPlatformDisplayEXT"));
   c->display_ = get_platform_display ? get_platform_display(EGL_PLATFORM_X11_EXT, x, nullptr) : EGL_NO_DISPLAY;
-  EGLint major = 0, minor = 0;
-  if (c->display_ == EGL_NO_DISPLAY || !eglInitialize(c->display_, &major, &minor)) {
+  if (c->display_ == EGL_NO_DISPLAY || !detail::initialise_display(c->display_)) {
     c->display_ = EGL_NO_DISPLAY;
     return detail::egl_error(std::string("X11 window: the EGL display on ") + name + " does not initialise");
   }

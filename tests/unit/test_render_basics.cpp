@@ -4,6 +4,8 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
+#include <cmath>
+#include <thread>
 #include <opencv2/calib3d.hpp>
 
 #include "lapnav/render/camera_projection.hpp"
@@ -46,6 +48,29 @@ void draw_ct_points(const std::vector<float>& vertices, const Eigen::Matrix4d& c
 
 TEST_F(Gl, ContextIsGlEs3) {
   EXPECT_NE(context_->description().find("OpenGL ES 3"), std::string::npos) << context_->description();
+}
+
+// Contexts share their display; ending one must not end the others' (eglTerminate would).
+TEST_F(Gl, ContextsOnOneDisplayOutliveEachOther) {
+  const auto clears_to = [](float red) {
+    auto target = RenderTarget::create(4, 4);
+    if (!target) return false;
+    target.value().bind();
+    glClearColor(red, 0, 0, 1);
+    glClear(GL_COLOR_BUFFER_BIT);
+    return target.value().read_rgba8()[0] == static_cast<std::uint8_t>(std::lround(red * 255));
+  };
+  bool second_drew = false;
+  std::thread other([&] {  // a context of its own is current on this thread alone
+    auto first = EglContext::create_headless();
+    auto second = EglContext::create_headless();
+    if (!first || !second) return;
+    first.value().reset();  // `second` is current here; `first` goes
+    second_drew = clears_to(0.6f);
+  });
+  other.join();
+  EXPECT_TRUE(second_drew);
+  EXPECT_TRUE(clears_to(0.2f));  // and this thread's context, the fixture's, still draws
 }
 
 TEST_F(Gl, ReadBackIsTopRowFirstAndExact) {
