@@ -85,6 +85,8 @@ core::Result<std::unique_ptr<EglContext>> EglContext::create_headless() {
   return c;
 }
 
+bool EglContext::make_current() const { return eglMakeCurrent(display_, surface_, surface_, context_) == EGL_TRUE; }
+
 core::Status EglContext::present() {
   if (x_window_ == 0) return core::Error{core::ErrorKind::invalid_argument, "EGL: a headless context has no window to present"};
   if (!eglSwapBuffers(display_, surface_)) return detail::egl_error("the window's frame was not shown (eglSwapBuffers)");

@@ -7,7 +7,9 @@
 #include <string>
 
 #include "lapnav/core/volume/label_surface.hpp"
+#include "lapnav/sim/test_pattern.hpp"
 #include "lapnav/render/camera_projection.hpp"
+#include "lapnav/render/egl_context.hpp"
 #include "lapnav/render/shader_parts.hpp"
 
 namespace lapnav::sim {
@@ -219,6 +221,48 @@ std::vector<float> SceneCamera::render_surface_points(const core::Pose& T_camera
   for (std::size_t i = 3; i < points.size(); i += 4)
     if (points[i] != 1.0f) points[i - 3] = points[i - 2] = points[i - 1] = points[i] = 0;  // straddles the outline
   return points;
+}
+
+SceneCameraFeed scene_camera_feed(const LiverPhantom& phantom, const core::CameraModel& lens,
+                                  std::function<core::Pose(std::int64_t t_ns)> T_camera_ct_at, const SceneCameraOptions& options) {
+  struct State {
+    std::unique_ptr<render::EglContext> context;
+    std::optional<SceneCamera> camera;
+    std::vector<std::uint8_t> rgb;
+    ~State() {  // the camera's GL objects are the context's: deleted with it current
+      if (context && context->make_current()) camera.reset();
+    }
+  };
+  auto state = std::make_shared<State>();
+  auto error = std::make_shared<std::string>();
+  FramePainter painter = [state, error, &phantom, lens, at = std::move(T_camera_ct_at), options](
+                             std::span<std::uint8_t> image, const v4l2_pix_format& fmt, std::uint32_t, std::int64_t t_ns) -> std::size_t {
+    std::fill(image.begin(), image.end(), std::uint8_t{0});
+    if (!error->empty()) return image.size();
+    if (fmt.width != lens.width || fmt.height != lens.height) {
+      *error = "scene camera: the card sends " + std::to_string(fmt.width) + "x" + std::to_string(fmt.height) + ", the lens is " +
+               std::to_string(lens.width) + "x" + std::to_string(lens.height);
+      return image.size();
+    }
+    if (!state->context) {
+      auto context = render::EglContext::create_headless();
+      if (!context) {
+        *error = "scene camera: " + context.error().message;
+        return image.size();
+      }
+      state->context = std::move(context.value());
+      auto camera = SceneCamera::create(phantom, lens, options);
+      if (!camera) {
+        *error = camera.error().message;
+        return image.size();
+      }
+      state->camera.emplace(std::move(camera.value()));
+    }
+    state->context->make_current();
+    state->rgb = state->camera->render_rgb(at(t_ns));
+    return encode_rgb(state->rgb, fmt, image);
+  };
+  return {std::move(painter), error};
 }
 
 }  // namespace lapnav::sim

@@ -7,9 +7,12 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <cmath>
 
 #include "gl_fixture.hpp"
+#include "lapnav/camera/v4l2_capture.hpp"
+#include "lapnav/sim/lockstep_clock.hpp"
 
 namespace lapnav::sim {
 namespace {
@@ -95,6 +98,65 @@ TEST_F(SceneCameraTest, PictureIsTheLiverOverTheWallWithTheNoiseAsked) {
   EXPECT_EQ(clean.value().render_rgb(T), clean.value().render_rgb(T));  // no noise: the same picture
   o.noise_sd = -1;
   EXPECT_FALSE(SceneCamera::create(phantom(), lens(), o));
+}
+
+TEST_F(SceneCameraTest, TheCaptureCardDeliversThePictureAtEachFramesCaptureTime) {
+  // Through the simulated V4L2 card and the V4L2 driver, as the unit will see it: each frame is
+  // the scene camera's picture at the pose of that frame's capture time (a camera sliding 1 mm
+  // per frame period), the picture a camera of the test's own renders at that time.
+  core::CameraModel pal = lens();
+  pal.width = 720, pal.height = 576, pal.fx = 600, pal.fy = 593, pal.cx = 361.2, pal.cy = 287.4;
+  const core::Pose start = T_camera_ct();
+  const auto at = [start](std::int64_t t_ns) {
+    core::Pose T = start;
+    T.translation_mm.x() += static_cast<double>(t_ns) / 40e6;  // 1 mm per 40 ms
+    return T;
+  };
+  SceneCameraOptions clean;
+  clean.noise_sd = 0;
+  auto reference = SceneCamera::create(phantom(), pal, clean);  // in the test's context
+  ASSERT_TRUE(reference);
+  SceneCameraFeed feed = scene_camera_feed(phantom(), pal, at, clean);
+  LockstepClock clock;
+  SimCaptureConfig config;
+  config.formats = {V4L2_PIX_FMT_RGB24};
+  SimCaptureCard card(clock, config, feed.painter);
+  camera::V4l2Capture capture(card, clock, "sim");
+  ASSERT_TRUE(capture.open().ok());
+  ASSERT_TRUE(capture.configure({.fourcc = V4L2_PIX_FMT_RGB24, .width = 720, .height = 576, .fps = 25}).ok());
+  for (int i = 0; i < 3; ++i) {
+    auto f = capture.next(2000);
+    ASSERT_TRUE(f.ok()) << f.error().message << " " << *feed.error;
+    const camera::Frame& frame = f.value();
+    const std::vector<std::uint8_t> captured(frame.data.begin(), frame.data.end());
+    ASSERT_TRUE(capture.release(frame).ok());
+    ASSERT_TRUE(context_->make_current());  // the painter's context was current for the frame
+    const std::vector<std::uint8_t> expected = reference.value().render_rgb(at(frame.t_capture_ns));
+    ASSERT_EQ(captured.size(), expected.size());
+    std::size_t differing = 0;
+    int worst = 0;
+    for (std::size_t k = 0; k < captured.size(); ++k) {
+      const int d = std::abs(int{captured[k]} - int{expected[k]});
+      differing += d != 0;
+      worst = std::max(worst, d);
+    }
+    // V4L2 stamps are whole microseconds; the painter drew at the card's nanosecond: a pose a
+    // few nanometres apart, so a few edge pixels one level off (at the frame's due time instead,
+    // 0.26 ms earlier, 10,000 to 20,000 bytes differ, by up to 15).
+    EXPECT_LE(worst, 1) << "frame " << i;
+    EXPECT_LT(differing, captured.size() / 10000) << "frame " << i;
+  }
+  EXPECT_EQ(*feed.error, "");
+}
+
+TEST_F(SceneCameraTest, AFeedOfTheWrongSizeSaysSo) {
+  SceneCameraFeed feed = scene_camera_feed(phantom(), lens(), [](std::int64_t) { return T_camera_ct(); });
+  v4l2_pix_format fmt{};
+  fmt.width = 720, fmt.height = 576, fmt.pixelformat = V4L2_PIX_FMT_RGB24, fmt.bytesperline = 720 * 3, fmt.sizeimage = 720 * 576 * 3;
+  std::vector<std::uint8_t> image(fmt.sizeimage, 7);
+  feed.painter(image, fmt, 0, 0);
+  EXPECT_EQ(*feed.error, "scene camera: the card sends 720x576, the lens is 192x144");
+  EXPECT_EQ(std::count(image.begin(), image.end(), 0), static_cast<std::ptrdiff_t>(image.size()));  // black
 }
 
 }  // namespace

@@ -28,6 +28,8 @@ class EglContext {
   EglContext& operator=(const EglContext&) = delete;
 
   const std::string& description() const { return description_; }  // platform, GL_RENDERER, GL_VERSION
+  // Makes it current on this thread again (after another context was); false if EGL refuses.
+  bool make_current() const;
   // A window's: shows what was drawn into the default framebuffer (eglSwapBuffers, one frame
   // per refresh); headless contexts have nothing to show.
   core::Status present();

@@ -12,7 +12,10 @@
 // render_surface_points() gives, per lens pixel, the liver point it shows: the truth a test
 // projects back through the lens model.
 #include <cstdint>
+#include <functional>
+#include <memory>
 #include <optional>
+#include <string>
 #include <random>
 #include <vector>
 
@@ -21,6 +24,7 @@
 #include "lapnav/render/gl_objects.hpp"
 #include "lapnav/render/render_target.hpp"
 #include "lapnav/sim/liver_phantom.hpp"
+#include "lapnav/sim/sim_capture_card.hpp"
 
 namespace lapnav::sim {
 
@@ -50,5 +54,19 @@ class SceneCamera {
   double noise_sd_ = 0;
   std::mt19937 rng_;
 };
+
+// The scene camera as the simulated capture card's picture (sim_capture_card.hpp): each frame
+// drawn at the pose of its capture time, T_camera_ct_at(t_ns), and encoded in the card's format
+// (encode_rgb). The painter makes its own headless GL context on the thread that first paints
+// (the capture's) and makes it current for each frame. The phantom must outlive it. What went
+// wrong (no GL context, a frame of another size than the lens') leaves the frame black and is
+// said in `error`, to be read once the capture has stopped. When the painter goes, its context
+// goes with it and the destroying thread is left with no current context.
+struct SceneCameraFeed {
+  FramePainter painter;
+  std::shared_ptr<std::string> error;
+};
+SceneCameraFeed scene_camera_feed(const LiverPhantom& phantom, const core::CameraModel& lens,
+                                  std::function<core::Pose(std::int64_t t_ns)> T_camera_ct_at, const SceneCameraOptions& options = {});
 
 }  // namespace lapnav::sim
