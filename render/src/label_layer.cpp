@@ -3,24 +3,11 @@
 #include <numeric>
 #include <string>
 
-#include "lapnav/render/shader_parts.hpp"
 #include "lapnav/render/camera_projection.hpp"
+#include "lapnav/render/shader_parts.hpp"
 
 namespace lapnav::render {
 namespace {
-
-const char* const surface_vertex = R"(#version 300 es
-layout(location = 0) in vec3 position;  // CT mm
-layout(location = 1) in vec3 normal;
-uniform mat4 ct_to_clip;
-uniform mat4 ct_to_camera;
-out vec3 in_camera;
-out vec3 camera_normal;
-void main() {
-  in_camera = (ct_to_camera * vec4(position, 1.0)).xyz;
-  camera_normal = mat3(ct_to_camera) * normal;
-  gl_Position = ct_to_clip * vec4(position, 1.0);
-})";
 
 const std::string surface_fragment = std::string(R"(#version 300 es
 precision highp float;)") + headlight_glsl + R"(
@@ -82,29 +69,14 @@ core::Result<LabelLayer> LabelLayer::create(std::span<const LabelMesh> meshes, s
       if (index >= m.mesh.positions_mm.size()) return refuse(which + " has an index beyond its vertices");
     if (!(m.opacity >= 0 && m.opacity <= 1) || !m.colour.allFinite() || (m.colour.array() < 0).any() || (m.colour.array() > 1).any())
       return refuse(which + ": colour and opacity must be in 0..1");
-    std::vector<float> interleaved;
-    interleaved.reserve(6 * m.mesh.positions_mm.size());
-    for (std::size_t v = 0; v < m.mesh.positions_mm.size(); ++v) {
+    for (std::size_t v = 0; v < m.mesh.positions_mm.size(); ++v)
       if (!m.mesh.positions_mm[v].allFinite() || !m.mesh.normals[v].allFinite()) return refuse(which + " has a non-finite vertex");
-      interleaved.insert(interleaved.end(), m.mesh.positions_mm[v].data(), m.mesh.positions_mm[v].data() + 3);
-      interleaved.insert(interleaved.end(), m.mesh.normals[v].data(), m.mesh.normals[v].data() + 3);
-    }
     Surface s;
-    s.vertices = make_buffer();
-    glBindBuffer(GL_ARRAY_BUFFER, s.vertices.name());
-    glBufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(interleaved.size() * sizeof(float)), interleaved.data(), GL_STATIC_DRAW);
-    s.indices = make_buffer();
-    glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, s.indices.name());
-    glBufferData(GL_ELEMENT_ARRAY_BUFFER, static_cast<GLsizeiptr>(m.mesh.indices.size() * sizeof(std::uint32_t)),
-                 m.mesh.indices.data(), GL_STATIC_DRAW);
-    s.index_count = static_cast<GLsizei>(m.mesh.indices.size());
+    s.mesh = upload_mesh(m.mesh);
     s.colour = m.colour;
     s.opacity = m.opacity;
     layer.surfaces_.push_back(std::move(s));
   }
-  glBindBuffer(GL_ARRAY_BUFFER, 0);
-  glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, 0);
-
   layer.accumulation_ = half_float_texture(width, height, GL_RGBA16F);
   layer.weights_ = half_float_texture(width, height, GL_R16F);
   GLint bound = 0;
@@ -118,7 +90,7 @@ core::Result<LabelLayer> LabelLayer::create(std::span<const LabelMesh> meshes, s
   if (status != GL_FRAMEBUFFER_COMPLETE)
     return core::Error{core::ErrorKind::unsupported, "label layer: the half-float targets are incomplete (status " + std::to_string(status) + ")"};
 
-  auto surface = make_program("label surfaces", surface_vertex, surface_fragment.c_str());
+  auto surface = make_program("label surfaces", mesh_vertex, surface_fragment.c_str());
   if (!surface) return surface.error();
   layer.surface_program_ = std::move(surface.value());
   auto composite = make_program("label composite", full_screen_vertex, composite_fragment);
@@ -134,7 +106,7 @@ core::Result<LabelLayer> LabelLayer::create(std::span<const LabelMesh> meshes, s
 
 std::size_t LabelLayer::triangle_count() const {
   std::size_t n = 0;
-  for (const auto& s : surfaces_) n += static_cast<std::size_t>(s.index_count) / 3;
+  for (const auto& s : surfaces_) n += static_cast<std::size_t>(s.mesh.index_count) / 3;
   return n;
 }
 
@@ -187,23 +159,12 @@ void LabelLayer::draw(const core::CameraModel& camera, const core::Pose& T_camer
   const Eigen::Matrix4f to_camera = T_camera_ct.matrix().cast<float>();
   glUniformMatrix4fv(glGetUniformLocation(p, "ct_to_clip"), 1, GL_FALSE, to_clip.data());
   glUniformMatrix4fv(glGetUniformLocation(p, "ct_to_camera"), 1, GL_FALSE, to_camera.data());
-  glEnableVertexAttribArray(0);
-  glEnableVertexAttribArray(1);
   for (const std::size_t i : order) {
     const Surface& s = surfaces_.at(i);
     glUniform3f(glGetUniformLocation(p, "colour"), s.colour.x(), s.colour.y(), s.colour.z());
     glUniform1f(glGetUniformLocation(p, "opacity"), s.opacity);
-    glBindBuffer(GL_ARRAY_BUFFER, s.vertices.name());
-    glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, s.indices.name());
-    glVertexAttribPointer(0, 3, GL_FLOAT, GL_FALSE, 6 * sizeof(float), nullptr);
-    glVertexAttribPointer(1, 3, GL_FLOAT, GL_FALSE, 6 * sizeof(float), reinterpret_cast<const void*>(3 * sizeof(float)));
-    glDrawElements(GL_TRIANGLES, s.index_count, GL_UNSIGNED_INT, nullptr);
+    draw_mesh(s.mesh);
   }
-  glDisableVertexAttribArray(0);
-  glDisableVertexAttribArray(1);
-  glBindBuffer(GL_ARRAY_BUFFER, 0);
-  glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, 0);
-
   if (with_depth) glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_RENDERBUFFER, 0);
   glDisable(GL_DEPTH_TEST);
   glDepthMask(GL_TRUE);

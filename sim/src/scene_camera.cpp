@@ -15,21 +15,6 @@
 namespace lapnav::sim {
 namespace {
 
-const char* const surface_vertex = R"(#version 300 es
-layout(location = 0) in vec3 position;  // CT mm
-layout(location = 1) in vec3 normal;
-uniform mat4 ct_to_clip;
-uniform mat4 ct_to_camera;
-out vec3 in_ct;
-out vec3 in_camera;
-out vec3 camera_normal;
-void main() {
-  in_ct = position;
-  in_camera = (ct_to_camera * vec4(position, 1.0)).xyz;
-  camera_normal = mat3(ct_to_camera) * normal;
-  gl_Position = ct_to_clip * vec4(position, 1.0);
-})";
-
 // Lit as the overlay's layers light (shader_parts.hpp), with the scope's light falling off.
 const std::string surface_fragment = std::string(R"(#version 300 es
 precision highp float;)") + render::headlight_glsl + R"(
@@ -122,25 +107,9 @@ core::Result<SceneCamera> SceneCamera::create(const LiverPhantom& phantom, const
   glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
   glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
 
-  const core::TriangleMesh& mesh = surface.value().mesh;
-  std::vector<float> interleaved;
-  interleaved.reserve(6 * mesh.positions_mm.size());
-  for (std::size_t v = 0; v < mesh.positions_mm.size(); ++v) {
-    interleaved.insert(interleaved.end(), mesh.positions_mm[v].data(), mesh.positions_mm[v].data() + 3);
-    interleaved.insert(interleaved.end(), mesh.normals[v].data(), mesh.normals[v].data() + 3);
-  }
-  c.vertices_ = render::make_buffer();
-  glBindBuffer(GL_ARRAY_BUFFER, c.vertices_.name());
-  glBufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(interleaved.size() * sizeof(float)), interleaved.data(), GL_STATIC_DRAW);
-  c.indices_ = render::make_buffer();
-  glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, c.indices_.name());
-  glBufferData(GL_ELEMENT_ARRAY_BUFFER, static_cast<GLsizeiptr>(mesh.indices.size() * sizeof(std::uint32_t)), mesh.indices.data(),
-               GL_STATIC_DRAW);
-  glBindBuffer(GL_ARRAY_BUFFER, 0);
-  glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, 0);
-  c.index_count_ = static_cast<int>(mesh.indices.size());
+  c.mesh_ = render::upload_mesh(surface.value().mesh);
 
-  auto surface_program = render::make_program("scene camera surfaces", surface_vertex, surface_fragment.c_str());
+  auto surface_program = render::make_program("scene camera surfaces", render::mesh_vertex, surface_fragment.c_str());
   if (!surface_program) return surface_program.error();
   c.surface_program_ = std::move(surface_program.value());
   auto distort = render::make_program("scene camera lens", render::full_screen_vertex, distort_fragment);
@@ -176,17 +145,7 @@ std::vector<float> SceneCamera::draw(const core::Pose& T_camera_ct, bool positio
   glUniformMatrix4fv(glGetUniformLocation(p, "ct_to_clip"), 1, GL_FALSE, to_clip.data());
   glUniformMatrix4fv(glGetUniformLocation(p, "ct_to_camera"), 1, GL_FALSE, to_camera.data());
   glUniform1i(glGetUniformLocation(p, "positions"), positions);
-  glBindBuffer(GL_ARRAY_BUFFER, vertices_.name());
-  glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, indices_.name());
-  glEnableVertexAttribArray(0);
-  glEnableVertexAttribArray(1);
-  glVertexAttribPointer(0, 3, GL_FLOAT, GL_FALSE, 6 * sizeof(float), nullptr);
-  glVertexAttribPointer(1, 3, GL_FLOAT, GL_FALSE, 6 * sizeof(float), reinterpret_cast<const void*>(3 * sizeof(float)));
-  glDrawElements(GL_TRIANGLES, index_count_, GL_UNSIGNED_INT, nullptr);
-  glDisableVertexAttribArray(0);
-  glDisableVertexAttribArray(1);
-  glBindBuffer(GL_ARRAY_BUFFER, 0);
-  glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, 0);
+  render::draw_mesh(mesh_);
   glDisable(GL_DEPTH_TEST);
   // 2. Through the lens.
   image_->bind();

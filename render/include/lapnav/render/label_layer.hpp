@@ -24,6 +24,7 @@
 #include "lapnav/core/geometry/pose.hpp"
 #include "lapnav/core/volume/label_surface.hpp"
 #include "lapnav/render/gl_objects.hpp"
+#include "lapnav/render/mesh_buffers.hpp"
 
 namespace lapnav::render {
 
@@ -51,8 +52,7 @@ class LabelLayer {
  private:
   LabelLayer() = default;
   struct Surface {
-    GlObject vertices, indices;
-    GLsizei index_count = 0;
+    MeshBuffers mesh;
     Eigen::Vector3f colour;
     float opacity = 1;
   };

@@ -22,6 +22,7 @@
 #include "lapnav/core/camera/camera_model.hpp"
 #include "lapnav/core/geometry/pose.hpp"
 #include "lapnav/render/gl_objects.hpp"
+#include "lapnav/render/mesh_buffers.hpp"
 #include "lapnav/render/render_target.hpp"
 #include "lapnav/sim/liver_phantom.hpp"
 #include "lapnav/sim/sim_capture_card.hpp"
@@ -49,8 +50,8 @@ class SceneCamera {
   std::vector<float> draw(const core::Pose& T_camera_ct, bool positions);
   core::CameraModel lens_, pinhole_;
   std::optional<render::RenderTarget> wide_, image_;
-  render::GlObject vertices_, indices_, map_, surface_program_, distort_program_;
-  int index_count_ = 0;
+  render::MeshBuffers mesh_;
+  render::GlObject map_, surface_program_, distort_program_;
   double noise_sd_ = 0;
   std::mt19937 rng_;
 };
