@@ -13,13 +13,7 @@
 namespace lapnav::sim {
 namespace {
 
-// The default extent on a coarser grid, as the tests use it.
-LiverPhantom coarse() {
-  LiverPhantomOptions o;
-  o.size = {180, 180, 90};
-  o.spacing_mm = {2, 2, 2.5};
-  return make_liver_phantom(o);
-}
+LiverPhantom coarse() { return make_liver_phantom(LiverPhantomOptions::coarse()); }
 
 TEST(LiverPhantom, LabelsHaveTheirShapesVolumesAndHounsfieldUnits) {
   const LiverPhantom p = coarse();

@@ -23,12 +23,7 @@ namespace {
 constexpr std::uint32_t W = 192, H = 144;
 
 const sim::LiverPhantom& phantom() {
-  static const sim::LiverPhantom p = [] {
-    sim::LiverPhantomOptions o;
-    o.size = {180, 180, 90};
-    o.spacing_mm = {2, 2, 2.5};
-    return sim::make_liver_phantom(o);
-  }();
+  static const sim::LiverPhantom p = sim::make_liver_phantom(sim::LiverPhantomOptions::coarse());
   return p;
 }
 

@@ -18,12 +18,7 @@ namespace lapnav::sim {
 namespace {
 
 const LiverPhantom& phantom() {
-  static const LiverPhantom p = [] {
-    LiverPhantomOptions o;
-    o.size = {180, 180, 90};
-    o.spacing_mm = {2, 2, 2.5};
-    return make_liver_phantom(o);
-  }();
+  static const LiverPhantom p = make_liver_phantom(LiverPhantomOptions::coarse());
   return p;
 }
 

@@ -25,6 +25,13 @@ struct LiverPhantomOptions {
   Eigen::Vector3d spacing_mm{0.7, 0.7, 2.5};
   double noise_hu = 8;
   unsigned seed = 1;
+  // The same extent on a 2 x 2 x 2.5 mm grid: 180 x 180 x 90 voxels, quick enough for tests.
+  static LiverPhantomOptions coarse() {
+    LiverPhantomOptions o;
+    o.size = {180, 180, 90};
+    o.spacing_mm = {2, 2, 2.5};
+    return o;
+  }
 };
 
 struct Capsule {
