@@ -18,7 +18,9 @@ add_library(core
   src/registration/digitisation.cpp
   src/registration/marker_detection.cpp
   src/volume/volume.cpp
-  src/volume/labels.cpp)
+  src/volume/labels.cpp
+  src/pipeline/latency_histogram.cpp
+  src/pipeline/overlay_gate.cpp)
 target_include_directories(core PUBLIC include)
 target_link_libraries(core PUBLIC Eigen3::Eigen)
 

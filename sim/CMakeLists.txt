@@ -1,5 +1,6 @@
 add_library(sim
   src/trajectory.cpp
+  src/world.cpp
   src/sample_stream.cpp
   src/sim_capture_card.cpp
   src/test_pattern.cpp

@@ -66,6 +66,12 @@ std::optional<Pose> AuroraEmulator::reported_pose(std::uint8_t handle, std::uint
   return p;
 }
 
+Pose AuroraEmulator::pose_of(const Handle& h, std::uint32_t frame) const {
+  if (!cfg_.motion) return *reported_pose(h.id, frame);
+  const auto t_frame_ns = t0_ns_ + static_cast<std::int64_t>(static_cast<double>(frame - frame0_) * hal::kNsPerS / cfg_.frame_rate_hz);
+  return trajectory_.jittered(h.tool, frame, cfg_.motion(h.tool, t_frame_ns));
+}
+
 void AuroraEmulator::reply(std::string_view payload) { send(ndi::make_reply(payload)); }
 
 void AuroraEmulator::on_bytes(std::span<const std::uint8_t> bytes) {
@@ -230,7 +236,7 @@ void AuroraEmulator::tracking_reply(bool binary, std::uint16_t option) {
     if (missing) {
       rec.state = ndi::HandleState::missing;
     } else {
-      const Pose p = *reported_pose(h.id, frame);
+      const Pose p = pose_of(h, frame);
       rec.state = ndi::HandleState::valid;
       rec.has_transform = true;
       rec.q = {p.orientation.w(), p.orientation.x(), p.orientation.y(), p.orientation.z()};

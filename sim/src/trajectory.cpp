@@ -57,8 +57,7 @@ Pose Trajectory::truth(int tool, double t) const {
   return p;
 }
 
-Pose Trajectory::measured(int tool, std::uint64_t index, double t) const {
-  Pose p = truth(tool, t);
+Pose Trajectory::jittered(int tool, std::uint64_t index, Pose p) const {
   const auto k = static_cast<std::uint64_t>(tool);
   Eigen::Vector3d dp, dr;
   for (int i = 0; i < 3; ++i) {

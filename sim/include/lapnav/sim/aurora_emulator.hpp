@@ -7,6 +7,7 @@
 // counter at 40 Hz, and a tool plugged in while tracking (system status 0x0040). Faults
 // per faults.hpp.
 #include <cstdint>
+#include <functional>
 #include <optional>
 #include <string>
 #include <vector>
@@ -29,6 +30,11 @@ struct AuroraEmulatorConfig {
   JitterModel jitter{};
   FaultSpec faults{};
   std::optional<std::string> link;
+  // The true T_field_sensor of tool k (handle 0A + k) at host time t_ns, when a simulated world
+  // moves the tools (sim/world.hpp); empty: the emulator's own seeded trajectory. A frame's
+  // pose is then the world's at the frame's time on the host clock (TSTART's time plus the
+  // frame's count of periods), plus the jitter.
+  std::function<Pose(int tool, std::int64_t t_ns)> motion;
 };
 
 class AuroraEmulator final : public SerialDeviceEmulator {
@@ -37,7 +43,8 @@ class AuroraEmulator final : public SerialDeviceEmulator {
 
   // What the emulator reports for port handle `handle` at frame `frame`: ground truth plus
   // that sample's jitter (5DOF handles: without roll). nullopt for an unknown handle. Depends
-  // on the configuration only, so tests may call it while the emulator runs.
+  // on the configuration only, so tests may call it while the emulator runs; not used with a
+  // world's motion, whose poses depend on when tracking started.
   std::optional<Pose> reported_pose(std::uint8_t handle, std::uint32_t frame) const;
 
  protected:
@@ -63,6 +70,7 @@ class AuroraEmulator final : public SerialDeviceEmulator {
   void handle_command(const std::string& line);
   void reply(std::string_view payload);
   void tracking_reply(bool binary, std::uint16_t option);
+  Pose pose_of(const Handle& h, std::uint32_t frame) const;
   Handle* find(std::uint8_t id);
 
   AuroraEmulatorConfig cfg_;

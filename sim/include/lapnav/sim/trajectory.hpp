@@ -23,7 +23,9 @@ class Trajectory {
   Trajectory(std::uint64_t seed, int tools, JitterModel jitter = {});
   Pose truth(int tool, double t_s) const;
   // The pose of measurement `index` taken at time t_s: truth plus that sample's jitter.
-  Pose measured(int tool, std::uint64_t index, double t_s) const;
+  Pose measured(int tool, std::uint64_t index, double t_s) const { return jittered(tool, index, truth(tool, t_s)); }
+  // Any true pose plus measurement `index`'s jitter (a world's motion instead of this one's).
+  Pose jittered(int tool, std::uint64_t index, Pose truth) const;
   int tools() const { return tools_; }
 
  private:

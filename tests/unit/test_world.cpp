@@ -1,0 +1,120 @@
+// The simulated world: its poses obey eq. 4.16, the laparoscope's shaft stays in its trocar and
+// keeps the liver's targets in view, breathing moves the liver by its amplitude, and the real
+// Aurora driver, reading the emulator that the world moves, measures the world's sensor pose at
+// each sample's host time.
+#include <gtest/gtest.h>
+
+#include <array>
+
+#include "emulator_rig.hpp"
+#include "lapnav/emtracker/aurora_tracker.hpp"
+#include "lapnav/emtracker/link_supervisor.hpp"
+#include "lapnav/hal/posix_serial_port.hpp"
+#include "lapnav/sim/aurora_emulator.hpp"
+#include "lapnav/sim/world.hpp"
+
+namespace lapnav::sim {
+namespace {
+
+constexpr std::int64_t kMs = 1'000'000;
+
+const LiverPhantom& phantom() {
+  static const LiverPhantom p = make_liver_phantom(LiverPhantomOptions::coarse());
+  return p;
+}
+
+WorldConfig config() {
+  WorldConfig c;
+  c.seed = 5;
+  c.T_field_ct = {Eigen::Quaterniond(Eigen::AngleAxisd(2.5, Eigen::Vector3d(0.3, 1, 0.2).normalized())), {-30, 40, -320}};
+  c.T_sensor_camera = {Eigen::Quaterniond(Eigen::AngleAxisd(0.1, Eigen::Vector3d::UnitX())), {4, -3, -25}};
+  c.lens.width = 768, c.lens.height = 576, c.lens.fx = c.lens.fy = 520, c.lens.cx = 383.5, c.lens.cy = 287.5;
+  c.lens.k1 = -0.3, c.lens.k2 = 0.1;
+  return c;
+}
+
+TEST(World, PosesComposeByEquation416) {
+  const World w(phantom(), config(), 0);
+  for (std::int64_t t = 0; t < 60'000 * kMs; t += 777 * kMs) {
+    const core::Pose eq416 = w.config().T_sensor_camera.inverse() * w.T_field_sensor(t).inverse() * w.T_field_ct(t);
+    EXPECT_LT(core::translation_distance_mm(eq416, w.T_camera_ct(t)), 1e-9);
+    EXPECT_LT(core::rotation_distance_rad(eq416, w.T_camera_ct(t)), 1e-12);
+  }
+}
+
+TEST(World, TheScopePivotsInItsTrocarAndKeepsTheTargetsInView) {
+  const World w(phantom(), config(), 0);
+  const Eigen::Vector3d trocar_field = w.config().T_field_ct.apply(phantom().liver_centre_mm + w.config().scope.trocar_ct_mm);
+  ASSERT_GE(w.targets().size(), 4u);  // the tumour and the bifurcations
+  EXPECT_EQ(w.targets().front().name, "tumour centre");
+  double min_depth = 1e9, max_depth = 0;
+  for (std::int64_t t = 0; t < 120'000 * kMs; t += 250 * kMs) {
+    const core::Pose T_field_camera = w.T_field_camera(t);
+    // The trocar lies on the optical axis, behind the camera.
+    const Eigen::Vector3d trocar_camera = T_field_camera.inverse().apply(trocar_field);
+    EXPECT_LT(trocar_camera.head<2>().norm(), 1e-9);
+    EXPECT_LT(trocar_camera.z(), 0);
+    min_depth = std::min(min_depth, -trocar_camera.z());
+    max_depth = std::max(max_depth, -trocar_camera.z());
+    const auto tumour_px = w.config().lens.project(w.T_camera_ct(t).apply(phantom().tumour_centre_mm));
+    ASSERT_TRUE(tumour_px.has_value());
+    EXPECT_GT(tumour_px->x(), 0);
+    EXPECT_LT(tumour_px->x(), 768);
+    EXPECT_GT(tumour_px->y(), 0);
+    EXPECT_LT(tumour_px->y(), 576);
+  }
+  EXPECT_NEAR(min_depth, 85, 1.0);  // depth 100 +- 15 mm, the sine reaching its ends over 2 min
+  EXPECT_NEAR(max_depth, 115, 1.0);
+}
+
+TEST(World, BreathingMovesTheLiverCraniocaudallyByItsAmplitude) {
+  WorldConfig c = config();
+  c.breathing_amplitude_mm = 12;
+  c.breathing_period_s = 4;
+  const World w(phantom(), c, 0);
+  const Eigen::Vector3d p = phantom().tumour_centre_mm;
+  const Eigen::Vector3d at_rest = w.T_field_ct(0).apply(p), inhaled = w.T_field_ct(2000 * kMs).apply(p);
+  EXPECT_NEAR((inhaled - at_rest).norm(), 12, 1e-9);
+  EXPECT_LT(((inhaled - at_rest).normalized() - c.T_field_ct.rotation * Eigen::Vector3d::UnitZ()).norm(), 1e-9);
+  EXPECT_LT((w.T_field_ct(4000 * kMs).apply(p) - at_rest).norm(), 1e-9);
+  // The scope does not breathe.
+  EXPECT_LT(core::translation_distance_mm(w.T_field_camera(0), World(phantom(), config(), 0).T_field_camera(0)), 1e-12);
+}
+
+// The Aurora emulator moved by the world, read through the real driver on a pty: each sample is
+// the world's sensor pose at the sample's host time, within the emulator's jitter (0.2 mm,
+// 1 mrad per axis) plus what the clock model's dating error (well under a millisecond) moves it.
+TEST(World, TheRealDriverMeasuresTheWorldsSensorPose) {
+  const auto& clock = hal::monotonic_clock();
+  const World w(phantom(), config(), clock.now_ns());
+  EmulatorRig<AuroraEmulator, AuroraEmulatorConfig> rig(
+      {.tools = 2, .seed = 3, .motion = [&w](int tool, std::int64_t t) {
+         const core::Pose p = w.tool(tool, t);
+         return Pose{p.translation_mm, p.rotation};
+       }});
+  hal::PosixSerialPort port(rig.emulator.port_path());
+  emtracker::AuroraTracker tracker(port, clock, {.baud = 921600});
+  emtracker::LinkSupervisor sup(tracker, clock);
+  ASSERT_TRUE(sup.connect());
+  std::array<core::ToolSample, 16> buf;
+  int checked = 0;
+  double worst_mm = 0;
+  const std::int64_t end = clock.now_ns() + 1500 * kMs;
+  while (clock.now_ns() < end) {
+    const std::size_t n = sup.poll(buf);
+    for (std::size_t i = 0; i < n; ++i) {
+      if (!buf[i].has_pose() || checked++ < 20) continue;  // the clock model settles over the first frames
+      const int tool = buf[i].tool_name() == "0A" ? 0 : 1;
+      const core::Pose truth = w.tool(tool, buf[i].t_sample_ns);
+      worst_mm = std::max(worst_mm, (buf[i].position_mm - truth.translation_mm).norm());
+      EXPECT_LT(buf[i].orientation.angularDistance(truth.rotation), 0.01);
+    }
+    clock.sleep_for_ns(10 * kMs);
+  }
+  sup.shutdown();
+  EXPECT_GT(checked, 60);
+  EXPECT_LT(worst_mm, 1.5);  // 4.3 sigma of 0.35 mm (3-D), plus a 1 ms dating error at ~100 mm/s
+}
+
+}  // namespace
+}  // namespace lapnav::sim
