@@ -19,9 +19,7 @@ struct Reader {
   std::string name;
 
   core::Status number(const char* key, double& out, double lo, double hi, const char* expected) const {
-    LAPNAV_TRY(read(path, node, name, key, out, expected));
-    if (node[key] && !(out >= lo && out <= hi)) return config_error(path, node[key].Mark(), name + "." + key, std::string("expected ") + expected);
-    return {};
+    return read_in_range(path, node, name, key, out, lo, hi, expected);
   }
 };
 

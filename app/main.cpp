@@ -38,6 +38,7 @@ int main(int argc, char** argv) {
   auto calibrate = lapnav::app::add_calibrate_command(app);
   auto register_ = lapnav::app::add_register_command(app);
   auto volume = lapnav::app::add_volume_command(app);
+  auto run = lapnav::app::add_run_command(app);
   CLI::App* sim = app.add_subcommand("sim", "simulated devices");
   sim->require_subcommand(1);
   auto sim_tracker = lapnav::app::add_sim_tracker_command(*sim);
@@ -55,5 +56,6 @@ int main(int argc, char** argv) {
   if (app.got_subcommand("calibrate")) return calibrate();
   if (app.got_subcommand("register")) return register_();
   if (app.got_subcommand("volume")) return volume();
+  if (app.got_subcommand("run")) return run();
   return sim->got_subcommand("replay") ? sim_replay() : sim_tracker();
 }

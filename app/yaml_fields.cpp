@@ -1,5 +1,7 @@
 #include "yaml_fields.hpp"
 
+#include <cmath>
+
 namespace lapnav::app {
 
 core::Error config_error(const std::string& path, const YAML::Mark& mark, const std::string& field,
@@ -39,6 +41,43 @@ core::Result<YAML::Node> section(const std::string& path, const char* name, cons
   if (!s || !s.IsMap()) return config_error(path, root.Mark(), name, std::string("expected a '") + name + ":' mapping");
   if (auto st = check_keys(path, s, name, keys); !st) return st.error();
   return s;
+}
+
+core::Status read_in_range(const std::string& path, const YAML::Node& s, const std::string& sec, const char* key, double& out,
+                           double lo, double hi, const char* expected) {
+  LAPNAV_TRY(read(path, s, sec, key, out, expected));
+  if (s[key] && !(out >= lo && out <= hi)) return config_error(path, s[key].Mark(), sec + "." + key, std::string("expected ") + expected);
+  return {};
+}
+
+core::Status read_pose(const std::string& path, const YAML::Node& s, const std::string& sec, const char* key, core::Pose& out) {
+  const YAML::Node n = s[key];
+  if (!n) return {};
+  const std::string field = sec.empty() ? std::string(key) : sec + "." + key;
+  const auto numbers = [&](const char* sub, std::size_t count, double* into) -> core::Status {
+    const YAML::Node v = n[sub];
+    bool ok = v && v.IsSequence() && v.size() == count;
+    for (std::size_t i = 0; ok && i < count; ++i) {
+      try {
+        into[i] = v[i].as<double>();
+        ok = std::isfinite(into[i]);
+      } catch (const YAML::Exception&) {
+        ok = false;
+      }
+    }
+    if (!ok) return config_error(path, v ? v.Mark() : n.Mark(), field + "." + sub, "expected " + std::to_string(count) + " finite numbers");
+    return {};
+  };
+  if (!n.IsMap()) return config_error(path, n.Mark(), field, "expected {translation_mm: [x, y, z], rotation_wxyz: [w, x, y, z]}");
+  LAPNAV_TRY(check_keys(path, n, field, {"translation_mm", "rotation_wxyz", "matrix"}));
+  double t[3], q[4];
+  LAPNAV_TRY(numbers("translation_mm", 3, t));
+  LAPNAV_TRY(numbers("rotation_wxyz", 4, q));
+  const Eigen::Quaterniond rotation(q[0], q[1], q[2], q[3]);
+  if (std::abs(rotation.norm() - 1) > 1e-6)
+    return config_error(path, n["rotation_wxyz"].Mark(), field + ".rotation_wxyz", "expected a unit quaternion (its norm is " + std::to_string(rotation.norm()) + ")");
+  out = {rotation.normalized(), {t[0], t[1], t[2]}};
+  return {};
 }
 
 core::Status read_ms(const std::string& path, const YAML::Node& s, const char* sec, const char* key, int& out) {

@@ -4,6 +4,7 @@ add_library(hal
   src/termios_baud.cpp
   src/pty.cpp
   src/usb_discovery.cpp
-  src/linux_video_device.cpp)
+  src/linux_video_device.cpp
+  src/realtime.cpp)
 target_include_directories(hal PUBLIC include)
 target_link_libraries(hal PUBLIC Threads::Threads PRIVATE PkgConfig::LIBUSB)

@@ -1,6 +1,7 @@
 add_library(sim
   src/trajectory.cpp
   src/world.cpp
+  src/overlay_truth.cpp
   src/sample_stream.cpp
   src/sim_capture_card.cpp
   src/test_pattern.cpp

@@ -67,6 +67,13 @@ std::vector<std::uint8_t> RenderTarget::read_rgba8() const {
   return pixels;
 }
 
+std::vector<std::uint8_t> RenderTarget::read_rgb8() const {
+  const std::vector<std::uint8_t> rgba = read_rgba8();
+  std::vector<std::uint8_t> rgb(rgba.size() / 4 * 3);
+  for (std::size_t i = 0, n = rgba.size() / 4; i < n; ++i) std::copy_n(&rgba[4 * i], 3, &rgb[3 * i]);
+  return rgb;
+}
+
 std::vector<float> RenderTarget::read_rgba32f() const {
   if (format_ != ColourFormat::rgba32f) throw std::logic_error("an 8-bit render target read as float");
   std::vector<float> pixels(std::size_t{width_} * height_ * 4);

@@ -46,6 +46,16 @@ void SceneRenderer::draw(const std::optional<core::Pose>& T_camera_ct, const Hud
   hud_->draw(shown);
 }
 
+void SceneRenderer::draw_no_video(const HudState& hud) const {
+  glDisable(GL_BLEND);
+  glClearColor(0, 0, 0, 1);
+  glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
+  if (!hud_) return;
+  HudState shown = hud;
+  shown.overlay_shown = false;
+  hud_->draw(shown);
+}
+
 void SceneRenderer::draw_layers(const std::optional<core::Pose>& T_camera_ct) const {
   glDisable(GL_BLEND);
   glDepthMask(GL_TRUE);

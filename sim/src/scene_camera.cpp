@@ -60,8 +60,12 @@ core::Result<SceneCamera> SceneCamera::create(const LiverPhantom& phantom, const
   if (!surface) return surface.error();
   SceneCamera c;
   c.lens_ = lens;
-  c.noise_sd_ = options.noise_sd;
   c.rng_.seed(options.seed);
+  if (options.noise_sd > 0) {
+    std::normal_distribution<float> noise(0, static_cast<float>(options.noise_sd));
+    c.noise_.resize(std::size_t{1} << 20);
+    for (float& n : c.noise_) n = noise(c.rng_);
+  }
   // Where each lens pixel's ray goes, undistorted; the pinhole wide enough for all of them.
   std::vector<Eigen::Vector2d> rays(std::size_t{lens.width} * lens.height);
   std::vector<bool> reached(rays.size());
@@ -165,11 +169,13 @@ std::vector<float> SceneCamera::draw(const core::Pose& T_camera_ct, bool positio
 
 std::vector<std::uint8_t> SceneCamera::render_rgb(const core::Pose& T_camera_ct) {
   const std::vector<float> rgba = draw(T_camera_ct, false);
-  std::normal_distribution<double> noise(0, noise_sd_ > 0 ? noise_sd_ : 1);
   std::vector<std::uint8_t> rgb(rgba.size() / 4 * 3);
-  for (std::size_t i = 0; i < rgba.size() / 4; ++i)
-    for (std::size_t k = 0; k < 3; ++k) {
-      const double level = 255 * rgba[4 * i + k] + (noise_sd_ > 0 ? noise(rng_) : 0);
+  // Each frame reads the noise table from a seeded random start (drawing 1.3 million fresh
+  // deviates a frame took longer than the rendering).
+  const std::size_t mask = noise_.size() - 1, start = noise_.empty() ? 0 : rng_() & mask;
+  for (std::size_t i = 0, j = 0; i < rgba.size() / 4; ++i)
+    for (std::size_t k = 0; k < 3; ++k, ++j) {
+      const float level = 255 * rgba[4 * i + k] + (noise_.empty() ? 0.0f : noise_[(start + j) & mask]);
       rgb[3 * i + k] = static_cast<std::uint8_t>(std::clamp(std::lround(level), 0L, 255L));
     }
   return rgb;
@@ -189,6 +195,7 @@ SceneCameraFeed scene_camera_feed(const LiverPhantom& phantom, const core::Camer
     std::optional<SceneCamera> camera;
     std::vector<std::uint8_t> rgb;
     ~State() {  // the camera's GL objects are the context's: deleted with it current
+      const render::CurrentContextRestorer restore;
       if (context && context->make_current()) camera.reset();
     }
   };
@@ -198,6 +205,7 @@ SceneCameraFeed scene_camera_feed(const LiverPhantom& phantom, const core::Camer
                              std::span<std::uint8_t> image, const v4l2_pix_format& fmt, std::uint32_t, std::int64_t t_ns) -> std::size_t {
     std::fill(image.begin(), image.end(), std::uint8_t{0});
     if (!error->empty()) return image.size();
+    const render::CurrentContextRestorer restore;  // the driver may call from a thread with a context of its own
     if (fmt.width != lens.width || fmt.height != lens.height) {
       *error = "scene camera: the card sends " + std::to_string(fmt.width) + "x" + std::to_string(fmt.height) + ", the lens is " +
                std::to_string(lens.width) + "x" + std::to_string(lens.height);

@@ -18,6 +18,25 @@ std::string_view describe(HideReason r) {
     case HideReason::gate_rejected: return "tracker pose rejected by the filter (jump)";
     case HideReason::partially_out: return "laparoscope sensor partially outside the tracker's volume";
     case HideReason::high_rms: return "tracker reports a high RMS error (field distortion?)";
+    case HideReason::no_video: return "no video";
+  }
+  return "?";
+}
+
+std::string_view name(HideReason r) {
+  switch (r) {
+    case HideReason::none: return "shown";
+    case HideReason::no_calibration: return "no_calibration";
+    case HideReason::tracker_link_down: return "tracker_link_down";
+    case HideReason::no_tracker_data: return "no_tracker_data";
+    case HideReason::tool_missing: return "tool_missing";
+    case HideReason::out_of_volume: return "out_of_volume";
+    case HideReason::frame_too_old: return "frame_too_old";
+    case HideReason::pose_stale: return "pose_stale";
+    case HideReason::gate_rejected: return "gate_rejected";
+    case HideReason::partially_out: return "partially_out";
+    case HideReason::high_rms: return "high_rms";
+    case HideReason::no_video: return "no_video";
   }
   return "?";
 }

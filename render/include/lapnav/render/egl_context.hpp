@@ -45,4 +45,25 @@ class EglContext {
   std::string description_;
 };
 
+// Code that makes its own context current on a thread it does not own (a simulated device
+// painting from whichever thread calls the driver) leaves that thread as it found it: the
+// thread's current context, display and surfaces are restored when this goes.
+class CurrentContextRestorer {
+ public:
+  CurrentContextRestorer()
+      : display_(eglGetCurrentDisplay()), context_(eglGetCurrentContext()), draw_(eglGetCurrentSurface(EGL_DRAW)),
+        read_(eglGetCurrentSurface(EGL_READ)) {}
+  ~CurrentContextRestorer() {
+    if (context_ != EGL_NO_CONTEXT) eglMakeCurrent(display_, draw_, read_, context_);
+    else if (eglGetCurrentContext() != EGL_NO_CONTEXT) eglMakeCurrent(eglGetCurrentDisplay(), EGL_NO_SURFACE, EGL_NO_SURFACE, EGL_NO_CONTEXT);
+  }
+  CurrentContextRestorer(const CurrentContextRestorer&) = delete;
+  CurrentContextRestorer& operator=(const CurrentContextRestorer&) = delete;
+
+ private:
+  EGLDisplay display_;
+  EGLContext context_;
+  EGLSurface draw_, read_;
+};
+
 }  // namespace lapnav::render

@@ -20,9 +20,11 @@ class RenderTarget {
   std::uint32_t width() const { return width_; }
   std::uint32_t height() const { return height_; }
   std::vector<std::uint8_t> read_rgba8() const;  // rgba8 targets: width * height * 4 bytes
+  std::vector<std::uint8_t> read_rgb8() const;   // the same without alpha (for PNG files)
   std::vector<float> read_rgba32f() const;       // rgba32f targets: width * height * 4 floats
   // The colour texture, for a later pass to sample (texel row 0 is the image's bottom row).
   GLuint colour_texture() const { return colour_.name(); }
+  GLuint framebuffer() const { return framebuffer_.name(); }  // to blit from
 
  private:
   RenderTarget() = default;

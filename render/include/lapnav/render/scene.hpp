@@ -67,6 +67,10 @@ class SceneRenderer {
   // HUD.
   void draw(const std::optional<core::Pose>& T_camera_ct, const HudState& hud = {}, std::span<const ToolDrawing> tools = {}) const;
 
+  // The screen while no video comes (the camera unplugged, the capture stalled): black, and the
+  // HUD with its banner saying why (hud.hidden_because). Never the last frame: it would be stale.
+  void draw_no_video(const HudState& hud) const;
+
   const core::CameraModel& camera() const { return camera_; }
   bool has_video() const { return video_.has_value(); }
   bool has_volume() const { return volume_.has_value(); }

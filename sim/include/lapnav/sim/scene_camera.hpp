@@ -8,7 +8,8 @@
 //      falling off as 1/d^2 beyond 150 mm; the abdominal wall behind it a dark uniform red;
 //   2. distorted into the lens' image: each lens pixel samples the pinhole image where its ray
 //      goes, the exact inverse of the model (CameraModel::undistort), bilinearly;
-//   3. Gaussian noise per channel, seeded, and rounded to 8-bit RGB.
+//   3. Gaussian noise per channel, seeded (read from a table of 2^20 deviates at a random start
+//      each frame), and rounded to 8-bit RGB.
 // render_surface_points() gives, per lens pixel, the liver point it shows: the truth a test
 // projects back through the lens model.
 #include <cstdint>
@@ -52,17 +53,18 @@ class SceneCamera {
   std::optional<render::RenderTarget> wide_, image_;
   render::MeshBuffers mesh_;
   render::GlObject map_, surface_program_, distort_program_;
-  double noise_sd_ = 0;
+  std::vector<float> noise_;  // empty: no noise
   std::mt19937 rng_;
 };
 
 // The scene camera as the simulated capture card's picture (sim_capture_card.hpp): each frame
 // drawn at the pose of its capture time, T_camera_ct_at(t_ns), and encoded in the card's format
-// (encode_rgb). The painter makes its own headless GL context on the thread that first paints
-// (the capture's) and makes it current for each frame. The phantom must outlive it. What went
-// wrong (no GL context, a frame of another size than the lens') leaves the frame black and is
-// said in `error`, to be read once the capture has stopped. When the painter goes, its context
-// goes with it and the destroying thread is left with no current context.
+// (encode_rgb). The painter has a headless GL context of its own, made on the first paint and
+// made current for each frame; the calling thread's own current context is restored after each
+// paint (the card paints when the driver allocates buffers, polls or stops, on whichever thread
+// calls it). The phantom must outlive it. What went wrong (no GL context, a frame of another
+// size than the lens') leaves the frame black and is said in `error`, to be read once the
+// capture has stopped. When the painter goes, its context goes with it.
 struct SceneCameraFeed {
   FramePainter painter;
   std::shared_ptr<std::string> error;

@@ -32,10 +32,12 @@ enum class HideReason : std::uint8_t {
   gate_rejected,
   partially_out,
   high_rms,
+  no_video,  // not the gate's: the loop's, when no frame came within the scene's video timeout
 };
 
-// The banner's sentence for each reason.
+// The banner's sentence for each reason, and its name in reports (pose_stale, ...).
 std::string_view describe(HideReason r);
+std::string_view name(HideReason r);
 
 struct OverlayGateConfig {
   std::int64_t max_pose_age_ns = 100'000'000;

@@ -1,0 +1,87 @@
+// lapnav run: the unit's main job (issue 8): a scene's devices, calibrations, volumes and layers,
+// run in the real-time loop (run_loop.hpp) until --frames or --duration or a signal, then the
+// summary, the metrics JSON and, for simulated scenes, the error against run time.
+#include <spdlog/spdlog.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include "commands.hpp"
+#include "result_files.hpp"
+#include "run_loop.hpp"
+#include "run_report.hpp"
+#include "scene_assets.hpp"
+#include "scene_config.hpp"
+
+namespace lapnav::app {
+namespace {
+
+struct RunCommandOptions {
+  std::string scene;
+  bool window = false;
+  bool headless = true;  // the default; the flag says so on a command line
+  std::optional<long> frames;
+  std::optional<double> duration_s;
+  int snapshot_every = 0;
+  std::string out_dir;
+  std::string metrics;
+};
+
+int fail(const std::string& sentence) {
+  std::fprintf(stderr, "lapnav run: %s\n", sentence.c_str());
+  return 1;
+}
+
+int run_run(const RunCommandOptions& o) {
+  auto scene = load_scene(o.scene);
+  if (!scene) return fail(scene.error().message);
+  if (o.snapshot_every > 0 && o.out_dir.empty()) return fail("--snapshot-every needs --out DIR");
+  if (!o.out_dir.empty()) {
+    std::error_code ec;
+    std::filesystem::create_directories(o.out_dir, ec);
+    if (ec) return fail("--out " + o.out_dir + ": cannot create the folder (" + ec.message() + ")");
+    if (auto why = unwritable((std::filesystem::path(o.out_dir) / "errors.csv").string())) return fail("--out " + *why);
+  }
+  if (!o.metrics.empty())
+    if (auto why = unwritable(o.metrics)) return fail("--metrics " + *why);
+  auto context = o.window ? render::EglContext::create_x11_window(scene.value().width, scene.value().height, "lapnav: " + scene.value().name)
+                          : render::EglContext::create_headless();
+  if (!context) return fail(context.error().message);
+  auto assets = build_scene_assets(scene.value(), hal::monotonic_clock().now_ns());
+  if (!assets) return fail(assets.error().message);
+  RunOptions run_options{o.frames, o.duration_s, o.window, o.snapshot_every, o.out_dir, stop_requested};
+  auto run = run_scene(scene.value(), assets.value(), *context.value(), run_options);
+  if (!run) return fail(run.error().message);
+  const nlohmann::json metrics = run_metrics(scene.value(), run.value());
+  print_run_summary(scene.value(), run.value(), metrics);
+  if (!o.metrics.empty()) {
+    std::ofstream(o.metrics) << metrics.dump(2) << "\n";
+    std::printf("wrote %s\n", o.metrics.c_str());
+  }
+  if (!o.out_dir.empty()) {
+    const std::string csv = (std::filesystem::path(o.out_dir) / "errors.csv").string();
+    const std::string png = (std::filesystem::path(o.out_dir) / "errors.png").string();
+    if (auto s = write_error_csv(csv, run.value()); !s) return fail(s.error().message);
+    if (auto s = write_error_plot(png, run.value()); !s) return fail(s.error().message);
+    std::printf("wrote %s and %s\n", csv.c_str(), png.c_str());
+  }
+  return 0;
+}
+
+}  // namespace
+
+Command add_run_command(CLI::App& app) {
+  auto o = std::make_shared<RunCommandOptions>();
+  CLI::App* cmd = app.add_subcommand("run", "the navigation unit's main job: a scene's tracking, video and overlay in the real-time loop");
+  cmd->add_option("--scene", o->scene, "scene file (config/scenes/*.yaml)")->required()->check(CLI::ExistingFile);
+  auto* headless = cmd->add_flag("--headless", o->headless, "draw offscreen only (the default)");
+  cmd->add_flag("--window", o->window, "show the overlay in an X11 window on $DISPLAY")->excludes(headless);
+  auto* frames = cmd->add_option("--frames", o->frames, "stop after N screens")->check(CLI::PositiveNumber);
+  cmd->add_option("--duration", o->duration_s, "stop after S seconds")->check(CLI::PositiveNumber)->excludes(frames);
+  cmd->add_option("--snapshot-every", o->snapshot_every, "write every N-th screen as a PNG into --out")->check(CLI::PositiveNumber);
+  cmd->add_option("--out", o->out_dir, "folder for snapshots and, for simulated scenes, errors.csv and errors.png");
+  cmd->add_option("--metrics", o->metrics, "write the run's metrics as JSON");
+  return [o] { return run_run(*o); };  // SIGINT/SIGTERM end the run cleanly, its reports still written
+}
+
+}  // namespace lapnav::app

@@ -1,0 +1,91 @@
+#pragma once
+// The unit's real-time loop (issue 8; DESIGN.md "The real-time loop"), built from a scene:
+//   tracker thread  LinkSupervisor::poll -> PoseFilter::update -> the sensor's PoseHistory,
+//                   shared with the render thread under a mutex held only for a push or a query
+//                   (never across I/O);
+//   camera thread   CaptureSupervisor::next -> a copy into the latest-frame slot (a triple
+//                   buffer: a frame the renderer had no time for is a counted drop), the
+//                   driver's buffer handed straight back;
+//   render thread   (the caller's, with the GL context current) waits for the next frame, takes
+//                   the pose at the frame's capture time (plus the temporal calibration), asks the
+//                   overlay gate, composes the layers into an offscreen target, and shows it (a
+//                   window) or not (headless); every N-th frame is written as a PNG.
+// No video within the scene's timeout draws the "no video" screen; no fault stops the loop.
+// Threads and priorities are the table in run_loop.cpp. Nothing on the tracker and camera threads
+// allocates once running; the render thread's HUD text does (short strings), which the 10-minute
+// memory benchmark watches.
+#include <atomic>
+#include <cmath>
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "lapnav/camera/frame.hpp"
+#include "lapnav/core/filter/pose_filter.hpp"
+#include "lapnav/core/pipeline/latency_histogram.hpp"
+#include "lapnav/core/pipeline/overlay_gate.hpp"
+#include "lapnav/emtracker/tracker.hpp"
+#include "lapnav/hal/realtime.hpp"
+#include "lapnav/render/egl_context.hpp"
+#include "lapnav/sim/overlay_truth.hpp"
+#include "scene_assets.hpp"
+#include "scene_config.hpp"
+
+namespace lapnav::app {
+
+struct RunOptions {
+  std::optional<long> frames;
+  std::optional<double> duration_s;
+  bool window = false;      // present in an X11 window, else headless
+  int snapshot_every = 0;   // 0: none
+  std::string out_dir;      // snapshots
+  bool (*stop_requested)() = nullptr;  // polled once a frame: true ends the run (a signal)
+};
+
+// One screen the unit showed.
+struct FrameRecord {
+  std::int64_t t_composed_ns = 0;
+  std::int64_t t_capture_ns = 0;  // 0 for a "no video" screen
+  std::uint32_t sequence = 0;
+  bool video = false;
+  core::HideReason reason = core::HideReason::none;  // none: the overlay was drawn
+  double pose_age_ms = 0;
+  // Simulated runs, over the plan's targets in view (NaN when hidden or none in view).
+  double error_px = NAN, error_mm = NAN, max_error_px = NAN;
+  double tracker_px = NAN, timing_px = NAN, calibration_px = NAN;
+};
+
+// The stages of DESIGN.md's loop, each stamped (milliseconds in the report).
+struct StageHistograms {
+  core::LatencyHistogram byte_to_sample;    // the reply's last byte -> the sample decoded
+  core::LatencyHistogram sample_to_filter;  // decoded -> filtered and in the history
+  core::LatencyHistogram capture_to_render; // the frame's capture time -> its render starts
+  core::LatencyHistogram render;            // compose, to the GPU's finish
+  core::LatencyHistogram swap;              // present (window) or nothing (headless)
+  core::LatencyHistogram latency;           // a tracker reply's last byte -> the first frame composed with it
+  core::LatencyHistogram render_period;     // between render starts
+  core::LatencyHistogram jitter;            // |render period - the video's frame period|
+  core::LatencyHistogram tracker_period;    // between the camera sensor's samples (device time)
+};
+
+struct RunResult {
+  std::vector<FrameRecord> frames;
+  std::uint64_t frames_not_recorded = 0;  // past the record's preallocated length
+  StageHistograms stages;
+  std::vector<double> target_errors_px, target_errors_mm;  // every target in every shown frame
+  emtracker::LinkCounters link;
+  camera::CaptureCounters capture;
+  core::PoseFilterCounters filter;
+  std::uint64_t slot_overwritten = 0;  // frames captured but never drawn
+  double video_fps = 0;
+  std::string video_mode;  // as negotiated
+  std::int64_t started_ns = 0, ended_ns = 0;
+  hal::RealtimeReport realtime;
+  std::string gl_description;
+  std::uint64_t gl_errors = 0;  // frames after which GL reported an error (a bug if ever non-zero)
+};
+
+core::Result<RunResult> run_scene(const SceneConfig& scene, SceneAssets& assets, render::EglContext& context, const RunOptions& options);
+
+}  // namespace lapnav::app

@@ -1,0 +1,215 @@
+#include "run_report.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <map>
+
+#include "lapnav/io/png.hpp"
+#include "lapnav/render/hud_layer.hpp"
+#include "lapnav/render/render_target.hpp"
+
+namespace lapnav::app {
+namespace {
+
+nlohmann::json number(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); }
+
+nlohmann::json quantiles(const core::LatencyHistogram& h) {
+  return {{"count", h.count()},       {"p50", number(h.quantile_ms(0.5))}, {"p95", number(h.quantile_ms(0.95))},
+          {"p99", number(h.quantile_ms(0.99))}, {"max", number(h.max_ms())},       {"mean", number(h.mean_ms())}};
+}
+
+// mean, p95 (nearest rank) and max of a sample; nulls when it is empty.
+nlohmann::json spread(std::vector<double> v) {
+  v.erase(std::remove_if(v.begin(), v.end(), [](double x) { return !std::isfinite(x); }), v.end());
+  if (v.empty()) return {{"count", 0}, {"mean", nullptr}, {"p95", nullptr}, {"max", nullptr}};
+  std::sort(v.begin(), v.end());
+  double sum = 0;
+  for (double x : v) sum += x;
+  const auto rank = static_cast<std::size_t>(std::ceil(0.95 * static_cast<double>(v.size())));
+  return {{"count", v.size()}, {"mean", sum / static_cast<double>(v.size())}, {"p95", v[std::max<std::size_t>(rank, 1) - 1]}, {"max", v.back()}};
+}
+
+std::vector<double> column(const RunResult& run, double FrameRecord::*field) {
+  std::vector<double> v;
+  v.reserve(run.frames.size());
+  for (const auto& f : run.frames) v.push_back(f.*field);
+  return v;
+}
+
+double rss_mb(const char* key) {
+  std::ifstream status("/proc/self/status");
+  std::string line;
+  while (std::getline(status, line))
+    if (line.rfind(key, 0) == 0) return std::atof(line.c_str() + std::strlen(key)) / 1024.0;  // kB
+  return NAN;
+}
+
+const char* ms(double v, char* buf, std::size_t n) {
+  if (std::isfinite(v)) std::snprintf(buf, n, "%.2f", v);
+  else std::snprintf(buf, n, "--");
+  return buf;
+}
+
+}  // namespace
+
+nlohmann::json run_metrics(const SceneConfig& scene, const RunResult& run) {
+  const double seconds = static_cast<double>(run.ended_ns - run.started_ns) / 1e9;
+  const auto frames = static_cast<double>(run.frames.size());
+  std::map<std::string, double> hidden;
+  std::size_t hidden_frames = 0, no_video = 0;
+  for (const auto& f : run.frames) {
+    if (f.reason == core::HideReason::none) continue;
+    ++hidden_frames;
+    no_video += f.reason == core::HideReason::no_video;
+    hidden[std::string(core::name(f.reason))] += 1 / frames;
+  }
+  nlohmann::json m;
+  m["scene"] = scene.name;
+  m["frames"] = run.frames.size();
+  m["frames_not_recorded"] = run.frames_not_recorded;
+  m["duration_s"] = seconds;
+  m["fps"] = seconds > 0 ? frames / seconds : 0;
+  m["video_mode"] = run.video_mode;
+  m["latency_ms"] = quantiles(run.stages.latency);
+  m["jitter_ms"] = quantiles(run.stages.jitter);
+  m["stages_ms"] = {{"tracker_byte_to_sample", quantiles(run.stages.byte_to_sample)},
+                    {"sample_to_filter", quantiles(run.stages.sample_to_filter)},
+                    {"capture_to_render_start", quantiles(run.stages.capture_to_render)},
+                    {"render", quantiles(run.stages.render)},
+                    {"swap", quantiles(run.stages.swap)},
+                    {"render_period", quantiles(run.stages.render_period)},
+                    {"tracker_sample_period", quantiles(run.stages.tracker_period)}};
+  m["simulated"] = scene.world.has_value();
+  m["overlay_error_px"] = spread(run.target_errors_px);
+  m["overlay_error_mm"] = spread(run.target_errors_mm);
+  m["overlay_error_parts_px"] = {{"tracker", spread(column(run, &FrameRecord::tracker_px))},
+                                 {"timing", spread(column(run, &FrameRecord::timing_px))},
+                                 {"calibration", spread(column(run, &FrameRecord::calibration_px))}};
+  m["hidden_fraction"] = frames > 0 ? static_cast<double>(hidden_frames) / frames : 0;
+  m["hidden_by_reason"] = hidden;
+  m["no_video_frames"] = no_video;
+  m["dropped_frames"] = run.capture.dropped + run.slot_overwritten;
+  m["capture"] = {{"frames", run.capture.frames}, {"dropped_by_device", run.capture.dropped}, {"not_drawn", run.slot_overwritten},
+                  {"timeouts", run.capture.timeouts}, {"device_losses", run.capture.device_losses}, {"reconnects", run.capture.reconnects}};
+  const auto& l = run.link;
+  m["tracker_link"] = {{"samples", l.samples}, {"replies", l.replies}, {"crc_errors", l.crc_errors}, {"malformed", l.malformed},
+                       {"resyncs", l.resyncs}, {"timeouts", l.timeouts}, {"device_errors", l.device_errors}, {"duplicates", l.duplicates},
+                       {"link_losses", l.link_losses}, {"reconnects", l.reconnects}, {"clock_suspect", l.clock_suspect}};
+  const auto& c = run.filter;
+  m["filter"] = {{"accepted", c.accepted}, {"initialised", c.initialised}, {"rejected_gate", c.rejected_gate}, {"no_pose", c.no_pose},
+                 {"reinit_after_gap", c.reinit_after_gap}, {"reinit_after_rejections", c.reinit_after_rejections}};
+  m["rss_mb"] = rss_mb("VmRSS:");
+  m["peak_rss_mb"] = rss_mb("VmHWM:");
+  m["realtime"] = {{"applied", run.realtime.applied}, {"not_applied", run.realtime.refused}};
+  m["gl"] = run.gl_description;
+  m["gl_errors"] = run.gl_errors;
+  return m;
+}
+
+void print_run_summary(const SceneConfig& scene, const RunResult& run, const nlohmann::json& m) {
+  char a[32], b[32], c[32], d[32];
+  std::printf("lapnav run: %s: %zu frames in %.1f s (%.1f fps), video %s\n", scene.name.c_str(), run.frames.size(),
+              m["duration_s"].get<double>(), m["fps"].get<double>(), run.video_mode.c_str());
+  std::printf("  overlay shown in %.1f %% of frames", 100 * (1 - m["hidden_fraction"].get<double>()));
+  for (const auto& [reason, share] : m["hidden_by_reason"].items()) std::printf("; hidden (%s) %.1f %%", reason.c_str(), 100 * share.get<double>());
+  std::printf("\n");
+  const auto value = [](const nlohmann::json& j, const char* k) { return j[k].is_null() ? NAN : j[k].get<double>(); };
+  if (scene.world) {
+    const auto& px = m["overlay_error_px"];
+    const auto& mm = m["overlay_error_mm"];
+    std::printf("  overlay error of the plan's targets: mean %s px, p95 %s px, max %s px; mean %s mm (eq. 4.17)\n",
+                ms(value(px, "mean"), a, 32), ms(value(px, "p95"), b, 32), ms(value(px, "max"), c, 32), ms(value(mm, "mean"), d, 32));
+    const auto& parts = m["overlay_error_parts_px"];
+    std::printf("    alone: tracker and filter %s px, video timing %s px, calibration and registration %s px (frame means)\n",
+                ms(value(parts["tracker"], "mean"), a, 32), ms(value(parts["timing"], "mean"), b, 32), ms(value(parts["calibration"], "mean"), c, 32));
+  }
+  for (const auto& [label, key] : {std::pair{"latency, tracker byte to frame composed", "latency_ms"}, std::pair{"render period jitter", "jitter_ms"}}) {
+    const auto& h = m[key];
+    std::printf("  %s: p50 %s, p95 %s, p99 %s, max %s ms\n", label, ms(value(h, "p50"), a, 32), ms(value(h, "p95"), b, 32),
+                ms(value(h, "p99"), c, 32), ms(value(h, "max"), d, 32));
+  }
+  std::printf("  stages (p50 / p99 ms):");
+  for (const auto& [stage, h] : m["stages_ms"].items())
+    std::printf(" %s %s / %s;", stage.c_str(), ms(value(h, "p50"), a, 32), ms(value(h, "p99"), b, 32));
+  std::printf("\n  dropped frames %llu (device %llu, not drawn %llu); tracker: %llu crc errors, %llu link losses, %llu reconnects; rss %.0f MB\n",
+              static_cast<unsigned long long>(m["dropped_frames"].get<std::uint64_t>()),
+              static_cast<unsigned long long>(run.capture.dropped), static_cast<unsigned long long>(run.slot_overwritten),
+              static_cast<unsigned long long>(run.link.crc_errors), static_cast<unsigned long long>(run.link.link_losses),
+              static_cast<unsigned long long>(run.link.reconnects), value(m, "rss_mb"));
+  for (const auto& line : run.realtime.applied) std::printf("  real time: %s\n", line.c_str());
+  for (const auto& line : run.realtime.refused) std::printf("  real time, not applied: %s\n", line.c_str());
+}
+
+core::Status write_error_csv(const std::string& path, const RunResult& run) {
+  FILE* f = std::fopen(path.c_str(), "w");
+  if (!f) return core::Error{core::ErrorKind::invalid_argument, path + ": cannot write the file"};
+  std::fprintf(f, "t_s,sequence,video,shown,reason,pose_age_ms,error_px,error_mm,max_error_px,tracker_px,timing_px,calibration_px\n");
+  const auto cell = [](double v, char* buf) {
+    if (std::isfinite(v)) std::snprintf(buf, 32, "%.4f", v);
+    else buf[0] = '\0';
+    return buf;
+  };
+  char c[8][32];
+  for (const auto& r : run.frames)
+    std::fprintf(f, "%.6f,%u,%d,%d,%s,%s,%s,%s,%s,%s,%s,%s\n", static_cast<double>(r.t_composed_ns - run.started_ns) / 1e9, r.sequence,
+                 r.video ? 1 : 0, r.reason == core::HideReason::none ? 1 : 0, std::string(core::name(r.reason)).c_str(), cell(r.pose_age_ms, c[0]),
+                 cell(r.error_px, c[1]), cell(r.error_mm, c[2]), cell(r.max_error_px, c[3]), cell(r.tracker_px, c[4]), cell(r.timing_px, c[5]),
+                 cell(r.calibration_px, c[6]));
+  const bool ok = std::fclose(f) == 0;
+  if (!ok) return core::Error{core::ErrorKind::invalid_argument, path + ": writing failed"};
+  return {};
+}
+
+core::Status write_error_plot(const std::string& path, const RunResult& run) {
+  constexpr std::uint32_t W = 900, H = 360;
+  constexpr double left = 70, right = 20, top = 20, bottom = 50;
+  auto target = render::RenderTarget::create(W, H);
+  if (!target) return target.error();
+  auto hud = render::HudLayer::create({.pixel_height = 14}, W, H);
+  if (!hud) return hud.error();
+  target.value().bind();
+  glClearColor(1, 1, 1, 1);
+  glClear(GL_COLOR_BUFFER_BIT);
+  const double t_end = std::max(1e-3, static_cast<double>(run.ended_ns - run.started_ns) / 1e9);
+  double y_max = 1;
+  for (const auto& r : run.frames)
+    if (std::isfinite(r.max_error_px)) y_max = std::max(y_max, r.max_error_px);
+  y_max = std::ceil(y_max * 1.1);
+  const auto x_of = [&](double t) { return left + (W - left - right) * t / t_end; };
+  const auto y_of = [&](double e) { return H - bottom - (H - top - bottom) * e / y_max; };
+  const Eigen::Vector4f black{0, 0, 0, 1}, grey{0.6f, 0.6f, 0.6f, 1}, blue{0.1f, 0.3f, 0.8f, 1}, red{0.9f, 0.15f, 0.1f, 0.35f};
+  for (const auto& r : run.frames) {  // hidden frames: a red band from the axis to the top
+    if (r.reason == core::HideReason::none) continue;
+    const double x = x_of(static_cast<double>(r.t_composed_ns - run.started_ns) / 1e9);
+    hud.value().draw_line({x, top}, {x, H - bottom}, 2, red);
+  }
+  std::optional<Eigen::Vector2d> previous;
+  for (const auto& r : run.frames) {
+    if (!std::isfinite(r.error_px)) {
+      previous.reset();
+      continue;
+    }
+    const Eigen::Vector2d p(x_of(static_cast<double>(r.t_composed_ns - run.started_ns) / 1e9), y_of(r.error_px));
+    if (previous) hud.value().draw_line(*previous, p, 1.5, blue);
+    previous = p;
+  }
+  hud.value().draw_line({left, H - bottom}, {W - right, H - bottom}, 1, black);
+  hud.value().draw_line({left, top}, {left, H - bottom}, 1, black);
+  char label[64];
+  for (int k = 0; k <= 4; ++k) {
+    const double e = y_max * k / 4, t = t_end * k / 4;
+    hud.value().draw_line({left - 5, y_of(e)}, {left, y_of(e)}, 1, black);
+    std::snprintf(label, sizeof label, "%.1f", e);
+    hud.value().draw_text(label, left - 45, y_of(e) + 5, black);
+    hud.value().draw_line({x_of(t), H - bottom}, {x_of(t), H - bottom + 5}, 1, black);
+    std::snprintf(label, sizeof label, "%.1f", t);
+    hud.value().draw_text(label, x_of(t) - 12, H - bottom + 20, black);
+  }
+  hud.value().draw_text("overlay error, px (mean over the plan's targets in view); red: overlay hidden", left + 10, top + 14, grey);
+  hud.value().draw_text("run time, s", (W - 80) / 2.0, H - 10, black);
+  return io::write_png_rgb(path, W, H, target.value().read_rgb8());
+}
+
+}  // namespace lapnav::app

@@ -1,0 +1,22 @@
+#pragma once
+// What `lapnav run` says about a run: the summary printed at exit, the metrics JSON (issue 8's
+// keys: frames, fps, latency_ms, jitter_ms, overlay_error_px, overlay_error_mm, hidden_fraction,
+// dropped_frames, rss_mb, and the per-stage histograms, counters and real-time report), and, for
+// simulated runs, the error against run time as CSV and as a PNG plot drawn with the render layer.
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "run_loop.hpp"
+
+namespace lapnav::app {
+
+nlohmann::json run_metrics(const SceneConfig& scene, const RunResult& run);
+void print_run_summary(const SceneConfig& scene, const RunResult& run, const nlohmann::json& metrics);
+// One row per screen shown: t_s (since the run began), sequence, video, shown, reason,
+// pose_age_ms, error_px, error_mm, max_error_px, tracker_px, timing_px, calibration_px.
+core::Status write_error_csv(const std::string& path, const RunResult& run);
+// The per-frame overlay error against run time, with the hidden frames marked in red; drawn in
+// the GL context current on this thread.
+core::Status write_error_plot(const std::string& path, const RunResult& run);
+
+}  // namespace lapnav::app

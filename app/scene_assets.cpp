@@ -1,0 +1,126 @@
+#include "scene_assets.hpp"
+
+#include <spdlog/spdlog.h>
+
+#include <numbers>
+
+#include "lapnav/core/volume/label_surface.hpp"
+#include "lapnav/io/camera_file.hpp"
+#include "lapnav/io/volume_file.hpp"
+#include "label_table.hpp"
+#include "lapnav/sim/trajectory.hpp"
+#include "yaml_fields.hpp"
+
+namespace lapnav::app {
+namespace {
+
+core::Error refuse(const std::string& why) { return core::Error{core::ErrorKind::invalid_argument, why}; }
+
+// A seeded rigid error: `deg` about a random axis and `mm` along a random direction.
+core::Pose seeded_error(std::uint64_t seed, std::uint64_t which, double mm, double deg) {
+  Eigen::Vector3d axis, direction;
+  for (int i = 0; i < 3; ++i) {
+    axis[i] = sim::gaussian(seed, 8000 + which, 0, static_cast<std::uint64_t>(i));
+    direction[i] = sim::gaussian(seed, 8000 + which, 1, static_cast<std::uint64_t>(i));
+  }
+  return {Eigen::Quaterniond(Eigen::AngleAxisd(deg * std::numbers::pi / 180, axis.normalized())), mm * direction.normalized()};
+}
+
+core::Result<core::Pose> read_pose_file(const std::string& path, const char* key) {
+  auto root = load_yaml(path, key);
+  if (!root) return root.error();
+  if (!root.value()[key]) return refuse(path + ": no " + key + " in the file");
+  core::Pose p;
+  if (auto s = read_pose(path, root.value(), "", key, p); !s) return s.error();
+  return p;
+}
+
+core::Status load_calibrations(const SceneConfig& scene, SceneAssets& a) {
+  const SceneWorld* w = scene.world ? &*scene.world : nullptr;
+  if (scene.camera_calibration == "world") {
+    a.lens = w->world.lens;
+    const double f = 1 + w->calibration_error.focal_percent / 100;
+    a.lens.fx *= f, a.lens.fy *= f;
+  } else if (!scene.camera_calibration.empty()) {
+    auto lens = io::read_camera_model(scene.camera_calibration);
+    if (!lens) return lens.error();
+    a.lens = lens.value();
+    if (a.lens.width != scene.width || a.lens.height != scene.height)
+      return refuse(scene.camera_calibration + ": calibrated for " + std::to_string(a.lens.width) + "x" + std::to_string(a.lens.height) +
+                    ", the scene's video is " + std::to_string(scene.width) + "x" + std::to_string(scene.height));
+  }
+  if (scene.hand_eye == "world") {
+    const CalibrationError& e = w->calibration_error;
+    a.T_sensor_camera = w->world.T_sensor_camera * seeded_error(e.seed, 1, e.hand_eye_mm, e.hand_eye_deg);
+  } else if (!scene.hand_eye.empty()) {
+    auto p = read_pose_file(scene.hand_eye, "T_sensor_camera");
+    if (!p) return p.error();
+    a.T_sensor_camera = p.value();
+  }
+  if (scene.registration == "world") {
+    const CalibrationError& e = w->calibration_error;
+    a.T_field_ct = w->world.T_field_ct * seeded_error(e.seed, 2, e.registration_mm, e.registration_deg);
+  } else if (!scene.registration.empty()) {
+    auto p = read_pose_file(scene.registration, "T_field_ct");
+    if (!p) return p.error();
+    a.T_field_ct = p.value();
+  }
+  return {};
+}
+
+core::Status build_meshes(const SceneConfig& scene, const core::Volume& labels, const core::LabelTable& table, SceneAssets& a) {
+  for (const auto& name : scene.shown_labels) {
+    bool found = false;
+    for (const auto& l : table.labels) found |= l.name == name;
+    if (!found) return refuse(scene.path + ": patient.show: no label named '" + name + "' in the label table");
+  }
+  for (const core::Label& l : table.labels) {
+    if (!scene.shown_labels.empty() && std::find(scene.shown_labels.begin(), scene.shown_labels.end(), l.name) == scene.shown_labels.end())
+      continue;
+    auto s = core::label_surface(labels, l.value, {.triangle_budget = scene.triangle_budget});
+    if (!s) return refuse("label '" + l.name + "': " + s.error().message);
+    if (s.value().mesh.indices.empty()) {
+      spdlog::warn("label '{}' has no voxels: nothing to draw", l.name);
+      continue;
+    }
+    a.meshes.push_back({l.name, {std::move(s.value().mesh), Eigen::Vector3f(l.colour[0], l.colour[1], l.colour[2]) / 255.0f,
+                                 static_cast<float>(l.opacity)}});
+  }
+  return {};
+}
+
+}  // namespace
+
+core::Result<SceneAssets> build_scene_assets(const SceneConfig& scene, std::int64_t t0_ns) {
+  SceneAssets a;
+  if (scene.world) {
+    a.phantom = std::make_unique<sim::LiverPhantom>(
+        sim::make_liver_phantom(scene.world->coarse_phantom ? sim::LiverPhantomOptions::coarse() : sim::LiverPhantomOptions{}));
+    a.world = std::make_unique<sim::World>(*a.phantom, scene.world->world, t0_ns);
+    a.targets = a.world->targets();
+  }
+  LAPNAV_TRY(load_calibrations(scene, a));
+  if (scene.volume_layer) {
+    if (scene.ct == "phantom") {
+      a.ct = a.phantom->ct;
+    } else {
+      auto v = io::read_volume(scene.ct);
+      if (!v) return v.error();
+      a.ct = std::move(v.value().volume);
+    }
+  }
+  if (scene.label_layer || scene.tools_layer) {
+    if (scene.labels == "phantom") {
+      LAPNAV_TRY(build_meshes(scene, a.phantom->labels, a.phantom->table, a));
+    } else if (!scene.labels.empty()) {
+      auto v = io::read_volume(scene.labels);
+      if (!v) return v.error();
+      auto table = read_label_table(scene.label_table);
+      if (!table) return table.error();
+      LAPNAV_TRY(build_meshes(scene, v.value().volume, table.value(), a));
+    }
+  }
+  return a;
+}
+
+}  // namespace lapnav::app

@@ -1,0 +1,215 @@
+#include "scene_config.hpp"
+
+#include <filesystem>
+#include <numbers>
+
+#include "yaml_fields.hpp"
+
+namespace lapnav::app {
+namespace {
+
+constexpr double kDeg = std::numbers::pi / 180;
+
+struct SceneReader {
+  const std::string& path;
+  std::filesystem::path folder;
+
+  core::Result<YAML::Node> map(const YAML::Node& parent, const char* key, const std::string& name, const std::set<std::string>& keys,
+                               bool required) const {
+    const YAML::Node n = parent[key];
+    if (!n) {
+      if (required) return config_error(path, parent.Mark(), name, "missing");
+      return YAML::Node(YAML::NodeType::Map);
+    }
+    if (!n.IsMap()) return config_error(path, n.Mark(), name, "expected a mapping");
+    if (auto s = check_keys(path, n, name, keys); !s) return s.error();
+    return n;
+  }
+  // A file the scene names: relative to the scene's folder; "world" and "phantom" pass as they are.
+  core::Status file(const YAML::Node& s, const std::string& sec, const char* key, std::string& out, bool may_be_simulated) const {
+    LAPNAV_TRY(read(path, s, sec, key, out, "a path"));
+    if (out.empty() || (may_be_simulated && (out == "world" || out == "phantom"))) return {};
+    const std::filesystem::path p = std::filesystem::path(out).is_absolute() ? std::filesystem::path(out) : folder / out;
+    if (!std::filesystem::exists(p)) return config_error(path, s[key].Mark(), sec + "." + key, "no such file: " + p.string());
+    out = p.string();
+    return {};
+  }
+  core::Status ms(const YAML::Node& s, const std::string& sec, const char* key, std::int64_t& out_ns, double lo, double hi) const {
+    double ms = static_cast<double>(out_ns) / 1e6;
+    LAPNAV_TRY(read_in_range(path, s, sec, key, ms, lo, hi, ("a time from " + std::to_string(lo) + " to " + std::to_string(hi) + " ms").c_str()));
+    out_ns = static_cast<std::int64_t>(ms * 1e6);
+    return {};
+  }
+};
+
+core::Status read_world(const SceneReader& r, const YAML::Node& n, SceneConfig& scene) {
+  SceneWorld w;
+  const std::string& path = r.path;
+  double seed = 1;
+  LAPNAV_TRY(read_in_range(path, n, "world", "seed", seed, 0, 1e15, "a whole number"));
+  w.world.seed = static_cast<std::uint64_t>(seed);
+  std::string phantom = "coarse";
+  LAPNAV_TRY(read(path, n, "world", "phantom", phantom, "coarse or full"));
+  if (phantom != "coarse" && phantom != "full") return config_error(path, n["phantom"].Mark(), "world.phantom", "expected coarse or full");
+  w.coarse_phantom = phantom == "coarse";
+  LAPNAV_TRY(read_pose(path, n, "world", "T_field_ct", w.world.T_field_ct));
+  LAPNAV_TRY(read_pose(path, n, "world", "T_sensor_camera", w.world.T_sensor_camera));
+  auto breathing = r.map(n, "breathing", "world.breathing", {"amplitude_mm", "period_s"}, false);
+  if (!breathing) return breathing.error();
+  LAPNAV_TRY(read_in_range(path, breathing.value(), "world.breathing", "amplitude_mm", w.world.breathing_amplitude_mm, 0, 50, "0 to 50 mm"));
+  LAPNAV_TRY(read_in_range(path, breathing.value(), "world.breathing", "period_s", w.world.breathing_period_s, 1, 30, "1 to 30 s"));
+  auto lens = r.map(n, "lens", "world.lens", {"fx", "fy", "cx", "cy", "k1", "k2", "p1", "p2", "k3"}, true);
+  if (!lens) return lens.error();
+  core::CameraModel& c = w.world.lens;
+  c.width = scene.width, c.height = scene.height;
+  for (auto [key, slot] : {std::pair{"fx", &c.fx}, std::pair{"fy", &c.fy}})
+    LAPNAV_TRY(read_in_range(path, lens.value(), "world.lens", key, *slot, 1, 1e5, "a focal length of 1 to 1e5 px"));
+  for (auto [key, slot] : {std::pair{"cx", &c.cx}, std::pair{"cy", &c.cy}})
+    LAPNAV_TRY(read_in_range(path, lens.value(), "world.lens", key, *slot, -1e4, 1e4, "a principal point within 1e4 px"));
+  for (auto [key, slot] : {std::pair{"k1", &c.k1}, std::pair{"k2", &c.k2}, std::pair{"p1", &c.p1}, std::pair{"p2", &c.p2}, std::pair{"k3", &c.k3}})
+    LAPNAV_TRY(read_in_range(path, lens.value(), "world.lens", key, *slot, -10, 10, "a coefficient from -10 to 10"));
+  auto noise = r.map(n, "tracker_noise", "world.tracker_noise", {"position_sigma_mm", "rotation_sigma_deg"}, false);
+  if (!noise) return noise.error();
+  double rot_deg = w.tracker_noise.rotation_sigma_rad / kDeg;
+  LAPNAV_TRY(read_in_range(path, noise.value(), "world.tracker_noise", "position_sigma_mm", w.tracker_noise.position_sigma_mm, 0, 10, "0 to 10 mm"));
+  LAPNAV_TRY(read_in_range(path, noise.value(), "world.tracker_noise", "rotation_sigma_deg", rot_deg, 0, 10, "0 to 10 degrees"));
+  w.tracker_noise.rotation_sigma_rad = rot_deg * kDeg;
+  auto video = r.map(n, "video", "world.video",
+                     {"timestamp_jitter_us", "drop_probability", "late_probability", "late_ms", "unplug_after_s", "replug_after_s"}, false);
+  if (!video) return video.error();
+  sim::SimCaptureConfig& v = w.video;
+  const YAML::Node& vn = video.value();
+  LAPNAV_TRY(read_in_range(path, vn, "world.video", "timestamp_jitter_us", v.timestamp_jitter_us, 0, 1e5, "0 to 1e5 us"));
+  LAPNAV_TRY(read_in_range(path, vn, "world.video", "drop_probability", v.drop_probability, 0, 1, "a probability"));
+  LAPNAV_TRY(read_in_range(path, vn, "world.video", "late_probability", v.late_probability, 0, 1, "a probability"));
+  LAPNAV_TRY(read_in_range(path, vn, "world.video", "late_ms", v.late_ms, 0, 1e4, "0 to 1e4 ms"));
+  LAPNAV_TRY(read_in_range(path, vn, "world.video", "unplug_after_s", v.unplug_after_s, -1, 1e6, "seconds (-1: never)"));
+  LAPNAV_TRY(read_in_range(path, vn, "world.video", "replug_after_s", v.replug_after_s, 0, 1e6, "seconds"));
+  v.seed = w.world.seed;
+  v.timestamp_end_of_frame = false;
+  auto error = r.map(n, "calibration_error", "world.calibration_error",
+                     {"seed", "hand_eye_mm", "hand_eye_deg", "registration_mm", "registration_deg", "focal_percent"}, false);
+  if (!error) return error.error();
+  CalibrationError& e = w.calibration_error;
+  const YAML::Node& en = error.value();
+  double error_seed = 1;
+  LAPNAV_TRY(read_in_range(path, en, "world.calibration_error", "seed", error_seed, 0, 1e15, "a whole number"));
+  e.seed = static_cast<std::uint64_t>(error_seed);
+  for (auto [key, slot] : {std::pair{"hand_eye_mm", &e.hand_eye_mm}, std::pair{"registration_mm", &e.registration_mm}})
+    LAPNAV_TRY(read_in_range(path, en, "world.calibration_error", key, *slot, 0, 100, "0 to 100 mm"));
+  for (auto [key, slot] : {std::pair{"hand_eye_deg", &e.hand_eye_deg}, std::pair{"registration_deg", &e.registration_deg}})
+    LAPNAV_TRY(read_in_range(path, en, "world.calibration_error", key, *slot, 0, 45, "0 to 45 degrees"));
+  LAPNAV_TRY(read_in_range(path, en, "world.calibration_error", "focal_percent", e.focal_percent, 0, 50, "0 to 50 %"));
+  scene.world = w;
+  return {};
+}
+
+core::Status read_layers(const std::string& path, const YAML::Node& root, SceneConfig& s) {
+  const YAML::Node n = root["layers"];
+  if (!n || !n.IsSequence() || n.size() == 0)
+    return config_error(path, n ? n.Mark() : root.Mark(), "layers", "expected a list of video, volume, labels, tools, hud");
+  for (const auto& item : n) {
+    const std::string name = item.IsScalar() ? item.as<std::string>() : "";
+    bool* slot = name == "video" ? &s.video_layer : name == "volume" ? &s.volume_layer : name == "labels" ? &s.label_layer
+               : name == "tools" ? &s.tools_layer : name == "hud" ? &s.hud_layer : nullptr;
+    if (!slot) return config_error(path, item.Mark(), "layers", "'" + name + "' is not a layer (video, volume, labels, tools, hud)");
+    *slot = true;
+  }
+  if (s.tools_layer && !s.hud_layer) return config_error(path, n.Mark(), "layers", "tools are drawn by the HUD layer: list hud too");
+  return {};
+}
+
+}  // namespace
+
+core::Result<SceneConfig> load_scene(const std::string& path) {
+  auto loaded = load_yaml(path, "scene");
+  if (!loaded) return loaded.error();
+  const YAML::Node root = loaded.value();
+  if (!root.IsMap()) return config_error(path, root.Mark(), "scene", "expected a mapping of sections");
+  LAPNAV_TRY(check_keys(path, root, "scene", {"name", "tracker", "video", "calibration", "patient", "layers", "safety", "realtime", "world"}));
+  SceneConfig s;
+  s.path = path;
+  const SceneReader r{path, std::filesystem::path(path).parent_path()};
+  LAPNAV_TRY(read(path, root, "scene", "name", s.name, "a name"));
+
+  auto tracker = r.map(root, "tracker", "tracker", {"device", "config", "camera_sensor", "instrument", "filter", "time_offset_ms"}, true);
+  if (!tracker) return tracker.error();
+  const YAML::Node& t = tracker.value();
+  LAPNAV_TRY(read(path, t, "tracker", "device", s.tracker_device, "a device (sim:aurora, serial:/dev/ttyUSB0, ...)"));
+  if (s.tracker_device.empty()) return config_error(path, t.Mark(), "tracker.device", "missing");
+  LAPNAV_TRY(r.file(t, "tracker", "config", s.tracker_config, false));
+  LAPNAV_TRY(read(path, t, "tracker", "camera_sensor", s.camera_sensor, "a port handle (0A) or bird (bird1)"));
+  LAPNAV_TRY(read(path, t, "tracker", "instrument", s.instrument, "a port handle (0B) or bird (bird2)"));
+  LAPNAV_TRY(r.file(t, "tracker", "filter", s.filter_config, false));
+  LAPNAV_TRY(r.ms(t, "tracker", "time_offset_ms", s.time_offset_ns, -1000, 1000));
+
+  auto video = r.map(root, "video", "video", {"device", "format", "size", "fps"}, true);
+  if (!video) return video.error();
+  const YAML::Node& v = video.value();
+  LAPNAV_TRY(read(path, v, "video", "device", s.video_device, "a device (sim:scene, /dev/video0)"));
+  if (s.video_device.empty()) return config_error(path, v.Mark(), "video.device", "missing");
+  LAPNAV_TRY(read(path, v, "video", "format", s.video_format, "a four-character code (YUYV, UYVY, NV12, RGB3, BGR3)"));
+  std::string size = std::to_string(s.width) + "x" + std::to_string(s.height);
+  LAPNAV_TRY(read(path, v, "video", "size", size, "WIDTHxHEIGHT"));
+  unsigned w = 0, h = 0;
+  char tail = 0;
+  if (std::sscanf(size.c_str(), "%ux%u%c", &w, &h, &tail) != 2 || w < 16 || h < 16 || w > 7680 || h > 4320)
+    return config_error(path, v["size"].Mark(), "video.size", "expected WIDTHxHEIGHT, 16x16 to 7680x4320");
+  s.width = w, s.height = h;
+  LAPNAV_TRY(read_in_range(path, v, "video", "fps", s.fps, 1, 240, "1 to 240 frames per second"));
+
+  auto calibration = r.map(root, "calibration", "calibration", {"camera", "hand_eye", "registration"}, false);
+  if (!calibration) return calibration.error();
+  LAPNAV_TRY(r.file(calibration.value(), "calibration", "camera", s.camera_calibration, true));
+  LAPNAV_TRY(r.file(calibration.value(), "calibration", "hand_eye", s.hand_eye, true));
+  LAPNAV_TRY(r.file(calibration.value(), "calibration", "registration", s.registration, true));
+
+  auto patient = r.map(root, "patient", "patient", {"ct", "labels", "label_table", "show", "triangle_budget"}, false);
+  if (!patient) return patient.error();
+  const YAML::Node& p = patient.value();
+  LAPNAV_TRY(r.file(p, "patient", "ct", s.ct, true));
+  LAPNAV_TRY(r.file(p, "patient", "labels", s.labels, true));
+  LAPNAV_TRY(r.file(p, "patient", "label_table", s.label_table, false));
+  LAPNAV_TRY(read(path, p, "patient", "show", s.shown_labels, "a list of label names"));
+  double budget = static_cast<double>(s.triangle_budget);
+  LAPNAV_TRY(read_in_range(path, p, "patient", "triangle_budget", budget, 100, 1e7, "100 to 1e7 triangles per label"));
+  s.triangle_budget = static_cast<std::size_t>(budget);
+
+  LAPNAV_TRY(read_layers(path, root, s));
+
+  auto safety = r.map(root, "safety", "safety", {"max_pose_age_ms", "max_rms_mm", "video_timeout_ms"}, false);
+  if (!safety) return safety.error();
+  LAPNAV_TRY(r.ms(safety.value(), "safety", "max_pose_age_ms", s.gate.max_pose_age_ns, 1, 1000));
+  LAPNAV_TRY(read_in_range(path, safety.value(), "safety", "max_rms_mm", s.gate.max_rms_mm, 0.01, 100, "0.01 to 100 mm"));
+  LAPNAV_TRY(r.ms(safety.value(), "safety", "video_timeout_ms", s.video_timeout_ns, 10, 10000));
+
+  auto realtime = r.map(root, "realtime", "realtime", {"fifo", "lock_memory", "cpu_dma_latency"}, false);
+  if (!realtime) return realtime.error();
+  LAPNAV_TRY(read(path, realtime.value(), "realtime", "fifo", s.fifo, "true or false"));
+  LAPNAV_TRY(read(path, realtime.value(), "realtime", "lock_memory", s.lock_memory, "true or false"));
+  LAPNAV_TRY(read(path, realtime.value(), "realtime", "cpu_dma_latency", s.cpu_dma_latency, "true or false"));
+
+  if (root["world"]) {
+    auto world = r.map(root, "world", "world",
+                       {"seed", "phantom", "T_field_ct", "T_sensor_camera", "breathing", "lens", "tracker_noise", "video", "calibration_error"}, true);
+    if (!world) return world.error();
+    LAPNAV_TRY(read_world(r, world.value(), s));
+  }
+  // What needs the world must have one.
+  const bool simulated_parts = s.video_device == "sim:scene" || s.camera_calibration == "world" || s.hand_eye == "world" ||
+                               s.registration == "world" || s.ct == "phantom" || s.labels == "phantom";
+  if (simulated_parts && !s.world)
+    return config_error(path, root.Mark(), "world", "sim:scene, 'world' calibrations and the 'phantom' patient need a world: section");
+  for (auto [name, value] : {std::pair{"calibration.camera", &s.camera_calibration}, std::pair{"calibration.hand_eye", &s.hand_eye},
+                             std::pair{"calibration.registration", &s.registration}}) {
+    if (value->empty() && (s.volume_layer || s.label_layer))
+      return config_error(path, root.Mark(), name, "missing: the overlay's layers need it (a file, or world)");
+  }
+  if ((s.volume_layer && s.ct.empty()) || (s.label_layer && s.labels.empty()))
+    return config_error(path, root.Mark(), "patient", "the volume layer needs patient.ct and the label layer patient.labels");
+  if (!s.labels.empty() && s.labels != "phantom" && s.label_table.empty())
+    return config_error(path, root.Mark(), "patient.label_table", "a label map file needs its label table");
+  return s;
+}
+
+}  // namespace lapnav::app

@@ -1,0 +1,61 @@
+# The simulated liver scene: the README's main job (`lapnav run --scene config/scenes/sim-liver.yaml`).
+# Every device is simulated: an NDI Aurora on a pty (the real driver reads it) and a capture
+# card behind the V4L2 interface showing the simulated laparoscope's picture. The world section
+# is the simulator's truth; the unit sees only what its devices and calibration files tell it.
+# Paths are relative to this file's folder.
+name: simulated liver
+
+tracker:
+  # serial:/dev/ttyUSB0?baud=921600, pty:/tmp/x, or sim:aurora?seed=N&faults=SPEC (sim/faults.hpp)
+  device: sim:aurora?tools=2&seed=3
+  # config: ../trackers/aurora.yaml   # the device file, as for `lapnav track --config`
+  camera_sensor: "0A"        # the laparoscope's sensor (port handle)
+  instrument: "0B"           # a tracked instrument whose tip distance the HUD shows
+  filter: ../filter.yaml     # the pose filter (core/filter/pose_filter.hpp)
+  time_offset_ms: 0          # temporal calibration: the pose is taken at capture time + this
+
+video:
+  device: sim:scene          # or /dev/video0
+  format: YUYV
+  size: 768x576
+  fps: 25
+
+calibration:                 # files (lapnav calibrate camera / handeye, lapnav register), or
+  camera: world              # "world": the simulator's truth with world.calibration_error
+  hand_eye: world
+  registration: world
+
+patient:
+  ct: phantom                # a CT file (DICOM folder, NRRD, NIfTI, MetaImage), or the simulated phantom
+  labels: phantom            # a label map file (with label_table: its YAML), or the phantom's
+  show: [portal vein, hepatic veins, tumour]   # names from the label table; absent: all
+  triangle_budget: 20000     # per label (bench_liver_scene sweeps it)
+
+layers: [video, labels, tools, hud]   # and volume: the CT ray cast (2 fps on llvmpipe)
+
+safety:
+  max_pose_age_ms: 100       # an older pose hides the overlay
+  max_rms_mm: 1.0            # the tracker's RMS above this hides it
+  video_timeout_ms: 200      # no frame this long: the "no video" screen
+
+realtime:
+  # The simulated camera draws on the capture thread with llvmpipe: under SCHED_FIFO the
+  # simulator would starve the unit on two cores. The unit's own scene turns it on.
+  fifo: false
+  lock_memory: true
+  cpu_dma_latency: true
+
+world:
+  seed: 3
+  phantom: coarse            # 2 mm voxels; full: the thesis' 512 x 512 x 90 at 0.7 mm
+  # The patient supine under the field generator: the CT's posterior (y) and superior (z) point
+  # away from and along it; the liver's centre ~280 mm from the generator.
+  T_field_ct: {translation_mm: [55, -40, -405], rotation_wxyz: [0, 1, 0, 0]}
+  breathing: {amplitude_mm: 0, period_s: 4}
+  # The sensor 35 mm behind the lens on the scope's shaft, 8 degrees off its axes.
+  T_sensor_camera: {translation_mm: [2, -4, 35], rotation_wxyz: [0.997564050, 0.041853884, 0.055805179, 0]}
+  lens: {fx: 560, fy: 560, cx: 383.5, cy: 287.5, k1: -0.32, k2: 0.12, p1: 0, p2: 0, k3: 0}
+  tracker_noise: {position_sigma_mm: 0.2, rotation_sigma_deg: 0.06}
+  video: {timestamp_jitter_us: 150, drop_probability: 0, unplug_after_s: -1}
+  # What the unit's calibrations get wrong (seeded directions): a good hand-eye and registration.
+  calibration_error: {seed: 1, hand_eye_mm: 0.5, hand_eye_deg: 0.2, registration_mm: 1.0, registration_deg: 0.3, focal_percent: 0.5}

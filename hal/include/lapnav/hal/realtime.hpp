@@ -1,0 +1,43 @@
+#pragma once
+// Real-time setup of the unit's threads (DESIGN.md "Shapes to follow": threads, priorities and
+// rates declared in one table). Each setting is applied when the OS permits it and reported, in
+// words, when it does not (an unprivileged run, a laptop, CI): the loop runs either way.
+//   SCHED_FIFO at the thread's priority (needs CAP_SYS_NICE or an RLIMIT_RTPRIO, which
+//     config/systemd/lapnav.service grants);
+//   CPU affinity (a CPU the machine does not have is reported, not applied);
+//   mlockall(MCL_CURRENT | MCL_FUTURE), so no page of the process is swapped out or faulted in
+//     late (needs RLIMIT_MEMLOCK);
+//   /dev/cpu_dma_latency held at 0 us, so no CPU enters a deep idle state while the unit runs.
+#include <string>
+#include <vector>
+
+namespace lapnav::hal {
+
+struct ThreadSpec {
+  const char* name;  // at most 15 characters (pthread_setname_np)
+  int fifo_priority;  // 1..99; 0: the normal scheduler
+  int cpu;            // -1: any
+};
+
+// What was applied and what was not, one line each.
+struct RealtimeReport {
+  std::vector<std::string> applied, refused;
+};
+
+// Names the calling thread and applies its spec.
+void setup_this_thread(const ThreadSpec& spec, RealtimeReport& report);
+
+// Process-wide: mlockall and the DMA latency request, held until the object goes.
+class ProcessRealtime {
+ public:
+  explicit ProcessRealtime(RealtimeReport& report);
+  ~ProcessRealtime();
+  ProcessRealtime(const ProcessRealtime&) = delete;
+  ProcessRealtime& operator=(const ProcessRealtime&) = delete;
+
+ private:
+  int dma_latency_fd_ = -1;
+  bool locked_ = false;
+};
+
+}  // namespace lapnav::hal
