@@ -40,7 +40,7 @@ int run_run(const RunCommandOptions& o) {
     std::error_code ec;
     std::filesystem::create_directories(o.out_dir, ec);
     if (ec) return fail("--out " + o.out_dir + ": cannot create the folder (" + ec.message() + ")");
-    if (auto why = unwritable((std::filesystem::path(o.out_dir) / "errors.csv").string())) return fail("--out " + *why);
+    if (auto why = unwritable((std::filesystem::path(o.out_dir) / "frames.csv").string())) return fail("--out " + *why);
   }
   if (!o.metrics.empty())
     if (auto why = unwritable(o.metrics)) return fail("--metrics " + *why);
@@ -59,11 +59,14 @@ int run_run(const RunCommandOptions& o) {
     std::printf("wrote %s\n", o.metrics.c_str());
   }
   if (!o.out_dir.empty()) {
-    const std::string csv = (std::filesystem::path(o.out_dir) / "errors.csv").string();
-    const std::string png = (std::filesystem::path(o.out_dir) / "errors.png").string();
-    if (auto s = write_error_csv(csv, run.value()); !s) return fail(s.error().message);
-    if (auto s = write_error_plot(png, run.value()); !s) return fail(s.error().message);
-    std::printf("wrote %s and %s\n", csv.c_str(), png.c_str());
+    const std::string csv = (std::filesystem::path(o.out_dir) / "frames.csv").string();
+    if (auto s = write_frames_csv(csv, run.value()); !s) return fail(s.error().message);
+    std::printf("wrote %s\n", csv.c_str());
+    if (scene.value().world) {
+      const std::string png = (std::filesystem::path(o.out_dir) / "errors.png").string();
+      if (auto s = write_error_plot(png, run.value()); !s) return fail(s.error().message);
+      std::printf("wrote %s\n", png.c_str());
+    }
   }
   return 0;
 }
@@ -79,7 +82,7 @@ Command add_run_command(CLI::App& app) {
   auto* frames = cmd->add_option("--frames", o->frames, "stop after N screens")->check(CLI::PositiveNumber);
   cmd->add_option("--duration", o->duration_s, "stop after S seconds")->check(CLI::PositiveNumber)->excludes(frames);
   cmd->add_option("--snapshot-every", o->snapshot_every, "write every N-th screen as a PNG into --out")->check(CLI::PositiveNumber);
-  cmd->add_option("--out", o->out_dir, "folder for snapshots and, for simulated scenes, errors.csv and errors.png");
+  cmd->add_option("--out", o->out_dir, "folder for snapshots, frames.csv (one row per screen) and, for simulated scenes, errors.png");
   cmd->add_option("--metrics", o->metrics, "write the run's metrics as JSON");
   return [o] { return run_run(*o); };  // SIGINT/SIGTERM end the run cleanly, its reports still written
 }

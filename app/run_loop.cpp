@@ -412,6 +412,8 @@ core::Result<RunResult> run_scene(const SceneConfig& scene, SceneAssets& assets,
       const core::OverlayDecision decision = core::decide_overlay(gate_input, scene.gate);
       record.reason = decision.reason;
       record.pose_age_ms = decision.pose_age_ms;
+      if (gate_input.pose.ok())
+        for (int i = 0; i < 3; ++i) record.sensor_mm[i] = gate_input.pose.pose.T_field_sensor.translation_mm[i];
       std::optional<core::Pose> T_camera_ct;
       if (decision.shown())  // eq. 4.16
         T_camera_ct = assets.T_sensor_camera.inverse() * gate_input.pose.pose.T_field_sensor.inverse() * assets.T_field_ct;

@@ -51,6 +51,9 @@ struct FrameRecord {
   bool video = false;
   core::HideReason reason = core::HideReason::none;  // none: the overlay was drawn
   double pose_age_ms = 0;
+  // The camera sensor's position the frame was drawn with (T_field_sensor at the capture time),
+  // NaN without a pose; for the latency rig, which steps the pose and looks for it.
+  double sensor_mm[3] = {NAN, NAN, NAN};
   // Simulated runs, over the plan's targets in view (NaN when hidden or none in view).
   double error_px = NAN, error_mm = NAN, max_error_px = NAN;
   double tracker_px = NAN, timing_px = NAN, calibration_px = NAN;

@@ -142,23 +142,24 @@ void print_run_summary(const SceneConfig& scene, const RunResult& run, const nlo
   for (const auto& line : run.realtime.refused) std::printf("  real time, not applied: %s\n", line.c_str());
 }
 
-core::Status write_error_csv(const std::string& path, const RunResult& run) {
+core::Status write_frames_csv(const std::string& path, const RunResult& run) {
   FILE* f = std::fopen(path.c_str(), "w");
   if (!f) return core::Error{core::ErrorKind::invalid_argument, path + ": cannot write the file"};
-  std::fprintf(f, "t_s,sequence,video,shown,reason,pose_age_ms,error_px,error_mm,max_error_px,tracker_px,timing_px,calibration_px\n");
-  const auto cell = [](double v, char* buf) {
-    if (std::isfinite(v)) std::snprintf(buf, 32, "%.4f", v);
-    else buf[0] = '\0';
-    return buf;
+  std::fprintf(f, "t_s,t_composed_ns,t_capture_ns,sequence,video,shown,reason,pose_age_ms,sensor_x_mm,sensor_y_mm,sensor_z_mm,"
+                  "error_px,error_mm,max_error_px,tracker_px,timing_px,calibration_px\n");
+  char c[10][32];
+  const auto cell = [&c](int k, double v) {
+    if (std::isfinite(v)) std::snprintf(c[k], sizeof c[k], "%.4f", v);
+    else c[k][0] = '\0';
+    return c[k];
   };
-  char c[8][32];
   for (const auto& r : run.frames)
-    std::fprintf(f, "%.6f,%u,%d,%d,%s,%s,%s,%s,%s,%s,%s,%s\n", static_cast<double>(r.t_composed_ns - run.started_ns) / 1e9, r.sequence,
-                 r.video ? 1 : 0, r.reason == core::HideReason::none ? 1 : 0, std::string(core::name(r.reason)).c_str(), cell(r.pose_age_ms, c[0]),
-                 cell(r.error_px, c[1]), cell(r.error_mm, c[2]), cell(r.max_error_px, c[3]), cell(r.tracker_px, c[4]), cell(r.timing_px, c[5]),
-                 cell(r.calibration_px, c[6]));
-  const bool ok = std::fclose(f) == 0;
-  if (!ok) return core::Error{core::ErrorKind::invalid_argument, path + ": writing failed"};
+    std::fprintf(f, "%.6f,%lld,%lld,%u,%d,%d,%s,%s,%s,%s,%s,%s,%s,%s,%s,%s,%s\n", static_cast<double>(r.t_composed_ns - run.started_ns) / 1e9,
+                 static_cast<long long>(r.t_composed_ns), static_cast<long long>(r.t_capture_ns), r.sequence, r.video ? 1 : 0,
+                 r.reason == core::HideReason::none ? 1 : 0, std::string(core::name(r.reason)).c_str(), cell(0, r.pose_age_ms),
+                 cell(1, r.sensor_mm[0]), cell(2, r.sensor_mm[1]), cell(3, r.sensor_mm[2]), cell(4, r.error_px), cell(5, r.error_mm),
+                 cell(6, r.max_error_px), cell(7, r.tracker_px), cell(8, r.timing_px), cell(9, r.calibration_px));
+  if (std::fclose(f) != 0) return core::Error{core::ErrorKind::invalid_argument, path + ": writing failed"};
   return {};
 }
 

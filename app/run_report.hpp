@@ -12,9 +12,11 @@ namespace lapnav::app {
 
 nlohmann::json run_metrics(const SceneConfig& scene, const RunResult& run);
 void print_run_summary(const SceneConfig& scene, const RunResult& run, const nlohmann::json& metrics);
-// One row per screen shown: t_s (since the run began), sequence, video, shown, reason,
-// pose_age_ms, error_px, error_mm, max_error_px, tracker_px, timing_px, calibration_px.
-core::Status write_error_csv(const std::string& path, const RunResult& run);
+// One row per screen shown (the frame log the latency rig reads): t_s (since the run began),
+// t_composed_ns and t_capture_ns (CLOCK_MONOTONIC; 0 for a "no video" screen), sequence, video,
+// shown, reason, pose_age_ms, sensor_x_mm, sensor_y_mm, sensor_z_mm (the pose drawn with),
+// error_px, error_mm, max_error_px, tracker_px, timing_px, calibration_px (simulated runs).
+core::Status write_frames_csv(const std::string& path, const RunResult& run);
 // The per-frame overlay error against run time, with the hidden frames marked in red; drawn in
 // the GL context current on this thread.
 core::Status write_error_plot(const std::string& path, const RunResult& run);

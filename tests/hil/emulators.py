@@ -106,6 +106,10 @@ class PyAurora(PtyEmulator):
     def reply(self, payload: bytes):
         self.send(payload + b"%04X" % crc16_arc(payload) + b"\r")
 
+    def pose(self, handle, frame):
+        """What the tool at `handle` reports at `frame`; subclasses move it otherwise."""
+        return pose_at(self.seed, handle, frame / self.RATE_HZ)
+
     def on_bytes(self, data):
         for b in data:
             if b == 0x0D:
@@ -161,7 +165,7 @@ class PyAurora(PtyEmulator):
             records = []
             for k in sorted(self.handles):
                 if self.handles[k]["enabled"]:
-                    pos, q = pose_at(self.seed, k, frame / self.RATE_HZ)
+                    pos, q = self.pose(k, frame)
                     self.truth[("%02X" % k, frame)] = (pos, q)
                     records.append((k, pos, q, frame))
             return self.send_bx(records) if name == b"BX" else self.send_tx(records)

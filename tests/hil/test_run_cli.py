@@ -1,0 +1,350 @@
+"""`lapnav run` as a separate process (issue 8): the README's simulated liver scene, its metrics
+and reports against the simulator's truth, the safety rules under injected faults (tracker tool
+missing, tracker cable pull, camera unplug), bad scene files, and the latency/jitter rig: the
+Python Aurora emulator on a real pty, stepping the laparoscope's pose from outside the process,
+and the frame log telling when the first presented frame showed each step."""
+import csv
+import json
+import math
+import os
+import re
+import subprocess
+import threading
+from pathlib import Path
+
+import pytest
+
+from emulators import PyAurora, _now
+from test_calibrate_cli import LAPNAV, write_opencv_camera
+
+REPO = Path(__file__).resolve().parents[2]
+SCENE = REPO / "config" / "scenes" / "sim-liver.yaml"
+REPORTS = Path(LAPNAV).resolve().parents[1] / "reports"
+
+
+def run(*args, timeout=300):
+    return subprocess.run([LAPNAV, "run", *map(str, args)], capture_output=True, text=True, timeout=timeout)
+
+
+def scene_file(tmp_path, name="scene.yaml", **changes):
+    """The README's scene with whole lines replaced: changes maps a key (as it starts its line,
+    e.g. "device: sim:aurora") to the line's new text; paths made absolute."""
+    text = SCENE.read_text().replace("filter: ../filter.yaml", f"filter: {REPO / 'config' / 'filter.yaml'}")
+    for start, new in changes.items():
+        text, n = re.subn(rf"^(\s*){re.escape(start)}.*$", lambda m: m.group(1) + new, text, count=1, flags=re.M)
+        assert n == 1, start
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+def frames_of(out):
+    with open(out / "frames.csv") as f:
+        return list(csv.DictReader(f))
+
+
+def number(row, key):
+    return float(row[key]) if row[key] != "" else math.nan
+
+
+def runs_of(rows, predicate):
+    """Maximal runs of consecutive rows for which predicate holds, as (first, last) rows."""
+    runs, start, last = [], None, None
+    for r in rows:
+        if predicate(r):
+            start = start or r
+            last = r
+        elif start:
+            runs.append((start, last))
+            start = None
+    if start:
+        runs.append((start, last))
+    return runs
+
+
+def test_the_readme_scene_reports_every_metric_against_the_truth(tmp_path):
+    out = tmp_path / "out"
+    p = run("--scene", SCENE, "--headless", "--frames", 60, "--snapshot-every", 30, "--out", out, "--metrics", out / "metrics.json")
+    assert p.returncode == 0, p.stderr
+    m = json.loads((out / "metrics.json").read_text())
+    for key in ("frames", "fps", "latency_ms", "jitter_ms", "overlay_error_px", "overlay_error_mm", "hidden_fraction", "dropped_frames", "rss_mb"):
+        assert key in m, key
+    for key in ("latency_ms", "jitter_ms"):
+        assert set(m[key]) >= {"p50", "p95", "p99", "max"} and m[key]["p50"] <= m[key]["p99"] <= m[key]["max"]
+    for key in ("overlay_error_px", "overlay_error_mm"):
+        assert set(m[key]) >= {"mean", "p95", "max"} and 0 < m[key]["mean"] <= m[key]["p95"] <= m[key]["max"]
+    assert m["frames"] == 60 and m["gl_errors"] == 0 and m["fps"] > 0 and 0 < m["rss_mb"] < 4096
+    assert m["hidden_fraction"] < 0.1  # the first frames may predate the first pose
+    # The scene's calibrations are wrong by ~1 mm (registration) and 0.5 mm (hand-eye): they
+    # dominate the tracker's 0.2 mm noise, and eq. 4.17 puts the error near a millimetre.
+    parts = m["overlay_error_parts_px"]
+    assert parts["calibration"]["mean"] > parts["tracker"]["mean"]
+    assert 0.3 < m["overlay_error_mm"]["mean"] < 4
+    assert sorted(x.name for x in out.glob("frame_*.png")) == ["frame_000030.png", "frame_000060.png"]
+    assert (out / "frame_000030.png").read_bytes()[16:24] == (768).to_bytes(4, "big") + (576).to_bytes(4, "big")
+    assert (out / "errors.png").stat().st_size > 1000
+    rows = frames_of(out)
+    assert len(rows) == 60 and all(r["reason"] in ("shown", "frame_too_old", "no_tracker_data", "no_video") for r in rows)
+    assert "overlay error of the plan's targets" in p.stdout
+
+
+def test_with_true_calibrations_only_the_tracker_and_timing_err(tmp_path):
+    scene = scene_file(tmp_path, **{"calibration_error:": "calibration_error: {}"})
+    out = tmp_path / "out"
+    p = run("--scene", scene, "--frames", 50, "--out", out, "--metrics", out / "m.json")
+    assert p.returncode == 0, p.stderr
+    rows = [r for r in frames_of(out) if r["shown"] == "1" and r["error_px"] != ""]
+    assert len(rows) > 40
+    # The unit's lens, hand-eye and registration are the truth: that part is zero but for rounding.
+    assert max(number(r, "calibration_px") for r in rows) < 1e-6
+    # What is left: 0.2 mm / 0.06 deg of tracker noise through the filter, at ~100 mm from the liver.
+    m = json.loads((out / "m.json").read_text())
+    assert m["overlay_error_px"]["mean"] < 3 and m["overlay_error_mm"]["mean"] < 0.6
+    for r in rows:
+        assert abs(number(r, "error_px") - number(r, "tracker_px")) < number(r, "timing_px") + 0.05
+
+
+def test_a_registration_error_shows_as_its_size_in_millimetres(tmp_path):
+    # The CT shifted 2 mm in the field (no rotation): eq. 4.17 measures the part of the shift
+    # across each target's line of sight, so between 0 and 2 mm per target.
+    scene = scene_file(tmp_path, **{"calibration_error:": "calibration_error: {seed: 4, registration_mm: 2.0}",
+                                    "tracker_noise:": "tracker_noise: {position_sigma_mm: 0.0, rotation_sigma_deg: 0.0}"})
+    out = tmp_path / "out"
+    p = run("--scene", scene, "--frames", 40, "--out", out, "--metrics", out / "m.json")
+    assert p.returncode == 0, p.stderr
+    m = json.loads((out / "m.json").read_text())
+    assert 0.5 < m["overlay_error_mm"]["mean"] < 2.05 and m["overlay_error_mm"]["max"] < 2.05
+    assert m["overlay_error_parts_px"]["tracker"]["mean"] < 0.3
+
+
+def test_a_missing_sensor_hides_the_overlay_and_it_comes_back(tmp_path):
+    # The laparoscope's sensor goes missing for 0.5 s at the end of every 2 s.
+    scene = scene_file(tmp_path, **{"device: sim:aurora": "device: sim:aurora?tools=2&seed=3&faults=missing=2:0.5"})
+    out = tmp_path / "out"
+    p = run("--scene", scene, "--duration", 7, "--out", out, "--metrics", out / "m.json")
+    assert p.returncode == 0, p.stderr
+    rows = [r for r in frames_of(out) if r["video"] == "1"]
+    hidden = runs_of(rows, lambda r: r["reason"] == "tool_missing")
+    assert len(hidden) >= 2, [r["reason"] for r in rows]
+    period = max(float(b["t_capture_ns"]) - float(a["t_capture_ns"]) for a, b in zip(rows, rows[1:])) / 1e9
+    for first, last in hidden:
+        # By capture time (what the gate judges): 0.5 s, give or take the frame period and the
+        # tracker's 25 ms at either end.
+        span = (float(last["t_capture_ns"]) - float(first["t_capture_ns"])) / 1e9
+        assert abs(span - 0.5) < period + 0.06, span
+    for a, b in zip(hidden, hidden[1:]):
+        assert abs((float(b[0]["t_capture_ns"]) - float(a[0]["t_capture_ns"])) / 1e9 - 2.0) < period + 0.06
+    # Between the faults the overlay is back, and never shown with a pose older than the limit.
+    assert rows[-1]["shown"] == "1" or rows[-1]["reason"] == "tool_missing"
+    shown = [r for r in rows if r["shown"] == "1"]
+    assert len(shown) > len(rows) / 2 and max(number(r, "pose_age_ms") for r in shown) <= 100
+    m = json.loads((out / "m.json").read_text())
+    assert 0.15 < m["hidden_by_reason"]["tool_missing"] < 0.35
+    assert "laparoscope sensor not seen by the tracker" in p.stdout or m["hidden_by_reason"]
+
+
+def test_a_tracker_cable_pull_hides_the_overlay_until_the_link_is_back(tmp_path):
+    scene = scene_file(tmp_path, **{"device: sim:aurora": "device: sim:aurora?tools=2&seed=3&faults=unplug=1.5:1"})
+    out = tmp_path / "out"
+    p = run("--scene", scene, "--duration", 7, "--out", out, "--metrics", out / "m.json")
+    assert p.returncode == 0, p.stderr
+    m = json.loads((out / "m.json").read_text())
+    assert m["tracker_link"]["link_losses"] >= 1 and m["tracker_link"]["reconnects"] >= 1
+    rows = [r for r in frames_of(out) if r["video"] == "1"]
+    lost = runs_of(rows, lambda r: r["shown"] == "0" and r["reason"] in ("pose_stale", "tracker_link_down"))
+    assert len(lost) == 1, [r["reason"] for r in rows]
+    first, last = lost[0]
+    # Stale within the 100 ms limit: every shown frame's pose is younger than that.
+    assert max(number(r, "pose_age_ms") for r in rows if r["shown"] == "1") <= 100
+    assert 0.9 < (float(last["t_capture_ns"]) - float(first["t_capture_ns"])) / 1e9 < 6
+    assert rows[-1]["shown"] == "1"  # back after the reconnect
+
+
+def test_a_camera_unplug_shows_no_video_and_recovers(tmp_path):
+    scene = scene_file(tmp_path, **{"video: {timestamp_jitter_us": "video: {timestamp_jitter_us: 150, unplug_after_s: 1.5, replug_after_s: 1.0}"})
+    out = tmp_path / "out"
+    p = run("--scene", scene, "--duration", 6, "--out", out, "--metrics", out / "m.json")
+    assert p.returncode == 0, p.stderr
+    m = json.loads((out / "m.json").read_text())
+    assert m["capture"]["device_losses"] >= 1 and m["capture"]["reconnects"] >= 1
+    rows = frames_of(out)
+    gaps = runs_of(rows, lambda r: r["reason"] == "no_video")
+    assert len(gaps) == 1
+    first, last = gaps[0]
+    assert 0.8 < float(last["t_s"]) - float(first["t_s"]) < 4
+    after = rows[rows.index(last) + 1:]
+    assert after and all(r["video"] == "1" for r in after) and after[-1]["shown"] == "1"
+
+
+@pytest.mark.parametrize("changes,sentence", [
+    ({"name:": "name: x\nunknown_section: 1"}, "field 'scene.unknown_section': unknown field"),
+    ({"layers:": "layers: [video, sparkles]"}, "field 'layers': 'sparkles' is not a layer"),
+    ({"size:": "size: 768by576"}, "field 'video.size': expected WIDTHxHEIGHT"),
+    ({"T_field_ct:": "T_field_ct: {translation_mm: [0, 0, 0], rotation_wxyz: [1, 1, 0, 0]}"},
+     "field 'world.T_field_ct.rotation_wxyz': expected a unit quaternion"),
+    ({"max_pose_age_ms:": "max_pose_age_ms: 0"}, "field 'safety.max_pose_age_ms': expected a time from"),
+    ({"camera_sensor:": "camera_sensor: \"0A\"\n  colour: red"}, "field 'tracker.colour': unknown field"),
+])
+def test_a_bad_scene_is_refused_naming_the_field(tmp_path, changes, sentence):
+    scene = scene_file(tmp_path, **changes)
+    p = run("--scene", scene, "--frames", 1)
+    assert p.returncode == 1
+    assert p.stderr.startswith(f"lapnav run: {scene}:") and sentence in p.stderr and p.stderr.count("\n") == 1, p.stderr
+
+
+def test_a_simulated_camera_without_a_world_is_refused(tmp_path):
+    scene = scene_file(tmp_path)
+    text = scene.read_text()
+    scene.write_text(text[:text.index("world:")])
+    p = run("--scene", scene, "--frames", 1)
+    assert p.returncode == 1 and "need a world: section" in p.stderr, p.stderr
+
+
+class SteppingAurora(PyAurora):
+    """One tool that holds still and jumps 20 mm along x and back every `period` seconds. Each
+    step's first reply is timed as the rig would time the wire: when its last byte was written."""
+
+    def __init__(self, period=0.5):
+        super().__init__(tools=1, seed=1)
+        self.period = period
+        self.step_written = {}  # step index -> CLOCK_MONOTONIC seconds of its first reply's last byte
+        self.step_of_reply = None
+
+    def pose(self, handle, frame):
+        step = int(frame / self.RATE_HZ / self.period)
+        self.step_of_reply = step
+        return [20.0 * (step % 2), 0.0, -300.0], (1.0, 0.0, 0.0, 0.0)
+
+    def handle(self, line):
+        self.step_of_reply = None
+        super().handle(line)
+        if self.step_of_reply is not None and self.step_of_reply not in self.step_written:
+            self.step_written[self.step_of_reply] = _now()
+
+
+def rig_scene(tmp_path, port):
+    """Real devices as the unit sees them: the tracker on a pty, the simulated capture card's test
+    pattern, calibration files; no world."""
+    camera = tmp_path / "camera.yaml"
+    import numpy as np
+    write_opencv_camera(camera, np.array([[560.0, 0, 383.5], [0, 560.0, 287.5], [0, 0, 1]]), 768, 576)
+    (tmp_path / "hand_eye.yaml").write_text("T_sensor_camera: {translation_mm: [0, 0, 0], rotation_wxyz: [1, 0, 0, 0]}\n")
+    (tmp_path / "registration.yaml").write_text("T_field_ct: {translation_mm: [0, 0, 0], rotation_wxyz: [1, 0, 0, 0]}\n")
+    # No gate and a fast filter: the rig times the software, not the filter's smoothing.
+    (tmp_path / "filter.yaml").write_text("filter:\n  responsiveness_hz: 40\n  gate_probability: 1\n")
+    scene = tmp_path / "rig.yaml"
+    scene.write_text(f"""name: latency rig
+tracker: {{device: "{port}", camera_sensor: "0A", filter: filter.yaml}}
+video: {{device: "sim:pattern", format: YUYV, size: 768x576, fps: 25}}
+calibration: {{camera: camera.yaml, hand_eye: hand_eye.yaml, registration: registration.yaml}}
+layers: [video, hud]
+realtime: {{fifo: false}}
+""")
+    return scene
+
+
+def write_histogram(values_ms, path, title):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, ax = plt.subplots(figsize=(7, 3.5))
+    ax.hist(values_ms, bins=30)
+    ax.set_xlabel("ms")
+    ax.set_ylabel("count")
+    ax.set_title(title)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+
+
+def percentile(values, p):
+    v = sorted(values)
+    return v[max(0, math.ceil(p * len(v)) - 1)]
+
+
+def test_latency_rig_pose_steps_from_outside_the_process(tmp_path):
+    emu = SteppingAurora(period=0.5)
+    emu.start()
+    out = tmp_path / "out"
+    try:
+        p = run("--scene", rig_scene(tmp_path, emu.slave_path), "--duration", 8, "--out", out, "--metrics", out / "m.json")
+    finally:
+        emu.stop()
+    assert p.returncode == 0, p.stderr
+    rows = [r for r in frames_of(out) if r["video"] == "1" and r["sensor_x_mm"] != ""]
+    assert rows and all(r["shown"] == "1" for r in rows[5:])  # calibrated, tracked: the overlay is up
+    # Each step after the first: the first presented frame whose pose shows it (within 2 mm).
+    latencies, checked = [], 0
+    for step, written in sorted(emu.step_written.items()):
+        if step == 0:
+            continue
+        x_new = 20.0 * (step % 2)
+        later = [r for r in rows if int(r["t_composed_ns"]) / 1e9 > written]
+        first = next((r for r in later if abs(number(r, "sensor_x_mm") - x_new) < 2), None)
+        if first is None:
+            assert written > int(rows[-1]["t_composed_ns"]) / 1e9 - 0.3, f"step {step} never shown"
+            continue
+        checked += 1
+        latencies.append((int(first["t_composed_ns"]) / 1e9 - written) * 1e3)
+        # Correctness: no frame composed before the step's bytes were written showed it.
+        earlier = [r for r in rows if int(r["t_composed_ns"]) / 1e9 < written and int(r["t_composed_ns"]) / 1e9 > written - 0.4]
+        assert all(abs(number(r, "sensor_x_mm") - x_new) > 2 for r in earlier), step
+    assert checked >= 10
+    m = json.loads((out / "m.json").read_text())
+    REPORTS.mkdir(parents=True, exist_ok=True)
+    with open(REPORTS / "latency_rig.csv", "w") as f:
+        f.write("step_latency_ms\n" + "".join(f"{x:.3f}\n" for x in latencies))
+    write_histogram(latencies, REPORTS / "latency_rig.png", "pose step (last byte on the wire) to the first frame showing it")
+    summary = {"p50": percentile(latencies, 0.5), "p95": percentile(latencies, 0.95), "p99": percentile(latencies, 0.99),
+               "max": max(latencies), "render_jitter_ms": m["jitter_ms"], "tracker_period_ms": m["stages_ms"]["tracker_sample_period"]}
+    (REPORTS / "latency_rig.json").write_text(json.dumps(summary, indent=2))
+    print("latency rig:", json.dumps(summary))
+    # A step can only show in a frame captured after it: at least the rest of a tracker period.
+    assert min(latencies) > 0
+
+
+def test_fault_rig_garbage_and_silence_from_outside(tmp_path):
+    """Garbage on the wire is survived without hiding; silence hides the overlay within the limit
+    and it returns once replies come again."""
+
+    class SilentAurora(SteppingAurora):
+        def __init__(self):
+            super().__init__(period=1000)  # still
+            self.garbage = 0.05
+            self.silent = (None, None)
+
+        def send(self, data):
+            a, b = self.silent
+            if a is not None and a <= _now() < b:
+                return
+            super().send(data)
+
+    emu = SilentAurora()
+    emu.start()
+    out = tmp_path / "out"
+
+    def go_silent():
+        import time
+        time.sleep(3.0)
+        emu.silent = (_now(), _now() + 1.0)
+
+    threading.Thread(target=go_silent, daemon=True).start()
+    try:
+        p = run("--scene", rig_scene(tmp_path, emu.slave_path), "--duration", 7, "--out", out, "--metrics", out / "m.json")
+    finally:
+        emu.stop()
+    assert p.returncode == 0, p.stderr
+    a, b = emu.silent
+    assert a is not None
+    rows = [r for r in frames_of(out) if r["video"] == "1"]
+    m = json.loads((out / "m.json").read_text())
+    assert m["tracker_link"]["resyncs"] + m["tracker_link"]["crc_errors"] + m["tracker_link"]["malformed"] > 0
+    # Hidden while silent, by 100 ms (the limit) plus a frame and a tracker period after it began.
+    hidden_by = a + 0.1 + 0.04 + 0.025 + 0.05
+    during = [r for r in rows if hidden_by < int(r["t_capture_ns"]) / 1e9 < b]
+    assert during and all(r["shown"] == "0" for r in during), [(r["reason"]) for r in during]
+    assert any(r["shown"] == "1" for r in rows if int(r["t_capture_ns"]) / 1e9 > b + 1.5)
+    recovered = next(int(r["t_composed_ns"]) / 1e9 for r in rows if int(r["t_capture_ns"]) / 1e9 > b and r["shown"] == "1")
+    print(f"fault rig: overlay back {1e3 * (recovered - b):.0f} ms after the tracker spoke again")
+    with open(REPORTS / "fault_rig.csv", "w") as f:
+        f.write(f"silence_s,recovery_ms\n{b - a:.3f},{1e3 * (recovered - b):.1f}\n")
