@@ -5,6 +5,7 @@ add_library(hal
   src/pty.cpp
   src/usb_discovery.cpp
   src/linux_video_device.cpp
-  src/realtime.cpp)
+  src/realtime.cpp
+  src/systemd_notify.cpp)
 target_include_directories(hal PUBLIC include)
 target_link_libraries(hal PUBLIC Threads::Threads PRIVATE PkgConfig::LIBUSB)

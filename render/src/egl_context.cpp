@@ -35,11 +35,11 @@ bool initialise_display(EGLDisplay display) {
   return true;
 }
 
-void release_display(EGLDisplay display) {
+void release_display(EGLDisplay display, bool terminate_when_unused) {
   DisplayUsers& all = display_users();
   const std::lock_guard lock(all.mutex);
   const auto it = all.count.find(display);
-  if (it == all.count.end() || --it->second > 0) return;
+  if (it == all.count.end() || --it->second > 0 || !terminate_when_unused) return;
   all.count.erase(it);
   eglTerminate(display);
 }
@@ -99,7 +99,9 @@ EglContext::~EglContext() {
     if (eglGetCurrentContext() == context_) eglMakeCurrent(display_, EGL_NO_SURFACE, EGL_NO_SURFACE, EGL_NO_CONTEXT);
     if (surface_ != EGL_NO_SURFACE) eglDestroySurface(display_, surface_);
     if (context_ != EGL_NO_CONTEXT) eglDestroyContext(display_, context_);
-    detail::release_display(display_);
+    // A window's display goes with its X connection; the headless one stays initialised for the
+    // process (terminating it unloads Mesa's driver, which leaks what it allocated).
+    detail::release_display(display_, x_display_ != nullptr);
   }
   if (x_display_) detail::close_x11_window(x_display_, x_window_);
 }

@@ -27,9 +27,10 @@ inline bool has_extension(const char* list, const char* name) {
 
 // A process has one EGLDisplay per platform and native display, shared by every context made
 // on it, and eglTerminate ends it for all of them. So the contexts count its users: the display
-// is initialised by the first (false: it would not) and terminated with the last.
+// is initialised by the first (false: it would not) and, when asked (a window's, whose X
+// connection closes), terminated with the last.
 bool initialise_display(EGLDisplay display);
-void release_display(EGLDisplay display);
+void release_display(EGLDisplay display, bool terminate_when_unused);
 
 // Closes a window and its X display (x11_window.cpp).
 void close_x11_window(void* display, unsigned long window);

@@ -11,6 +11,7 @@
 #include "lapnav/emtracker/link_supervisor.hpp"
 #include "lapnav/hal/posix_serial_port.hpp"
 #include "lapnav/sim/aurora_emulator.hpp"
+#include "lapnav/sim/overlay_truth.hpp"
 #include "lapnav/sim/world.hpp"
 
 namespace lapnav::sim {
@@ -79,6 +80,38 @@ TEST(World, BreathingMovesTheLiverCraniocaudallyByItsAmplitude) {
   EXPECT_LT((w.T_field_ct(4000 * kMs).apply(p) - at_rest).norm(), 1e-9);
   // The scope does not breathe.
   EXPECT_LT(core::translation_distance_mm(w.T_field_camera(0), World(phantom(), config(), 0).T_field_camera(0)), 1e-12);
+}
+
+// The overlay's error against the truth: none with the truth, and for a hand-eye transform off
+// by d across the line of sight, fx d / Z pixels and d millimetres (eq. 4.17), all of it
+// the calibration's.
+TEST(OverlayTruth, TheTruthHasNoErrorAndAHandEyeShiftIsItsSize) {
+  const World w(phantom(), config(), 0);
+  const std::int64_t t = 3000 * kMs;
+  const Eigen::Vector3d p = phantom().tumour_centre_mm;
+  const UnitCalibration truth{w.config().lens, w.config().T_sensor_camera, w.config().T_field_ct};
+  const auto none = overlay_error_parts(w, truth, w.T_field_sensor(t), t, t, p);
+  ASSERT_TRUE(none.has_value());
+  EXPECT_LT(none->total_px, 1e-6);
+  EXPECT_LT(none->total_mm, 1e-6);
+  EXPECT_LT(none->tracker_px + none->timing_px + none->calibration_px, 1e-6);
+  const double d = 1.5;  // mm along the camera's x
+  UnitCalibration shifted = truth;
+  shifted.T_sensor_camera = truth.T_sensor_camera * core::Pose{Eigen::Quaterniond::Identity(), {d, 0, 0}};
+  const auto e = overlay_error_parts(w, shifted, w.T_field_sensor(t), t, t, p);
+  ASSERT_TRUE(e.has_value());
+  const double z = w.T_camera_ct(t).apply(p).z();
+  EXPECT_NEAR(e->total_px, w.config().lens.fx * d / z, 1e-6 * e->total_px + 1e-9);
+  EXPECT_NEAR(e->calibration_px, e->total_px, 1e-9);
+  EXPECT_LT(e->tracker_px + e->timing_px, 1e-9);
+  const Eigen::Vector3d ray = w.T_camera_ct(t).apply(p).normalized();  // d's part across the line of sight
+  EXPECT_NEAR(e->total_mm, d * std::sqrt(1 - ray.x() * ray.x()), 1e-6);
+  // A frame stamped 40 ms late: the timing part is what the scope moved in 40 ms.
+  const auto late = overlay_error_parts(w, truth, w.T_field_sensor(t + 40 * kMs), t + 40 * kMs, t, p);
+  ASSERT_TRUE(late.has_value());
+  EXPECT_GT(late->timing_px, 0.01);
+  EXPECT_NEAR(late->timing_px, late->total_px, 1e-6);
+  EXPECT_LT(late->tracker_px + late->calibration_px, 1e-6);
 }
 
 // The Aurora emulator moved by the world, read through the real driver on a pty: each sample is

@@ -1,0 +1,115 @@
+"""The appliance's goals (issue 8), measured by running `lapnav run` as the unit runs it, each
+against its goal as a ratio (under 1: met), on this machine, headless, llvmpipe:
+  latency     a tracker reply's last byte to the frame composed, p99 / (5 ms + one frame period);
+  jitter      the render period's deviation at 60 Hz (the simulated card's 1280x720 test pattern), p99 / 1 ms;
+  software    the overlay error the unit adds itself with true calibrations and a noiseless
+              tracker (filter lag, interpolation, timestamps, projection), mean px / 0.5 px;
+  fps         the liver scene with the CT ray cast, 25 fps / fps;
+  memory      resident memory of the liver scene, sampled every 5 s for --minutes (10), its
+              maximum / 1 GB, and its growth after the first minute.
+Writes build/reports/appliance.csv and appliance_rss.png.
+
+  /usr/bin/python3 bench/bench_appliance.py [--lapnav build/release/app/lapnav] [--minutes 10]
+"""
+import argparse
+import csv
+import json
+import re
+import subprocess
+import tempfile
+import time
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+SCENE = REPO / "config" / "scenes" / "sim-liver.yaml"
+
+
+def scene_with(folder, name, **changes):
+    text = SCENE.read_text().replace("filter: ../filter.yaml", f"filter: {REPO / 'config' / 'filter.yaml'}")
+    for start, new in changes.items():
+        text, n = re.subn(rf"^(\s*){re.escape(start)}.*$", lambda m: m.group(1) + new, text, count=1, flags=re.M)
+        assert n == 1, start
+    path = Path(folder) / name
+    path.write_text(text)
+    return path
+
+
+def run(lapnav, scene, seconds, folder, sample_rss=False):
+    metrics = Path(folder) / (scene.stem + ".json")
+    p = subprocess.Popen([lapnav, "run", "--scene", scene, "--duration", str(seconds), "--metrics", metrics],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    rss = []
+    start = time.monotonic()
+    while p.poll() is None:
+        if sample_rss:
+            try:
+                kb = next(int(line.split()[1]) for line in open(f"/proc/{p.pid}/status") if line.startswith("VmRSS:"))
+                rss.append((time.monotonic() - start, kb / 1024))
+            except (OSError, StopIteration):
+                pass
+        time.sleep(5 if sample_rss else 0.2)
+    out, err = p.communicate()
+    if p.returncode != 0:
+        raise SystemExit(f"lapnav run {scene} failed: {err}")
+    return json.loads(metrics.read_text()), rss
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--lapnav", default=str(REPO / "build" / "release" / "app" / "lapnav"))
+    ap.add_argument("--minutes", type=float, default=10)
+    ap.add_argument("--reports", default=str(REPO / "build" / "reports"))
+    a = ap.parse_args()
+    reports = Path(a.reports)
+    reports.mkdir(parents=True, exist_ok=True)
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        liver = scene_with(tmp, "liver.yaml")
+        m, rss = run(a.lapnav, liver, a.minutes * 60, tmp, sample_rss=True)
+        period_ms = 1000 / m["fps"] if m["fps"] > 0 else float("nan")
+        rows.append(("latency_p99_ms", m["latency_ms"]["p99"], 5 + period_ms))
+        rows.append(("liver_fps_labels", m["fps"], 25))
+        rows.append(("peak_rss_mb", max(r for _, r in rss), 1024))
+        after_minute = [r for t, r in rss if t >= 60]
+        growth = after_minute[-1] - after_minute[0] if len(after_minute) > 1 else float("nan")
+        rows.append(("rss_growth_after_1_min_mb", growth, float("nan")))
+
+        truth = scene_with(tmp, "truth.yaml", **{"calibration_error:": "calibration_error: {}",
+                                                 "tracker_noise:": "tracker_noise: {position_sigma_mm: 0.0, rotation_sigma_deg: 0.0}"})
+        m, _ = run(a.lapnav, truth, 20, tmp)
+        rows.append(("software_overlay_error_px", m["overlay_error_px"]["mean"], 0.5))
+        rows.append(("software_overlay_error_p95_px", m["overlay_error_px"]["p95"], 0.5))
+
+        jitter = Path(tmp) / "jitter.yaml"
+        jitter.write_text("name: 60 Hz test pattern\ntracker: {device: \"sim:aurora?tools=1\"}\n"
+                          "video: {device: \"sim:pattern\", format: YUYV, size: 1280x720, fps: 60}\nlayers: [video, hud]\n")
+        m, _ = run(a.lapnav, jitter, 20, tmp)
+        rows.append(("jitter_p99_ms_at_60hz", m["jitter_ms"]["p99"], 1.0))
+        rows.append(("fps_at_60hz", m["fps"], 60))
+
+        volume = scene_with(tmp, "volume.yaml", **{"layers:": "layers: [video, volume, labels, tools, hud]"})
+        m, _ = run(a.lapnav, volume, 20, tmp)
+        rows.append(("liver_fps_with_volume", m["fps"], 25))
+
+    with open(reports / "appliance.csv", "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["metric", "value", "goal", "ratio_to_goal"])
+        for name, value, goal in rows:
+            # fps: the goal over the value, so that under 1 is met for every row
+            ratio = goal / value if "fps" in name else value / goal
+            w.writerow([name, f"{value:.4g}", f"{goal:.4g}", f"{ratio:.3g}"])
+            print(f"{name:34s} {value:10.4g}   goal {goal:8.4g}   ratio {ratio:.3g}")
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, ax = plt.subplots(figsize=(7, 3.5))
+    ax.plot([t / 60 for t, _ in rss], [r for _, r in rss])
+    ax.set_xlabel("minutes")
+    ax.set_ylabel("resident MB")
+    ax.set_title("lapnav run, simulated liver scene")
+    fig.tight_layout()
+    fig.savefig(reports / "appliance_rss.png")
+
+
+if __name__ == "__main__":
+    main()
