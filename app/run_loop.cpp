@@ -16,6 +16,7 @@
 #include "lapnav/core/time/pose_history.hpp"
 #include "lapnav/core/volume/nearest_surface.hpp"
 #include "lapnav/emtracker/link_supervisor.hpp"
+#include "lapnav/hal/systemd_notify.hpp"
 #include "lapnav/io/png.hpp"
 #include "lapnav/render/render_target.hpp"
 #include "lapnav/render/scene.hpp"
@@ -352,6 +353,8 @@ core::Result<RunResult> run_scene(const SceneConfig& scene, SceneAssets& assets,
   });
   std::thread camera_thread([&] { camera_loop(capture, slot, ready, scene, camera_report, stop); });
 
+  hal::ServiceNotifier service;  // systemd's Type=notify and watchdog, when run as the unit's service
+  service.notify("READY=1");
   StageHistograms& stages = result.stages;
   const std::int64_t nominal_period_ns = static_cast<std::int64_t>(1e9 / std::max(mode.fps, 1.0));
   result.started_ns = clock.now_ns();
@@ -363,6 +366,7 @@ core::Result<RunResult> run_scene(const SceneConfig& scene, SceneAssets& assets,
   render::HudState hud;
   while (!(options.stop_requested && options.stop_requested()) && clock.now_ns() < end_ns && (!options.frames || drawn < *options.frames)) {
     FrameRecord record;
+    service.keep_alive(clock.now_ns());  // a loop that stops gets restarted
     const bool have_frame = ready.try_acquire_for(std::chrono::nanoseconds(scene.video_timeout_ns));
     while (ready.try_acquire()) {
     }
@@ -463,6 +467,7 @@ core::Result<RunResult> run_scene(const SceneConfig& scene, SceneAssets& assets,
     else ++result.frames_not_recorded;
   }
   result.ended_ns = clock.now_ns();
+  service.notify("STOPPING=1");
   stop = true;
   camera_thread.join();
   tracker_thread.join();

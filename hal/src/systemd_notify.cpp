@@ -32,7 +32,8 @@ bool ServiceNotifier::notify(std::string_view state) {
   to.sun_family = AF_UNIX;
   std::memcpy(to.sun_path, address_.data(), address_.size());
   const auto length = static_cast<socklen_t>(sizeof(sa_family_t) + address_.size());
-  return ::sendto(fd_, state.data(), state.size(), MSG_NOSIGNAL, reinterpret_cast<const sockaddr*>(&to), length) ==
+  // Never blocks the loop: a manager that does not read (a full queue) loses the message.
+  return ::sendto(fd_, state.data(), state.size(), MSG_NOSIGNAL | MSG_DONTWAIT, reinterpret_cast<const sockaddr*>(&to), length) ==
          static_cast<ssize_t>(state.size());
 }
 

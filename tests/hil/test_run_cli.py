@@ -355,3 +355,34 @@ def test_fault_rig_garbage_and_silence_from_outside(tmp_path):
     print(f"fault rig: overlay back {1e3 * (recovered - b):.0f} ms after the tracker spoke again")
     with open(REPORTS / "fault_rig.csv", "w") as f:
         f.write(f"silence_s,recovery_ms\n{b - a:.3f},{1e3 * (recovered - b):.1f}\n")
+
+
+def test_as_a_systemd_service_it_says_ready_and_feeds_the_watchdog(tmp_path):
+    """The service manager's end of config/systemd/lapnav.service (Type=notify, WatchdogSec):
+    a datagram socket named by NOTIFY_SOCKET."""
+    import socket
+    path = str(tmp_path / "notify")
+    manager = socket.socket(socket.AF_UNIX, socket.SOCK_DGRAM)
+    manager.bind(path)
+    manager.settimeout(0.2)
+    messages, done = [], threading.Event()
+
+    def listen():  # as systemd does, while the service runs
+        while not done.is_set():
+            try:
+                messages.append(manager.recv(64).decode())
+            except socket.timeout:
+                pass
+
+    listener = threading.Thread(target=listen)
+    listener.start()
+    env = dict(os.environ, NOTIFY_SOCKET=path, WATCHDOG_USEC="400000")
+    try:
+        p = subprocess.run([LAPNAV, "run", "--scene", str(scene_file(tmp_path)), "--duration", "3"], capture_output=True, text=True, timeout=120, env=env)
+    finally:
+        done.set()
+        listener.join()
+    assert p.returncode == 0, p.stderr
+    assert messages[0] == "READY=1" and messages[-1] == "STOPPING=1", messages
+    # Pinged at least every 200 ms (half of WATCHDOG_USEC) while the loop ran its ~3 s.
+    assert messages.count("WATCHDOG=1") >= 8, messages

@@ -1,6 +1,9 @@
 // hal against the real kernel: pty pairs, termios rates (standard and BOTHER), exclusive
 // opens, hang-up as an error, and the sysfs walk of USB discovery on a fabricated tree.
 #include <gtest/gtest.h>
+#include <sys/socket.h>
+#include <sys/un.h>
+#include <unistd.h>
 
 #include <cstring>
 #include <filesystem>
@@ -10,6 +13,7 @@
 
 #include "lapnav/hal/posix_serial_port.hpp"
 #include "lapnav/hal/pty.hpp"
+#include "lapnav/hal/systemd_notify.hpp"
 #include "lapnav/hal/usb_discovery.hpp"
 #include "lapnav/hal/video_device.hpp"
 
@@ -102,4 +106,52 @@ TEST(LinuxVideoDevice, KernelErrorsComeBackAsNegativeErrno) {
   dev.close();
   EXPECT_FALSE(dev.is_open());
   EXPECT_EQ(dev.poll(0), -EBADF);
+}
+
+// The service manager's side of sd_notify, played by a datagram socket of the test's own: what
+// the unit sends arrives as sent, the watchdog is pinged at half its interval, and the abstract
+// namespace ('@') works as a path does.
+TEST(ServiceNotifier, SendsStatesAndPingsTheWatchdogAtHalfItsInterval) {
+  for (const bool abstract : {false, true}) {
+    const std::string name = abstract ? "@lapnav-notify-test-" + std::to_string(getpid())
+                                      : (std::filesystem::temp_directory_path() / ("lapnav-notify-" + std::to_string(getpid()))).string();
+    std::filesystem::remove(name);
+    const int manager = ::socket(AF_UNIX, SOCK_DGRAM | SOCK_CLOEXEC, 0);
+    ASSERT_GE(manager, 0);
+    sockaddr_un at{};
+    at.sun_family = AF_UNIX;
+    std::memcpy(at.sun_path, name.data(), name.size());
+    if (abstract) at.sun_path[0] = '\0';
+    ASSERT_EQ(::bind(manager, reinterpret_cast<sockaddr*>(&at), static_cast<socklen_t>(sizeof(sa_family_t) + name.size())), 0) << std::strerror(errno);
+    ::setenv("NOTIFY_SOCKET", name.c_str(), 1);
+    ::setenv("WATCHDOG_USEC", "200000", 1);
+    ServiceNotifier notifier;
+    ::unsetenv("NOTIFY_SOCKET");
+    ::unsetenv("WATCHDOG_USEC");
+    ASSERT_TRUE(notifier.active());
+    EXPECT_EQ(notifier.watchdog_interval_ns(), 200'000'000);
+    const auto receive = [&] {
+      char buf[64];
+      const ssize_t n = ::recv(manager, buf, sizeof buf, MSG_DONTWAIT);
+      return n < 0 ? std::string("(nothing)") : std::string(buf, static_cast<std::size_t>(n));
+    };
+    EXPECT_TRUE(notifier.notify("READY=1"));
+    EXPECT_EQ(receive(), "READY=1");
+    notifier.keep_alive(1'000'000'000);
+    EXPECT_EQ(receive(), "WATCHDOG=1");
+    notifier.keep_alive(1'099'000'000);  // under half the interval since the last ping
+    EXPECT_EQ(receive(), "(nothing)");
+    notifier.keep_alive(1'100'000'000);
+    EXPECT_EQ(receive(), "WATCHDOG=1");
+    ::close(manager);
+    if (!abstract) std::filesystem::remove(name);
+  }
+}
+
+TEST(ServiceNotifier, WithoutAServiceManagerItDoesNothing) {
+  ::unsetenv("NOTIFY_SOCKET");
+  ServiceNotifier notifier;
+  EXPECT_FALSE(notifier.active());
+  EXPECT_FALSE(notifier.notify("READY=1"));
+  notifier.keep_alive(1);  // no watchdog: nothing to do, nothing to fail
 }
