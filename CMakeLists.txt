@@ -31,6 +31,9 @@ find_package(CLI11 REQUIRED)
 find_package(PNG REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(LIBUSB REQUIRED IMPORTED_TARGET libusb-1.0)
+# The operating room's controls: a USB foot switch (hidapi, its hidraw backend) and GPIO (libgpiod v1).
+pkg_check_modules(HIDAPI REQUIRED IMPORTED_TARGET hidapi-hidraw)
+pkg_check_modules(GPIOD REQUIRED IMPORTED_TARGET libgpiod)
 # OpenCV's image modules (DESIGN.md "Chosen libraries"): imgproc, and imgcodecs for MJPEG. Debian's split -dev packages ship no
 # CMake config, so the headers and libraries are found directly.
 find_path(OPENCV_INCLUDE_DIR opencv2/imgproc.hpp PATH_SUFFIXES opencv4 REQUIRED)

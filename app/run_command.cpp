@@ -62,6 +62,11 @@ int run_run(const RunCommandOptions& o) {
     const std::string csv = (std::filesystem::path(o.out_dir) / "frames.csv").string();
     if (auto s = write_frames_csv(csv, run.value()); !s) return fail(s.error().message);
     std::printf("wrote %s\n", csv.c_str());
+    if (!run.value().captured.empty()) {
+      const std::string poses = (std::filesystem::path(o.out_dir) / "captured_poses.csv").string();
+      if (auto s = write_captured_csv(poses, run.value()); !s) return fail(s.error().message);
+      std::printf("wrote %s\n", poses.c_str());
+    }
     if (scene.value().world) {
       const std::string png = (std::filesystem::path(o.out_dir) / "errors.png").string();
       if (auto s = write_error_plot(png, run.value()); !s) return fail(s.error().message);

@@ -22,6 +22,7 @@
 #include "lapnav/render/scene.hpp"
 #include "lapnav/sim/scene_camera.hpp"
 #include "filter_config.hpp"
+#include "run_controls.hpp"
 #include "tracker_link.hpp"
 #include "video_source.hpp"
 
@@ -254,6 +255,28 @@ void score(const sim::World& world, const SceneAssets& assets, const core::Pose&
   record.tracker_px = sum_tracker / n, record.timing_px = sum_timing / n, record.calibration_px = sum_calibration / n;
 }
 
+// The surgeon's capture: the pose the frame is drawn with and, given --out, the frame as drawn
+// (PNG written here, on the render thread: a press is rare, and the surgeon waits for it).
+void capture_pose(const core::PoseAnswer& pose, const camera::Frame& frame, const render::RenderTarget& target, const RunOptions& options,
+                  RunResult& result) {
+  if (!pose.ok()) {
+    spdlog::warn("capture_pose: no pose at this frame ({}); nothing captured", core::describe(pose.reason));
+    return;
+  }
+  if (result.captured.size() == result.captured.capacity()) return;
+  CapturedPose c{frame.t_capture_ns, frame.sequence, pose.pose.T_field_sensor, {}};
+  if (!options.out_dir.empty()) {
+    char name[32];
+    std::snprintf(name, sizeof name, "capture_%03zu.png", result.captured.size() + 1);
+    c.image = (std::filesystem::path(options.out_dir) / name).string();
+    if (auto s = io::write_png_rgb(c.image, target.width(), target.height(), target.read_rgb8()); !s) {
+      spdlog::warn("capture_pose: {}", s.error().message);
+      c.image.clear();
+    }
+  }
+  result.captured.push_back(std::move(c));
+}
+
 }  // namespace
 
 core::Result<RunResult> run_scene(const SceneConfig& scene, SceneAssets& assets, render::EglContext& context, const RunOptions& options) {
@@ -353,11 +376,26 @@ core::Result<RunResult> run_scene(const SceneConfig& scene, SceneAssets& assets,
   });
   std::thread camera_thread([&] { camera_loop(capture, slot, ready, scene, camera_report, stop); });
 
+  result.started_ns = clock.now_ns();
+  ControlsShared controls_shared;
+  OverlayControls controls(scene.volume_layer, scene.label_layer, scene.tools_layer);
+  std::unique_ptr<ControlsThread> controls_thread;
+  hal::RealtimeReport controls_report;
+  if (scene.controls.foot_switch || scene.controls.gpio) {
+    auto started = ControlsThread::start(scene, result.started_ns, controls_shared, controls_report);
+    if (!started) {
+      stop = true;
+      camera_thread.join();
+      tracker_thread.join();
+      return started.error();
+    }
+    controls_thread = std::move(started.value());
+  }
+  result.captured.reserve(1024);
   hal::ServiceNotifier service;  // systemd's Type=notify and watchdog, when run as the unit's service
   service.notify("READY=1");
   StageHistograms& stages = result.stages;
   const std::int64_t nominal_period_ns = static_cast<std::int64_t>(1e9 / std::max(mode.fps, 1.0));
-  result.started_ns = clock.now_ns();
   const std::int64_t end_ns = options.duration_s ? result.started_ns + static_cast<std::int64_t>(*options.duration_s * 1e9) : INT64_MAX;
   std::optional<std::int64_t> previous_start;
   std::int64_t last_latency_receive = 0;
@@ -381,6 +419,9 @@ core::Result<RunResult> run_scene(const SceneConfig& scene, SceneAssets& assets,
     }
     previous_start = t_start;
     hud.frames_per_second = fps_estimate;
+    controls.apply(controls_shared, result.actions);
+    record.layers = controls.layers();
+    renderer.value().show(record.layers & 1, record.layers & 2, record.layers & 4);
     target.value().bind();
     if (!frame) {
       record.reason = core::HideReason::no_video;
@@ -413,7 +454,8 @@ core::Result<RunResult> run_scene(const SceneConfig& scene, SceneAssets& assets,
       }
       gate_input.calibrated = calibrated;
       gate_input.t_frame_ns = t_pose;
-      const core::OverlayDecision decision = core::decide_overlay(gate_input, scene.gate);
+      core::OverlayDecision decision = core::decide_overlay(gate_input, scene.gate);
+      if (decision.shown() && !controls.overlay_on()) decision.reason = core::HideReason::switched_off;
       record.reason = decision.reason;
       record.pose_age_ms = decision.pose_age_ms;
       if (gate_input.pose.ok())
@@ -432,6 +474,7 @@ core::Result<RunResult> run_scene(const SceneConfig& scene, SceneAssets& assets,
       const std::span<const render::ToolDrawing> tools = tool.drawing ? std::span(&*tool.drawing, 1) : std::span<const render::ToolDrawing>{};
       renderer.value().draw(T_camera_ct, hud, tools);
       glFinish();
+      if (controls.take_capture()) capture_pose(gate_input.pose, f, target.value(), options, result);
       const std::int64_t t_composed = clock.now_ns();
       if (newest_receive != last_latency_receive && newest_receive != 0) {
         stages.latency.record(t_composed - newest_receive);
@@ -454,6 +497,7 @@ core::Result<RunResult> run_scene(const SceneConfig& scene, SceneAssets& assets,
       (void)context.present();
     }
     stages.swap.record(clock.now_ns() - t_composed);
+    controls_shared.light.store(static_cast<std::uint8_t>(core::status_light(record.reason)), std::memory_order_release);
     record.t_composed_ns = t_composed;
     ++drawn;
     if (options.snapshot_every > 0 && drawn % options.snapshot_every == 0) {
@@ -468,6 +512,11 @@ core::Result<RunResult> run_scene(const SceneConfig& scene, SceneAssets& assets,
   }
   result.ended_ns = clock.now_ns();
   service.notify("STOPPING=1");
+  if (controls_thread) {
+    controls_thread->stop();
+    for (const LightChange& c : controls_thread->light_changes()) result.lights.emplace_back(c.t_ns, c.light);
+    result.control_device_losses = controls_thread->device_losses();
+  }
   stop = true;
   camera_thread.join();
   tracker_thread.join();
@@ -475,7 +524,7 @@ core::Result<RunResult> run_scene(const SceneConfig& scene, SceneAssets& assets,
   stages.byte_to_sample = tracker_stages.byte_to_sample;
   stages.sample_to_filter = tracker_stages.sample_to_filter;
   stages.tracker_period = tracker_stages.tracker_period;
-  for (auto* r : {&tracker_report, &camera_report}) {
+  for (auto* r : {&tracker_report, &camera_report, &controls_report}) {
     result.realtime.applied.insert(result.realtime.applied.end(), r->applied.begin(), r->applied.end());
     result.realtime.refused.insert(result.realtime.refused.end(), r->refused.begin(), r->refused.end());
   }

@@ -14,6 +14,7 @@
 // Threads and priorities are the table in run_loop.cpp. Nothing on the tracker and camera threads
 // allocates once running; the render thread's HUD text does (short strings), which the 10-minute
 // memory benchmark watches.
+#include <array>
 #include <atomic>
 #include <cmath>
 #include <cstdint>
@@ -23,6 +24,7 @@
 
 #include "lapnav/camera/frame.hpp"
 #include "lapnav/core/filter/pose_filter.hpp"
+#include "lapnav/core/pipeline/controls.hpp"
 #include "lapnav/core/pipeline/latency_histogram.hpp"
 #include "lapnav/core/pipeline/overlay_gate.hpp"
 #include "lapnav/emtracker/tracker.hpp"
@@ -51,6 +53,7 @@ struct FrameRecord {
   bool video = false;
   core::HideReason reason = core::HideReason::none;  // none: the overlay was drawn
   double pose_age_ms = 0;
+  std::uint8_t layers = 0;  // the overlay's layers shown: 1 volume, 2 labels, 4 tools
   // The camera sensor's position the frame was drawn with (T_field_sensor at the capture time),
   // NaN without a pose; for the latency rig, which steps the pose and looks for it.
   double sensor_mm[3] = {NAN, NAN, NAN};
@@ -72,6 +75,15 @@ struct StageHistograms {
   core::LatencyHistogram tracker_period;    // between the camera sensor's samples (device time)
 };
 
+// A pose taken at the surgeon's press (controls: capture_pose): the camera sensor's pose at the
+// frame's capture time, and the frame, for a calibration station.
+struct CapturedPose {
+  std::int64_t t_capture_ns = 0;
+  std::uint32_t sequence = 0;
+  core::Pose T_field_sensor;
+  std::string image;  // the frame's PNG in --out, or empty
+};
+
 struct RunResult {
   std::vector<FrameRecord> frames;
   std::uint64_t frames_not_recorded = 0;  // past the record's preallocated length
@@ -87,6 +99,11 @@ struct RunResult {
   hal::RealtimeReport realtime;
   std::string gl_description;
   std::uint64_t gl_errors = 0;  // frames after which GL reported an error (a bug if ever non-zero)
+  // The controls: actions applied, poses captured, status lights lit (with their times).
+  std::array<std::uint32_t, core::kControlActions> actions{};
+  std::vector<CapturedPose> captured;
+  std::vector<std::pair<std::int64_t, core::StatusLight>> lights;
+  std::uint64_t control_device_losses = 0;
 };
 
 core::Result<RunResult> run_scene(const SceneConfig& scene, SceneAssets& assets, render::EglContext& context, const RunOptions& options);

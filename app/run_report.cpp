@@ -103,6 +103,10 @@ nlohmann::json run_metrics(const SceneConfig& scene, const RunResult& run) {
   m["rss_mb"] = rss_mb("VmRSS:");
   m["peak_rss_mb"] = rss_mb("VmHWM:");
   m["realtime"] = {{"applied", run.realtime.applied}, {"not_applied", run.realtime.refused}};
+  nlohmann::json lights = nlohmann::json::array();
+  for (const auto& [t, light] : run.lights) lights.push_back({static_cast<double>(t - run.started_ns) / 1e9, std::string(core::name(light))});
+  m["controls"] = {{"toggle_overlay", run.actions[0]}, {"cycle_layers", run.actions[1]}, {"capture_pose", run.actions[2]},
+                   {"captured_poses", run.captured.size()}, {"status_lights", lights}, {"device_losses", run.control_device_losses}};
   m["gl"] = run.gl_description;
   m["gl_errors"] = run.gl_errors;
   return m;
@@ -142,10 +146,32 @@ void print_run_summary(const SceneConfig& scene, const RunResult& run, const nlo
   for (const auto& line : run.realtime.refused) std::printf("  real time, not applied: %s\n", line.c_str());
 }
 
+std::string layer_names(std::uint8_t layers) {
+  std::string s;
+  for (auto [bit, name] : {std::pair{1, "volume"}, std::pair{2, "labels"}, std::pair{4, "tools"}})
+    if (layers & bit) s.append(s.empty() ? "" : "+").append(name);
+  return s;
+}
+
+core::Status write_captured_csv(const std::string& path, const RunResult& run) {
+  FILE* f = std::fopen(path.c_str(), "w");
+  if (!f) return core::Error{core::ErrorKind::invalid_argument, path + ": cannot write the file"};
+  std::fprintf(f, "t_capture_ns,sequence,x_mm,y_mm,z_mm,qw,qx,qy,qz,image\n");
+  for (const auto& c : run.captured) {
+    Eigen::Quaterniond q = c.T_field_sensor.rotation;
+    if (q.w() < 0) q.coeffs() = -q.coeffs();
+    const Eigen::Vector3d& t = c.T_field_sensor.translation_mm;
+    std::fprintf(f, "%lld,%u,%.4f,%.4f,%.4f,%.8f,%.8f,%.8f,%.8f,%s\n", static_cast<long long>(c.t_capture_ns), c.sequence, t.x(), t.y(), t.z(),
+                 q.w(), q.x(), q.y(), q.z(), c.image.c_str());
+  }
+  if (std::fclose(f) != 0) return core::Error{core::ErrorKind::invalid_argument, path + ": writing failed"};
+  return {};
+}
+
 core::Status write_frames_csv(const std::string& path, const RunResult& run) {
   FILE* f = std::fopen(path.c_str(), "w");
   if (!f) return core::Error{core::ErrorKind::invalid_argument, path + ": cannot write the file"};
-  std::fprintf(f, "t_s,t_composed_ns,t_capture_ns,sequence,video,shown,reason,pose_age_ms,sensor_x_mm,sensor_y_mm,sensor_z_mm,"
+  std::fprintf(f, "t_s,t_composed_ns,t_capture_ns,sequence,video,shown,reason,layers,pose_age_ms,sensor_x_mm,sensor_y_mm,sensor_z_mm,"
                   "error_px,error_mm,max_error_px,tracker_px,timing_px,calibration_px\n");
   char c[10][32];
   const auto cell = [&c](int k, double v) {
@@ -154,9 +180,9 @@ core::Status write_frames_csv(const std::string& path, const RunResult& run) {
     return c[k];
   };
   for (const auto& r : run.frames)
-    std::fprintf(f, "%.6f,%lld,%lld,%u,%d,%d,%s,%s,%s,%s,%s,%s,%s,%s,%s,%s,%s\n", static_cast<double>(r.t_composed_ns - run.started_ns) / 1e9,
+    std::fprintf(f, "%.6f,%lld,%lld,%u,%d,%d,%s,%s,%s,%s,%s,%s,%s,%s,%s,%s,%s,%s\n", static_cast<double>(r.t_composed_ns - run.started_ns) / 1e9,
                  static_cast<long long>(r.t_composed_ns), static_cast<long long>(r.t_capture_ns), r.sequence, r.video ? 1 : 0,
-                 r.reason == core::HideReason::none ? 1 : 0, std::string(core::name(r.reason)).c_str(), cell(0, r.pose_age_ms),
+                 r.reason == core::HideReason::none ? 1 : 0, std::string(core::name(r.reason)).c_str(), layer_names(r.layers).c_str(), cell(0, r.pose_age_ms),
                  cell(1, r.sensor_mm[0]), cell(2, r.sensor_mm[1]), cell(3, r.sensor_mm[2]), cell(4, r.error_px), cell(5, r.error_mm),
                  cell(6, r.max_error_px), cell(7, r.tracker_px), cell(8, r.timing_px), cell(9, r.calibration_px));
   if (std::fclose(f) != 0) return core::Error{core::ErrorKind::invalid_argument, path + ": writing failed"};

@@ -1,8 +1,10 @@
 #include "scene_config.hpp"
 
+#include <cstdlib>
 #include <filesystem>
 #include <numbers>
 
+#include "lapnav/sim/sim_controls.hpp"
 #include "yaml_fields.hpp"
 
 namespace lapnav::app {
@@ -104,6 +106,93 @@ core::Status read_world(const SceneReader& r, const YAML::Node& n, SceneConfig& 
   return {};
 }
 
+core::Status read_action(const std::string& path, const YAML::Node& n, const std::string& field, core::ControlAction& out) {
+  const std::string v = n.IsScalar() ? n.as<std::string>() : "";
+  for (auto a : {core::ControlAction::toggle_overlay, core::ControlAction::cycle_layers, core::ControlAction::capture_pose})
+    if (core::name(a) == v) return (out = a, core::Status{});
+  return config_error(path, n.Mark(), field, "'" + v + "' is not an action (toggle_overlay, cycle_layers, capture_pose)");
+}
+
+// A simulated control's script parses; a real device has none.
+core::Status check_script(const SceneReader& r, const YAML::Node& n, const std::string& sec, const std::string& device, const std::string& script) {
+  if (device.empty()) return config_error(r.path, n.Mark(), sec + ".device", "missing");
+  if (device != "sim") {
+    if (!script.empty()) return config_error(r.path, n["script"].Mark(), sec + ".script", "only a simulated device (device: sim) has a script");
+    return {};
+  }
+  if (auto steps = sim::parse_input_script(script); !steps) return config_error(r.path, n["script"] ? n["script"].Mark() : n.Mark(), sec + ".script", steps.error().message);
+  return {};
+}
+
+core::Status read_controls(const SceneReader& r, const YAML::Node& root, SceneConfig& scene) {
+  const std::string& path = r.path;
+  auto c = r.map(root, "controls", "controls", {"debounce_ms", "foot_switch", "gpio"}, false);
+  if (!c) return c.error();
+  LAPNAV_TRY(r.ms(c.value(), "controls", "debounce_ms", scene.controls.debounce_ns, 0, 500));
+  if (c.value()["foot_switch"]) {
+    auto f = r.map(c.value(), "foot_switch", "controls.foot_switch", {"device", "script", "pedals"}, true);
+    if (!f) return f.error();
+    FootSwitchConfig foot;
+    LAPNAV_TRY(read(path, f.value(), "controls.foot_switch", "device", foot.device, "sim or hid:VVVV:PPPP"));
+    LAPNAV_TRY(read(path, f.value(), "controls.foot_switch", "script", foot.script, "SECONDS:HEXMASK,..."));
+    LAPNAV_TRY(check_script(r, f.value(), "controls.foot_switch", foot.device, foot.script));
+    const YAML::Node pedals = f.value()["pedals"];
+    if (!pedals || !pedals.IsMap()) return config_error(path, f.value().Mark(), "controls.foot_switch.pedals", "expected {HEXMASK: action, ...}");
+    for (const auto& kv : pedals) {
+      core::ControlBinding b;
+      const std::string mask = kv.first.as<std::string>();
+      char* end = nullptr;
+      b.inputs = static_cast<std::uint32_t>(std::strtoul(mask.c_str(), &end, 16));
+      if (mask.empty() || *end != '\0' || b.inputs == 0 || b.inputs > 0xFF)
+        return config_error(path, kv.first.Mark(), "controls.foot_switch.pedals", "'" + mask + "' is not a pedal mask (hex, 01 to FF)");
+      LAPNAV_TRY(read_action(path, kv.second, "controls.foot_switch.pedals." + mask, b.action));
+      foot.pedals.push_back(b);
+    }
+    scene.controls.foot_switch = foot;
+  }
+  if (c.value()["gpio"]) {
+    auto g = r.map(c.value(), "gpio", "controls.gpio", {"device", "script", "buttons", "leds"}, true);
+    if (!g) return g.error();
+    GpioConfig gpio;
+    LAPNAV_TRY(read(path, g.value(), "controls.gpio", "device", gpio.device, "sim or a GPIO chip (gpiochip0)"));
+    LAPNAV_TRY(read(path, g.value(), "controls.gpio", "script", gpio.script, "SECONDS:HEXMASK,..."));
+    LAPNAV_TRY(check_script(r, g.value(), "controls.gpio", gpio.device, gpio.script));
+    const auto line_of = [&](const YAML::Node& key, const std::string& field, unsigned& out) -> core::Status {
+      const std::string v = key.as<std::string>();
+      char* end = nullptr;
+      const unsigned long line = std::strtoul(v.c_str(), &end, 10);
+      if (v.empty() || *end != '\0' || line > 1023) return config_error(path, key.Mark(), field, "'" + v + "' is not a line number");
+      out = static_cast<unsigned>(line);
+      return {};
+    };
+    if (const YAML::Node buttons = g.value()["buttons"]) {
+      if (!buttons.IsMap()) return config_error(path, buttons.Mark(), "controls.gpio.buttons", "expected {LINE: action, ...}");
+      for (const auto& kv : buttons) {
+        unsigned line = 0;
+        LAPNAV_TRY(line_of(kv.first, "controls.gpio.buttons", line));
+        core::ControlBinding b{1u << gpio.button_lines.size(), core::ControlAction::toggle_overlay};
+        LAPNAV_TRY(read_action(path, kv.second, "controls.gpio.buttons." + std::to_string(line), b.action));
+        gpio.button_lines.push_back(line);
+        gpio.buttons.push_back(b);
+      }
+    }
+    if (const YAML::Node leds = g.value()["leds"]) {
+      if (!leds.IsMap()) return config_error(path, leds.Mark(), "controls.gpio.leds", "expected {ok: LINE, warning: LINE, fault: LINE}");
+      LAPNAV_TRY(check_keys(path, leds, "controls.gpio.leds", {"ok", "warning", "fault"}));
+      for (auto light : {core::StatusLight::ok, core::StatusLight::warning, core::StatusLight::fault}) {
+        const YAML::Node n = leds[std::string(core::name(light))];
+        if (!n) continue;
+        unsigned line = 0;
+        LAPNAV_TRY(line_of(n, "controls.gpio.leds." + std::string(core::name(light)), line));
+        gpio.led_lines.push_back(line);
+        gpio.leds.push_back(light);
+      }
+    }
+    scene.controls.gpio = gpio;
+  }
+  return {};
+}
+
 core::Status read_layers(const std::string& path, const YAML::Node& root, SceneConfig& s) {
   const YAML::Node n = root["layers"];
   if (!n || !n.IsSequence() || n.size() == 0)
@@ -126,7 +215,8 @@ core::Result<SceneConfig> load_scene(const std::string& path) {
   if (!loaded) return loaded.error();
   const YAML::Node root = loaded.value();
   if (!root.IsMap()) return config_error(path, root.Mark(), "scene", "expected a mapping of sections");
-  LAPNAV_TRY(check_keys(path, root, "scene", {"name", "tracker", "video", "calibration", "patient", "layers", "safety", "realtime", "world"}));
+  LAPNAV_TRY(check_keys(path, root, "scene",
+                        {"name", "tracker", "video", "calibration", "patient", "layers", "safety", "realtime", "controls", "world"}));
   SceneConfig s;
   s.path = path;
   const SceneReader r{path, std::filesystem::path(path).parent_path()};
@@ -188,6 +278,8 @@ core::Result<SceneConfig> load_scene(const std::string& path) {
   LAPNAV_TRY(read(path, realtime.value(), "realtime", "fifo", s.fifo, "true or false"));
   LAPNAV_TRY(read(path, realtime.value(), "realtime", "lock_memory", s.lock_memory, "true or false"));
   LAPNAV_TRY(read(path, realtime.value(), "realtime", "cpu_dma_latency", s.cpu_dma_latency, "true or false"));
+
+  LAPNAV_TRY(read_controls(r, root, s));
 
   if (root["world"]) {
     auto world = r.map(root, "world", "world",

@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "lapnav/core/pipeline/controls.hpp"
 #include "lapnav/core/pipeline/overlay_gate.hpp"
 #include "lapnav/sim/sim_capture_card.hpp"
 #include "lapnav/sim/trajectory.hpp"
@@ -30,6 +31,28 @@ struct SceneWorld {
   sim::JitterModel tracker_noise;
   sim::SimCaptureConfig video;  // timestamp jitter, drops, late frames, unplug
   CalibrationError calibration_error;
+};
+
+// The operating room's controls: a foot switch's pedals and GPIO buttons mapped to actions, and
+// the status LEDs. A device is "sim" (scripted: sim/sim_controls.hpp) or real: "hid:VVVV:PPPP"
+// (hex vendor and product id) for the foot switch, a GPIO chip's name ("gpiochip0") for GPIO.
+struct FootSwitchConfig {
+  std::string device;
+  std::string script;  // sim only
+  std::vector<core::ControlBinding> pedals;  // the report's first byte's bits
+};
+struct GpioConfig {
+  std::string device;
+  std::string script;                    // sim only; bit k is buttons[k]'s line
+  std::vector<unsigned> button_lines;
+  std::vector<core::ControlBinding> buttons;  // bit k: button_lines[k]
+  std::vector<unsigned> led_lines;       // in the order ok, warning, fault (absent: none)
+  std::vector<core::StatusLight> leds;
+};
+struct ControlsConfig {
+  std::int64_t debounce_ns = 20'000'000;
+  std::optional<FootSwitchConfig> foot_switch;
+  std::optional<GpioConfig> gpio;
 };
 
 struct SceneConfig {
@@ -60,6 +83,7 @@ struct SceneConfig {
   std::int64_t video_timeout_ns = 200'000'000;
   // real time
   bool fifo = false, lock_memory = true, cpu_dma_latency = true;
+  ControlsConfig controls;
   std::optional<SceneWorld> world;  // present when the scene has a world: section
 };
 

@@ -20,7 +20,8 @@ add_library(core
   src/volume/volume.cpp
   src/volume/labels.cpp
   src/pipeline/latency_histogram.cpp
-  src/pipeline/overlay_gate.cpp)
+  src/pipeline/overlay_gate.cpp
+  src/pipeline/controls.cpp)
 target_include_directories(core PUBLIC include)
 target_link_libraries(core PUBLIC Eigen3::Eigen)
 

@@ -6,6 +6,8 @@ add_library(hal
   src/usb_discovery.cpp
   src/linux_video_device.cpp
   src/realtime.cpp
-  src/systemd_notify.cpp)
+  src/systemd_notify.cpp
+  src/hid_input.cpp
+  src/gpio_lines.cpp)
 target_include_directories(hal PUBLIC include)
-target_link_libraries(hal PUBLIC Threads::Threads PRIVATE PkgConfig::LIBUSB)
+target_link_libraries(hal PUBLIC Threads::Threads PRIVATE PkgConfig::LIBUSB PkgConfig::HIDAPI PkgConfig::GPIOD)

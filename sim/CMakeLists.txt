@@ -2,6 +2,7 @@ add_library(sim
   src/trajectory.cpp
   src/world.cpp
   src/overlay_truth.cpp
+  src/sim_controls.cpp
   src/sample_stream.cpp
   src/sim_capture_card.cpp
   src/test_pattern.cpp

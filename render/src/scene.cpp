@@ -40,7 +40,7 @@ core::Status SceneRenderer::upload(const camera::Frame& frame) {
 void SceneRenderer::draw(const std::optional<core::Pose>& T_camera_ct, const HudState& hud, std::span<const ToolDrawing> tools) const {
   draw_layers(T_camera_ct);
   if (!hud_) return;
-  if (T_camera_ct) draw_tools(*T_camera_ct, tools);
+  if (T_camera_ct && show_tools_) draw_tools(*T_camera_ct, tools);
   HudState shown = hud;
   shown.overlay_shown = T_camera_ct.has_value();  // what was drawn, not what the caller thought
   hud_->draw(shown);
@@ -68,13 +68,13 @@ void SceneRenderer::draw_layers(const std::optional<core::Pose>& T_camera_ct) co
     glClear(GL_COLOR_BUFFER_BIT);
   }
   if (!T_camera_ct) return;
-  if (volume_) {
+  if (volume_ && show_volume_) {
     glEnable(GL_BLEND);
     glBlendFunc(GL_ONE, GL_ONE_MINUS_SRC_ALPHA);  // the ray caster's colour is premultiplied
     volume_->draw(camera_, *T_camera_ct);
     glDisable(GL_BLEND);
   }
-  if (labels_) labels_->draw(camera_, *T_camera_ct);
+  if (labels_ && show_labels_) labels_->draw(camera_, *T_camera_ct);
 }
 
 namespace {

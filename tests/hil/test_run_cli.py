@@ -386,3 +386,67 @@ def test_as_a_systemd_service_it_says_ready_and_feeds_the_watchdog(tmp_path):
     assert messages[0] == "READY=1" and messages[-1] == "STOPPING=1", messages
     # Pinged at least every 200 ms (half of WATCHDOG_USEC) while the loop ran its ~3 s.
     assert messages.count("WATCHDOG=1") >= 8, messages
+
+
+CONTROLS = """
+controls:
+  debounce_ms: 20
+  foot_switch: {{device: sim, script: "{pedals}", pedals: {{"01": toggle_overlay, "02": cycle_layers, "04": capture_pose}}}}
+  gpio: {{device: sim, script: "", buttons: {{"17": toggle_overlay}}, leds: {{ok: 22, warning: 23, fault: 24}}}}
+"""
+
+
+def test_the_foot_switch_toggles_the_overlay_cycles_layers_and_captures_a_pose(tmp_path):
+    scene = scene_file(tmp_path)
+    scene.write_text(scene.read_text() + CONTROLS.format(pedals="1.0:01,1.2:00,2.5:01,2.7:00,3.0:04,3.1:00,3.5:02,3.7:00"))
+    out = tmp_path / "out"
+    p = run("--scene", scene, "--duration", 5, "--out", out, "--metrics", out / "m.json")
+    assert p.returncode == 0, p.stderr
+    m = json.loads((out / "m.json").read_text())
+    assert (m["controls"]["toggle_overlay"], m["controls"]["cycle_layers"], m["controls"]["capture_pose"]) == (2, 1, 1)
+    rows = [r for r in frames_of(out) if r["video"] == "1"]
+    off = runs_of(rows, lambda r: r["reason"] == "switched_off")
+    assert len(off) == 1
+    # Off from the press (1.0 s, plus the 20 ms debounce and a frame) to the next (2.5 s).
+    period = max(float(b["t_s"]) - float(a["t_s"]) for a, b in zip(rows, rows[1:]))
+    assert abs(float(off[0][0]["t_s"]) - 1.02) < period + 0.05 and abs(float(off[0][1]["t_s"]) - 2.52) < period + 0.05
+    assert {r["layers"] for r in rows if float(r["t_s"]) < 3.4} == {"labels+tools"}
+    assert {r["layers"] for r in rows if float(r["t_s"]) > 3.8} == {"labels"}  # the cycle's next: labels alone
+    with open(out / "captured_poses.csv") as f:
+        captured = list(csv.DictReader(f))
+    assert len(captured) == 1 and Path(captured[0]["image"]).exists()
+    # The pose captured is the one that frame was drawn with.
+    frame = next(r for r in rows if r["t_capture_ns"] == captured[0]["t_capture_ns"])
+    assert abs(float(frame["sensor_x_mm"]) - float(captured[0]["x_mm"])) < 1e-3
+    # The status LED: ok while tracking (the surgeon's switching off is not a fault).
+    assert m["controls"]["status_lights"][-1][1] == "ok"
+
+
+def test_the_status_leds_show_a_tracker_fault_and_its_end(tmp_path):
+    scene = scene_file(tmp_path, **{"device: sim:aurora": "device: sim:aurora?tools=2&seed=3&faults=unplug=1.5:1"})
+    scene.write_text(scene.read_text() + CONTROLS.format(pedals=""))
+    out = tmp_path / "out"
+    p = run("--scene", scene, "--duration", 6, "--out", out, "--metrics", out / "m.json")
+    assert p.returncode == 0, p.stderr
+    lights = json.loads((out / "m.json").read_text())["controls"]["status_lights"]
+    names = [name for _, name in lights]
+    assert "ok" in names and names[-1] == "ok"
+    # After the pull (1.5 s after tracking began): a warning (stale pose) or a fault (link down),
+    # then ok again once reconnected.
+    after_pull = [(t, name) for t, name in lights if t > 1.0 and name != "ok"]
+    assert after_pull, lights
+    assert any(name == "ok" and t > after_pull[0][0] + 0.9 for t, name in lights)
+
+
+@pytest.mark.parametrize("device,sentence", [
+    ("foot_switch: {device: hid:05f3:00ff, pedals: {\"01\": toggle_overlay}}", "lapnav run: controls.foot_switch: "),
+    ("gpio: {device: gpiochip9, buttons: {\"17\": toggle_overlay}}", "lapnav run: controls.gpio: gpio gpiochip9: no such GPIO chip"),
+    ("foot_switch: {device: sim, script: \"1:01,0.5:00\", pedals: {\"01\": toggle_overlay}}", "field 'controls.foot_switch.script': input script item '0.5:00': the times go back"),
+    ("foot_switch: {device: sim, pedals: {\"01\": dance}}", "field 'controls.foot_switch.pedals.01': 'dance' is not an action"),
+])
+def test_controls_that_are_not_there_or_wrong_are_refused(tmp_path, device, sentence):
+    """The real hidapi and libgpiod, started for real on a machine with neither device."""
+    scene = scene_file(tmp_path)
+    scene.write_text(scene.read_text() + "controls:\n  " + device + "\n")
+    p = run("--scene", scene, "--frames", 5)
+    assert p.returncode == 1 and sentence in p.stderr and p.stderr.count("\n") <= 3, p.stderr

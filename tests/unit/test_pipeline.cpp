@@ -9,6 +9,7 @@
 #include <thread>
 #include <vector>
 
+#include "lapnav/core/pipeline/controls.hpp"
 #include "lapnav/core/pipeline/latency_histogram.hpp"
 #include "lapnav/core/pipeline/latest_slot.hpp"
 #include "lapnav/core/pipeline/overlay_gate.hpp"
@@ -156,6 +157,44 @@ TEST(OverlayGate, TheAgeLimitIsTheScenes) {
   in.newest_measurement_ns = in.t_frame_ns - 100 * kMs;  // exactly at the limit: still shown
   EXPECT_TRUE(decide_overlay(in, {}).shown());
   EXPECT_EQ(decide_overlay(in, {.max_pose_age_ns = 50 * kMs}).reason, HideReason::pose_stale);
+}
+
+}  // namespace
+}  // namespace lapnav::core
+
+namespace lapnav::core {
+namespace {
+
+TEST(ControlMapper, FiresOncePerDebouncedPressOfItsInputs) {
+  const ControlBinding bindings[] = {{0x01, ControlAction::toggle_overlay}, {0x06, ControlAction::cycle_layers}};
+  ControlMapper m(bindings, 20 * kMs);
+  std::array<ControlAction, 8> fired{};
+  EXPECT_EQ(m.update(0x01, 0, fired), 0u);          // pressed, not yet stable
+  EXPECT_EQ(m.update(0x00, 5 * kMs, fired), 0u);    // a bounce
+  EXPECT_EQ(m.update(0x01, 8 * kMs, fired), 0u);
+  EXPECT_EQ(m.update(0x01, 27 * kMs, fired), 0u);   // 19 ms stable
+  ASSERT_EQ(m.update(0x01, 28 * kMs, fired), 1u);   // 20 ms: fires
+  EXPECT_EQ(fired[0], ControlAction::toggle_overlay);
+  EXPECT_EQ(m.update(0x01, 500 * kMs, fired), 0u);  // held: no repeat
+  EXPECT_EQ(m.update(0x00, 600 * kMs, fired), 0u);
+  EXPECT_EQ(m.update(0x00, 700 * kMs, fired), 0u);  // released: nothing fires
+  ASSERT_EQ(m.update(0x05, 800 * kMs, fired), 0u);
+  ASSERT_EQ(m.update(0x05, 820 * kMs, fired), 2u);  // both bindings at once, in order
+  EXPECT_EQ(fired[0], ControlAction::toggle_overlay);
+  EXPECT_EQ(fired[1], ControlAction::cycle_layers);
+  EXPECT_EQ(m.update(0x04, 900 * kMs, fired), 0u);
+  EXPECT_EQ(m.update(0x04, 930 * kMs, fired), 0u);  // 0x04 was already down: a release of 0x01 fires nothing
+  EXPECT_EQ(m.stable_inputs(), 0x04u);
+}
+
+TEST(StatusLight, FaultsWarningsAndOk) {
+  EXPECT_EQ(status_light(HideReason::none), StatusLight::ok);
+  EXPECT_EQ(status_light(HideReason::switched_off), StatusLight::ok);
+  for (auto r : {HideReason::tool_missing, HideReason::out_of_volume, HideReason::pose_stale, HideReason::gate_rejected,
+                 HideReason::partially_out, HideReason::high_rms, HideReason::frame_too_old})
+    EXPECT_EQ(status_light(r), StatusLight::warning) << name(r);
+  for (auto r : {HideReason::no_calibration, HideReason::tracker_link_down, HideReason::no_tracker_data, HideReason::no_video})
+    EXPECT_EQ(status_light(r), StatusLight::fault) << name(r);
 }
 
 }  // namespace

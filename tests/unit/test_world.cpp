@@ -12,6 +12,7 @@
 #include "lapnav/hal/posix_serial_port.hpp"
 #include "lapnav/sim/aurora_emulator.hpp"
 #include "lapnav/sim/overlay_truth.hpp"
+#include "lapnav/sim/sim_controls.hpp"
 #include "lapnav/sim/world.hpp"
 
 namespace lapnav::sim {
@@ -147,6 +148,49 @@ TEST(World, TheRealDriverMeasuresTheWorldsSensorPose) {
   sup.shutdown();
   EXPECT_GT(checked, 60);
   EXPECT_LT(worst_mm, 1.5);  // 4.3 sigma of 0.35 mm (3-D), plus a 1 ms dating error at ~100 mm/s
+}
+
+}  // namespace
+}  // namespace lapnav::sim
+
+namespace lapnav::sim {
+namespace {
+
+TEST(SimControls, ScriptsParseAndBadOnesAreRefusedByItem) {
+  auto steps = parse_input_script("1.5:01,2:0,3.25:1F");
+  ASSERT_TRUE(steps) << steps.error().message;
+  ASSERT_EQ(steps.value().size(), 3u);
+  EXPECT_DOUBLE_EQ(steps.value()[2].at_s, 3.25);
+  EXPECT_EQ(steps.value()[2].inputs, 0x1Fu);
+  EXPECT_TRUE(parse_input_script("").value().empty());
+  for (const char* bad : {"1.5", "x:01", "1:zz", "2:01,1:00", "-1:01", "1:123456789"}) {
+    const auto r = parse_input_script(bad);
+    ASSERT_FALSE(r) << bad;
+    EXPECT_NE(r.error().message.find("input script item"), std::string::npos) << r.error().message;
+  }
+}
+
+// The simulated foot switch reports each change once, at its time, and nothing in between.
+TEST(SimControls, TheFootSwitchReportsEachChangeAtItsTime) {
+  const auto& clock = hal::monotonic_clock();
+  const std::int64_t t0 = clock.now_ns();
+  SimFootSwitch foot(clock, parse_input_script("0.05:01,0.1:00").value(), t0);
+  std::array<std::uint8_t, 8> report{};
+  std::vector<std::pair<double, std::uint8_t>> got;
+  while (clock.now_ns() - t0 < 200 * kMs)
+    if (foot.read(report, 10) > 0) got.emplace_back(static_cast<double>(clock.now_ns() - t0) / 1e6, report[0]);
+  ASSERT_EQ(got.size(), 2u);
+  EXPECT_EQ(got[0].second, 0x01);
+  EXPECT_EQ(got[1].second, 0x00);
+  EXPECT_NEAR(got[0].first, 50, 5);
+  EXPECT_NEAR(got[1].first, 100, 5);
+  SimGpio gpio(clock, parse_input_script("0:02,1000:00").value(), t0);
+  std::uint32_t bits = 0;
+  ASSERT_TRUE(gpio.read_inputs(bits));
+  EXPECT_EQ(bits, 0x02u);
+  ASSERT_TRUE(gpio.write_outputs(0x04));
+  ASSERT_EQ(gpio.outputs().size(), 1u);
+  EXPECT_EQ(gpio.outputs()[0].bits, 0x04u);
 }
 
 }  // namespace

@@ -19,6 +19,7 @@ std::string_view describe(HideReason r) {
     case HideReason::partially_out: return "laparoscope sensor partially outside the tracker's volume";
     case HideReason::high_rms: return "tracker reports a high RMS error (field distortion?)";
     case HideReason::no_video: return "no video";
+    case HideReason::switched_off: return "overlay switched off (foot switch or button)";
   }
   return "?";
 }
@@ -37,6 +38,7 @@ std::string_view name(HideReason r) {
     case HideReason::partially_out: return "partially_out";
     case HideReason::high_rms: return "high_rms";
     case HideReason::no_video: return "no_video";
+    case HideReason::switched_off: return "switched_off";
   }
   return "?";
 }

@@ -67,6 +67,9 @@ class SceneRenderer {
   // HUD.
   void draw(const std::optional<core::Pose>& T_camera_ct, const HudState& hud = {}, std::span<const ToolDrawing> tools = {}) const;
 
+  // Which of the overlay's layers the next draws show (the surgeon cycles them); all at first.
+  void show(bool volume, bool labels, bool tools) { show_volume_ = volume, show_labels_ = labels, show_tools_ = tools; }
+
   // The screen while no video comes (the camera unplugged, the capture stalled): black, and the
   // HUD with its banner saying why (hud.hidden_because). Never the last frame: it would be stale.
   void draw_no_video(const HudState& hud) const;
@@ -86,6 +89,7 @@ class SceneRenderer {
   std::optional<VolumeLayer> volume_;
   std::optional<LabelLayer> labels_;
   std::optional<HudLayer> hud_;
+  bool show_volume_ = true, show_labels_ = true, show_tools_ = true;
 };
 
 }  // namespace lapnav::render

@@ -32,7 +32,8 @@ enum class HideReason : std::uint8_t {
   gate_rejected,
   partially_out,
   high_rms,
-  no_video,  // not the gate's: the loop's, when no frame came within the scene's video timeout
+  no_video,      // not the gate's: the loop's, when no frame came within the scene's video timeout
+  switched_off,  // nor this: the surgeon switched the overlay off (foot switch, button)
 };
 
 // The banner's sentence for each reason, and its name in reports (pose_stale, ...).
