@@ -1,5 +1,6 @@
 #include "scene_config.hpp"
 
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <numbers>
@@ -38,7 +39,9 @@ struct SceneReader {
   }
   core::Status ms(const YAML::Node& s, const std::string& sec, const char* key, std::int64_t& out_ns, double lo, double hi) const {
     double ms = static_cast<double>(out_ns) / 1e6;
-    LAPNAV_TRY(read_in_range(path, s, sec, key, ms, lo, hi, ("a time from " + std::to_string(lo) + " to " + std::to_string(hi) + " ms").c_str()));
+    char expected[64];
+    std::snprintf(expected, sizeof expected, "a time from %g to %g ms", lo, hi);
+    LAPNAV_TRY(read_in_range(path, s, sec, key, ms, lo, hi, expected));
     out_ns = static_cast<std::int64_t>(ms * 1e6);
     return {};
   }
@@ -248,11 +251,24 @@ core::Result<SceneConfig> load_scene(const std::string& path) {
   s.width = w, s.height = h;
   LAPNAV_TRY(read_in_range(path, v, "video", "fps", s.fps, 1, 240, "1 to 240 frames per second"));
 
-  auto calibration = r.map(root, "calibration", "calibration", {"camera", "hand_eye", "registration"}, false);
+  auto calibration = r.map(root, "calibration", "calibration", {"camera", "hand_eye", "registration", "temporal"}, false);
   if (!calibration) return calibration.error();
   LAPNAV_TRY(r.file(calibration.value(), "calibration", "camera", s.camera_calibration, true));
   LAPNAV_TRY(r.file(calibration.value(), "calibration", "hand_eye", s.hand_eye, true));
   LAPNAV_TRY(r.file(calibration.value(), "calibration", "registration", s.registration, true));
+  std::string temporal;  // lapnav calibrate temporal's file: the offset instead of tracker.time_offset_ms
+  LAPNAV_TRY(r.file(calibration.value(), "calibration", "temporal", temporal, false));
+  if (!temporal.empty()) {
+    if (t["time_offset_ms"])
+      return config_error(path, t["time_offset_ms"].Mark(), "tracker.time_offset_ms", "given twice: calibration.temporal has the offset");
+    auto file = load_yaml(temporal, "video_to_tracker_offset_ms");
+    if (!file) return file.error();
+    if (!file.value()["video_to_tracker_offset_ms"])
+      return config_error(temporal, file.value().Mark(), "video_to_tracker_offset_ms", "missing (lapnav calibrate temporal writes it)");
+    double offset_ms = 0;
+    LAPNAV_TRY(read_in_range(temporal, file.value(), "temporal", "video_to_tracker_offset_ms", offset_ms, -1000, 1000, "-1000 to 1000 ms"));
+    s.time_offset_ns = static_cast<std::int64_t>(offset_ms * 1e6);
+  }
 
   auto patient = r.map(root, "patient", "patient", {"ct", "labels", "label_table", "show", "triangle_budget"}, false);
   if (!patient) return patient.error();

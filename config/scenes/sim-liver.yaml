@@ -24,6 +24,7 @@ calibration:                 # files (lapnav calibrate camera / handeye, lapnav 
   camera: world              # "world": the simulator's truth with world.calibration_error
   hand_eye: world
   registration: world
+  # temporal: temporal.yaml  # lapnav calibrate temporal's file, instead of tracker.time_offset_ms
 
 patient:
   ct: phantom                # a CT file (DICOM folder, NRRD, NIfTI, MetaImage), or the simulated phantom
@@ -44,6 +45,13 @@ realtime:
   fifo: false
   lock_memory: true
   cpu_dma_latency: true
+
+# The operating room's controls (none in this scene). A foot switch (hid:VVVV:PPPP, hex ids) or
+# GPIO chip (gpiochip0), or device: sim with a script of "SECONDS:HEXMASK" steps from the start:
+# controls:
+#   debounce_ms: 20
+#   foot_switch: {device: sim, script: "2.0:01,2.2:00", pedals: {"01": toggle_overlay, "02": cycle_layers, "04": capture_pose}}
+#   gpio: {device: gpiochip0, buttons: {"17": toggle_overlay}, leds: {ok: 22, warning: 23, fault: 24}}
 
 world:
   seed: 3

@@ -236,7 +236,11 @@ void AuroraEmulator::tracking_reply(bool binary, std::uint16_t option) {
     if (missing) {
       rec.state = ndi::HandleState::missing;
     } else {
-      const Pose p = pose_of(h, frame);
+      Pose p = pose_of(h, frame);
+      if (first && chance(faults_.jump)) {  // a distortion spike: 10 mm off, this reply only
+        const Eigen::Vector3d d(gaussian(cfg_.seed, 11, frame, 0), gaussian(cfg_.seed, 11, frame, 1), gaussian(cfg_.seed, 11, frame, 2));
+        p.position_mm += 10 * d.normalized();
+      }
       rec.state = ndi::HandleState::valid;
       rec.has_transform = true;
       rec.q = {p.orientation.w(), p.orientation.x(), p.orientation.y(), p.orientation.z()};

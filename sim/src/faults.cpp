@@ -12,7 +12,7 @@ bool Periodic::active(double t) const {
 }
 
 bool FaultSpec::any() const {
-  return crc > 0 || garbage > 0 || drop > 0 || late > 0 || error > 0 || missing || out_of_volume || partial ||
+  return crc > 0 || garbage > 0 || drop > 0 || late > 0 || error > 0 || jump > 0 || missing || out_of_volume || partial ||
          unplug || no_srom_handle || no_tool_handle;
 }
 
@@ -39,7 +39,7 @@ core::Result<FaultSpec> parse_fault_spec(std::string_view spec) {
     if (eq == std::string_view::npos) return bad(item, "expected NAME=VALUE");
     const std::string_view name = item.substr(0, eq), value = item.substr(eq + 1);
     double* rate = name == "crc" ? &f.crc : name == "garbage" ? &f.garbage : name == "drop" ? &f.drop
-                 : name == "late" ? &f.late : name == "error" ? &f.error : nullptr;
+                 : name == "late" ? &f.late : name == "error" ? &f.error : name == "jump" ? &f.jump : nullptr;
     if (rate) {
       if (!to_double(value, *rate) || *rate < 0 || *rate > 1) return bad(item, "a rate must be a number in 0..1");
       continue;
@@ -64,7 +64,7 @@ core::Result<FaultSpec> parse_fault_spec(std::string_view spec) {
       (name == "nosrom" ? f.no_srom_handle : f.no_tool_handle) = static_cast<unsigned>(h);
       continue;
     }
-    return bad(item, "unknown fault (crc, garbage, drop, late, error, missing, oov, partial, unplug, nosrom, notool)");
+    return bad(item, "unknown fault (crc, garbage, drop, late, error, jump, missing, oov, partial, unplug, nosrom, notool)");
   }
   return f;
 }
@@ -77,6 +77,7 @@ core::Status check_bird_faults(const FaultSpec& f) {
   note(f.crc > 0, "crc");
   note(f.late > 0, "late");
   note(f.error > 0, "error");
+  note(f.jump > 0, "jump");
   note(f.missing.has_value(), "missing");
   note(f.out_of_volume.has_value(), "oov");
   note(f.partial.has_value(), "partial");

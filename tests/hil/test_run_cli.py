@@ -122,14 +122,15 @@ def test_a_registration_error_shows_as_its_size_in_millimetres(tmp_path):
     assert parts["tracker"]["mean"] < 0.25 * parts["calibration"]["mean"]
 
 
-def test_a_missing_sensor_hides_the_overlay_and_it_comes_back(tmp_path):
-    # The laparoscope's sensor goes missing for 0.5 s at the end of every 2 s.
-    scene = scene_file(tmp_path, **{"device: sim:aurora": "device: sim:aurora?tools=2&seed=3&faults=missing=2:0.5"})
+@pytest.mark.parametrize("fault,reason", [("missing", "tool_missing"), ("oov", "out_of_volume")])
+def test_a_sensor_not_seen_hides_the_overlay_and_it_comes_back(tmp_path, fault, reason):
+    # The laparoscope's sensor goes missing (or leaves the tracker's volume) for 0.5 s at the end of every 2 s.
+    scene = scene_file(tmp_path, **{"device: sim:aurora": f"device: sim:aurora?tools=2&seed=3&faults={fault}=2:0.5"})
     out = tmp_path / "out"
     p = run("--scene", scene, "--duration", 7, "--out", out, "--metrics", out / "m.json")
     assert p.returncode == 0, p.stderr
     rows = [r for r in frames_of(out) if r["video"] == "1"]
-    hidden = runs_of(rows, lambda r: r["reason"] == "tool_missing")
+    hidden = runs_of(rows, lambda r: r["reason"] == reason)
     assert len(hidden) >= 2, [r["reason"] for r in rows]
     period = max(float(b["t_capture_ns"]) - float(a["t_capture_ns"]) for a, b in zip(rows, rows[1:])) / 1e9
     for first, last in hidden:
@@ -140,12 +141,25 @@ def test_a_missing_sensor_hides_the_overlay_and_it_comes_back(tmp_path):
     for a, b in zip(hidden, hidden[1:]):
         assert abs((float(b[0]["t_capture_ns"]) - float(a[0]["t_capture_ns"])) / 1e9 - 2.0) < period + 0.06
     # Between the faults the overlay is back, and never shown with a pose older than the limit.
-    assert rows[-1]["shown"] == "1" or rows[-1]["reason"] == "tool_missing"
+    assert rows[-1]["shown"] == "1" or rows[-1]["reason"] == reason
     shown = [r for r in rows if r["shown"] == "1"]
     assert len(shown) > len(rows) / 2 and max(number(r, "pose_age_ms") for r in shown) <= 100
     m = json.loads((out / "m.json").read_text())
-    assert 0.15 < m["hidden_by_reason"]["tool_missing"] < 0.35
-    assert "laparoscope sensor not seen by the tracker" in p.stdout or m["hidden_by_reason"]
+    assert 0.15 < m["hidden_by_reason"][reason] < 0.35
+
+
+def test_distortion_spikes_are_gated_and_never_drawn(tmp_path):
+    # 5 % of the replies put the sensor 10 mm off (metal near the field): drawn, that would move
+    # the overlay by ~50 px. The filter's gate rejects them; the overlay hides for those frames.
+    scene = scene_file(tmp_path, **{"device: sim:aurora": "device: sim:aurora?tools=2&seed=3&faults=jump=0.05",
+                                    "calibration_error:": "calibration_error: {}"})
+    out = tmp_path / "out"
+    p = run("--scene", scene, "--duration", 5, "--out", out, "--metrics", out / "m.json")
+    assert p.returncode == 0, p.stderr
+    m = json.loads((out / "m.json").read_text())
+    assert m["filter"]["rejected_gate"] >= 5 and m["hidden_by_reason"].get("gate_rejected", 0) > 0, m["filter"]
+    shown = [r for r in frames_of(out) if r["shown"] == "1" and r["max_error_px"] != ""]
+    assert len(shown) > 20 and max(number(r, "max_error_px") for r in shown) < 8
 
 
 def test_a_tracker_cable_pull_hides_the_overlay_until_the_link_is_back(tmp_path):
@@ -450,3 +464,21 @@ def test_controls_that_are_not_there_or_wrong_are_refused(tmp_path, device, sent
     scene.write_text(scene.read_text() + "controls:\n  " + device + "\n")
     p = run("--scene", scene, "--frames", 5)
     assert p.returncode == 1 and sentence in p.stderr and p.stderr.count("\n") <= 3, p.stderr
+
+
+def test_a_temporal_calibration_file_shifts_the_pose_to_the_frame(tmp_path):
+    """lapnav calibrate temporal's file: the pose is taken at capture time plus its offset. The
+    simulated card's stamps are true, so an 80 ms offset is an error the tracker part shows (the
+    scope moving for 80 ms), and the file and tracker.time_offset_ms together are refused."""
+    (tmp_path / "temporal.yaml").write_text("video_to_tracker_offset_ms: 80\n")
+    results = {}
+    for name, changes in {"none": {}, "80ms": {"registration: world": "registration: world\n  temporal: temporal.yaml",
+                                               "time_offset_ms:": "# no time_offset_ms"}}.items():
+        out = tmp_path / name
+        p = run("--scene", scene_file(tmp_path, f"{name}.yaml", **changes), "--frames", 60, "--out", out, "--metrics", out / "m.json")
+        assert p.returncode == 0, p.stderr
+        results[name] = json.loads((out / "m.json").read_text())["overlay_error_parts_px"]["tracker"]["mean"]
+    assert results["80ms"] > 2.5 * results["none"], results
+    both = scene_file(tmp_path, "both.yaml", **{"registration: world": "registration: world\n  temporal: temporal.yaml"})
+    p = run("--scene", both, "--frames", 1)
+    assert p.returncode == 1 and "field 'tracker.time_offset_ms': given twice" in p.stderr, p.stderr

@@ -7,11 +7,12 @@
 using lapnav::sim::parse_fault_spec;
 
 TEST(FaultSpec, ParsesEveryKind) {
-  auto f = parse_fault_spec("crc=0.02,garbage=0.01,drop=0.5,late=0,error=1,missing=2:0.5,oov=3:0.4,partial=5:1,unplug=4:1,nosrom=0B,notool=0C");
+  auto f = parse_fault_spec("crc=0.02,garbage=0.01,drop=0.5,late=0,error=1,jump=0.03,missing=2:0.5,oov=3:0.4,partial=5:1,unplug=4:1,nosrom=0B,notool=0C");
   ASSERT_TRUE(f) << f.error().message;
   EXPECT_DOUBLE_EQ(f.value().crc, 0.02);
   EXPECT_DOUBLE_EQ(f.value().drop, 0.5);
   EXPECT_DOUBLE_EQ(f.value().error, 1.0);
+  EXPECT_DOUBLE_EQ(f.value().jump, 0.03);
   EXPECT_DOUBLE_EQ(f.value().missing->period_s, 2.0);
   EXPECT_DOUBLE_EQ(f.value().unplug->duration_s, 1.0);
   EXPECT_EQ(*f.value().no_srom_handle, 0x0Bu);
@@ -43,6 +44,7 @@ TEST(FaultSpec, PeriodicFaultsAreActiveAtTheEndOfEachPeriod) {
 
 TEST(FaultSpec, BirdEmulatorRefusesFaultsItDoesNotModel) {
   EXPECT_TRUE(lapnav::sim::check_bird_faults(parse_fault_spec("garbage=0.1,drop=0.1,unplug=1:1").value()));
+  EXPECT_FALSE(lapnav::sim::check_bird_faults(parse_fault_spec("jump=0.1").value()));
   const auto s = lapnav::sim::check_bird_faults(parse_fault_spec("drop=0.1,crc=0.1,missing=2:1").value());
   ASSERT_FALSE(s);
   EXPECT_NE(s.error().message.find("crc, missing"), std::string::npos);

@@ -1,8 +1,9 @@
 #pragma once
 // Fault injection for the tracker emulators, from a spec such as
-//   "crc=0.02,garbage=0.01,drop=0.02,late=0.01,error=0.01,missing=2:0.5,oov=3:0.4,
+//   "crc=0.02,garbage=0.01,drop=0.02,late=0.01,error=0.01,jump=0.02,missing=2:0.5,oov=3:0.4,
 //    partial=5:0.4,unplug=4:1,nosrom=0B"
-// Rates are per reply (0..1). Periodic faults are PERIOD:DURATION in seconds (the first
+// Rates are per reply (0..1). jump is a field distortion spike (metal near the generator): the
+// first tool's reported position off by 10 mm in a random direction, in that reply only. Periodic faults are PERIOD:DURATION in seconds (the first
 // tool is affected for DURATION at the end of every PERIOD). unplug=AT:DOWN closes the pty
 // AT seconds after tracking starts and re-creates it DOWN seconds later (once).
 // nosrom=HH makes PINIT of that port handle fail with ERROR13, notool=HH makes PENA of it
@@ -22,7 +23,7 @@ struct Periodic {
 };
 
 struct FaultSpec {
-  double crc = 0, garbage = 0, drop = 0, late = 0, error = 0;
+  double crc = 0, garbage = 0, drop = 0, late = 0, error = 0, jump = 0;
   std::optional<Periodic> missing, out_of_volume, partial;
   std::optional<Periodic> unplug;  // period_s = when, duration_s = how long
   std::optional<unsigned> no_srom_handle;
