@@ -21,11 +21,11 @@ core::Result<std::unique_ptr<SimulatedTracker>> SimulatedTracker::start(const De
     if (jitter) cfg.jitter = *jitter;
     d->emulator_ = std::make_unique<sim::AuroraEmulator>(hal::monotonic_clock(), cfg);
   } else {
-    if (motion)
-      return core::Error{core::ErrorKind::unsupported, "sim:" + uri.sim_protocol + ": the simulated world moves only sim:aurora's tools"};
     if (auto s = sim::check_bird_faults(faults.value()); !s) return s.error();
-    sim::BirdEmulatorConfig cfg{.seed = uri.seed, .baud = uri.baud.value_or(115200), .faults = faults.value(), .link = d->link_};
+    sim::BirdEmulatorConfig cfg{.seed = uri.seed, .baud = uri.baud.value_or(115200), .faults = faults.value(), .link = d->link_,
+                                .motion = std::move(motion)};
     if (uri.tools > 0) cfg.birds = uri.tools;
+    if (jitter) cfg.jitter = *jitter;
     d->emulator_ = std::make_unique<sim::BirdEmulator>(hal::monotonic_clock(), cfg);
   }
   if (auto ec = d->emulator_->open())

@@ -1,8 +1,7 @@
 #pragma once
 // A sim: tracker (device_uri.hpp): the emulator serves a pty from its own thread for as long as
 // this lives. Its link keeps the path stable across a simulated cable pull. With a world's
-// motion (sim/world.hpp), the Aurora's tools move as the world says; the bird emulator has its
-// own motion only.
+// motion (sim/world.hpp), the Aurora's tools or the birds move as the world says.
 #include <atomic>
 #include <functional>
 #include <memory>

@@ -120,7 +120,8 @@ void BirdEmulator::execute(const std::vector<std::uint8_t>& c, int address) {
 void BirdEmulator::emit_record(int address) {
   const auto a = static_cast<std::size_t>(address);
   const bird::RecordLayout layout{format_[a], button_mode_, group_mode_};
-  const Pose p = reported_pose(address, sent_[a]++);
+  const std::uint32_t index = sent_[a]++;
+  const Pose p = cfg_.motion ? trajectory_.jittered(address - 1, index, cfg_.motion(address - 1, clock_.now_ns())) : reported_pose(address, index);
   bird::BirdRecord rec;
   rec.position_mm = p.position_mm;
   rec.orientation = p.orientation;

@@ -367,7 +367,8 @@ def test_fault_rig_garbage_and_silence_from_outside(tmp_path):
     assert any(r["shown"] == "1" for r in rows if int(r["t_capture_ns"]) / 1e9 > b + 1.5)
     recovered = next(int(r["t_composed_ns"]) / 1e9 for r in rows if int(r["t_capture_ns"]) / 1e9 > b and r["shown"] == "1")
     print(f"fault rig: overlay back {1e3 * (recovered - b):.0f} ms after the tracker spoke again")
-    with open(REPORTS / "fault_rig.csv", "w") as f:
+    REPORTS.mkdir(parents=True, exist_ok=True)
+    with open(REPORTS / "fault_rig_silence.csv", "w") as f:
         f.write(f"silence_s,recovery_ms\n{b - a:.3f},{1e3 * (recovered - b):.1f}\n")
 
 
@@ -482,3 +483,112 @@ def test_a_temporal_calibration_file_shifts_the_pose_to_the_frame(tmp_path):
     both = scene_file(tmp_path, "both.yaml", **{"registration: world": "registration: world\n  temporal: temporal.yaml"})
     p = run("--scene", both, "--frames", 1)
     assert p.returncode == 1 and "field 'tracker.time_offset_ms': given twice" in p.stderr, p.stderr
+
+
+class PulledAurora(SteppingAurora):
+    """The rig's cable pull: the pty goes away (the unit reads an I/O error) and, `down_s` later,
+    a new one appears under the same path, as a USB-serial adapter re-enumerates under its udev
+    name, with the device powered up again (it needs its handshake anew)."""
+
+    def __init__(self, link):
+        super().__init__(period=1000)  # still
+        self.link = link
+        self.lock = threading.Lock()
+        self.pulled = False
+        os.symlink(self.slave_path, link)
+
+    def pull(self):
+        with self.lock:
+            self.pulled = True
+            os.close(self.master)
+            os.close(self._keeper)
+            os.remove(self.link)
+
+    def replug(self):
+        with self.lock:
+            master, slave = os.openpty()
+            import tty
+            tty.setraw(slave)
+            self.master, self._keeper, self.slave_path = master, slave, os.ttyname(slave)
+            self.tracking, self.line = False, b""
+            for h in self.handles.values():
+                h["init"] = h["enabled"] = False
+            os.symlink(self.slave_path, self.link)
+            self.pulled = False
+
+    def send(self, data):
+        if not self.pulled:
+            super().send(data)
+
+    def _run(self):
+        import select
+        import time
+        while not self._stop.is_set():
+            with self.lock:
+                if self.pulled:
+                    ready = []
+                else:
+                    ready, _, _ = select.select([self.master], [], [], 0.005)
+                    data = os.read(self.master, 4096) if ready else b""
+                    if data:
+                        self.on_bytes(data)
+            if self.pulled:
+                time.sleep(0.005)
+
+    def stop(self):
+        self._stop.set()
+        self._thread.join(timeout=2)
+        if not self.pulled:
+            os.close(self.master)
+            os.close(self._keeper)
+            os.remove(self.link)
+
+
+def test_fault_rig_cable_pull_from_outside(tmp_path):
+    emu = PulledAurora(str(tmp_path / "tracker"))
+    emu.start()
+    times = {}
+
+    def pull_and_replug():
+        import time
+        time.sleep(3.0)
+        emu.pull()
+        times["pulled"] = _now()
+        time.sleep(1.0)
+        emu.replug()
+        times["replugged"] = _now()
+
+    threading.Thread(target=pull_and_replug, daemon=True).start()
+    out = tmp_path / "out"
+    try:
+        p = run("--scene", rig_scene(tmp_path, emu.link), "--duration", 8, "--out", out, "--metrics", out / "m.json")
+    finally:
+        emu.stop()
+    assert p.returncode == 0, p.stderr
+    m = json.loads((out / "m.json").read_text())
+    assert m["tracker_link"]["link_losses"] >= 1 and m["tracker_link"]["reconnects"] >= 1, m["tracker_link"]
+    rows = [r for r in frames_of(out) if r["video"] == "1"]
+    pulled, replugged = times["pulled"], times["replugged"]
+    # Hidden within the limit after the pull (100 ms, a frame and a tracker period), until the replug.
+    during = [r for r in rows if pulled + 0.2 < int(r["t_capture_ns"]) / 1e9 < replugged]
+    assert during and all(r["shown"] == "0" for r in during), [r["reason"] for r in during]
+    back = next((int(r["t_composed_ns"]) / 1e9 for r in rows if int(r["t_capture_ns"]) / 1e9 > replugged and r["shown"] == "1"), None)
+    assert back is not None, "the overlay never came back"
+    print(f"fault rig: cable pulled for {replugged - pulled:.2f} s, overlay back {1e3 * (back - replugged):.0f} ms after the replug")
+    REPORTS.mkdir(parents=True, exist_ok=True)
+    with open(REPORTS / "fault_rig_cable_pull.csv", "w") as f:
+        f.write(f"down_s,recovery_ms\n{replugged - pulled:.3f},{1e3 * (back - replugged):.1f}\n")
+
+
+def test_the_world_drives_a_simulated_minibird_too(tmp_path):
+    """The same scene with a flock of two MiniBirds (the real bird driver on the emulator's pty):
+    the overlay follows the world as with the Aurora."""
+    scene = scene_file(tmp_path, **{"device: sim:aurora": "device: sim:minibird?tools=2&seed=3",
+                                    "camera_sensor:": "camera_sensor: bird1", "instrument:": "instrument: bird2",
+                                    "calibration_error:": "calibration_error: {}"})
+    out = tmp_path / "out"
+    p = run("--scene", scene, "--frames", 50, "--out", out, "--metrics", out / "m.json")
+    assert p.returncode == 0, p.stderr
+    m = json.loads((out / "m.json").read_text())
+    assert m["hidden_fraction"] < 0.5 and m["overlay_error_px"]["count"] > 50
+    assert m["overlay_error_px"]["mean"] < 4 and m["overlay_error_parts_px"]["calibration"]["max"] < 1e-6

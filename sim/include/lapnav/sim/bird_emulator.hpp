@@ -7,6 +7,7 @@
 // garbage). Faults: garbage bursts, dropped bytes (phasing errors), cable pull.
 #include <array>
 #include <cstdint>
+#include <functional>
 #include <optional>
 #include <string>
 #include <vector>
@@ -26,6 +27,10 @@ struct BirdEmulatorConfig {
   JitterModel jitter{};
   FaultSpec faults{};
   std::optional<std::string> link;
+  // The true T_field_sensor of bird k + 1 at host time t_ns, when a simulated world moves the
+  // birds (sim/world.hpp); empty: the emulator's own trajectory. A record's pose is the world's
+  // when it is sent (a bird streams what it just measured), plus the jitter.
+  std::function<Pose(int bird, std::int64_t t_ns)> motion;
 };
 
 class BirdEmulator final : public SerialDeviceEmulator {
