@@ -51,7 +51,6 @@ struct TrackedTool {
   explicit TrackedTool(std::int64_t horizon_ns) : history(256, horizon_ns) {}  // 6 s at 40 Hz
   core::PoseHistory history;
   std::optional<std::int64_t> newest_t_ns;
-  core::ToolStatus newest_status = core::ToolStatus::missing;
   std::optional<double> newest_rms_mm;
   std::int64_t newest_receive_ns = 0;
 };
@@ -155,10 +154,10 @@ void tracker_loop(emtracker::LinkSupervisor& link, std::int64_t period_ns, const
         std::lock_guard lock(shared.mutex);
         TrackedTool& tool = is_camera ? shared.camera : shared.instrument;
         const bool pushed = has_state ? tool.history.push(state)
-                                      : outcome == core::UpdateOutcome::no_pose && tool.history.push_missing(s.t_sample_ns);
+                                      : outcome == core::UpdateOutcome::no_pose &&
+                                            tool.history.push_missing(s.t_sample_ns, s.status == core::ToolStatus::out_of_volume ? core::kPoseOutOfVolume : 0);
         if (pushed) {
           tool.newest_t_ns = s.t_sample_ns;
-          tool.newest_status = s.status;
           tool.newest_rms_mm = s.quality;
           tool.newest_receive_ns = s.t_receive_ns;
         }
@@ -446,7 +445,6 @@ core::Result<RunResult> run_scene(const SceneConfig& scene, SceneAssets& assets,
         std::lock_guard lock(shared.mutex);
         gate_input.pose = shared.camera.history.at(t_pose);
         gate_input.newest_measurement_ns = shared.camera.newest_t_ns;
-        gate_input.newest_status = shared.camera.newest_status;
         gate_input.newest_rms_mm = shared.camera.newest_rms_mm;
         gate_input.link_up = shared.link_up;
         newest_receive = shared.camera.newest_receive_ns;

@@ -104,7 +104,6 @@ OverlayGateInput good_input() {
   in.t_frame_ns = 1000 * kMs;
   in.pose.pose.has_position = in.pose.pose.has_orientation = true;
   in.newest_measurement_ns = 990 * kMs;
-  in.newest_status = ToolStatus::ok;
   in.newest_rms_mm = 0.1;
   return in;
 }
@@ -130,7 +129,7 @@ TEST(OverlayGate, HidesForEachHazardWithItsReason) {
       {[](OverlayGateInput& in) { in.pose.reason = NoPose::tool_missing; }, HideReason::tool_missing},
       {[](OverlayGateInput& in) {
          in.pose.reason = NoPose::tool_missing;
-         in.newest_status = ToolStatus::out_of_volume;
+         in.pose.pose.flags = kPoseOutOfVolume;
        },
        HideReason::out_of_volume},
       {[](OverlayGateInput& in) { in.pose.reason = NoPose::before_oldest; }, HideReason::frame_too_old},

@@ -100,3 +100,24 @@ TEST(PoseHistory, MissingToolAndFlagsReachTheAnswer) {
 
 }  // namespace
 }  // namespace lapnav::core
+
+namespace lapnav::core {
+namespace {
+
+// A "tool missing" answer says why as of the time asked, not as of the newest sample.
+TEST(PoseHistory, MissingMarksKeepTheirReason) {
+  PoseHistory h(64, 50 * kMs);
+  ASSERT_TRUE(h.push(uniform_state(0)));
+  ASSERT_TRUE(h.push_missing(25 * kMs, kPoseOutOfVolume));
+  ASSERT_TRUE(h.push_missing(50 * kMs));
+  ASSERT_TRUE(h.push(uniform_state(75 * kMs)));
+  EXPECT_EQ(h.at(10 * kMs).reason, NoPose::tool_missing);
+  EXPECT_EQ(h.at(10 * kMs).pose.flags, kPoseOutOfVolume);  // between a pose and the out-of-volume mark
+  EXPECT_EQ(h.at(60 * kMs).reason, NoPose::tool_missing);
+  EXPECT_EQ(h.at(60 * kMs).pose.flags, 0);                 // between the plain mark and a pose
+  ASSERT_TRUE(h.push_missing(100 * kMs, kPoseOutOfVolume));
+  EXPECT_EQ(h.at(120 * kMs).pose.flags, kPoseOutOfVolume);  // past the newest, a mark
+}
+
+}  // namespace
+}  // namespace lapnav::core

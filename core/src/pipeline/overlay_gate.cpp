@@ -58,7 +58,7 @@ OverlayDecision decide_overlay(const OverlayGateInput& in, const OverlayGateConf
     case NoPose::none: break;
     case NoPose::not_initialised: return hide(HideReason::no_tracker_data);
     case NoPose::tool_missing:
-      return hide(in.newest_status == ToolStatus::out_of_volume ? HideReason::out_of_volume : HideReason::tool_missing);
+      return hide(in.pose.pose.flags & kPoseOutOfVolume ? HideReason::out_of_volume : HideReason::tool_missing);
     case NoPose::before_oldest: return hide(HideReason::frame_too_old);
     case NoPose::not_yet: return hide(HideReason::pose_stale);
   }

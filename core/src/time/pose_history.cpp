@@ -23,9 +23,10 @@ bool PoseHistory::push(const FilteredPose& s) {
   return true;
 }
 
-bool PoseHistory::push_missing(std::int64_t t_ns) {
+bool PoseHistory::push_missing(std::int64_t t_ns, std::uint8_t flags) {
   FilteredPose mark;
   mark.t_ns = t_ns;
+  mark.flags = flags;
   return push(mark);
 }
 
@@ -43,6 +44,7 @@ PoseAnswer PoseHistory::at(std::int64_t t) const {
   if (t >= newest.t_ns) {
     if (is_missing(newest)) {
       a.reason = NoPose::tool_missing;
+      a.pose.flags = newest.flags;
     } else if (t - newest.t_ns > horizon_ns_) {
       a.reason = NoPose::not_yet;
     } else {
@@ -63,6 +65,7 @@ PoseAnswer PoseHistory::at(std::int64_t t) const {
   const FilteredPose &s0 = item(lo - 1), &s1 = item(lo);
   if (is_missing(s0) || is_missing(s1)) {
     a.reason = NoPose::tool_missing;
+    a.pose.flags = (is_missing(s0) ? s0 : s1).flags;
     return a;
   }
   const double h = static_cast<double>(s1.t_ns - s0.t_ns) * 1e-9;

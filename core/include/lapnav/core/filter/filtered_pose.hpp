@@ -15,6 +15,7 @@ enum PoseFlag : std::uint8_t {
   kPosePartial = 1 << 1,        // the device said partially out of volume
   kPoseClockSuspect = 1 << 2,   // its timestamp disagreed with the device clock model
   kPoseReinitialised = 1 << 3,  // the filter restarted at this sample (gap or repeated rejections)
+  kPoseOutOfVolume = 1 << 4,    // on a "tool missing" mark: the device said out of its volume
 };
 
 struct FilteredPose {

@@ -9,7 +9,7 @@
 //     limit (default 100 ms) it is stale;
 //   - its flags: rejected by the filter's innovation gate, partially out of the tracker's volume;
 //   - the device's newest RMS (NDI quality) over the scene's limit;
-//   - the camera tool's newest status: out of volume is said as such, not as "missing".
+//   - a tool missing at the frame's time because it was out of the volume is said as such.
 // The first reason that applies is given, in the order above. Pure and allocation-free.
 #include <cstdint>
 #include <optional>
@@ -51,8 +51,7 @@ struct OverlayGateInput {
   std::int64_t t_frame_ns = 0;         // the video frame's capture time
   PoseAnswer pose;                     // the pose history's answer at t_frame_ns
   std::optional<std::int64_t> newest_measurement_ns;  // the camera tool's newest sample time
-  ToolStatus newest_status = ToolStatus::missing;     // and its status
-  std::optional<double> newest_rms_mm;
+  std::optional<double> newest_rms_mm;                // and its RMS
 };
 
 struct OverlayDecision {

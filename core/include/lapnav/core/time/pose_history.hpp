@@ -20,8 +20,9 @@ class PoseHistory {
 
   // States arrive in time order; one older than the newest is refused (false) and counted.
   bool push(const FilteredPose& state);
-  // The tracker saw no pose of this tool at t (missing, out of volume).
-  bool push_missing(std::int64_t t_ns);
+  // The tracker saw no pose of this tool at t (missing, out of volume: kPoseOutOfVolume). An
+  // answer of tool_missing carries the mark's flags, so the reason is the one at t.
+  bool push_missing(std::int64_t t_ns, std::uint8_t flags = 0);
 
   PoseAnswer at(std::int64_t t_ns) const;
 
