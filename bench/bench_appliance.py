@@ -1,7 +1,8 @@
 """The appliance's goals (issue 8), measured by running `lapnav run` as the unit runs it, each
 against its goal as a ratio (under 1: met), on this machine, headless, llvmpipe:
   latency     a tracker reply's last byte to the frame composed, p99 / (5 ms + one frame period);
-  jitter      the render period's deviation at 60 Hz (the simulated card's 1280x720 test pattern), p99 / 1 ms;
+  jitter      the render period's deviation at 60 Hz (the simulated card's 1280x720 test pattern), p99 / 1 ms,
+              without and with SCHED_FIFO;
   software    the overlay error the unit adds itself with true calibrations and a noiseless
               tracker (filter lag, interpolation, timestamps, projection), mean px / 0.5 px;
   fps         the liver scene with the CT ray cast, 25 fps / fps;
@@ -80,12 +81,15 @@ def main():
         rows.append(("software_overlay_error_px", m["overlay_error_px"]["mean"], 0.5))
         rows.append(("software_overlay_error_p95_px", m["overlay_error_px"]["p95"], 0.5))
 
-        jitter = Path(tmp) / "jitter.yaml"
-        jitter.write_text("name: 60 Hz test pattern\ntracker: {device: \"sim:aurora?tools=1\"}\n"
-                          "video: {device: \"sim:pattern\", format: YUYV, size: 1280x720, fps: 60}\nlayers: [video, hud]\n")
-        m, _ = run(a.lapnav, jitter, 20, tmp)
-        rows.append(("jitter_p99_ms_at_60hz", m["jitter_ms"]["p99"], 1.0))
-        rows.append(("fps_at_60hz", m["fps"], 60))
+        for fifo in ("false", "true"):  # SCHED_FIFO applies where permitted (root, or the service's limits)
+            jitter = Path(tmp) / f"jitter_fifo_{fifo}.yaml"
+            jitter.write_text("name: 60 Hz test pattern\ntracker: {device: \"sim:aurora?tools=1\"}\n"
+                              "video: {device: \"sim:pattern\", format: YUYV, size: 1280x720, fps: 60}\nlayers: [video, hud]\n"
+                              f"realtime: {{fifo: {fifo}}}\n")
+            m, _ = run(a.lapnav, jitter, 20, tmp)
+            suffix = "_fifo" if fifo == "true" else ""
+            rows.append((f"jitter_p99_ms_at_60hz{suffix}", m["jitter_ms"]["p99"], 1.0))
+            rows.append((f"fps_at_60hz{suffix}", m["fps"], 60))
 
         volume = scene_with(tmp, "volume.yaml", **{"layers:": "layers: [video, volume, labels, tools, hud]"})
         m, _ = run(a.lapnav, volume, 20, tmp)
