@@ -10,10 +10,12 @@
 //                   the pose at the frame's capture time (plus the temporal calibration), asks the
 //                   overlay gate, composes the layers into an offscreen target, and shows it (a
 //                   window) or not (headless); every N-th frame is written as a PNG.
+//   controls thread (run_controls.hpp) the foot switch and GPIO buttons, counted for the render
+//                   thread; the status LEDs it asks for.
 // No video within the scene's timeout draws the "no video" screen; no fault stops the loop.
-// Threads and priorities are the table in run_loop.cpp. Nothing on the tracker and camera threads
-// allocates once running; the render thread's HUD text does (short strings), which the 10-minute
-// memory benchmark watches.
+// Threads and priorities are the table in run_devices.hpp. Nothing on the tracker, camera and
+// controls threads allocates once running; the render thread's HUD text does (short strings),
+// which the 10-minute memory benchmark watches.
 #include <array>
 #include <atomic>
 #include <cmath>
