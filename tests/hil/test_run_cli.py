@@ -26,6 +26,13 @@ def run(*args, timeout=300):
     return subprocess.run([LAPNAV, "run", *map(str, args)], capture_output=True, text=True, timeout=timeout)
 
 
+def run_ok(scene, out, *args):
+    """Runs a scene that must succeed, with its reports in `out`: its metrics and the process."""
+    p = run("--scene", scene, *args, "--out", out, "--metrics", out / "m.json")
+    assert p.returncode == 0, p.stderr
+    return json.loads((out / "m.json").read_text()), p
+
+
 def scene_file(tmp_path, name="scene.yaml", **changes):
     """The README's scene with whole lines replaced: changes maps a key (as it starts its line,
     e.g. "device: sim:aurora") to the line's new text; paths made absolute."""
@@ -95,14 +102,12 @@ def test_the_readme_scene_reports_every_metric_against_the_truth(tmp_path):
 def test_with_true_calibrations_only_the_tracker_and_timing_err(tmp_path):
     scene = scene_file(tmp_path, **{"calibration_error:": "calibration_error: {}"})
     out = tmp_path / "out"
-    p = run("--scene", scene, "--frames", 50, "--out", out, "--metrics", out / "m.json")
-    assert p.returncode == 0, p.stderr
+    m, p = run_ok(scene, out, "--frames", 50)
     rows = [r for r in frames_of(out) if r["shown"] == "1" and r["error_px"] != ""]
     assert len(rows) > 10
     # The unit's lens, hand-eye and registration are the truth: that part is zero but for rounding.
     assert max(number(r, "calibration_px") for r in rows) < 1e-6
     # What is left: 0.2 mm / 0.06 deg of tracker noise through the filter, at ~100 mm from the liver.
-    m = json.loads((out / "m.json").read_text())
     assert m["overlay_error_px"]["mean"] < 3 and m["overlay_error_mm"]["mean"] < 0.6
     for r in rows:
         assert abs(number(r, "error_px") - number(r, "tracker_px")) < number(r, "timing_px") + 0.05
@@ -115,9 +120,7 @@ def test_a_registration_error_shows_as_its_size_in_millimetres(tmp_path):
     scene = scene_file(tmp_path, **{"calibration_error:": "calibration_error: {seed: 4, registration_mm: 2.0}",
                                     "tracker_noise:": "tracker_noise: {position_sigma_mm: 0.0, rotation_sigma_deg: 0.0}"})
     out = tmp_path / "out"
-    p = run("--scene", scene, "--frames", 40, "--out", out, "--metrics", out / "m.json")
-    assert p.returncode == 0, p.stderr
-    m = json.loads((out / "m.json").read_text())
+    m, p = run_ok(scene, out, "--frames", 40)
     parts = m["overlay_error_parts_px"]
     assert 0.5 < m["overlay_error_mm"]["mean"] < 2.3 and m["overlay_error_mm"]["max"] < 2.6
     assert parts["tracker"]["mean"] < 0.25 * parts["calibration"]["mean"]
@@ -128,8 +131,7 @@ def test_a_sensor_not_seen_hides_the_overlay_and_it_comes_back(tmp_path, fault, 
     # The laparoscope's sensor goes missing (or leaves the tracker's volume) for 0.5 s at the end of every 2 s.
     scene = scene_file(tmp_path, **{"device: sim:aurora": f"device: sim:aurora?tools=2&seed=3&faults={fault}=2:0.5"})
     out = tmp_path / "out"
-    p = run("--scene", scene, "--duration", 7, "--out", out, "--metrics", out / "m.json")
-    assert p.returncode == 0, p.stderr
+    m, p = run_ok(scene, out, "--duration", 7)
     rows = [r for r in frames_of(out) if r["video"] == "1"]
     # Whole faults only: not one the run's start or end cuts.
     hidden = [h for h in runs_of(rows, lambda r: r["reason"] == reason) if h[0] is not rows[0] and h[1] is not rows[-1]]
@@ -155,9 +157,7 @@ def test_distortion_spikes_are_gated_and_never_drawn(tmp_path):
     scene = scene_file(tmp_path, **{"device: sim:aurora": "device: sim:aurora?tools=2&seed=3&faults=jump=0.05",
                                     "calibration_error:": "calibration_error: {}"})
     out = tmp_path / "out"
-    p = run("--scene", scene, "--duration", 5, "--out", out, "--metrics", out / "m.json")
-    assert p.returncode == 0, p.stderr
-    m = json.loads((out / "m.json").read_text())
+    m, p = run_ok(scene, out, "--duration", 5)
     assert m["filter"]["rejected_gate"] >= 5 and m["hidden_by_reason"].get("gate_rejected", 0) > 0, m["filter"]
     shown = [r for r in frames_of(out) if r["shown"] == "1" and r["max_error_px"] != ""]
     assert len(shown) > 20 and max(number(r, "max_error_px") for r in shown) < 8
@@ -166,9 +166,7 @@ def test_distortion_spikes_are_gated_and_never_drawn(tmp_path):
 def test_a_tracker_cable_pull_hides_the_overlay_until_the_link_is_back(tmp_path):
     scene = scene_file(tmp_path, **{"device: sim:aurora": "device: sim:aurora?tools=2&seed=3&faults=unplug=1.5:1"})
     out = tmp_path / "out"
-    p = run("--scene", scene, "--duration", 7, "--out", out, "--metrics", out / "m.json")
-    assert p.returncode == 0, p.stderr
-    m = json.loads((out / "m.json").read_text())
+    m, p = run_ok(scene, out, "--duration", 7)
     assert m["tracker_link"]["link_losses"] >= 1 and m["tracker_link"]["reconnects"] >= 1
     rows = [r for r in frames_of(out) if r["video"] == "1"]
     lost = runs_of(rows, lambda r: r["shown"] == "0" and r["reason"] in ("pose_stale", "tracker_link_down"))
@@ -183,9 +181,7 @@ def test_a_tracker_cable_pull_hides_the_overlay_until_the_link_is_back(tmp_path)
 def test_a_camera_unplug_shows_no_video_and_recovers(tmp_path):
     scene = scene_file(tmp_path, **{"video: {timestamp_jitter_us": "video: {timestamp_jitter_us: 150, unplug_after_s: 1.5, replug_after_s: 1.0}"})
     out = tmp_path / "out"
-    p = run("--scene", scene, "--duration", 6, "--out", out, "--metrics", out / "m.json")
-    assert p.returncode == 0, p.stderr
-    m = json.loads((out / "m.json").read_text())
+    m, p = run_ok(scene, out, "--duration", 6)
     assert m["capture"]["device_losses"] >= 1 and m["capture"]["reconnects"] >= 1
     rows = frames_of(out)
     # The unplugged second (and the reconnect's back-off); a slow build (ASan) may add short gaps
@@ -289,10 +285,9 @@ def test_latency_rig_pose_steps_from_outside_the_process(tmp_path):
     emu.start()
     out = tmp_path / "out"
     try:
-        p = run("--scene", rig_scene(tmp_path, emu.slave_path), "--duration", 8, "--out", out, "--metrics", out / "m.json")
+        m, p = run_ok(rig_scene(tmp_path, emu.slave_path), out, "--duration", 8)
     finally:
         emu.stop()
-    assert p.returncode == 0, p.stderr
     rows = [r for r in frames_of(out) if r["video"] == "1" and r["sensor_x_mm"] != ""]
     assert rows and all(r["shown"] == "1" for r in rows[5:])  # calibrated, tracked: the overlay is up
     # Each step after the first: the first presented frame whose pose shows it (within 2 mm).
@@ -312,7 +307,6 @@ def test_latency_rig_pose_steps_from_outside_the_process(tmp_path):
         earlier = [r for r in rows if int(r["t_composed_ns"]) / 1e9 < written and int(r["t_composed_ns"]) / 1e9 > written - 0.4]
         assert all(abs(number(r, "sensor_x_mm") - x_new) > 2 for r in earlier), step
     assert checked >= 10
-    m = json.loads((out / "m.json").read_text())
     REPORTS.mkdir(parents=True, exist_ok=True)
     with open(REPORTS / "latency_rig.csv", "w") as f:
         f.write("step_latency_ms\n" + "".join(f"{x:.3f}\n" for x in latencies))
@@ -352,14 +346,12 @@ def test_fault_rig_garbage_and_silence_from_outside(tmp_path):
 
     threading.Thread(target=go_silent, daemon=True).start()
     try:
-        p = run("--scene", rig_scene(tmp_path, emu.slave_path), "--duration", 7, "--out", out, "--metrics", out / "m.json")
+        m, p = run_ok(rig_scene(tmp_path, emu.slave_path), out, "--duration", 7)
     finally:
         emu.stop()
-    assert p.returncode == 0, p.stderr
     a, b = emu.silent
     assert a is not None
     rows = [r for r in frames_of(out) if r["video"] == "1"]
-    m = json.loads((out / "m.json").read_text())
     assert m["tracker_link"]["resyncs"] + m["tracker_link"]["crc_errors"] + m["tracker_link"]["malformed"] > 0
     # Hidden while silent, by 100 ms (the limit) plus a frame and a tracker period after it began.
     hidden_by = a + 0.1 + 0.04 + 0.025 + 0.05
@@ -416,9 +408,7 @@ def test_the_foot_switch_toggles_the_overlay_cycles_layers_and_captures_a_pose(t
     scene = scene_file(tmp_path)
     scene.write_text(scene.read_text() + CONTROLS.format(pedals="1.0:01,1.2:00,2.5:01,2.7:00,3.0:04,3.1:00,3.5:02,3.7:00"))
     out = tmp_path / "out"
-    p = run("--scene", scene, "--duration", 5, "--out", out, "--metrics", out / "m.json")
-    assert p.returncode == 0, p.stderr
-    m = json.loads((out / "m.json").read_text())
+    m, p = run_ok(scene, out, "--duration", 5)
     assert (m["controls"]["toggle_overlay"], m["controls"]["cycle_layers"], m["controls"]["capture_pose"]) == (2, 1, 1)
     rows = [r for r in frames_of(out) if r["video"] == "1"]
     off = runs_of(rows, lambda r: r["reason"] == "switched_off")
@@ -443,8 +433,7 @@ def test_the_status_leds_show_a_tracker_fault_and_its_end(tmp_path):
     scene = scene_file(tmp_path, **{"device: sim:aurora": "device: sim:aurora?tools=2&seed=3&faults=unplug=1.5:1"})
     scene.write_text(scene.read_text() + CONTROLS.format(pedals=""))
     out = tmp_path / "out"
-    p = run("--scene", scene, "--duration", 6, "--out", out, "--metrics", out / "m.json")
-    assert p.returncode == 0, p.stderr
+    m, p = run_ok(scene, out, "--duration", 6)
     lights = json.loads((out / "m.json").read_text())["controls"]["status_lights"]
     names = [name for _, name in lights]
     assert "ok" in names
@@ -563,11 +552,9 @@ def test_fault_rig_cable_pull_from_outside(tmp_path):
     threading.Thread(target=pull_and_replug, daemon=True).start()
     out = tmp_path / "out"
     try:
-        p = run("--scene", rig_scene(tmp_path, emu.link), "--duration", 8, "--out", out, "--metrics", out / "m.json")
+        m, p = run_ok(rig_scene(tmp_path, emu.link), out, "--duration", 8)
     finally:
         emu.stop()
-    assert p.returncode == 0, p.stderr
-    m = json.loads((out / "m.json").read_text())
     assert m["tracker_link"]["link_losses"] >= 1 and m["tracker_link"]["reconnects"] >= 1, m["tracker_link"]
     rows = [r for r in frames_of(out) if r["video"] == "1"]
     pulled, replugged = times["pulled"], times["replugged"]
@@ -589,8 +576,6 @@ def test_the_world_drives_a_simulated_minibird_too(tmp_path):
                                     "camera_sensor:": "camera_sensor: bird1", "instrument:": "instrument: bird2",
                                     "calibration_error:": "calibration_error: {}"})
     out = tmp_path / "out"
-    p = run("--scene", scene, "--frames", 50, "--out", out, "--metrics", out / "m.json")
-    assert p.returncode == 0, p.stderr
-    m = json.loads((out / "m.json").read_text())
+    m, p = run_ok(scene, out, "--frames", 50)
     assert m["hidden_fraction"] < 0.5 and m["overlay_error_px"]["count"] > 50
     assert m["overlay_error_px"]["mean"] < 4 and m["overlay_error_parts_px"]["calibration"]["max"] < 1e-6
