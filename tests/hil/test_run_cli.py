@@ -580,3 +580,16 @@ def test_the_world_drives_a_simulated_minibird_too(tmp_path):
     m, p = run_ok(scene, out, "--frames", 50)
     assert m["hidden_fraction"] < 0.5 and m["overlay_error_px"]["count"] > 50
     assert m["overlay_error_px"]["mean"] < 4 and m["overlay_error_parts_px"]["calibration"]["max"] < 1e-6
+
+
+def test_bad_command_lines_are_refused_before_anything_runs(tmp_path):
+    p = run("--scene", SCENE, "--frames", 5, "--snapshot-every", 2)
+    assert p.returncode == 1 and p.stderr == "lapnav run: --snapshot-every needs --out DIR\n", p.stderr
+    blocked = tmp_path / "a-file"
+    blocked.write_text("")
+    p = run("--scene", SCENE, "--frames", 5, "--out", blocked / "sub")
+    assert p.returncode == 1 and p.stderr.startswith(f"lapnav run: --out {blocked / 'sub'}: cannot create the folder"), p.stderr
+    p = run("--scene", tmp_path / "absent.yaml")
+    assert p.returncode != 0 and "absent.yaml" in p.stderr + p.stdout
+    p = run("--scene", SCENE, "--frames", 0)
+    assert p.returncode != 0
