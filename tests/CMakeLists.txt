@@ -138,6 +138,11 @@ foreach(hil_file ${hil_files})
   add_test(NAME hil_${hil_name}
     COMMAND /usr/bin/python3 -m pytest -q -p no:cacheprovider ${hil_file})
   set_tests_properties(hil_${hil_name} PROPERTIES ENVIRONMENT "LAPNAV_BIN=$<TARGET_FILE:lapnav>" TIMEOUT 900 LABELS hil)
+  # lapnav run's tests judge when the overlay hides against the faults' timing: alone on the
+  # machine, so that another test's load does not slow the loop they time.
+  if(hil_name STREQUAL "test_run_cli")
+    set_tests_properties(hil_${hil_name} PROPERTIES RUN_SERIAL TRUE)
+  endif()
 endforeach()
 
 # Short fuzz runs of every parser (clang's libFuzzer; the ci preset builds them).
