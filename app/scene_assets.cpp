@@ -35,6 +35,13 @@ core::Result<core::Pose> read_pose_file(const std::string& path, const char* key
   return p;
 }
 
+// A calibration pose the scene names: "world" (the truth, moved by the scene's error) or a file
+// with `key` in DESIGN.md's pose form.
+core::Result<core::Pose> calibration_pose(const std::string& source, const char* key, const core::Pose& truth, const core::Pose& error) {
+  if (source == "world") return truth * error;
+  return read_pose_file(source, key);
+}
+
 core::Status load_calibrations(const SceneConfig& scene, SceneAssets& a) {
   const SceneWorld* w = scene.world ? &*scene.world : nullptr;
   if (scene.camera_calibration == "world") {
@@ -49,19 +56,17 @@ core::Status load_calibrations(const SceneConfig& scene, SceneAssets& a) {
       return refuse(scene.camera_calibration + ": calibrated for " + std::to_string(a.lens.width) + "x" + std::to_string(a.lens.height) +
                     ", the scene's video is " + std::to_string(scene.width) + "x" + std::to_string(scene.height));
   }
-  if (scene.hand_eye == "world") {
-    const CalibrationError& e = w->calibration_error;
-    a.T_sensor_camera = w->world.T_sensor_camera * seeded_error(e.seed, 1, e.hand_eye_mm, e.hand_eye_deg);
-  } else if (!scene.hand_eye.empty()) {
-    auto p = read_pose_file(scene.hand_eye, "T_sensor_camera");
+  if (!scene.hand_eye.empty()) {
+    const CalibrationError* e = w ? &w->calibration_error : nullptr;
+    auto p = calibration_pose(scene.hand_eye, "T_sensor_camera", w ? w->world.T_sensor_camera : core::Pose{},
+                              e ? seeded_error(e->seed, 1, e->hand_eye_mm, e->hand_eye_deg) : core::Pose{});
     if (!p) return p.error();
     a.T_sensor_camera = p.value();
   }
-  if (scene.registration == "world") {
-    const CalibrationError& e = w->calibration_error;
-    a.T_field_ct = w->world.T_field_ct * seeded_error(e.seed, 2, e.registration_mm, e.registration_deg);
-  } else if (!scene.registration.empty()) {
-    auto p = read_pose_file(scene.registration, "T_field_ct");
+  if (!scene.registration.empty()) {
+    const CalibrationError* e = w ? &w->calibration_error : nullptr;
+    auto p = calibration_pose(scene.registration, "T_field_ct", w ? w->world.T_field_ct : core::Pose{},
+                              e ? seeded_error(e->seed, 2, e->registration_mm, e->registration_deg) : core::Pose{});
     if (!p) return p.error();
     a.T_field_ct = p.value();
   }

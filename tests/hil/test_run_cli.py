@@ -450,6 +450,8 @@ def test_the_status_leds_show_a_tracker_fault_and_its_end(tmp_path):
     ("gpio: {device: gpiochip9, buttons: {\"17\": toggle_overlay}}", "lapnav run: controls.gpio: gpio gpiochip9: no such GPIO chip"),
     ("foot_switch: {device: sim, script: \"1:01,0.5:00\", pedals: {\"01\": toggle_overlay}}", "field 'controls.foot_switch.script': input script item '0.5:00': the times go back"),
     ("foot_switch: {device: sim, pedals: {\"01\": dance}}", "field 'controls.foot_switch.pedals.01': 'dance' is not an action"),
+    ("foot_switch: {device: hid:zz, pedals: {\"01\": toggle_overlay}}", "controls.foot_switch.device 'hid:zz': expected sim or hid:VVVV:PPPP"),
+    ("gpio: {device: sim, leds: {ok: 1, blue: 2}}", "field 'controls.gpio.leds.blue': unknown field"),
 ])
 def test_controls_that_are_not_there_or_wrong_are_refused(tmp_path, device, sentence):
     """The real hidapi and libgpiod, started for real on a machine with neither device."""
@@ -593,3 +595,20 @@ def test_bad_command_lines_are_refused_before_anything_runs(tmp_path):
     assert p.returncode != 0 and "absent.yaml" in p.stderr + p.stdout
     p = run("--scene", SCENE, "--frames", 0)
     assert p.returncode != 0
+
+
+@pytest.mark.parametrize("name,text,sentence", [
+    ("temporal.yaml", "video_to_tracker_offset_ms: soon\n", "field 'temporal.video_to_tracker_offset_ms': expected -1000 to 1000 ms"),
+    ("temporal.yaml", "offset: 3\n", "field 'video_to_tracker_offset_ms': missing"),
+    ("hand_eye.yaml", "T_sensor_camera: {translation_mm: [0, 0], rotation_wxyz: [1, 0, 0, 0]}\n",
+     "field 'T_sensor_camera.translation_mm': expected 3 finite numbers"),
+    ("hand_eye.yaml", "T_field_ct: {translation_mm: [0, 0, 0], rotation_wxyz: [1, 0, 0, 0]}\n", "no T_sensor_camera in the file"),
+    ("hand_eye.yaml", "T_sensor_camera: [unclosed\n", "not valid YAML"),
+])
+def test_bad_calibration_files_are_refused_naming_the_file_and_field(tmp_path, name, text, sentence):
+    (tmp_path / name).write_text(text)
+    key = "temporal" if name == "temporal.yaml" else "hand_eye"
+    changes = {"registration: world": f"registration: world\n  temporal: {name}", "time_offset_ms:": "# none"} if key == "temporal" \
+        else {"hand_eye: world": f"hand_eye: {name}"}
+    p = run("--scene", scene_file(tmp_path, **changes), "--frames", 1)
+    assert p.returncode == 1 and str(tmp_path / name) in p.stderr and sentence in p.stderr, p.stderr
