@@ -133,8 +133,12 @@ def test_a_sensor_not_seen_hides_the_overlay_and_it_comes_back(tmp_path, fault, 
     out = tmp_path / "out"
     m, p = run_ok(scene, out, "--duration", 7)
     rows = [r for r in frames_of(out) if r["video"] == "1"]
-    # Whole faults only: not one the run's start or end cuts.
-    hidden = [h for h in runs_of(rows, lambda r: r["reason"] == reason) if h[0] is not rows[0] and h[1] is not rows[-1]]
+    # The overlay's hidden stretches that the fault caused (a slow build may say "stale" for a frame
+    # or two of one); whole faults only, not one the run's start or end cuts.
+    def caused(run):
+        inside = rows[rows.index(run[0]):rows.index(run[1]) + 1]
+        return any(r["reason"] == reason for r in inside)
+    hidden = [h for h in runs_of(rows, lambda r: r["shown"] == "0") if caused(h) and h[0] is not rows[0] and h[1] is not rows[-1]]
     assert len(hidden) >= 2, [r["reason"] for r in rows]
     period = max(float(b["t_capture_ns"]) - float(a["t_capture_ns"]) for a, b in zip(rows, rows[1:])) / 1e9
     for first, last in hidden:
