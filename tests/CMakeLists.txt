@@ -165,5 +165,5 @@ if(LAPNAV_FUZZ)
   endforeach()
   # NrrdIO and MetaIO leak a little (airArray, MetaImage::ReadStream) on some corrupt headers,
   # inside the libraries, which would fail the run: leaks are checked by the unit tests instead.
-  set_tests_properties(fuzz_volume_files PROPERTIES ENVIRONMENT "ASAN_OPTIONS=detect_leaks=0")
+  set_tests_properties(fuzz_volume_files PROPERTIES ENVIRONMENT_MODIFICATION "ASAN_OPTIONS=string_append::detect_leaks=0")
 endif()
