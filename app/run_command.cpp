@@ -1,6 +1,7 @@
 // lapnav run: the unit's main job (issue 8): a scene's devices, calibrations, volumes and layers,
-// run in the real-time loop (run_loop.hpp) until --frames or --duration or a signal, then the
-// summary, the metrics JSON and, for simulated scenes, the error against run time.
+// run in the real-time loop (run_loop.hpp, which writes the frame log as it goes) until --frames
+// or --duration or a signal, then the summary, the metrics JSON and, for simulated scenes, the
+// error against run time.
 #include <spdlog/spdlog.h>
 
 #include <filesystem>
@@ -60,16 +61,16 @@ int run_run(const RunCommandOptions& o) {
   }
   if (!o.out_dir.empty()) {
     const std::string csv = (std::filesystem::path(o.out_dir) / "frames.csv").string();
-    if (auto s = write_frames_csv(csv, run.value()); !s) return fail(s.error().message);
     std::printf("wrote %s\n", csv.c_str());
     if (!run.value().captured.empty()) {
       const std::string poses = (std::filesystem::path(o.out_dir) / "captured_poses.csv").string();
       if (auto s = write_captured_csv(poses, run.value()); !s) return fail(s.error().message);
       std::printf("wrote %s\n", poses.c_str());
     }
+    if (!run.value().frame_log_error.empty()) return fail(run.value().frame_log_error);
     if (scene.value().world) {
       const std::string png = (std::filesystem::path(o.out_dir) / "errors.png").string();
-      if (auto s = write_error_plot(png, run.value()); !s) return fail(s.error().message);
+      if (auto s = write_error_plot(png, csv, run.value()); !s) return fail(s.error().message);
       std::printf("wrote %s\n", png.c_str());
     }
   }

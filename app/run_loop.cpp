@@ -97,14 +97,15 @@ void score(const sim::World& world, const SceneAssets& assets, const core::Pose&
     ++n;
     sum_px += e->total_px, sum_mm += e->total_mm, max_px = std::max(max_px, e->total_px);
     sum_tracker += e->tracker_px, sum_timing += e->timing_px, sum_calibration += e->calibration_px;
-    if (result.target_errors_px.size() < result.target_errors_px.capacity()) {
-      result.target_errors_px.push_back(e->total_px);
-      result.target_errors_mm.push_back(e->total_mm);
-    }
+    result.error_px.record(e->total_px);
+    result.error_mm.record(e->total_mm);
   }
   if (n == 0) return;
   record.error_px = sum_px / n, record.error_mm = sum_mm / n, record.max_error_px = max_px;
   record.tracker_px = sum_tracker / n, record.timing_px = sum_timing / n, record.calibration_px = sum_calibration / n;
+  result.tracker_px.record(record.tracker_px);
+  result.timing_px.record(record.timing_px);
+  result.calibration_px.record(record.calibration_px);
 }
 
 // The overlay's layers, only those listed, for the corrected image's pinhole, and the offscreen
@@ -224,15 +225,14 @@ core::Result<RunResult> run_scene(const SceneConfig& scene, SceneAssets& assets,
   prototype.bytes.resize(mode.sizeimage);
   core::LatestSlot<VideoFrame> slot(prototype);
   std::counting_semaphore<> ready(0);
-  const double expected_frames = options.frames ? static_cast<double>(*options.frames)
-                                 : options.duration_s ? *options.duration_s * std::max(mode.fps, 1.0) * 1.5 + 100
-                                                      : 15 * 60 * 60.0;
-  result.frames.reserve(static_cast<std::size_t>(std::min(expected_frames, 2e6)));
-  if (assets.world) {
-    result.target_errors_px.reserve(result.frames.capacity() * assets.targets.size());
-    result.target_errors_mm.reserve(result.frames.capacity() * assets.targets.size());
-  }
   if (options.snapshot_every > 0) std::filesystem::create_directories(options.out_dir);
+  result.started_ns = clock.now_ns();
+  std::unique_ptr<FrameLog> frame_log;
+  if (!options.out_dir.empty()) {
+    auto opened = FrameLog::open((std::filesystem::path(options.out_dir) / "frames.csv").string(), result.started_ns);
+    if (!opened) return opened.error();
+    frame_log = std::move(opened.value());
+  }
 
   std::atomic<bool> stop{false};
   hal::RealtimeReport tracker_report, camera_report;
@@ -242,7 +242,6 @@ core::Result<RunResult> run_scene(const SceneConfig& scene, SceneAssets& assets,
   });
   std::thread camera_thread([&] { camera_loop(capture, slot, ready, scene, camera_report, stop); });
 
-  result.started_ns = clock.now_ns();
   ControlsShared controls_shared;
   OverlayControls controls(scene.volume_layer, scene.label_layer, scene.tools_layer);
   std::unique_ptr<ControlsThread> controls_thread;
@@ -342,11 +341,16 @@ core::Result<RunResult> run_scene(const SceneConfig& scene, SceneAssets& assets,
     record.t_composed_ns = t_composed;
     ++drawn;
     if (options.snapshot_every > 0 && drawn % options.snapshot_every == 0) write_snapshot(target, drawn, options.out_dir);
-    if (result.frames.size() < result.frames.capacity()) result.frames.push_back(record);
-    else ++result.frames_not_recorded;
+    ++result.frames;
+    ++result.frames_by_reason[static_cast<std::size_t>(record.reason)];
+    if (frame_log) frame_log->push(record);
   }
   result.ended_ns = clock.now_ns();
   service.notify("STOPPING=1");
+  if (frame_log) {
+    result.frame_log_lost = frame_log->lost();
+    if (auto s = frame_log->close(); !s) result.frame_log_error = s.error().message;
+  }
   if (controls_thread) {
     controls_thread->stop();
     for (const LightChange& c : controls_thread->light_changes()) result.lights.emplace_back(c.t_ns, c.light);

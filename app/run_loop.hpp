@@ -12,7 +12,9 @@
 //                   window) or not (headless); every N-th frame is written as a PNG.
 //   controls thread (run_controls.hpp) the foot switch and GPIO buttons, counted for the render
 //                   thread; the status LEDs it asks for.
-// No video within the scene's timeout draws the "no video" screen; no fault stops the loop.
+// Each screen's record goes to the frame log as it is shown (frame_log.hpp); the run's summaries
+// are kept in fixed memory. No video within the scene's timeout draws the "no video" screen; no
+// fault stops the loop.
 // Threads and priorities are the table in run_devices.hpp. Nothing on the tracker, camera and
 // controls threads allocates once running; the render thread's HUD text does (short strings),
 // which the 10-minute memory benchmark watches.
@@ -27,12 +29,13 @@
 #include "lapnav/camera/frame.hpp"
 #include "lapnav/core/filter/pose_filter.hpp"
 #include "lapnav/core/pipeline/controls.hpp"
-#include "lapnav/core/pipeline/latency_histogram.hpp"
+#include "lapnav/core/pipeline/log_histogram.hpp"
 #include "lapnav/core/pipeline/overlay_gate.hpp"
 #include "lapnav/emtracker/tracker.hpp"
 #include "lapnav/hal/realtime.hpp"
 #include "lapnav/render/egl_context.hpp"
 #include "lapnav/sim/overlay_truth.hpp"
+#include "frame_log.hpp"
 #include "scene_assets.hpp"
 #include "scene_config.hpp"
 
@@ -43,25 +46,8 @@ struct RunOptions {
   std::optional<double> duration_s;
   bool window = false;      // present in an X11 window, else headless
   int snapshot_every = 0;   // 0: none
-  std::string out_dir;      // snapshots
+  std::string out_dir;      // the frame log (frames.csv), snapshots and captured frames; empty: none
   bool (*stop_requested)() = nullptr;  // polled once a frame: true ends the run (a signal)
-};
-
-// One screen the unit showed.
-struct FrameRecord {
-  std::int64_t t_composed_ns = 0;
-  std::int64_t t_capture_ns = 0;  // 0 for a "no video" screen
-  std::uint32_t sequence = 0;
-  bool video = false;
-  core::HideReason reason = core::HideReason::none;  // none: the overlay was drawn
-  double pose_age_ms = 0;
-  std::uint8_t layers = 0;  // the overlay's layers shown: 1 volume, 2 labels, 4 tools
-  // The camera sensor's position the frame was drawn with (T_field_sensor at the capture time),
-  // NaN without a pose; for the latency rig, which steps the pose and looks for it.
-  double sensor_mm[3] = {NAN, NAN, NAN};
-  // Simulated runs, over the plan's targets in view (NaN when hidden or none in view).
-  double error_px = NAN, error_mm = NAN, max_error_px = NAN;
-  double tracker_px = NAN, timing_px = NAN, calibration_px = NAN;
 };
 
 // The stages of DESIGN.md's loop, each stamped (milliseconds in the report).
@@ -87,10 +73,15 @@ struct CapturedPose {
 };
 
 struct RunResult {
-  std::vector<FrameRecord> frames;
-  std::uint64_t frames_not_recorded = 0;  // past the record's preallocated length
+  std::uint64_t frames = 0;  // screens shown
+  std::array<std::uint64_t, core::kHideReasons> frames_by_reason{};  // [none]: the overlay drawn
+  std::uint64_t frame_log_lost = 0;  // rows the frame log had no room for
+  std::string frame_log_error;       // writing frames.csv failed: what and where
   StageHistograms stages;
-  std::vector<double> target_errors_px, target_errors_mm;  // every target in every shown frame
+  // Simulated runs: the error of every target in view in every shown frame, and each frame's
+  // mean of its parts (sim/overlay_truth.hpp).
+  core::LogHistogram error_px{1e-4}, error_mm{1e-5};
+  core::LogHistogram tracker_px{1e-4}, timing_px{1e-4}, calibration_px{1e-4};
   emtracker::LinkCounters link;
   camera::CaptureCounters capture;
   core::PoseFilterCounters filter;

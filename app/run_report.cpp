@@ -15,27 +15,9 @@ namespace {
 
 nlohmann::json number(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); }
 
-nlohmann::json quantiles(const core::LatencyHistogram& h) {
-  return {{"count", h.count()},       {"p50", number(h.quantile_ms(0.5))}, {"p95", number(h.quantile_ms(0.95))},
-          {"p99", number(h.quantile_ms(0.99))}, {"max", number(h.max_ms())},       {"mean", number(h.mean_ms())}};
-}
-
-// mean, p95 (nearest rank) and max of a sample; nulls when it is empty.
-nlohmann::json spread(std::vector<double> v) {
-  v.erase(std::remove_if(v.begin(), v.end(), [](double x) { return !std::isfinite(x); }), v.end());
-  if (v.empty()) return {{"count", 0}, {"mean", nullptr}, {"p95", nullptr}, {"max", nullptr}};
-  std::sort(v.begin(), v.end());
-  double sum = 0;
-  for (double x : v) sum += x;
-  const auto rank = static_cast<std::size_t>(std::ceil(0.95 * static_cast<double>(v.size())));
-  return {{"count", v.size()}, {"mean", sum / static_cast<double>(v.size())}, {"p95", v[std::max<std::size_t>(rank, 1) - 1]}, {"max", v.back()}};
-}
-
-std::vector<double> column(const RunResult& run, double FrameRecord::*field) {
-  std::vector<double> v;
-  v.reserve(run.frames.size());
-  for (const auto& f : run.frames) v.push_back(f.*field);
-  return v;
+nlohmann::json spread(const core::LogHistogram& h) {
+  return {{"count", h.count()},       {"p50", number(h.quantile(0.5))}, {"p95", number(h.quantile(0.95))},
+          {"p99", number(h.quantile(0.99))}, {"max", number(h.max())},       {"mean", number(h.mean())}};
 }
 
 double rss_mb(const char* key) {
@@ -56,40 +38,34 @@ const char* ms(double v, char* buf, std::size_t n) {
 
 nlohmann::json run_metrics(const SceneConfig& scene, const RunResult& run) {
   const double seconds = static_cast<double>(run.ended_ns - run.started_ns) / 1e9;
-  const auto frames = static_cast<double>(run.frames.size());
+  const auto frames = static_cast<double>(run.frames);
   std::map<std::string, double> hidden;
-  std::size_t hidden_frames = 0, no_video = 0;
-  for (const auto& f : run.frames) {
-    if (f.reason == core::HideReason::none) continue;
-    ++hidden_frames;
-    no_video += f.reason == core::HideReason::no_video;
-    hidden[std::string(core::name(f.reason))] += 1 / frames;
-  }
+  for (std::size_t r = 1; r < core::kHideReasons; ++r)
+    if (run.frames_by_reason[r] > 0) hidden[std::string(core::name(static_cast<core::HideReason>(r)))] = static_cast<double>(run.frames_by_reason[r]) / frames;
+  const std::uint64_t hidden_frames = run.frames - run.frames_by_reason[0];
   nlohmann::json m;
   m["scene"] = scene.name;
-  m["frames"] = run.frames.size();
-  m["frames_not_recorded"] = run.frames_not_recorded;
+  m["frames"] = run.frames;
+  m["frame_log_lost"] = run.frame_log_lost;
   m["duration_s"] = seconds;
   m["fps"] = seconds > 0 ? frames / seconds : 0;
   m["video_mode"] = run.video_mode;
-  m["latency_ms"] = quantiles(run.stages.latency);
-  m["jitter_ms"] = quantiles(run.stages.jitter);
-  m["stages_ms"] = {{"tracker_byte_to_sample", quantiles(run.stages.byte_to_sample)},
-                    {"sample_to_filter", quantiles(run.stages.sample_to_filter)},
-                    {"capture_to_render_start", quantiles(run.stages.capture_to_render)},
-                    {"render", quantiles(run.stages.render)},
-                    {"swap", quantiles(run.stages.swap)},
-                    {"render_period", quantiles(run.stages.render_period)},
-                    {"tracker_sample_period", quantiles(run.stages.tracker_period)}};
+  m["latency_ms"] = spread(run.stages.latency);
+  m["jitter_ms"] = spread(run.stages.jitter);
+  m["stages_ms"] = {{"tracker_byte_to_sample", spread(run.stages.byte_to_sample)},
+                    {"sample_to_filter", spread(run.stages.sample_to_filter)},
+                    {"capture_to_render_start", spread(run.stages.capture_to_render)},
+                    {"render", spread(run.stages.render)},
+                    {"swap", spread(run.stages.swap)},
+                    {"render_period", spread(run.stages.render_period)},
+                    {"tracker_sample_period", spread(run.stages.tracker_period)}};
   m["simulated"] = scene.world.has_value();
-  m["overlay_error_px"] = spread(run.target_errors_px);
-  m["overlay_error_mm"] = spread(run.target_errors_mm);
-  m["overlay_error_parts_px"] = {{"tracker", spread(column(run, &FrameRecord::tracker_px))},
-                                 {"timing", spread(column(run, &FrameRecord::timing_px))},
-                                 {"calibration", spread(column(run, &FrameRecord::calibration_px))}};
+  m["overlay_error_px"] = spread(run.error_px);
+  m["overlay_error_mm"] = spread(run.error_mm);
+  m["overlay_error_parts_px"] = {{"tracker", spread(run.tracker_px)}, {"timing", spread(run.timing_px)}, {"calibration", spread(run.calibration_px)}};
   m["hidden_fraction"] = frames > 0 ? static_cast<double>(hidden_frames) / frames : 0;
   m["hidden_by_reason"] = hidden;
-  m["no_video_frames"] = no_video;
+  m["no_video_frames"] = run.frames_by_reason[static_cast<std::size_t>(core::HideReason::no_video)];
   m["dropped_frames"] = run.capture.dropped + run.slot_overwritten;
   m["capture"] = {{"frames", run.capture.frames}, {"dropped_by_device", run.capture.dropped}, {"not_drawn", run.slot_overwritten},
                   {"timeouts", run.capture.timeouts}, {"device_losses", run.capture.device_losses}, {"reconnects", run.capture.reconnects}};
@@ -114,7 +90,7 @@ nlohmann::json run_metrics(const SceneConfig& scene, const RunResult& run) {
 
 void print_run_summary(const SceneConfig& scene, const RunResult& run, const nlohmann::json& m) {
   char a[32], b[32], c[32], d[32];
-  std::printf("lapnav run: %s: %zu frames in %.1f s (%.1f fps), video %s\n", scene.name.c_str(), run.frames.size(),
+  std::printf("lapnav run: %s: %llu frames in %.1f s (%.1f fps), video %s\n", scene.name.c_str(), static_cast<unsigned long long>(run.frames),
               m["duration_s"].get<double>(), m["fps"].get<double>(), run.video_mode.c_str());
   std::printf("  overlay shown in %.1f %% of frames", 100 * (1 - m["hidden_fraction"].get<double>()));
   for (const auto& [reason, share] : m["hidden_by_reason"].items()) std::printf("; hidden (%s) %.1f %%", reason.c_str(), 100 * share.get<double>());
@@ -146,13 +122,6 @@ void print_run_summary(const SceneConfig& scene, const RunResult& run, const nlo
   for (const auto& line : run.realtime.refused) std::printf("  real time, not applied: %s\n", line.c_str());
 }
 
-std::string layer_names(std::uint8_t layers) {
-  std::string s;
-  for (auto [bit, name] : {std::pair{1, "volume"}, std::pair{2, "labels"}, std::pair{4, "tools"}})
-    if (layers & bit) s.append(s.empty() ? "" : "+").append(name);
-  return s;
-}
-
 core::Status write_captured_csv(const std::string& path, const RunResult& run) {
   FILE* f = std::fopen(path.c_str(), "w");
   if (!f) return core::Error{core::ErrorKind::invalid_argument, path + ": cannot write the file"};
@@ -168,28 +137,9 @@ core::Status write_captured_csv(const std::string& path, const RunResult& run) {
   return {};
 }
 
-core::Status write_frames_csv(const std::string& path, const RunResult& run) {
-  FILE* f = std::fopen(path.c_str(), "w");
-  if (!f) return core::Error{core::ErrorKind::invalid_argument, path + ": cannot write the file"};
-  std::fprintf(f, "t_s,t_composed_ns,t_capture_ns,sequence,video,shown,reason,layers,pose_age_ms,sensor_x_mm,sensor_y_mm,sensor_z_mm,"
-                  "error_px,error_mm,max_error_px,tracker_px,timing_px,calibration_px\n");
-  char c[10][32];
-  const auto cell = [&c](int k, double v) {
-    if (std::isfinite(v)) std::snprintf(c[k], sizeof c[k], "%.4f", v);
-    else c[k][0] = '\0';
-    return c[k];
-  };
-  for (const auto& r : run.frames)
-    std::fprintf(f, "%.6f,%lld,%lld,%u,%d,%d,%s,%s,%s,%s,%s,%s,%s,%s,%s,%s,%s,%s\n", static_cast<double>(r.t_composed_ns - run.started_ns) / 1e9,
-                 static_cast<long long>(r.t_composed_ns), static_cast<long long>(r.t_capture_ns), r.sequence, r.video ? 1 : 0,
-                 r.reason == core::HideReason::none ? 1 : 0, std::string(core::name(r.reason)).c_str(), layer_names(r.layers).c_str(), cell(0, r.pose_age_ms),
-                 cell(1, r.sensor_mm[0]), cell(2, r.sensor_mm[1]), cell(3, r.sensor_mm[2]), cell(4, r.error_px), cell(5, r.error_mm),
-                 cell(6, r.max_error_px), cell(7, r.tracker_px), cell(8, r.timing_px), cell(9, r.calibration_px));
-  if (std::fclose(f) != 0) return core::Error{core::ErrorKind::invalid_argument, path + ": writing failed"};
-  return {};
-}
-
-core::Status write_error_plot(const std::string& path, const RunResult& run) {
+core::Status write_error_plot(const std::string& path, const std::string& frame_log, const RunResult& run) {
+  const auto logged = read_logged_errors(frame_log);
+  if (!logged) return logged.error();
   constexpr std::uint32_t W = 900, H = 360;
   constexpr double left = 70, right = 20, top = 20, bottom = 50;
   auto target = render::RenderTarget::create(W, H);
@@ -201,24 +151,24 @@ core::Status write_error_plot(const std::string& path, const RunResult& run) {
   glClear(GL_COLOR_BUFFER_BIT);
   const double t_end = std::max(1e-3, static_cast<double>(run.ended_ns - run.started_ns) / 1e9);
   double y_max = 1;
-  for (const auto& r : run.frames)
+  for (const LoggedError& r : logged.value())
     if (std::isfinite(r.max_error_px)) y_max = std::max(y_max, r.max_error_px);
   y_max = std::ceil(y_max * 1.1);
   const auto x_of = [&](double t) { return left + (W - left - right) * t / t_end; };
   const auto y_of = [&](double e) { return H - bottom - (H - top - bottom) * e / y_max; };
   const Eigen::Vector4f black{0, 0, 0, 1}, grey{0.6f, 0.6f, 0.6f, 1}, blue{0.1f, 0.3f, 0.8f, 1}, red{0.9f, 0.15f, 0.1f, 0.35f};
-  for (const auto& r : run.frames) {  // hidden frames: a red band from the axis to the top
-    if (r.reason == core::HideReason::none) continue;
-    const double x = x_of(static_cast<double>(r.t_composed_ns - run.started_ns) / 1e9);
+  for (const LoggedError& r : logged.value()) {  // hidden frames: a red band from the axis to the top
+    if (r.shown) continue;
+    const double x = x_of(r.t_s);
     hud.value().draw_line({x, top}, {x, H - bottom}, 2, red);
   }
   std::optional<Eigen::Vector2d> previous;
-  for (const auto& r : run.frames) {
+  for (const LoggedError& r : logged.value()) {
     if (!std::isfinite(r.error_px)) {
       previous.reset();
       continue;
     }
-    const Eigen::Vector2d p(x_of(static_cast<double>(r.t_composed_ns - run.started_ns) / 1e9), y_of(r.error_px));
+    const Eigen::Vector2d p(x_of(r.t_s), y_of(r.error_px));
     if (previous) hud.value().draw_line(*previous, p, 1.5, blue);
     previous = p;
   }

@@ -19,7 +19,7 @@ add_library(core
   src/registration/marker_detection.cpp
   src/volume/volume.cpp
   src/volume/labels.cpp
-  src/pipeline/latency_histogram.cpp
+  src/pipeline/log_histogram.cpp
   src/pipeline/overlay_gate.cpp
   src/pipeline/controls.cpp)
 target_include_directories(core PUBLIC include)

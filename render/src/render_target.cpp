@@ -75,13 +75,18 @@ std::vector<std::uint8_t> RenderTarget::read_rgb8() const {
 }
 
 std::vector<float> RenderTarget::read_rgba32f() const {
+  std::vector<float> pixels;
+  read_rgba32f(pixels);
+  return pixels;
+}
+
+void RenderTarget::read_rgba32f(std::vector<float>& pixels) const {
   if (format_ != ColourFormat::rgba32f) throw std::logic_error("an 8-bit render target read as float");
-  std::vector<float> pixels(std::size_t{width_} * height_ * 4);
+  pixels.resize(std::size_t{width_} * height_ * 4);
   glBindFramebuffer(GL_FRAMEBUFFER, framebuffer_.name());
   glPixelStorei(GL_PACK_ALIGNMENT, 4);
   glReadPixels(0, 0, static_cast<GLsizei>(width_), static_cast<GLsizei>(height_), GL_RGBA, GL_FLOAT, pixels.data());
   flip_rows(pixels, std::size_t{width_} * 4);
-  return pixels;
 }
 
 }  // namespace lapnav::render

@@ -127,7 +127,7 @@ core::Result<SceneCamera> SceneCamera::create(const LiverPhantom& phantom, const
   return c;
 }
 
-std::vector<float> SceneCamera::draw(const core::Pose& T_camera_ct, bool positions) {
+const std::vector<float>& SceneCamera::draw(const core::Pose& T_camera_ct, bool positions) {
   GLint bound = 0, viewport[4];
   glGetIntegerv(GL_FRAMEBUFFER_BINDING, &bound);
   glGetIntegerv(GL_VIEWPORT, viewport);
@@ -161,28 +161,28 @@ std::vector<float> SceneCamera::draw(const core::Pose& T_camera_ct, bool positio
   glActiveTexture(GL_TEXTURE0);
   glBindTexture(GL_TEXTURE_2D, wide_->colour_texture());
   glDrawArrays(GL_TRIANGLES, 0, 3);
-  std::vector<float> pixels = image_->read_rgba32f();
+  image_->read_rgba32f(rgba_);
   glBindFramebuffer(GL_FRAMEBUFFER, static_cast<GLuint>(bound));
   glViewport(viewport[0], viewport[1], viewport[2], viewport[3]);
-  return pixels;
+  return rgba_;
 }
 
-std::vector<std::uint8_t> SceneCamera::render_rgb(const core::Pose& T_camera_ct) {
-  const std::vector<float> rgba = draw(T_camera_ct, false);
-  std::vector<std::uint8_t> rgb(rgba.size() / 4 * 3);
+const std::vector<std::uint8_t>& SceneCamera::render_rgb(const core::Pose& T_camera_ct) {
+  const std::vector<float>& rgba = draw(T_camera_ct, false);
+  rgb_.resize(rgba.size() / 4 * 3);
   // Each frame reads the noise table from a seeded random start (drawing 1.3 million fresh
   // deviates a frame took longer than the rendering).
   const std::size_t mask = noise_.size() - 1, start = noise_.empty() ? 0 : rng_() & mask;
   for (std::size_t i = 0, j = 0; i < rgba.size() / 4; ++i)
     for (std::size_t k = 0; k < 3; ++k, ++j) {
       const float level = 255 * rgba[4 * i + k] + (noise_.empty() ? 0.0f : noise_[(start + j) & mask]);
-      rgb[3 * i + k] = static_cast<std::uint8_t>(std::clamp(std::lround(level), 0L, 255L));
+      rgb_[3 * i + k] = static_cast<std::uint8_t>(std::clamp(std::lround(level), 0L, 255L));
     }
-  return rgb;
+  return rgb_;
 }
 
 std::vector<float> SceneCamera::render_surface_points(const core::Pose& T_camera_ct) {
-  std::vector<float> points = draw(T_camera_ct, true);
+  std::vector<float> points = draw(T_camera_ct, true);  // a copy: the test's to keep
   for (std::size_t i = 3; i < points.size(); i += 4)
     if (points[i] != 1.0f) points[i - 3] = points[i - 2] = points[i - 1] = points[i] = 0;  // straddles the outline
   return points;
@@ -193,7 +193,6 @@ SceneCameraFeed scene_camera_feed(const LiverPhantom& phantom, const core::Camer
   struct State {
     std::unique_ptr<render::EglContext> context;
     std::optional<SceneCamera> camera;
-    std::vector<std::uint8_t> rgb;
     ~State() {  // the camera's GL objects are the context's: deleted with it current
       const render::CurrentContextRestorer restore;
       if (context && context->make_current()) camera.reset();
@@ -226,8 +225,7 @@ SceneCameraFeed scene_camera_feed(const LiverPhantom& phantom, const core::Camer
       state->camera.emplace(std::move(camera.value()));
     }
     state->context->make_current();
-    state->rgb = state->camera->render_rgb(at(t_ns));
-    return encode_rgb(state->rgb, fmt, image);
+    return encode_rgb(state->camera->render_rgb(at(t_ns)), fmt, image);
   };
   return {std::move(painter), error};
 }

@@ -10,6 +10,7 @@ import os
 import re
 import subprocess
 import threading
+import time
 from pathlib import Path
 
 import pytest
@@ -94,10 +95,34 @@ def test_the_readme_scene_reports_every_metric_against_the_truth(tmp_path):
     assert (out / "frame_000030.png").read_bytes()[16:24] == (768).to_bytes(4, "big") + (576).to_bytes(4, "big")
     assert (out / "errors.png").stat().st_size > 1000
     rows = frames_of(out)
-    assert len(rows) == 60 and all(r["reason"] in ("shown", "frame_too_old", "no_tracker_data", "no_video") for r in rows)
+    assert len(rows) == 60 and m["frame_log_lost"] == 0
+    assert all(r["reason"] in ("shown", "frame_too_old", "no_tracker_data", "no_video") for r in rows)
     assert all(r["shown"] == "1" for r in rows[-20:] if r["video"] == "1")
     assert "overlay error of the plan's targets" in p.stdout
 
+
+
+def test_the_frame_log_is_on_disk_while_the_unit_runs_and_a_killed_run_keeps_it(tmp_path):
+    """frames.csv is written as the screens are shown (flushed every 200 ms), not at exit: a
+    unit that dies (SIGKILL: no exit handler runs) keeps every row it had written, each whole."""
+    out = tmp_path / "out"
+    p = subprocess.Popen([LAPNAV, "run", "--scene", SCENE, "--duration", "120", "--out", out],
+                         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    seen = 0
+    try:
+        deadline = time.monotonic() + 90
+        while seen < 30 and time.monotonic() < deadline and p.poll() is None:
+            time.sleep(0.2)
+            if (out / "frames.csv").exists():
+                seen = (out / "frames.csv").read_text().count("\n") - 1
+    finally:
+        p.kill()
+        _, err = p.communicate()
+    assert seen >= 30, err
+    rows = frames_of(out)
+    assert len(rows) >= seen
+    assert all(None not in r.values() and r["reason"] and float(r["t_s"]) >= 0 for r in rows)
+    assert [int(r["t_composed_ns"]) for r in rows] == sorted(int(r["t_composed_ns"]) for r in rows)
 
 def test_with_true_calibrations_only_the_tracker_and_timing_err(tmp_path):
     scene = scene_file(tmp_path, **{"calibration_error:": "calibration_error: {}"})
@@ -345,7 +370,6 @@ def test_fault_rig_garbage_and_silence_from_outside(tmp_path):
     out = tmp_path / "out"
 
     def go_silent():
-        import time
         time.sleep(3.0)
         emu.silent = (_now(), _now() + 1.0)
 
@@ -520,7 +544,6 @@ class PulledAurora(SteppingAurora):
 
     def _run(self):
         import select
-        import time
         while not self._stop.is_set():
             with self.lock:
                 if self.pulled:
@@ -548,7 +571,6 @@ def test_fault_rig_cable_pull_from_outside(tmp_path):
     times = {}
 
     def pull_and_replug():
-        import time
         time.sleep(3.0)
         emu.pull()
         times["pulled"] = _now()

@@ -1,18 +1,22 @@
-// The real-time pipeline's pieces without threads of their own: the latency histogram against
-// exact order statistics, the latest-value slot's hand-off (run under TSan by scripts/test), and
-// the overlay gate's decision for each hazard of DESIGN.md's safety rules.
+// The real-time pipeline's pieces without threads of their own: the log histogram against
+// exact order statistics, the latest-value slot's and the queue's hand-off (run under TSan by
+// scripts/test), and the overlay gate's decision for each hazard of DESIGN.md's safety rules.
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <array>
+#include <atomic>
 #include <cmath>
 #include <random>
+#include <stdexcept>
 #include <thread>
 #include <vector>
 
 #include "lapnav/core/pipeline/controls.hpp"
-#include "lapnav/core/pipeline/latency_histogram.hpp"
+#include "lapnav/core/pipeline/log_histogram.hpp"
 #include "lapnav/core/pipeline/latest_slot.hpp"
 #include "lapnav/core/pipeline/overlay_gate.hpp"
+#include "lapnav/core/pipeline/spsc_queue.hpp"
 
 namespace lapnav::core {
 namespace {
@@ -29,29 +33,51 @@ TEST(LatencyHistogram, QuantilesWithinThreePercentOfTheExactOrderStatistics) {
   for (double p : {0.01, 0.5, 0.9, 0.95, 0.99, 0.999}) {
     const auto rank = static_cast<std::size_t>(std::ceil(p * static_cast<double>(v.size())));
     const double exact_ms = static_cast<double>(v[rank - 1]) / 1e6;
-    EXPECT_NEAR(h.quantile_ms(p), exact_ms, 0.03 * exact_ms) << p;
+    EXPECT_NEAR(h.quantile(p), exact_ms, 0.03 * exact_ms) << p;
   }
-  EXPECT_DOUBLE_EQ(h.max_ms(), static_cast<double>(v.back()) / 1e6);
-  EXPECT_DOUBLE_EQ(h.min_ms(), static_cast<double>(v.front()) / 1e6);
-  EXPECT_DOUBLE_EQ(h.quantile_ms(1.0), h.max_ms());
+  EXPECT_DOUBLE_EQ(h.max(), static_cast<double>(v.back()) / 1e6);
+  EXPECT_DOUBLE_EQ(h.min(), static_cast<double>(v.front()) / 1e6);
+  EXPECT_DOUBLE_EQ(h.quantile(1.0), h.max());
   EXPECT_EQ(h.count(), v.size());
 }
 
 TEST(LatencyHistogram, EmptyIsNaNAndExtremesAreClampedNotLost) {
   LatencyHistogram h;
-  EXPECT_TRUE(std::isnan(h.quantile_ms(0.5)));
-  EXPECT_TRUE(std::isnan(h.mean_ms()));
+  EXPECT_TRUE(std::isnan(h.quantile(0.5)));
+  EXPECT_TRUE(std::isnan(h.mean()));
   h.record(-5);            // a clock step: counted as 0
   h.record(400'000'000'000);  // 400 s: the overflow bin
   EXPECT_EQ(h.count(), 2u);
-  EXPECT_DOUBLE_EQ(h.min_ms(), 0);
-  EXPECT_DOUBLE_EQ(h.quantile_ms(1.0), 400'000);
-  EXPECT_DOUBLE_EQ(h.quantile_ms(0.5), 0);
+  EXPECT_DOUBLE_EQ(h.min(), 0);
+  EXPECT_DOUBLE_EQ(h.quantile(1.0), 400'000);
+  EXPECT_DOUBLE_EQ(h.quantile(0.5), 0);
   LatencyHistogram other;
   other.record(2 * kMs);
   h.merge(other);
   EXPECT_EQ(h.count(), 3u);
-  EXPECT_NEAR(h.quantile_ms(0.5), 2, 0.06);
+  EXPECT_NEAR(h.quantile(0.5), 2, 0.06);
+  LogHistogram errors(1e-4);
+  EXPECT_THROW(h.merge(errors), std::logic_error);  // other bins
+}
+
+TEST(LogHistogram, OverlayErrorsInPixelsWithinThreePercentAndNoValueFromNaN) {
+  std::mt19937 rng(5);
+  std::gamma_distribution<double> d(2.0, 0.2);  // around 0.4 px, a tail to a few px
+  std::vector<double> v(50000);
+  LogHistogram h(1e-4);
+  for (auto& x : v) h.record(x = d(rng));
+  h.record(std::nan(""));  // a target out of view: no value
+  h.record(INFINITY);
+  std::sort(v.begin(), v.end());
+  ASSERT_EQ(h.count(), v.size());
+  for (double p : {0.5, 0.95, 0.99}) {
+    const double exact = v[static_cast<std::size_t>(std::ceil(p * static_cast<double>(v.size()))) - 1];
+    EXPECT_NEAR(h.quantile(p), exact, 0.03 * exact) << p;
+  }
+  double sum = 0;
+  for (double x : v) sum += x;
+  EXPECT_NEAR(h.mean(), sum / static_cast<double>(v.size()), 1e-12);
+  EXPECT_DOUBLE_EQ(h.max(), v.back());
 }
 
 TEST(LatestSlot, TheConsumerGetsTheNewestValueAndDropsAreCounted) {
@@ -106,6 +132,53 @@ OverlayGateInput good_input() {
   in.newest_measurement_ns = 990 * kMs;
   in.newest_rms_mm = 0.1;
   return in;
+}
+
+TEST(SpscQueue, RefusesWhenFullAndGivesBackInOrder) {
+  SpscQueue<int> q(3);
+  int v = 0;
+  EXPECT_FALSE(q.pop(v));
+  for (int i = 1; i <= 3; ++i) EXPECT_TRUE(q.push(i));
+  EXPECT_FALSE(q.push(4));  // full: refused, nothing overwritten
+  for (int i = 1; i <= 3; ++i) {
+    ASSERT_TRUE(q.pop(v));
+    EXPECT_EQ(v, i);
+  }
+  EXPECT_FALSE(q.pop(v));
+  EXPECT_TRUE(q.push(5));  // and round again
+  ASSERT_TRUE(q.pop(v));
+  EXPECT_EQ(v, 5);
+}
+
+// Every value pushed is either taken, in order and whole, or was refused at the push.
+TEST(SpscQueue, HandsOverEveryValueInOrderBetweenThreads) {
+  constexpr int kValues = 200000;
+  SpscQueue<std::array<int, 16>> q(64);
+  std::atomic<bool> done{false};
+  int refused = 0;  // the producer's, read after the join
+  std::thread producer([&] {
+    for (int i = 0; i < kValues; ++i) {
+      std::array<int, 16> a;
+      a.fill(i);
+      refused += !q.push(a);
+    }
+    done = true;
+  });
+  std::vector<int> taken;
+  bool torn = false;
+  const auto drain = [&] {
+    std::array<int, 16> a{};
+    while (q.pop(a)) {
+      torn |= std::any_of(a.begin(), a.end(), [&](int x) { return x != a[0]; });
+      taken.push_back(a[0]);
+    }
+  };
+  while (!done) drain();
+  producer.join();
+  drain();
+  EXPECT_FALSE(torn);
+  EXPECT_TRUE(std::is_sorted(taken.begin(), taken.end()) && std::adjacent_find(taken.begin(), taken.end()) == taken.end());
+  EXPECT_EQ(taken.size() + static_cast<std::size_t>(refused), std::size_t{kValues});
 }
 
 TEST(OverlayGate, ShowsAGoodPoseWithItsAge) {

@@ -90,7 +90,10 @@ TEST_F(SceneCameraTest, PictureIsTheLiverOverTheWallWithTheNoiseAsked) {
   o.noise_sd = 0;
   auto clean = SceneCamera::create(phantom(), lens(), o);
   ASSERT_TRUE(clean);
-  EXPECT_EQ(clean.value().render_rgb(T), clean.value().render_rgb(T));  // no noise: the same picture
+  const std::vector<std::uint8_t> first = clean.value().render_rgb(T);
+  EXPECT_EQ(first, clean.value().render_rgb(T));  // no noise: the same picture
+  const std::uint8_t* storage = clean.value().render_rgb(T).data();
+  EXPECT_EQ(clean.value().render_rgb(T).data(), storage);  // each picture into the same buffer: a frame allocates nothing
   o.noise_sd = -1;
   EXPECT_FALSE(SceneCamera::create(phantom(), lens(), o));
 }

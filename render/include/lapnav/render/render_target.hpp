@@ -22,6 +22,9 @@ class RenderTarget {
   std::vector<std::uint8_t> read_rgba8() const;  // rgba8 targets: width * height * 4 bytes
   std::vector<std::uint8_t> read_rgb8() const;   // the same without alpha (for PNG files)
   std::vector<float> read_rgba32f() const;       // rgba32f targets: width * height * 4 floats
+  // The same into `pixels`, which keeps its storage when it has the size already: a caller
+  // reading every frame allocates nothing.
+  void read_rgba32f(std::vector<float>& pixels) const;
   // The colour texture, for a later pass to sample (texel row 0 is the image's bottom row).
   GLuint colour_texture() const { return colour_.name(); }
   GLuint framebuffer() const { return framebuffer_.name(); }  // to blit from

@@ -40,20 +40,24 @@ class SceneCamera {
  public:
   static core::Result<SceneCamera> create(const LiverPhantom& phantom, const core::CameraModel& lens, const SceneCameraOptions& options = {});
 
-  // The lens image (RGB24, top row first) for the camera at T_camera_ct.
-  std::vector<std::uint8_t> render_rgb(const core::Pose& T_camera_ct);
+  // The lens image (RGB24, top row first) for the camera at T_camera_ct: the camera's own
+  // buffer, valid until its next picture. A picture allocates nothing once the first is drawn
+  // (the simulated card paints one a frame on its capture thread, beside the unit's threads).
+  const std::vector<std::uint8_t>& render_rgb(const core::Pose& T_camera_ct);
   // Per lens pixel: the CT point (mm) it shows and 1, or 0 where it shows no liver or mixes
   // liver and wall (the bilinear sample straddles the outline). x, y, z, flag; top row first.
   std::vector<float> render_surface_points(const core::Pose& T_camera_ct);
 
  private:
   SceneCamera() = default;
-  std::vector<float> draw(const core::Pose& T_camera_ct, bool positions);
+  const std::vector<float>& draw(const core::Pose& T_camera_ct, bool positions);  // into rgba_
   core::CameraModel lens_, pinhole_;
   std::optional<render::RenderTarget> wide_, image_;
   render::MeshBuffers mesh_;
   render::GlObject map_, surface_program_, distort_program_;
   std::vector<float> noise_;  // empty: no noise
+  std::vector<float> rgba_;   // the last picture, as drawn
+  std::vector<std::uint8_t> rgb_;  // and as 8-bit RGB with its noise
   std::mt19937 rng_;
 };
 

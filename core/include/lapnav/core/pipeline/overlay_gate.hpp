@@ -11,6 +11,7 @@
 //   - the device's newest RMS (NDI quality) over the scene's limit;
 //   - a tool missing at the frame's time because it was out of the volume is said as such.
 // The first reason that applies is given, in the order above. Pure and allocation-free.
+#include <cstddef>
 #include <cstdint>
 #include <optional>
 #include <string_view>
@@ -35,6 +36,7 @@ enum class HideReason : std::uint8_t {
   no_video,      // not the gate's: the loop's, when no frame came within the scene's video timeout
   switched_off,  // nor this: the surgeon switched the overlay off (foot switch, button)
 };
+inline constexpr std::size_t kHideReasons = static_cast<std::size_t>(HideReason::switched_off) + 1;
 
 // The banner's sentence for each reason, and its name in reports (pose_stale, ...).
 std::string_view describe(HideReason r);
