@@ -8,7 +8,7 @@ against its goal as a ratio (under 1: met), on this machine, headless, llvmpipe:
   fps         the liver scene with the CT ray cast, 25 fps / fps;
   memory      resident memory of the liver scene, sampled every 5 s for --minutes (10), its
               maximum / 1 GB, and its growth after the first minute.
-Writes build/reports/appliance.csv and appliance_rss.png.
+Writes build/reports/appliance.csv, appliance_rss.csv (the samples) and appliance_rss.png.
 
   /usr/bin/python3 bench/bench_appliance.py [--lapnav build/release/app/lapnav] [--minutes 10]
 """
@@ -103,6 +103,10 @@ def main():
             ratio = goal / value if "fps" in name else value / goal
             w.writerow([name, f"{value:.4g}", f"{goal:.4g}", f"{ratio:.3g}"])
             print(f"{name:34s} {value:10.4g}   goal {goal:8.4g}   ratio {ratio:.3g}")
+    with open(reports / "appliance_rss.csv", "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["t_s", "rss_mb"])
+        w.writerows((f"{t:.1f}", f"{r:.2f}") for t, r in rss)
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
