@@ -122,11 +122,12 @@ target_link_libraries(test_pose_stream PRIVATE io)
 lapnav_unit_test(test_serial_capture)
 target_link_libraries(test_serial_capture PRIVATE io)
 
-# The loop's threads (tracker, camera, controls, render) under the sanitizers: a short run of the
+# The loop's threads (tracker, camera, controls, render, frame log) under the sanitizers: a short run of the
 # README's scene with the foot switch scripted, in the ci preset under ASan+UBSan and in
 # scripts/test's second pass under TSan. Its check is theirs (halt on the first report); what the
 # run computes is checked by tests/hil/test_run_cli.py.
-add_test(NAME run_loop_sanitized COMMAND lapnav run --scene ${CMAKE_CURRENT_SOURCE_DIR}/scenes/sanitized-run.yaml --frames 40)
+add_test(NAME run_loop_sanitized COMMAND lapnav run --scene ${CMAKE_CURRENT_SOURCE_DIR}/scenes/sanitized-run.yaml --frames 40
+         --out ${CMAKE_CURRENT_BINARY_DIR}/run_loop_sanitized)
 set_tests_properties(run_loop_sanitized PROPERTIES TIMEOUT 300)
 
 # tests/hil: the Python emulators against the lapnav executable (Debian's python3 has
