@@ -1,11 +1,14 @@
 // libFuzzer: volume files from a disk or a colleague, corrupt or not. The input is written as a
 // NRRD, a MetaImage, a NIfTI-1 and a DICOM file (in a folder of its own, which then holds one
 // file) and read; nothing may crash, and what reads has a usable geometry, exactly the voxels
-// its sizes need and no non-finite voxel. NRRD, MetaImage and NIfTI are read in this process,
-// so that their libraries' faults are found; DICOM in the child process lapnav always uses for
-// it, because GDCM aborts on some corrupt meta headers (its assertions, kept in Debian's build),
-// and given a second: a corrupt length makes GDCM allocate and zero gigabytes, which lapnav
-// gives up at its time limit (tested in test_volume_files), and would slow the run to a crawl.
+// its sizes need and no non-finite voxel. NRRD and NIfTI are read in this process, so that
+// their libraries' faults are found; DICOM and MetaImage in the child process lapnav always
+// reads in, because their libraries abort on some corrupt headers, which the fuzzer found and
+// test_volume_files keeps: GDCM fails its assertions (kept in Debian's build) on some meta
+// headers, and ITK 5.2's MetaIO overflows its field name on a long key (glibc aborts). DICOM
+// reads are given a second: a corrupt length makes GDCM allocate and zero gigabytes, which
+// lapnav gives up at its time limit (tested in test_volume_files), and would slow the run to a
+// crawl.
 // The seeds, a small oblique volume in each format, are written into the corpus folder the
 // run is given (its first argument that is not an option) when it is empty.
 #include <unistd.h>
@@ -78,8 +81,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   for (const char* name : {"v.nrrd", "v.mha", "v.nii", "dicom/v.dcm"}) {
     const fs::path path = folder() / name;
     std::ofstream(path, std::ios::binary | std::ios::trunc).write(reinterpret_cast<const char*>(data), static_cast<std::streamsize>(size));
-    const bool dicom = name == std::string("dicom/v.dcm");
-    check(dicom ? folder() / "dicom" : path, dicom);
+    const bool dicom = name == std::string("dicom/v.dcm"), isolated = dicom || name == std::string("v.mha");
+    check(dicom ? folder() / "dicom" : path, isolated);
   }
   return 0;
 }

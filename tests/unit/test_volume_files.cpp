@@ -453,6 +453,16 @@ TEST(BrokenFiles, MetaImageAndNiftiTruncated) {
   EXPECT_NE(refusal(dir / "c.nii").find("is not a readable NIfTI-1 file"), std::string::npos);
 }
 
+TEST(BrokenFiles, MetaImageKeyThatOverflowsMetaIOIsRefusedAndTheCallerLivesOn) {
+  // A header key longer than MetaIO's 255-byte field name, as tests/fuzz/fuzz_volume_files
+  // found: ITK 5.2's MetaIO strcpy()s it into the name and glibc's fortify check aborts. The
+  // read runs in a child process, so this one survives.
+  TempDir dir;
+  write_text(dir / "long.mha", "ObjectType = Image\nNDims = 3\n" + std::string(300, 'A') +
+                                   " = 1\nDimSize = 2 2 2\nElementType = MET_UCHAR\nElementDataFile = LOCAL\n" + std::string(8, '\0'));
+  EXPECT_NE(refusal(dir / "long.mha").find("long.mha: is corrupt: the format library reading it stopped"), std::string::npos);
+}
+
 TEST(BrokenFiles, NonFiniteVoxelsAreRefusedWithTheirIndex) {
   TempDir dir;
   core::Volume v = oblique_volume(core::VoxelType::float32);
