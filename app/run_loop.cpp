@@ -4,8 +4,10 @@
 #include <spdlog/spdlog.h>
 
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <semaphore>
+#include <string_view>
 #include <thread>
 
 #include "lapnav/camera/capture_supervisor.hpp"
@@ -29,7 +31,7 @@ core::Error refuse(const std::string& why) { return core::Error{core::ErrorKind:
 // structure's closest point.
 struct ToolState {
   std::optional<render::ToolDrawing> drawing;
-  std::string nearest;
+  std::string_view nearest;  // the nearest structure's name, one of the scene's meshes'
   double distance_mm = NAN;
 };
 
@@ -53,20 +55,20 @@ ToolState instrument_drawing(const core::PoseAnswer& answer, const SceneAssets& 
   return t;
 }
 
-std::string hidden_sentence(const core::OverlayDecision& d, const core::OverlayGateConfig& gate) {
-  std::string s(core::describe(d.reason));
-  if (d.reason == core::HideReason::pose_stale && std::isfinite(d.pose_age_ms))
-    s.append(" (").append(std::to_string(static_cast<long>(d.pose_age_ms))).append(" ms, limit ")
-        .append(std::to_string(gate.max_pose_age_ns / 1'000'000)).append(" ms)");
-  return s;
-}
-
+// The HUD's texts are assigned in place (no allocation once their strings have grown to fit).
 void fill_hud(render::HudState& hud, const core::OverlayDecision& decision, const ToolState& tool, const SceneConfig& scene) {
   hud.overlay_shown = decision.shown();
-  hud.tracking = decision.shown() ? "tracking" : std::string(core::describe(decision.reason)).substr(0, 24);
-  hud.hidden_because = decision.shown() ? "" : hidden_sentence(decision, scene.gate);
+  hud.tracking.assign(decision.shown() ? "tracking" : core::describe(decision.reason).substr(0, 24));
+  hud.hidden_because.clear();
+  if (!decision.shown()) hud.hidden_because.assign(core::describe(decision.reason));
+  if (decision.reason == core::HideReason::pose_stale && std::isfinite(decision.pose_age_ms)) {
+    char numbers[64];
+    std::snprintf(numbers, sizeof numbers, " (%ld ms, limit %lld ms)", static_cast<long>(decision.pose_age_ms),
+                  static_cast<long long>(scene.gate.max_pose_age_ns / 1'000'000));
+    hud.hidden_because.append(numbers);
+  }
   hud.pose_age_ms = decision.pose_age_ms;
-  hud.tip_nearest = scene.tools_layer ? (tool.nearest.empty() ? "no instrument" : tool.nearest) : "";
+  hud.tip_nearest.assign(!scene.tools_layer ? "" : tool.nearest.empty() ? "no instrument" : tool.nearest);
   hud.tip_distance_mm = tool.distance_mm;
 }
 
@@ -291,9 +293,12 @@ core::Result<RunResult> run_scene(const SceneConfig& scene, SceneAssets& assets,
     if (!frame) {
       record.reason = core::HideReason::no_video;
       hud.overlay_shown = false;
-      hud.tracking = "no video";
-      hud.hidden_because = "no video from " + scene.video_device +
-                           (capture.reconnecting() ? ": reconnecting (" + capture.last_error().value_or(core::Error{}).message + ")" : "");
+      hud.tracking.assign("no video");
+      hud.hidden_because.assign("no video from ").append(scene.video_device);
+      if (capture.reconnecting())
+        hud.hidden_because.append(": reconnecting (")
+            .append(capture.last_error() ? std::string_view(capture.last_error()->message) : std::string_view())
+            .append(")");
       renderer.draw_no_video(hud);
     } else {
       camera::Frame f = frame->frame;

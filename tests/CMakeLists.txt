@@ -74,6 +74,12 @@ lapnav_unit_test(test_scene)
 target_link_libraries(test_scene PRIVATE render sim io)
 lapnav_unit_test(test_hud_layer)
 target_link_libraries(test_hud_layer PRIVATE render PkgConfig::FREETYPE)
+# Frames that must allocate nothing: their binaries count operator new (unit/counted_new.hpp),
+# exported for the libraries GL loads.
+foreach(t test_hud_layer test_scene)
+  target_sources(${t} PRIVATE unit/counted_new.cpp)
+  set_target_properties(${t} PROPERTIES ENABLE_EXPORTS ON)
+endforeach()
 lapnav_unit_test(test_window_context)
 target_link_libraries(test_window_context PRIVATE render PkgConfig::X11)
 lapnav_unit_test(test_world)

@@ -4,10 +4,10 @@
 #include FT_FREETYPE_H
 
 #include <algorithm>
+#include <cctype>
 #include <cstdio>
 #include <memory>
 #include <numbers>
-#include <sstream>
 
 namespace lapnav::render {
 namespace {
@@ -33,34 +33,63 @@ void main() {
   result = vec4(colour.rgb * colour.a, colour.a) * coverage;  // premultiplied
 })";
 
-std::string number(double value, const char* format) {
-  if (!std::isfinite(value)) return "--";
+// Appends `format` of the value, or "--" when it is not known; in place, so a string with room
+// allocates nothing.
+void append_number(std::string& out, double value, const char* format) {
+  if (!std::isfinite(value)) {
+    out.append("--");
+    return;
+  }
   char s[32];
   std::snprintf(s, sizeof s, format, value);
-  return s;
+  out.append(s);
 }
 
 constexpr int atlas_width = 512;
 constexpr int white_size = 2;  // the white texels at the atlas' top left, for boxes
+// Room reserved for a frame's texts and vertices (a longer text grows them once).
+constexpr std::size_t kReservedChars = 512, kReservedLines = 16, kReservedFloats = 1 << 16;
+
+// The status line's fields into `f`, its strings reused; how many there are.
+std::size_t status_fields_into(const HudState& s, std::array<std::string, kHudFields>& f) {
+  f[0].assign(s.tracking);
+  append_number(f[1].assign("pose "), s.pose_age_ms, "%.0f ms");
+  append_number(f[2].assign("FRE "), s.fre_mm, "%.2f mm");
+  f[3].clear();
+  append_number(f[3], s.frames_per_second, "%.1f");
+  f[3].append(" fps");
+  append_number(f[4].assign("latency "), s.latency_ms, "%.0f ms");
+  if (s.tip_nearest.empty()) return 5;
+  append_number(f[5].assign("tip "), s.tip_distance_mm, "%.1f mm");
+  f[5].append(" from ").append(s.tip_nearest);
+  return 6;
+}
+
+void banner_into(const HudState& s, std::string& out) {
+  out.clear();
+  if (s.overlay_shown) return;
+  out.append("OVERLAY HIDDEN: ")
+      .append(s.hidden_because.empty() ? std::string_view("overlay hidden") : std::string_view(s.hidden_because));
+}
 
 }  // namespace
 
 std::vector<std::string> hud_status_fields(const HudState& s) {
-  std::vector<std::string> fields{s.tracking, "pose " + number(s.pose_age_ms, "%.0f ms"), "FRE " + number(s.fre_mm, "%.2f mm"),
-                                  number(s.frames_per_second, "%.1f") + " fps", "latency " + number(s.latency_ms, "%.0f ms")};
-  if (!s.tip_nearest.empty()) fields.push_back("tip " + number(s.tip_distance_mm, "%.1f mm") + " from " + s.tip_nearest);
-  return fields;
+  std::array<std::string, kHudFields> f;
+  const std::size_t n = status_fields_into(s, f);
+  return {f.begin(), f.begin() + static_cast<std::ptrdiff_t>(n)};
 }
 
 std::string hud_status_line(const HudState& s) {
   std::string line;
-  for (const std::string& field : hud_status_fields(s)) line += (line.empty() ? "" : "  ") + field;
+  for (const std::string& field : hud_status_fields(s)) line.append(line.empty() ? "" : "  ").append(field);
   return line;
 }
 
 std::string hud_banner(const HudState& s) {
-  if (s.overlay_shown) return {};
-  return "OVERLAY HIDDEN: " + (s.hidden_because.empty() ? std::string("overlay hidden") : s.hidden_because);
+  std::string banner;
+  banner_into(s, banner);
+  return banner;
 }
 
 core::Result<HudLayer> HudLayer::create(const HudFont& font, std::uint32_t width, std::uint32_t height) {
@@ -128,6 +157,15 @@ core::Result<HudLayer> HudLayer::create(const HudFont& font, std::uint32_t width
   glUniform1i(glGetUniformLocation(hud.program_.name(), "glyphs"), 0);
   glUniform2f(glGetUniformLocation(hud.program_.name(), "target_size"), static_cast<float>(width), static_cast<float>(height));
   if (const GLenum e = glGetError(); e != GL_NO_ERROR) return core::Error{core::ErrorKind::unsupported, "HUD: GL setup failed (GL error " + std::to_string(e) + ")"};
+  for (std::string& f : hud.fields_) f.reserve(kReservedChars);
+  hud.field_views_.reserve(kHudFields);
+  hud.words_.reserve(kReservedChars);
+  hud.lines_.resize(kReservedLines);
+  for (std::string& l : hud.lines_) l.reserve(kReservedChars);
+  hud.longer_.reserve(kReservedChars);
+  hud.banner_.reserve(kReservedChars);
+  hud.boxes_.reserve(64);
+  hud.vertices_.reserve(kReservedFloats);
   return hud;
 }
 
@@ -217,51 +255,81 @@ void HudLayer::draw_line(const Eigen::Vector2d& from, const Eigen::Vector2d& to,
   if (!(along.norm() > 0) || !along.allFinite()) return;
   const Eigen::Vector2d d = along.normalized() * (width / 2), n(-d.y(), d.x());
   const Eigen::Vector2d a = from - d + n, b = to + d + n, c = to + d - n, e = from - d - n;
-  std::vector<float> triangles;
-  append_flat_triangle(triangles, a, b, c);
-  append_flat_triangle(triangles, a, c, e);
-  flush(triangles, colour);
+  vertices_.clear();
+  append_flat_triangle(vertices_, a, b, c);
+  append_flat_triangle(vertices_, a, c, e);
+  flush(vertices_, colour);
 }
 
 void HudLayer::draw_disc(const Eigen::Vector2d& centre, double radius, const Eigen::Vector4f& colour) const {
   if (!centre.allFinite() || !(radius > 0)) return;
-  std::vector<float> triangles;
+  vertices_.clear();
   const int sides = 24;
   for (int i = 0; i < sides; ++i) {
     const double a0 = 2 * std::numbers::pi * i / sides, a1 = 2 * std::numbers::pi * (i + 1) / sides;
-    append_flat_triangle(triangles, centre, centre + radius * Eigen::Vector2d(std::cos(a0), std::sin(a0)),
+    append_flat_triangle(vertices_, centre, centre + radius * Eigen::Vector2d(std::cos(a0), std::sin(a0)),
                          centre + radius * Eigen::Vector2d(std::cos(a1), std::sin(a1)));
   }
-  flush(triangles, colour);
+  flush(vertices_, colour);
 }
 
 void HudLayer::draw_text(const std::string& text, double x, double baseline_y, const Eigen::Vector4f& colour) const {
-  std::vector<float> quads;
-  append_text(quads, text, x, baseline_y);
-  flush(quads, colour);
+  vertices_.clear();
+  append_text(vertices_, text, x, baseline_y);
+  flush(vertices_, colour);
+}
+
+std::size_t HudLayer::wrap_into(std::span<const std::string_view> pieces, std::string_view separator, double width,
+                               std::vector<std::string>& lines) const {
+  std::size_t n = 0;
+  const auto line = [&]() -> std::string& {
+    if (lines.size() <= n) lines.emplace_back().reserve(kReservedChars);
+    return lines[n];
+  };
+  line().clear();
+  for (const std::string_view piece : pieces) {
+    std::string& current = line();
+    longer_.assign(current);
+    if (!current.empty()) longer_.append(separator);
+    longer_.append(piece);
+    if (!current.empty() && measure(longer_).advance > width) {
+      ++n;
+      line().assign(piece);
+    } else {
+      current.swap(longer_);  // both keep their storage
+    }
+  }
+  if (!line().empty()) ++n;
+  return n;
+}
+
+std::size_t HudLayer::wrap_words_into(std::string_view text, double width, std::vector<std::string>& lines) const {
+  words_.clear();
+  const auto space = [](char c) { return std::isspace(static_cast<unsigned char>(c)) != 0; };
+  for (std::size_t i = 0; i < text.size();) {
+    if (space(text[i])) {
+      ++i;
+      continue;
+    }
+    std::size_t j = i;
+    while (j < text.size() && !space(text[j])) ++j;
+    words_.push_back(text.substr(i, j - i));
+    i = j;
+  }
+  return wrap_into(words_, " ", width, lines);
 }
 
 std::vector<std::string> HudLayer::wrap(const std::vector<std::string>& pieces, const std::string& separator, double width) const {
+  const std::vector<std::string_view> views(pieces.begin(), pieces.end());
   std::vector<std::string> lines;
-  std::string line;
-  for (const std::string& piece : pieces) {
-    const std::string longer = line.empty() ? piece : line + separator + piece;
-    if (!line.empty() && measure(longer).advance > width) {
-      lines.push_back(line);
-      line = piece;
-    } else {
-      line = longer;
-    }
-  }
-  if (!line.empty()) lines.push_back(line);
+  lines.resize(wrap_into(views, separator, width, lines));
   return lines;
 }
 
 std::vector<std::string> HudLayer::wrap(const std::string& text, double width) const {
-  std::vector<std::string> words;
-  std::istringstream in(text);
-  for (std::string word; in >> word;) words.push_back(word);
-  return wrap(words, " ", width);
+  std::vector<std::string> lines;
+  lines.resize(wrap_words_into(text, width, lines));
+  return lines;
 }
 
 void HudLayer::draw(const HudState& state) const {
@@ -270,25 +338,28 @@ void HudLayer::draw(const HudState& state) const {
   const auto band_height = [&](std::size_t lines) { return static_cast<double>(lines) * line_height_ + 2 * margin; };
   // The status line on a dark band along the bottom edge, legible over any video, wrapped to
   // the width between its fields.
-  const std::vector<std::string> status = wrap(hud_status_fields(state), "  ", w - 2 * margin);
-  std::vector<float> boxes;
-  append_quad(boxes, 0, h - band_height(status.size()), w, h, 0.5, 0.5, white, white);
-  flush(boxes, {0, 0, 0, 0.6f});
-  std::vector<float> text;
-  for (std::size_t i = 0; i < status.size(); ++i)
-    append_text(text, status[i], margin, h - band_height(status.size()) + margin + ascender_ + static_cast<double>(i) * line_height_);
-  flush(text, {1, 1, 1, 1});
+  const std::size_t fields = status_fields_into(state, fields_);
+  field_views_.assign(fields_.begin(), fields_.begin() + static_cast<std::ptrdiff_t>(fields));
+  const std::size_t status = wrap_into(field_views_, "  ", w - 2 * margin, lines_);
+  boxes_.clear();
+  append_quad(boxes_, 0, h - band_height(status), w, h, 0.5, 0.5, white, white);
+  flush(boxes_, {0, 0, 0, 0.6f});
+  vertices_.clear();
+  for (std::size_t i = 0; i < status; ++i)
+    append_text(vertices_, lines_[i], margin, h - band_height(status) + margin + ascender_ + static_cast<double>(i) * line_height_);
+  flush(vertices_, {1, 1, 1, 1});
   // The banner across the top, each line centred: never cut, however long the reason.
-  const std::string banner = hud_banner(state);
-  if (banner.empty()) return;
-  const std::vector<std::string> lines = wrap(banner, w - 2 * margin);
-  boxes.clear();
-  append_quad(boxes, 0, 0, w, band_height(lines.size()), 0.5, 0.5, white, white);
-  flush(boxes, {0.8f, 0, 0, 1});
-  text.clear();
-  for (std::size_t i = 0; i < lines.size(); ++i)
-    append_text(text, lines[i], std::max(margin, (w - measure(lines[i]).advance) / 2), margin + ascender_ + static_cast<double>(i) * line_height_);
-  flush(text, {1, 1, 1, 1});
+  banner_into(state, banner_);
+  if (banner_.empty()) return;
+  const std::size_t lines = wrap_words_into(banner_, w - 2 * margin, lines_);
+  boxes_.clear();
+  append_quad(boxes_, 0, 0, w, band_height(lines), 0.5, 0.5, white, white);
+  flush(boxes_, {0.8f, 0, 0, 1});
+  vertices_.clear();
+  for (std::size_t i = 0; i < lines; ++i)
+    append_text(vertices_, lines_[i], std::max(margin, (w - measure(lines_[i]).advance) / 2),
+                margin + ascender_ + static_cast<double>(i) * line_height_);
+  flush(vertices_, {1, 1, 1, 1});
 }
 
 }  // namespace lapnav::render

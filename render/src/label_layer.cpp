@@ -101,6 +101,8 @@ core::Result<LabelLayer> LabelLayer::create(std::span<const LabelMesh> meshes, s
   glUniform1i(glGetUniformLocation(layer.composite_program_.name(), "weights"), 1);
   if (const GLenum e = glGetError(); e != GL_NO_ERROR)
     return core::Error{core::ErrorKind::unsupported, "label layer: GL setup failed (GL error " + std::to_string(e) + ")"};
+  layer.listed_order_.resize(layer.surfaces_.size());
+  std::iota(layer.listed_order_.begin(), layer.listed_order_.end(), std::size_t{0});
   return layer;
 }
 
@@ -111,9 +113,7 @@ std::size_t LabelLayer::triangle_count() const {
 }
 
 void LabelLayer::draw(const core::CameraModel& camera, const core::Pose& T_camera_ct) const {
-  std::vector<std::size_t> order(surfaces_.size());
-  std::iota(order.begin(), order.end(), std::size_t{0});
-  draw(camera, T_camera_ct, order);
+  draw(camera, T_camera_ct, listed_order_);
 }
 
 void LabelLayer::draw(const core::CameraModel& camera, const core::Pose& T_camera_ct, std::span<const std::size_t> order) const {

@@ -41,9 +41,9 @@ void SceneRenderer::draw(const std::optional<core::Pose>& T_camera_ct, const Hud
   draw_layers(T_camera_ct);
   if (!hud_) return;
   if (T_camera_ct && show_tools_) draw_tools(*T_camera_ct, tools);
-  HudState shown = hud;
-  shown.overlay_shown = T_camera_ct.has_value();  // what was drawn, not what the caller thought
-  hud_->draw(shown);
+  shown_ = hud;
+  shown_.overlay_shown = T_camera_ct.has_value();  // what was drawn, not what the caller thought
+  hud_->draw(shown_);
 }
 
 void SceneRenderer::draw_no_video(const HudState& hud) const {
@@ -51,9 +51,9 @@ void SceneRenderer::draw_no_video(const HudState& hud) const {
   glClearColor(0, 0, 0, 1);
   glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
   if (!hud_) return;
-  HudState shown = hud;
-  shown.overlay_shown = false;
-  hud_->draw(shown);
+  shown_ = hud;
+  shown_.overlay_shown = false;
+  hud_->draw(shown_);
 }
 
 void SceneRenderer::draw_layers(const std::optional<core::Pose>& T_camera_ct) const {

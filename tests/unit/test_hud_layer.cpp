@@ -10,6 +10,7 @@
 #include <cmath>
 #include <limits>
 
+#include "counted_new.hpp"
 #include "gl_fixture.hpp"
 #include "lapnav/render/render_target.hpp"
 #include "lapnav/render/scene.hpp"
@@ -159,6 +160,34 @@ TEST_F(Hud, ALongReasonWrapsAndIsNeverCutOff) {
     if (p[0] > 180 && p[1] < 30) last_red_row = y;
   }
   EXPECT_EQ(last_red_row + 1, static_cast<int>(lines.size()) * hud.line_height() + 8);  // the lines and two 4-pixel margins
+}
+
+TEST_F(Hud, AFrameOnceDrawnAllocatesNothing) {
+  const HudLayer hud = make();
+  HudState s;
+  s.tracking = "pose stale";
+  s.hidden_because = "the camera's sensor pose is too old for this frame (180 ms, limit 100 ms)";
+  s.tip_nearest = "portal vein";
+  const auto frame = [&] {
+    hud.draw(s);
+    hud.draw_line({10, 10}, {80, 40}, 4, {1, 1, 1, 1});
+    hud.draw_disc({60, 60}, 5, {1, 0, 0, 1});
+  };
+  (void)drawn(frame);  // the first: GL's programs and buffers
+  std::size_t during = 1;
+  for (const double ms : {181.0, 9.0, 12345.6}) {  // other numbers, other lengths
+    s.pose_age_ms = s.latency_ms = s.tip_distance_mm = ms;
+    s.frames_per_second = ms / 7;
+    (void)drawn([&] {
+      const std::size_t before = testing::new_calls();
+      frame();
+      during = testing::new_calls() - before;
+    });
+    EXPECT_EQ(during, 0u) << ms;
+  }
+  const std::size_t before = testing::new_calls();
+  (void)hud_status_line(s);  // the count sees allocations: the texts for tests do allocate
+  EXPECT_GT(testing::new_calls(), before);
 }
 
 TEST_F(Hud, SceneShowsTheBannerWheneverItHadNoPose) {

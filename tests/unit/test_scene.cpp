@@ -11,6 +11,7 @@
 #include <cmath>
 #include <vector>
 
+#include "counted_new.hpp"
 #include "gl_fixture.hpp"
 #include "golden_image.hpp"
 #include "lapnav/core/volume/label_surface.hpp"
@@ -287,6 +288,47 @@ TEST_F(Scene, LabelsBehindWhereTheVolumeIsOpaqueAreHidden) {
   for (int c = 0; c < 3; ++c) EXPECT_NEAR(at(vl, behind)[c], at(v, behind)[c], 1) << c;
   // In front: over the ball.
   EXPECT_GT(at(vl, in_front)[1], at(v, in_front)[1] + 60);
+}
+
+// DESIGN.md's loop: no heap allocation per frame. Every layer, a tool and the HUD; a frame
+// with a pose, one without (the banner) and the "no video" screen. The sequence runs twice
+// first: for GL's objects, the texts' storage, and llvmpipe's shaders for the state each step
+// leaves to the next (LLVM compiles them with operator new, which is counted); then counted.
+TEST_F(Scene, AFrameOfTheWholeOverlayAllocatesNothingOnceDrawn) {
+  SceneLayers layers;
+  layers.video = SceneVideo{lens(), V4L2_PIX_FMT_RGB24, {}};
+  layers.volume = vessels_volume();
+  layers.labels = label_meshes({sim::portal_vein, sim::tumour});
+  layers.hud = HudFont{HudFont{}.path, 11};
+  auto scene = SceneRenderer::create(corrected(), layers);
+  ASSERT_TRUE(scene);
+  const std::vector<std::uint8_t> rgb = tissue_rgb();
+  ToolDrawing tool;
+  tool.tip_mm = T_camera_ct().inverse().apply(Eigen::Vector3d(-12, -14, 120));
+  tool.nearest_mm = tool.tip_mm + Eigen::Vector3d(5, 0, 0);
+  const std::vector<ToolDrawing> tools{tool};
+  HudState hud;
+  hud.tracking = "tracking";
+  hud.tip_nearest = "portal vein";
+  hud.hidden_because = "the camera's sensor pose is too old for this frame (180 ms, limit 100 ms)";
+  auto target = RenderTarget::create(W, H);
+  ASSERT_TRUE(target);
+  const auto frames = [&] {
+    target.value().bind();
+    ASSERT_TRUE(scene.value().upload(rgb_frame(rgb)));
+    scene.value().draw(T_camera_ct(), hud, tools);
+    scene.value().draw(std::nullopt, hud, tools);
+    scene.value().draw_no_video(hud);
+  };
+  frames();
+  frames();
+  for (const double ms : {14.0, 181.0, 2345.0}) {
+    hud.pose_age_ms = hud.latency_ms = hud.tip_distance_mm = ms;
+    hud.frames_per_second = ms / 9;
+    const std::size_t before = testing::new_calls();
+    frames();
+    EXPECT_EQ(testing::new_calls() - before, 0u) << ms;
+  }
 }
 
 TEST_F(Scene, GoldenLiverLabels) {

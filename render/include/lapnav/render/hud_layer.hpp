@@ -12,7 +12,9 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <span>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "lapnav/core/result.hpp"
@@ -33,8 +35,9 @@ struct HudState {
   std::string hidden_because;  // when the overlay is hidden; empty: "overlay hidden"
 };
 
-// The HUD's two texts, as drawn: the status line (its fields, two spaces apart), and the banner
-// (empty when the overlay shows).
+// The HUD's two texts, as drawn: the status line (its fields, two spaces apart, at most
+// kHudFields), and the banner (empty when the overlay shows).
+inline constexpr std::size_t kHudFields = 6;
 std::vector<std::string> hud_status_fields(const HudState& state);
 std::string hud_status_line(const HudState& state);
 std::string hud_banner(const HudState& state);
@@ -57,6 +60,8 @@ class HudLayer {
   static core::Result<HudLayer> create(const HudFont& font, std::uint32_t width, std::uint32_t height);
 
   // Draws the status line and, when the overlay is hidden, the banner, over the bound target.
+  // A frame's drawing allocates nothing (the texts and vertices go into the layer's own
+  // buffers, reserved here), so one thread draws with a layer at a time.
   void draw(const HudState& state) const;
   // Draws one string with its pen starting at (x, baseline y), pixels from the top left.
   void draw_text(const std::string& text, double x, double baseline_y, const Eigen::Vector4f& colour) const;
@@ -83,11 +88,21 @@ class HudLayer {
   void append_text(std::vector<float>& quads, const std::string& text, double x, double baseline_y) const;
   void append_flat_triangle(std::vector<float>& triangles, const Eigen::Vector2d& a, const Eigen::Vector2d& b, const Eigen::Vector2d& c) const;
   void flush(const std::vector<float>& quads, const Eigen::Vector4f& colour) const;
+  // wrap() into `lines`, whose strings are reused (more are added only when needed): the count.
+  std::size_t wrap_into(std::span<const std::string_view> pieces, std::string_view separator, double width,
+                        std::vector<std::string>& lines) const;
+  std::size_t wrap_words_into(std::string_view text, double width, std::vector<std::string>& lines) const;
 
   std::array<Glyph, 95> glyphs_{};  // ' ' .. '~'
   int atlas_width_ = 0, atlas_height_ = 0, line_height_ = 0, ascender_ = 0;
   std::uint32_t width_ = 0, height_ = 0;
   GlObject atlas_, quads_, program_;
+  // A frame's scratch, kept so that drawing allocates nothing.
+  mutable std::array<std::string, kHudFields> fields_;
+  mutable std::vector<std::string_view> field_views_, words_;
+  mutable std::vector<std::string> lines_;
+  mutable std::string longer_, banner_;
+  mutable std::vector<float> boxes_, vertices_;
 };
 
 }  // namespace lapnav::render

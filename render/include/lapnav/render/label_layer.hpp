@@ -57,6 +57,7 @@ class LabelLayer {
     float opacity = 1;
   };
   std::vector<Surface> surfaces_;
+  std::vector<std::size_t> listed_order_;  // 0, 1, ...: the order they were listed in, made once
   std::uint32_t width_ = 0, height_ = 0;
   GlObject accumulation_, weights_, depth_, framebuffer_, surface_program_, composite_program_;
 };

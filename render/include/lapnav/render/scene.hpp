@@ -89,6 +89,7 @@ class SceneRenderer {
   std::optional<VolumeLayer> volume_;
   std::optional<LabelLayer> labels_;
   std::optional<HudLayer> hud_;
+  mutable HudState shown_;  // the state as drawn; kept, so that a frame copies into its strings' storage
   bool show_volume_ = true, show_labels_ = true, show_tools_ = true;
 };
 
