@@ -15,9 +15,9 @@
 // Each screen's record goes to the frame log as it is shown (frame_log.hpp); the run's summaries
 // are kept in fixed memory. No video within the scene's timeout draws the "no video" screen; no
 // fault stops the loop.
-// Threads and priorities are the table in run_devices.hpp. Nothing on the tracker, camera and
-// controls threads allocates once running; the render thread's HUD text does (short strings),
-// which the 10-minute memory benchmark watches.
+// Threads and priorities are the table in run_devices.hpp. Once running, a frame allocates
+// nothing on the tracker, camera, controls and render threads (the render layer's buffers are
+// kept, tested in test_scene by counting operator new).
 #include <array>
 #include <atomic>
 #include <cmath>
