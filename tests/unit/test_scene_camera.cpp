@@ -10,6 +10,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "counted_new.hpp"
 #include "gl_fixture.hpp"
 #include "lapnav/camera/v4l2_capture.hpp"
 #include "lapnav/sim/lockstep_clock.hpp"
@@ -92,8 +93,9 @@ TEST_F(SceneCameraTest, PictureIsTheLiverOverTheWallWithTheNoiseAsked) {
   ASSERT_TRUE(clean);
   const std::vector<std::uint8_t> first = clean.value().render_rgb(T);
   EXPECT_EQ(first, clean.value().render_rgb(T));  // no noise: the same picture
-  const std::uint8_t* storage = clean.value().render_rgb(T).data();
-  EXPECT_EQ(clean.value().render_rgb(T).data(), storage);  // each picture into the same buffer: a frame allocates nothing
+  const std::size_t before = testing::new_calls();
+  (void)clean.value().render_rgb(T);  // into the camera's own buffers: a frame allocates nothing
+  EXPECT_EQ(testing::new_calls() - before, 0u);
   o.noise_sd = -1;
   EXPECT_FALSE(SceneCamera::create(phantom(), lens(), o));
 }
