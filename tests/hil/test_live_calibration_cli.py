@@ -25,7 +25,7 @@ def check_lens(text, tolerance_px):
 
 def test_live_calibration_from_a_handheld_chessboard(tmp_path):
     out, saved, preview = tmp_path / "live.yaml", tmp_path / "views", tmp_path / "guide.png"
-    p = run("camera", "--device", "sim:chessboard?hold_ms=400&move_ms=100&seed=2", "--views", 5, "--pattern",
+    p = run("camera", "--device", "sim:chessboard?hold_ms=1500&move_ms=300&seed=2", "--views", 5, "--pattern",
             "chessboard:9x6:20", "--out", out, "--save-views", saved, "--preview", preview, "--timeout-s", 250)
     assert p.returncode == 0, p.stderr + p.stdout
     taken = re.findall(r"^\[(\d)/5\] (frame_\d{6}\.png): view \d of 5 taken", p.stdout, re.M)
@@ -51,7 +51,7 @@ def test_live_calibration_from_a_charuco_board(tmp_path):
     if "no ChArUco support" in probe.stderr or "(and sim:charuco in a build" in probe.stderr:
         pytest.skip("this build has no OpenCV aruco")
     out = tmp_path / "charuco.yaml"
-    p = run("camera", "--device", "sim:charuco?hold_ms=400&move_ms=100&seed=3", "--views", 5, "--pattern",
+    p = run("camera", "--device", "sim:charuco?hold_ms=1500&move_ms=300&seed=3", "--views", 5, "--pattern",
             "charuco:7x5:30:22", "--out", out, "--timeout-s", 250)
     assert p.returncode == 0, p.stderr + p.stdout
     assert "[5/5] frame_" in p.stdout
