@@ -190,11 +190,11 @@ int run_filter(const FilterOptions& o) {
   for (const std::string& tool : tool_order) {
     const auto& c = tracks.at(tool).filter.counters();
     std::fprintf(stderr,
-                 "lapnav filter: %s: %llu accepted, %llu started (%llu after a gap, %llu re-acquired), %llu gated, "
+                 "lapnav filter: %s: %llu accepted, %llu started (%llu after a gap, %llu re-acquisitions: %llu confirmed, %llu refuted), %llu gated, "
                  "%llu out of order, %llu duplicate, %llu invalid, %llu without a pose\n",
                  tool.c_str(), static_cast<unsigned long long>(c.accepted), static_cast<unsigned long long>(c.initialised),
                  static_cast<unsigned long long>(c.reinit_after_gap), static_cast<unsigned long long>(c.reinit_after_rejections),
-                 static_cast<unsigned long long>(c.rejected_gate), static_cast<unsigned long long>(c.out_of_order),
+                 static_cast<unsigned long long>(c.reacquisitions_confirmed), static_cast<unsigned long long>(c.reacquisitions_refuted), static_cast<unsigned long long>(c.rejected_gate), static_cast<unsigned long long>(c.out_of_order),
                  static_cast<unsigned long long>(c.duplicate), static_cast<unsigned long long>(c.invalid),
                  static_cast<unsigned long long>(c.no_pose));
   }

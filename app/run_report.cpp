@@ -75,7 +75,8 @@ nlohmann::json run_metrics(const SceneConfig& scene, const RunResult& run) {
                        {"link_losses", l.link_losses}, {"reconnects", l.reconnects}, {"clock_suspect", l.clock_suspect}};
   const auto& c = run.filter;
   m["filter"] = {{"accepted", c.accepted}, {"initialised", c.initialised}, {"rejected_gate", c.rejected_gate}, {"no_pose", c.no_pose},
-                 {"reinit_after_gap", c.reinit_after_gap}, {"reinit_after_rejections", c.reinit_after_rejections}};
+                 {"reinit_after_gap", c.reinit_after_gap}, {"reinit_after_rejections", c.reinit_after_rejections},
+                 {"reacquisitions_confirmed", c.reacquisitions_confirmed}, {"reacquisitions_refuted", c.reacquisitions_refuted}};
   m["rss_mb"] = rss_mb("VmRSS:");
   m["peak_rss_mb"] = rss_mb("VmHWM:");
   m["realtime"] = {{"applied", run.realtime.applied}, {"not_applied", run.realtime.refused}};

@@ -12,7 +12,7 @@ filter:
   rotation_sigma_deg: 0.17   # per axis (0.3 deg RMS)
   quality_reference_mm: 0.5  # sigmas grow with the device's quality value beyond this
   gate_probability: 0.9999   # chi-square innovation gate; 1 turns it off
-  reinit_after_rejections: 2 # consecutive gated samples that count as a real move
+  reinit_after_rejections: 2 # consecutive gated samples that start a candidate move (2 more confirm it)
   reinit_gap_ms: 500         # a gap this long restarts the filter
   horizon_ms: 100            # how far past the newest sample poses are predicted
   five_dof: false            # single-coil sensors: no roll (NDI reports qz = 0)

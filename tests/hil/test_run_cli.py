@@ -181,13 +181,18 @@ def test_a_sensor_not_seen_hides_the_overlay_and_it_comes_back(tmp_path, fault, 
 
 
 def test_distortion_spikes_are_gated_and_never_drawn(tmp_path):
-    # 5 % of the replies put the sensor 10 mm off (metal near the field): drawn, that would move
+    # 10 % of the replies put the sensor 10 mm off (metal near the field): drawn, that would move
     # the overlay by ~50 px. The filter's gate rejects them; the overlay hides for those frames.
-    scene = scene_file(tmp_path, **{"device: sim:aurora": "device: sim:aurora?tools=2&seed=3&faults=jump=0.05",
+    # At that rate some come two in a row, which look like a move: the filter tries a candidate
+    # track, the next good reply refutes it, and the candidate is never drawn. (The spikes are
+    # drawn per reply from the seed: these replies are the same in every run.)
+    scene = scene_file(tmp_path, **{"device: sim:aurora": "device: sim:aurora?tools=2&seed=3&faults=jump=0.1",
                                     "calibration_error:": "calibration_error: {}"})
     out = tmp_path / "out"
-    m, p = run_ok(scene, out, "--frames", 80)
-    assert m["filter"]["rejected_gate"] >= 5 and m["hidden_by_reason"].get("gate_rejected", 0) > 0, m["filter"]
+    m, p = run_ok(scene, out, "--duration", 12)
+    f = m["filter"]
+    assert f["rejected_gate"] >= 20 and m["hidden_by_reason"].get("gate_rejected", 0) > 0, f
+    assert f["reacquisitions_refuted"] >= 1 and f["reacquisitions_confirmed"] == 0, f
     # A slow build (ASan, two cores shared) draws few frames between the spikes' hidden ones.
     shown = [r for r in frames_of(out) if r["shown"] == "1" and r["max_error_px"] != ""]
     assert len(shown) > 10 and max(number(r, "max_error_px") for r in shown) < 8

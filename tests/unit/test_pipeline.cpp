@@ -210,6 +210,7 @@ TEST(OverlayGate, HidesForEachHazardWithItsReason) {
       {[](OverlayGateInput& in) { in.newest_measurement_ns = in.t_frame_ns - 101 * kMs; }, HideReason::pose_stale},
       {[](OverlayGateInput& in) { in.newest_measurement_ns.reset(); }, HideReason::pose_stale},
       {[](OverlayGateInput& in) { in.pose.pose.flags = kPoseRejected; }, HideReason::gate_rejected},
+      {[](OverlayGateInput& in) { in.pose.pose.flags = kPoseUnconfirmed | kPoseReinitialised; }, HideReason::pose_unconfirmed},
       {[](OverlayGateInput& in) { in.pose.pose.flags = kPosePartial; }, HideReason::partially_out},
       {[](OverlayGateInput& in) { in.newest_rms_mm = 1.5; }, HideReason::high_rms},
       {[](OverlayGateInput& in) { in.newest_rms_mm = std::nan(""); }, HideReason::high_rms},
@@ -263,7 +264,7 @@ TEST(StatusLight, FaultsWarningsAndOk) {
   EXPECT_EQ(status_light(HideReason::none), StatusLight::ok);
   EXPECT_EQ(status_light(HideReason::switched_off), StatusLight::ok);
   for (auto r : {HideReason::tool_missing, HideReason::out_of_volume, HideReason::pose_stale, HideReason::gate_rejected,
-                 HideReason::partially_out, HideReason::high_rms, HideReason::frame_too_old})
+                 HideReason::pose_unconfirmed, HideReason::partially_out, HideReason::high_rms, HideReason::frame_too_old})
     EXPECT_EQ(status_light(r), StatusLight::warning) << name(r);
   for (auto r : {HideReason::no_calibration, HideReason::tracker_link_down, HideReason::no_tracker_data, HideReason::no_video})
     EXPECT_EQ(status_light(r), StatusLight::fault) << name(r);

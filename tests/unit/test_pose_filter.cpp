@@ -141,40 +141,47 @@ TEST(PoseFilter, ConstantAccelerationModelAlsoReducesJitter) {
 }
 
 TEST(PoseFilter, GateRejectsDistortionSpikesAndNothingElse) {
-  const sim::SampleStreamConfig sc{.seed = 5, .motion_speed = kLaparoscope, .jump_probability = 0.005};
+  // 2 % spikes: over 20,000 samples some come two or three in a row, which look like a move.
+  const sim::SampleStreamConfig sc{.seed = 5, .motion_speed = kLaparoscope, .jump_probability = 0.02};
   const sim::SampleStream stream(sc);
   PoseFilter f;
-  int spikes = 0, rejected_spikes = 0, rejected_other = 0, spikes_after_reacquire = 0;
-  std::uint64_t last_reacquire = 0;
-  Rms during;
+  int spikes = 0, rejected_spikes = 0, rejected_other = 0, runs = 0, pairs = 0;
+  Rms during, drawable;
+  double worst_drawable_mm = 0;
   for (std::uint64_t i = 0; i < 20000; ++i) {
     const auto s = stream.at(i);
-    const std::uint64_t reacquired = f.counters().reinit_after_rejections;
     const UpdateOutcome o = f.update(s.sample);
-    if (f.counters().reinit_after_rejections != reacquired) last_reacquire = i;
     if (i < 40) continue;
-    // A spike with clean neighbours. Two in a row look like a real move and are followed; for
-    // a while after that the filter is open (it just saw its model fail) and trusts the data.
+    const FilteredPose state = f.state();
+    // What the overlay would draw: a state with neither flag. No spike, alone or in a run, reaches it.
+    if (!(state.flags & (kPoseRejected | kPoseUnconfirmed))) {
+      drawable.add(state.T_field_sensor, s.truth);
+      worst_drawable_mm = std::max(worst_drawable_mm, (state.T_field_sensor.translation_mm - s.truth.translation_mm).norm());
+    }
     const bool spike = s.jump && !stream.at(i - 1).jump && !stream.at(i + 1).jump;
-    if (spike && last_reacquire > 0 && i - last_reacquire < 200) {
-      ++spikes_after_reacquire;
-    } else if (spike) {
+    runs += s.jump && stream.at(i - 1).jump && !stream.at(i - 2).jump;
+    pairs += s.jump && stream.at(i - 1).jump && !stream.at(i - 2).jump && !stream.at(i + 1).jump;
+    if (spike) {
       ++spikes;
       rejected_spikes += o == UpdateOutcome::rejected_gate;
-      during.add(f.state().T_field_sensor, s.truth);
-      EXPECT_TRUE(f.state().flags & kPoseRejected) << i;
+      during.add(state.T_field_sensor, s.truth);
+      EXPECT_TRUE(state.flags & kPoseRejected) << i;
     } else if (!s.jump) {
       rejected_other += o == UpdateOutcome::rejected_gate;
     }
   }
-  ASSERT_GT(spikes, 80);
+  ASSERT_GT(spikes, 300);
+  ASSERT_GE(runs, 4);  // the runs the old filter followed as moves, and then trusted every spike for a while
   EXPECT_EQ(rejected_spikes, spikes);
-  EXPECT_LE(spikes_after_reacquire, 2);
-  EXPECT_LE(rejected_other, 8);  // the gate's false-alarm rate: 1e-4 per gate and sample
+  EXPECT_GE(f.counters().reacquisitions_refuted, static_cast<std::uint64_t>(pairs));  // each pair's candidate refuted
+  EXPECT_EQ(f.counters().reacquisitions_confirmed, 0u);  // and no run taken for a move
+  EXPECT_LE(rejected_other, 8 + 3 * runs);  // the gate's false alarms (1e-4 per gate and sample) and runs' ends
   // The 5 mm / 3 deg spikes did not reach the state: at a rejected sample the pose is the
   // prediction, as good as the filter is elsewhere (~0.3 mm, ~0.2 deg).
   EXPECT_LT(during.position(), 0.6);
   EXPECT_LT(during.rotation(), 0.4 * kDeg);
+  EXPECT_LT(drawable.position(), 0.5);
+  EXPECT_LT(worst_drawable_mm, 2.0);  // a 5 mm spike let through would be 5
 }
 
 ToolSample static_sample(std::int64_t t, const Eigen::Vector3d& p, const Eigen::Quaterniond& q = Eigen::Quaterniond::Identity()) {
@@ -201,9 +208,84 @@ TEST(PoseFilter, RealMoveIsFollowedAfterTheConfiguredRejections) {
   }
   EXPECT_EQ(f.update(static_sample(t += 25 * kMs, moved)), UpdateOutcome::initialised);
   EXPECT_LT((f.state().T_field_sensor.translation_mm - moved).norm(), 1e-9);
-  EXPECT_TRUE(f.state().flags & kPoseReinitialised);
+  EXPECT_EQ(f.state().flags, kPoseReinitialised | kPoseUnconfirmed);  // a candidate: not drawn yet
   EXPECT_EQ(f.counters().reinit_after_rejections, 1u);
   EXPECT_EQ(f.update(static_sample(t += 25 * kMs, moved)), UpdateOutcome::accepted);
+  EXPECT_EQ(f.state().flags, kPoseUnconfirmed);  // one sample away from the old track
+  EXPECT_EQ(f.update(static_sample(t += 25 * kMs, moved)), UpdateOutcome::accepted);
+  EXPECT_EQ(f.state().flags, 0);  // two: the move is confirmed
+  EXPECT_EQ(f.counters().reacquisitions_refuted, 0u);
+}
+
+TEST(PoseFilter, AFastMoveIsConfirmedAndFollowed) {
+  // At rest, then at once 400 mm/s along x and 2 rad/s about z: far outside the 2 Hz model.
+  PoseFilter f;
+  std::int64_t t = 0;
+  for (int i = 0; i < 100; ++i) (void)f.update(static_sample(t += 25 * kMs, {0, 0, 0}));
+  const std::int64_t start = t;
+  const auto truth = [&](std::int64_t at) {
+    const double s = static_cast<double>(at - start) * 1e-9;
+    return Pose{Eigen::Quaterniond(Eigen::AngleAxisd(2.0 * s, Eigen::Vector3d::UnitZ())), {400.0 * s, 0, 0}};
+  };
+  std::vector<UpdateOutcome> outcomes;
+  for (int i = 0; i < 40; ++i) {
+    t += 25 * kMs;
+    outcomes.push_back(f.update(static_sample(t, truth(t).translation_mm, truth(t).rotation)));
+  }
+  EXPECT_EQ(outcomes[0], UpdateOutcome::rejected_gate);
+  EXPECT_EQ(outcomes[1], UpdateOutcome::initialised);  // the candidate, from the two rejected samples
+  EXPECT_EQ(outcomes[2], UpdateOutcome::accepted);     // taken by the candidate; the fourth confirms it
+  for (std::size_t i = 3; i < outcomes.size(); ++i) EXPECT_EQ(outcomes[i], UpdateOutcome::accepted) << i;
+  EXPECT_EQ(f.counters().reacquisitions_confirmed, 1u);
+  EXPECT_EQ(f.counters().reacquisitions_refuted, 0u);
+  EXPECT_EQ(f.state().flags, 0);
+  EXPECT_LT((f.state().T_field_sensor.translation_mm - truth(t).translation_mm).norm(), 0.5);
+  EXPECT_NEAR(f.state().velocity_mm_s.x(), 400.0, 5.0);
+  EXPECT_LT(angle_between(f.state().T_field_sensor.rotation, truth(t).rotation), 0.2 * kDeg);
+}
+
+TEST(PoseFilter, SpikesInARowAreRefutedAndLeaveNoTrace) {
+  // A still tool, then two distortion spikes 10 mm off in different directions: two rejections
+  // in a row, so a candidate; the next good sample refutes it. The state and its covariance
+  // are then those of a filter that never saw the spikes.
+  PoseFilter f, clean;
+  std::int64_t t = 0;
+  for (int i = 0; i < 100; ++i) {
+    t += 25 * kMs;
+    (void)f.update(static_sample(t, {0, 0, 0}));
+    (void)clean.update(static_sample(t, {0, 0, 0}));
+  }
+  EXPECT_EQ(f.update(static_sample(t += 25 * kMs, {10, 0, 0})), UpdateOutcome::rejected_gate);
+  EXPECT_EQ(f.update(static_sample(t += 25 * kMs, {0, -10, 0})), UpdateOutcome::initialised);
+  EXPECT_EQ(f.state().flags, kPoseReinitialised | kPoseUnconfirmed);
+  for (int i = 0; i < 30; ++i) {
+    t += 25 * kMs;
+    EXPECT_EQ(f.update(static_sample(t, {0, 0, 0})), UpdateOutcome::accepted) << i;
+    EXPECT_EQ(f.state().flags, 0) << i;
+    (void)clean.update(static_sample(t, {0, 0, 0}));
+  }
+  EXPECT_EQ(f.counters().reinit_after_rejections, 1u);
+  EXPECT_EQ(f.counters().reacquisitions_refuted, 1u);
+  EXPECT_EQ(f.counters().reacquisitions_confirmed, 0u);
+  EXPECT_LT(f.state().T_field_sensor.translation_mm.norm(), 1e-9);
+  EXPECT_LT((f.position_covariance() - clean.position_covariance()).cwiseAbs().maxCoeff(), 1e-9 * clean.position_covariance()(0, 0));
+  EXPECT_LT((f.rotation_covariance() - clean.rotation_covariance()).cwiseAbs().maxCoeff(), 1e-9 * clean.rotation_covariance()(0, 0));
+  // and the gate is as tight as before: a 10 mm spike is still rejected
+  EXPECT_EQ(f.update(static_sample(t += 25 * kMs, {0, 0, 10})), UpdateOutcome::rejected_gate);
+}
+
+TEST(PoseFilter, ThreeSpikesInARowNeverConfirmAnything) {
+  PoseFilter f;
+  std::int64_t t = 0;
+  for (int i = 0; i < 100; ++i) (void)f.update(static_sample(t += 25 * kMs, {0, 0, 0}));
+  const Eigen::Vector3d spikes[] = {{10, 0, 0}, {0, 10, 0}, {-7, 0, 7}};
+  for (const auto& p : spikes) {
+    (void)f.update(static_sample(t += 25 * kMs, p));
+    EXPECT_TRUE(f.state().flags & (kPoseRejected | kPoseUnconfirmed));
+  }
+  EXPECT_EQ(f.update(static_sample(t += 25 * kMs, {0, 0, 0})), UpdateOutcome::accepted);
+  EXPECT_EQ(f.state().flags, 0);
+  EXPECT_LT(f.state().T_field_sensor.translation_mm.norm(), 0.05);
 }
 
 TEST(PoseFilter, StepResponseIsFastAndDamped) {
@@ -323,7 +405,17 @@ TEST(PoseFilter, GapOfSecondsRestartsTheTrack) {
   EXPECT_EQ(f.update(static_sample(t += 3'000 * kMs, {40, 0, 0})), UpdateOutcome::initialised);
   EXPECT_EQ(f.counters().reinit_after_gap, 1u);
   EXPECT_EQ(f.state().T_field_sensor.translation_mm.x(), 40.0);
-  EXPECT_TRUE(f.state().flags & kPoseReinitialised);
+  EXPECT_EQ(f.state().flags, kPoseReinitialised | kPoseUnconfirmed);
+  EXPECT_EQ(f.update(static_sample(t += 25 * kMs, {40, 0, 0})), UpdateOutcome::accepted);
+  EXPECT_EQ(f.state().flags, 0);
+}
+
+TEST(PoseFilter, TheFirstSampleIsNotDrawnUntilTheNextAgrees) {
+  PoseFilter f;
+  EXPECT_EQ(f.update(static_sample(25 * kMs, {5, 0, 0})), UpdateOutcome::initialised);
+  EXPECT_EQ(f.state().flags, kPoseUnconfirmed);
+  EXPECT_EQ(f.update(static_sample(50 * kMs, {5, 0, 0})), UpdateOutcome::accepted);
+  EXPECT_EQ(f.state().flags, 0);
 }
 
 TEST(PoseFilter, NonFiniteAndNonUnitInputNeverEnterTheState) {

@@ -126,13 +126,9 @@ PoseFilter::PoseFilter(const PoseFilterConfig& config)
   significant_rotation_ = chi_square_quantile(config_.manoeuvre_significance, config_.five_dof ? 2 : 3);
 }
 
-double PoseFilter::position_q() const {
-  return base_q_p_ * manoeuvre_p_.scale;
-}
+double PoseFilter::position_q(const Track& k) const { return base_q_p_ * k.manoeuvre_p.scale; }
 
-double PoseFilter::rotation_q() const {
-  return base_q_r_ * manoeuvre_r_.scale;
-}
+double PoseFilter::rotation_q(const Track& k) const { return base_q_r_ * k.manoeuvre_r.scale; }
 
 double PoseFilter::base_position_q(const PoseFilterConfig& c) {
   if (c.position_process_noise) return *c.position_process_noise;
@@ -150,86 +146,87 @@ double PoseFilter::base_rotation_q(const PoseFilterConfig& c) {
 Eigen::Matrix3d PoseFilter::position_covariance() const {
   if (config_.model == MotionModel::constant_velocity) {
     Eigen::Matrix3d p = Eigen::Matrix3d::Zero();
-    p.topLeftCorner<2, 2>() = Pp_.topLeftCorner<2, 2>();
+    p.topLeftCorner<2, 2>() = track_.Pp.topLeftCorner<2, 2>();
     return p;
   }
-  return Pp_;
+  return track_.Pp;
 }
 
-void PoseFilter::initialise(const ToolSample& s, double scale) {
-  have_position_ = s.has_position;
-  have_orientation_ = s.has_orientation;
-  x_.setZero();
-  Pp_.setZero();
-  if (have_position_) {
-    x_.col(0) = s.position_mm;
+PoseFilter::Track PoseFilter::started(const ToolSample& s, double scale, const Track& before) const {
+  Track k;
+  k.t_ns = s.t_sample_ns;
+  k.manoeuvre_p = before.manoeuvre_p;
+  k.manoeuvre_r = before.manoeuvre_r;
+  k.have_position = s.has_position;
+  k.have_orientation = s.has_orientation;
+  if (k.have_position) {
+    k.x.col(0) = s.position_mm;
     const double sp = config_.position_sigma_mm * scale;
-    Pp_.diagonal() << sp * sp, config_.initial_speed_sigma_mm_s * config_.initial_speed_sigma_mm_s,
+    k.Pp.diagonal() << sp * sp, config_.initial_speed_sigma_mm_s * config_.initial_speed_sigma_mm_s,
         config_.model == MotionModel::constant_acceleration ? 1e6 : 0.0;  // (1000 mm/s^2)^2 prior on a
   }
-  w_.setZero();
-  Pr_.setZero();
-  if (have_orientation_) {
-    q_ = canonical(s.orientation.normalized());
+  if (k.have_orientation) {
+    k.q = canonical(s.orientation.normalized());
     const double sr = config_.rotation_sigma_rad * scale;
     const double sw = config_.initial_rate_sigma_rad_s;
-    Pr_.diagonal() << sr * sr, sr * sr, sr * sr, sw * sw, sw * sw, sw * sw;
-    if (config_.five_dof) finish_five_dof();
+    k.Pr.diagonal() << sr * sr, sr * sr, sr * sr, sw * sw, sw * sw, sw * sw;
+    if (config_.five_dof) finish_five_dof(k);
   }
-  consecutive_rejections_ = 0;
-  innovation_ = {};
+  return k;
 }
 
-void PoseFilter::reacquire(const ToolSample& s, double scale) {
-  // Two-point initialisation (Bar-Shalom): the velocities come from the two rejected
-  // measurements that made the run, so a real fast move is followed from here on, not
-  // restarted at rest.
-  const Rejected prev = rejected_;
-  initialise(s, scale);
-  // The run showed the model too slow for this motion: open the filter to what it needed.
-  manoeuvre_p_.confirmed(config_);
-  manoeuvre_r_.confirmed(config_);
+PoseFilter::Track PoseFilter::candidate(const ToolSample& s, double scale, const Track& established) const {
+  // Two-point initialisation (Bar-Shalom): the velocities come from the last two measurements,
+  // so a real fast move is followed from here on, not restarted at rest; and the process noise
+  // opened to what the run asked for, as the model just failed.
+  Track k = started(s, scale, established);
+  k.manoeuvre_p.confirmed(config_);
+  k.manoeuvre_r.confirmed(config_);
+  const Rejected& prev = rejected_;
   const double dt = seconds(s.t_sample_ns - prev.t_ns);
-  if (dt <= 0) return;
-  if (have_position_ && prev.has_position) {
+  if (dt <= 0) return k;
+  if (k.have_position && prev.has_position) {
     const double sp2 = std::pow(config_.position_sigma_mm * scale, 2);
-    x_.col(1) = (s.position_mm - prev.position_mm) / dt;
-    Pp_(1, 1) = 2 * sp2 / (dt * dt);
-    Pp_(0, 1) = Pp_(1, 0) = sp2 / dt;
+    k.x.col(1) = (s.position_mm - prev.position_mm) / dt;
+    k.Pp(1, 1) = 2 * sp2 / (dt * dt);
+    k.Pp(0, 1) = k.Pp(1, 0) = sp2 / dt;
   }
-  if (have_orientation_ && prev.has_orientation) {
+  if (k.have_orientation && prev.has_orientation) {
     const double sr2 = std::pow(config_.rotation_sigma_rad * scale, 2);
-    w_ = so3_log(prev.orientation.conjugate() * q_) / dt;
+    k.w = so3_log(prev.orientation.conjugate() * k.q) / dt;
     for (int i = 0; i < 3; ++i) {
-      Pr_(3 + i, 3 + i) = 2 * sr2 / (dt * dt);
-      Pr_(i, 3 + i) = Pr_(3 + i, i) = sr2 / dt;
+      k.Pr(3 + i, 3 + i) = 2 * sr2 / (dt * dt);
+      k.Pr(i, 3 + i) = k.Pr(3 + i, i) = sr2 / dt;
     }
-    if (config_.five_dof) finish_five_dof();
+    if (config_.five_dof) finish_five_dof(k);
   }
+  return k;
 }
 
-void PoseFilter::propagate(double dt) {
-  q_share_p_ = q_share_r_ = 0;
+void PoseFilter::propagate(Track& k, std::int64_t t_ns) const {
+  const double dt = seconds(t_ns - k.t_ns);
+  k.t_ns = t_ns;
+  k.q_share_p = k.q_share_r = 0;
   if (dt <= 0) return;
   const bool ca = config_.model == MotionModel::constant_acceleration;
   const double d3 = dt * dt * dt;
-  q_share_p_ = position_q() * (ca ? d3 * dt * dt / 20 : d3 / 3);
-  q_share_r_ = rotation_q() * d3 / 3;
-  if (have_position_) {
-    if (config_.model == MotionModel::constant_velocity) {
-      predict_position<2>(x_, Pp_, dt, position_q());
+  k.q_share_p = position_q(k) * (ca ? d3 * dt * dt / 20 : d3 / 3);
+  k.q_share_r = rotation_q(k) * d3 / 3;
+  if (k.have_position) {
+    if (ca) {
+      predict_position<3>(k.x, k.Pp, dt, position_q(k));
     } else {
-      predict_position<3>(x_, Pp_, dt, position_q());
+      predict_position<2>(k.x, k.Pp, dt, position_q(k));
     }
   }
-  if (have_orientation_) {
-    const Eigen::Vector3d step = w_ * dt;
+  if (k.have_orientation) {
+    const Eigen::Vector3d step = k.w * dt;
     const Eigen::Quaterniond dq = so3_exp(step);
-    q_ = (q_ * dq).normalized();
+    k.q = (k.q * dq).normalized();
     // F P F^T for F = [R I dt; 0 I], R = exp(-w dt), in 3 x 3 blocks.
     const Eigen::Matrix3d r = dq.conjugate().toRotationMatrix();
-    const double qr = rotation_q(), d2 = dt * dt;
-    const auto p11 = Pr_.topLeftCorner<3, 3>(), p12 = Pr_.topRightCorner<3, 3>(), p22 = Pr_.bottomRightCorner<3, 3>();
+    const double qr = rotation_q(k), d2 = dt * dt;
+    const auto p11 = k.Pr.topLeftCorner<3, 3>(), p12 = k.Pr.topRightCorner<3, 3>(), p22 = k.Pr.bottomRightCorner<3, 3>();
     const Eigen::Matrix3d rp12 = r * p12;
     const Eigen::Matrix3d p12_next = rp12 + dt * p22;
     Mat6 next;
@@ -241,22 +238,96 @@ void PoseFilter::propagate(double dt) {
     next.topRightCorner<3, 3>().diagonal().array() += qr * d2 / 2;
     next.bottomLeftCorner<3, 3>().diagonal().array() += qr * d2 / 2;
     next.bottomRightCorner<3, 3>().diagonal().array() += qr * dt;
-    Pr_ = 0.5 * (next + next.transpose());
-    if (config_.five_dof) finish_five_dof();
+    k.Pr = 0.5 * (next + next.transpose());
+    if (config_.five_dof) finish_five_dof(k);
   }
 }
 
-void PoseFilter::finish_five_dof() {
+void PoseFilter::finish_five_dof(Track& k) const {
   // Keep only the swing about the coil axis; carry the body rate into the new body frame.
-  const Eigen::Quaterniond swing = swing_about(q_, Eigen::Vector3d::UnitZ());
-  const Eigen::Quaterniond twist = swing.conjugate() * q_;
-  q_ = swing;
-  w_ = twist * w_;
-  w_.z() = 0;
+  const Eigen::Quaterniond swing = swing_about(k.q, Eigen::Vector3d::UnitZ());
+  const Eigen::Quaterniond twist = swing.conjugate() * k.q;
+  k.q = swing;
+  k.w = twist * k.w;
+  k.w.z() = 0;
   for (int i : {2, 5}) {
-    Pr_.row(i).setZero();
-    Pr_.col(i).setZero();
-    Pr_(i, i) = kPinnedVariance;
+    k.Pr.row(i).setZero();
+    k.Pr.col(i).setZero();
+    k.Pr(i, i) = kPinnedVariance;
+  }
+}
+
+struct PoseFilter::Check {
+  Innovation innovation;
+  bool pass = true;
+  double rp = 0, rr = 0;        // measurement variances per axis
+  double need_p = 1, need_r = 1;  // the process-noise scales the innovations ask for
+  Eigen::Vector3d rot_residual = Eigen::Vector3d::Zero();
+  Eigen::LLT<Eigen::Matrix3d> s3;
+  Eigen::LLT<Eigen::Matrix2d> s2;
+};
+
+PoseFilter::Check PoseFilter::check(const Track& k, const ToolSample& s, double scale) const {
+  Check c;
+  const double sp = config_.position_sigma_mm * scale, sr = config_.rotation_sigma_rad * scale;
+  c.rp = sp * sp, c.rr = sr * sr;
+  if (s.has_position && k.have_position) {
+    c.innovation.position_nis = (s.position_mm - k.x.col(0)).squaredNorm() / (k.Pp(0, 0) + c.rp);
+    c.innovation.position_dof = 3;
+    c.pass = c.pass && c.innovation.position_nis <= gate_position_;
+  }
+  if (s.has_orientation && k.have_orientation) {
+    const Eigen::Quaterniond meas = s.orientation.normalized();
+    if (config_.five_dof) {
+      // The rotation vector taking e_z to the measured coil axis, in the body frame.
+      const Eigen::Vector3d b = k.q.conjugate() * (meas * Eigen::Vector3d::UnitZ());
+      const Eigen::Vector3d axis = Eigen::Vector3d::UnitZ().cross(b);
+      const double sin_a = axis.norm(), angle = std::atan2(sin_a, b.z());
+      c.rot_residual = sin_a > 1e-12 ? Eigen::Vector3d(axis * (angle / sin_a)) : Eigen::Vector3d::Zero();
+      if (sin_a <= 1e-12 && b.z() < 0) c.rot_residual.x() = std::numbers::pi;  // exactly opposite
+      c.s2.compute(k.Pr.topLeftCorner<2, 2>() + c.rr * Eigen::Matrix2d::Identity());
+      c.innovation.rotation_nis = c.rot_residual.head<2>().dot(c.s2.solve(c.rot_residual.head<2>()));
+      c.innovation.rotation_dof = 2;
+    } else {
+      c.rot_residual = so3_log(k.q.conjugate() * meas);
+      c.s3.compute(k.Pr.topLeftCorner<3, 3>() + c.rr * Eigen::Matrix3d::Identity());
+      c.innovation.rotation_nis = c.rot_residual.dot(c.s3.solve(c.rot_residual));
+      c.innovation.rotation_dof = 3;
+    }
+    c.pass = c.pass && c.innovation.rotation_nis <= gate_rotation_;
+  }
+  // What process-noise scale each innovation asks for (the header's "Manoeuvres").
+  c.need_p = k.manoeuvre_p.scale, c.need_r = k.manoeuvre_r.scale;
+  if (c.innovation.position_dof > 0)
+    c.need_p = k.manoeuvre_p.needed((s.position_mm - k.x.col(0)).squaredNorm() / 3, k.Pp(0, 0) + c.rp, k.q_share_p);
+  if (c.innovation.rotation_dof == 3) {
+    c.need_r = k.manoeuvre_r.needed(c.rot_residual.squaredNorm() / 3, k.Pr.topLeftCorner<3, 3>().trace() / 3 + c.rr,
+                                    k.q_share_r);
+  } else if (c.innovation.rotation_dof == 2) {
+    c.need_r = k.manoeuvre_r.needed(c.rot_residual.head<2>().squaredNorm() / 2,
+                                    k.Pr.topLeftCorner<2, 2>().trace() / 2 + c.rr, k.q_share_r);
+  }
+  return c;
+}
+
+void PoseFilter::absorb(Track& k, const ToolSample& s, const Check& c) const {
+  k.manoeuvre_p.accepted(c.need_p, c.innovation.position_nis > significant_position_, config_);
+  k.manoeuvre_r.accepted(c.need_r, c.innovation.rotation_nis > significant_rotation_, config_);
+  k.confirmed = true;
+  if (s.has_position && k.have_position) {
+    if (config_.model == MotionModel::constant_velocity) {
+      update_position<2>(k.x, k.Pp, s.position_mm, c.rp);
+    } else {
+      update_position<3>(k.x, k.Pp, s.position_mm, c.rp);
+    }
+  }
+  if (s.has_orientation && k.have_orientation) {
+    if (config_.five_dof) {
+      update_rotation<2>(k.q, k.w, k.Pr, Eigen::Vector2d(c.rot_residual.head<2>()), c.s2, c.rr);
+      finish_five_dof(k);
+    } else {
+      update_rotation<3>(k.q, k.w, k.Pr, c.rot_residual, c.s3, c.rr);
+    }
   }
 }
 
@@ -274,11 +345,11 @@ UpdateOutcome PoseFilter::update(const ToolSample& s) {
     ++counters_.invalid;
     return UpdateOutcome::invalid;
   }
-  if (initialised() && t < t_ns_) {
+  if (initialised() && t < track_.t_ns) {
     ++counters_.out_of_order;
     return UpdateOutcome::out_of_order;
   }
-  if (initialised() && t == t_ns_ && (!s.has_position || s.position_mm == last_position_) &&
+  if (initialised() && t == track_.t_ns && (!s.has_position || s.position_mm == last_position_) &&
       (!s.has_orientation || s.orientation.coeffs() == last_orientation_)) {
     ++counters_.duplicate;
     return UpdateOutcome::duplicate;
@@ -289,113 +360,116 @@ UpdateOutcome PoseFilter::update(const ToolSample& s) {
   const double scale = std::max(1.0, s.quality.value_or(0.0) / config_.quality_reference_mm);
   const std::uint8_t sample_flags = (s.status == ToolStatus::partial ? kPosePartial : 0) |
                                     (s.clock_suspect ? kPoseClockSuspect : 0);
-  const bool gap = initialised() && t - t_ns_ > config_.reinit_gap_ns;
+  const bool gap = initialised() && t - track_.t_ns > config_.reinit_gap_ns;
   // A sample with a part the filter has not yet seen (orientation after position-only) starts over.
-  const bool new_parts = initialised() && ((s.has_position && !have_position_) || (s.has_orientation && !have_orientation_));
+  const bool new_parts = initialised() && ((s.has_position && !track_.have_position) ||
+                                           (s.has_orientation && !track_.have_orientation));
   if (!initialised() || gap || new_parts) {
     if (gap) ++counters_.reinit_after_gap;
-    initialise(s, scale);
-    t_ns_ = t;
-    flags_ = sample_flags | (counters_.initialised > 0 ? kPoseReinitialised : 0);
+    track_ = started(s, scale, track_);
+    established_.reset();
+    consecutive_rejections_ = 0;
+    rejected_ = {};
+    innovation_ = {};
+    flags_ = sample_flags | kPoseUnconfirmed | (counters_.initialised > 0 ? kPoseReinitialised : 0);
     ++counters_.initialised;
     return UpdateOutcome::initialised;
   }
 
-  propagate(seconds(t - t_ns_));
-  t_ns_ = t;
-
-  // Innovations and their gates, before touching the state.
-  const double sp = config_.position_sigma_mm * scale, sr = config_.rotation_sigma_rad * scale;
-  const double rp = sp * sp, rr = sr * sr;
-  bool pass = true;
   innovation_ = {};
-  Eigen::Vector3d rot_residual = Eigen::Vector3d::Zero();
-  if (s.has_position && have_position_) {
-    innovation_.position_nis = (s.position_mm - x_.col(0)).squaredNorm() / (Pp_(0, 0) + rp);
-    innovation_.position_dof = 3;
-    pass = pass && innovation_.position_nis <= gate_position_;
-  }
-  Eigen::LLT<Eigen::Matrix3d> s3;
-  Eigen::LLT<Eigen::Matrix2d> s2;
-  if (s.has_orientation && have_orientation_) {
-    const Eigen::Quaterniond meas = s.orientation.normalized();
-    if (config_.five_dof) {
-      // The rotation vector taking e_z to the measured coil axis, in the body frame.
-      const Eigen::Vector3d b = q_.conjugate() * (meas * Eigen::Vector3d::UnitZ());
-      const Eigen::Vector3d axis = Eigen::Vector3d::UnitZ().cross(b);
-      const double sin_a = axis.norm(), angle = std::atan2(sin_a, b.z());
-      rot_residual = sin_a > 1e-12 ? Eigen::Vector3d(axis * (angle / sin_a)) : Eigen::Vector3d::Zero();
-      if (sin_a <= 1e-12 && b.z() < 0) rot_residual.x() = std::numbers::pi;  // exactly opposite
-      s2.compute(Pr_.topLeftCorner<2, 2>() + rr * Eigen::Matrix2d::Identity());
-      innovation_.rotation_nis = rot_residual.head<2>().dot(s2.solve(rot_residual.head<2>()));
-      innovation_.rotation_dof = 2;
-    } else {
-      rot_residual = so3_log(q_.conjugate() * meas);
-      s3.compute(Pr_.topLeftCorner<3, 3>() + rr * Eigen::Matrix3d::Identity());
-      innovation_.rotation_nis = rot_residual.dot(s3.solve(rot_residual));
-      innovation_.rotation_dof = 3;
+  const Rejected measured{t, s.has_position, s.has_orientation, s.position_mm, canonical(s.orientation.normalized())};
+  if (established_) {
+    // A candidate is waiting. Back inside the established track's gate, the run was spikes:
+    // the tool cannot leave and return within a few samples.
+    Track e = *established_;
+    propagate(e, t);
+    const Check back = check(e, s, scale);
+    if (back.pass) {
+      absorb(e, s, back);
+      track_ = e;
+      established_.reset();
+      consecutive_rejections_ = 0;
+      rejected_ = {};
+      innovation_ = back.innovation;
+      flags_ = sample_flags;
+      ++counters_.reacquisitions_refuted;
+      ++counters_.accepted;
+      return UpdateOutcome::accepted;
     }
-    pass = pass && innovation_.rotation_nis <= gate_rotation_;
-  }
-  // What process-noise scale each innovation asks for (the header's "Manoeuvres").
-  double need_p = manoeuvre_p_.scale, need_r = manoeuvre_r_.scale;
-  if (innovation_.position_dof > 0)
-    need_p = manoeuvre_p_.needed((s.position_mm - x_.col(0)).squaredNorm() / 3, Pp_(0, 0) + rp, q_share_p_);
-  if (innovation_.rotation_dof == 3) {
-    need_r = manoeuvre_r_.needed(rot_residual.squaredNorm() / 3, Pr_.topLeftCorner<3, 3>().trace() / 3 + rr, q_share_r_);
-  } else if (innovation_.rotation_dof == 2) {
-    need_r = manoeuvre_r_.needed(rot_residual.head<2>().squaredNorm() / 2,
-                                 Pr_.topLeftCorner<2, 2>().trace() / 2 + rr, q_share_r_);
-  }
-  if (!pass) {
-    manoeuvre_p_.rejected(need_p);
-    manoeuvre_r_.rejected(need_r);
-    if (++consecutive_rejections_ >= config_.reinit_after_rejections) {
-      ++counters_.reinit_after_rejections;
-      reacquire(s, scale);
-      flags_ = sample_flags | kPoseReinitialised;
-      ++counters_.initialised;
-      return UpdateOutcome::initialised;
+    e.manoeuvre_p.rejected(back.need_p);
+    e.manoeuvre_r.rejected(back.need_r);
+    *established_ = e;
+    Track k = track_;
+    propagate(k, t);
+    const Check c = check(k, s, scale);
+    innovation_ = c.innovation;
+    if (c.pass) {
+      absorb(k, s, c);
+      track_ = k;
+      rejected_ = measured;
+      if (++candidate_samples_ >= kCandidateConfirmations) {  // the move is confirmed
+        established_.reset();
+        ++counters_.reacquisitions_confirmed;
+      }
+      flags_ = sample_flags | (established_ ? kPoseUnconfirmed : 0);
+      ++counters_.accepted;
+      return UpdateOutcome::accepted;
     }
-    ++counters_.rejected_gate;
-    rejected_ = {t, s.has_position, s.has_orientation, s.position_mm, canonical(s.orientation.normalized())};
-    flags_ = sample_flags | kPoseRejected;
-    return UpdateOutcome::rejected_gate;
+    // Neither: the tool is still moving away, faster than the candidate; start another from
+    // the last two measurements.
+    track_ = candidate(s, scale, e);
+    candidate_samples_ = 0;
+    rejected_ = measured;
+    flags_ = sample_flags | kPoseReinitialised | kPoseUnconfirmed;
+    ++counters_.reinit_after_rejections;
+    ++counters_.initialised;
+    return UpdateOutcome::initialised;
   }
-  consecutive_rejections_ = 0;
-  manoeuvre_p_.accepted(need_p, innovation_.position_nis > significant_position_, config_);
-  manoeuvre_r_.accepted(need_r, innovation_.rotation_nis > significant_rotation_, config_);
-  if (s.has_position && have_position_) {
-    if (config_.model == MotionModel::constant_velocity) {
-      update_position<2>(x_, Pp_, s.position_mm, rp);
-    } else {
-      update_position<3>(x_, Pp_, s.position_mm, rp);
-    }
+
+  Track next = track_;
+  propagate(next, t);
+  const Check c = check(next, s, scale);
+  innovation_ = c.innovation;
+  if (c.pass) {
+    absorb(next, s, c);
+    track_ = next;
+    consecutive_rejections_ = 0;
+    rejected_ = {};
+    flags_ = sample_flags;
+    ++counters_.accepted;
+    return UpdateOutcome::accepted;
   }
-  if (s.has_orientation && have_orientation_) {
-    if (config_.five_dof) {
-      update_rotation<2>(q_, w_, Pr_, Eigen::Vector2d(rot_residual.head<2>()), s2, rr);
-      finish_five_dof();
-    } else {
-      update_rotation<3>(q_, w_, Pr_, rot_residual, s3, rr);
-    }
+  next.manoeuvre_p.rejected(c.need_p);
+  next.manoeuvre_r.rejected(c.need_r);
+  if (++consecutive_rejections_ >= config_.reinit_after_rejections) {
+    track_ = candidate(s, scale, next);
+    established_ = next;
+    candidate_samples_ = 0;
+    consecutive_rejections_ = 0;
+    rejected_ = measured;
+    flags_ = sample_flags | kPoseReinitialised | kPoseUnconfirmed;
+    ++counters_.reinit_after_rejections;
+    ++counters_.initialised;
+    return UpdateOutcome::initialised;
   }
-  flags_ = sample_flags;
-  ++counters_.accepted;
-  return UpdateOutcome::accepted;
+  track_ = next;
+  rejected_ = measured;
+  flags_ = sample_flags | kPoseRejected | (track_.confirmed ? 0 : kPoseUnconfirmed);
+  ++counters_.rejected_gate;
+  return UpdateOutcome::rejected_gate;
 }
 
 FilteredPose PoseFilter::state() const {
   FilteredPose out;
-  out.t_ns = t_ns_;
-  out.has_position = have_position_;
-  out.has_orientation = have_orientation_;
+  out.t_ns = track_.t_ns;
+  out.has_position = track_.have_position;
+  out.has_orientation = track_.have_orientation;
   out.flags = flags_;
-  out.T_field_sensor = {canonical(q_), x_.col(0)};
-  out.velocity_mm_s = x_.col(1);
-  out.angular_velocity_rad_s = w_;
-  out.position_sigma_mm = std::sqrt(Pp_(0, 0));
-  out.rotation_sigma_rad = std::sqrt(Pr_.topLeftCorner<3, 3>().trace() / 3);
+  out.T_field_sensor = {canonical(track_.q), track_.x.col(0)};
+  out.velocity_mm_s = track_.x.col(1);
+  out.angular_velocity_rad_s = track_.w;
+  out.position_sigma_mm = std::sqrt(track_.Pp(0, 0));
+  out.rotation_sigma_rad = std::sqrt(track_.Pr.topLeftCorner<3, 3>().trace() / 3);
   return out;
 }
 
@@ -405,36 +479,37 @@ PoseAnswer PoseFilter::predict(std::int64_t t) const {
     a.reason = NoPose::not_initialised;
     return a;
   }
-  if (t < t_ns_) {
+  if (t < track_.t_ns) {
     a.reason = NoPose::before_oldest;  // the filter keeps only its newest state; ask the history
     return a;
   }
-  if (t - t_ns_ > config_.horizon_ns) {
+  if (t - track_.t_ns > config_.horizon_ns) {
     a.reason = NoPose::not_yet;
     return a;
   }
   a.pose = extrapolate(state(), t);
-  if (t == t_ns_) return a;
-  const double dt = seconds(t - t_ns_), d2 = dt * dt, d3 = d2 * dt;
+  if (t == track_.t_ns) return a;
+  const double dt = seconds(t - track_.t_ns), d2 = dt * dt, d3 = d2 * dt;
   const bool ca = config_.model == MotionModel::constant_acceleration;
-  if (have_position_) {
+  const Track& k = track_;
+  if (k.have_position) {
     if (ca) {
-      a.pose.T_field_sensor.translation_mm += 0.5 * d2 * x_.col(2);
-      a.pose.velocity_mm_s += dt * x_.col(2);
+      a.pose.T_field_sensor.translation_mm += 0.5 * d2 * k.x.col(2);
+      a.pose.velocity_mm_s += dt * k.x.col(2);
     }
     // Only the p-p element of F P F^T + Q is needed for the reported sigma.
-    double ppp = Pp_(0, 0) + 2 * dt * Pp_(0, 1) + d2 * Pp_(1, 1) + position_q() * (ca ? d2 * d3 / 20 : d3 / 3);
-    if (ca) ppp += d2 * Pp_(0, 2) + d3 * Pp_(1, 2) + 0.25 * d2 * d2 * Pp_(2, 2);
+    double ppp = k.Pp(0, 0) + 2 * dt * k.Pp(0, 1) + d2 * k.Pp(1, 1) + position_q(k) * (ca ? d2 * d3 / 20 : d3 / 3);
+    if (ca) ppp += d2 * k.Pp(0, 2) + d3 * k.Pp(1, 2) + 0.25 * d2 * d2 * k.Pp(2, 2);
     a.pose.position_sigma_mm = std::sqrt(ppp);
   }
-  if (have_orientation_) {
+  if (k.have_orientation) {
     if (config_.five_dof) a.pose.T_field_sensor.rotation = swing_about(a.pose.T_field_sensor.rotation, Eigen::Vector3d::UnitZ());
     // Trace of the attitude block of F P F^T + Q: R P11 R^T keeps P11's trace, the cross
     // terms are 2 dt tr(R P12).
-    const Eigen::Matrix3d r = so3_exp(-dt * w_).toRotationMatrix();
-    const double cross = (r.array() * Pr_.topRightCorner<3, 3>().transpose().array()).sum();
-    const double tr = Pr_.topLeftCorner<3, 3>().trace() + 2 * dt * cross + d2 * Pr_.bottomRightCorner<3, 3>().trace() +
-                      rotation_q() * d3;
+    const Eigen::Matrix3d r = so3_exp(-dt * k.w).toRotationMatrix();
+    const double cross = (r.array() * k.Pr.topRightCorner<3, 3>().transpose().array()).sum();
+    const double tr = k.Pr.topLeftCorner<3, 3>().trace() + 2 * dt * cross + d2 * k.Pr.bottomRightCorner<3, 3>().trace() +
+                      rotation_q(k) * d3;
     a.pose.rotation_sigma_rad = std::sqrt(tr / 3);
   }
   return a;

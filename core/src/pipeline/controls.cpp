@@ -50,6 +50,7 @@ StatusLight status_light(HideReason r) {
     case HideReason::frame_too_old:
     case HideReason::pose_stale:
     case HideReason::gate_rejected:
+    case HideReason::pose_unconfirmed:
     case HideReason::partially_out:
     case HideReason::high_rms: return StatusLight::warning;
     case HideReason::no_calibration:

@@ -16,6 +16,7 @@ std::string_view describe(HideReason r) {
     case HideReason::frame_too_old: return "video frame older than the pose history";
     case HideReason::pose_stale: return "tracker pose too old";
     case HideReason::gate_rejected: return "tracker pose rejected by the filter (jump)";
+    case HideReason::pose_unconfirmed: return "tracker pose not yet confirmed (the filter is restarting)";
     case HideReason::partially_out: return "laparoscope sensor partially outside the tracker's volume";
     case HideReason::high_rms: return "tracker reports a high RMS error (field distortion?)";
     case HideReason::no_video: return "no video";
@@ -35,6 +36,7 @@ std::string_view name(HideReason r) {
     case HideReason::frame_too_old: return "frame_too_old";
     case HideReason::pose_stale: return "pose_stale";
     case HideReason::gate_rejected: return "gate_rejected";
+    case HideReason::pose_unconfirmed: return "pose_unconfirmed";
     case HideReason::partially_out: return "partially_out";
     case HideReason::high_rms: return "high_rms";
     case HideReason::no_video: return "no_video";
@@ -65,6 +67,7 @@ OverlayDecision decide_overlay(const OverlayGateInput& in, const OverlayGateConf
   if (!in.newest_measurement_ns || in.t_frame_ns - *in.newest_measurement_ns > config.max_pose_age_ns)
     return hide(HideReason::pose_stale);
   if (in.pose.pose.flags & kPoseRejected) return hide(HideReason::gate_rejected);
+  if (in.pose.pose.flags & kPoseUnconfirmed) return hide(HideReason::pose_unconfirmed);
   if (in.pose.pose.flags & kPosePartial) return hide(HideReason::partially_out);
   if (in.newest_rms_mm && !(*in.newest_rms_mm <= config.max_rms_mm)) return hide(HideReason::high_rms);
   return d;

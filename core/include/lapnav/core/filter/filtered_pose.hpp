@@ -16,6 +16,7 @@ enum PoseFlag : std::uint8_t {
   kPoseClockSuspect = 1 << 2,   // its timestamp disagreed with the device clock model
   kPoseReinitialised = 1 << 3,  // the filter restarted at this sample (gap or repeated rejections)
   kPoseOutOfVolume = 1 << 4,    // on a "tool missing" mark: the device said out of its volume
+  kPoseUnconfirmed = 1 << 5,    // the filter (re)started and no later measurement has agreed yet
 };
 
 struct FilteredPose {

@@ -39,11 +39,22 @@
 //
 // Gate: the squared Mahalanobis distance of each innovation (position, 3 dof; orientation, 3 or
 // 2 dof) against the chi-square quantile for gate_probability. A rejected sample leaves the
-// state predicted to its time and is counted; after reinit_after_rejections rejections in a
-// row the filter restarts from the measurement (the tool really moved, or the field changed),
-// with velocities from the last two measurements (two-point initialisation).
-// A gap longer than reinit_gap restarts it too. Samples older than the state, or exact repeats,
-// are refused and counted; non-finite or non-unit input never enters the state.
+// state predicted to its time and is counted.
+//
+// Re-acquisition: after reinit_after_rejections rejections in a row the tool may really have
+// moved faster than the model, or the run may be spikes (two distortion spikes in a row look
+// like a move). The filter starts a candidate track at the measurement, with velocities from
+// the last two (two-point initialisation, Bar-Shalom) and the process noise opened to what the
+// run asked for, and keeps the established track. Each later sample is tried against the
+// established track first: inside its gate, the run was spikes (a tool cannot leave and come
+// back within a few samples), the candidate is dropped and counted as refuted, and nothing of
+// the run reaches the state or the process noise. Otherwise the candidate takes it, and after
+// two such samples it replaces the established track (the move is confirmed); a sample that
+// fits neither starts a new candidate from the last two measurements. A gap longer than
+// reinit_gap restarts the filter too. Every start (the first sample, after a gap, a candidate)
+// is flagged unconfirmed until confirmed: a lone sample, good or bad, is never drawn.
+// Samples older than the state, or exact repeats, are refused and counted; non-finite or
+// non-unit input never enters the state.
 #include <cstdint>
 #include <optional>
 
@@ -66,7 +77,7 @@ struct PoseFilterConfig {
   double rotation_sigma_rad = 0.17 * 3.14159265358979323846 / 180;
   double quality_reference_mm = 0.5;
   double gate_probability = 0.9999;                // 0 < p < 1; 1 turns the gate off
-  int reinit_after_rejections = 2;                 // 1 sample is a spike; 2 in a row, a move
+  int reinit_after_rejections = 2;                 // 1 sample is a spike; 2 in a row, a candidate move
   std::int64_t reinit_gap_ns = 500'000'000;        // a gap this long restarts the filter
   std::int64_t horizon_ns = 100'000'000;           // how far past the newest sample predict() goes
   bool five_dof = false;                           // a single-coil sensor: no roll
@@ -79,9 +90,9 @@ struct PoseFilterConfig {
 
 enum class UpdateOutcome : std::uint8_t {
   accepted,
-  initialised,    // first sample, or restarted after a gap or repeated rejections
+  initialised,    // first sample, restarted after a gap, or a candidate after repeated rejections
   rejected_gate,  // innovation too large for the model: predicted, not updated
-                  // (the sample that confirms a run and restarts the filter is `initialised`)
+                  // (the sample that completes a run and starts a candidate is `initialised`)
   out_of_order,   // older than the filter's state
   duplicate,      // the same time and values as the last sample
   invalid,        // NaN, infinite, absurd position or non-unit quaternion
@@ -90,6 +101,9 @@ enum class UpdateOutcome : std::uint8_t {
 
 struct PoseFilterCounters {
   std::uint64_t accepted = 0, initialised = 0, reinit_after_gap = 0, reinit_after_rejections = 0;
+  // Candidates (counted in reinit_after_rejections) that became the track: the tool had moved;
+  // and those a sample back on the established track disproved: the run was spikes.
+  std::uint64_t reacquisitions_confirmed = 0, reacquisitions_refuted = 0;
   std::uint64_t rejected_gate = 0, out_of_order = 0, duplicate = 0, invalid = 0, no_pose = 0;
 };
 
@@ -113,12 +127,12 @@ class PoseFilter {
   const PoseFilterCounters& counters() const { return counters_; }
   const Innovation& last_innovation() const { return innovation_; }
   const PoseFilterConfig& config() const { return config_; }
-  bool initialised() const { return have_position_ || have_orientation_; }
+  bool initialised() const { return track_.have_position || track_.have_orientation; }
 
   // Covariances, for tests and diagnostics: position per axis (N x N, top-left N used) and the
   // orientation error state [dtheta, dw].
   Eigen::Matrix3d position_covariance() const;
-  Eigen::Matrix<double, 6, 6> rotation_covariance() const { return Pr_; }
+  Eigen::Matrix<double, 6, 6> rotation_covariance() const { return track_.Pr; }
 
  private:
   // Process-noise scale for manoeuvres (one for position, one for orientation).
@@ -130,40 +144,52 @@ class PoseFilter {
     void rejected(double need);
     void confirmed(const PoseFilterConfig& c);
   };
+  // One estimate of the tool's motion. Fixed size: copying one is how a candidate is kept.
+  struct Track {
+    std::int64_t t_ns = 0;
+    bool have_position = false, have_orientation = false;
+    bool confirmed = false;  // a measurement after its start agreed with it
+    Manoeuvre manoeuvre_p, manoeuvre_r;
+    double q_share_p = 0, q_share_r = 0;  // the last step's process noise in the innovation variance
+    // Position: x columns p, v, a (a unused for CV); per-axis covariance Pp (N x N used).
+    Eigen::Matrix3d x = Eigen::Matrix3d::Zero();
+    Eigen::Matrix3d Pp = Eigen::Matrix3d::Zero();
+    // Orientation: nominal and its error covariance.
+    Eigen::Quaterniond q = Eigen::Quaterniond::Identity();
+    Eigen::Vector3d w = Eigen::Vector3d::Zero();
+    Eigen::Matrix<double, 6, 6> Pr = Eigen::Matrix<double, 6, 6>::Zero();
+  };
+  // A sample against a track propagated to its time: innovations, gate, what the step needs.
+  struct Check;
   static double base_position_q(const PoseFilterConfig& c);  // from responsiveness, or given
   static double base_rotation_q(const PoseFilterConfig& c);
-  double position_q() const;
-  double rotation_q() const;
-  void initialise(const ToolSample& s, double scale);
-  void reacquire(const ToolSample& s, double scale);
-  void propagate(double dt);
-  void finish_five_dof();
+  double position_q(const Track& k) const;
+  double rotation_q(const Track& k) const;
+  Track started(const ToolSample& s, double scale, const Track& before) const;
+  Track candidate(const ToolSample& s, double scale, const Track& established) const;
+  void propagate(Track& k, std::int64_t t_ns) const;
+  Check check(const Track& k, const ToolSample& s, double scale) const;
+  void absorb(Track& k, const ToolSample& s, const Check& c) const;
+  void finish_five_dof(Track& k) const;
 
   PoseFilterConfig config_;
   double base_q_p_, base_q_r_;
   double gate_position_ = 0, gate_rotation_ = 0;  // chi-square thresholds
   double significant_position_ = 0, significant_rotation_ = 0;
-  double q_share_p_ = 0, q_share_r_ = 0;  // this step's process noise in the innovation variance
   PoseFilterCounters counters_;
   Innovation innovation_;
-  std::int64_t t_ns_ = 0;
+  Track track_;
+  std::optional<Track> established_;  // while track_ is a candidate: the track it may replace
+  static constexpr int kCandidateConfirmations = 2;  // samples the candidate must take (3 spikes in a row: 1)
+  int candidate_samples_ = 0;
   int consecutive_rejections_ = 0;
-  Manoeuvre manoeuvre_p_, manoeuvre_r_;
-  struct Rejected {  // the last gated measurement, for the two-point restart
+  struct Rejected {  // the last measurement of the current run, for the two-point start
     std::int64_t t_ns = 0;
     bool has_position = false, has_orientation = false;
     Eigen::Vector3d position_mm = Eigen::Vector3d::Zero();
     Eigen::Quaterniond orientation = Eigen::Quaterniond::Identity();
   } rejected_;
   std::uint8_t flags_ = 0;
-  bool have_position_ = false, have_orientation_ = false;
-  // Position: x_ columns p, v, a (a unused for CV); per-axis covariance Pp_ (N x N used).
-  Eigen::Matrix3d x_ = Eigen::Matrix3d::Zero();
-  Eigen::Matrix3d Pp_ = Eigen::Matrix3d::Zero();
-  // Orientation: nominal and its error covariance.
-  Eigen::Quaterniond q_ = Eigen::Quaterniond::Identity();
-  Eigen::Vector3d w_ = Eigen::Vector3d::Zero();
-  Eigen::Matrix<double, 6, 6> Pr_ = Eigen::Matrix<double, 6, 6>::Zero();
   // The last sample's values, to recognise exact repeats.
   Eigen::Vector3d last_position_ = Eigen::Vector3d::Constant(NAN);
   Eigen::Vector4d last_orientation_ = Eigen::Vector4d::Constant(NAN);

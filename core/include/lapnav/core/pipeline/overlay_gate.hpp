@@ -7,7 +7,9 @@
 //     seen, the frame older than the history, or the stream later than the prediction horizon);
 //   - the pose's age: how far past the newest measurement it is predicted; over the scene's
 //     limit (default 100 ms) it is stale;
-//   - its flags: rejected by the filter's innovation gate, partially out of the tracker's volume;
+//   - its flags: rejected by the filter's innovation gate, not yet confirmed by a measurement
+//     after the filter restarted (one sample is never drawn on its own), partially out of the
+//     tracker's volume;
 //   - the device's newest RMS (NDI quality) over the scene's limit;
 //   - a tool missing at the frame's time because it was out of the volume is said as such.
 // The first reason that applies is given, in the order above. Pure and allocation-free.
@@ -31,6 +33,7 @@ enum class HideReason : std::uint8_t {
   frame_too_old,
   pose_stale,
   gate_rejected,
+  pose_unconfirmed,
   partially_out,
   high_rms,
   no_video,      // not the gate's: the loop's, when no frame came within the scene's video timeout
