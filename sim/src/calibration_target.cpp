@@ -66,8 +66,46 @@ std::vector<Eigen::Vector2d> target_points_px(const CalibrationTarget& t, const 
   return out;
 }
 
+LensRays::LensRays(const core::CameraModel& cam)
+    : width_(cam.width), height_(cam.height), corners_(static_cast<std::size_t>(cam.width + 1) * (cam.height + 1)) {
+  // Each inversion starts from its neighbour's result: the last corner's, or at a row's start
+  // the row above's first.
+  Eigen::Vector2d row_start = Eigen::Vector2d::Constant(NAN);  // NaN: none, start from the point itself
+  for (std::uint32_t v = 0; v <= height_; ++v) {
+    Eigen::Vector2d last = row_start;
+    for (std::uint32_t u = 0; u <= width_; ++u) {
+      const Eigen::Vector2d xd = cam.from_pixel({u - 0.5, v - 0.5});
+      const auto xu = cam.undistort(xd, last.allFinite() ? last : xd);
+      last = xu.value_or(Eigen::Vector2d::Constant(NAN));
+      if (u == 0) row_start = last;
+      corners_[static_cast<std::size_t>(v) * (width_ + 1) + u] =
+          xu ? Eigen::Vector3d(xu->x(), xu->y(), 1.0).normalized() : Eigen::Vector3d::Constant(NAN);
+    }
+  }
+}
+
+std::optional<Eigen::Vector3d> LensRays::at(double px, double py) const {
+  const double x = std::clamp(px + 0.5, 0.0, static_cast<double>(width_)), y = std::clamp(py + 0.5, 0.0, static_cast<double>(height_));
+  const auto u = std::min(static_cast<std::uint32_t>(x), width_ - 1), v = std::min(static_cast<std::uint32_t>(y), height_ - 1);
+  const double a = x - u, b = y - v;
+  const std::size_t i = static_cast<std::size_t>(v) * (width_ + 1) + u, below = i + width_ + 1;
+  // Written out: this runs for every sample, and unoptimised builds pay for Eigen's temporaries.
+  const double w00 = (1 - a) * (1 - b), w01 = a * (1 - b), w10 = (1 - a) * b, w11 = a * b;
+  double d[3];
+  for (int k = 0; k < 3; ++k)
+    d[k] = w00 * corners_[i][k] + w01 * corners_[i + 1][k] + w10 * corners_[below][k] + w11 * corners_[below + 1][k];
+  const double n = std::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+  if (!std::isfinite(n)) return std::nullopt;
+  return Eigen::Vector3d(d[0] / n, d[1] / n, d[2] / n);
+}
+
 void render_target(const CalibrationTarget& t, const core::CameraModel& cam, std::vector<std::uint8_t>& rgb) {
-  rgb.assign(static_cast<std::size_t>(cam.width) * cam.height * 3, 0);
+  render_target(t, LensRays(cam), rgb);
+}
+
+void render_target(const CalibrationTarget& t, const LensRays& rays, std::vector<std::uint8_t>& rgb) {
+  const std::uint32_t width = rays.width(), height = rays.height();
+  rgb.assign(static_cast<std::size_t>(width) * height * 3, 0);
   std::optional<core::calib::CharucoArtwork> charuco;
   if (t.pattern.kind == PatternKind::charuco) {
     auto artwork = core::calib::charuco_artwork(t.pattern);
@@ -77,14 +115,11 @@ void render_target(const CalibrationTarget& t, const core::CameraModel& cam, std
   const core::Pose T_target_camera = t.T_camera_target.inverse();
   // The ray o + k d in the target frame meets z = 0 at k = -o.z / d.z.
   const Eigen::Vector3d origin = T_target_camera.translation_mm;
-  // Samples are visited in raster order: each inversion starts from the last one's result.
-  std::optional<Eigen::Vector2d> last;
+  const Eigen::Matrix3d rotation = T_target_camera.rotation.toRotationMatrix();  // once, not per sample
   auto shade = [&](double px, double py) {
-    const Eigen::Vector2d xd = cam.from_pixel({px, py});
-    const auto xu = cam.undistort(xd, last.value_or(xd));
-    last = xu;
-    if (!xu) return kGrey;
-    const Eigen::Vector3d d = T_target_camera.rotation * Eigen::Vector3d(xu->x(), xu->y(), 1.0);
+    const auto ray = rays.at(px, py);
+    if (!ray) return kGrey;
+    const Eigen::Vector3d d = rotation * *ray;
     const double k = -origin.z() / d.z();
     if (!(k > 0)) return kGrey;
     const Eigen::Vector3d p = origin + k * d;
@@ -102,12 +137,20 @@ void render_target(const CalibrationTarget& t, const core::CameraModel& cam, std
   // such a pixel is never taken for uniform (a lattice of centres misses edges that pass near
   // the border, which biases features by up to 1 / 2S px). Other pixels are sampled 4S x 4S.
   // Corner shades are shared between neighbours: two rows of them are kept.
+  if (t.draft) {
+    for (std::uint32_t v = 0; v < height; ++v)
+      for (std::uint32_t u = 0; u < width; ++u) {
+        std::uint8_t* p = &rgb[(static_cast<std::size_t>(v) * width + u) * 3];
+        p[0] = p[1] = p[2] = static_cast<std::uint8_t>(std::lround(shade(u, v)));
+      }
+    return;
+  }
   const int s_coarse = std::max(1, t.supersample), fine = std::max(8, 4 * s_coarse);
-  std::vector<double> top(cam.width + 1), bottom(cam.width + 1);
-  for (std::uint32_t u = 0; u <= cam.width; ++u) top[u] = shade(u - 0.5, -0.5);
-  for (std::uint32_t v = 0; v < cam.height; ++v) {
-    for (std::uint32_t u = 0; u <= cam.width; ++u) bottom[u] = shade(u - 0.5, v + 0.5);
-    for (std::uint32_t u = 0; u < cam.width; ++u) {
+  std::vector<double> top(width + 1), bottom(width + 1);
+  for (std::uint32_t u = 0; u <= width; ++u) top[u] = shade(u - 0.5, -0.5);
+  for (std::uint32_t v = 0; v < height; ++v) {
+    for (std::uint32_t u = 0; u <= width; ++u) bottom[u] = shade(u - 0.5, v + 0.5);
+    for (std::uint32_t u = 0; u < width; ++u) {
       const double first = top[u];
       bool uniform = top[u + 1] == first && bottom[u] == first && bottom[u + 1] == first;
       for (int sy = 0; sy <= s_coarse && uniform; ++sy)
@@ -117,7 +160,7 @@ void render_target(const CalibrationTarget& t, const core::CameraModel& cam, std
         }
       const double value = uniform ? first : coverage(u, v, fine);
       const auto g = static_cast<std::uint8_t>(std::lround(value));
-      std::uint8_t* p = &rgb[(static_cast<std::size_t>(v) * cam.width + u) * 3];
+      std::uint8_t* p = &rgb[(static_cast<std::size_t>(v) * width + u) * 3];
       p[0] = p[1] = p[2] = g;
     }
     std::swap(top, bottom);
@@ -136,11 +179,13 @@ core::CameraModel scaled_to(const core::CameraModel& camera, const v4l2_pix_form
   return cam;
 }
 
-// A rendering encoded in the card's format, kept while the format and pose stay the same.
+// A rendering encoded in the card's format, kept while the format and pose stay the same;
+// the lens's rays, while the format does.
 struct EncodedFrame {
   v4l2_pix_format fmt{};
   core::Pose pose;
   bool valid = false;
+  std::optional<LensRays> rays;  // the lens scaled to fmt
   std::vector<std::uint8_t> rgb, encoded;
   std::size_t used = 0;
 
@@ -150,7 +195,8 @@ struct EncodedFrame {
                       pose.rotation.coeffs() == target.T_camera_target.rotation.coeffs() &&
                       pose.translation_mm == target.T_camera_target.translation_mm;
     if (!same) {
-      render_target(target, scaled_to(camera, f), rgb);
+      if (!rays || rays->width() != f.width || rays->height() != f.height) rays.emplace(scaled_to(camera, f));
+      render_target(target, *rays, rgb);
       encoded.resize(f.sizeimage);
       used = encode_rgb(rgb, f, encoded);
       fmt = f, pose = target.T_camera_target, valid = true;
@@ -208,6 +254,7 @@ FramePainter handheld_target_painter(CalibrationTarget target, core::CameraModel
     CalibrationTarget t = target;
     t.T_camera_target = pose.T_camera_target;
     t.supersample = motion.supersample;
+    t.draft = !pose.still;
     return state->frame.paint(t, camera, fmt, image);
   };
 }

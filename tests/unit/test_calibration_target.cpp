@@ -9,6 +9,8 @@
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <numbers>
 
@@ -92,6 +94,30 @@ void expect_accurate(const CornerErrors& e) {
   EXPECT_LT(e.worst, 0.2);
 }
 
+TEST(LensRays, InterpolatedRaysAreWithinAThousandthOfAPixelOfTheExactInverse) {
+  // The pinhole laparoscope and the 155 degree fisheye: at sub-pixel points across the whole
+  // image, the angle between the interpolated ray and the exact inverse's, in pixels of focal length.
+  for (const core::CameraModel& cam : {sim::default_sim_camera(720, 576), sim::default_sim_fisheye(720, 576)}) {
+    const sim::LensRays rays(cam);
+    double worst_px = 0;
+    int checked = 0;
+    for (double py = -0.5; py <= cam.height - 0.5; py += 7.37)
+      for (double px = -0.5; px <= cam.width - 0.5; px += 5.13) {
+        const auto exact = cam.undistort(cam.from_pixel({px, py}));
+        const auto ray = rays.at(px, py);
+        ASSERT_EQ(exact.has_value(), ray.has_value()) << px << " " << py;
+        if (!exact) continue;
+        const double angle = std::acos(std::clamp(Eigen::Vector3d(exact->x(), exact->y(), 1).normalized().dot(*ray), -1.0, 1.0));
+        worst_px = std::max(worst_px, angle * cam.fx);
+        ++checked;
+      }
+    EXPECT_GT(checked, 10000);
+    EXPECT_LT(worst_px, 1e-3) << cam.fx;
+    std::printf("%s lens: interpolated rays at most %.1e px from the exact inverse\n",
+                cam.distortion == core::DistortionModel::fisheye ? "fisheye" : "pinhole", worst_px);
+  }
+}
+
 TEST(ChessboardTarget, CornersAreFoundWhereTheModelPutsThem) {
   const core::CameraModel cam = sim::default_sim_camera(720, 576);
   const sim::CalibrationTarget board = sim::default_sim_chessboard();
@@ -101,6 +127,25 @@ TEST(ChessboardTarget, CornersAreFoundWhereTheModelPutsThem) {
   std::vector<std::uint8_t> rgb;
   sim::render_target(board, cam, rgb);
   expect_accurate(corner_errors(rgb, 720, 576, truth, board));
+}
+
+TEST(ChessboardTarget, ADraftIsThePictureWithAliasedEdges) {
+  // A moving target's frame: one sample per pixel. Away from the edges it is the full
+  // rendering's picture, and its corners are found within a pixel of the truth (the full
+  // rendering's within 0.1 px): enough to see the motion by, for which the guide refuses it.
+  const core::CameraModel cam = sim::default_sim_camera(720, 576);
+  sim::CalibrationTarget board = sim::default_sim_chessboard();
+  std::vector<std::uint8_t> full, draft;
+  sim::render_target(board, cam, full);
+  board.draft = true;
+  sim::render_target(board, cam, draft);
+  ASSERT_EQ(full.size(), draft.size());
+  std::size_t same = 0;
+  for (std::size_t i = 0; i < full.size(); i += 3) same += full[i] == draft[i];
+  EXPECT_GT(3.0 * static_cast<double>(same) / static_cast<double>(full.size()), 0.95);
+  const CornerErrors e = corner_errors(draft, cam.width, cam.height, sim::target_points_px(board, cam), board);
+  EXPECT_LT(e.rms, 0.5);
+  EXPECT_LT(e.worst, 1.0);
 }
 
 TEST(ChessboardTarget, SurvivesTheCardTheDriverAndTheConversion) {
