@@ -85,7 +85,8 @@ LensRays::LensRays(const core::CameraModel& cam)
 }
 
 std::optional<Eigen::Vector3d> LensRays::at(double px, double py) const {
-  const double x = std::clamp(px + 0.5, 0.0, static_cast<double>(width_)), y = std::clamp(py + 0.5, 0.0, static_cast<double>(height_));
+  const double x = std::clamp(px + 0.5, 0.0, static_cast<double>(width_));
+  const double y = std::clamp(py + 0.5, 0.0, static_cast<double>(height_));
   const auto u = std::min(static_cast<std::uint32_t>(x), width_ - 1), v = std::min(static_cast<std::uint32_t>(y), height_ - 1);
   const double a = x - u, b = y - v;
   const std::size_t i = static_cast<std::size_t>(v) * (width_ + 1) + u, below = i + width_ + 1;

@@ -458,9 +458,15 @@ def test_the_foot_switch_toggles_the_overlay_cycles_layers_and_captures_a_pose(t
     # The pose captured is the one that frame was drawn with.
     frame = next(r for r in rows if r["t_capture_ns"] == captured[0]["t_capture_ns"])
     assert abs(float(frame["sensor_x_mm"]) - float(captured[0]["x_mm"])) < 1e-3
-    # The status LED: ok while tracking, the surgeon's switching off included (not a fault).
-    assert any(name == "ok" and 1.2 < t < 2.5 for t, name in m["controls"]["status_lights"]) or \
-        all(name == "ok" for t, name in m["controls"]["status_lights"] if t > 0.5)
+    # The status LED: ok while tracking, the surgeon's switching off included (not a warning).
+    # A slow build also misses frames ("no video", a fault) at any time; so, from the first
+    # switched-off frame to the frame after the last: no warning, and ok lit at some point.
+    lights = m["controls"]["status_lights"]
+    t0, last = float(off[0][0]["t_s"]), rows.index(off[0][1])
+    t1 = float(rows[last + 1]["t_s"]) if last + 1 < len(rows) else math.inf
+    before = [name for at, name in lights if at < t0]
+    during = [name for at, name in lights if t0 <= at <= t1]
+    assert "warning" not in during and "ok" in before[-1:] + during, lights
 
 
 def test_the_status_leds_show_a_tracker_fault_and_its_end(tmp_path):

@@ -268,8 +268,10 @@ TEST(PoseFilter, SpikesInARowAreRefutedAndLeaveNoTrace) {
   EXPECT_EQ(f.counters().reacquisitions_refuted, 1u);
   EXPECT_EQ(f.counters().reacquisitions_confirmed, 0u);
   EXPECT_LT(f.state().T_field_sensor.translation_mm.norm(), 1e-9);
-  EXPECT_LT((f.position_covariance() - clean.position_covariance()).cwiseAbs().maxCoeff(), 1e-9 * clean.position_covariance()(0, 0));
-  EXPECT_LT((f.rotation_covariance() - clean.rotation_covariance()).cwiseAbs().maxCoeff(), 1e-9 * clean.rotation_covariance()(0, 0));
+  const Eigen::Matrix3d pp = clean.position_covariance();
+  const Eigen::Matrix<double, 6, 6> pr = clean.rotation_covariance();
+  EXPECT_LT((f.position_covariance() - pp).cwiseAbs().maxCoeff(), 1e-9 * pp(0, 0));
+  EXPECT_LT((f.rotation_covariance() - pr).cwiseAbs().maxCoeff(), 1e-9 * pr(0, 0));
   // and the gate is as tight as before: a 10 mm spike is still rejected
   EXPECT_EQ(f.update(static_sample(t += 25 * kMs, {0, 0, 10})), UpdateOutcome::rejected_gate);
 }

@@ -331,6 +331,19 @@ void PoseFilter::absorb(Track& k, const ToolSample& s, const Check& c) const {
   }
 }
 
+UpdateOutcome PoseFilter::start_candidate(const ToolSample& s, double scale, const Track& established,
+                                          const Rejected& measured, std::uint8_t sample_flags) {
+  track_ = candidate(s, scale, established);
+  established_ = established;
+  candidate_samples_ = 0;
+  consecutive_rejections_ = 0;
+  rejected_ = measured;
+  flags_ = sample_flags | kPoseReinitialised | kPoseUnconfirmed;
+  ++counters_.reinit_after_rejections;
+  ++counters_.initialised;
+  return UpdateOutcome::initialised;
+}
+
 UpdateOutcome PoseFilter::update(const ToolSample& s) {
   const std::int64_t t = s.t_sample_ns;
   if (!s.has_pose() || (!s.has_position && !s.has_orientation)) {
@@ -417,13 +430,7 @@ UpdateOutcome PoseFilter::update(const ToolSample& s) {
     }
     // Neither: the tool is still moving away, faster than the candidate; start another from
     // the last two measurements.
-    track_ = candidate(s, scale, e);
-    candidate_samples_ = 0;
-    rejected_ = measured;
-    flags_ = sample_flags | kPoseReinitialised | kPoseUnconfirmed;
-    ++counters_.reinit_after_rejections;
-    ++counters_.initialised;
-    return UpdateOutcome::initialised;
+    return start_candidate(s, scale, e, measured, sample_flags);
   }
 
   Track next = track_;
@@ -441,17 +448,8 @@ UpdateOutcome PoseFilter::update(const ToolSample& s) {
   }
   next.manoeuvre_p.rejected(c.need_p);
   next.manoeuvre_r.rejected(c.need_r);
-  if (++consecutive_rejections_ >= config_.reinit_after_rejections) {
-    track_ = candidate(s, scale, next);
-    established_ = next;
-    candidate_samples_ = 0;
-    consecutive_rejections_ = 0;
-    rejected_ = measured;
-    flags_ = sample_flags | kPoseReinitialised | kPoseUnconfirmed;
-    ++counters_.reinit_after_rejections;
-    ++counters_.initialised;
-    return UpdateOutcome::initialised;
-  }
+  if (++consecutive_rejections_ >= config_.reinit_after_rejections)
+    return start_candidate(s, scale, next, measured, sample_flags);
   track_ = next;
   rejected_ = measured;
   flags_ = sample_flags | kPoseRejected | (track_.confirmed ? 0 : kPoseUnconfirmed);

@@ -171,6 +171,10 @@ class PoseFilter {
   Check check(const Track& k, const ToolSample& s, double scale) const;
   void absorb(Track& k, const ToolSample& s, const Check& c) const;
   void finish_five_dof(Track& k) const;
+  struct Rejected;
+  // Makes a candidate at s the track, keeping `established` beside it.
+  UpdateOutcome start_candidate(const ToolSample& s, double scale, const Track& established, const Rejected& measured,
+                                std::uint8_t sample_flags);
 
   PoseFilterConfig config_;
   double base_q_p_, base_q_r_;
