@@ -85,6 +85,7 @@ LensRays::LensRays(const core::CameraModel& cam)
 }
 
 std::optional<Eigen::Vector3d> LensRays::at(double px, double py) const {
+  if (width_ == 0 || height_ == 0) return std::nullopt;  // an image of no pixels has no cells
   const double x = std::clamp(px + 0.5, 0.0, static_cast<double>(width_));
   const double y = std::clamp(py + 0.5, 0.0, static_cast<double>(height_));
   const auto u = std::min(static_cast<std::uint32_t>(x), width_ - 1), v = std::min(static_cast<std::uint32_t>(y), height_ - 1);

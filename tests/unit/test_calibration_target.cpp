@@ -116,6 +116,9 @@ TEST(LensRays, InterpolatedRaysAreWithinAThousandthOfAPixelOfTheExactInverse) {
     std::printf("%s lens: interpolated rays at most %.1e px from the exact inverse\n",
                 cam.distortion == core::DistortionModel::fisheye ? "fisheye" : "pinhole", worst_px);
   }
+  core::CameraModel empty = sim::default_sim_camera(720, 576);
+  empty.width = empty.height = 0;
+  EXPECT_FALSE(sim::LensRays(empty).at(0, 0).has_value());  // no cell to read, and no read outside
 }
 
 TEST(ChessboardTarget, CornersAreFoundWhereTheModelPutsThem) {

@@ -175,7 +175,7 @@ TEST(PoseFilter, GateRejectsDistortionSpikesAndNothingElse) {
   EXPECT_EQ(rejected_spikes, spikes);
   EXPECT_GE(f.counters().reacquisitions_refuted, static_cast<std::uint64_t>(pairs));  // each pair's candidate refuted
   EXPECT_EQ(f.counters().reacquisitions_confirmed, 0u);  // and no run taken for a move
-  EXPECT_LE(rejected_other, 8 + 3 * runs);  // the gate's false alarms (1e-4 per gate and sample) and runs' ends
+  EXPECT_LE(rejected_other, 8);  // the gate's false alarms: 1e-4 per gate and sample
   // The 5 mm / 3 deg spikes did not reach the state: at a rejected sample the pose is the
   // prediction, as good as the filter is elsewhere (~0.3 mm, ~0.2 deg).
   EXPECT_LT(during.position(), 0.6);
