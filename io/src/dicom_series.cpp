@@ -169,6 +169,12 @@ core::Result<VolumeFile> read_dicom_series(const std::string& path, const Volume
   for (const gdcm::Tag& t : {series_uid_tag, position_tag, orientation_tag, pixel_spacing_tag, rows_tag, columns_tag, slope_tag,
                              intercept_tag, rescale_type_tag, modality_tag, description_tag, thickness_tag, tilt_tag, frames_tag})
     scan.AddTag(t);
+  // One file is judged alone before its folder is scanned: a file that is not DICOM must not
+  // be answered for by its neighbours (GDCM aborts on some files in /etc, for one).
+  if (!is_folder) {
+    const std::string key = (folder / fs::path(path).filename()).string();
+    if (!scan.Scan({key}) || !scan.IsKey(key.c_str())) return refuse(path, "is not a DICOM file");
+  }
   if (!scan.Scan(files)) return refuse(path, "cannot be scanned for DICOM files");
   std::map<std::string, std::vector<std::string>> series;
   for (const std::string& f : files)
@@ -178,7 +184,6 @@ core::Result<VolumeFile> read_dicom_series(const std::string& path, const Volume
   std::string uid = options.series_uid;
   if (!is_folder) {  // one file: the series it belongs to
     const std::string key = (folder / fs::path(path).filename()).string();
-    if (!scan.IsKey(key.c_str())) return refuse(path, "is not a DICOM file");
     if (uid.empty()) uid = trimmed(scan.GetValue(key.c_str(), series_uid_tag));
   }
   if (uid.empty() && series.size() > 1)

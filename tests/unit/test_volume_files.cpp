@@ -368,6 +368,10 @@ TEST_F(BrokenSeries, MetaHeaderThatMakesGdcmAbortIsRefusedAndTheCallerLivesOn) {
   f.close();
   const std::string why = refused();
   EXPECT_NE(why.find(dir_.path().string() + ": is corrupt: the format library reading it stopped"), std::string::npos) << why;
+  // A text file beside it is judged alone, not by the neighbour that aborts (as in /etc).
+  std::ofstream(dir_.path() / "notes.txt") << "not an image\n";
+  const std::string text = refusal(dir_.path() / "notes.txt");
+  EXPECT_NE(text.find("notes.txt: is not a volume lapnav reads"), std::string::npos) << text;
 }
 
 TEST_F(BrokenSeries, LengthThatMakesGdcmAllocateGigabytesIsGivenUpAtTheTimeLimit) {
