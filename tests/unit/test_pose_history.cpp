@@ -2,6 +2,9 @@
 // with its reason, against a trajectory whose states are known exactly.
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <numbers>
+
 #include "lapnav/core/geometry/rotation.hpp"
 #include "lapnav/core/time/pose_history.hpp"
 #include "lapnav/sim/sample_stream.hpp"
@@ -54,6 +57,37 @@ TEST(PoseHistory, HermiteBeatsLinearOnCurvedMotion) {
     worst = std::max(worst, (h.at(t).pose.T_field_sensor.translation_mm - state(t).T_field_sensor.translation_mm).norm());
   // Chord error of linear interpolation would be r (1 - cos(w T / 2)) = 0.031 mm.
   EXPECT_LT(worst, 0.031 / 10);
+}
+
+TEST(PoseHistory, HermiteInRotationBeatsSlerpOnASwingingScope) {
+  // A scope swinging about two axes at once (0.3 rad at 0.8 Hz, 0.2 rad at 1.3 Hz: 8 and
+  // 13 rad/s^2 at the turns), sampled at 40 Hz with exact body rates; slerp ignores the rates.
+  const auto rotation = [](double ts) {
+    return so3_exp({0.3 * std::sin(2 * std::numbers::pi * 0.8 * ts), 0.2 * std::sin(2 * std::numbers::pi * 1.3 * ts), 0.05 * ts});
+  };
+  const auto state = [&](std::int64_t t) {
+    const double ts = static_cast<double>(t) * 1e-9, d = 1e-6;
+    FilteredPose s;
+    s.t_ns = t;
+    s.has_position = s.has_orientation = true;
+    s.T_field_sensor.rotation = rotation(ts);
+    s.angular_velocity_rad_s = so3_log(rotation(ts - d).conjugate() * rotation(ts + d)) / (2 * d);
+    return s;
+  };
+  PoseHistory h(128, 50 * kMs);
+  for (int i = 0; i < 80; ++i) ASSERT_TRUE(h.push(state(i * 25 * kMs)));
+  double worst = 0, worst_slerp = 0;
+  for (std::int64_t t = 25 * kMs; t < 79 * 25 * kMs; t += kMs + 311) {
+    const double ts = static_cast<double>(t) * 1e-9;
+    const std::int64_t t0 = t / (25 * kMs) * 25 * kMs;
+    const double u = static_cast<double>(t - t0) / static_cast<double>(25 * kMs);
+    worst = std::max(worst, angle_between(h.at(t).pose.T_field_sensor.rotation, rotation(ts)));
+    const double t0s = static_cast<double>(t0) * 1e-9;
+    const Eigen::Quaterniond slerped = slerp(rotation(t0s), rotation(t0s + 0.025), u);
+    worst_slerp = std::max(worst_slerp, angle_between(slerped, rotation(ts)));
+  }
+  EXPECT_GT(worst_slerp, 5e-4);  // 0.07 deg, 0.7 px at f = 560 px: the error this removes
+  EXPECT_LT(worst, worst_slerp / 100) << worst << " rad against slerp's " << worst_slerp;
 }
 
 TEST(PoseHistory, PredictsToTheHorizonThenSaysNotYet) {

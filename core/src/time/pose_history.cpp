@@ -83,7 +83,14 @@ PoseAnswer PoseHistory::at(std::int64_t t) const {
   p.T_field_sensor.translation_mm = h00 * s0.T_field_sensor.translation_mm + h10 * h * s0.velocity_mm_s +
                                     h01 * s1.T_field_sensor.translation_mm + h11 * h * s1.velocity_mm_s;
   p.velocity_mm_s = (1 - u) * s0.velocity_mm_s + u * s1.velocity_mm_s;
-  p.T_field_sensor.rotation = canonical(slerp(s0.T_field_sensor.rotation, s1.T_field_sensor.rotation, u));
+  // Rotation: the same Hermite curve in the tangent space at s0, q = q0 Exp(r(u)), with r(0) = 0,
+  // r(1) = Log(q0^-1 q1) = theta, r'(0) = w0 and r'(1) = Jr(theta)^-1 w1 ~ w1 + theta x w1 / 2
+  // (body rates; the right Jacobian to first order). Slerp's error on a turning scope, about
+  // alpha h^2 / 8, is 0.02 deg at 5 rad/s^2 and 40 Hz: 0.2 px at f = 560 px.
+  const Eigen::Vector3d theta = so3_log(s0.T_field_sensor.rotation.conjugate() * s1.T_field_sensor.rotation);
+  const Eigen::Vector3d& w0 = s0.angular_velocity_rad_s;
+  const Eigen::Vector3d w1 = s1.angular_velocity_rad_s + 0.5 * theta.cross(s1.angular_velocity_rad_s);
+  p.T_field_sensor.rotation = canonical(s0.T_field_sensor.rotation * so3_exp(h10 * h * w0 + h01 * theta + h11 * h * w1));
   p.angular_velocity_rad_s = (1 - u) * s0.angular_velocity_rad_s + u * s1.angular_velocity_rad_s;
   p.position_sigma_mm = std::max(s0.position_sigma_mm, s1.position_sigma_mm);
   p.rotation_sigma_rad = std::max(s0.rotation_sigma_rad, s1.rotation_sigma_rad);

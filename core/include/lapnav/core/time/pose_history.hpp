@@ -3,7 +3,8 @@
 // the render thread, which asks for the video frame's capture time (DESIGN.md "The real-time
 // loop"). A preallocated ring: push() never allocates, the oldest state falls out.
 //   oldest <= t <= newest: interpolated between the two states around t (cubic Hermite in
-//     position with the filter's velocities, slerp in rotation); flags of both are kept.
+//     position with the filter's velocities, and in rotation with its angular velocities in
+//     the tangent space at the earlier state); flags of both are kept.
 //   newest < t <= newest + horizon: predicted with the newest state's velocities.
 //   otherwise, or across a "tool missing" mark: no pose, with the reason.
 // Single-threaded; the pipeline publishes it to the render thread.
