@@ -5,6 +5,7 @@
 #include <Eigen/Cholesky>
 #include <cmath>
 #include <numbers>
+#include <random>
 #include <vector>
 
 #include "lapnav/core/filter/chi_square.hpp"
@@ -242,6 +243,76 @@ TEST(PoseFilter, AFastMoveIsConfirmedAndFollowed) {
   EXPECT_LT((f.state().T_field_sensor.translation_mm - truth(t).translation_mm).norm(), 0.5);
   EXPECT_NEAR(f.state().velocity_mm_s.x(), 400.0, 5.0);
   EXPECT_LT(angle_between(f.state().T_field_sensor.rotation, truth(t).rotation), 0.2 * kDeg);
+}
+
+// A hand move: minimum jerk from `from` by `distance_mm` along `direction` in `steps` samples.
+Eigen::Vector3d minimum_jerk(const Eigen::Vector3d& from, const Eigen::Vector3d& direction, double distance_mm, int i,
+                             int steps) {
+  const double u = static_cast<double>(i) / steps;
+  return from + direction * distance_mm * u * u * u * (10 - 15 * u + 6 * u * u);
+}
+
+TEST(PoseFilter, ASpikeAfterAFastHandMoveIsRejectedOnceTheStopHasSettled) {
+  // 150 mm in 0.4 s (peak 700 mm/s), then still; a 10 mm spike k samples after the stop. The
+  // move opens the filter. Before the second gate the spike was accepted at k = 1 to 13; now
+  // only within the stop's own transient (large innovations for a few samples), k <= 7.
+  std::vector<int> accepted;
+  for (int k = 1; k <= 20; ++k) {
+    PoseFilter f;
+    std::mt19937 g(1);
+    std::normal_distribution<double> noise(0, 0.29);
+    const auto measured = [&](const Eigen::Vector3d& p) -> Eigen::Vector3d {
+      return p + Eigen::Vector3d(noise(g), noise(g), noise(g));
+    };
+    std::int64_t t = 0;
+    for (int i = 0; i < 100; ++i) (void)f.update(static_sample(t += 25 * kMs, measured({0, 0, 0})));
+    for (int i = 1; i <= 16; ++i)
+      (void)f.update(static_sample(t += 25 * kMs, measured(minimum_jerk({0, 0, 0}, {1, 0, 0}, 150, i, 16))));
+    for (int i = 1; i < k; ++i) (void)f.update(static_sample(t += 25 * kMs, measured({150, 0, 0})));
+    EXPECT_EQ(f.counters().reacquisitions_confirmed, 1u) << k;  // the move's onset is a candidate, confirmed
+    if (f.update(static_sample(t += 25 * kMs, measured({150, 10, 0}))) != UpdateOutcome::rejected_gate) accepted.push_back(k);
+  }
+  EXPECT_LE(accepted.size(), 5u);
+  for (const int k : accepted) EXPECT_LE(k, 7);
+}
+
+TEST(PoseFilter, HandMovesWithDistortionSpikesAreFollowedAndTheSpikesNeverDrawn) {
+  // 20 runs of 40 moves (10 to 100 mm in 0.5 to 1.5 s, in random directions, pauses of 0.2 to
+  // 2 s), 0.5 mm RMS noise and 2 % spikes of 10 mm. Without the second gate one spike in ten
+  // was accepted after a move and 1 % of the good samples were hidden.
+  int spikes = 0, spikes_accepted = 0, good = 0, good_hidden = 0, drawn = 0, drawn_off = 0;
+  for (unsigned seed = 1; seed <= 20; ++seed) {
+    PoseFilter f;
+    std::mt19937 g(seed);
+    std::normal_distribution<double> normal(0, 1);
+    std::uniform_real_distribution<double> uniform(0, 1);
+    const auto direction = [&] { return Eigen::Vector3d(normal(g), normal(g), normal(g)).normalized(); };
+    std::vector<Eigen::Vector3d> path;
+    Eigen::Vector3d at = Eigen::Vector3d::Zero();
+    for (int move = 0; move < 40; ++move) {
+      path.insert(path.end(), static_cast<std::size_t>((0.2 + 1.8 * uniform(g)) / 0.025), at);
+      const Eigen::Vector3d d = direction();
+      const double distance = 10 + 90 * uniform(g);
+      const int steps = static_cast<int>((0.5 + uniform(g)) / 0.025);
+      for (int i = 1; i <= steps; ++i) path.push_back(minimum_jerk(at, d, distance, i, steps));
+      at = path.back();
+    }
+    std::int64_t t = 0;
+    for (const Eigen::Vector3d& truth : path) {
+      const bool spike = uniform(g) < 0.02;
+      Eigen::Vector3d measured = truth + 0.29 * Eigen::Vector3d(normal(g), normal(g), normal(g));
+      if (spike) measured += 10 * direction();
+      const UpdateOutcome o = f.update(static_sample(t += 25 * kMs, measured));
+      const bool shown = !(f.state().flags & (kPoseRejected | kPoseUnconfirmed));
+      spikes += spike, spikes_accepted += spike && o == UpdateOutcome::accepted;
+      good += !spike, good_hidden += !spike && !shown;
+      if (shown) ++drawn, drawn_off += (f.state().T_field_sensor.translation_mm - truth).norm() > 3.0;
+    }
+  }
+  ASSERT_GT(spikes, 1000);
+  EXPECT_LE(spikes_accepted, spikes / 200) << spikes_accepted << " of " << spikes;  // 2 here
+  EXPECT_LE(drawn_off, drawn / 10000) << drawn_off << " of " << drawn << " drawn states 3 mm or more off";
+  EXPECT_LT(good_hidden, good / 100) << good_hidden << " of " << good << " good samples hidden";  // 0.85 % here
 }
 
 TEST(PoseFilter, SpikesInARowAreRefutedAndLeaveNoTrace) {

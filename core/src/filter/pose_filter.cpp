@@ -15,6 +15,14 @@ using Mat6 = Eigen::Matrix<double, 6, 6>;
 constexpr double kMaxCoordinateMm = 1e6;  // no tracker measures a kilometre away
 constexpr double kUnitTolerance = 1e-2;   // |q| - 1 beyond this is not a rotation
 constexpr double kPinnedVariance = 1e-12; // 5-DOF roll: defined by convention, not measured
+// The second gate (the header's "Gate"): the memory of its running mean of innovation sizes, in
+// samples; how much wider than the chi-square quantile it is (real trackers' noise has heavier
+// tails than a Gaussian: at 2x, the recorded Aurora pivoting is gated 7 times, over its test's
+// limit of 4.75); and its start on a candidate, a two-point start's one-step innovation
+// variance (5 sigma^2 predicted from its position and velocity, plus sigma^2 measured).
+constexpr double kRecentSamples = 8;
+constexpr double kRecentGateWidening = 3;
+constexpr double kTwoPointInnovation = 6;
 
 double seconds(std::int64_t ns) { return static_cast<double>(ns) * 1e-9; }
 
@@ -80,6 +88,18 @@ void update_rotation(Eigen::Quaterniond& q, Eigen::Vector3d& w, Mat6& P, const E
 
 bool valid_orientation(const Eigen::Quaterniond& q) {
   return q.coeffs().allFinite() && std::abs(q.norm() - 1.0) < kUnitTolerance;
+}
+
+// The second gate: an innovation must also fit those the track has had lately, judged never
+// tighter than twice the measurement variance (about the closed filter's innovation variance).
+bool consistent(double var, double recent, double measurement_var, double gate_per_dof) {
+  return !std::isfinite(recent) || var <= kRecentGateWidening * gate_per_dof * std::max(recent, 2 * measurement_var);
+}
+
+// The running mean of accepted innovation sizes per dof; a new track's first is its start.
+void remember(double& recent, double var) {
+  if (!std::isfinite(var)) return;
+  recent = std::isfinite(recent) ? recent + (var - recent) / kRecentSamples : var;
 }
 
 }  // namespace
@@ -190,6 +210,7 @@ PoseFilter::Track PoseFilter::candidate(const ToolSample& s, double scale, const
     k.x.col(1) = (s.position_mm - prev.position_mm) / dt;
     k.Pp(1, 1) = 2 * sp2 / (dt * dt);
     k.Pp(0, 1) = k.Pp(1, 0) = sp2 / dt;
+    k.recent_p = kTwoPointInnovation * sp2;
   }
   if (k.have_orientation && prev.has_orientation) {
     const double sr2 = std::pow(config_.rotation_sigma_rad * scale, 2);
@@ -198,6 +219,7 @@ PoseFilter::Track PoseFilter::candidate(const ToolSample& s, double scale, const
       k.Pr(3 + i, 3 + i) = 2 * sr2 / (dt * dt);
       k.Pr(i, 3 + i) = k.Pr(3 + i, i) = sr2 / dt;
     }
+    k.recent_r = kTwoPointInnovation * sr2;
     if (config_.five_dof) finish_five_dof(k);
   }
   return k;
@@ -262,6 +284,7 @@ struct PoseFilter::Check {
   bool pass = true;
   double rp = 0, rr = 0;        // measurement variances per axis
   double need_p = 1, need_r = 1;  // the process-noise scales the innovations ask for
+  double var_p = NAN, var_r = NAN;  // this innovation's squared size per dof
   Eigen::Vector3d rot_residual = Eigen::Vector3d::Zero();
   Eigen::LLT<Eigen::Matrix3d> s3;
   Eigen::LLT<Eigen::Matrix2d> s2;
@@ -272,9 +295,10 @@ PoseFilter::Check PoseFilter::check(const Track& k, const ToolSample& s, double 
   const double sp = config_.position_sigma_mm * scale, sr = config_.rotation_sigma_rad * scale;
   c.rp = sp * sp, c.rr = sr * sr;
   if (s.has_position && k.have_position) {
-    c.innovation.position_nis = (s.position_mm - k.x.col(0)).squaredNorm() / (k.Pp(0, 0) + c.rp);
+    c.var_p = (s.position_mm - k.x.col(0)).squaredNorm() / 3;
+    c.innovation.position_nis = 3 * c.var_p / (k.Pp(0, 0) + c.rp);
     c.innovation.position_dof = 3;
-    c.pass = c.pass && c.innovation.position_nis <= gate_position_;
+    c.pass = c.pass && c.innovation.position_nis <= gate_position_ && consistent(c.var_p, k.recent_p, c.rp, gate_position_ / 3);
   }
   if (s.has_orientation && k.have_orientation) {
     const Eigen::Quaterniond meas = s.orientation.normalized();
@@ -294,7 +318,9 @@ PoseFilter::Check PoseFilter::check(const Track& k, const ToolSample& s, double 
       c.innovation.rotation_nis = c.rot_residual.dot(c.s3.solve(c.rot_residual));
       c.innovation.rotation_dof = 3;
     }
-    c.pass = c.pass && c.innovation.rotation_nis <= gate_rotation_;
+    const int dof = c.innovation.rotation_dof;
+    c.var_r = c.rot_residual.head(dof).squaredNorm() / dof;
+    c.pass = c.pass && c.innovation.rotation_nis <= gate_rotation_ && consistent(c.var_r, k.recent_r, c.rr, gate_rotation_ / dof);
   }
   // What process-noise scale each innovation asks for (the header's "Manoeuvres").
   c.need_p = k.manoeuvre_p.scale, c.need_r = k.manoeuvre_r.scale;
@@ -311,6 +337,8 @@ PoseFilter::Check PoseFilter::check(const Track& k, const ToolSample& s, double 
 }
 
 void PoseFilter::absorb(Track& k, const ToolSample& s, const Check& c) const {
+  remember(k.recent_p, c.var_p);
+  remember(k.recent_r, c.var_r);
   k.manoeuvre_p.accepted(c.need_p, c.innovation.position_nis > significant_position_, config_);
   k.manoeuvre_r.accepted(c.need_r, c.innovation.rotation_nis > significant_rotation_, config_);
   k.confirmed = true;
