@@ -1,5 +1,6 @@
 #include "lapnav/sim/serial_device_emulator.hpp"
 
+#include <algorithm>
 #include <array>
 
 #include "lapnav/sim/trajectory.hpp"
@@ -28,15 +29,21 @@ double SerialDeviceEmulator::tracking_seconds(std::int64_t now_ns) const {
 
 void SerialDeviceEmulator::send(std::span<const std::uint8_t> bytes) {
   if (!pty_.is_open()) return;
-  // A pty has no wire time: the last byte is "on the wire" when the write is issued.
-  last_write_ns_.store(clock_.now_ns(), std::memory_order_release);
+  std::vector<std::uint8_t> wire(bytes.begin(), bytes.end());
   if (pty_.host_baud() != device_baud()) {
     // At the wrong rate the host's UART samples nonsense: every byte arrives changed.
-    std::vector<std::uint8_t> garbled(bytes.begin(), bytes.end());
-    for (auto& b : garbled) b = static_cast<std::uint8_t>((b * 37u + 0x5B) ^ 0xA6);
-    pty_.write(garbled);
-  } else {
-    pty_.write(bytes);
+    for (auto& b : wire) b = static_cast<std::uint8_t>((b * 37u + 0x5B) ^ 0xA6);
+  }
+  // A pty has no wire time; a UART takes 10 bits a byte, which the host's drivers take off a
+  // reply's arrival when they date it (at 115200 baud an Aurora's BX reply for two tools takes
+  // 8 ms). So the bytes are written as they would arrive, in chunks of the wire time they take.
+  constexpr std::size_t kChunk = 16;
+  const std::int64_t ns_per_byte = 10 * hal::kNsPerS / std::max(device_baud(), 1);
+  for (std::size_t at = 0; at < wire.size(); at += kChunk) {
+    const std::size_t n = std::min(kChunk, wire.size() - at);
+    clock_.sleep_for_ns(static_cast<std::int64_t>(n) * ns_per_byte);
+    if (at + n == wire.size()) last_write_ns_.store(clock_.now_ns(), std::memory_order_release);
+    pty_.write({wire.data() + at, n});
   }
 }
 

@@ -101,7 +101,7 @@ TEST(AuroraSession, SamplesAreDatedByTheFrameCounterNotByArrival) {
   while (clock.now_ns() < end) {
     const std::size_t n = sup.poll(buf);
     got.insert(got.end(), buf.begin(), buf.begin() + static_cast<std::ptrdiff_t>(n));
-    clock.sleep_for_ns(7 * hal::kNsPerMs);  // polls out of step with the 40 Hz frames
+    clock.sleep_for_ns(4 * hal::kNsPerMs);  // with the reply's ~8 ms on the wire: polls out of step with the 40 Hz frames
   }
   ASSERT_GT(got.size(), 60u);
   // Spacing of consecutive samples against the frames between them (the emulator's frames
@@ -137,7 +137,7 @@ TEST(AuroraSession, TxPosesMatchWithinTheAsciiQuantisationIncludingFiveDofSplitt
   EXPECT_EQ(tracker.enabled_handles().size(), 3u);
   const Tally t = track(rig, sup, 1.0, kTxPosTol, kTxRotTol);
   sup.shutdown();
-  EXPECT_GT(t.ok, 3 * 30);
+  EXPECT_GT(t.ok, 3 * 15);  // a TX reply for three tools is ~250 bytes, 22 ms at 115200 baud
 }
 
 TEST(AuroraSession, FaultsAreCountedAndNoWrongPoseEscapes) {

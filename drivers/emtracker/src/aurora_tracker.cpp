@@ -314,7 +314,11 @@ core::Result<std::size_t> AuroraTracker::read(std::span<core::ToolSample> out) {
     if (auto s = start(); !s) return s.error();
   }
   if (auto s = send(poll_command_); !s) return s.error();
-  auto raw = read_reply(cfg_.tracking_timeout_ms);
+  // The reply's own time on the wire comes on top: a TX reply for three tools is ~250 bytes,
+  // 260 ms at 9600 baud (generously, 100 bytes a handle).
+  const std::size_t reply_bits = (32 + 100 * enabled_handles_.size()) * 10;
+  const auto wire_ms = static_cast<int>(reply_bits * 1000 / static_cast<std::size_t>(std::max(port_.settings().baud, 1)));
+  auto raw = read_reply(cfg_.tracking_timeout_ms + wire_ms);
   if (!raw) return raw.error();
   const std::int64_t t_ns = clock_.now_ns();
   // The device measured before it sent: take off the reply's time on the wire (10 bits a byte).
