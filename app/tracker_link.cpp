@@ -63,12 +63,9 @@ core::Result<TrackerLink> open_tracker_link(const TrackerLinkOptions& o) {
       if (auto s = load_aurora_config(o.config, cfg); !s) return s.error();
     }
     if (baud) cfg.baud = *baud;
-    link.tracker = std::make_unique<emtracker::AuroraTracker>(*link.port, clock, cfg);
-    // Polled 10 % faster than its frame rate, so that the polls fall at every phase of a frame
-    // in turn and the device-clock fit (core/time/clock_alignment.hpp) finds the frames' start.
-    // Polled at the frame rate, the phase stays where the first poll fell and every sample is
-    // dated late by it, up to a frame. A repeated frame is skipped (counted as a duplicate).
-    link.poll_period_ns = static_cast<std::int64_t>(0.9e9 / cfg.frame_rate_hz);
+    auto aurora = std::make_unique<emtracker::AuroraTracker>(*link.port, clock, cfg);
+    link.poll_period_ns = aurora->poll_period_ns();
+    link.tracker = std::move(aurora);
   } else {
     emtracker::BirdConfig cfg;
     if (!o.config.empty()) {

@@ -127,6 +127,43 @@ TEST(AuroraSession, SamplesAreDatedByTheFrameCounterNotByArrival) {
   EXPECT_EQ(tracker.counters().clock_suspect, 0u);
 }
 
+TEST(AuroraSession, PolledAtItsPollPeriodEachSampleIsDatedAtItsFrame) {
+  // The tool moves 1 mm per ms along x on the host clock, so each reported position says when
+  // its frame was measured. Polled at the frame rate, the samples were dated late by the phase
+  // at which the polls happened to fall: anywhere from 0 to 25 ms, whatever the run.
+  const std::int64_t base = hal::monotonic_clock().now_ns();
+  sim::AuroraEmulatorConfig cfg{.tools = 1, .seed = 9, .jitter = {.position_sigma_mm = 0, .rotation_sigma_rad = 0}};
+  cfg.motion = [base](int, std::int64_t t) {
+    sim::Pose p;
+    p.position_mm.x() = static_cast<double>(t - base) * 1e-6;
+    return p;
+  };
+  Rig rig(cfg);
+  hal::PosixSerialPort port(rig.emulator.port_path());
+  emtracker::AuroraTracker tracker(port, hal::monotonic_clock(), {.baud = 115200});
+  emtracker::LinkSupervisor sup(tracker, hal::monotonic_clock());
+  ASSERT_TRUE(sup.connect());
+  const auto& clock = hal::monotonic_clock();
+  std::array<core::ToolSample, 16> buf;
+  std::vector<double> late_ms;
+  const std::int64_t start = clock.now_ns() + 12'500'000;  // half a frame after TSTART
+  for (std::int64_t next = start; next < start + 3 * hal::kNsPerS; next += tracker.poll_period_ns()) {
+    clock.sleep_until_ns(next);
+    const std::size_t n = sup.poll(buf);
+    if (clock.now_ns() < start + hal::kNsPerS) continue;  // the fit's first second: its window fills
+    for (std::size_t i = 0; i < n; ++i)
+      if (buf[i].has_position) late_ms.push_back(static_cast<double>(buf[i].t_sample_ns - base) * 1e-6 - buf[i].position_mm.x());
+  }
+  sup.shutdown();
+  ASSERT_GT(late_ms.size(), 60u);
+  std::sort(late_ms.begin(), late_ms.end());
+  // ms: median 0.6 to 1.2 here (the emulator's own reply delay), worst 3 to 4.5 while the
+  // fit's window is young; polled at the frame rate from half a frame in, 14 throughout.
+  EXPECT_LT(late_ms[late_ms.size() / 2], 2.0);
+  EXPECT_LT(late_ms.back(), 6.0);
+  EXPECT_GT(late_ms.front(), -1.0);
+}
+
 TEST(AuroraSession, TxPosesMatchWithinTheAsciiQuantisationIncludingFiveDofSplitter) {
   Rig rig({.tools = 1, .dual_5dof = true, .seed = 7});
   hal::PosixSerialPort port(rig.emulator.port_path());
