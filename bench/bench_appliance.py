@@ -5,10 +5,13 @@ against its goal as a ratio (under 1: met), on this machine, headless, llvmpipe:
               without and with SCHED_FIFO;
   software    the overlay error the unit adds itself with true calibrations and a noiseless
               tracker (filter lag, interpolation, timestamps, projection), mean px / 0.5 px;
+              and, since nearly all of it is the pose filter's lag, the error against the
+              filter's responsiveness with the scene's tracker noise and without it;
   fps         the liver scene with the CT ray cast, 25 fps / fps;
   memory      resident memory of the liver scene, sampled every 5 s for --minutes (10), its
               maximum / 1 GB, and its growth after the first minute.
-Writes build/reports/appliance.csv, appliance_rss.csv (the samples) and appliance_rss.png.
+Writes build/reports/appliance.csv, appliance_rss.csv (the samples), appliance_rss.png and
+overlay_error_vs_responsiveness.csv (plotted by plot_reports.py).
 
   /usr/bin/python3 bench/bench_appliance.py [--lapnav build/release/app/lapnav] [--minutes 10]
 """
@@ -23,6 +26,7 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
 SCENE = REPO / "config" / "scenes" / "sim-liver.yaml"
+NOISELESS = {"tracker_noise:": "tracker_noise: {position_sigma_mm: 0.0, rotation_sigma_deg: 0.0}"}
 
 
 def scene_with(folder, name, **changes):
@@ -55,6 +59,28 @@ def run(lapnav, scene, seconds, folder, sample_rss=False):
     return json.loads(metrics.read_text()), rss
 
 
+def responsiveness_sweep(lapnav, folder, seconds=15):
+    """Overlay error (px, mean and p95) against the filter's responsiveness, with the scene's
+    tracker noise and without it, calibrations true: lag against noise, the filter's trade."""
+    base = (REPO / "config" / "filter.yaml").read_text()
+    rows = []
+    for hz in (1.0, 2.0, 3.0, 4.0, 6.0):
+        filter_file = Path(folder) / f"filter_{hz:g}hz.yaml"
+        text, n = re.subn(r"^(\s*)responsiveness_hz:.*$", rf"\g<1>responsiveness_hz: {hz}", base, count=1, flags=re.M)
+        assert n == 1
+        filter_file.write_text(text)
+        row = [hz]
+        for noise in ({}, NOISELESS):
+            scene = scene_with(folder, "sweep.yaml", **{"calibration_error:": "calibration_error: {}"}, **noise)
+            scene.write_text(scene.read_text().replace(str(REPO / "config" / "filter.yaml"), str(filter_file)))
+            m, _ = run(lapnav, scene, seconds, folder)
+            row += [m["overlay_error_px"]["mean"], m["overlay_error_px"]["p95"]]
+        rows.append(row)
+        print(f"responsiveness {hz:4g} Hz: with tracker noise mean {row[1]:.3f} p95 {row[2]:.3f} px; "
+              f"noiseless mean {row[3]:.3f} p95 {row[4]:.3f} px")
+    return rows
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--lapnav", default=str(REPO / "build" / "release" / "app" / "lapnav"))
@@ -75,11 +101,12 @@ def main():
         growth = after_minute[-1] - after_minute[0] if len(after_minute) > 1 else float("nan")
         rows.append(("rss_growth_after_1_min_mb", growth, float("nan")))
 
-        truth = scene_with(tmp, "truth.yaml", **{"calibration_error:": "calibration_error: {}",
-                                                 "tracker_noise:": "tracker_noise: {position_sigma_mm: 0.0, rotation_sigma_deg: 0.0}"})
+        truth = scene_with(tmp, "truth.yaml", **{"calibration_error:": "calibration_error: {}"}, **NOISELESS)
         m, _ = run(a.lapnav, truth, 20, tmp)
         rows.append(("software_overlay_error_px", m["overlay_error_px"]["mean"], 0.5))
         rows.append(("software_overlay_error_p95_px", m["overlay_error_px"]["p95"], 0.5))
+
+        sweep = responsiveness_sweep(a.lapnav, tmp)
 
         for fifo in ("false", "true"):  # SCHED_FIFO applies where permitted (root, or the service's limits)
             jitter = Path(tmp) / f"jitter_fifo_{fifo}.yaml"
@@ -103,6 +130,10 @@ def main():
             ratio = goal / value if "fps" in name else value / goal
             w.writerow([name, f"{value:.4g}", f"{goal:.4g}", f"{ratio:.3g}"])
             print(f"{name:34s} {value:10.4g}   goal {goal:8.4g}   ratio {ratio:.3g}")
+    with open(reports / "overlay_error_vs_responsiveness.csv", "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["responsiveness_hz", "noisy_mean_px", "noisy_p95_px", "noiseless_mean_px", "noiseless_p95_px"])
+        w.writerows([f"{v:.4g}" for v in row] for row in sweep)
     with open(reports / "appliance_rss.csv", "w", newline="") as f:
         w = csv.writer(f)
         w.writerow(["t_s", "rss_mb"])

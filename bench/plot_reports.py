@@ -218,12 +218,30 @@ def liver_fps():
     fig.savefig(reports / "liver_scene_fps.png", dpi=120)
 
 
+def overlay_responsiveness():
+    r = rows("overlay_error_vs_responsiveness.csv")
+    fig, ax = plt.subplots(figsize=(7, 4))
+    hz = [float(x["responsiveness_hz"]) for x in r]
+    for key, label, style in (("noisy", "with the scene's tracker noise", "o-"),
+                              ("noiseless", "noiseless tracker (the filter's lag)", "s--")):
+        ax.plot(hz, [float(x[key + "_mean_px"]) for x in r], style, label=label + ", mean")
+        ax.plot(hz, [float(x[key + "_p95_px"]) for x in r], style, alpha=0.5, label=label + ", p95")
+    ax.axhline(0.5, color="red", lw=1, ls=":", label="goal: 0.5 px added by the software")
+    ax.set_xlabel("pose filter responsiveness (Hz)")
+    ax.set_ylabel("overlay error of the plan's targets (px)")
+    ax.set_title("Simulated liver scene, true calibrations: lag against noise")
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(reports / "overlay_error_vs_responsiveness.png", dpi=120)
+
+
 for plot, csv_name in ((codecs, "emtracker_codecs.csv"), (latency, "tracker_latency.csv"),
                        (filter_cost, "pose_filter_cost.csv"), (filter_lag, "filter_error_vs_lag.csv"),
                        (handeye, "handeye_error.csv"), (camera_calibration, "camera_calibration_error.csv"),
                        (undistortion_grid, "undistortion_grid_error.csv"), (undistortion_gpu, "undistortion_gpu.csv"),
                        (volume_step, "volume_render_step.csv"), (liver_blocks, "liver_block_size.csv"),
-                       (liver_budget, "liver_mesh_budget.csv"), (liver_fps, "liver_scene_fps.csv")):
+                       (liver_budget, "liver_mesh_budget.csv"), (liver_fps, "liver_scene_fps.csv"),
+                       (overlay_responsiveness, "overlay_error_vs_responsiveness.csv")):
     if (reports / csv_name).exists():
         plot()
         print("wrote", reports / csv_name.replace(".csv", ".png"))
