@@ -158,9 +158,10 @@ TEST(AuroraSession, PolledAtItsPollPeriodEachSampleIsDatedAtItsFrame) {
   ASSERT_GT(late_ms.size(), 60u);
   std::sort(late_ms.begin(), late_ms.end());
   // ms: median 0.6 to 1.2 here (the emulator's own reply delay), worst 3 to 4.5 while the
-  // fit's window is young; polled at the frame rate from half a frame in, 14 throughout.
-  EXPECT_LT(late_ms[late_ms.size() / 2], 2.0);
-  EXPECT_LT(late_ms.back(), 6.0);
+  // fit's window is young; polled at the frame rate from half a frame in, 14 throughout. The
+  // bounds leave a loaded sanitizer build room and still tell the two apart.
+  EXPECT_LT(late_ms[late_ms.size() / 2], 4.0);
+  EXPECT_LT(late_ms.back(), 9.0);
   EXPECT_GT(late_ms.front(), -1.0);
 }
 

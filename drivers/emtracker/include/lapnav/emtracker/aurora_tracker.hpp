@@ -25,7 +25,7 @@ struct AuroraConfig {
   int reset_timeout_ms = 10000;    // serial break until RESET
   int init_timeout_ms = 5000;      // INIT and PINIT can take seconds
   int command_timeout_ms = 1000;
-  int tracking_timeout_ms = 100;   // one BX/TX reply while tracking (§1.9)
+  int tracking_timeout_ms = 100;   // one BX/TX reply while tracking (§1.9), plus its wire time
   int comm_settle_ms = 100;        // after COMM's OKAY, before reprogramming the host
   double frame_rate_hz = 40.0;     // the frame counter's rate: samples are dated by it (§4.1 item 15)
 };
