@@ -30,7 +30,7 @@ int fail(const std::string& sentence) {
 }
 
 struct ToolTrack {
-  ToolTrack(const core::PoseFilterConfig& c) : filter(c), history(512, c.horizon_ns) {}
+  ToolTrack(const core::PoseFilterConfig& c) : filter(c), history(512, c.horizon_ns, c.smoothing_steps) {}
   core::PoseFilter filter;
   core::PoseHistory history;
   std::size_t next_query = 0;
@@ -152,10 +152,12 @@ int run_filter(const FilterOptions& o) {
     switch (outcome) {
       case core::UpdateOutcome::accepted:
       case core::UpdateOutcome::initialised:
-      case core::UpdateOutcome::rejected_gate:
-        (void)track.history.push(track.filter.state());
+      case core::UpdateOutcome::rejected_gate: {
+        const core::FilterStep step = track.filter.step();
+        (void)track.history.push(track.filter.state(), &step);
         row = row_from(track.filter.state(), s);
         break;
+      }
       case core::UpdateOutcome::no_pose: (void)track.history.push_missing(s.t_sample_ns); break;
       case core::UpdateOutcome::out_of_order:
       case core::UpdateOutcome::duplicate:

@@ -11,7 +11,7 @@ namespace {
 const std::set<std::string> kFields = {"model", "responsiveness_hz", "nominal_rate_hz", "position_process_noise",
                                        "rotation_process_noise", "position_sigma_mm", "rotation_sigma_deg",
                                        "quality_reference_mm", "gate_probability", "reinit_after_rejections",
-                                       "reinit_gap_ms", "horizon_ms", "five_dof"};
+                                       "reinit_gap_ms", "horizon_ms", "smoothing_steps", "five_dof"};
 
 struct Reader {
   const std::string& path;
@@ -55,6 +55,9 @@ core::Status read_filter_fields(const std::string& path, const YAML::Node& n, co
   LAPNAV_TRY(read_ms(path, n, name.c_str(), "horizon_ms", horizon_ms));
   c.reinit_gap_ns = std::int64_t{gap_ms} * 1'000'000;
   c.horizon_ns = std::int64_t{horizon_ms} * 1'000'000;
+  LAPNAV_TRY(read(path, n, name, "smoothing_steps", c.smoothing_steps, "a whole number"));
+  if (n["smoothing_steps"] && (c.smoothing_steps < 0 || c.smoothing_steps > 64))
+    return config_error(path, n["smoothing_steps"].Mark(), name + ".smoothing_steps", "expected 0 (off) to 64");
   LAPNAV_TRY(read(path, n, name, "five_dof", c.five_dof, "true or false"));
   return {};
 }

@@ -60,10 +60,11 @@ void tracker_loop(emtracker::LinkSupervisor& link, std::int64_t period_ns, const
       const bool has_state = outcome == core::UpdateOutcome::accepted || outcome == core::UpdateOutcome::initialised ||
                              outcome == core::UpdateOutcome::rejected_gate;
       const core::FilteredPose state = has_state ? filter.state() : core::FilteredPose{};
+      const core::FilterStep step = has_state ? filter.step() : core::FilterStep{};
       {
         std::lock_guard lock(shared.mutex);
         TrackedTool& tool = is_camera ? shared.camera : shared.instrument;
-        const bool pushed = has_state ? tool.history.push(state)
+        const bool pushed = has_state ? tool.history.push(state, &step)
                                       : outcome == core::UpdateOutcome::no_pose &&
                                             tool.history.push_missing(s.t_sample_ns, s.status == core::ToolStatus::out_of_volume ? core::kPoseOutOfVolume : 0);
         if (pushed) {

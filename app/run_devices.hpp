@@ -37,7 +37,7 @@ inline hal::ThreadSpec as_configured(hal::ThreadSpec spec, const SceneConfig& sc
 
 // One tool's tracking state, shared by the tracker thread (writes) and the render thread (reads).
 struct TrackedTool {
-  explicit TrackedTool(std::int64_t horizon_ns) : history(256, horizon_ns) {}  // 6 s at 40 Hz
+  explicit TrackedTool(const core::PoseFilterConfig& c) : history(256, c.horizon_ns, c.smoothing_steps) {}  // 6 s at 40 Hz
   core::PoseHistory history;
   std::optional<std::int64_t> newest_t_ns;
   std::optional<double> newest_rms_mm;
@@ -52,7 +52,8 @@ struct TrackingAtFrame {
 };
 
 struct SharedTracking {
-  SharedTracking(std::int64_t camera_horizon_ns, std::int64_t instrument_horizon_ns) : camera(camera_horizon_ns), instrument(instrument_horizon_ns) {}
+  SharedTracking(const core::PoseFilterConfig& camera_filter, const core::PoseFilterConfig& instrument_filter)
+      : camera(camera_filter), instrument(instrument_filter) {}
   // The poses for a frame at t_pose, and what the gate needs beside them: copies, under the lock.
   TrackingAtFrame at(std::int64_t t_pose, bool calibrated, bool with_instrument) {
     TrackingAtFrame a;

@@ -222,7 +222,7 @@ core::Result<RunResult> run_scene(const SceneConfig& scene, SceneAssets& assets,
 
   // Preallocated before the threads start.
   const bool calibrated = assets.lens.width != 0 && !scene.hand_eye.empty() && !scene.registration.empty();
-  SharedTracking shared(filters.for_tool(scene.camera_sensor).horizon_ns, filters.for_tool(scene.instrument).horizon_ns);
+  SharedTracking shared(filters.for_tool(scene.camera_sensor), filters.for_tool(scene.instrument));
   VideoFrame prototype;
   prototype.bytes.resize(mode.sizeimage);
   core::LatestSlot<VideoFrame> slot(prototype);

@@ -7,7 +7,8 @@
 //                   buffer: a frame the renderer had no time for is a counted drop), the
 //                   driver's buffer handed straight back;
 //   render thread   (the caller's, with the GL context current) waits for the next frame, takes
-//                   the pose at the frame's capture time (plus the temporal calibration), asks the
+//                   the pose at the frame's capture time (plus the temporal calibration; smoothed
+//                   with the samples that arrived after it, pose_history.hpp), asks the
 //                   overlay gate, composes the layers into an offscreen target, and shows it (a
 //                   window) or not (headless); every N-th frame is written as a PNG.
 //   controls thread (run_controls.hpp) the foot switch and GPIO buttons, counted for the render

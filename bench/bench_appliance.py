@@ -6,7 +6,8 @@ against its goal as a ratio (under 1: met), on this machine, headless, llvmpipe:
   software    the overlay error the unit adds itself with true calibrations and a noiseless
               tracker (filter lag, interpolation, timestamps, projection), mean px / 0.5 px;
               and, since nearly all of it is the pose filter's lag, the error against the
-              filter's responsiveness with the scene's tracker noise and without it;
+              filter's responsiveness with the scene's tracker noise and without it, with the
+              pose history's fixed-lag smoother and without it;
   fps         the liver scene with the CT ray cast, 25 fps / fps;
   memory      resident memory of the liver scene, sampled every 5 s for --minutes (10), its
               maximum / 1 GB, and its growth after the first minute.
@@ -59,25 +60,29 @@ def run(lapnav, scene, seconds, folder, sample_rss=False):
     return json.loads(metrics.read_text()), rss
 
 
-def responsiveness_sweep(lapnav, folder, seconds=15):
+def responsiveness_sweep(lapnav, folder, seconds=12):
     """Overlay error (px, mean and p95) against the filter's responsiveness, with the scene's
-    tracker noise and without it, calibrations true: lag against noise, the filter's trade."""
+    tracker noise and without it, calibrations true: lag against noise, the filter's trade;
+    with the pose history's fixed-lag smoother (the default, 8 steps) and without it (0)."""
     base = (REPO / "config" / "filter.yaml").read_text()
     rows = []
     for hz in (1.0, 2.0, 3.0, 4.0, 6.0):
-        filter_file = Path(folder) / f"filter_{hz:g}hz.yaml"
-        text, n = re.subn(r"^(\s*)responsiveness_hz:.*$", rf"\g<1>responsiveness_hz: {hz}", base, count=1, flags=re.M)
-        assert n == 1
-        filter_file.write_text(text)
-        row = [hz]
-        for noise in ({}, NOISELESS):
-            scene = scene_with(folder, "sweep.yaml", **{"calibration_error:": "calibration_error: {}"}, **noise)
-            scene.write_text(scene.read_text().replace(str(REPO / "config" / "filter.yaml"), str(filter_file)))
-            m, _ = run(lapnav, scene, seconds, folder)
-            row += [m["overlay_error_px"]["mean"], m["overlay_error_px"]["p95"]]
-        rows.append(row)
-        print(f"responsiveness {hz:4g} Hz: with tracker noise mean {row[1]:.3f} p95 {row[2]:.3f} px; "
-              f"noiseless mean {row[3]:.3f} p95 {row[4]:.3f} px")
+        for steps in (0, 8):
+            filter_file = Path(folder) / f"filter_{hz:g}hz_{steps}.yaml"
+            text = base
+            for key, value in (("responsiveness_hz", hz), ("smoothing_steps", steps)):
+                text, n = re.subn(rf"^(\s*){key}:.*$", rf"\g<1>{key}: {value}", text, count=1, flags=re.M)
+                assert n == 1, key
+            filter_file.write_text(text)
+            row = [hz, steps]
+            for noise in ({}, NOISELESS):
+                scene = scene_with(folder, "sweep.yaml", **{"calibration_error:": "calibration_error: {}"}, **noise)
+                scene.write_text(scene.read_text().replace(str(REPO / "config" / "filter.yaml"), str(filter_file)))
+                m, _ = run(lapnav, scene, seconds, folder)
+                row += [m["overlay_error_px"]["mean"], m["overlay_error_px"]["p95"]]
+            rows.append(row)
+            print(f"responsiveness {hz:4g} Hz, smoothing {steps}: with tracker noise mean {row[2]:.3f} p95 {row[3]:.3f} px; "
+                  f"noiseless mean {row[4]:.3f} p95 {row[5]:.3f} px")
     return rows
 
 
@@ -132,7 +137,7 @@ def main():
             print(f"{name:34s} {value:10.4g}   goal {goal:8.4g}   ratio {ratio:.3g}")
     with open(reports / "overlay_error_vs_responsiveness.csv", "w", newline="") as f:
         w = csv.writer(f)
-        w.writerow(["responsiveness_hz", "noisy_mean_px", "noisy_p95_px", "noiseless_mean_px", "noiseless_p95_px"])
+        w.writerow(["responsiveness_hz", "smoothing_steps", "noisy_mean_px", "noisy_p95_px", "noiseless_mean_px", "noiseless_p95_px"])
         w.writerows([f"{v:.4g}" for v in row] for row in sweep)
     with open(reports / "appliance_rss.csv", "w", newline="") as f:
         w = csv.writer(f)

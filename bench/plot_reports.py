@@ -221,11 +221,14 @@ def liver_fps():
 def overlay_responsiveness():
     r = rows("overlay_error_vs_responsiveness.csv")
     fig, ax = plt.subplots(figsize=(7, 4))
-    hz = [float(x["responsiveness_hz"]) for x in r]
-    for key, label, style in (("noisy", "with the scene's tracker noise", "o-"),
-                              ("noiseless", "noiseless tracker (the filter's lag)", "s--")):
-        ax.plot(hz, [float(x[key + "_mean_px"]) for x in r], style, label=label + ", mean")
-        ax.plot(hz, [float(x[key + "_p95_px"]) for x in r], style, alpha=0.5, label=label + ", p95")
+    for steps, smoothing in (("0", "filtered"), ("8", "smoothed")):
+        part = [x for x in r if x["smoothing_steps"] == steps]
+        hz = [float(x["responsiveness_hz"]) for x in part]
+        for key, label, style in (("noisy", "scene's tracker noise", "o-"), ("noiseless", "noiseless (the filter's lag)", "s--")):
+            line, = ax.plot(hz, [float(x[key + "_mean_px"]) for x in part], style, alpha=1 if steps == "8" else 0.45,
+                            label=f"{smoothing}, {label}, mean")
+            ax.plot(hz, [float(x[key + "_p95_px"]) for x in part], style, color=line.get_color(), alpha=0.3 if steps == "8" else 0.15,
+                    label=f"{smoothing}, {label}, p95")
     ax.axhline(0.5, color="red", lw=1, ls=":", label="goal: 0.5 px added by the software")
     ax.set_xlabel("pose filter responsiveness (Hz)")
     ax.set_ylabel("overlay error of the plan's targets (px)")

@@ -15,6 +15,9 @@ filter:
   reinit_after_rejections: 2 # consecutive gated samples that start a candidate move (2 more confirm it)
   reinit_gap_ms: 500         # a gap this long restarts the filter
   horizon_ms: 100            # how far past the newest sample poses are predicted
+  # A frame is drawn at its capture time, when later samples have arrived: the poses around
+  # it are smoothed with up to this many of them (fixed-lag RTS smoother; 0: off).
+  smoothing_steps: 8
   five_dof: false            # single-coil sensors: no roll (NDI reports qz = 0)
   tools: {}                  # per port handle or bird, over the defaults above, e.g.
   #  "0B": {five_dof: true, responsiveness_hz: 4.0}

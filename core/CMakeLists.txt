@@ -5,6 +5,7 @@ add_library(core
   src/geometry/frame_graph.cpp
   src/filter/chi_square.cpp
   src/filter/filtered_pose.cpp
+  src/filter/fixed_lag_smoother.cpp
   src/filter/pose_filter.cpp
   src/time/pose_history.cpp
   src/time/clock_alignment.cpp

@@ -1,7 +1,7 @@
 // libFuzzer: the pose filter and history fed arbitrary sample sequences (times that jump,
 // repeat and go back; NaN, infinite, huge and non-unit values; gaps; missing tools). Whatever
 // comes in, the state stays finite with a unit quaternion and a symmetric covariance, and
-// every answer the history gives is finite.
+// every answer the history gives (smoothed with the filter's steps) is finite.
 #include <cmath>
 #include <cstdint>
 #include <cstring>
@@ -39,7 +39,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   c.model = mode & 1 ? MotionModel::constant_acceleration : MotionModel::constant_velocity;
   c.five_dof = mode & 2;
   PoseFilter f(c);
-  PoseHistory h(16, c.horizon_ns);
+  PoseHistory h(16, c.horizon_ns, c.smoothing_steps);
   std::int64_t t = 0;
   while (p < end) {
     ToolSample s;
@@ -55,8 +55,10 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     if (kind & 16) s.quality = take<float>(p, end);
     const UpdateOutcome o = f.update(s);
     if (f.initialised()) check(f.state());
-    if (o == UpdateOutcome::accepted || o == UpdateOutcome::initialised || o == UpdateOutcome::rejected_gate)
-      (void)h.push(f.state());
+    if (o == UpdateOutcome::accepted || o == UpdateOutcome::initialised || o == UpdateOutcome::rejected_gate) {
+      const FilterStep step = f.step();
+      (void)h.push(f.state(), &step);
+    }
     const auto a = h.at(t - static_cast<std::int64_t>(take<std::uint16_t>(p, end)) * 100'000);
     if (a.ok()) check(a.pose);
     const auto pr = f.predict(t + static_cast<std::int64_t>(take<std::uint16_t>(p, end)) * 10'000);

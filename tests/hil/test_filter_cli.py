@@ -144,6 +144,9 @@ def test_bad_inputs_get_one_clear_sentence(tmp_path):
     r = run_filter("--in", raw, "--out", out, "--config", cfg)
     assert r.returncode == 1
     assert f"{cfg}:5: field 'filter.tools.0A.gate_probability': expected a probability" in r.stderr
+    cfg.write_text("filter:\n  smoothing_steps: -1\n")
+    r = run_filter("--in", raw, "--out", out, "--config", cfg)
+    assert r.returncode == 1 and f"{cfg}:2: field 'filter.smoothing_steps': expected 0 (off) to 64" in r.stderr
     cfg.write_text("filter:\n  responsivness_hz: 2\n")
     r = run_filter("--in", raw, "--out", out, "--config", cfg)
     assert r.returncode == 1 and "field 'filter.responsivness_hz': unknown field" in r.stderr

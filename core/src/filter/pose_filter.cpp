@@ -229,7 +229,11 @@ void PoseFilter::propagate(Track& k, std::int64_t t_ns) const {
   const double dt = seconds(t_ns - k.t_ns);
   k.t_ns = t_ns;
   k.q_share_p = k.q_share_r = 0;
-  if (dt <= 0) return;
+  ++k.steps;
+  if (dt <= 0) {
+    k.keep_prior();
+    return;
+  }
   const bool ca = config_.model == MotionModel::constant_acceleration;
   const double d3 = dt * dt * dt;
   k.q_share_p = position_q(k) * (ca ? d3 * dt * dt / 20 : d3 / 3);
@@ -263,6 +267,7 @@ void PoseFilter::propagate(Track& k, std::int64_t t_ns) const {
     k.Pr = 0.5 * (next + next.transpose());
     if (config_.five_dof) finish_five_dof(k);
   }
+  k.keep_prior();
 }
 
 void PoseFilter::finish_five_dof(Track& k) const {
@@ -362,6 +367,7 @@ void PoseFilter::absorb(Track& k, const ToolSample& s, const Check& c) const {
 UpdateOutcome PoseFilter::start_candidate(const ToolSample& s, double scale, const Track& established,
                                           const Rejected& measured, std::uint8_t sample_flags) {
   track_ = candidate(s, scale, established);
+  track_.lineage = ++tracks_started_;
   established_ = established;
   candidate_samples_ = 0;
   consecutive_rejections_ = 0;
@@ -408,6 +414,7 @@ UpdateOutcome PoseFilter::update(const ToolSample& s) {
   if (!initialised() || gap || new_parts) {
     if (gap) ++counters_.reinit_after_gap;
     track_ = started(s, scale, track_);
+    track_.lineage = ++tracks_started_;
     established_.reset();
     consecutive_rejections_ = 0;
     rejected_ = {};
@@ -497,6 +504,19 @@ FilteredPose PoseFilter::state() const {
   out.position_sigma_mm = std::sqrt(track_.Pp(0, 0));
   out.rotation_sigma_rad = std::sqrt(track_.Pr.topLeftCorner<3, 3>().trace() / 3);
   return out;
+}
+
+FilterStep PoseFilter::step() const {
+  FilterStep s;
+  const Track& k = track_;
+  s.track = k.lineage, s.index = k.steps, s.t_ns = k.t_ns;
+  s.position_states = !k.have_position ? 0 : config_.model == MotionModel::constant_velocity ? 2 : 3;
+  s.has_orientation = k.have_orientation;
+  s.five_dof = config_.five_dof;
+  s.x = k.x, s.P = k.Pp, s.x_prior = k.x_prior, s.P_prior = k.Pp_prior;
+  s.q = k.q, s.q_prior = k.q_prior, s.w = k.w, s.w_prior = k.w_prior;
+  s.Pr = k.Pr, s.Pr_prior = k.Pr_prior;
+  return s;
 }
 
 PoseAnswer PoseFilter::predict(std::int64_t t) const {

@@ -6,21 +6,49 @@
 
 namespace lapnav::core {
 
-PoseHistory::PoseHistory(std::size_t capacity, std::int64_t horizon_ns)
-    : ring_(std::max<std::size_t>(capacity, 2)), horizon_ns_(horizon_ns) {}
+PoseHistory::PoseHistory(std::size_t capacity, std::int64_t horizon_ns, int smoothing_steps)
+    : ring_(std::max<std::size_t>(capacity, 2)),
+      steps_(smoothing_steps > 0 ? ring_.size() : 0),
+      smoothing_steps_(std::max(smoothing_steps, 0)),
+      horizon_ns_(horizon_ns) {}
 
-bool PoseHistory::push(const FilteredPose& s) {
+bool PoseHistory::push(const FilteredPose& s, const FilterStep* step) {
   if (count_ > 0 && s.t_ns < item(count_ - 1).t_ns) {
     ++refused_;
     return false;
   }
+  std::size_t slot = start_;
   if (count_ < ring_.size()) {
-    ring_[(start_ + count_++) % ring_.size()] = s;
+    slot = (start_ + count_++) % ring_.size();
   } else {
-    ring_[start_] = s;
     start_ = (start_ + 1) % ring_.size();
   }
+  ring_[slot] = s;
+  if (!steps_.empty()) {
+    if (step) {
+      steps_[slot] = *step;
+    } else {
+      steps_[slot].track = 0;  // nothing to smooth with
+    }
+  }
   return true;
+}
+
+void PoseHistory::smooth(std::size_t k, FilteredPose& s0, FilteredPose& s1) const {
+  if (steps_.empty()) return;
+  // The chain of the track's steps from k on, at most smoothing_steps past k + 1.
+  std::size_t last = k;
+  const std::size_t limit = std::min(count_ - 1, k + 1 + static_cast<std::size_t>(smoothing_steps_));
+  while (last < limit && follows(step(last), step(last + 1))) ++last;
+  if (last == k) return;
+  SmoothedState smoothed = filtered_state(step(last));
+  for (std::size_t i = last; i-- > k;) {
+    const auto back = smooth_back(step(i), step(i + 1), smoothed);
+    if (!back) return;  // not finite: the filtered states stand
+    smoothed = *back;
+    if (i == k + 1) apply(smoothed, step(i), s1);
+  }
+  apply(smoothed, step(k), s0);
 }
 
 bool PoseHistory::push_missing(std::int64_t t_ns, std::uint8_t flags) {
@@ -62,12 +90,13 @@ PoseAnswer PoseHistory::at(std::int64_t t) const {
       lo = mid + 1;
     }
   }
-  const FilteredPose &s0 = item(lo - 1), &s1 = item(lo);
+  FilteredPose s0 = item(lo - 1), s1 = item(lo);
   if (is_missing(s0) || is_missing(s1)) {
     a.reason = NoPose::tool_missing;
     a.pose.flags = (is_missing(s0) ? s0 : s1).flags;
     return a;
   }
+  smooth(lo - 1, s0, s1);
   const double h = static_cast<double>(s1.t_ns - s0.t_ns) * 1e-9;
   const double u = static_cast<double>(t - s0.t_ns) * 1e-9 / h;
   // Cubic Hermite basis on [0, 1]; velocities scaled by the interval.

@@ -64,6 +64,7 @@
 #include <optional>
 
 #include "lapnav/core/filter/filtered_pose.hpp"
+#include "lapnav/core/filter/fixed_lag_smoother.hpp"
 #include "lapnav/core/tool_sample.hpp"
 
 namespace lapnav::core {
@@ -85,6 +86,7 @@ struct PoseFilterConfig {
   int reinit_after_rejections = 2;                 // 1 sample is a spike; 2 in a row, a candidate move
   std::int64_t reinit_gap_ns = 500'000'000;        // a gap this long restarts the filter
   std::int64_t horizon_ns = 100'000'000;           // how far past the newest sample predict() goes
+  int smoothing_steps = 8;                         // the pose history's fixed-lag smoother: later states it may use (0: off)
   bool five_dof = false;                           // a single-coil sensor: no roll
   double manoeuvre_memory = 20.0;                  // samples for the scale to fall by e
   double manoeuvre_significance = 0.999;           // NIS quantile that counts as "too large"
@@ -128,6 +130,9 @@ class PoseFilter {
   PoseAnswer predict(std::int64_t t_ns) const;
   // The state at the last processed sample's time.
   FilteredPose state() const;
+  // The same step as the fixed-lag smoother needs it (fixed_lag_smoother.hpp): filtered and
+  // prior means and covariances, and which track it continues.
+  FilterStep step() const;
 
   const PoseFilterCounters& counters() const { return counters_; }
   const Innovation& last_innovation() const { return innovation_; }
@@ -165,6 +170,13 @@ class PoseFilter {
     Eigen::Quaterniond q = Eigen::Quaterniond::Identity();
     Eigen::Vector3d w = Eigen::Vector3d::Zero();
     Eigen::Matrix<double, 6, 6> Pr = Eigen::Matrix<double, 6, 6>::Zero();
+    // For the smoother: the track's identity, its propagations, and the last prediction.
+    std::uint32_t lineage = 0, steps = 0;
+    Eigen::Matrix3d x_prior = Eigen::Matrix3d::Zero(), Pp_prior = Eigen::Matrix3d::Zero();
+    Eigen::Quaterniond q_prior = Eigen::Quaterniond::Identity();
+    Eigen::Vector3d w_prior = Eigen::Vector3d::Zero();
+    Eigen::Matrix<double, 6, 6> Pr_prior = Eigen::Matrix<double, 6, 6>::Zero();
+    void keep_prior() { x_prior = x, Pp_prior = Pp, q_prior = q, w_prior = w, Pr_prior = Pr; }
   };
   // A sample against a track propagated to its time: innovations, gate, what the step needs.
   struct Check;
@@ -191,6 +203,7 @@ class PoseFilter {
   Innovation innovation_;
   Track track_;
   std::optional<Track> established_;  // while track_ is a candidate: the track it may replace
+  std::uint32_t tracks_started_ = 0;  // names each new track (Track::lineage)
   static constexpr int kCandidateConfirmations = 2;  // samples the candidate must take (3 spikes in a row: 1)
   int candidate_samples_ = 0;
   int consecutive_rejections_ = 0;
