@@ -1,6 +1,8 @@
 """The appliance's goals (issue 8), measured by running `lapnav run` as the unit runs it, each
 against its goal as a ratio (under 1: met), on this machine, headless, llvmpipe:
-  latency     a tracker reply's last byte to the frame composed, p99 / (5 ms + one frame period);
+  latency     a tracker reply's last byte to the frame composed, p99 / (5 ms + one frame period); on
+              the liver scene, and with its video the simulated card's test pattern instead of
+              the simulated camera's picture (whose rendering shares the unit's two cores);
   jitter      the render period's deviation at 60 Hz (the simulated card's 1280x720 test pattern), p99 / 1 ms,
               without and with SCHED_FIFO;
   software    the overlay error the unit adds itself with true calibrations and a noiseless
@@ -100,6 +102,11 @@ def main():
         m, rss = run(a.lapnav, liver, a.minutes * 60, tmp, sample_rss=True)
         period_ms = 1000 / m["fps"] if m["fps"] > 0 else float("nan")
         rows.append(("latency_p99_ms", m["latency_ms"]["p99"], 5 + period_ms))
+        # The same overlay on the simulated card's test pattern: the simulated camera's
+        # rendering (llvmpipe, on the unit's two cores) is then no longer in the unit's way.
+        pattern = scene_with(tmp, "liver_on_pattern.yaml", **{"device: sim:scene": "device: sim:pattern"})
+        mp, _ = run(a.lapnav, pattern, 30, tmp)
+        rows.append(("latency_p99_ms_on_test_pattern", mp["latency_ms"]["p99"], 5 + 1000 / mp["fps"]))
         rows.append(("liver_fps_labels", m["fps"], 25))
         rows.append(("peak_rss_mb", max(r for _, r in rss), 1024))
         after_minute = [r for t, r in rss if t >= 60]
