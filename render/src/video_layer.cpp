@@ -13,13 +13,15 @@ namespace {
 
 
 // One texel of the captured layout to RGB, texel for texel (the texture's row 0 is the
-// image's top row, as the frame's memory is).
+// image's top row, as the frame's memory is; flip_height > 0 writes the image upright into a
+// target of that height, whose row 0 is its bottom).
 const char* const convert_fragment = R"(#version 300 es
 precision highp float;
 precision highp int;
 uniform highp sampler2D plane0;
 uniform highp sampler2D plane1;
 uniform int layout_kind;  // 0 YUYV, 1 UYVY, 2 NV12, 3 RGB24, 4 BGR24
+uniform int flip_height;
 out vec4 colour;
 // ITU-R BT.601, limited range (Y 16..235, Cb Cr 16..240), in 0..255 units.
 vec3 rgb_of(float y, float u, float v) {
@@ -29,6 +31,7 @@ vec3 rgb_of(float y, float u, float v) {
 }
 void main() {
   ivec2 p = ivec2(gl_FragCoord.xy);
+  if (flip_height > 0) p.y = flip_height - 1 - p.y;
   if (layout_kind <= 1) {
     vec4 t = texelFetch(plane0, ivec2(p.x / 2, p.y), 0) * 255.0;
     bool even = (p.x & 1) == 0;
@@ -99,6 +102,14 @@ GlObject texture(GLenum internal, GLsizei w, GLsizei h, GLint filter) {
   return t;
 }
 
+// The corrected image is the captured one: no distortion and the same pinhole.
+bool same_image(const core::CameraModel& lens, const core::CameraModel& corrected) {
+  const bool distortion_free = lens.distortion == core::DistortionModel::radial_tangential && lens.k1 == 0 && lens.k2 == 0 &&
+                               lens.p1 == 0 && lens.p2 == 0 && lens.k3 == 0 && lens.k4 == 0 && lens.k5 == 0 && lens.k6 == 0;
+  return distortion_free && lens.width == corrected.width && lens.height == corrected.height && lens.fx == corrected.fx &&
+         lens.fy == corrected.fy && lens.cx == corrected.cx && lens.cy == corrected.cy && lens.skew == corrected.skew;
+}
+
 void upload_plane(const GlObject& t, GLsizei w, GLsizei h, GLenum format, std::uint32_t row_texels, const std::uint8_t* data) {
   glBindTexture(GL_TEXTURE_2D, t.name());
   glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
@@ -145,13 +156,18 @@ core::Result<VideoLayer> VideoLayer::create(const core::CameraModel& lens, const
   if (status != GL_FRAMEBUFFER_COMPLETE)
     return core::Error{core::ErrorKind::unsupported, "this GL cannot render into the video layer's RGBA texture"};
 
-  auto convert = make_program("video conversion", full_screen_vertex, convert_fragment);
-  if (!convert) return convert.error();
-  v.convert_ = std::move(convert.value());
-  glUseProgram(v.convert_.name());
-  glUniform1i(glGetUniformLocation(v.convert_.name(), "plane0"), 0);
-  glUniform1i(glGetUniformLocation(v.convert_.name(), "plane1"), 1);
-  glUniform1i(glGetUniformLocation(v.convert_.name(), "layout_kind"), layout->kind);
+  v.as_captured_ = same_image(lens, corrected);
+  for (const bool into_target : {false, true}) {
+    auto convert = make_program(into_target ? "video conversion into the target" : "video conversion", full_screen_vertex, convert_fragment);
+    if (!convert) return convert.error();
+    const GLuint name = convert.value().name();
+    glUseProgram(name);
+    glUniform1i(glGetUniformLocation(name, "plane0"), 0);
+    glUniform1i(glGetUniformLocation(name, "plane1"), 1);
+    glUniform1i(glGetUniformLocation(name, "layout_kind"), layout->kind);
+    glUniform1i(glGetUniformLocation(name, "flip_height"), into_target ? h : 0);
+    (into_target ? v.convert_into_target_ : v.convert_) = std::move(convert.value());
+  }
 
   const bool grid = options.undistortion == Undistortion::grid;
   const char* vertex = grid ? grid_vertex : full_screen_vertex;
@@ -222,6 +238,7 @@ core::Status VideoLayer::upload(const camera::Frame& frame) {
       break;
     default: upload_plane(plane0_, w, h, GL_RGB, stride / 3, frame.data.data()); break;
   }
+  if (as_captured_) return {};  // converted as it is drawn
   GLint framebuffer = 0, viewport[4];
   glGetIntegerv(GL_FRAMEBUFFER_BINDING, &framebuffer);
   glGetIntegerv(GL_VIEWPORT, viewport);
@@ -229,16 +246,20 @@ core::Status VideoLayer::upload(const camera::Frame& frame) {
   glViewport(0, 0, w, h);
   glDisable(GL_BLEND);
   glDisable(GL_DEPTH_TEST);
-  glUseProgram(convert_.name());
+  convert_with(convert_);
+  glBindFramebuffer(GL_FRAMEBUFFER, static_cast<GLuint>(framebuffer));
+  glViewport(viewport[0], viewport[1], viewport[2], viewport[3]);
+  return {};
+}
+
+void VideoLayer::convert_with(const GlObject& program) const {
+  glUseProgram(program.name());
   glActiveTexture(GL_TEXTURE0);
   glBindTexture(GL_TEXTURE_2D, plane0_.name());
   glActiveTexture(GL_TEXTURE1);
   glBindTexture(GL_TEXTURE_2D, plane1_.name());
   glDrawArrays(GL_TRIANGLES, 0, 3);
   glActiveTexture(GL_TEXTURE0);
-  glBindFramebuffer(GL_FRAMEBUFFER, static_cast<GLuint>(framebuffer));
-  glViewport(viewport[0], viewport[1], viewport[2], viewport[3]);
-  return {};
 }
 
 void VideoLayer::draw_with(const GlObject& program) const {
@@ -266,7 +287,17 @@ void VideoLayer::draw_with(const GlObject& program) const {
   glBindBuffer(GL_ARRAY_BUFFER, 0);
 }
 
-void VideoLayer::draw() const { draw_with(undistort_); }
+void VideoLayer::draw() const {
+  if (!as_captured_) {
+    draw_with(undistort_);
+    return;
+  }
+  // One pass, the conversion straight into the target: half the fragments of the two passes,
+  // and the same 8-bit colours (the undistortion's bilinear sample of an identity map falls on
+  // texel centres).
+  glDisable(GL_DEPTH_TEST);
+  convert_with(convert_into_target_);
+}
 
 void VideoLayer::draw_source_coordinates() const { draw_with(coordinates_); }
 

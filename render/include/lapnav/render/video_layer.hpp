@@ -7,7 +7,8 @@
 //         (the forward model, eq. 4.4-4.5) and whose insides interpolate it; or
 //   map   per pixel from a float texture of the exact map.
 // Both sample the converted frame bilinearly; points of the corrected image the capture does
-// not reach are black.
+// not reach are black. A lens without distortion whose corrected image is its own is converted
+// straight into the target as it is drawn (one pass, not two).
 #include <cstdint>
 
 #include "lapnav/camera/frame.hpp"
@@ -40,11 +41,13 @@ class VideoLayer {
  private:
   VideoLayer() = default;
   void draw_with(const GlObject& program) const;
+  void convert_with(const GlObject& program) const;  // the planes through a conversion program
 
   std::uint32_t fourcc_ = 0, width_ = 0, height_ = 0;
   Undistortion undistortion_ = Undistortion::grid;
+  bool as_captured_ = false;  // the corrected image is the captured one
   GLsizei grid_vertices_ = 0;
-  GlObject plane0_, plane1_, rgb_, rgb_framebuffer_, map_, grid_, convert_, undistort_, coordinates_;
+  GlObject plane0_, plane1_, rgb_, rgb_framebuffer_, map_, grid_, convert_, convert_into_target_, undistort_, coordinates_;
 };
 
 }  // namespace lapnav::render
