@@ -280,3 +280,49 @@ TEST(FixedLagSmoother, StiffAndExtremeNoiseRatiosStayFiniteAndNoWorseThanTheFilt
 
 }  // namespace
 }  // namespace lapnav::core
+
+namespace lapnav::core {
+namespace {
+
+TEST(FixedLagSmoother, ASpikeAsAFreshTracksSecondSampleIsNeverDrawn) {
+  // At a start the velocity is unknown, so the filter takes a 10 mm spike as the second sample
+  // and confirms the track with it. The frames are drawn at their capture time once the
+  // samples after it have arrived (two here, as on the liver scene): the third sample is gated,
+  // its flag reaches every frame between the spike and it, and the smoothing across the spike
+  // pulls nothing drawn away from the truth.
+  for (int later = 1; later <= 3; ++later)
+    for (int seed = 1; seed <= 20; ++seed) {
+      PoseFilterConfig c;
+      PoseFilter f(c);
+      PoseHistory h(256, c.horizon_ns, c.smoothing_steps);
+      std::mt19937_64 rng(static_cast<std::uint64_t>(seed));
+      std::normal_distribution<double> noise(0, c.position_sigma_mm);
+      std::uniform_real_distribution<double> direction(-1, 1);
+      const Eigen::Vector3d spike = 10 * Eigen::Vector3d(direction(rng), direction(rng), direction(rng)).normalized();
+      double worst_drawn = 0;
+      int drawn = 0;
+      for (int k = 0; k < 40; ++k) {
+        const std::int64_t t = static_cast<std::int64_t>(k) * 25 * kMs;
+        Eigen::Vector3d p(noise(rng), noise(rng), noise(rng));  // the tool still at the origin
+        if (k == 1) p += spike;
+        (void)f.update(sample_at(t, p, Eigen::Quaterniond::Identity()));
+        push(h, f);
+        if (k < later) continue;
+        // Frames captured between the sample `later` steps back and the next one.
+        for (std::int64_t tf = t - later * 25 * kMs; tf < t - (later - 1) * 25 * kMs; tf += kMs) {
+          const auto a = h.at(tf);
+          if (!a.ok() || a.pose.flags) continue;
+          ++drawn;
+          worst_drawn = std::max(worst_drawn, a.pose.T_field_sensor.translation_mm.norm());
+        }
+      }
+      SCOPED_TRACE(testing::Message() << "seed " << seed << ", " << later << " later samples");
+      EXPECT_GT(drawn, 600);    // the overlay comes back after the start
+      // Never near the spike: 1.3 mm at worst here, the candidate's two-point start on 0.29 mm
+      // noise per axis; the spike drawn at half its size would be 5 mm off.
+      EXPECT_LT(worst_drawn, 3.0);
+    }
+}
+
+}  // namespace
+}  // namespace lapnav::core
