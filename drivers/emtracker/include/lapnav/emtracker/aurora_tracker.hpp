@@ -47,14 +47,15 @@ class AuroraTracker final : public Tracker {
   const std::vector<std::uint8_t>& enabled_handles() const { return enabled_handles_; }
   // Frame numbers to host time (t_sample_ns of every sample).
   const core::ClockAlignment& device_clock() const { return device_clock_; }
-  // How often to poll: 2 % slower than the frame rate, so that the polls fall at every phase
-  // of a frame in turn (2 % further each poll, the whole frame every 50 polls) and the device
-  // clock's lower hull finds the frames' start. Polled at the frame rate, the phase stays where
-  // the first poll fell and every sample is dated late by it, up to a frame. Slower, not
-  // faster: a faster poll repeats a frame where its phase wraps (at 0.91 one poll in 11), and
-  // the next new sample then comes two periods after the last; slower, one frame in 50 is not
-  // read and every new sample comes 1.02 frames after the one before.
-  std::int64_t poll_period_ns() const { return static_cast<std::int64_t>(1.02e9 / cfg_.frame_rate_hz); }
+  // How often to poll: 9 % faster than the frame rate, so that the polls fall at every phase
+  // of a frame in turn (0.91 is no simple fraction: the phases fill the frame finely) and the
+  // device clock's lower hull finds the frames' start. Polled at the frame rate, the phase
+  // stays where the first poll fell and every sample is dated late by it, up to a frame. A
+  // repeated frame is skipped (counted as a duplicate); the next new sample then comes two
+  // periods after the last. Polled 2 % slower than the frames instead, no poll repeats, but the
+  // frame in 50 never read leaves a 50 ms gap: on the noiseless liver scene the worst overlay
+  // error was 1.1 to 1.2 px against 0.4 to 0.6 px (three runs each).
+  std::int64_t poll_period_ns() const { return static_cast<std::int64_t>(0.91e9 / cfg_.frame_rate_hz); }
 
  private:
   struct RawReply {
