@@ -5,7 +5,6 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
-#include <numbers>
 #include <random>
 #include <vector>
 
@@ -18,7 +17,6 @@ namespace lapnav::core {
 namespace {
 
 constexpr std::int64_t kMs = 1'000'000;
-constexpr double kDeg = std::numbers::pi / 180;
 
 ToolSample sample_at(std::int64_t t, const Eigen::Vector3d& p, const Eigen::Quaterniond& q) {
   ToolSample s;
