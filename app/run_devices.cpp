@@ -37,16 +37,16 @@ core::Result<VideoInput> open_video(const SceneConfig& scene, const SceneAssets&
   return in;
 }
 
-void tracker_loop(emtracker::LinkSupervisor& link, std::int64_t period_ns, const SceneConfig& scene, const FilterSettings& filters,
+void tracker_loop(emtracker::LinkSupervisor& link, emtracker::PollSchedule schedule, const SceneConfig& scene, const FilterSettings& filters,
                   SharedTracking& shared, StageHistograms& stages, core::PoseFilterCounters& filter_counters, hal::RealtimeReport& report,
                   const std::atomic<bool>& stop) {
   hal::setup_this_thread(as_configured(kTrackerThread, scene), report);
   const hal::Clock& clock = hal::monotonic_clock();
   core::PoseFilter camera_filter(filters.for_tool(scene.camera_sensor)), instrument_filter(filters.for_tool(scene.instrument));
   std::array<core::ToolSample, emtracker::kMaxToolsPerFrame> buf;
-  std::optional<std::int64_t> previous_sample_ns;
-  std::int64_t next = clock.now_ns();
+  std::optional<std::int64_t> previous_sample_ns, previous_receive_ns;
   while (!stop.load(std::memory_order_relaxed)) {
+    const std::int64_t polled = clock.now_ns();
     const std::size_t n = link.poll(buf);
     const std::int64_t decoded = clock.now_ns();
     const bool up = link.state() == emtracker::LinkSupervisor::State::tracking;
@@ -77,15 +77,16 @@ void tracker_loop(emtracker::LinkSupervisor& link, std::int64_t period_ns, const
       stages.sample_to_filter.record(clock.now_ns() - decoded);
       if (is_camera) {
         if (previous_sample_ns) stages.tracker_period.record(s.t_sample_ns - *previous_sample_ns);
+        if (previous_receive_ns) stages.reply_period.record(s.t_receive_ns - *previous_receive_ns);
         previous_sample_ns = s.t_sample_ns;
+        previous_receive_ns = s.t_receive_ns;
       }
     }
     if (n == 0) {
       std::lock_guard lock(shared.mutex);
       shared.link_up = up;
     }
-    next = std::max(next + period_ns, clock.now_ns());  // no burst to catch up after a reconnect
-    clock.sleep_until_ns(next);
+    clock.sleep_until_ns(schedule.after_poll(polled, link.repeated_frame(), clock.now_ns()));
   }
   filter_counters = camera_filter.counters();
 }

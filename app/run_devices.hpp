@@ -17,6 +17,7 @@
 #include "lapnav/core/pipeline/overlay_gate.hpp"
 #include "lapnav/core/time/pose_history.hpp"
 #include "lapnav/emtracker/link_supervisor.hpp"
+#include "lapnav/emtracker/poll_schedule.hpp"
 #include "lapnav/hal/realtime.hpp"
 #include "filter_config.hpp"
 #include "run_loop.hpp"
@@ -118,7 +119,7 @@ struct VideoInput {
 // frame's exposure time logged for scoring), or what make_video_source opens.
 core::Result<VideoInput> open_video(const SceneConfig& scene, const SceneAssets& assets, ExposureLog& exposures);
 
-void tracker_loop(emtracker::LinkSupervisor& link, std::int64_t period_ns, const SceneConfig& scene, const FilterSettings& filters,
+void tracker_loop(emtracker::LinkSupervisor& link, emtracker::PollSchedule schedule, const SceneConfig& scene, const FilterSettings& filters,
                   SharedTracking& shared, StageHistograms& stages, core::PoseFilterCounters& filter_counters, hal::RealtimeReport& report,
                   const std::atomic<bool>& stop);
 

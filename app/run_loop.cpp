@@ -240,7 +240,7 @@ core::Result<RunResult> run_scene(const SceneConfig& scene, SceneAssets& assets,
   hal::RealtimeReport tracker_report, camera_report;
   StageHistograms tracker_stages;
   std::thread tracker_thread([&] {
-    tracker_loop(supervisor, link.value().poll_period_ns, scene, filters, shared, tracker_stages, result.filter, tracker_report, stop);
+    tracker_loop(supervisor, link.value().schedule, scene, filters, shared, tracker_stages, result.filter, tracker_report, stop);
   });
   std::thread camera_thread([&] { camera_loop(capture, slot, ready, scene, camera_report, stop); });
 
@@ -368,6 +368,7 @@ core::Result<RunResult> run_scene(const SceneConfig& scene, SceneAssets& assets,
   stages.byte_to_sample = tracker_stages.byte_to_sample;
   stages.sample_to_filter = tracker_stages.sample_to_filter;
   stages.tracker_period = tracker_stages.tracker_period;
+  stages.reply_period = tracker_stages.reply_period;
   for (auto* r : {&tracker_report, &camera_report, &controls_report}) {
     result.realtime.applied.insert(result.realtime.applied.end(), r->applied.begin(), r->applied.end());
     result.realtime.refused.insert(result.realtime.refused.end(), r->refused.begin(), r->refused.end());

@@ -62,6 +62,7 @@ struct StageHistograms {
   core::LatencyHistogram render_period;     // between render starts
   core::LatencyHistogram jitter;            // |render period - the video's frame period|
   core::LatencyHistogram tracker_period;    // between the camera sensor's samples (device time)
+  core::LatencyHistogram reply_period;      // between the arrivals of its new samples: what `latency` waits on
 };
 
 // A pose taken at the surgeon's press (controls: capture_pose): the camera sensor's pose at the

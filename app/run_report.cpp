@@ -58,7 +58,8 @@ nlohmann::json run_metrics(const SceneConfig& scene, const RunResult& run) {
                     {"render", spread(run.stages.render)},
                     {"swap", spread(run.stages.swap)},
                     {"render_period", spread(run.stages.render_period)},
-                    {"tracker_sample_period", spread(run.stages.tracker_period)}};
+                    {"tracker_sample_period", spread(run.stages.tracker_period)},
+                    {"tracker_reply_period", spread(run.stages.reply_period)}};
   m["simulated"] = scene.world.has_value();
   m["overlay_error_px"] = spread(run.error_px);
   m["overlay_error_mm"] = spread(run.error_mm);

@@ -32,7 +32,7 @@ int run_track(const TrackOptions& o) {
   auto link = open_tracker_link({.tracker = o.tracker, .port = o.port, .baud = o.baud, .config = o.config, .birds = o.birds});
   if (!link) return fail(link.error().message);
   emtracker::Tracker* tracker = link.value().tracker.get();
-  const std::int64_t period_ns = link.value().poll_period_ns;
+  emtracker::PollSchedule schedule = link.value().schedule;
   const hal::Clock& clock = hal::monotonic_clock();
   emtracker::LinkSupervisor sup(*tracker, clock);
   if (auto s = sup.connect(); !s) {
@@ -45,17 +45,15 @@ int run_track(const TrackOptions& o) {
   const std::int64_t start = clock.now_ns();
   const std::int64_t end = o.duration_s ? start + static_cast<std::int64_t>(*o.duration_s * hal::kNsPerS) : INT64_MAX;
   long frames = 0;
-  std::int64_t next = start;
   while (!stop_requested() && clock.now_ns() < end && (!o.frames || frames < *o.frames)) {
+    const std::int64_t polled = clock.now_ns();
     const std::size_t n = sup.poll(buf);
     for (std::size_t i = 0; i < n; ++i) out.write(buf[i]);
     if (n > 0) {
       ++frames;
       std::fflush(stdout);
     }
-    // Keep the poll rate after a slow reconnect instead of catching up in a burst.
-    next = std::max(next + period_ns, clock.now_ns());
-    clock.sleep_until_ns(std::min(next, end));
+    clock.sleep_until_ns(std::min(schedule.after_poll(polled, sup.repeated_frame(), clock.now_ns()), end));
   }
   const bool lost = sup.state() == emtracker::LinkSupervisor::State::reconnecting;
   sup.shutdown();

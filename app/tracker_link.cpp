@@ -64,7 +64,7 @@ core::Result<TrackerLink> open_tracker_link(const TrackerLinkOptions& o) {
     }
     if (baud) cfg.baud = *baud;
     auto aurora = std::make_unique<emtracker::AuroraTracker>(*link.port, clock, cfg);
-    link.poll_period_ns = aurora->poll_period_ns();
+    link.schedule = aurora->poll_schedule();
     link.tracker = std::move(aurora);
   } else {
     emtracker::BirdConfig cfg;
@@ -78,7 +78,8 @@ core::Result<TrackerLink> open_tracker_link(const TrackerLinkOptions& o) {
       cfg.birds = dev.tools;  // a simulated flock: track every bird in it
     }
     link.tracker = std::make_unique<emtracker::BirdTracker>(*link.port, clock, cfg);
-    link.poll_period_ns = 5 * hal::kNsPerMs;  // drain the stream often; records carry their own timing
+    // Drain the stream often; records carry their own timing, and a stream has no repeats.
+    link.schedule = {5 * hal::kNsPerMs, 5 * hal::kNsPerMs};
   }
   return link;
 }

@@ -5,6 +5,7 @@
 #include <optional>
 #include <string>
 
+#include "lapnav/emtracker/poll_schedule.hpp"
 #include "lapnav/emtracker/tracker.hpp"
 #include "lapnav/hal/posix_serial_port.hpp"
 #include "simulated_tracker.hpp"
@@ -25,7 +26,7 @@ struct TrackerLink {
   std::unique_ptr<SimulatedTracker> simulated;  // before the port, so that it outlives it
   std::unique_ptr<hal::PosixSerialPort> port;
   std::unique_ptr<emtracker::Tracker> tracker;
-  std::int64_t poll_period_ns = 0;  // how often to poll: the Aurora's frame period, or often for a bird stream
+  emtracker::PollSchedule schedule;  // when to poll: the Aurora's (poll_schedule.hpp), or often for a bird stream
 };
 
 // Every refusal is one sentence naming the option and the value.

@@ -347,7 +347,8 @@ def test_latency_rig_pose_steps_from_outside_the_process(tmp_path):
         f.write("step_latency_ms\n" + "".join(f"{x:.3f}\n" for x in latencies))
     write_histogram(latencies, REPORTS / "latency_rig.png", "pose step (last byte on the wire) to the first frame showing it")
     summary = {"p50": percentile(latencies, 0.5), "p95": percentile(latencies, 0.95), "p99": percentile(latencies, 0.99),
-               "max": max(latencies), "render_jitter_ms": m["jitter_ms"], "tracker_period_ms": m["stages_ms"]["tracker_sample_period"]}
+               "max": max(latencies), "render_jitter_ms": m["jitter_ms"], "tracker_period_ms": m["stages_ms"]["tracker_sample_period"],
+               "tracker_reply_period_ms": m["stages_ms"]["tracker_reply_period"]}
     (REPORTS / "latency_rig.json").write_text(json.dumps(summary, indent=2))
     print("latency rig:", json.dumps(summary))
     # A step can only show in a frame captured after it: at least the rest of a tracker period.

@@ -12,6 +12,7 @@
 
 #include "lapnav/emtracker/aurora_tracker.hpp"
 #include "lapnav/emtracker/link_supervisor.hpp"
+#include "lapnav/emtracker/poll_schedule.hpp"
 #include "lapnav/hal/posix_serial_port.hpp"
 #include "lapnav/sim/aurora_emulator.hpp"
 
@@ -163,6 +164,39 @@ TEST(AuroraSession, PolledAtItsPollPeriodEachSampleIsDatedAtItsFrame) {
   EXPECT_LT(late_ms[late_ms.size() / 2], 4.0);
   EXPECT_LT(late_ms.back(), 9.0);
   EXPECT_GT(late_ms.front(), -1.0);
+}
+
+TEST(AuroraSession, PolledOnItsScheduleEveryFrameIsReadWithinFortyMsOfTheOneBefore) {
+  // Polled on the period alone, one poll in eleven repeats its frame and the next new sample
+  // arrives 45 ms after the last (about 9 % of the gaps). The schedule polls a repeat again
+  // at once: the gap after a repeat is 31 to 36 ms, and no frame is left unread.
+  Rig rig({.tools = 1, .seed = 11});
+  hal::PosixSerialPort port(rig.emulator.port_path());
+  emtracker::AuroraTracker tracker(port, hal::monotonic_clock(), {.baud = 115200});
+  emtracker::LinkSupervisor sup(tracker, hal::monotonic_clock());
+  ASSERT_TRUE(sup.connect());
+  const auto& clock = hal::monotonic_clock();
+  emtracker::PollSchedule schedule = tracker.poll_schedule();
+  std::array<core::ToolSample, 16> buf;
+  std::vector<std::pair<std::uint32_t, std::int64_t>> frames;  // device frame, arrival
+  const std::int64_t end = clock.now_ns() + 4 * hal::kNsPerS;
+  while (clock.now_ns() < end) {
+    const std::int64_t polled = clock.now_ns();
+    const std::size_t n = sup.poll(buf);
+    if (n > 0) frames.emplace_back(buf[0].device_frame, buf[0].t_receive_ns);
+    clock.sleep_until_ns(schedule.after_poll(polled, sup.repeated_frame(), clock.now_ns()));
+  }
+  sup.shutdown();
+  ASSERT_GT(frames.size(), 140u);  // 40 Hz for 4 s
+  EXPECT_GT(tracker.counters().duplicates, 10u);  // the repeats happened, and were polled again
+  int skipped = 0, long_gaps = 0;
+  for (std::size_t i = 1; i < frames.size(); ++i) {
+    skipped += static_cast<int>(frames[i].first - frames[i - 1].first) - 1;
+    long_gaps += frames[i].second - frames[i - 1].second > 40 * hal::kNsPerMs;
+  }
+  // A loaded sanitizer build may wake a poll late now and then; the period alone gives ~14.
+  EXPECT_LE(skipped, 2);
+  EXPECT_LE(long_gaps, 3) << "of " << frames.size() - 1 << " gaps";
 }
 
 TEST(AuroraSession, TxPosesMatchWithinTheAsciiQuantisationIncludingFiveDofSplitter) {

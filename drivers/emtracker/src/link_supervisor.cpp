@@ -24,6 +24,7 @@ void LinkSupervisor::lose_link(const core::Error& why) {
 }
 
 std::size_t LinkSupervisor::poll(std::span<core::ToolSample> out) {
+  repeated_frame_ = false;
   if (state_ == State::reconnecting) {
     if (!backoff_.due(clock_.now_ns())) return 0;
     if (auto s = connect(); !s) {
@@ -39,9 +40,11 @@ std::size_t LinkSupervisor::poll(std::span<core::ToolSample> out) {
     return 0;
   }
   if (state_ != State::tracking) return 0;
+  const std::uint64_t repeats = tracker_.counters().duplicates;
   auto r = tracker_.read(out);
   if (r) {
     failed_reads_ = 0;
+    repeated_frame_ = tracker_.counters().duplicates != repeats;
     return r.value();
   }
   last_error_ = r.error();

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "lapnav/emtracker/ndi_codec.hpp"
+#include "lapnav/emtracker/poll_schedule.hpp"
 #include "lapnav/core/time/clock_alignment.hpp"
 #include "lapnav/emtracker/tracker.hpp"
 #include "lapnav/hal/clock.hpp"
@@ -51,11 +52,15 @@ class AuroraTracker final : public Tracker {
   // of a frame in turn (0.91 is no simple fraction: the phases fill the frame finely) and the
   // device clock's lower hull finds the frames' start. Polled at the frame rate, the phase
   // stays where the first poll fell and every sample is dated late by it, up to a frame. A
-  // repeated frame is skipped (counted as a duplicate); the next new sample then comes two
-  // periods after the last. Polled 2 % slower than the frames instead, no poll repeats, but the
-  // frame in 50 never read leaves a 50 ms gap: on the noiseless liver scene the worst overlay
-  // error was 1.1 to 1.2 px against 0.4 to 0.6 px (three runs each).
+  // repeated frame is skipped (counted as a duplicate) and polled again at once (the schedule
+  // below). Polled 2 % slower than the frames instead, no poll repeats, but the frame in 50
+  // never read leaves a 50 ms gap: on the noiseless liver scene the worst overlay error was
+  // 1.1 to 1.2 px against 0.4 to 0.6 px (three runs each).
   std::int64_t poll_period_ns() const { return static_cast<std::int64_t>(0.91e9 / cfg_.frame_rate_hz); }
+  // A poll that repeats its frame began less than one frame less one period before the next.
+  PollSchedule poll_schedule() const {
+    return {poll_period_ns(), static_cast<std::int64_t>(1e9 / cfg_.frame_rate_hz) - poll_period_ns()};
+  }
 
  private:
   struct RawReply {

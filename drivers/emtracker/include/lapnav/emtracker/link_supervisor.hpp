@@ -36,6 +36,8 @@ class LinkSupervisor {
   // The last failure: a rejected read, a lost link or a failed reconnect.
   const std::optional<core::Error>& last_error() const { return last_error_; }
   const LinkCounters& counters() const { return tracker_.counters(); }
+  // The last poll's reply held the frame before it again (poll_schedule.hpp polls again soon).
+  bool repeated_frame() const { return repeated_frame_; }
 
  private:
   void lose_link(const core::Error& why);
@@ -44,6 +46,7 @@ class LinkSupervisor {
   ReconnectPolicy policy_;
   State state_ = State::idle;
   int failed_reads_ = 0;
+  bool repeated_frame_ = false;
   core::Backoff backoff_;
   std::int64_t last_warning_ns_ = INT64_MIN / 2;
   std::optional<core::Error> last_error_;
