@@ -190,13 +190,17 @@ TEST(AuroraSession, PolledOnItsScheduleEveryFrameIsReadWithinFortyMsOfTheOneBefo
   ASSERT_GT(frames.size(), 140u);  // 40 Hz for 4 s
   EXPECT_GT(tracker.counters().duplicates, 10u);  // the repeats happened, and were polled again
   int skipped = 0, long_gaps = 0;
+  std::vector<double> gaps_ms;
   for (std::size_t i = 1; i < frames.size(); ++i) {
     skipped += static_cast<int>(frames[i].first - frames[i - 1].first) - 1;
-    long_gaps += frames[i].second - frames[i - 1].second > 40 * hal::kNsPerMs;
+    gaps_ms.push_back(static_cast<double>(frames[i].second - frames[i - 1].second) * 1e-6);
+    long_gaps += gaps_ms.back() > 40;
   }
+  std::sort(gaps_ms.begin(), gaps_ms.end());
   // A loaded sanitizer build may wake a poll late now and then; the period alone gives ~14.
   EXPECT_LE(skipped, 2);
-  EXPECT_LE(long_gaps, 3) << "of " << frames.size() - 1 << " gaps";
+  EXPECT_LE(long_gaps, 3) << "of " << gaps_ms.size() << " gaps; median " << gaps_ms[gaps_ms.size() / 2] << " ms, longest "
+                          << gaps_ms.back();
 }
 
 TEST(AuroraSession, TxPosesMatchWithinTheAsciiQuantisationIncludingFiveDofSplitter) {
