@@ -452,7 +452,10 @@ def test_the_foot_switch_toggles_the_overlay_cycles_layers_and_captures_a_pose(t
     period = max(float(b["t_s"]) - float(a["t_s"]) for a, b in zip(rows, rows[1:]))
     assert abs(float(off[0][0]["t_s"]) - 1.02) < period + 0.05 and abs(float(off[0][1]["t_s"]) - 2.52) < period + 0.05
     assert {r["layers"] for r in rows if float(r["t_s"]) < 3.4} == {"labels+tools"}
-    assert {r["layers"] for r in rows if float(r["t_s"]) > 3.8} == {"labels"}  # the cycle's next: labels alone
+    # The cycle's next, labels alone, from the first frame started after the press (3.5 s, plus the
+    # debounce): a frame starts once the one before is composed, and a loaded build (ASan) may take
+    # half a second to draw one.
+    assert {b["layers"] for a, b in zip(rows, rows[1:]) if float(a["t_s"]) > 3.57} == {"labels"}
     with open(out / "captured_poses.csv") as f:
         captured = list(csv.DictReader(f))
     assert len(captured) == 1 and Path(captured[0]["image"]).exists()
@@ -618,7 +621,10 @@ def test_the_world_drives_a_simulated_minibird_too(tmp_path):
                                     "calibration_error:": "calibration_error: {}"})
     out = tmp_path / "out"
     m, p = run_ok(scene, out, "--frames", 50)
-    assert m["hidden_fraction"] < 0.5 and m["overlay_error_px"]["count"] > 50
+    # Hidden only while starting, or where a slow build's simulated camera misses the video timeout.
+    assert set(m["hidden_by_reason"]) <= {"frame_too_old", "no_tracker_data", "no_video"}, m["hidden_by_reason"]
+    assert sum(share for reason, share in m["hidden_by_reason"].items() if reason != "no_video") < 0.1
+    assert m["overlay_error_px"]["count"] > 50
     assert m["overlay_error_px"]["mean"] < 4 and m["overlay_error_parts_px"]["calibration"]["max"] < 1e-6
 
 
