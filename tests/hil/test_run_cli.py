@@ -156,7 +156,7 @@ def test_a_sensor_not_seen_hides_the_overlay_and_it_comes_back(tmp_path, fault, 
     # The laparoscope's sensor goes missing (or leaves the tracker's volume) for 0.5 s at the end of every 2 s.
     scene = scene_file(tmp_path, **{"device: sim:aurora": f"device: sim:aurora?tools=2&seed=3&faults={fault}=2:0.5"})
     out = tmp_path / "out"
-    m, p = run_ok(scene, out, "--duration", 7)
+    m, p = run_ok(scene, out, "--duration", 9)
     rows = [r for r in frames_of(out) if r["video"] == "1"]
     # The overlay's hidden stretches that the fault caused (a slow build may say "stale" for a frame
     # or two of one); whole faults only, not one the run's start or end cuts.
@@ -171,13 +171,18 @@ def test_a_sensor_not_seen_hides_the_overlay_and_it_comes_back(tmp_path, fault, 
         # tracker's 25 ms at either end.
         span = (float(last["t_capture_ns"]) - float(first["t_capture_ns"])) / 1e9
         assert abs(span - 0.5) < period + 0.06, span
+    # Two seconds apart, or a whole number of times that: a slow build (ASan, a few video frames a
+    # second) may have no frame inside one fault.
     for a, b in zip(hidden, hidden[1:]):
-        assert abs((float(b[0]["t_capture_ns"]) - float(a[0]["t_capture_ns"])) / 1e9 - 2.0) < period + 0.06
+        apart = (float(b[0]["t_capture_ns"]) - float(a[0]["t_capture_ns"])) / 1e9
+        assert round(apart / 2.0) >= 1 and abs(apart - 2.0 * round(apart / 2.0)) < period + 0.06, apart
     # Between the faults the overlay is back, and never shown with a pose older than the limit.
     assert rows[-1]["shown"] == "1" or rows[-1]["reason"] == reason
     shown = [r for r in rows if r["shown"] == "1"]
     assert len(shown) > len(rows) / 2 and max(number(r, "pose_age_ms") for r in shown) <= 100
-    assert 0.12 < sum(r["reason"] == reason for r in rows) / len(rows) < 0.38
+    # A quarter of the frames fall in a fault (0.5 s in 2), within three binomial deviations.
+    share = sum(r["reason"] == reason for r in rows) / len(rows)
+    assert abs(share - 0.25) < 3 * math.sqrt(0.25 * 0.75 / len(rows)), (share, len(rows))
 
 
 def test_distortion_spikes_are_gated_and_never_drawn(tmp_path):
