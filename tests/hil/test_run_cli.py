@@ -172,10 +172,16 @@ def test_a_sensor_not_seen_hides_the_overlay_and_it_comes_back(tmp_path, fault, 
         span = (float(last["t_capture_ns"]) - float(first["t_capture_ns"])) / 1e9
         assert abs(span - 0.5) < period + 0.06, span
     # Two seconds apart, or a whole number of times that: a slow build (ASan, a few video frames a
-    # second) may have no frame inside one fault.
+    # second) may have no frame inside one fault; but a frame surely inside a fault between is hidden.
+    def captured_s(r):
+        return float(r["t_capture_ns"]) / 1e9
     for a, b in zip(hidden, hidden[1:]):
-        apart = (float(b[0]["t_capture_ns"]) - float(a[0]["t_capture_ns"])) / 1e9
+        apart = captured_s(b[0]) - captured_s(a[0])
         assert round(apart / 2.0) >= 1 and abs(apart - 2.0 * round(apart / 2.0)) < period + 0.06, apart
+        for k in range(1, round(apart / 2.0)):
+            start = captured_s(a[0]) + 2.0 * k
+            inside = [r for r in rows if start + period + 0.06 < captured_s(r) < start + 0.5 - period - 0.06]
+            assert all(r["shown"] == "0" for r in inside), (start, [r["reason"] for r in inside])
     # Between the faults the overlay is back, and never shown with a pose older than the limit.
     assert rows[-1]["shown"] == "1" or rows[-1]["reason"] == reason
     shown = [r for r in rows if r["shown"] == "1"]
