@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <functional>
 #include <random>
 #include <vector>
 
@@ -248,6 +249,44 @@ TEST(FixedLagSmoother, NothingIsSmoothedAcrossAMoveTheFilterRestartedFor) {
   // The last pose before the restart is the filter's own (its chain ends there).
   const std::int64_t last_before = move_at - 25 * kMs;
   EXPECT_EQ(smoothed.at(last_before).pose.T_field_sensor.translation_mm, filtered.at(last_before).pose.T_field_sensor.translation_mm);
+}
+
+TEST(FixedLagSmoother, AChainBrokenByTrackOrStepIndexIsNotSmoothedAcross) {
+  // After a restart the new track's prior covariance is zero, so its gain alone would keep the
+  // states before it unsmoothed. Here the later steps keep their non-zero priors and only the
+  // track or the step index says the chain is broken: the state before the break must be the
+  // filter's own, where the unbroken chain smooths it.
+  PoseFilterConfig c;
+  PoseFilter f(c);
+  std::mt19937_64 rng(7);
+  std::normal_distribution<double> noise(0, c.position_sigma_mm);
+  std::vector<FilteredPose> states;
+  std::vector<FilterStep> steps;
+  for (int k = 0; k < 30; ++k) {
+    const std::int64_t t = static_cast<std::int64_t>(k) * 25 * kMs;
+    const Eigen::Vector3d p = Eigen::Vector3d(0.05 * static_cast<double>(t / kMs), 0, 0) + Eigen::Vector3d(noise(rng), noise(rng), noise(rng));
+    (void)f.update(sample_at(t, p, Eigen::Quaterniond::Identity()));
+    states.push_back(f.state());
+    steps.push_back(f.step());
+  }
+  constexpr std::size_t kBreak = 20;  // the chain breaks between this step and the next
+  for (std::size_t i = kBreak; i < steps.size(); ++i) {
+    ASSERT_TRUE(follows(steps[i - 1], steps[i])) << i;  // one track throughout
+    ASSERT_GT(steps[i].P_prior(0, 0), 0.0) << i;
+  }
+  const auto at_break = [&](const std::function<void(FilterStep&)>& change) {
+    PoseHistory h(64, c.horizon_ns, 8);
+    for (std::size_t i = 0; i < steps.size(); ++i) {
+      FilterStep s = steps[i];
+      if (i > kBreak) change(s);
+      EXPECT_TRUE(h.push(states[i], &s));
+    }
+    return h.at(steps[kBreak].t_ns).pose.T_field_sensor.translation_mm;
+  };
+  const Eigen::Vector3d filtered = states[kBreak].T_field_sensor.translation_mm;
+  EXPECT_GT((at_break([](FilterStep&) {}) - filtered).norm(), 1e-3);  // unbroken: smoothed
+  EXPECT_EQ(at_break([](FilterStep& s) { s.track += 1; }), filtered);
+  EXPECT_EQ(at_break([](FilterStep& s) { s.index += 1; }), filtered);
 }
 
 TEST(FixedLagSmoother, StiffAndExtremeNoiseRatiosStayFiniteAndNoWorseThanTheFilter) {
