@@ -23,7 +23,7 @@ namespace {
 
 constexpr std::int64_t kMs = 1'000'000;
 
-TEST(LatencyHistogram, QuantilesWithinThreePercentOfTheExactOrderStatistics) {
+TEST(LatencyHistogram, QuantilesWithinSixTenthsOfAPercentOfTheExactOrderStatistics) {
   std::mt19937 rng(3);
   std::lognormal_distribution<double> d(std::log(4e6), 1.5);  // around 4 ms, 1 us .. seconds
   std::vector<std::int64_t> v(20000);
@@ -33,7 +33,7 @@ TEST(LatencyHistogram, QuantilesWithinThreePercentOfTheExactOrderStatistics) {
   for (double p : {0.01, 0.5, 0.9, 0.95, 0.99, 0.999}) {
     const auto rank = static_cast<std::size_t>(std::ceil(p * static_cast<double>(v.size())));
     const double exact_ms = static_cast<double>(v[rank - 1]) / 1e6;
-    EXPECT_NEAR(h.quantile(p), exact_ms, 0.03 * exact_ms) << p;
+    EXPECT_NEAR(h.quantile(p), exact_ms, 0.006 * exact_ms) << p;
   }
   EXPECT_DOUBLE_EQ(h.max(), static_cast<double>(v.back()) / 1e6);
   EXPECT_DOUBLE_EQ(h.min(), static_cast<double>(v.front()) / 1e6);
@@ -60,7 +60,7 @@ TEST(LatencyHistogram, EmptyIsNaNAndExtremesAreClampedNotLost) {
   EXPECT_THROW(h.merge(errors), std::logic_error);  // other bins
 }
 
-TEST(LogHistogram, OverlayErrorsInPixelsWithinThreePercentAndNoValueFromNaN) {
+TEST(LogHistogram, OverlayErrorsInPixelsWithinSixTenthsOfAPercentAndNoValueFromNaN) {
   std::mt19937 rng(5);
   std::gamma_distribution<double> d(2.0, 0.2);  // around 0.4 px, a tail to a few px
   std::vector<double> v(50000);
@@ -72,7 +72,7 @@ TEST(LogHistogram, OverlayErrorsInPixelsWithinThreePercentAndNoValueFromNaN) {
   ASSERT_EQ(h.count(), v.size());
   for (double p : {0.5, 0.95, 0.99}) {
     const double exact = v[static_cast<std::size_t>(std::ceil(p * static_cast<double>(v.size()))) - 1];
-    EXPECT_NEAR(h.quantile(p), exact, 0.03 * exact) << p;
+    EXPECT_NEAR(h.quantile(p), exact, 0.006 * exact) << p;
   }
   double sum = 0;
   for (double x : v) sum += x;

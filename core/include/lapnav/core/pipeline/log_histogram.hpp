@@ -2,10 +2,10 @@
 // The spread of a positive quantity over a run of any length (DESIGN.md "The real-time loop":
 // per-stage latency histograms, loop period jitter; and the overlay error of every frame).
 // Recording never allocates, so the real-time threads may call it: fixed log-spaced bins over 8
-// decades from `lowest`, 40 per decade, so each bin is 5.9 % wide. A quantile is the geometric
-// centre of the bin holding the nearest-rank sample, clamped to the exact minimum and maximum, so
-// it is within 3 % of the sample's value; the first and last ranks are the exact minimum and
-// maximum. Count, mean, minimum and maximum are exact. Single-threaded: each owner records its own.
+// decades from `lowest`, 200 per decade, so each bin is 1.16 % wide (12.8 kB a histogram). A
+// quantile is the geometric centre of the bin holding the nearest-rank sample, clamped to the
+// exact minimum and maximum, so it is within 0.58 % of the sample's value (0.26 ms at a 45 ms
+// goal); the first and last ranks are the exact minimum and maximum. Count, mean, minimum and maximum are exact. Single-threaded: each owner records its own.
 #include <array>
 #include <cstdint>
 
@@ -26,7 +26,7 @@ class LogHistogram {
   void merge(const LogHistogram& other);  // one with the same `lowest`
 
  private:
-  static constexpr int kPerDecade = 40;
+  static constexpr int kPerDecade = 200;
   static constexpr int kDecades = 8;
   static constexpr int kBins = kPerDecade * kDecades + 1;  // the last: 1e8 lowest and over
   int bin_of(double v) const;
