@@ -286,6 +286,7 @@ int SimCaptureCard::dqbuf(v4l2_buffer& b) {
   for (Buffer& buf : buffers_)
     if (buf.done && buf.deliver_ns <= now && (!best || buf.info.sequence < best->info.sequence)) best = &buf;
   if (!best) return -EAGAIN;
+  paint(*best);  // a driver that dequeues without polling
   best->done = false;
   b = best->info;
   b.flags &= ~(V4L2_BUF_FLAG_QUEUED | V4L2_BUF_FLAG_DONE);
@@ -331,11 +332,12 @@ bool SimCaptureCard::advance(std::int64_t now) {
     return true;
   }
   if (!streaming_) return false;
-  // A frame is complete (and can be delivered) one period after it starts; its stamp is the
-  // start or the end, plus the jitter of the driver's interrupt.
+  // A frame lands in the oldest queued buffer as it starts and is complete (can be delivered)
+  // one period later; its stamp is the start or the end, plus the jitter of the driver's
+  // interrupt. It is painted later, off the path from its completion to the driver (paint).
   const std::int64_t period = frame_period_ns();
   const std::int64_t stamp_at = cfg_.timestamp_end_of_frame ? period : 0;
-  for (; frame_due_ns(next_sequence_) + period <= now; ++next_sequence_) {
+  for (; frame_due_ns(next_sequence_) <= now; ++next_sequence_) {
     const std::uint32_t seq = next_sequence_;
     if (cfg_.drop_probability > 0 && uniform01(cfg_.seed, kJitterStream, seq, 1) < cfg_.drop_probability) {
       ++counters_.frames_dropped;
@@ -349,9 +351,10 @@ bool SimCaptureCard::advance(std::int64_t now) {
     incoming_.pop_front();
     const std::int64_t jitter = std::llround(cfg_.timestamp_jitter_us * 1e3 * gaussian(cfg_.seed, kJitterStream, seq, 2));
     const std::int64_t t = frame_due_ns(seq) + stamp_at + jitter;
-    fill(b, seq, t);
     b.queued = false;
     b.done = true;
+    b.painted = false;
+    b.t_ns = t;
     b.info.sequence = seq;
     b.info.field = fmt_.field;
     b.info.timestamp.tv_sec = t / hal::kNsPerS;
@@ -366,6 +369,19 @@ bool SimCaptureCard::advance(std::int64_t now) {
   return false;
 }
 
+void SimCaptureCard::paint(Buffer& b) {
+  if (b.painted) return;
+  const std::int64_t started = clock_.now_ns();
+  fill(b, b.info.sequence, b.t_ns);
+  b.painted = true;
+  // The quickest of the last paints, with room: painting when the unit is drawing takes longer,
+  // and a lead grown from those would start the next paint earlier, during the unit's drawing.
+  recent_paints_ns_[paints_++ % recent_paints_ns_.size()] = clock_.now_ns() - started;
+  const std::size_t n = std::min<std::size_t>(paints_, recent_paints_ns_.size());
+  const std::int64_t quickest = *std::min_element(recent_paints_ns_.begin(), recent_paints_ns_.begin() + static_cast<std::ptrdiff_t>(n));
+  paint_lead_ns_ = quickest + quickest / 8 + hal::kNsPerMs;
+}
+
 int SimCaptureCard::poll(int timeout_ms) {
   if (!open_) return -EBADF;
   const std::int64_t deadline = clock_.now_ns() + static_cast<std::int64_t>(timeout_ms) * hal::kNsPerMs;
@@ -374,11 +390,26 @@ int SimCaptureCard::poll(int timeout_ms) {
     if (advance(now)) return -ENODEV;
     if (!streaming_ || (incoming_.empty() && std::none_of(buffers_.begin(), buffers_.end(), [](const Buffer& b) { return b.done; })))
       return -EINVAL;  // V4L2's POLLERR: nothing can ever arrive
-    std::int64_t next = frame_due_ns(next_sequence_) + frame_period_ns();
+    std::int64_t next = frame_due_ns(next_sequence_);
     for (const Buffer& b : buffers_) {
       if (b.done && b.deliver_ns <= now) return 1;
       if (b.done) next = std::min(next, b.deliver_ns);
     }
+    // Nothing to deliver: a frame in progress is painted while the driver waits, as late as its
+    // painting allows (the card's DMA fills it during the frame and takes no CPU; painted early,
+    // the simulated camera's rendering would compete with the unit drawing the frame before).
+    bool painted = false;
+    for (Buffer& b : buffers_) {
+      if (!b.done || b.painted) continue;
+      const std::int64_t paint_at = b.deliver_ns - paint_lead_ns_;
+      if (now < paint_at) {
+        next = std::min(next, paint_at);
+        continue;
+      }
+      paint(b);
+      painted = true;
+    }
+    if (painted) continue;  // time has passed
     if (now >= deadline) return 0;
     clock_.sleep_until_ns(std::min(next, deadline));
   }

@@ -237,6 +237,43 @@ TEST(SimCaptureCard, StreamsThousandsOfFramesOnScheduleWithoutLosingBuffers) {
   EXPECT_EQ(queued, n);
 }
 
+TEST(SimCaptureCard, APaintsTimeIsNotOnThePathFromAFramesCompletionToTheDriver) {
+  // A card's DMA fills the buffer during the frame: the frame can be dequeued as it completes,
+  // a period after its start. A painter that takes 12 ms of the card's time (the simulated
+  // camera draws for about that long) must not make it 12 ms late, and it paints each frame
+  // once, with the frame's own sequence and exact timestamp.
+  constexpr std::int64_t kPaintNs = 12'000'000;
+  const LockstepClock* clock = nullptr;  // set once streaming (REQBUFS primes each buffer unclocked)
+  std::vector<std::pair<std::uint32_t, std::int64_t>> painted;
+  Rig rig({}, [&](std::span<std::uint8_t> img, const v4l2_pix_format&, std::uint32_t seq, std::int64_t t) {
+    img[0] = static_cast<std::uint8_t>(seq);
+    if (!clock) return img.size();
+    painted.emplace_back(seq, t);
+    clock->advance_ns(kPaintNs);
+    return img.size();
+  });
+  ASSERT_EQ(rig.start(4), 4u);
+  clock = &rig.clock;
+  const std::int64_t period = rig.card.frame_period_ns();
+  std::int64_t latest_after_first = 0;
+  for (std::uint32_t i = 0; i < 100; ++i) {
+    v4l2_buffer b{};
+    ASSERT_EQ(rig.next(b), 0) << i;
+    ASSERT_EQ(b.sequence, i);
+    EXPECT_EQ(static_cast<std::uint8_t*>(rig.maps[b.index])[0], static_cast<std::uint8_t>(i));
+    const std::int64_t late = rig.clock.now_ns() - (rig.card.frame_due_ns(i) + period);
+    EXPECT_GE(late, 0) << i;  // never before it is complete
+    // The first paint has no time to go by, so it is painted as it is dequeued.
+    if (i > 0) latest_after_first = std::max(latest_after_first, late);
+    ASSERT_EQ(rig.card.ioctl(VIDIOC_QBUF, &b), 0);
+    ASSERT_EQ(painted.size(), i + 1);
+    EXPECT_EQ(painted[i].first, i);
+    EXPECT_NEAR(static_cast<double>(painted[i].second), static_cast<double>(timestamp_ns(b)), 1000.0);  // the stamp is in us
+  }
+  EXPECT_EQ(latest_after_first, 0);
+  EXPECT_EQ(rig.card.counters().frames_lost_no_buffer, 0u);
+}
+
 TEST(SimCaptureCard, FramesWithNoBufferAreLostAndShowAsSequenceGaps) {
   SimCaptureConfig c;
   c.drop_probability = 0.05;

@@ -9,13 +9,19 @@
 //   nothing is ready, the device being non-blocking), STREAMON/STREAMOFF (STREAMOFF returns
 //   every buffer to the application and restarts the sequence). Anything else: ENOTTY.
 // Frames fall due on the card's own schedule at the configured rate, whether or not a buffer
-// is queued; a frame with no buffer to land in is lost and its sequence number skipped, as on
-// real hardware. A frame can be dequeued once complete, a frame period after it started;
-// its timestamp is CLOCK_MONOTONIC at its start (or end) with Gaussian jitter. Faults: dropped frames, late delivery, unplug (every call then fails with ENODEV
-// until close; open fails until the re-plug time), as often as asked.
+// is queued. As on real hardware, a frame lands in the oldest queued buffer as it starts (none
+// queued: the frame is lost, its sequence number skipped) and can be dequeued once complete, a
+// frame period later; its timestamp is CLOCK_MONOTONIC at its start (or end) with Gaussian
+// jitter. Its picture is painted while the driver waits (poll), just before the frame
+// completes (by the time the last paints took, with room), or as it is dequeued if the driver
+// never waited: a card's DMA fills the buffer during the frame, so the painting's time is kept
+// off the path from the frame's completion to the driver. Faults: dropped frames, late
+// delivery, unplug (every call then fails with ENODEV until close; open fails until the
+// re-plug time), as often as asked.
 // Frames are produced when the driver asks (poll, DQBUF), from the injected clock: no thread.
 #include <linux/videodev2.h>
 
+#include <array>
 #include <cstdint>
 #include <deque>
 #include <functional>
@@ -94,10 +100,12 @@ class SimCaptureCard final : public hal::VideoDevice {
     std::unique_ptr<std::uint8_t[]> data;
     std::size_t length = 0;
     std::int64_t offset = 0;
-    bool queued = false, done = false;
+    bool queued = false, done = false;  // done: holds a frame (in progress, or complete once deliver_ns)
+    bool painted = true;                // the frame's picture is in it
     int mappings = 0;
     v4l2_buffer info{};
     std::int64_t deliver_ns = 0;  // a late frame becomes dequeuable only then
+    std::int64_t t_ns = 0;        // the frame's timestamp, exact
   };
 
   int query_cap(v4l2_capability& cap) const;
@@ -117,6 +125,7 @@ class SimCaptureCard final : public hal::VideoDevice {
   bool advance(std::int64_t now);
   const CaptureMode* mode_for(std::uint32_t w, std::uint32_t h) const;
   void fill(Buffer& b, std::uint32_t sequence, std::int64_t t_ns);
+  void paint(Buffer& b);  // the frame it holds, once
 
   const hal::Clock& clock_;
   SimCaptureConfig cfg_;
@@ -131,6 +140,9 @@ class SimCaptureCard final : public hal::VideoDevice {
   std::deque<std::uint32_t> incoming_;  // queued by the application, in order
   std::int64_t stream_t0_ns_ = 0;
   std::uint32_t next_sequence_ = 0;
+  std::int64_t paint_lead_ns_ = 0;  // how long before its delivery a frame is painted
+  std::array<std::int64_t, 16> recent_paints_ns_{};  // how long the last paints took
+  std::size_t paints_ = 0;
 };
 
 // Bytes per line and image size of a format (the layouts this card produces; for MJPEG, no
