@@ -4,7 +4,9 @@ against its goal as a ratio (under 1: met), on this machine, headless, llvmpipe:
               the liver scene, and with its video the simulated card's test pattern instead of
               the simulated camera's picture (whose rendering shares the unit's two cores);
   jitter      the render period's deviation at 60 Hz (the simulated card's 1280x720 test pattern), p99 / 1 ms,
-              without and with SCHED_FIFO;
+              without and with SCHED_FIFO; and, as the baseline, the timer floor: the same p99
+              for a bare loop that only sleeps to 60 Hz deadlines, run just before on this VM
+              (whose own wake-ups vary from minute to minute), and the unit's p99 over it;
   software    the overlay error the unit adds itself with true calibrations and a noiseless
               tracker (filter lag, interpolation, timestamps, projection), mean px / 0.5 px;
               and, since nearly all of it is the pose filter's lag, the error against the
@@ -60,6 +62,35 @@ def run(lapnav, scene, seconds, folder, sample_rss=False):
     if p.returncode != 0:
         raise SystemExit(f"lapnav run {scene} failed: {err}")
     return json.loads(metrics.read_text()), rss
+
+
+# A bare thread sleeping to 60 Hz deadlines (SCHED_FIFO when asked and permitted): the period
+# deviation's p99 in ms, what this machine gives any thread at that moment.
+TIMER_FLOOR = r'''
+import os, sys, time
+if sys.argv[1] == "true":
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(60))
+    except PermissionError:
+        pass
+period, n = 1e9 / 60, int(float(sys.argv[2]) * 60)
+start, previous, deviations = time.monotonic_ns(), None, []
+for k in range(1, n + 1):
+    wait = start + k * period - time.monotonic_ns()
+    if wait > 0:
+        time.sleep(wait / 1e9)
+    now = time.monotonic_ns()
+    if previous is not None:
+        deviations.append(abs(now - previous - period) / 1e6)
+    previous = now
+deviations.sort()
+print(deviations[-(-99 * len(deviations) // 100) - 1])
+'''
+
+
+def timer_floor_p99_ms(fifo, seconds):
+    out = subprocess.run(["/usr/bin/python3", "-c", TIMER_FLOOR, fifo, str(seconds)], capture_output=True, text=True, check=True)
+    return float(out.stdout)
 
 
 def responsiveness_sweep(lapnav, folder, seconds=12):
@@ -125,9 +156,12 @@ def main():
             jitter.write_text("name: 60 Hz test pattern\ntracker: {device: \"sim:aurora?tools=1\"}\n"
                               "video: {device: \"sim:pattern\", format: YUYV, size: 1280x720, fps: 60}\nlayers: [video, hud]\n"
                               f"realtime: {{fifo: {fifo}}}\n")
+            floor = timer_floor_p99_ms(fifo, 20)
             m, _ = run(a.lapnav, jitter, 20, tmp)
             suffix = "_fifo" if fifo == "true" else ""
+            rows.append((f"timer_floor_p99_ms_at_60hz{suffix}", floor, 1.0))
             rows.append((f"jitter_p99_ms_at_60hz{suffix}", m["jitter_ms"]["p99"], 1.0))
+            rows.append((f"jitter_p99_over_timer_floor{suffix}", m["jitter_ms"]["p99"] / floor, float("nan")))
             rows.append((f"fps_at_60hz{suffix}", m["fps"], 60))
 
         volume = scene_with(tmp, "volume.yaml", **{"layers:": "layers: [video, volume, labels, tools, hud]"})
