@@ -176,7 +176,7 @@ const std::vector<std::uint8_t>& SceneCamera::render_rgb(const core::Pose& T_cam
   for (std::size_t i = 0, j = 0; i < rgba.size() / 4; ++i)
     for (std::size_t k = 0; k < 3; ++k, ++j) {
       const float level = 255 * rgba[4 * i + k] + (noise_.empty() ? 0.0f : noise_[(start + j) & mask]);
-      rgb_[3 * i + k] = static_cast<std::uint8_t>(std::clamp(std::lround(level), 0L, 255L));
+      rgb_[3 * i + k] = to_byte(level);
     }
   return rgb_;
 }

@@ -10,8 +10,6 @@
 namespace lapnav::sim {
 namespace {
 
-std::uint8_t clamp8(double v) { return static_cast<std::uint8_t>(std::clamp(std::lround(v), 0L, 255L)); }
-
 // ITU-R BT.601, limited range (what SMPTE 170M video and OpenCV's YUV conversions use).
 void rgb_to_yuv(double r, double g, double b, double& y, double& u, double& v) {
   y = 16 + (65.481 * r + 128.553 * g + 24.966 * b) / 255;
@@ -47,7 +45,7 @@ std::size_t encode_rgb(std::span<const std::uint8_t> rgb, const v4l2_pix_format&
           rgb_to_yuv(px(x, y, 0), px(x, y, 1), px(x, y, 2), y0, u0, v0);
           rgb_to_yuv(px(x + 1, y, 0), px(x + 1, y, 1), px(x + 1, y, 2), y1, u1, v1);
           std::uint8_t* o = &out[y * fmt.bytesperline + x * 2];
-          const std::uint8_t yy0 = clamp8(y0), yy1 = clamp8(y1), u = clamp8((u0 + u1) / 2), v = clamp8((v0 + v1) / 2);
+          const std::uint8_t yy0 = to_byte(y0), yy1 = to_byte(y1), u = to_byte((u0 + u1) / 2), v = to_byte((v0 + v1) / 2);
           if (uyvy) {
             o[0] = u, o[1] = yy0, o[2] = v, o[3] = yy1;
           } else {
@@ -65,11 +63,11 @@ std::size_t encode_rgb(std::span<const std::uint8_t> rgb, const v4l2_pix_format&
             for (std::uint32_t dx = 0; dx < 2; ++dx) {
               double yy, u, v;
               rgb_to_yuv(px(x + dx, y + dy, 0), px(x + dx, y + dy, 1), px(x + dx, y + dy, 2), yy, u, v);
-              out[(y + dy) * fmt.bytesperline + x + dx] = clamp8(yy);
+              out[(y + dy) * fmt.bytesperline + x + dx] = to_byte(yy);
               su += u, sv += v;
             }
-          uv[(y / 2) * fmt.bytesperline + x] = clamp8(su / 4);
-          uv[(y / 2) * fmt.bytesperline + x + 1] = clamp8(sv / 4);
+          uv[(y / 2) * fmt.bytesperline + x] = to_byte(su / 4);
+          uv[(y / 2) * fmt.bytesperline + x + 1] = to_byte(sv / 4);
         }
       return fmt.sizeimage;
     }

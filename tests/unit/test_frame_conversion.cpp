@@ -3,7 +3,9 @@
 // the test pattern's barcode read back from converted frames, through the card and driver.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <iomanip>
 #include <filesystem>
 #include <random>
 #include <vector>
@@ -79,6 +81,23 @@ void yuv_at(const v4l2_pix_format& f, const std::vector<std::uint8_t>& b, std::u
   } else {
     Y = p[1 + (x & 1) * 2], U = p[0], V = p[2];
   }
+}
+
+TEST(FrameConversion, ToByteIsLroundClampedForEveryHalfAndItsNeighbours) {
+  // The encoders' rounding (sim::to_byte) must be std::lround clamped to 0..255, bit for bit:
+  // on a fine grid, at every half and one ulp either side of it, and out of range (where
+  // lround itself still fits a long: beyond, lround's value is unspecified and to_byte clamps).
+  const auto reference = [](double v) { return static_cast<std::uint8_t>(std::clamp(std::lround(v), 0L, 255L)); };
+  std::vector<double> values = {-1e15, -256.5, -0.5, -0.0, 0.0, 255.0, 255.49999999999997, 255.5, 1e15};
+  for (int k = -2048; k <= 258 * 1024; ++k) values.push_back(k / 1024.0);
+  for (int k = -1; k <= 256; ++k)
+    for (const double half : {k + 0.5, static_cast<double>(static_cast<float>(k + 0.5))})
+      values.insert(values.end(), {half, std::nextafter(half, -1e9), std::nextafter(half, 1e9),
+                                   static_cast<double>(std::nextafter(static_cast<float>(half), -1e9f))});
+  for (const double v : values) ASSERT_EQ(sim::to_byte(v), reference(v)) << std::setprecision(17) << v;
+  EXPECT_EQ(sim::to_byte(std::nan("")), 0);
+  EXPECT_EQ(sim::to_byte(1e300), 255);
+  EXPECT_EQ(sim::to_byte(-1e300), 0);
 }
 
 TEST(FrameConversion, EveryFormatMatchesAnExactDecodeWithinOneLevel) {

@@ -20,6 +20,16 @@
 
 namespace lapnav::sim {
 
+// The nearest byte to v: std::lround(v) clamped to 0..255, halves away from zero, exactly, but
+// inline (the library call for every channel of every pixel was a quarter of the simulated
+// camera's time). Within 0..255, v - trunc(v) is exact (Sterbenz).
+inline std::uint8_t to_byte(double v) {
+  if (!(v > 0)) return 0;  // and NaN
+  if (v >= 255) return 255;
+  const auto whole = static_cast<std::uint8_t>(v);
+  return static_cast<std::uint8_t>(whole + (v - whole >= 0.5));
+}
+
 // Rows [row_begin, row_end) only (rounded out to whole chroma blocks), or the whole image.
 std::size_t encode_rgb(std::span<const std::uint8_t> rgb, const v4l2_pix_format& fmt, std::span<std::uint8_t> out,
                        std::uint32_t row_begin = 0, std::uint32_t row_end = UINT32_MAX);
