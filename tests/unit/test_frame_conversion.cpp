@@ -5,8 +5,8 @@
 
 #include <algorithm>
 #include <cmath>
-#include <iomanip>
 #include <filesystem>
+#include <iomanip>
 #include <random>
 #include <vector>
 

@@ -263,7 +263,7 @@ TEST(SimCaptureCard, APaintsTimeIsNotOnThePathFromAFramesCompletionToTheDriver) 
     EXPECT_EQ(static_cast<std::uint8_t*>(rig.maps[b.index])[0], static_cast<std::uint8_t>(i));
     const std::int64_t late = rig.clock.now_ns() - (rig.card.frame_due_ns(i) + period);
     EXPECT_GE(late, 0) << i;  // never before it is complete
-    // The first paint has no time to go by, so it is painted as it is dequeued.
+    // The first frame is painted as it is dequeued: no paint had been timed yet to lead it by.
     if (i > 0) latest_after_first = std::max(latest_after_first, late);
     ASSERT_EQ(rig.card.ioctl(VIDIOC_QBUF, &b), 0);
     ASSERT_EQ(painted.size(), i + 1);
@@ -271,6 +271,14 @@ TEST(SimCaptureCard, APaintsTimeIsNotOnThePathFromAFramesCompletionToTheDriver) 
     EXPECT_NEAR(static_cast<double>(painted[i].second), static_cast<double>(timestamp_ns(b)), 1000.0);  // the stamp is in us
   }
   EXPECT_EQ(latest_after_first, 0);
+  // A driver that dequeues without ever waiting in poll still gets the frame's picture.
+  rig.clock.advance_ns(2 * period);
+  v4l2_buffer b = Rig::buffer(0);
+  ASSERT_EQ(rig.card.ioctl(VIDIOC_DQBUF, &b), 0);
+  EXPECT_EQ(b.sequence, 100u);
+  EXPECT_EQ(static_cast<std::uint8_t*>(rig.maps[b.index])[0], std::uint8_t{100});
+  ASSERT_EQ(painted.size(), 101u);
+  EXPECT_EQ(painted[100].first, 100u);
   EXPECT_EQ(rig.card.counters().frames_lost_no_buffer, 0u);
 }
 
