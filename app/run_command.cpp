@@ -45,12 +45,15 @@ int run_run(const RunCommandOptions& o) {
   }
   if (!o.metrics.empty())
     if (auto why = unwritable(o.metrics)) return fail("--metrics " + *why);
+  RunOptions run_options{o.frames, o.duration_s, o.window, o.snapshot_every, o.out_dir, stop_requested, {}};
+  // Before the GL context starts the driver's threads. In 10-minute runs on the liver scene the
+  // resident heap crept 1.9 MB with glibc's arenas, and not at all with this (2026-12-22).
+  if (scene.value().lock_memory) hal::reserve_heap(16u << 20, 32u << 20, run_options.realtime);
   auto context = o.window ? render::EglContext::create_x11_window(scene.value().width, scene.value().height, "lapnav: " + scene.value().name)
                           : render::EglContext::create_headless();
   if (!context) return fail(context.error().message);
   auto assets = build_scene_assets(scene.value(), hal::monotonic_clock().now_ns());
   if (!assets) return fail(assets.error().message);
-  RunOptions run_options{o.frames, o.duration_s, o.window, o.snapshot_every, o.out_dir, stop_requested};
   auto run = run_scene(scene.value(), assets.value(), *context.value(), run_options);
   if (!run) return fail(run.error().message);
   const nlohmann::json metrics = run_metrics(scene.value(), run.value());

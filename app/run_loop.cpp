@@ -174,7 +174,8 @@ core::Result<RunResult> run_scene(const SceneConfig& scene, SceneAssets& assets,
   RunResult result;
   result.gl_description = context.description();
   std::optional<hal::ProcessRealtime> process_realtime;
-  if (scene.lock_memory || scene.cpu_dma_latency) process_realtime.emplace(result.realtime);
+  result.realtime = options.realtime;
+  if (scene.lock_memory || scene.cpu_dma_latency) process_realtime.emplace(scene.lock_memory, scene.cpu_dma_latency, result.realtime);
   hal::setup_this_thread(as_configured(kRenderThread, scene), result.realtime);
   if (!scene.fifo) result.realtime.refused.push_back("SCHED_FIFO off in this scene (realtime.fifo: false)");
 

@@ -49,6 +49,7 @@ struct RunOptions {
   int snapshot_every = 0;   // 0: none
   std::string out_dir;      // the frame log (frames.csv), snapshots and captured frames; empty: none
   bool (*stop_requested)() = nullptr;  // polled once a frame: true ends the run (a signal)
+  hal::RealtimeReport realtime;        // what was set up before the run (the heap), for its report
 };
 
 // The stages of DESIGN.md's loop, each stamped (milliseconds in the report).

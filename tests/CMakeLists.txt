@@ -120,6 +120,8 @@ lapnav_unit_test(test_bird_session)
 target_link_libraries(test_bird_session PRIVATE emtracker sim)
 lapnav_unit_test(test_hal)
 target_link_libraries(test_hal PRIVATE hal)
+lapnav_unit_test(test_realtime)
+target_link_libraries(test_realtime PRIVATE hal)
 
 lapnav_unit_test(test_capture_replay)
 target_link_libraries(test_capture_replay PRIVATE emtracker sim)

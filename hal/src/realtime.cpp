@@ -1,12 +1,15 @@
 #include "lapnav/hal/realtime.hpp"
 
 #include <fcntl.h>
+#include <malloc.h>
 #include <pthread.h>
 #include <sched.h>
 #include <sys/mman.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
+#include <climits>
 #include <cstdint>
 #include <cstring>
 
@@ -41,13 +44,25 @@ void setup_this_thread(const ThreadSpec& spec, RealtimeReport& report) {
   }
 }
 
-ProcessRealtime::ProcessRealtime(RealtimeReport& report) {
-  if (mlockall(MCL_CURRENT | MCL_FUTURE) == 0) {
-    locked_ = true;
-    report.applied.push_back("memory locked (mlockall)");
-  } else {
-    report.refused.push_back(std::string("mlockall not permitted (") + std::strerror(errno) + "): memory may be paged");
+void reserve_heap(std::size_t pad_bytes, std::size_t mmap_bytes, RealtimeReport& report) {
+  const auto as_int = [](std::size_t bytes) { return static_cast<int>(std::min<std::size_t>(bytes, INT_MAX)); };
+  const std::string what = "one malloc arena, grown " + std::to_string(pad_bytes >> 20) + " MiB at a time";
+  if (mallopt(M_ARENA_MAX, 1) == 1 && mallopt(M_TOP_PAD, as_int(pad_bytes)) == 1 && mallopt(M_MMAP_THRESHOLD, as_int(mmap_bytes)) == 1)
+    report.applied.push_back("heap: " + what);
+  else
+    report.refused.push_back("heap: " + what + ": refused by this allocator (not glibc's malloc), so the heap may creep");
+}
+
+ProcessRealtime::ProcessRealtime(bool lock_memory, bool hold_dma_latency, RealtimeReport& report) {
+  if (lock_memory) {
+    if (mlockall(MCL_CURRENT | MCL_FUTURE) == 0) {
+      locked_ = true;
+      report.applied.push_back("memory locked (mlockall)");
+    } else {
+      report.refused.push_back(std::string("mlockall not permitted (") + std::strerror(errno) + "): memory may be paged");
+    }
   }
+  if (!hold_dma_latency) return;
   dma_latency_fd_ = ::open("/dev/cpu_dma_latency", O_WRONLY | O_CLOEXEC);
   const std::int32_t zero_us = 0;
   if (dma_latency_fd_ >= 0 && ::write(dma_latency_fd_, &zero_us, sizeof zero_us) == sizeof zero_us) {

@@ -7,7 +7,11 @@
 //   CPU affinity (a CPU the machine does not have is reported, not applied);
 //   mlockall(MCL_CURRENT | MCL_FUTURE), so no page of the process is swapped out or faulted in
 //     late (needs RLIMIT_MEMLOCK);
-//   /dev/cpu_dma_latency held at 0 us, so no CPU enters a deep idle state while the unit runs.
+//   /dev/cpu_dma_latency held at 0 us, so no CPU enters a deep idle state while the unit runs;
+//   one malloc arena for every thread, grown a fixed pad at a time (the heap reservation of the
+//     Linux real-time wiki's "Memory for Real-time Applications"), so that with memory locked
+//     the heap's resident size is set once and not crept up, page by page, by fragmentation.
+#include <cstddef>
 #include <string>
 #include <vector>
 
@@ -27,10 +31,17 @@ struct RealtimeReport {
 // Names the calling thread and applies its spec.
 void setup_this_thread(const ThreadSpec& spec, RealtimeReport& report);
 
-// Process-wide: mlockall and the DMA latency request, held until the object goes.
+// Process-wide, and before a second thread allocates (a GL context starts the driver's threads):
+// every thread's malloc from the one main arena, which grows by at least `pad_bytes` at a time,
+// and blocks from `mmap_bytes` up mapped on their own (setting the pad turns off glibc's
+// moving mmap threshold, whose ceiling is 32 MiB). Refused by an allocator that is not glibc's
+// (the sanitizers').
+void reserve_heap(std::size_t pad_bytes, std::size_t mmap_bytes, RealtimeReport& report);
+
+// Process-wide: mlockall and the DMA latency request, each when asked, held until the object goes.
 class ProcessRealtime {
  public:
-  explicit ProcessRealtime(RealtimeReport& report);
+  ProcessRealtime(bool lock_memory, bool hold_dma_latency, RealtimeReport& report);
   ~ProcessRealtime();
   ProcessRealtime(const ProcessRealtime&) = delete;
   ProcessRealtime& operator=(const ProcessRealtime&) = delete;
