@@ -15,18 +15,23 @@
 #include <thread>
 #include <vector>
 
-#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
-#define LAPNAV_SANITIZED 1
+// gcc says __SANITIZE_ADDRESS__ and __SANITIZE_THREAD__, clang __has_feature (which gcc 12 lacks).
+#if defined(__SANITIZE_ADDRESS__)
+#define LAPNAV_ASAN 1
+#elif defined(__SANITIZE_THREAD__)
+#define LAPNAV_TSAN 1
 #elif defined(__has_feature)
-#if __has_feature(address_sanitizer) || __has_feature(thread_sanitizer)
-#define LAPNAV_SANITIZED 1
+#if __has_feature(address_sanitizer)
+#define LAPNAV_ASAN 1
+#elif __has_feature(thread_sanitizer)
+#define LAPNAV_TSAN 1
 #endif
 #endif
 
 namespace lapnav::hal {
 namespace {
 
-#ifndef LAPNAV_SANITIZED
+#if !defined(LAPNAV_ASAN) && !defined(LAPNAV_TSAN)
 constexpr std::size_t kPad = 8u << 20;
 
 // How many arenas glibc's malloc has, by its own report.
@@ -93,7 +98,7 @@ TEST(ReserveHeap, EveryThreadAllocatesFromOneArenaThatGrowsByThePad) {
 }
 #else
 TEST(ReserveHeap, TheSanitizersAllocatorIsReportedNotPretendedFor) {
-#if defined(__SANITIZE_ADDRESS__) || (defined(__has_feature) && __has_feature(address_sanitizer))
+#ifdef LAPNAV_ASAN
   RealtimeReport report;
   reserve_heap(8u << 20, 32u << 20, report);  // ASan's mallopt refuses: the line says so
   ASSERT_EQ(report.refused.size(), 1u);
