@@ -34,8 +34,8 @@ void setup_this_thread(const ThreadSpec& spec, RealtimeReport& report);
 // Process-wide, and before a second thread allocates (a GL context starts the driver's threads):
 // every thread's malloc from the one main arena, which grows by at least `pad_bytes` at a time,
 // and blocks from `mmap_bytes` up mapped on their own (setting the pad turns off glibc's
-// moving mmap threshold, whose ceiling is 32 MiB). Refused by an allocator that is not glibc's
-// (the sanitizers').
+// moving mmap threshold, whose ceiling is 32 MiB). Refused by ASan's allocator; under TSan's,
+// mallopt still reaches glibc and reports success for a heap that is not in use.
 void reserve_heap(std::size_t pad_bytes, std::size_t mmap_bytes, RealtimeReport& report);
 
 // Process-wide: mlockall and the DMA latency request, each when asked, held until the object goes.
