@@ -7,8 +7,9 @@
 namespace lapnav::app {
 namespace {
 
-// The simulated laparoscope's liver: on llvmpipe, 60k triangles took 29 ms a frame, 6k 13 ms,
-// and the camera shares the two cores with the unit; the shading hides the facets.
+// The simulated laparoscope's liver: on llvmpipe, a frame of 60k triangles takes 32 ms, of 6k
+// 16 ms (bench_liver_scene), and the camera shares the two cores with the unit; the shading
+// hides the facets.
 constexpr std::size_t kSceneCameraTriangles = 6000;
 
 }  // namespace

@@ -7,8 +7,12 @@
 //     and volume; each as a ratio to the frame time of the video alone, measured beside it;
 //   error against run time at 768x576: the skipping block size (image difference from no
 //     skipping, which should be nil) and the label meshes' triangle budget (image difference
-//     from the full meshes), each next to its frame time.
-// Writes build/reports/liver_scene_fps.csv, liver_block_size.csv and liver_mesh_budget.csv.
+//     from the full meshes), each next to its frame time;
+//   the simulated laparoscope's picture (sim/scene_camera.hpp), which shares the two cores with
+//     the unit in `lapnav run`: its wall and CPU time a frame (painted and encoded as YUYV) for
+//     its triangle budget, x the 40 ms frame period, and its difference from 60000 triangles'.
+// Writes build/reports/liver_scene_fps.csv, liver_block_size.csv, liver_mesh_budget.csv and
+// scene_camera_cost.csv.
 #include <linux/videodev2.h>
 
 #include <Eigen/Geometry>
@@ -16,6 +20,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <ctime>
 #include <filesystem>
 #include <functional>
 
@@ -25,6 +30,8 @@
 #include "lapnav/render/render_target.hpp"
 #include "lapnav/render/scene.hpp"
 #include "lapnav/sim/liver_phantom.hpp"
+#include "lapnav/sim/scene_camera.hpp"
+#include "lapnav/sim/test_pattern.hpp"
 
 namespace core = lapnav::core;
 namespace render = lapnav::render;
@@ -35,6 +42,13 @@ namespace {
 using Clock = std::chrono::steady_clock;
 
 double seconds_since(Clock::time_point start) { return std::chrono::duration<double>(Clock::now() - start).count(); }
+
+// Every thread's, llvmpipe's included.
+double process_cpu_ms() {
+  timespec t{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+  return 1e3 * static_cast<double>(t.tv_sec) + 1e-6 * static_cast<double>(t.tv_nsec);
+}
 
 std::vector<render::LabelMesh> label_meshes(const sim::LiverPhantom& p, std::size_t budget) {
   std::vector<render::LabelMesh> meshes;
@@ -237,5 +251,39 @@ int main() {
     if (budgets) std::fprintf(budgets, "%zu,%zu,%.6f,%.6f,%.2f,%.3f,%.3f\n", b, n, d.rms, d.max, ms, ms / full_ms, mesh_seconds);
   }
   if (budgets) std::fclose(budgets);
+
+  // Each camera with the same noise seed draws the same noise for its frames: the pictures'
+  // difference is the mesh's.
+  std::FILE* camera = std::fopen("build/reports/scene_camera_cost.csv", "w");
+  if (camera) std::fprintf(camera, "triangle_budget,rms_levels,max_levels,wall_ms,cpu_ms,wall_ratio_to_frame_period\n");
+  std::printf("\nsimulated laparoscope, 768x576 YUYV (lapnav run draws 6000)\n%-12s %10s %10s %10s %10s %12s\n", "budget",
+              "RMS level", "max level", "wall ms", "CPU ms", "x 40 ms");
+  const core::CameraModel laparoscope = lens(768, 576, true);
+  v4l2_pix_format yuyv{};
+  yuyv.width = 768, yuyv.height = 576, yuyv.pixelformat = V4L2_PIX_FMT_YUYV, yuyv.bytesperline = 768 * 2, yuyv.sizeimage = 768 * 576 * 2;
+  std::vector<std::uint8_t> card_buffer(yuyv.sizeimage);
+  std::vector<float> finest;
+  for (const std::size_t b : {std::size_t{60000}, std::size_t{20000}, std::size_t{6000}, std::size_t{2000}}) {
+    auto scope = sim::SceneCamera::create(phantom, laparoscope, {.triangle_budget = b});
+    if (!scope) {
+      std::fprintf(stderr, "bench_liver_scene: %s\n", scope.error().message.c_str());
+      return 1;
+    }
+    const auto paint = [&] { sim::encode_rgb(scope.value().render_rgb(pose), yuyv, card_buffer); };
+    paint();
+    paint();
+    const int frames = 20;
+    const double cpu_start = process_cpu_ms();
+    const auto wall_start = Clock::now();
+    for (int i = 0; i < frames; ++i) paint();
+    const double wall_ms = 1000 * seconds_since(wall_start) / frames, cpu_ms = (process_cpu_ms() - cpu_start) / frames;
+    const std::vector<std::uint8_t>& rgb = scope.value().render_rgb(pose);
+    const std::vector<float> picture(rgb.begin(), rgb.end());
+    if (finest.empty()) finest = picture;
+    const Difference d = difference(picture, finest);
+    std::printf("%-12zu %10.2f %10.0f %10.1f %10.1f %12.2f\n", b, d.rms, d.max, wall_ms, cpu_ms, wall_ms / 40);
+    if (camera) std::fprintf(camera, "%zu,%.3f,%.0f,%.2f,%.2f,%.3f\n", b, d.rms, d.max, wall_ms, cpu_ms, wall_ms / 40);
+  }
+  if (camera) std::fclose(camera);
   return 0;
 }

@@ -48,6 +48,18 @@ void main() {
 
 const Eigen::Vector4f wall(0.2f, 0.04f, 0.04f, 1);
 
+// The pinhole image, sampled bilinearly at each lens pixel's ray.
+core::Result<render::RenderTarget> pinhole_target(const core::CameraModel& pinhole, render::ColourFormat format) {
+  auto target = render::RenderTarget::create(pinhole.width, pinhole.height, format);
+  if (!target) return target;
+  glBindTexture(GL_TEXTURE_2D, target.value().colour_texture());
+  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_LINEAR);
+  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
+  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
+  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
+  return target;
+}
+
 }  // namespace
 
 core::Result<SceneCamera> SceneCamera::create(const LiverPhantom& phantom, const core::CameraModel& lens, const SceneCameraOptions& options) {
@@ -69,7 +81,7 @@ core::Result<SceneCamera> SceneCamera::create(const LiverPhantom& phantom, const
   // Where each lens pixel's ray goes, undistorted; the pinhole wide enough for all of them.
   std::vector<Eigen::Vector2d> rays(std::size_t{lens.width} * lens.height);
   std::vector<bool> reached(rays.size());
-  double reach = 0;
+  Eigen::Vector2d reach = Eigen::Vector2d::Zero();  // the widest ray's |x| and |y| (normalised)
   for (std::uint32_t v = 0; v < lens.height; ++v)
     for (std::uint32_t u = 0; u < lens.width; ++u) {
       const std::size_t i = std::size_t{v} * lens.width + u;
@@ -77,14 +89,17 @@ core::Result<SceneCamera> SceneCamera::create(const LiverPhantom& phantom, const
       reached[i] = undistorted.has_value();
       if (!undistorted) continue;
       rays[i] = *undistorted;
-      reach = std::max(reach, rays[i].cwiseAbs().maxCoeff());
+      reach = reach.cwiseMax(rays[i].cwiseAbs());
     }
   c.pinhole_.fx = lens.fx;
   c.pinhole_.fy = lens.fy;
   c.pinhole_.skew = lens.skew;
-  const auto side = static_cast<std::uint32_t>(std::ceil(2 * reach * std::max(lens.fx, lens.fy))) + 4;
-  c.pinhole_.width = c.pinhole_.height = std::min<std::uint32_t>(side, 4096);
-  c.pinhole_.cx = c.pinhole_.cy = (c.pinhole_.width - 1) / 2.0;
+  // As wide and as high as the field (a 4:3 lens' field is not square), centred, (4.5).
+  const auto extent = [](double half_pixels) { return std::min<std::uint32_t>(static_cast<std::uint32_t>(std::ceil(2 * half_pixels)) + 4, 4096); };
+  c.pinhole_.width = extent(lens.fx * reach.x() + std::abs(lens.skew) * reach.y());
+  c.pinhole_.height = extent(lens.fy * reach.y());
+  c.pinhole_.cx = (c.pinhole_.width - 1) / 2.0;
+  c.pinhole_.cy = (c.pinhole_.height - 1) / 2.0;
   std::vector<float> map(2 * rays.size(), -1.0f);
   for (std::size_t i = 0; i < rays.size(); ++i) {
     if (!reached[i]) continue;
@@ -92,17 +107,12 @@ core::Result<SceneCamera> SceneCamera::create(const LiverPhantom& phantom, const
     map[2 * i] = static_cast<float>((p.x() + 0.5) / c.pinhole_.width);
     map[2 * i + 1] = static_cast<float>((c.pinhole_.height - 0.5 - p.y()) / c.pinhole_.height);  // texel row 0 at the bottom
   }
-  auto wide = render::RenderTarget::create(c.pinhole_.width, c.pinhole_.height, render::ColourFormat::rgba32f);
+  auto wide = pinhole_target(c.pinhole_, render::ColourFormat::rgba8);
   auto image = render::RenderTarget::create(lens.width, lens.height, render::ColourFormat::rgba32f);
   if (!wide) return wide.error();
   if (!image) return image.error();
   c.wide_.emplace(std::move(wide.value()));
   c.image_.emplace(std::move(image.value()));
-  glBindTexture(GL_TEXTURE_2D, c.wide_->colour_texture());
-  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_LINEAR);
-  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
-  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
-  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
   c.map_ = render::make_texture(GL_TEXTURE_2D);
   glBindTexture(GL_TEXTURE_2D, c.map_.name());
   glTexStorage2D(GL_TEXTURE_2D, 1, GL_RG32F, static_cast<GLsizei>(lens.width), static_cast<GLsizei>(lens.height));
@@ -131,8 +141,9 @@ const std::vector<float>& SceneCamera::draw(const core::Pose& T_camera_ct, bool 
   GLint bound = 0, viewport[4];
   glGetIntegerv(GL_FRAMEBUFFER_BINDING, &bound);
   glGetIntegerv(GL_VIEWPORT, viewport);
-  // 1. The pinhole image.
-  wide_->bind();
+  // 1. The pinhole image: the picture in 8 bits, the CT points in floats.
+  const render::RenderTarget& wide = positions ? *wide_points_ : *wide_;
+  wide.bind();
   const Eigen::Vector4f background = positions ? Eigen::Vector4f::Zero() : wall;
   glClearColor(background[0], background[1], background[2], background[3]);
   glClearDepthf(1);
@@ -159,7 +170,7 @@ const std::vector<float>& SceneCamera::draw(const core::Pose& T_camera_ct, bool 
   glActiveTexture(GL_TEXTURE1);
   glBindTexture(GL_TEXTURE_2D, map_.name());
   glActiveTexture(GL_TEXTURE0);
-  glBindTexture(GL_TEXTURE_2D, wide_->colour_texture());
+  glBindTexture(GL_TEXTURE_2D, wide.colour_texture());
   glDrawArrays(GL_TRIANGLES, 0, 3);
   image_->read_rgba32f(rgba_);
   glBindFramebuffer(GL_FRAMEBUFFER, static_cast<GLuint>(bound));
@@ -181,7 +192,12 @@ const std::vector<std::uint8_t>& SceneCamera::render_rgb(const core::Pose& T_cam
   return rgb_;
 }
 
-std::vector<float> SceneCamera::render_surface_points(const core::Pose& T_camera_ct) {
+core::Result<std::vector<float>> SceneCamera::render_surface_points(const core::Pose& T_camera_ct) {
+  if (!wide_points_) {  // made on the first call: the unit's feed never asks
+    auto target = pinhole_target(pinhole_, render::ColourFormat::rgba32f);
+    if (!target) return target.error();
+    wide_points_.emplace(std::move(target.value()));
+  }
   std::vector<float> points = draw(T_camera_ct, true);  // a copy: the test's to keep
   for (std::size_t i = 3; i < points.size(); i += 4)
     if (points[i] != 1.0f) points[i - 3] = points[i - 2] = points[i - 1] = points[i] = 0;  // straddles the outline

@@ -44,7 +44,9 @@ TEST_F(SceneCameraTest, EveryLiverPointShownLiesWhereTheLensProjectsIt) {
   auto camera = SceneCamera::create(phantom(), lens());
   ASSERT_TRUE(camera) << camera.error().message;
   const core::Pose T = T_camera_ct();
-  const std::vector<float> points = camera.value().render_surface_points(T);
+  const auto shown_points = camera.value().render_surface_points(T);
+  ASSERT_TRUE(shown_points) << shown_points.error().message;
+  const std::vector<float>& points = shown_points.value();
   double worst = 0, sum2 = 0;
   int shown = 0;
   for (std::uint32_t v = 0; v < lens().height; ++v)
@@ -69,7 +71,9 @@ TEST_F(SceneCameraTest, PictureIsTheLiverOverTheWallWithTheNoiseAsked) {
   auto camera = SceneCamera::create(phantom(), lens(), o);
   ASSERT_TRUE(camera);
   const core::Pose T = T_camera_ct();
-  const std::vector<float> points = camera.value().render_surface_points(T);
+  const auto shown_points = camera.value().render_surface_points(T);
+  ASSERT_TRUE(shown_points) << shown_points.error().message;
+  const std::vector<float>& points = shown_points.value();
   const std::vector<std::uint8_t> a = camera.value().render_rgb(T), b = camera.value().render_rgb(T);
   ASSERT_EQ(a.size(), std::size_t{lens().width} * lens().height * 3);
   double liver_red = 0, wall_red = 0, sum = 0, sum2 = 0;

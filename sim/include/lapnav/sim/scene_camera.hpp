@@ -3,15 +3,17 @@
 // true camera sees it, through the true lens, with sensor noise. Drawn with the render layer in
 // the GL context current on the calling thread:
 //   1. the liver's surface mesh (label_surface.hpp), opaque and depth-tested, in a pinhole image
-//      wide enough to hold the whole lens' field; tissue-coloured with a faint pattern (so that
+//      as wide and as high as the whole lens' field, in 8 bits (the picture ends in 8 bits, and
+//      llvmpipe fills and filters them faster: a frame took 31 ms of CPU with a square float
+//      image, 25 ms so, in bench_liver_scene); tissue-coloured with a faint pattern (so that
 //      image features exist), lit by the scope's own light: Phong's headlight with the light
 //      falling off as 1/d^2 beyond 150 mm; the abdominal wall behind it a dark uniform red;
 //   2. distorted into the lens' image: each lens pixel samples the pinhole image where its ray
 //      goes, the exact inverse of the model (CameraModel::undistort), bilinearly;
 //   3. Gaussian noise per channel, seeded (read from a table of 2^20 deviates at a random start
 //      each frame), and rounded to 8-bit RGB.
-// render_surface_points() gives, per lens pixel, the liver point it shows: the truth a test
-// projects back through the lens model.
+// render_surface_points() gives, per lens pixel, the liver point it shows (drawn as floats, in
+// an image of its own): the truth a test projects back through the lens model.
 #include <cstdint>
 #include <functional>
 #include <memory>
@@ -46,13 +48,13 @@ class SceneCamera {
   const std::vector<std::uint8_t>& render_rgb(const core::Pose& T_camera_ct);
   // Per lens pixel: the CT point (mm) it shows and 1, or 0 where it shows no liver or mixes
   // liver and wall (the bilinear sample straddles the outline). x, y, z, flag; top row first.
-  std::vector<float> render_surface_points(const core::Pose& T_camera_ct);
+  core::Result<std::vector<float>> render_surface_points(const core::Pose& T_camera_ct);
 
  private:
   SceneCamera() = default;
   const std::vector<float>& draw(const core::Pose& T_camera_ct, bool positions);  // into rgba_
   core::CameraModel lens_, pinhole_;
-  std::optional<render::RenderTarget> wide_, image_;
+  std::optional<render::RenderTarget> wide_, wide_points_, image_;  // the pinhole picture and CT points; the lens image
   render::MeshBuffers mesh_;
   render::GlObject map_, surface_program_, distort_program_;
   std::vector<float> noise_;  // empty: no noise
