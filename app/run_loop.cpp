@@ -133,6 +133,10 @@ core::Result<Overlay> make_overlay(const SceneConfig& scene, const SceneAssets& 
     // Contrast-filled vessels (140..220 HU), the portal venous phase's.
     v.transfer.low = -200, v.transfer.high = 400;
     for (int hu = -200; hu <= 400; hu += 10) v.transfer.colour_sigma.emplace_back(0.9f, 0.3f, 0.3f, hu >= 140 && hu <= 220 ? 0.2f : 0.0f);
+    // Half the mean voxel spacing between samples, as VTK's smart volume mapper steps
+    // (bench_liver_scene: the error against a quarter of it, and the time).
+    v.options.step_mm = assets.ct->geometry.spacing_mm.mean() / 2;
+    v.ray_spacing_px = scene.volume_ray_spacing_px;
     layers.volume = v;
   }
   if (scene.label_layer)

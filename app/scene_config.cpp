@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <numbers>
 
+#include "lapnav/render/volume_image.hpp"
 #include "lapnav/sim/sim_controls.hpp"
 #include "yaml_fields.hpp"
 
@@ -270,7 +271,7 @@ core::Result<SceneConfig> load_scene(const std::string& path) {
     s.time_offset_ns = static_cast<std::int64_t>(offset_ms * 1e6);
   }
 
-  auto patient = r.map(root, "patient", "patient", {"ct", "labels", "label_table", "show", "triangle_budget"}, false);
+  auto patient = r.map(root, "patient", "patient", {"ct", "labels", "label_table", "show", "triangle_budget", "volume_ray_spacing_px"}, false);
   if (!patient) return patient.error();
   const YAML::Node& p = patient.value();
   LAPNAV_TRY(r.file(p, "patient", "ct", s.ct, true));
@@ -280,6 +281,10 @@ core::Result<SceneConfig> load_scene(const std::string& path) {
   double budget = static_cast<double>(s.triangle_budget);
   LAPNAV_TRY(read_in_range(path, p, "patient", "triangle_budget", budget, 100, 1e7, "100 to 1e7 triangles per label"));
   s.triangle_budget = static_cast<std::size_t>(budget);
+  const char* spacing_expected = "a whole number of pixels from 1 to 8 (between the volume layer's rays)";
+  LAPNAV_TRY(read(path, p, "patient", "volume_ray_spacing_px", s.volume_ray_spacing_px, spacing_expected));
+  if (s.volume_ray_spacing_px < 1 || s.volume_ray_spacing_px > render::VolumeImage::max_spacing_px)
+    return config_error(path, p["volume_ray_spacing_px"].Mark(), "patient.volume_ray_spacing_px", std::string("expected ") + spacing_expected);
 
   LAPNAV_TRY(read_layers(path, root, s));
 

@@ -76,6 +76,7 @@ struct SceneConfig {
   std::string ct, labels, label_table;
   std::vector<std::string> shown_labels;  // names from the label table; empty: all
   std::size_t triangle_budget = 20000;
+  int volume_ray_spacing_px = 1;  // the volume layer's rays: every pixel, or every 2nd .. 8th (volume_image.hpp)
   // layers
   bool video_layer = false, volume_layer = false, label_layer = false, tools_layer = false, hud_layer = false;
   // safety

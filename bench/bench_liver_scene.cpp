@@ -7,12 +7,14 @@
 //     and volume; each as a ratio to the frame time of the video alone, measured beside it;
 //   error against run time at 768x576: the skipping block size (image difference from no
 //     skipping, which should be nil) and the label meshes' triangle budget (image difference
-//     from the full meshes), each next to its frame time;
+//     from the full meshes), the volume's rays' spacing (image difference from a ray a pixel,
+//     render/volume_image.hpp) and their step (from a quarter of a voxel), each next to its
+//     frame time;
 //   the simulated laparoscope's picture (sim/scene_camera.hpp), which shares the two cores with
 //     the unit in `lapnav run`: its wall and CPU time a frame (painted and encoded as YUYV) for
 //     its triangle budget, x the 40 ms frame period, and its difference from 60000 triangles'.
-// Writes build/reports/liver_scene_fps.csv, liver_block_size.csv, liver_mesh_budget.csv and
-// scene_camera_cost.csv.
+// Writes build/reports/liver_scene_fps.csv, liver_block_size.csv, liver_ray_spacing.csv,
+// liver_ray_step.csv, liver_mesh_budget.csv and scene_camera_cost.csv.
 #include <linux/videodev2.h>
 
 #include <Eigen/Geometry>
@@ -231,6 +233,42 @@ int main() {
     if (blocks) std::fprintf(blocks, "%d,%.3g,%.3g,%.2f,%.3f\n", block, d.rms, d.max, ms, ms / unskipped);
   }
   if (blocks) std::fclose(blocks);
+
+  std::FILE* spacings = std::fopen("build/reports/liver_ray_spacing.csv", "w");
+  if (spacings) std::fprintf(spacings, "ray_spacing_px,rms_error,max_error,ms_per_frame,ratio_to_every_pixel\n");
+  std::printf("\n%-12s %10s %10s %10s %12s\n", "ray spacing", "RMS error", "max error", "ms/frame", "x every pixel");
+  reference.clear();
+  double every_pixel = 0;
+  for (const int spacing : {1, 2, 3, 4, 6, 8}) {
+    render::SceneLayers layers;
+    layers.volume = vessels(phantom, 8);
+    layers.volume->ray_spacing_px = spacing;
+    const auto [ms, pixels] = measure(layers, 1);
+    if (reference.empty()) reference = pixels, every_pixel = ms;
+    const Difference d = difference(pixels, reference);
+    std::printf("%-12d %10.4f %10.4f %10.1f %12.2f\n", spacing, d.rms, d.max, ms, ms / every_pixel);
+    if (spacings) std::fprintf(spacings, "%d,%.6f,%.6f,%.2f,%.3f\n", spacing, d.rms, d.max, ms, ms / every_pixel);
+  }
+  if (spacings) std::fclose(spacings);
+
+  // Along the rays: the step as a fraction of the mean voxel spacing (lapnav run's is half of
+  // it), against a quarter of it.
+  std::FILE* steps = std::fopen("build/reports/liver_ray_step.csv", "w");
+  if (steps) std::fprintf(steps, "step_of_mean_spacing,step_mm,rms_error,max_error,ms_per_frame,ratio_to_quarter\n");
+  std::printf("\n%-12s %10s %10s %10s %10s %12s\n", "step", "mm", "RMS error", "max error", "ms/frame", "x quarter");
+  reference.clear();
+  double quarter = 0;
+  for (const double fraction : {0.25, 0.5, 1.0, 2.0}) {
+    render::SceneLayers layers;
+    layers.volume = vessels(phantom, 8);
+    layers.volume->options.step_mm = fraction * phantom.ct.geometry.spacing_mm.mean();
+    const auto [ms, pixels] = measure(layers, 1);
+    if (reference.empty()) reference = pixels, quarter = ms;
+    const Difference d = difference(pixels, reference);
+    std::printf("%-12.2f %10.3f %10.4f %10.4f %10.1f %12.2f\n", fraction, layers.volume->options.step_mm, d.rms, d.max, ms, ms / quarter);
+    if (steps) std::fprintf(steps, "%.2f,%.4f,%.6f,%.6f,%.2f,%.3f\n", fraction, layers.volume->options.step_mm, d.rms, d.max, ms, ms / quarter);
+  }
+  if (steps) std::fclose(steps);
 
   std::FILE* budgets = std::fopen("build/reports/liver_mesh_budget.csv", "w");
   if (budgets) std::fprintf(budgets, "budget_per_label,triangles,rms_error,max_error,ms_per_frame,ratio_to_full_mesh,mesh_seconds\n");

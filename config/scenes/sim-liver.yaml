@@ -31,8 +31,9 @@ patient:
   labels: phantom            # a label map file (with label_table: its YAML), or the phantom's
   show: [portal vein, hepatic veins, tumour]   # names from the label table; absent: all
   triangle_budget: 20000     # per label (bench_liver_scene sweeps it)
+  volume_ray_spacing_px: 1   # the volume layer: a ray a pixel, or one every 2..8 spread over them (bench_liver_scene)
 
-layers: [video, labels, tools, hud]   # and volume: the CT ray cast (2 fps on llvmpipe)
+layers: [video, labels, tools, hud]   # and volume: the CT ray cast (2 fps on llvmpipe; 13 at a ray every 4th pixel)
 
 safety:
   max_pose_age_ms: 100       # an older pose hides the overlay

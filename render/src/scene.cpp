@@ -18,6 +18,11 @@ core::Result<SceneRenderer> SceneRenderer::create(const core::CameraModel& corre
     auto volume = VolumeLayer::create(*layers.volume->volume, layers.volume->transfer, layers.volume->options);
     if (!volume) return volume.error();
     scene.volume_.emplace(std::move(volume.value()));
+    if (layers.volume->ray_spacing_px != 1) {
+      auto image = VolumeImage::create(corrected, layers.volume->ray_spacing_px);
+      if (!image) return image.error();
+      scene.volume_image_.emplace(std::move(image.value()));
+    }
   }
   if (!layers.labels.empty()) {
     auto labels = LabelLayer::create(layers.labels, corrected.width, corrected.height);
@@ -71,7 +76,8 @@ void SceneRenderer::draw_layers(const std::optional<core::Pose>& T_camera_ct) co
   if (volume_ && show_volume_) {
     glEnable(GL_BLEND);
     glBlendFunc(GL_ONE, GL_ONE_MINUS_SRC_ALPHA);  // the ray caster's colour is premultiplied
-    volume_->draw(camera_, *T_camera_ct);
+    if (volume_image_) volume_image_->draw(*volume_, *T_camera_ct);
+    else volume_->draw(camera_, *T_camera_ct);
     glDisable(GL_BLEND);
   }
   if (labels_ && show_labels_) labels_->draw(camera_, *T_camera_ct);

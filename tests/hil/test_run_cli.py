@@ -151,6 +151,18 @@ def test_a_registration_error_shows_as_its_size_in_millimetres(tmp_path):
     assert parts["tracker"]["mean"] < 0.25 * parts["calibration"]["mean"]
 
 
+def test_the_volume_layer_with_a_ray_every_4th_pixel_composes_its_frames(tmp_path):
+    # Its rays into an image of their own, spread over the overlay and its depth (GL's blit
+    # between the two targets): every frame composed without a GL error.
+    scene = scene_file(tmp_path, **{"layers:": "layers: [video, volume, labels, tools, hud]",
+                                    "volume_ray_spacing_px:": "volume_ray_spacing_px: 4"})
+    out = tmp_path / "out"
+    p = run("--scene", scene, "--headless", "--frames", 10, "--out", out, "--metrics", out / "metrics.json")
+    assert p.returncode == 0, p.stderr
+    m = json.loads((out / "metrics.json").read_text())
+    assert m["frames"] == 10 and m["gl_errors"] == 0
+
+
 @pytest.mark.parametrize("fault,reason", [("missing", "tool_missing"), ("oov", "out_of_volume")])
 def test_a_sensor_not_seen_hides_the_overlay_and_it_comes_back(tmp_path, fault, reason):
     # The laparoscope's sensor goes missing (or leaves the tracker's volume) for 0.5 s at the end of every 2 s.
@@ -247,6 +259,10 @@ def test_a_camera_unplug_shows_no_video_and_recovers(tmp_path):
     ({"T_field_ct:": "T_field_ct: {translation_mm: [0, 0, 0], rotation_wxyz: [1, 1, 0, 0]}"},
      "field 'world.T_field_ct.rotation_wxyz': expected a unit quaternion"),
     ({"max_pose_age_ms:": "max_pose_age_ms: 0"}, "field 'safety.max_pose_age_ms': expected a time from"),
+    ({"volume_ray_spacing_px:": "volume_ray_spacing_px: 1.5"},
+     "field 'patient.volume_ray_spacing_px': expected a whole number of pixels from 1 to 8"),
+    ({"volume_ray_spacing_px:": "volume_ray_spacing_px: 9"},
+     "field 'patient.volume_ray_spacing_px': expected a whole number of pixels from 1 to 8"),
     ({"camera_sensor:": "camera_sensor: \"0A\"\n  colour: red"}, "field 'tracker.colour': unknown field"),
 ])
 def test_a_bad_scene_is_refused_naming_the_field(tmp_path, changes, sentence):

@@ -248,46 +248,133 @@ TEST_F(Scene, ToolTipAndShaftLandWhereTheyProject) {
   EXPECT_EQ(glGetError(), static_cast<GLenum>(GL_NO_ERROR));
 }
 
+// The CT frame is the camera's here: a dense ball 150 mm ahead (centre `ball`), and labels: 1 a
+// ball behind it on the same line of sight, 2 one in front of it, a little aside.
+struct BallScene {
+  Eigen::Vector3d ball, behind, in_front;
+  core::Volume dense, labels;
+  SceneVolume opaque;
+
+  BallScene() : ball(0, 0, 150), behind(0, 0, 180), in_front(5, 0, 120) {
+    core::VolumeGeometry g;
+    g.size = {40, 40, 100};
+    g.origin_mm = {-19.5, -19.5, 100};
+    dense = core::Volume::zeros(g, core::VoxelType::float32);
+    labels = core::Volume::zeros(g, core::VoxelType::uint8);
+    for (std::size_t k = 0; k < g.size[2]; ++k)
+      for (std::size_t j = 0; j < g.size[1]; ++j)
+        for (std::size_t i = 0; i < g.size[0]; ++i) {
+          const Eigen::Vector3d p = g.physical(Eigen::Vector3d(static_cast<double>(i), static_cast<double>(j), static_cast<double>(k)));
+          dense.voxels<float>()[g.linear(i, j, k)] = (p - ball).norm() < 10 ? 1.0f : 0.0f;
+          labels.voxels<std::uint8_t>()[g.linear(i, j, k)] = (p - behind).norm() < 5 ? 1 : (p - in_front).norm() < 4 ? 2 : 0;
+        }
+    opaque.volume = &dense;
+    opaque.transfer.low = 0, opaque.transfer.high = 1;
+    opaque.transfer.colour_sigma = {{0.5f, 0.5f, 0.5f, 0}, {0.5f, 0.5f, 0.5f, 0}, {0.5f, 0.5f, 0.5f, 5}};  // opaque within 1 mm
+  }
+  std::vector<LabelMesh> meshes() const {
+    std::vector<LabelMesh> m;
+    for (const std::uint16_t value : {std::uint16_t{1}, std::uint16_t{2}})
+      m.push_back({core::label_surface(labels, value).value().mesh, Eigen::Vector3f(0, 1, 0), 0.8f});
+    return m;
+  }
+};
+
 TEST_F(Scene, LabelsBehindWhereTheVolumeIsOpaqueAreHidden) {
-  // The CT frame is the camera's here: a dense ball 150 mm ahead, one label ball behind it on
-  // the same line of sight and one in front of it, a little aside.
+  const BallScene scene;
+  for (const int spacing : {1, 4}) {  // a ray every pixel, and every 4th: the depth spreads too
+    SceneLayers volume_only, both, labels_only;
+    volume_only.volume = scene.opaque;
+    volume_only.volume->ray_spacing_px = spacing;
+    both.volume = volume_only.volume;
+    both.labels = scene.meshes();
+    labels_only.labels = both.labels;
+    const core::Pose camera_is_ct;
+    const auto image = [&](const SceneLayers& l) { return render(SceneRenderer::create(corrected(), l).value(), camera_is_ct); };
+    const std::vector<std::uint8_t> v = image(volume_only), vl = image(both), l = image(labels_only);
+    const auto at = [&](const std::vector<std::uint8_t>& rgba, const Eigen::Vector3d& p) {
+      const Eigen::Vector2d px = corrected().to_pixel(p.head<2>() / p.z());
+      return &rgba[4 * (static_cast<std::size_t>(std::lround(px.y())) * W + static_cast<std::size_t>(std::lround(px.x())))];
+    };
+    // Behind: hidden by the ball, though drawn where there is no volume.
+    EXPECT_GT(at(l, scene.behind)[1], 150) << spacing;
+    for (int c = 0; c < 3; ++c) EXPECT_NEAR(at(vl, scene.behind)[c], at(v, scene.behind)[c], 1) << c << ", spacing " << spacing;
+    // In front: over the ball.
+    EXPECT_GT(at(vl, scene.in_front)[1], at(v, scene.in_front)[1] + 60) << spacing;
+  }
+}
+
+// Fewer rays (render/volume_image.hpp) draw the volume where a ray a pixel does: the centroid
+// and area of a soft blob's image (its coverage, summed), on an overlay whose size no spacing
+// divides, its principal point off centre and the blob off the axis. The blob's image is smooth
+// (a Gaussian of 6 mm, 7 px, sigma rising with the value), so that a few rays across it hold
+// it: what differs is how the rays are placed and spread.
+TEST_F(Scene, FewerRaysDrawTheVolumeWhereARayAPixelDoes) {
+  core::CameraModel odd;
+  odd.width = 191, odd.height = 143, odd.fx = 170, odd.fy = 168, odd.cx = 101.3, odd.cy = 66.8;
+  const Eigen::Vector3d blob(-6, 4, 150);
   core::VolumeGeometry g;
-  g.size = {40, 40, 100};
-  g.origin_mm = {-19.5, -19.5, 100};
-  core::Volume dense = core::Volume::zeros(g, core::VoxelType::float32);
-  core::Volume labels = core::Volume::zeros(g, core::VoxelType::uint8);
-  const Eigen::Vector3d ball(0, 0, 150), behind(0, 0, 180), in_front(5, 0, 120);
+  g.size = {60, 60, 60};
+  g.origin_mm = blob - Eigen::Vector3d::Constant(29.5);
+  core::Volume soft = core::Volume::zeros(g, core::VoxelType::float32);
   for (std::size_t k = 0; k < g.size[2]; ++k)
     for (std::size_t j = 0; j < g.size[1]; ++j)
       for (std::size_t i = 0; i < g.size[0]; ++i) {
         const Eigen::Vector3d p = g.physical(Eigen::Vector3d(static_cast<double>(i), static_cast<double>(j), static_cast<double>(k)));
-        dense.voxels<float>()[g.linear(i, j, k)] = (p - ball).norm() < 10 ? 1.0f : 0.0f;
-        labels.voxels<std::uint8_t>()[g.linear(i, j, k)] = (p - behind).norm() < 5 ? 1 : (p - in_front).norm() < 4 ? 2 : 0;
+        soft.voxels<float>()[g.linear(i, j, k)] = static_cast<float>(std::exp(-(p - blob).squaredNorm() / (2 * 36.0)));
       }
-  SceneVolume opaque;
-  opaque.volume = &dense;
-  opaque.transfer.low = 0, opaque.transfer.high = 1;
-  opaque.transfer.colour_sigma = {{0.5f, 0.5f, 0.5f, 0}, {0.5f, 0.5f, 0.5f, 0}, {0.5f, 0.5f, 0.5f, 5}};  // opaque within 1 mm
-  std::vector<LabelMesh> meshes;
-  for (const std::uint16_t value : {std::uint16_t{1}, std::uint16_t{2}})
-    meshes.push_back({core::label_surface(labels, value).value().mesh, Eigen::Vector3f(0, 1, 0), 0.8f});
-  SceneLayers volume_only, both, labels_only;
-  volume_only.volume = opaque;
-  both.volume = opaque;
-  both.labels = meshes;
-  labels_only.labels = meshes;
-  const core::Pose camera_is_ct;
-  const auto image = [&](const SceneLayers& l) { return render(SceneRenderer::create(corrected(), l).value(), camera_is_ct); };
-  const std::vector<std::uint8_t> v = image(volume_only), vl = image(both), l = image(labels_only);
-  const auto at = [&](const std::vector<std::uint8_t>& rgba, const Eigen::Vector3d& p) {
-    const Eigen::Vector2d px = corrected().to_pixel(p.head<2>() / p.z());
-    return &rgba[4 * (static_cast<std::size_t>(std::lround(px.y())) * W + static_cast<std::size_t>(std::lround(px.x())))];
+  SceneVolume grey;
+  grey.volume = &soft;
+  grey.transfer.low = 0, grey.transfer.high = 1;
+  grey.transfer.colour_sigma = {{0.5f, 0.5f, 0.5f, 0}, {0.5f, 0.5f, 0.5f, 0.1f}};
+  struct Moments {
+    double area = 0;
+    Eigen::Vector2d centroid = Eigen::Vector2d::Zero();
   };
-  // Behind: hidden by the ball, though drawn where there is no volume.
-  EXPECT_GT(at(l, behind)[1], 150);
-  for (int c = 0; c < 3; ++c) EXPECT_NEAR(at(vl, behind)[c], at(v, behind)[c], 1) << c;
-  // In front: over the ball.
-  EXPECT_GT(at(vl, in_front)[1], at(v, in_front)[1] + 60);
+  const auto moments = [&](int spacing) {
+    SceneLayers layers;
+    layers.volume = grey;
+    layers.volume->ray_spacing_px = spacing;
+    auto renderer = SceneRenderer::create(odd, layers);
+    EXPECT_TRUE(renderer) << renderer.error().message;
+    auto target = RenderTarget::create(odd.width, odd.height);
+    target.value().bind();
+    renderer.value().draw(core::Pose{});
+    EXPECT_EQ(glGetError(), static_cast<GLenum>(GL_NO_ERROR));
+    const std::vector<std::uint8_t> rgba = target.value().read_rgba8();
+    Moments m;
+    for (std::uint32_t y = 0; y < odd.height; ++y)
+      for (std::uint32_t x = 0; x < odd.width; ++x) {
+        const double a = rgba[4 * (std::size_t{y} * odd.width + x)] / 127.5;  // grey 0.5 over the black of no video
+        m.area += a;
+        m.centroid += a * Eigen::Vector2d(x, y);
+      }
+    m.centroid /= m.area;
+    return m;
+  };
+  const Moments every = moments(1);
+  EXPECT_LT((every.centroid - odd.to_pixel(blob.head<2>() / blob.z())).norm(), 0.1);  // where the blob's centre projects
+  for (const int spacing : {2, 3, 4, 8}) {
+    const Moments fewer = moments(spacing);
+    std::printf("ray spacing %d: centroid %.3f px from a ray a pixel's, area %.4f of it\n", spacing, (fewer.centroid - every.centroid).norm(),
+                fewer.area / every.area);
+    // Within 0.02 px for each pixel between rays (half a pixel off at the grid's edges would be
+    // 0.5 px and more); the area within 2 %, the 8-bit images' rounding in the blob's faint tails.
+    EXPECT_LT((fewer.centroid - every.centroid).norm(), 0.02 * spacing) << spacing;
+    EXPECT_NEAR(fewer.area / every.area, 1, 0.02) << spacing;
+  }
+}
+
+TEST_F(Scene, RefusesARaySpacingItCannotDraw) {
+  for (const int spacing : {0, -2, VolumeImage::max_spacing_px + 1}) {
+    SceneLayers layers;
+    layers.volume = vessels_volume();
+    layers.volume->ray_spacing_px = spacing;
+    const auto scene = SceneRenderer::create(corrected(), layers);
+    ASSERT_FALSE(scene) << spacing;
+    EXPECT_NE(scene.error().message.find("rays' spacing must be 2 to 8 pixels, not " + std::to_string(spacing)), std::string::npos)
+        << scene.error().message;
+  }
 }
 
 // DESIGN.md's loop: no heap allocation per frame. Every layer, a tool and the HUD; a frame

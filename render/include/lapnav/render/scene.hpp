@@ -2,7 +2,7 @@
 // A scene's renderer (issue 7; DESIGN.md "Scenes: leave out what a scene does not need"): the
 // layers a scene lists, and only those, made once and drawn in the overlay's order,
 //   video   the undistorted frame, opaque (black where a scene has no video);
-//   volume  the CT's ray casting, premultiplied over it;
+//   volume  the CT's ray casting, premultiplied over it (a ray a pixel, or fewer spread over them);
 //   labels  the planning's surfaces, order-independent, over both, hidden behind where the
 //           volume is opaque (its depth, in a target with a depth buffer);
 //   tools   each tracked instrument's shaft and tip, and a line from the tip to the nearest
@@ -22,6 +22,7 @@
 #include "lapnav/render/hud_layer.hpp"
 #include "lapnav/render/label_layer.hpp"
 #include "lapnav/render/video_layer.hpp"
+#include "lapnav/render/volume_image.hpp"
 #include "lapnav/render/volume_layer.hpp"
 
 namespace lapnav::render {
@@ -36,6 +37,7 @@ struct SceneVolume {
   const core::Volume* volume = nullptr;  // read while the renderer is made, not kept
   TransferFunction transfer;
   VolumeLayerOptions options;
+  int ray_spacing_px = 1;  // a ray every pixel, or every 2nd .. 8th across and down (volume_image.hpp)
 };
 
 // A tracked instrument, in CT coordinates (its pose composed with the registration).
@@ -87,6 +89,7 @@ class SceneRenderer {
   core::CameraModel camera_;
   std::optional<VideoLayer> video_;
   std::optional<VolumeLayer> volume_;
+  std::optional<VolumeImage> volume_image_;  // fewer rays than pixels
   std::optional<LabelLayer> labels_;
   std::optional<HudLayer> hud_;
   mutable HudState shown_;  // the state as drawn; kept, so that a frame copies into its strings' storage
