@@ -387,34 +387,37 @@ TEST_F(Scene, AFrameOfTheWholeOverlayAllocatesNothingOnceDrawn) {
   layers.volume = vessels_volume();
   layers.labels = label_meshes({sim::portal_vein, sim::tumour});
   layers.hud = HudFont{HudFont{}.path, 11};
-  auto scene = SceneRenderer::create(corrected(), layers);
-  ASSERT_TRUE(scene);
-  const std::vector<std::uint8_t> rgb = tissue_rgb();
-  ToolDrawing tool;
-  tool.tip_mm = T_camera_ct().inverse().apply(Eigen::Vector3d(-12, -14, 120));
-  tool.nearest_mm = tool.tip_mm + Eigen::Vector3d(5, 0, 0);
-  const std::vector<ToolDrawing> tools{tool};
-  HudState hud;
-  hud.tracking = "tracking";
-  hud.tip_nearest = "portal vein";
-  hud.hidden_because = "the camera's sensor pose is too old for this frame (180 ms, limit 100 ms)";
-  auto target = RenderTarget::create(W, H);
-  ASSERT_TRUE(target);
-  const auto frames = [&] {
-    target.value().bind();
-    ASSERT_TRUE(scene.value().upload(rgb_frame(rgb)));
-    scene.value().draw(T_camera_ct(), hud, tools);
-    scene.value().draw(std::nullopt, hud, tools);
-    scene.value().draw_no_video(hud);
-  };
-  frames();
-  frames();
-  for (const double ms : {14.0, 181.0, 2345.0}) {
-    hud.pose_age_ms = hud.latency_ms = hud.tip_distance_mm = ms;
-    hud.frames_per_second = ms / 9;
-    const std::size_t before = testing::new_calls();
+  for (const int spacing : {1, 2}) {  // the volume's rays: one a pixel, and fewer spread over them
+    layers.volume->ray_spacing_px = spacing;
+    auto scene = SceneRenderer::create(corrected(), layers);
+    ASSERT_TRUE(scene);
+    const std::vector<std::uint8_t> rgb = tissue_rgb();
+    ToolDrawing tool;
+    tool.tip_mm = T_camera_ct().inverse().apply(Eigen::Vector3d(-12, -14, 120));
+    tool.nearest_mm = tool.tip_mm + Eigen::Vector3d(5, 0, 0);
+    const std::vector<ToolDrawing> tools{tool};
+    HudState hud;
+    hud.tracking = "tracking";
+    hud.tip_nearest = "portal vein";
+    hud.hidden_because = "the camera's sensor pose is too old for this frame (180 ms, limit 100 ms)";
+    auto target = RenderTarget::create(W, H);
+    ASSERT_TRUE(target);
+    const auto frames = [&] {
+      target.value().bind();
+      ASSERT_TRUE(scene.value().upload(rgb_frame(rgb)));
+      scene.value().draw(T_camera_ct(), hud, tools);
+      scene.value().draw(std::nullopt, hud, tools);
+      scene.value().draw_no_video(hud);
+    };
     frames();
-    EXPECT_EQ(testing::new_calls() - before, 0u) << ms;
+    frames();
+    for (const double ms : {14.0, 181.0, 2345.0}) {
+      hud.pose_age_ms = hud.latency_ms = hud.tip_distance_mm = ms;
+      hud.frames_per_second = ms / 9;
+      const std::size_t before = testing::new_calls();
+      frames();
+      EXPECT_EQ(testing::new_calls() - before, 0u) << ms << " ms, ray spacing " << spacing;
+    }
   }
 }
 
