@@ -25,6 +25,7 @@
 #include <ctime>
 #include <filesystem>
 #include <functional>
+#include <string>
 
 #include "lapnav/core/camera/undistortion.hpp"
 #include "lapnav/core/volume/label_surface.hpp"
@@ -218,62 +219,44 @@ int main() {
     return std::make_pair(ms, target.value().read_rgba32f());
   };
 
-  std::FILE* blocks = std::fopen("build/reports/liver_block_size.csv", "w");
-  if (blocks) std::fprintf(blocks, "block_voxels,rms_error,max_error,ms_per_frame,ratio_to_no_skipping\n");
-  std::printf("\n%-12s %10s %10s %10s %12s\n", "block", "RMS error", "max error", "ms/frame", "x no skipping");
-  std::vector<float> reference;
-  double unskipped = 0;
-  for (const int block : {0, 4, 8, 16, 32}) {
+  // Each knob's settings, each image against the first setting's.
+  const auto error_table = [&](const char* name, const char* key, const char* title, std::initializer_list<double> settings,
+                               const std::function<render::SceneLayers(double)>& layers_for) {
+    std::FILE* csv = std::fopen((std::string("build/reports/") + name + ".csv").c_str(), "w");
+    if (csv) std::fprintf(csv, "%s,rms_error,max_error,ms_per_frame,ratio_to_first\n", key);
+    std::printf("\n%s\n%-12s %10s %10s %10s %12s\n", title, key, "RMS error", "max error", "ms/frame", "x first");
+    std::vector<float> first;
+    double first_ms = 0;
+    for (const double setting : settings) {
+      const auto [ms, pixels] = measure(layers_for(setting), 1);
+      if (first.empty()) first = pixels, first_ms = ms;
+      const Difference d = difference(pixels, first);
+      std::printf("%-12g %10.3g %10.3g %10.1f %12.2f\n", setting, d.rms, d.max, ms, ms / first_ms);
+      if (csv) std::fprintf(csv, "%g,%.3g,%.3g,%.2f,%.3f\n", setting, d.rms, d.max, ms, ms / first_ms);
+    }
+    if (csv) std::fclose(csv);
+  };
+  const auto volume_only = [&](int block, double step_mm, int ray_spacing) {
     render::SceneLayers layers;
     layers.volume = vessels(phantom, block);
-    const auto [ms, pixels] = measure(layers, 1);
-    if (reference.empty()) reference = pixels, unskipped = ms;
-    const Difference d = difference(pixels, reference);
-    std::printf("%-12d %10.2g %10.2g %10.1f %12.2f\n", block, d.rms, d.max, ms, ms / unskipped);
-    if (blocks) std::fprintf(blocks, "%d,%.3g,%.3g,%.2f,%.3f\n", block, d.rms, d.max, ms, ms / unskipped);
-  }
-  if (blocks) std::fclose(blocks);
-
-  std::FILE* spacings = std::fopen("build/reports/liver_ray_spacing.csv", "w");
-  if (spacings) std::fprintf(spacings, "ray_spacing_px,rms_error,max_error,ms_per_frame,ratio_to_every_pixel\n");
-  std::printf("\n%-12s %10s %10s %10s %12s\n", "ray spacing", "RMS error", "max error", "ms/frame", "x every pixel");
-  reference.clear();
-  double every_pixel = 0;
-  for (const int spacing : {1, 2, 3, 4, 6, 8}) {
-    render::SceneLayers layers;
-    layers.volume = vessels(phantom, 8);
-    layers.volume->ray_spacing_px = spacing;
-    const auto [ms, pixels] = measure(layers, 1);
-    if (reference.empty()) reference = pixels, every_pixel = ms;
-    const Difference d = difference(pixels, reference);
-    std::printf("%-12d %10.4f %10.4f %10.1f %12.2f\n", spacing, d.rms, d.max, ms, ms / every_pixel);
-    if (spacings) std::fprintf(spacings, "%d,%.6f,%.6f,%.2f,%.3f\n", spacing, d.rms, d.max, ms, ms / every_pixel);
-  }
-  if (spacings) std::fclose(spacings);
-
-  // Along the rays: the step as a fraction of the mean voxel spacing (lapnav run's is half of
-  // it), against a quarter of it.
-  std::FILE* steps = std::fopen("build/reports/liver_ray_step.csv", "w");
-  if (steps) std::fprintf(steps, "step_of_mean_spacing,step_mm,rms_error,max_error,ms_per_frame,ratio_to_quarter\n");
-  std::printf("\n%-12s %10s %10s %10s %10s %12s\n", "step", "mm", "RMS error", "max error", "ms/frame", "x quarter");
-  reference.clear();
-  double quarter = 0;
-  for (const double fraction : {0.25, 0.5, 1.0, 2.0}) {
-    render::SceneLayers layers;
-    layers.volume = vessels(phantom, 8);
-    layers.volume->options.step_mm = fraction * phantom.ct.geometry.spacing_mm.mean();
-    const auto [ms, pixels] = measure(layers, 1);
-    if (reference.empty()) reference = pixels, quarter = ms;
-    const Difference d = difference(pixels, reference);
-    std::printf("%-12.2f %10.3f %10.4f %10.4f %10.1f %12.2f\n", fraction, layers.volume->options.step_mm, d.rms, d.max, ms, ms / quarter);
-    if (steps) std::fprintf(steps, "%.2f,%.4f,%.6f,%.6f,%.2f,%.3f\n", fraction, layers.volume->options.step_mm, d.rms, d.max, ms, ms / quarter);
-  }
-  if (steps) std::fclose(steps);
+    if (step_mm > 0) layers.volume->options.step_mm = step_mm;
+    layers.volume->ray_spacing_px = ray_spacing;
+    return layers;
+  };
+  const double mean_spacing = phantom.ct.geometry.spacing_mm.mean();
+  error_table("liver_block_size", "block_voxels", "empty-space skipping's block (0: none; the image should not change)", {0, 4, 8, 16, 32},
+              [&](double b) { return volume_only(static_cast<int>(b), 0, 1); });
+  error_table("liver_ray_spacing", "ray_spacing_px", "pixels between the volume's rays, across and down", {1, 2, 3, 4, 6, 8},
+              [&](double s) { return volume_only(8, 0, static_cast<int>(s)); });
+  char step_title[96];
+  std::snprintf(step_title, sizeof step_title, "the rays' step, in mean voxel spacings (%.2f mm; lapnav run steps half)", mean_spacing);
+  error_table("liver_ray_step", "step_of_mean_spacing", step_title, {0.25, 0.5, 1.0, 2.0},
+              [&](double f) { return volume_only(8, f * mean_spacing, 1); });
 
   std::FILE* budgets = std::fopen("build/reports/liver_mesh_budget.csv", "w");
   if (budgets) std::fprintf(budgets, "budget_per_label,triangles,rms_error,max_error,ms_per_frame,ratio_to_full_mesh,mesh_seconds\n");
+  std::vector<float> reference;
   std::printf("\n%-12s %10s %10s %10s %10s %12s %8s\n", "budget", "triangles", "RMS error", "max error", "ms/frame", "x full mesh", "mesh s");
-  reference.clear();
   double full_ms = 0;
   for (const std::size_t b : {std::size_t{0}, std::size_t{200000}, std::size_t{60000}, std::size_t{20000}, std::size_t{5000}, std::size_t{1000}}) {
     start = Clock::now();

@@ -199,6 +199,14 @@ def liver_blocks():
     error_against_time("liver_block_size", "768x576", "block_voxels", "B=%s", "Empty-space skipping: block size (0: none)")
 
 
+def liver_ray_spacing():
+    error_against_time("liver_ray_spacing", "768x576", "ray_spacing_px", "%s px", "Volume layer: a ray every N pixels against frame time")
+
+
+def liver_ray_step():
+    error_against_time("liver_ray_step", "768x576", "step_of_mean_spacing", "%s", "Volume layer: the rays' step (mean voxel spacings)")
+
+
 def liver_budget():
     error_against_time("liver_mesh_budget", "768x576", "triangles", "%s tris", "Label meshes: triangle budget against frame time")
 
@@ -243,6 +251,7 @@ for plot, csv_name in ((codecs, "emtracker_codecs.csv"), (latency, "tracker_late
                        (handeye, "handeye_error.csv"), (camera_calibration, "camera_calibration_error.csv"),
                        (undistortion_grid, "undistortion_grid_error.csv"), (undistortion_gpu, "undistortion_gpu.csv"),
                        (volume_step, "volume_render_step.csv"), (liver_blocks, "liver_block_size.csv"),
+                       (liver_ray_spacing, "liver_ray_spacing.csv"), (liver_ray_step, "liver_ray_step.csv"),
                        (liver_budget, "liver_mesh_budget.csv"), (liver_fps, "liver_scene_fps.csv"),
                        (overlay_responsiveness, "overlay_error_vs_responsiveness.csv")):
     if (reports / csv_name).exists():
