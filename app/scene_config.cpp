@@ -281,10 +281,11 @@ core::Result<SceneConfig> load_scene(const std::string& path) {
   double budget = static_cast<double>(s.triangle_budget);
   LAPNAV_TRY(read_in_range(path, p, "patient", "triangle_budget", budget, 100, 1e7, "100 to 1e7 triangles per label"));
   s.triangle_budget = static_cast<std::size_t>(budget);
-  const char* spacing_expected = "a whole number of pixels from 1 to 8 (between the volume layer's rays)";
-  LAPNAV_TRY(read(path, p, "patient", "volume_ray_spacing_px", s.volume_ray_spacing_px, spacing_expected));
+  const std::string spacing_expected =
+      "a whole number of pixels from 1 to " + std::to_string(render::VolumeImage::max_spacing_px) + " (between the volume layer's rays)";
+  LAPNAV_TRY(read(path, p, "patient", "volume_ray_spacing_px", s.volume_ray_spacing_px, spacing_expected.c_str()));
   if (s.volume_ray_spacing_px < 1 || s.volume_ray_spacing_px > render::VolumeImage::max_spacing_px)
-    return config_error(path, p["volume_ray_spacing_px"].Mark(), "patient.volume_ray_spacing_px", std::string("expected ") + spacing_expected);
+    return config_error(path, p["volume_ray_spacing_px"].Mark(), "patient.volume_ray_spacing_px", "expected " + spacing_expected);
 
   LAPNAV_TRY(read_layers(path, root, s));
 

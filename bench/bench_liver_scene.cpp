@@ -224,14 +224,14 @@ int main() {
                                const std::function<render::SceneLayers(double)>& layers_for) {
     std::FILE* csv = std::fopen((std::string("build/reports/") + name + ".csv").c_str(), "w");
     if (csv) std::fprintf(csv, "%s,rms_error,max_error,ms_per_frame,ratio_to_first\n", key);
-    std::printf("\n%s\n%-12s %10s %10s %10s %12s\n", title, key, "RMS error", "max error", "ms/frame", "x first");
+    std::printf("\n%s\n%-22s %10s %10s %10s %12s\n", title, key, "RMS error", "max error", "ms/frame", "x first");
     std::vector<float> first;
     double first_ms = 0;
     for (const double setting : settings) {
       const auto [ms, pixels] = measure(layers_for(setting), 1);
       if (first.empty()) first = pixels, first_ms = ms;
       const Difference d = difference(pixels, first);
-      std::printf("%-12g %10.3g %10.3g %10.1f %12.2f\n", setting, d.rms, d.max, ms, ms / first_ms);
+      std::printf("%-22g %10.3g %10.3g %10.1f %12.2f\n", setting, d.rms, d.max, ms, ms / first_ms);
       if (csv) std::fprintf(csv, "%g,%.3g,%.3g,%.2f,%.3f\n", setting, d.rms, d.max, ms, ms / first_ms);
     }
     if (csv) std::fclose(csv);

@@ -1,5 +1,7 @@
 #include "lapnav/render/scene.hpp"
 
+#include <string>
+
 #include "lapnav/render/camera_projection.hpp"
 
 namespace lapnav::render {
@@ -18,8 +20,12 @@ core::Result<SceneRenderer> SceneRenderer::create(const core::CameraModel& corre
     auto volume = VolumeLayer::create(*layers.volume->volume, layers.volume->transfer, layers.volume->options);
     if (!volume) return volume.error();
     scene.volume_.emplace(std::move(volume.value()));
-    if (layers.volume->ray_spacing_px != 1) {
-      auto image = VolumeImage::create(corrected, layers.volume->ray_spacing_px);
+    const int spacing = layers.volume->ray_spacing_px;
+    if (spacing < 1 || spacing > VolumeImage::max_spacing_px)
+      return core::Error{core::ErrorKind::invalid_argument, "scene: the volume's rays must be 1 to " + std::to_string(VolumeImage::max_spacing_px) +
+                                                                " pixels apart, not " + std::to_string(spacing)};
+    if (spacing != 1) {
+      auto image = VolumeImage::create(corrected, spacing);
       if (!image) return image.error();
       scene.volume_image_.emplace(std::move(image.value()));
     }

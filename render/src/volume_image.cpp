@@ -40,11 +40,7 @@ core::Result<VolumeImage> VolumeImage::create(const core::CameraModel& overlay, 
   auto image = RenderTarget::create(v.rays_.width, v.rays_.height);
   if (!image) return image.error();
   v.image_.emplace(std::move(image.value()));
-  glBindTexture(GL_TEXTURE_2D, v.image_->colour_texture());
-  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_LINEAR);
-  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
-  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
-  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
+  v.image_->sample_bilinearly();
   auto program = make_program("volume image spread", full_screen_vertex, spread_fragment);
   if (!program) return program.error();
   v.program_ = std::move(program.value());

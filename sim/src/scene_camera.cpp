@@ -51,12 +51,7 @@ const Eigen::Vector4f wall(0.2f, 0.04f, 0.04f, 1);
 // The pinhole image, sampled bilinearly at each lens pixel's ray.
 core::Result<render::RenderTarget> pinhole_target(const core::CameraModel& pinhole, render::ColourFormat format) {
   auto target = render::RenderTarget::create(pinhole.width, pinhole.height, format);
-  if (!target) return target;
-  glBindTexture(GL_TEXTURE_2D, target.value().colour_texture());
-  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_LINEAR);
-  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
-  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
-  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
+  if (target) target.value().sample_bilinearly();
   return target;
 }
 

@@ -372,9 +372,13 @@ TEST_F(Scene, RefusesARaySpacingItCannotDraw) {
     layers.volume->ray_spacing_px = spacing;
     const auto scene = SceneRenderer::create(corrected(), layers);
     ASSERT_FALSE(scene) << spacing;
-    EXPECT_NE(scene.error().message.find("rays' spacing must be 2 to 8 pixels, not " + std::to_string(spacing)), std::string::npos)
+    EXPECT_NE(scene.error().message.find("the volume's rays must be 1 to 8 pixels apart, not " + std::to_string(spacing)), std::string::npos)
         << scene.error().message;
   }
+  // Alone, the volume image is for fewer rays than pixels only.
+  const auto one = VolumeImage::create(corrected(), 1);
+  ASSERT_FALSE(one);
+  EXPECT_NE(one.error().message.find("the rays' spacing must be 2 to 8 pixels, not 1"), std::string::npos) << one.error().message;
 }
 
 // DESIGN.md's loop: no heap allocation per frame. Every layer, a tool and the HUD; a frame

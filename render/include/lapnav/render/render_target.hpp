@@ -27,6 +27,9 @@ class RenderTarget {
   void read_rgba32f(std::vector<float>& pixels) const;
   // The colour texture, for a later pass to sample (texel row 0 is the image's bottom row).
   GLuint colour_texture() const { return colour_.name(); }
+  // Sampled between texels from now on: filtered bilinearly, clamped at its edges (a target is
+  // made sampled at the nearest texel).
+  void sample_bilinearly() const;
   GLuint framebuffer() const { return framebuffer_.name(); }  // to blit from
 
  private:
