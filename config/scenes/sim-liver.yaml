@@ -7,7 +7,10 @@ name: simulated liver
 
 tracker:
   # serial:/dev/ttyUSB0?baud=921600, pty:/tmp/x, or sim:aurora?seed=N&faults=SPEC (sim/faults.hpp)
-  device: sim:aurora?tools=2&seed=3
+  # 921600 baud: an Aurora on USB with firmware 009 or later (em-protocols.md §1.6). A BX
+  # reply for two tools then takes 1 ms on the wire instead of 8 at 115200 (the device file's
+  # rate), and the poll after one that found its frame again comes that much sooner.
+  device: sim:aurora?tools=2&seed=3&baud=921600
   # config: ../trackers/aurora.yaml   # the device file, as for `lapnav track --config`
   camera_sensor: "0A"        # the laparoscope's sensor (port handle)
   instrument: "0B"           # a tracked instrument whose tip distance the HUD shows
