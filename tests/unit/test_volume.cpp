@@ -123,6 +123,88 @@ TEST(Labels, BoundsHoldExactlyTheChosenLabels) {
   EXPECT_FALSE(label_bounds(v, absent));
 }
 
+VolumeGeometry ct_grid() {
+  VolumeGeometry g;
+  g.size = {20, 16, 12};
+  g.origin_mm = {10, 20, 30};
+  return g;
+}
+
+TEST(Labels, ABoxInItsOwnGridIsItself) {
+  const VolumeGeometry g = oblique();
+  for (const IndexBox& b : {IndexBox{{0, 0, 0}, {6, 4, 2}}, IndexBox{{2, 1, 1}, {5, 3, 2}}, IndexBox{{3, 3, 0}, {3, 3, 0}}}) {
+    const auto in = box_in(g, b, g);
+    ASSERT_TRUE(in);
+    EXPECT_EQ(in->first, b.first);
+    EXPECT_EQ(in->last, b.last);
+  }
+}
+
+TEST(Labels, ABoxInACoarserOrFlippedGridCoversTheSameSpace) {
+  const VolumeGeometry ct = ct_grid();
+  VolumeGeometry half = ct;  // labels at half the CT's resolution: label voxel i spans CT 2i - 0.5 .. 2i + 1.5
+  half.size = {10, 8, 6};
+  half.spacing_mm = {2, 2, 2};
+  half.origin_mm = ct.origin_mm + Eigen::Vector3d::Constant(0.5);
+  auto in = box_in(half, {{2, 1, 0}, {4, 3, 5}}, ct);
+  ASSERT_TRUE(in);
+  EXPECT_EQ(in->first, (std::array<std::size_t, 3>{4, 2, 0}));
+  EXPECT_EQ(in->last, (std::array<std::size_t, 3>{9, 7, 11}));
+  VolumeGeometry flipped = ct;  // index i along x is the CT's 19 - i, along y 15 - j
+  flipped.direction = Eigen::Vector3d(-1, -1, 1).asDiagonal();
+  flipped.origin_mm = ct.physical({19, 15, 0});
+  in = box_in(flipped, {{1, 2, 0}, {3, 4, 2}}, ct);
+  ASSERT_TRUE(in);
+  EXPECT_EQ(in->first, (std::array<std::size_t, 3>{16, 11, 0}));
+  EXPECT_EQ(in->last, (std::array<std::size_t, 3>{18, 13, 2}));
+}
+
+TEST(Labels, ABoxInAnObliqueGridHoldsTheVoxelsOfEveryPointInIt) {
+  // Ground truth by brute force: the CT voxel of each point of a fine lattice over the box's
+  // space (its corners included); their bounds are the box.
+  const VolumeGeometry from = oblique(), to = ct_grid();
+  VolumeGeometry placed = from;
+  placed.origin_mm = to.physical({9, 7, 5});
+  const IndexBox box{{1, 0, 0}, {5, 3, 2}};
+  Eigen::Vector3d start, extent;
+  for (int k = 0; k < 3; ++k) {
+    const auto u = static_cast<std::size_t>(k);
+    start[k] = static_cast<double>(box.first[u]) - 0.5, extent[k] = static_cast<double>(box.last[u] - box.first[u] + 1);
+  }
+  std::array<long, 3> lo{1000, 1000, 1000}, hi{-1000, -1000, -1000};
+  constexpr double n = 24;
+  for (double a = 0; a <= n; ++a)
+    for (double b = 0; b <= n; ++b)
+      for (double c = 0; c <= n; ++c) {
+        const Eigen::Vector3d t = to.index(placed.physical(start + extent.cwiseProduct(Eigen::Vector3d(a, b, c) / n)));
+        for (int k = 0; k < 3; ++k) {
+          const long v = std::lround(t[k]);
+          lo[static_cast<std::size_t>(k)] = std::min(lo[static_cast<std::size_t>(k)], v);
+          hi[static_cast<std::size_t>(k)] = std::max(hi[static_cast<std::size_t>(k)], v);
+        }
+      }
+  const auto in = box_in(placed, box, to);
+  ASSERT_TRUE(in);
+  for (std::size_t k = 0; k < 3; ++k) {
+    ASSERT_TRUE(lo[k] >= 0 && hi[k] < static_cast<long>(to.size[k])) << "the box must lie inside the CT for this test";
+    EXPECT_EQ(static_cast<long>(in->first[k]), lo[k]) << k;
+    EXPECT_EQ(static_cast<long>(in->last[k]), hi[k]) << k;
+  }
+}
+
+TEST(Labels, ABoxPartlyOutsideTheOtherGridIsClippedAndOneWhollyOutsideIsNone) {
+  const VolumeGeometry ct = ct_grid();
+  VolumeGeometry shifted = ct;  // label index i is the CT's i - 5 along x
+  shifted.origin_mm = ct.physical({-5, 0, 0});
+  auto in = box_in(shifted, {{2, 3, 4}, {7, 5, 6}}, ct);
+  ASSERT_TRUE(in);
+  EXPECT_EQ(in->first, (std::array<std::size_t, 3>{0, 3, 4}));
+  EXPECT_EQ(in->last, (std::array<std::size_t, 3>{2, 5, 6}));
+  EXPECT_FALSE(box_in(shifted, {{0, 3, 4}, {4, 5, 6}}, ct));  // CT x from -5 to -1
+  shifted.origin_mm = ct.physical({0, 0, 30});
+  EXPECT_FALSE(box_in(shifted, {{0, 0, 0}, {3, 3, 3}}, ct));
+}
+
 TEST(Labels, TableFindsByValue) {
   LabelTable t{{{1, "parenchyma", {200, 100, 90}, 0.3}, {4, "tumour", {250, 250, 0}, 1}}};
   ASSERT_TRUE(t.find(4));

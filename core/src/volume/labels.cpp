@@ -1,6 +1,7 @@
 #include "lapnav/core/volume/labels.hpp"
 
 #include <algorithm>
+#include <cmath>
 
 #include "lapnav/core/sentence.hpp"
 
@@ -52,6 +53,32 @@ std::optional<IndexBox> label_bounds(const Volume& labels, std::span<const std::
         for (std::size_t a = 0; a < 3; ++a) box->first[a] = std::min(box->first[a], p[a]), box->last[a] = std::max(box->last[a], p[a]);
       }
   return box;
+}
+
+std::optional<IndexBox> box_in(const VolumeGeometry& from, const IndexBox& box, const VolumeGeometry& to) {
+  Eigen::Vector3d low = Eigen::Vector3d::Constant(INFINITY), high = Eigen::Vector3d::Constant(-INFINITY);
+  for (int corner = 0; corner < 8; ++corner) {
+    Eigen::Vector3d index;
+    for (int a = 0; a < 3; ++a) {
+      const auto u = static_cast<std::size_t>(a);
+      index[a] = (corner >> a & 1) ? static_cast<double>(box.last[u]) + 0.5 : static_cast<double>(box.first[u]) - 0.5;
+    }
+    const Eigen::Vector3d in_to = to.index(from.physical(index));
+    low = low.cwiseMin(in_to), high = high.cwiseMax(in_to);
+  }
+  // Voxel c of `to` reaches from c - 0.5 to c + 0.5: it overlaps (low, high) when c > low - 0.5
+  // and c < high + 0.5. The margin keeps a face both grids share from adding a voxel.
+  constexpr double kMargin = 1e-6;
+  IndexBox out;
+  for (int a = 0; a < 3; ++a) {
+    const auto u = static_cast<std::size_t>(a);
+    const double first = std::max(std::floor(low[a] - 0.5 + kMargin) + 1, 0.0);
+    const double last = std::min(std::ceil(high[a] + 0.5 - kMargin) - 1, static_cast<double>(to.size[u]) - 1);
+    if (first > last) return std::nullopt;
+    out.first[u] = static_cast<std::size_t>(first);
+    out.last[u] = static_cast<std::size_t>(last);
+  }
+  return out;
 }
 
 }  // namespace lapnav::core

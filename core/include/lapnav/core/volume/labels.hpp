@@ -39,6 +39,11 @@ struct IndexBox {
 // The smallest box holding every voxel whose value is one of `values`; none when no voxel is.
 std::optional<IndexBox> label_bounds(const Volume& labels, std::span<const std::uint16_t> values);
 
+// The smallest box of `to`'s voxels that overlaps the space `box` of `from`'s voxels fills
+// (each voxel reaching half a spacing around its centre), clipped to `to`; none when it lies
+// outside `to`. A label map's box in its CT's voxels, whatever the grids of the two.
+std::optional<IndexBox> box_in(const VolumeGeometry& from, const IndexBox& box, const VolumeGeometry& to);
+
 // The non-zero values present, ascending, with their voxel counts. Label maps are 8- or 16-bit
 // unsigned volumes (signed ones too, when no voxel is negative); anything else is refused.
 Result<std::vector<LabelCount>> count_labels(const Volume& labels);
