@@ -137,6 +137,7 @@ core::Result<Overlay> make_overlay(const SceneConfig& scene, const SceneAssets& 
     // (bench_liver_scene: the error against a quarter of it, and the time).
     v.options.step_mm = assets.ct->geometry.spacing_mm.mean() / 2;
     v.ray_spacing_px = scene.volume_ray_spacing_px;
+    v.options.clip = assets.volume_crop;
     layers.volume = v;
   }
   if (scene.label_layer)
@@ -177,6 +178,7 @@ core::Result<RunResult> run_scene(const SceneConfig& scene, SceneAssets& assets,
   const hal::Clock& clock = hal::monotonic_clock();
   RunResult result;
   result.gl_description = context.description();
+  if (assets.ct) result.volume_crop = assets.volume_crop, result.ct_size = assets.ct->geometry.size;
   std::optional<hal::ProcessRealtime> process_realtime;
   result.realtime = options.realtime;
   if (scene.lock_memory || scene.cpu_dma_latency) process_realtime.emplace(scene.lock_memory, scene.cpu_dma_latency, result.realtime);

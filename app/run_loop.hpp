@@ -95,6 +95,9 @@ struct RunResult {
   hal::RealtimeReport realtime;
   std::string gl_description;
   std::uint64_t gl_errors = 0;  // frames after which GL reported an error (a bug if ever non-zero)
+  // The volume layer's CT voxels (patient.volume_crop), and the CT's size; none: no layer or crop.
+  std::optional<core::IndexBox> volume_crop;
+  std::array<std::size_t, 3> ct_size{};
   // The controls: actions applied, poses captured, status lights lit (with their times).
   std::array<std::uint32_t, core::kControlActions> actions{};
   std::vector<CapturedPose> captured;

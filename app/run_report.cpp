@@ -87,6 +87,7 @@ nlohmann::json run_metrics(const SceneConfig& scene, const RunResult& run) {
                    {"captured_poses", run.captured.size()}, {"status_lights", lights}, {"device_losses", run.control_device_losses}};
   m["gl"] = run.gl_description;
   m["gl_errors"] = run.gl_errors;
+  if (run.volume_crop) m["volume_crop_voxels"] = {{"first", run.volume_crop->first}, {"last", run.volume_crop->last}, {"ct_size", run.ct_size}};
   return m;
 }
 
@@ -120,6 +121,13 @@ void print_run_summary(const SceneConfig& scene, const RunResult& run, const nlo
               static_cast<unsigned long long>(run.capture.dropped), static_cast<unsigned long long>(run.slot_overwritten),
               static_cast<unsigned long long>(run.link.crc_errors), static_cast<unsigned long long>(run.link.link_losses),
               static_cast<unsigned long long>(run.link.reconnects), value(m, "rss_mb"));
+  if (const auto& box = run.volume_crop) {
+    double share = 1;
+    for (std::size_t i = 0; i < 3; ++i) share *= static_cast<double>(box->last[i] - box->first[i] + 1) / static_cast<double>(run.ct_size[i]);
+    std::printf("  volume layer: cast through CT voxels %zu-%zu, %zu-%zu, %zu-%zu of %zu x %zu x %zu (%.0f %% of them; patient.volume_crop)\n",
+                box->first[0], box->last[0], box->first[1], box->last[1], box->first[2], box->last[2], run.ct_size[0], run.ct_size[1],
+                run.ct_size[2], 100 * share);
+  }
   for (const auto& line : run.realtime.applied) std::printf("  real time: %s\n", line.c_str());
   for (const auto& line : run.realtime.refused) std::printf("  real time, not applied: %s\n", line.c_str());
 }

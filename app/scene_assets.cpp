@@ -73,15 +73,18 @@ core::Status load_calibrations(const SceneConfig& scene, SceneAssets& a) {
   return {};
 }
 
+bool names(const std::vector<std::string>& list, const std::string& name) { return std::find(list.begin(), list.end(), name) != list.end(); }
+
+core::Status check_names(const SceneConfig& scene, const char* field, const std::vector<std::string>& list, const core::LabelTable& table) {
+  for (const auto& name : list)
+    if (std::none_of(table.labels.begin(), table.labels.end(), [&](const core::Label& l) { return l.name == name; }))
+      return refuse(scene.path + ": " + field + ": no label named '" + name + "' in the label table");
+  return {};
+}
+
 core::Status build_meshes(const SceneConfig& scene, const core::Volume& labels, const core::LabelTable& table, SceneAssets& a) {
-  for (const auto& name : scene.shown_labels) {
-    bool found = false;
-    for (const auto& l : table.labels) found |= l.name == name;
-    if (!found) return refuse(scene.path + ": patient.show: no label named '" + name + "' in the label table");
-  }
   for (const core::Label& l : table.labels) {
-    if (!scene.shown_labels.empty() && std::find(scene.shown_labels.begin(), scene.shown_labels.end(), l.name) == scene.shown_labels.end())
-      continue;
+    if (!scene.shown_labels.empty() && !names(scene.shown_labels, l.name)) continue;
     auto s = core::label_surface(labels, l.value, {.triangle_budget = scene.triangle_budget});
     if (!s) return refuse("label '" + l.name + "': " + s.error().message);
     if (s.value().mesh.indices.empty()) {
@@ -92,6 +95,19 @@ core::Status build_meshes(const SceneConfig& scene, const core::Volume& labels, 
                                  static_cast<float>(l.opacity)}});
   }
   return {};
+}
+
+// The CT's voxels that the volume layer casts through (patient.volume_crop): the box of the
+// named labels' voxels, carried into the CT's grid.
+core::Result<core::IndexBox> volume_crop(const SceneConfig& scene, const core::Volume& labels, const core::LabelTable& table, const core::Volume& ct) {
+  std::vector<std::uint16_t> values;
+  for (const core::Label& l : table.labels)
+    if (names(scene.volume_crop_labels, l.name)) values.push_back(l.value);
+  const auto box = core::label_bounds(labels, values);
+  if (!box) return refuse(scene.path + ": patient.volume_crop: the labels it names have no voxels in " + scene.labels);
+  const auto in_ct = core::box_in(labels.geometry, *box, ct.geometry);
+  if (!in_ct) return refuse(scene.path + ": patient.volume_crop: the labels it names lie outside the CT (" + scene.ct + ")");
+  return *in_ct;
 }
 
 }  // namespace
@@ -114,15 +130,27 @@ core::Result<SceneAssets> build_scene_assets(const SceneConfig& scene, std::int6
       a.ct = std::move(v.value().volume);
     }
   }
-  if (scene.label_layer || scene.tools_layer) {
-    if (scene.labels == "phantom") {
-      LAPNAV_TRY(build_meshes(scene, a.phantom->labels, a.phantom->table, a));
-    } else if (!scene.labels.empty()) {
+  const bool meshes = scene.label_layer || scene.tools_layer, crop = scene.volume_layer && !scene.volume_crop_labels.empty();
+  if ((meshes || crop) && !scene.labels.empty()) {
+    std::optional<core::Volume> file;
+    std::optional<core::LabelTable> file_table;
+    if (scene.labels != "phantom") {
       auto v = io::read_volume(scene.labels);
       if (!v) return v.error();
-      auto table = read_label_table(scene.label_table);
-      if (!table) return table.error();
-      LAPNAV_TRY(build_meshes(scene, v.value().volume, table.value(), a));
+      file = std::move(v.value().volume);
+      auto t = read_label_table(scene.label_table);
+      if (!t) return t.error();
+      file_table = std::move(t.value());
+    }
+    const core::Volume& labels = file ? *file : a.phantom->labels;
+    const core::LabelTable& table = file_table ? *file_table : a.phantom->table;
+    LAPNAV_TRY(check_names(scene, "patient.show", scene.shown_labels, table));
+    LAPNAV_TRY(check_names(scene, "patient.volume_crop", scene.volume_crop_labels, table));
+    if (meshes) LAPNAV_TRY(build_meshes(scene, labels, table, a));
+    if (crop) {
+      auto box = volume_crop(scene, labels, table, *a.ct);
+      if (!box) return box.error();
+      a.volume_crop = box.value();
     }
   }
   return a;

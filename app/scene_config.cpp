@@ -271,13 +271,16 @@ core::Result<SceneConfig> load_scene(const std::string& path) {
     s.time_offset_ns = static_cast<std::int64_t>(offset_ms * 1e6);
   }
 
-  auto patient = r.map(root, "patient", "patient", {"ct", "labels", "label_table", "show", "triangle_budget", "volume_ray_spacing_px"}, false);
+  auto patient = r.map(root, "patient", "patient", {"ct", "labels", "label_table", "show", "triangle_budget", "volume_ray_spacing_px", "volume_crop"}, false);
   if (!patient) return patient.error();
   const YAML::Node& p = patient.value();
   LAPNAV_TRY(r.file(p, "patient", "ct", s.ct, true));
   LAPNAV_TRY(r.file(p, "patient", "labels", s.labels, true));
   LAPNAV_TRY(r.file(p, "patient", "label_table", s.label_table, false));
   LAPNAV_TRY(read(path, p, "patient", "show", s.shown_labels, "a list of label names"));
+  LAPNAV_TRY(read(path, p, "patient", "volume_crop", s.volume_crop_labels, "a list of label names"));
+  if (!s.volume_crop_labels.empty() && s.labels.empty())
+    return config_error(path, p["volume_crop"].Mark(), "patient.volume_crop", "needs patient.labels, the label map its names are in");
   double budget = static_cast<double>(s.triangle_budget);
   LAPNAV_TRY(read_in_range(path, p, "patient", "triangle_budget", budget, 100, 1e7, "100 to 1e7 triangles per label"));
   s.triangle_budget = static_cast<std::size_t>(budget);

@@ -75,6 +75,9 @@ struct SceneConfig {
   // patient: "phantom" (the simulated one) or files
   std::string ct, labels, label_table;
   std::vector<std::string> shown_labels;  // names from the label table; empty: all
+  // The volume layer casts only through the box of these labels' voxels (names from the label
+  // table); empty: through the whole CT.
+  std::vector<std::string> volume_crop_labels;
   std::size_t triangle_budget = 20000;
   int volume_ray_spacing_px = 1;  // the volume layer's rays: every pixel, or every 2nd .. 8th (volume_image.hpp)
   // layers

@@ -35,6 +35,7 @@ patient:
   show: [portal vein, hepatic veins, tumour]   # names from the label table; absent: all
   triangle_budget: 20000     # per label (bench_liver_scene sweeps it)
   volume_ray_spacing_px: 1   # the volume layer: a ray a pixel, or one every 2..8 spread over them (bench_liver_scene)
+  volume_crop: [liver, portal vein, hepatic veins, tumour]   # it casts through these labels' box only; absent: the whole CT
 
 layers: [video, labels, tools, hud]   # and volume: the CT ray cast (2 fps on llvmpipe; 13 at a ray every 4th pixel)
 

@@ -13,6 +13,7 @@ import threading
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from emulators import PyAurora, _now
@@ -163,6 +164,43 @@ def test_the_volume_layer_with_a_ray_every_4th_pixel_composes_its_frames(tmp_pat
     assert m["frames"] == 10 and m["gl_errors"] == 0
 
 
+def cropped_file_scene(tmp_path, crop, labels_origin=(10 + 18.5, 20 + 0.5, 30 + 0.5)):
+    """A CT and a label map from files on different grids: the CT at 1 mm, the labels at 2 mm
+    with their i axis reversed, label voxel (i, j, k) spanning CT voxels 18 - 2i .. 19 - 2i,
+    2j .. 2j + 1 and 2k .. 2k + 1 (at the default origin). Label 3 ("box") fills label voxels
+    i 2..4, j 1..3, k 0..5; label 7 ("none") is in the table only."""
+    from test_volume_cli import write_nrrd
+    write_nrrd(tmp_path / "ct.nrrd", np.full((12, 16, 20), -1000, np.int16), [1, 1, 1], np.eye(3), [10, 20, 30])
+    labels = np.zeros((6, 8, 10), np.uint8)
+    labels[0:6, 1:4, 2:5] = 3
+    labels[5, 7, 0] = 1
+    write_nrrd(tmp_path / "labels.nrrd", labels, [2, 2, 2], np.diag([-1.0, 1, 1]), labels_origin)
+    (tmp_path / "labels.yaml").write_text("labels:\n  - {value: 1, name: other, colour: [9, 9, 9]}\n"
+                                          "  - {value: 3, name: box, colour: [250, 230, 0]}\n"
+                                          "  - {value: 7, name: none, colour: [0, 0, 0]}\n")
+    return scene_file(tmp_path, **{"ct:": "ct: ct.nrrd", "labels:": "labels: labels.nrrd\n  label_table: labels.yaml",
+                                   "show:": "show: [box]", "volume_crop:": f"volume_crop: [{crop}]",
+                                   "layers:": "layers: [video, volume, labels, hud]"})
+
+
+def test_the_volume_is_cast_through_the_box_of_the_labels_it_names_in_the_cts_voxels(tmp_path):
+    m, p = run_ok(cropped_file_scene(tmp_path, "box"), tmp_path / "out", "--frames", 3)
+    assert m["volume_crop_voxels"] == {"first": [10, 2, 0], "last": [15, 7, 11], "ct_size": [20, 16, 12]}
+    assert "volume layer: cast through CT voxels 10-15, 2-7, 0-11 of 20 x 16 x 12 (11 % of them" in p.stdout, p.stdout
+    assert m["frames"] == 3 and m["gl_errors"] == 0
+
+
+@pytest.mark.parametrize("crop,labels_origin,sentence", [
+    ("none", (28.5, 20.5, 30.5), "patient.volume_crop: the labels it names have no voxels in {dir}/labels.nrrd"),
+    ("box", (28.5, 20.5, 30.5 + 12), "patient.volume_crop: the labels it names lie outside the CT ({dir}/ct.nrrd)"),
+])
+def test_a_crop_with_nothing_to_cast_through_is_refused(tmp_path, crop, labels_origin, sentence):
+    scene = cropped_file_scene(tmp_path, crop, labels_origin)
+    p = run("--scene", scene, "--frames", 1)
+    assert p.returncode == 1 and p.stderr.startswith(f"lapnav run: {scene}:") and p.stderr.count("\n") == 1, p.stderr
+    assert sentence.format(dir=tmp_path) in p.stderr, p.stderr
+
+
 @pytest.mark.parametrize("fault,reason", [("missing", "tool_missing"), ("oov", "out_of_volume")])
 def test_a_sensor_not_seen_hides_the_overlay_and_it_comes_back(tmp_path, fault, reason):
     # The laparoscope's sensor goes missing (or leaves the tracker's volume) for 0.5 s at the end of every 2 s.
@@ -264,6 +302,10 @@ def test_a_camera_unplug_shows_no_video_and_recovers(tmp_path):
     ({"volume_ray_spacing_px:": "volume_ray_spacing_px: 9"},
      "field 'patient.volume_ray_spacing_px': expected a whole number of pixels from 1 to 8"),
     ({"camera_sensor:": "camera_sensor: \"0A\"\n  colour: red"}, "field 'tracker.colour': unknown field"),
+    ({"volume_crop:": "volume_crop: liver"}, "field 'patient.volume_crop': expected a list of label names"),
+    ({"volume_crop:": "volume_crop: [liver, gallbladder]"}, "patient.volume_crop: no label named 'gallbladder' in the label table"),
+    ({"labels:": "# no label map", "layers:": "layers: [video, volume, hud]"},
+     "field 'patient.volume_crop': needs patient.labels, the label map its names are in"),
 ])
 def test_a_bad_scene_is_refused_naming_the_field(tmp_path, changes, sentence):
     scene = scene_file(tmp_path, **changes)
