@@ -12,8 +12,9 @@ against its goal as a ratio (under 1: met), on this machine, headless, llvmpipe:
               and, since nearly all of it is the pose filter's lag, the error against the
               filter's responsiveness with the scene's tracker noise and without it, with the
               pose history's fixed-lag smoother and without it;
-  fps         the liver scene with the CT ray cast, 25 fps / fps, with a ray a pixel and a ray
-              every 4th pixel across and down;
+  fps         the liver scene with the CT ray cast (cropped to the liver's labels' box, as the
+              scene says), 25 fps / fps, with a ray a pixel and a ray every 4th and every 6th
+              pixel across and down;
   memory      resident memory of the liver scene, sampled every 5 s for --minutes (10), its
               maximum / 1 GB, and its growth after the first minute.
 Writes build/reports/appliance.csv, appliance_rss.csv (the samples), appliance_rss.png and
@@ -165,7 +166,7 @@ def main():
             rows.append((f"jitter_p99_over_timer_floor{suffix}", m["jitter_ms"]["p99"] / floor, float("nan")))
             rows.append((f"fps_at_60hz{suffix}", m["fps"], 60))
 
-        for spacing in (1, 4):  # a ray a pixel, and every 4th across and down (bench_liver_scene: its error)
+        for spacing in (1, 4, 6):  # a ray a pixel, and every 4th or 6th across and down (bench_liver_scene: their error)
             volume = scene_with(tmp, f"volume_{spacing}.yaml", **{"layers:": "layers: [video, volume, labels, tools, hud]",
                                                                   "volume_ray_spacing_px:": f"volume_ray_spacing_px: {spacing}"})
             m, _ = run(a.lapnav, volume, 20, tmp)

@@ -5,7 +5,8 @@
 //   frame rate at 768x576, 1280x720 and 1920x1080, the video with and without distortion
 //     correction (grid N = 32, or a lens without distortion), for labels alone and for labels
 //     and volume; each as a ratio to the frame time of the video alone, measured beside it;
-//   error against run time at 768x576: the skipping block size (image difference from no
+//   error against run time at 768x576: the volume cropped to the labels' box or not (image
+//     difference from the whole CT), the skipping block size (image difference from no
 //     skipping, which should be nil) and the label meshes' triangle budget (image difference
 //     from the full meshes), the volume's rays' spacing (image difference from a ray a pixel,
 //     render/volume_image.hpp) and their step (from a quarter of a voxel), each next to its
@@ -13,8 +14,8 @@
 //   the simulated laparoscope's picture (sim/scene_camera.hpp), which shares the two cores with
 //     the unit in `lapnav run`: its wall and CPU time a frame (painted and encoded as YUYV) for
 //     its triangle budget, x the 40 ms frame period, and its difference from 60000 triangles'.
-// Writes build/reports/liver_scene_fps.csv, liver_block_size.csv, liver_ray_spacing.csv,
-// liver_ray_step.csv, liver_mesh_budget.csv and scene_camera_cost.csv.
+// Writes build/reports/liver_scene_fps.csv, liver_volume_crop.csv, liver_block_size.csv,
+// liver_ray_spacing.csv, liver_ray_step.csv, liver_mesh_budget.csv and scene_camera_cost.csv.
 #include <linux/videodev2.h>
 
 #include <Eigen/Geometry>
@@ -236,13 +237,17 @@ int main() {
     }
     if (csv) std::fclose(csv);
   };
-  const auto volume_only = [&](int block, double step_mm, int ray_spacing) {
+  const auto volume_only = [&](int block, double step_mm, int ray_spacing, bool cropped = true) {
     render::SceneLayers layers;
     layers.volume = vessels(phantom, block);
     if (step_mm > 0) layers.volume->options.step_mm = step_mm;
     layers.volume->ray_spacing_px = ray_spacing;
+    if (!cropped) layers.volume->options.clip.reset();
     return layers;
   };
+  // What the crop takes away is what lies outside the box: the image changes there on purpose.
+  error_table("liver_volume_crop", "cropped", "the volume cropped to the liver's labels' box (patient.volume_crop; 0: the whole CT)", {0, 1},
+              [&](double c) { return volume_only(8, 0, 1, c > 0); });
   const double mean_spacing = phantom.ct.geometry.spacing_mm.mean();
   error_table("liver_block_size", "block_voxels", "empty-space skipping's block (0: none; the image should not change)", {0, 4, 8, 16, 32},
               [&](double b) { return volume_only(static_cast<int>(b), 0, 1); });
