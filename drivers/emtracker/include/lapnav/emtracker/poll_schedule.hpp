@@ -5,7 +5,10 @@
 // repeats that frame. The next frame begins at most one frame less one period after that
 // poll began; waiting a whole period instead would read it 45 ms after the last new sample.
 // So a poll that saw its frame again is repeated as soon as the next frame can have begun,
-// and the period counts on from the repeat.
+// and the period counts on from the repeat. On a line fast enough that the reply is in before
+// then (921600 baud: 1 ms), the next poll falls again just before a frame begins: the polls
+// settle at two a frame, and each frame is read within the repeat delay of its start
+// (test_poll_schedule: 2.7 ms at worst, against 17.5 ms with the 9 ms replies of 115200 baud).
 #include <algorithm>
 #include <cstdint>
 #include <optional>
