@@ -271,7 +271,8 @@ core::Result<SceneConfig> load_scene(const std::string& path) {
     s.time_offset_ns = static_cast<std::int64_t>(offset_ms * 1e6);
   }
 
-  auto patient = r.map(root, "patient", "patient", {"ct", "labels", "label_table", "show", "triangle_budget", "volume_ray_spacing_px", "volume_crop"}, false);
+  auto patient = r.map(root, "patient", "patient",
+                       {"ct", "labels", "label_table", "show", "triangle_budget", "volume_ray_spacing_px", "volume_crop"}, false);
   if (!patient) return patient.error();
   const YAML::Node& p = patient.value();
   LAPNAV_TRY(r.file(p, "patient", "ct", s.ct, true));
