@@ -164,10 +164,14 @@ def test_the_volume_layer_with_a_ray_every_4th_pixel_composes_its_frames(tmp_pat
     assert m["frames"] == 10 and m["gl_errors"] == 0
 
 
-def cropped_file_scene(tmp_path, crop, labels_origin=(10 + 18.5, 20 + 0.5, 30 + 0.5)):
+# The label map's first voxel centre on CT voxel (18.5, 0.5, 0.5) (the CT's origin is 10, 20, 30).
+LABELS_ORIGIN = (10 + 18.5, 20 + 0.5, 30 + 0.5)
+
+
+def cropped_file_scene(tmp_path, crop, labels_origin=LABELS_ORIGIN):
     """A CT and a label map from files on different grids: the CT at 1 mm, the labels at 2 mm
     with their i axis reversed, label voxel (i, j, k) spanning CT voxels 18 - 2i .. 19 - 2i,
-    2j .. 2j + 1 and 2k .. 2k + 1 (at the default origin). Label 3 ("box") fills label voxels
+    2j .. 2j + 1 and 2k .. 2k + 1 (at LABELS_ORIGIN). Label 3 ("box") fills label voxels
     i 2..4, j 1..3, k 0..5; label 7 ("none") is in the table only."""
     from test_volume_cli import write_nrrd
     write_nrrd(tmp_path / "ct.nrrd", np.full((12, 16, 20), -1000, np.int16), [1, 1, 1], np.eye(3), [10, 20, 30])
@@ -191,8 +195,9 @@ def test_the_volume_is_cast_through_the_box_of_the_labels_it_names_in_the_cts_vo
 
 
 @pytest.mark.parametrize("crop,labels_origin,sentence", [
-    ("none", (28.5, 20.5, 30.5), "patient.volume_crop: the labels it names have no voxels in {dir}/labels.nrrd"),
-    ("box", (28.5, 20.5, 30.5 + 12), "patient.volume_crop: the labels it names lie outside the CT ({dir}/ct.nrrd)"),
+    ("none", LABELS_ORIGIN, "patient.volume_crop: the labels it names have no voxels in {dir}/labels.nrrd"),
+    ("box", (LABELS_ORIGIN[0], LABELS_ORIGIN[1], LABELS_ORIGIN[2] + 12),  # CT voxels 12 to 23 along k: past its last
+     "patient.volume_crop: the labels it names lie outside the CT ({dir}/ct.nrrd)"),
 ])
 def test_a_crop_with_nothing_to_cast_through_is_refused(tmp_path, crop, labels_origin, sentence):
     scene = cropped_file_scene(tmp_path, crop, labels_origin)
@@ -304,6 +309,7 @@ def test_a_camera_unplug_shows_no_video_and_recovers(tmp_path):
     ({"camera_sensor:": "camera_sensor: \"0A\"\n  colour: red"}, "field 'tracker.colour': unknown field"),
     ({"volume_crop:": "volume_crop: liver"}, "field 'patient.volume_crop': expected a list of label names"),
     ({"volume_crop:": "volume_crop: [liver, gallbladder]"}, "patient.volume_crop: no label named 'gallbladder' in the label table"),
+    ({"show:": "show: [tumour, gallbladder]"}, "patient.show: no label named 'gallbladder' in the label table"),
     ({"labels:": "# no label map", "layers:": "layers: [video, volume, hud]"},
      "field 'patient.volume_crop': needs patient.labels, the label map its names are in"),
 ])
