@@ -170,6 +170,7 @@ int main() {
   for (const auto& m : meshes) triangles += m.mesh.triangle_count();
   std::printf("label meshes (budget %zu each): %zu triangles in %.2f s\n", budget, triangles, seconds_since(start));
   const core::Pose pose = T_camera_ct(phantom);
+  const int lapnav_block = render::VolumeLayerOptions{}.block_voxels;  // the skipping blocks lapnav run casts with
   std::filesystem::create_directories("build/reports");
 
   std::FILE* fps = std::fopen("build/reports/liver_scene_fps.csv", "w");
@@ -191,7 +192,7 @@ int main() {
       const double baseline = frame_ms(video_alone, video, std::nullopt, 5);
       layers.labels = meshes;
       render::SceneRenderer labelled = make_scene(corrected, layers);
-      layers.volume = vessels(phantom, 8);
+      layers.volume = vessels(phantom, lapnav_block);
       render::SceneRenderer full = make_scene(corrected, layers);
       const struct {
         const char* name;
@@ -247,16 +248,16 @@ int main() {
   };
   // What the crop takes away is what lies outside the box: the image changes there on purpose.
   error_table("liver_volume_crop", "cropped", "the volume cropped to the liver's labels' box (patient.volume_crop; 0: the whole CT)", {0, 1},
-              [&](double c) { return volume_only(8, 0, 1, c > 0); });
+              [&](double c) { return volume_only(lapnav_block, 0, 1, c > 0); });
   const double mean_spacing = phantom.ct.geometry.spacing_mm.mean();
-  error_table("liver_block_size", "block_voxels", "empty-space skipping's block (0: none; the image should not change)", {0, 4, 8, 16, 32},
+  error_table("liver_block_size", "block_voxels", "empty-space skipping's block (0: none; the image should not change)", {0, 1, 2, 4, 8, 16},
               [&](double b) { return volume_only(static_cast<int>(b), 0, 1); });
   error_table("liver_ray_spacing", "ray_spacing_px", "pixels between the volume's rays, across and down", {1, 2, 3, 4, 6, 8},
-              [&](double s) { return volume_only(8, 0, static_cast<int>(s)); });
+              [&](double s) { return volume_only(lapnav_block, 0, static_cast<int>(s)); });
   char step_title[96];
   std::snprintf(step_title, sizeof step_title, "the rays' step, in mean voxel spacings (%.2f mm; lapnav run steps half)", mean_spacing);
   error_table("liver_ray_step", "step_of_mean_spacing", step_title, {0.25, 0.5, 1.0, 2.0},
-              [&](double f) { return volume_only(8, f * mean_spacing, 1); });
+              [&](double f) { return volume_only(lapnav_block, f * mean_spacing, 1); });
 
   std::FILE* budgets = std::fopen("build/reports/liver_mesh_budget.csv", "w");
   if (budgets) std::fprintf(budgets, "budget_per_label,triangles,rms_error,max_error,ms_per_frame,ratio_to_full_mesh,mesh_seconds\n");

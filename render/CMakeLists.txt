@@ -7,6 +7,6 @@ pkg_check_modules(X11 REQUIRED IMPORTED_TARGET GLOBAL x11)  # GLOBAL: its test r
 # The HUD's text (Debian's libfreetype-dev; the font from fonts-dejavu-core).
 pkg_check_modules(FREETYPE REQUIRED IMPORTED_TARGET GLOBAL freetype2)  # GLOBAL: its test reads FreeType too
 add_library(render src/egl_context.cpp src/x11_window.cpp src/gl_objects.cpp src/render_target.cpp src/camera_projection.cpp src/video_layer.cpp
-            src/volume_layer.cpp src/volume_image.cpp src/sliced_volume_layer.cpp src/label_layer.cpp src/mesh_buffers.cpp src/hud_layer.cpp src/scene.cpp)
+            src/volume_layer.cpp src/empty_space.cpp src/volume_image.cpp src/sliced_volume_layer.cpp src/label_layer.cpp src/mesh_buffers.cpp src/hud_layer.cpp src/scene.cpp)
 target_include_directories(render PUBLIC include)
 target_link_libraries(render PUBLIC core camera core_mesh PkgConfig::EGL PkgConfig::GLES PRIVATE PkgConfig::FREETYPE PkgConfig::X11)

@@ -7,6 +7,7 @@
 #include <limits>
 #include <string>
 
+#include "lapnav/render/empty_space.hpp"
 #include "lapnav/render/shader_parts.hpp"
 #include "lapnav/render/camera_projection.hpp"
 #include "transfer_texture.hpp"
@@ -32,9 +33,9 @@ uniform float iso_value;
 uniform int shading;             // emission-absorption: shade each sample by its gradient
 uniform int hit_positions;       // isosurface: write the surface point (CT mm) instead of its shade
 uniform vec3 box_low, box_high;  // the part of the volume drawn, texture coordinates (clipping)
-uniform highp usampler3D occupancy;  // per block: 1 where the transfer function is not clear
+uniform highp usampler3D block_distance;  // per block and octant: how far onwards all is clear (empty_space.hpp)
 uniform vec3 block_size;         // a block's extent, texture coordinates
-uniform int skipping;            // emission-absorption: skip the blocks occupancy says are clear
+uniform int skipping;            // emission-absorption: leap over the blocks that are clear
 uniform mat4 ct_to_clip;         // for the depth the later layers test against
 out vec4 colour;
 
@@ -65,7 +66,9 @@ void main() {
   vec3 o = (ct_to_texture * vec4(camera_in_ct, 1.0)).xyz;
   vec3 dt = (ct_to_texture * vec4(d, 0.0)).xyz;  // texture units per mm along the ray
   dt = mix(dt, vec3(1e-20), lessThan(abs(dt), vec3(1e-20)));
-  vec3 a = (box_low - o) / dt, b = (box_high - o) / dt;
+  vec3 per_dt = 1.0 / dt;
+  int octant_x = dt.x > 0.0 ? 1 : 0, octant_yz = (dt.y > 0.0 ? 1 : 0) + (dt.z > 0.0 ? 2 : 0);  // empty_space.hpp
+  vec3 a = (box_low - o) * per_dt, b = (box_high - o) * per_dt;
   vec3 near = min(a, b), far = max(a, b);
   float enter = max(max(near.x, near.y), max(near.z, 0.0));
   float leave = min(min(far.x, far.y), far.z);
@@ -106,12 +109,15 @@ void main() {
     float length = min(step_mm, leave - t);
     vec3 p = o + (t + 0.5 * length) * dt;
     if (skipping == 1) {
-      // Empty-space skipping: a sample in a clear block adds nothing, nor do the samples after
-      // it up to where the ray leaves the block, so the loop goes on from the first sample of
-      // the same lattice beyond: the image is the one without skipping.
+      // Empty-space leaping: a sample in a block with n blocks onwards along the ray's octant
+      // clear adds nothing, nor do the samples after it up to where the ray leaves those n^3
+      // blocks, so the loop goes on from the first sample of the same lattice beyond: the
+      // image is the one without skipping.
       vec3 block = floor(p / block_size);
-      if (texelFetch(occupancy, ivec3(block), 0).r == 0u) {
-        vec3 ta = (block * block_size - o) / dt, tb = ((block + 1.0) * block_size - o) / dt;
+      float n = float(texelFetch(block_distance, ivec3(2 * int(block.x) + octant_x, int(block.y), int(block.z)), 0)[octant_yz]);
+      if (n > 0.0) {
+        // The far faces: n blocks on where the ray goes up an axis, the block's own below.
+        vec3 ta = ((block - (n - 1.0)) * block_size - o) * per_dt, tb = ((block + n) * block_size - o) * per_dt;
         vec3 leaves = max(ta, tb);
         float exit = min(min(leaves.x, leaves.y), leaves.z);
         // Step k's sample is at enter + (k + 1/2) step; the loop's increment then takes t there.
@@ -130,42 +136,6 @@ void main() {
   }
   colour = vec4(c, opacity);
 })";
-
-// Per block of b^3 voxels, whether the transfer function gives any voxel it or its one-voxel
-// apron holds a non-zero extinction: the entries the range [min, max] touches, and their
-// neighbours (the transfer texture interpolates linearly).
-std::vector<std::uint8_t> block_occupancy(const std::vector<float>& values, const core::VolumeGeometry& g, const TransferFunction& tf,
-                                          std::size_t b, const std::array<std::size_t, 3>& blocks) {
-  const std::size_t entries = tf.colour_sigma.size();
-  std::vector<std::uint8_t> occupied(blocks[0] * blocks[1] * blocks[2], 0);
-  for (std::size_t bk = 0; bk < blocks[2]; ++bk)
-    for (std::size_t bj = 0; bj < blocks[1]; ++bj)
-      for (std::size_t bi = 0; bi < blocks[0]; ++bi) {
-        const std::array<std::size_t, 3> block{bi, bj, bk};
-        std::array<std::size_t, 3> first{}, last{};
-        for (std::size_t a = 0; a < 3; ++a) {
-          first[a] = block[a] * b > 0 ? block[a] * b - 1 : 0;
-          last[a] = std::min(g.size[a] - 1, (block[a] + 1) * b);
-        }
-        float lo = std::numeric_limits<float>::max(), hi = std::numeric_limits<float>::lowest();
-        for (std::size_t k = first[2]; k <= last[2]; ++k)
-          for (std::size_t j = first[1]; j <= last[1]; ++j)
-            for (std::size_t i = first[0]; i <= last[0]; ++i) {
-              const float v = values[g.linear(i, j, k)];
-              lo = std::min(lo, v);
-              hi = std::max(hi, v);
-            }
-        const auto entry = [&](float v) {
-          const double x = std::clamp((v - tf.low) / (tf.high - tf.low), 0.0, 1.0) * static_cast<double>(entries - 1);
-          return x;
-        };
-        const auto from = static_cast<std::size_t>(std::floor(entry(lo))), to = static_cast<std::size_t>(std::ceil(entry(hi)));
-        bool any = false;
-        for (std::size_t e = from; e <= std::min(to, entries - 1) && !any; ++e) any = tf.colour_sigma[e][3] > 0;
-        occupied[bi + blocks[0] * (bj + blocks[1] * bk)] = any;
-      }
-  return occupied;
-}
 
 }  // namespace
 
@@ -205,20 +175,17 @@ core::Result<VolumeLayer> VolumeLayer::create(const core::Volume& volume, const 
 
   layer.transfer_ = detail::make_transfer_texture(transfer);
 
-  // Empty-space skipping's blocks (an R8UI texture of one texel per block).
+  // Empty-space skipping's blocks' distances, per octant (an RGBA8UI texture, empty_space.hpp).
   const bool skipping = options.compositing == Compositing::emission_absorption && options.block_voxels > 0;
   const auto b = static_cast<std::size_t>(std::max(options.block_voxels, 1));
   if (skipping) {
-    const std::array<std::size_t, 3> blocks{(size[0] + b - 1) / b, (size[1] + b - 1) / b, (size[2] + b - 1) / b};
-    const std::vector<std::uint8_t> occupied = block_occupancy(values, volume.geometry, transfer, b, blocks);
-    layer.occupancy_ = make_texture(GL_TEXTURE_3D);
-    glBindTexture(GL_TEXTURE_3D, layer.occupancy_.name());
-    glTexStorage3D(GL_TEXTURE_3D, 1, GL_R8UI, static_cast<GLsizei>(blocks[0]), static_cast<GLsizei>(blocks[1]),
-                   static_cast<GLsizei>(blocks[2]));
-    glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
-    glTexSubImage3D(GL_TEXTURE_3D, 0, 0, 0, 0, static_cast<GLsizei>(blocks[0]), static_cast<GLsizei>(blocks[1]),
-                    static_cast<GLsizei>(blocks[2]), GL_RED_INTEGER, GL_UNSIGNED_BYTE, occupied.data());
-    glPixelStorei(GL_UNPACK_ALIGNMENT, 4);
+    const OctantDistances distance = octant_distances(block_occupancy(values, volume.geometry, transfer, b), block_counts(volume.geometry, b));
+    const auto w = static_cast<GLsizei>(2 * distance.size[0]), h = static_cast<GLsizei>(distance.size[1]),
+               d = static_cast<GLsizei>(distance.size[2]);
+    layer.block_distance_ = make_texture(GL_TEXTURE_3D);
+    glBindTexture(GL_TEXTURE_3D, layer.block_distance_.name());
+    glTexStorage3D(GL_TEXTURE_3D, 1, GL_RGBA8UI, w, h, d);
+    glTexSubImage3D(GL_TEXTURE_3D, 0, 0, 0, 0, w, h, d, GL_RGBA_INTEGER, GL_UNSIGNED_BYTE, distance.texels.data());
     glTexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
     glTexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
   }
@@ -235,7 +202,7 @@ core::Result<VolumeLayer> VolumeLayer::create(const core::Volume& volume, const 
   glUniform1i(glGetUniformLocation(p, "mode"), static_cast<GLint>(options.compositing));
   glUniform1f(glGetUniformLocation(p, "iso_value"), static_cast<float>(options.iso_value));
   glUniform1i(glGetUniformLocation(p, "shading"), options.shading);
-  glUniform1i(glGetUniformLocation(p, "occupancy"), 2);
+  glUniform1i(glGetUniformLocation(p, "block_distance"), 2);
   glUniform1i(glGetUniformLocation(p, "skipping"), skipping);
   glUniform3f(glGetUniformLocation(p, "block_size"), static_cast<float>(b) / static_cast<float>(size[0]),
               static_cast<float>(b) / static_cast<float>(size[1]), static_cast<float>(b) / static_cast<float>(size[2]));
@@ -285,7 +252,7 @@ void VolumeLayer::draw(const core::CameraModel& camera, const core::Pose& T_came
   glActiveTexture(GL_TEXTURE1);
   glBindTexture(GL_TEXTURE_2D, transfer_.name());
   glActiveTexture(GL_TEXTURE2);
-  glBindTexture(GL_TEXTURE_3D, occupancy_.name());
+  glBindTexture(GL_TEXTURE_3D, block_distance_.name());
   glActiveTexture(GL_TEXTURE0);
   const Eigen::Matrix4f to_clip = gl_ct_to_clip(camera, T_camera_ct, overlay_near_mm, overlay_far_mm).cast<float>();
   glUniformMatrix4fv(glGetUniformLocation(p, "ct_to_clip"), 1, GL_FALSE, to_clip.data());

@@ -10,7 +10,9 @@
 #include <Eigen/Geometry>
 #include <cmath>
 #include <functional>
+#include <random>
 
+#include "lapnav/render/empty_space.hpp"
 #include "lapnav/render/render_target.hpp"
 #include "lapnav/render/sliced_volume_layer.hpp"
 #include "lapnav/render/video_layer.hpp"
@@ -279,6 +281,59 @@ TEST_F(VolumeRendering, EmptySpaceSkippingChangesNoPixel) {
   }
 }
 
+// Small balls strewn through the ball's grid, each of `radius_mm`, so that a ray passes many
+// clear blocks, some beside a ball, between one ball and the next.
+core::Volume strewn_balls(double radius_mm) {
+  core::Volume volume = ball().volume;
+  const core::VolumeGeometry& g = volume.geometry;
+  auto v = volume.voxels<float>();
+  std::fill(v.begin(), v.end(), 0.0f);
+  std::mt19937 random(7);
+  std::uniform_real_distribution<double> along(0, 1);
+  for (int n = 0; n < 14; ++n) {
+    const Eigen::Vector3d centre = g.physical(Eigen::Vector3d(along(random) * 59, along(random) * 55, along(random) * 31));
+    for (std::size_t kk = 0; kk < g.size[2]; ++kk)
+      for (std::size_t j = 0; j < g.size[1]; ++j)
+        for (std::size_t i = 0; i < g.size[0]; ++i) {
+          const double r = (g.physical(Eigen::Vector3d(static_cast<double>(i), static_cast<double>(j), static_cast<double>(kk))) - centre).norm();
+          float& x = v[g.linear(i, j, kk)];
+          x = std::max(x, static_cast<float>(rho0 * std::max(0.0, 1 - r * r / (radius_mm * radius_mm))));
+        }
+  }
+  return volume;
+}
+
+// Leaping a block's distance onwards along the ray's octant skips only what is clear: from
+// cameras on all eight diagonals of the grid (rays in every octant), each block size draws the
+// image of no skipping.
+TEST_F(VolumeRendering, EmptySpaceLeapingChangesNoPixelFromAnyDirection) {
+  const core::Volume volume = strewn_balls(4);
+  const Eigen::Vector3d centre = volume.geometry.physical(Eigen::Vector3d(29.5, 27.5, 15.5));
+  const auto made = [&](int block) {
+    VolumeLayerOptions o;
+    o.block_voxels = block;
+    auto l = VolumeLayer::create(volume, linear_transfer(), o);
+    EXPECT_TRUE(l);
+    return std::move(l.value());
+  };
+  const VolumeLayer reference_layer = made(0);
+  std::vector<VolumeLayer> leaping;
+  for (const int block : {1, 2, 5}) leaping.push_back(made(block));
+  for (unsigned octant = 0; octant < 8; ++octant) {
+    // Looking along the grid's axes' octant from 120 mm back.
+    const Eigen::Vector3d axes((octant & 1) ? 1 : -1, (octant & 2) ? 1 : -1, (octant & 4) ? 1 : -1);
+    const Eigen::Vector3d forward = (volume.geometry.direction * axes).normalized();
+    View v = view(Ball{volume, centre});
+    const Eigen::Quaterniond q = Eigen::Quaterniond::FromTwoVectors(forward, Eigen::Vector3d::UnitZ());
+    v.T_camera_ct = {q, -(q * (centre - 120 * forward))};
+    const std::vector<float> reference = render(reference_layer, v);
+    std::size_t drawn = 0;
+    for (std::size_t i = 3; i < reference.size(); i += 4) drawn += reference[i] > 0.01f;
+    EXPECT_GT(drawn, 2000u) << octant;
+    for (const VolumeLayer& layer : leaping) EXPECT_LT(largest_difference(render(layer, v), reference), 1e-5) << "octant " << octant;
+  }
+}
+
 TEST_F(VolumeRendering, ClipBoxDrawsOnlyItsVoxels) {
   const Ball b = ball();
   const View v = view(b);
@@ -325,7 +380,7 @@ TEST_F(VolumeRendering, OnlyAVolumeLayerMakesA3dTexture) {
     const Ball b = ball();
     auto volume = VolumeLayer::create(b.volume, linear_transfer());
     ASSERT_TRUE(volume);
-    EXPECT_EQ(live_objects(GlKind::texture_3d), before + 2);  // the values and the skipping blocks
+    EXPECT_EQ(live_objects(GlKind::texture_3d), before + 2);  // the values and the skipping blocks' distances
     VolumeLayerOptions mip;
     mip.compositing = Compositing::maximum_intensity;  // skips nothing, so needs no blocks
     auto other = VolumeLayer::create(b.volume, linear_transfer(), mip);
@@ -340,6 +395,47 @@ TEST_F(VolumeRendering, RefusesBadSettings) {
   EXPECT_FALSE(VolumeLayer::create(b.volume, TransferFunction{}));
   EXPECT_FALSE(VolumeLayer::create(b.volume, linear_transfer(), {Compositing::emission_absorption, 0, 0.99}));
   EXPECT_FALSE(VolumeLayer::create(b.volume, linear_transfer(), {Compositing::emission_absorption, 0.5, 1.5}));
+}
+
+// Against the definition: the least chessboard distance to an occupied block onwards along
+// the octant (a block m with 0 <= (m_a - b_a) s_a for each axis), plus one, capped.
+TEST(EmptySpace, OctantDistancesAreTheNearestOccupiedBlockOnwards) {
+  const BlockCounts size{9, 7, 5};
+  std::vector<std::uint8_t> occupied(size[0] * size[1] * size[2], 0);
+  std::mt19937 random(3);
+  for (auto& o : occupied) o = random() % 19 == 0;
+  occupied[0] = 1;  // a corner too
+  for (const std::uint8_t cap : {std::uint8_t{255}, std::uint8_t{2}}) {
+    const OctantDistances d = octant_distances(occupied, size, cap);
+    ASSERT_EQ(d.texels.size(), 8 * occupied.size());
+    std::size_t checked_far = 0;
+    for (std::size_t kk = 0; kk < size[2]; ++kk)
+      for (std::size_t j = 0; j < size[1]; ++j)
+        for (std::size_t i = 0; i < size[0]; ++i)
+          for (unsigned octant = 0; octant < 8; ++octant) {
+            const std::array<long, 3> b{static_cast<long>(i), static_cast<long>(j), static_cast<long>(kk)};
+            long nearest = cap;  // none onwards: the outside is clear
+            for (long mk = 0; mk < static_cast<long>(size[2]); ++mk)
+              for (long mj = 0; mj < static_cast<long>(size[1]); ++mj)
+                for (long mi = 0; mi < static_cast<long>(size[0]); ++mi) {
+                  const std::array<long, 3> m{mi, mj, mk};
+                  if (!occupied[static_cast<std::size_t>(mi + 9 * (mj + 7 * mk))]) continue;
+                  long distance = 0;
+                  bool onwards = true;
+                  for (std::size_t a = 0; a < 3; ++a) {
+                    const long step = (m[a] - b[a]) * (octant & (1u << a) ? 1 : -1);
+                    onwards = onwards && step >= 0;
+                    distance = std::max(distance, step);
+                  }
+                  if (onwards) nearest = std::min(nearest, distance);
+                }
+            ASSERT_EQ(d.at(i, j, kk, octant), nearest) << i << " " << j << " " << kk << " octant " << octant << " cap " << int{cap};
+            checked_far += nearest >= 2;
+          }
+    EXPECT_GT(checked_far, 500u);  // leaps of more than a block are checked, not only neighbours
+  }
+  const OctantDistances clear = octant_distances(std::vector<std::uint8_t>(8, 0), {2, 2, 2}, 40);
+  for (const std::uint8_t x : clear.texels) EXPECT_EQ(x, 40);
 }
 
 }  // namespace

@@ -17,7 +17,8 @@
 // which a fragment shader walks without a stack): each block of B^3 voxels keeps the minimum and
 // maximum of its voxels and their one-voxel apron (all that trilinear interpolation inside it
 // reads), and is clear when the transfer function's extinction is zero over that range; a ray
-// sample in a clear block jumps to the first sample past the block. Skipped samples would have
+// sample in a clear block leaps past all the clear blocks its block's distance map says lie
+// onwards along the ray (empty_space.hpp) to the first sample beyond. Skipped samples would have
 // added nothing, so the image is the same.
 // Output is premultiplied colour and alpha, to be blended over the video, and, in a target with
 // a depth buffer, a depth for the layers drawn after it (the label meshes) to be hidden by: where
@@ -49,8 +50,9 @@ struct VolumeLayerOptions {
   double termination = 0.99;  // early ray termination at this opacity
   double iso_value = 0;       // isosurface
   bool shading = false;       // emission-absorption
-  // Emission-absorption: empty-space skipping over blocks of this many voxels a side (0: none).
-  int block_voxels = 8;
+  // Emission-absorption: empty-space skipping over blocks of this many voxels a side (0: none;
+  // bench_liver_scene: 2 casts the liver's vessels fastest at 0.7 mm voxels, 1 at 2 mm).
+  int block_voxels = 2;
   // Only these voxels are drawn (a scene's: the bounding box of the labels it shows).
   std::optional<core::IndexBox> clip;
 };
@@ -70,7 +72,7 @@ class VolumeLayer {
   void draw(const core::CameraModel& camera, const core::Pose& T_camera_ct, bool hit_positions) const;
   core::VolumeGeometry geometry_;
   VolumeLayerOptions options_;
-  GlObject volume_, transfer_, occupancy_, program_;
+  GlObject volume_, transfer_, block_distance_, program_;
 };
 
 }  // namespace lapnav::render
