@@ -10,35 +10,73 @@ BlockCounts block_counts(const core::VolumeGeometry& g, std::size_t b) {
   return {(g.size[0] + b - 1) / b, (g.size[1] + b - 1) / b, (g.size[2] + b - 1) / b};
 }
 
+namespace {
+
+// The least and greatest value over each block's voxels and their one-voxel apron, found one axis
+// at a time: along `axis`, block b's range is voxels bB - 1 .. (b + 1)B within the grid (B
+// `per_block`); the other axes keep their cells.
+struct Range {
+  std::vector<float> lo, hi;
+  std::array<std::size_t, 3> size;
+};
+Range reduce_axis(const float* lo, const float* hi, const std::array<std::size_t, 3>& size, std::size_t axis, std::size_t per_block) {
+  Range out;
+  out.size = size;
+  out.size[axis] = (size[axis] + per_block - 1) / per_block;
+  out.lo.resize(out.size[0] * out.size[1] * out.size[2]);
+  out.hi.resize(out.lo.size());
+  const std::array<std::size_t, 3> stride{1, size[0], size[0] * size[1]};
+  std::array<std::size_t, 3> c{};
+  std::size_t to = 0;
+  for (c[2] = 0; c[2] < out.size[2]; ++c[2])
+    for (c[1] = 0; c[1] < out.size[1]; ++c[1])
+      for (c[0] = 0; c[0] < out.size[0]; ++c[0], ++to) {
+        const std::size_t b = c[axis];
+        const std::size_t first = b * per_block > 0 ? b * per_block - 1 : 0, last = std::min(size[axis] - 1, (b + 1) * per_block);
+        std::size_t from = first * stride[axis];
+        for (std::size_t a = 0; a < 3; ++a)
+          if (a != axis) from += c[a] * stride[a];
+        float least = lo[from], most = hi[from];
+        for (std::size_t v = first + 1; v <= last; ++v) {
+          from += stride[axis];
+          least = std::min(least, lo[from]);
+          most = std::max(most, hi[from]);
+        }
+        out.lo[to] = least, out.hi[to] = most;
+      }
+  return out;
+}
+
+}  // namespace
+
 std::vector<std::uint8_t> block_occupancy(const std::vector<float>& values, const core::VolumeGeometry& g, const TransferFunction& tf,
                                           std::size_t b) {
+  // Slice by slice along i and j (the slices' buffers reused: a fresh one the volume's size
+  // costs more in page faults than the work), then along k.
+  const std::array<std::size_t, 3> slice{g.size[0], g.size[1], 1};
   const BlockCounts blocks = block_counts(g, b);
+  Range r{{}, {}, {blocks[0], blocks[1], g.size[2]}};
+  const std::size_t per_slice = blocks[0] * blocks[1];
+  r.lo.resize(per_slice * g.size[2]);
+  r.hi.resize(r.lo.size());
+  for (std::size_t k = 0; k < g.size[2]; ++k) {
+    const float* voxels = values.data() + k * g.size[0] * g.size[1];
+    const Range rows = reduce_axis(voxels, voxels, slice, 0, b);
+    const Range square = reduce_axis(rows.lo.data(), rows.hi.data(), rows.size, 1, b);
+    std::copy(square.lo.begin(), square.lo.end(), r.lo.begin() + static_cast<std::ptrdiff_t>(k * per_slice));
+    std::copy(square.hi.begin(), square.hi.end(), r.hi.begin() + static_cast<std::ptrdiff_t>(k * per_slice));
+  }
+  r = reduce_axis(r.lo.data(), r.hi.data(), r.size, 2, b);
   const std::size_t entries = tf.colour_sigma.size();
   // The transfer texture interpolates linearly: a value touches the entries either side of it.
   const auto entry = [&](float v) { return std::clamp((v - tf.low) / (tf.high - tf.low), 0.0, 1.0) * static_cast<double>(entries - 1); };
-  std::vector<std::uint8_t> occupied(blocks[0] * blocks[1] * blocks[2], 0);
-  for (std::size_t bk = 0; bk < blocks[2]; ++bk)
-    for (std::size_t bj = 0; bj < blocks[1]; ++bj)
-      for (std::size_t bi = 0; bi < blocks[0]; ++bi) {
-        const std::array<std::size_t, 3> block{bi, bj, bk};
-        std::array<std::size_t, 3> first{}, last{};
-        for (std::size_t a = 0; a < 3; ++a) {
-          first[a] = block[a] * b > 0 ? block[a] * b - 1 : 0;
-          last[a] = std::min(g.size[a] - 1, (block[a] + 1) * b);
-        }
-        float lo = std::numeric_limits<float>::max(), hi = std::numeric_limits<float>::lowest();
-        for (std::size_t k = first[2]; k <= last[2]; ++k)
-          for (std::size_t j = first[1]; j <= last[1]; ++j)
-            for (std::size_t i = first[0]; i <= last[0]; ++i) {
-              const float v = values[g.linear(i, j, k)];
-              lo = std::min(lo, v);
-              hi = std::max(hi, v);
-            }
-        const auto from = static_cast<std::size_t>(std::floor(entry(lo))), to = static_cast<std::size_t>(std::ceil(entry(hi)));
-        bool any = false;
-        for (std::size_t e = from; e <= std::min(to, entries - 1) && !any; ++e) any = tf.colour_sigma[e][3] > 0;
-        occupied[bi + blocks[0] * (bj + blocks[1] * bk)] = any;
-      }
+  std::vector<std::uint8_t> occupied(r.lo.size(), 0);
+  for (std::size_t c = 0; c < occupied.size(); ++c) {
+    const auto from = static_cast<std::size_t>(std::floor(entry(r.lo[c]))), to = static_cast<std::size_t>(std::ceil(entry(r.hi[c])));
+    bool any = false;
+    for (std::size_t e = from; e <= std::min(to, entries - 1) && !any; ++e) any = tf.colour_sigma[e][3] > 0;
+    occupied[c] = any;
+  }
   return occupied;
 }
 

@@ -397,6 +397,42 @@ TEST_F(VolumeRendering, RefusesBadSettings) {
   EXPECT_FALSE(VolumeLayer::create(b.volume, linear_transfer(), {Compositing::emission_absorption, 0.5, 1.5}));
 }
 
+// Against the definition: a block is occupied where the range of its voxels' and their one-voxel
+// apron's values (all that trilinear interpolation inside it can give) meets extinction.
+TEST(EmptySpace, ABlockIsOccupiedWhereTheTransferGivesItsVoxelsOrApronExtinction) {
+  core::VolumeGeometry g;
+  g.size = {13, 10, 7};  // no multiple of the blocks
+  std::vector<float> values(g.voxel_count());
+  std::mt19937 random(5);
+  std::uniform_real_distribution<float> value(0, 100);
+  for (float& v : values) v = value(random) < 97 ? 10 : value(random);  // mostly clear, a few of anything
+  TransferFunction tf;
+  tf.low = 0, tf.high = 100;
+  for (int e = 0; e <= 20; ++e) tf.colour_sigma.emplace_back(1, 1, 1, e == 12 ? 0.5f : 0.0f);  // extinction for 55 < value < 65
+  for (const std::size_t b : {std::size_t{1}, std::size_t{2}, std::size_t{3}, std::size_t{4}}) {
+    const BlockCounts blocks = block_counts(g, b);
+    const std::vector<std::uint8_t> occupied = block_occupancy(values, g, tf, b);
+    ASSERT_EQ(occupied.size(), blocks[0] * blocks[1] * blocks[2]);
+    std::size_t marked = 0;
+    for (std::size_t bk = 0; bk < blocks[2]; ++bk)
+      for (std::size_t bj = 0; bj < blocks[1]; ++bj)
+        for (std::size_t bi = 0; bi < blocks[0]; ++bi) {
+          float lo = 1e9f, hi = -1e9f;
+          for (std::size_t kk = bk * b == 0 ? 0 : bk * b - 1; kk <= std::min(g.size[2] - 1, (bk + 1) * b); ++kk)
+            for (std::size_t j = bj * b == 0 ? 0 : bj * b - 1; j <= std::min(g.size[1] - 1, (bj + 1) * b); ++j)
+              for (std::size_t i = bi * b == 0 ? 0 : bi * b - 1; i <= std::min(g.size[0] - 1, (bi + 1) * b); ++i) {
+                lo = std::min(lo, values[g.linear(i, j, kk)]);
+                hi = std::max(hi, values[g.linear(i, j, kk)]);
+              }
+          const bool any = lo < 65 && hi > 55;
+          ASSERT_EQ(occupied[bi + blocks[0] * (bj + blocks[1] * bk)], any) << "block " << bi << " " << bj << " " << bk << " of " << b;
+          marked += any;
+        }
+    EXPECT_GT(marked, 0u);
+    EXPECT_LT(marked, occupied.size());
+  }
+}
+
 // Against the definition: the least chessboard distance to an occupied block onwards along
 // the octant (a block m with 0 <= (m_a - b_a) s_a for each axis), plus one, capped.
 TEST(EmptySpace, OctantDistancesAreTheNearestOccupiedBlockOnwards) {
