@@ -166,7 +166,7 @@ def main():
             rows.append((f"jitter_p99_over_timer_floor{suffix}", m["jitter_ms"]["p99"] / floor, float("nan")))
             rows.append((f"fps_at_60hz{suffix}", m["fps"], 60))
 
-        for spacing in (1, 4, 6):  # a ray a pixel, and every 4th or 6th across and down (bench_liver_scene: their error)
+        for spacing in (1, 2, 4):  # a ray a pixel, and every 2nd or 4th across and down (bench_liver_scene: their error)
             volume = scene_with(tmp, f"volume_{spacing}.yaml", **{"layers:": "layers: [video, volume, labels, tools, hud]",
                                                                   "volume_ray_spacing_px:": f"volume_ray_spacing_px: {spacing}"})
             m, _ = run(a.lapnav, volume, 20, tmp)
