@@ -22,16 +22,17 @@ using BlockCounts = std::array<std::size_t, 3>;  // blocks along i, j, k, i fast
 // The blocks of `block_voxels`^3 voxels covering g's grid (the last along an axis partial).
 BlockCounts block_counts(const core::VolumeGeometry& g, std::size_t block_voxels);
 
-// Per block: 1 where the transfer function gives any voxel the block or its one-voxel apron
-// holds (all that trilinear interpolation inside the block reads) a non-zero extinction, 0 where
-// every sample in the block is clear. `values` are g's voxels.
+// Per block: 1 where the transfer function's extinction is non-zero somewhere between the least
+// and the greatest value of the block's voxels and their one-voxel apron (all that trilinear
+// interpolation inside the block reads, and so every value it can give), 0 where every sample in
+// the block is clear. `values` are g's voxels.
 std::vector<std::uint8_t> block_occupancy(const std::vector<float>& values, const core::VolumeGeometry& g, const TransferFunction& tf,
                                           std::size_t block_voxels);
 
 // The direction's octant: bit 0 set where it goes towards increasing i, bit 1 j, bit 2 k.
-// Per block and octant: the distance n such that the blocks b + m, 0 <= m_a < n, m_a's sign
-// the octant's along each axis a, are all clear and the next layer is not (0 on an occupied
-// block; at most `cap`, counting the grid's outside as clear).
+// Per block b and octant: the largest n, up to `cap`, for which the blocks b + m, 0 <= |m_a| < n
+// with m_a's sign the octant's along each axis a, are all clear (the grid's outside counting as
+// clear); 0 on an occupied block.
 struct OctantDistances {
   BlockCounts size{};
   // The texture's: 2 nx x ny x nz RGBA texels, block (i, j, k)'s octant o in texel
