@@ -18,6 +18,7 @@ import pytest
 
 from emulators import PyAurora, _now
 from test_calibrate_cli import LAPNAV, write_opencv_camera
+from test_capture_cli import read_png
 
 REPO = Path(__file__).resolve().parents[2]
 SCENE = REPO / "config" / "scenes" / "sim-liver.yaml"
@@ -162,6 +163,35 @@ def test_the_volume_layer_with_a_ray_every_4th_pixel_composes_its_frames(tmp_pat
     assert p.returncode == 0, p.stderr
     m = json.loads((out / "metrics.json").read_text())
     assert m["frames"] == 10 and m["gl_errors"] == 0
+
+
+def test_the_volume_layer_draws_the_contrast_vessels_where_their_label_meshes_lie(tmp_path):
+    """The CT ray cast through its vessels' window (140-220 HU) and the portal and hepatic veins'
+    label meshes are the same vessels by two paths (the CT's grid into a 3D texture; the label
+    map's into meshes in CT millimetres). Each alone over black, in two runs, compared in the two
+    frames whose laparoscope stood nearest: their pixels must coincide, and the volume's be its
+    transfer function's colour (0.9, 0.3, 0.3) at some opacity."""
+    shots = {}
+    for name, layers in (("volume", "[volume]"), ("labels", "[labels]")):
+        scene = scene_file(tmp_path, f"{name}.yaml", **{"layers:": f"layers: {layers}", "show:": "show: [portal vein, hepatic veins]"})
+        out = tmp_path / name
+        p = run("--scene", scene, "--headless", "--frames", 30, "--snapshot-every", 1, "--out", out)
+        assert p.returncode == 0, p.stderr
+        # Row i of the frame log is frame_{i + 1}.png; where the sensor was for the shown ones.
+        shots[name] = [(np.array([number(r, f"sensor_{a}_mm") for a in "xyz"]), out / f"frame_{i + 1:06d}.png")
+                       for i, r in enumerate(frames_of(out)) if r["shown"] == "1"]
+        assert len(shots[name]) > 10, name
+    gap, volume_png, labels_png = min(((np.linalg.norm(v - l), vp, lp) for v, vp in shots["volume"] for l, lp in shots["labels"]),
+                                      key=lambda x: x[0])
+    assert gap < 0.3, f"the runs' laparoscopes never stood within 0.3 mm of each other (nearest {gap:.2f} mm)"
+    volume, labels = read_png(volume_png).astype(float), read_png(labels_png).astype(float)
+    drawn_volume, drawn_labels = volume.max(axis=2) > 25, labels.max(axis=2) > 25
+    overlap = (drawn_volume & drawn_labels).sum() / (drawn_volume | drawn_labels).sum()
+    print(f"vessels: the volume's pixels {drawn_volume.mean():.3f} of the image, the meshes' {drawn_labels.mean():.3f}, "
+          f"intersection over union {overlap:.3f} ({gap:.2f} mm apart)")
+    assert drawn_labels.mean() > 0.03 and overlap > 0.8
+    red = volume[drawn_volume & (volume[..., 0] > 100)]
+    assert len(red) > 1000 and np.abs(red[:, 1] / red[:, 0] - 1 / 3).max() < 0.03 and np.abs(red[:, 2] / red[:, 0] - 1 / 3).max() < 0.03
 
 
 # The label map's first voxel centre on CT voxel (18.5, 0.5, 0.5) (the CT's origin is 10, 20, 30).
