@@ -2,9 +2,6 @@
 
 #include <Eigen/Dense>
 #include <algorithm>
-#include <array>
-#include <cmath>
-#include <limits>
 #include <string>
 
 #include "lapnav/render/empty_space.hpp"
