@@ -176,6 +176,9 @@ core::Result<VolumeLayer> VolumeLayer::create(const core::Volume& volume, const 
   const bool skipping = options.compositing == Compositing::emission_absorption && options.block_voxels > 0;
   const auto b = static_cast<std::size_t>(std::max(options.block_voxels, 1));
   if (skipping) {
+    if (const std::size_t across = 2 * block_counts(volume.geometry, b)[0]; across > static_cast<std::size_t>(largest))
+      return refuse("blocks of " + std::to_string(b) + " voxels make a distance map " + std::to_string(across) +
+                    " texels across, beyond this GL's " + std::to_string(largest) + ": take larger blocks");
     const OctantDistances distance = octant_distances(block_occupancy(values, volume.geometry, transfer, b), block_counts(volume.geometry, b));
     const auto w = static_cast<GLsizei>(2 * distance.size[0]), h = static_cast<GLsizei>(distance.size[1]),
                d = static_cast<GLsizei>(distance.size[2]);

@@ -395,6 +395,22 @@ TEST_F(VolumeRendering, RefusesBadSettings) {
   EXPECT_FALSE(VolumeLayer::create(b.volume, TransferFunction{}));
   EXPECT_FALSE(VolumeLayer::create(b.volume, linear_transfer(), {Compositing::emission_absorption, 0, 0.99}));
   EXPECT_FALSE(VolumeLayer::create(b.volume, linear_transfer(), {Compositing::emission_absorption, 0.5, 1.5}));
+  // A volume as wide as the GL's 3D textures allow, with blocks of one voxel: the distance map
+  // (two texels a block across) would be twice as wide.
+  GLint largest = 0;
+  glGetIntegerv(GL_MAX_3D_TEXTURE_SIZE, &largest);
+  core::VolumeGeometry wide;
+  wide.size = {static_cast<std::size_t>(largest), 2, 2};
+  const core::Volume v = core::Volume::zeros(wide, core::VoxelType::float32);
+  VolumeLayerOptions single;
+  single.block_voxels = 1;
+  const auto refused = VolumeLayer::create(v, linear_transfer(), single);
+  ASSERT_FALSE(refused);
+  EXPECT_NE(refused.error().message.find("beyond this GL's " + std::to_string(largest) + ": take larger blocks"), std::string::npos)
+      << refused.error().message;
+  single.block_voxels = 2;
+  EXPECT_TRUE(VolumeLayer::create(v, linear_transfer(), single));
+  EXPECT_EQ(glGetError(), GLenum{GL_NO_ERROR});
 }
 
 // Against the definition: a block is occupied where the range of its voxels' and their one-voxel
