@@ -471,7 +471,7 @@ TEST(EmptySpace, OctantDistancesAreTheNearestOccupiedBlockOnwards) {
               for (long mj = 0; mj < static_cast<long>(size[1]); ++mj)
                 for (long mi = 0; mi < static_cast<long>(size[0]); ++mi) {
                   const std::array<long, 3> m{mi, mj, mk};
-                  if (!occupied[static_cast<std::size_t>(mi + 9 * (mj + 7 * mk))]) continue;
+                  if (!occupied[static_cast<std::size_t>(mi) + size[0] * (static_cast<std::size_t>(mj) + size[1] * static_cast<std::size_t>(mk))]) continue;
                   long distance = 0;
                   bool onwards = true;
                   for (std::size_t a = 0; a < 3; ++a) {
