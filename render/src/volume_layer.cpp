@@ -12,10 +12,16 @@
 namespace lapnav::render {
 namespace {
 
-const std::string fragment_source = std::string(R"(#version 300 es
-precision highp float;
+// The shader for a layer's settings, constants in it (shader_header). As uniforms, the other
+// modes' loops cost every pixel and shading's six texture reads every sample: the liver's
+// vessels at a ray a pixel took 2.9x as long (bench_liver_scene's view, 2026-12-22: 173 ms, 60).
+std::string fragment_source(Compositing mode, bool shading, bool skipping) {
+  return shader_header({{"MODE", static_cast<int>(mode)}, {"SHADING", shading}, {"SKIPPING", skipping}}) + R"(precision highp float;
 precision highp sampler3D;
-)") + detail::classify_glsl + headlight_glsl + R"(
+)" + detail::classify_glsl + headlight_glsl + R"(
+const int mode = MODE;           // 0 emission-absorption, 1 maximum intensity, 2 isosurface
+const int shading = SHADING;     // emission-absorption: shade each sample by its gradient
+const int skipping = SKIPPING;   // emission-absorption: leap over the blocks that are clear
 uniform highp sampler3D volume;
 uniform mat3 ct_from_camera;     // R_ct_camera
 uniform vec3 camera_in_ct;       // the camera centre, CT mm
@@ -25,14 +31,11 @@ uniform float image_height;
 uniform mat4 ct_to_texture;      // CT mm to 3D texture coordinates (voxel centres at (i + 1/2) / n)
 uniform float step_mm;
 uniform float termination;
-uniform int mode;                // 0 emission-absorption, 1 maximum intensity, 2 isosurface
 uniform float iso_value;
-uniform int shading;             // emission-absorption: shade each sample by its gradient
 uniform int hit_positions;       // isosurface: write the surface point (CT mm) instead of its shade
 uniform vec3 box_low, box_high;  // the part of the volume drawn, texture coordinates (clipping)
 uniform highp usampler3D block_distance;  // per block and octant: how far onwards all is clear (empty_space.hpp)
 uniform vec3 block_size;         // a block's extent, texture coordinates
-uniform int skipping;            // emission-absorption: leap over the blocks that are clear
 uniform mat4 ct_to_clip;         // for the depth the later layers test against
 out vec4 colour;
 
@@ -101,26 +104,31 @@ void main() {
     return;
   }
   vec3 c = vec3(0.0);
-  float opacity = 0.0;
+  float opacity = 0.0, half_way = -1.0;
   for (float t = enter; t < leave; t += step_mm) {
     float length = min(step_mm, leave - t);
     vec3 p = o + (t + 0.5 * length) * dt;
     if (skipping == 1) {
       // Empty-space leaping: a sample in a block with n blocks onwards along the ray's octant
       // clear adds nothing, nor do the samples after it up to where the ray leaves those n^3
-      // blocks, so the loop goes on from the first sample of the same lattice beyond: the
-      // image is the one without skipping.
-      vec3 block = floor(p / block_size);
-      float n = float(texelFetch(block_distance, ivec3(2 * int(block.x) + octant_x, int(block.y), int(block.z)), 0)[octant_yz]);
-      if (n > 0.0) {
+      // blocks, so the ray goes on from the first sample of the same lattice beyond: the image
+      // is the one without skipping. Leaps have their own loop: in the sample's, a leap paid
+      // for a sample too (llvmpipe, as above), and the vessels took 1.3x as long.
+      for (;;) {
+        vec3 block = floor(p / block_size);
+        float n = float(texelFetch(block_distance, ivec3(2 * int(block.x) + octant_x, int(block.y), int(block.z)), 0)[octant_yz]);
+        if (n == 0.0) break;
         // The far faces: n blocks on where the ray goes up an axis, the block's own below.
         vec3 ta = ((block - (n - 1.0)) * block_size - o) * per_dt, tb = ((block + n) * block_size - o) * per_dt;
         vec3 leaves = max(ta, tb);
         float exit = min(min(leaves.x, leaves.y), leaves.z);
-        // Step k's sample is at enter + (k + 1/2) step; the loop's increment then takes t there.
-        t = max(t, enter + (ceil((exit - enter) / step_mm - 0.5) - 1.0) * step_mm);
-        continue;
+        // Step k's sample is at enter + (k + 1/2) step.
+        t = max(t, enter + (ceil((exit - enter) / step_mm - 0.5) - 1.0) * step_mm) + step_mm;
+        if (t >= leave) break;
+        length = min(step_mm, leave - t);
+        p = o + (t + 0.5 * length) * dt;
       }
+      if (t >= leave) break;
     }
     vec4 s = classify(texture(volume, p).r);
     float alpha = 1.0 - exp(-s.a * length);
@@ -128,11 +136,13 @@ void main() {
     c += (1.0 - opacity) * alpha * s.rgb;
     float before = opacity;
     opacity += (1.0 - opacity) * alpha;
-    if (before < 0.5 && opacity >= 0.5) gl_FragDepth = window_depth(camera_in_ct, d, t + 0.5 * length);
+    if (before < 0.5 && opacity >= 0.5) half_way = t + 0.5 * length;
     if (opacity >= termination) break;
   }
+  if (half_way >= 0.0) gl_FragDepth = window_depth(camera_in_ct, d, half_way);
   colour = vec4(c, opacity);
 })";
+}
 
 }  // namespace
 
@@ -190,7 +200,7 @@ core::Result<VolumeLayer> VolumeLayer::create(const core::Volume& volume, const 
     glTexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
   }
 
-  auto program = make_program("volume ray casting", full_screen_vertex, fragment_source.c_str());
+  auto program = make_program("volume ray casting", full_screen_vertex, fragment_source(options.compositing, options.shading, skipping).c_str());
   if (!program) return program.error();
   layer.program_ = std::move(program.value());
   const GLuint p = layer.program_.name();
@@ -199,11 +209,8 @@ core::Result<VolumeLayer> VolumeLayer::create(const core::Volume& volume, const 
   detail::set_transfer_uniforms(p, transfer, 1);
   glUniform1f(glGetUniformLocation(p, "step_mm"), static_cast<float>(options.step_mm));
   glUniform1f(glGetUniformLocation(p, "termination"), static_cast<float>(options.termination));
-  glUniform1i(glGetUniformLocation(p, "mode"), static_cast<GLint>(options.compositing));
   glUniform1f(glGetUniformLocation(p, "iso_value"), static_cast<float>(options.iso_value));
-  glUniform1i(glGetUniformLocation(p, "shading"), options.shading);
   glUniform1i(glGetUniformLocation(p, "block_distance"), 2);
-  glUniform1i(glGetUniformLocation(p, "skipping"), skipping);
   glUniform3f(glGetUniformLocation(p, "block_size"), static_cast<float>(b) / static_cast<float>(size[0]),
               static_cast<float>(b) / static_cast<float>(size[1]), static_cast<float>(b) / static_cast<float>(size[2]));
   // The clip box in texture coordinates: from the first voxel's low face to the last's high one.

@@ -244,6 +244,51 @@ TEST_F(VolumeRendering, IsosurfaceShadingFollowsTheSurfaceNormal) {
   EXPECT_LT(worst, 0.02);
 }
 
+// Emission-absorption with shading: each sample white, lit by the headlight through the
+// ball's radial gradient, so the ray that passes b from the centre gathers
+//   C = integral of T(t) sigma(t) (0.2 + 0.6 d + 0.2 d^20) dt,  d = |(p(t) - centre) . ray| / r,
+// integrated here finely on the continuous ball.
+TEST_F(VolumeRendering, EmissionAbsorptionShadingLightsEachSampleByTheGradient) {
+  const Ball b = ball();
+  const View v = view(b);
+  TransferFunction white_linear = linear_transfer();
+  for (Eigen::Vector4f& e : white_linear.colour_sigma) e.head<3>().setOnes();
+  VolumeLayerOptions options{Compositing::emission_absorption, 0.25, 1.0};
+  options.shading = true;
+  auto layer = VolumeLayer::create(b.volume, white_linear, options);
+  ASSERT_TRUE(layer) << layer.error().message;
+  const auto rgba = render(layer.value(), v);
+  const core::Pose T_ct_camera = v.T_camera_ct.inverse();
+  double worst = 0, darkest = 1;
+  int inside = 0;
+  for (std::uint32_t w = 0; w < v.camera.height; ++w)
+    for (std::uint32_t u = 0; u < v.camera.width; ++u) {
+      const Eigen::Vector2d xy = v.camera.from_pixel({static_cast<double>(u), static_cast<double>(w)});
+      const Eigen::Vector3d d = (T_ct_camera.rotation * Eigen::Vector3d(xy.x(), xy.y(), 1)).normalized();
+      const Eigen::Vector3d to_centre = b.centre_mm - T_ct_camera.translation_mm;
+      const double along = to_centre.dot(d), miss = (to_centre - along * d).norm();
+      if (miss > radius - 1.5) continue;  // the rim, as the opacity's test
+      const double half = std::sqrt(radius * radius - miss * miss), dt = 0.01;
+      double transmittance = 1, expected = 0;
+      for (double t = along - half + dt / 2; t < along + half; t += dt) {
+        const Eigen::Vector3d from_centre = T_ct_camera.translation_mm + t * d - b.centre_mm;
+        const double r = from_centre.norm(), sigma = k * rho0 * (1 - r * r / (radius * radius));
+        const double cosine = r > 0 ? std::abs(from_centre.dot(d)) / r : 1;
+        expected += transmittance * sigma * dt * (0.2 + 0.6 * cosine + 0.2 * std::pow(cosine, 20));
+        transmittance *= std::exp(-sigma * dt);
+      }
+      const float* p = &rgba[(std::size_t{w} * v.camera.width + u) * 4];
+      worst = std::max(worst, std::abs(p[0] - expected));
+      darkest = std::min(darkest, static_cast<double>(p[0] / p[3]));  // the light's mean over the ray, as the opacity weighs it
+      ++inside;
+    }
+  std::printf("emission-absorption shading against the integral: worst %.5f over %d rays; the least lit ray %.3f of its opacity\n",
+              worst, inside, darkest);
+  EXPECT_GT(inside, 3000);
+  EXPECT_LT(worst, 0.01);
+  EXPECT_LT(darkest, 0.8);  // unshaded, every ray's colour is its opacity
+}
+
 TEST_F(VolumeRendering, EarlyTerminationStopsAtItsOpacity) {
   const Ball b = ball();
   const View v = view(b);

@@ -10,8 +10,23 @@
 //                       headlight, as an endoscope's), so that the half vector is the view
 //                       direction: colour (0.2 + 0.6 |n . l|) + 0.2 |n . l|^20, ambient, diffuse
 //                       and a white specular highlight, both faces lit alike, never above 1 for
-//                       colours within 0..1; a zero normal (no gradient) leaves the colour as is.
+//                       colours within 0..1; a zero normal (no gradient) leaves the colour as is;
+//   shader_header       "#version 300 es" and settings as constants (#define NAME value), for
+//                       settings fixed when a layer is made. Not uniforms: llvmpipe shades 8
+//                       pixels in step and runs both sides of a branch whichever way a uniform
+//                       points, so every pixel pays for the side not taken; a constant's is
+//                       compiled away.
+#include <initializer_list>
+#include <string>
+#include <utility>
+
 namespace lapnav::render {
+
+inline std::string shader_header(std::initializer_list<std::pair<const char*, int>> constants) {
+  std::string s = "#version 300 es\n";
+  for (const auto& [name, value] : constants) s += "#define " + std::string(name) + " " + std::to_string(value) + "\n";
+  return s;
+}
 
 inline const char* const full_screen_vertex = R"(#version 300 es
 void main() {
