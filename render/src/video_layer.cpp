@@ -14,14 +14,15 @@ namespace {
 
 // One texel of the captured layout to RGB, texel for texel (the texture's row 0 is the
 // image's top row, as the frame's memory is; flip_height > 0 writes the image upright into a
-// target of that height, whose row 0 is its bottom).
-const char* const convert_fragment = R"(#version 300 es
-precision highp float;
+// target of that height, whose row 0 is its bottom). Both are constants (shader_header): the
+// layout as a uniform cost 0.9 ms a 768x576 YUYV frame of 5.2 (bench_video_layer, grid 32).
+std::string convert_fragment(int layout_kind, int flip_height) {
+  return shader_header({{"LAYOUT_KIND", layout_kind}, {"FLIP_HEIGHT", flip_height}}) + R"(precision highp float;
 precision highp int;
 uniform highp sampler2D plane0;
 uniform highp sampler2D plane1;
-uniform int layout_kind;  // 0 YUYV, 1 UYVY, 2 NV12, 3 RGB24, 4 BGR24
-uniform int flip_height;
+const int layout_kind = LAYOUT_KIND;  // 0 YUYV, 1 UYVY, 2 NV12, 3 RGB24, 4 BGR24
+const int flip_height = FLIP_HEIGHT;
 out vec4 colour;
 // ITU-R BT.601, limited range (Y 16..235, Cb Cr 16..240), in 0..255 units.
 vec3 rgb_of(float y, float u, float v) {
@@ -44,6 +45,7 @@ void main() {
     colour = vec4(layout_kind == 3 ? t : t.bgr, 1.0);
   }
 })";
+}
 
 const char* const grid_vertex = R"(#version 300 es
 in vec2 corner;  // normalised device coordinates of a corrected-image point
@@ -158,14 +160,13 @@ core::Result<VideoLayer> VideoLayer::create(const core::CameraModel& lens, const
 
   v.as_captured_ = same_image(lens, corrected);
   for (const bool into_target : {false, true}) {
-    auto convert = make_program(into_target ? "video conversion into the target" : "video conversion", full_screen_vertex, convert_fragment);
+    auto convert = make_program(into_target ? "video conversion into the target" : "video conversion", full_screen_vertex,
+                                convert_fragment(layout->kind, into_target ? h : 0).c_str());
     if (!convert) return convert.error();
     const GLuint name = convert.value().name();
     glUseProgram(name);
     glUniform1i(glGetUniformLocation(name, "plane0"), 0);
     glUniform1i(glGetUniformLocation(name, "plane1"), 1);
-    glUniform1i(glGetUniformLocation(name, "layout_kind"), layout->kind);
-    glUniform1i(glGetUniformLocation(name, "flip_height"), into_target ? h : 0);
     (into_target ? v.convert_into_target_ : v.convert_) = std::move(convert.value());
   }
 
