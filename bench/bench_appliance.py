@@ -13,7 +13,7 @@ against its goal as a ratio (under 1: met), on this machine, headless, llvmpipe:
               filter's responsiveness with the scene's tracker noise and without it, with the
               pose history's fixed-lag smoother and without it;
   fps         the liver scene with the CT ray cast (cropped to the liver's labels' box, as the
-              scene says), 25 fps / fps, with a ray a pixel and a ray every 4th and every 6th
+              scene says), 25 fps / fps, with a ray a pixel and a ray every 2nd and every 4th
               pixel across and down;
   memory      resident memory of the liver scene, sampled every 5 s for --minutes (10), its
               maximum / 1 GB, and its growth after the first minute.

@@ -230,7 +230,7 @@ int main() {
     std::vector<float> first;
     double first_ms = 0;
     for (const double setting : settings) {
-      const auto [ms, pixels] = measure(layers_for(setting), 1);
+      const auto [ms, pixels] = measure(layers_for(setting), 5);
       if (first.empty()) first = pixels, first_ms = ms;
       const Difference d = difference(pixels, first);
       std::printf("%-22g %10.3g %10.3g %10.1f %12.2f\n", setting, d.rms, d.max, ms, ms / first_ms);

@@ -51,9 +51,9 @@ struct VolumeLayerOptions {
   double iso_value = 0;       // isosurface
   bool shading = false;       // emission-absorption
   // Emission-absorption: empty-space skipping over blocks of this many voxels a side (0: none).
-  // bench_liver_scene: on the liver's vessels 2 is within 8 % of 1, the fastest, at an eighth of
-  // its memory (8 bytes a block) and setup; 8 took twice as long. A dense transfer function
-  // (bench_volume_render's abdomen) takes the same time with any of them.
+  // bench_liver_scene: on the liver's vessels 2 takes 1.06 times as long as 1, the fastest, at
+  // an eighth of its memory (8 bytes a block) and setup; 8 took 2.7 times as long. A dense
+  // transfer function (bench_volume_render's abdomen) takes the same time with any of them.
   int block_voxels = 2;
   // Only these voxels are drawn (a scene's: the bounding box of the labels it shows).
   std::optional<core::IndexBox> clip;
