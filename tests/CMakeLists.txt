@@ -20,7 +20,10 @@ target_link_libraries(test_pose_filter PRIVATE core sim)
 add_executable(test_pose_filter_endurance unit/test_pose_filter_endurance.cpp)
 target_link_libraries(test_pose_filter_endurance PRIVATE core GTest::gtest GTest::gtest_main)
 add_test(NAME pose_filter_endurance COMMAND test_pose_filter_endurance)
-set_tests_properties(pose_filter_endurance PROPERTIES TIMEOUT 900)
+# The longest test (minutes under the sanitizers): started first, so that the others run beside
+# it. ctest orders by COST where it has no timings of its own, as in CI's fresh build; it used
+# to start it among the last, with little left to run beside it.
+set_tests_properties(pose_filter_endurance PROPERTIES TIMEOUT 900 COST 1000)
 lapnav_unit_test(test_pose_history)
 target_link_libraries(test_pose_history PRIVATE core sim)
 lapnav_unit_test(test_fixed_lag_smoother)
