@@ -95,12 +95,16 @@ std::vector<float> render(const VolumeLayer& layer, const View& v, bool hit_posi
   return render_with(v, [&] { hit_positions ? layer.draw_hit_positions(v.camera, v.T_camera_ct) : layer.draw(v.camera, v.T_camera_ct); });
 }
 
+// Pixel (u, v)'s ray's direction in CT.
+Eigen::Vector3d ray_direction(const View& v, double u, double w) {
+  const Eigen::Vector2d xy = v.camera.from_pixel({u, w});
+  return (v.T_camera_ct.inverse().rotation * Eigen::Vector3d(xy.x(), xy.y(), 1)).normalized();
+}
+
 // The distance from the ball's centre to pixel (u, v)'s ray.
 double miss_distance(const View& v, const Ball& b, double u, double w) {
-  const Eigen::Vector2d xy = v.camera.from_pixel({u, w});
-  const core::Pose T_ct_camera = v.T_camera_ct.inverse();
-  const Eigen::Vector3d d = (T_ct_camera.rotation * Eigen::Vector3d(xy.x(), xy.y(), 1)).normalized();
-  const Eigen::Vector3d to_centre = b.centre_mm - T_ct_camera.translation_mm;
+  const Eigen::Vector3d d = ray_direction(v, u, w);
+  const Eigen::Vector3d to_centre = b.centre_mm - v.T_camera_ct.inverse().translation_mm;
   return (to_centre - to_centre.dot(d) * d).norm();
 }
 
@@ -263,11 +267,10 @@ TEST_F(VolumeRendering, EmissionAbsorptionShadingLightsEachSampleByTheGradient) 
   int inside = 0;
   for (std::uint32_t w = 0; w < v.camera.height; ++w)
     for (std::uint32_t u = 0; u < v.camera.width; ++u) {
-      const Eigen::Vector2d xy = v.camera.from_pixel({static_cast<double>(u), static_cast<double>(w)});
-      const Eigen::Vector3d d = (T_ct_camera.rotation * Eigen::Vector3d(xy.x(), xy.y(), 1)).normalized();
-      const Eigen::Vector3d to_centre = b.centre_mm - T_ct_camera.translation_mm;
-      const double along = to_centre.dot(d), miss = (to_centre - along * d).norm();
+      const double miss = miss_distance(v, b, u, w);
       if (miss > radius - 1.5) continue;  // the rim, as the opacity's test
+      const Eigen::Vector3d d = ray_direction(v, u, w);
+      const double along = (b.centre_mm - T_ct_camera.translation_mm).dot(d);
       const double half = std::sqrt(radius * radius - miss * miss), dt = 0.01;
       double transmittance = 1, expected = 0;
       for (double t = along - half + dt / 2; t < along + half; t += dt) {
