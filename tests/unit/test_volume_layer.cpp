@@ -422,17 +422,19 @@ TEST_F(VolumeRendering, EveryRayThroughTheBoxIsCastFromOutsideItAndInside) {
   // from the camera on: from the 8 diagonals and from 4 points inside it (where the laparoscope
   // is in the CT), one 0.45 mm from a face, in grids of either handedness.
   const double value = rho0 / 4, sigma = k * value;
-  const core::CameraModel camera = view(ball()).camera;
+  const Ball b = ball();
+  const core::CameraModel camera = view(b).camera;
   double worst_of_all = 0;
   for (const double handedness : {1.0, -1.0}) {
-    core::VolumeGeometry g = ball().volume.geometry;
+    core::VolumeGeometry g = b.volume.geometry;
     g.direction.col(2) *= handedness;
     core::Volume uniform = core::Volume::zeros(g, core::VoxelType::float32);
     for (float& x : uniform.voxels<float>()) x = static_cast<float>(value);
     auto layer = VolumeLayer::create(uniform, linear_transfer(), {Compositing::emission_absorption, 0.25, 1.0});
     ASSERT_TRUE(layer) << layer.error().message;
     const Eigen::Vector3d low = Eigen::Vector3d::Constant(-0.5);  // the voxels' faces
-    const Eigen::Vector3d high = Eigen::Vector3d(static_cast<double>(g.size[0]), static_cast<double>(g.size[1]), static_cast<double>(g.size[2])) + low;
+    const Eigen::Vector3d high =
+        Eigen::Vector3d(static_cast<double>(g.size[0]), static_cast<double>(g.size[1]), static_cast<double>(g.size[2])) + low;
     const Eigen::Vector3d centre = g.physical((low + high) / 2);
     const auto voxel = [&](double i, double j, double kk) { return g.physical(Eigen::Vector3d(i, j, kk)); };
     // Each camera's centre and a point it looks at; the last 0.45 mm inside a face, along it.
@@ -446,12 +448,13 @@ TEST_F(VolumeRendering, EveryRayThroughTheBoxIsCastFromOutsideItAndInside) {
       const Eigen::Quaterniond q = Eigen::Quaterniond::FromTwoVectors(towards - at, Eigen::Vector3d::UnitZ());
       const View v{camera, {q, -(q * at)}};
       const auto rgba = render(layer.value(), v);
+      const Eigen::Vector3d o = g.index(at);
       double worst = 0;
       int crossing = 0, missing = 0;
       for (std::uint32_t w = 0; w < v.camera.height; ++w)
         for (std::uint32_t u = 0; u < v.camera.width; ++u) {
-          // The chord in index space, scaled back to mm (the slabs' method).
-          const Eigen::Vector3d d = ray_direction(v, u, w), o = g.index(at), di = g.index(at + d) - o;
+          // The chord in index space, its parameter in mm along the ray (the slabs' method).
+          const Eigen::Vector3d di = g.index(at + ray_direction(v, u, w)) - o;
           double enter = 0, leave = 1e9;
           for (int a = 0; a < 3; ++a) {
             const double t0 = (low[a] - o[a]) / di[a], t1 = (high[a] - o[a]) / di[a];
@@ -461,7 +464,7 @@ TEST_F(VolumeRendering, EveryRayThroughTheBoxIsCastFromOutsideItAndInside) {
           worst = std::max(worst, std::abs(rgba[(std::size_t{w} * v.camera.width + u) * 4 + 3] - expected));
           (chord > 0 ? crossing : missing) += 1;
         }
-      SCOPED_TRACE(testing::Message() << "handedness " << handedness << ", camera " << g.index(at).transpose() << " (voxels)");
+      SCOPED_TRACE(testing::Message() << "handedness " << handedness << ", camera " << o.transpose() << " (voxels)");
       EXPECT_LT(worst, 1e-3);
       worst_of_all = std::max(worst_of_all, worst);
       EXPECT_GT(crossing, 1000);
