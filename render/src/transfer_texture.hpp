@@ -10,11 +10,12 @@ namespace lapnav::render::detail {
 
 inline const char* const classify_glsl = R"(
 uniform highp sampler2D transfer;
-uniform vec2 window;  // the values at the transfer function's first and last entry
+// value -> texture coordinate, one multiply-add: the first entry's centre at the window's low
+// end, the last's at its high; beyond them the texture's edge clamps. Clamping the value and
+// reading the texture's size, per sample, took the ray caster 1.04x as long.
+uniform vec2 to_transfer;
 vec4 classify(float value) {
-  float x = clamp((value - window.x) / (window.y - window.x), 0.0, 1.0);
-  float n = float(textureSize(transfer, 0).x);
-  return texture(transfer, vec2((x * (n - 1.0) + 0.5) / n, 0.5));
+  return texture(transfer, vec2(value * to_transfer.x + to_transfer.y, 0.5));
 }
 )";
 
@@ -33,7 +34,8 @@ inline GlObject make_transfer_texture(const TransferFunction& transfer) {
 // The program (in use) reads the transfer texture from `unit`.
 inline void set_transfer_uniforms(GLuint program, const TransferFunction& transfer, GLint unit) {
   glUniform1i(glGetUniformLocation(program, "transfer"), unit);
-  glUniform2f(glGetUniformLocation(program, "window"), static_cast<float>(transfer.low), static_cast<float>(transfer.high));
+  const double n = static_cast<double>(transfer.colour_sigma.size()), scale = (n - 1) / (n * (transfer.high - transfer.low));
+  glUniform2f(glGetUniformLocation(program, "to_transfer"), static_cast<float>(scale), static_cast<float>(0.5 / n - transfer.low * scale));
 }
 
 }  // namespace lapnav::render::detail

@@ -103,6 +103,13 @@ void main() {
     }
     return;
   }
+  // Leaping's arithmetic, in blocks: the ray is at ob + t db, and leaves the n^3 blocks onwards
+  // from block b along axis a by face b + n going up a, b + 1 - n going down: b + 1/2 +
+  // (n - 1/2) sign(db), at t = that less ob, over db: two multiply-adds an axis. In texture
+  // coordinates, as the samples are, the vessels took 1.12x as long (45.5 ms a frame, 40.7).
+  vec3 ob = o / block_size, db = dt / block_size, per_db = 1.0 / db;
+  vec3 exit_base = (0.5 - ob) * per_db, exit_per_n = abs(per_db);
+  float per_step = 1.0 / step_mm;
   vec3 c = vec3(0.0);
   float opacity = 0.0, half_way = -1.0;
   for (float t = enter; t < leave; t += step_mm) {
@@ -115,20 +122,18 @@ void main() {
       // is the one without skipping. Leaps have their own loop: in the sample's, a leap paid
       // for a sample too (llvmpipe, as above), and the vessels took 1.3x as long.
       for (;;) {
-        vec3 block = floor(p / block_size);
+        vec3 block = floor(ob + (t + 0.5 * length) * db);
         float n = float(texelFetch(block_distance, ivec3(2 * int(block.x) + octant_x, int(block.y), int(block.z)), 0)[octant_yz]);
         if (n == 0.0) break;
-        // The far faces: n blocks on where the ray goes up an axis, the block's own below.
-        vec3 ta = ((block - (n - 1.0)) * block_size - o) * per_dt, tb = ((block + n) * block_size - o) * per_dt;
-        vec3 leaves = max(ta, tb);
+        vec3 leaves = block * per_db + exit_base + (n - 0.5) * exit_per_n;  // the far faces' t
         float exit = min(min(leaves.x, leaves.y), leaves.z);
-        // Step k's sample is at enter + (k + 1/2) step.
-        t = max(t, enter + (ceil((exit - enter) / step_mm - 0.5) - 1.0) * step_mm) + step_mm;
+        // Step k's sample is at enter + (k + 1/2) step: on to the first at or beyond the exit.
+        t = max(t + step_mm, enter + ceil((exit - enter) * per_step - 0.5) * step_mm);
         if (t >= leave) break;
         length = min(step_mm, leave - t);
-        p = o + (t + 0.5 * length) * dt;
       }
       if (t >= leave) break;
+      p = o + (t + 0.5 * length) * dt;
     }
     vec4 s = classify(texture(volume, p).r);
     float alpha = 1.0 - exp(-s.a * length);

@@ -476,6 +476,35 @@ TEST_F(VolumeRendering, EveryRayThroughTheBoxIsCastFromOutsideItAndInside) {
   std::printf("a uniform box's opacity against its chords, from 12 cameras, each handedness: worst %.6f\n", worst_of_all);
 }
 
+// A value beyond the transfer function's window takes its last entry, one below it its first
+// (the transfer texture's edge clamps): the maximum's colour is that entry's, not a blend.
+TEST_F(VolumeRendering, ValuesBeyondTheWindowTakeItsEdgeEntries) {
+  const Ball b = ball();
+  const View v = view(b);
+  TransferFunction tf;
+  tf.low = 0, tf.high = 100;
+  tf.colour_sigma = {{0.2f, 0.4f, 0.6f, 1.0f}, {1, 1, 1, 0}, {0.9f, 0.5f, 0.1f, 1.0f}};
+  VolumeLayerOptions mip;
+  mip.compositing = Compositing::maximum_intensity;
+  for (const float value : {-5000.0f, 1e6f}) {
+    core::Volume uniform = core::Volume::zeros(b.volume.geometry, core::VoxelType::float32);
+    for (float& x : uniform.voxels<float>()) x = value;
+    auto layer = VolumeLayer::create(uniform, tf, mip);
+    ASSERT_TRUE(layer) << layer.error().message;
+    const Eigen::Vector4f& edge = value < 0 ? tf.colour_sigma.front() : tf.colour_sigma.back();
+    const auto rgba = render(layer.value(), v);
+    std::size_t drawn = 0;
+    double worst = 0;
+    for (std::size_t i = 0; i < rgba.size(); i += 4) {
+      if (rgba[i + 3] < 0.5f) continue;
+      ++drawn;
+      for (int c = 0; c < 3; ++c) worst = std::max(worst, static_cast<double>(std::abs(rgba[i + static_cast<std::size_t>(c)] - edge[c])));
+    }
+    EXPECT_GT(drawn, 5000u) << value;
+    EXPECT_LT(worst, 1e-6) << value;
+  }
+}
+
 TEST_F(VolumeRendering, OnlyAVolumeLayerMakesA3dTexture) {
   core::CameraModel c;
   c.width = 64, c.height = 48, c.fx = c.fy = 60, c.cx = 31.5, c.cy = 23.5;
