@@ -6,8 +6,15 @@
 
 namespace lapnav::render {
 
-BlockCounts block_counts(const core::VolumeGeometry& g, std::size_t b) {
-  return {(g.size[0] + b - 1) / b, (g.size[1] + b - 1) / b, (g.size[2] + b - 1) / b};
+BlockVoxels block_voxels_along(const core::VolumeGeometry& g, std::size_t block_voxels) {
+  const double length_mm = static_cast<double>(block_voxels) * g.spacing_mm.minCoeff();
+  BlockVoxels b{};
+  for (std::size_t a = 0; a < 3; ++a) b[a] = std::max<std::size_t>(1, static_cast<std::size_t>(std::lround(length_mm / g.spacing_mm[static_cast<int>(a)])));
+  return b;
+}
+
+BlockCounts block_counts(const core::VolumeGeometry& g, const BlockVoxels& b) {
+  return {(g.size[0] + b[0] - 1) / b[0], (g.size[1] + b[1] - 1) / b[1], (g.size[2] + b[2] - 1) / b[2]};
 }
 
 namespace {
@@ -50,7 +57,7 @@ Range reduce_axis(const float* lo, const float* hi, const std::array<std::size_t
 }  // namespace
 
 std::vector<std::uint8_t> block_occupancy(const std::vector<float>& values, const core::VolumeGeometry& g, const TransferFunction& tf,
-                                          std::size_t b) {
+                                          const BlockVoxels& b) {
   // Slice by slice along i and j (the slices' buffers reused: a fresh one the volume's size
   // costs more in page faults than the work), then along k.
   const std::array<std::size_t, 3> slice{g.size[0], g.size[1], 1};
@@ -61,12 +68,12 @@ std::vector<std::uint8_t> block_occupancy(const std::vector<float>& values, cons
   r.hi.resize(r.lo.size());
   for (std::size_t k = 0; k < g.size[2]; ++k) {
     const float* voxels = values.data() + k * g.size[0] * g.size[1];
-    const Range rows = reduce_axis(voxels, voxels, slice, 0, b);
-    const Range square = reduce_axis(rows.lo.data(), rows.hi.data(), rows.size, 1, b);
+    const Range rows = reduce_axis(voxels, voxels, slice, 0, b[0]);
+    const Range square = reduce_axis(rows.lo.data(), rows.hi.data(), rows.size, 1, b[1]);
     std::copy(square.lo.begin(), square.lo.end(), r.lo.begin() + static_cast<std::ptrdiff_t>(k * per_slice));
     std::copy(square.hi.begin(), square.hi.end(), r.hi.begin() + static_cast<std::ptrdiff_t>(k * per_slice));
   }
-  r = reduce_axis(r.lo.data(), r.hi.data(), r.size, 2, b);
+  r = reduce_axis(r.lo.data(), r.hi.data(), r.size, 2, b[2]);
   const std::size_t entries = tf.colour_sigma.size();
   // The transfer texture interpolates linearly: a value touches the entries either side of it.
   const auto entry = [&](float v) { return std::clamp((v - tf.low) / (tf.high - tf.low), 0.0, 1.0) * static_cast<double>(entries - 1); };

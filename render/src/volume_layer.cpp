@@ -189,12 +189,13 @@ core::Result<VolumeLayer> VolumeLayer::create(const core::Volume& volume, const 
 
   // Empty-space skipping's blocks' distances, per octant (an RGBA8UI texture, empty_space.hpp).
   const bool skipping = options.compositing == Compositing::emission_absorption && options.block_voxels > 0;
-  const auto b = static_cast<std::size_t>(std::max(options.block_voxels, 1));
+  const BlockVoxels b = block_voxels_along(volume.geometry, static_cast<std::size_t>(std::max(options.block_voxels, 1)));
   if (skipping) {
-    if (const std::size_t across = 2 * block_counts(volume.geometry, b)[0]; across > static_cast<std::size_t>(largest))
-      return refuse("blocks of " + std::to_string(b) + " voxels make a distance map " + std::to_string(across) +
+    const BlockCounts blocks = block_counts(volume.geometry, b);
+    if (const std::size_t across = 2 * blocks[0]; across > static_cast<std::size_t>(largest))
+      return refuse("blocks of " + std::to_string(b[0]) + " voxels along i make a distance map " + std::to_string(across) +
                     " texels across, beyond this GL's " + std::to_string(largest) + ": take larger blocks");
-    const OctantDistances distance = octant_distances(block_occupancy(values, volume.geometry, transfer, b), block_counts(volume.geometry, b));
+    const OctantDistances distance = octant_distances(block_occupancy(values, volume.geometry, transfer, b), blocks);
     const auto w = static_cast<GLsizei>(2 * distance.size[0]), h = static_cast<GLsizei>(distance.size[1]),
                d = static_cast<GLsizei>(distance.size[2]);
     layer.block_distance_ = make_texture(GL_TEXTURE_3D);
@@ -216,8 +217,8 @@ core::Result<VolumeLayer> VolumeLayer::create(const core::Volume& volume, const 
   glUniform1f(glGetUniformLocation(p, "termination"), static_cast<float>(options.termination));
   glUniform1f(glGetUniformLocation(p, "iso_value"), static_cast<float>(options.iso_value));
   glUniform1i(glGetUniformLocation(p, "block_distance"), 2);
-  glUniform3f(glGetUniformLocation(p, "block_size"), static_cast<float>(b) / static_cast<float>(size[0]),
-              static_cast<float>(b) / static_cast<float>(size[1]), static_cast<float>(b) / static_cast<float>(size[2]));
+  glUniform3f(glGetUniformLocation(p, "block_size"), static_cast<float>(b[0]) / static_cast<float>(size[0]),
+              static_cast<float>(b[1]) / static_cast<float>(size[1]), static_cast<float>(b[2]) / static_cast<float>(size[2]));
   // The clip box in texture coordinates: from the first voxel's low face to the last's high one.
   Eigen::Vector3f low = Eigen::Vector3f::Zero(), high = Eigen::Vector3f::Ones();
   if (options.clip)

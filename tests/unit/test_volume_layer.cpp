@@ -549,6 +549,20 @@ TEST_F(VolumeRendering, RefusesBadSettings) {
   EXPECT_EQ(glGetError(), GLenum{GL_NO_ERROR});
 }
 
+// Blocks as near cubes in mm as whole voxels make them, measured along the finest axis.
+TEST(EmptySpace, BlocksAreAboutAsLongAlongEachAxisInMillimetres) {
+  core::VolumeGeometry g;
+  g.size = {8, 8, 8};
+  g.spacing_mm = {0.7, 0.7, 2.5};  // a CT's: 1.4 mm across, 2.5 along k (5 would be 3.6x 1.4)
+  EXPECT_EQ(block_voxels_along(g, 2), (BlockVoxels{2, 2, 1}));
+  EXPECT_EQ(block_voxels_along(g, 8), (BlockVoxels{8, 8, 2}));  // 5.6 mm: 2 voxels of 2.5
+  EXPECT_EQ(block_voxels_along(g, 1), (BlockVoxels{1, 1, 1}));  // one voxel at least
+  g.spacing_mm = {0.9, 0.8, 1.5};  // the finest need not be the first
+  EXPECT_EQ(block_voxels_along(g, 5), (BlockVoxels{4, 5, 3}));  // 4 mm: 4.4, 5, 2.7 voxels
+  g.spacing_mm = {1.2, 1.2, 1.2};
+  EXPECT_EQ(block_voxels_along(g, 3), (BlockVoxels{3, 3, 3}));
+}
+
 // Against the definition: a block is occupied where the range of its voxels' and their one-voxel
 // apron's values (all that trilinear interpolation inside it can give) meets extinction.
 TEST(EmptySpace, ABlockIsOccupiedWhereTheTransferGivesItsVoxelsOrApronExtinction) {
@@ -561,7 +575,7 @@ TEST(EmptySpace, ABlockIsOccupiedWhereTheTransferGivesItsVoxelsOrApronExtinction
   TransferFunction tf;
   tf.low = 0, tf.high = 100;
   for (int e = 0; e <= 20; ++e) tf.colour_sigma.emplace_back(1, 1, 1, e == 12 ? 0.5f : 0.0f);  // extinction for 55 < value < 65
-  for (const std::size_t b : {std::size_t{1}, std::size_t{2}, std::size_t{3}, std::size_t{4}}) {
+  for (const BlockVoxels b : {BlockVoxels{1, 1, 1}, BlockVoxels{2, 2, 2}, BlockVoxels{3, 3, 3}, BlockVoxels{4, 4, 4}, BlockVoxels{2, 3, 1}, BlockVoxels{5, 1, 4}}) {
     const BlockCounts blocks = block_counts(g, b);
     const std::vector<std::uint8_t> occupied = block_occupancy(values, g, tf, b);
     ASSERT_EQ(occupied.size(), blocks[0] * blocks[1] * blocks[2]);
@@ -570,14 +584,15 @@ TEST(EmptySpace, ABlockIsOccupiedWhereTheTransferGivesItsVoxelsOrApronExtinction
       for (std::size_t bj = 0; bj < blocks[1]; ++bj)
         for (std::size_t bi = 0; bi < blocks[0]; ++bi) {
           float lo = 1e9f, hi = -1e9f;
-          for (std::size_t kk = bk * b == 0 ? 0 : bk * b - 1; kk <= std::min(g.size[2] - 1, (bk + 1) * b); ++kk)
-            for (std::size_t j = bj * b == 0 ? 0 : bj * b - 1; j <= std::min(g.size[1] - 1, (bj + 1) * b); ++j)
-              for (std::size_t i = bi * b == 0 ? 0 : bi * b - 1; i <= std::min(g.size[0] - 1, (bi + 1) * b); ++i) {
+          for (std::size_t kk = bk * b[2] == 0 ? 0 : bk * b[2] - 1; kk <= std::min(g.size[2] - 1, (bk + 1) * b[2]); ++kk)
+            for (std::size_t j = bj * b[1] == 0 ? 0 : bj * b[1] - 1; j <= std::min(g.size[1] - 1, (bj + 1) * b[1]); ++j)
+              for (std::size_t i = bi * b[0] == 0 ? 0 : bi * b[0] - 1; i <= std::min(g.size[0] - 1, (bi + 1) * b[0]); ++i) {
                 lo = std::min(lo, values[g.linear(i, j, kk)]);
                 hi = std::max(hi, values[g.linear(i, j, kk)]);
               }
           const bool any = lo < 65 && hi > 55;
-          ASSERT_EQ(occupied[bi + blocks[0] * (bj + blocks[1] * bk)], any) << "block " << bi << " " << bj << " " << bk << " of " << b;
+          ASSERT_EQ(occupied[bi + blocks[0] * (bj + blocks[1] * bk)], any)
+              << "block " << bi << " " << bj << " " << bk << " of " << b[0] << " x " << b[1] << " x " << b[2];
           marked += any;
         }
     EXPECT_GT(marked, 0u);

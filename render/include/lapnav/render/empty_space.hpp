@@ -1,6 +1,6 @@
 #pragma once
 // Empty-space skipping's blocks for the ray caster (volume_layer.hpp; thesis sec. 6.2.5): which
-// blocks of B^3 voxels the transfer function leaves clear, and how far each lies from one it
+// blocks of voxels the transfer function leaves clear, and how far each lies from one it
 // does not, looking one way. A ray whose direction's signs are s, in a block at distance n for
 // s, crosses the n x n x n blocks from its own onwards along s without meeting anything, so it
 // leaps to where it leaves them: one leap across a wide gap where blocks one at a time took
@@ -18,16 +18,25 @@
 namespace lapnav::render {
 
 using BlockCounts = std::array<std::size_t, 3>;  // blocks along i, j, k, i fastest in their arrays
+using BlockVoxels = std::array<std::size_t, 3>;  // a block's voxels along i, j, k
 
-// The blocks of `block_voxels`^3 voxels covering g's grid (the last along an axis partial).
-BlockCounts block_counts(const core::VolumeGeometry& g, std::size_t block_voxels);
+// Blocks of `block_voxels` voxels along g's most finely spaced axis and, along each other, of
+// the count (one at least) nearest the same length in mm: a CT's 0.7 x 0.7 x 2.5 mm voxels
+// make blocks of 2 x 2 x 1. Cubes in voxels would be 3.6 times as long along k as across, so a
+// leap of n blocks would need the way clear 3.6 times as far along k as it goes across, and
+// leaps across would be shorter (the liver's vessels in bench_liver_scene's view, at lapnav
+// run's step: 1.13 times as long with 2 x 2 x 2, 38.5 ms a frame against 34.0).
+BlockVoxels block_voxels_along(const core::VolumeGeometry& g, std::size_t block_voxels);
+
+// The blocks of `block` voxels covering g's grid (the last along an axis partial).
+BlockCounts block_counts(const core::VolumeGeometry& g, const BlockVoxels& block);
 
 // Per block: 1 where the transfer function's extinction is non-zero somewhere between the least
 // and the greatest value of the block's voxels and their one-voxel apron (all that trilinear
 // interpolation inside the block reads, and so every value it can give), 0 where every sample in
 // the block is clear. `values` are g's voxels.
 std::vector<std::uint8_t> block_occupancy(const std::vector<float>& values, const core::VolumeGeometry& g, const TransferFunction& tf,
-                                          std::size_t block_voxels);
+                                          const BlockVoxels& block);
 
 // The direction's octant: bit 0 set where it goes towards increasing i, bit 1 j, bit 2 k.
 // Per block b and octant: the largest n, up to `cap`, for which the blocks b + m, 0 <= |m_a| < n

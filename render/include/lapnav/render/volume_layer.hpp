@@ -14,9 +14,10 @@
 // Shading (isosurface always, emission-absorption when asked): Phong's with a headlight
 // (shader_parts.hpp), n the value's gradient by central differences.
 // Empty space is skipped (thesis sec. 6.2.5, there a pruned octree; here one level of blocks,
-// which a fragment shader walks without a stack): each block of B^3 voxels keeps the minimum and
-// maximum of its voxels and their one-voxel apron (all that trilinear interpolation inside it
-// reads), and is clear when the transfer function's extinction is zero over that range; a ray
+// which a fragment shader walks without a stack): each block of voxels (about as long in mm
+// along each axis, empty_space.hpp) keeps the minimum and maximum of its voxels and their
+// one-voxel apron (all that trilinear interpolation inside it reads), and is clear when the
+// transfer function's extinction is zero over that range; a ray
 // sample in a clear block leaps past all the clear blocks its block's distance map says lie
 // onwards along the ray (empty_space.hpp) to the first sample beyond. Skipped samples would have
 // added nothing, so the image is the same.
@@ -50,10 +51,12 @@ struct VolumeLayerOptions {
   double termination = 0.99;  // early ray termination at this opacity
   double iso_value = 0;       // isosurface
   bool shading = false;       // emission-absorption
-  // Emission-absorption: empty-space skipping over blocks of this many voxels a side (0: none).
-  // bench_liver_scene: on the liver's vessels 2 takes 1.06 times as long as 1, the fastest, at
-  // an eighth of its memory (8 bytes a block) and setup; 8 took 2.7 times as long. A dense
-  // transfer function (bench_volume_render's abdomen) takes the same time with any of them.
+  // Emission-absorption: empty-space skipping over blocks of this many voxels along the most
+  // finely spaced axis, and about as long in mm along the others (empty_space.hpp; 0: none).
+  // bench_liver_scene: on the liver's vessels (0.7 x 0.7 x 2.5 mm voxels) 2, blocks of 2 x 2 x 1,
+  // takes 1.03 times as long as 1, the fastest, at a quarter of its memory (8 bytes a block) and
+  // a third of its setup; 8 took 1.66 times as long. A dense transfer function
+  // (bench_volume_render's abdomen) takes the same time with any of them.
   int block_voxels = 2;
   // Only these voxels are drawn (a scene's: the bounding box of the labels it shows).
   std::optional<core::IndexBox> clip;
