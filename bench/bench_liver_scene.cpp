@@ -14,8 +14,9 @@
 //   the simulated laparoscope's picture (sim/scene_camera.hpp), which shares the two cores with
 //     the unit in `lapnav run`: its wall and CPU time a frame (painted and encoded as YUYV) for
 //     its triangle budget, x the 40 ms frame period, and its difference from 60000 triangles'.
-// Writes build/reports/liver_scene_fps.csv, liver_volume_crop.csv, liver_block_size.csv,
-// liver_ray_spacing.csv, liver_ray_step.csv, liver_mesh_budget.csv and scene_camera_cost.csv.
+// Writes build/reports/liver_scene_fps.csv, liver_volume_crop.csv, liver_block_size.csv and
+// liver_block_size_coarse.csv (lapnav run's coarse phantom), liver_ray_spacing.csv,
+// liver_ray_step.csv, liver_mesh_budget.csv and scene_camera_cost.csv.
 #include <linux/videodev2.h>
 
 #include <Eigen/Geometry>
@@ -27,6 +28,7 @@
 #include <filesystem>
 #include <functional>
 #include <string>
+#include <tuple>
 
 #include "lapnav/core/camera/undistortion.hpp"
 #include "lapnav/core/volume/label_surface.hpp"
@@ -71,13 +73,13 @@ std::vector<render::LabelMesh> label_meshes(const sim::LiverPhantom& p, std::siz
 }
 
 // Contrast-filled vessels (140..220 HU) in red; everything else clear.
-render::SceneVolume vessels(const sim::LiverPhantom& p, int block_voxels) {
+render::SceneVolume vessels(const sim::LiverPhantom& p, double block_mm) {
   render::SceneVolume v;
   v.volume = &p.ct;
   v.transfer.low = -200, v.transfer.high = 400;
   for (int hu = -200; hu <= 400; hu += 10) v.transfer.colour_sigma.emplace_back(0.9f, 0.3f, 0.3f, hu >= 140 && hu <= 220 ? 0.2f : 0.0f);
   v.options.step_mm = p.ct.geometry.spacing_mm.minCoeff();
-  v.options.block_voxels = block_voxels;
+  v.options.block_mm = block_mm;
   const std::uint16_t shown[] = {sim::liver, sim::portal_vein, sim::hepatic_vein, sim::tumour};
   v.options.clip = core::label_bounds(p.labels, shown);
   return v;
@@ -170,7 +172,7 @@ int main() {
   for (const auto& m : meshes) triangles += m.mesh.triangle_count();
   std::printf("label meshes (budget %zu each): %zu triangles in %.2f s\n", budget, triangles, seconds_since(start));
   const core::Pose pose = T_camera_ct(phantom);
-  const int lapnav_block = render::VolumeLayerOptions{}.block_voxels;  // the skipping blocks lapnav run casts with
+  const double lapnav_block = render::VolumeLayerOptions{}.block_mm;  // the skipping blocks lapnav run casts with
   std::filesystem::create_directories("build/reports");
 
   std::FILE* fps = std::fopen("build/reports/liver_scene_fps.csv", "w");
@@ -215,22 +217,22 @@ int main() {
   if (!target) return 1;
   target.value().bind();
   const Video video(768, 576);
-  const auto measure = [&](const render::SceneLayers& layers, int frames) {
+  const auto measure = [&](const render::SceneLayers& layers, int frames, const core::Pose& at) {
     render::SceneRenderer scene = make_scene(corrected, layers);
-    const double ms = frame_ms(scene, video, pose, frames);
+    const double ms = frame_ms(scene, video, at, frames);
     return std::make_pair(ms, target.value().read_rgba32f());
   };
 
   // Each knob's settings, each image against the first setting's.
   const auto error_table = [&](const char* name, const char* key, const char* title, std::initializer_list<double> settings,
-                               const std::function<render::SceneLayers(double)>& layers_for) {
+                               const std::function<render::SceneLayers(double)>& layers_for, const core::Pose& at) {
     std::FILE* csv = std::fopen((std::string("build/reports/") + name + ".csv").c_str(), "w");
     if (csv) std::fprintf(csv, "%s,rms_error,max_error,ms_per_frame,ratio_to_first\n", key);
     std::printf("\n%s\n%-22s %10s %10s %10s %12s\n", title, key, "RMS error", "max error", "ms/frame", "x first");
     std::vector<float> first;
     double first_ms = 0;
     for (const double setting : settings) {
-      const auto [ms, pixels] = measure(layers_for(setting), 5);
+      const auto [ms, pixels] = measure(layers_for(setting), 5, at);
       if (first.empty()) first = pixels, first_ms = ms;
       const Difference d = difference(pixels, first);
       std::printf("%-22g %10.3g %10.3g %10.1f %12.2f\n", setting, d.rms, d.max, ms, ms / first_ms);
@@ -238,9 +240,9 @@ int main() {
     }
     if (csv) std::fclose(csv);
   };
-  const auto volume_only = [&](int block, double step_mm, int ray_spacing, bool cropped = true) {
+  const auto volume_only = [&](const sim::LiverPhantom& of, double block, double step_mm, int ray_spacing, bool cropped = true) {
     render::SceneLayers layers;
-    layers.volume = vessels(phantom, block);
+    layers.volume = vessels(of, block);
     if (step_mm > 0) layers.volume->options.step_mm = step_mm;
     layers.volume->ray_spacing_px = ray_spacing;
     if (!cropped) layers.volume->options.clip.reset();
@@ -248,16 +250,20 @@ int main() {
   };
   // What the crop takes away is what lies outside the box: the image changes there on purpose.
   error_table("liver_volume_crop", "cropped", "the volume cropped to the liver's labels' box (patient.volume_crop; 0: the whole CT)", {0, 1},
-              [&](double c) { return volume_only(lapnav_block, 0, 1, c > 0); });
+              [&](double c) { return volume_only(phantom, lapnav_block, 0, 1, c > 0); }, pose);
   const double mean_spacing = phantom.ct.geometry.spacing_mm.mean();
-  error_table("liver_block_size", "block_voxels", "empty-space skipping's block (0: none; the image should not change)", {0, 1, 2, 4, 8, 16},
-              [&](double b) { return volume_only(static_cast<int>(b), 0, 1); });
+  // The blocks' length in mm: on this phantom's 0.7 x 0.7 x 2.5 mm voxels, 1.5 is 2 x 2 x 1 of
+  // them; on lapnav run's (world.phantom: coarse, 2 x 2 x 2.5 mm), 1 x 1 x 1.
+  const sim::LiverPhantom coarse = sim::make_liver_phantom(sim::LiverPhantomOptions::coarse());
+  for (const auto& [of, name, title] : {std::tuple{&phantom, "liver_block_size", "empty-space skipping's block, mm (0: none; the image should not change)"},
+                                        std::tuple{&coarse, "liver_block_size_coarse", "the same on lapnav run's coarse phantom (2 x 2 x 2.5 mm voxels)"}})
+    error_table(name, "block_mm", title, {0, 0.7, 1.5, 3, 6, 12}, [&](double b) { return volume_only(*of, b, 0, 1); }, T_camera_ct(*of));
   error_table("liver_ray_spacing", "ray_spacing_px", "pixels between the volume's rays, across and down", {1, 2, 3, 4, 6, 8},
-              [&](double s) { return volume_only(lapnav_block, 0, static_cast<int>(s)); });
+              [&](double s) { return volume_only(phantom, lapnav_block, 0, static_cast<int>(s)); }, pose);
   char step_title[96];
   std::snprintf(step_title, sizeof step_title, "the rays' step, in mean voxel spacings (%.2f mm; lapnav run steps half)", mean_spacing);
   error_table("liver_ray_step", "step_of_mean_spacing", step_title, {0.25, 0.5, 1.0, 2.0},
-              [&](double f) { return volume_only(lapnav_block, f * mean_spacing, 1); });
+              [&](double f) { return volume_only(phantom, lapnav_block, f * mean_spacing, 1); }, pose);
 
   std::FILE* budgets = std::fopen("build/reports/liver_mesh_budget.csv", "w");
   if (budgets) std::fprintf(budgets, "budget_per_label,triangles,rms_error,max_error,ms_per_frame,ratio_to_full_mesh,mesh_seconds\n");
@@ -271,7 +277,7 @@ int main() {
     const double mesh_seconds = seconds_since(start);
     std::size_t n = 0;
     for (const auto& m : layers.labels) n += m.mesh.triangle_count();
-    const auto [ms, pixels] = measure(layers, 3);
+    const auto [ms, pixels] = measure(layers, 3, pose);
     if (reference.empty()) reference = pixels, full_ms = ms;
     const Difference d = difference(pixels, reference);
     std::printf("%-12zu %10zu %10.4f %10.4f %10.1f %12.2f %8.2f\n", b, n, d.rms, d.max, ms, ms / full_ms, mesh_seconds);

@@ -196,7 +196,10 @@ def volume_step():
 
 
 def liver_blocks():
-    error_against_time("liver_block_size", "768x576", "block_voxels", "B=%s", "Empty-space skipping: block size (0: none)")
+    error_against_time("liver_block_size", "768x576", "block_mm", "%s mm", "Empty-space skipping: block size (0: none)")
+    if (reports / "liver_block_size_coarse.csv").exists():
+        error_against_time("liver_block_size_coarse", "768x576", "block_mm", "%s mm",
+                           "Empty-space skipping: block size, lapnav run's coarse phantom (0: none)")
 
 
 def liver_ray_spacing():

@@ -6,10 +6,10 @@
 
 namespace lapnav::render {
 
-BlockVoxels block_voxels_along(const core::VolumeGeometry& g, std::size_t block_voxels) {
-  const double length_mm = static_cast<double>(block_voxels) * g.spacing_mm.minCoeff();
+BlockVoxels block_voxels_along(const core::VolumeGeometry& g, double block_mm) {
   BlockVoxels b{};
-  for (std::size_t a = 0; a < 3; ++a) b[a] = std::max<std::size_t>(1, static_cast<std::size_t>(std::lround(length_mm / g.spacing_mm[static_cast<int>(a)])));
+  for (std::size_t a = 0; a < 3; ++a)
+    b[a] = static_cast<std::size_t>(std::lround(std::clamp(block_mm / g.spacing_mm[static_cast<int>(a)], 1.0, static_cast<double>(g.size[a]))));
   return b;
 }
 

@@ -157,7 +157,7 @@ core::Result<VolumeLayer> VolumeLayer::create(const core::Volume& volume, const 
   if (const auto why = volume.geometry.invalid()) return refuse(*why);
   if (transfer.colour_sigma.size() < 2 || !(transfer.high > transfer.low)) return refuse("the transfer function needs two entries or more over a window");
   if (!(options.step_mm > 0) || !(options.termination > 0 && options.termination <= 1)) return refuse("the step must be positive and the termination opacity in (0, 1]");
-  if (options.block_voxels < 0) return refuse("the skipping blocks' size must not be negative");
+  if (!(options.block_mm >= 0)) return refuse("the skipping blocks' size must not be negative");
   if (options.clip)
     for (std::size_t a = 0; a < 3; ++a)
       if (options.clip->first[a] > options.clip->last[a] || options.clip->last[a] >= volume.geometry.size[a])
@@ -188,8 +188,8 @@ core::Result<VolumeLayer> VolumeLayer::create(const core::Volume& volume, const 
   layer.transfer_ = detail::make_transfer_texture(transfer);
 
   // Empty-space skipping's blocks' distances, per octant (an RGBA8UI texture, empty_space.hpp).
-  const bool skipping = options.compositing == Compositing::emission_absorption && options.block_voxels > 0;
-  const BlockVoxels b = block_voxels_along(volume.geometry, static_cast<std::size_t>(std::max(options.block_voxels, 1)));
+  const bool skipping = options.compositing == Compositing::emission_absorption && options.block_mm > 0;
+  const BlockVoxels b = block_voxels_along(volume.geometry, options.block_mm);
   if (skipping) {
     const BlockCounts blocks = block_counts(volume.geometry, b);
     if (const std::size_t across = 2 * blocks[0]; across > static_cast<std::size_t>(largest))

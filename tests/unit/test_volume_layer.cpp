@@ -316,15 +316,15 @@ TEST_F(VolumeRendering, EmptySpaceSkippingChangesNoPixel) {
   TransferFunction core_only = linear_transfer();  // clear below half the peak: most blocks are
   for (std::size_t e = 0; e < core_only.colour_sigma.size() / 2; ++e) core_only.colour_sigma[e][3] = 0;
   VolumeLayerOptions none;
-  none.block_voxels = 0;
+  none.block_mm = 0;
   none.shading = true;
   const std::vector<float> reference = render(VolumeLayer::create(b.volume, core_only, none).value(), v);
   std::size_t drawn = 0;
   for (std::size_t i = 3; i < reference.size(); i += 4) drawn += reference[i] > 0.01f;
   EXPECT_GT(drawn, 1000u);
-  for (const int block : {1, 2, 3, 8, 16, 64}) {
+  for (const double block : {0.5, 1.5, 2.4, 6.4, 12.8, 51.2}) {  // 1 .. the grid's voxels a side, 2 x 2 x 1 among them
     VolumeLayerOptions o = none;
-    o.block_voxels = block;
+    o.block_mm = block;
     EXPECT_LT(largest_difference(render(VolumeLayer::create(b.volume, core_only, o).value(), v), reference), 1e-5) << block;
   }
 }
@@ -357,16 +357,16 @@ core::Volume strewn_balls(double radius_mm) {
 TEST_F(VolumeRendering, EmptySpaceLeapingChangesNoPixelFromAnyDirection) {
   const core::Volume volume = strewn_balls(4);
   const Eigen::Vector3d centre = volume.geometry.physical(Eigen::Vector3d(29.5, 27.5, 15.5));
-  const auto made = [&](int block) {
+  const auto made = [&](double block) {
     VolumeLayerOptions o;
-    o.block_voxels = block;
+    o.block_mm = block;
     auto l = VolumeLayer::create(volume, linear_transfer(), o);
     EXPECT_TRUE(l);
     return std::move(l.value());
   };
   const VolumeLayer reference_layer = made(0);
   std::vector<VolumeLayer> leaping;
-  for (const int block : {1, 2, 5}) leaping.push_back(made(block));
+  for (const double block : {0.8, 1.5, 4.0}) leaping.push_back(made(block));  // 1 x 1 x 1, 2 x 2 x 1, 5 x 4 x 3 voxels
   for (unsigned octant = 0; octant < 8; ++octant) {
     // Looking along the grid's axes' octant from 120 mm back.
     const Eigen::Vector3d axes((octant & 1) ? 1 : -1, (octant & 2) ? 1 : -1, (octant & 4) ? 1 : -1);
@@ -531,6 +531,13 @@ TEST_F(VolumeRendering, RefusesBadSettings) {
   EXPECT_FALSE(VolumeLayer::create(b.volume, TransferFunction{}));
   EXPECT_FALSE(VolumeLayer::create(b.volume, linear_transfer(), {Compositing::emission_absorption, 0, 0.99}));
   EXPECT_FALSE(VolumeLayer::create(b.volume, linear_transfer(), {Compositing::emission_absorption, 0.5, 1.5}));
+  for (const double block : {-1.0, std::nan("")}) {
+    VolumeLayerOptions o;
+    o.block_mm = block;
+    const auto bad = VolumeLayer::create(b.volume, linear_transfer(), o);
+    ASSERT_FALSE(bad);
+    EXPECT_NE(bad.error().message.find("skipping blocks' size"), std::string::npos) << bad.error().message;
+  }
   // A volume as wide as the GL's 3D textures allow, with blocks of one voxel: the distance map
   // (two texels a block across) would be twice as wide.
   GLint largest = 0;
@@ -539,28 +546,29 @@ TEST_F(VolumeRendering, RefusesBadSettings) {
   wide.size = {static_cast<std::size_t>(largest), 2, 2};
   const core::Volume v = core::Volume::zeros(wide, core::VoxelType::float32);
   VolumeLayerOptions single;
-  single.block_voxels = 1;
+  single.block_mm = 1;
   const auto refused = VolumeLayer::create(v, linear_transfer(), single);
   ASSERT_FALSE(refused);
   EXPECT_NE(refused.error().message.find("beyond this GL's " + std::to_string(largest) + ": take larger blocks"), std::string::npos)
       << refused.error().message;
-  single.block_voxels = 2;
+  single.block_mm = 2;
   EXPECT_TRUE(VolumeLayer::create(v, linear_transfer(), single));
   EXPECT_EQ(glGetError(), GLenum{GL_NO_ERROR});
 }
 
-// Blocks as near cubes in mm as whole voxels make them, measured along the finest axis.
+// Blocks as near the length asked for along each axis as whole voxels make them.
 TEST(EmptySpace, BlocksAreAboutAsLongAlongEachAxisInMillimetres) {
   core::VolumeGeometry g;
   g.size = {8, 8, 8};
   g.spacing_mm = {0.7, 0.7, 2.5};  // a CT's: 1.4 mm across, 2.5 along k (5 would be 3.6x 1.4)
-  EXPECT_EQ(block_voxels_along(g, 2), (BlockVoxels{2, 2, 1}));
-  EXPECT_EQ(block_voxels_along(g, 8), (BlockVoxels{8, 8, 2}));  // 5.6 mm: 2 voxels of 2.5
-  EXPECT_EQ(block_voxels_along(g, 1), (BlockVoxels{1, 1, 1}));  // one voxel at least
+  EXPECT_EQ(block_voxels_along(g, 1.5), (BlockVoxels{2, 2, 1}));
+  EXPECT_EQ(block_voxels_along(g, 5.6), (BlockVoxels{8, 8, 2}));  // 2.24 voxels of 2.5
+  EXPECT_EQ(block_voxels_along(g, 0.1), (BlockVoxels{1, 1, 1}));  // one voxel at least
+  EXPECT_EQ(block_voxels_along(g, 1e30), (BlockVoxels{8, 8, 8}));  // the grid at most
   g.spacing_mm = {0.9, 0.8, 1.5};  // the finest need not be the first
-  EXPECT_EQ(block_voxels_along(g, 5), (BlockVoxels{4, 5, 3}));  // 4 mm: 4.4, 5, 2.7 voxels
+  EXPECT_EQ(block_voxels_along(g, 4), (BlockVoxels{4, 5, 3}));  // 4.4, 5, 2.7 voxels
   g.spacing_mm = {1.2, 1.2, 1.2};
-  EXPECT_EQ(block_voxels_along(g, 3), (BlockVoxels{3, 3, 3}));
+  EXPECT_EQ(block_voxels_along(g, 3.6), (BlockVoxels{3, 3, 3}));
 }
 
 // Against the definition: a block is occupied where the range of its voxels' and their one-voxel
