@@ -14,7 +14,8 @@ against its goal as a ratio (under 1: met), on this machine, headless, llvmpipe:
               pose history's fixed-lag smoother and without it;
   fps         the liver scene with the CT ray cast (cropped to the liver's labels' box, as the
               scene says), 25 fps / fps, with a ray a pixel and a ray every 2nd and every 4th
-              pixel across and down;
+              pixel across and down; and with a ray a pixel on the test pattern, where the
+              simulated camera's rendering no longer shares the unit's two cores;
   memory      resident memory of the liver scene, sampled every 5 s for --minutes (10), its
               maximum / 1 GB, and its growth after the first minute.
 Writes build/reports/appliance.csv, appliance_rss.csv (the samples), appliance_rss.png and
@@ -171,6 +172,12 @@ def main():
                                                                   "volume_ray_spacing_px:": f"volume_ray_spacing_px: {spacing}"})
             m, _ = run(a.lapnav, volume, 20, tmp)
             rows.append(("liver_fps_with_volume" + ("" if spacing == 1 else f"_ray_every_{spacing}_px"), m["fps"], 25))
+        # A ray a pixel on the test pattern: the unit's own frame rate, with the simulated
+        # camera's rendering out of its way, as on the cart, where a capture card paints nothing.
+        volume = scene_with(tmp, "volume_on_pattern.yaml", **{"layers:": "layers: [video, volume, labels, tools, hud]",
+                                                               "device: sim:scene": "device: sim:pattern"})
+        m, _ = run(a.lapnav, volume, 20, tmp)
+        rows.append(("liver_fps_with_volume_on_test_pattern", m["fps"], 25))
 
     with open(reports / "appliance.csv", "w", newline="") as f:
         w = csv.writer(f)
