@@ -186,7 +186,7 @@ def main():
             # fps: the goal over the value, so that under 1 is met for every row
             ratio = goal / value if "fps" in name else value / goal
             w.writerow([name, f"{value:.4g}", f"{goal:.4g}", f"{ratio:.3g}"])
-            print(f"{name:34s} {value:10.4g}   goal {goal:8.4g}   ratio {ratio:.3g}")
+            print(f"{name:38s} {value:10.4g}   goal {goal:8.4g}   ratio {ratio:.3g}")
     with open(reports / "overlay_error_vs_responsiveness.csv", "w", newline="") as f:
         w = csv.writer(f)
         w.writerow(["responsiveness_hz", "smoothing_steps", "noisy_mean_px", "noisy_p95_px", "noiseless_mean_px", "noiseless_p95_px"])

@@ -37,7 +37,7 @@ patient:
   volume_ray_spacing_px: 1   # the volume layer: a ray a pixel, or one every 2..8 spread over them (bench_liver_scene)
   volume_crop: [liver, portal vein, hepatic veins, tumour]   # it casts through these labels' box only; absent: the whole CT
 
-layers: [video, labels, tools, hud]   # and volume: the CT ray cast (15 fps on llvmpipe; 25 at a ray every 2nd pixel)
+layers: [video, labels, tools, hud]   # and volume: the CT ray cast (19 fps beside the simulated camera on llvmpipe, 25 on the test pattern or at a ray every 2nd pixel)
 
 safety:
   max_pose_age_ms: 100       # an older pose hides the overlay
