@@ -28,7 +28,6 @@
 #include <filesystem>
 #include <functional>
 #include <string>
-#include <tuple>
 
 #include "lapnav/core/camera/undistortion.hpp"
 #include "lapnav/core/volume/label_surface.hpp"
@@ -255,9 +254,13 @@ int main() {
   // The blocks' length in mm: on this phantom's 0.7 x 0.7 x 2.5 mm voxels, 1.5 is 2 x 2 x 1 of
   // them; on lapnav run's (world.phantom: coarse, 2 x 2 x 2.5 mm), 1 x 1 x 1.
   const sim::LiverPhantom coarse = sim::make_liver_phantom(sim::LiverPhantomOptions::coarse());
-  for (const auto& [of, name, title] : {std::tuple{&phantom, "liver_block_size", "empty-space skipping's block, mm (0: none; the image should not change)"},
-                                        std::tuple{&coarse, "liver_block_size_coarse", "the same on lapnav run's coarse phantom (2 x 2 x 2.5 mm voxels)"}})
-    error_table(name, "block_mm", title, {0, 0.7, 1.5, 3, 6, 12}, [&](double b) { return volume_only(*of, b, 0, 1); }, T_camera_ct(*of));
+  struct BlockTable {
+    const sim::LiverPhantom* of;
+    const char *name, *title;
+  };
+  for (const BlockTable& t : {BlockTable{&phantom, "liver_block_size", "empty-space skipping's block, mm (0: none; the image should not change)"},
+                              BlockTable{&coarse, "liver_block_size_coarse", "the same on lapnav run's coarse phantom (2 x 2 x 2.5 mm voxels)"}})
+    error_table(t.name, "block_mm", t.title, {0, 0.7, 1.5, 3, 6, 12}, [&](double b) { return volume_only(*t.of, b, 0, 1); }, T_camera_ct(*t.of));
   error_table("liver_ray_spacing", "ray_spacing_px", "pixels between the volume's rays, across and down", {1, 2, 3, 4, 6, 8},
               [&](double s) { return volume_only(phantom, lapnav_block, 0, static_cast<int>(s)); }, pose);
   char step_title[96];

@@ -17,10 +17,9 @@
 // which a fragment shader walks without a stack): each block of voxels (about as long in mm
 // along each axis, empty_space.hpp) keeps the minimum and maximum of its voxels and their
 // one-voxel apron (all that trilinear interpolation inside it reads), and is clear when the
-// transfer function's extinction is zero over that range; a ray
-// sample in a clear block leaps past all the clear blocks its block's distance map says lie
-// onwards along the ray (empty_space.hpp) to the first sample beyond. Skipped samples would have
-// added nothing, so the image is the same.
+// transfer function's extinction is zero over that range; a ray sample in a clear block leaps
+// past all the clear blocks its block's distance map says lie onwards along the ray to the
+// first sample beyond. Skipped samples would have added nothing, so the image is the same.
 // Output is premultiplied colour and alpha, to be blended over the video, and, in a target with
 // a depth buffer, a depth for the layers drawn after it (the label meshes) to be hidden by: where
 // the ray's opacity reaches 1/2 (emission-absorption), the isosurface's hit, nothing for MIP
