@@ -211,6 +211,9 @@ core::Result<RunResult> run_scene(const SceneConfig& scene, SceneAssets& assets,
   render::SceneRenderer& renderer = overlay.value().renderer;
   render::RenderTarget& target = overlay.value().target;
   assets.ct.reset();  // in GPU memory now
+  // The simulated path begins here, as the unit's loop does, not when the scene was read: a
+  // volume layer's setup (seconds under ASan) would put one run further along it than another.
+  if (assets.world) assets.world->begin_at(clock.now_ns());
 
   // The tracker, moved by the world when simulated.
   TrackerLinkOptions link_options{.port = scene.tracker_device, .config = scene.tracker_config};

@@ -35,7 +35,7 @@ struct SceneAssets {
   std::vector<sim::WorldTarget> targets;  // the plan's points whose overlay error a simulated run reports
 };
 
-// t0_ns: the world's start on the host clock.
+// t0_ns: the world's start on the host clock (run_scene begins its path again as its loop starts).
 core::Result<SceneAssets> build_scene_assets(const SceneConfig& scene, std::int64_t t0_ns);
 
 }  // namespace lapnav::app

@@ -83,6 +83,20 @@ TEST(World, BreathingMovesTheLiverCraniocaudallyByItsAmplitude) {
   EXPECT_LT(core::translation_distance_mm(w.T_field_camera(0), World(phantom(), config(), 0).T_field_camera(0)), 1e-12);
 }
 
+// A path begun later is the same path, later: a run that took longer to set up sees the poses a
+// quicker one saw, at the same seconds from its start.
+TEST(World, APathBegunLaterIsTheSamePathLater) {
+  World w(phantom(), config(), 0);
+  const World fresh(phantom(), config(), 0);
+  const std::int64_t later = 7300 * kMs;
+  w.begin_at(later);
+  for (const std::int64_t t : {std::int64_t{0}, 1500 * kMs, 4200 * kMs}) {
+    EXPECT_LT(core::translation_distance_mm(w.T_field_camera(later + t), fresh.T_field_camera(t)), 1e-9) << t;
+    EXPECT_LT(core::translation_distance_mm(w.T_field_instrument(later + t), fresh.T_field_instrument(t)), 1e-9) << t;
+  }
+  EXPECT_GT(core::translation_distance_mm(w.T_field_camera(later), fresh.T_field_camera(later)), 1.0);  // it moves meanwhile
+}
+
 // The overlay's error against the truth: none with the truth, and for a hand-eye transform off
 // by d across the line of sight, fx d / Z pixels and d millimetres (eq. 4.17), all of it
 // the calibration's.

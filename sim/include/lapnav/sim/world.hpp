@@ -53,6 +53,10 @@ class World {
  public:
   // The phantom must outlive the world. t0_ns is the host time at which the world's path begins.
   World(const LiverPhantom& phantom, const WorldConfig& config, std::int64_t t0_ns);
+  // The path begins at t0_ns instead: a run begins it as its loop starts, so that however long
+  // its layers took to set up, the same scene moves the same way in the same seconds of every
+  // run. Not while another thread reads the world.
+  void begin_at(std::int64_t t0_ns) { t0_ns_ = t0_ns; }
 
   core::Pose T_field_ct(std::int64_t t_ns) const;       // breathing included
   core::Pose T_field_camera(std::int64_t t_ns) const;
