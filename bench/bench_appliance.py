@@ -167,15 +167,14 @@ def main():
             rows.append((f"jitter_p99_over_timer_floor{suffix}", m["jitter_ms"]["p99"] / floor, float("nan")))
             rows.append((f"fps_at_60hz{suffix}", m["fps"], 60))
 
+        with_volume = {"layers:": "layers: [video, volume, labels, tools, hud]"}
         for spacing in (1, 2, 4):  # a ray a pixel, and every 2nd or 4th across and down (bench_liver_scene: their error)
-            volume = scene_with(tmp, f"volume_{spacing}.yaml", **{"layers:": "layers: [video, volume, labels, tools, hud]",
-                                                                  "volume_ray_spacing_px:": f"volume_ray_spacing_px: {spacing}"})
+            volume = scene_with(tmp, f"volume_{spacing}.yaml", **with_volume, **{"volume_ray_spacing_px:": f"volume_ray_spacing_px: {spacing}"})
             m, _ = run(a.lapnav, volume, 20, tmp)
             rows.append(("liver_fps_with_volume" + ("" if spacing == 1 else f"_ray_every_{spacing}_px"), m["fps"], 25))
         # A ray a pixel on the test pattern: the unit's own frame rate, with the simulated
         # camera's rendering out of its way, as on the cart, where a capture card paints nothing.
-        volume = scene_with(tmp, "volume_on_pattern.yaml", **{"layers:": "layers: [video, volume, labels, tools, hud]",
-                                                               "device: sim:scene": "device: sim:pattern"})
+        volume = scene_with(tmp, "volume_on_pattern.yaml", **with_volume, **{"device: sim:scene": "device: sim:pattern"})
         m, _ = run(a.lapnav, volume, 20, tmp)
         rows.append(("liver_fps_with_volume_on_test_pattern", m["fps"], 25))
 

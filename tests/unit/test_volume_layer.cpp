@@ -583,7 +583,8 @@ TEST(EmptySpace, ABlockIsOccupiedWhereTheTransferGivesItsVoxelsOrApronExtinction
   TransferFunction tf;
   tf.low = 0, tf.high = 100;
   for (int e = 0; e <= 20; ++e) tf.colour_sigma.emplace_back(1, 1, 1, e == 12 ? 0.5f : 0.0f);  // extinction for 55 < value < 65
-  for (const BlockVoxels b : {BlockVoxels{1, 1, 1}, BlockVoxels{2, 2, 2}, BlockVoxels{3, 3, 3}, BlockVoxels{4, 4, 4}, BlockVoxels{2, 3, 1}, BlockVoxels{5, 1, 4}}) {
+  for (const BlockVoxels b :
+       {BlockVoxels{1, 1, 1}, BlockVoxels{2, 2, 2}, BlockVoxels{3, 3, 3}, BlockVoxels{4, 4, 4}, BlockVoxels{2, 3, 1}, BlockVoxels{5, 1, 4}}) {
     const BlockCounts blocks = block_counts(g, b);
     const std::vector<std::uint8_t> occupied = block_occupancy(values, g, tf, b);
     ASSERT_EQ(occupied.size(), blocks[0] * blocks[1] * blocks[2]);
