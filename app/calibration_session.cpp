@@ -6,7 +6,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <cstdio>
-#include <fstream>
+#include <filesystem>
 
 #include "lapnav/core/calib/target_detection.hpp"
 #include "lapnav/io/camera_file.hpp"
@@ -15,25 +15,24 @@
 namespace lapnav::app {
 
 core::Result<ToolPoses> read_tool_poses(const std::string& path, const std::string& wanted) {
-  const auto refuse = [](const std::string& m) { return core::Error{core::ErrorKind::invalid_argument, m}; };
-  std::ifstream in(path);
-  if (!in) return refuse("cannot read " + path);
-  std::string line;
-  if (!std::getline(in, line)) return refuse(path + ": empty file");
-  if (auto st = io::check_pose_stream_header(line); !st) return refuse(path + ":1: " + st.error().message);
+  auto opened = io::open_pose_stream(path);
+  if (!opened) return opened.error();
+  io::CsvReader& row = opened.value();
   ToolPoses out;
   std::vector<std::string> tools;
-  for (int n = 2; std::getline(in, line); ++n) {
-    if (line.empty()) continue;
-    auto s = io::parse_pose_stream_row(line);
-    if (!s) return refuse(path + ":" + std::to_string(n) + ": " + s.error().message);
+  auto read = row.each_row([&]() -> core::Status {
+    auto s = io::read_pose_stream_row(row);
+    if (!s) return s.error();
     const std::string tool(s.value().tool_name());
     if (std::find(tools.begin(), tools.end(), tool) == tools.end()) tools.push_back(tool);
-    if (tool != (wanted.empty() ? tools.front() : wanted)) continue;
-    if (!s.value().has_pose() || !s.value().has_position || !s.value().has_orientation) continue;
+    if (tool != (wanted.empty() ? tools.front() : wanted)) return {};
+    if (!s.value().has_pose() || !s.value().has_position || !s.value().has_orientation) return {};
     out.poses.push_back({s.value().t_sample_ns, {s.value().orientation, s.value().position_mm}});
     out.every_qz_zero = out.every_qz_zero && s.value().orientation.z() == 0;
-  }
+    return {};
+  });
+  if (!read) return read.error();
+  const auto refuse = [](const std::string& m) { return core::Error{core::ErrorKind::invalid_argument, m}; };
   if (wanted.empty() && tools.size() > 1) {
     std::string list;
     for (const auto& t : tools) list += (list.empty() ? "" : ", ") + t;
@@ -45,92 +44,110 @@ core::Result<ToolPoses> read_tool_poses(const std::string& path, const std::stri
   return out;
 }
 
-// pairs.csv: one station per row, T_field_sensor then T_camera_target (mm, unit quaternions).
-constexpr const char* kPairsHeader =
-    "sensor_x_mm,sensor_y_mm,sensor_z_mm,sensor_qw,sensor_qx,sensor_qy,sensor_qz,"
-    "target_x_mm,target_y_mm,target_z_mm,target_qw,target_qx,target_qy,target_qz";
+namespace {
+
+// A pose written as seven columns from `first`: x_mm, y_mm, z_mm, qw, qx, qy, qz.
+core::Result<core::Pose> read_pose(const io::CsvReader& row, std::size_t first) {
+  double v[7];
+  for (std::size_t k = 0; k < 7; ++k) {
+    auto n = row.number(first + k);
+    if (!n) return n.error();
+    v[k] = n.value();
+  }
+  const Eigen::Quaterniond q(v[3], v[4], v[5], v[6]);
+  if (std::abs(q.norm() - 1) > 1e-3)
+    return row.error(first + 3, "expected a unit quaternion (|q| = " + std::to_string(q.norm()) + ")");
+  return core::Pose{q.normalized(), {v[0], v[1], v[2]}};
+}
+
+}  // namespace
 
 core::Result<std::vector<core::calib::HandEyeStation>> read_pairs(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) return core::Error{core::ErrorKind::invalid_argument, "cannot read " + path};
-  std::string line;
-  if (!std::getline(in, line) || line != kPairsHeader)
-    return core::Error{core::ErrorKind::invalid_argument, path + ":1: expected the header " + std::string(kPairsHeader)};
+  auto opened = io::CsvReader::open(path, {"sensor_x_mm", "sensor_y_mm", "sensor_z_mm", "sensor_qw", "sensor_qx",
+                                           "sensor_qy", "sensor_qz", "target_x_mm", "target_y_mm", "target_z_mm",
+                                           "target_qw", "target_qx", "target_qy", "target_qz"});
+  if (!opened) return opened.error();
+  io::CsvReader& row = opened.value();
   std::vector<core::calib::HandEyeStation> out;
-  for (int n = 2; std::getline(in, line); ++n) {
-    if (line.empty()) continue;
-    double v[14];
-    std::size_t pos = 0;
-    int k = 0;
-    for (; k < 14; ++k) {
-      const std::size_t comma = line.find(',', pos);
-      const std::string field = line.substr(pos, comma == std::string::npos ? std::string::npos : comma - pos);
-      char* end = nullptr;
-      v[k] = std::strtod(field.c_str(), &end);
-      if (field.empty() || *end != '\0' || !std::isfinite(v[k]))
-        return core::Error{core::ErrorKind::invalid_argument,
-                           path + ":" + std::to_string(n) + ": column " + std::to_string(k + 1) + " is not a finite number"};
-      if (comma == std::string::npos) break;
-      pos = comma + 1;
-    }
-    if (k != 13) return core::Error{core::ErrorKind::invalid_argument, path + ":" + std::to_string(n) + ": expected 14 columns"};
-    const Eigen::Quaterniond qs(v[3], v[4], v[5], v[6]), qt(v[10], v[11], v[12], v[13]);
-    if (std::abs(qs.norm() - 1) > 1e-3 || std::abs(qt.norm() - 1) > 1e-3)
-      return core::Error{core::ErrorKind::invalid_argument, path + ":" + std::to_string(n) + ": a quaternion is not unit"};
-    out.push_back({{qs.normalized(), {v[0], v[1], v[2]}}, {qt.normalized(), {v[7], v[8], v[9]}}});
-  }
+  auto read = row.each_row([&]() -> core::Status {
+    auto sensor = read_pose(row, 0);
+    if (!sensor) return sensor.error();
+    auto target = read_pose(row, 7);
+    if (!target) return target.error();
+    out.push_back({sensor.value(), target.value()});
+    return {};
+  });
+  if (!read) return read.error();
   return out;
 }
-
-// camera_poses.csv: t_ns,x_mm,y_mm,z_mm,qw,qx,qy,qz per frame: T_camera_target (the target's
-// pose found in the frame captured at t_ns).
-constexpr const char* kCameraPosesHeader = "t_ns,x_mm,y_mm,z_mm,qw,qx,qy,qz";
 
 core::Result<std::vector<core::calib::TimedPose>> read_camera_poses(const std::string& path) {
-  const auto refuse = [](const std::string& m) { return core::Error{core::ErrorKind::invalid_argument, m}; };
-  std::ifstream in(path);
-  if (!in) return refuse("cannot read " + path);
-  std::string line;
-  if (!std::getline(in, line) || line != kCameraPosesHeader) return refuse(path + ":1: expected the header " + std::string(kCameraPosesHeader));
+  auto opened = io::CsvReader::open(path, {"t_ns", "x_mm", "y_mm", "z_mm", "qw", "qx", "qy", "qz"});
+  if (!opened) return opened.error();
+  io::CsvReader& row = opened.value();
   std::vector<core::calib::TimedPose> out;
-  for (int n = 2; std::getline(in, line); ++n) {
-    if (line.empty()) continue;
-    long long t = 0;
-    double v[7];
-    char extra = 0;
-    if (std::sscanf(line.c_str(), "%lld,%lf,%lf,%lf,%lf,%lf,%lf,%lf%c", &t, &v[0], &v[1], &v[2], &v[3], &v[4], &v[5], &v[6], &extra) != 8)
-      return refuse(path + ":" + std::to_string(n) + ": expected " + kCameraPosesHeader);
-    const Eigen::Quaterniond q(v[3], v[4], v[5], v[6]);
-    if (!std::isfinite(v[0] + v[1] + v[2])) return refuse(path + ":" + std::to_string(n) + ": the position is not finite");
-    if (!std::isfinite(q.norm()) || std::abs(q.norm() - 1) > 1e-3)
-      return refuse(path + ":" + std::to_string(n) + ": the quaternion is not unit");
-    out.push_back({static_cast<std::int64_t>(t), {q.normalized(), {v[0], v[1], v[2]}}});
-  }
+  auto read = row.each_row([&]() -> core::Status {
+    auto t = row.integer(0);
+    if (!t) return t.error();
+    auto pose = read_pose(row, 1);
+    if (!pose) return pose.error();
+    out.push_back({t.value(), pose.value()});
+    return {};
+  });
+  if (!read) return read.error();
   return out;
 }
+
+namespace {
+
+// One row of a session's frames.csv, as `lapnav capture --out` writes it.
+struct SessionFrame {
+  std::uint32_t sequence = 0;
+  std::int64_t t_capture_ns = 0;
+};
+
+core::Result<std::vector<SessionFrame>> read_session_frames(const std::string& path, const core::CameraModel& lens) {
+  auto opened = io::CsvReader::open(path, {"sequence", "t_capture_ns", "t_dequeued_ns", "width", "height", "format"});
+  if (!opened) {
+    if (!std::filesystem::exists(path))
+      return core::Error{core::ErrorKind::invalid_argument,
+                         "cannot read " + path + " (a session is what lapnav capture --out writes)"};
+    return opened.error();
+  }
+  io::CsvReader& row = opened.value();
+  std::vector<SessionFrame> out;
+  auto read = row.each_row([&]() -> core::Status {
+    auto sequence = row.unsigned_integer(0);
+    if (!sequence) return sequence.error();
+    auto t = row.integer(1);
+    if (!t) return t.error();
+    if (auto dequeued = row.integer(2); !dequeued) return dequeued.error();
+    auto width = row.unsigned_integer(3);
+    if (!width) return width.error();
+    auto height = row.unsigned_integer(4);
+    if (!height) return height.error();
+    if (width.value() != lens.width || height.value() != lens.height)
+      return row.row_error("frames are " + std::to_string(width.value()) + "x" + std::to_string(height.value()) +
+                           ", the camera file is for " + std::to_string(lens.width) + "x" + std::to_string(lens.height));
+    out.push_back({sequence.value(), t.value()});
+    return {};
+  });
+  if (!read) return read.error();
+  return out;
+}
+
+}  // namespace
 
 core::Result<Session> read_session(const std::string& dir, const core::calib::Pattern& pattern, const std::string& intrinsics,
                                    const std::string& tool) {
-  const auto refuse = [](const std::string& m) { return core::Error{core::ErrorKind::invalid_argument, m}; };
   auto lens = io::read_camera_model(intrinsics);
   if (!lens) return lens.error();
   auto tracker = read_tool_poses(dir + "/tracker.csv", tool);
   if (!tracker) return tracker.error();
+  auto frames = read_session_frames(dir + "/frames.csv", lens.value());
+  if (!frames) return frames.error();
   Session s{tracker.value().tool, std::move(tracker.value().poses), {}, {}, lens.value()};
-  std::ifstream frames(dir + "/frames.csv");
-  if (!frames) return refuse("cannot read " + dir + "/frames.csv (a session is what lapnav capture --out writes)");
-  std::string line;
-  if (!std::getline(frames, line) || line != "sequence,t_capture_ns,t_dequeued_ns,width,height,format")
-    return refuse(dir + "/frames.csv:1: expected the header sequence,t_capture_ns,t_dequeued_ns,width,height,format");
-  for (int n = 2; std::getline(frames, line); ++n) {
-    unsigned sequence = 0, width = 0, height = 0;
-    long long t_capture = 0, t_dequeued = 0;
-    char format[8] = {};
-    if (std::sscanf(line.c_str(), "%u,%lld,%lld,%u,%u,%7s", &sequence, &t_capture, &t_dequeued, &width, &height, format) != 6)
-      return refuse(dir + "/frames.csv:" + std::to_string(n) + ": expected sequence,t_capture_ns,t_dequeued_ns,width,height,format");
-    if (width != lens.value().width || height != lens.value().height)
-      return refuse(dir + "/frames.csv:" + std::to_string(n) + ": frames are " + std::to_string(width) + "x" + std::to_string(height) +
-                    ", the camera file is for " + std::to_string(lens.value().width) + "x" + std::to_string(lens.value().height));
+  for (const auto& [sequence, t_capture] : frames.value()) {
     char name[32];
     std::snprintf(name, sizeof name, "/frame_%06u.png", sequence);
     const cv::Mat grey = cv::imread(dir + name, cv::IMREAD_GRAYSCALE);
@@ -150,7 +167,7 @@ core::Result<Session> read_session(const std::string& dir, const core::calib::Pa
                   pose ? ("its pose reprojects " + std::to_string(pose.value().rms_px) + " px RMS").c_str() : pose.error().message.c_str());
       continue;
     }
-    s.target.push_back({static_cast<std::int64_t>(t_capture), pose.value().T_camera_target});
+    s.target.push_back({t_capture, pose.value().T_camera_target});
     s.features.push_back({name + 1, d.value().image_px, target_mm});
   }
   std::printf("session %s: %zu frames with the target, %zu tracker poses of tool %s\n", dir.c_str(), s.target.size(),

@@ -5,7 +5,6 @@
 // to stderr.
 #include <algorithm>
 #include <cstdio>
-#include <fstream>
 #include <map>
 #include <memory>
 #include <string>
@@ -74,28 +73,17 @@ core::ToolSample answer_row(const core::PoseAnswer& a, std::int64_t t, const std
 }
 
 core::Result<std::vector<std::int64_t>> read_times(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) return core::Error{core::ErrorKind::invalid_argument, "cannot open " + path};
-  std::string line;
+  auto opened = io::CsvReader::open(path, {"t_ns"});
+  if (!opened) return opened.error();
+  io::CsvReader& row = opened.value();
   std::vector<std::int64_t> times;
-  int n = 0;
-  while (std::getline(in, line)) {
-    ++n;
-    if (!line.empty() && line.back() == '\r') line.pop_back();
-    if (n == 1 && line == "t_ns") continue;
-    if (n == 1) return core::Error{core::ErrorKind::invalid_argument, path + ":1: the header must be 't_ns'"};
-    std::size_t used = 0;
-    long long t = 0;
-    try {
-      t = std::stoll(line, &used);
-    } catch (const std::exception&) {
-      used = 0;
-    }
-    if (used == 0 || used != line.size())
-      return core::Error{core::ErrorKind::invalid_argument,
-                         path + ":" + std::to_string(n) + ": expected integer nanoseconds, got '" + line + "'"};
-    times.push_back(t);
-  }
+  auto read = row.each_row([&]() -> core::Status {
+    auto t = row.integer(0);
+    if (!t) return row.error(0, "expected integer nanoseconds", true);
+    times.push_back(t.value());
+    return {};
+  });
+  if (!read) return read.error();
   std::sort(times.begin(), times.end());
   return times;
 }
@@ -115,28 +103,26 @@ int run_filter(const FilterOptions& o) {
     if (!t) return fail(t.error().message);
     times = std::move(t.value());
   }
-  std::ifstream in(o.in);
-  if (!in) return fail("cannot open " + o.in);
+  auto opened = io::open_pose_stream(o.in);
+  if (!opened) return fail(opened.error().message);
+  io::CsvReader& in = opened.value();
   std::unique_ptr<std::FILE, int (*)(std::FILE*)> out(std::fopen(o.out.c_str(), "w"), &std::fclose);
   if (!out) return fail("cannot write " + o.out);
   io::PoseStreamWriter writer(out.get(), io::PoseStreamFormat::csv);
   writer.write_header();
 
-  std::string line;
-  if (!std::getline(in, line)) return fail(o.in + ": empty file");
-  if (auto st = io::check_pose_stream_header(line); !st) return fail(o.in + ":1: " + st.error().message);
   std::map<std::string, ToolTrack> tracks;
   std::vector<std::string> tool_order;
   std::vector<Answer> answers;
   std::size_t skipped = 0;
   std::string first_skipped;
-  for (int n = 2; std::getline(in, line); ++n) {
-    if (line.empty()) continue;
-    auto parsed = io::parse_pose_stream_row(line);
+  while (true) {
+    auto more = in.next();
+    if (more && !more.value()) break;
+    auto parsed = more ? io::read_pose_stream_row(in) : core::Result<core::ToolSample>(more.error());
     if (!parsed) {
-      const std::string where = o.in + ":" + std::to_string(n) + ": " + parsed.error().message;
-      if (!o.skip_bad) return fail(where + " (--skip-bad skips and counts such rows)");
-      if (skipped++ == 0) first_skipped = where;
+      if (!o.skip_bad) return fail(parsed.error().message + " (--skip-bad skips and counts such rows)");
+      if (skipped++ == 0) first_skipped = parsed.error().message;
       continue;
     }
     const core::ToolSample& s = parsed.value();

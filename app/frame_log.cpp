@@ -2,18 +2,21 @@
 
 #include <pthread.h>
 
+#include <array>
 #include <cerrno>
 #include <chrono>
 #include <cstring>
-#include <fstream>
-#include <sstream>
+
+#include "lapnav/io/csv_reader.hpp"
 
 namespace lapnav::app {
 namespace {
 
-constexpr const char* kHeader =
-    "t_s,t_composed_ns,t_capture_ns,sequence,video,shown,reason,layers,pose_age_ms,sensor_x_mm,sensor_y_mm,sensor_z_mm,"
-    "error_px,error_mm,max_error_px,tracker_px,timing_px,calibration_px\n";
+constexpr std::array<const char*, 18> kColumns = {
+    "t_s",         "t_composed_ns", "t_capture_ns", "sequence",    "video",    "shown",
+    "reason",      "layers",        "pose_age_ms",  "sensor_x_mm", "sensor_y_mm", "sensor_z_mm",
+    "error_px",    "error_mm",      "max_error_px", "tracker_px",  "timing_px",   "calibration_px"};
+enum Column : std::size_t { t_s = 0, shown = 5, error_px = 12, max_error_px = 14 };
 
 std::string layer_names(std::uint8_t layers) {
   std::string s;
@@ -34,7 +37,10 @@ core::Result<std::unique_ptr<FrameLog>> FrameLog::open(const std::string& path, 
   // Rows reach the file only at a flush, each batch in one write: a unit killed between two
   // flushes leaves whole rows behind.
   std::setvbuf(f, nullptr, _IOFBF, std::size_t{1} << 20);
-  if (std::fputs(kHeader, f) < 0 || std::fflush(f) != 0) {
+  std::string header;
+  for (const char* name : kColumns) header.append(header.empty() ? "" : ",").append(name);
+  header += '\n';
+  if (std::fputs(header.c_str(), f) < 0 || std::fflush(f) != 0) {
     const core::Error e = write_failed(path);
     std::fclose(f);
     return e;
@@ -83,20 +89,27 @@ core::Status FrameLog::close() {
 }
 
 core::Result<std::vector<LoggedError>> read_logged_errors(const std::string& path) {
-  std::ifstream in(path);
-  std::string line;
-  if (!in || !std::getline(in, line) || line + "\n" != kHeader) return core::Error{core::ErrorKind::invalid_argument, path + ": not a frame log"};
+  auto opened = io::CsvReader::open(path, {kColumns.begin(), kColumns.end()});
+  if (!opened) return opened.error();
+  io::CsvReader& row = opened.value();
   std::vector<LoggedError> rows;
-  std::vector<std::string> cells;
-  for (long number = 2; std::getline(in, line); ++number) {
-    cells.clear();
-    std::stringstream s(line);
-    for (std::string cell; std::getline(s, cell, ',');) cells.push_back(cell);
-    if (!line.empty() && line.back() == ',') cells.emplace_back();
-    if (cells.size() != 18) return core::Error{core::ErrorKind::invalid_argument, path + ":" + std::to_string(number) + ": not a frame log row"};
-    const auto value = [](const std::string& cell) { return cell.empty() ? NAN : std::strtod(cell.c_str(), nullptr); };
-    rows.push_back({value(cells[0]), cells[5] == "1", value(cells[12]), value(cells[14])});
-  }
+  const auto value = [&](std::size_t column, double& out) -> core::Status {
+    if (row.empty(column)) return {};
+    auto v = row.number(column);
+    if (!v) return v.error();
+    out = v.value();
+    return {};
+  };
+  auto read = row.each_row([&]() -> core::Status {
+    LoggedError e;
+    e.shown = row.field(shown) == "1";
+    const std::array<std::pair<Column, double*>, 3> numbers{{{t_s, &e.t_s}, {error_px, &e.error_px}, {max_error_px, &e.max_error_px}}};
+    for (auto [column, out] : numbers)
+      if (auto st = value(column, *out); !st) return st;
+    rows.push_back(e);
+    return {};
+  });
+  if (!read) return read.error();
   return rows;
 }
 

@@ -1,4 +1,4 @@
-add_library(io src/serial_capture.cpp src/pose_stream.cpp src/plus_sequence.cpp src/png.cpp src/camera_file.cpp src/fiducial_file.cpp
+add_library(io src/serial_capture.cpp src/pose_stream.cpp src/plus_sequence.cpp src/png.cpp src/camera_file.cpp src/fiducial_file.cpp src/csv_reader.cpp
             src/volume_file.cpp src/isolated_read.cpp src/dicom_series.cpp src/nrrd_file.cpp src/metaimage_file.cpp)
 target_include_directories(io PUBLIC include)
 target_link_libraries(io PUBLIC core core_calib PRIVATE PNG::PNG lapnav::gdcm lapnav::itk_formats io_nifti)

@@ -20,10 +20,8 @@ target_link_libraries(test_pose_filter PRIVATE core sim)
 add_executable(test_pose_filter_endurance unit/test_pose_filter_endurance.cpp)
 target_link_libraries(test_pose_filter_endurance PRIVATE core GTest::gtest GTest::gtest_main)
 add_test(NAME pose_filter_endurance COMMAND test_pose_filter_endurance)
-# The longest test (minutes under the sanitizers): started first, so that the others run beside
-# it. ctest orders by COST where it has no timings of its own, as in CI's fresh build; it used
-# to start it among the last, with little left to run beside it.
-set_tests_properties(pose_filter_endurance PROPERTIES TIMEOUT 900 COST 1000)
+# Half a million updates here; scripts/soak runs ten million.
+set_tests_properties(pose_filter_endurance PROPERTIES TIMEOUT 300)
 lapnav_unit_test(test_pose_history)
 target_link_libraries(test_pose_history PRIVATE core sim)
 lapnav_unit_test(test_fixed_lag_smoother)
@@ -134,6 +132,8 @@ lapnav_unit_test(test_faults)
 target_link_libraries(test_faults PRIVATE sim)
 lapnav_unit_test(test_pose_stream)
 target_link_libraries(test_pose_stream PRIVATE io)
+lapnav_unit_test(test_csv_reader)
+target_link_libraries(test_csv_reader PRIVATE io)
 lapnav_unit_test(test_serial_capture)
 target_link_libraries(test_serial_capture PRIVATE io)
 

@@ -1,7 +1,6 @@
 #include "lapnav/io/pose_stream.hpp"
 
 #include <array>
-#include <charconv>
 #include <cmath>
 #include <string>
 
@@ -51,89 +50,56 @@ void PoseStreamWriter::write(const core::ToolSample& s) {
 
 namespace {
 
-constexpr std::array<std::string_view, 12> kColumns = {"t_ns", "tool", "status", "x_mm", "y_mm", "z_mm",
-                                                       "qw",   "qx",   "qy",     "qz",   "quality", "frame"};
+enum Column : std::size_t { t_ns, tool, status, x_mm, y_mm, z_mm, qw, qx, qy, qz, quality, frame };
 
-core::Error column_error(std::size_t column, const std::string& what, std::string_view got) {
-  std::string m = "column '";
-  m += kColumns[column];
-  m += "': ";
-  m += what;
-  m += ", got '";
-  m += got;
-  m += "'";
-  return {core::ErrorKind::invalid_argument, std::move(m)};
-}
-
-std::string_view strip_cr(std::string_view line) {
-  return !line.empty() && line.back() == '\r' ? line.substr(0, line.size() - 1) : line;
-}
-
-template <class T>
-bool parse_number(std::string_view text, T& out) {
-  const auto [p, ec] = std::from_chars(text.data(), text.data() + text.size(), out);
-  return ec == std::errc() && p == text.data() + text.size();
-}
-
-// Fields [first, first + n): all empty (false), all finite numbers (true), or an error.
-core::Result<bool> numbers(const std::array<std::string_view, 12>& f, std::size_t first, std::size_t n, double* out) {
+// Columns [first, first + n): all empty (false), all finite numbers (true), or an error.
+core::Result<bool> numbers(const CsvReader& row, std::size_t first, std::size_t n, double* out) {
   std::size_t empty = 0;
-  for (std::size_t i = first; i < first + n; ++i) empty += f[i].empty();
+  for (std::size_t i = first; i < first + n; ++i) empty += row.empty(i);
   if (empty == n) return false;
   for (std::size_t i = first; i < first + n; ++i) {
-    if (f[i].empty()) return column_error(i, "missing while the others of its group are given", f[i]);
-    if (!parse_number(f[i], out[i - first]) || !std::isfinite(out[i - first]))
-      return column_error(i, "expected a finite number", f[i]);
+    if (row.empty(i)) return row.error(i, "missing while the others of its group are given");
+    auto v = row.number(i);
+    if (!v) return v.error();
+    out[i - first] = v.value();
   }
   return true;
 }
 
 }  // namespace
 
-core::Status check_pose_stream_header(std::string_view line) {
-  line = strip_cr(line);
-  if (line != kPoseStreamCsvHeader) {
-    std::string m = "not a pose stream: the header must be '";
-    m += kPoseStreamCsvHeader;
-    m += "'";
-    return core::Error{core::ErrorKind::invalid_argument, std::move(m)};
-  }
-  return {};
+core::Result<CsvReader> open_pose_stream(const std::string& path) {
+  std::vector<std::string> columns;
+  std::string_view header = kPoseStreamCsvHeader;
+  for (std::size_t comma; (comma = header.find(',')) != std::string_view::npos; header.remove_prefix(comma + 1))
+    columns.emplace_back(header.substr(0, comma));
+  columns.emplace_back(header);
+  return CsvReader::open(path, std::move(columns));
 }
 
-core::Result<core::ToolSample> parse_pose_stream_row(std::string_view line) {
-  line = strip_cr(line);
-  std::array<std::string_view, 12> f;
-  std::size_t n = 0, start = 0;
-  for (std::size_t i = 0; i <= line.size(); ++i) {
-    if (i < line.size() && line[i] != ',') continue;
-    if (n == f.size())
-      return core::Error{core::ErrorKind::invalid_argument, "more than 12 columns"};
-    f[n++] = line.substr(start, i - start);
-    start = i + 1;
-  }
-  if (n != f.size())
-    return core::Error{core::ErrorKind::invalid_argument, "expected 12 columns, got " + std::to_string(n)};
+core::Result<core::ToolSample> read_pose_stream_row(const CsvReader& row) {
   core::ToolSample s;
-  long long t = 0;
-  if (!parse_number(f[0], t)) return column_error(0, "expected integer nanoseconds", f[0]);
-  s.t_sample_ns = s.t_receive_ns = t;
-  if (f[1].empty() || f[1].size() >= s.tool.size()) return column_error(1, "expected a tool name of 1 to 11 characters", f[1]);
-  s.set_tool_name(f[1]);
-  const auto status = core::tool_status_from_string(f[2]);
-  if (!status) return column_error(2, "expected ok, missing, disabled, out_of_volume, partial or rejected", f[2]);
-  s.status = *status;
+  const auto t = row.integer(t_ns);
+  if (!t) return row.error(t_ns, "expected integer nanoseconds", true);
+  s.t_sample_ns = s.t_receive_ns = t.value();
+  if (row.empty(tool) || row.field(tool).size() >= s.tool.size())
+    return row.error(tool, "expected a tool name of 1 to 11 characters", true);
+  s.set_tool_name(row.field(tool));
+  const auto parsed_status = core::tool_status_from_string(row.field(status));
+  if (!parsed_status)
+    return row.error(status, "expected ok, missing, disabled, out_of_volume, partial or rejected", true);
+  s.status = *parsed_status;
   double p[3], q[4];
-  auto pos = numbers(f, 3, 3, p);
+  auto pos = numbers(row, x_mm, 3, p);
   if (!pos) return pos.error();
-  auto rot = numbers(f, 6, 4, q);
+  auto rot = numbers(row, qw, 4, q);
   if (!rot) return rot.error();
   // A rejected row may come without a pose (a sample the filter could not place at all).
   const bool carries_pose = s.has_pose() || s.status == core::ToolStatus::rejected;
   if (s.has_pose() && !pos.value() && !rot.value())
-    return column_error(2, "a pose status needs a position or an orientation", f[2]);
+    return row.error(status, "a pose status needs a position or an orientation", true);
   if (!carries_pose && (pos.value() || rot.value()))
-    return column_error(2, "a status without a pose must leave the pose columns empty", f[2]);
+    return row.error(status, "a status without a pose must leave the pose columns empty", true);
   s.has_position = pos.value();
   s.has_orientation = rot.value();
   if (s.has_position) s.position_mm = {p[0], p[1], p[2]};
@@ -141,16 +107,17 @@ core::Result<core::ToolSample> parse_pose_stream_row(std::string_view line) {
     s.orientation = Eigen::Quaterniond(q[0], q[1], q[2], q[3]);
     const double norm = s.orientation.norm();
     if (std::abs(norm - 1.0) > 1e-5)  // six printed decimals: |q| within ~4e-6 of 1
-      return column_error(6, "expected a unit quaternion (|q| = " + std::to_string(norm) + ")", f[6]);
+      return row.error(qw, "expected a unit quaternion (|q| = " + std::to_string(norm) + ")", true);
     s.orientation.normalize();
   }
-  if (!f[10].empty()) {
-    double quality = 0;
-    if (!parse_number(f[10], quality) || !std::isfinite(quality) || quality < 0)
-      return column_error(10, "expected empty or a number >= 0", f[10]);
-    s.quality = quality;
+  if (!row.empty(quality)) {
+    const auto v = row.number(quality);
+    if (!v || v.value() < 0) return row.error(quality, "expected empty or a number >= 0", true);
+    s.quality = v.value();
   }
-  if (!parse_number(f[11], s.device_frame)) return column_error(11, "expected an unsigned frame number", f[11]);
+  const auto device_frame = row.unsigned_integer(frame);
+  if (!device_frame) return row.error(frame, "expected an unsigned frame number", true);
+  s.device_frame = device_frame.value();
   return s;
 }
 

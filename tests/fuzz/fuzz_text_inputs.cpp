@@ -1,5 +1,5 @@
 // libFuzzer: the text formats an engineer types or hands over: fault specs, calibration
-// patterns, pose-stream rows, and (through a real file, a memfd) IGSTK serial captures, PLUS
+// patterns, and (through a real file, a memfd) pose-stream rows, IGSTK serial captures, PLUS
 // sequence files, fiducial lists and camera calibration files. Nothing may crash; what parses
 // is in range (a spec's rates, a pattern's sizes, a row's finite unit pose, a rigid transform,
 // finite fiducials, a camera with positive focal lengths).
@@ -20,6 +20,32 @@
 #include "lapnav/io/serial_capture.hpp"
 #include "lapnav/sim/faults.hpp"
 
+namespace {
+
+// The input as the rows of a pose stream, behind its header: every row read must be a finite
+// unit pose.
+void check_pose_stream(std::string_view rows) {
+  const int fd = memfd_create("pose_stream", 0);
+  if (fd < 0) return;
+  std::string text(lapnav::io::kPoseStreamCsvHeader);
+  text.append("\n").append(rows);
+  if (write(fd, text.data(), text.size()) == static_cast<ssize_t>(text.size())) {
+    if (auto stream = lapnav::io::open_pose_stream("/proc/self/fd/" + std::to_string(fd))) {
+      auto& reader = stream.value();
+      for (auto more = reader.next(); !more || more.value(); more = reader.next()) {
+        if (!more) continue;
+        if (auto row = lapnav::io::read_pose_stream_row(reader)) {
+          const auto& r = row.value();
+          if (!r.position_mm.allFinite() || std::abs(r.orientation.norm() - 1) > 1e-12) __builtin_trap();
+        }
+      }
+    }
+  }
+  close(fd);
+}
+
+}  // namespace
+
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   const std::string_view text(reinterpret_cast<const char*>(data), size);
   if (auto f = lapnav::sim::parse_fault_spec(text)) {
@@ -33,10 +59,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     if (q.cols < 2 || q.rows < 2 || q.cols > 100 || q.rows > 100 || !(q.spacing_mm > 0) || !std::isfinite(q.spacing_mm)) __builtin_trap();
     if (q.kind == lapnav::core::calib::PatternKind::charuco && !(q.marker_mm > 0 && q.marker_mm < q.spacing_mm)) __builtin_trap();
   }
-  if (auto row = lapnav::io::parse_pose_stream_row(text)) {
-    const auto& r = row.value();
-    if (!r.position_mm.allFinite() || std::abs(r.orientation.norm() - 1) > 1e-12) __builtin_trap();
-  }
+  check_pose_stream(text);
   const int fd = memfd_create("capture", 0);
   if (fd < 0) return 0;
   if (write(fd, data, size) == static_cast<ssize_t>(size)) {

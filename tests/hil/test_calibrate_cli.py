@@ -2,6 +2,7 @@
 Python renders here through its own pinhole model (independent of lapnav's renderer), OpenCV's
 real left*.jpg set, a pointer pivot-calibrated from a pose stream with a known tip, and the
 error sentences for bad arguments and files."""
+import csv
 import math
 import os
 import re
@@ -201,7 +202,7 @@ def test_pivot_errors_are_one_sentence(tmp_path):
     still = tmp_path / "still.csv"
     still.write_text(HEADER + "\n" + "\n".join(f"{i},0A,ok,1,2,3,1,0,0,0,,{i}" for i in range(50)) + "\n")
     cases = [
-        (("--in", tmp_path / "absent.csv", "--out", tmp_path / "p.yaml"), f"cannot read {tmp_path / 'absent.csv'}"),
+        (("--in", tmp_path / "absent.csv", "--out", tmp_path / "p.yaml"), f"{tmp_path / 'absent.csv'}: cannot be read (No such file or directory)"),
         (("--in", two, "--out", tmp_path / "p.yaml"), f"{two} holds several tools (0A, 0B): choose one with --tool"),
         (("--in", two, "--tool", "0C", "--out", tmp_path / "p.yaml"), f"{two} has no tool 0C"),
         (("--in", still, "--out", tmp_path / "p.yaml"),
@@ -275,6 +276,40 @@ def test_handeye_recovers_a_known_camera_offset(tmp_path):
     assert re.search(r"rotation_sd_deg: [0-9.e-]+", out.read_text())
 
 
+def test_handeye_reads_pairs_as_pythons_csv_module_and_spreadsheets_write_them(tmp_path):
+    """csv.writer ends lines with CRLF; a spreadsheet's "CSV UTF-8" starts with a byte-order mark
+    and may pad fields. Each reads as the plain file does, to the same result."""
+    rng = np.random.default_rng(3)
+    x = homogeneous(rotation(-0.2, 0.4, 0.1), [5.0, 8.0, 25.0])
+    y = homogeneous(rotation(1.0, -0.3, 0.6), [30.0, -80.0, -220.0])
+    stations = []
+    for _ in range(10):
+        e = homogeneous(rotation(*rng.uniform(-0.6, 0.6, 3)), [*rng.uniform(-20, 20, 2), rng.uniform(260, 340)])
+        stations.append((y @ np.linalg.inv(e) @ np.linalg.inv(x), e))
+    plain = tmp_path / "plain.csv"
+    write_pairs(plain, stations)
+    rows = [[f"{v:.9g}" for v in pose_row(n) + pose_row(e)] for n, e in stations]
+    crlf = tmp_path / "crlf.csv"
+    with open(crlf, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(PAIRS_HEADER.split(","))
+        w.writerows(rows)
+    assert crlf.read_bytes().count(b"\r\n") == len(stations) + 1
+    sheet = tmp_path / "sheet.csv"
+    with open(sheet, "w", newline="", encoding="utf-8-sig") as f:
+        w = csv.writer(f, quoting=csv.QUOTE_ALL)
+        w.writerow(PAIRS_HEADER.split(","))
+        w.writerows([[f" {v} " for v in r] for r in rows])
+    results = []
+    for path in (plain, crlf, sheet):
+        out = tmp_path / (path.stem + ".yaml")
+        p = run("handeye", "--poses", path, "--out", out)
+        assert p.returncode == 0, p.stderr
+        results.append(read_pose_yaml(out.read_text(), "T_sensor_camera"))
+    assert np.linalg.norm(results[0][:3, 3] - x[:3, 3]) < 0.1
+    assert np.array_equal(results[0], results[1]) and np.array_equal(results[0], results[2])
+
+
 @pytest.mark.skipif(not (SHARED / "tracking/ucl_viking_handeye_18_36_09").exists(), reason="../shared/data is absent")
 def test_handeye_on_ucls_laparoscope(tmp_path):
     d = SHARED / "tracking/ucl_viking_handeye_18_36_09"
@@ -303,9 +338,9 @@ def test_handeye_errors_are_one_sentence(tmp_path):
     few = tmp_path / "f.csv"
     few.write_text(PAIRS_HEADER + "\n1,2,3,1,0,0,0,1,2,3,1,0,0,0\n")
     cases = [
-        (bad_header, f"{bad_header}:1: expected the header {PAIRS_HEADER}"),
-        (short, f"{short}:2: expected 14 columns"),
-        (word, f"{word}:2: column 10 is not a finite number"),
+        (bad_header, f"{bad_header}:1: expected the header {PAIRS_HEADER}: 14 columns, got 2"),
+        (short, f"{short}:2: expected 14 columns, got 13"),
+        (word, f"{word}:2: column 'target_z_mm': expected a finite number, got 'x'"),
         (few, f"{few}: hand-eye calibration needs at least 3 stations, got 1"),
     ]
     for path, sentence in cases:
@@ -350,12 +385,13 @@ def test_temporal_finds_a_known_video_delay(tmp_path):
     bad = tmp_path / "bad_camera.csv"
     bad.write_text("t_ns,x_mm,y_mm,z_mm,qw,qx,qy,qz\n1,2,3,4,2,0,0,0\n")
     p = run("temporal", "--tracker", tracker, "--camera", bad, "--out", out)
-    assert p.returncode == 1 and p.stderr == f"lapnav calibrate: {bad}:2: the quaternion is not unit\n", p.stderr
+    assert p.returncode == 1 and p.stderr == f"lapnav calibrate: {bad}:2: column 'qw': expected a unit quaternion (|q| = 2.000000)\n", p.stderr
     bad.write_text("t_ns,x_mm,y_mm,z_mm,qw,qx,qy,qz\n1,2,nan,4,1,0,0,0\n")
     p = run("temporal", "--tracker", tracker, "--camera", bad, "--out", out)
-    assert p.returncode == 1 and p.stderr == f"lapnav calibrate: {bad}:2: the position is not finite\n", p.stderr
+    assert p.returncode == 1 and p.stderr == f"lapnav calibrate: {bad}:2: column 'y_mm': expected a finite number, got 'nan'\n", p.stderr
     p = run("temporal", "--tracker", tracker, "--camera", tracker, "--out", out)
-    assert p.returncode == 1 and p.stderr == f"lapnav calibrate: {tracker}:1: expected the header t_ns,x_mm,y_mm,z_mm,qw,qx,qy,qz\n"
+    assert p.returncode == 1 and p.stderr == (f"lapnav calibrate: {tracker}:1: expected the header "
+                                                        "t_ns,x_mm,y_mm,z_mm,qw,qx,qy,qz: 8 columns, got 12\n")
 
 
 def write_opencv_camera(path, k, w, h):
@@ -445,13 +481,13 @@ def test_handeye_from_a_recorded_session(tmp_path):
     (broken / "frames.csv").write_text("seq,t\n")
     p = run(*args)
     assert p.stderr == (f"lapnav calibrate: {broken}/frames.csv:1: expected the header "
-                        "sequence,t_capture_ns,t_dequeued_ns,width,height,format\n")
+                        "sequence,t_capture_ns,t_dequeued_ns,width,height,format: 6 columns, got 2\n")
     (broken / "frames.csv").write_text(FRAMES_HEADER + "\n0,1000,1001,720,576,YUYV\n")
     p = run(*args)
     assert p.stderr == f"lapnav calibrate: {broken}/frames.csv:2: frames are 720x576, the camera file is for 640x480\n"
     (broken / "frames.csv").write_text(FRAMES_HEADER + "\n0,1000,x,640,480,YUYV\n")
     p = run(*args)
-    assert p.stderr.startswith(f"lapnav calibrate: {broken}/frames.csv:2: expected "), p.stderr
+    assert p.stderr == f"lapnav calibrate: {broken}/frames.csv:2: column 't_dequeued_ns': expected an integer, got 'x'\n"
 
 
 def test_temporal_from_a_recorded_session(tmp_path):

@@ -137,7 +137,7 @@ def test_bad_inputs_get_one_clear_sentence(tmp_path):
     raw, out = tmp_path / "raw.csv", tmp_path / "o.csv"
     raw.write_text("time,x\n1,2\n")
     r = run_filter("--in", raw, "--out", out)
-    assert r.returncode == 1 and f"{raw}:1: not a pose stream" in r.stderr
+    assert r.returncode == 1 and f"{raw}:1: expected the header t_ns,tool,status," in r.stderr
     write_stream(raw, n=10)
     cfg = tmp_path / "filter.yaml"
     cfg.write_text("filter:\n  responsiveness_hz: 2\n  tools:\n    0A:\n      gate_probability: 3\n")
@@ -151,16 +151,16 @@ def test_bad_inputs_get_one_clear_sentence(tmp_path):
     r = run_filter("--in", raw, "--out", out, "--config", cfg)
     assert r.returncode == 1 and "field 'filter.responsivness_hz': unknown field" in r.stderr
     r = run_filter("--in", tmp_path / "absent.csv", "--out", out)
-    assert r.returncode == 1 and "cannot open" in r.stderr
+    assert r.returncode == 1 and "absent.csv: cannot be read (No such file or directory)" in r.stderr
     r = run_filter("--in", raw, "--out", out, "--model", "kalman")
     assert r.returncode != 0 and "--model" in r.stderr
     times = tmp_path / "times.csv"
     times.write_text("t_ns\n5000000000\n12.5e9\n")
     r = run_filter("--in", raw, "--out", out, "--at-times", times)
-    assert r.returncode == 1 and f"{times}:3: expected integer nanoseconds, got '12.5e9'" in r.stderr
+    assert r.returncode == 1 and f"{times}:3: column 't_ns': expected integer nanoseconds, got '12.5e9'" in r.stderr
     times.write_text("time\n1\n")
     r = run_filter("--in", raw, "--out", out, "--at-times", times)
-    assert r.returncode == 1 and f"{times}:1: the header must be 't_ns'" in r.stderr
+    assert r.returncode == 1 and f"{times}:1: expected the header t_ns: column 1 is 'time', expected 't_ns'" in r.stderr
     r = run_filter("--in", raw, "--out", tmp_path / "no-such-dir" / "o.csv")
     assert r.returncode == 1 and "cannot write" in r.stderr
 

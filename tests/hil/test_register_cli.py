@@ -59,11 +59,11 @@ def test_register_errors_are_one_sentence(tmp_path):
     (tmp_path / "nan.csv").write_text("name,x_mm,y_mm,z_mm\nF1,1,nan,3\n")
     ct, out = tmp_path / "ct.csv", tmp_path / "r.yaml"
     cases = [
-        ((tmp_path / "absent.csv", ct), f"{tmp_path / 'absent.csv'}: cannot be read"),
-        ((tmp_path / "header.csv", ct), f"{tmp_path / 'header.csv'}:1: expected the header name,x_mm,y_mm,z_mm"),
-        ((tmp_path / "row.csv", ct), f"{tmp_path / 'row.csv'}:3: 'two' is not a number"),
-        ((tmp_path / "twice.csv", ct), f"{tmp_path / 'twice.csv'}:3: F1 appears twice"),
-        ((tmp_path / "nan.csv", ct), f"{tmp_path / 'nan.csv'}:2: the position is not finite"),
+        ((tmp_path / "absent.csv", ct), f"{tmp_path / 'absent.csv'}: cannot be read (No such file or directory)"),
+        ((tmp_path / "header.csv", ct), f"{tmp_path / 'header.csv'}:1: expected the header name,x_mm,y_mm,z_mm: column 1 is 'label', expected 'name'"),
+        ((tmp_path / "row.csv", ct), f"{tmp_path / 'row.csv'}:3: column 'y_mm': expected a finite number, got 'two'"),
+        ((tmp_path / "twice.csv", ct), f"{tmp_path / 'twice.csv'}:3: column 'name': 'F1' appears twice"),
+        ((tmp_path / "nan.csv", ct), f"{tmp_path / 'nan.csv'}:2: column 'y_mm': expected a finite number, got 'nan'"),
         ((tmp_path / "line.csv", tmp_path / "line.csv"), "the fiducials are nearly on one line..."),
     ]
     for (a, b), sentence in cases:

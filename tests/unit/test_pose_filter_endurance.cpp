@@ -1,9 +1,13 @@
-// The pose filter over ten million consecutive updates (DESIGN.md: numerical stability): a
-// still tool with uniform noise, so any drift of the covariance or the quaternion shows. Its
-// own executable: under the ci preset's sanitizers it runs for minutes.
+// The pose filter over many consecutive updates (docs/testing.md "Numerical stability"): a
+// still tool with uniform noise, so any drift of the covariance or the quaternion shows. The
+// suite runs half a million updates; scripts/soak runs ten million (LAPNAV_ENDURANCE_UPDATES),
+// which take minutes under the sanitizers.
 #include <gtest/gtest.h>
 
 #include <Eigen/Cholesky>
+
+#include <cstdlib>
+#include <string>
 
 #include "lapnav/core/filter/pose_filter.hpp"
 #include "lapnav/core/geometry/rotation.hpp"
@@ -13,7 +17,14 @@ namespace {
 
 constexpr std::int64_t kMs = 1'000'000;
 
-TEST(PoseFilter, TenMillionUpdatesStaySound) {
+std::int64_t updates() {
+  const char* n = std::getenv("LAPNAV_ENDURANCE_UPDATES");
+  return n ? std::stoll(n) : 500'000;
+}
+
+TEST(PoseFilter, ManyUpdatesStaySound) {
+  const std::int64_t n = updates();
+  ASSERT_GT(n, 1000);
   PoseFilter f;
   ToolSample s;
   s.status = ToolStatus::ok;
@@ -28,7 +39,7 @@ TEST(PoseFilter, TenMillionUpdatesStaySound) {
     state ^= state << 17;
     return (static_cast<double>(state >> 11) / 9007199254740992.0 - 0.5) * 1.0;
   };
-  for (std::int64_t i = 0; i < 10'000'000; ++i) {
+  for (std::int64_t i = 0; i < n; ++i) {
     s.t_sample_ns = i * 25 * kMs;
     s.position_mm = centre + Eigen::Vector3d(noise(), noise(), noise());
     (void)f.update(s);
@@ -43,7 +54,7 @@ TEST(PoseFilter, TenMillionUpdatesStaySound) {
   EXPECT_EQ(Llt6(pr).info(), Eigen::Success);
   EXPECT_EQ(Eigen::LLT<Eigen::Matrix2d>(pp).info(), Eigen::Success);
   EXPECT_LT(angle_between(st.T_field_sensor.rotation, s.orientation), 1e-3);
-  EXPECT_EQ(f.counters().accepted + f.counters().rejected_gate + f.counters().initialised, 10'000'000u);
+  EXPECT_EQ(f.counters().accepted + f.counters().rejected_gate + f.counters().initialised, static_cast<std::uint64_t>(n));
   EXPECT_LT((f.state().T_field_sensor.translation_mm - centre).norm(), 0.5);
   EXPECT_LT(f.state().position_sigma_mm, 0.29);
 }

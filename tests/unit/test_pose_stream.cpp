@@ -1,4 +1,5 @@
-// The `lapnav track` output format (DESIGN.md "Files"): exact lines for each status.
+// The `lapnav track` output format (docs/formats.md "Pose streams"): exact lines for each
+// status, and what it writes read back.
 #include <gtest/gtest.h>
 
 #include <cstdio>
@@ -59,4 +60,41 @@ TEST(PoseStream, JsonLinesUseNullForEmptyFields) {
   EXPECT_EQ(render(lapnav::io::PoseStreamFormat::jsonl, {s}),
             "{\"t_ns\":123456789012,\"tool\":\"0A\",\"status\":\"missing\",\"x_mm\":null,\"y_mm\":null,"
             "\"z_mm\":null,\"qw\":null,\"qx\":null,\"qy\":null,\"qz\":null,\"quality\":null,\"frame\":42}\n");
+}
+
+TEST(PoseStream, WhatTheWriterWritesReadsBackWithEitherLineEnd) {
+  const std::vector<ToolSample> written{sample(ToolStatus::ok), sample(ToolStatus::missing), sample(ToolStatus::partial)};
+  std::string text = render(lapnav::io::PoseStreamFormat::csv, written);
+  std::string crlf;
+  for (char c : text) crlf += c == '\n' ? std::string("\r\n") : std::string(1, c);
+  const std::string path = ::testing::TempDir() + "pose_stream_test.csv";
+  for (const std::string& bytes : {text, crlf}) {
+    std::FILE* f = std::fopen(path.c_str(), "wb");
+    std::fwrite(bytes.data(), 1, bytes.size(), f);
+    std::fclose(f);
+    auto stream = lapnav::io::open_pose_stream(path);
+    ASSERT_TRUE(stream) << stream.error().message;
+    for (const ToolSample& w : written) {
+      ASSERT_TRUE(stream.value().next().value());
+      auto r = lapnav::io::read_pose_stream_row(stream.value());
+      ASSERT_TRUE(r) << r.error().message;
+      EXPECT_EQ(r.value().status, w.status);
+      EXPECT_EQ(r.value().t_sample_ns, w.t_sample_ns);
+      EXPECT_EQ(r.value().device_frame, w.device_frame);
+      EXPECT_EQ(r.value().has_pose(), w.has_pose());
+      if (w.has_pose()) {
+        EXPECT_LT((r.value().position_mm - w.position_mm).norm(), 1e-9);
+        EXPECT_LT(r.value().orientation.angularDistance(w.orientation), 1e-6);  // sign-free
+      }
+    }
+    EXPECT_FALSE(stream.value().next().value());
+  }
+  std::FILE* f = std::fopen(path.c_str(), "wb");
+  std::fputs("t_ns,tool,status,x_mm,y_mm,z_mm,qw,qx,qy,qz,quality,frame\n1,0A,ok,1,2,3,2,0,0,0,,5\n", f);
+  std::fclose(f);
+  auto stream = lapnav::io::open_pose_stream(path);
+  ASSERT_TRUE(stream && stream.value().next().value());
+  EXPECT_EQ(lapnav::io::read_pose_stream_row(stream.value()).error().message,
+            path + ":2: column 'qw': expected a unit quaternion (|q| = 2.000000), got '2'");
+  std::remove(path.c_str());
 }

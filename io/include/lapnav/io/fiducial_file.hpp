@@ -1,8 +1,8 @@
 #pragma once
-// Fiducial and target lists (issue 6): CSV with the header `name,x_mm,y_mm,z_mm`, one point per
-// row, in the list's frame (CT: LPS millimetres; tracker: the field). Blank lines and lines
-// starting with # are skipped. A malformed row, a non-finite coordinate, a repeated name or an
-// empty list is refused as FILE:LINE: what was wrong.
+// Fiducial and target lists (docs/formats.md "Point lists"): CSV with the header
+// `name,x_mm,y_mm,z_mm`, one point per row, in the list's frame (CT: LPS millimetres; tracker:
+// the field), read by CsvReader. A malformed row, a non-finite coordinate, a repeated name or an
+// empty list is refused as FILE:LINE: column 'NAME': what was wrong.
 #include <string>
 #include <vector>
 

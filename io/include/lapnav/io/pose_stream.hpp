@@ -1,5 +1,5 @@
 #pragma once
-// Pose stream: the `lapnav track` output (DESIGN.md "Files"); t_ns is the sample time
+// Pose stream: the `lapnav track` output (docs/formats.md); t_ns is the sample time
 // (t_sample_ns: when the device measured, on the host clock). CSV columns
 //   t_ns,tool,status,x_mm,y_mm,z_mm,qw,qx,qy,qz,quality,frame
 // with pose fields empty unless status is ok or partial, quality empty where the device
@@ -10,6 +10,7 @@
 
 #include "lapnav/core/result.hpp"
 #include "lapnav/core/tool_sample.hpp"
+#include "lapnav/io/csv_reader.hpp"
 
 namespace lapnav::io {
 
@@ -29,11 +30,11 @@ class PoseStreamWriter {
 inline constexpr std::string_view kPoseStreamCsvHeader =
     "t_ns,tool,status,x_mm,y_mm,z_mm,qw,qx,qy,qz,quality,frame";
 
-// Reading it back (`lapnav filter`). One row per call; the error names the column and what
-// was expected, and the caller adds file and line. A row with a pose status must carry a
+// Reading it back (`lapnav filter`, the calibrations): the stream opened with its header
+// checked, then one row per call of CsvReader::next. A row with a pose status must carry a
 // position or an orientation (both, or neither, of its three or four numbers); numbers must be
 // finite and the quaternion unit to the six printed decimals. t_ns goes to t_sample_ns.
-core::Status check_pose_stream_header(std::string_view line);
-core::Result<core::ToolSample> parse_pose_stream_row(std::string_view line);
+core::Result<CsvReader> open_pose_stream(const std::string& path);
+core::Result<core::ToolSample> read_pose_stream_row(const CsvReader& row);
 
 }  // namespace lapnav::io
