@@ -34,7 +34,7 @@ pkg_check_modules(LIBUSB REQUIRED IMPORTED_TARGET libusb-1.0)
 # The operating room's controls: a USB foot switch (hidapi, its hidraw backend) and GPIO (libgpiod v1).
 pkg_check_modules(HIDAPI REQUIRED IMPORTED_TARGET hidapi-hidraw)
 pkg_check_modules(GPIOD REQUIRED IMPORTED_TARGET libgpiod)
-# OpenCV's image modules (DESIGN.md "Chosen libraries"): imgproc, and imgcodecs for MJPEG. Debian's split -dev packages ship no
+# OpenCV's image modules (docs/architecture.md "Libraries"): imgproc, and imgcodecs for MJPEG. Debian's split -dev packages ship no
 # CMake config, so the headers and libraries are found directly.
 find_path(OPENCV_INCLUDE_DIR opencv2/imgproc.hpp PATH_SUFFIXES opencv4 REQUIRED)
 find_library(OPENCV_CORE_LIB opencv_core REQUIRED)
@@ -58,7 +58,7 @@ else()
   message(STATUS "OpenCV's aruco module not found: no ChArUco boards")
 endif()
 
-# Volume files (DESIGN.md "Chosen libraries"): GDCM for DICOM series; each other format on its
+# Volume files (docs/architecture.md "Libraries"): GDCM for DICOM series; each other format on its
 # own library: NrrdIO and MetaIO as ITK builds them (C and plain C++: Debian's ITK 5.2 headers
 # refuse clang, so ITK's ImageIO classes cannot be used), nifticlib for NIfTI.
 find_package(GDCM REQUIRED)
@@ -80,7 +80,7 @@ find_package(meshoptimizer REQUIRED)
 
 enable_testing()
 
-# Layers, bottom up (DESIGN.md "Layers").
+# Layers, bottom up (docs/architecture.md "Layers").
 add_subdirectory(hal)
 add_subdirectory(core)
 add_subdirectory(drivers/emtracker)
@@ -88,6 +88,7 @@ add_subdirectory(drivers/camera)
 add_subdirectory(io)
 add_subdirectory(render)
 add_subdirectory(sim)
+add_subdirectory(appliance)
 add_subdirectory(app)
 add_subdirectory(tests)
 if(LAPNAV_BENCH)

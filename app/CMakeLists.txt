@@ -1,6 +1,5 @@
-add_executable(lapnav main.cpp track_command.cpp sim_command.cpp filter_command.cpp capture_command.cpp calibrate_command.cpp calibration_session.cpp camera_views.cpp guidance_image.cpp video_source.cpp register_command.cpp volume_command.cpp label_table.cpp result_files.cpp yaml_fields.cpp tracker_config.cpp filter_config.cpp device_uri.cpp simulated_tracker.cpp tracker_link.cpp scene_config.cpp scene_assets.cpp run_loop.cpp frame_log.cpp run_devices.cpp run_report.cpp run_command.cpp run_controls.cpp)
-target_include_directories(lapnav PRIVATE .)
-target_link_libraries(lapnav PRIVATE emtracker camera sim render core_mesh io core_calib core_hand_eye hal yaml-cpp spdlog::spdlog CLI11::CLI11 nlohmann_json::nlohmann_json)
-if(TARGET camera_libcamera)
-  target_link_libraries(lapnav PRIVATE camera_libcamera)
-endif()
+# The lapnav executable: one subcommand a file, each parsing its options, building the
+# appliance's parts and printing (docs/architecture.md "Layers").
+add_executable(lapnav main.cpp track_command.cpp sim_command.cpp filter_command.cpp capture_command.cpp
+               calibrate_command.cpp register_command.cpp volume_command.cpp run_command.cpp)
+target_link_libraries(lapnav PRIVATE appliance spdlog::spdlog CLI11::CLI11 nlohmann_json::nlohmann_json)

@@ -1,4 +1,4 @@
-// lapnav calibrate camera | handeye | pivot | temporal (issue 5): the OR technician's calibrations, each printing
+// lapnav calibrate camera | handeye | pivot | temporal: the OR technician's calibrations, each printing
 // its figures and what they mean, and writing a file the unit reads.
 #include <unistd.h>
 #include <yaml-cpp/yaml.h>
@@ -18,10 +18,10 @@
 #include <string>
 #include <vector>
 
-#include "calibration_session.hpp"
-#include "camera_views.hpp"
-#include "result_files.hpp"
-#include "video_source.hpp"
+#include "lapnav/appliance/calibration_session.hpp"
+#include "lapnav/appliance/camera_views.hpp"
+#include "lapnav/appliance/result_files.hpp"
+#include "lapnav/appliance/video_source.hpp"
 #include "commands.hpp"
 #include "lapnav/core/calib/camera_calibration.hpp"
 #include "lapnav/core/calib/charuco.hpp"

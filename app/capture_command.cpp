@@ -15,7 +15,7 @@
 #include "lapnav/camera/libcamera_capture.hpp"
 #endif
 #include "lapnav/io/png.hpp"
-#include "video_source.hpp"
+#include "lapnav/appliance/video_source.hpp"
 
 namespace lapnav::app {
 namespace {

@@ -2,7 +2,12 @@
 // Subcommands of the lapnav executable. Each registers its options on the CLI11 app and
 // returns the process exit code when run.
 #include <CLI/CLI.hpp>
+
 #include <functional>
+
+#include "lapnav/hal/stop_signal.hpp"
+
+namespace lapnav::appliance {}
 
 namespace lapnav::app {
 
@@ -17,8 +22,8 @@ Command add_run_command(CLI::App& app);
 Command add_sim_tracker_command(CLI::App& sim);
 Command add_sim_replay_command(CLI::App& sim);
 
-// Set by SIGINT/SIGTERM: long-running commands finish cleanly.
-bool stop_requested();
-void install_stop_handlers();
+// The commands wire the appliance library's parts (docs/architecture.md "Layers").
+using namespace appliance;  // NOLINT(google-build-using-namespace)
+using hal::stop_requested;
 
 }  // namespace lapnav::app

@@ -11,8 +11,9 @@
 #include <vector>
 
 #include "commands.hpp"
-#include "filter_config.hpp"
+#include "lapnav/appliance/filter_config.hpp"
 #include "lapnav/core/time/pose_history.hpp"
+#include "lapnav/core/time/tool_tracking.hpp"
 #include "lapnav/io/pose_stream.hpp"
 
 namespace lapnav::app {
@@ -133,24 +134,14 @@ int run_filter(const FilterOptions& o) {
       tool_order.push_back(tool);
     }
     ToolTrack& track = it->second;
-    const core::UpdateOutcome outcome = track.filter.update(s);
+    const core::TrackingUpdate update = core::filter_sample(track.filter, s);
+    (void)core::record(track.history, update);
     core::ToolSample row = s;
-    switch (outcome) {
-      case core::UpdateOutcome::accepted:
-      case core::UpdateOutcome::initialised:
-      case core::UpdateOutcome::rejected_gate: {
-        const core::FilterStep step = track.filter.step();
-        (void)track.history.push(track.filter.state(), &step);
-        row = row_from(track.filter.state(), s);
-        break;
-      }
-      case core::UpdateOutcome::no_pose: (void)track.history.push_missing(s.t_sample_ns); break;
-      case core::UpdateOutcome::out_of_order:
-      case core::UpdateOutcome::duplicate:
-      case core::UpdateOutcome::invalid:
-        row.status = core::ToolStatus::rejected;
-        row.has_position = row.has_orientation = false;
-        break;
+    if (update.has_state) {
+      row = row_from(update.state, s);
+    } else if (update.outcome != core::UpdateOutcome::no_pose) {  // out of order, duplicate, invalid
+      row.status = core::ToolStatus::rejected;
+      row.has_position = row.has_orientation = false;
     }
     if (times.empty()) {
       writer.write(row);

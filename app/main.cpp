@@ -1,24 +1,10 @@
-// lapnav: the navigation unit's one executable. Wiring only (DESIGN.md "Layers").
+// lapnav: the navigation unit's one executable. Wiring only (docs/architecture.md "Layers").
 #include <opencv2/core/utils/logger.hpp>
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
 
-#include <atomic>
-#include <csignal>
-
 #include "commands.hpp"
-
-namespace lapnav::app {
-namespace {
-std::atomic<bool> g_stop{false};
-void on_signal(int) { g_stop = true; }
-}  // namespace
-bool stop_requested() { return g_stop.load(); }
-void install_stop_handlers() {
-  std::signal(SIGINT, on_signal);
-  std::signal(SIGTERM, on_signal);
-}
-}  // namespace lapnav::app
+#include "lapnav/hal/stop_signal.hpp"
 
 int main(int argc, char** argv) {
   // Logs go to stderr: stdout carries data (poses, the emulator's port path).
@@ -49,7 +35,7 @@ int main(int argc, char** argv) {
     return app.exit(e);
   }
   spdlog::set_level(spdlog::level::from_str(log_level));
-  lapnav::app::install_stop_handlers();
+  lapnav::hal::install_stop_handlers();
   if (app.got_subcommand("track")) return track();
   if (app.got_subcommand("filter")) return filter();
   if (app.got_subcommand("capture")) return capture();

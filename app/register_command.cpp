@@ -1,4 +1,4 @@
-// lapnav register (issue 6; thesis sec. 4.5.1): the CT to the tracker's field from paired
+// lapnav register (thesis sec. 4.5.1): the CT to the tracker's field from paired
 // fiducials, with FRE, each fiducial's residual and leave-one-out error, and the predicted TRE
 // at the targets, printed with what they mean and written to a YAML file. The fiducials in the
 // field come from a list, or are digitised from a pointer's pose stream: each still window is
@@ -12,13 +12,13 @@
 #include <string>
 
 #include "commands.hpp"
-#include "calibration_session.hpp"
+#include "lapnav/appliance/calibration_session.hpp"
 #include "lapnav/core/registration/digitisation.hpp"
 #include "lapnav/core/registration/marker_detection.hpp"
 #include "lapnav/core/registration/point_registration.hpp"
 #include "lapnav/io/fiducial_file.hpp"
 #include "lapnav/io/volume_file.hpp"
-#include "result_files.hpp"
+#include "lapnav/appliance/result_files.hpp"
 
 namespace lapnav::app {
 namespace {

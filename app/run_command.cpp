@@ -1,4 +1,4 @@
-// lapnav run: the unit's main job (issue 8): a scene's devices, calibrations, volumes and layers,
+// lapnav run: the unit's main job: a scene's devices, calibrations, volumes and layers,
 // run in the real-time loop (run_loop.hpp, which writes the frame log as it goes) until --frames
 // or --duration or a signal, then the summary, the metrics JSON and, for simulated scenes, the
 // error against run time.
@@ -8,11 +8,11 @@
 #include <fstream>
 
 #include "commands.hpp"
-#include "result_files.hpp"
-#include "run_loop.hpp"
-#include "run_report.hpp"
-#include "scene_assets.hpp"
-#include "scene_config.hpp"
+#include "lapnav/appliance/result_files.hpp"
+#include "lapnav/appliance/run_loop.hpp"
+#include "lapnav/appliance/run_report.hpp"
+#include "lapnav/appliance/scene_assets.hpp"
+#include "lapnav/appliance/scene_config.hpp"
 
 namespace lapnav::app {
 namespace {

@@ -1,4 +1,4 @@
-// lapnav track: stream tracker samples to stdout (DESIGN.md pose stream format).
+// lapnav track: stream tracker samples to stdout (docs/formats.md "Pose streams").
 #include <spdlog/spdlog.h>
 
 #include <memory>
@@ -7,7 +7,7 @@
 #include "commands.hpp"
 #include "lapnav/emtracker/link_supervisor.hpp"
 #include "lapnav/io/pose_stream.hpp"
-#include "tracker_link.hpp"
+#include "lapnav/appliance/tracker_link.hpp"
 
 namespace lapnav::app {
 namespace {

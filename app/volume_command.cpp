@@ -1,4 +1,4 @@
-// lapnav volume (issue 6): what lapnav reads from a CT or label map: its geometry (LPS), value
+// lapnav volume: what lapnav reads from a CT or label map: its geometry (LPS), value
 // range and, for label maps, each label's voxels and physical volume; and conversion between
 // the formats it reads and writes.
 #include <nlohmann/json.hpp>
@@ -9,7 +9,7 @@
 #include <memory>
 
 #include "commands.hpp"
-#include "label_table.hpp"
+#include "lapnav/appliance/label_table.hpp"
 #include "lapnav/io/volume_file.hpp"
 
 namespace lapnav::app {

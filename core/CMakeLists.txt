@@ -1,4 +1,4 @@
-# Pure computation, no I/O, no globals (DESIGN.md): geometry, the pose filter, time.
+# Pure computation, no I/O, no globals (docs/architecture.md "Layers"): geometry, the pose filter, time.
 add_library(core
   src/geometry/rotation.cpp
   src/geometry/pose.cpp
@@ -8,6 +8,7 @@ add_library(core
   src/filter/fixed_lag_smoother.cpp
   src/filter/pose_filter.cpp
   src/time/pose_history.cpp
+  src/time/tool_tracking.cpp
   src/time/clock_alignment.cpp
   src/camera/camera_model.cpp
   src/camera/undistortion.cpp
@@ -26,7 +27,7 @@ add_library(core
 target_include_directories(core PUBLIC include)
 target_link_libraries(core PUBLIC Eigen3::Eigen)
 
-# Calibration against OpenCV's calib3d (DESIGN.md: core may use OpenCV's math modules).
+# Calibration against OpenCV's calib3d (docs/architecture.md "Layers": core may use OpenCV's math modules).
 add_library(core_calib src/calib/target_detection.cpp src/calib/charuco.cpp src/calib/view_guide.cpp src/calib/camera_calibration.cpp
             src/calib/fisheye_fit.cpp src/calib/hand_eye_opencv.cpp)
 add_library(core_hand_eye src/calib/hand_eye.cpp src/calib/hand_eye_images.cpp)

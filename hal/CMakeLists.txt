@@ -8,6 +8,7 @@ add_library(hal
   src/realtime.cpp
   src/systemd_notify.cpp
   src/hid_input.cpp
-  src/gpio_lines.cpp)
+  src/gpio_lines.cpp
+  src/stop_signal.cpp)
 target_include_directories(hal PUBLIC include)
 target_link_libraries(hal PUBLIC Threads::Threads PRIVATE PkgConfig::LIBUSB PkgConfig::HIDAPI PkgConfig::GPIOD)

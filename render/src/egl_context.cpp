@@ -93,6 +93,23 @@ core::Status EglContext::present() {
   return {};
 }
 
+core::Status EglContext::present(const RenderTarget& target) {
+  // An offscreen target, not the window, is drawn into: the labels' depth sharing needs its own depth.
+  glBindFramebuffer(GL_READ_FRAMEBUFFER, target.framebuffer());
+  glBindFramebuffer(GL_DRAW_FRAMEBUFFER, 0);
+  const auto w = static_cast<GLint>(target.width()), h = static_cast<GLint>(target.height());
+  glBlitFramebuffer(0, 0, w, h, 0, 0, w, h, GL_COLOR_BUFFER_BIT, GL_NEAREST);
+  return present();
+}
+
+void EglContext::finish() const { glFinish(); }
+
+bool EglContext::gl_error() const {
+  bool any = false;
+  while (glGetError() != GL_NO_ERROR) any = true;
+  return any;
+}
+
 EglContext::~EglContext() {
   if (display_ != EGL_NO_DISPLAY) {
     // Released only where it is current: another context may be current on this thread.

@@ -1,15 +1,11 @@
 #include "lapnav/sim/overlay_truth.hpp"
 
 #include "lapnav/core/camera/undistortion.hpp"
+#include "lapnav/core/registration/overlay_chain.hpp"
 #include "lapnav/core/registration/overlay_error.hpp"
 
 namespace lapnav::sim {
 namespace {
-
-// eq. 4.16
-core::Pose camera_from_ct(const core::Pose& T_sensor_camera, const core::Pose& T_field_sensor, const core::Pose& T_field_ct) {
-  return T_sensor_camera.inverse() * T_field_sensor.inverse() * T_field_ct;
-}
 
 std::optional<Eigen::Vector2d> drawn_at(const core::CameraModel& lens, const core::Pose& T_camera_ct, const Eigen::Vector3d& p_ct) {
   return core::pinhole_of(lens).project(T_camera_ct.apply(p_ct));
@@ -29,12 +25,12 @@ std::optional<OverlayErrorParts> overlay_error_parts(const World& world, const U
   if (!undistorted) return std::nullopt;
   const Eigen::Vector2d seen = core::pinhole_of(unit.lens).to_pixel(*undistorted);
 
-  const core::Pose used = camera_from_ct(unit.T_sensor_camera, T_field_sensor_used, unit.T_field_ct);
+  const core::Pose used = core::camera_from_ct(T_field_sensor_used, unit.T_sensor_camera, unit.T_field_ct);
   const auto drawn = drawn_at(unit.lens, used, p_ct);
-  const auto true_at_stamp = drawn_at(true_lens, camera_from_ct(true_hand_eye, world.T_field_sensor(t_stamp_ns), true_field_ct), p_ct);
-  const auto true_at_exposure = drawn_at(true_lens, camera_from_ct(true_hand_eye, world.T_field_sensor(t_exposure_ns), true_field_ct), p_ct);
-  const auto tracker_only = drawn_at(true_lens, camera_from_ct(true_hand_eye, T_field_sensor_used, true_field_ct), p_ct);
-  const auto calibration_only = drawn_at(unit.lens, camera_from_ct(unit.T_sensor_camera, world.T_field_sensor(t_exposure_ns), unit.T_field_ct), p_ct);
+  const auto true_at_stamp = drawn_at(true_lens, core::camera_from_ct(world.T_field_sensor(t_stamp_ns), true_hand_eye, true_field_ct), p_ct);
+  const auto true_at_exposure = drawn_at(true_lens, core::camera_from_ct(world.T_field_sensor(t_exposure_ns), true_hand_eye, true_field_ct), p_ct);
+  const auto tracker_only = drawn_at(true_lens, core::camera_from_ct(T_field_sensor_used, true_hand_eye, true_field_ct), p_ct);
+  const auto calibration_only = drawn_at(unit.lens, core::camera_from_ct(world.T_field_sensor(t_exposure_ns), unit.T_sensor_camera, unit.T_field_ct), p_ct);
   const auto mm = core::registration::overlay_error(unit.lens, used, *captured, p_ct);
   if (!drawn || !true_at_stamp || !true_at_exposure || !tracker_only || !calibration_only || !mm) return std::nullopt;
   OverlayErrorParts e;

@@ -1,8 +1,10 @@
 // The overlay error of thesis eq. 4.17: zero for a marker seen where it projects, the
 // perpendicular offset for one moved across the ray, nothing for one moved along it, the
-// distance to the camera for one behind it; refused where the lens has no inverse.
+// distance to the camera for one behind it; refused where the lens has no inverse. And the
+// chain of eq. 4.16 that places the CT in the camera.
 #include <gtest/gtest.h>
 
+#include "lapnav/core/registration/overlay_chain.hpp"
 #include "lapnav/core/registration/overlay_error.hpp"
 
 namespace lapnav::core::registration {
@@ -54,3 +56,27 @@ TEST(OverlayError, RefusesPixelsWithoutAnInverseAndNonFiniteInput) {
 
 }  // namespace
 }  // namespace lapnav::core::registration
+
+namespace lapnav::core {
+namespace {
+
+// Eq. 4.16 against the physical chain: a CT point carried into the field by the registration,
+// then into the camera by the field's view of the camera (the sensor, then the hand-eye offset).
+TEST(OverlayChain, CarriesCtPointsIntoTheCameraAsThePhysicalChainDoes) {
+  const Pose T_field_sensor{Eigen::Quaterniond(Eigen::AngleAxisd(2.9, Eigen::Vector3d(1, -0.4, 0.2).normalized())),
+                            Eigen::Vector3d(-120, 85, -310)};
+  const Pose T_sensor_camera{Eigen::Quaterniond(Eigen::AngleAxisd(0.3, Eigen::Vector3d(0, 1, 1).normalized())),
+                             Eigen::Vector3d(4, -2, 35)};
+  const Pose T_field_ct{Eigen::Quaterniond(Eigen::AngleAxisd(-1.2, Eigen::Vector3d(0.3, 0.1, 1).normalized())),
+                        Eigen::Vector3d(-250, 40, -900)};
+  const Pose T_camera_ct = camera_from_ct(T_field_sensor, T_sensor_camera, T_field_ct);
+  for (const Eigen::Vector3d p_ct : {Eigen::Vector3d(0, 0, 0), Eigen::Vector3d(120, -80, 45), Eigen::Vector3d(-3e3, 2e3, 1e3)}) {
+    const Eigen::Vector3d p_field = T_field_ct.rotation * p_ct + T_field_ct.translation_mm;
+    const Eigen::Vector3d p_sensor = T_field_sensor.rotation.conjugate() * (p_field - T_field_sensor.translation_mm);
+    const Eigen::Vector3d p_camera = T_sensor_camera.rotation.conjugate() * (p_sensor - T_sensor_camera.translation_mm);
+    EXPECT_LT((T_camera_ct.apply(p_ct) - p_camera).norm(), 1e-9 * (1 + p_ct.norm()));
+  }
+}
+
+}  // namespace
+}  // namespace lapnav::core

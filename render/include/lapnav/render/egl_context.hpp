@@ -1,5 +1,5 @@
 #pragma once
-// A GL ES 3 context through EGL (issue 7; DESIGN.md render/).
+// A GL ES 3 context through EGL (docs/architecture.md "Layers").
 //   headless    Mesa's surfaceless platform (EGL_MESA_platform_surfaceless), which draws into
 //               framebuffer objects only; where a driver lacks it, a 1x1 pbuffer on the default
 //               display. Tests, CI and the simulator use these (Mesa llvmpipe here).
@@ -14,6 +14,7 @@
 #include <string>
 
 #include "lapnav/core/result.hpp"
+#include "lapnav/render/render_target.hpp"
 
 namespace lapnav::render {
 
@@ -33,6 +34,13 @@ class EglContext {
   // A window's: shows what was drawn into the default framebuffer (eglSwapBuffers, one frame
   // per refresh); headless contexts have nothing to show.
   core::Status present();
+  // The same for what was drawn into `target`: copied into the window, then shown.
+  core::Status present(const RenderTarget& target);
+  // Waits until the GPU has done everything asked of it so far (glFinish): a frame's time
+  // measured after it is the frame's.
+  void finish() const;
+  // Whether GL has reported an error since the last call (a bug wherever it is ever true).
+  bool gl_error() const;
   unsigned long x11_window() const { return x_window_; }  // for tests that read the window back
 
  private:
