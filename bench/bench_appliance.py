@@ -1,4 +1,4 @@
-"""The appliance's goals (issue 8), measured by running `lapnav run` as the unit runs it, each
+"""The appliance's goals, measured by running `lapnav run` as the unit runs it, each
 against its goal as a ratio (under 1: met), on this machine, headless, llvmpipe:
   latency     a tracker reply's last byte to the frame composed, p99 / (5 ms + one frame period); on
               the liver scene, and with its video the simulated card's test pattern instead of

@@ -1,5 +1,5 @@
-// Calibration error against run time and against data (issue 5; DESIGN.md "report error
-// against run time"), on simulated ground truth (sim/calibration_scenes.hpp):
+// Calibration error against run time and against data (docs/testing.md "Error against run
+// time"), on simulated ground truth (sim/calibration_scenes.hpp):
 //   hand-eye: rotation and translation error of X and the time per solve, for lapnav (the
 //     refined result, and each of its closed forms) and OpenCV's five methods, against the
 //     tracker's angular noise and against the rotation span of the stations, 20 sets a point;

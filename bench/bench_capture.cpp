@@ -1,4 +1,4 @@
-// Capture-path cost (issue 4): CPU per frame from poll + DQBUF to a frame the renderer can
+// Capture-path cost: CPU per frame from poll + DQBUF to a frame the renderer can
 // use, and back (QBUF), through the V4L2 driver on the simulated card with a painter that
 // does nothing (so the card's content costs nothing), against copying that frame once (what
 // a copy on the capture path would add). And the reference RGB conversion per format, which

@@ -1,7 +1,7 @@
 // Parse cost of the tracker codecs, reported as a ratio to a baseline measured in the same
 // run: CRC-16 over the same bytes, the least any verifying parser must do. Writes
 // build/reports/emtracker_codecs.csv (name, ns per reply, ratio to baseline, wire time at
-// 115200 and 921600 baud). Goals (issue 2): BX with 4 tools < 200 ns, a bird record < 50 ns.
+// 115200 and 921600 baud). Goals: BX with 4 tools < 200 ns, a bird record < 50 ns.
 // The CRC baseline is itself slicing-by-8, so a ratio near 1 means parsing adds little.
 #include <benchmark/benchmark.h>
 

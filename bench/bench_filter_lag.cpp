@@ -1,4 +1,4 @@
-// Error against lag (DESIGN.md "report error against run time"): raw samples, a moving
+// Error against lag (docs/testing.md "Error against run time"): raw samples, a moving
 // average, exponential smoothing and the pose filter at several settings, on the simulated
 // Aurora-like stream (40 Hz, 0.5 mm and 0.3 deg RMS) with known truth. For each:
 //   lag_ms: the time shift that best aligns the output with the truth (its effective lag);

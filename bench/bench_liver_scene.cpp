@@ -1,4 +1,4 @@
-// The liver scene on this machine's GL (issue 7; llvmpipe on two cores here, no GPU): the
+// The liver scene on this machine's GL (llvmpipe on two cores here, no GPU): the
 // simulated patient (sim/liver_phantom.hpp, 512 x 512 x 90) with its label layers (liver,
 // portal and hepatic veins, tumour) and its CT's contrast-filled vessels by ray casting,
 // clipped to the liver's box, with empty-space skipping, over YUYV video.

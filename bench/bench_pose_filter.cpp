@@ -2,7 +2,7 @@
 // against cv::KalmanFilter running the equivalent linear model in the same process (ratio):
 //   full pose: 12 states (p, v, theta, w), 6 measurements (p, rotation vector), CV model;
 //   position only: 6 states (p, v), 3 measurements.
-// Writes build/reports/pose_filter_cost.csv. Goal (issue 3): under 1 us per update in Release
+// Writes build/reports/pose_filter_cost.csv. Goal: under 1 us per update in Release
 // on one core, and at least 10x faster than the OpenCV baseline.
 #include <benchmark/benchmark.h>
 

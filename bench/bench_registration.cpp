@@ -1,4 +1,4 @@
-// Cost of fiducial registration (issue 6): not a bottleneck, but measured. For N fiducials,
+// Cost of fiducial registration: not a bottleneck, but measured. For N fiducials,
 // against the bare Eigen::umeyama call on the same points in the same process (ratio):
 //   rigid_fit: umeyama with the checks (centred extents, finiteness, a proper rotation);
 //   register_fiducials: the whole report (residuals, N leave-one-out fits, warnings, targets);

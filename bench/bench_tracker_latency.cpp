@@ -1,7 +1,7 @@
 // Time from the last byte of a reply leaving the (simulated) device to the driver's samples
 // being available, through a real pty, against a baseline measured in the same run: one byte
 // through the same kind of pty to a poll()ing reader. Also prints the wire time the reply
-// would take at 115200 and 921600 baud, which a pty does not have. Goal (issue 2): under
+// would take at 115200 and 921600 baud, which a pty does not have. Goal: under
 // 0.2 ms from last byte to sample. Writes build/reports/tracker_latency.csv.
 #include <algorithm>
 #include <atomic>

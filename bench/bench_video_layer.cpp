@@ -1,5 +1,5 @@
-// The video layer's undistortion, error against run time (issue 7; DESIGN.md "report error
-// against run time"): for the thesis' grid of N x N quads (N = 4 ... 128) and the per-pixel
+// The video layer's undistortion, error against run time (docs/testing.md "Error against run
+// time"): for the thesis' grid of N x N quads (N = 4 ... 128) and the per-pixel
 // map, on a 768 x 576 PAL laparoscope with strong barrel distortion, the error of the source
 // point each corrected pixel samples (max and RMS px, measured on the GPU against the exact
 // model) next to the time per frame (YUYV upload, conversion and undistortion, glFinish'ed),

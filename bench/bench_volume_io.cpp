@@ -1,4 +1,4 @@
-// Loading a CT (issue 6): a synthetic 512 x 512 x 90 CT written as a DICOM series (90 files),
+// Loading a CT: a synthetic 512 x 512 x 90 CT written as a DICOM series (90 files),
 // NRRD, NIfTI and MetaImage, each loaded with read_volume (in its child process, and in this
 // one) against the bare read of the same files' bytes in the same process (ratio: what
 // parsing, sorting, checking, rescaling and the child's hand-over add over the file system).

@@ -1,4 +1,4 @@
-// Volume rendering on this machine's GL (issue 7; llvmpipe on two cores here, no GPU):
+// Volume rendering on this machine's GL (llvmpipe on two cores here, no GPU):
 //   frame rate for the thesis' volume sizes (fig. 4.9: 128x128x137, 256x256x64, 512x512x64,
 //     512x512x135) at 768x576, 1280x720 and 1920x1080, emission-absorption with early ray
 //     termination and empty-space skipping, without and with the video layer (YUYV, grid

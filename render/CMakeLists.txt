@@ -1,4 +1,4 @@
-# GL ES 3 through EGL only (DESIGN.md render/): Debian's libegl-dev and libgles-dev (glvnd),
+# GL ES 3 through EGL only (docs/architecture.md "Layers"): Debian's libegl-dev and libgles-dev (glvnd),
 # Mesa's llvmpipe behind them here.
 pkg_check_modules(EGL REQUIRED IMPORTED_TARGET egl)
 pkg_check_modules(GLES REQUIRED IMPORTED_TARGET glesv2)

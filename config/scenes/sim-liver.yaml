@@ -7,7 +7,7 @@ name: simulated liver
 
 tracker:
   # serial:/dev/ttyUSB0?baud=921600, pty:/tmp/x, or sim:aurora?seed=N&faults=SPEC (sim/faults.hpp)
-  # 921600 baud: an Aurora on USB with firmware 009 or later (em-protocols.md §1.6). A BX
+  # 921600 baud: an Aurora on USB with firmware 009 or later (docs/protocols.md §1.6). A BX
   # reply for two tools then takes 1 ms on the wire instead of 8 at 115200 (the device file's
   # rate), and the poll after one that found its frame again comes that much sooner.
   device: sim:aurora?tools=2&seed=3&baud=921600
@@ -37,7 +37,7 @@ patient:
   volume_ray_spacing_px: 1   # the volume layer: a ray a pixel, or one every 2..8 spread over them (bench_liver_scene)
   volume_crop: [liver, portal vein, hepatic veins, tumour]   # it casts through these labels' box only; absent: the whole CT
 
-layers: [video, labels, tools, hud]   # and volume: the CT ray cast (19 fps beside the simulated camera on llvmpipe, 25 on the test pattern or at a ray every 2nd pixel)
+layers: [video, labels, tools, hud]   # and volume: the CT ray cast (docs/performance.md: its frame rate here)
 
 safety:
   max_pose_age_ms: 100       # an older pose hides the overlay

@@ -19,7 +19,7 @@ std::error_code last_error() { return {errno, std::system_category()}; }
 }  // namespace
 
 bool is_supported_baud(int baud) {
-  // What the trackers use (em-protocols.md §1.6, §2.1); anything else is a config error.
+  // What the trackers use (docs/protocols.md §1.6, §2.1); anything else is a config error.
   constexpr std::array kRates{2400, 4800, 9600, 14400, 19200, 38400, 57600, 115200,
                               230400, 460800, 921600, 1228739};
   return std::find(kRates.begin(), kRates.end(), baud) != kRates.end();

@@ -1,6 +1,6 @@
 // Baud programming through termios2 (BOTHER), which takes any integer rate: the standard
 // Bxxx codes stop at 4000000 but miss 14400 and NDI's 1228739 ("1.2 Mbaud",
-// em-protocols.md §1.6). Kept in its own file: <asm/termbits.h> clashes with <termios.h>.
+// docs/protocols.md §1.6). Kept in its own file: <asm/termbits.h> clashes with <termios.h>.
 #include <asm/termbits.h>
 #include <sys/ioctl.h>
 

@@ -13,8 +13,8 @@ namespace lapnav::render {
 namespace {
 
 // The shader for a layer's settings, constants in it (shader_header). As uniforms, the other
-// modes' loops cost every pixel and shading's six texture reads every sample: the liver's
-// vessels at a ray a pixel took 2.9x as long (bench_liver_scene's view, 2026-12-22: 173 ms, 60).
+// modes' loops would cost every pixel and shading's six texture reads every sample: llvmpipe
+// runs both sides of a branch on a uniform (docs/performance.md "Rendering").
 std::string fragment_source(Compositing mode, bool shading, bool skipping) {
   return shader_header({{"MODE", static_cast<int>(mode)}, {"SHADING", shading}, {"SKIPPING", skipping}}) + R"(precision highp float;
 precision highp sampler3D;

@@ -96,7 +96,7 @@ void AuroraEmulator::handle_command(const std::string& line) {
   std::string name, params;
   const std::size_t colon = line.find(':');
   if (colon != std::string::npos) {
-    // Colon form: CRC over NAME: and the parameters (§1.2); a bad one is ERROR04.
+    // Colon form: CRC over NAME: and the parameters (docs/protocols.md §1.2); a bad one is ERROR04.
     if (line.size() < colon + 5) return reply("ERROR03");
     std::uint32_t crc = 0;
     const std::string body = line.substr(0, line.size() - 4);
@@ -158,7 +158,7 @@ void AuroraEmulator::handle_command(const std::string& line) {
     if (!h) return reply("ERROR08");
     if (faults_.no_srom_handle && *faults_.no_srom_handle == h->id) return reply("ERROR13");
     h->initialized = true;
-    for (auto& other : handles_)  // the splitter's second channel shows up now (§1.13)
+    for (auto& other : handles_)  // the splitter's second channel shows up now (docs/protocols.md §1.13)
       if (other.five_dof && other.id == h->id + 1) other.visible = true;
     return reply("OKAY");
   }
@@ -231,7 +231,7 @@ void AuroraEmulator::tracking_reply(bool binary, std::uint16_t option) {
     const bool partial = first && faults_.partial && faults_.partial->active(t);
     if (oov) rec.port_status |= ndi::kPortOutOfVolume;
     if (partial) rec.port_status |= ndi::kPortPartiallyOut;
-    // Out-of-volume tools carry a transform only with option 0x0800 (§1.10).
+    // Out-of-volume tools carry a transform only with option 0x0800 (docs/protocols.md §1.10).
     const bool missing = (first && faults_.missing && faults_.missing->active(t)) || (oov && !(option & 0x0800));
     if (missing) {
       rec.state = ndi::HandleState::missing;

@@ -54,7 +54,7 @@ void NdiCaptureReplay::answer(const std::string& command) {
   cursor_ = found + 1;
   const auto reply = ex[found].reply();
   send(reply);
-  // A recorded COMM that was accepted changes the rate from the next byte on (§1.6).
+  // A recorded COMM that was accepted changes the rate from the next byte on (docs/protocols.md §1.6).
   if (command_name(command) == "COMM" && as_text(reply).rfind("OKAY", 0) == 0 && command.size() >= 6) {
     static constexpr int kRates[] = {9600, 14400, 19200, 38400, 57600, 115200, 921600, 1228739};
     const char b = command[5];

@@ -1,5 +1,5 @@
 """Second, independent emulators of the NDI Aurora and the Ascension MiniBird, written from
-../shared/reference/em-protocols.md (not from the C++ code), so the wire protocol is checked
+the protocols' public descriptions (docs/protocols.md), not from the C++ code, so the wire protocol is checked
 by two implementations. Each runs on the master side of a pty in a thread and records the
 pose it put on the wire for every frame (its ground truth)."""
 import math
@@ -12,7 +12,7 @@ import tty
 
 
 def crc16_arc(data: bytes) -> int:
-    """CRC-16/ARC (em-protocols §1.4): reflected 0xA001, init 0, bit by bit."""
+    """CRC-16/ARC (docs/protocols.md §1.4): reflected 0xA001, init 0, bit by bit."""
     crc = 0
     for b in data:
         crc ^= b
@@ -85,7 +85,7 @@ class PtyEmulator:
 
 
 class PyAurora(PtyEmulator):
-    """Aurora subset a host driver needs (§1.14): INIT, VER, APIREV, COMM, PHSR, PHF, PINIT,
+    """Aurora subset a host driver needs (docs/protocols.md §1.14): INIT, VER, APIREV, COMM, PHSR, PHF, PINIT,
     PHINF, PENA, TSTART, TSTOP, TX/BX with option 0x0001 (0x0800 accepted)."""
 
     RATE_HZ = 40.0
@@ -214,7 +214,7 @@ def zyx_angles(q):
 
 
 class PyMiniBird(PtyEmulator):
-    """One MiniBird streaming records (§2.2-2.4): words LS byte first, phasing bit on the first
+    """One MiniBird streaming records (docs/protocols.md §2.2-2.4): words LS byte first, phasing bit on the first
     byte, 36 in full scale. POSITION/QUATERNION (']', 7 words; the quaternion words are the
     rotation of the bird's matrix M = R^T) or POSITION/ANGLES ('Y', 6 words: Zang, Yang, Xang
     as W/32768 x 180 deg). Answers EXAMINE 1 and 3; the format command selects the record."""

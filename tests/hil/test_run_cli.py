@@ -1,4 +1,4 @@
-"""`lapnav run` as a separate process (issue 8): the README's simulated liver scene, its metrics
+"""`lapnav run` as a separate process: the README's simulated liver scene, its metrics
 and reports against the simulator's truth, the safety rules under injected faults (tracker tool
 missing, tracker cable pull, camera unplug), bad scene files, and the latency/jitter rig: the
 Python Aurora emulator on a real pty, stepping the laparoscope's pose from outside the process,

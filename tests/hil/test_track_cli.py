@@ -40,7 +40,7 @@ def angle_between(q1, q2):
 
 
 def test_python_emulator_speaks_the_documented_golden_vectors():
-    # The host side here is pyserial on the pty slave: INIT:E3A5 must get OKAYA896 (§3.1).
+    # The host side here is pyserial on the pty slave: INIT:E3A5 must get OKAYA896 (docs/protocols.md §3.1).
     assert crc16_arc(b"123456789") == 0xBB3D
     emu = PyAurora().start()
     try:

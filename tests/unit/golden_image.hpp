@@ -1,5 +1,5 @@
 #pragma once
-// Golden-image checks (issue 7): a rendering compared with tests/golden/NAME.png, reviewed when
+// Golden-image checks: a rendering compared with tests/golden/NAME.png, reviewed when
 // it was made. A pixel differs when a channel is off by more than `tolerance` (llvmpipe's
 // rounding varies a little between Mesa versions); the check fails when more than
 // `max_differing` of the pixels do. On failure the rendering and an amplified difference image

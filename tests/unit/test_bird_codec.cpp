@@ -1,4 +1,4 @@
-// Bird codec against the published examples (em-protocols.md §3.5), round trips of every
+// Bird codec against the published examples (docs/protocols.md §3.5), round trips of every
 // record format within the 14-bit quantisation, gimbal lock, and phasing resynchronisation.
 #include <gtest/gtest.h>
 
@@ -34,7 +34,7 @@ TEST(BirdWord, LaserBirdWorkedExample) {  // LASERBIRD p.45
   EXPECT_EQ(enc[1], 0x08);
 }
 
-TEST(BirdRecord, SynthesizedPositionQuaternion) {  // §3.5
+TEST(BirdRecord, SynthesizedPositionQuaternion) {  // docs/protocols.md §3.5
   const std::vector<std::uint8_t> rec{0x80, 0x20, 0x00, 0x70, 0x00, 0x00, 0x20, 0x2D, 0x00, 0x00, 0x00, 0x00, 0x20, 0x2D};
   bird::BirdRecord out;
   ASSERT_EQ(bird::decode_record(rec, {RecordFormat::position_quaternion}, kFs36, out), bird::RecordError::ok);
@@ -46,7 +46,7 @@ TEST(BirdRecord, SynthesizedPositionQuaternion) {  // §3.5
   EXPECT_NEAR(out.orientation.z(), -std::sqrt(0.5), 2e-4);
 }
 
-TEST(BirdRecord, SynthesizedAngles) {  // §3.5: azimuth +90, elevation -45, roll +179.978
+TEST(BirdRecord, SynthesizedAngles) {  // docs/protocols.md §3.5: azimuth +90, elevation -45, roll +179.978
   const std::vector<std::uint8_t> rec{0x80, 0x20, 0x00, 0x70, 0x7F, 0x3F};
   bird::BirdRecord out;
   ASSERT_EQ(bird::decode_record(rec, {RecordFormat::angles}, kFs36, out), bird::RecordError::ok);

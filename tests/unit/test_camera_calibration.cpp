@@ -1,4 +1,4 @@
-// Camera calibration (issue 5, thesis sec. 4.3.1) against ground truth: simulated detections
+// Camera calibration (thesis sec. 4.3.1) against ground truth: simulated detections
 // from known poses through a known lens recover it within the reported uncertainty, and that
 // uncertainty is honest (it matches the spread over repeated noisy trials); views rendered by
 // the simulated target and found by the detector do the same; strong barrel distortion is fitted

@@ -1,4 +1,4 @@
-// The Aurora driver against real Aurora sessions recorded by IGSTK (SOURCES.md §4),
+// The Aurora driver against real Aurora sessions recorded by IGSTK (docs/formats.md "IGSTK serial captures"),
 // replayed through a pty: it must walk each recorded session and emit exactly the samples
 // the recorded TX replies hold.
 #include <gtest/gtest.h>

@@ -1,4 +1,4 @@
-// ChArUco boards (issue 5): the pattern syntax, the simulator's board is OpenCV's own drawing
+// ChArUco boards: the pattern syntax, the simulator's board is OpenCV's own drawing
 // of it, and its corners are found where the truth puts them, in whole and in partial views,
 // and calibrate the camera.
 #include <gtest/gtest.h>

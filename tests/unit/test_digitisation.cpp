@@ -1,4 +1,4 @@
-// Digitising fiducials with a tracked pointer (issue 6): a pointer held on five fiducials in
+// Digitising fiducials with a tracked pointer: a pointer held on five fiducials in
 // turn, with hand tremor, gives five points, each within a fraction of a millimetre of the
 // fiducial it touched; a hold too short, too shaky or broken by a tracking gap gives none.
 #include <gtest/gtest.h>

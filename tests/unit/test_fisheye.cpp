@@ -1,4 +1,4 @@
-// The fisheye lens model (issue 5: wide-angle laparoscopes; Kannala-Brandt's equidistant model
+// The fisheye lens model (wide-angle laparoscopes; Kannala-Brandt's equidistant model
 // as cv::fisheye has it): it is OpenCV's to rounding, its inverse holds out to 90 deg and
 // refuses beyond, calibration recovers a 120-deg lens within its reported uncertainty (which
 // matches the spread over trials), and a rendered fisheye view gives the target's pose.

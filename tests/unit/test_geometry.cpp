@@ -1,5 +1,5 @@
 // Property tests of core/geometry: round trips, inverses and composition over random poses,
-// with the extreme cases DESIGN.md lists (angle 0 and 180 deg, gimbal lock, 1e4 mm).
+// with the extreme cases docs/testing.md lists (angle 0 and 180 deg, gimbal lock, 1e4 mm).
 #include <gtest/gtest.h>
 
 #include <numbers>

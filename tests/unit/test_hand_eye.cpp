@@ -1,4 +1,4 @@
-// Hand-eye calibration (issue 5, thesis eq. 4.9-4.14) against a known sensor-to-camera
+// Hand-eye calibration (thesis eq. 4.9-4.14) against a known sensor-to-camera
 // transform: every closed form is exact without noise; under realistic tracker and camera
 // noise the refined result is at least as accurate as the best of OpenCV's five methods on
 // every data set and within its bootstrap uncertainty; degenerate motion is refused where

@@ -1,4 +1,4 @@
-// Hand-eye refinement on reprojection error (issue 5): with the features as detected (pixel
+// Hand-eye refinement on reprojection error: with the features as detected (pixel
 // noise) instead of solvePnP's camera poses, the maximum-likelihood fit recovers X more
 // accurately than the closure refinement on the same stations, its reported uncertainty
 // matches its spread over trials, and bad input is refused.

@@ -1,4 +1,4 @@
-// Skin-marker detection in a CT (issue 6) against a synthetic CT whose truth is known: spheres
+// Skin-marker detection in a CT against a synthetic CT whose truth is known: spheres
 // rendered with partial volume (each voxel's value is the fraction of it inside the sphere,
 // from 5x5x5 sub-samples) on noisy soft tissue, in an oblique, anisotropic voxel grid, with
 // bone, a rod and specks that must not be taken for markers.

@@ -1,4 +1,4 @@
-// NDI codec against the golden vectors of em-protocols.md §3 (verbatim from sources, CRC
+// NDI codec against the golden vectors of docs/protocols.md §3 (verbatim from sources, CRC
 // computed, synthesized replies) and against every single-byte corruption of them.
 #include <gtest/gtest.h>
 
@@ -29,7 +29,7 @@ std::vector<std::uint8_t> bytes_from_hex(std::string_view hex) {
 TEST(NdiCrc, CheckValueOfCrc16Arc) { EXPECT_EQ(ndi::crc16("123456789"), 0xBB3D); }
 
 TEST(NdiCrc, FastCrcEqualsTheBitwiseDefinitionAtEveryLengthAndSplit) {
-  // em-protocols.md §1.4, in words: XOR each byte into the low 8 bits, then 8 times shift
+  // docs/protocols.md §1.4, in words: XOR each byte into the low 8 bits, then 8 times shift
   // right, XOR 0xA001 when the bit shifted out was 1.
   auto bitwise = [](const std::vector<std::uint8_t>& v) {
     std::uint16_t crc = 0;
@@ -49,17 +49,17 @@ TEST(NdiCrc, FastCrcEqualsTheBitwiseDefinitionAtEveryLengthAndSplit) {
   }
 }
 
-TEST(NdiCrc, VerbatimRepliesFromSourcesVerify) {  // §3.1
+TEST(NdiCrc, VerbatimRepliesFromSourcesVerify) {  // docs/protocols.md §3.1
   for (const char* line : {"OKAYA896", "RESETBE6F", "WARNING7423", "D.001.00450D4", "1D4C1", "001414",
                            "010A001C1B5", "030A0010B0010C001C254", "040A0010B0010C0010D001ECFB",
                            "040A01F0B01F0C01F0D01F2DDB", "Testing!A81C", "Info.Timeout.PINIT=5\n96A7"}) {
     EXPECT_EQ(ndi::check_reply_line(line).check, ndi::LineCheck::ok) << line;
   }
-  // The PSRCH example §3.1 says to discard: its CRC does not verify.
+  // The PSRCH example docs/protocols.md §3.1 says to discard: its CRC does not verify.
   EXPECT_EQ(ndi::check_reply_line("10B3876530000005B7FFF").check, ndi::LineCheck::bad_crc);
 }
 
-TEST(NdiCommand, BuildsCommandsWithCrc) {  // §3.1 and §3.2
+TEST(NdiCommand, BuildsCommandsWithCrc) {  // docs/protocols.md §3.1 and §3.2
   EXPECT_EQ(ndi::make_command("INIT"), "INIT:E3A5\r");
   EXPECT_EQ(ndi::make_command("VER", "0"), "VER:065EE\r");
   EXPECT_EQ(ndi::make_command("GETINFO", "Features.Firmware.Version"), "GETINFO:Features.Firmware.Version0492\r");
@@ -89,7 +89,7 @@ TEST(NdiClassify, RecognisesReplyClasses) {
   EXPECT_NE(ndi::error_meaning(0x0D).find("no tool"), std::string_view::npos);
 }
 
-TEST(NdiTx, DecodesSynthesizedValidAndMissingReplies) {  // §3.3
+TEST(NdiTx, DecodesSynthesizedValidAndMissingReplies) {  // docs/protocols.md §3.3
   const std::string valid = "010A+10000+00000+00000+00000+001050-002025-015000+0125000000031000004D2\n0000F6E6";
   const auto line = ndi::check_reply_line(valid);
   ASSERT_EQ(line.check, ndi::LineCheck::ok);
@@ -115,7 +115,7 @@ TEST(NdiTx, DecodesSynthesizedValidAndMissingReplies) {  // §3.3
   EXPECT_EQ(r.handles[0].frame, 1235u);
 }
 
-TEST(NdiTx, AcceptsDisabledWithOrWithoutTrailingFields) {  // firmware differs, §1.10 note
+TEST(NdiTx, AcceptsDisabledWithOrWithoutTrailingFields) {  // firmware differs, docs/protocols.md §1.10 note
   ndi::TrackingReply r;
   EXPECT_EQ(ndi::parse_tx("010ADISABLED\n0000", r), ndi::ParseError::ok);
   EXPECT_EQ(r.handles[0].state, ndi::HandleState::disabled);
@@ -141,7 +141,7 @@ TEST(NdiTx, RejectsMalformedReplies) {
   EXPECT_EQ(ndi::parse_tx("010ASOMETHING\n0000", r), ndi::ParseError::bad_field);
 }
 
-TEST(NdiBx, DecodesSynthesizedReplies) {  // §3.4
+TEST(NdiBx, DecodesSynthesizedReplies) {  // docs/protocols.md §3.4
   const auto valid = bytes_from_hex(
       "C4 A5 2D 00 30 43 01 0A 01 00 00 80 3F 00 00 00 00 00 00 00 00 00 00 00 00 00 00 28 41 00 00 A2 C1 "
       "00 00 16 C3 00 00 00 3E 31 00 00 00 D2 04 00 00 00 00 12 C8");
@@ -169,7 +169,7 @@ TEST(NdiBx, DecodesSynthesizedReplies) {  // §3.4
   EXPECT_EQ(ndi::encode_bx(r), disabled);
 }
 
-TEST(NdiBx, FrameNumbersAboveTwoToThe31AreUnsigned) {  // the ndicapi sign bug, §4.1 item 4
+TEST(NdiBx, FrameNumbersAboveTwoToThe31AreUnsigned) {  // the ndicapi sign bug, docs/protocols.md §4.1 item 4
   ndi::TrackingReply r;
   r.count = 1;
   r.handles[0] = {0x0A, ndi::HandleState::missing, false, {1, 0, 0, 0}, {0, 0, 0}, 0, true, 0x31, 4294967170u};

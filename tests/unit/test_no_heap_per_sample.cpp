@@ -1,4 +1,4 @@
-// The tracker threads must not allocate in steady state (DESIGN.md "The real-time loop"):
+// The tracker threads must not allocate in steady state (docs/architecture.md "The real-time loop"):
 // after warm-up, reads that return samples allocate nothing on the reading thread.
 #include <gtest/gtest.h>
 

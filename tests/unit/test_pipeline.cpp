@@ -1,6 +1,6 @@
 // The real-time pipeline's pieces without threads of their own: the log histogram against
 // exact order statistics, the latest-value slot's and the queue's hand-off (run under TSan by
-// scripts/test), and the overlay gate's decision for each hazard of DESIGN.md's safety rules.
+// scripts/test), and the overlay gate's decision for each hazard of the safety rules of docs/architecture.md.
 #include <gtest/gtest.h>
 
 #include <algorithm>

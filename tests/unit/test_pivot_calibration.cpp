@@ -1,4 +1,4 @@
-// Pivot calibration (issue 5) against a known tip: accuracy within the reported standard
+// Pivot calibration against a known tip: accuracy within the reported standard
 // deviation under realistic tracker noise, outliers set aside, a swing too small refused,
 // the 5-DOF form on a sensor that reports only its coil axis, and IGSTK's real Aurora 5-DOF
 // pivoting recording checked against an independent sphere fit of the same positions.

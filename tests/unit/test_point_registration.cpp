@@ -1,4 +1,4 @@
-// Fiducial registration (issue 6, thesis eq. 4.15): a known transform is recovered exactly,
+// Fiducial registration (thesis eq. 4.15): a known transform is recovered exactly,
 // far from the origin too; a reflection is never returned; degenerate configurations are
 // refused and poor ones warned about; and over many noisy trials FRE and TRE follow
 // Fitzpatrick, West and Maurer's predictions within 10 %.

@@ -1,5 +1,5 @@
 // The pose filter against simulated truth (an Aurora-like stream: 40 Hz, 0.5 mm and 0.3 deg
-// RMS, optional 5 mm spikes), and the stiff and extreme catalogue of DESIGN.md.
+// RMS, optional 5 mm spikes), and the stiff and extreme catalogue of docs/testing.md.
 #include <gtest/gtest.h>
 
 #include <Eigen/Cholesky>

@@ -1,5 +1,5 @@
 // The codecs against real recordings: IGSTK's byte logs of an Aurora, a Polaris (TX and
-// binary BX) and a two-bird Flock of Birds (../shared/data/SOURCES.md §4).
+// binary BX) and a two-bird Flock of Birds (docs/formats.md "IGSTK serial captures").
 #include <gtest/gtest.h>
 
 #include <filesystem>

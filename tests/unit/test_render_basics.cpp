@@ -1,4 +1,4 @@
-// The renderer's ground (issue 7): a headless GL ES 3 context, offscreen targets read back in
+// The renderer's ground: a headless GL ES 3 context, offscreen targets read back in
 // image order, GL objects counted, and the camera: a CT point drawn by GL lands where
 // cv::projectPoints (and core::CameraModel, for skew) puts it.
 #include <gtest/gtest.h>
@@ -185,7 +185,7 @@ TEST_F(Gl, CtPointsLandWhereOpenCvProjectsThem) {
     return out;
   });
   EXPECT_GT(covered, 100000u);  // most of the image
-  EXPECT_LT(worst, 0.25);       // issue 7's bound
+  EXPECT_LT(worst, 0.25);       // a quarter pixel: the overlay's budget
   std::printf("GL against cv::projectPoints: worst %.4f px over %zu pixels\n", worst, covered);
 }
 

@@ -381,7 +381,7 @@ TEST_F(Scene, RefusesARaySpacingItCannotDraw) {
   EXPECT_NE(one.error().message.find("the rays' spacing must be 2 to 8 pixels, not 1"), std::string::npos) << one.error().message;
 }
 
-// DESIGN.md's loop: no heap allocation per frame. Every layer, a tool and the HUD; a frame
+// The loop allocates nothing per frame (docs/architecture.md "The real-time loop"). Every layer, a tool and the HUD; a frame
 // with a pose, one without (the banner) and the "no video" screen. The sequence runs twice
 // first: for GL's objects, the texts' storage, and llvmpipe's shaders for the state each step
 // leaves to the next (LLVM compiles them with operator new, which is counted); then counted.

@@ -1,4 +1,4 @@
-// The time and filter code on real tracker recordings (../shared/data/tracking, SOURCES.md §3):
+// The time and filter code on real tracker recordings (../shared/data/tracking, SOURCES.md section 3):
 // PLUS sequence files with frame numbers and host timestamps, and IGSTK's Aurora 5-DOF pivot
 // recording. There is no truth here, so the checks are of consistency: the clock model never
 // places a measurement after its arrival and is smoother than the arrivals; the filter never

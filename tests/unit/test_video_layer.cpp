@@ -1,4 +1,4 @@
-// The video layer (issue 7): each capture format converted on the GPU as OpenCV converts it on
+// The video layer: each capture format converted on the GPU as OpenCV converts it on
 // the CPU, the map undistortion as cv::remap does it, and the grid of quads measured on the
 // GPU against the exact map for N = 4 ... 128 (thesis sec. 4.3.2).
 #include <gtest/gtest.h>

@@ -1,4 +1,4 @@
-// The live-calibration guide (issue 5): it takes a view only when the pattern is held still
+// The live-calibration guide: it takes a view only when the pattern is held still
 // and the view adds something, says why it did not otherwise, asks for tilt and for the
 // emptiest part of the image, and its tilt estimate (before the camera is known) is close to
 // the truth.

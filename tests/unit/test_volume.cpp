@@ -1,4 +1,4 @@
-// The Volume type (issue 6): index <-> physical conversion, geometry checks, label counts.
+// The Volume type: index <-> physical conversion, geometry checks, label counts.
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>

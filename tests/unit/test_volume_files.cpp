@@ -1,4 +1,4 @@
-// Volume readers and writers (issue 6): the real data sets of ../shared/data against the values
+// Volume readers and writers: the real data sets of ../shared/data against the values
 // SOURCES.md states, round trips through every format with an oblique geometry, the NIfTI
 // RAS convention checked in the file's own bytes, and corrupted series and files refused with
 // the file and the fault named.

@@ -1,4 +1,4 @@
-// Volume ray casting (issue 7) against analytic volumes: a ball of density
+// Volume ray casting against analytic volumes: a ball of density
 // rho(r) = rho0 (1 - r^2 / R^2) in an oblique, anisotropic grid far from the origin. With a
 // linear transfer function sigma = k value, the ray that passes b from the centre has optical
 // depth  k rho0 (4/3) (R^2 - b^2)^(3/2) / R^2,  so its opacity is 1 - exp(-that); its maximum

@@ -45,7 +45,7 @@ AuroraTracker::AuroraTracker(hal::SerialPort& port, const hal::Clock& clock, Aur
 }
 
 core::Status AuroraTracker::send(std::string_view wire) {
-  port_.flush_input();  // stale bytes from a failed exchange corrupt the next reply (§4.1 item 1)
+  port_.flush_input();  // stale bytes from a failed exchange corrupt the next reply (docs/protocols.md §4.1 item 1)
   framer_.clear();
   const auto w = port_.write({reinterpret_cast<const std::uint8_t*>(wire.data()), wire.size()});
   if (w.error) return port_io_error(port_, w.error);
@@ -106,7 +106,7 @@ core::Status AuroraTracker::initialise() {
   if (!init && init.error().kind == ErrorKind::port_io) return init.error();
   if (!init && init.error().kind == ErrorKind::device_error && init.error().device_code != 0x0C) return init.error();
   // No (usable) answer at 9600: the device may be at another rate or busy. Serial break
-  // resets it to 9600 8N1 and it announces RESET (§1.5).
+  // resets it to 9600 8N1 and it announces RESET (docs/protocols.md §1.5).
   // Bytes that never formed a verified reply mean something answers, at another rate or in
   // another protocol.
   bool garbled = counters_.crc_errors > crc_before || framer_.pending() > 0;
@@ -189,7 +189,7 @@ core::Status AuroraTracker::setup_handles() {
     if (auto r = transact("PHF", ndi::hex2(e.handle), cfg_.command_timeout_ms); !r) return r.error();
   }
   // Initialise until no uninitialised handle is left: a dual-5DOF splitter's second channel
-  // only appears once the first is initialised (§1.13, §4.1 item 9).
+  // only appears once the first is initialised (docs/protocols.md §1.13, §4.1 item 9).
   std::set<std::uint8_t> failed;
   for (int round = 0; round < 8; ++round) {
     if (auto s = phsr("02"); !s) return s;
@@ -219,7 +219,7 @@ core::Status AuroraTracker::setup_handles() {
     const std::string h = ndi::hex2(e.handle);
     auto info = transact("PHINF", h + "0001", cfg_.command_timeout_ms);
     if (!info) return info.error();
-    // Tracking priority from the main tool type (§1.8): 01 reference -> static, 03 button box.
+    // Tracking priority from the main tool type (docs/protocols.md §1.8): 01 reference -> static, 03 button box.
     const std::string type = info.value().substr(0, 2);
     const char priority = type == "01" ? 'S' : type == "03" ? 'B' : 'D';
     auto r = transact("PENA", h + priority, cfg_.command_timeout_ms);
@@ -365,7 +365,7 @@ core::Result<std::size_t> AuroraTracker::read(std::span<core::ToolSample> out) {
     have_frame_ = true;
     last_frame_ = frame;
   }
-  // Date the frame by the device's frame counter (§4.1 item 15), not by its arrival.
+  // Date the frame by the device's frame counter (docs/protocols.md §4.1 item 15), not by its arrival.
   core::ClockMapping sampled{sent_ns, false};
   if (found) sampled = device_clock_.add(frame_ticks_.unwrap(frame), sent_ns);
   counters_.clock_suspect += sampled.suspect;
@@ -378,7 +378,7 @@ void AuroraTracker::stop() {
   if (!port_.is_open()) return;
   if (tracking_) (void)transact("TSTOP", "", cfg_.command_timeout_ms);
   tracking_ = false;
-  // Leave the device at 9600 so the next session needs no break (§1.6).
+  // Leave the device at 9600 so the next session needs no break (docs/protocols.md §1.6).
   if (port_.settings().baud != 9600 && transact("COMM", "00000", cfg_.command_timeout_ms)) {
     clock_.sleep_for_ns(std::int64_t{cfg_.comm_settle_ms} * hal::kNsPerMs);
   }

@@ -59,7 +59,7 @@ core::Status BirdTracker::examine(int address, std::uint8_t parameter, std::span
 core::Status BirdTracker::open() {
   tracking_ = false;
   if (auto s = open_serial_port(port_, {cfg_.baud, false}); !s) return s;
-  // RTS high holds the bird in reset (§2.1). A pty or a 3-wire cable has no RTS: skip.
+  // RTS high holds the bird in reset (docs/protocols.md §2.1). A pty or a 3-wire cable has no RTS: skip.
   if (!port_.set_rts(true)) {
     clock_.sleep_for_ns(std::int64_t{cfg_.rts_reset_ms} * hal::kNsPerMs);
     port_.set_rts(false);
@@ -67,7 +67,7 @@ core::Status BirdTracker::open() {
   } else {
     spdlog::debug("minibird: {} has no RTS line; no hardware reset", port_.path());
   }
-  if (auto s = write({kPoint}); !s) return s;  // leave stream mode before anything else (§4.3 item 20)
+  if (auto s = write({kPoint}); !s) return s;  // leave stream mode before anything else (docs/protocols.md §4.3 item 20)
   clock_.sleep_for_ns(20 * hal::kNsPerMs);
   std::array<std::uint8_t, 2> rev{};
   if (auto s = examine(1, kParamRevision, rev); !s) {

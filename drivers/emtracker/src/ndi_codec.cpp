@@ -73,7 +73,7 @@ bool normalise(std::array<double, 4>& q) {
 std::uint16_t le16(const std::uint8_t* p) { return static_cast<std::uint16_t>(p[0] | (p[1] << 8)); }
 std::uint32_t le32(const std::uint8_t* p) {
   return std::uint32_t{p[0]} | (std::uint32_t{p[1]} << 8) | (std::uint32_t{p[2]} << 16) |
-         (std::uint32_t{p[3]} << 24);  // unsigned assembly: the ndicapi sign bug, §4.1 item 4
+         (std::uint32_t{p[3]} << 24);  // unsigned assembly: the ndicapi sign bug, docs/protocols.md §4.1 item 4
 }
 float lef32(const std::uint8_t* p) {
   const std::uint32_t bits = le32(p);
@@ -266,7 +266,7 @@ ParseError parse_tx(std::string_view p, TrackingReply& out, std::uint16_t option
     if (lf == std::string_view::npos) return ParseError::missing_lf;
     std::string_view rec = p.substr(pos, lf - pos);
     pos = lf + 1;
-    if (rec.substr(0, 8) == "DISABLED") {  // nothing, or port status + frame, follows (§1.10 note)
+    if (rec.substr(0, 8) == "DISABLED") {  // nothing, or port status + frame, follows (docs/protocols.md §1.10 note)
       r.state = HandleState::disabled;
       rec.remove_prefix(8);
       if (rec.size() == 16 && parse_hex(rec.substr(0, 8), r.port_status) && parse_hex(rec.substr(8, 8), r.frame)) {

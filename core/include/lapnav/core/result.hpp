@@ -1,5 +1,5 @@
 #pragma once
-// Results as values (DESIGN.md: no exceptions on the real-time path). An Error carries a
+// Results as values (docs/architecture.md "Errors": no exceptions on the real-time path). An Error carries a
 // kind for code to branch on and one sentence for the person reading it.
 #include <optional>
 #include <string>

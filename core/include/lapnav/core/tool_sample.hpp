@@ -16,7 +16,7 @@ enum class ToolStatus : std::uint8_t {
   out_of_volume,  // outside the characterised volume: pose not trustworthy, not reported
   partial,        // partially out of volume: pose reported, flagged
   rejected,       // filtered streams only: the filter's gate refused the measurement; the pose
-                  // given is the filter's prediction, flagged (DESIGN.md safety rules)
+                  // given is the filter's prediction, flagged (docs/architecture.md "Safety rules")
 };
 
 std::string_view to_string(ToolStatus s);

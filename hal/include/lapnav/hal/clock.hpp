@@ -1,5 +1,5 @@
 #pragma once
-// Time source for everything above hal (DESIGN.md "Frames, units, time"): int64 nanoseconds
+// Time source for everything above hal (docs/architecture.md "Frames, units, time"): int64 nanoseconds
 // of CLOCK_MONOTONIC. Injected, so simulated runs can substitute their own.
 #include <cstdint>
 

@@ -1,5 +1,5 @@
 #pragma once
-// The operating room's controls behind hal (DESIGN.md: hidapi and libgpiod): a USB foot switch
+// The operating room's controls behind hal (docs/devices.md "Controls": hidapi and libgpiod): a USB foot switch
 // as a HID input device, and GPIO lines (buttons in, status LEDs out). One small interface each,
 // so the simulated ones (sim/sim_controls.hpp) stand in for them unchanged.
 #include <cstdint>

@@ -1,5 +1,5 @@
 #pragma once
-// Real-time setup of the unit's threads (DESIGN.md "Shapes to follow": threads, priorities and
+// Real-time setup of the unit's threads (docs/architecture.md "Conventions": threads, priorities and
 // rates declared in one table). Each setting is applied when the OS permits it and reported, in
 // words, when it does not (an unprivileged run, a laptop, CI): the loop runs either way.
 //   SCHED_FIFO at the thread's priority (needs CAP_SYS_NICE or an RLIMIT_RTPRIO, which

@@ -1,5 +1,5 @@
 #pragma once
-// The V4L2 system-call seam (issue 4, DESIGN.md "Layers"): a capture driver talks to a video
+// The V4L2 system-call seam (docs/architecture.md "Layers"): a capture driver talks to a video
 // device only through these calls, with the kernel's own structs and request codes
 // (<linux/videodev2.h>). LinuxVideoDevice passes them to the kernel; sim::SimCaptureCard
 // implements the same semantics in user space, so the driver is identical on both.

@@ -1,5 +1,5 @@
 #pragma once
-// Camera calibration files (issue 5) in OpenCV's FileStorage YAML, so OpenCV's own tools read
+// Camera calibration files in OpenCV's FileStorage YAML, so OpenCV's own tools read
 // them: camera_matrix (3x3), distortion_coefficients (1x5, 1x8 for the rational model, 1x4
 // k1..k4 for a fisheye, as cv::fisheye takes them), image_width, image_height; plus lapnav's
 // lens_model (standard, rational, fisheye: a file without it is read as OpenCV writes, radial-

@@ -1,5 +1,5 @@
 #pragma once
-// DICOM CT/MR series (issue 6), read with GDCM. Slices are sorted by their position along the
+// DICOM CT/MR series, read with GDCM. Slices are sorted by their position along the
 // slice normal (row cosine x column cosine, PS3.3 C.7.6.2.1.1); the slice spacing comes from
 // those positions, not from Slice Thickness; voxels are rescaled to Hounsfield units (PS3.3
 // C.11.1.1.2). Refused, with the files named: a folder holding several series unless one is

@@ -1,5 +1,5 @@
 #pragma once
-// Reader for PLUS tracked-sequence metafiles (*.igs.mha, ../shared/data/SOURCES.md §3a): a
+// Reader for PLUS tracked-sequence metafiles (*.igs.mha, docs/formats.md "PLUS sequence files"): a
 // MetaImage text header with per-frame fields
 //   Seq_FrameNNNN_<From>To<To>Transform = 16 numbers (row-major 4x4, mm)
 //   Seq_FrameNNNN_<From>To<To>TransformStatus = OK | INVALID

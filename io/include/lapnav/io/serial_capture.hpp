@@ -1,5 +1,5 @@
 #pragma once
-// Reader for IGSTK's serial byte logs (../shared/data/SOURCES.md §4): lines
+// Reader for IGSTK's serial byte logs (docs/formats.md "IGSTK serial captures"): lines
 //   "<time> : (INFO) <n>. command[<len>] <bytes>" and "... <n>. receive[<len>] <bytes>",
 // bytes escaped as \xHH in .txt files and raw in .bin files. Request and reply share <n>;
 // a reply may be logged in several receive chunks (a BX header, then its body).

@@ -1,5 +1,5 @@
 #pragma once
-// Volumes from and to files (issue 6), with their geometry in LPS:
+// Volumes from and to files, with their geometry in LPS:
 //   a folder, or one file of it     a DICOM series (GDCM; see dicom_series.hpp)
 //   .nrrd, .nhdr                    NRRD, attached or detached (NrrdIO, as ITK builds it)
 //   .nii, .nii.gz                   NIfTI-1 (nifticlib)

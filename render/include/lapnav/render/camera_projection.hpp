@@ -1,5 +1,5 @@
 #pragma once
-// The overlay's camera in GL (issue 7; thesis eq. 4.16 and sec. 4.5.2): a CT point p goes to
+// The overlay's camera in GL (thesis eq. 4.16 and sec. 4.5.2): a CT point p goes to
 // clip space as  clip = P T_camera_ct p,  T_camera_ct the CT in the camera frame (the
 // registration, the tracker's pose and the hand-eye calibration composed; eq. 4.16's
 // O_OpenGL axis permutation is folded into P), and P the pinhole of eq. 4.5 without

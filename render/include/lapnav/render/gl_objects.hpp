@@ -1,6 +1,6 @@
 #pragma once
-// GL objects owned by value (issue 7), each kind counted while it lives, so that a test can
-// say what a scene created (DESIGN.md "Scenes: leave out what a scene does not need": no
+// GL objects owned by value, each kind counted while it lives, so that a test can
+// say what a scene created (docs/architecture.md "Scenes": no
 // volume, no 3D texture and no volume shader). Shaders compile with their log in the error.
 #include <GLES3/gl3.h>
 

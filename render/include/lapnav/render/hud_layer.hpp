@@ -1,5 +1,5 @@
 #pragma once
-// The HUD (issue 7): what the surgeon must know about the overlay, drawn over it in text (FreeType,
+// The HUD: what the surgeon must know about the overlay, drawn over it in text (FreeType,
 // Debian's libfreetype, with a TrueType font such as DejaVu Sans Mono from fonts-dejavu-core):
 //   a status line along the bottom: tracking state, pose age, FRE, frame rate and latency;
 //   a banner across the top, white on red, whenever the overlay is hidden, saying why.

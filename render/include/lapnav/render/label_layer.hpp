@@ -1,5 +1,5 @@
 #pragma once
-// The label layer (issue 7): the planning's structures (core/volume/label_surface.hpp) as
+// The label layer: the planning's structures (core/volume/label_surface.hpp) as
 // semi-transparent surfaces over the video, each in its label's colour and opacity, shaded by
 // Phong's headlight (shader_parts.hpp), both faces, as the volume layer shades.
 //

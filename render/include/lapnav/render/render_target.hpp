@@ -1,5 +1,5 @@
 #pragma once
-// An offscreen render target (issue 7: snapshots, golden images, later the mutual-information
+// An offscreen render target (snapshots, golden images, later the mutual-information
 // registration): a framebuffer with a colour texture (8-bit RGBA, or 32-bit float RGBA for
 // measurements) and a 24-bit depth buffer, read back top row first, as images are stored.
 #include <cstdint>

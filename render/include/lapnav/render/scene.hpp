@@ -1,5 +1,5 @@
 #pragma once
-// A scene's renderer (issue 7; DESIGN.md "Scenes: leave out what a scene does not need"): the
+// A scene's renderer (docs/architecture.md "Scenes"): the
 // layers a scene lists, and only those, made once and drawn in the overlay's order,
 //   video   the undistorted frame, opaque (black where a scene has no video);
 //   volume  the CT's ray casting, premultiplied over it (a ray a pixel, or fewer spread over them);

@@ -1,5 +1,5 @@
 #pragma once
-// The video layer (issue 7; thesis sec. 4.3.2): the laparoscope's frame, uploaded in its
+// The video layer (thesis sec. 4.3.2): the laparoscope's frame, uploaded in its
 // capture format and converted to RGB on the GPU (BT.601 limited range for YUYV, UYVY and
 // NV12, as the capture card sends them; RGB24 and BGR24 as they are), then drawn undistorted
 // into the corrected image (its pinhole, core/camera/undistortion.hpp), either

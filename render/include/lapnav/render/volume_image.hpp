@@ -1,5 +1,5 @@
 #pragma once
-// The volume layer with fewer rays than pixels (issue 8: llvmpipe casts a ray for each of
+// The volume layer with fewer rays than pixels (llvmpipe casts a ray for each of
 // 768x576 pixels at about 5 fps): one ray every `spacing` pixels across and down, cast into an
 // image of its own for the coarser pixel grid of the same camera (the focal lengths over
 // `spacing`, the principal point moved with the pixels' edges), then spread over the overlay:

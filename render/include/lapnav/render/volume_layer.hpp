@@ -1,5 +1,5 @@
 #pragma once
-// Direct volume rendering of the CT (issue 7; thesis sec. 3.1): GL ES 3 ray casting through a 3D
+// Direct volume rendering of the CT (thesis sec. 3.1): GL ES 3 ray casting through a 3D
 // texture of the volume (32-bit float, so 16-bit CT values stay exact), from the camera of
 // camera_projection.hpp: each pixel's ray leaves the camera centre through the pixel (the
 // pinhole's inverse, eq. 4.5), is clipped to the volume's box and sampled every `step_mm`.

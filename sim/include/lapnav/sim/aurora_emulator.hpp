@@ -1,5 +1,5 @@
 #pragma once
-// A simulated NDI Aurora on a pty, written from em-protocols.md §1.15: CRC-checked colon
+// A simulated NDI Aurora on a pty, written from docs/protocols.md §1.15: CRC-checked colon
 // commands (ERROR04 on a bad CRC) and space-form commands, the 9600-baud power-up state,
 // COMM rate changes, setup vs tracking mode (ERROR0C), the handle state machine with PHSR
 // filters 00-04 and a dual-5DOF splitter whose second channel appears after the first is
@@ -54,7 +54,7 @@ class AuroraEmulator final : public SerialDeviceEmulator {
   int device_baud() const override { return baud_; }
   // An Aurora answers what it cannot parse with ERROR01, at its own rate.
   void on_noise() override { reply("ERROR01"); }
-  // §1.5: stop tracking, back to 9600 8N1, announce RESET; INIT is needed again.
+  // docs/protocols.md §1.5: stop tracking, back to 9600 8N1, announce RESET; INIT is needed again.
   void on_break() override;
 
  private:

@@ -1,5 +1,5 @@
 #pragma once
-// A simulated Ascension MiniBird / Flock of Birds on a pty, written from em-protocols.md §2:
+// A simulated Ascension MiniBird / Flock of Birds on a pty, written from docs/protocols.md §2:
 // one-byte commands with data bytes, RS232-TO-FBB addressing (0xF0+a), EXAMINE/CHANGE VALUE
 // for the parameters the driver uses (status, revision, scaling, model, group mode,
 // auto-config, hemisphere), every record format, POINT and STREAM (at up to 144 Hz), group
@@ -45,7 +45,7 @@ class BirdEmulator final : public SerialDeviceEmulator {
   void on_tick(std::int64_t now_ns) override;
   void on_power_cycle() override;
   int device_baud() const override { return cfg_.baud; }
-  // RTS high holds the bird in reset: silent, deaf; RTS low restarts it (§2.1).
+  // RTS high holds the bird in reset: silent, deaf; RTS low restarts it (docs/protocols.md §2.1).
   void on_rts(bool asserted) override;
 
  private:

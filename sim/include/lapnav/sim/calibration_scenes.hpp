@@ -1,5 +1,5 @@
 #pragma once
-// Ground truth for the calibrations (issue 5), shared by the tests and the benchmarks:
+// Ground truth for the calibrations, shared by the tests and the benchmarks:
 // detections of a pattern from random poses through a known lens, and hand-eye stations of a
 // known sensor-to-camera transform read through tracker and camera noise.
 #include <random>

@@ -1,5 +1,5 @@
 #pragma once
-// Calibration targets seen by a known camera (issue 4): a chessboard, OpenCV's asymmetric
+// Calibration targets seen by a known camera: a chessboard, OpenCV's asymmetric
 // circle grid, and a ChArUco board (its markers' bits from OpenCV's dictionary; builds with
 // the aruco module only). Every sample is rendered by casting its ray through the inverse of
 // the lens model (core::CameraModel, thesis eq. 4.1-4.5; LensRays) onto the target plane: a

@@ -1,5 +1,5 @@
 #pragma once
-// Synthetic patient data as a scanner writes it (issue 6): a CT volume written as a DICOM
+// Synthetic patient data as a scanner writes it: a CT volume written as a DICOM
 // series, one CT Image Storage file per slice, with Image Position/Orientation (Patient), Pixel
 // Spacing and a Rescale Intercept (HU = 12-bit stored value + intercept), so the series reader's sorting, geometry and rescaling can be
 // checked against a volume whose truth is known. Voxels are HU, from the intercept to 4095 above it.

@@ -1,5 +1,5 @@
 #pragma once
-// The simulated patient (issues 7 and 8): an abdominal CT in the portal venous phase and its
+// The simulated patient: an abdominal CT in the portal venous phase and its
 // planning label map, made from shapes whose truth is known, in LPS millimetres.
 //   body    an elliptic cylinder of soft tissue (40 HU) under a fat rim (-100 HU), in air;
 //           the spine a bone cylinder (700 HU) behind;

@@ -1,5 +1,5 @@
 #pragma once
-// A clock that only moves when someone sleeps on it (PX4's lockstep idea, DESIGN.md "Shapes
+// A clock that only moves when someone sleeps on it (PX4's lockstep idea, docs/architecture.md "Conventions
 // to follow"): simulated devices then run deterministically and faster than real time.
 #include <algorithm>
 #include <atomic>

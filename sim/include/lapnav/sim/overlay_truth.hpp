@@ -1,6 +1,6 @@
 #pragma once
 // How far the overlay of a plan's point is from where the video shows it, from the world's truth
-// (issue 8: accuracy on every simulated run). A frame was exposed at t_exposure and stamped
+// (accuracy on every simulated run). A frame was exposed at t_exposure and stamped
 // t_stamp by the capture; the unit drew the point with the sensor pose it had for t_stamp and its
 // own calibrations (lens, hand-eye, registration). In the corrected image (the overlay's camera):
 //   seen   where the video layer shows the point: its true pixel in the capture, through the

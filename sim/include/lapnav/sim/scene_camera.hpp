@@ -1,5 +1,5 @@
 #pragma once
-// The simulated laparoscope's picture (issue 8, the simulated world): the phantom's liver as the
+// The simulated laparoscope's picture (the simulated world): the phantom's liver as the
 // true camera sees it, through the true lens, with sensor noise. Drawn with the render layer in
 // the GL context current on the calling thread:
 //   1. the liver's surface mesh (label_surface.hpp), opaque and depth-tested, in a pinhole image

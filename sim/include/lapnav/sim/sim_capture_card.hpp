@@ -1,5 +1,5 @@
 #pragma once
-// A simulated V4L2 capture card behind hal::VideoDevice (issue 4): the calls a capture driver
+// A simulated V4L2 capture card behind hal::VideoDevice: the calls a capture driver
 // makes, with the kernel's semantics, in user space.
 //   QUERYCAP; ENUM_FMT, ENUM_FRAMESIZES, ENUM_FRAMEINTERVALS (discrete); G/S/TRY_FMT, which
 //   adjust what they cannot do to the nearest mode and report it, as drivers do; G/S_PARM;

@@ -1,5 +1,5 @@
 #pragma once
-// Frame content for the simulated capture card (issue 4):
+// Frame content for the simulated capture card:
 //   encode_rgb: an RGB24 image into any of the card's layouts (YUYV, UYVY, NV12 as ITU-R
 //     BT.601 limited range, chroma averaged over each 2x1 or 2x2 block; RGB24, BGR24; MJPEG,
 //     a JPEG at quality 95 through OpenCV). Returns the bytes used.

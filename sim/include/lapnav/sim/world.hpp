@@ -1,5 +1,5 @@
 #pragma once
-// The simulated operating room's ground truth (issue 8; DESIGN.md "Simulation"): the patient's
+// The simulated operating room's ground truth (docs/testing.md "The simulator"): the patient's
 // CT placed in the tracker's field at a true T_field_ct, moved by breathing; a laparoscope
 // pivoting through its trocar and looking over the liver, on a seeded smooth path; the true
 // hand-eye transform T_sensor_camera between the scope's EM sensor and its camera; and a second

@@ -1,5 +1,5 @@
 #pragma once
-// Camera intrinsics and lens distortion from views of a planar pattern (issue 5; thesis sec.
+// Camera intrinsics and lens distortion from views of a planar pattern (thesis sec.
 // 4.3.1, Zhang's method as OpenCV's calibrateCamera implements it), with the figures that say
 // whether to trust the result: RMS and per-view reprojection error, each parameter's standard
 // deviation (from the Jacobian at the optimum, scaled by the residual), a coverage map of where

@@ -1,5 +1,5 @@
 #pragma once
-// ChArUco boards (issue 5), where OpenCV's contrib aruco module is available: a chessboard
+// ChArUco boards, where OpenCV's contrib aruco module is available: a chessboard
 // whose white squares hold ArUco markers, so every corner is identified on its own and a view
 // that shows only part of the board still calibrates. That matters at a laparoscope's close
 // range, where the whole board rarely fits in the image, and at its edges, where the

@@ -1,5 +1,5 @@
 #pragma once
-// Hand-eye calibration: the sensor on the laparoscope to its camera (issue 5; thesis sec. 4.4,
+// Hand-eye calibration: the sensor on the laparoscope to its camera (thesis sec. 4.4,
 // eq. 4.9-4.14). At station i the tracker reads N_i = T_field_sensor and the camera sees the
 // fixed target as E_i = T_camera_target, so T_field_target = N_i X E_i for every i with
 // X = T_sensor_camera. Two stations give A X = X B with

@@ -1,5 +1,5 @@
 #pragma once
-// Hand-eye refinement on the target's reprojection error directly (issue 5): instead of the
+// Hand-eye refinement on the target's reprojection error directly: instead of the
 // closures of camera poses from solvePnP (hand_eye.hpp), whose depth is far less certain than
 // their lateral position, the detected features themselves. Maximum likelihood over X =
 // T_sensor_camera, Y = T_field_target and each station's tracker error d_i, for features seen

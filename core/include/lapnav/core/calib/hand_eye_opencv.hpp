@@ -1,5 +1,5 @@
 #pragma once
-// OpenCV's calibrateHandEye as the baseline (DESIGN.md "Chosen libraries"), on lapnav's
+// OpenCV's calibrateHandEye as the baseline (docs/architecture.md "Libraries"), on lapnav's
 // stations: gripper = sensor, base = field, so its cam2gripper is T_sensor_camera. It returns
 // whatever it computes; it never refuses.
 #include <string>

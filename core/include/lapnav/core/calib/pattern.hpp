@@ -1,5 +1,5 @@
 #pragma once
-// Calibration patterns (issue 5): the planar targets a camera is calibrated from, and where
+// Calibration patterns: the planar targets a camera is calibrated from, and where
 // their features lie on the target, in OpenCV's order, so detections pair with them by index.
 #include <Eigen/Core>
 #include <string>

@@ -1,5 +1,5 @@
 #pragma once
-// Pivot calibration of a tracked pointer (issue 5): the pointer's tip rests in a divot while
+// Pivot calibration of a tracked pointer: the pointer's tip rests in a divot while
 // its handle is swung about it, so every sample i satisfies
 //   R_i p_tip + t_i = p_pivot          (T_field_sensor_i = (R_i, t_i))
 // three linear equations in the six unknowns (p_tip in the sensor frame, p_pivot in the

@@ -1,5 +1,5 @@
 #pragma once
-// Finding a calibration pattern in a grey image (issue 5), with OpenCV: chessboard corners
+// Finding a calibration pattern in a grey image, with OpenCV: chessboard corners
 // (findChessboardCorners, then cornerSubPix), asymmetric circle grids (findCirclesGrid), and
 // ChArUco boards where the build has them (charuco.hpp), which may be seen in part.
 // A chessboard view is refused as blurred when OpenCV's edge-width estimate

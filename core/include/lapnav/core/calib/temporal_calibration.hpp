@@ -1,11 +1,11 @@
 #pragma once
-// Temporal calibration (issue 5): the offset between tracker time and video time, from a
+// Temporal calibration: the offset between tracker time and video time, from a
 // recording in which the laparoscope moves while the camera sees the fixed target. Both see
 // one rigid motion, so their angular speeds |omega(t)| agree whatever the frames (the hand-eye
 // rotation does not change a speed). The offset is the shift that best correlates the two
 // speed signals (Pearson, on a 1 ms grid, refined by a parabola through the peak); its
 // uncertainty is the spread of the same estimate over five consecutive segments.
-//   offset: pose for a frame = tracker pose at (frame.t_capture + offset)   (DESIGN.md)
+//   offset: pose for a frame = tracker pose at (frame.t_capture + offset)   (docs/architecture.md)
 #include <cstdint>
 #include <optional>
 #include <vector>

@@ -1,5 +1,5 @@
 #pragma once
-// Live camera calibration (issue 5): which frames of a moving pattern to keep, and what to
+// Live camera calibration: which frames of a moving pattern to keep, and what to
 // tell the technician holding it. A frame is taken when the pattern is held still (its
 // features moved less than `still_px` since the previous frame, so there is no motion blur
 // and rolling-shutter skew), and when it adds something: it is far from every view taken

@@ -1,5 +1,5 @@
 #pragma once
-// Undistorting the video (issue 5, thesis sec. 4.3.2): for each pixel of the corrected image,
+// Undistorting the video (thesis sec. 4.3.2): for each pixel of the corrected image,
 // where to read the captured one. That direction needs only the forward model (4.4), so the
 // map is exact; the renderer either reads it per pixel from a texture or, as the thesis does,
 // interpolates it over a grid of N x N textured quads, whose error grid_error() measures.

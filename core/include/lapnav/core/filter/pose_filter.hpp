@@ -1,5 +1,5 @@
 #pragma once
-// Per-tool pose filter (DESIGN.md "The real-time loop": ToolSample -> filter.update -> history).
+// Per-tool pose filter (docs/architecture.md "The real-time loop": ToolSample -> filter.update -> history).
 //
 // Position: linear Kalman filter, per axis, state [p, v] (constant velocity, white acceleration
 // of spectral density q_p) or [p, v, a] (constant acceleration, white jerk). F, Q, H and R are

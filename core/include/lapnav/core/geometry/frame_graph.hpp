@@ -3,7 +3,7 @@
 // Each edge holds T_to_from, where it came from (a tracker tool, a calibration file) and, for
 // measured edges, the time its data was taken. A lookup composes the path between two frames
 // and reports the oldest measured edge on it, so a consumer can refuse a stale chain
-// (DESIGN.md safety rules). The graph is a forest: an edge that would close a loop is refused,
+// (docs/architecture.md "Safety rules"). The graph is a forest: an edge that would close a loop is refused,
 // because two paths between the same frames could disagree.
 // No allocation after the frames and edges exist: updating an edge copies into its slot.
 #include <array>

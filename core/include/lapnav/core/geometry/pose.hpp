@@ -1,5 +1,5 @@
 #pragma once
-// A rigid transform T_to_from (DESIGN.md "Frames, units, time"): p_to = R p_from + t, with t in
+// A rigid transform T_to_from (docs/architecture.md "Frames, units, time"): p_to = R p_from + t, with t in
 // millimetres. Names carry both frames: T_camera_ct = T_camera_field * T_field_ct, and
 // inverse(T_field_sensor) is T_sensor_field. Composition and inverse are exact in the group
 // (rotation kept unit by renormalising the product), so long chains do not drift.

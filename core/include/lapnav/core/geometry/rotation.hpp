@@ -1,5 +1,5 @@
 #pragma once
-// Rotations on Eigen quaternions (Hamilton, w x y z; DESIGN.md "Frames, units, time").
+// Rotations on Eigen quaternions (Hamilton, w x y z; docs/architecture.md "Frames, units, time").
 // Every function here is total: it stays finite at angle 0, at 180 deg and at gimbal lock.
 //
 //   exp(phi)  = (cos(|phi|/2), sin(|phi|/2) phi/|phi|)        SO(3) exponential, phi in rad

@@ -1,5 +1,5 @@
 #pragma once
-// The operating room's controls (issue 8): a foot switch's pedals and GPIO buttons as a bit mask
+// The operating room's controls: a foot switch's pedals and GPIO buttons as a bit mask
 // of inputs, mapped by the scene to actions, and the status lights the unit drives.
 //   ControlMapper: an action fires once when any input of its binding goes from released to
 //   pressed and stays pressed for the debounce time (a mechanical contact bounces for a few

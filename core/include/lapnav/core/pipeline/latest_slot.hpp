@@ -1,5 +1,5 @@
 #pragma once
-// A latest-value slot between one producer thread and one consumer thread (DESIGN.md "The
+// A latest-value slot between one producer thread and one consumer thread (docs/architecture.md "The
 // real-time loop": camera thread -> latest-frame slot -> render thread): a triple buffer. The
 // producer fills back() and publishes it; the consumer takes the newest published value, and
 // a value published over one not yet taken is a drop, counted. No lock, no allocation after

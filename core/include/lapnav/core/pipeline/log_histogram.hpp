@@ -1,5 +1,5 @@
 #pragma once
-// The spread of a positive quantity over a run of any length (DESIGN.md "The real-time loop":
+// The spread of a positive quantity over a run of any length (docs/architecture.md "The real-time loop":
 // per-stage latency histograms, loop period jitter; and the overlay error of every frame).
 // Recording never allocates, so the real-time threads may call it: fixed log-spaced bins over 8
 // decades from `lowest`, 200 per decade, so each bin is 1.16 % wide (12.8 kB a histogram). A

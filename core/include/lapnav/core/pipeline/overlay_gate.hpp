@@ -1,5 +1,5 @@
 #pragma once
-// Whether the overlay may be drawn on a video frame, and if not, why (DESIGN.md "Safety rules":
+// Whether the overlay may be drawn on a video frame, and if not, why (docs/architecture.md "Safety rules":
 // no stale overlay). The render thread asks once per frame with what it knows at that moment:
 //   - no calibration (lens, hand-eye or registration missing): hidden;
 //   - the tracker link down (reconnecting after a cable pull): hidden;

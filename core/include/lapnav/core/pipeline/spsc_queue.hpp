@@ -1,5 +1,5 @@
 #pragma once
-// A bounded queue from one producer thread to one consumer thread (DESIGN.md "The real-time
+// A bounded queue from one producer thread to one consumer thread (docs/architecture.md "The real-time
 // loop": the render thread's frame records -> the frame log's writer). Preallocated and
 // lock-free, and the producer never waits: a push into a full queue is refused, for the producer
 // to count as lost. Acquire/release on the two indices hands each value over whole.

@@ -1,5 +1,5 @@
 #pragma once
-// Fiducials in the tracker's field (issue 6): touched with a tracked, pivot-calibrated pointer
+// Fiducials in the tracker's field: touched with a tracked, pivot-calibrated pointer
 // and held still. At each sample the tip is T_field_pointer applied to the pointer's tip
 // offset (from `lapnav calibrate pivot`); a digitised point is the mean tip over a still
 // window: at least `window_s` long, with no gap over `max_gap_s`, in which the tips' RMS

@@ -1,5 +1,5 @@
 #pragma once
-// Skin-marker fiducials in a CT (issue 6): bright, compact blobs of a known size. Voxels above
+// Skin-marker fiducials in a CT: bright, compact blobs of a known size. Voxels above
 // a threshold are grouped into 26-connected components; each component is a candidate, judged by
 //   size       the diameter of the sphere with the component's volume, against the marker's;
 //   compactness sqrt(largest / smallest eigenvalue) of the component's spatial covariance, each

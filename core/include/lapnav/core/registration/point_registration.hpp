@@ -1,5 +1,5 @@
 #pragma once
-// Fiducial registration of the CT to the tracker's field (issue 6; thesis sec. 4.5.1, eq.
+// Fiducial registration of the CT to the tracker's field (thesis sec. 4.5.1, eq.
 // 4.15): the rigid transform T_field_ct minimising sum |T p_ct_i - p_field_i|^2 over paired
 // fiducials, by Eigen::umeyama without scaling (Umeyama's SVD with the sign correction, so the
 // result is always a rotation: where the thesis' R = U V^T would have det -1 it takes the

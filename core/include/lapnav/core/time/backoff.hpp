@@ -1,5 +1,5 @@
 #pragma once
-// Exponential back-off between reconnect attempts (DESIGN.md safety rules: cable pull ->
+// Exponential back-off between reconnect attempts (docs/architecture.md "Safety rules": cable pull ->
 // reconnect with back-off). One implementation for every device supervisor.
 #include <algorithm>
 #include <cstdint>

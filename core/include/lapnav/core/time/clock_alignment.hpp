@@ -1,6 +1,6 @@
 #pragma once
-// Device time to host CLOCK_MONOTONIC (DESIGN.md "Frames, units, time"; PLUS timestamp
-// filtering, peers.md §3). A device stamps each measurement with a tick count (Aurora frame
+// Device time to host CLOCK_MONOTONIC (docs/architecture.md "Frames, units, time"; timestamp
+// filtering as PlusLib does it). A device stamps each measurement with a tick count (Aurora frame
 // numbers at ~40 Hz; any counter at a known nominal rate); the host stamps its arrival. The
 // arrival is the measurement time plus a delay that is never negative and often large (USB
 // serial: FTDI latency timer, scheduling, bursts), so

@@ -1,6 +1,6 @@
 #pragma once
 // The filtered states of one tool over the last seconds, answering "the pose at time t" for
-// the render thread, which asks for the video frame's capture time (DESIGN.md "The real-time
+// the render thread, which asks for the video frame's capture time (docs/architecture.md "The real-time
 // loop"). A preallocated ring: push() never allocates, the oldest state falls out.
 //   oldest <= t <= newest: interpolated between the two states around t (cubic Hermite in
 //     position with the filter's velocities, and in rotation with its angular velocities in

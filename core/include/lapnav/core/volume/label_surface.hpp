@@ -1,5 +1,5 @@
 #pragma once
-// Surface meshes of label-map structures (issue 7, the label layer): the boundary of one label
+// Surface meshes of label-map structures (the label layer): the boundary of one label
 // value as a closed triangle mesh in CT millimetres (LPS), smoothed and decimated to a budget.
 //
 // Extraction is naive surface nets (Gibson 1998, "Constrained elastic surface nets"), written here

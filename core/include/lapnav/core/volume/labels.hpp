@@ -1,5 +1,5 @@
 #pragma once
-// Label maps (issue 6): the planning result as an integer volume, 0 the background, each other
+// Label maps: the planning result as an integer volume, 0 the background, each other
 // value one structure (parenchyma, a vessel system, a tumour, a Couinaud territory), described
 // by a label table.
 #include <array>

@@ -1,5 +1,5 @@
 #pragma once
-// How far a tracked instrument's tip is from a structure (issue 7, tools): the nearest point of
+// How far a tracked instrument's tip is from a structure (tools): the nearest point of
 // the structure's surface mesh (label_surface.hpp), the surface the overlay draws, so that the
 // number on the HUD and the picture agree. Every triangle is visited (Ericson, "Real-Time
 // Collision Detection", 5.1.5, the closest point on a triangle by its Voronoi regions): a

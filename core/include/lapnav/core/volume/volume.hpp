@@ -1,5 +1,5 @@
 #pragma once
-// A scalar volume with its physical geometry (issue 6; DESIGN.md: origin, spacing and direction
+// A scalar volume with its physical geometry (docs/architecture.md "Frames, units, time": origin, spacing and direction
 // cosines, LPS as in DICOM). The centre of voxel (i, j, k) lies at
 //   p = origin + D diag(spacing) (i, j, k)^T
 // where the columns of D are the unit directions of the index axes in LPS millimetres. This

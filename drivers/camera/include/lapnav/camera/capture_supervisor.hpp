@@ -1,6 +1,6 @@
 #pragma once
 // Keeps a capture running, whichever backend delivers it: on device loss (ENODEV/EIO) it closes, and reopens and
-// reconfigures with exponential back-off while the caller's loop goes on (DESIGN.md safety
+// reconfigures with exponential back-off while the caller's loop goes on (docs/architecture.md "Safety
 // rules). next() never blocks longer than its timeout or one reconnect attempt.
 #include <optional>
 

@@ -1,5 +1,5 @@
 #pragma once
-// One captured video frame, as every camera backend hands it on (DESIGN.md "The real-time
+// One captured video frame, as every camera backend hands it on (docs/architecture.md "The real-time
 // loop": DQBUF -> Frame{t_capture_ns, seq, buffer}). It points into the driver's mapped
 // buffer, valid until it is released: nothing is copied on the capture path.
 #include <cstdint>

@@ -1,5 +1,5 @@
 #pragma once
-// What every camera backend offers the loop (issue 4): V4L2 (v4l2_capture.hpp) and libcamera
+// What every camera backend offers the loop: V4L2 (v4l2_capture.hpp) and libcamera
 // (libcamera_capture.hpp) behind one interface, so CaptureSupervisor, `lapnav capture` and
 // the renderer never know which one delivers. Formats are V4L2 four-character codes
 // throughout; a backend with other names translates at its edge.

@@ -1,5 +1,5 @@
 #pragma once
-// V4L2 capture over the hal::VideoDevice seam (issue 4), identical on the kernel and on the
+// V4L2 capture over the hal::VideoDevice seam, identical on the kernel and on the
 // simulated card: enumerate, negotiate, mmap streaming, DQBUF with a poll timeout.
 //   open():       QUERYCAP (must be a streaming capture device), then ENUM_FMT x
 //                 ENUM_FRAMESIZES x ENUM_FRAMEINTERVALS into DeviceInfo.

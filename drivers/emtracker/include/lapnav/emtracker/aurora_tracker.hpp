@@ -1,6 +1,6 @@
 #pragma once
 // NDI Aurora session over a serial port (Combined API). The canonical host sequence of
-// em-protocols.md §1.14: probe INIT at 9600 (serial break + RESET if it fails), VER, COMM to
+// docs/protocols.md §1.14: probe INIT at 9600 (serial break + RESET if it fails), VER, COMM to
 // the working rate, free stale handles (PHSR 01 / PHF), initialise every handle until none is
 // left (PHSR 02 / PINIT, repeated so a splitter's second channel appears), enable (PHSR 03 /
 // PHINF / PENA with the priority from the tool type), TSTART, poll BX (or TX) with reply
@@ -20,18 +20,18 @@ namespace lapnav::emtracker {
 struct AuroraConfig {
   int baud = 115200;
   bool hardware_flow_control = false;
-  bool use_bx = true;  // BX (binary) or TX (ASCII); some firmware needs TX (§4.1 item 5)
+  bool use_bx = true;  // BX (binary) or TX (ASCII); some firmware needs TX (docs/protocols.md §4.1 item 5)
   std::uint16_t reply_option = 0x0801;  // transforms + out-of-volume tools still reported
   int probe_timeout_ms = 1000;     // first INIT at 9600
   int reset_timeout_ms = 10000;    // serial break until RESET
   int init_timeout_ms = 5000;      // INIT and PINIT can take seconds
   int command_timeout_ms = 1000;
-  int tracking_timeout_ms = 100;   // one BX/TX reply while tracking (§1.9), plus its wire time
+  int tracking_timeout_ms = 100;   // one BX/TX reply while tracking (docs/protocols.md §1.9), plus its wire time
   int comm_settle_ms = 100;        // after COMM's OKAY, before reprogramming the host
-  double frame_rate_hz = 40.0;     // the frame counter's rate: samples are dated by it (§4.1 item 15)
+  double frame_rate_hz = 40.0;     // the frame counter's rate: samples are dated by it (docs/protocols.md §4.1 item 15)
 };
 
-// NDI COMM baud code (§1.6), or -1 when the Aurora has none for the rate.
+// NDI COMM baud code (docs/protocols.md §1.6), or -1 when the Aurora has none for the rate.
 int ndi_baud_code(int baud);
 
 class AuroraTracker final : public Tracker {

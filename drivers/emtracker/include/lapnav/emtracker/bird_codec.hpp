@@ -1,17 +1,17 @@
 #pragma once
 // Ascension Flock of Birds / MiniBird RS-232 record codec. Pure functions.
-// Section numbers refer to ../shared/reference/em-protocols.md.
+// Section numbers refer to docs/protocols.md.
 //
-// Words (§2.3): a 16-bit two's-complement word W travels as two bytes, LS byte first:
+// Words (docs/protocols.md §2.3): a 16-bit two's-complement word W travels as two bytes, LS byte first:
 //   LS = phasing bit (1 only on a record's first byte) | W bits 8..2
 //   MS = 0 | W bits 15..9
 // so W = ((MS & 0x7F) << 9) | ((LS & 0x7F) << 2): 14 significant bits.
 // Record = the format's words, then a raw button byte (BUTTON MODE on), then a raw FBB
 // address byte (GROUP MODE on).
-// Scaling (§2.4): position W/32768 x full scale (36 in = 914.4 mm, 72 in when parameter 3
+// Scaling (docs/protocols.md §2.4): position W/32768 x full scale (36 in = 914.4 mm, 72 in when parameter 3
 // is 1); angles W/32768 x 180 deg; matrix elements and quaternion components W/32768.
 //
-// Orientation convention (the sources leave it open, §4.3 item 24; we fix it here and test
+// Orientation convention (the sources leave it open, docs/protocols.md §4.3 item 24; we fix it here and test
 // it): the pose is T_field_sensor with rotation R = Rz(azimuth) Ry(elevation) Rx(roll),
 // angles as the ANGLES words Zang, Yang, Xang. The MATRIX words are the bird's matrix
 // M = R^T sent column by column (so R row by row), and the QUATERNION words (q0 scalar
@@ -78,7 +78,7 @@ std::array<std::uint8_t, kMaxRecordBytes> encode_record(const BirdRecord& rec, c
 
 // Angles are R = Rz(azimuth) Ry(elevation) Rx(roll): core::quaternion_from_euler_zyx.
 
-// Byte-fed record framing on the phasing bit, with resynchronisation (§4.3 item 19).
+// Byte-fed record framing on the phasing bit, with resynchronisation (docs/protocols.md §4.3 item 19).
 class RecordFramer {
  public:
   explicit RecordFramer(RecordLayout layout = {}, std::uint8_t max_address = 0)

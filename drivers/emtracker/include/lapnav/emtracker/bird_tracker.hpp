@@ -1,5 +1,5 @@
 #pragma once
-// Ascension MiniBird / Flock of Birds session (em-protocols.md §2.11). The line runs at the
+// Ascension MiniBird / Flock of Birds session (docs/protocols.md §2.11). The line runs at the
 // rate set by the bird's DIP switches (no negotiation). Sequence: RTS reset where the cable
 // carries RTS, POINT to leave any stream, EXAMINE 1 (revision: proves a bird answers), for
 // several birds FBB AUTO-CONFIG (CHANGE 50) and GROUP MODE (CHANGE 35), then per bird
@@ -19,7 +19,7 @@ struct BirdConfig {
   int birds = 1;  // FBB addresses 1..birds
   bird::RecordFormat format = bird::RecordFormat::position_quaternion;
   bool stream = true;
-  int rts_reset_ms = 1000;   // RTS held high, then the bird needs wake_ms (§2.10)
+  int rts_reset_ms = 1000;   // RTS held high, then the bird needs wake_ms (docs/protocols.md §2.10)
   int wake_ms = 2000;
   int autoconfig_ms = 600;
   int command_timeout_ms = 500;

@@ -1,7 +1,7 @@
 #pragma once
 // Keeps a tracker running: counts bad replies, declares the link lost after a port error or
 // a run of failed reads, and reconnects with exponential back-off while the caller's loop
-// goes on (DESIGN.md "Safety rules": cable pull -> reconnect with back-off).
+// goes on (docs/architecture.md "Safety rules": cable pull -> reconnect with back-off).
 #include <climits>
 #include <cstdint>
 #include <optional>

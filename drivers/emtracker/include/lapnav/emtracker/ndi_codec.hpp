@@ -1,18 +1,18 @@
 #pragma once
 // NDI Combined API wire codec (Aurora; Polaris shares it). Pure functions, bytes in and out.
-// Section numbers refer to ../shared/reference/em-protocols.md.
+// Section numbers refer to docs/protocols.md.
 //
-// Commands (§1.2): "NAME:" + parameters + CRC16 as 4 upper-case hex digits + CR; the CRC
+// Commands (docs/protocols.md §1.2): "NAME:" + parameters + CRC16 as 4 upper-case hex digits + CR; the CRC
 // covers NAME through the last parameter character, colon included.
-// ASCII replies (§1.3): payload + CRC16 (4 hex) + CR; the CRC covers the payload, LFs too.
-// CRC (§1.4): CRC-16/ARC: poly 0x8005 reflected (0xA001), init 0, no final XOR.
-// TX reply, option 0x0001 (§1.10):
+// ASCII replies (docs/protocols.md §1.3): payload + CRC16 (4 hex) + CR; the CRC covers the payload, LFs too.
+// CRC (docs/protocols.md §1.4): CRC-16/ARC: poly 0x8005 reflected (0xA001), init 0, no final XOR.
+// TX reply, option 0x0001 (docs/protocols.md §1.10):
 //   NN (2 hex handle count), then per handle: HH (2 hex) and either
 //     Q0 Qx Qy Qz (sign + 5 digits, x1e-4) Tx Ty Tz (sign + 6 digits, x0.01 mm)
 //     RMS (sign + 5 digits, x1e-4) PORTSTATUS (8 hex) FRAME (8 hex)
 //   or MISSING / DISABLED / UNOCCUPIED followed (usually) by PORTSTATUS FRAME; then LF.
 //   After the handles: SYSTEMSTATUS (4 hex).
-// BX reply, option 0x0001 (§1.11): header C4 A5 | length u16 | header CRC u16 (over bytes
+// BX reply, option 0x0001 (docs/protocols.md §1.11): header C4 A5 | length u16 | header CRC u16 (over bytes
 //   0-3), body of `length` bytes, body CRC u16; all little-endian. Body: count u8, per
 //   handle: handle u8, status u8 (1 valid, 2 missing, 4 disabled); valid: 8 x float32
 //   (q0 qx qy qz tx ty tz rms); not disabled: port status u32, frame u32. Then system
@@ -55,16 +55,16 @@ struct ReplyKind {
   int code = -1;  // ERRORxx / WARNINGxx code where present
 };
 ReplyKind classify(std::string_view payload);
-// What ERRORxx means (§1.12), for messages.
+// What ERRORxx means (docs/protocols.md §1.12), for messages.
 std::string_view error_meaning(int code);
 
-// Port-status bits (§1.10).
+// Port-status bits (docs/protocols.md §1.10).
 inline constexpr std::uint32_t kPortOccupied = 0x01;
 inline constexpr std::uint32_t kPortInitialized = 0x10;
 inline constexpr std::uint32_t kPortEnabled = 0x20;
 inline constexpr std::uint32_t kPortOutOfVolume = 0x40;
 inline constexpr std::uint32_t kPortPartiallyOut = 0x80;
-// System-status bits that mean the set of tools changed (hot-plug, §1.10, §4.1 item 8).
+// System-status bits that mean the set of tools changed (hot-plug, docs/protocols.md §1.10, §4.1 item 8).
 inline constexpr std::uint16_t kSystemPortOccupied = 0x0040;
 inline constexpr std::uint16_t kSystemPortUnoccupied = 0x0080;
 
@@ -145,7 +145,7 @@ class ReplyFramer {
 std::string encode_tx_payload(const TrackingReply& reply);
 std::vector<std::uint8_t> encode_bx(const TrackingReply& reply);
 
-// PHSR reply (§1.8): NN then NN x (handle 2 hex, status 3 hex).
+// PHSR reply (docs/protocols.md §1.8): NN then NN x (handle 2 hex, status 3 hex).
 struct PhsrEntry {
   std::uint8_t handle;
   std::uint16_t status;

@@ -1,5 +1,5 @@
 #pragma once
-// When to poll a tracker next (issue 8's latency). On a fixed period, which for the Aurora is
+// When to poll a tracker next (the latency of docs/performance.md). On a fixed period, which for the Aurora is
 // 9 % shorter than its frame so that the polls sweep every phase of it (aurora_tracker.hpp).
 // Then about one poll in eleven falls in the frame the poll before it read, and its reply
 // repeats that frame. The next frame begins at most one frame less one period after that

@@ -11,7 +11,7 @@
 
 namespace lapnav::emtracker {
 
-// Link health counters, per cause (DESIGN.md: health is written once, not per driver).
+// Link health counters, per cause (docs/architecture.md "Conventions": health is written once, not per driver).
 struct LinkCounters {
   std::uint64_t samples = 0;        // samples emitted (all statuses)
   std::uint64_t replies = 0;        // replies/records that decoded and verified
@@ -45,7 +45,7 @@ class Tracker {
 };
 
 // Opens a serial port and turns the OS's answer into one sentence a technician can act on
-// (the failures peers.md §3 lists first: permissions, wrong port, busy, unsupported baud).
+// (the failures users of peer systems report first: permissions, wrong port, busy, unsupported baud).
 core::Status open_serial_port(hal::SerialPort& port, const hal::SerialSettings& settings);
 // Maps a read/write failure on an open port.
 core::Error port_io_error(const hal::SerialPort& port, std::error_code ec);

@@ -1,5 +1,5 @@
 #pragma once
-// The libcamera backend (issue 4), for a camera on the embedded board: camera enumeration,
+// The libcamera backend, for a camera on the embedded board: camera enumeration,
 // stream configuration (role VideoRecording), the request/buffer cycle and timestamps from
 // request metadata, behind the same FrameSource as V4L2. Untested on hardware: no camera
 // reaches our machines. What is tested is libcamera_mapping.hpp and the manager's answers.
