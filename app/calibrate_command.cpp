@@ -40,10 +40,7 @@ namespace {
 
 namespace fs = std::filesystem;
 
-int fail(const std::string& sentence) {
-  std::fprintf(stderr, "lapnav calibrate: %s\n", sentence.c_str());
-  return 1;
-}
+constexpr std::string_view kCommand = "calibrate";
 
 struct CameraOptions {
   std::string images, pattern, out, model = "standard";
@@ -81,26 +78,26 @@ void print_camera_report(const core::calib::CameraCalibration& c) {
 }
 
 int run_camera(const CameraOptions& o) {
-  if (o.images.empty() == o.live.device.empty()) return fail("camera: give --images DIR or --device URI");
+  if (o.images.empty() == o.live.device.empty()) return fail(kCommand, "camera: give --images DIR or --device URI");
   auto pattern = core::calib::parse_pattern(o.pattern);
-  if (!pattern) return fail(pattern.error().message);
+  if (!pattern) return fail(kCommand, pattern.error().message);
   if (pattern.value().kind == core::calib::PatternKind::charuco && !core::calib::charuco_available())
-    return fail("--pattern " + o.pattern + ": this build has no ChArUco support (OpenCV's contrib aruco, libopencv-contrib-dev, was not found)");
-  if (auto why = unwritable(o.out)) return fail(*why);
+    return fail(kCommand, "--pattern " + o.pattern + ": this build has no ChArUco support (OpenCV's contrib aruco, libopencv-contrib-dev, was not found)");
+  if (auto why = unwritable(o.out)) return fail(kCommand, *why);
   LiveOptions live = o.live;
   live.max_blur = o.max_blur;
   auto collected = o.images.empty() ? views_from_device(live, pattern.value()) : views_from_images(o.images, pattern.value(), o.max_blur);
-  if (!collected) return fail(collected.error().message);
-  if (stop_requested()) return fail("interrupted; nothing written");
+  if (!collected) return fail(kCommand, collected.error().message);
+  if (stop_requested()) return fail(kCommand, "interrupted; nothing written");
   const auto model = o.model == "rational" ? core::calib::LensModel::rational
                      : o.model == "fisheye"  ? core::calib::LensModel::fisheye
                                              : core::calib::LensModel::standard;
   const auto& c0 = collected.value();
   auto c = core::calib::calibrate_camera(c0.views, c0.width, c0.height, {.model = model});
-  if (!c) return fail(c.error().message);
+  if (!c) return fail(kCommand, c.error().message);
   print_camera_report(c.value());
   if (auto s = io::write_camera_calibration(o.out, c.value(), {core::calib::describe(pattern.value()), utc_now()}); !s)
-    return fail(s.error().message);
+    return fail(kCommand, s.error().message);
   std::printf("\nwrote %s\n", o.out.c_str());
   return 0;
 }
@@ -112,8 +109,8 @@ struct PivotOptions {
 
 int run_pivot(const PivotOptions& o) {
   auto read = read_tool_poses(o.in, o.tool);
-  if (!read) return fail(read.error().message);
-  if (auto why = unwritable(o.out)) return fail(*why);
+  if (!read) return fail(kCommand, read.error().message);
+  if (auto why = unwritable(o.out)) return fail(kCommand, *why);
   const std::string& tool = read.value().tool;
   std::vector<core::Pose> poses;
   for (const auto& p : read.value().poses) poses.push_back(p.pose);
@@ -122,7 +119,7 @@ int run_pivot(const PivotOptions& o) {
   const bool five_dof = every_qz_zero;
   if (five_dof) std::printf("5-DOF readings (qz = 0 throughout): the tip is solved along the coil axis\n");
   auto c = core::calib::calibrate_pivot(poses, {.five_dof = five_dof, .inlier_mm = o.inlier_mm});
-  if (!c) return fail(o.in + ": " + c.error().message);
+  if (!c) return fail(kCommand, o.in + ": " + c.error().message);
   const auto& r = c.value();
   std::printf("tool %s: tip %.2f %.2f %.2f mm in the sensor's frame, +- %.2f %.2f %.2f (one sd)\n", tool.c_str(), r.tip_mm.x(),
               r.tip_mm.y(), r.tip_mm.z(), r.tip_sd_mm.x(), r.tip_sd_mm.y(), r.tip_sd_mm.z());
@@ -140,7 +137,7 @@ int run_pivot(const PivotOptions& o) {
   y << YAML::Key << "spread_deg" << YAML::Value << r.spread_deg << YAML::Key << "samples" << YAML::Value << poses.size();
   y << YAML::Key << "inliers" << YAML::Value << r.inliers << YAML::Key << "calibrated_at" << YAML::Value << utc_now();
   y << YAML::EndMap;
-  if (auto why = write_result(o.out, y)) return fail(*why);
+  if (auto why = write_result(o.out, y)) return fail(kCommand, *why);
   return 0;
 }
 
@@ -151,7 +148,7 @@ struct SessionOptions {
 
 core::Result<Session> open_session(const SessionOptions& o) {
   if (o.pattern.empty() || o.intrinsics.empty())
-    return core::Error{core::ErrorKind::invalid_argument, "--session needs --pattern and --intrinsics (the camera file)"};
+    return core::invalid("--session needs --pattern and --intrinsics (the camera file)");
   auto pattern = core::calib::parse_pattern(o.pattern);
   if (!pattern) return pattern.error();
   return read_session(o.dir, pattern.value(), o.intrinsics, o.tool);
@@ -167,25 +164,25 @@ struct HandEyeOptions {
 };
 
 int run_hand_eye(const HandEyeOptions& o) {
-  if (o.poses.empty() == o.session.dir.empty()) return fail("give either --poses or --session");
-  if (o.refine_on_images && o.session.dir.empty()) return fail("--refine-on-images needs --session (the features come from its frames)");
+  if (o.poses.empty() == o.session.dir.empty()) return fail(kCommand, "give either --poses or --session");
+  if (o.refine_on_images && o.session.dir.empty()) return fail(kCommand, "--refine-on-images needs --session (the features come from its frames)");
   SessionStations all;
   core::CameraModel lens;
   if (!o.poses.empty()) {
     auto pairs = read_pairs(o.poses);
-    if (!pairs) return fail(pairs.error().message);
+    if (!pairs) return fail(kCommand, pairs.error().message);
     all.poses = std::move(pairs.value());
   } else {
     auto session = open_session(o.session);
-    if (!session) return fail(session.error().message);
+    if (!session) return fail(kCommand, session.error().message);
     all = session_stations(session.value(), o.offset_ms);
     lens = session.value().lens;
   }
   const std::string source = o.poses.empty() ? o.session.dir : o.poses;
-  if (auto why = unwritable(o.out)) return fail(*why);
+  if (auto why = unwritable(o.out)) return fail(kCommand, *why);
   const core::calib::HandEyeOptions options{.noise = o.noise};
   auto c = core::calib::calibrate_hand_eye(all.poses, options);
-  if (!c) return fail(source + ": " + c.error().message);
+  if (!c) return fail(kCommand, source + ": " + c.error().message);
   auto& r = c.value();
   std::printf("%zu stations, %zu pairs that turn at least %.0f deg\n", all.poses.size(), r.pairs,
               options.min_pair_rotation_deg);
@@ -201,7 +198,7 @@ int run_hand_eye(const HandEyeOptions& o) {
     auto refined = core::calib::refine_hand_eye_on_images(
         kept, lens, r.T_sensor_camera, r.T_field_target,
         {.pixel_sd = o.pixel_sd, .tracker_mm = o.noise.tracker_mm, .tracker_deg = o.noise.tracker_deg});
-    if (!refined) return fail(source + ": " + refined.error().message);
+    if (!refined) return fail(kCommand, source + ": " + refined.error().message);
     const auto& f = refined.value();
     std::printf("refined on the features' reprojection: %.3f px RMS, the readings moved %.2f mm RMS; X moved %.3f deg, %.2f mm\n",
                 f.reprojection_rms_px, f.tracker_correction_rms_mm,
@@ -244,7 +241,7 @@ int run_hand_eye(const HandEyeOptions& o) {
   y << YAML::Key << "set_aside" << YAML::Value << YAML::Flow << YAML::BeginSeq;
   for (std::size_t i : r.set_aside) y << i + 1;
   y << YAML::EndSeq << YAML::Key << "calibrated_at" << YAML::Value << utc_now() << YAML::EndMap;
-  if (auto why = write_result(o.out, y)) return fail(*why);
+  if (auto why = write_result(o.out, y)) return fail(kCommand, *why);
   return 0;
 }
 
@@ -257,23 +254,23 @@ struct TemporalOptions {
 int run_temporal(const TemporalOptions& o) {
   const bool files = !o.tracker.empty() || !o.camera.empty();
   if (files == !o.session.dir.empty() || (files && (o.tracker.empty() || o.camera.empty())))
-    return fail("give either --tracker and --camera, or --session");
+    return fail(kCommand, "give either --tracker and --camera, or --session");
   Session s;
   if (files) {
     auto tracker = read_tool_poses(o.tracker, o.session.tool);
-    if (!tracker) return fail(tracker.error().message);
+    if (!tracker) return fail(kCommand, tracker.error().message);
     auto camera = read_camera_poses(o.camera);
-    if (!camera) return fail(camera.error().message);
+    if (!camera) return fail(kCommand, camera.error().message);
     s = {tracker.value().tool, std::move(tracker.value().poses), std::move(camera.value())};
   } else {
     auto session = open_session(o.session);
-    if (!session) return fail(session.error().message);
+    if (!session) return fail(kCommand, session.error().message);
     s = std::move(session.value());
   }
-  if (auto why = unwritable(o.out)) return fail(*why);
+  if (auto why = unwritable(o.out)) return fail(kCommand, *why);
   std::printf("tracker: %zu poses of tool %s; camera: %zu target poses\n", s.tracker.size(), s.tool.c_str(), s.target.size());
   auto c = core::calib::calibrate_temporal(s.tracker, s.target, {.max_offset_ms = o.max_offset_ms});
-  if (!c) return fail(c.error().message);
+  if (!c) return fail(kCommand, c.error().message);
   const auto& r = c.value();
   std::printf("offset %+.2f ms +- %.2f (one sd): a frame captured at t shows the tracker's pose at t %+.2f ms\n", r.offset_ms,
               r.sd_ms, r.offset_ms);
@@ -283,7 +280,7 @@ int run_temporal(const TemporalOptions& o) {
   y << YAML::Key << "offset_sd_ms" << YAML::Value << r.sd_ms << YAML::Key << "correlation" << YAML::Value << r.correlation;
   y << YAML::Key << "tool" << YAML::Value << s.tool << YAML::Key << "calibrated_at" << YAML::Value << utc_now();
   y << YAML::EndMap;
-  if (auto why = write_result(o.out, y)) return fail(*why);
+  if (auto why = write_result(o.out, y)) return fail(kCommand, *why);
   return 0;
 }
 

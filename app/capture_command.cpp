@@ -27,10 +27,7 @@ struct CaptureOptions {
   bool list = false;
 };
 
-int fail(const std::string& sentence) {
-  std::fprintf(stderr, "lapnav capture: %s\n", sentence.c_str());
-  return 1;
-}
+constexpr std::string_view kCommand = "capture";
 
 void print_modes(const std::string& name, const camera::DeviceInfo& info) {
   std::printf("%s: %s (%s, %s)\n", name.c_str(), info.card.c_str(), info.driver.c_str(), info.bus.c_str());
@@ -54,7 +51,7 @@ int list_devices(const CaptureOptions& o, bool device_given) {
     names.push_back("sim:pattern");
 #ifdef LAPNAV_HAVE_LIBCAMERA
     auto cameras = camera::list_libcamera_cameras();
-    if (!cameras) return fail(cameras.error().message);
+    if (!cameras) return fail(kCommand, cameras.error().message);
     if (cameras.value().empty()) std::printf("no libcamera cameras\n");
     for (const auto& [name, info] : cameras.value()) print_modes(name, info);
 #endif
@@ -62,7 +59,7 @@ int list_devices(const CaptureOptions& o, bool device_given) {
   int status = 0;
   for (const auto& name : names) {
     auto source = make_video_source(name);
-    if (!source) return fail(source.error().message);
+    if (!source) return fail(kCommand, source.error().message);
     auto info = source.value().capture->open();
     if (!info) {
       std::fprintf(stderr, "lapnav capture: %s\n", info.error().message.c_str());
@@ -79,25 +76,25 @@ int run_capture(const CaptureOptions& o, bool device_given) {
   unsigned w = 0, h = 0;
   char extra = 0;
   if (std::sscanf(o.size.c_str(), "%ux%u%c", &w, &h, &extra) != 2 || w == 0 || h == 0)
-    return fail("--size: expected WIDTHxHEIGHT such as 1920x1080, got '" + o.size + "'");
+    return fail(kCommand, "--size: expected WIDTHxHEIGHT such as 1920x1080, got '" + o.size + "'");
   const std::uint32_t fourcc = camera::fourcc_from_name(o.format);
-  if (fourcc == 0) return fail("--format: expected a four-character code such as YUYV or NV12, got '" + o.format + "'");
+  if (fourcc == 0) return fail(kCommand, "--format: expected a four-character code such as YUYV or NV12, got '" + o.format + "'");
   if (!o.out.empty()) {
     std::error_code ec;
     std::filesystem::create_directories(o.out, ec);
-    if (ec) return fail("cannot create " + o.out + ": " + ec.message());
+    if (ec) return fail(kCommand, "cannot create " + o.out + ": " + ec.message());
   }
   auto source = make_video_source(o.device);
-  if (!source) return fail(source.error().message);
+  if (!source) return fail(kCommand, source.error().message);
   const auto& clock = hal::monotonic_clock();
   camera::CaptureSupervisor sup(*source.value().capture, clock, {.fourcc = fourcc, .width = w, .height = h, .fps = o.fps});
   auto n = sup.connect();
-  if (!n) return fail(n.error().message);
+  if (!n) return fail(kCommand, n.error().message);
   if (!n.value().adjusted.empty()) std::fprintf(stderr, "lapnav capture: %s\n", n.value().adjusted.c_str());
   std::FILE* csv = nullptr;
   if (!o.out.empty()) {
     csv = std::fopen((o.out + "/frames.csv").c_str(), "w");
-    if (!csv) return fail("cannot write " + o.out + "/frames.csv");
+    if (!csv) return fail(kCommand, "cannot write " + o.out + "/frames.csv");
     std::fprintf(csv, "sequence,t_capture_ns,t_dequeued_ns,width,height,format\n");
   }
   std::vector<std::uint8_t> rgb(static_cast<std::size_t>(n.value().width) * n.value().height * 3);
@@ -108,7 +105,7 @@ int run_capture(const CaptureOptions& o, bool device_given) {
     auto f = sup.next(200);
     if (!f) {
       if (clock.now_ns() - last_frame_ns > 4 * hal::kNsPerS) {
-        status = fail("no frame for 4 s: " + (sup.last_error() ? sup.last_error()->message : std::string("no error")));
+        status = fail(kCommand, "no frame for 4 s: " + (sup.last_error() ? sup.last_error()->message : std::string("no error")));
         break;
       }
       continue;
@@ -124,11 +121,11 @@ int run_capture(const CaptureOptions& o, bool device_given) {
       std::snprintf(name, sizeof name, "/frame_%06u.png", f->sequence);
       // Converted and written before the buffer goes back; a recording would copy instead.
       if (auto c = camera::convert_to_rgb(*f, rgb); !c) {
-        status = fail(c.error().message);
+        status = fail(kCommand, c.error().message);
         break;
       }
       if (auto s = io::write_png_rgb(o.out + name, f->width, f->height, rgb); !s) {
-        status = fail(s.error().message);
+        status = fail(kCommand, s.error().message);
         break;
       }
     }

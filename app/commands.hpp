@@ -4,6 +4,7 @@
 #include <CLI/CLI.hpp>
 
 #include <functional>
+#include <string_view>
 
 #include "lapnav/hal/stop_signal.hpp"
 
@@ -21,6 +22,9 @@ Command add_volume_command(CLI::App& app);
 Command add_run_command(CLI::App& app);
 Command add_sim_tracker_command(CLI::App& sim);
 Command add_sim_replay_command(CLI::App& sim);
+
+// A command's refusal: `lapnav COMMAND: sentence` on stderr, and the exit status 1.
+int fail(std::string_view command, std::string_view sentence);
 
 // The commands wire the appliance library's parts (docs/architecture.md "Layers").
 using namespace appliance;  // NOLINT(google-build-using-namespace)

@@ -24,10 +24,7 @@ struct FilterOptions {
   bool skip_bad = false;
 };
 
-int fail(const std::string& sentence) {
-  std::fprintf(stderr, "lapnav filter: %s\n", sentence.c_str());
-  return 1;
-}
+constexpr std::string_view kCommand = "filter";
 
 struct ToolTrack {
   ToolTrack(const core::PoseFilterConfig& c) : filter(c), history(512, c.horizon_ns, c.smoothing_steps) {}
@@ -92,7 +89,7 @@ core::Result<std::vector<std::int64_t>> read_times(const std::string& path) {
 int run_filter(const FilterOptions& o) {
   FilterSettings settings;
   if (!o.config.empty())
-    if (auto st = load_filter_config(o.config, settings); !st) return fail(st.error().message);
+    if (auto st = load_filter_config(o.config, settings); !st) return fail(kCommand, st.error().message);
   if (!o.model.empty()) {
     const auto model = o.model == "cv" ? core::MotionModel::constant_velocity : core::MotionModel::constant_acceleration;
     settings.defaults.model = model;
@@ -101,14 +98,14 @@ int run_filter(const FilterOptions& o) {
   std::vector<std::int64_t> times;
   if (!o.at_times.empty()) {
     auto t = read_times(o.at_times);
-    if (!t) return fail(t.error().message);
+    if (!t) return fail(kCommand, t.error().message);
     times = std::move(t.value());
   }
   auto opened = io::open_pose_stream(o.in);
-  if (!opened) return fail(opened.error().message);
+  if (!opened) return fail(kCommand, opened.error().message);
   io::CsvReader& in = opened.value();
   std::unique_ptr<std::FILE, int (*)(std::FILE*)> out(std::fopen(o.out.c_str(), "w"), &std::fclose);
-  if (!out) return fail("cannot write " + o.out);
+  if (!out) return fail(kCommand, "cannot write " + o.out);
   io::PoseStreamWriter writer(out.get(), io::PoseStreamFormat::csv);
   writer.write_header();
 
@@ -122,7 +119,7 @@ int run_filter(const FilterOptions& o) {
     if (more && !more.value()) break;
     auto parsed = more ? io::read_pose_stream_row(in) : core::Result<core::ToolSample>(more.error());
     if (!parsed) {
-      if (!o.skip_bad) return fail(parsed.error().message + " (--skip-bad skips and counts such rows)");
+      if (!o.skip_bad) return fail(kCommand, parsed.error().message + " (--skip-bad skips and counts such rows)");
       if (skipped++ == 0) first_skipped = parsed.error().message;
       continue;
     }

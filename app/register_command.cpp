@@ -32,10 +32,7 @@ struct RegisterOptions {
   core::registration::MarkerDetectionOptions markers;
 };
 
-int fail(const std::string& sentence) {
-  std::fprintf(stderr, "lapnav register: %s\n", sentence.c_str());
-  return 1;
-}
+constexpr std::string_view kCommand = "register";
 
 void print_report(const core::registration::PointRegistration& r) {
   const core::Pose& t = r.T_field_ct;
@@ -60,15 +57,14 @@ void print_report(const core::registration::PointRegistration& r) {
 
 // The tip offset `lapnav calibrate pivot` wrote (tip_mm: [x, y, z], in the pointer's frame).
 core::Result<Eigen::Vector3d> read_tip(const std::string& path) {
-  const auto refuse = [&](const std::string& what) { return core::Error{core::ErrorKind::invalid_argument, path + ": " + what}; };
   try {
     const YAML::Node tip = YAML::LoadFile(path)["tip_mm"];
-    if (!tip || !tip.IsSequence() || tip.size() != 3) return refuse("expected tip_mm: [x, y, z], as lapnav calibrate pivot writes it");
+    if (!tip || !tip.IsSequence() || tip.size() != 3) return core::invalid(path, "expected tip_mm: [x, y, z], as lapnav calibrate pivot writes it");
     const Eigen::Vector3d v(tip[0].as<double>(), tip[1].as<double>(), tip[2].as<double>());
-    if (!v.allFinite()) return refuse("tip_mm is not finite");
+    if (!v.allFinite()) return core::invalid(path, "tip_mm is not finite");
     return v;
   } catch (const YAML::Exception& e) {
-    return refuse(std::string("not a pointer file (") + e.msg + ")");
+    return core::invalid(path, std::string("not a pointer file (") + e.msg + ")");
   }
 }
 
@@ -89,9 +85,8 @@ core::Result<std::vector<core::registration::Fiducial>> digitise(const RegisterO
                 points[i].spread_rms_mm, points[i].samples, static_cast<double>(points[i].t_first_ns - t0) * 1e-9,
                 static_cast<double>(points[i].t_last_ns - t0) * 1e-9);
   if (points.size() != ct.size())
-    return core::Error{core::ErrorKind::invalid_argument,
-                       o.pointer_stream + ": " + std::to_string(points.size()) + " still windows, but the CT lists " +
-                           std::to_string(ct.size()) + " fiducials; hold the pointer still on each, in the list's order"};
+    return core::invalid(o.pointer_stream + ": " + std::to_string(points.size()) + " still windows, but the CT lists " +
+                           std::to_string(ct.size()) + " fiducials; hold the pointer still on each, in the list's order");
   std::vector<core::registration::Fiducial> field;
   for (std::size_t i = 0; i < points.size(); ++i) field.push_back({ct[i].name, points[i].tip_mm});
   return field;
@@ -100,10 +95,10 @@ core::Result<std::vector<core::registration::Fiducial>> digitise(const RegisterO
 // The skin markers in a CT, every candidate reported with its verdict; the accepted ones,
 // named F1, F2, ... in scan order, become the CT fiducial list (--save-detected).
 int run_detect(const RegisterOptions& o) {
-  if (!std::isfinite(o.markers.threshold)) return fail("--threshold must be a finite value (HU for CT)");
-  if (auto why = o.save_detected.empty() ? std::nullopt : unwritable(o.save_detected)) return fail(*why);
+  if (!std::isfinite(o.markers.threshold)) return fail(kCommand, "--threshold must be a finite value (HU for CT)");
+  if (auto why = o.save_detected.empty() ? std::nullopt : unwritable(o.save_detected)) return fail(kCommand, *why);
   auto file = io::read_volume(o.detect_ct, {o.series});
-  if (!file) return fail(file.error().message);
+  if (!file) return fail(kCommand, file.error().message);
   const core::Volume& ct = file.value().volume;
   const auto& m = o.markers;
   std::printf("%s: %s, %zu x %zu x %zu voxels\n", o.detect_ct.c_str(), file.value().format.c_str(), ct.geometry.size[0],
@@ -130,8 +125,8 @@ int run_detect(const RegisterOptions& o) {
               found.candidates.size(), found.specks);
   if (accepted.size() < 3) std::printf("warning: a registration needs at least 3 fiducials (4 or more recommended)\n");
   if (!o.save_detected.empty()) {
-    if (accepted.empty()) return fail("no marker found: " + o.save_detected + " not written");
-    if (auto s = io::write_fiducials(o.save_detected, accepted); !s) return fail(s.error().message);
+    if (accepted.empty()) return fail(kCommand, "no marker found: " + o.save_detected + " not written");
+    if (auto s = io::write_fiducials(o.save_detected, accepted); !s) return fail(kCommand, s.error().message);
     std::printf("wrote %s\n", o.save_detected.c_str());
   }
   return 0;
@@ -140,35 +135,35 @@ int run_detect(const RegisterOptions& o) {
 int run_register(const RegisterOptions& o) {
   if (!o.detect_ct.empty()) {
     if (!o.ct.empty() || !o.tracker.empty() || !o.pointer_stream.empty() || !o.out.empty())
-      return fail("--detect-ct finds markers in a CT; it does not register (leave out --ct-fiducials, --tracker-fiducials, "
+      return fail(kCommand, "--detect-ct finds markers in a CT; it does not register (leave out --ct-fiducials, --tracker-fiducials, "
                   "--pointer-stream and --out)");
     return run_detect(o);
   }
-  if (!o.series.empty() || !o.save_detected.empty()) return fail("--series and --save-detected go with --detect-ct");
-  if (o.ct.empty() || o.out.empty()) return fail("give --ct-fiducials and --out (or --detect-ct CT to find the markers)");
-  if (o.tracker.empty() == o.pointer_stream.empty()) return fail("give --tracker-fiducials, or --pointer-stream and --pointer");
-  if (!o.pointer_stream.empty() && o.pointer.empty()) return fail("--pointer-stream needs --pointer (the pivot calibration's file)");
-  if (!o.save_digitised.empty() && o.pointer_stream.empty()) return fail("--save-digitised goes with --pointer-stream");
+  if (!o.series.empty() || !o.save_detected.empty()) return fail(kCommand, "--series and --save-detected go with --detect-ct");
+  if (o.ct.empty() || o.out.empty()) return fail(kCommand, "give --ct-fiducials and --out (or --detect-ct CT to find the markers)");
+  if (o.tracker.empty() == o.pointer_stream.empty()) return fail(kCommand, "give --tracker-fiducials, or --pointer-stream and --pointer");
+  if (!o.pointer_stream.empty() && o.pointer.empty()) return fail(kCommand, "--pointer-stream needs --pointer (the pivot calibration's file)");
+  if (!o.save_digitised.empty() && o.pointer_stream.empty()) return fail(kCommand, "--save-digitised goes with --pointer-stream");
   for (const auto* out : {&o.out, &o.save_digitised})
-    if (auto why = out->empty() ? std::nullopt : unwritable(*out)) return fail(*why);
+    if (auto why = out->empty() ? std::nullopt : unwritable(*out)) return fail(kCommand, *why);
   auto ct = io::read_fiducials(o.ct);
-  if (!ct) return fail(ct.error().message);
+  if (!ct) return fail(kCommand, ct.error().message);
   auto tracker = o.tracker.empty() ? digitise(o, ct.value()) : io::read_fiducials(o.tracker);
-  if (!tracker) return fail(tracker.error().message);
+  if (!tracker) return fail(kCommand, tracker.error().message);
   if (!o.save_digitised.empty()) {
-    if (auto s = io::write_fiducials(o.save_digitised, tracker.value()); !s) return fail(s.error().message);
+    if (auto s = io::write_fiducials(o.save_digitised, tracker.value()); !s) return fail(kCommand, s.error().message);
     std::printf("wrote %s\n", o.save_digitised.c_str());
   }
   std::vector<core::registration::Fiducial> targets;
   if (!o.targets.empty()) {
     auto t = io::read_fiducials(o.targets);
-    if (!t) return fail(t.error().message);
+    if (!t) return fail(kCommand, t.error().message);
     targets = std::move(t.value());
   }
   core::registration::RegistrationOptions options;
   if (o.fle_mm > 0) options.fle_rms_mm = o.fle_mm;
   auto r = core::registration::register_fiducials(ct.value(), tracker.value(), targets, options);
-  if (!r) return fail(r.error().message);
+  if (!r) return fail(kCommand, r.error().message);
   print_report(r.value());
   const auto& g = r.value();
   YAML::Emitter y;
@@ -194,7 +189,7 @@ int run_register(const RegisterOptions& o) {
   y << YAML::EndSeq << YAML::Key << "warnings" << YAML::Value << YAML::BeginSeq;
   for (const auto& w : g.warnings) y << w;
   y << YAML::EndSeq << YAML::Key << "registered_at" << YAML::Value << utc_now() << YAML::EndMap;
-  if (auto why = write_result(o.out, y)) return fail(*why);
+  if (auto why = write_result(o.out, y)) return fail(kCommand, *why);
   return 0;
 }
 

@@ -28,34 +28,31 @@ struct RunCommandOptions {
   std::string metrics;
 };
 
-int fail(const std::string& sentence) {
-  std::fprintf(stderr, "lapnav run: %s\n", sentence.c_str());
-  return 1;
-}
+constexpr std::string_view kCommand = "run";
 
 int run_run(const RunCommandOptions& o) {
   auto scene = load_scene(o.scene);
-  if (!scene) return fail(scene.error().message);
-  if (o.snapshot_every > 0 && o.out_dir.empty()) return fail("--snapshot-every needs --out DIR");
+  if (!scene) return fail(kCommand, scene.error().message);
+  if (o.snapshot_every > 0 && o.out_dir.empty()) return fail(kCommand, "--snapshot-every needs --out DIR");
   if (!o.out_dir.empty()) {
     std::error_code ec;
     std::filesystem::create_directories(o.out_dir, ec);
-    if (ec) return fail("--out " + o.out_dir + ": cannot create the folder (" + ec.message() + ")");
-    if (auto why = unwritable((std::filesystem::path(o.out_dir) / "frames.csv").string())) return fail("--out " + *why);
+    if (ec) return fail(kCommand, "--out " + o.out_dir + ": cannot create the folder (" + ec.message() + ")");
+    if (auto why = unwritable((std::filesystem::path(o.out_dir) / "frames.csv").string())) return fail(kCommand, "--out " + *why);
   }
   if (!o.metrics.empty())
-    if (auto why = unwritable(o.metrics)) return fail("--metrics " + *why);
+    if (auto why = unwritable(o.metrics)) return fail(kCommand, "--metrics " + *why);
   RunOptions run_options{o.frames, o.duration_s, o.window, o.snapshot_every, o.out_dir, stop_requested, {}};
-  // Before the GL context starts the driver's threads. In 10-minute runs on the liver scene the
-  // resident heap crept 1.9 MB with glibc's arenas, and not at all with this (2026-12-22).
+  // Before the GL context starts the driver's threads: with glibc's per-thread arenas the
+  // resident heap creeps over a long run; one arena grown in large steps holds it flat.
   if (scene.value().lock_memory) hal::reserve_heap(16u << 20, 32u << 20, run_options.realtime);
   auto context = o.window ? render::EglContext::create_x11_window(scene.value().width, scene.value().height, "lapnav: " + scene.value().name)
                           : render::EglContext::create_headless();
-  if (!context) return fail(context.error().message);
+  if (!context) return fail(kCommand, context.error().message);
   auto assets = build_scene_assets(scene.value(), hal::monotonic_clock().now_ns());
-  if (!assets) return fail(assets.error().message);
+  if (!assets) return fail(kCommand, assets.error().message);
   auto run = run_scene(scene.value(), assets.value(), *context.value(), run_options);
-  if (!run) return fail(run.error().message);
+  if (!run) return fail(kCommand, run.error().message);
   const nlohmann::json metrics = run_metrics(scene.value(), run.value());
   print_run_summary(scene.value(), run.value(), metrics);
   if (!o.metrics.empty()) {
@@ -67,13 +64,13 @@ int run_run(const RunCommandOptions& o) {
     std::printf("wrote %s\n", csv.c_str());
     if (!run.value().captured.empty()) {
       const std::string poses = (std::filesystem::path(o.out_dir) / "captured_poses.csv").string();
-      if (auto s = write_captured_csv(poses, run.value()); !s) return fail(s.error().message);
+      if (auto s = write_captured_csv(poses, run.value()); !s) return fail(kCommand, s.error().message);
       std::printf("wrote %s\n", poses.c_str());
     }
-    if (!run.value().frame_log_error.empty()) return fail(run.value().frame_log_error);
+    if (!run.value().frame_log_error.empty()) return fail(kCommand, run.value().frame_log_error);
     if (scene.value().world) {
       const std::string png = (std::filesystem::path(o.out_dir) / "errors.png").string();
-      if (auto s = write_error_plot(png, csv, run.value()); !s) return fail(s.error().message);
+      if (auto s = write_error_plot(png, csv, run.value()); !s) return fail(kCommand, s.error().message);
       std::printf("wrote %s\n", png.c_str());
     }
   }

@@ -23,21 +23,18 @@ struct TrackOptions {
   std::optional<int> birds;
 };
 
-int fail(const std::string& sentence) {
-  std::fprintf(stderr, "lapnav track: %s\n", sentence.c_str());
-  return 1;
-}
+constexpr std::string_view kCommand = "track";
 
 int run_track(const TrackOptions& o) {
   auto link = open_tracker_link({.tracker = o.tracker, .port = o.port, .baud = o.baud, .config = o.config, .birds = o.birds});
-  if (!link) return fail(link.error().message);
+  if (!link) return fail(kCommand, link.error().message);
   emtracker::Tracker* tracker = link.value().tracker.get();
   emtracker::PollSchedule schedule = link.value().schedule;
   const hal::Clock& clock = hal::monotonic_clock();
   emtracker::LinkSupervisor sup(*tracker, clock);
   if (auto s = sup.connect(); !s) {
     print_link_counters(tracker->counters());
-    return fail(s.error().message);
+    return fail(kCommand, s.error().message);
   }
   io::PoseStreamWriter out(stdout, o.format == "csv" ? io::PoseStreamFormat::csv : io::PoseStreamFormat::jsonl);
   out.write_header();
@@ -58,7 +55,7 @@ int run_track(const TrackOptions& o) {
   const bool lost = sup.state() == emtracker::LinkSupervisor::State::reconnecting;
   sup.shutdown();
   print_link_counters(tracker->counters());
-  if (lost) return fail("the run ended with the link down: " + sup.last_error().value_or(core::Error{}).message);
+  if (lost) return fail(kCommand, "the run ended with the link down: " + sup.last_error().value_or(core::Error{}).message);
   return 0;
 }
 

@@ -20,10 +20,7 @@ struct VolumeOptions {
   bool json = false;
 };
 
-int fail(const std::string& sentence) {
-  std::fprintf(stderr, "lapnav volume: %s\n", sentence.c_str());
-  return 1;
-}
+constexpr std::string_view kCommand = "volume";
 
 // The label table beside a volume: scan.nrrd -> scan.labels.yaml (scan.nii.gz -> scan.labels.yaml).
 std::string sidecar_labels(const std::string& path) {
@@ -96,7 +93,7 @@ void print_text(const VolumeOptions& o, const io::VolumeFile& f, const std::pair
 
 int run_info(const VolumeOptions& o) {
   auto file = io::read_volume(o.path, {o.series});
-  if (!file) return fail(file.error().message);
+  if (!file) return fail(kCommand, file.error().message);
   io::VolumeFile& f = file.value();
   std::string table_path = o.labels;
   std::error_code ec;
@@ -105,10 +102,10 @@ int run_info(const VolumeOptions& o) {
   core::LabelTable table;
   if (!table_path.empty()) {
     auto t = read_label_table(table_path);
-    if (!t) return fail(t.error().message);
+    if (!t) return fail(kCommand, t.error().message);
     table = std::move(t.value());
     auto counts = core::count_labels(f.volume);
-    if (!counts) return fail(o.path + ": " + counts.error().message);
+    if (!counts) return fail(kCommand, o.path + ": " + counts.error().message);
     labels.emplace();
     for (const auto& c : counts.value()) {
       labels->push_back({c, table.find(c.value)});
@@ -129,9 +126,9 @@ int run_info(const VolumeOptions& o) {
 
 int run_convert(const VolumeOptions& o) {
   auto file = io::read_volume(o.path, {o.series});
-  if (!file) return fail(file.error().message);
+  if (!file) return fail(kCommand, file.error().message);
   for (const auto& w : file.value().warnings) std::printf("warning: %s\n", w.c_str());
-  if (auto s = io::write_volume(o.out, file.value().volume); !s) return fail(s.error().message);
+  if (auto s = io::write_volume(o.out, file.value().volume); !s) return fail(kCommand, s.error().message);
   const auto& g = file.value().volume.geometry;
   std::printf("wrote %s: %zu x %zu x %zu voxels of %s\n", o.out.c_str(), g.size[0], g.size[1], g.size[2],
               std::string(core::voxel_type_name(file.value().volume.type)).c_str());

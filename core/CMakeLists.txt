@@ -1,5 +1,6 @@
 # Pure computation, no I/O, no globals (docs/architecture.md "Layers"): geometry, the pose filter, time.
 add_library(core
+  src/check.cpp
   src/geometry/rotation.cpp
   src/geometry/pose.cpp
   src/geometry/frame_graph.cpp

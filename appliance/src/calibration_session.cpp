@@ -32,13 +32,12 @@ core::Result<ToolPoses> read_tool_poses(const std::string& path, const std::stri
     return {};
   });
   if (!read) return read.error();
-  const auto refuse = [](const std::string& m) { return core::Error{core::ErrorKind::invalid_argument, m}; };
   if (wanted.empty() && tools.size() > 1) {
     std::string list;
     for (const auto& t : tools) list += (list.empty() ? "" : ", ") + t;
-    return refuse(path + " holds several tools (" + list + "): choose one with --tool");
+    return core::invalid(path + " holds several tools (" + list + "): choose one with --tool");
   }
-  if (!wanted.empty() && std::find(tools.begin(), tools.end(), wanted) == tools.end()) return refuse(path + " has no tool " + wanted);
+  if (!wanted.empty() && std::find(tools.begin(), tools.end(), wanted) == tools.end()) return core::invalid(path + " has no tool " + wanted);
   out.tool = wanted.empty() ? (tools.empty() ? std::string("?") : tools.front()) : wanted;
   out.every_qz_zero = out.every_qz_zero && !out.poses.empty();
   return out;
@@ -110,8 +109,7 @@ core::Result<std::vector<SessionFrame>> read_session_frames(const std::string& p
   auto opened = io::CsvReader::open(path, {"sequence", "t_capture_ns", "t_dequeued_ns", "width", "height", "format"});
   if (!opened) {
     if (!std::filesystem::exists(path))
-      return core::Error{core::ErrorKind::invalid_argument,
-                         "cannot read " + path + " (a session is what lapnav capture --out writes)"};
+      return core::invalid("cannot read " + path + " (a session is what lapnav capture --out writes)");
     return opened.error();
   }
   io::CsvReader& row = opened.value();

@@ -38,9 +38,9 @@ std::vector<fs::path> image_files(const fs::path& dir) {
 }  // namespace
 
 core::Result<CollectedViews> views_from_images(const std::string& dir, const core::calib::Pattern& pattern, double max_blur) {
-  if (!fs::is_directory(dir)) return Error{ErrorKind::invalid_argument, "--images " + dir + ": not a directory"};
+  if (!fs::is_directory(dir)) return core::invalid("--images " + dir + ": not a directory");
   const auto files = image_files(dir);
-  if (files.empty()) return Error{ErrorKind::invalid_argument, "--images " + dir + ": no images (.png, .jpg, .bmp, .tif) in it"};
+  if (files.empty()) return core::invalid("--images " + dir + ": no images (.png, .jpg, .bmp, .tif) in it");
   CollectedViews c;
   for (std::size_t i = 0; i < files.size() && !hal::stop_requested(); ++i) {
     const std::string name = files[i].filename().string();
@@ -74,13 +74,13 @@ core::Result<CollectedViews> views_from_device(const LiveOptions& o, const core:
   unsigned w = 0, h = 0;
   char extra = 0;
   if (std::sscanf(o.size.c_str(), "%ux%u%c", &w, &h, &extra) != 2 || w == 0 || h == 0)
-    return Error{ErrorKind::invalid_argument, "--size: expected WIDTHxHEIGHT such as 720x576, got '" + o.size + "'"};
+    return core::invalid("--size: expected WIDTHxHEIGHT such as 720x576, got '" + o.size + "'");
   const std::uint32_t fourcc = camera::fourcc_from_name(o.format);
-  if (fourcc == 0) return Error{ErrorKind::invalid_argument, "--format: expected a four-character code such as YUYV, got '" + o.format + "'"};
+  if (fourcc == 0) return core::invalid("--format: expected a four-character code such as YUYV, got '" + o.format + "'");
   if (!o.save_dir.empty()) {
     std::error_code ec;
     fs::create_directories(o.save_dir, ec);
-    if (ec) return Error{ErrorKind::invalid_argument, "--save-views: cannot create " + o.save_dir + ": " + ec.message()};
+    if (ec) return core::invalid("--save-views: cannot create " + o.save_dir + ": " + ec.message());
   }
   auto source = make_video_source(o.device);
   if (!source) return source.error();

@@ -8,7 +8,7 @@ namespace lapnav::appliance {
 namespace {
 
 core::Error bad(std::string_view uri, const std::string& why) {
-  return core::Error{core::ErrorKind::invalid_argument, "--port '" + std::string(uri) + "': " + why};
+  return core::invalid("--port '" + std::string(uri) + "': " + why);
 }
 
 template <class T>

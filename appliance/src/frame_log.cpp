@@ -26,14 +26,14 @@ std::string layer_names(std::uint8_t layers) {
 }
 
 core::Error write_failed(const std::string& path) {
-  return core::Error{core::ErrorKind::invalid_argument, path + ": writing the frame log failed (" + std::strerror(errno) + ")"};
+  return core::invalid(path + ": writing the frame log failed (" + std::strerror(errno) + ")");
 }
 
 }  // namespace
 
 core::Result<std::unique_ptr<FrameLog>> FrameLog::open(const std::string& path, std::int64_t started_ns) {
   std::FILE* f = std::fopen(path.c_str(), "w");
-  if (!f) return core::Error{core::ErrorKind::invalid_argument, path + ": cannot write the frame log (" + std::strerror(errno) + ")"};
+  if (!f) return core::invalid(path + ": cannot write the frame log (" + std::strerror(errno) + ")");
   // Rows reach the file only at a flush, each batch in one write: a unit killed between two
   // flushes leaves whole rows behind.
   std::setvbuf(f, nullptr, _IOFBF, std::size_t{1} << 20);
@@ -84,7 +84,7 @@ core::Status FrameLog::close() {
   wake_.release();
   writer_.join();
   if (std::fclose(file_) != 0 && write_error_.empty()) write_error_ = write_failed(path_).message;
-  if (!write_error_.empty()) return core::Error{core::ErrorKind::invalid_argument, write_error_};
+  if (!write_error_.empty()) return core::invalid(write_error_);
   return {};
 }
 

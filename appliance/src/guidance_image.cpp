@@ -43,7 +43,7 @@ core::Status write_guidance(const std::string& path, const cv::Mat& rgb) {
   const std::string part = path + ".part.png";
   cv::Mat bgr;
   cv::cvtColor(rgb, bgr, cv::COLOR_RGB2BGR);
-  const core::Error cannot{core::ErrorKind::invalid_argument, "--preview: cannot write " + path};
+  const core::Error cannot = core::invalid("--preview: cannot write " + path);
   try {
     if (!cv::imwrite(part, bgr)) return cannot;
   } catch (const cv::Exception&) {

@@ -11,8 +11,6 @@ namespace {
 constexpr hal::ThreadSpec kControlsThread{"lapnav-controls", 0, -1};  // a person's press: no real-time need
 constexpr std::size_t kMaxLightChanges = 1 << 16;
 
-core::Error refuse(const std::string& why) { return core::Error{core::ErrorKind::invalid_argument, why}; }
-
 }  // namespace
 
 core::Result<std::unique_ptr<ControlsThread>> ControlsThread::start(const SceneConfig& scene, std::int64_t t0_ns, ControlsShared& shared,
@@ -29,10 +27,10 @@ core::Result<std::unique_ptr<ControlsThread>> ControlsThread::start(const SceneC
       unsigned vendor = 0, product = 0;
       char tail = 0;
       if (std::sscanf(f.device.c_str(), "hid:%4x:%4x%c", &vendor, &product, &tail) != 2)
-        return refuse(scene.path + ": controls.foot_switch.device '" + f.device + "': expected sim or hid:VVVV:PPPP (hex ids)");
+        return core::invalid(scene.path + ": controls.foot_switch.device '" + f.device + "': expected sim or hid:VVVV:PPPP (hex ids)");
       std::string why;
       t->foot_ = hal::open_hid_input(static_cast<std::uint16_t>(vendor), static_cast<std::uint16_t>(product), why);
-      if (!t->foot_) return refuse("controls.foot_switch: " + why);
+      if (!t->foot_) return core::invalid("controls.foot_switch: " + why);
     }
     t->foot_map_ = std::make_unique<core::ControlMapper>(f.pedals, c.debounce_ns);
   }
@@ -43,7 +41,7 @@ core::Result<std::unique_ptr<ControlsThread>> ControlsThread::start(const SceneC
     } else {
       std::string why;
       t->gpio_ = hal::open_gpio_lines(g.device, g.button_lines, g.led_lines, why);
-      if (!t->gpio_) return refuse("controls.gpio: " + why);
+      if (!t->gpio_) return core::invalid("controls.gpio: " + why);
     }
     t->gpio_map_ = std::make_unique<core::ControlMapper>(g.buttons, c.debounce_ns);
     t->leds_ = g.leds;

@@ -26,8 +26,6 @@
 namespace lapnav::appliance {
 namespace {
 
-core::Error refuse(const std::string& why) { return core::Error{core::ErrorKind::invalid_argument, why}; }
-
 void write_snapshot(const render::RenderTarget& target, long drawn, const std::string& out_dir) {
   char name[32];
   std::snprintf(name, sizeof name, "frame_%06ld.png", drawn);
@@ -128,13 +126,13 @@ core::Status RunLoop::State::open_devices() {
   const camera::CaptureRequest request{camera::fourcc_from_name(scene.video_format), scene.width, scene.height,
                                        scene.fps, 4};
   if (request.fourcc == 0)
-    return refuse(scene.path + ": video.format '" + scene.video_format + "' is not a four-character code");
+    return core::invalid(scene.path + ": video.format '" + scene.video_format + "' is not a four-character code");
   capture.emplace(*video.capture, clock, request);
   auto negotiated = capture->connect();
   if (!negotiated) return core::Error{negotiated.error().kind, scene.video_device + ": " + negotiated.error().message};
   mode = negotiated.value();
   if (mode.width != scene.width || mode.height != scene.height || mode.fourcc != request.fourcc)
-    return refuse(scene.video_device + ": " + camera::describe_adjustment(request, mode) + "; the scene's lens is for " +
+    return core::invalid(scene.video_device + ": " + camera::describe_adjustment(request, mode) + "; the scene's lens is for " +
                   scene.video_format + " " + std::to_string(scene.width) + "x" + std::to_string(scene.height));
   result.video_fps = mode.fps;
   result.video_mode = camera::fourcc_name(mode.fourcc) + " " + std::to_string(mode.width) + "x" +
@@ -349,7 +347,7 @@ core::Result<RunResult> RunLoop::finish() {
   result.link = s.supervisor->counters();
   result.capture = s.capture->counters();
   result.slot_overwritten = s.slot->overwritten();
-  if (s.video.painter_error && !s.video.painter_error->empty()) return refuse(*s.video.painter_error);
+  if (s.video.painter_error && !s.video.painter_error->empty()) return core::invalid(*s.video.painter_error);
   return std::move(result);
 }
 

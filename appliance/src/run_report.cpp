@@ -135,7 +135,7 @@ void print_run_summary(const SceneConfig& scene, const RunResult& run, const nlo
 
 core::Status write_captured_csv(const std::string& path, const RunResult& run) {
   FILE* f = std::fopen(path.c_str(), "w");
-  if (!f) return core::Error{core::ErrorKind::invalid_argument, path + ": cannot write the file"};
+  if (!f) return core::invalid(path + ": cannot write the file");
   std::fprintf(f, "t_capture_ns,sequence,x_mm,y_mm,z_mm,qw,qx,qy,qz,image\n");
   for (const auto& c : run.captured) {
     Eigen::Quaterniond q = c.T_field_sensor.rotation;
@@ -144,7 +144,7 @@ core::Status write_captured_csv(const std::string& path, const RunResult& run) {
     std::fprintf(f, "%lld,%u,%.4f,%.4f,%.4f,%.8f,%.8f,%.8f,%.8f,%s\n", static_cast<long long>(c.t_capture_ns), c.sequence, t.x(), t.y(), t.z(),
                  q.w(), q.x(), q.y(), q.z(), c.image.c_str());
   }
-  if (std::fclose(f) != 0) return core::Error{core::ErrorKind::invalid_argument, path + ": writing failed"};
+  if (std::fclose(f) != 0) return core::invalid(path + ": writing failed");
   return {};
 }
 

@@ -14,8 +14,6 @@
 namespace lapnav::appliance {
 namespace {
 
-core::Error refuse(const std::string& why) { return core::Error{core::ErrorKind::invalid_argument, why}; }
-
 // A seeded rigid error: `deg` about a random axis and `mm` along a random direction.
 core::Pose seeded_error(std::uint64_t seed, std::uint64_t which, double mm, double deg) {
   Eigen::Vector3d axis, direction;
@@ -29,7 +27,7 @@ core::Pose seeded_error(std::uint64_t seed, std::uint64_t which, double mm, doub
 core::Result<core::Pose> read_pose_file(const std::string& path, const char* key) {
   auto root = load_yaml(path, key);
   if (!root) return root.error();
-  if (!root.value()[key]) return refuse(path + ": no " + key + " in the file");
+  if (!root.value()[key]) return core::invalid(path + ": no " + key + " in the file");
   core::Pose p;
   if (auto s = read_pose(path, root.value(), "", key, p); !s) return s.error();
   return p;
@@ -53,7 +51,7 @@ core::Status load_calibrations(const SceneConfig& scene, SceneAssets& a) {
     if (!lens) return lens.error();
     a.lens = lens.value();
     if (a.lens.width != scene.width || a.lens.height != scene.height)
-      return refuse(scene.camera_calibration + ": calibrated for " + std::to_string(a.lens.width) + "x" + std::to_string(a.lens.height) +
+      return core::invalid(scene.camera_calibration + ": calibrated for " + std::to_string(a.lens.width) + "x" + std::to_string(a.lens.height) +
                     ", the scene's video is " + std::to_string(scene.width) + "x" + std::to_string(scene.height));
   }
   if (!scene.hand_eye.empty()) {
@@ -78,7 +76,7 @@ bool names(const std::vector<std::string>& list, const std::string& name) { retu
 core::Status check_names(const SceneConfig& scene, const char* field, const std::vector<std::string>& list, const core::LabelTable& table) {
   for (const auto& name : list)
     if (std::none_of(table.labels.begin(), table.labels.end(), [&](const core::Label& l) { return l.name == name; }))
-      return refuse(scene.path + ": " + field + ": no label named '" + name + "' in the label table");
+      return core::invalid(scene.path + ": " + field + ": no label named '" + name + "' in the label table");
   return {};
 }
 
@@ -86,7 +84,7 @@ core::Status build_meshes(const SceneConfig& scene, const core::Volume& labels, 
   for (const core::Label& l : table.labels) {
     if (!scene.shown_labels.empty() && !names(scene.shown_labels, l.name)) continue;
     auto s = core::label_surface(labels, l.value, {.triangle_budget = scene.triangle_budget});
-    if (!s) return refuse("label '" + l.name + "': " + s.error().message);
+    if (!s) return core::invalid("label '" + l.name + "': " + s.error().message);
     if (s.value().mesh.indices.empty()) {
       spdlog::warn("label '{}' has no voxels: nothing to draw", l.name);
       continue;
@@ -104,9 +102,9 @@ core::Result<core::IndexBox> volume_crop(const SceneConfig& scene, const core::V
   for (const core::Label& l : table.labels)
     if (names(scene.volume_crop_labels, l.name)) values.push_back(l.value);
   const auto box = core::label_bounds(labels, values);
-  if (!box) return refuse(scene.path + ": patient.volume_crop: the labels it names have no voxels in " + scene.labels);
+  if (!box) return core::invalid(scene.path + ": patient.volume_crop: the labels it names have no voxels in " + scene.labels);
   const auto in_ct = core::box_in(labels.geometry, *box, ct.geometry);
-  if (!in_ct) return refuse(scene.path + ": patient.volume_crop: the labels it names lie outside the CT (" + scene.ct + ")");
+  if (!in_ct) return core::invalid(scene.path + ": patient.volume_crop: the labels it names lie outside the CT (" + scene.ct + ")");
   return *in_ct;
 }
 

@@ -12,8 +12,6 @@
 namespace lapnav::appliance {
 namespace {
 
-core::Error refuse(const std::string& why) { return core::Error{core::ErrorKind::invalid_argument, why}; }
-
 // --port auto: the one USB-serial bridge that could be a tracker, or a clear refusal.
 std::optional<std::string> find_port(std::string& why) {
   std::vector<hal::UsbSerialCandidate> found;
@@ -39,13 +37,13 @@ core::Result<TrackerLink> open_tracker_link(const TrackerLinkOptions& o) {
   const DeviceUri& dev = uri.value();
   const std::string kind = !o.tracker.empty() ? o.tracker : dev.sim_protocol.empty() ? "aurora" : dev.sim_protocol;
   if (!dev.sim_protocol.empty() && dev.sim_protocol != kind)
-    return refuse("--port sim:" + dev.sim_protocol + " cannot be driven with --tracker " + kind);
+    return core::invalid("--port sim:" + dev.sim_protocol + " cannot be driven with --tracker " + kind);
   TrackerLink link;
   std::string port_path = dev.path;
   if (dev.kind == DeviceUri::Kind::automatic) {
     std::string why;
     auto p = find_port(why);
-    if (!p) return refuse(why);
+    if (!p) return core::invalid(why);
     port_path = *p;
     spdlog::info("using {}", port_path);
   } else if (dev.kind == DeviceUri::Kind::simulated) {

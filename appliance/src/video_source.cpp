@@ -16,7 +16,7 @@ namespace lapnav::appliance {
 namespace {
 
 core::Error refuse(const std::string& spec, const std::string& why) {
-  return core::Error{core::ErrorKind::invalid_argument, "--device " + spec + ": " + why};
+  return core::invalid("--device " + spec + ": " + why);
 }
 
 // A simulated target's motion from `hold_ms=N&move_ms=N&seed=N` (each optional).

@@ -6,8 +6,7 @@ namespace lapnav::appliance {
 
 core::Error config_error(const std::string& path, const YAML::Mark& mark, const std::string& field,
                          const std::string& what) {
-  return core::Error{core::ErrorKind::invalid_argument,
-                     path + ":" + std::to_string(mark.line + 1) + ": field '" + field + "': " + what};
+  return core::invalid(path + ":" + std::to_string(mark.line + 1) + ": field '" + field + "': " + what);
 }
 
 core::Status check_keys(const std::string& path, const YAML::Node& node, const std::string& name,
@@ -27,7 +26,7 @@ core::Result<YAML::Node> load_yaml(const std::string& path, const std::string& n
   try {
     return YAML::LoadFile(path);
   } catch (const YAML::BadFile&) {
-    return core::Error{core::ErrorKind::invalid_argument, path + ": cannot read the file"};
+    return core::invalid(path + ": cannot read the file");
   } catch (const YAML::ParserException& e) {
     return config_error(path, e.mark, name, "not valid YAML: " + e.msg);
   }

@@ -25,7 +25,7 @@ core::Status write_camera_calibration(const std::string& path, const core::calib
                                       const CameraFileInfo& info) {
   try {
     cv::FileStorage fs(path, cv::FileStorage::WRITE | cv::FileStorage::FORMAT_YAML);
-    if (!fs.isOpened()) return core::Error{core::ErrorKind::invalid_argument, "cannot write " + path};
+    if (!fs.isOpened()) return core::invalid("cannot write " + path);
     const core::CameraModel& m = c.camera;
     fs << "image_width" << static_cast<int>(m.width) << "image_height" << static_cast<int>(m.height);
     fs << "camera_matrix" << cv::Mat(core::calib::camera_matrix(m));
@@ -51,49 +51,48 @@ core::Status write_camera_calibration(const std::string& path, const core::calib
     fs << "]";
     fs.release();
   } catch (const cv::Exception& e) {
-    return core::Error{core::ErrorKind::invalid_argument, "cannot write " + path + ": " + e.what()};
+    return core::invalid("cannot write " + path + ": " + e.what());
   }
   return {};
 }
 
 core::Result<core::CameraModel> read_camera_model(const std::string& path) {
-  const auto refuse = [&](const std::string& what) { return core::Error{core::ErrorKind::invalid_argument, path + ": " + what}; };
   try {
-    if (!std::filesystem::is_regular_file(path)) return refuse("no such file");
+    if (!std::filesystem::is_regular_file(path)) return core::invalid(path, "no such file");
     // YAML only, as lapnav writes them: OpenCV 4.6's XML reader dereferences null on some
     // malformed headers (found by tests/fuzz/fuzz_text_inputs), and would choose it by content.
     std::ifstream head(path, std::ios::binary);
     char first = ' ';
     while (head.get(first) && std::isspace(static_cast<unsigned char>(first))) {
     }
-    if (first == '<' || first == '{') return refuse("is XML or JSON; camera files are YAML, as lapnav calibrate writes them");
+    if (first == '<' || first == '{') return core::invalid(path, "is XML or JSON; camera files are YAML, as lapnav calibrate writes them");
     cv::FileStorage fs(path, cv::FileStorage::READ | cv::FileStorage::FORMAT_YAML);
-    if (!fs.isOpened()) return refuse("cannot be read as an OpenCV calibration file");
+    if (!fs.isOpened()) return core::invalid(path, "cannot be read as an OpenCV calibration file");
     cv::Mat k, d;
     fs["camera_matrix"] >> k;
     fs["distortion_coefficients"] >> d;
     const cv::FileNode w = fs["image_width"], h = fs["image_height"], lens = fs["lens_model"];
     const bool fisheye = lens.isString() && lens.string() == "fisheye";
     if (!lens.empty() && (!lens.isString() || (lens.string() != "standard" && lens.string() != "rational" && !fisheye)))
-      return refuse("lens_model must be standard, rational or fisheye");
-    if (k.empty()) return refuse("camera_matrix is missing");
-    if (k.rows != 3 || k.cols != 3) return refuse("camera_matrix must be 3x3");
-    if (d.empty()) return refuse("distortion_coefficients is missing");
-    if (fisheye && d.total() != 4) return refuse("distortion_coefficients of a fisheye lens must hold 4 numbers (k1..k4)");
-    if (d.total() != 4 && d.total() != 5 && d.total() != 8) return refuse("distortion_coefficients must hold 4, 5 or 8 numbers");
+      return core::invalid(path, "lens_model must be standard, rational or fisheye");
+    if (k.empty()) return core::invalid(path, "camera_matrix is missing");
+    if (k.rows != 3 || k.cols != 3) return core::invalid(path, "camera_matrix must be 3x3");
+    if (d.empty()) return core::invalid(path, "distortion_coefficients is missing");
+    if (fisheye && d.total() != 4) return core::invalid(path, "distortion_coefficients of a fisheye lens must hold 4 numbers (k1..k4)");
+    if (d.total() != 4 && d.total() != 5 && d.total() != 8) return core::invalid(path, "distortion_coefficients must hold 4, 5 or 8 numbers");
     if (!w.isInt() || !h.isInt() || static_cast<int>(w) <= 0 || static_cast<int>(h) <= 0)
-      return refuse("image_width and image_height must be positive integers");
+      return core::invalid(path, "image_width and image_height must be positive integers");
     k.convertTo(k, CV_64F);
     d.convertTo(d, CV_64F);
-    if (!cv::checkRange(k) || !cv::checkRange(d)) return refuse("camera_matrix and distortion_coefficients must be finite");
+    if (!cv::checkRange(k) || !cv::checkRange(d)) return core::invalid(path, "camera_matrix and distortion_coefficients must be finite");
     core::CameraModel m;
     m.width = static_cast<std::uint32_t>(static_cast<int>(w));
     m.height = static_cast<std::uint32_t>(static_cast<int>(h));
     m.fx = k.at<double>(0, 0), m.skew = k.at<double>(0, 1), m.cx = k.at<double>(0, 2);
     m.fy = k.at<double>(1, 1), m.cy = k.at<double>(1, 2);
-    if (!(m.fx > 0) || !(m.fy > 0)) return refuse("camera_matrix: the focal lengths must be positive");
+    if (!(m.fx > 0) || !(m.fy > 0)) return core::invalid(path, "camera_matrix: the focal lengths must be positive");
     if (k.at<double>(1, 0) != 0 || k.at<double>(2, 0) != 0 || k.at<double>(2, 1) != 0 || k.at<double>(2, 2) != 1)
-      return refuse("camera_matrix must be upper triangular with a 1 in its corner");
+      return core::invalid(path, "camera_matrix must be upper triangular with a 1 in its corner");
     const auto c = [&](int i) { return i < static_cast<int>(d.total()) ? d.at<double>(i) : 0.0; };
     if (fisheye) {
       m.distortion = core::DistortionModel::fisheye;
@@ -103,7 +102,7 @@ core::Result<core::CameraModel> read_camera_model(const std::string& path) {
     }
     return m;
   } catch (const cv::Exception& e) {
-    return refuse(std::string("not an OpenCV calibration file (") + e.err + ")");
+    return core::invalid(path, std::string("not an OpenCV calibration file (") + e.err + ")");
   }
 }
 

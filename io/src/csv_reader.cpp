@@ -8,8 +8,6 @@
 namespace lapnav::io {
 namespace {
 
-core::Error invalid(std::string message) { return {core::ErrorKind::invalid_argument, std::move(message)}; }
-
 bool is_space(char c) { return c == ' ' || c == '\t'; }
 
 std::string_view trim(std::string_view s) {
@@ -74,11 +72,11 @@ CsvReader::CsvReader(std::string path, std::vector<std::string> names)
 
 core::Result<CsvReader> CsvReader::open(const std::string& path, std::vector<std::string> columns) {
   CsvReader r(path, std::move(columns));
-  if (!*r.in_) return invalid(path + ": cannot be read (" + std::strerror(errno) + ")");
+  if (!*r.in_) return core::invalid(path + ": cannot be read (" + std::strerror(errno) + ")");
   const std::string expected = joined(r.names_);
   auto got = r.read_fields();
   if (!got) return got.error();
-  if (!got.value()) return invalid(path + ": empty, expected the header " + expected);
+  if (!got.value()) return core::invalid(path + ": empty, expected the header " + expected);
   if (r.fields_.size() != r.names_.size())
     return r.row_error("expected the header " + expected + ": " + std::to_string(r.names_.size()) + " columns, got " +
                        std::to_string(r.fields_.size()));
@@ -101,7 +99,7 @@ core::Result<bool> CsvReader::read_fields() {
   }
   if (in_->bad() && !read_failed_) {
     read_failed_ = true;
-    return invalid(path_ + ": read failed after line " + std::to_string(line_number_));
+    return core::invalid(path_ + ": read failed after line " + std::to_string(line_number_));
   }
   return false;
 }
@@ -136,11 +134,11 @@ core::Error CsvReader::error(std::size_t column, std::string_view what, bool quo
   std::string m = path_ + ":" + std::to_string(line_number_) + ": column '" + names_[column] + "': ";
   m += what;
   if (quote_field) m += ", got '" + fields_[column] + "'";
-  return invalid(std::move(m));
+  return core::invalid(std::move(m));
 }
 
 core::Error CsvReader::row_error(std::string_view what) const {
-  return invalid(path_ + ":" + std::to_string(line_number_) + ": " + std::string(what));
+  return core::invalid(path_ + ":" + std::to_string(line_number_) + ": " + std::string(what));
 }
 
 }  // namespace lapnav::io

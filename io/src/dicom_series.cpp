@@ -63,10 +63,6 @@ struct SeriesGeometry {
   std::size_t columns = 0, rows = 0;
 };
 
-core::Error refuse(const std::string& where, const std::string& what) {
-  return core::Error{core::ErrorKind::invalid_argument, where + ": " + what};
-}
-
 // The output voxel type that holds every rescaled value exactly: the smallest signed integer
 // type when slopes and intercepts are integers, else float.
 core::VoxelType output_type(const std::vector<Slice>& slices, const gdcm::PixelFormat& format) {
@@ -104,26 +100,26 @@ core::Status read_pixels(const Slice& s, std::size_t k, const SeriesGeometry& g,
   gdcm::Trace::SetWarningStream(gdcm_warnings);
   const bool read = reader.Read();
   gdcm::Trace::SetWarningStream(std::cerr);
-  if (!read) return refuse(s.path.string(), "its pixel data cannot be read (truncated or corrupt)");
+  if (!read) return core::invalid(s.path.string(), "its pixel data cannot be read (truncated or corrupt)");
   if (gdcm_warnings.str().find("Incomplete Pixel Data") != std::string::npos)
-    return refuse(s.path.string(), "its pixel data is shorter than its header says (truncated)");
+    return core::invalid(s.path.string(), "its pixel data is shorter than its header says (truncated)");
   const gdcm::Image& image = reader.GetImage();
   const gdcm::PixelFormat& pf = image.GetPixelFormat();
   if (pf.GetSamplesPerPixel() != 1 || image.GetPhotometricInterpretation().GetSamplesPerPixel() != 1)
-    return refuse(s.path.string(), "is a colour image; a CT series is monochrome");
+    return core::invalid(s.path.string(), "is a colour image; a CT series is monochrome");
   if (image.GetNumberOfDimensions() != 2 && image.GetDimension(2) != 1)
-    return refuse(s.path.string(), "holds several frames (multi-frame DICOM is not supported)");
+    return core::invalid(s.path.string(), "holds several frames (multi-frame DICOM is not supported)");
   if (image.GetDimension(0) != g.columns || image.GetDimension(1) != g.rows || pf.GetBitsAllocated() != format.GetBitsAllocated() ||
       pf.GetBitsStored() != format.GetBitsStored() || pf.GetPixelRepresentation() != format.GetPixelRepresentation())
-    return refuse(s.path.string(), "has a different image size or pixel format from the series' first slice");
+    return core::invalid(s.path.string(), "has a different image size or pixel format from the series' first slice");
   const std::size_t pixels = g.columns * g.rows, bytes = pf.GetBitsAllocated() / 8;
   // Native (uncompressed) pixel data shorter than the image: GDCM 3.0's RAW codec would read
   // past its end (found by fuzzing); compressed data comes as fragments and its codec checks.
   if (const gdcm::ByteValue* native = image.GetDataElement().GetByteValue(); native && native->GetLength() < pixels * bytes)
-    return refuse(s.path.string(), "its pixel data is shorter than its rows and columns need (truncated or corrupt)");
+    return core::invalid(s.path.string(), "its pixel data is shorter than its rows and columns need (truncated or corrupt)");
   std::vector<char> buffer(image.GetBufferLength());
   if (bytes == 0 || buffer.size() < pixels * bytes || !image.GetBuffer(buffer.data()))
-    return refuse(s.path.string(), "its pixel data is shorter than its rows and columns need (truncated)");
+    return core::invalid(s.path.string(), "its pixel data is shorter than its rows and columns need (truncated)");
   const int bits = pf.GetBitsStored();
   const bool is_signed = pf.GetPixelRepresentation() == 1;
   const auto rescale = [&](auto* out) {
@@ -162,7 +158,7 @@ core::Result<VolumeFile> read_dicom_series(const std::string& path, const Volume
   std::vector<std::string> files;
   for (const auto& entry : fs::directory_iterator(folder, ec))
     if (entry.is_regular_file()) files.push_back((folder / entry.path().filename()).string());
-  if (ec) return refuse(path, "cannot be listed: " + ec.message());
+  if (ec) return core::invalid(path, "cannot be listed: " + ec.message());
   std::sort(files.begin(), files.end());
 
   gdcm::Scanner scan;
@@ -173,13 +169,13 @@ core::Result<VolumeFile> read_dicom_series(const std::string& path, const Volume
   // be answered for by its neighbours (GDCM aborts on some files in /etc, for one).
   if (!is_folder) {
     const std::string key = (folder / fs::path(path).filename()).string();
-    if (!scan.Scan({key}) || !scan.IsKey(key.c_str())) return refuse(path, "is not a DICOM file");
+    if (!scan.Scan({key}) || !scan.IsKey(key.c_str())) return core::invalid(path, "is not a DICOM file");
   }
-  if (!scan.Scan(files)) return refuse(path, "cannot be scanned for DICOM files");
+  if (!scan.Scan(files)) return core::invalid(path, "cannot be scanned for DICOM files");
   std::map<std::string, std::vector<std::string>> series;
   for (const std::string& f : files)
     if (scan.IsKey(f.c_str())) series[trimmed(scan.GetValue(f.c_str(), series_uid_tag))].push_back(f);
-  if (series.empty() && is_folder) return refuse(path, "holds no DICOM file");
+  if (series.empty() && is_folder) return core::invalid(path, "holds no DICOM file");
 
   std::string uid = options.series_uid;
   if (!is_folder) {  // one file: the series it belongs to
@@ -187,9 +183,9 @@ core::Result<VolumeFile> read_dicom_series(const std::string& path, const Volume
     if (uid.empty()) uid = trimmed(scan.GetValue(key.c_str(), series_uid_tag));
   }
   if (uid.empty() && series.size() > 1)
-    return refuse(path, "holds " + std::to_string(series.size()) + " series; choose one by its UID: " + list_series(series, scan));
+    return core::invalid(path, "holds " + std::to_string(series.size()) + " series; choose one by its UID: " + list_series(series, scan));
   if (uid.empty()) uid = series.begin()->first;
-  if (!series.count(uid)) return refuse(path, "holds no series with UID " + uid + "; it holds " + list_series(series, scan));
+  if (!series.count(uid)) return core::invalid(path, "holds no series with UID " + uid + "; it holds " + list_series(series, scan));
   const std::vector<std::string>& names = series[uid];
 
   // Geometry from the first slice; every other must agree (PS3.3 C.7.6.2: IOP, pixel spacing).
@@ -206,19 +202,19 @@ core::Result<VolumeFile> read_dicom_series(const std::string& path, const Volume
                               spacing = numbers(value(pixel_spacing_tag)), rows = numbers(value(rows_tag)),
                               columns = numbers(value(columns_tag)), tilt = numbers(value(tilt_tag)),
                               frames = numbers(value(frames_tag));
-    if (position.size() != 3) return refuse(where, "has no usable Image Position (Patient) (0020,0032)");
-    if (orientation.size() != 6) return refuse(where, "has no usable Image Orientation (Patient) (0020,0037)");
-    if (spacing.size() != 2 || spacing[0] <= 0 || spacing[1] <= 0) return refuse(where, "has no usable Pixel Spacing (0028,0030)");
+    if (position.size() != 3) return core::invalid(where, "has no usable Image Position (Patient) (0020,0032)");
+    if (orientation.size() != 6) return core::invalid(where, "has no usable Image Orientation (Patient) (0020,0037)");
+    if (spacing.size() != 2 || spacing[0] <= 0 || spacing[1] <= 0) return core::invalid(where, "has no usable Pixel Spacing (0028,0030)");
     if (!tilt.empty() && std::abs(tilt[0]) > 1e-3)
-      return refuse(where, sentence("was acquired with the gantry tilted by %.2f degrees (0018,1120); resample the series to "
+      return core::invalid(where, sentence("was acquired with the gantry tilted by %.2f degrees (0018,1120); resample the series to "
                                     "untilted slices first (the overlay's geometry assumes none)", tilt[0]));
-    if (!frames.empty() && frames[0] > 1) return refuse(where, "holds several frames (multi-frame DICOM is not supported)");
+    if (!frames.empty() && frames[0] > 1) return core::invalid(where, "holds several frames (multi-frame DICOM is not supported)");
     if (slices.empty()) {
       first_orientation = orientation;
       g.row = Eigen::Vector3d(orientation[0], orientation[1], orientation[2]);
       g.column = Eigen::Vector3d(orientation[3], orientation[4], orientation[5]);
       if (std::abs(g.row.norm() - 1) > 1e-3 || std::abs(g.column.norm() - 1) > 1e-3 || std::abs(g.row.dot(g.column)) > 1e-3)
-        return refuse(where, "has Image Orientation (Patient) whose row and column cosines are not orthonormal");
+        return core::invalid(where, "has Image Orientation (Patient) whose row and column cosines are not orthonormal");
       g.row.normalize();
       g.column = (g.column - g.column.dot(g.row) * g.row).normalized();
       g.normal = g.row.cross(g.column);
@@ -231,21 +227,21 @@ core::Result<VolumeFile> read_dicom_series(const std::string& path, const Volume
     } else {
       for (int a = 0; a < 6; ++a)
         if (std::abs(orientation[a] - first_orientation[a]) > 1e-4)
-          return refuse(where, "is oriented differently from " + name_of(names.front()) + " (Image Orientation (Patient))");
+          return core::invalid(where, "is oriented differently from " + name_of(names.front()) + " (Image Orientation (Patient))");
       if (std::abs(spacing[1] - g.spacing_i) > 1e-6 || std::abs(spacing[0] - g.spacing_j) > 1e-6)
-        return refuse(where, "has a different Pixel Spacing from " + name_of(names.front()));
+        return core::invalid(where, "has a different Pixel Spacing from " + name_of(names.front()));
       if (rows.empty() || columns.empty() || rows[0] != static_cast<double>(g.rows) || columns[0] != static_cast<double>(g.columns))
-        return refuse(where, "has a different number of rows or columns from " + name_of(names.front()));
+        return core::invalid(where, "has a different number of rows or columns from " + name_of(names.front()));
     }
     Slice s{name_of(f), f, Eigen::Vector3d(position[0], position[1], position[2])};
     s.along_normal = g.normal.dot(s.position);
     const std::vector<double> slope = numbers(value(slope_tag)), intercept = numbers(value(intercept_tag));
     if (!slope.empty()) s.slope = slope[0];
     if (!intercept.empty()) s.intercept = intercept[0];
-    if (s.slope == 0) return refuse(where, "has a Rescale Slope (0028,1053) of 0");
+    if (s.slope == 0) return core::invalid(where, "has a Rescale Slope (0028,1053) of 0");
     slices.push_back(s);
   }
-  if (g.rows == 0 || g.columns == 0) return refuse(path, "has slices without Rows or Columns");
+  if (g.rows == 0 || g.columns == 0) return core::invalid(path, "has slices without Rows or Columns");
   std::sort(slices.begin(), slices.end(), [](const Slice& a, const Slice& b) { return a.along_normal < b.along_normal; });
 
   // Spacing from positions: every step equal (within 1 % or 0.02 mm), no two slices at one place.
@@ -263,14 +259,14 @@ core::Result<VolumeFile> read_dicom_series(const std::string& path, const Volume
     for (std::size_t k = 0; k < steps.size(); ++k) {
       const std::string pair = slices[k].file + " and " + slices[k + 1].file;
       if (steps[k] < tolerance)
-        return refuse(path, sentence("holds two slices at the same position (%.2f mm along the normal): ", slices[k].along_normal) +
+        return core::invalid(path, sentence("holds two slices at the same position (%.2f mm along the normal): ", slices[k].along_normal) +
                                 pair + " (a duplicated slice)");
       const double ratio = steps[k] / spacing_k;
       if (std::abs(steps[k] - spacing_k) <= tolerance) continue;
       if (ratio > 1.5 && std::abs(ratio - std::round(ratio)) < 0.1)
-        return refuse(path, sentence("is missing %.0f slice(s) between ", std::round(ratio) - 1) + pair +
+        return core::invalid(path, sentence("is missing %.0f slice(s) between ", std::round(ratio) - 1) + pair +
                                 sentence(" (%.2f mm apart, the series' spacing is %.2f mm)", steps[k], spacing_k));
-      return refuse(path, "has non-uniform slice spacing: " + pair +
+      return core::invalid(path, "has non-uniform slice spacing: " + pair +
                               sentence(" are %.3f mm apart, the others %.3f mm", steps[k], spacing_k));
     }
     // Positions that step sideways as well as along the normal: a tilted gantry or a sheared stack.
@@ -278,7 +274,7 @@ core::Result<VolumeFile> read_dicom_series(const std::string& path, const Volume
       const Eigen::Vector3d d = s.position - slices.front().position;
       const double sideways = (d - d.dot(g.normal) * g.normal).norm();
       if (sideways > 0.05)
-        return refuse(path, sentence("has slices that step sideways (%.2f mm by ", sideways) + s.file +
+        return core::invalid(path, sentence("has slices that step sideways (%.2f mm by ", sideways) + s.file +
                                 sentence(", %.2f degrees off the normal): a tilted gantry or a sheared stack, which the overlay's "
                                          "geometry does not support",
                                          std::atan2(sideways, std::abs(d.dot(g.normal))) * 180 / std::numbers::pi));
@@ -297,13 +293,13 @@ core::Result<VolumeFile> read_dicom_series(const std::string& path, const Volume
   geometry.origin_mm = slices.front().position;
   geometry.direction << g.row, g.column, g.normal;
 
-  if (const auto why = geometry.invalid()) return refuse(path, *why);  // before allocating what the headers claim
+  if (const auto why = geometry.invalid()) return core::invalid(path, *why);  // before allocating what the headers claim
   gdcm::ImageReader first;
   first.SetFileName(slices.front().path.c_str());
-  if (!first.Read()) return refuse(slices.front().path.string(), "its pixel data cannot be read (truncated or corrupt)");
+  if (!first.Read()) return core::invalid(slices.front().path.string(), "its pixel data cannot be read (truncated or corrupt)");
   const gdcm::PixelFormat format = first.GetImage().GetPixelFormat();
   if (format.GetBitsAllocated() != 8 && format.GetBitsAllocated() != 16 && format.GetBitsAllocated() != 32)
-    return refuse(slices.front().path.string(), "has pixels of an unsupported size");
+    return core::invalid(slices.front().path.string(), "has pixels of an unsupported size");
   out.volume = core::Volume::zeros(geometry, output_type(slices, format));
   for (std::size_t k = 0; k < slices.size(); ++k)
     if (const core::Status s = read_pixels(slices[k], k, g, format, out.volume); !s) return s.error();

@@ -26,7 +26,7 @@ core::Result<std::vector<core::registration::Fiducial>> read_fiducials(const std
     return {};
   });
   if (!read) return read.error();
-  if (out.empty()) return core::Error{core::ErrorKind::invalid_argument, path + ": holds no points"};
+  if (out.empty()) return core::invalid(path + ": holds no points");
   return out;
 }
 
@@ -38,7 +38,7 @@ core::Status write_fiducials(const std::string& path, const std::vector<core::re
     std::snprintf(row, sizeof row, ",%.4f,%.4f,%.4f\n", p.position_mm.x(), p.position_mm.y(), p.position_mm.z());
     out << p.name << row;
   }
-  if (!out) return core::Error{core::ErrorKind::invalid_argument, "cannot write " + path};
+  if (!out) return core::invalid("cannot write " + path);
   return {};
 }
 

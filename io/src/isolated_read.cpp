@@ -124,14 +124,14 @@ std::optional<core::Result<VolumeFile>> receive(Reader& r) {
 
 core::Result<VolumeFile> read_in_child(const std::string& path, const std::function<core::Result<VolumeFile>()>& read,
                                        double time_limit_s) {
-  if (!(time_limit_s > 0) || !std::isfinite(time_limit_s)) return refuse(path, "cannot be read: the read's time limit must be positive");
+  if (!(time_limit_s > 0) || !std::isfinite(time_limit_s)) return core::invalid(path, "cannot be read: the read's time limit must be positive");
   int fds[2];
-  if (::pipe(fds) != 0) return refuse(path, std::string("cannot be read: pipe: ") + std::strerror(errno));
+  if (::pipe(fds) != 0) return core::invalid(path, std::string("cannot be read: pipe: ") + std::strerror(errno));
   const pid_t child = ::fork();
   if (child < 0) {
     ::close(fds[0]);
     ::close(fds[1]);
-    return refuse(path, std::string("cannot be read: fork: ") + std::strerror(errno));
+    return core::invalid(path, std::string("cannot be read: fork: ") + std::strerror(errno));
   }
   if (child == 0) {
     // A fault in the library ends the child plainly, whatever handlers the parent installed.
@@ -157,12 +157,12 @@ core::Result<VolumeFile> read_in_child(const std::string& path, const std::funct
   while (::waitpid(child, &status, 0) < 0 && errno == EINTR) {
   }
   if (r.expired())
-    return refuse(path, core::sentence("is probably corrupt: reading it took longer than %g s and was given up (a corrupt "
+    return core::invalid(path, core::sentence("is probably corrupt: reading it took longer than %g s and was given up (a corrupt "
                                        "length makes the format library allocate gigabytes)",
                                        time_limit_s));
   if (WIFSIGNALED(status))
-    return refuse(path, "is corrupt: the format library reading it stopped (" + std::string(strsignal(WTERMSIG(status))) + ")");
-  if (!result) return refuse(path, "cannot be read: the reader's result did not arrive");
+    return core::invalid(path, "is corrupt: the format library reading it stopped (" + std::string(strsignal(WTERMSIG(status))) + ")");
+  if (!result) return core::invalid(path, "cannot be read: the reader's result did not arrive");
   return std::move(*result);
 }
 

@@ -55,16 +55,16 @@ bool read_whole(MetaImage& image, const std::string& path, std::vector<std::byte
 
 core::Result<VolumeFile> read_metaimage(const std::string& path) {
   MetaImage image;
-  if (!image.Read(path.c_str(), false)) return refuse(path, "is not a readable MetaImage header");  // the header alone first
+  if (!image.Read(path.c_str(), false)) return core::invalid(path, "is not a readable MetaImage header");  // the header alone first
   VolumeFile out;
   out.format = "MetaImage";
   const int dims = image.NDims();
   if (dims < 2 || dims > 4 || (dims == 4 && image.DimSize(3) != 1))
-    return refuse(path, "has " + std::to_string(dims) + " axes; a volume has 3");
+    return core::invalid(path, "has " + std::to_string(dims) + " axes; a volume has 3");
   if (image.ElementNumberOfChannels() != 1)
-    return refuse(path, "has " + std::to_string(image.ElementNumberOfChannels()) + " values per voxel; a volume has one");
+    return core::invalid(path, "has " + std::to_string(image.ElementNumberOfChannels()) + " values per voxel; a volume has one");
   const std::optional<core::VoxelType> type = voxel_type(image.ElementType());
-  if (!type) return refuse(path, "holds voxels of a type lapnav does not read (only 8-, 16- and 32-bit integers and 32-bit floats)");
+  if (!type) return core::invalid(path, "holds voxels of a type lapnav does not read (only 8-, 16- and 32-bit integers and 32-bit floats)");
   core::VolumeGeometry g;
   g.size = {1, 1, 1};
   const int axes = std::min(dims, 3);
@@ -75,9 +75,9 @@ core::Result<VolumeFile> read_metaimage(const std::string& path) {
     for (int r = 0; r < axes; ++r) g.direction(r, a) = image.TransformMatrix(a, r);
   }
   if (dims == 2) out.warnings.push_back("it is 2D: read as one slice 1 mm thick");
-  if (const auto why = g.invalid()) return refuse(path, *why);
+  if (const auto why = g.invalid()) return core::invalid(path, *why);
   out.volume = core::Volume::zeros(g, *type);
-  if (!read_whole(image, path, out.volume.data)) return refuse(path, std::string("MetaImage: ") + truncated);
+  if (!read_whole(image, path, out.volume.data)) return core::invalid(path, std::string("MetaImage: ") + truncated);
   return out;
 }
 
@@ -94,7 +94,7 @@ core::Status write_metaimage(const std::string& path, const core::Volume& volume
   image.CompressedData(false);
   // .mhd: the voxels beside it as NAME.raw; .mha: after the header (LOCAL).
   const std::string data = path.ends_with(".mhd") ? std::filesystem::path(path).stem().string() + ".raw" : "LOCAL";
-  if (!image.Write(path.c_str(), data.c_str())) return refuse(path, "cannot be written as MetaImage");
+  if (!image.Write(path.c_str(), data.c_str())) return core::invalid(path, "cannot be written as MetaImage");
   return {};
 }
 

@@ -90,13 +90,13 @@ bool whole_on_disk(const nifti_image& n) {
 core::Result<VolumeFile> read_nifti(const std::string& path) {
   nifti_set_debug_level(0);  // lapnav says what was wrong, in one sentence
   NiftiPointer nifti(nifti_image_read(path.c_str(), 0), nifti_image_free);  // the header alone first
-  if (!nifti) return refuse(path, "is not a readable NIfTI-1 file");
+  if (!nifti) return core::invalid(path, "is not a readable NIfTI-1 file");
   nifti_image& n = *nifti;
-  if (n.ndim < 2 || n.ndim > 7) return refuse(path, "has " + std::to_string(n.ndim) + " axes; a volume has 3");
+  if (n.ndim < 2 || n.ndim > 7) return core::invalid(path, "has " + std::to_string(n.ndim) + " axes; a volume has 3");
   for (int a = 4; a <= n.ndim; ++a)
-    if (n.dim[a] != 1) return refuse(path, "has " + std::to_string(n.ndim) + " axes; a volume has 3 (time series and vectors are not supported)");
+    if (n.dim[a] != 1) return core::invalid(path, "has " + std::to_string(n.ndim) + " axes; a volume has 3 (time series and vectors are not supported)");
   const std::optional<core::VoxelType> stored = voxel_type(n.datatype);
-  if (!stored) return refuse(path, std::string("holds ").append(nifti_datatype_string(n.datatype)).append(" voxels, which lapnav does not read"));
+  if (!stored) return core::invalid(path, std::string("holds ").append(nifti_datatype_string(n.datatype)).append(" voxels, which lapnav does not read"));
   VolumeFile out;
   out.format = "NIfTI";
   core::VolumeGeometry g;
@@ -118,8 +118,8 @@ core::Result<VolumeFile> read_nifti(const std::string& path) {
     out.warnings.push_back("it gives neither sform nor qform: the axes are taken as L, P, S and the origin as 0");
   }
   if (n.ndim == 2) out.warnings.push_back("it is 2D: read as one slice");
-  if (const auto why = g.invalid()) return refuse(path, *why);
-  if (!whole_on_disk(n) || nifti_image_load(&n) < 0) return refuse(path, std::string("NIfTI: ") + truncated);
+  if (const auto why = g.invalid()) return core::invalid(path, *why);
+  if (!whole_on_disk(n) || nifti_image_load(&n) < 0) return core::invalid(path, std::string("NIfTI: ") + truncated);
   const bool rescaled = n.scl_slope != 0 && (n.scl_slope != 1 || n.scl_inter != 0);
   if (n.datatype == DT_FLOAT64) out.warnings.push_back("its doubles are kept as floats (7 significant digits)");
   if (rescaled || n.datatype == DT_FLOAT64) {
@@ -127,7 +127,7 @@ core::Result<VolumeFile> read_nifti(const std::string& path) {
     rescale(n, out.volume.voxels<float>(), rescaled ? n.scl_slope : 1, rescaled ? n.scl_inter : 0);
   } else {
     out.volume = core::Volume::zeros(g, *stored);
-    if (n.nvox * static_cast<std::size_t>(n.nbyper) != out.volume.data.size()) return refuse(path, "holds a different number of voxels from its sizes");
+    if (n.nvox * static_cast<std::size_t>(n.nbyper) != out.volume.data.size()) return core::invalid(path, "holds a different number of voxels from its sizes");
     std::memcpy(out.volume.data.data(), n.data, out.volume.data.size());
   }
   return out;
@@ -138,7 +138,7 @@ core::Status write_nifti(const std::string& path, const core::Volume& volume) {
   const core::VolumeGeometry& g = volume.geometry;
   const int dims[8] = {3, static_cast<int>(g.size[0]), static_cast<int>(g.size[1]), static_cast<int>(g.size[2]), 1, 1, 1, 1};
   NiftiPointer nifti(nifti_make_new_nim(dims, datatype_of(volume.type), 0), nifti_image_free);
-  if (!nifti) return refuse(path, "cannot be written as NIfTI");
+  if (!nifti) return core::invalid(path, "cannot be written as NIfTI");
   nifti_image& n = *nifti;
   Eigen::Matrix4d m = g.index_to_physical();
   m.topRows<3>() = ras_to_lps.asDiagonal() * m.topRows<3>();  // the same flip takes LPS back to RAS
@@ -153,12 +153,12 @@ core::Status write_nifti(const std::string& path, const core::Volume& volume) {
   n.dy = n.pixdim[2] = static_cast<float>(g.spacing_mm[1]);
   n.dz = n.pixdim[3] = static_cast<float>(g.spacing_mm[2]);
   n.xyz_units = NIFTI_UNITS_MM;
-  if (nifti_set_filenames(&n, path.c_str(), 0, 1)) return refuse(path, "is not a NIfTI file name (.nii or .nii.gz)");
+  if (nifti_set_filenames(&n, path.c_str(), 0, 1)) return core::invalid(path, "is not a NIfTI file name (.nii or .nii.gz)");
   n.data = const_cast<std::byte*>(volume.data.data());
   nifti_image_write(&n);  // says nothing of failure: the header is read back instead
   n.data = nullptr;       // the voxels stay the volume's
   const NiftiPointer back(nifti_image_read(path.c_str(), 0), nifti_image_free);
-  if (!back || back->nvox != g.voxel_count()) return refuse(path, "cannot be written as NIfTI");
+  if (!back || back->nvox != g.voxel_count()) return core::invalid(path, "cannot be written as NIfTI");
   return {};
 }
 

@@ -66,7 +66,7 @@ core::Result<NrrdPointer> load(const std::string& path, bool header_only) {
   NrrdPointer nrrd(nrrdNew(), nrrdNuke);
   const std::unique_ptr<NrrdIoState, NrrdIoState* (*)(NrrdIoState*)> io(nrrdIoStateNew(), nrrdIoStateNix);
   nrrdIoStateSet(io.get(), nrrdIoStateSkipData, header_only);
-  if (nrrdLoad(nrrd.get(), path.c_str(), io.get())) return refuse(path, "NRRD: " + nrrd_error());
+  if (nrrdLoad(nrrd.get(), path.c_str(), io.get())) return core::invalid(path, "NRRD: " + nrrd_error());
   return nrrd;
 }
 
@@ -80,7 +80,7 @@ core::Result<VolumeFile> read_nrrd(const std::string& path) {
     core::VolumeGeometry sizes;
     sizes.size = {1, 1, 1};
     for (unsigned a = 0; a < header.value()->dim; ++a) sizes.size[a] = header.value()->axis[a].size;
-    if (const auto why = sizes.invalid()) return refuse(path, *why);
+    if (const auto why = sizes.invalid()) return core::invalid(path, *why);
   }
   auto loaded = load(path, false);
   if (!loaded) return loaded.error();
@@ -88,16 +88,16 @@ core::Result<VolumeFile> read_nrrd(const std::string& path) {
   VolumeFile out;
   out.format = "NRRD";
   if (n.dim != 3 && n.dim != 2)
-    return refuse(path, "has " + std::to_string(n.dim) + " axes; a volume has 3 (vector, colour or time axes are not supported)");
+    return core::invalid(path, "has " + std::to_string(n.dim) + " axes; a volume has 3 (vector, colour or time axes are not supported)");
   const std::optional<core::VoxelType> type = voxel_type(n.type, out.warnings);
-  if (!type) return refuse(path, std::string("holds ").append(airEnumStr(nrrdType, n.type)).append(" voxels, which lapnav does not read"));
+  if (!type) return core::invalid(path, std::string("holds ").append(airEnumStr(nrrdType, n.type)).append(" voxels, which lapnav does not read"));
 
   core::VolumeGeometry g;
   g.size = {1, 1, 1};
   const bool anatomical = n.space == nrrdSpaceLeftPosteriorSuperior || n.space == nrrdSpaceRightAnteriorSuperior ||
                           n.space == nrrdSpaceLeftAnteriorSuperior || n.space == nrrdSpaceScannerXYZ;
   if (n.space != nrrdSpaceUnknown && !anatomical && n.spaceDim != 3)
-    return refuse(path, std::string("is in the space '").append(airEnumStr(nrrdSpace, n.space)).append("', which is not 3D"));
+    return core::invalid(path, std::string("is in the space '").append(airEnumStr(nrrdSpace, n.space)).append("', which is not 3D"));
   bool warned_no_directions = false;
   for (unsigned a = 0; a < n.dim; ++a) {
     g.size[a] = n.axis[a].size;
@@ -117,7 +117,7 @@ core::Result<VolumeFile> read_nrrd(const std::string& path) {
         g.spacing_mm[a] = spacing;
         break;
       default:
-        return refuse(path, "axis " + std::to_string(a) + " has neither 'space directions' nor 'spacings': the voxel size is unknown");
+        return core::invalid(path, "axis " + std::to_string(a) + " has neither 'space directions' nor 'spacings': the voxel size is unknown");
     }
   }
   if (n.dim == 2) out.warnings.push_back("it is 2D: read as one slice 1 mm thick");
@@ -134,7 +134,7 @@ core::Result<VolumeFile> read_nrrd(const std::string& path) {
   }
   out.volume = core::Volume::zeros(g, *type);
   const std::size_t count = nrrdElementNumber(&n);
-  if (count != g.voxel_count()) return refuse(path, "holds a different number of voxels from its sizes");
+  if (count != g.voxel_count()) return core::invalid(path, "holds a different number of voxels from its sizes");
   if (n.type == nrrdTypeDouble) {
     auto voxels = out.volume.voxels<float>();
     const auto* source = static_cast<const double*>(n.data);
@@ -153,7 +153,7 @@ core::Status write_nrrd(const std::string& path, const core::Volume& volume) {
   std::size_t sizes[3] = {g.size[0], g.size[1], g.size[2]};
   if (nrrdWrap_nva(nrrd.get(), const_cast<std::byte*>(volume.data.data()), nrrd_type_of(volume.type), 3, sizes) ||
       nrrdSpaceSet(nrrd.get(), nrrdSpaceLeftPosteriorSuperior))
-    return refuse(path, "cannot be written as NRRD: " + nrrd_error());
+    return core::invalid(path, "cannot be written as NRRD: " + nrrd_error());
   double origin[NRRD_SPACE_DIM_MAX] = {g.origin_mm.x(), g.origin_mm.y(), g.origin_mm.z()};
   nrrdSpaceOriginSet(nrrd.get(), origin);
   for (unsigned a = 0; a < 3; ++a) {
@@ -163,7 +163,7 @@ core::Status write_nrrd(const std::string& path, const core::Volume& volume) {
   }
   const std::unique_ptr<NrrdIoState, NrrdIoState* (*)(NrrdIoState*)> io(nrrdIoStateNew(), nrrdIoStateNix);
   nrrdIoStateEncodingSet(io.get(), nrrdEncodingRaw);
-  if (nrrdSave(path.c_str(), nrrd.get(), io.get())) return refuse(path, "cannot be written as NRRD: " + nrrd_error());
+  if (nrrdSave(path.c_str(), nrrd.get(), io.get())) return core::invalid(path, "cannot be written as NRRD: " + nrrd_error());
   return {};
 }
 

@@ -10,7 +10,7 @@ namespace {
 constexpr std::size_t kMaxFrames = 1'000'000;  // 7 hours at 40 Hz; a larger index is a damaged file
 
 core::Error bad(const std::filesystem::path& path, int line, const std::string& what) {
-  return {core::ErrorKind::invalid_argument, path.string() + ":" + std::to_string(line) + ": " + what};
+  return core::invalid(path.string() + ":" + std::to_string(line), what);
 }
 
 std::string trim(std::string s) {
@@ -27,7 +27,7 @@ bool ends_with(const std::string& s, const std::string& suffix) {
 
 core::Result<PlusSequence> read_plus_sequence(const std::filesystem::path& path) {
   std::ifstream in(path, std::ios::binary);
-  if (!in) return core::Error{core::ErrorKind::invalid_argument, "cannot open " + path.string()};
+  if (!in) return core::invalid("cannot open " + path.string());
   PlusSequence seq;
   std::string line;
   int n = 0;
@@ -75,7 +75,7 @@ core::Result<PlusSequence> read_plus_sequence(const std::filesystem::path& path)
       f.transforms[name].pose = pose.value();
     }
   }
-  if (!saw_header) return core::Error{core::ErrorKind::invalid_argument, path.string() + ": not a MetaImage header"};
+  if (!saw_header) return core::invalid(path.string() + ": not a MetaImage header");
   return seq;
 }
 

@@ -59,7 +59,7 @@ std::vector<std::uint8_t> CaptureExchange::reply() const {
 
 core::Result<SerialCapture> read_serial_capture(const std::filesystem::path& path, CaptureEncoding enc) {
   std::ifstream in(path, std::ios::binary);
-  if (!in) return core::Error{core::ErrorKind::invalid_argument, path.string() + ": cannot open the capture file"};
+  if (!in) return core::invalid(path.string() + ": cannot open the capture file");
   const std::string s((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
   SerialCapture cap;
   std::size_t pos = 0;
@@ -103,8 +103,7 @@ core::Result<SerialCapture> read_serial_capture(const std::filesystem::path& pat
     }
   }
   if (cap.exchanges.empty())
-    return core::Error{core::ErrorKind::invalid_argument,
-                       path.string() + ": no 'N. command[len]' or 'N. receive[len]' entries found"};
+    return core::invalid(path.string() + ": no 'N. command[len]' or 'N. receive[len]' entries found");
   return cap;
 }
 

@@ -14,10 +14,6 @@ core::Status write_nrrd(const std::string& path, const core::Volume& volume);
 core::Status write_nifti(const std::string& path, const core::Volume& volume);
 core::Status write_metaimage(const std::string& path, const core::Volume& volume);
 
-inline core::Error refuse(const std::string& path, const std::string& what) {
-  return core::Error{core::ErrorKind::invalid_argument, path + ": " + what};
-}
-
 inline const char* const truncated = "the voxel data ends before the size its header gives (truncated)";
 
 }  // namespace lapnav::io::detail

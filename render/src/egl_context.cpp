@@ -88,7 +88,7 @@ core::Result<std::unique_ptr<EglContext>> EglContext::create_headless() {
 bool EglContext::make_current() const { return eglMakeCurrent(display_, surface_, surface_, context_) == EGL_TRUE; }
 
 core::Status EglContext::present() {
-  if (x_window_ == 0) return core::Error{core::ErrorKind::invalid_argument, "EGL: a headless context has no window to present"};
+  if (x_window_ == 0) return core::invalid("EGL: a headless context has no window to present");
   if (!eglSwapBuffers(display_, surface_)) return detail::egl_error("the window's frame was not shown (eglSwapBuffers)");
   return {};
 }

@@ -93,18 +93,17 @@ std::string hud_banner(const HudState& s) {
 }
 
 core::Result<HudLayer> HudLayer::create(const HudFont& font, std::uint32_t width, std::uint32_t height) {
-  const auto refuse = [](const std::string& what) { return core::Error{core::ErrorKind::invalid_argument, "HUD: " + what}; };
-  if (width == 0 || height == 0) return refuse("the target has no pixels");
-  if (font.pixel_height < 6 || font.pixel_height > 200) return refuse("the font's pixel height must be 6 to 200");
+  if (width == 0 || height == 0) return core::invalid("HUD", "the target has no pixels");
+  if (font.pixel_height < 6 || font.pixel_height > 200) return core::invalid("HUD", "the font's pixel height must be 6 to 200");
   FT_Library library = nullptr;
-  if (FT_Init_FreeType(&library) != 0) return refuse("FreeType did not start");
+  if (FT_Init_FreeType(&library) != 0) return core::invalid("HUD", "FreeType did not start");
   const std::unique_ptr<FT_LibraryRec_, decltype(&FT_Done_FreeType)> library_owner(library, FT_Done_FreeType);
   FT_Face face = nullptr;
   if (const FT_Error e = FT_New_Face(library, font.path.c_str(), 0, &face); e != 0)
-    return refuse(font.path + ": is not a font FreeType reads (FreeType error " + std::to_string(e) +
+    return core::invalid("HUD", font.path + ": is not a font FreeType reads (FreeType error " + std::to_string(e) +
                   "; Debian's fonts-dejavu-core has the default)");
   const std::unique_ptr<FT_FaceRec_, decltype(&FT_Done_Face)> face_owner(face, FT_Done_Face);
-  if (FT_Set_Pixel_Sizes(face, 0, static_cast<FT_UInt>(font.pixel_height)) != 0) return refuse(font.path + ": has no size " + std::to_string(font.pixel_height));
+  if (FT_Set_Pixel_Sizes(face, 0, static_cast<FT_UInt>(font.pixel_height)) != 0) return core::invalid("HUD", font.path + ": has no size " + std::to_string(font.pixel_height));
 
   HudLayer hud;
   hud.width_ = width;
@@ -115,7 +114,7 @@ core::Result<HudLayer> HudLayer::create(const HudFont& font, std::uint32_t width
   std::vector<std::vector<std::uint8_t>> bitmaps(hud.glyphs_.size());
   int x = white_size + 1, y = 0, shelf = white_size;
   for (std::size_t i = 0; i < hud.glyphs_.size(); ++i) {
-    if (FT_Load_Char(face, static_cast<FT_ULong>(' ' + i), FT_LOAD_RENDER) != 0) return refuse(font.path + ": cannot draw '" + std::string(1, static_cast<char>(' ' + i)) + "'");
+    if (FT_Load_Char(face, static_cast<FT_ULong>(' ' + i), FT_LOAD_RENDER) != 0) return core::invalid("HUD", font.path + ": cannot draw '" + std::string(1, static_cast<char>(' ' + i)) + "'");
     const FT_GlyphSlot g = face->glyph;
     Glyph& glyph = hud.glyphs_[i];
     glyph.width = static_cast<int>(g->bitmap.width);
@@ -123,7 +122,7 @@ core::Result<HudLayer> HudLayer::create(const HudFont& font, std::uint32_t width
     glyph.left = g->bitmap_left;
     glyph.top = g->bitmap_top;
     glyph.advance = static_cast<double>(g->advance.x) / 64.0;
-    if (glyph.width > atlas_width) return refuse(font.path + ": glyphs wider than the atlas");
+    if (glyph.width > atlas_width) return core::invalid("HUD", font.path + ": glyphs wider than the atlas");
     if (x + glyph.width > atlas_width) x = 0, y += shelf + 1, shelf = 0;
     glyph.atlas_x = x;
     glyph.atlas_y = y;

@@ -3,6 +3,7 @@
 #include <numeric>
 #include <string>
 
+#include "lapnav/core/check.hpp"
 #include "lapnav/render/camera_projection.hpp"
 #include "lapnav/render/shader_parts.hpp"
 
@@ -38,8 +39,6 @@ void main() {
   colour = w > 0.0 ? vec4(a.rgb / w * alpha, alpha) : vec4(0.0);
 })";
 
-core::Error refuse(const std::string& what) { return core::Error{core::ErrorKind::invalid_argument, "label layer: " + what}; }
-
 GlObject half_float_texture(std::uint32_t width, std::uint32_t height, GLenum format) {
   GlObject t = make_texture(GL_TEXTURE_2D);
   glBindTexture(GL_TEXTURE_2D, t.name());
@@ -54,7 +53,7 @@ GlObject half_float_texture(std::uint32_t width, std::uint32_t height, GLenum fo
 }  // namespace
 
 core::Result<LabelLayer> LabelLayer::create(std::span<const LabelMesh> meshes, std::uint32_t width, std::uint32_t height) {
-  if (width == 0 || height == 0) return refuse("the target has no pixels");
+  if (width == 0 || height == 0) return core::invalid("label layer", "the target has no pixels");
   if (!gl_has_extension("GL_EXT_color_buffer_half_float") && !gl_has_extension("GL_EXT_color_buffer_float"))
     return core::Error{core::ErrorKind::unsupported, "label layer: this GL cannot draw into half-float targets (EXT_color_buffer_half_float)"};
   LabelLayer layer;
@@ -64,13 +63,13 @@ core::Result<LabelLayer> LabelLayer::create(std::span<const LabelMesh> meshes, s
     const LabelMesh& m = meshes[i];
     const std::string which = "mesh " + std::to_string(i);
     if (m.mesh.normals.size() != m.mesh.positions_mm.size() || m.mesh.indices.size() % 3 != 0)
-      return refuse(which + " needs one normal per vertex and three indices per triangle");
+      return core::invalid("label layer", which + " needs one normal per vertex and three indices per triangle");
     for (const std::uint32_t index : m.mesh.indices)
-      if (index >= m.mesh.positions_mm.size()) return refuse(which + " has an index beyond its vertices");
+      if (index >= m.mesh.positions_mm.size()) return core::invalid("label layer", which + " has an index beyond its vertices");
     if (!(m.opacity >= 0 && m.opacity <= 1) || !m.colour.allFinite() || (m.colour.array() < 0).any() || (m.colour.array() > 1).any())
-      return refuse(which + ": colour and opacity must be in 0..1");
+      return core::invalid("label layer", which + ": colour and opacity must be in 0..1");
     for (std::size_t v = 0; v < m.mesh.positions_mm.size(); ++v)
-      if (!m.mesh.positions_mm[v].allFinite() || !m.mesh.normals[v].allFinite()) return refuse(which + " has a non-finite vertex");
+      if (!m.mesh.positions_mm[v].allFinite() || !m.mesh.normals[v].allFinite()) return core::invalid("label layer", which + " has a non-finite vertex");
     Surface s;
     s.mesh = upload_mesh(m.mesh);
     s.colour = m.colour;
@@ -160,7 +159,8 @@ void LabelLayer::draw(const core::CameraModel& camera, const core::Pose& T_camer
   glUniformMatrix4fv(glGetUniformLocation(p, "ct_to_clip"), 1, GL_FALSE, to_clip.data());
   glUniformMatrix4fv(glGetUniformLocation(p, "ct_to_camera"), 1, GL_FALSE, to_camera.data());
   for (const std::size_t i : order) {
-    const Surface& s = surfaces_.at(i);
+    LAPNAV_CHECK(i < surfaces_.size(), "a label drawn that the layer does not have");
+    const Surface& s = surfaces_[i];
     glUniform3f(glGetUniformLocation(p, "colour"), s.colour.x(), s.colour.y(), s.colour.z());
     glUniform1f(glGetUniformLocation(p, "opacity"), s.opacity);
     draw_mesh(s.mesh);

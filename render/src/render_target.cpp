@@ -1,7 +1,8 @@
 #include "lapnav/render/render_target.hpp"
 
 #include <algorithm>
-#include <stdexcept>
+
+#include "lapnav/core/check.hpp"
 
 namespace lapnav::render {
 namespace {
@@ -21,9 +22,8 @@ core::Result<RenderTarget> RenderTarget::create(std::uint32_t width, std::uint32
   GLint largest = 0;
   glGetIntegerv(GL_MAX_RENDERBUFFER_SIZE, &largest);
   if (width == 0 || height == 0 || width > static_cast<std::uint32_t>(largest) || height > static_cast<std::uint32_t>(largest))
-    return core::Error{core::ErrorKind::invalid_argument,
-                       "a render target of " + std::to_string(width) + " x " + std::to_string(height) + " pixels is beyond this GL's " +
-                           std::to_string(largest)};
+    return core::invalid("a render target of " + std::to_string(width) + " x " + std::to_string(height) + " pixels is beyond this GL's " +
+                           std::to_string(largest));
   RenderTarget t;
   t.width_ = width;
   t.height_ = height;
@@ -66,7 +66,7 @@ void RenderTarget::bind() const {
 }
 
 std::vector<std::uint8_t> RenderTarget::read_rgba8() const {
-  if (format_ != ColourFormat::rgba8) throw std::logic_error("a float render target read as 8-bit");
+  LAPNAV_CHECK(format_ == ColourFormat::rgba8, "a float render target read as 8-bit");
   std::vector<std::uint8_t> pixels(std::size_t{width_} * height_ * 4);
   glBindFramebuffer(GL_FRAMEBUFFER, framebuffer_.name());
   glPixelStorei(GL_PACK_ALIGNMENT, 1);
@@ -89,7 +89,7 @@ std::vector<float> RenderTarget::read_rgba32f() const {
 }
 
 void RenderTarget::read_rgba32f(std::vector<float>& pixels) const {
-  if (format_ != ColourFormat::rgba32f) throw std::logic_error("an 8-bit render target read as float");
+  LAPNAV_CHECK(format_ == ColourFormat::rgba32f, "an 8-bit render target read as float");
   pixels.resize(std::size_t{width_} * height_ * 4);
   glBindFramebuffer(GL_FRAMEBUFFER, framebuffer_.name());
   glPixelStorei(GL_PACK_ALIGNMENT, 4);

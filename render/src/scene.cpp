@@ -7,7 +7,7 @@
 namespace lapnav::render {
 
 core::Result<SceneRenderer> SceneRenderer::create(const core::CameraModel& corrected, const SceneLayers& layers) {
-  if (corrected.width == 0 || corrected.height == 0) return core::Error{core::ErrorKind::invalid_argument, "scene: the overlay's camera has no pixels"};
+  if (corrected.width == 0 || corrected.height == 0) return core::invalid("scene: the overlay's camera has no pixels");
   SceneRenderer scene;
   scene.camera_ = corrected;
   if (layers.video) {
@@ -16,14 +16,14 @@ core::Result<SceneRenderer> SceneRenderer::create(const core::CameraModel& corre
     scene.video_.emplace(std::move(video.value()));
   }
   if (layers.volume) {
-    if (layers.volume->volume == nullptr) return core::Error{core::ErrorKind::invalid_argument, "scene: the volume layer has no volume"};
+    if (layers.volume->volume == nullptr) return core::invalid("scene: the volume layer has no volume");
     auto volume = VolumeLayer::create(*layers.volume->volume, layers.volume->transfer, layers.volume->options);
     if (!volume) return volume.error();
     scene.volume_.emplace(std::move(volume.value()));
     const int spacing = layers.volume->ray_spacing_px;
     if (spacing < 1 || spacing > VolumeImage::max_spacing_px)
-      return core::Error{core::ErrorKind::invalid_argument, "scene: the volume's rays must be 1 to " + std::to_string(VolumeImage::max_spacing_px) +
-                                                                " pixels apart, not " + std::to_string(spacing)};
+      return core::invalid("scene: the volume's rays must be 1 to " + std::to_string(VolumeImage::max_spacing_px) +
+                                                                " pixels apart, not " + std::to_string(spacing));
     if (spacing != 1) {
       auto image = VolumeImage::create(corrected, spacing);
       if (!image) return image.error();
@@ -44,7 +44,7 @@ core::Result<SceneRenderer> SceneRenderer::create(const core::CameraModel& corre
 }
 
 core::Status SceneRenderer::upload(const camera::Frame& frame) {
-  if (!video_) return core::Error{core::ErrorKind::invalid_argument, "scene: this scene has no video layer"};
+  if (!video_) return core::invalid("scene: this scene has no video layer");
   return video_->upload(frame);
 }
 

@@ -56,10 +56,9 @@ void main() {
 
 core::Result<SlicedVolumeLayer> SlicedVolumeLayer::create(const core::Volume& volume, const TransferFunction& transfer,
                                                           int slices_per_voxel) {
-  const auto refuse = [](const std::string& what) { return core::Error{core::ErrorKind::invalid_argument, "sliced volume layer: " + what}; };
-  if (const auto why = volume.geometry.invalid()) return refuse(*why);
-  if (transfer.colour_sigma.size() < 2 || !(transfer.high > transfer.low)) return refuse("the transfer function needs two entries or more over a window");
-  if (slices_per_voxel < 1 || slices_per_voxel > 64) return refuse("slices per voxel must be 1 to 64");
+  if (const auto why = volume.geometry.invalid()) return core::invalid("sliced volume layer", *why);
+  if (transfer.colour_sigma.size() < 2 || !(transfer.high > transfer.low)) return core::invalid("sliced volume layer", "the transfer function needs two entries or more over a window");
+  if (slices_per_voxel < 1 || slices_per_voxel > 64) return core::invalid("sliced volume layer", "slices per voxel must be 1 to 64");
   if (!gl_has_extension("GL_OES_texture_float_linear"))
     return core::Error{core::ErrorKind::unsupported, "sliced volume layer: this GL cannot filter float textures (OES_texture_float_linear)"};
   SlicedVolumeLayer layer;
@@ -81,7 +80,7 @@ core::Result<SlicedVolumeLayer> SlicedVolumeLayer::create(const core::Volume& vo
     glGetIntegerv(GL_MAX_TEXTURE_SIZE, &largest);
     glGetIntegerv(GL_MAX_ARRAY_TEXTURE_LAYERS, &layers);
     if (n[uu] > static_cast<std::size_t>(largest) || n[vv] > static_cast<std::size_t>(largest) || n[au] > static_cast<std::size_t>(layers))
-      return refuse("the volume is beyond this GL's 2D texture arrays");
+      return core::invalid("sliced volume layer", "the volume is beyond this GL's 2D texture arrays");
     GlObject& stack = layer.stacks_[au];
     stack = make_texture(GL_TEXTURE_2D_ARRAY);
     glBindTexture(GL_TEXTURE_2D_ARRAY, stack.name());

@@ -129,9 +129,9 @@ core::Result<VideoLayer> VideoLayer::create(const core::CameraModel& lens, const
     return core::Error{core::ErrorKind::unsupported, "the video layer takes YUYV, UYVY, NV12, RGB3 or BGR3 frames, not " +
                                                          camera::fourcc_name(fourcc) + " (MJPEG is decoded on the CPU first)"};
   if (lens.width < 2 || lens.height < 2 || lens.width % 2 || lens.height % 2 || corrected.width == 0 || corrected.height == 0)
-    return core::Error{core::ErrorKind::invalid_argument, "the video layer needs even, non-empty frame sizes"};
+    return core::invalid("the video layer needs even, non-empty frame sizes");
   if (options.undistortion == Undistortion::grid && (options.grid_n < 1 || options.grid_n > 1024))
-    return core::Error{core::ErrorKind::invalid_argument, "the undistortion grid must have 1 to 1024 quads a side"};
+    return core::invalid("the undistortion grid must have 1 to 1024 quads a side");
   VideoLayer v;
   v.fourcc_ = fourcc;
   v.width_ = lens.width;
@@ -219,16 +219,16 @@ core::Result<VideoLayer> VideoLayer::create(const core::CameraModel& lens, const
 
 core::Status VideoLayer::upload(const camera::Frame& frame) {
   if (frame.fourcc != fourcc_ || frame.width != width_ || frame.height != height_)
-    return core::Error{core::ErrorKind::invalid_argument, "a " + camera::fourcc_name(frame.fourcc) + " " + std::to_string(frame.width) +
+    return core::invalid("a " + camera::fourcc_name(frame.fourcc) + " " + std::to_string(frame.width) +
                                                               "x" + std::to_string(frame.height) + " frame for a " +
                                                               camera::fourcc_name(fourcc_) + " " + std::to_string(width_) + "x" +
-                                                              std::to_string(height_) + " video layer"};
+                                                              std::to_string(height_) + " video layer");
   const int kind = layout_of(fourcc_)->kind;
   const std::uint32_t texel_bytes = kind <= 1 ? 4 : kind == 2 ? 1 : 3, row_bytes = width_ * (kind <= 1 ? 2 : kind == 2 ? 1 : 3);
   const std::uint32_t stride = frame.bytesperline ? frame.bytesperline : row_bytes;
   const std::size_t needed = std::size_t{stride} * height_ * (kind == 2 ? 3 : 2) / 2;
   if (stride < row_bytes || stride % texel_bytes || frame.data.size() < (kind == 2 ? needed : std::size_t{stride} * height_))
-    return core::Error{core::ErrorKind::invalid_argument, "a frame shorter than its size and stride need"};
+    return core::invalid("a frame shorter than its size and stride need");
   const auto w = static_cast<GLsizei>(width_), h = static_cast<GLsizei>(height_);
   switch (kind) {
     case 0:

@@ -24,9 +24,8 @@ void main() {
 
 core::Result<VolumeImage> VolumeImage::create(const core::CameraModel& overlay, int spacing_px) {
   if (spacing_px < 2 || spacing_px > max_spacing_px)
-    return core::Error{core::ErrorKind::invalid_argument,
-                       "volume image: the rays' spacing must be 2 to " + std::to_string(max_spacing_px) + " pixels, not " + std::to_string(spacing_px)};
-  if (overlay.width == 0 || overlay.height == 0) return core::Error{core::ErrorKind::invalid_argument, "volume image: the overlay has no pixels"};
+    return core::invalid("volume image: the rays' spacing must be 2 to " + std::to_string(max_spacing_px) + " pixels, not " + std::to_string(spacing_px));
+  if (overlay.width == 0 || overlay.height == 0) return core::invalid("volume image: the overlay has no pixels");
   VolumeImage v;
   v.spacing_ = spacing_px;
   v.width_ = overlay.width, v.height_ = overlay.height;

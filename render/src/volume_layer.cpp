@@ -153,22 +153,21 @@ void main() {
 
 core::Result<VolumeLayer> VolumeLayer::create(const core::Volume& volume, const TransferFunction& transfer,
                                               const VolumeLayerOptions& options) {
-  const auto refuse = [](const std::string& what) { return core::Error{core::ErrorKind::invalid_argument, "volume layer: " + what}; };
-  if (const auto why = volume.geometry.invalid()) return refuse(*why);
-  if (transfer.colour_sigma.size() < 2 || !(transfer.high > transfer.low)) return refuse("the transfer function needs two entries or more over a window");
-  if (!(options.step_mm > 0) || !(options.termination > 0 && options.termination <= 1)) return refuse("the step must be positive and the termination opacity in (0, 1]");
-  if (!(options.block_mm >= 0)) return refuse("the skipping blocks' size must not be negative");
+  if (const auto why = volume.geometry.invalid()) return core::invalid("volume layer", *why);
+  if (transfer.colour_sigma.size() < 2 || !(transfer.high > transfer.low)) return core::invalid("volume layer", "the transfer function needs two entries or more over a window");
+  if (!(options.step_mm > 0) || !(options.termination > 0 && options.termination <= 1)) return core::invalid("volume layer", "the step must be positive and the termination opacity in (0, 1]");
+  if (!(options.block_mm >= 0)) return core::invalid("volume layer", "the skipping blocks' size must not be negative");
   if (options.clip)
     for (std::size_t a = 0; a < 3; ++a)
       if (options.clip->first[a] > options.clip->last[a] || options.clip->last[a] >= volume.geometry.size[a])
-        return refuse("the clip box must lie within the volume's voxels");
+        return core::invalid("volume layer", "the clip box must lie within the volume's voxels");
   if (!gl_has_extension("GL_OES_texture_float_linear"))
     return core::Error{core::ErrorKind::unsupported, "volume layer: this GL cannot filter float textures (OES_texture_float_linear)"};
   GLint largest = 0;
   glGetIntegerv(GL_MAX_3D_TEXTURE_SIZE, &largest);
   const auto& size = volume.geometry.size;
   for (const std::size_t n : size)
-    if (n > static_cast<std::size_t>(largest)) return refuse("a volume of " + std::to_string(n) + " voxels along an axis is beyond this GL's " + std::to_string(largest));
+    if (n > static_cast<std::size_t>(largest)) return core::invalid("volume layer", "a volume of " + std::to_string(n) + " voxels along an axis is beyond this GL's " + std::to_string(largest));
 
   VolumeLayer layer;
   layer.geometry_ = volume.geometry;
@@ -193,7 +192,7 @@ core::Result<VolumeLayer> VolumeLayer::create(const core::Volume& volume, const 
   if (skipping) {
     const BlockCounts blocks = block_counts(volume.geometry, b);
     if (const std::size_t across = 2 * blocks[0]; across > static_cast<std::size_t>(largest))
-      return refuse("blocks of " + std::to_string(b[0]) + " voxels along i make a distance map " + std::to_string(across) +
+      return core::invalid("volume layer", "blocks of " + std::to_string(b[0]) + " voxels along i make a distance map " + std::to_string(across) +
                     " texels across, beyond this GL's " + std::to_string(largest) + ": take larger blocks");
     const OctantDistances distance = octant_distances(block_occupancy(values, volume.geometry, transfer, b), blocks);
     const auto w = static_cast<GLsizei>(2 * distance.size[0]), h = static_cast<GLsizei>(distance.size[1]),

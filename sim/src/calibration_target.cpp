@@ -6,12 +6,12 @@
 #include <random>
 #include <numbers>
 #include <optional>
-#include <stdexcept>
 
 #include "lapnav/core/calib/charuco.hpp"
 #include "lapnav/core/geometry/rotation.hpp"
 #include "lapnav/sim/calibration_scenes.hpp"
 #include "lapnav/sim/test_pattern.hpp"
+#include "lapnav/core/check.hpp"
 
 namespace lapnav::sim {
 namespace {
@@ -111,7 +111,7 @@ void render_target(const CalibrationTarget& t, const LensRays& rays, std::vector
   std::optional<core::calib::CharucoArtwork> charuco;
   if (t.pattern.kind == PatternKind::charuco) {
     auto artwork = core::calib::charuco_artwork(t.pattern);
-    if (!artwork) throw std::invalid_argument(artwork.error().message);
+    LAPNAV_CHECK(artwork.ok(), "a ChArUco target without artwork: " + (artwork ? std::string() : artwork.error().message));
     charuco = std::move(artwork.value());
   }
   const core::Pose T_target_camera = t.T_camera_target.inverse();

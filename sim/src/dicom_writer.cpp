@@ -12,7 +12,7 @@ namespace lapnav::sim {
 
 core::Status write_dicom_series(const std::string& folder, const core::Volume& ct, const DicomSeriesOptions& options) {
   if (ct.type != core::VoxelType::int16)
-    return core::Error{core::ErrorKind::invalid_argument, "a synthetic DICOM series is written from an int16 volume"};
+    return core::invalid("a synthetic DICOM series is written from an int16 volume");
   const core::VolumeGeometry& g = ct.geometry;
   const auto voxels = ct.voxels<std::int16_t>();
   const std::size_t pixels = g.size[0] * g.size[1];
@@ -41,7 +41,7 @@ core::Status write_dicom_series(const std::string& folder, const core::Volume& c
     for (std::size_t p = 0; p < pixels; ++p) {
       const double value = voxels[p + pixels * k] - options.intercept;
       if (value < 0 || value > 4095)
-        return core::Error{core::ErrorKind::invalid_argument, "a voxel lies outside the 12 bits above the series' Rescale Intercept"};
+        return core::invalid("a voxel lies outside the 12 bits above the series' Rescale Intercept");
       stored[p] = static_cast<std::uint16_t>(value);
     }
     gdcm::DataElement pixel_data(gdcm::Tag(0x7fe0, 0x0010));
@@ -74,7 +74,7 @@ core::Status write_dicom_series(const std::string& folder, const core::Volume& c
     char name[32];
     std::snprintf(name, sizeof name, "slice_%03zu.dcm", options.reverse_file_order ? g.size[2] - 1 - k : k);
     writer.SetFileName((std::filesystem::path(folder) / name).c_str());
-    if (!writer.Write()) return core::Error{core::ErrorKind::invalid_argument, folder + "/" + name + ": cannot be written"};
+    if (!writer.Write()) return core::invalid(folder + "/" + name + ": cannot be written");
   }
   return {};
 }

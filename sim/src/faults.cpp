@@ -28,8 +28,7 @@ bool to_double(std::string_view s, double& v) {
 core::Result<FaultSpec> parse_fault_spec(std::string_view spec) {
   FaultSpec f;
   auto bad = [&](std::string_view item, const std::string& why) {
-    return core::Error{core::ErrorKind::invalid_argument,
-                       "--faults: '" + std::string(item) + "': " + why};
+    return core::invalid("--faults: '" + std::string(item) + "': " + why);
   };
   while (!spec.empty()) {
     const std::size_t comma = spec.find(',');
@@ -84,8 +83,7 @@ core::Status check_bird_faults(const FaultSpec& f) {
   note(f.no_srom_handle.has_value(), "nosrom");
   note(f.no_tool_handle.has_value(), "notool");
   if (unsupported.empty()) return {};
-  return core::Error{core::ErrorKind::invalid_argument,
-                     "--faults: the minibird emulator models garbage, drop and unplug only, not " + unsupported};
+  return core::invalid("--faults: the minibird emulator models garbage, drop and unplug only, not " + unsupported);
 }
 
 }  // namespace lapnav::sim

@@ -58,9 +58,8 @@ core::Result<render::RenderTarget> pinhole_target(const core::CameraModel& pinho
 }  // namespace
 
 core::Result<SceneCamera> SceneCamera::create(const LiverPhantom& phantom, const core::CameraModel& lens, const SceneCameraOptions& options) {
-  const auto refuse = [](const std::string& why) { return core::Error{core::ErrorKind::invalid_argument, "scene camera: " + why}; };
-  if (lens.width == 0 || lens.height == 0) return refuse("the lens has no pixels");
-  if (!(options.noise_sd >= 0)) return refuse("the noise must not be negative");
+  if (lens.width == 0 || lens.height == 0) return core::invalid("scene camera", "the lens has no pixels");
+  if (!(options.noise_sd >= 0)) return core::invalid("scene camera", "the noise must not be negative");
   core::LabelSurfaceOptions mesh_options;
   mesh_options.triangle_budget = options.triangle_budget;
   const auto surface = core::label_surface(phantom.labels, PhantomLabel::liver, mesh_options);
@@ -128,7 +127,7 @@ core::Result<SceneCamera> SceneCamera::create(const LiverPhantom& phantom, const
   glUniform1i(glGetUniformLocation(c.distort_program_.name(), "image"), 0);
   glUniform1i(glGetUniformLocation(c.distort_program_.name(), "map"), 1);
   glUniform1f(glGetUniformLocation(c.distort_program_.name(), "height"), static_cast<float>(lens.height));
-  if (const GLenum e = glGetError(); e != GL_NO_ERROR) return refuse("GL setup failed (GL error " + std::to_string(e) + ")");
+  if (const GLenum e = glGetError(); e != GL_NO_ERROR) return core::invalid("scene camera", "GL setup failed (GL error " + std::to_string(e) + ")");
   return c;
 }
 

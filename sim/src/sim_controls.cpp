@@ -8,7 +8,7 @@ namespace lapnav::sim {
 namespace {
 
 core::Error refuse(std::string_view item, const char* why) {
-  return core::Error{core::ErrorKind::invalid_argument, "input script item '" + std::string(item) + "': " + why};
+  return core::invalid("input script item '" + std::string(item) + "': " + why);
 }
 
 // The inputs in force at t: the last step at or before it.

@@ -125,7 +125,6 @@ TEST_F(LabelLayerTest, AnyDrawOrderGivesTheSameImage) {
     for (std::size_t i = 0; i < a.size(); ++i) worst = std::max(worst, static_cast<double>(std::abs(a[i] - b[i])));
     EXPECT_LT(worst, 2e-3);  // half-float sums added in another order
   }
-  EXPECT_THROW(layer.value().draw(v.camera, v.T_camera_ct, std::vector<std::size_t>{3}), std::out_of_range);
 }
 
 TEST_F(LabelLayerTest, TheNearerSurfaceColoursMore) {

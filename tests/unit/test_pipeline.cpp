@@ -57,7 +57,7 @@ TEST(LatencyHistogram, EmptyIsNaNAndExtremesAreClampedNotLost) {
   EXPECT_EQ(h.count(), 3u);
   EXPECT_NEAR(h.quantile(0.5), 2, 0.06);
   LogHistogram errors(1e-4);
-  EXPECT_THROW(h.merge(errors), std::logic_error);  // other bins
+  EXPECT_DEATH(h.merge(errors), "log histograms with other bins merged");  // a programming error
 }
 
 TEST(LogHistogram, OverlayErrorsInPixelsWithinSixTenthsOfAPercentAndNoValueFromNaN) {

@@ -76,8 +76,8 @@ TEST(Volume, TypedAccessRefusesTheWrongType) {
   v.voxels<std::int16_t>()[4] = 3071;
   EXPECT_EQ(v.value(3), -1000);
   EXPECT_EQ(v.range(), std::make_pair(-1000.0, 3071.0));
-  EXPECT_THROW(v.voxels<float>(), std::logic_error);
-  EXPECT_THROW(v.voxels<std::uint16_t>(), std::logic_error);
+  EXPECT_DEATH(v.voxels<float>(), "a int16 volume read as float");  // a programming error
+  EXPECT_DEATH(v.voxels<std::uint16_t>(), "a int16 volume read as uint16");
 }
 
 TEST(Labels, CountsEachPresentValue) {

@@ -5,6 +5,7 @@
 #include <opencv2/core/version.hpp>
 
 #include "lapnav/core/calib/opencv_conversions.hpp"
+#include "lapnav/core/check.hpp"
 #include "lens_fit.hpp"
 
 #include <algorithm>
@@ -12,7 +13,6 @@
 #include <cmath>
 #include <cstdio>
 #include <numbers>
-#include <stdexcept>
 
 namespace lapnav::core::calib {
 namespace {
@@ -22,11 +22,11 @@ Status check_views(const std::vector<TargetView>& views) {
     return Error{ErrorKind::ill_conditioned, "calibration needs at least 3 views of the pattern, got " + std::to_string(views.size())};
   for (const auto& v : views) {
     if (v.image_px.size() != v.target_mm.size() || v.image_px.size() < 4)
-      return Error{ErrorKind::invalid_argument, v.name + ": needs 4 or more features, each with its target point"};
+      return invalid(v.name + ": needs 4 or more features, each with its target point");
     for (std::size_t i = 0; i < v.image_px.size(); ++i)
       if (!v.image_px[i].allFinite() || !v.target_mm[i].allFinite() || v.target_mm[i].z() != 0)
-        return Error{ErrorKind::invalid_argument, v.name + ": feature " + std::to_string(i) +
-                                                      " is not a finite point on the target plane (z = 0)"};
+        return invalid(v.name + ": feature " + std::to_string(i) +
+                                                      " is not a finite point on the target plane (z = 0)");
   }
   return {};
 }
@@ -75,7 +75,7 @@ int points_without_undistortion(const CameraModel& cam, const std::vector<int>& 
 const ParameterEstimate& CameraCalibration::parameter(const std::string& name) const {
   for (const auto& p : parameters)
     if (p.name == name) return p;
-  throw std::out_of_range("no calibration parameter " + name);
+  core::check_failed("a known parameter", "no calibration parameter " + name, __FILE__, __LINE__);
 }
 
 namespace {

@@ -65,7 +65,7 @@ Result<Detection> detect_charuco(const cv::Mat& grey, const Pattern& p) {
 }
 
 Result<CharucoArtwork> charuco_artwork(const Pattern& p) {
-  if (p.kind != PatternKind::charuco) return Error{ErrorKind::invalid_argument, describe(p) + " is not a ChArUco board"};
+  if (p.kind != PatternKind::charuco) return invalid(describe(p) + " is not a ChArUco board");
   CharucoArtwork a{p, {}};
   const auto dictionary = dictionary_of(p);
   const int markers = (p.cols * p.rows) / 2;

@@ -57,7 +57,7 @@ Status check_motions(const std::vector<HandEyeStation>& s, const std::vector<Mot
     return Error{ErrorKind::ill_conditioned, "hand-eye calibration needs at least 3 stations, got " + std::to_string(s.size())};
   for (std::size_t i = 0; i < s.size(); ++i)
     if (!s[i].T_field_sensor.is_finite() || !s[i].T_camera_target.is_finite())
-      return Error{ErrorKind::invalid_argument, "station " + std::to_string(i) + " is not a finite pose pair"};
+      return invalid("station " + std::to_string(i) + " is not a finite pose pair");
   double largest = 0;
   for (const auto& x : m) largest = std::max(largest, so3_log(x.a.rotation).norm());
   if (largest < o.min_rotation_deg * kDeg) {
@@ -361,7 +361,7 @@ Result<Pose> solve_hand_eye(const std::vector<HandEyeStation>& s, HandEyeMethod 
 Result<HandEyeCalibration> calibrate_hand_eye(const std::vector<HandEyeStation>& stations, const HandEyeOptions& o) {
   for (double v : {o.noise.tracker_mm, o.noise.tracker_deg, o.noise.camera_mm, o.noise.camera_deg})
     if (!(v > 0) || !std::isfinite(v))
-      return Error{ErrorKind::invalid_argument, "the hand-eye noise model needs positive, finite standard deviations"};
+      return invalid("the hand-eye noise model needs positive, finite standard deviations");
   HandEyeCalibration c;
   auto first = solve_refined(stations, o, &c.initial);
   if (!first) return first.error();

@@ -28,12 +28,12 @@ Result<ImageRefinedHandEye> refine_hand_eye_on_images(const std::vector<HandEyeI
                                                       const Pose& x0, const Pose& y0, const HandEyeImageNoise& noise) {
   for (double v : {noise.pixel_sd, noise.tracker_mm, noise.tracker_deg})
     if (!(v > 0) || !std::isfinite(v))
-      return Error{ErrorKind::invalid_argument, "the image refinement's noise model needs positive, finite standard deviations"};
+      return invalid("the image refinement's noise model needs positive, finite standard deviations");
   if (s.size() < 3) return Error{ErrorKind::ill_conditioned, "the image refinement needs 3 or more stations"};
   Eigen::Index rows = 0;
   for (const auto& st : s) {
     if (st.image_px.size() != st.target_mm.size() || st.image_px.size() < 4)
-      return Error{ErrorKind::invalid_argument, "each station needs 4 or more features, each with its target point"};
+      return invalid("each station needs 4 or more features, each with its target point");
     rows += 2 * static_cast<Eigen::Index>(st.image_px.size()) + 6;
   }
   Vec6 tracker_sd;

@@ -68,7 +68,7 @@ Result<PivotCalibration> calibrate_pivot(const std::vector<Pose>& T, const Pivot
     return Error{ErrorKind::ill_conditioned, "pivot calibration needs at least 4 samples, got " + std::to_string(T.size())};
   for (std::size_t i = 0; i < T.size(); ++i)
     if (!T[i].is_finite() || std::abs(T[i].rotation.norm() - 1) > 1e-6)
-      return Error{ErrorKind::invalid_argument, "sample " + std::to_string(i) + " is not a finite rigid pose"};
+      return invalid("sample " + std::to_string(i) + " is not a finite rigid pose");
   PivotCalibration c;
   c.spread_deg = spread_deg(T);
   if (c.spread_deg < o.min_spread_deg) {

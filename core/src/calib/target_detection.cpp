@@ -13,7 +13,7 @@
 namespace lapnav::core::calib {
 
 Result<Detection> detect_pattern(const cv::Mat& grey, const Pattern& pattern, const DetectionOptions& options) {
-  if (grey.empty() || grey.type() != CV_8UC1) return Error{ErrorKind::invalid_argument, "detection needs an 8-bit grey image"};
+  if (grey.empty() || grey.type() != CV_8UC1) return invalid("detection needs an 8-bit grey image");
   if (pattern.kind == PatternKind::charuco) return detect_charuco(grey, pattern);
   const cv::Size size(pattern.cols, pattern.rows);
   std::vector<cv::Point2f> found;
@@ -43,7 +43,7 @@ Result<Detection> detect_pattern(const cv::Mat& grey, const Pattern& pattern, co
       char s[200];
       std::snprintf(s, sizeof s, "blurred: edges %.1f px wide, %.2f of a %.0f-px square (the limit is %.2f)", width,
                     width / square, square, options.max_edge_fraction);
-      return Error{ErrorKind::invalid_argument, s};
+      return invalid(s);
     }
   } else if (!cv::findCirclesGrid(grey, size, found, cv::CALIB_CB_ASYMMETRIC_GRID)) {
     return Error{ErrorKind::not_found, "no " + describe(pattern) + " circle grid in view (every circle must be visible)"};
@@ -65,7 +65,7 @@ std::vector<Eigen::Vector3d> target_points_mm(const Pattern& pattern, const Dete
 Result<TargetPose> target_pose(const CameraModel& lens, const std::vector<Eigen::Vector2d>& image_px,
                                const std::vector<Eigen::Vector3d>& target_mm) {
   if (image_px.size() != target_mm.size() || image_px.size() < 4)
-    return Error{ErrorKind::invalid_argument, "a target pose needs 4 or more features, each with its target point"};
+    return invalid("a target pose needs 4 or more features, each with its target point");
   std::vector<cv::Point3d> object;
   std::vector<cv::Point2d> image;
   const bool fisheye = lens.distortion == DistortionModel::fisheye;
@@ -77,7 +77,7 @@ Result<TargetPose> target_pose(const CameraModel& lens, const std::vector<Eigen:
     }
     // solvePnP knows only (4.4): a fisheye's features are undistorted to the pinhole first.
     const auto u = lens.undistort(lens.from_pixel(image_px[i]));
-    if (!u) return Error{ErrorKind::invalid_argument, "feature " + std::to_string(i) + " lies where the lens has no inverse"};
+    if (!u) return invalid("feature " + std::to_string(i) + " lies where the lens has no inverse");
     const Eigen::Vector2d p = lens.to_pixel(*u);
     image.emplace_back(p.x(), p.y());
   }

@@ -24,8 +24,8 @@ Result<Signal> angular_speed(const std::vector<TimedPose>& p, const char* which)
   for (std::size_t i = 1; i < p.size(); ++i) {
     const double dt = static_cast<double>(p[i].t_ns - p[i - 1].t_ns) * 1e-9;
     if (!(dt > 0))
-      return Error{ErrorKind::invalid_argument, std::string("the ") + which + " poses are not in time order at pose " + std::to_string(i)};
-    if (!p[i].pose.is_finite()) return Error{ErrorKind::invalid_argument, std::string("the ") + which + " pose " + std::to_string(i) + " is not finite"};
+      return invalid(std::string("the ") + which + " poses are not in time order at pose " + std::to_string(i));
+    if (!p[i].pose.is_finite()) return invalid(std::string("the ") + which + " pose " + std::to_string(i) + " is not finite");
     s.t_s.push_back(static_cast<double>(p[i - 1].t_ns + p[i].t_ns) * 0.5e-9);
     s.speed.push_back(angle_between(p[i - 1].pose.rotation, p[i].pose.rotation) / dt);
   }

@@ -6,8 +6,8 @@ namespace lapnav::core {
 
 Result<FrameId> FrameGraph::frame(std::string_view name) {
   if (auto id = find(name)) return *id;
-  if (name.empty()) return Error{ErrorKind::invalid_argument, "frame name is empty"};
-  if (names_.size() >= kMaxFrames) return Error{ErrorKind::invalid_argument, "frame graph is full (32 frames)"};
+  if (name.empty()) return invalid("frame name is empty");
+  if (names_.size() >= kMaxFrames) return invalid("frame graph is full (32 frames)");
   names_.emplace_back(name);
   return static_cast<FrameId>(names_.size() - 1);
 }
@@ -26,7 +26,7 @@ FrameGraph::Edge* FrameGraph::find_edge(FrameId x, FrameId y) {
 
 Status FrameGraph::set(FrameId to, FrameId from, const Pose& T, std::int64_t stamp_ns, std::string_view source) {
   if (to >= names_.size() || from >= names_.size() || to == from)
-    return Error{ErrorKind::invalid_argument, "frame graph: an edge needs two different known frames"};
+    return invalid("frame graph: an edge needs two different known frames");
   if (!T.is_finite()) {
     std::string msg = "frame graph: transform ";
     msg += names_[to];
@@ -35,7 +35,7 @@ Status FrameGraph::set(FrameId to, FrameId from, const Pose& T, std::int64_t sta
     msg += " from ";
     msg += source;
     msg += " is not finite";
-    return Error{ErrorKind::invalid_argument, std::move(msg)};
+    return invalid(std::move(msg));
   }
   if (Edge* e = find_edge(to, from)) {
     e->a = to;
@@ -52,7 +52,7 @@ Status FrameGraph::set(FrameId to, FrameId from, const Pose& T, std::int64_t sta
     msg += " and ";
     msg += names_[from];
     msg += " are already connected; a second path could disagree";
-    return Error{ErrorKind::invalid_argument, std::move(msg)};
+    return invalid(std::move(msg));
   }
   edges_.push_back({to, from, T, stamp_ns, std::string(source)});
   return {};
@@ -86,7 +86,7 @@ int FrameGraph::path(FrameId to, FrameId from, std::array<FrameId, kMaxFrames>& 
 
 Result<FrameGraph::Lookup> FrameGraph::lookup(FrameId to, FrameId from) const {
   if (to >= names_.size() || from >= names_.size())
-    return Error{ErrorKind::invalid_argument, "frame graph: unknown frame id"};
+    return invalid("frame graph: unknown frame id");
   Lookup out;
   if (to == from) return out;
   std::array<FrameId, kMaxFrames> p{};
@@ -96,7 +96,7 @@ Result<FrameGraph::Lookup> FrameGraph::lookup(FrameId to, FrameId from) const {
     msg += names_[from];
     msg += " and ";
     msg += names_[to];
-    return Error{ErrorKind::invalid_argument, std::move(msg)};
+    return invalid(std::move(msg));
   }
   for (int i = 1; i < n; ++i) {  // T_{p[i]}_from = T_{p[i]}_{p[i-1]} * T_{p[i-1]}_from
     const FrameId lo = p[i - 1], hi = p[i];

@@ -24,18 +24,18 @@ Pose operator*(const Pose& a, const Pose& b) {
 }
 
 Result<Pose> pose_from_matrix(const Eigen::Matrix4d& m, double tol) {
-  if (!m.allFinite()) return Error{ErrorKind::invalid_argument, "transform matrix has a non-finite element"};
+  if (!m.allFinite()) return invalid("transform matrix has a non-finite element");
   if ((m.row(3) - Eigen::RowVector4d(0, 0, 0, 1)).cwiseAbs().maxCoeff() > 1e-9)
-    return Error{ErrorKind::invalid_argument, "transform matrix: last row must be 0 0 0 1"};
+    return invalid("transform matrix: last row must be 0 0 0 1");
   const Eigen::Matrix3d r = m.topLeftCorner<3, 3>();
   if (r.determinant() <= 0)
-    return Error{ErrorKind::invalid_argument, "transform matrix: rotation block is a reflection (det <= 0)"};
+    return invalid("transform matrix: rotation block is a reflection (det <= 0)");
   const double off = (r.transpose() * r - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff();
   if (off > tol) {
     std::string msg = "transform matrix: rotation block is not orthonormal (max |R^T R - I| = ";
     msg += std::to_string(off);
     msg += ")";
-    return Error{ErrorKind::invalid_argument, std::move(msg)};
+    return invalid(std::move(msg));
   }
   return Pose{canonical(Eigen::Quaterniond(nearest_rotation(r)).normalized()), m.topRightCorner<3, 1>()};
 }

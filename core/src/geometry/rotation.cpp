@@ -46,24 +46,24 @@ Eigen::Quaterniond slerp(const Eigen::Quaterniond& q0, const Eigen::Quaterniond&
 
 Result<Eigen::Quaterniond> average_rotation(std::span<const Eigen::Quaterniond> rotations,
                                             std::span<const double> weights) {
-  if (rotations.empty()) return Error{ErrorKind::invalid_argument, "cannot average an empty set of rotations"};
+  if (rotations.empty()) return invalid("cannot average an empty set of rotations");
   if (!weights.empty() && weights.size() != rotations.size())
-    return Error{ErrorKind::invalid_argument, "rotation average: one weight per rotation is needed"};
+    return invalid("rotation average: one weight per rotation is needed");
   Eigen::Matrix4d m = Eigen::Matrix4d::Zero();
   double total = 0;
   for (std::size_t i = 0; i < rotations.size(); ++i) {
     const double w = weights.empty() ? 1.0 : weights[i];
     if (!(w > 0) || !std::isfinite(w))
-      return Error{ErrorKind::invalid_argument, "rotation average: weights must be positive and finite"};
+      return invalid("rotation average: weights must be positive and finite");
     const Eigen::Vector4d q = rotations[i].normalized().coeffs();
-    if (!q.allFinite()) return Error{ErrorKind::invalid_argument, "rotation average: a rotation is not finite"};
+    if (!q.allFinite()) return invalid("rotation average: a rotation is not finite");
     m += w * q * q.transpose();
     total += w;
   }
   m /= total;
   const Eigen::SelfAdjointEigenSolver<Eigen::Matrix4d> eig(m);  // eigenvalues ascending
   if (eig.eigenvalues()[3] - eig.eigenvalues()[2] < 1e-9)
-    return Error{ErrorKind::invalid_argument, "rotation average is not unique (rotations spread over 180 deg)"};
+    return invalid("rotation average is not unique (rotations spread over 180 deg)");
   const Eigen::Vector4d v = eig.eigenvectors().col(3);
   return canonical(Eigen::Quaterniond(v[3], v[0], v[1], v[2]).normalized());
 }

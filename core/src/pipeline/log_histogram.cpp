@@ -3,7 +3,8 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
-#include <stdexcept>
+
+#include "lapnav/core/check.hpp"
 
 namespace lapnav::core {
 
@@ -43,7 +44,7 @@ double LogHistogram::min() const { return count_ == 0 ? std::numeric_limits<doub
 double LogHistogram::max() const { return count_ == 0 ? std::numeric_limits<double>::quiet_NaN() : max_; }
 
 void LogHistogram::merge(const LogHistogram& o) {
-  if (o.lowest_ != lowest_) throw std::logic_error("log histograms with other bins merged");
+  LAPNAV_CHECK(o.lowest_ == lowest_, "log histograms with other bins merged");
   if (o.count_ == 0) return;
   for (std::size_t i = 0; i < bins_.size(); ++i) bins_[i] += o.bins_[i];
   min_ = count_ == 0 ? o.min_ : std::min(min_, o.min_);

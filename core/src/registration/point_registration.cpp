@@ -40,12 +40,12 @@ double median(std::vector<double> v) {
 }  // namespace
 
 Result<Pose> rigid_fit(const std::vector<Eigen::Vector3d>& from, const std::vector<Eigen::Vector3d>& to) {
-  if (from.size() != to.size()) return Error{ErrorKind::invalid_argument, "the two point lists differ in length"};
+  if (from.size() != to.size()) return invalid("the two point lists differ in length");
   if (from.size() < 3)
     return Error{ErrorKind::ill_conditioned, "a rigid registration needs 3 or more paired points, got " + std::to_string(from.size())};
   for (std::size_t i = 0; i < from.size(); ++i)
     if (!from[i].allFinite() || !to[i].allFinite())
-      return Error{ErrorKind::invalid_argument, "point " + std::to_string(i + 1) + " is not finite"};
+      return invalid("point " + std::to_string(i + 1) + " is not finite");
   for (const auto* side : {&from, &to}) {
     const Extent e = extent(*side);
     // Coordinates far from the origin (a CT's LPS millimetres) are centred first, so the
@@ -103,15 +103,15 @@ Result<PointRegistration> register_fiducials(const std::vector<Fiducial>& ct, co
     for (const auto& [name, p] : in_field) r.warnings.push_back(name + " is in the tracker's list only: left out");
   } else {
     if (ct.size() != field.size())
-      return Error{ErrorKind::invalid_argument, "without unique names the fiducials pair by order, but the CT has " +
-                                                    std::to_string(ct.size()) + " and the tracker " + std::to_string(field.size())};
+      return invalid("without unique names the fiducials pair by order, but the CT has " +
+                                                    std::to_string(ct.size()) + " and the tracker " + std::to_string(field.size()));
     for (std::size_t i = 0; i < ct.size(); ++i) {
       r.names.push_back(ct[i].name.empty() ? std::to_string(i + 1) : ct[i].name);
       from.push_back(ct[i].position_mm), to.push_back(field[i].position_mm);
     }
   }
   if (o.fle_rms_mm && !(*o.fle_rms_mm > 0 && std::isfinite(*o.fle_rms_mm)))
-    return Error{ErrorKind::invalid_argument, "the fiducial localisation error must be a positive number of mm"};
+    return invalid("the fiducial localisation error must be a positive number of mm");
   const Extent shape = extent(from);
   if (from.size() >= 3 && shape.sigma(1) < o.collinear_ratio * shape.sigma(0))
     return Error{ErrorKind::ill_conditioned, sentence("the fiducials are nearly on one line (their second extent is %.1f %% of the "
@@ -155,7 +155,7 @@ Result<PointRegistration> register_fiducials(const std::vector<Fiducial>& ct, co
   double span = 0;
   for (const auto& p : from) span = std::max(span, (p - shape.centroid).norm());
   for (const auto& t : targets) {
-    if (!t.position_mm.allFinite()) return Error{ErrorKind::invalid_argument, "target " + t.name + " is not finite"};
+    if (!t.position_mm.allFinite()) return invalid("target " + t.name + " is not finite");
     TargetPrediction p{t.name, t.position_mm, r.T_field_ct.apply(t.position_mm), predicted_tre_mm(from, t.position_mm, r.fle_rms_mm),
                        (t.position_mm - shape.centroid).norm() > o.outside_factor * span};
     if (p.outside)

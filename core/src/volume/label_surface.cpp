@@ -192,10 +192,10 @@ void compact(TriangleMesh& mesh) {
 Result<LabelSurface> label_surface(const Volume& labels, std::uint16_t value, const LabelSurfaceOptions& options) {
   const auto counts = count_labels(labels);
   if (!counts) return counts.error();
-  if (options.smoothing_iterations < 0) return Error{ErrorKind::invalid_argument, "smoothing iterations must not be negative"};
+  if (options.smoothing_iterations < 0) return invalid("smoothing iterations must not be negative");
   const Mask mask(labels, value);
   if (mask.empty())
-    return Error{ErrorKind::invalid_argument, "no voxel has label " + std::to_string(value) + ", so it has no surface"};
+    return invalid("no voxel has label " + std::to_string(value) + ", so it has no surface");
   const VolumeGeometry& g = labels.geometry;
   Net net = extract(mask, g.spacing_mm);
   smooth(net, options.smoothing_iterations);

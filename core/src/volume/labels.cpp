@@ -18,7 +18,7 @@ Result<std::vector<LabelCount>> histogram(std::span<const T> voxels) {
   std::vector<std::size_t> counts(std::size_t{1} << (8 * sizeof(T)), 0);
   for (const T v : voxels) {
     if (v < 0)
-      return Error{ErrorKind::invalid_argument, sentence("a label map holds the negative value %.0f; labels are 1 to 65535", v)};
+      return invalid(sentence("a label map holds the negative value %.0f; labels are 1 to 65535", v));
     ++counts[static_cast<std::size_t>(v)];
   }
   std::vector<LabelCount> present;
@@ -35,8 +35,8 @@ Result<std::vector<LabelCount>> count_labels(const Volume& labels) {
     case VoxelType::uint16: return histogram(labels.voxels<std::uint16_t>());
     case VoxelType::int16: return histogram(labels.voxels<std::int16_t>());
     default:
-      return Error{ErrorKind::invalid_argument, std::string("a label map must hold 8- or 16-bit integers, not ")
-                                                    .append(voxel_type_name(labels.type))};
+      return invalid(std::string("a label map must hold 8- or 16-bit integers, not ")
+                                                    .append(voxel_type_name(labels.type)));
   }
 }
 

@@ -5,9 +5,9 @@
 #include <cmath>
 #include <cstring>
 #include <limits>
-#include <stdexcept>
 
 #include "lapnav/core/sentence.hpp"
+#include "lapnav/core/check.hpp"
 
 namespace lapnav::core {
 
@@ -90,8 +90,8 @@ Volume Volume::zeros(const VolumeGeometry& geometry, VoxelType type) {
 }
 
 const std::byte* Volume::checked(VoxelType asked) const {
-  if (asked != type || data.size() != geometry.voxel_count() * voxel_bytes(type))
-    throw std::logic_error(std::string("a ").append(voxel_type_name(type)).append(" volume read as ").append(voxel_type_name(asked)));
+  LAPNAV_CHECK(asked == type && data.size() == geometry.voxel_count() * voxel_bytes(type),
+               std::string("a ").append(voxel_type_name(type)).append(" volume read as ").append(voxel_type_name(asked)));
   return data.data();
 }
 

@@ -10,7 +10,7 @@ namespace lapnav::camera {
 core::Status convert_to_rgb(const Frame& f, std::span<std::uint8_t> rgb) {
   const auto w = static_cast<int>(f.width), h = static_cast<int>(f.height);
   if (rgb.size() < static_cast<std::size_t>(w) * h * 3)
-    return core::Error{core::ErrorKind::invalid_argument, "RGB buffer too small for the frame"};
+    return core::invalid("RGB buffer too small for the frame");
   cv::Mat out(h, w, CV_8UC3, rgb.data());
   auto* src = const_cast<std::uint8_t*>(f.data.data());  // cv::Mat wants non-const; only read
   const auto step = static_cast<std::size_t>(f.bytesperline);

@@ -121,7 +121,7 @@ core::Result<Negotiated> V4l2Capture::configure(const CaptureRequest& req) {
 }
 
 core::Result<Frame> V4l2Capture::next(int timeout_ms) {
-  if (!streaming_) return core::Error{core::ErrorKind::invalid_argument, path_ + ": not streaming"};
+  if (!streaming_) return core::invalid(path_ + ": not streaming");
   const int p = dev_.poll(timeout_ms);
   if (p == 0) {
     ++counters_.timeouts;

@@ -304,8 +304,8 @@ std::size_t AuroraTracker::to_samples(std::int64_t t_ns, const core::ClockMappin
 }
 
 core::Result<std::size_t> AuroraTracker::read(std::span<core::ToolSample> out) {
-  if (!tracking_) return Error{ErrorKind::invalid_argument, "aurora: read before start"};
-  if (resetup_) {  // a tool was plugged in or out: redo the handle setup (§4.1 item 8)
+  if (!tracking_) return core::invalid("aurora: read before start");
+  if (resetup_) {  // a tool was plugged in or out: redo the handle setup (docs/protocols.md §4.1 item 8)
     resetup_ = false;
     spdlog::info("aurora: tool set changed; re-initialising port handles");
     if (auto r = transact("TSTOP", "", cfg_.command_timeout_ms); !r) return r.error();

@@ -107,7 +107,7 @@ core::Status BirdTracker::start() {
 }
 
 core::Result<std::size_t> BirdTracker::read(std::span<core::ToolSample> out) {
-  if (!tracking_) return Error{ErrorKind::invalid_argument, "minibird: read before start"};
+  if (!tracking_) return core::invalid("minibird: read before start");
   if (!cfg_.stream) {
     if (auto s = write({kPoint}); !s) return s.error();
   }

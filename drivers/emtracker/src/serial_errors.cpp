@@ -9,10 +9,9 @@ core::Status open_serial_port(hal::SerialPort& port, const hal::SerialSettings& 
   using core::ErrorKind;
   const std::string& p = port.path();
   if (!hal::is_supported_baud(settings.baud))
-    return core::Error{ErrorKind::invalid_argument,
-                       std::to_string(settings.baud) +
+    return core::invalid(std::to_string(settings.baud) +
                            " baud is not a rate the trackers use (9600, 14400, 19200, 38400, 57600, 115200, "
-                           "230400, 921600, 1228739; birds also 2400, 4800)"};
+                           "230400, 921600, 1228739; birds also 2400, 4800)");
   const std::error_code ec = port.open(settings);
   if (!ec) return {};
   switch (ec.value()) {

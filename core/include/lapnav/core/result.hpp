@@ -3,6 +3,7 @@
 // kind for code to branch on and one sentence for the person reading it.
 #include <optional>
 #include <string>
+#include <string_view>
 #include <utility>
 #include <variant>
 
@@ -29,6 +30,15 @@ struct Error {
   std::string message;
   int device_code = -1;  // e.g. NDI ERRORxx, when kind == device_error
 };
+
+// Input that is not what was expected (a file, a config, a command line, a device's reply, a
+// peer): its one sentence, `where: what` when given a place.
+inline Error invalid(std::string message) { return Error{ErrorKind::invalid_argument, std::move(message)}; }
+inline Error invalid(std::string_view where, std::string_view what) {
+  std::string m(where);
+  m.append(": ").append(what);
+  return invalid(std::move(m));
+}
 
 template <class T>
 class [[nodiscard]] Result {

@@ -82,7 +82,7 @@ core::Result<DeviceInfo> LibcameraCapture::open() {
       return core::Error{core::ErrorKind::port_not_found, "libcamera has no camera '" + name_.substr(prefix.size()) +
                                                               "' (cameras: " + camera_list(m) + ")"};
   } else {
-    return core::Error{core::ErrorKind::invalid_argument, name_ + ": expected libcamera or libcamera:CAMERA_ID"};
+    return core::invalid(name_ + ": expected libcamera or libcamera:CAMERA_ID");
   }
   if (camera_->acquire() < 0) {
     camera_.reset();
@@ -94,7 +94,7 @@ core::Result<DeviceInfo> LibcameraCapture::open() {
 }
 
 core::Result<Negotiated> LibcameraCapture::configure(const CaptureRequest& request) {
-  if (!camera_) return core::Error{core::ErrorKind::invalid_argument, name_ + ": not open"};
+  if (!camera_) return core::invalid(name_ + ": not open");
   config_ = camera_->generateConfiguration(kRoles);
   if (!config_ || config_->empty())
     return core::Error{core::ErrorKind::unsupported, name_ + ": the camera offers no video stream"};
@@ -132,7 +132,7 @@ core::Result<Negotiated> LibcameraCapture::configure(const CaptureRequest& reque
 }
 
 core::Result<Frame> LibcameraCapture::next(int timeout_ms) {
-  if (!started_) return core::Error{core::ErrorKind::invalid_argument, name_ + ": not streaming"};
+  if (!started_) return core::invalid(name_ + ": not streaming");
   libcamera::Request* request = nullptr;
   {
     std::unique_lock lock(mutex_);
@@ -168,7 +168,7 @@ core::Result<Frame> LibcameraCapture::next(int timeout_ms) {
 
 core::Status LibcameraCapture::release(const Frame& frame) {
   if (!started_ || frame.buffer >= requests_.size())
-    return core::Error{core::ErrorKind::invalid_argument, name_ + ": release of a frame this capture did not hand out"};
+    return core::invalid(name_ + ": release of a frame this capture did not hand out");
   libcamera::Request& r = *requests_[frame.buffer];
   r.reuse(libcamera::Request::ReuseBuffers);
   if (const int e = camera_->queueRequest(&r); e < 0)

@@ -58,7 +58,7 @@ core::Status apply_request(const CaptureRequest& r, libcamera::StreamConfigurati
     return core::Error{core::ErrorKind::unsupported, "libcamera: lapnav does not capture " + fourcc_name(r.fourcc) +
                                                          " (YUYV, UYVY, NV12, RGB3, BGR3 or MJPG)"};
   if (!(r.fps > 0) || !std::isfinite(r.fps))
-    return core::Error{core::ErrorKind::invalid_argument, "libcamera: the frame rate must be positive"};
+    return core::invalid("libcamera: the frame rate must be positive");
   stream.pixelFormat = *format;
   stream.size = {r.width, r.height};
   stream.bufferCount = r.buffers;

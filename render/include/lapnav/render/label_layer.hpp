@@ -44,7 +44,7 @@ class LabelLayer {
   // hidden: the caller clears it (far) or lets the volume layer write it.
   void draw(const core::CameraModel& camera, const core::Pose& T_camera_ct) const;
   // The same, the meshes drawn in the given order (indices into the list made with; one beyond
-  // it throws std::out_of_range): the result must not depend on it.
+  // it is a programming error): the result must not depend on it.
   void draw(const core::CameraModel& camera, const core::Pose& T_camera_ct, std::span<const std::size_t> order) const;
 
   std::size_t triangle_count() const;

@@ -74,7 +74,7 @@ struct Volume {
   std::pair<double, double> range() const;  // minimum and maximum; (0, 0) when empty
 
  private:
-  const std::byte* checked(VoxelType asked) const;  // the data, or throws std::logic_error on a type mismatch
+  const std::byte* checked(VoxelType asked) const;  // the data; a type mismatch is a programming error (LAPNAV_CHECK)
 };
 
 }  // namespace lapnav::core
