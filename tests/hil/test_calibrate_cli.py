@@ -14,58 +14,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-LAPNAV = os.environ.get("LAPNAV_BIN", "build/release/app/lapnav")
-SHARED = Path(__file__).resolve().parents[3] / "shared" / "data"
+from lapnav_hil import (HEADER, LAPNAV, SHARED, angle_deg, expect_one_sentence, homogeneous, opencv_yaml_matrix, quaternion,
+                        read_pose_yaml, rotation, write_grey_png, write_opencv_camera)
 
 
 def run(*args):
     return subprocess.run([LAPNAV, "calibrate", *map(str, args)], capture_output=True, text=True, timeout=300)
-
-
-def expect_one_sentence(p, command, sentence):
-    """A refusal: exit status 1 and the one sentence on stderr (its start, when it ends in ...)."""
-    assert p.returncode == 1, (sentence, p.stdout)
-    if sentence.endswith("..."):
-        assert p.stderr.startswith(f"lapnav {command}: {sentence[:-3]}"), p.stderr
-    else:
-        assert p.stderr == f"lapnav {command}: {sentence}\n", p.stderr
-
-
-def write_grey_png(path, img):
-    h, w = img.shape
-    raw = b"".join(b"\x00" + img[y].tobytes() for y in range(h))
-
-    def chunk(kind, body):
-        return struct.pack(">I", len(body)) + kind + body + struct.pack(">I", zlib.crc32(kind + body) & 0xFFFFFFFF)
-
-    path.write_bytes(b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", w, h, 8, 0, 0, 0, 0)) +
-                     chunk(b"IDAT", zlib.compress(raw)) + chunk(b"IEND", b""))
-
-
-def rotation(ax, ay, az):
-    cx, sx, cy, sy, cz, sz = math.cos(ax), math.sin(ax), math.cos(ay), math.sin(ay), math.cos(az), math.sin(az)
-    rx = np.array([[1, 0, 0], [0, cx, -sx], [0, sx, cx]])
-    ry = np.array([[cy, 0, sy], [0, 1, 0], [-sy, 0, cy]])
-    rz = np.array([[cz, -sz, 0], [sz, cz, 0], [0, 0, 1]])
-    return rz @ ry @ rx
-
-
-def quaternion(r):
-    """Rotation matrix to (w, x, y, z), w >= 0, by Shepperd's method (stable at any angle)."""
-    tr = np.trace(r)
-    i = int(np.argmax([tr, r[0, 0], r[1, 1], r[2, 2]]))
-    if i == 0:
-        w = math.sqrt(1 + tr) / 2
-        q = [w, (r[2, 1] - r[1, 2]) / (4 * w), (r[0, 2] - r[2, 0]) / (4 * w), (r[1, 0] - r[0, 1]) / (4 * w)]
-    else:
-        a, b, c = [(0, 1, 2), (1, 2, 0), (2, 0, 1)][i - 1]
-        v = math.sqrt(1 + r[a, a] - r[b, b] - r[c, c]) / 2
-        q = [0.0] * 4
-        q[0] = (r[c, b] - r[b, c]) / (4 * v)
-        q[1 + a] = v
-        q[1 + b] = (r[b, a] + r[a, b]) / (4 * v)
-        q[1 + c] = (r[c, a] + r[a, c]) / (4 * v)
-    return q if q[0] >= 0 else [-x for x in q]
 
 
 def render_board(k, r, t, w=640, h=480, cols=9, rows=6, square=20.0, ss=4):
@@ -85,12 +39,6 @@ def render_board(k, r, t, w=640, h=480, cols=9, rows=6, square=20.0, ss=4):
             margin = (a >= -2) & (a < cols + 1) & (b >= -2) & (b < rows + 1)
             acc += np.where(inside, np.where((a + b) % 2 == 1, 220, 30), np.where(margin, 220, 128))
     return np.clip(np.rint(acc / ss**2), 0, 255).astype(np.uint8)
-
-
-def opencv_yaml_matrix(text, key):
-    block = text.split(key + ":", 1)[1]
-    data = re.search(r"data:\s*\[([^\]]*)\]", block).group(1)
-    return [float(v) for v in data.replace("\n", " ").split(",")]
 
 
 def test_a_pinhole_camera_is_recovered_from_rendered_images(tmp_path):
@@ -158,9 +106,6 @@ def test_camera_errors_are_one_sentence(tmp_path):
     assert "broken.png: skipped: not an image OpenCV can read" in p.stdout
     assert "flat.png: skipped: no chessboard:9x6:20 chessboard in view" in p.stdout
     assert not (tmp_path / "c.yaml").exists()
-
-
-HEADER = "t_ns,tool,status,x_mm,y_mm,z_mm,qw,qx,qy,qz,quality,frame"
 
 
 def pivot_rows(tip, pivot, n=200, seed=3, tool="0A", noise=0.2):
@@ -231,27 +176,6 @@ def pose_row(m):
 def write_pairs(path, stations):
     lines = [PAIRS_HEADER] + [",".join(f"{v:.9g}" for v in pose_row(n) + pose_row(e)) for n, e in stations]
     path.write_text("\n".join(lines) + "\n")
-
-
-def homogeneous(r, t):
-    m = np.eye(4)
-    m[:3, :3], m[:3, 3] = r, t
-    return m
-
-
-def read_pose_yaml(text, key):
-    body = re.search(key + r": \{translation_mm: \[([^\]]*)\], rotation_wxyz: \[([^\]]*)\]\}", text)
-    t = np.array([float(v) for v in body.group(1).split(",")])
-    w, x, y, z = [float(v) for v in body.group(2).split(",")]
-    r = np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-                  [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-                  [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
-    return homogeneous(r, t)
-
-
-def angle_deg(a, b):
-    c = (np.trace(a[:3, :3].T @ b[:3, :3]) - 1) / 2
-    return math.degrees(math.acos(max(-1.0, min(1.0, c))))
 
 
 def test_handeye_recovers_a_known_camera_offset(tmp_path):
@@ -392,15 +316,6 @@ def test_temporal_finds_a_known_video_delay(tmp_path):
     p = run("temporal", "--tracker", tracker, "--camera", tracker, "--out", out)
     assert p.returncode == 1 and p.stderr == (f"lapnav calibrate: {tracker}:1: expected the header "
                                                         "t_ns,x_mm,y_mm,z_mm,qw,qx,qy,qz: 8 columns, got 12\n")
-
-
-def write_opencv_camera(path, k, w, h):
-    path.write_text("%YAML:1.0\n---\n"
-                    f"image_width: {w}\nimage_height: {h}\n"
-                    "camera_matrix: !!opencv-matrix\n   rows: 3\n   cols: 3\n   dt: d\n"
-                    f"   data: [ {k[0, 0]}, 0., {k[0, 2]}, 0., {k[1, 1]}, {k[1, 2]}, 0., 0., 1. ]\n"
-                    "distortion_coefficients: !!opencv-matrix\n   rows: 1\n   cols: 5\n   dt: d\n"
-                    "   data: [ 0., 0., 0., 0., 0. ]\n")
 
 
 FRAMES_HEADER = "sequence,t_capture_ns,t_dequeued_ns,width,height,format"

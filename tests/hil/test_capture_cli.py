@@ -9,50 +9,11 @@ import zlib
 import numpy as np
 import pytest
 
-LAPNAV = os.environ.get("LAPNAV_BIN", "build/release/app/lapnav")
+from lapnav_hil import LAPNAV, read_png
 
 
 def run_capture(*args):
     return subprocess.run([LAPNAV, "capture", *map(str, args)], capture_output=True, text=True, timeout=180)
-
-
-def read_png(path):
-    """8-bit RGB, non-interlaced PNG to an (h, w, 3) array: chunks, zlib, the five filters."""
-    data = path.read_bytes()
-    assert data[:8] == b"\x89PNG\r\n\x1a\n"
-    pos, idat, w = 8, b"", 0
-    while pos < len(data):
-        n, kind = struct.unpack(">I4s", data[pos:pos + 8])
-        body = data[pos + 8:pos + 8 + n]
-        if kind == b"IHDR":
-            w, h, depth, colour, _, _, interlace = struct.unpack(">IIBBBBB", body)
-            assert (depth, colour, interlace) == (8, 2, 0)
-        elif kind == b"IDAT":
-            idat += body
-        pos += 12 + n
-    raw = np.frombuffer(zlib.decompress(idat), np.uint8).reshape(h, 1 + 3 * w)
-    out = np.zeros((h, 3 * w), np.int32)
-    for y in range(h):
-        f, line = raw[y, 0], raw[y, 1:].astype(np.int32)
-        up = out[y - 1] if y else np.zeros(3 * w, np.int32)
-        if f in (0, 2):
-            out[y] = (line + (up if f == 2 else 0)) % 256
-        else:
-            row = np.zeros(3 * w, np.int32)
-            for x in range(3 * w):
-                a = row[x - 3] if x >= 3 else 0
-                b, c = up[x], (up[x - 3] if x >= 3 else 0)
-                if f == 1:
-                    pred = a
-                elif f == 3:
-                    pred = (a + b) // 2
-                else:
-                    p = a + b - c
-                    pa, pb, pc = abs(p - a), abs(p - b), abs(p - c)
-                    pred = a if pa <= pb and pa <= pc else (b if pb <= pc else c)
-                row[x] = (line[x] + pred) % 256
-            out[y] = row
-    return out.reshape(h, w, 3).astype(np.uint8)
 
 
 def read_barcode(img):

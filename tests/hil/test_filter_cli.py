@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-LAPNAV = os.environ.get("LAPNAV_BIN", "build/release/app/lapnav")
+from lapnav_hil import LAPNAV
 HEADER = "t_ns,tool,status,x_mm,y_mm,z_mm,qw,qx,qy,qz,quality,frame"
 RATE_HZ = 40.0
 T0_NS = 5_000_000_000

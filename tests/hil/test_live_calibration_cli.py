@@ -9,7 +9,8 @@ import subprocess
 
 import pytest
 
-from test_calibrate_cli import LAPNAV, expect_one_sentence, opencv_yaml_matrix, run
+from lapnav_hil import LAPNAV, expect_one_sentence, opencv_yaml_matrix
+from test_calibrate_cli import run
 
 TRUTH = {"fx": 648.0, "fy": 648.0, "cx": 362.7, "cy": 285.4, "k1": -0.25}
 

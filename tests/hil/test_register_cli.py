@@ -8,7 +8,7 @@ import subprocess
 
 import numpy as np
 
-from test_calibrate_cli import HEADER, LAPNAV, angle_deg, expect_one_sentence, homogeneous, quaternion, read_pose_yaml, rotation
+from lapnav_hil import HEADER, LAPNAV, angle_deg, expect_one_sentence, homogeneous, quaternion, read_pose_yaml, rotation
 
 CT = {"F1": (-160, -310, -180), "F2": (-40, -330, -175), "F3": (80, -300, -185), "F4": (-150, -180, -120),
       "F5": (70, -190, -110), "F6": (-50, -260, -60)}

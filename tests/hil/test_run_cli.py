@@ -15,13 +15,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 
 from emulators import PyAurora, _now
-from test_calibrate_cli import LAPNAV, write_opencv_camera
-from test_capture_cli import read_png
+from lapnav_hil import LAPNAV, SCENE, read_png, scene_with, write_opencv_camera
 
-REPO = Path(__file__).resolve().parents[2]
-SCENE = REPO / "config" / "scenes" / "sim-liver.yaml"
 REPORTS = Path(LAPNAV).resolve().parents[1] / "reports"
 
 
@@ -34,18 +32,6 @@ def run_ok(scene, out, *args):
     p = run("--scene", scene, *args, "--out", out, "--metrics", out / "m.json")
     assert p.returncode == 0, p.stderr
     return json.loads((out / "m.json").read_text()), p
-
-
-def scene_file(tmp_path, name="scene.yaml", **changes):
-    """The README's scene with whole lines replaced: changes maps a key (as it starts its line,
-    e.g. "device: sim:aurora") to the line's new text; paths made absolute."""
-    text = SCENE.read_text().replace("filter: ../filter.yaml", f"filter: {REPO / 'config' / 'filter.yaml'}")
-    for start, new in changes.items():
-        text, n = re.subn(rf"^(\s*){re.escape(start)}.*$", lambda m: m.group(1) + new, text, count=1, flags=re.M)
-        assert n == 1, start
-    path = tmp_path / name
-    path.write_text(text)
-    return path
 
 
 def frames_of(out):
@@ -127,7 +113,7 @@ def test_the_frame_log_is_on_disk_while_the_unit_runs_and_a_killed_run_keeps_it(
     assert [int(r["t_composed_ns"]) for r in rows] == sorted(int(r["t_composed_ns"]) for r in rows)
 
 def test_with_true_calibrations_only_the_tracker_and_timing_err(tmp_path):
-    scene = scene_file(tmp_path, **{"calibration_error:": "calibration_error: {}"})
+    scene = scene_with(tmp_path, set={"world.calibration_error": {}})
     out = tmp_path / "out"
     m, p = run_ok(scene, out, "--frames", 50)
     rows = [r for r in frames_of(out) if r["shown"] == "1" and r["error_px"] != ""]
@@ -144,8 +130,8 @@ def test_a_registration_error_shows_as_its_size_in_millimetres(tmp_path):
     # The CT shifted 2 mm in the field (no rotation): eq. 4.17 measures the part of the shift
     # across each target's line of sight, so between 0 and 2 mm per target, plus what the
     # noiseless tracker's filter lag and sample dating add (a few tenths on a slow build).
-    scene = scene_file(tmp_path, **{"calibration_error:": "calibration_error: {seed: 4, registration_mm: 2.0}",
-                                    "tracker_noise:": "tracker_noise: {position_sigma_mm: 0.0, rotation_sigma_deg: 0.0}"})
+    scene = scene_with(tmp_path, set={"world.calibration_error": {"seed": 4, "registration_mm": 2.0},
+                                   "world.tracker_noise": {"position_sigma_mm": 0.0, "rotation_sigma_deg": 0.0}})
     out = tmp_path / "out"
     m, p = run_ok(scene, out, "--frames", 40)
     parts = m["overlay_error_parts_px"]
@@ -156,8 +142,7 @@ def test_a_registration_error_shows_as_its_size_in_millimetres(tmp_path):
 def test_the_volume_layer_with_a_ray_every_4th_pixel_composes_its_frames(tmp_path):
     # Its rays into an image of their own, spread over the overlay and its depth (GL's blit
     # between the two targets): every frame composed without a GL error.
-    scene = scene_file(tmp_path, **{"layers:": "layers: [video, volume, labels, tools, hud]",
-                                    "volume_ray_spacing_px:": "volume_ray_spacing_px: 4"})
+    scene = scene_with(tmp_path, set={"layers": ["video", "volume", "labels", "tools", "hud"], "patient.volume_ray_spacing_px": 4})
     out = tmp_path / "out"
     p = run("--scene", scene, "--headless", "--frames", 10, "--out", out, "--metrics", out / "metrics.json")
     assert p.returncode == 0, p.stderr
@@ -172,8 +157,8 @@ def test_the_volume_layer_draws_the_contrast_vessels_where_their_label_meshes_li
     frames whose laparoscope stood nearest: their pixels must coincide, and the volume's be its
     transfer function's colour (0.9, 0.3, 0.3) at some opacity."""
     shots = {}
-    for name, layers in (("volume", "[volume]"), ("labels", "[labels]")):
-        scene = scene_file(tmp_path, f"{name}.yaml", **{"layers:": f"layers: {layers}", "show:": "show: [portal vein, hepatic veins]"})
+    for name, layers in (("volume", ["volume"]), ("labels", ["labels"])):
+        scene = scene_with(tmp_path, f"{name}.yaml", set={"layers": layers, "patient.show": ["portal vein", "hepatic veins"]})
         out = tmp_path / name
         p = run("--scene", scene, "--headless", "--frames", 30, "--snapshot-every", 1, "--out", out)
         assert p.returncode == 0, p.stderr
@@ -212,9 +197,9 @@ def cropped_file_scene(tmp_path, crop, labels_origin=LABELS_ORIGIN):
     (tmp_path / "labels.yaml").write_text("labels:\n  - {value: 1, name: other, colour: [9, 9, 9]}\n"
                                           "  - {value: 3, name: box, colour: [250, 230, 0]}\n"
                                           "  - {value: 7, name: none, colour: [0, 0, 0]}\n")
-    return scene_file(tmp_path, **{"ct:": "ct: ct.nrrd", "labels:": "labels: labels.nrrd\n  label_table: labels.yaml",
-                                   "show:": "show: [box]", "volume_crop:": f"volume_crop: [{crop}]",
-                                   "layers:": "layers: [video, volume, labels, hud]"})
+    return scene_with(tmp_path, set={"patient.ct": "ct.nrrd", "patient.labels": "labels.nrrd", "patient.label_table": "labels.yaml",
+                                  "patient.show": ["box"], "patient.volume_crop": [crop],
+                                  "layers": ["video", "volume", "labels", "hud"]})
 
 
 def test_the_volume_is_cast_through_the_box_of_the_labels_it_names_in_the_cts_voxels(tmp_path):
@@ -239,7 +224,7 @@ def test_a_crop_with_nothing_to_cast_through_is_refused(tmp_path, crop, labels_o
 @pytest.mark.parametrize("fault,reason", [("missing", "tool_missing"), ("oov", "out_of_volume")])
 def test_a_sensor_not_seen_hides_the_overlay_and_it_comes_back(tmp_path, fault, reason):
     # The laparoscope's sensor goes missing (or leaves the tracker's volume) for 0.5 s at the end of every 2 s.
-    scene = scene_file(tmp_path, **{"device: sim:aurora": f"device: sim:aurora?tools=2&seed=3&faults={fault}=2:0.5"})
+    scene = scene_with(tmp_path, set={"tracker.device": f"sim:aurora?tools=2&seed=3&faults={fault}=2:0.5"})
     out = tmp_path / "out"
     m, p = run_ok(scene, out, "--duration", 9)
     rows = [r for r in frames_of(out) if r["video"] == "1"]
@@ -282,8 +267,7 @@ def test_distortion_spikes_are_gated_and_never_drawn(tmp_path):
     # At that rate some come two in a row, which look like a move: the filter tries a candidate
     # track, the next good reply refutes it, and the candidate is never drawn. (The spikes are
     # drawn per reply from the seed: these replies are the same in every run.)
-    scene = scene_file(tmp_path, **{"device: sim:aurora": "device: sim:aurora?tools=2&seed=3&faults=jump=0.1",
-                                    "calibration_error:": "calibration_error: {}"})
+    scene = scene_with(tmp_path, set={"tracker.device": "sim:aurora?tools=2&seed=3&faults=jump=0.1", "world.calibration_error": {}})
     out = tmp_path / "out"
     m, p = run_ok(scene, out, "--duration", 12)
     f = m["filter"]
@@ -295,7 +279,7 @@ def test_distortion_spikes_are_gated_and_never_drawn(tmp_path):
 
 
 def test_a_tracker_cable_pull_hides_the_overlay_until_the_link_is_back(tmp_path):
-    scene = scene_file(tmp_path, **{"device: sim:aurora": "device: sim:aurora?tools=2&seed=3&faults=unplug=1.5:1"})
+    scene = scene_with(tmp_path, set={"tracker.device": "sim:aurora?tools=2&seed=3&faults=unplug=1.5:1"})
     out = tmp_path / "out"
     m, p = run_ok(scene, out, "--duration", 7)
     assert m["tracker_link"]["link_losses"] >= 1 and m["tracker_link"]["reconnects"] >= 1
@@ -310,7 +294,7 @@ def test_a_tracker_cable_pull_hides_the_overlay_until_the_link_is_back(tmp_path)
 
 
 def test_a_camera_unplug_shows_no_video_and_recovers(tmp_path):
-    scene = scene_file(tmp_path, **{"video: {timestamp_jitter_us": "video: {timestamp_jitter_us: 150, unplug_after_s: 1.5, replug_after_s: 1.0}"})
+    scene = scene_with(tmp_path, set={"world.video": {"timestamp_jitter_us": 150, "unplug_after_s": 1.5, "replug_after_s": 1.0}})
     out = tmp_path / "out"
     m, p = run_ok(scene, out, "--duration", 6)
     assert m["capture"]["device_losses"] >= 1 and m["capture"]["reconnects"] >= 1
@@ -326,34 +310,31 @@ def test_a_camera_unplug_shows_no_video_and_recovers(tmp_path):
 
 
 @pytest.mark.parametrize("changes,sentence", [
-    ({"name:": "name: x\nunknown_section: 1"}, "field 'scene.unknown_section': unknown field"),
-    ({"layers:": "layers: [video, sparkles]"}, "field 'layers': 'sparkles' is not a layer"),
-    ({"size:": "size: 768by576"}, "field 'video.size': expected WIDTHxHEIGHT"),
-    ({"T_field_ct:": "T_field_ct: {translation_mm: [0, 0, 0], rotation_wxyz: [1, 1, 0, 0]}"},
+    ({"unknown_section": 1}, "field 'scene.unknown_section': unknown field"),
+    ({"layers": ["video", "sparkles"]}, "field 'layers': 'sparkles' is not a layer"),
+    ({"video.size": "768by576"}, "field 'video.size': expected WIDTHxHEIGHT"),
+    ({"world.T_field_ct": {"translation_mm": [0, 0, 0], "rotation_wxyz": [1, 1, 0, 0]}},
      "field 'world.T_field_ct.rotation_wxyz': expected a unit quaternion"),
-    ({"max_pose_age_ms:": "max_pose_age_ms: 0"}, "field 'safety.max_pose_age_ms': expected a time from"),
-    ({"volume_ray_spacing_px:": "volume_ray_spacing_px: 1.5"},
-     "field 'patient.volume_ray_spacing_px': expected a whole number of pixels from 1 to 8"),
-    ({"volume_ray_spacing_px:": "volume_ray_spacing_px: 9"},
-     "field 'patient.volume_ray_spacing_px': expected a whole number of pixels from 1 to 8"),
-    ({"camera_sensor:": "camera_sensor: \"0A\"\n  colour: red"}, "field 'tracker.colour': unknown field"),
-    ({"volume_crop:": "volume_crop: liver"}, "field 'patient.volume_crop': expected a list of label names"),
-    ({"volume_crop:": "volume_crop: [liver, gallbladder]"}, "patient.volume_crop: no label named 'gallbladder' in the label table"),
-    ({"show:": "show: [tumour, gallbladder]"}, "patient.show: no label named 'gallbladder' in the label table"),
-    ({"labels:": "# no label map", "layers:": "layers: [video, volume, hud]"},
+    ({"safety.max_pose_age_ms": 0}, "field 'safety.max_pose_age_ms': expected a time from"),
+    ({"patient.volume_ray_spacing_px": 1.5}, "field 'patient.volume_ray_spacing_px': expected a whole number of pixels from 1 to 8"),
+    ({"patient.volume_ray_spacing_px": 9}, "field 'patient.volume_ray_spacing_px': expected a whole number of pixels from 1 to 8"),
+    ({"tracker.colour": "red"}, "field 'tracker.colour': unknown field"),
+    ({"patient.volume_crop": "liver"}, "field 'patient.volume_crop': expected a list of label names"),
+    ({"patient.volume_crop": ["liver", "gallbladder"]}, "patient.volume_crop: no label named 'gallbladder' in the label table"),
+    ({"patient.show": ["tumour", "gallbladder"]}, "patient.show: no label named 'gallbladder' in the label table"),
+    ({"patient.labels": None, "layers": ["video", "volume", "hud"]},
      "field 'patient.volume_crop': needs patient.labels, the label map its names are in"),
 ])
 def test_a_bad_scene_is_refused_naming_the_field(tmp_path, changes, sentence):
-    scene = scene_file(tmp_path, **changes)
+    drop = [k for k, v in changes.items() if v is None]
+    scene = scene_with(tmp_path, set={k: v for k, v in changes.items() if v is not None}, drop=drop)
     p = run("--scene", scene, "--frames", 1)
     assert p.returncode == 1
     assert p.stderr.startswith(f"lapnav run: {scene}:") and sentence in p.stderr and p.stderr.count("\n") == 1, p.stderr
 
 
 def test_a_simulated_camera_without_a_world_is_refused(tmp_path):
-    scene = scene_file(tmp_path)
-    text = scene.read_text()
-    scene.write_text(text[:text.index("world:")])
+    scene = scene_with(tmp_path, drop=["world"])
     p = run("--scene", scene, "--frames", 1)
     assert p.returncode == 1 and "need a world: section" in p.stderr, p.stderr
 
@@ -526,7 +507,7 @@ def test_as_a_systemd_service_it_says_ready_and_feeds_the_watchdog(tmp_path):
     listener.start()
     env = dict(os.environ, NOTIFY_SOCKET=path, WATCHDOG_USEC="400000")
     try:
-        p = subprocess.run([LAPNAV, "run", "--scene", str(scene_file(tmp_path)), "--duration", "3"], capture_output=True, text=True, timeout=120, env=env)
+        p = subprocess.run([LAPNAV, "run", "--scene", str(scene_with(tmp_path)), "--duration", "3"], capture_output=True, text=True, timeout=120, env=env)
     finally:
         done.set()
         listener.join()
@@ -536,17 +517,15 @@ def test_as_a_systemd_service_it_says_ready_and_feeds_the_watchdog(tmp_path):
     assert messages.count("WATCHDOG=1") >= 8, messages
 
 
-CONTROLS = """
-controls:
-  debounce_ms: 20
-  foot_switch: {{device: sim, script: "{pedals}", pedals: {{"01": toggle_overlay, "02": cycle_layers, "04": capture_pose}}}}
-  gpio: {{device: sim, script: "", buttons: {{"17": toggle_overlay}}, leds: {{ok: 22, warning: 23, fault: 24}}}}
-"""
+def controls(pedals):
+    """A scripted foot switch with all three pedals, and simulated GPIO buttons and LEDs."""
+    return {"debounce_ms": 20,
+            "foot_switch": {"device": "sim", "script": pedals, "pedals": {"01": "toggle_overlay", "02": "cycle_layers", "04": "capture_pose"}},
+            "gpio": {"device": "sim", "script": "", "buttons": {"17": "toggle_overlay"}, "leds": {"ok": 22, "warning": 23, "fault": 24}}}
 
 
 def test_the_foot_switch_toggles_the_overlay_cycles_layers_and_captures_a_pose(tmp_path):
-    scene = scene_file(tmp_path)
-    scene.write_text(scene.read_text() + CONTROLS.format(pedals="1.0:01,1.2:00,2.5:01,2.7:00,3.0:04,3.1:00,3.5:02,3.7:00"))
+    scene = scene_with(tmp_path, set={"controls": controls("1.0:01,1.2:00,2.5:01,2.7:00,3.0:04,3.1:00,3.5:02,3.7:00")})
     out = tmp_path / "out"
     m, p = run_ok(scene, out, "--duration", 5)
     assert (m["controls"]["toggle_overlay"], m["controls"]["cycle_layers"], m["controls"]["capture_pose"]) == (2, 1, 1)
@@ -579,8 +558,7 @@ def test_the_foot_switch_toggles_the_overlay_cycles_layers_and_captures_a_pose(t
 
 
 def test_the_status_leds_show_a_tracker_fault_and_its_end(tmp_path):
-    scene = scene_file(tmp_path, **{"device: sim:aurora": "device: sim:aurora?tools=2&seed=3&faults=unplug=1.5:1"})
-    scene.write_text(scene.read_text() + CONTROLS.format(pedals=""))
+    scene = scene_with(tmp_path, set={"tracker.device": "sim:aurora?tools=2&seed=3&faults=unplug=1.5:1", "controls": controls("")})
     out = tmp_path / "out"
     m, p = run_ok(scene, out, "--duration", 6)
     lights = json.loads((out / "m.json").read_text())["controls"]["status_lights"]
@@ -603,8 +581,7 @@ def test_the_status_leds_show_a_tracker_fault_and_its_end(tmp_path):
 ])
 def test_controls_that_are_not_there_or_wrong_are_refused(tmp_path, device, sentence):
     """The real hidapi and libgpiod, started for real on a machine with neither device."""
-    scene = scene_file(tmp_path)
-    scene.write_text(scene.read_text() + "controls:\n  " + device + "\n")
+    scene = scene_with(tmp_path, set={"controls": yaml.safe_load(device)})
     p = run("--scene", scene, "--frames", 5)
     assert p.returncode == 1 and sentence in p.stderr and p.stderr.count("\n") <= 3, p.stderr
 
@@ -615,14 +592,15 @@ def test_a_temporal_calibration_file_shifts_the_pose_to_the_frame(tmp_path):
     scope moving for 80 ms), and the file and tracker.time_offset_ms together are refused."""
     (tmp_path / "temporal.yaml").write_text("video_to_tracker_offset_ms: 80\n")
     results = {}
-    for name, changes in {"none": {}, "80ms": {"registration: world": "registration: world\n  temporal: temporal.yaml",
-                                               "time_offset_ms:": "# no time_offset_ms"}}.items():
+    for name, drop in {"none": [], "80ms": ["tracker.time_offset_ms"]}.items():
         out = tmp_path / name
-        p = run("--scene", scene_file(tmp_path, f"{name}.yaml", **changes), "--frames", 60, "--out", out, "--metrics", out / "m.json")
+        temporal = {"calibration.temporal": "temporal.yaml"} if drop else {}
+        p = run("--scene", scene_with(tmp_path, f"{name}.yaml", set=temporal, drop=drop), "--frames", 60, "--out", out,
+                "--metrics", out / "m.json")
         assert p.returncode == 0, p.stderr
         results[name] = json.loads((out / "m.json").read_text())["overlay_error_parts_px"]["tracker"]["mean"]
     assert results["80ms"] > 2.5 * results["none"], results
-    both = scene_file(tmp_path, "both.yaml", **{"registration: world": "registration: world\n  temporal: temporal.yaml"})
+    both = scene_with(tmp_path, "both.yaml", set={"calibration.temporal": "temporal.yaml"})
     p = run("--scene", both, "--frames", 1)
     assert p.returncode == 1 and "field 'tracker.time_offset_ms': given twice" in p.stderr, p.stderr
 
@@ -721,9 +699,8 @@ def test_fault_rig_cable_pull_from_outside(tmp_path):
 def test_the_world_drives_a_simulated_minibird_too(tmp_path):
     """The same scene with a flock of two MiniBirds (the real bird driver on the emulator's pty):
     the overlay follows the world as with the Aurora."""
-    scene = scene_file(tmp_path, **{"device: sim:aurora": "device: sim:minibird?tools=2&seed=3",
-                                    "camera_sensor:": "camera_sensor: bird1", "instrument:": "instrument: bird2",
-                                    "calibration_error:": "calibration_error: {}"})
+    scene = scene_with(tmp_path, set={"tracker.device": "sim:minibird?tools=2&seed=3", "tracker.camera_sensor": "bird1",
+                                  "tracker.instrument": "bird2", "world.calibration_error": {}})
     out = tmp_path / "out"
     m, p = run_ok(scene, out, "--frames", 50)
     # Hidden only while starting, or where a slow build's simulated camera misses the video timeout.
@@ -757,7 +734,7 @@ def test_bad_command_lines_are_refused_before_anything_runs(tmp_path):
 def test_bad_calibration_files_are_refused_naming_the_file_and_field(tmp_path, name, text, sentence):
     (tmp_path / name).write_text(text)
     key = "temporal" if name == "temporal.yaml" else "hand_eye"
-    changes = {"registration: world": f"registration: world\n  temporal: {name}", "time_offset_ms:": "# none"} if key == "temporal" \
-        else {"hand_eye: world": f"hand_eye: {name}"}
-    p = run("--scene", scene_file(tmp_path, **changes), "--frames", 1)
+    changes = {"set": {"calibration.temporal": name}, "drop": ["tracker.time_offset_ms"]} if key == "temporal" \
+        else {"set": {"calibration.hand_eye": name}}
+    p = run("--scene", scene_with(tmp_path, **changes), "--frames", 1)
     assert p.returncode == 1 and str(tmp_path / name) in p.stderr and sentence in p.stderr, p.stderr

@@ -11,7 +11,7 @@ import serial
 
 from emulators import PyAurora, PyMiniBird, crc16_arc, quat_mul
 
-LAPNAV = os.environ.get("LAPNAV_BIN", "build/release/app/lapnav")
+from lapnav_hil import LAPNAV
 
 
 def run_track(args, timeout=20):

@@ -11,7 +11,7 @@ import subprocess
 import numpy as np
 import pytest
 
-from test_calibrate_cli import LAPNAV, SHARED, angle_deg, expect_one_sentence, homogeneous, read_pose_yaml, rotation
+from lapnav_hil import LAPNAV, SHARED, angle_deg, expect_one_sentence, homogeneous, read_pose_yaml, rotation
 
 CT_DATA = SHARED / "ct"
 
