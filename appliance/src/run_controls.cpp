@@ -1,7 +1,10 @@
 #include "lapnav/appliance/run_controls.hpp"
 
 #include <bit>
+#include <cstdio>
 #include <cstdlib>
+#include <string>
+#include <system_error>
 
 #include "lapnav/sim/sim_controls.hpp"
 
@@ -10,6 +13,14 @@ namespace {
 
 constexpr hal::ThreadSpec kControlsThread{"lapnav-controls", 0, -1};  // a person's press: no real-time need
 constexpr std::size_t kMaxLightChanges = 1 << 16;
+
+// What libgpiod's errno means when the unit asks for its chip and lines.
+std::string gpio_failure(std::error_code e) {
+  if (e == std::errc::invalid_argument) return "a line asked for is not on the chip, or more than 32 buttons or 32 LEDs";
+  if (e == std::errc::device_or_resource_busy) return "the lines cannot be requested (" + e.message() + "; another program holds them?)";
+  if (e == std::errc::no_such_device) return "no such GPIO chip";
+  return "the chip or its lines cannot be opened (" + e.message() + ")";
+}
 
 }  // namespace
 
@@ -28,9 +39,15 @@ core::Result<std::unique_ptr<ControlsThread>> ControlsThread::start(const SceneC
       char tail = 0;
       if (std::sscanf(f.device.c_str(), "hid:%4x:%4x%c", &vendor, &product, &tail) != 2)
         return core::invalid(scene.path + ": controls.foot_switch.device '" + f.device + "': expected sim or hid:VVVV:PPPP (hex ids)");
-      std::string why;
-      t->foot_ = hal::open_hid_input(static_cast<std::uint16_t>(vendor), static_cast<std::uint16_t>(product), why);
-      if (!t->foot_) return core::invalid("controls.foot_switch: " + why);
+      char id[16];
+      std::snprintf(id, sizeof id, "%04x:%04x", vendor, product);
+      if (const auto e = hal::open_hid_input(static_cast<std::uint16_t>(vendor), static_cast<std::uint16_t>(product), t->foot_))
+        return core::invalid("controls.foot_switch",
+                             e == std::errc::not_supported
+                                 ? std::string("hidapi cannot start (no hidraw support?)")
+                                 : std::string("no HID device ") + id +
+                                       " can be opened (not plugged in, or no permission: install "
+                                       "config/udev/99-lapnav-controls.rules)");
     }
     t->foot_map_ = std::make_unique<core::ControlMapper>(f.pedals, c.debounce_ns);
   }
@@ -39,9 +56,8 @@ core::Result<std::unique_ptr<ControlsThread>> ControlsThread::start(const SceneC
     if (g.device == "sim") {
       t->gpio_ = std::make_unique<sim::SimGpio>(clock, sim::parse_input_script(g.script).value(), t0_ns);
     } else {
-      std::string why;
-      t->gpio_ = hal::open_gpio_lines(g.device, g.button_lines, g.led_lines, why);
-      if (!t->gpio_) return core::invalid("controls.gpio: " + why);
+      if (const auto e = hal::open_gpio_lines(g.device, g.button_lines, g.led_lines, t->gpio_))
+        return core::invalid("controls.gpio", "gpio " + g.device + ": " + gpio_failure(e));
     }
     t->gpio_map_ = std::make_unique<core::ControlMapper>(g.buttons, c.debounce_ns);
     t->leds_ = g.leds;

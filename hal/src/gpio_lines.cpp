@@ -9,6 +9,8 @@
 namespace lapnav::hal {
 namespace {
 
+std::error_code last_error() { return {errno, std::system_category()}; }
+
 class GpiodLines final : public GpioLines {
  public:
   GpiodLines(gpiod_chip* chip, std::string name) : chip_(chip), name_(std::move(name)) {
@@ -17,26 +19,17 @@ class GpiodLines final : public GpioLines {
   }
   ~GpiodLines() override { gpiod_chip_close(chip_); }  // releases the lines too
 
-  bool request(std::span<const unsigned> inputs, std::span<const unsigned> outputs, std::string& why) {
+  std::error_code request(std::span<const unsigned> inputs, std::span<const unsigned> outputs) {
     const auto get = [&](std::span<const unsigned> offsets, gpiod_line_bulk& bulk) {
       if (offsets.empty()) return true;
       std::vector<unsigned> v(offsets.begin(), offsets.end());
       return gpiod_chip_get_lines(chip_, v.data(), static_cast<unsigned>(v.size()), &bulk) == 0;
     };
-    if (!get(inputs, inputs_) || !get(outputs, outputs_)) {
-      why = name_ + ": a line asked for is not on the chip (" + std::strerror(errno) + ")";
-      return false;
-    }
-    if (!inputs.empty() && gpiod_line_request_bulk_input(&inputs_, "lapnav") != 0) {
-      why = name_ + ": the button lines cannot be requested (" + std::strerror(errno) + "; another program holds them?)";
-      return false;
-    }
+    if (!get(inputs, inputs_) || !get(outputs, outputs_)) return last_error();
+    if (!inputs.empty() && gpiod_line_request_bulk_input(&inputs_, "lapnav") != 0) return last_error();
     std::vector<int> off(outputs.size(), 0);
-    if (!outputs.empty() && gpiod_line_request_bulk_output(&outputs_, "lapnav", off.data()) != 0) {
-      why = name_ + ": the LED lines cannot be requested (" + std::strerror(errno) + ")";
-      return false;
-    }
-    return true;
+    if (!outputs.empty() && gpiod_line_request_bulk_output(&outputs_, "lapnav", off.data()) != 0) return last_error();
+    return {};
   }
   bool read_inputs(std::uint32_t& bits) override {
     int values[32] = {};
@@ -63,20 +56,15 @@ class GpiodLines final : public GpioLines {
 
 }  // namespace
 
-std::unique_ptr<GpioLines> open_gpio_lines(const std::string& chip, std::span<const unsigned> inputs, std::span<const unsigned> outputs,
-                                           std::string& why) {
-  if (inputs.size() > 32 || outputs.size() > 32) {
-    why = "gpio " + chip + ": at most 32 buttons and 32 LEDs";
-    return nullptr;
-  }
+std::error_code open_gpio_lines(const std::string& chip, std::span<const unsigned> inputs,
+                                std::span<const unsigned> outputs, std::unique_ptr<GpioLines>& out) {
+  if (inputs.size() > 32 || outputs.size() > 32) return std::make_error_code(std::errc::invalid_argument);
   gpiod_chip* c = gpiod_chip_open_lookup(chip.c_str());
-  if (!c) {
-    why = "gpio " + chip + ": no such GPIO chip (" + std::strerror(errno) + ")";
-    return nullptr;
-  }
+  if (!c) return std::make_error_code(std::errc::no_such_device);  // by none of its names
   auto lines = std::make_unique<GpiodLines>(c, "gpio:" + chip);
-  if (!lines->request(inputs, outputs, why)) return nullptr;
-  return lines;
+  if (const auto e = lines->request(inputs, outputs)) return e;
+  out = std::move(lines);
+  return {};
 }
 
 }  // namespace lapnav::hal

@@ -24,19 +24,14 @@ class HidapiInput final : public HidInput {
 
 }  // namespace
 
-std::unique_ptr<HidInput> open_hid_input(std::uint16_t vendor, std::uint16_t product, std::string& why) {
+std::error_code open_hid_input(std::uint16_t vendor, std::uint16_t product, std::unique_ptr<HidInput>& out) {
   char id[16];
   std::snprintf(id, sizeof id, "%04x:%04x", vendor, product);
-  if (hid_init() != 0) {
-    why = "hidapi cannot start (no hidraw support?)";
-    return nullptr;
-  }
+  if (hid_init() != 0) return std::make_error_code(std::errc::not_supported);
   hid_device* device = hid_open(vendor, product, nullptr);
-  if (!device) {
-    why = std::string("no HID device ") + id + " can be opened (not plugged in, or no permission: install config/udev/99-lapnav-controls.rules)";
-    return nullptr;
-  }
-  return std::make_unique<HidapiInput>(device, std::string("hid:") + id);
+  if (!device) return std::make_error_code(std::errc::no_such_device);
+  out = std::make_unique<HidapiInput>(device, std::string("hid:") + id);
+  return {};
 }
 
 }  // namespace lapnav::hal

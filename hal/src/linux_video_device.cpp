@@ -10,20 +10,20 @@
 
 namespace lapnav::hal {
 
-int LinuxVideoDevice::open(const char* path) {
+std::error_code LinuxVideoDevice::open(const char* path) {
   close();
   // Non-blocking: DQBUF answers EAGAIN and poll() does the waiting, with a timeout.
   fd_ = ::open(path, O_RDWR | O_NONBLOCK | O_CLOEXEC);
-  return fd_ < 0 ? -errno : 0;
+  return fd_ < 0 ? errno_code(errno) : std::error_code();
 }
 
-int LinuxVideoDevice::ioctl(unsigned long request, void* arg) {
-  if (fd_ < 0) return -EBADF;
+std::error_code LinuxVideoDevice::ioctl(unsigned long request, void* arg) {
+  if (fd_ < 0) return errno_code(EBADF);
   int r;
   do {
     r = ::ioctl(fd_, request, arg);
   } while (r < 0 && errno == EINTR);
-  return r < 0 ? -errno : 0;
+  return r < 0 ? errno_code(errno) : std::error_code();
 }
 
 void* LinuxVideoDevice::mmap(std::size_t length, std::int64_t offset) {
@@ -32,21 +32,23 @@ void* LinuxVideoDevice::mmap(std::size_t length, std::int64_t offset) {
   return p == MAP_FAILED ? nullptr : p;
 }
 
-int LinuxVideoDevice::munmap(void* addr, std::size_t length) { return ::munmap(addr, length) < 0 ? -errno : 0; }
+std::error_code LinuxVideoDevice::munmap(void* addr, std::size_t length) {
+  return ::munmap(addr, length) < 0 ? errno_code(errno) : std::error_code();
+}
 
-int LinuxVideoDevice::poll(int timeout_ms) {
-  if (fd_ < 0) return -EBADF;
+std::error_code LinuxVideoDevice::poll(int timeout_ms) {
+  if (fd_ < 0) return errno_code(EBADF);
   pollfd p{fd_, POLLIN, 0};
   int r;
   do {
     r = ::poll(&p, 1, timeout_ms);
   } while (r < 0 && errno == EINTR);
-  if (r < 0) return -errno;
-  if (r == 0) return 0;
-  if (p.revents & POLLHUP) return -ENODEV;  // unplugged
-  if (p.revents & POLLNVAL) return -EBADF;
-  if (p.revents & POLLERR) return -EINVAL;  // V4L2: not streaming, or no buffer queued
-  return 1;
+  if (r < 0) return errno_code(errno);
+  if (r == 0) return errno_code(ETIMEDOUT);
+  if (p.revents & POLLHUP) return errno_code(ENODEV);  // unplugged
+  if (p.revents & POLLNVAL) return errno_code(EBADF);
+  if (p.revents & POLLERR) return errno_code(EINVAL);  // V4L2: not streaming, or no buffer queued
+  return {};
 }
 
 void LinuxVideoDevice::close() {

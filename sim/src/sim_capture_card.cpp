@@ -54,16 +54,16 @@ std::int64_t SimCaptureCard::frame_due_ns(std::uint32_t sequence) const {
   return stream_t0_ns_ + static_cast<std::int64_t>(sequence) * frame_period_ns();
 }
 
-int SimCaptureCard::open(const char*) {
+std::error_code SimCaptureCard::open(const char*) {
   const std::int64_t now = clock_.now_ns();
   if (unplugged_) {
-    if (open_ || now < unplugged_at_ns_ + static_cast<std::int64_t>(cfg_.replug_after_s * 1e9)) return -ENOENT;
+    if (open_ || now < unplugged_at_ns_ + static_cast<std::int64_t>(cfg_.replug_after_s * 1e9)) return hal::errno_code(ENOENT);
     unplugged_ = false;  // plugged back in: a fresh device
     plugged_streamon_ns_ = -1;
   }
-  if (open_) return -EBUSY;
+  if (open_) return hal::errno_code(EBUSY);
   open_ = true;
-  return 0;
+  return {};
 }
 
 void SimCaptureCard::close() {
@@ -92,9 +92,9 @@ const CaptureMode* SimCaptureCard::mode_for(std::uint32_t w, std::uint32_t h) co
   return nullptr;
 }
 
-int SimCaptureCard::ioctl(unsigned long request, void* arg) {
-  if (!open_) return -EBADF;
-  if (advance(clock_.now_ns())) return -ENODEV;
+std::error_code SimCaptureCard::ioctl(unsigned long request, void* arg) {
+  if (!open_) return hal::errno_code(EBADF);
+  if (advance(clock_.now_ns())) return hal::errno_code(ENODEV);
   switch (request) {
     case VIDIOC_QUERYCAP: return query_cap(*static_cast<v4l2_capability*>(arg));
     case VIDIOC_ENUM_FMT: return enum_fmt(*static_cast<v4l2_fmtdesc*>(arg));
@@ -102,9 +102,9 @@ int SimCaptureCard::ioctl(unsigned long request, void* arg) {
     case VIDIOC_ENUM_FRAMEINTERVALS: return enum_intervals(*static_cast<v4l2_frmivalenum*>(arg));
     case VIDIOC_G_FMT: {
       auto& f = *static_cast<v4l2_format*>(arg);
-      if (f.type != V4L2_BUF_TYPE_VIDEO_CAPTURE) return -EINVAL;
+      if (f.type != V4L2_BUF_TYPE_VIDEO_CAPTURE) return hal::errno_code(EINVAL);
       f.fmt.pix = fmt_;
-      return 0;
+      return {};
     }
     case VIDIOC_TRY_FMT: return try_fmt(*static_cast<v4l2_format*>(arg));
     case VIDIOC_S_FMT: return set_fmt(*static_cast<v4l2_format*>(arg));
@@ -116,11 +116,11 @@ int SimCaptureCard::ioctl(unsigned long request, void* arg) {
     case VIDIOC_DQBUF: return dqbuf(*static_cast<v4l2_buffer*>(arg));
     case VIDIOC_STREAMON: return streamon(*static_cast<const int*>(arg));
     case VIDIOC_STREAMOFF: return streamoff(*static_cast<const int*>(arg));
-    default: return -ENOTTY;
+    default: return hal::errno_code(ENOTTY);
   }
 }
 
-int SimCaptureCard::query_cap(v4l2_capability& cap) const {
+std::error_code SimCaptureCard::query_cap(v4l2_capability& cap) const {
   std::memset(&cap, 0, sizeof cap);
   copy_name(cap.driver, sizeof cap.driver, "lapnav-sim");
   copy_name(cap.card, sizeof cap.card, "lapnav simulated capture card");
@@ -128,11 +128,11 @@ int SimCaptureCard::query_cap(v4l2_capability& cap) const {
   cap.version = 0x060100;
   cap.device_caps = V4L2_CAP_VIDEO_CAPTURE | V4L2_CAP_STREAMING;
   cap.capabilities = cap.device_caps | V4L2_CAP_DEVICE_CAPS;
-  return 0;
+  return {};
 }
 
-int SimCaptureCard::enum_fmt(v4l2_fmtdesc& d) const {
-  if (d.type != V4L2_BUF_TYPE_VIDEO_CAPTURE || d.index >= cfg_.formats.size()) return -EINVAL;
+std::error_code SimCaptureCard::enum_fmt(v4l2_fmtdesc& d) const {
+  if (d.type != V4L2_BUF_TYPE_VIDEO_CAPTURE || d.index >= cfg_.formats.size()) return hal::errno_code(EINVAL);
   const std::uint32_t index = d.index, type = d.type;
   std::memset(&d, 0, sizeof d);
   d.index = index;
@@ -141,30 +141,30 @@ int SimCaptureCard::enum_fmt(v4l2_fmtdesc& d) const {
   char name[32];
   std::snprintf(name, sizeof name, "%.4s", reinterpret_cast<const char*>(&d.pixelformat));
   copy_name(d.description, sizeof d.description, name);
-  return 0;
+  return {};
 }
 
-int SimCaptureCard::enum_sizes(v4l2_frmsizeenum& s) const {
+std::error_code SimCaptureCard::enum_sizes(v4l2_frmsizeenum& s) const {
   if (std::find(cfg_.formats.begin(), cfg_.formats.end(), s.pixel_format) == cfg_.formats.end() ||
       s.index >= cfg_.modes.size())
-    return -EINVAL;
+    return hal::errno_code(EINVAL);
   s.type = V4L2_FRMSIZE_TYPE_DISCRETE;
   s.discrete = {cfg_.modes[s.index].width, cfg_.modes[s.index].height};
-  return 0;
+  return {};
 }
 
-int SimCaptureCard::enum_intervals(v4l2_frmivalenum& f) const {
+std::error_code SimCaptureCard::enum_intervals(v4l2_frmivalenum& f) const {
   const CaptureMode* m = mode_for(f.width, f.height);
   if (!m || std::find(cfg_.formats.begin(), cfg_.formats.end(), f.pixel_format) == cfg_.formats.end() ||
       f.index >= m->fps.size())
-    return -EINVAL;
+    return hal::errno_code(EINVAL);
   f.type = V4L2_FRMIVAL_TYPE_DISCRETE;
   f.discrete = {1, static_cast<std::uint32_t>(m->fps[f.index])};
-  return 0;
+  return {};
 }
 
-int SimCaptureCard::try_fmt(v4l2_format& f) const {
-  if (f.type != V4L2_BUF_TYPE_VIDEO_CAPTURE) return -EINVAL;
+std::error_code SimCaptureCard::try_fmt(v4l2_format& f) const {
+  if (f.type != V4L2_BUF_TYPE_VIDEO_CAPTURE) return hal::errno_code(EINVAL);
   v4l2_pix_format& p = f.fmt.pix;
   // A driver adjusts what it cannot do and says what it did, rather than refusing.
   if (std::find(cfg_.formats.begin(), cfg_.formats.end(), p.pixelformat) == cfg_.formats.end())
@@ -181,23 +181,23 @@ int SimCaptureCard::try_fmt(v4l2_format& f) const {
   p.field = best->field;
   p.colorspace = V4L2_COLORSPACE_SMPTE170M;
   pixel_layout(p.pixelformat, p.width, p.height, p.bytesperline, p.sizeimage);
-  return 0;
+  return {};
 }
 
-int SimCaptureCard::set_fmt(v4l2_format& f) {
-  if (const int r = try_fmt(f); r < 0) return r;
-  if (!buffers_.empty()) return -EBUSY;  // the buffers were sized for the old format
+std::error_code SimCaptureCard::set_fmt(v4l2_format& f) {
+  if (const auto r = try_fmt(f)) return r;
+  if (!buffers_.empty()) return hal::errno_code(EBUSY);  // the buffers were sized for the old format
   fmt_ = f.fmt.pix;
   const CaptureMode* m = mode_for(fmt_.width, fmt_.height);
   if (std::find(m->fps.begin(), m->fps.end(), fps_) == m->fps.end()) fps_ = m->fps.front();
-  return 0;
+  return {};
 }
 
-int SimCaptureCard::parm(v4l2_streamparm& p, bool set) {
-  if (p.type != V4L2_BUF_TYPE_VIDEO_CAPTURE) return -EINVAL;
+std::error_code SimCaptureCard::parm(v4l2_streamparm& p, bool set) {
+  if (p.type != V4L2_BUF_TYPE_VIDEO_CAPTURE) return hal::errno_code(EINVAL);
   const CaptureMode* m = mode_for(fmt_.width, fmt_.height);
   if (set) {
-    if (streaming_) return -EBUSY;
+    if (streaming_) return hal::errno_code(EBUSY);
     const v4l2_fract t = p.parm.capture.timeperframe;
     const double wanted = t.numerator == 0 ? m->fps.back() : static_cast<double>(t.denominator) / t.numerator;
     fps_ = *std::min_element(m->fps.begin(), m->fps.end(),
@@ -206,17 +206,17 @@ int SimCaptureCard::parm(v4l2_streamparm& p, bool set) {
   std::memset(&p.parm, 0, sizeof p.parm);
   p.parm.capture.capability = V4L2_CAP_TIMEPERFRAME;
   p.parm.capture.timeperframe = {1, static_cast<std::uint32_t>(fps_)};
-  return 0;
+  return {};
 }
 
-int SimCaptureCard::reqbufs(v4l2_requestbuffers& r) {
-  if (r.type != V4L2_BUF_TYPE_VIDEO_CAPTURE || r.memory != V4L2_MEMORY_MMAP) return -EINVAL;
-  if (streaming_) return -EBUSY;
+std::error_code SimCaptureCard::reqbufs(v4l2_requestbuffers& r) {
+  if (r.type != V4L2_BUF_TYPE_VIDEO_CAPTURE || r.memory != V4L2_MEMORY_MMAP) return hal::errno_code(EINVAL);
+  if (streaming_) return hal::errno_code(EBUSY);
   for (const auto& b : buffers_)
-    if (b.mappings > 0) return -EBUSY;
+    if (b.mappings > 0) return hal::errno_code(EBUSY);
   buffers_.clear();
   incoming_.clear();
-  if (r.count == 0) return 0;
+  if (r.count == 0) return {};
   r.count = std::clamp<std::uint32_t>(r.count, 2, cfg_.max_buffers);
   const auto stride = (static_cast<std::int64_t>(fmt_.sizeimage) + kPage - 1) / kPage * kPage;
   buffers_.resize(r.count);
@@ -233,17 +233,17 @@ int SimCaptureCard::reqbufs(v4l2_requestbuffers& r) {
     fill(b, 0, 0);  // primes the painter for this format, so the first frame costs no more than the rest
   }
   r.capabilities = V4L2_BUF_CAP_SUPPORTS_MMAP;
-  return 0;
+  return {};
 }
 
-int SimCaptureCard::querybuf(v4l2_buffer& b) const {
-  if (b.type != V4L2_BUF_TYPE_VIDEO_CAPTURE || b.index >= buffers_.size()) return -EINVAL;
+std::error_code SimCaptureCard::querybuf(v4l2_buffer& b) const {
+  if (b.type != V4L2_BUF_TYPE_VIDEO_CAPTURE || b.index >= buffers_.size()) return hal::errno_code(EINVAL);
   const Buffer& buf = buffers_[b.index];
   b = buf.info;
   b.flags = (buf.info.flags & ~(V4L2_BUF_FLAG_QUEUED | V4L2_BUF_FLAG_DONE | V4L2_BUF_FLAG_MAPPED)) |
             (buf.queued ? V4L2_BUF_FLAG_QUEUED : 0) | (buf.done ? V4L2_BUF_FLAG_DONE : 0) |
             (buf.mappings > 0 ? V4L2_BUF_FLAG_MAPPED : 0);
-  return 0;
+  return {};
 }
 
 void* SimCaptureCard::mmap(std::size_t length, std::int64_t offset) {
@@ -256,60 +256,60 @@ void* SimCaptureCard::mmap(std::size_t length, std::int64_t offset) {
   return nullptr;
 }
 
-int SimCaptureCard::munmap(void* addr, std::size_t) {
+std::error_code SimCaptureCard::munmap(void* addr, std::size_t) {
   for (auto it = buffers_.begin(); it != buffers_.end(); ++it)
     if (it->data.get() == addr && it->mappings > 0) {
       --it->mappings;
       if (!open_ && it->mappings == 0) buffers_.erase(it);  // freed with its last mapping
-      return 0;
+      return {};
     }
-  return -EINVAL;
+  return hal::errno_code(EINVAL);
 }
 
-int SimCaptureCard::qbuf(v4l2_buffer& b) {
+std::error_code SimCaptureCard::qbuf(v4l2_buffer& b) {
   if (b.type != V4L2_BUF_TYPE_VIDEO_CAPTURE || b.memory != V4L2_MEMORY_MMAP || b.index >= buffers_.size())
-    return -EINVAL;
+    return hal::errno_code(EINVAL);
   Buffer& buf = buffers_[b.index];
-  if (buf.queued || buf.done) return -EINVAL;  // already with the driver
+  if (buf.queued || buf.done) return hal::errno_code(EINVAL);  // already with the driver
   buf.queued = true;
   incoming_.push_back(b.index);
   b.flags = (b.flags & ~V4L2_BUF_FLAG_DONE) | V4L2_BUF_FLAG_QUEUED;
-  return 0;
+  return {};
 }
 
-int SimCaptureCard::dqbuf(v4l2_buffer& b) {
-  if (b.type != V4L2_BUF_TYPE_VIDEO_CAPTURE || b.memory != V4L2_MEMORY_MMAP) return -EINVAL;
-  if (!streaming_) return -EINVAL;
+std::error_code SimCaptureCard::dqbuf(v4l2_buffer& b) {
+  if (b.type != V4L2_BUF_TYPE_VIDEO_CAPTURE || b.memory != V4L2_MEMORY_MMAP) return hal::errno_code(EINVAL);
+  if (!streaming_) return hal::errno_code(EINVAL);
   const std::int64_t now = clock_.now_ns();
   // The oldest filled buffer that has been delivered.
   Buffer* best = nullptr;
   for (Buffer& buf : buffers_)
     if (buf.done && buf.deliver_ns <= now && (!best || buf.info.sequence < best->info.sequence)) best = &buf;
-  if (!best) return -EAGAIN;
+  if (!best) return hal::errno_code(EAGAIN);
   paint(*best);  // a driver that dequeues without polling
   best->done = false;
   b = best->info;
   b.flags &= ~(V4L2_BUF_FLAG_QUEUED | V4L2_BUF_FLAG_DONE);
   b.flags |= best->mappings > 0 ? V4L2_BUF_FLAG_MAPPED : 0;
-  return 0;
+  return {};
 }
 
-int SimCaptureCard::streamon(const int& type) {
-  if (type != V4L2_BUF_TYPE_VIDEO_CAPTURE || buffers_.empty()) return -EINVAL;
-  if (streaming_) return 0;
+std::error_code SimCaptureCard::streamon(const int& type) {
+  if (type != V4L2_BUF_TYPE_VIDEO_CAPTURE || buffers_.empty()) return hal::errno_code(EINVAL);
+  if (streaming_) return {};
   streaming_ = true;
   stream_t0_ns_ = clock_.now_ns() + frame_period_ns();  // the first frame needs a frame time
   next_sequence_ = 0;
   if (plugged_streamon_ns_ < 0) plugged_streamon_ns_ = clock_.now_ns();
-  return 0;
+  return {};
 }
 
-int SimCaptureCard::streamoff(const int& type) {
-  if (type != V4L2_BUF_TYPE_VIDEO_CAPTURE) return -EINVAL;
+std::error_code SimCaptureCard::streamoff(const int& type) {
+  if (type != V4L2_BUF_TYPE_VIDEO_CAPTURE) return hal::errno_code(EINVAL);
   streaming_ = false;
   incoming_.clear();
   for (Buffer& b : buffers_) b.queued = b.done = false;
-  return 0;
+  return {};
 }
 
 void SimCaptureCard::fill(Buffer& b, std::uint32_t sequence, std::int64_t t_ns) {
@@ -382,17 +382,17 @@ void SimCaptureCard::paint(Buffer& b) {
   paint_lead_ns_ = quickest + quickest / 8 + hal::kNsPerMs;
 }
 
-int SimCaptureCard::poll(int timeout_ms) {
-  if (!open_) return -EBADF;
+std::error_code SimCaptureCard::poll(int timeout_ms) {
+  if (!open_) return hal::errno_code(EBADF);
   const std::int64_t deadline = clock_.now_ns() + static_cast<std::int64_t>(timeout_ms) * hal::kNsPerMs;
   for (;;) {
     const std::int64_t now = clock_.now_ns();
-    if (advance(now)) return -ENODEV;
+    if (advance(now)) return hal::errno_code(ENODEV);
     if (!streaming_ || (incoming_.empty() && std::none_of(buffers_.begin(), buffers_.end(), [](const Buffer& b) { return b.done; })))
-      return -EINVAL;  // V4L2's POLLERR: nothing can ever arrive
+      return hal::errno_code(EINVAL);  // V4L2's POLLERR: nothing can ever arrive
     std::int64_t next = frame_due_ns(next_sequence_);
     for (const Buffer& b : buffers_) {
-      if (b.done && b.deliver_ns <= now) return 1;
+      if (b.done && b.deliver_ns <= now) return {};
       if (b.done) next = std::min(next, b.deliver_ns);
     }
     // Nothing to deliver: a frame in progress is painted while the driver waits, as late as its
@@ -410,7 +410,7 @@ int SimCaptureCard::poll(int timeout_ms) {
       painted = true;
     }
     if (painted) continue;  // time has passed
-    if (now >= deadline) return 0;
+    if (now >= deadline) return hal::errno_code(ETIMEDOUT);
     clock_.sleep_until_ns(std::min(next, deadline));
   }
 }

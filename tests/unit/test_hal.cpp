@@ -98,14 +98,14 @@ TEST(UsbDiscovery, TheUdevRulesGrantAccessToExactlyTheIdsDiscoveryLooksFor) {
 TEST(LinuxVideoDevice, KernelErrorsComeBackAsNegativeErrno) {
   lapnav::hal::LinuxVideoDevice dev;
   v4l2_capability cap{};
-  EXPECT_EQ(dev.ioctl(VIDIOC_QUERYCAP, &cap), -EBADF);  // not open
-  EXPECT_EQ(dev.open("/dev/video-lapnav-absent"), -ENOENT);
+  EXPECT_EQ(dev.ioctl(VIDIOC_QUERYCAP, &cap), std::errc::bad_file_descriptor);  // not open
+  EXPECT_EQ(dev.open("/dev/video-lapnav-absent"), std::errc::no_such_file_or_directory);
   EXPECT_FALSE(dev.is_open());
-  ASSERT_EQ(dev.open("/dev/null"), 0);  // a character device that is no video device
-  EXPECT_EQ(dev.ioctl(VIDIOC_QUERYCAP, &cap), -ENOTTY);
+  ASSERT_FALSE(dev.open("/dev/null"));  // a character device that is no video device
+  EXPECT_EQ(dev.ioctl(VIDIOC_QUERYCAP, &cap), std::errc::inappropriate_io_control_operation);
   dev.close();
   EXPECT_FALSE(dev.is_open());
-  EXPECT_EQ(dev.poll(0), -EBADF);
+  EXPECT_EQ(dev.poll(0), std::errc::bad_file_descriptor);
 }
 
 // The service manager's side of sd_notify, played by a datagram socket of the test's own: what

@@ -198,18 +198,18 @@ TEST(SequenceGaps, CountsLostFramesAcrossTheCountersWrap) {
 class CorruptingDevice final : public hal::VideoDevice {
  public:
   CorruptingDevice(hal::VideoDevice& inner, std::function<void(v4l2_buffer&)> corrupt) : inner_(inner), corrupt_(std::move(corrupt)) {}
-  int open(const char* path) override { return inner_.open(path); }
-  int ioctl(unsigned long request, void* arg) override {
-    const int r = inner_.ioctl(request, arg);
-    if (request == VIDIOC_DQBUF && r == 0 && corrupt_) {
+  std::error_code open(const char* path) override { return inner_.open(path); }
+  std::error_code ioctl(unsigned long request, void* arg) override {
+    const std::error_code r = inner_.ioctl(request, arg);
+    if (request == VIDIOC_DQBUF && !r && corrupt_) {
       corrupt_(*static_cast<v4l2_buffer*>(arg));
       corrupt_ = nullptr;
     }
     return r;
   }
   void* mmap(std::size_t length, std::int64_t offset) override { return inner_.mmap(length, offset); }
-  int munmap(void* addr, std::size_t length) override { return inner_.munmap(addr, length); }
-  int poll(int timeout_ms) override { return inner_.poll(timeout_ms); }
+  std::error_code munmap(void* addr, std::size_t length) override { return inner_.munmap(addr, length); }
+  std::error_code poll(int timeout_ms) override { return inner_.poll(timeout_ms); }
   void close() override { inner_.close(); }
   bool is_open() const override { return inner_.is_open(); }
 

@@ -21,30 +21,31 @@ FieldOrder field_order(std::uint32_t f) {
 
 }  // namespace
 
-core::Error V4l2Capture::failure(const char* call, int err) const {
-  std::string m = path_ + ": " + call + " failed: " + std::strerror(-err);
+core::Error V4l2Capture::failure(const char* call, std::error_code err) const {
+  std::string m = path_ + ": " + call + " failed: " + std::strerror(err.value());
   core::ErrorKind kind = core::ErrorKind::protocol;
-  if (err == -ENODEV || err == -EIO || err == -ENXIO) {
+  if (err == std::errc::no_such_device || err == std::errc::io_error || err == std::errc::no_such_device_or_address) {
     kind = core::ErrorKind::port_io;
-    m = path_ + ": the video device is gone (" + call + ": " + std::strerror(-err) + "): unplugged or powered off";
+    m = path_ + ": the video device is gone (" + call + ": " + std::strerror(err.value()) + "): unplugged or powered off";
   }
   return {kind, std::move(m)};
 }
 
 core::Result<DeviceInfo> V4l2Capture::open() {
   close();
-  if (const int r = dev_.open(path_.c_str()); r < 0) {
-    const core::ErrorKind kind = r == -ENOENT  ? core::ErrorKind::port_not_found
-                                 : r == -EACCES ? core::ErrorKind::port_permission
-                                 : r == -EBUSY  ? core::ErrorKind::port_busy
-                                                : core::ErrorKind::port_io;
-    const char* hint = r == -ENOENT ? " (no such video device)" : r == -EACCES ? " (add the user to the video group)" : "";
-    return core::Error{kind, "cannot open " + path_ + ": " + std::strerror(-r) + hint};
+  if (const auto r = dev_.open(path_.c_str())) {
+    const bool absent = r == std::errc::no_such_file_or_directory, denied = r == std::errc::permission_denied;
+    const core::ErrorKind kind = absent                                     ? core::ErrorKind::port_not_found
+                                 : denied                                   ? core::ErrorKind::port_permission
+                                 : r == std::errc::device_or_resource_busy ? core::ErrorKind::port_busy
+                                                                            : core::ErrorKind::port_io;
+    const char* hint = absent ? " (no such video device)" : denied ? " (add the user to the video group)" : "";
+    return core::Error{kind, "cannot open " + path_ + ": " + std::strerror(r.value()) + hint};
   }
   v4l2_capability cap{};
-  if (const int r = dev_.ioctl(VIDIOC_QUERYCAP, &cap); r < 0) {
+  if (const auto r = dev_.ioctl(VIDIOC_QUERYCAP, &cap)) {
     dev_.close();
-    if (r == -ENOTTY) return core::Error{core::ErrorKind::unsupported, path_ + " is not a V4L2 device"};
+    if (r == std::errc::inappropriate_io_control_operation) return core::Error{core::ErrorKind::unsupported, path_ + " is not a V4L2 device"};
     return failure("VIDIOC_QUERYCAP", r);
   }
   const std::uint32_t caps = (cap.capabilities & V4L2_CAP_DEVICE_CAPS) ? cap.device_caps : cap.capabilities;
@@ -56,14 +57,14 @@ core::Result<DeviceInfo> V4l2Capture::open() {
   }
   DeviceInfo info{reinterpret_cast<const char*>(cap.driver), reinterpret_cast<const char*>(cap.card),
                   reinterpret_cast<const char*>(cap.bus_info), {}};
-  for (v4l2_fmtdesc d{.index = 0, .type = kCapture}; dev_.ioctl(VIDIOC_ENUM_FMT, &d) == 0;
+  for (v4l2_fmtdesc d{.index = 0, .type = kCapture}; !dev_.ioctl(VIDIOC_ENUM_FMT, &d);
        d = v4l2_fmtdesc{.index = d.index + 1, .type = kCapture}) {
     for (v4l2_frmsizeenum s{.index = 0, .pixel_format = d.pixelformat};
-         dev_.ioctl(VIDIOC_ENUM_FRAMESIZES, &s) == 0 && s.type == V4L2_FRMSIZE_TYPE_DISCRETE;
+         !dev_.ioctl(VIDIOC_ENUM_FRAMESIZES, &s) && s.type == V4L2_FRMSIZE_TYPE_DISCRETE;
          s = v4l2_frmsizeenum{.index = s.index + 1, .pixel_format = d.pixelformat}) {
       DeviceMode m{d.pixelformat, s.discrete.width, s.discrete.height, {}};
       for (v4l2_frmivalenum f{.index = 0, .pixel_format = d.pixelformat, .width = m.width, .height = m.height};
-           dev_.ioctl(VIDIOC_ENUM_FRAMEINTERVALS, &f) == 0 && f.type == V4L2_FRMIVAL_TYPE_DISCRETE; ++f.index)
+           !dev_.ioctl(VIDIOC_ENUM_FRAMEINTERVALS, &f) && f.type == V4L2_FRMIVAL_TYPE_DISCRETE; ++f.index)
         m.fps.push_back(static_cast<double>(f.discrete.denominator) / f.discrete.numerator);
       info.modes.push_back(std::move(m));
     }
@@ -78,11 +79,11 @@ core::Result<Negotiated> V4l2Capture::configure(const CaptureRequest& req) {
   f.fmt.pix.width = req.width;
   f.fmt.pix.height = req.height;
   f.fmt.pix.field = V4L2_FIELD_ANY;
-  if (const int r = dev_.ioctl(VIDIOC_S_FMT, &f); r < 0) return failure("VIDIOC_S_FMT", r);
+  if (const auto r = dev_.ioctl(VIDIOC_S_FMT, &f)) return failure("VIDIOC_S_FMT", r);
   v4l2_streamparm p{};
   p.type = kCapture;
   p.parm.capture.timeperframe = {1000, static_cast<std::uint32_t>(std::lround(req.fps * 1000))};
-  if (const int r = dev_.ioctl(VIDIOC_S_PARM, &p); r < 0) return failure("VIDIOC_S_PARM", r);
+  if (const auto r = dev_.ioctl(VIDIOC_S_PARM, &p)) return failure("VIDIOC_S_PARM", r);
   Negotiated n;
   n.fourcc = f.fmt.pix.pixelformat;
   n.width = f.fmt.pix.width;
@@ -98,7 +99,7 @@ core::Result<Negotiated> V4l2Capture::configure(const CaptureRequest& req) {
   rb.count = req.buffers;
   rb.type = kCapture;
   rb.memory = V4L2_MEMORY_MMAP;
-  if (const int r = dev_.ioctl(VIDIOC_REQBUFS, &rb); r < 0) return failure("VIDIOC_REQBUFS", r);
+  if (const auto r = dev_.ioctl(VIDIOC_REQBUFS, &rb)) return failure("VIDIOC_REQBUFS", r);
   if (rb.count < 2) return core::Error{core::ErrorKind::unsupported, path_ + ": the device granted fewer than 2 buffers"};
   n.buffers = rb.count;
   maps_.assign(rb.count, {});
@@ -107,13 +108,13 @@ core::Result<Negotiated> V4l2Capture::configure(const CaptureRequest& req) {
     b.index = i;
     b.type = kCapture;
     b.memory = V4L2_MEMORY_MMAP;
-    if (const int r = dev_.ioctl(VIDIOC_QUERYBUF, &b); r < 0) return failure("VIDIOC_QUERYBUF", r);
+    if (const auto r = dev_.ioctl(VIDIOC_QUERYBUF, &b)) return failure("VIDIOC_QUERYBUF", r);
     maps_[i] = {dev_.mmap(b.length, b.m.offset), b.length};
     if (!maps_[i].data) return core::Error{core::ErrorKind::port_io, path_ + ": cannot map buffer " + std::to_string(i)};
-    if (const int r = dev_.ioctl(VIDIOC_QBUF, &b); r < 0) return failure("VIDIOC_QBUF", r);
+    if (const auto r = dev_.ioctl(VIDIOC_QBUF, &b)) return failure("VIDIOC_QBUF", r);
   }
   const int type = kCapture;
-  if (const int r = dev_.ioctl(VIDIOC_STREAMON, const_cast<int*>(&type)); r < 0) return failure("VIDIOC_STREAMON", r);
+  if (const auto r = dev_.ioctl(VIDIOC_STREAMON, const_cast<int*>(&type))) return failure("VIDIOC_STREAMON", r);
   streaming_ = true;
   gaps_.restart();
   negotiated_ = n;
@@ -122,17 +123,17 @@ core::Result<Negotiated> V4l2Capture::configure(const CaptureRequest& req) {
 
 core::Result<Frame> V4l2Capture::next(int timeout_ms) {
   if (!streaming_) return core::invalid(path_ + ": not streaming");
-  const int p = dev_.poll(timeout_ms);
-  if (p == 0) {
+  const std::error_code p = dev_.poll(timeout_ms);
+  if (p == std::errc::timed_out) {
     ++counters_.timeouts;
     return core::Error{core::ErrorKind::timeout, path_ + ": no frame within " + std::to_string(timeout_ms) + " ms"};
   }
-  if (p < 0) return failure("poll", p);
+  if (p) return failure("poll", p);
   v4l2_buffer b{};
   b.type = kCapture;
   b.memory = V4L2_MEMORY_MMAP;
-  if (const int r = dev_.ioctl(VIDIOC_DQBUF, &b); r < 0) {
-    if (r == -EAGAIN) {
+  if (const auto r = dev_.ioctl(VIDIOC_DQBUF, &b)) {
+    if (r == std::errc::resource_unavailable_try_again) {
       ++counters_.timeouts;
       return core::Error{core::ErrorKind::timeout, path_ + ": poll said ready but DQBUF had nothing"};
     }
@@ -171,7 +172,7 @@ core::Status V4l2Capture::release(const Frame& fr) {
   b.index = fr.buffer;
   b.type = kCapture;
   b.memory = V4L2_MEMORY_MMAP;
-  if (const int r = dev_.ioctl(VIDIOC_QBUF, &b); r < 0) return failure("VIDIOC_QBUF", r);
+  if (const auto r = dev_.ioctl(VIDIOC_QBUF, &b)) return failure("VIDIOC_QBUF", r);
   return {};
 }
 

@@ -6,6 +6,7 @@
 #include <memory>
 #include <span>
 #include <string>
+#include <system_error>
 
 namespace lapnav::hal {
 
@@ -28,13 +29,16 @@ class GpioLines {
   virtual const std::string& name() const = 0;
 };
 
-// hidapi's hidraw backend: the first device with this vendor and product id. Null, and `why` one
-// sentence, when there is none or it cannot be opened (permissions: config/udev).
-std::unique_ptr<HidInput> open_hid_input(std::uint16_t vendor, std::uint16_t product, std::string& why);
+// hidapi's hidraw backend: the first device with this vendor and product id, into `out`.
+// not_supported: hidapi cannot start; no_such_device: none is there or it cannot be opened
+// (hidapi does not tell which: permissions come from config/udev).
+std::error_code open_hid_input(std::uint16_t vendor, std::uint16_t product, std::unique_ptr<HidInput>& out);
 
 // libgpiod: the chip by name, path, label or number, its lines requested as inputs and outputs
-// (consumer "lapnav"). Null, and `why`, when the chip or a line is not there or is busy.
-std::unique_ptr<GpioLines> open_gpio_lines(const std::string& chip, std::span<const unsigned> inputs, std::span<const unsigned> outputs,
-                                           std::string& why);
+// (consumer "lapnav"), into `out`. invalid_argument: more than 32 of either; no_such_device: no
+// chip by that name; otherwise libgpiod's errno: a line not on the chip (EINVAL), lines another
+// program holds (EBUSY).
+std::error_code open_gpio_lines(const std::string& chip, std::span<const unsigned> inputs,
+                                std::span<const unsigned> outputs, std::unique_ptr<GpioLines>& out);
 
 }  // namespace lapnav::hal

@@ -81,11 +81,11 @@ class SimCaptureCard final : public hal::VideoDevice {
   SimCaptureCard(const hal::Clock& clock, SimCaptureConfig config = {}, FramePainter painter = {});
   ~SimCaptureCard() override;
 
-  int open(const char* path) override;
-  int ioctl(unsigned long request, void* arg) override;
+  std::error_code open(const char* path) override;
+  std::error_code ioctl(unsigned long request, void* arg) override;
   void* mmap(std::size_t length, std::int64_t offset) override;
-  int munmap(void* addr, std::size_t length) override;
-  int poll(int timeout_ms) override;
+  std::error_code munmap(void* addr, std::size_t length) override;
+  std::error_code poll(int timeout_ms) override;
   void close() override;
   bool is_open() const override { return open_; }
 
@@ -108,19 +108,19 @@ class SimCaptureCard final : public hal::VideoDevice {
     std::int64_t t_ns = 0;        // the frame's timestamp, exact
   };
 
-  int query_cap(v4l2_capability& cap) const;
-  int enum_fmt(v4l2_fmtdesc& d) const;
-  int enum_sizes(v4l2_frmsizeenum& s) const;
-  int enum_intervals(v4l2_frmivalenum& f) const;
-  int try_fmt(v4l2_format& f) const;
-  int set_fmt(v4l2_format& f);
-  int parm(v4l2_streamparm& p, bool set);
-  int reqbufs(v4l2_requestbuffers& r);
-  int querybuf(v4l2_buffer& b) const;
-  int qbuf(v4l2_buffer& b);
-  int dqbuf(v4l2_buffer& b);
-  int streamon(const int& type);
-  int streamoff(const int& type);
+  std::error_code query_cap(v4l2_capability& cap) const;
+  std::error_code enum_fmt(v4l2_fmtdesc& d) const;
+  std::error_code enum_sizes(v4l2_frmsizeenum& s) const;
+  std::error_code enum_intervals(v4l2_frmivalenum& f) const;
+  std::error_code try_fmt(v4l2_format& f) const;
+  std::error_code set_fmt(v4l2_format& f);
+  std::error_code parm(v4l2_streamparm& p, bool set);
+  std::error_code reqbufs(v4l2_requestbuffers& r);
+  std::error_code querybuf(v4l2_buffer& b) const;
+  std::error_code qbuf(v4l2_buffer& b);
+  std::error_code dqbuf(v4l2_buffer& b);
+  std::error_code streamon(const int& type);
+  std::error_code streamoff(const int& type);
   // Produces every frame due by `now`; true once the card is unplugged.
   bool advance(std::int64_t now);
   const CaptureMode* mode_for(std::uint32_t w, std::uint32_t h) const;

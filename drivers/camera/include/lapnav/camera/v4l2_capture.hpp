@@ -36,7 +36,7 @@ class V4l2Capture final : public FrameSource {
   const Negotiated& negotiated() const { return negotiated_; }
 
  private:
-  core::Error failure(const char* call, int err) const;
+  core::Error failure(const char* call, std::error_code err) const;
   void unmap_all();
 
   hal::VideoDevice& dev_;
