@@ -24,7 +24,7 @@ target_link_libraries(bench_registration PRIVATE core benchmark::benchmark)
 add_executable(bench_volume_io bench_volume_io.cpp)
 target_link_libraries(bench_volume_io PRIVATE io sim benchmark::benchmark)
 add_executable(bench_video_layer bench_video_layer.cpp)
-target_link_libraries(bench_video_layer PRIVATE render)
+target_link_libraries(bench_video_layer PRIVATE render lapnav::opencv_imgproc)  # cv::remap, the baseline
 add_executable(bench_volume_render bench_volume_render.cpp)
 target_link_libraries(bench_volume_render PRIVATE render sim)
 add_executable(bench_liver_scene bench_liver_scene.cpp)

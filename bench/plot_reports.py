@@ -161,6 +161,8 @@ def undistortion_gpu():
     for x in r:
         if x["method"] == "map":
             ax.axvline(float(x["ms_per_frame"]), color="grey", ls=":", label="per-pixel map (exact)")
+        elif x["method"].startswith("remap/"):  # OpenCV's, on the CPU: the baseline
+            ax.loglog([float(x["ms_per_frame"])], [float(x["max_px"])], "D", label="cv::remap %s, max" % x["method"][6:])
     ax.set_xlabel("ms per 768x576 frame (YUYV upload, conversion, undistortion)")
     ax.set_ylabel("sampled point against the exact model (px)")
     ax.set_title("Undistortion on the GPU: error against frame time")
