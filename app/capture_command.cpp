@@ -14,8 +14,8 @@
 #ifdef LAPNAV_HAVE_LIBCAMERA
 #include "lapnav/camera/libcamera_capture.hpp"
 #endif
-#include "lapnav/io/png.hpp"
 #include "lapnav/appliance/video_source.hpp"
+#include "lapnav/io/png.hpp"
 
 namespace lapnav::app {
 namespace {
@@ -78,7 +78,8 @@ int run_capture(const CaptureOptions& o, bool device_given) {
   if (std::sscanf(o.size.c_str(), "%ux%u%c", &w, &h, &extra) != 2 || w == 0 || h == 0)
     return fail(kCommand, "--size: expected WIDTHxHEIGHT such as 1920x1080, got '" + o.size + "'");
   const std::uint32_t fourcc = camera::fourcc_from_name(o.format);
-  if (fourcc == 0) return fail(kCommand, "--format: expected a four-character code such as YUYV or NV12, got '" + o.format + "'");
+  if (fourcc == 0)
+    return fail(kCommand, "--format: expected a four-character code such as YUYV or NV12, got '" + o.format + "'");
   if (!o.out.empty()) {
     std::error_code ec;
     std::filesystem::create_directories(o.out, ec);
@@ -87,7 +88,8 @@ int run_capture(const CaptureOptions& o, bool device_given) {
   auto source = make_video_source(o.device);
   if (!source) return fail(kCommand, source.error().message);
   const auto& clock = hal::monotonic_clock();
-  camera::CaptureSupervisor sup(*source.value().capture, clock, {.fourcc = fourcc, .width = w, .height = h, .fps = o.fps});
+  camera::CaptureSupervisor sup(*source.value().capture, clock,
+                                {.fourcc = fourcc, .width = w, .height = h, .fps = o.fps});
   auto n = sup.connect();
   if (!n) return fail(kCommand, n.error().message);
   if (!n.value().adjusted.empty()) std::fprintf(stderr, "lapnav capture: %s\n", n.value().adjusted.c_str());
@@ -105,7 +107,8 @@ int run_capture(const CaptureOptions& o, bool device_given) {
     auto f = sup.next(200);
     if (!f) {
       if (clock.now_ns() - last_frame_ns > 4 * hal::kNsPerS) {
-        status = fail(kCommand, "no frame for 4 s: " + (sup.last_error() ? sup.last_error()->message : std::string("no error")));
+        status = fail(kCommand,
+                      "no frame for 4 s: " + (sup.last_error() ? sup.last_error()->message : std::string("no error")));
         break;
       }
       continue;
@@ -116,7 +119,8 @@ int run_capture(const CaptureOptions& o, bool device_given) {
     ++got;
     if (csv) {
       std::fprintf(csv, "%u,%lld,%lld,%u,%u,%s\n", f->sequence, static_cast<long long>(f->t_capture_ns),
-                   static_cast<long long>(f->t_dequeued_ns), f->width, f->height, camera::fourcc_name(f->fourcc).c_str());
+                   static_cast<long long>(f->t_dequeued_ns), f->width, f->height,
+                   camera::fourcc_name(f->fourcc).c_str());
       char name[64];
       std::snprintf(name, sizeof name, "/frame_%06u.png", f->sequence);
       // Converted and written before the buffer goes back; a recording would copy instead.

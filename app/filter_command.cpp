@@ -91,7 +91,8 @@ int run_filter(const FilterOptions& o) {
   if (!o.config.empty())
     if (auto st = load_filter_config(o.config, settings); !st) return fail(kCommand, st.error().message);
   if (!o.model.empty()) {
-    const auto model = o.model == "cv" ? core::MotionModel::constant_velocity : core::MotionModel::constant_acceleration;
+    const auto model =
+        o.model == "cv" ? core::MotionModel::constant_velocity : core::MotionModel::constant_acceleration;
     settings.defaults.model = model;
     for (auto& [name, c] : settings.tools) c.model = model;
   }
@@ -145,7 +146,8 @@ int run_filter(const FilterOptions& o) {
       continue;
     }
     // Times this tool's stream has now passed: the history holds states on both sides.
-    const auto order = static_cast<std::size_t>(std::find(tool_order.begin(), tool_order.end(), tool) - tool_order.begin());
+    const auto order =
+        static_cast<std::size_t>(std::find(tool_order.begin(), tool_order.end(), tool) - tool_order.begin());
     for (; track.next_query < times.size() && times[track.next_query] < s.t_sample_ns; ++track.next_query) {
       const std::int64_t t = times[track.next_query];
       answers.push_back({t, order, answer_row(track.history.at(t), t, tool, track.previous_frame)});
@@ -159,20 +161,24 @@ int run_filter(const FilterOptions& o) {
       answers.push_back({t, order, answer_row(track.history.at(t), t, tool_order[order], track.previous_frame)});
     }
   }
-  std::stable_sort(answers.begin(), answers.end(),
-                   [](const Answer& a, const Answer& b) { return a.t_ns != b.t_ns ? a.t_ns < b.t_ns : a.tool_order < b.tool_order; });
+  std::stable_sort(answers.begin(), answers.end(), [](const Answer& a, const Answer& b) {
+    return a.t_ns != b.t_ns ? a.t_ns < b.t_ns : a.tool_order < b.tool_order;
+  });
   for (const Answer& a : answers) writer.write(a.row);
 
   for (const std::string& tool : tool_order) {
     const auto& c = tracks.at(tool).filter.counters();
-    std::fprintf(stderr,
-                 "lapnav filter: %s: %llu accepted, %llu started (%llu after a gap, %llu re-acquisitions: %llu confirmed, %llu refuted), %llu gated, "
-                 "%llu out of order, %llu duplicate, %llu invalid, %llu without a pose\n",
-                 tool.c_str(), static_cast<unsigned long long>(c.accepted), static_cast<unsigned long long>(c.initialised),
-                 static_cast<unsigned long long>(c.reinit_after_gap), static_cast<unsigned long long>(c.reinit_after_rejections),
-                 static_cast<unsigned long long>(c.reacquisitions_confirmed), static_cast<unsigned long long>(c.reacquisitions_refuted), static_cast<unsigned long long>(c.rejected_gate), static_cast<unsigned long long>(c.out_of_order),
-                 static_cast<unsigned long long>(c.duplicate), static_cast<unsigned long long>(c.invalid),
-                 static_cast<unsigned long long>(c.no_pose));
+    std::fprintf(
+        stderr,
+        "lapnav filter: %s: %llu accepted, %llu started (%llu after a gap, %llu re-acquisitions: %llu confirmed, %llu "
+        "refuted), %llu gated, "
+        "%llu out of order, %llu duplicate, %llu invalid, %llu without a pose\n",
+        tool.c_str(), static_cast<unsigned long long>(c.accepted), static_cast<unsigned long long>(c.initialised),
+        static_cast<unsigned long long>(c.reinit_after_gap), static_cast<unsigned long long>(c.reinit_after_rejections),
+        static_cast<unsigned long long>(c.reacquisitions_confirmed),
+        static_cast<unsigned long long>(c.reacquisitions_refuted), static_cast<unsigned long long>(c.rejected_gate),
+        static_cast<unsigned long long>(c.out_of_order), static_cast<unsigned long long>(c.duplicate),
+        static_cast<unsigned long long>(c.invalid), static_cast<unsigned long long>(c.no_pose));
   }
   if (skipped > 0)
     std::fprintf(stderr, "lapnav filter: skipped %zu malformed rows; the first: %s\n", skipped, first_skipped.c_str());

@@ -1,7 +1,7 @@
 // lapnav: the navigation unit's one executable. Wiring only (docs/architecture.md "Layers").
-#include <opencv2/core/utils/logger.hpp>
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
+#include <opencv2/core/utils/logger.hpp>
 
 #include "commands.hpp"
 #include "lapnav/hal/stop_signal.hpp"

@@ -38,7 +38,8 @@ int run_run(const RunCommandOptions& o) {
     std::error_code ec;
     std::filesystem::create_directories(o.out_dir, ec);
     if (ec) return fail(kCommand, "--out " + o.out_dir + ": cannot create the folder (" + ec.message() + ")");
-    if (auto why = unwritable((std::filesystem::path(o.out_dir) / "frames.csv").string())) return fail(kCommand, "--out " + *why);
+    if (auto why = unwritable((std::filesystem::path(o.out_dir) / "frames.csv").string()))
+      return fail(kCommand, "--out " + *why);
   }
   if (!o.metrics.empty())
     if (auto why = unwritable(o.metrics)) return fail(kCommand, "--metrics " + *why);
@@ -46,7 +47,8 @@ int run_run(const RunCommandOptions& o) {
   // Before the GL context starts the driver's threads: with glibc's per-thread arenas the
   // resident heap creeps over a long run; one arena grown in large steps holds it flat.
   if (scene.value().lock_memory) hal::reserve_heap(16u << 20, 32u << 20, run_options.realtime);
-  auto context = o.window ? render::EglContext::create_x11_window(scene.value().width, scene.value().height, "lapnav: " + scene.value().name)
+  auto context = o.window ? render::EglContext::create_x11_window(scene.value().width, scene.value().height,
+                                                                  "lapnav: " + scene.value().name)
                           : render::EglContext::create_headless();
   if (!context) return fail(kCommand, context.error().message);
   auto assets = build_scene_assets(scene.value(), hal::monotonic_clock().now_ns());
@@ -81,14 +83,17 @@ int run_run(const RunCommandOptions& o) {
 
 Command add_run_command(CLI::App& app) {
   auto o = std::make_shared<RunCommandOptions>();
-  CLI::App* cmd = app.add_subcommand("run", "the navigation unit's main job: a scene's tracking, video and overlay in the real-time loop");
+  CLI::App* cmd = app.add_subcommand(
+      "run", "the navigation unit's main job: a scene's tracking, video and overlay in the real-time loop");
   cmd->add_option("--scene", o->scene, "scene file (config/scenes/*.yaml)")->required()->check(CLI::ExistingFile);
   auto* headless = cmd->add_flag("--headless", o->headless, "draw offscreen only (the default)");
   cmd->add_flag("--window", o->window, "show the overlay in an X11 window on $DISPLAY")->excludes(headless);
   auto* frames = cmd->add_option("--frames", o->frames, "stop after N screens")->check(CLI::PositiveNumber);
   cmd->add_option("--duration", o->duration_s, "stop after S seconds")->check(CLI::PositiveNumber)->excludes(frames);
-  cmd->add_option("--snapshot-every", o->snapshot_every, "write every N-th screen as a PNG into --out")->check(CLI::PositiveNumber);
-  cmd->add_option("--out", o->out_dir, "folder for snapshots, frames.csv (one row per screen) and, for simulated scenes, errors.png");
+  cmd->add_option("--snapshot-every", o->snapshot_every, "write every N-th screen as a PNG into --out")
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("--out", o->out_dir,
+                  "folder for snapshots, frames.csv (one row per screen) and, for simulated scenes, errors.png");
   cmd->add_option("--metrics", o->metrics, "write the run's metrics as JSON");
   return [o] { return run_run(*o); };  // SIGINT/SIGTERM end the run cleanly, its reports still written
 }

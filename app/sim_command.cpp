@@ -44,11 +44,13 @@ int run_sim(const SimOptions& o) {
   if (o.protocol == "aurora") {
     emulator = std::make_unique<sim::AuroraEmulator>(
         hal::monotonic_clock(),
-        sim::AuroraEmulatorConfig{.tools = o.tools, .dual_5dof = o.dual_5dof, .seed = o.seed, .faults = faults.value(), .link = link});
+        sim::AuroraEmulatorConfig{
+            .tools = o.tools, .dual_5dof = o.dual_5dof, .seed = o.seed, .faults = faults.value(), .link = link});
   } else {
     emulator = std::make_unique<sim::BirdEmulator>(
         hal::monotonic_clock(),
-        sim::BirdEmulatorConfig{.birds = o.tools, .seed = o.seed, .baud = o.baud, .faults = faults.value(), .link = link});
+        sim::BirdEmulatorConfig{
+            .birds = o.tools, .seed = o.seed, .baud = o.baud, .faults = faults.value(), .link = link});
   }
   return serve(*emulator, link);
 }
@@ -85,7 +87,8 @@ int run_replay(const std::string& capture, bool raw, const std::string& link_pat
     std::fprintf(stderr, "lapnav sim replay: %s\n", cap.error().message.c_str());
     return 1;
   }
-  for (const auto& m : cap.value().length_mismatches) std::fprintf(stderr, "lapnav sim replay: warning: %s\n", m.c_str());
+  for (const auto& m : cap.value().length_mismatches)
+    std::fprintf(stderr, "lapnav sim replay: warning: %s\n", m.c_str());
   std::optional<std::string> link;
   if (!link_path.empty()) link = link_path;
   sim::NdiCaptureReplay replay(hal::monotonic_clock(), std::move(cap.value()), link);
@@ -99,7 +102,9 @@ Command add_sim_replay_command(CLI::App& sim) {
   auto link = std::make_shared<std::string>();
   auto raw = std::make_shared<bool>(false);
   CLI::App* cmd = sim.add_subcommand("replay", "answer an NDI host from a recorded IGSTK capture on a pty");
-  cmd->add_option("capture", *capture, "capture file (IGSTK 'N. command[len]' log)")->required()->check(CLI::ExistingFile);
+  cmd->add_option("capture", *capture, "capture file (IGSTK 'N. command[len]' log)")
+      ->required()
+      ->check(CLI::ExistingFile);
   cmd->add_flag("--raw", *raw, "bytes are raw (.bin logs), not \\xHH-escaped");
   cmd->add_option("--link", *link, "also make a symlink to the pty at this path");
   return [=] { return run_replay(*capture, *raw, *link); };

@@ -5,9 +5,9 @@
 #include <optional>
 
 #include "commands.hpp"
+#include "lapnav/appliance/tracker_link.hpp"
 #include "lapnav/emtracker/link_supervisor.hpp"
 #include "lapnav/io/pose_stream.hpp"
-#include "lapnav/appliance/tracker_link.hpp"
 
 namespace lapnav::app {
 namespace {
@@ -26,7 +26,8 @@ struct TrackOptions {
 constexpr std::string_view kCommand = "track";
 
 int run_track(const TrackOptions& o) {
-  auto link = open_tracker_link({.tracker = o.tracker, .port = o.port, .baud = o.baud, .config = o.config, .birds = o.birds});
+  auto link =
+      open_tracker_link({.tracker = o.tracker, .port = o.port, .baud = o.baud, .config = o.config, .birds = o.birds});
   if (!link) return fail(kCommand, link.error().message);
   emtracker::Tracker* tracker = link.value().tracker.get();
   emtracker::PollSchedule schedule = link.value().schedule;
@@ -55,7 +56,8 @@ int run_track(const TrackOptions& o) {
   const bool lost = sup.state() == emtracker::LinkSupervisor::State::reconnecting;
   sup.shutdown();
   print_link_counters(tracker->counters());
-  if (lost) return fail(kCommand, "the run ended with the link down: " + sup.last_error().value_or(core::Error{}).message);
+  if (lost)
+    return fail(kCommand, "the run ended with the link down: " + sup.last_error().value_or(core::Error{}).message);
   return 0;
 }
 
@@ -78,8 +80,9 @@ Command add_track_command(CLI::App& app) {
           return "not a baud rate: " + v;
         }
       });
-  auto* frames = cmd->add_option("--frames", o->frames, "stop after N replies that carried samples (one line per tool each)")
-                     ->check(CLI::PositiveNumber);
+  auto* frames =
+      cmd->add_option("--frames", o->frames, "stop after N replies that carried samples (one line per tool each)")
+          ->check(CLI::PositiveNumber);
   cmd->add_option("--duration", o->duration_s, "stop after S seconds")->check(CLI::PositiveNumber)->excludes(frames);
   cmd->add_option("--format", o->format, "csv or jsonl")->check(CLI::IsMember({"csv", "jsonl"}));
   cmd->add_option("--config", o->config, "device file (config/trackers/*.yaml)")->check(CLI::ExistingFile);

@@ -60,9 +60,10 @@ std::map<std::string, Sum> hand_eye_point(double noise_deg, double span_deg) {
     auto c = calib::calibrate_hand_eye(s, {.noise = noise, .bootstrap = 0});
     const double us = since_us(t0);
     if (c) add(sums["lapnav"], c.value().T_sensor_camera, world.T_sensor_camera, us);
-    const std::pair<const char*, calib::HandEyeMethod> ours[] = {{"lapnav_tsai_lenz", calib::HandEyeMethod::tsai_lenz},
-                                                                  {"lapnav_park_martin", calib::HandEyeMethod::park_martin},
-                                                                  {"lapnav_daniilidis", calib::HandEyeMethod::daniilidis}};
+    const std::pair<const char*, calib::HandEyeMethod> ours[] = {
+        {"lapnav_tsai_lenz", calib::HandEyeMethod::tsai_lenz},
+        {"lapnav_park_martin", calib::HandEyeMethod::park_martin},
+        {"lapnav_daniilidis", calib::HandEyeMethod::daniilidis}};
     for (const auto& [name, m] : ours) {
       t0 = Clock::now();
       auto x = calib::solve_hand_eye(s, m);
@@ -92,8 +93,9 @@ std::map<std::string, Sum> hand_eye_images_point(double noise_deg) {
     if (!c) continue;
     add(sums["lapnav"], c.value().T_sensor_camera, world.T_sensor_camera, closures_us);
     t0 = Clock::now();
-    auto r = calib::refine_hand_eye_on_images(scene.images, lens, c.value().T_sensor_camera, c.value().T_field_target,
-                                              {.pixel_sd = 0.2, .tracker_mm = noise.tracker_mm, .tracker_deg = noise.tracker_deg});
+    auto r = calib::refine_hand_eye_on_images(
+        scene.images, lens, c.value().T_sensor_camera, c.value().T_field_target,
+        {.pixel_sd = 0.2, .tracker_mm = noise.tracker_mm, .tracker_deg = noise.tracker_deg});
     if (r) add(sums["lapnav_images"], r.value().T_sensor_camera, world.T_sensor_camera, closures_us + since_us(t0));
     t0 = Clock::now();
     const auto cv = calib::opencv_hand_eye(scene.poses);
@@ -111,12 +113,14 @@ int main() {
   std::FILE* he = std::fopen("build/reports/handeye_error.csv", "w");
   std::FILE* cam = std::fopen("build/reports/camera_calibration_error.csv", "w");
   if (!he || !cam) return 1;
-  std::fprintf(he, "sweep,tracker_noise_deg,span_deg,method,rotation_error_deg,translation_error_mm,us_per_solve,time_vs_opencv_tsai\n");
+  std::fprintf(he,
+               "sweep,tracker_noise_deg,span_deg,method,rotation_error_deg,translation_error_mm,us_per_solve,time_vs_"
+               "opencv_tsai\n");
   const auto write = [&](const char* sweep, double noise, double span, const std::map<std::string, Sum>& sums) {
     const double base = sums.at("opencv_Tsai").us / sums.at("opencv_Tsai").n;
     for (const auto& [name, s] : sums)
-      std::fprintf(he, "%s,%.3f,%.0f,%s,%.4f,%.4f,%.1f,%.2f\n", sweep, noise, span, name.c_str(), s.deg / s.n, s.mm / s.n,
-                   s.us / s.n, (s.us / s.n) / base);
+      std::fprintf(he, "%s,%.3f,%.0f,%s,%.4f,%.4f,%.1f,%.2f\n", sweep, noise, span, name.c_str(), s.deg / s.n,
+                   s.mm / s.n, s.us / s.n, (s.us / s.n) / base);
     const Sum& ours = sums.at("lapnav");
     std::printf("hand-eye %-6s noise %.2f deg span %2.0f deg: lapnav %.3f deg %.2f mm %.0f us", sweep, noise, span,
                 ours.deg / ours.n, ours.mm / ours.n, ours.us / ours.n);
@@ -135,34 +139,36 @@ int main() {
   std::fprintf(cam, "model,views,noise_px,fx_error_percent,principal_point_error_px,rms_px,ms_per_calibration\n");
   for (const auto& [model, truth] : {std::pair{calib::LensModel::standard, sim::default_sim_camera(720, 576)},
                                      std::pair{calib::LensModel::fisheye, sim::default_sim_fisheye(720, 576)}})
-  for (int views : {4, 6, 8, 12, 20})
-    for (double noise : {0.05, 0.1, 0.3, 0.5}) {
-      double fx = 0, pp = 0, rms = 0, ms = 0;
-      int n = 0;
-      const bool fisheye = model == calib::LensModel::fisheye;
-      for (unsigned seed = 1; seed <= 10; ++seed) {
-        const auto v = fisheye ? sim::simulated_target_views(truth, calib::Pattern{}, views, noise, seed, 50, 2.4)
-                               : sim::simulated_target_views(truth, calib::Pattern{}, views, noise, seed);
-        const auto t0 = Clock::now();
-        auto c = calib::calibrate_camera(v, 720, 576, {.model = model});
-        const double t = since_us(t0) / 1000;
-        if (!c) continue;
-        fx += 100 * std::abs(c.value().camera.fx - truth.fx) / truth.fx;
-        pp += std::hypot(c.value().camera.cx - truth.cx, c.value().camera.cy - truth.cy);
-        rms += c.value().rms_px, ms += t, ++n;
+    for (int views : {4, 6, 8, 12, 20})
+      for (double noise : {0.05, 0.1, 0.3, 0.5}) {
+        double fx = 0, pp = 0, rms = 0, ms = 0;
+        int n = 0;
+        const bool fisheye = model == calib::LensModel::fisheye;
+        for (unsigned seed = 1; seed <= 10; ++seed) {
+          const auto v = fisheye ? sim::simulated_target_views(truth, calib::Pattern{}, views, noise, seed, 50, 2.4)
+                                 : sim::simulated_target_views(truth, calib::Pattern{}, views, noise, seed);
+          const auto t0 = Clock::now();
+          auto c = calib::calibrate_camera(v, 720, 576, {.model = model});
+          const double t = since_us(t0) / 1000;
+          if (!c) continue;
+          fx += 100 * std::abs(c.value().camera.fx - truth.fx) / truth.fx;
+          pp += std::hypot(c.value().camera.cx - truth.cx, c.value().camera.cy - truth.cy);
+          rms += c.value().rms_px, ms += t, ++n;
+        }
+        if (n == 0) continue;
+        const char* name = fisheye ? "fisheye" : "standard";
+        std::fprintf(cam, "%s,%d,%.2f,%.4f,%.4f,%.4f,%.2f\n", name, views, noise, fx / n, pp / n, rms / n, ms / n);
+        std::printf(
+            "camera %-8s %2d views noise %.2f px: fx %.3f %%, principal point %.2f px, %.1f ms (%d of 10 sets)\n", name,
+            views, noise, fx / n, pp / n, ms / n, n);
       }
-      if (n == 0) continue;
-      const char* name = fisheye ? "fisheye" : "standard";
-      std::fprintf(cam, "%s,%d,%.2f,%.4f,%.4f,%.4f,%.2f\n", name, views, noise, fx / n, pp / n, rms / n, ms / n);
-      std::printf("camera %-8s %2d views noise %.2f px: fx %.3f %%, principal point %.2f px, %.1f ms (%d of 10 sets)\n", name, views,
-                  noise, fx / n, pp / n, ms / n, n);
-    }
   // The renderer's grid of quads (thesis sec. 4.3.2): its error against the exact map for the
   // PAL lens and a 1080p one, against the vertices drawn per frame (the cost knob).
   std::FILE* grid = std::fopen("build/reports/undistortion_grid_error.csv", "w");
   if (!grid) return 1;
   std::fprintf(grid, "camera,n,vertices,max_error_px,rms_error_px\n");
-  for (const auto& [name, lens] : {std::pair{"PAL", sim::default_sim_camera(720, 576)}, std::pair{"1080p", sim::default_sim_camera(1920, 1080)}})
+  for (const auto& [name, lens] :
+       {std::pair{"PAL", sim::default_sim_camera(720, 576)}, std::pair{"1080p", sim::default_sim_camera(1920, 1080)}})
     for (int n = 4; n <= 128; n *= 2) {
       const core::GridError e = core::grid_error(lens, core::pinhole_of(lens), n);
       std::fprintf(grid, "%s,%d,%d,%.5f,%.5f\n", name, n, (n + 1) * (n + 1), e.max_px, e.rms_px);

@@ -28,13 +28,15 @@ void BM_CapturePath(benchmark::State& st) {
   sim::LockstepClock clock;
   sim::SimCaptureConfig c;
   c.timestamp_jitter_us = 0;
-  sim::SimCaptureCard card(clock, c, [](std::span<std::uint8_t> img, const v4l2_pix_format&, std::uint32_t, std::int64_t) {
-    return img.size();
-  });
+  sim::SimCaptureCard card(
+      clock, c,
+      [](std::span<std::uint8_t> img, const v4l2_pix_format&, std::uint32_t, std::int64_t) { return img.size(); });
   camera::V4l2Capture cap(card, clock, "sim");
   (void)cap.open();
-  (void)cap.configure({.fourcc = V4L2_PIX_FMT_YUYV, .width = static_cast<std::uint32_t>(st.range(0)),
-                       .height = static_cast<std::uint32_t>(st.range(1)), .fps = 60});
+  (void)cap.configure({.fourcc = V4L2_PIX_FMT_YUYV,
+                       .width = static_cast<std::uint32_t>(st.range(0)),
+                       .height = static_cast<std::uint32_t>(st.range(1)),
+                       .fps = 60});
   for (auto _ : st) {
     auto f = cap.next(100);
     benchmark::DoNotOptimize(f.value().data.data());
@@ -82,7 +84,8 @@ void write_report(const lapnav::bench::Timings& t, const std::string& path) {
   for (const auto& [name, timing] : t) {
     if (name.find("Baseline") != std::string::npos) continue;
     const std::string size = name.substr(name.rfind('/', name.rfind('/') - 1));
-    const std::string base = (name.rfind("BM_CapturePath", 0) == 0 ? "BM_CopyBaseline/yuyv" : "BM_CopyBaseline/rgb") + size;
+    const std::string base =
+        (name.rfind("BM_CapturePath", 0) == 0 ? "BM_CopyBaseline/yuyv" : "BM_CopyBaseline/rgb") + size;
     if (!t.count(base)) continue;
     const double us = timing.cpu_ns / 1e3, base_us = t.at(base).cpu_ns / 1e3;
     std::fprintf(f, "%s,%.2f,%s,%.2f,%.3f\n", name.c_str(), us, base.c_str(), base_us, us / base_us);

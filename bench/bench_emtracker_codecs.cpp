@@ -97,9 +97,9 @@ void write_report(const lapnav::bench::Timings& t, const std::string& path) {
     const auto slash = name.find('/');
     const std::string kind = name.substr(0, slash), arg = name.substr(slash);
     if (kind.find("Baseline") != std::string::npos) continue;
-    const std::string base = kind.substr(0, kind.find("Parse") != std::string::npos ? kind.find("Parse")
-                                                                                      : kind.find("Decode")) +
-                             "CrcBaseline" + arg;
+    const std::string base =
+        kind.substr(0, kind.find("Parse") != std::string::npos ? kind.find("Parse") : kind.find("Decode")) +
+        "CrcBaseline" + arg;
     const double ns = timing.real_ns, ratio = ns / t.at(base).real_ns;
     const double bytes = timing.counters.at("bytes");
     const double w1 = bytes * 10 / 115200 * 1e6, w2 = bytes * 10 / 921600 * 1e6;  // 8N1: 10 bits a byte

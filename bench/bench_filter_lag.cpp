@@ -87,7 +87,8 @@ Point measure(const std::string& stream_name, double speed, const std::string& m
   for (int lag_ms = -20; lag_ms <= 200; ++lag_ms) {
     double e = 0;
     for (int i = skip; i < kMoving; ++i)
-      e += (out[i].translation_mm - moving.truth_at(moving.t_ns(i) - lag_ms * 1'000'000LL).translation_mm).squaredNorm();
+      e +=
+          (out[i].translation_mm - moving.truth_at(moving.t_ns(i) - lag_ms * 1'000'000LL).translation_mm).squaredNorm();
     if (e < best) best = e, pt.lag_ms = lag_ms;
   }
   double ep = 0, er = 0;
@@ -120,9 +121,11 @@ int main() {
   for (auto [name, speed] : {std::pair{"laparoscope", 0.4}, std::pair{"fast", 1.0}}) {
     points.push_back(measure(name, speed, "raw", "-", raw));
     for (std::size_t n : {2, 3, 4, 6, 8, 12, 16})
-      points.push_back(measure(name, speed, "moving_average", "N=" + std::to_string(n), [n] { return moving_average(n); }));
+      points.push_back(
+          measure(name, speed, "moving_average", "N=" + std::to_string(n), [n] { return moving_average(n); }));
     for (double a : {0.8, 0.6, 0.45, 0.3, 0.2, 0.12, 0.07})
-      points.push_back(measure(name, speed, "exponential", "alpha=" + std::to_string(a).substr(0, 4), [a] { return exponential(a); }));
+      points.push_back(measure(name, speed, "exponential", "alpha=" + std::to_string(a).substr(0, 4),
+                               [a] { return exponential(a); }));
     for (auto model : {core::MotionModel::constant_velocity, core::MotionModel::constant_acceleration})
       for (double f : {0.5, 0.8, 1.2, 1.6, 2.0, 3.0, 4.0, 6.0, 8.0, 12.0}) {
         core::PoseFilterConfig c;
@@ -137,9 +140,11 @@ int main() {
   std::filesystem::create_directories("build/reports");
   std::FILE* csv = std::fopen("build/reports/filter_error_vs_lag.csv", "w");
   if (!csv) return 1;
-  std::fprintf(csv, "stream,method,setting,lag_ms,rms_position_mm,rms_rotation_deg,jitter_position_mm,jitter_rotation_deg,ns_per_sample\n");
-  std::printf("%-12s %-15s %-11s %7s %8s %8s %8s %8s %8s\n", "stream", "method", "setting", "lag ms", "rms mm", "rms deg",
-              "jit mm", "jit deg", "ns");
+  std::fprintf(csv,
+               "stream,method,setting,lag_ms,rms_position_mm,rms_rotation_deg,jitter_position_mm,jitter_rotation_deg,"
+               "ns_per_sample\n");
+  std::printf("%-12s %-15s %-11s %7s %8s %8s %8s %8s %8s\n", "stream", "method", "setting", "lag ms", "rms mm",
+              "rms deg", "jit mm", "jit deg", "ns");
   for (const auto& p : points) {
     std::fprintf(csv, "%s,%s,%s,%.0f,%.4f,%.4f,%.4f,%.4f,%.0f\n", p.stream.c_str(), p.method.c_str(), p.setting.c_str(),
                  p.lag_ms, p.rms_p, p.rms_r, p.jitter_p, p.jitter_r, p.ns);

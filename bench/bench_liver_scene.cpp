@@ -76,7 +76,8 @@ render::SceneVolume vessels(const sim::LiverPhantom& p, double block_mm) {
   render::SceneVolume v;
   v.volume = &p.ct;
   v.transfer.low = -200, v.transfer.high = 400;
-  for (int hu = -200; hu <= 400; hu += 10) v.transfer.colour_sigma.emplace_back(0.9f, 0.3f, 0.3f, hu >= 140 && hu <= 220 ? 0.2f : 0.0f);
+  for (int hu = -200; hu <= 400; hu += 10)
+    v.transfer.colour_sigma.emplace_back(0.9f, 0.3f, 0.3f, hu >= 140 && hu <= 220 ? 0.2f : 0.0f);
   v.options.step_mm = p.ct.geometry.spacing_mm.minCoeff();
   v.options.block_mm = block_mm;
   const std::uint16_t shown[] = {sim::liver, sim::portal_vein, sim::hepatic_vein, sim::tumour};
@@ -176,7 +177,8 @@ int main() {
 
   std::FILE* fps = std::fopen("build/reports/liver_scene_fps.csv", "w");
   if (fps) std::fprintf(fps, "width,height,distortion_correction,layers,ms_per_frame,fps,ratio_to_video_alone\n");
-  std::printf("\n%-10s %-10s %-15s %10s %7s %14s\n", "image", "corrected", "layers", "ms/frame", "fps", "x video alone");
+  std::printf("\n%-10s %-10s %-15s %10s %7s %14s\n", "image", "corrected", "layers", "ms/frame", "fps",
+              "x video alone");
   const std::uint32_t images[][2] = {{768, 576}, {1280, 720}, {1920, 1080}};
   for (const auto& image : images) {
     const Video video(image[0], image[1]);
@@ -202,9 +204,11 @@ int main() {
       } runs[] = {{"video", &video_alone, 5}, {"labels", &labelled, 5}, {"labels+volume", &full, 1}};
       for (const auto& run : runs) {
         const double ms = run.scene == &video_alone ? baseline : frame_ms(*run.scene, video, pose, run.frames);
-        std::printf("%4ux%-5u %-10s %-15s %10.1f %7.2f %14.1f\n", image[0], image[1], distorted ? "yes" : "no", run.name, ms,
-                    1000 / ms, ms / baseline);
-        if (fps) std::fprintf(fps, "%u,%u,%d,%s,%.2f,%.3f,%.2f\n", image[0], image[1], distorted, run.name, ms, 1000 / ms, ms / baseline);
+        std::printf("%4ux%-5u %-10s %-15s %10.1f %7.2f %14.1f\n", image[0], image[1], distorted ? "yes" : "no",
+                    run.name, ms, 1000 / ms, ms / baseline);
+        if (fps)
+          std::fprintf(fps, "%u,%u,%d,%s,%.2f,%.3f,%.2f\n", image[0], image[1], distorted, run.name, ms, 1000 / ms,
+                       ms / baseline);
       }
     }
   }
@@ -223,7 +227,8 @@ int main() {
   };
 
   // Each knob's settings, each image against the first setting's.
-  const auto error_table = [&](const char* name, const char* key, const char* title, std::initializer_list<double> settings,
+  const auto error_table = [&](const char* name, const char* key, const char* title,
+                               std::initializer_list<double> settings,
                                const std::function<render::SceneLayers(double)>& layers_for, const core::Pose& at) {
     std::FILE* csv = std::fopen((std::string("build/reports/") + name + ".csv").c_str(), "w");
     if (csv) std::fprintf(csv, "%s,rms_error,max_error,ms_per_frame,ratio_to_first\n", key);
@@ -239,7 +244,8 @@ int main() {
     }
     if (csv) std::fclose(csv);
   };
-  const auto volume_only = [&](const sim::LiverPhantom& of, double block, double step_mm, int ray_spacing, bool cropped = true) {
+  const auto volume_only = [&](const sim::LiverPhantom& of, double block, double step_mm, int ray_spacing,
+                               bool cropped = true) {
     render::SceneLayers layers;
     layers.volume = vessels(of, block);
     if (step_mm > 0) layers.volume->options.step_mm = step_mm;
@@ -248,8 +254,10 @@ int main() {
     return layers;
   };
   // What the crop takes away is what lies outside the box: the image changes there on purpose.
-  error_table("liver_volume_crop", "cropped", "the volume cropped to the liver's labels' box (patient.volume_crop; 0: the whole CT)", {0, 1},
-              [&](double c) { return volume_only(phantom, lapnav_block, 0, 1, c > 0); }, pose);
+  error_table(
+      "liver_volume_crop", "cropped",
+      "the volume cropped to the liver's labels' box (patient.volume_crop; 0: the whole CT)", {0, 1},
+      [&](double c) { return volume_only(phantom, lapnav_block, 0, 1, c > 0); }, pose);
   const double mean_spacing = phantom.ct.geometry.spacing_mm.mean();
   // The blocks' length in mm: on this phantom's 0.7 x 0.7 x 2.5 mm voxels, 1.5 is 2 x 2 x 1 of
   // them; on lapnav run's (world.phantom: coarse, 2 x 2 x 2.5 mm), 1 x 1 x 1.
@@ -258,22 +266,33 @@ int main() {
     const sim::LiverPhantom* of;
     const char *name, *title;
   };
-  for (const BlockTable& t : {BlockTable{&phantom, "liver_block_size", "empty-space skipping's block, mm (0: none; the image should not change)"},
-                              BlockTable{&coarse, "liver_block_size_coarse", "the same on lapnav run's coarse phantom (2 x 2 x 2.5 mm voxels)"}})
-    error_table(t.name, "block_mm", t.title, {0, 0.7, 1.5, 3, 6, 12}, [&](double b) { return volume_only(*t.of, b, 0, 1); }, T_camera_ct(*t.of));
-  error_table("liver_ray_spacing", "ray_spacing_px", "pixels between the volume's rays, across and down", {1, 2, 3, 4, 6, 8},
-              [&](double s) { return volume_only(phantom, lapnav_block, 0, static_cast<int>(s)); }, pose);
+  for (const BlockTable& t : {BlockTable{&phantom, "liver_block_size",
+                                         "empty-space skipping's block, mm (0: none; the image should not change)"},
+                              BlockTable{&coarse, "liver_block_size_coarse",
+                                         "the same on lapnav run's coarse phantom (2 x 2 x 2.5 mm voxels)"}})
+    error_table(
+        t.name, "block_mm", t.title, {0, 0.7, 1.5, 3, 6, 12}, [&](double b) { return volume_only(*t.of, b, 0, 1); },
+        T_camera_ct(*t.of));
+  error_table(
+      "liver_ray_spacing", "ray_spacing_px", "pixels between the volume's rays, across and down", {1, 2, 3, 4, 6, 8},
+      [&](double s) { return volume_only(phantom, lapnav_block, 0, static_cast<int>(s)); }, pose);
   char step_title[96];
-  std::snprintf(step_title, sizeof step_title, "the rays' step, in mean voxel spacings (%.2f mm; lapnav run steps half)", mean_spacing);
-  error_table("liver_ray_step", "step_of_mean_spacing", step_title, {0.25, 0.5, 1.0, 2.0},
-              [&](double f) { return volume_only(phantom, lapnav_block, f * mean_spacing, 1); }, pose);
+  std::snprintf(step_title, sizeof step_title,
+                "the rays' step, in mean voxel spacings (%.2f mm; lapnav run steps half)", mean_spacing);
+  error_table(
+      "liver_ray_step", "step_of_mean_spacing", step_title, {0.25, 0.5, 1.0, 2.0},
+      [&](double f) { return volume_only(phantom, lapnav_block, f * mean_spacing, 1); }, pose);
 
   std::FILE* budgets = std::fopen("build/reports/liver_mesh_budget.csv", "w");
-  if (budgets) std::fprintf(budgets, "budget_per_label,triangles,rms_error,max_error,ms_per_frame,ratio_to_full_mesh,mesh_seconds\n");
+  if (budgets)
+    std::fprintf(budgets,
+                 "budget_per_label,triangles,rms_error,max_error,ms_per_frame,ratio_to_full_mesh,mesh_seconds\n");
   std::vector<float> reference;
-  std::printf("\n%-12s %10s %10s %10s %10s %12s %8s\n", "budget", "triangles", "RMS error", "max error", "ms/frame", "x full mesh", "mesh s");
+  std::printf("\n%-12s %10s %10s %10s %10s %12s %8s\n", "budget", "triangles", "RMS error", "max error", "ms/frame",
+              "x full mesh", "mesh s");
   double full_ms = 0;
-  for (const std::size_t b : {std::size_t{0}, std::size_t{200000}, std::size_t{60000}, std::size_t{20000}, std::size_t{5000}, std::size_t{1000}}) {
+  for (const std::size_t b : {std::size_t{0}, std::size_t{200000}, std::size_t{60000}, std::size_t{20000},
+                              std::size_t{5000}, std::size_t{1000}}) {
     start = Clock::now();
     render::SceneLayers layers;
     layers.labels = label_meshes(phantom, b);
@@ -284,7 +303,8 @@ int main() {
     if (reference.empty()) reference = pixels, full_ms = ms;
     const Difference d = difference(pixels, reference);
     std::printf("%-12zu %10zu %10.4f %10.4f %10.1f %12.2f %8.2f\n", b, n, d.rms, d.max, ms, ms / full_ms, mesh_seconds);
-    if (budgets) std::fprintf(budgets, "%zu,%zu,%.6f,%.6f,%.2f,%.3f,%.3f\n", b, n, d.rms, d.max, ms, ms / full_ms, mesh_seconds);
+    if (budgets)
+      std::fprintf(budgets, "%zu,%zu,%.6f,%.6f,%.2f,%.3f,%.3f\n", b, n, d.rms, d.max, ms, ms / full_ms, mesh_seconds);
   }
   if (budgets) std::fclose(budgets);
 
@@ -292,11 +312,12 @@ int main() {
   // difference is the mesh's.
   std::FILE* camera = std::fopen("build/reports/scene_camera_cost.csv", "w");
   if (camera) std::fprintf(camera, "triangle_budget,rms_levels,max_levels,wall_ms,cpu_ms,wall_ratio_to_frame_period\n");
-  std::printf("\nsimulated laparoscope, 768x576 YUYV (lapnav run draws 6000)\n%-12s %10s %10s %10s %10s %12s\n", "budget",
-              "RMS level", "max level", "wall ms", "CPU ms", "x 40 ms");
+  std::printf("\nsimulated laparoscope, 768x576 YUYV (lapnav run draws 6000)\n%-12s %10s %10s %10s %10s %12s\n",
+              "budget", "RMS level", "max level", "wall ms", "CPU ms", "x 40 ms");
   const core::CameraModel laparoscope = lens(768, 576, true);
   v4l2_pix_format yuyv{};
-  yuyv.width = 768, yuyv.height = 576, yuyv.pixelformat = V4L2_PIX_FMT_YUYV, yuyv.bytesperline = 768 * 2, yuyv.sizeimage = 768 * 576 * 2;
+  yuyv.width = 768, yuyv.height = 576, yuyv.pixelformat = V4L2_PIX_FMT_YUYV, yuyv.bytesperline = 768 * 2,
+  yuyv.sizeimage = 768 * 576 * 2;
   std::vector<std::uint8_t> card_buffer(yuyv.sizeimage);
   std::vector<float> finest;
   for (const std::size_t b : {std::size_t{60000}, std::size_t{20000}, std::size_t{6000}, std::size_t{2000}}) {

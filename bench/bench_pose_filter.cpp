@@ -48,7 +48,8 @@ void run_updates(benchmark::State& st, core::PoseFilterConfig c, bool orientatio
     s.t_sample_ns = t += kPeriodNs;
     benchmark::DoNotOptimize(f.update(s));
   }
-  if (f.counters().accepted + f.counters().rejected_gate + f.counters().initialised != static_cast<std::uint64_t>(st.iterations()))
+  if (f.counters().accepted + f.counters().rejected_gate + f.counters().initialised !=
+      static_cast<std::uint64_t>(st.iterations()))
     st.SkipWithError("filter refused samples");
 }
 

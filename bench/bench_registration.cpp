@@ -26,7 +26,8 @@ Scene scene(int n) {
   std::mt19937 rng(5);
   std::uniform_real_distribution<double> u(-120, 120);
   std::normal_distribution<double> noise(0, 0.3);
-  const core::Pose truth{Eigen::Quaterniond(Eigen::AngleAxisd(1.3, Eigen::Vector3d(1, 2, 3).normalized())), {10, -400, 900}};
+  const core::Pose truth{Eigen::Quaterniond(Eigen::AngleAxisd(1.3, Eigen::Vector3d(1, 2, 3).normalized())),
+                         {10, -400, 900}};
   Scene s;
   for (int i = 0; i < n; ++i) {
     const Eigen::Vector3d p(u(rng), u(rng) - 250, 0.5 * u(rng) - 150);
@@ -42,7 +43,8 @@ Scene scene(int n) {
 void BM_UmeyamaBaseline(benchmark::State& st) {
   const Scene s = scene(static_cast<int>(st.range(0)));
   Eigen::Matrix3Xd a(3, st.range(0)), b(3, st.range(0));
-  for (Eigen::Index i = 0; i < st.range(0); ++i) a.col(i) = s.ct[static_cast<std::size_t>(i)], b.col(i) = s.field[static_cast<std::size_t>(i)];
+  for (Eigen::Index i = 0; i < st.range(0); ++i)
+    a.col(i) = s.ct[static_cast<std::size_t>(i)], b.col(i) = s.field[static_cast<std::size_t>(i)];
   for (auto _ : st) benchmark::DoNotOptimize(Eigen::umeyama(a, b, false));
 }
 
@@ -84,4 +86,6 @@ BENCHMARK(BM_RigidFit)->Arg(4)->Arg(8)->Arg(16);
 BENCHMARK(BM_RegisterFiducials)->Arg(4)->Arg(8)->Arg(16);
 BENCHMARK(BM_PredictedTre)->Arg(4)->Arg(8)->Arg(16);
 
-int main(int argc, char** argv) { return lapnav::bench::run_benchmarks(argc, argv, "registration_cost.csv", write_report); }
+int main(int argc, char** argv) {
+  return lapnav::bench::run_benchmarks(argc, argv, "registration_cost.csv", write_report);
+}

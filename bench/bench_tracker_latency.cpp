@@ -84,7 +84,8 @@ int main() {
   std::FILE* csv = std::fopen("build/reports/tracker_latency.csv", "w");
   std::fprintf(csv, "case,reply_bytes,p50_us,p99_us,max_us,p50_ratio_to_pty_baseline,wire_us_115200,wire_us_921600\n");
   const Stats base = stats(pty_baseline(kN));
-  std::printf("%-26s %6s %8s %8s %8s %7s %10s %10s\n", "case", "bytes", "p50 us", "p99 us", "max us", "x pty", "wire@115k", "wire@921k");
+  std::printf("%-26s %6s %8s %8s %8s %7s %10s %10s\n", "case", "bytes", "p50 us", "p99 us", "max us", "x pty",
+              "wire@115k", "wire@921k");
   auto report = [&](const char* name, double bytes, const Stats& s) {
     const double w1 = bytes * 10 / 115200 * 1e6, w2 = bytes * 10 / 921600 * 1e6;
     std::printf("%-26s %6.0f %8.1f %8.1f %8.1f %7.2f %10.0f %10.0f\n", name, bytes, s.p50_us, s.p99_us, s.max_us,

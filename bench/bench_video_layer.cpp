@@ -43,9 +43,11 @@ struct Row {
   double ms = 0;
 };
 
-Row measure(const core::CameraModel& lens, const render::VideoLayerOptions& options, const std::vector<std::uint8_t>& yuyv) {
+Row measure(const core::CameraModel& lens, const render::VideoLayerOptions& options,
+            const std::vector<std::uint8_t>& yuyv) {
   const core::CameraModel corrected = core::pinhole_of(lens);
-  Row row{options.undistortion == render::Undistortion::map ? "map" : "grid", options.undistortion == render::Undistortion::map ? 0 : options.grid_n};
+  Row row{options.undistortion == render::Undistortion::map ? "map" : "grid",
+          options.undistortion == render::Undistortion::map ? 0 : options.grid_n};
   auto layer = render::VideoLayer::create(lens, corrected, V4L2_PIX_FMT_YUYV, options);
   auto coordinates = render::RenderTarget::create(corrected.width, corrected.height, render::ColourFormat::rgba32f);
   auto image = render::RenderTarget::create(corrected.width, corrected.height);
@@ -66,7 +68,8 @@ Row measure(const core::CameraModel& lens, const render::VideoLayerOptions& opti
   row.error.rms_px = std::sqrt(sum2 / static_cast<double>(m.source_x.size()));
 
   lapnav::camera::Frame frame;
-  frame.fourcc = V4L2_PIX_FMT_YUYV, frame.width = lens.width, frame.height = lens.height, frame.bytesperline = lens.width * 2;
+  frame.fourcc = V4L2_PIX_FMT_YUYV, frame.width = lens.width, frame.height = lens.height,
+  frame.bytesperline = lens.width * 2;
   frame.data = yuyv;
   image.value().bind();
   const int frames = 40;
@@ -139,12 +142,15 @@ int main() {
   std::filesystem::create_directories("build/reports");
   std::FILE* f = std::fopen("build/reports/undistortion_gpu.csv", "w");
   if (f) std::fprintf(f, "method,n,max_px,rms_px,ms_per_frame,ratio_to_map\n");
-  std::printf("%s\n%-9s %5s %10s %10s %10s %8s\n", context.value()->description().c_str(), "method", "N", "max px", "RMS px",
-              "ms/frame", "x map");
+  std::printf("%s\n%-9s %5s %10s %10s %10s %8s\n", context.value()->description().c_str(), "method", "N", "max px",
+              "RMS px", "ms/frame", "x map");
   for (const Row& r : rows) {
     const double ratio = r.ms / rows.front().ms;
-    std::printf("%-9s %5d %10.4f %10.4f %10.2f %8.2f\n", r.method.c_str(), r.n, r.error.max_px, r.error.rms_px, r.ms, ratio);
-    if (f) std::fprintf(f, "%s,%d,%.6f,%.6f,%.3f,%.3f\n", r.method.c_str(), r.n, r.error.max_px, r.error.rms_px, r.ms, ratio);
+    std::printf("%-9s %5d %10.4f %10.4f %10.2f %8.2f\n", r.method.c_str(), r.n, r.error.max_px, r.error.rms_px, r.ms,
+                ratio);
+    if (f)
+      std::fprintf(f, "%s,%d,%.6f,%.6f,%.3f,%.3f\n", r.method.c_str(), r.n, r.error.max_px, r.error.rms_px, r.ms,
+                   ratio);
   }
   if (f) std::fclose(f);
   return 0;

@@ -6,11 +6,11 @@
 // fresh buffer) and the ratio is the reader's own cost at its largest. Writes build/reports/volume_loading.csv.
 #include <benchmark/benchmark.h>
 
+#include <unistd.h>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <memory>
-#include <unistd.h>
 
 #include "lapnav/io/volume_file.hpp"
 #include "lapnav/sim/dicom_writer.hpp"
@@ -31,7 +31,8 @@ struct Files {
     g.origin_mm = {-179, -300, -250};
     core::Volume ct = core::Volume::zeros(g, core::VoxelType::int16);
     auto v = ct.voxels<std::int16_t>();
-    for (std::size_t i = 0; i < v.size(); ++i) v[i] = static_cast<std::int16_t>(static_cast<int>(i * 2654435761u % 2600) - 1024);
+    for (std::size_t i = 0; i < v.size(); ++i)
+      v[i] = static_cast<std::int16_t>(static_cast<int>(i * 2654435761u % 2600) - 1024);
     dicom = dir / "dicom", nrrd = dir / "ct.nrrd", nifti = dir / "ct.nii", metaimage = dir / "ct.mha";
     if (!lapnav::sim::write_dicom_series(dicom.string(), ct) || !lapnav::io::write_volume(nrrd.string(), ct) ||
         !lapnav::io::write_volume(nifti.string(), ct) || !lapnav::io::write_volume(metaimage.string(), ct))
@@ -87,7 +88,8 @@ void write_report(const lapnav::bench::Timings& t, const std::string& path) {
   std::FILE* f = std::fopen(path.c_str(), "w");
   if (!f) return;
   std::fprintf(f, "format,load_ms,in_process_ms,bare_read_ms,ratio,in_process_ratio\n");
-  std::printf("\n%-12s %10s %14s %12s %8s %12s\n", "512x512x90", "load ms", "in process ms", "bare read ms", "ratio", "in process");
+  std::printf("\n%-12s %10s %14s %12s %8s %12s\n", "512x512x90", "load ms", "in process ms", "bare read ms", "ratio",
+              "in process");
   for (const char* name : {"dicom", "nrrd", "nifti", "metaimage"}) {
     const std::string load = std::string("BM_Load/") + name, in_process = std::string("BM_LoadInProcess/") + name,
                       bare = std::string("BM_BareRead/") + name;

@@ -38,10 +38,11 @@ namespace {
 // The simulated patient (sim/liver_phantom.hpp) on an nx x ny x nz grid over its usual extent.
 sim::LiverPhantom phantom(std::size_t nx, std::size_t ny, std::size_t nz) {
   sim::LiverPhantomOptions o;
-  const Eigen::Vector3d extent = o.spacing_mm.cwiseProduct(Eigen::Vector3d(static_cast<double>(o.size[0]), static_cast<double>(o.size[1]),
-                                                                            static_cast<double>(o.size[2])));
+  const Eigen::Vector3d extent = o.spacing_mm.cwiseProduct(
+      Eigen::Vector3d(static_cast<double>(o.size[0]), static_cast<double>(o.size[1]), static_cast<double>(o.size[2])));
   o.size = {nx, ny, nz};
-  o.spacing_mm = extent.cwiseQuotient(Eigen::Vector3d(static_cast<double>(nx), static_cast<double>(ny), static_cast<double>(nz)));
+  o.spacing_mm =
+      extent.cwiseQuotient(Eigen::Vector3d(static_cast<double>(nx), static_cast<double>(ny), static_cast<double>(nz)));
   return sim::make_liver_phantom(o);
 }
 
@@ -127,7 +128,8 @@ int main() {
       if (!target || !video) return 1;
       std::vector<std::uint8_t> yuyv(std::size_t{image[0]} * image[1] * 2, 128);
       lapnav::camera::Frame frame;
-      frame.fourcc = V4L2_PIX_FMT_YUYV, frame.width = image[0], frame.height = image[1], frame.bytesperline = image[0] * 2;
+      frame.fourcc = V4L2_PIX_FMT_YUYV, frame.width = image[0], frame.height = image[1],
+      frame.bytesperline = image[0] * 2;
       frame.data = yuyv;
       target.value().bind();
       for (const bool with_video : {false, true}) {
@@ -146,7 +148,8 @@ int main() {
             1);
         char name[32];
         std::snprintf(name, sizeof name, "%zux%zux%zu", s[0], s[1], s[2]);
-        std::printf("%-13s %4ux%-5u %-6s %10.1f %8.2f\n", name, image[0], image[1], with_video ? "yes" : "no", ms, 1000 / ms);
+        std::printf("%-13s %4ux%-5u %-6s %10.1f %8.2f\n", name, image[0], image[1], with_video ? "yes" : "no", ms,
+                    1000 / ms);
         if (fps) std::fprintf(fps, "%s,%u,%u,%d,%.2f,%.3f\n", name, image[0], image[1], with_video, ms, 1000 / ms);
       }
     }
@@ -186,21 +189,37 @@ int main() {
     options.step_mm = fraction * voxel;
     auto volume = render::VolumeLayer::create(v, abdomen(), options);
     if (!volume) return 1;
-    measure("ray casting", fraction, frame_ms([&] { clear(); volume.value().draw(corrected, cam.T_camera_ct); }, 1));
+    measure("ray casting", fraction,
+            frame_ms(
+                [&] {
+                  clear();
+                  volume.value().draw(corrected, cam.T_camera_ct);
+                },
+                1));
   }
   // The slicer's step is the slices' spacing along their normal, in voxels of the stack's axis.
   for (const int per_voxel : {1, 2, 4}) {
     auto sliced = render::SlicedVolumeLayer::create(v, abdomen(), per_voxel);
     if (!sliced) return 1;
-    measure("2D slicing", 1.0 / per_voxel, frame_ms([&] { clear(); sliced.value().draw(corrected, cam.T_camera_ct); }, 1));
+    measure("2D slicing", 1.0 / per_voxel,
+            frame_ms(
+                [&] {
+                  clear();
+                  sliced.value().draw(corrected, cam.T_camera_ct);
+                },
+                1));
   }
   const double one_voxel_ms = rows[3].ms;  // ray casting at one voxel
   std::FILE* steps = std::fopen("build/reports/volume_render_step.csv", "w");
-  if (steps) std::fprintf(steps, "method,step_voxels,rms_error,max_error,ms_per_frame,ratio_to_one_voxel_ray_casting\n");
+  if (steps)
+    std::fprintf(steps, "method,step_voxels,rms_error,max_error,ms_per_frame,ratio_to_one_voxel_ray_casting\n");
   std::printf("\n%-22s %10s %10s %10s %8s\n", "method", "RMS error", "max error", "ms/frame", "x 1-voxel");
   for (const Row& r : rows) {
-    std::printf("%-12s %-9.3g %10.5f %10.5f %10.1f %8.2f\n", r.method.c_str(), r.step, r.rms, r.worst, r.ms, r.ms / one_voxel_ms);
-    if (steps) std::fprintf(steps, "%s,%.3f,%.6f,%.6f,%.2f,%.3f\n", r.method.c_str(), r.step, r.rms, r.worst, r.ms, r.ms / one_voxel_ms);
+    std::printf("%-12s %-9.3g %10.5f %10.5f %10.1f %8.2f\n", r.method.c_str(), r.step, r.rms, r.worst, r.ms,
+                r.ms / one_voxel_ms);
+    if (steps)
+      std::fprintf(steps, "%s,%.3f,%.6f,%.6f,%.2f,%.3f\n", r.method.c_str(), r.step, r.rms, r.worst, r.ms,
+                   r.ms / one_voxel_ms);
   }
   if (steps) std::fclose(steps);
   return 0;

@@ -4,8 +4,8 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdlib>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 
 #include "lapnav/core/calib/target_detection.hpp"
@@ -37,7 +37,8 @@ core::Result<ToolPoses> read_tool_poses(const std::string& path, const std::stri
     for (const auto& t : tools) list += (list.empty() ? "" : ", ") + t;
     return core::invalid(path + " holds several tools (" + list + "): choose one with --tool");
   }
-  if (!wanted.empty() && std::find(tools.begin(), tools.end(), wanted) == tools.end()) return core::invalid(path + " has no tool " + wanted);
+  if (!wanted.empty() && std::find(tools.begin(), tools.end(), wanted) == tools.end())
+    return core::invalid(path + " has no tool " + wanted);
   out.tool = wanted.empty() ? (tools.empty() ? std::string("?") : tools.front()) : wanted;
   out.every_qz_zero = out.every_qz_zero && !out.poses.empty();
   return out;
@@ -62,9 +63,9 @@ core::Result<core::Pose> read_pose(const io::CsvReader& row, std::size_t first) 
 }  // namespace
 
 core::Result<std::vector<core::calib::HandEyeStation>> read_pairs(const std::string& path) {
-  auto opened = io::CsvReader::open(path, {"sensor_x_mm", "sensor_y_mm", "sensor_z_mm", "sensor_qw", "sensor_qx",
-                                           "sensor_qy", "sensor_qz", "target_x_mm", "target_y_mm", "target_z_mm",
-                                           "target_qw", "target_qx", "target_qy", "target_qz"});
+  auto opened = io::CsvReader::open(
+      path, {"sensor_x_mm", "sensor_y_mm", "sensor_z_mm", "sensor_qw", "sensor_qx", "sensor_qy", "sensor_qz",
+             "target_x_mm", "target_y_mm", "target_z_mm", "target_qw", "target_qx", "target_qy", "target_qz"});
   if (!opened) return opened.error();
   io::CsvReader& row = opened.value();
   std::vector<core::calib::HandEyeStation> out;
@@ -126,7 +127,8 @@ core::Result<std::vector<SessionFrame>> read_session_frames(const std::string& p
     if (!height) return height.error();
     if (width.value() != lens.width || height.value() != lens.height)
       return row.row_error("frames are " + std::to_string(width.value()) + "x" + std::to_string(height.value()) +
-                           ", the camera file is for " + std::to_string(lens.width) + "x" + std::to_string(lens.height));
+                           ", the camera file is for " + std::to_string(lens.width) + "x" +
+                           std::to_string(lens.height));
     out.push_back({sequence.value(), t.value()});
     return {};
   });
@@ -136,8 +138,8 @@ core::Result<std::vector<SessionFrame>> read_session_frames(const std::string& p
 
 }  // namespace
 
-core::Result<Session> read_session(const std::string& dir, const core::calib::Pattern& pattern, const std::string& intrinsics,
-                                   const std::string& tool) {
+core::Result<Session> read_session(const std::string& dir, const core::calib::Pattern& pattern,
+                                   const std::string& intrinsics, const std::string& tool) {
   auto lens = io::read_camera_model(intrinsics);
   if (!lens) return lens.error();
   auto tracker = read_tool_poses(dir + "/tracker.csv", tool);
@@ -162,7 +164,8 @@ core::Result<Session> read_session(const std::string& dir, const core::calib::Pa
     auto pose = core::calib::target_pose(lens.value(), d.value().image_px, target_mm);
     if (!pose || pose.value().rms_px > 2.0) {
       std::printf("frame %u: skipped: %s\n", sequence,
-                  pose ? ("its pose reprojects " + std::to_string(pose.value().rms_px) + " px RMS").c_str() : pose.error().message.c_str());
+                  pose ? ("its pose reprojects " + std::to_string(pose.value().rms_px) + " px RMS").c_str()
+                       : pose.error().message.c_str());
       continue;
     }
     s.target.push_back({t_capture, pose.value().T_camera_target});
@@ -181,7 +184,8 @@ SessionStations session_stations(const Session& session, double offset_ms) {
     const auto sensor = core::calib::pose_at(session.tracker, f.t_ns + offset_ns, 100'000'000);
     if (!sensor) continue;
     out.poses.push_back({*sensor, f.pose});
-    if (i < session.features.size()) out.images.push_back({*sensor, session.features[i].image_px, session.features[i].target_mm});
+    if (i < session.features.size())
+      out.images.push_back({*sensor, session.features[i].image_px, session.features[i].target_mm});
   }
   return out;
 }

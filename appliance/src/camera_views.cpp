@@ -7,14 +7,14 @@
 #include <cstdio>
 #include <filesystem>
 
-#include "lapnav/hal/stop_signal.hpp"
 #include "lapnav/appliance/guidance_image.hpp"
+#include "lapnav/appliance/video_source.hpp"
 #include "lapnav/camera/capture_supervisor.hpp"
 #include "lapnav/camera/convert.hpp"
 #include "lapnav/core/calib/target_detection.hpp"
 #include "lapnav/core/calib/view_guide.hpp"
+#include "lapnav/hal/stop_signal.hpp"
 #include "lapnav/io/png.hpp"
-#include "lapnav/appliance/video_source.hpp"
 
 namespace lapnav::appliance {
 namespace {
@@ -27,8 +27,10 @@ std::vector<fs::path> image_files(const fs::path& dir) {
   std::vector<fs::path> out;
   for (const auto& e : fs::directory_iterator(dir)) {
     std::string ext = e.path().extension().string();
-    std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
-    if (e.is_regular_file() && (ext == ".png" || ext == ".jpg" || ext == ".jpeg" || ext == ".bmp" || ext == ".tif" || ext == ".tiff"))
+    std::transform(ext.begin(), ext.end(), ext.begin(),
+                   [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+    if (e.is_regular_file() &&
+        (ext == ".png" || ext == ".jpg" || ext == ".jpeg" || ext == ".bmp" || ext == ".tif" || ext == ".tiff"))
       out.push_back(e.path());
   }
   std::sort(out.begin(), out.end());
@@ -37,7 +39,8 @@ std::vector<fs::path> image_files(const fs::path& dir) {
 
 }  // namespace
 
-core::Result<CollectedViews> views_from_images(const std::string& dir, const core::calib::Pattern& pattern, double max_blur) {
+core::Result<CollectedViews> views_from_images(const std::string& dir, const core::calib::Pattern& pattern,
+                                               double max_blur) {
   if (!fs::is_directory(dir)) return core::invalid("--images " + dir + ": not a directory");
   const auto files = image_files(dir);
   if (files.empty()) return core::invalid("--images " + dir + ": no images (.png, .jpg, .bmp, .tif) in it");
@@ -62,7 +65,8 @@ core::Result<CollectedViews> views_from_images(const std::string& dir, const cor
     }
     std::printf("%zu features", d.value().image_px.size());
     if (d.value().edge_width_px)
-      std::printf(", edges %.1f px (%.2f of a square)", *d.value().edge_width_px, *d.value().edge_width_px / *d.value().square_px);
+      std::printf(", edges %.1f px (%.2f of a square)", *d.value().edge_width_px,
+                  *d.value().edge_width_px / *d.value().square_px);
     std::printf("\n");
     std::fflush(stdout);
     c.views.push_back({name, d.value().image_px, core::calib::target_points_mm(pattern, d.value())});
@@ -76,7 +80,8 @@ core::Result<CollectedViews> views_from_device(const LiveOptions& o, const core:
   if (std::sscanf(o.size.c_str(), "%ux%u%c", &w, &h, &extra) != 2 || w == 0 || h == 0)
     return core::invalid("--size: expected WIDTHxHEIGHT such as 720x576, got '" + o.size + "'");
   const std::uint32_t fourcc = camera::fourcc_from_name(o.format);
-  if (fourcc == 0) return core::invalid("--format: expected a four-character code such as YUYV, got '" + o.format + "'");
+  if (fourcc == 0)
+    return core::invalid("--format: expected a four-character code such as YUYV, got '" + o.format + "'");
   if (!o.save_dir.empty()) {
     std::error_code ec;
     fs::create_directories(o.save_dir, ec);
@@ -85,14 +90,15 @@ core::Result<CollectedViews> views_from_device(const LiveOptions& o, const core:
   auto source = make_video_source(o.device);
   if (!source) return source.error();
   const auto& clock = hal::monotonic_clock();
-  camera::CaptureSupervisor sup(*source.value().capture, clock, {.fourcc = fourcc, .width = w, .height = h, .fps = o.fps});
+  camera::CaptureSupervisor sup(*source.value().capture, clock,
+                                {.fourcc = fourcc, .width = w, .height = h, .fps = o.fps});
   auto n = sup.connect();
   if (!n) return n.error();
   if (!n.value().adjusted.empty()) std::printf("%s\n", n.value().adjusted.c_str());
   CollectedViews c{{}, n.value().width, n.value().height};
   core::calib::ViewGuide guide(pattern, c.width, c.height, {.views = o.views});
-  std::printf("calibrating from %s (%ux%u): show the pattern and hold it still in each new position; %s\n", o.device.c_str(), c.width,
-              c.height, guide.hint().c_str());
+  std::printf("calibrating from %s (%ux%u): show the pattern and hold it still in each new position; %s\n",
+              o.device.c_str(), c.width, c.height, guide.hint().c_str());
   std::vector<std::uint8_t> rgb(static_cast<std::size_t>(c.width) * c.height * 3);
   const std::int64_t deadline = clock.now_ns() + static_cast<std::int64_t>(o.timeout_s * 1e9);
   std::int64_t last_frame_ns = clock.now_ns();
@@ -100,12 +106,14 @@ core::Result<CollectedViews> views_from_device(const LiveOptions& o, const core:
   std::int64_t next_preview_ns = 0;
   while (!guide.done() && !hal::stop_requested()) {
     if (clock.now_ns() > deadline)
-      return Error{ErrorKind::timeout, "--timeout-s: " + std::to_string(guide.views().size()) + " of " + std::to_string(o.views) +
-                                           " views after " + std::to_string(static_cast<int>(o.timeout_s)) + " s; nothing written"};
+      return Error{ErrorKind::timeout, "--timeout-s: " + std::to_string(guide.views().size()) + " of " +
+                                           std::to_string(o.views) + " views after " +
+                                           std::to_string(static_cast<int>(o.timeout_s)) + " s; nothing written"};
     auto f = sup.next(200);
     if (!f) {
       if (clock.now_ns() - last_frame_ns > 4 * hal::kNsPerS)
-        return Error{ErrorKind::port_io, "no frame for 4 s: " + (sup.last_error() ? sup.last_error()->message : std::string("no error"))};
+        return Error{ErrorKind::port_io,
+                     "no frame for 4 s: " + (sup.last_error() ? sup.last_error()->message : std::string("no error"))};
       continue;
     }
     last_frame_ns = clock.now_ns();
@@ -114,7 +122,8 @@ core::Result<CollectedViews> views_from_device(const LiveOptions& o, const core:
     if (auto r = sup.release(*f); !r) std::printf("%s\n", r.error().message.c_str());
     if (!converted) return converted.error();
     cv::Mat grey;
-    cv::cvtColor(cv::Mat(static_cast<int>(c.height), static_cast<int>(c.width), CV_8UC3, rgb.data()), grey, cv::COLOR_RGB2GRAY);
+    cv::cvtColor(cv::Mat(static_cast<int>(c.height), static_cast<int>(c.width), CV_8UC3, rgb.data()), grey,
+                 cv::COLOR_RGB2GRAY);
     char name[32];
     std::snprintf(name, sizeof name, "frame_%06u.png", sequence);
     auto d = core::calib::detect_pattern(grey, pattern, {.max_edge_fraction = o.max_blur});

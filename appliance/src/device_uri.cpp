@@ -57,7 +57,8 @@ core::Result<DeviceUri> parse_device_uri(std::string_view text) {
     const bool sim = d.kind == DeviceUri::Kind::simulated;
     if (key == "baud" && scheme != "pty") {
       int b = 0;
-      if (!to_number(value, b) || !hal::is_supported_baud(b)) return bad(text, "baud=" + std::string(value) + " is not a tracker rate");
+      if (!to_number(value, b) || !hal::is_supported_baud(b))
+        return bad(text, "baud=" + std::string(value) + " is not a tracker rate");
       d.baud = b;
     } else if (key == "tools" && sim) {
       if (!to_number(value, d.tools) || d.tools < 1 || d.tools > 14) return bad(text, "tools takes 1 to 14");

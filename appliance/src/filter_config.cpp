@@ -8,10 +8,20 @@
 namespace lapnav::appliance {
 namespace {
 
-const std::set<std::string> kFields = {"model", "responsiveness_hz", "nominal_rate_hz", "position_process_noise",
-                                       "rotation_process_noise", "position_sigma_mm", "rotation_sigma_deg",
-                                       "quality_reference_mm", "gate_probability", "reinit_after_rejections",
-                                       "reinit_gap_ms", "horizon_ms", "smoothing_steps", "five_dof"};
+const std::set<std::string> kFields = {"model",
+                                       "responsiveness_hz",
+                                       "nominal_rate_hz",
+                                       "position_process_noise",
+                                       "rotation_process_noise",
+                                       "position_sigma_mm",
+                                       "rotation_sigma_deg",
+                                       "quality_reference_mm",
+                                       "gate_probability",
+                                       "reinit_after_rejections",
+                                       "reinit_gap_ms",
+                                       "horizon_ms",
+                                       "smoothing_steps",
+                                       "five_dof"};
 
 struct Reader {
   const std::string& path;
@@ -29,7 +39,8 @@ core::Status read_filter_fields(const std::string& path, const YAML::Node& n, co
   if (n["model"]) {
     std::string model;
     LAPNAV_TRY(read(path, n, name, "model", model, "cv or ca"));
-    if (model != "cv" && model != "ca") return config_error(path, n["model"].Mark(), name + ".model", "expected cv or ca");
+    if (model != "cv" && model != "ca")
+      return config_error(path, n["model"].Mark(), name + ".model", "expected cv or ca");
     c.model = model == "cv" ? core::MotionModel::constant_velocity : core::MotionModel::constant_acceleration;
   }
   LAPNAV_TRY(r.number("responsiveness_hz", c.responsiveness_hz, 1e-3, 100, "0.001 to 100 Hz"));
@@ -49,7 +60,8 @@ core::Status read_filter_fields(const std::string& path, const YAML::Node& n, co
   LAPNAV_TRY(r.number("gate_probability", c.gate_probability, 0.5, 1.0, "a probability from 0.5 to 1 (1: no gate)"));
   LAPNAV_TRY(read(path, n, name, "reinit_after_rejections", c.reinit_after_rejections, "a whole number"));
   if (n["reinit_after_rejections"] && (c.reinit_after_rejections < 1 || c.reinit_after_rejections > 1000))
-    return config_error(path, n["reinit_after_rejections"].Mark(), name + ".reinit_after_rejections", "expected 1 to 1000");
+    return config_error(path, n["reinit_after_rejections"].Mark(), name + ".reinit_after_rejections",
+                        "expected 1 to 1000");
   int gap_ms = static_cast<int>(c.reinit_gap_ns / 1'000'000), horizon_ms = static_cast<int>(c.horizon_ns / 1'000'000);
   LAPNAV_TRY(read_ms(path, n, name.c_str(), "reinit_gap_ms", gap_ms));
   LAPNAV_TRY(read_ms(path, n, name.c_str(), "horizon_ms", horizon_ms));
@@ -73,7 +85,8 @@ core::Status load_filter_config(const std::string& path, FilterSettings& out) {
   LAPNAV_TRY(read_filter_fields(path, n, "filter", out.defaults));
   const YAML::Node tools = n["tools"];
   if (!tools) return {};
-  if (!tools.IsMap()) return config_error(path, tools.Mark(), "filter.tools", "expected a mapping of tool name to settings");
+  if (!tools.IsMap())
+    return config_error(path, tools.Mark(), "filter.tools", "expected a mapping of tool name to settings");
   for (const auto& kv : tools) {
     const std::string tool = kv.first.as<std::string>();
     const std::string name = "filter.tools." + tool;

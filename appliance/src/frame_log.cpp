@@ -13,9 +13,9 @@ namespace lapnav::appliance {
 namespace {
 
 constexpr std::array<const char*, 18> kColumns = {
-    "t_s",         "t_composed_ns", "t_capture_ns", "sequence",    "video",    "shown",
-    "reason",      "layers",        "pose_age_ms",  "sensor_x_mm", "sensor_y_mm", "sensor_z_mm",
-    "error_px",    "error_mm",      "max_error_px", "tracker_px",  "timing_px",   "calibration_px"};
+    "t_s",      "t_composed_ns", "t_capture_ns", "sequence",    "video",       "shown",
+    "reason",   "layers",        "pose_age_ms",  "sensor_x_mm", "sensor_y_mm", "sensor_z_mm",
+    "error_px", "error_mm",      "max_error_px", "tracker_px",  "timing_px",   "calibration_px"};
 enum Column : std::size_t { t_s = 0, shown = 5, error_px = 12, max_error_px = 14 };
 
 std::string layer_names(std::uint8_t layers) {
@@ -57,8 +57,10 @@ void FrameLog::write_rows() {
   pthread_setname_np(pthread_self(), "lapnav-framelog");
   char c[10][32];
   const auto cell = [&c](int k, double v) {
-    if (std::isfinite(v)) std::snprintf(c[k], sizeof c[k], "%.4f", v);
-    else c[k][0] = '\0';
+    if (std::isfinite(v))
+      std::snprintf(c[k], sizeof c[k], "%.4f", v);
+    else
+      c[k][0] = '\0';
     return c[k];
   };
   FrameRecord r;
@@ -66,11 +68,13 @@ void FrameLog::write_rows() {
     last = stop_.load(std::memory_order_acquire);  // once stopped: one more pass takes the rest
     while (queue_.pop(r))
       if (std::fprintf(file_, "%.6f,%lld,%lld,%u,%d,%d,%s,%s,%s,%s,%s,%s,%s,%s,%s,%s,%s,%s\n",
-                       static_cast<double>(r.t_composed_ns - started_ns_) / 1e9, static_cast<long long>(r.t_composed_ns),
-                       static_cast<long long>(r.t_capture_ns), r.sequence, r.video ? 1 : 0, r.reason == core::HideReason::none ? 1 : 0,
-                       std::string(core::name(r.reason)).c_str(), layer_names(r.layers).c_str(), cell(0, r.pose_age_ms), cell(1, r.sensor_mm[0]),
-                       cell(2, r.sensor_mm[1]), cell(3, r.sensor_mm[2]), cell(4, r.error_px), cell(5, r.error_mm), cell(6, r.max_error_px),
-                       cell(7, r.tracker_px), cell(8, r.timing_px), cell(9, r.calibration_px)) < 0 &&
+                       static_cast<double>(r.t_composed_ns - started_ns_) / 1e9,
+                       static_cast<long long>(r.t_composed_ns), static_cast<long long>(r.t_capture_ns), r.sequence,
+                       r.video ? 1 : 0, r.reason == core::HideReason::none ? 1 : 0,
+                       std::string(core::name(r.reason)).c_str(), layer_names(r.layers).c_str(), cell(0, r.pose_age_ms),
+                       cell(1, r.sensor_mm[0]), cell(2, r.sensor_mm[1]), cell(3, r.sensor_mm[2]), cell(4, r.error_px),
+                       cell(5, r.error_mm), cell(6, r.max_error_px), cell(7, r.tracker_px), cell(8, r.timing_px),
+                       cell(9, r.calibration_px)) < 0 &&
           write_error_.empty())
         write_error_ = write_failed(path_).message;
     if (std::fflush(file_) != 0 && write_error_.empty()) write_error_ = write_failed(path_).message;
@@ -103,7 +107,8 @@ core::Result<std::vector<LoggedError>> read_logged_errors(const std::string& pat
   auto read = row.each_row([&]() -> core::Status {
     LoggedError e;
     e.shown = row.field(shown) == "1";
-    const std::array<std::pair<Column, double*>, 3> numbers{{{t_s, &e.t_s}, {error_px, &e.error_px}, {max_error_px, &e.max_error_px}}};
+    const std::array<std::pair<Column, double*>, 3> numbers{
+        {{t_s, &e.t_s}, {error_px, &e.error_px}, {max_error_px, &e.max_error_px}}};
     for (auto [column, out] : numbers)
       if (auto st = value(column, *out); !st) return st;
     rows.push_back(e);

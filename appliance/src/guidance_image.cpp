@@ -30,13 +30,14 @@ void draw_guidance(cv::Mat& rgb, const std::optional<core::calib::Detection>& d,
   const int banner = std::max(24, rgb.rows / 14);
   cv::rectangle(rgb, cv::Point(0, rgb.rows - banner), cv::Point(rgb.cols, rgb.rows), cv::Scalar(0, 0, 0), cv::FILLED);
   char head[64];
-  std::snprintf(head, sizeof head, "%zu/%zu views, %.0f %% covered: ", guide.views().size(), o.views, 100 * guide.coverage_fraction());
+  std::snprintf(head, sizeof head, "%zu/%zu views, %.0f %% covered: ", guide.views().size(), o.views,
+                100 * guide.coverage_fraction());
   const std::string text = head + step.say;
   int baseline = 0;
   const double width_at_1 = cv::getTextSize(text, cv::FONT_HERSHEY_SIMPLEX, 1.0, 1, &baseline).width;
   const double scale = std::min(banner / 48.0, (rgb.cols - 16) / width_at_1);
-  cv::putText(rgb, text, cv::Point(8, rgb.rows - banner / 3), cv::FONT_HERSHEY_SIMPLEX, scale, cv::Scalar(255, 255, 255), 1,
-              cv::LINE_AA);
+  cv::putText(rgb, text, cv::Point(8, rgb.rows - banner / 3), cv::FONT_HERSHEY_SIMPLEX, scale,
+              cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
 }
 
 core::Status write_guidance(const std::string& path, const cv::Mat& rgb) {

@@ -8,8 +8,8 @@ namespace lapnav::appliance {
 
 namespace {
 
-core::Status read_label(const std::string& path, const YAML::Node& entry, const std::string& field, std::set<int>& values,
-                        std::set<std::string>& names, core::Label& label) {
+core::Status read_label(const std::string& path, const YAML::Node& entry, const std::string& field,
+                        std::set<int>& values, std::set<std::string>& names, core::Label& label) {
   if (!entry.IsMap()) return config_error(path, entry.Mark(), field, "expected {value, name, colour, opacity}");
   LAPNAV_TRY(check_keys(path, entry, field, {"value", "name", "colour", "opacity"}));
   for (const char* key : {"value", "name", "colour"})
@@ -23,7 +23,8 @@ core::Status read_label(const std::string& path, const YAML::Node& entry, const 
   if (value < 1 || value > 65535)
     return config_error(path, entry["value"].Mark(), field + ".value", "expected 1 to 65535 (0 is the background)");
   if (!values.insert(value).second)
-    return config_error(path, entry["value"].Mark(), field + ".value", "the value " + std::to_string(value) + " is listed twice");
+    return config_error(path, entry["value"].Mark(), field + ".value",
+                        "the value " + std::to_string(value) + " is listed twice");
   if (label.name.empty() || !names.insert(label.name).second)
     return config_error(path, entry["name"].Mark(), field + ".name", "expected a name not used by another label");
   const auto byte = [](int c) { return c >= 0 && c <= 255; };
@@ -50,7 +51,8 @@ core::Result<core::LabelTable> read_label_table(const std::string& path) {
   std::set<std::string> names;
   for (std::size_t i = 0; i < list.size(); ++i) {
     core::Label label;
-    if (auto s = read_label(path, list[i], "labels[" + std::to_string(i) + "]", values, names, label); !s) return s.error();
+    if (auto s = read_label(path, list[i], "labels[" + std::to_string(i) + "]", values, names, label); !s)
+      return s.error();
     table.labels.push_back(label);
   }
   return table;

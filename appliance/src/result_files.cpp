@@ -36,7 +36,8 @@ void emit_pose(YAML::Emitter& y, const char* name, const core::Pose& p) {
   const Eigen::Quaterniond q = core::canonical(p.rotation);
   y << YAML::Key << name << YAML::Value << YAML::Flow << YAML::BeginMap;
   emit_vector(y, "translation_mm", p.translation_mm);
-  y << YAML::Key << "rotation_wxyz" << YAML::Value << YAML::BeginSeq << q.w() << q.x() << q.y() << q.z() << YAML::EndSeq;
+  y << YAML::Key << "rotation_wxyz" << YAML::Value << YAML::BeginSeq << q.w() << q.x() << q.y() << q.z()
+    << YAML::EndSeq;
   y << YAML::EndMap;
 }
 

@@ -16,15 +16,18 @@ constexpr std::size_t kMaxLightChanges = 1 << 16;
 
 // What libgpiod's errno means when the unit asks for its chip and lines.
 std::string gpio_failure(std::error_code e) {
-  if (e == std::errc::invalid_argument) return "a line asked for is not on the chip, or more than 32 buttons or 32 LEDs";
-  if (e == std::errc::device_or_resource_busy) return "the lines cannot be requested (" + e.message() + "; another program holds them?)";
+  if (e == std::errc::invalid_argument)
+    return "a line asked for is not on the chip, or more than 32 buttons or 32 LEDs";
+  if (e == std::errc::device_or_resource_busy)
+    return "the lines cannot be requested (" + e.message() + "; another program holds them?)";
   if (e == std::errc::no_such_device) return "no such GPIO chip";
   return "the chip or its lines cannot be opened (" + e.message() + ")";
 }
 
 }  // namespace
 
-core::Result<std::unique_ptr<ControlsThread>> ControlsThread::start(const SceneConfig& scene, std::int64_t t0_ns, ControlsShared& shared,
+core::Result<std::unique_ptr<ControlsThread>> ControlsThread::start(const SceneConfig& scene, std::int64_t t0_ns,
+                                                                    ControlsShared& shared,
                                                                     hal::RealtimeReport& report) {
   std::unique_ptr<ControlsThread> t(new ControlsThread);
   t->shared_ = &shared;
@@ -38,10 +41,12 @@ core::Result<std::unique_ptr<ControlsThread>> ControlsThread::start(const SceneC
       unsigned vendor = 0, product = 0;
       char tail = 0;
       if (std::sscanf(f.device.c_str(), "hid:%4x:%4x%c", &vendor, &product, &tail) != 2)
-        return core::invalid(scene.path + ": controls.foot_switch.device '" + f.device + "': expected sim or hid:VVVV:PPPP (hex ids)");
+        return core::invalid(scene.path + ": controls.foot_switch.device '" + f.device +
+                             "': expected sim or hid:VVVV:PPPP (hex ids)");
       char id[16];
       std::snprintf(id, sizeof id, "%04x:%04x", vendor, product);
-      if (const auto e = hal::open_hid_input(static_cast<std::uint16_t>(vendor), static_cast<std::uint16_t>(product), t->foot_))
+      if (const auto e =
+              hal::open_hid_input(static_cast<std::uint16_t>(vendor), static_cast<std::uint16_t>(product), t->foot_))
         return core::invalid("controls.foot_switch",
                              e == std::errc::not_supported
                                  ? std::string("hidapi cannot start (no hidraw support?)")
@@ -75,7 +80,8 @@ void ControlsThread::loop(hal::RealtimeReport& report) {
   std::array<core::ControlAction, core::ControlMapper::kMaxBindings> fired{};
   std::optional<std::uint8_t> lit;
   const auto count = [&](std::size_t n) {
-    for (std::size_t i = 0; i < n; ++i) shared_->fired[static_cast<std::size_t>(fired[i])].fetch_add(1, std::memory_order_release);
+    for (std::size_t i = 0; i < n; ++i)
+      shared_->fired[static_cast<std::size_t>(fired[i])].fetch_add(1, std::memory_order_release);
   };
   while (!stop_.load(std::memory_order_relaxed)) {
     if (foot_) {
@@ -97,10 +103,12 @@ void ControlsThread::loop(hal::RealtimeReport& report) {
     const std::uint8_t light = shared_->light.load(std::memory_order_acquire);
     if (light != lit) {
       lit = light;
-      if (changes_.size() < changes_.capacity()) changes_.push_back({clock.now_ns(), static_cast<core::StatusLight>(light)});
+      if (changes_.size() < changes_.capacity())
+        changes_.push_back({clock.now_ns(), static_cast<core::StatusLight>(light)});
       if (gpio_) {
         std::uint32_t bits = 0;
-        for (std::size_t k = 0; k < leds_.size(); ++k) bits |= (static_cast<std::uint8_t>(leds_[k]) == light ? 1u : 0u) << k;
+        for (std::size_t k = 0; k < leds_.size(); ++k)
+          bits |= (static_cast<std::uint8_t>(leds_[k]) == light ? 1u : 0u) << k;
         gpio_->write_outputs(bits);
       }
     }

@@ -1,9 +1,9 @@
 #include "lapnav/appliance/run_devices.hpp"
 
+#include "lapnav/appliance/video_source.hpp"
 #include "lapnav/camera/v4l2_capture.hpp"
 #include "lapnav/core/time/tool_tracking.hpp"
 #include "lapnav/sim/scene_camera.hpp"
-#include "lapnav/appliance/video_source.hpp"
 
 namespace lapnav::appliance {
 namespace {
@@ -23,8 +23,9 @@ core::Result<VideoInput> open_video(const SceneConfig& scene, const SceneAssets&
                                                        [&world](std::int64_t t) { return world.T_camera_ct(t); },
                                                        {.triangle_budget = kSceneCameraTriangles});
     in.painter_error = feed.error;
-    sim::FramePainter painter = [paint = std::move(feed.painter), &exposures](std::span<std::uint8_t> image, const v4l2_pix_format& fmt,
-                                                                              std::uint32_t sequence, std::int64_t t_ns) {
+    sim::FramePainter painter = [paint = std::move(feed.painter), &exposures](
+                                    std::span<std::uint8_t> image, const v4l2_pix_format& fmt, std::uint32_t sequence,
+                                    std::int64_t t_ns) {
       exposures.record(sequence, t_ns);
       return paint(image, fmt, sequence, t_ns);
     };
@@ -39,12 +40,14 @@ core::Result<VideoInput> open_video(const SceneConfig& scene, const SceneAssets&
   return in;
 }
 
-void tracker_loop(emtracker::LinkSupervisor& link, emtracker::PollSchedule schedule, const SceneConfig& scene, const FilterSettings& filters,
-                  SharedTracking& shared, StageHistograms& stages, core::PoseFilterCounters& filter_counters, hal::RealtimeReport& report,
+void tracker_loop(emtracker::LinkSupervisor& link, emtracker::PollSchedule schedule, const SceneConfig& scene,
+                  const FilterSettings& filters, SharedTracking& shared, StageHistograms& stages,
+                  core::PoseFilterCounters& filter_counters, hal::RealtimeReport& report,
                   const std::atomic<bool>& stop) {
   hal::setup_this_thread(as_configured(kTrackerThread, scene), report);
   const hal::Clock& clock = hal::monotonic_clock();
-  core::PoseFilter camera_filter(filters.for_tool(scene.camera_sensor)), instrument_filter(filters.for_tool(scene.instrument));
+  core::PoseFilter camera_filter(filters.for_tool(scene.camera_sensor)),
+      instrument_filter(filters.for_tool(scene.instrument));
   std::array<core::ToolSample, emtracker::kMaxToolsPerFrame> buf;
   std::optional<std::int64_t> previous_sample_ns, previous_receive_ns;
   while (!stop.load(std::memory_order_relaxed)) {
@@ -86,8 +89,9 @@ void tracker_loop(emtracker::LinkSupervisor& link, emtracker::PollSchedule sched
   filter_counters = camera_filter.counters();
 }
 
-void camera_loop(camera::CaptureSupervisor& capture, core::LatestSlot<VideoFrame>& slot, std::counting_semaphore<>& ready,
-                 const SceneConfig& scene, hal::RealtimeReport& report, const std::atomic<bool>& stop) {
+void camera_loop(camera::CaptureSupervisor& capture, core::LatestSlot<VideoFrame>& slot,
+                 std::counting_semaphore<>& ready, const SceneConfig& scene, hal::RealtimeReport& report,
+                 const std::atomic<bool>& stop) {
   hal::setup_this_thread(as_configured(kCameraThread, scene), report);
   while (!stop.load(std::memory_order_relaxed)) {
     const auto f = capture.next(50);

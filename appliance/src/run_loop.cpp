@@ -29,14 +29,16 @@ namespace {
 void write_snapshot(const render::RenderTarget& target, long drawn, const std::string& out_dir) {
   char name[32];
   std::snprintf(name, sizeof name, "frame_%06ld.png", drawn);
-  if (auto s = io::write_png_rgb((std::filesystem::path(out_dir) / name).string(), target.width(), target.height(), target.read_rgb8()); !s)
+  if (auto s = io::write_png_rgb((std::filesystem::path(out_dir) / name).string(), target.width(), target.height(),
+                                 target.read_rgb8());
+      !s)
     spdlog::warn("snapshot not written: {}", s.error().message);
 }
 
 // The surgeon's capture: the pose the frame is drawn with and, given --out, the frame as drawn
 // (PNG written here, on the render thread: a press is rare, and the surgeon waits for it).
-void capture_pose(const core::PoseAnswer& pose, const camera::Frame& frame, const render::RenderTarget& target, const RunOptions& options,
-                  RunResult& result) {
+void capture_pose(const core::PoseAnswer& pose, const camera::Frame& frame, const render::RenderTarget& target,
+                  const RunOptions& options, RunResult& result) {
   if (!pose.ok()) {
     spdlog::warn("capture_pose: no pose at this frame ({}); nothing captured", core::describe(pose.reason));
     return;
@@ -132,8 +134,9 @@ core::Status RunLoop::State::open_devices() {
   if (!negotiated) return core::Error{negotiated.error().kind, scene.video_device + ": " + negotiated.error().message};
   mode = negotiated.value();
   if (mode.width != scene.width || mode.height != scene.height || mode.fourcc != request.fourcc)
-    return core::invalid(scene.video_device + ": " + camera::describe_adjustment(request, mode) + "; the scene's lens is for " +
-                  scene.video_format + " " + std::to_string(scene.width) + "x" + std::to_string(scene.height));
+    return core::invalid(scene.video_device + ": " + camera::describe_adjustment(request, mode) +
+                         "; the scene's lens is for " + scene.video_format + " " + std::to_string(scene.width) + "x" +
+                         std::to_string(scene.height));
   result.video_fps = mode.fps;
   result.video_mode = camera::fourcc_name(mode.fourcc) + " " + std::to_string(mode.width) + "x" +
                       std::to_string(mode.height) + " at " + std::to_string(mode.fps).substr(0, 5) + " fps";
@@ -160,7 +163,8 @@ core::Status RunLoop::State::open_devices() {
   if (!opened_link) return opened_link.error();
   link = std::move(opened_link.value());
   supervisor.emplace(*link.tracker, clock);
-  if (auto s = supervisor->connect(); !s) return core::Error{s.error().kind, scene.tracker_device + ": " + s.error().message};
+  if (auto s = supervisor->connect(); !s)
+    return core::Error{s.error().kind, scene.tracker_device + ": " + s.error().message};
   return {};
 }
 

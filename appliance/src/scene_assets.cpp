@@ -4,12 +4,12 @@
 
 #include <numbers>
 
+#include "lapnav/appliance/label_table.hpp"
+#include "lapnav/appliance/yaml_fields.hpp"
 #include "lapnav/core/volume/label_surface.hpp"
 #include "lapnav/io/camera_file.hpp"
 #include "lapnav/io/volume_file.hpp"
-#include "lapnav/appliance/label_table.hpp"
 #include "lapnav/sim/trajectory.hpp"
-#include "lapnav/appliance/yaml_fields.hpp"
 
 namespace lapnav::appliance {
 namespace {
@@ -21,7 +21,8 @@ core::Pose seeded_error(std::uint64_t seed, std::uint64_t which, double mm, doub
     axis[i] = sim::gaussian(seed, 8000 + which, 0, static_cast<std::uint64_t>(i));
     direction[i] = sim::gaussian(seed, 8000 + which, 1, static_cast<std::uint64_t>(i));
   }
-  return {Eigen::Quaterniond(Eigen::AngleAxisd(deg * std::numbers::pi / 180, axis.normalized())), mm * direction.normalized()};
+  return {Eigen::Quaterniond(Eigen::AngleAxisd(deg * std::numbers::pi / 180, axis.normalized())),
+          mm * direction.normalized()};
 }
 
 core::Result<core::Pose> read_pose_file(const std::string& path, const char* key) {
@@ -35,7 +36,8 @@ core::Result<core::Pose> read_pose_file(const std::string& path, const char* key
 
 // A calibration pose the scene names: "world" (the truth, moved by the scene's error) or a file
 // with `key` in the pose form of docs/formats.md.
-core::Result<core::Pose> calibration_pose(const std::string& source, const char* key, const core::Pose& truth, const core::Pose& error) {
+core::Result<core::Pose> calibration_pose(const std::string& source, const char* key, const core::Pose& truth,
+                                          const core::Pose& error) {
   if (source == "world") return truth * error;
   return read_pose_file(source, key);
 }
@@ -51,8 +53,9 @@ core::Status load_calibrations(const SceneConfig& scene, SceneAssets& a) {
     if (!lens) return lens.error();
     a.lens = lens.value();
     if (a.lens.width != scene.width || a.lens.height != scene.height)
-      return core::invalid(scene.camera_calibration + ": calibrated for " + std::to_string(a.lens.width) + "x" + std::to_string(a.lens.height) +
-                    ", the scene's video is " + std::to_string(scene.width) + "x" + std::to_string(scene.height));
+      return core::invalid(scene.camera_calibration + ": calibrated for " + std::to_string(a.lens.width) + "x" +
+                           std::to_string(a.lens.height) + ", the scene's video is " + std::to_string(scene.width) +
+                           "x" + std::to_string(scene.height));
   }
   if (!scene.hand_eye.empty()) {
     const CalibrationError* e = w ? &w->calibration_error : nullptr;
@@ -71,16 +74,20 @@ core::Status load_calibrations(const SceneConfig& scene, SceneAssets& a) {
   return {};
 }
 
-bool names(const std::vector<std::string>& list, const std::string& name) { return std::find(list.begin(), list.end(), name) != list.end(); }
+bool names(const std::vector<std::string>& list, const std::string& name) {
+  return std::find(list.begin(), list.end(), name) != list.end();
+}
 
-core::Status check_names(const SceneConfig& scene, const char* field, const std::vector<std::string>& list, const core::LabelTable& table) {
+core::Status check_names(const SceneConfig& scene, const char* field, const std::vector<std::string>& list,
+                         const core::LabelTable& table) {
   for (const auto& name : list)
     if (std::none_of(table.labels.begin(), table.labels.end(), [&](const core::Label& l) { return l.name == name; }))
       return core::invalid(scene.path + ": " + field + ": no label named '" + name + "' in the label table");
   return {};
 }
 
-core::Status build_meshes(const SceneConfig& scene, const core::Volume& labels, const core::LabelTable& table, SceneAssets& a) {
+core::Status build_meshes(const SceneConfig& scene, const core::Volume& labels, const core::LabelTable& table,
+                          SceneAssets& a) {
   for (const core::Label& l : table.labels) {
     if (!scene.shown_labels.empty() && !names(scene.shown_labels, l.name)) continue;
     auto s = core::label_surface(labels, l.value, {.triangle_budget = scene.triangle_budget});
@@ -89,22 +96,27 @@ core::Status build_meshes(const SceneConfig& scene, const core::Volume& labels, 
       spdlog::warn("label '{}' has no voxels: nothing to draw", l.name);
       continue;
     }
-    a.meshes.push_back({l.name, {std::move(s.value().mesh), Eigen::Vector3f(l.colour[0], l.colour[1], l.colour[2]) / 255.0f,
-                                 static_cast<float>(l.opacity)}});
+    a.meshes.push_back({l.name,
+                        {std::move(s.value().mesh), Eigen::Vector3f(l.colour[0], l.colour[1], l.colour[2]) / 255.0f,
+                         static_cast<float>(l.opacity)}});
   }
   return {};
 }
 
 // The CT's voxels that the volume layer casts through (patient.volume_crop): the box of the
 // named labels' voxels, carried into the CT's grid.
-core::Result<core::IndexBox> volume_crop(const SceneConfig& scene, const core::Volume& labels, const core::LabelTable& table, const core::Volume& ct) {
+core::Result<core::IndexBox> volume_crop(const SceneConfig& scene, const core::Volume& labels,
+                                         const core::LabelTable& table, const core::Volume& ct) {
   std::vector<std::uint16_t> values;
   for (const core::Label& l : table.labels)
     if (names(scene.volume_crop_labels, l.name)) values.push_back(l.value);
   const auto box = core::label_bounds(labels, values);
-  if (!box) return core::invalid(scene.path + ": patient.volume_crop: the labels it names have no voxels in " + scene.labels);
+  if (!box)
+    return core::invalid(scene.path + ": patient.volume_crop: the labels it names have no voxels in " + scene.labels);
   const auto in_ct = core::box_in(labels.geometry, *box, ct.geometry);
-  if (!in_ct) return core::invalid(scene.path + ": patient.volume_crop: the labels it names lie outside the CT (" + scene.ct + ")");
+  if (!in_ct)
+    return core::invalid(scene.path + ": patient.volume_crop: the labels it names lie outside the CT (" + scene.ct +
+                         ")");
   return *in_ct;
 }
 
@@ -113,8 +125,8 @@ core::Result<core::IndexBox> volume_crop(const SceneConfig& scene, const core::V
 core::Result<SceneAssets> build_scene_assets(const SceneConfig& scene, std::int64_t t0_ns) {
   SceneAssets a;
   if (scene.world) {
-    a.phantom = std::make_unique<sim::LiverPhantom>(
-        sim::make_liver_phantom(scene.world->coarse_phantom ? sim::LiverPhantomOptions::coarse() : sim::LiverPhantomOptions{}));
+    a.phantom = std::make_unique<sim::LiverPhantom>(sim::make_liver_phantom(
+        scene.world->coarse_phantom ? sim::LiverPhantomOptions::coarse() : sim::LiverPhantomOptions{}));
     a.world = std::make_unique<sim::World>(*a.phantom, scene.world->world, t0_ns);
     a.targets = a.world->targets();
   }
@@ -128,7 +140,8 @@ core::Result<SceneAssets> build_scene_assets(const SceneConfig& scene, std::int6
       a.ct = std::move(v.value().volume);
     }
   }
-  const bool meshes = scene.label_layer || scene.tools_layer, crop = scene.volume_layer && !scene.volume_crop_labels.empty();
+  const bool meshes = scene.label_layer || scene.tools_layer,
+             crop = scene.volume_layer && !scene.volume_crop_labels.empty();
   if ((meshes || crop) && !scene.labels.empty()) {
     std::optional<core::Volume> file;
     std::optional<core::LabelTable> file_table;

@@ -5,9 +5,9 @@
 #include <filesystem>
 #include <numbers>
 
+#include "lapnav/appliance/yaml_fields.hpp"
 #include "lapnav/render/volume_image.hpp"
 #include "lapnav/sim/sim_controls.hpp"
-#include "lapnav/appliance/yaml_fields.hpp"
 
 namespace lapnav::appliance {
 namespace {
@@ -18,8 +18,8 @@ struct SceneReader {
   const std::string& path;
   std::filesystem::path folder;
 
-  core::Result<YAML::Node> map(const YAML::Node& parent, const char* key, const std::string& name, const std::set<std::string>& keys,
-                               bool required) const {
+  core::Result<YAML::Node> map(const YAML::Node& parent, const char* key, const std::string& name,
+                               const std::set<std::string>& keys, bool required) const {
     const YAML::Node n = parent[key];
     if (!n) {
       if (required) return config_error(path, parent.Mark(), name, "missing");
@@ -30,15 +30,19 @@ struct SceneReader {
     return n;
   }
   // A file the scene names: relative to the scene's folder; "world" and "phantom" pass as they are.
-  core::Status file(const YAML::Node& s, const std::string& sec, const char* key, std::string& out, bool may_be_simulated) const {
+  core::Status file(const YAML::Node& s, const std::string& sec, const char* key, std::string& out,
+                    bool may_be_simulated) const {
     LAPNAV_TRY(read(path, s, sec, key, out, "a path"));
     if (out.empty() || (may_be_simulated && (out == "world" || out == "phantom"))) return {};
-    const std::filesystem::path p = std::filesystem::path(out).is_absolute() ? std::filesystem::path(out) : folder / out;
-    if (!std::filesystem::exists(p)) return config_error(path, s[key].Mark(), sec + "." + key, "no such file: " + p.string());
+    const std::filesystem::path p =
+        std::filesystem::path(out).is_absolute() ? std::filesystem::path(out) : folder / out;
+    if (!std::filesystem::exists(p))
+      return config_error(path, s[key].Mark(), sec + "." + key, "no such file: " + p.string());
     out = p.string();
     return {};
   }
-  core::Status ms(const YAML::Node& s, const std::string& sec, const char* key, std::int64_t& out_ns, double lo, double hi) const {
+  core::Status ms(const YAML::Node& s, const std::string& sec, const char* key, std::int64_t& out_ns, double lo,
+                  double hi) const {
     double ms = static_cast<double>(out_ns) / 1e6;
     char expected[64];
     std::snprintf(expected, sizeof expected, "a time from %g to %g ms", lo, hi);
@@ -56,14 +60,17 @@ core::Status read_world(const SceneReader& r, const YAML::Node& n, SceneConfig& 
   w.world.seed = static_cast<std::uint64_t>(seed);
   std::string phantom = "coarse";
   LAPNAV_TRY(read(path, n, "world", "phantom", phantom, "coarse or full"));
-  if (phantom != "coarse" && phantom != "full") return config_error(path, n["phantom"].Mark(), "world.phantom", "expected coarse or full");
+  if (phantom != "coarse" && phantom != "full")
+    return config_error(path, n["phantom"].Mark(), "world.phantom", "expected coarse or full");
   w.coarse_phantom = phantom == "coarse";
   LAPNAV_TRY(read_pose(path, n, "world", "T_field_ct", w.world.T_field_ct));
   LAPNAV_TRY(read_pose(path, n, "world", "T_sensor_camera", w.world.T_sensor_camera));
   auto breathing = r.map(n, "breathing", "world.breathing", {"amplitude_mm", "period_s"}, false);
   if (!breathing) return breathing.error();
-  LAPNAV_TRY(read_in_range(path, breathing.value(), "world.breathing", "amplitude_mm", w.world.breathing_amplitude_mm, 0, 50, "0 to 50 mm"));
-  LAPNAV_TRY(read_in_range(path, breathing.value(), "world.breathing", "period_s", w.world.breathing_period_s, 1, 30, "1 to 30 s"));
+  LAPNAV_TRY(read_in_range(path, breathing.value(), "world.breathing", "amplitude_mm", w.world.breathing_amplitude_mm,
+                           0, 50, "0 to 50 mm"));
+  LAPNAV_TRY(read_in_range(path, breathing.value(), "world.breathing", "period_s", w.world.breathing_period_s, 1, 30,
+                           "1 to 30 s"));
   auto lens = r.map(n, "lens", "world.lens", {"fx", "fy", "cx", "cy", "k1", "k2", "p1", "p2", "k3"}, true);
   if (!lens) return lens.error();
   core::CameraModel& c = w.world.lens;
@@ -71,30 +78,39 @@ core::Status read_world(const SceneReader& r, const YAML::Node& n, SceneConfig& 
   for (auto [key, slot] : {std::pair{"fx", &c.fx}, std::pair{"fy", &c.fy}})
     LAPNAV_TRY(read_in_range(path, lens.value(), "world.lens", key, *slot, 1, 1e5, "a focal length of 1 to 1e5 px"));
   for (auto [key, slot] : {std::pair{"cx", &c.cx}, std::pair{"cy", &c.cy}})
-    LAPNAV_TRY(read_in_range(path, lens.value(), "world.lens", key, *slot, -1e4, 1e4, "a principal point within 1e4 px"));
-  for (auto [key, slot] : {std::pair{"k1", &c.k1}, std::pair{"k2", &c.k2}, std::pair{"p1", &c.p1}, std::pair{"p2", &c.p2}, std::pair{"k3", &c.k3}})
+    LAPNAV_TRY(
+        read_in_range(path, lens.value(), "world.lens", key, *slot, -1e4, 1e4, "a principal point within 1e4 px"));
+  for (auto [key, slot] : {std::pair{"k1", &c.k1}, std::pair{"k2", &c.k2}, std::pair{"p1", &c.p1},
+                           std::pair{"p2", &c.p2}, std::pair{"k3", &c.k3}})
     LAPNAV_TRY(read_in_range(path, lens.value(), "world.lens", key, *slot, -10, 10, "a coefficient from -10 to 10"));
   auto noise = r.map(n, "tracker_noise", "world.tracker_noise", {"position_sigma_mm", "rotation_sigma_deg"}, false);
   if (!noise) return noise.error();
   double rot_deg = w.tracker_noise.rotation_sigma_rad / kDeg;
-  LAPNAV_TRY(read_in_range(path, noise.value(), "world.tracker_noise", "position_sigma_mm", w.tracker_noise.position_sigma_mm, 0, 10, "0 to 10 mm"));
-  LAPNAV_TRY(read_in_range(path, noise.value(), "world.tracker_noise", "rotation_sigma_deg", rot_deg, 0, 10, "0 to 10 degrees"));
+  LAPNAV_TRY(read_in_range(path, noise.value(), "world.tracker_noise", "position_sigma_mm",
+                           w.tracker_noise.position_sigma_mm, 0, 10, "0 to 10 mm"));
+  LAPNAV_TRY(read_in_range(path, noise.value(), "world.tracker_noise", "rotation_sigma_deg", rot_deg, 0, 10,
+                           "0 to 10 degrees"));
   w.tracker_noise.rotation_sigma_rad = rot_deg * kDeg;
-  auto video = r.map(n, "video", "world.video",
-                     {"timestamp_jitter_us", "drop_probability", "late_probability", "late_ms", "unplug_after_s", "replug_after_s"}, false);
+  auto video = r.map(
+      n, "video", "world.video",
+      {"timestamp_jitter_us", "drop_probability", "late_probability", "late_ms", "unplug_after_s", "replug_after_s"},
+      false);
   if (!video) return video.error();
   sim::SimCaptureConfig& v = w.video;
   const YAML::Node& vn = video.value();
-  LAPNAV_TRY(read_in_range(path, vn, "world.video", "timestamp_jitter_us", v.timestamp_jitter_us, 0, 1e5, "0 to 1e5 us"));
+  LAPNAV_TRY(
+      read_in_range(path, vn, "world.video", "timestamp_jitter_us", v.timestamp_jitter_us, 0, 1e5, "0 to 1e5 us"));
   LAPNAV_TRY(read_in_range(path, vn, "world.video", "drop_probability", v.drop_probability, 0, 1, "a probability"));
   LAPNAV_TRY(read_in_range(path, vn, "world.video", "late_probability", v.late_probability, 0, 1, "a probability"));
   LAPNAV_TRY(read_in_range(path, vn, "world.video", "late_ms", v.late_ms, 0, 1e4, "0 to 1e4 ms"));
-  LAPNAV_TRY(read_in_range(path, vn, "world.video", "unplug_after_s", v.unplug_after_s, -1, 1e6, "seconds (-1: never)"));
+  LAPNAV_TRY(
+      read_in_range(path, vn, "world.video", "unplug_after_s", v.unplug_after_s, -1, 1e6, "seconds (-1: never)"));
   LAPNAV_TRY(read_in_range(path, vn, "world.video", "replug_after_s", v.replug_after_s, 0, 1e6, "seconds"));
   v.seed = w.world.seed;
   v.timestamp_end_of_frame = false;
-  auto error = r.map(n, "calibration_error", "world.calibration_error",
-                     {"seed", "hand_eye_mm", "hand_eye_deg", "registration_mm", "registration_deg", "focal_percent"}, false);
+  auto error =
+      r.map(n, "calibration_error", "world.calibration_error",
+            {"seed", "hand_eye_mm", "hand_eye_deg", "registration_mm", "registration_deg", "focal_percent"}, false);
   if (!error) return error.error();
   CalibrationError& e = w.calibration_error;
   const YAML::Node& en = error.value();
@@ -103,28 +119,36 @@ core::Status read_world(const SceneReader& r, const YAML::Node& n, SceneConfig& 
   e.seed = static_cast<std::uint64_t>(error_seed);
   for (auto [key, slot] : {std::pair{"hand_eye_mm", &e.hand_eye_mm}, std::pair{"registration_mm", &e.registration_mm}})
     LAPNAV_TRY(read_in_range(path, en, "world.calibration_error", key, *slot, 0, 100, "0 to 100 mm"));
-  for (auto [key, slot] : {std::pair{"hand_eye_deg", &e.hand_eye_deg}, std::pair{"registration_deg", &e.registration_deg}})
+  for (auto [key, slot] :
+       {std::pair{"hand_eye_deg", &e.hand_eye_deg}, std::pair{"registration_deg", &e.registration_deg}})
     LAPNAV_TRY(read_in_range(path, en, "world.calibration_error", key, *slot, 0, 45, "0 to 45 degrees"));
   LAPNAV_TRY(read_in_range(path, en, "world.calibration_error", "focal_percent", e.focal_percent, 0, 50, "0 to 50 %"));
   scene.world = w;
   return {};
 }
 
-core::Status read_action(const std::string& path, const YAML::Node& n, const std::string& field, core::ControlAction& out) {
+core::Status read_action(const std::string& path, const YAML::Node& n, const std::string& field,
+                         core::ControlAction& out) {
   const std::string v = n.IsScalar() ? n.as<std::string>() : "";
-  for (auto a : {core::ControlAction::toggle_overlay, core::ControlAction::cycle_layers, core::ControlAction::capture_pose})
+  for (auto a :
+       {core::ControlAction::toggle_overlay, core::ControlAction::cycle_layers, core::ControlAction::capture_pose})
     if (core::name(a) == v) return (out = a, core::Status{});
-  return config_error(path, n.Mark(), field, "'" + v + "' is not an action (toggle_overlay, cycle_layers, capture_pose)");
+  return config_error(path, n.Mark(), field,
+                      "'" + v + "' is not an action (toggle_overlay, cycle_layers, capture_pose)");
 }
 
 // A simulated control's script parses; a real device has none.
-core::Status check_script(const SceneReader& r, const YAML::Node& n, const std::string& sec, const std::string& device, const std::string& script) {
+core::Status check_script(const SceneReader& r, const YAML::Node& n, const std::string& sec, const std::string& device,
+                          const std::string& script) {
   if (device.empty()) return config_error(r.path, n.Mark(), sec + ".device", "missing");
   if (device != "sim") {
-    if (!script.empty()) return config_error(r.path, n["script"].Mark(), sec + ".script", "only a simulated device (device: sim) has a script");
+    if (!script.empty())
+      return config_error(r.path, n["script"].Mark(), sec + ".script",
+                          "only a simulated device (device: sim) has a script");
     return {};
   }
-  if (auto steps = sim::parse_input_script(script); !steps) return config_error(r.path, n["script"] ? n["script"].Mark() : n.Mark(), sec + ".script", steps.error().message);
+  if (auto steps = sim::parse_input_script(script); !steps)
+    return config_error(r.path, n["script"] ? n["script"].Mark() : n.Mark(), sec + ".script", steps.error().message);
   return {};
 }
 
@@ -141,14 +165,16 @@ core::Status read_controls(const SceneReader& r, const YAML::Node& root, SceneCo
     LAPNAV_TRY(read(path, f.value(), "controls.foot_switch", "script", foot.script, "SECONDS:HEXMASK,..."));
     LAPNAV_TRY(check_script(r, f.value(), "controls.foot_switch", foot.device, foot.script));
     const YAML::Node pedals = f.value()["pedals"];
-    if (!pedals || !pedals.IsMap()) return config_error(path, f.value().Mark(), "controls.foot_switch.pedals", "expected {HEXMASK: action, ...}");
+    if (!pedals || !pedals.IsMap())
+      return config_error(path, f.value().Mark(), "controls.foot_switch.pedals", "expected {HEXMASK: action, ...}");
     for (const auto& kv : pedals) {
       core::ControlBinding b;
       const std::string mask = kv.first.as<std::string>();
       char* end = nullptr;
       b.inputs = static_cast<std::uint32_t>(std::strtoul(mask.c_str(), &end, 16));
       if (mask.empty() || *end != '\0' || b.inputs == 0 || b.inputs > 0xFF)
-        return config_error(path, kv.first.Mark(), "controls.foot_switch.pedals", "'" + mask + "' is not a pedal mask (hex, 01 to FF)");
+        return config_error(path, kv.first.Mark(), "controls.foot_switch.pedals",
+                            "'" + mask + "' is not a pedal mask (hex, 01 to FF)");
       LAPNAV_TRY(read_action(path, kv.second, "controls.foot_switch.pedals." + mask, b.action));
       foot.pedals.push_back(b);
     }
@@ -165,12 +191,14 @@ core::Status read_controls(const SceneReader& r, const YAML::Node& root, SceneCo
       const std::string v = key.as<std::string>();
       char* end = nullptr;
       const unsigned long line = std::strtoul(v.c_str(), &end, 10);
-      if (v.empty() || *end != '\0' || line > 1023) return config_error(path, key.Mark(), field, "'" + v + "' is not a line number");
+      if (v.empty() || *end != '\0' || line > 1023)
+        return config_error(path, key.Mark(), field, "'" + v + "' is not a line number");
       out = static_cast<unsigned>(line);
       return {};
     };
     if (const YAML::Node buttons = g.value()["buttons"]) {
-      if (!buttons.IsMap()) return config_error(path, buttons.Mark(), "controls.gpio.buttons", "expected {LINE: action, ...}");
+      if (!buttons.IsMap())
+        return config_error(path, buttons.Mark(), "controls.gpio.buttons", "expected {LINE: action, ...}");
       for (const auto& kv : buttons) {
         unsigned line = 0;
         LAPNAV_TRY(line_of(kv.first, "controls.gpio.buttons", line));
@@ -181,7 +209,8 @@ core::Status read_controls(const SceneReader& r, const YAML::Node& root, SceneCo
       }
     }
     if (const YAML::Node leds = g.value()["leds"]) {
-      if (!leds.IsMap()) return config_error(path, leds.Mark(), "controls.gpio.leds", "expected {ok: LINE, warning: LINE, fault: LINE}");
+      if (!leds.IsMap())
+        return config_error(path, leds.Mark(), "controls.gpio.leds", "expected {ok: LINE, warning: LINE, fault: LINE}");
       LAPNAV_TRY(check_keys(path, leds, "controls.gpio.leds", {"ok", "warning", "fault"}));
       for (auto light : {core::StatusLight::ok, core::StatusLight::warning, core::StatusLight::fault}) {
         const YAML::Node n = leds[std::string(core::name(light))];
@@ -200,15 +229,23 @@ core::Status read_controls(const SceneReader& r, const YAML::Node& root, SceneCo
 core::Status read_layers(const std::string& path, const YAML::Node& root, SceneConfig& s) {
   const YAML::Node n = root["layers"];
   if (!n || !n.IsSequence() || n.size() == 0)
-    return config_error(path, n ? n.Mark() : root.Mark(), "layers", "expected a list of video, volume, labels, tools, hud");
+    return config_error(path, n ? n.Mark() : root.Mark(), "layers",
+                        "expected a list of video, volume, labels, tools, hud");
   for (const auto& item : n) {
     const std::string name = item.IsScalar() ? item.as<std::string>() : "";
-    bool* slot = name == "video" ? &s.video_layer : name == "volume" ? &s.volume_layer : name == "labels" ? &s.label_layer
-               : name == "tools" ? &s.tools_layer : name == "hud" ? &s.hud_layer : nullptr;
-    if (!slot) return config_error(path, item.Mark(), "layers", "'" + name + "' is not a layer (video, volume, labels, tools, hud)");
+    bool* slot = name == "video"    ? &s.video_layer
+                 : name == "volume" ? &s.volume_layer
+                 : name == "labels" ? &s.label_layer
+                 : name == "tools"  ? &s.tools_layer
+                 : name == "hud"    ? &s.hud_layer
+                                    : nullptr;
+    if (!slot)
+      return config_error(path, item.Mark(), "layers",
+                          "'" + name + "' is not a layer (video, volume, labels, tools, hud)");
     *slot = true;
   }
-  if (s.tools_layer && !s.hud_layer) return config_error(path, n.Mark(), "layers", "tools are drawn by the HUD layer: list hud too");
+  if (s.tools_layer && !s.hud_layer)
+    return config_error(path, n.Mark(), "layers", "tools are drawn by the HUD layer: list hud too");
   return {};
 }
 
@@ -219,14 +256,16 @@ core::Result<SceneConfig> load_scene(const std::string& path) {
   if (!loaded) return loaded.error();
   const YAML::Node root = loaded.value();
   if (!root.IsMap()) return config_error(path, root.Mark(), "scene", "expected a mapping of sections");
-  LAPNAV_TRY(check_keys(path, root, "scene",
-                        {"name", "tracker", "video", "calibration", "patient", "layers", "safety", "realtime", "controls", "world"}));
+  LAPNAV_TRY(check_keys(
+      path, root, "scene",
+      {"name", "tracker", "video", "calibration", "patient", "layers", "safety", "realtime", "controls", "world"}));
   SceneConfig s;
   s.path = path;
   const SceneReader r{path, std::filesystem::path(path).parent_path()};
   LAPNAV_TRY(read(path, root, "scene", "name", s.name, "a name"));
 
-  auto tracker = r.map(root, "tracker", "tracker", {"device", "config", "camera_sensor", "instrument", "filter", "time_offset_ms"}, true);
+  auto tracker = r.map(root, "tracker", "tracker",
+                       {"device", "config", "camera_sensor", "instrument", "filter", "time_offset_ms"}, true);
   if (!tracker) return tracker.error();
   const YAML::Node& t = tracker.value();
   LAPNAV_TRY(read(path, t, "tracker", "device", s.tracker_device, "a device (sim:aurora, serial:/dev/ttyUSB0, ...)"));
@@ -252,7 +291,8 @@ core::Result<SceneConfig> load_scene(const std::string& path) {
   s.width = w, s.height = h;
   LAPNAV_TRY(read_in_range(path, v, "video", "fps", s.fps, 1, 240, "1 to 240 frames per second"));
 
-  auto calibration = r.map(root, "calibration", "calibration", {"camera", "hand_eye", "registration", "temporal"}, false);
+  auto calibration =
+      r.map(root, "calibration", "calibration", {"camera", "hand_eye", "registration", "temporal"}, false);
   if (!calibration) return calibration.error();
   LAPNAV_TRY(r.file(calibration.value(), "calibration", "camera", s.camera_calibration, true));
   LAPNAV_TRY(r.file(calibration.value(), "calibration", "hand_eye", s.hand_eye, true));
@@ -261,18 +301,22 @@ core::Result<SceneConfig> load_scene(const std::string& path) {
   LAPNAV_TRY(r.file(calibration.value(), "calibration", "temporal", temporal, false));
   if (!temporal.empty()) {
     if (t["time_offset_ms"])
-      return config_error(path, t["time_offset_ms"].Mark(), "tracker.time_offset_ms", "given twice: calibration.temporal has the offset");
+      return config_error(path, t["time_offset_ms"].Mark(), "tracker.time_offset_ms",
+                          "given twice: calibration.temporal has the offset");
     auto file = load_yaml(temporal, "video_to_tracker_offset_ms");
     if (!file) return file.error();
     if (!file.value()["video_to_tracker_offset_ms"])
-      return config_error(temporal, file.value().Mark(), "video_to_tracker_offset_ms", "missing (lapnav calibrate temporal writes it)");
+      return config_error(temporal, file.value().Mark(), "video_to_tracker_offset_ms",
+                          "missing (lapnav calibrate temporal writes it)");
     double offset_ms = 0;
-    LAPNAV_TRY(read_in_range(temporal, file.value(), "temporal", "video_to_tracker_offset_ms", offset_ms, -1000, 1000, "-1000 to 1000 ms"));
+    LAPNAV_TRY(read_in_range(temporal, file.value(), "temporal", "video_to_tracker_offset_ms", offset_ms, -1000, 1000,
+                             "-1000 to 1000 ms"));
     s.time_offset_ns = static_cast<std::int64_t>(offset_ms * 1e6);
   }
 
-  auto patient = r.map(root, "patient", "patient",
-                       {"ct", "labels", "label_table", "show", "triangle_budget", "volume_ray_spacing_px", "volume_crop"}, false);
+  auto patient =
+      r.map(root, "patient", "patient",
+            {"ct", "labels", "label_table", "show", "triangle_budget", "volume_ray_spacing_px", "volume_crop"}, false);
   if (!patient) return patient.error();
   const YAML::Node& p = patient.value();
   LAPNAV_TRY(r.file(p, "patient", "ct", s.ct, true));
@@ -281,22 +325,26 @@ core::Result<SceneConfig> load_scene(const std::string& path) {
   LAPNAV_TRY(read(path, p, "patient", "show", s.shown_labels, "a list of label names"));
   LAPNAV_TRY(read(path, p, "patient", "volume_crop", s.volume_crop_labels, "a list of label names"));
   if (!s.volume_crop_labels.empty() && s.labels.empty())
-    return config_error(path, p["volume_crop"].Mark(), "patient.volume_crop", "needs patient.labels, the label map its names are in");
+    return config_error(path, p["volume_crop"].Mark(), "patient.volume_crop",
+                        "needs patient.labels, the label map its names are in");
   double budget = static_cast<double>(s.triangle_budget);
   LAPNAV_TRY(read_in_range(path, p, "patient", "triangle_budget", budget, 100, 1e7, "100 to 1e7 triangles per label"));
   s.triangle_budget = static_cast<std::size_t>(budget);
-  const std::string spacing_expected =
-      "a whole number of pixels from 1 to " + std::to_string(render::VolumeImage::max_spacing_px) + " (between the volume layer's rays)";
+  const std::string spacing_expected = "a whole number of pixels from 1 to " +
+                                       std::to_string(render::VolumeImage::max_spacing_px) +
+                                       " (between the volume layer's rays)";
   LAPNAV_TRY(read(path, p, "patient", "volume_ray_spacing_px", s.volume_ray_spacing_px, spacing_expected.c_str()));
   if (s.volume_ray_spacing_px < 1 || s.volume_ray_spacing_px > render::VolumeImage::max_spacing_px)
-    return config_error(path, p["volume_ray_spacing_px"].Mark(), "patient.volume_ray_spacing_px", "expected " + spacing_expected);
+    return config_error(path, p["volume_ray_spacing_px"].Mark(), "patient.volume_ray_spacing_px",
+                        "expected " + spacing_expected);
 
   LAPNAV_TRY(read_layers(path, root, s));
 
   auto safety = r.map(root, "safety", "safety", {"max_pose_age_ms", "max_rms_mm", "video_timeout_ms"}, false);
   if (!safety) return safety.error();
   LAPNAV_TRY(r.ms(safety.value(), "safety", "max_pose_age_ms", s.gate.max_pose_age_ns, 1, 1000));
-  LAPNAV_TRY(read_in_range(path, safety.value(), "safety", "max_rms_mm", s.gate.max_rms_mm, 0.01, 100, "0.01 to 100 mm"));
+  LAPNAV_TRY(
+      read_in_range(path, safety.value(), "safety", "max_rms_mm", s.gate.max_rms_mm, 0.01, 100, "0.01 to 100 mm"));
   LAPNAV_TRY(r.ms(safety.value(), "safety", "video_timeout_ms", s.video_timeout_ns, 10, 10000));
 
   auto realtime = r.map(root, "realtime", "realtime", {"fifo", "lock_memory", "cpu_dma_latency"}, false);
@@ -309,22 +357,28 @@ core::Result<SceneConfig> load_scene(const std::string& path) {
 
   if (root["world"]) {
     auto world = r.map(root, "world", "world",
-                       {"seed", "phantom", "T_field_ct", "T_sensor_camera", "breathing", "lens", "tracker_noise", "video", "calibration_error"}, true);
+                       {"seed", "phantom", "T_field_ct", "T_sensor_camera", "breathing", "lens", "tracker_noise",
+                        "video", "calibration_error"},
+                       true);
     if (!world) return world.error();
     LAPNAV_TRY(read_world(r, world.value(), s));
   }
   // What needs the world must have one.
-  const bool simulated_parts = s.video_device == "sim:scene" || s.camera_calibration == "world" || s.hand_eye == "world" ||
-                               s.registration == "world" || s.ct == "phantom" || s.labels == "phantom";
+  const bool simulated_parts = s.video_device == "sim:scene" || s.camera_calibration == "world" ||
+                               s.hand_eye == "world" || s.registration == "world" || s.ct == "phantom" ||
+                               s.labels == "phantom";
   if (simulated_parts && !s.world)
-    return config_error(path, root.Mark(), "world", "sim:scene, 'world' calibrations and the 'phantom' patient need a world: section");
-  for (auto [name, value] : {std::pair{"calibration.camera", &s.camera_calibration}, std::pair{"calibration.hand_eye", &s.hand_eye},
-                             std::pair{"calibration.registration", &s.registration}}) {
+    return config_error(path, root.Mark(), "world",
+                        "sim:scene, 'world' calibrations and the 'phantom' patient need a world: section");
+  for (auto [name, value] :
+       {std::pair{"calibration.camera", &s.camera_calibration}, std::pair{"calibration.hand_eye", &s.hand_eye},
+        std::pair{"calibration.registration", &s.registration}}) {
     if (value->empty() && (s.volume_layer || s.label_layer))
       return config_error(path, root.Mark(), name, "missing: the overlay's layers need it (a file, or world)");
   }
   if ((s.volume_layer && s.ct.empty()) || (s.label_layer && s.labels.empty()))
-    return config_error(path, root.Mark(), "patient", "the volume layer needs patient.ct and the label layer patient.labels");
+    return config_error(path, root.Mark(), "patient",
+                        "the volume layer needs patient.ct and the label layer patient.labels");
   if (!s.labels.empty() && s.labels != "phantom" && s.label_table.empty())
     return config_error(path, root.Mark(), "patient.label_table", "a label map file needs its label table");
   return s;

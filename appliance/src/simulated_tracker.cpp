@@ -14,15 +14,20 @@ core::Result<std::unique_ptr<SimulatedTracker>> SimulatedTracker::start(const De
   auto faults = sim::parse_fault_spec(uri.faults);
   if (!faults) return faults.error();
   auto d = std::unique_ptr<SimulatedTracker>(new SimulatedTracker);
-  d->link_ = (std::filesystem::temp_directory_path() / ("lapnav-" + uri.sim_protocol + "-" + std::to_string(getpid()))).string();
+  d->link_ = (std::filesystem::temp_directory_path() / ("lapnav-" + uri.sim_protocol + "-" + std::to_string(getpid())))
+                 .string();
   if (uri.sim_protocol == "aurora") {
-    sim::AuroraEmulatorConfig cfg{.seed = uri.seed, .faults = faults.value(), .link = d->link_, .motion = std::move(motion)};
+    sim::AuroraEmulatorConfig cfg{
+        .seed = uri.seed, .faults = faults.value(), .link = d->link_, .motion = std::move(motion)};
     if (uri.tools > 0) cfg.tools = uri.tools;
     if (jitter) cfg.jitter = *jitter;
     d->emulator_ = std::make_unique<sim::AuroraEmulator>(hal::monotonic_clock(), cfg);
   } else {
     if (auto s = sim::check_bird_faults(faults.value()); !s) return s.error();
-    sim::BirdEmulatorConfig cfg{.seed = uri.seed, .baud = uri.baud.value_or(115200), .faults = faults.value(), .link = d->link_,
+    sim::BirdEmulatorConfig cfg{.seed = uri.seed,
+                                .baud = uri.baud.value_or(115200),
+                                .faults = faults.value(),
+                                .link = d->link_,
                                 .motion = std::move(motion)};
     if (uri.tools > 0) cfg.birds = uri.tools;
     if (jitter) cfg.jitter = *jitter;

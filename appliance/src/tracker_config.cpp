@@ -6,8 +6,8 @@ namespace lapnav::appliance {
 
 core::Status load_aurora_config(const std::string& path, emtracker::AuroraConfig& cfg) {
   auto s = section(path, "aurora",
-                   {"baud", "hardware_flow_control", "reply", "probe_timeout_ms", "reset_timeout_ms",
-                    "init_timeout_ms", "tracking_timeout_ms"});
+                   {"baud", "hardware_flow_control", "reply", "probe_timeout_ms", "reset_timeout_ms", "init_timeout_ms",
+                    "tracking_timeout_ms"});
   if (!s) return s.error();
   const YAML::Node& n = s.value();
   LAPNAV_TRY(read(path, n, "aurora", "baud", cfg.baud, "a baud rate"));
@@ -35,7 +35,8 @@ core::Status load_bird_config(const std::string& path, emtracker::BirdConfig& cf
     return config_error(path, n["baud"].Mark(), "minibird.baud",
                         "expected one of 2400, 4800, 9600, 19200, 38400, 57600, 115200 (the DIP switches)");
   LAPNAV_TRY(read(path, n, "minibird", "birds", cfg.birds, "a number of birds"));
-  if (cfg.birds < 1 || cfg.birds > 14) return config_error(path, n["birds"].Mark(), "minibird.birds", "expected 1 to 14");
+  if (cfg.birds < 1 || cfg.birds > 14)
+    return config_error(path, n["birds"].Mark(), "minibird.birds", "expected 1 to 14");
   std::string format(emtracker::bird::to_string(cfg.format));
   LAPNAV_TRY(read(path, n, "minibird", "format", format, "a record format name"));
   const auto f = emtracker::bird::format_from_name(format);

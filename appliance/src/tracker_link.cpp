@@ -4,10 +4,10 @@
 
 #include <vector>
 
+#include "lapnav/appliance/tracker_config.hpp"
 #include "lapnav/emtracker/aurora_tracker.hpp"
 #include "lapnav/emtracker/bird_tracker.hpp"
 #include "lapnav/hal/usb_discovery.hpp"
-#include "lapnav/appliance/tracker_config.hpp"
 
 namespace lapnav::appliance {
 namespace {

@@ -31,10 +31,14 @@ core::Result<sim::HandheldMotion> parse_motion(const std::string& spec, const st
     const double v = std::strtod(value.c_str(), &end);
     if (value.empty() || *end != '\0' || !(v > 0) || v > 1e6)
       return refuse(spec, "'" + item + "': expected hold_ms, move_ms or seed with a positive number");
-    if (key == "hold_ms") m.hold_s = v * 1e-3;
-    else if (key == "move_ms") m.move_s = v * 1e-3;
-    else if (key == "seed") m.seed = static_cast<unsigned>(v);
-    else return refuse(spec, "unknown parameter '" + key + "' (hold_ms, move_ms, seed)");
+    if (key == "hold_ms")
+      m.hold_s = v * 1e-3;
+    else if (key == "move_ms")
+      m.move_s = v * 1e-3;
+    else if (key == "seed")
+      m.seed = static_cast<unsigned>(v);
+    else
+      return refuse(spec, "unknown parameter '" + key + "' (hold_ms, move_ms, seed)");
     at = amp + 1;
   }
   return m;
@@ -55,7 +59,8 @@ core::Result<std::unique_ptr<hal::VideoDevice>> make_device(const std::string& s
   if (name == "charuco" && core::calib::charuco_available()) target = sim::default_sim_charuco();
   if (!target)
     return refuse(spec, std::string("the simulated card offers sim:pattern, sim:chessboard, sim:circles") +
-                            (core::calib::charuco_available() ? " and sim:charuco" : " (and sim:charuco in a build with OpenCV's aruco)"));
+                            (core::calib::charuco_available() ? " and sim:charuco"
+                                                              : " (and sim:charuco in a build with OpenCV's aruco)"));
   // Before a PAL laparoscope-like lens, scaled to the size asked for.
   const core::CameraModel lens = sim::default_sim_camera(720, 576);
   if (q == std::string::npos) return card(sim::target_painter(*target, lens));

@@ -42,14 +42,16 @@ core::Result<YAML::Node> section(const std::string& path, const char* name, cons
   return s;
 }
 
-core::Status read_in_range(const std::string& path, const YAML::Node& s, const std::string& sec, const char* key, double& out,
-                           double lo, double hi, const char* expected) {
+core::Status read_in_range(const std::string& path, const YAML::Node& s, const std::string& sec, const char* key,
+                           double& out, double lo, double hi, const char* expected) {
   LAPNAV_TRY(read(path, s, sec, key, out, expected));
-  if (s[key] && !(out >= lo && out <= hi)) return config_error(path, s[key].Mark(), sec + "." + key, std::string("expected ") + expected);
+  if (s[key] && !(out >= lo && out <= hi))
+    return config_error(path, s[key].Mark(), sec + "." + key, std::string("expected ") + expected);
   return {};
 }
 
-core::Status read_pose(const std::string& path, const YAML::Node& s, const std::string& sec, const char* key, core::Pose& out) {
+core::Status read_pose(const std::string& path, const YAML::Node& s, const std::string& sec, const char* key,
+                       core::Pose& out) {
   const YAML::Node n = s[key];
   if (!n) return {};
   const std::string field = sec.empty() ? std::string(key) : sec + "." + key;
@@ -64,17 +66,21 @@ core::Status read_pose(const std::string& path, const YAML::Node& s, const std::
         ok = false;
       }
     }
-    if (!ok) return config_error(path, v ? v.Mark() : n.Mark(), field + "." + sub, "expected " + std::to_string(count) + " finite numbers");
+    if (!ok)
+      return config_error(path, v ? v.Mark() : n.Mark(), field + "." + sub,
+                          "expected " + std::to_string(count) + " finite numbers");
     return {};
   };
-  if (!n.IsMap()) return config_error(path, n.Mark(), field, "expected {translation_mm: [x, y, z], rotation_wxyz: [w, x, y, z]}");
+  if (!n.IsMap())
+    return config_error(path, n.Mark(), field, "expected {translation_mm: [x, y, z], rotation_wxyz: [w, x, y, z]}");
   LAPNAV_TRY(check_keys(path, n, field, {"translation_mm", "rotation_wxyz", "matrix"}));
   double t[3], q[4];
   LAPNAV_TRY(numbers("translation_mm", 3, t));
   LAPNAV_TRY(numbers("rotation_wxyz", 4, q));
   const Eigen::Quaterniond rotation(q[0], q[1], q[2], q[3]);
   if (std::abs(rotation.norm() - 1) > 1e-6)
-    return config_error(path, n["rotation_wxyz"].Mark(), field + ".rotation_wxyz", "expected a unit quaternion (its norm is " + std::to_string(rotation.norm()) + ")");
+    return config_error(path, n["rotation_wxyz"].Mark(), field + ".rotation_wxyz",
+                        "expected a unit quaternion (its norm is " + std::to_string(rotation.norm()) + ")");
   out = {rotation.normalized(), {t[0], t[1], t[2]}};
   return {};
 }

@@ -20,8 +20,7 @@ std::error_code last_error() { return {errno, std::system_category()}; }
 
 bool is_supported_baud(int baud) {
   // What the trackers use (docs/protocols.md §1.6, §2.1); anything else is a config error.
-  constexpr std::array kRates{2400, 4800, 9600, 14400, 19200, 38400, 57600, 115200,
-                              230400, 460800, 921600, 1228739};
+  constexpr std::array kRates{2400, 4800, 9600, 14400, 19200, 38400, 57600, 115200, 230400, 460800, 921600, 1228739};
   return std::find(kRates.begin(), kRates.end(), baud) != kRates.end();
 }
 
@@ -31,8 +30,7 @@ std::error_code PosixSerialPort::open(const SerialSettings& settings) {
   if (fd < 0) return last_error();
   // Exclusive use: a second lapnav (or a stray terminal program) must not share the line.
   if (flock(fd, LOCK_EX | LOCK_NB) != 0 || ioctl(fd, TIOCEXCL) != 0) {
-    const auto ec = errno == EWOULDBLOCK ? std::make_error_code(std::errc::device_or_resource_busy)
-                                         : last_error();
+    const auto ec = errno == EWOULDBLOCK ? std::make_error_code(std::errc::device_or_resource_busy) : last_error();
     ::close(fd);
     return ec;
   }
@@ -108,9 +106,7 @@ std::error_code PosixSerialPort::flush_input() {
   return tcflush(fd_, TCIFLUSH) == 0 ? std::error_code{} : last_error();
 }
 
-std::error_code PosixSerialPort::send_break() {
-  return tcsendbreak(fd_, 0) == 0 ? std::error_code{} : last_error();
-}
+std::error_code PosixSerialPort::send_break() { return tcsendbreak(fd_, 0) == 0 ? std::error_code{} : last_error(); }
 
 std::error_code PosixSerialPort::set_rts(bool asserted) {
   int bit = TIOCM_RTS;

@@ -12,7 +12,9 @@ namespace lapnav::hal {
 
 ServiceNotifier::ServiceNotifier() {
   const char* socket_name = std::getenv("NOTIFY_SOCKET");
-  if (!socket_name || (socket_name[0] != '/' && socket_name[0] != '@') || std::strlen(socket_name) >= sizeof(sockaddr_un::sun_path)) return;
+  if (!socket_name || (socket_name[0] != '/' && socket_name[0] != '@') ||
+      std::strlen(socket_name) >= sizeof(sockaddr_un::sun_path))
+    return;
   address_ = socket_name;
   if (address_[0] == '@') address_[0] = '\0';
   fd_ = ::socket(AF_UNIX, SOCK_DGRAM | SOCK_CLOEXEC, 0);
@@ -33,8 +35,8 @@ bool ServiceNotifier::notify(std::string_view state) {
   std::memcpy(to.sun_path, address_.data(), address_.size());
   const auto length = static_cast<socklen_t>(sizeof(sa_family_t) + address_.size());
   // Never blocks the loop: a manager that does not read (a full queue) loses the message.
-  return ::sendto(fd_, state.data(), state.size(), MSG_NOSIGNAL | MSG_DONTWAIT, reinterpret_cast<const sockaddr*>(&to), length) ==
-         static_cast<ssize_t>(state.size());
+  return ::sendto(fd_, state.data(), state.size(), MSG_NOSIGNAL | MSG_DONTWAIT, reinterpret_cast<const sockaddr*>(&to),
+                  length) == static_cast<ssize_t>(state.size());
 }
 
 void ServiceNotifier::keep_alive(std::int64_t now_ns) {

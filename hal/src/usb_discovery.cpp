@@ -19,8 +19,7 @@ std::span<const UsbId> known_tracker_usb_ids() {
   return kIds;
 }
 
-std::vector<std::string> tty_nodes_for_usb_device(const fs::path& sysfs_root,
-                                                  const std::string& usb_path) {
+std::vector<std::string> tty_nodes_for_usb_device(const fs::path& sysfs_root, const std::string& usb_path) {
   std::vector<std::string> nodes;
   const fs::path dev = sysfs_root / "bus/usb/devices" / usb_path;
   std::error_code ec;
@@ -40,8 +39,7 @@ std::vector<std::string> tty_nodes_for_usb_device(const fs::path& sysfs_root,
   return nodes;
 }
 
-std::error_code discover_tracker_ports(std::vector<UsbSerialCandidate>& out,
-                                       const fs::path& sysfs_root) {
+std::error_code discover_tracker_ports(std::vector<UsbSerialCandidate>& out, const fs::path& sysfs_root) {
   libusb_context* ctx = nullptr;
   if (libusb_init(&ctx) != 0) return std::make_error_code(std::errc::no_such_device);
   libusb_device** list = nullptr;

@@ -5,8 +5,8 @@
 
 #include <opencv2/core.hpp>
 
-#include <cmath>
 #include <cctype>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 
@@ -38,15 +38,19 @@ core::Status write_camera_calibration(const std::string& path, const core::calib
     // principal point; 1.5 times the farthest corner's distance when it inverts beyond that.
     fs << "invertible_radius_px" << core::invertible_radius(m, core::beyond_the_image(m)) * m.fx;
     fs << "pattern" << info.pattern << "calibrated_at" << info.calibrated_at;
-    fs << "parameter_sd" << "{";
+    fs << "parameter_sd"
+       << "{";
     for (const auto& p : c.parameters) fs << p.name << p.sd;
     fs << "}";
-    fs << "views" << "[";
+    fs << "views"
+       << "[";
     for (std::size_t i = 0; i < c.view_names.size(); ++i)
-      fs << "{" << "name" << c.view_names[i] << "rms_px" << c.view_rms_px[i] << "tilt_deg" << c.view_tilt_deg[i] << "}";
+      fs << "{"
+         << "name" << c.view_names[i] << "rms_px" << c.view_rms_px[i] << "tilt_deg" << c.view_tilt_deg[i] << "}";
     fs << "]";
     fs << "coverage" << cv::Mat(c.coverage_rows, c.coverage_cols, CV_32S, const_cast<int*>(c.coverage.data()));
-    fs << "warnings" << "[";
+    fs << "warnings"
+       << "[";
     for (const auto& w : c.warnings) fs << w;
     fs << "]";
     fs.release();
@@ -65,7 +69,8 @@ core::Result<core::CameraModel> read_camera_model(const std::string& path) {
     char first = ' ';
     while (head.get(first) && std::isspace(static_cast<unsigned char>(first))) {
     }
-    if (first == '<' || first == '{') return core::invalid(path, "is XML or JSON; camera files are YAML, as lapnav calibrate writes them");
+    if (first == '<' || first == '{')
+      return core::invalid(path, "is XML or JSON; camera files are YAML, as lapnav calibrate writes them");
     cv::FileStorage fs(path, cv::FileStorage::READ | cv::FileStorage::FORMAT_YAML);
     if (!fs.isOpened()) return core::invalid(path, "cannot be read as an OpenCV calibration file");
     cv::Mat k, d;
@@ -78,13 +83,16 @@ core::Result<core::CameraModel> read_camera_model(const std::string& path) {
     if (k.empty()) return core::invalid(path, "camera_matrix is missing");
     if (k.rows != 3 || k.cols != 3) return core::invalid(path, "camera_matrix must be 3x3");
     if (d.empty()) return core::invalid(path, "distortion_coefficients is missing");
-    if (fisheye && d.total() != 4) return core::invalid(path, "distortion_coefficients of a fisheye lens must hold 4 numbers (k1..k4)");
-    if (d.total() != 4 && d.total() != 5 && d.total() != 8) return core::invalid(path, "distortion_coefficients must hold 4, 5 or 8 numbers");
+    if (fisheye && d.total() != 4)
+      return core::invalid(path, "distortion_coefficients of a fisheye lens must hold 4 numbers (k1..k4)");
+    if (d.total() != 4 && d.total() != 5 && d.total() != 8)
+      return core::invalid(path, "distortion_coefficients must hold 4, 5 or 8 numbers");
     if (!w.isInt() || !h.isInt() || static_cast<int>(w) <= 0 || static_cast<int>(h) <= 0)
       return core::invalid(path, "image_width and image_height must be positive integers");
     k.convertTo(k, CV_64F);
     d.convertTo(d, CV_64F);
-    if (!cv::checkRange(k) || !cv::checkRange(d)) return core::invalid(path, "camera_matrix and distortion_coefficients must be finite");
+    if (!cv::checkRange(k) || !cv::checkRange(d))
+      return core::invalid(path, "camera_matrix and distortion_coefficients must be finite");
     core::CameraModel m;
     m.width = static_cast<std::uint32_t>(static_cast<int>(w));
     m.height = static_cast<std::uint32_t>(static_cast<int>(h));

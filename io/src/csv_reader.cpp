@@ -82,8 +82,8 @@ core::Result<CsvReader> CsvReader::open(const std::string& path, std::vector<std
                        std::to_string(r.fields_.size()));
   for (std::size_t c = 0; c < r.names_.size(); ++c)
     if (r.fields_[c] != r.names_[c])
-      return r.row_error("expected the header " + expected + ": column " + std::to_string(c + 1) + " is '" + r.fields_[c] +
-                         "', expected '" + r.names_[c] + "'");
+      return r.row_error("expected the header " + expected + ": column " + std::to_string(c + 1) + " is '" +
+                         r.fields_[c] + "', expected '" + r.names_[c] + "'");
   return r;
 }
 

@@ -6,12 +6,12 @@
 
 #include <Eigen/Geometry>
 #include <algorithm>
-#include <cstring>
 #include <cmath>
+#include <cstring>
 #include <filesystem>
+#include <iostream>
 #include <map>
 #include <numbers>
-#include <iostream>
 #include <sstream>
 #include <type_traits>
 
@@ -26,7 +26,8 @@ using core::sentence;
 const gdcm::Tag series_uid_tag(0x0020, 0x000e), position_tag(0x0020, 0x0032), orientation_tag(0x0020, 0x0037),
     pixel_spacing_tag(0x0028, 0x0030), rows_tag(0x0028, 0x0010), columns_tag(0x0028, 0x0011), slope_tag(0x0028, 0x1053),
     intercept_tag(0x0028, 0x1052), rescale_type_tag(0x0028, 0x1054), modality_tag(0x0008, 0x0060),
-    description_tag(0x0008, 0x103e), thickness_tag(0x0018, 0x0050), tilt_tag(0x0018, 0x1120), frames_tag(0x0028, 0x0008);
+    description_tag(0x0008, 0x103e), thickness_tag(0x0018, 0x0050), tilt_tag(0x0018, 0x1120),
+    frames_tag(0x0028, 0x0008);
 
 std::string trimmed(const char* s) {
   std::string t = s ? s : "";
@@ -68,7 +69,8 @@ struct SeriesGeometry {
 core::VoxelType output_type(const std::vector<Slice>& slices, const gdcm::PixelFormat& format) {
   const int bits = format.GetBitsStored();
   const bool is_signed = format.GetPixelRepresentation() == 1;
-  const double lo_raw = is_signed ? -std::ldexp(1.0, bits - 1) : 0, hi_raw = std::ldexp(1.0, is_signed ? bits - 1 : bits) - 1;
+  const double lo_raw = is_signed ? -std::ldexp(1.0, bits - 1) : 0,
+               hi_raw = std::ldexp(1.0, is_signed ? bits - 1 : bits) - 1;
   double lo = 0, hi = 0;
   bool integral = true;
   for (const Slice& s : slices) {
@@ -109,14 +111,17 @@ core::Status read_pixels(const Slice& s, std::size_t k, const SeriesGeometry& g,
     return core::invalid(s.path.string(), "is a colour image; a CT series is monochrome");
   if (image.GetNumberOfDimensions() != 2 && image.GetDimension(2) != 1)
     return core::invalid(s.path.string(), "holds several frames (multi-frame DICOM is not supported)");
-  if (image.GetDimension(0) != g.columns || image.GetDimension(1) != g.rows || pf.GetBitsAllocated() != format.GetBitsAllocated() ||
-      pf.GetBitsStored() != format.GetBitsStored() || pf.GetPixelRepresentation() != format.GetPixelRepresentation())
+  if (image.GetDimension(0) != g.columns || image.GetDimension(1) != g.rows ||
+      pf.GetBitsAllocated() != format.GetBitsAllocated() || pf.GetBitsStored() != format.GetBitsStored() ||
+      pf.GetPixelRepresentation() != format.GetPixelRepresentation())
     return core::invalid(s.path.string(), "has a different image size or pixel format from the series' first slice");
   const std::size_t pixels = g.columns * g.rows, bytes = pf.GetBitsAllocated() / 8;
   // Native (uncompressed) pixel data shorter than the image: GDCM 3.0's RAW codec would read
   // past its end (found by fuzzing); compressed data comes as fragments and its codec checks.
-  if (const gdcm::ByteValue* native = image.GetDataElement().GetByteValue(); native && native->GetLength() < pixels * bytes)
-    return core::invalid(s.path.string(), "its pixel data is shorter than its rows and columns need (truncated or corrupt)");
+  if (const gdcm::ByteValue* native = image.GetDataElement().GetByteValue();
+      native && native->GetLength() < pixels * bytes)
+    return core::invalid(s.path.string(),
+                         "its pixel data is shorter than its rows and columns need (truncated or corrupt)");
   std::vector<char> buffer(image.GetBufferLength());
   if (bytes == 0 || buffer.size() < pixels * bytes || !image.GetBuffer(buffer.data()))
     return core::invalid(s.path.string(), "its pixel data is shorter than its rows and columns need (truncated)");
@@ -126,7 +131,8 @@ core::Status read_pixels(const Slice& s, std::size_t k, const SeriesGeometry& g,
     for (std::size_t p = 0; p < pixels; ++p) {
       std::uint32_t raw = 0;
       std::memcpy(&raw, buffer.data() + p * bytes, bytes);  // GDCM delivers native (little-endian) order
-      out[p] = static_cast<std::remove_pointer_t<decltype(out)>>(s.slope * stored_value(raw, bits, is_signed) + s.intercept);
+      out[p] =
+          static_cast<std::remove_pointer_t<decltype(out)>>(s.slope * stored_value(raw, bits, is_signed) + s.intercept);
     }
   };
   switch (volume.type) {
@@ -142,7 +148,13 @@ std::string list_series(const std::map<std::string, std::vector<std::string>>& s
   for (const auto& [uid, files] : series) {
     const std::string modality = trimmed(scan.GetValue(files.front().c_str(), modality_tag)),
                       description = trimmed(scan.GetValue(files.front().c_str(), description_tag));
-    text.append(text.empty() ? "" : "; ").append(uid).append(" (").append(modality).append(" '").append(description).append("', ");
+    text.append(text.empty() ? "" : "; ")
+        .append(uid)
+        .append(" (")
+        .append(modality)
+        .append(" '")
+        .append(description)
+        .append("', ");
     text.append(std::to_string(files.size())).append(files.size() == 1 ? " file)" : " files)");
   }
   return text;
@@ -162,8 +174,9 @@ core::Result<VolumeFile> read_dicom_series(const std::string& path, const Volume
   std::sort(files.begin(), files.end());
 
   gdcm::Scanner scan;
-  for (const gdcm::Tag& t : {series_uid_tag, position_tag, orientation_tag, pixel_spacing_tag, rows_tag, columns_tag, slope_tag,
-                             intercept_tag, rescale_type_tag, modality_tag, description_tag, thickness_tag, tilt_tag, frames_tag})
+  for (const gdcm::Tag& t :
+       {series_uid_tag, position_tag, orientation_tag, pixel_spacing_tag, rows_tag, columns_tag, slope_tag,
+        intercept_tag, rescale_type_tag, modality_tag, description_tag, thickness_tag, tilt_tag, frames_tag})
     scan.AddTag(t);
   // One file is judged alone before its folder is scanned: a file that is not DICOM must not
   // be answered for by its neighbours (GDCM aborts on some files in /etc, for one).
@@ -183,9 +196,11 @@ core::Result<VolumeFile> read_dicom_series(const std::string& path, const Volume
     if (uid.empty()) uid = trimmed(scan.GetValue(key.c_str(), series_uid_tag));
   }
   if (uid.empty() && series.size() > 1)
-    return core::invalid(path, "holds " + std::to_string(series.size()) + " series; choose one by its UID: " + list_series(series, scan));
+    return core::invalid(path, "holds " + std::to_string(series.size()) +
+                                   " series; choose one by its UID: " + list_series(series, scan));
   if (uid.empty()) uid = series.begin()->first;
-  if (!series.count(uid)) return core::invalid(path, "holds no series with UID " + uid + "; it holds " + list_series(series, scan));
+  if (!series.count(uid))
+    return core::invalid(path, "holds no series with UID " + uid + "; it holds " + list_series(series, scan));
   const std::vector<std::string>& names = series[uid];
 
   // Geometry from the first slice; every other must agree (PS3.3 C.7.6.2: IOP, pixel spacing).
@@ -204,16 +219,21 @@ core::Result<VolumeFile> read_dicom_series(const std::string& path, const Volume
                               frames = numbers(value(frames_tag));
     if (position.size() != 3) return core::invalid(where, "has no usable Image Position (Patient) (0020,0032)");
     if (orientation.size() != 6) return core::invalid(where, "has no usable Image Orientation (Patient) (0020,0037)");
-    if (spacing.size() != 2 || spacing[0] <= 0 || spacing[1] <= 0) return core::invalid(where, "has no usable Pixel Spacing (0028,0030)");
+    if (spacing.size() != 2 || spacing[0] <= 0 || spacing[1] <= 0)
+      return core::invalid(where, "has no usable Pixel Spacing (0028,0030)");
     if (!tilt.empty() && std::abs(tilt[0]) > 1e-3)
-      return core::invalid(where, sentence("was acquired with the gantry tilted by %.2f degrees (0018,1120); resample the series to "
-                                    "untilted slices first (the overlay's geometry assumes none)", tilt[0]));
-    if (!frames.empty() && frames[0] > 1) return core::invalid(where, "holds several frames (multi-frame DICOM is not supported)");
+      return core::invalid(
+          where, sentence("was acquired with the gantry tilted by %.2f degrees (0018,1120); resample the series to "
+                          "untilted slices first (the overlay's geometry assumes none)",
+                          tilt[0]));
+    if (!frames.empty() && frames[0] > 1)
+      return core::invalid(where, "holds several frames (multi-frame DICOM is not supported)");
     if (slices.empty()) {
       first_orientation = orientation;
       g.row = Eigen::Vector3d(orientation[0], orientation[1], orientation[2]);
       g.column = Eigen::Vector3d(orientation[3], orientation[4], orientation[5]);
-      if (std::abs(g.row.norm() - 1) > 1e-3 || std::abs(g.column.norm() - 1) > 1e-3 || std::abs(g.row.dot(g.column)) > 1e-3)
+      if (std::abs(g.row.norm() - 1) > 1e-3 || std::abs(g.column.norm() - 1) > 1e-3 ||
+          std::abs(g.row.dot(g.column)) > 1e-3)
         return core::invalid(where, "has Image Orientation (Patient) whose row and column cosines are not orthonormal");
       g.row.normalize();
       g.column = (g.column - g.column.dot(g.row) * g.row).normalized();
@@ -227,10 +247,12 @@ core::Result<VolumeFile> read_dicom_series(const std::string& path, const Volume
     } else {
       for (int a = 0; a < 6; ++a)
         if (std::abs(orientation[a] - first_orientation[a]) > 1e-4)
-          return core::invalid(where, "is oriented differently from " + name_of(names.front()) + " (Image Orientation (Patient))");
+          return core::invalid(
+              where, "is oriented differently from " + name_of(names.front()) + " (Image Orientation (Patient))");
       if (std::abs(spacing[1] - g.spacing_i) > 1e-6 || std::abs(spacing[0] - g.spacing_j) > 1e-6)
         return core::invalid(where, "has a different Pixel Spacing from " + name_of(names.front()));
-      if (rows.empty() || columns.empty() || rows[0] != static_cast<double>(g.rows) || columns[0] != static_cast<double>(g.columns))
+      if (rows.empty() || columns.empty() || rows[0] != static_cast<double>(g.rows) ||
+          columns[0] != static_cast<double>(g.columns))
         return core::invalid(where, "has a different number of rows or columns from " + name_of(names.front()));
     }
     Slice s{name_of(f), f, Eigen::Vector3d(position[0], position[1], position[2])};
@@ -242,7 +264,8 @@ core::Result<VolumeFile> read_dicom_series(const std::string& path, const Volume
     slices.push_back(s);
   }
   if (g.rows == 0 || g.columns == 0) return core::invalid(path, "has slices without Rows or Columns");
-  std::sort(slices.begin(), slices.end(), [](const Slice& a, const Slice& b) { return a.along_normal < b.along_normal; });
+  std::sort(slices.begin(), slices.end(),
+            [](const Slice& a, const Slice& b) { return a.along_normal < b.along_normal; });
 
   // Spacing from positions: every step equal (within 1 % or 0.02 mm), no two slices at one place.
   double spacing_k = 0;
@@ -251,7 +274,8 @@ core::Result<VolumeFile> read_dicom_series(const std::string& path, const Volume
     warnings.push_back(sentence("one slice only: its spacing is taken from Slice Thickness (%.2f mm)", spacing_k));
   } else {
     std::vector<double> steps;
-    for (std::size_t k = 1; k < slices.size(); ++k) steps.push_back(slices[k].along_normal - slices[k - 1].along_normal);
+    for (std::size_t k = 1; k < slices.size(); ++k)
+      steps.push_back(slices[k].along_normal - slices[k - 1].along_normal);
     std::vector<double> sorted = steps;
     std::nth_element(sorted.begin(), sorted.begin() + static_cast<long>(sorted.size() / 2), sorted.end());
     spacing_k = sorted[sorted.size() / 2];
@@ -259,30 +283,35 @@ core::Result<VolumeFile> read_dicom_series(const std::string& path, const Volume
     for (std::size_t k = 0; k < steps.size(); ++k) {
       const std::string pair = slices[k].file + " and " + slices[k + 1].file;
       if (steps[k] < tolerance)
-        return core::invalid(path, sentence("holds two slices at the same position (%.2f mm along the normal): ", slices[k].along_normal) +
-                                pair + " (a duplicated slice)");
+        return core::invalid(path, sentence("holds two slices at the same position (%.2f mm along the normal): ",
+                                            slices[k].along_normal) +
+                                       pair + " (a duplicated slice)");
       const double ratio = steps[k] / spacing_k;
       if (std::abs(steps[k] - spacing_k) <= tolerance) continue;
       if (ratio > 1.5 && std::abs(ratio - std::round(ratio)) < 0.1)
-        return core::invalid(path, sentence("is missing %.0f slice(s) between ", std::round(ratio) - 1) + pair +
-                                sentence(" (%.2f mm apart, the series' spacing is %.2f mm)", steps[k], spacing_k));
+        return core::invalid(path,
+                             sentence("is missing %.0f slice(s) between ", std::round(ratio) - 1) + pair +
+                                 sentence(" (%.2f mm apart, the series' spacing is %.2f mm)", steps[k], spacing_k));
       return core::invalid(path, "has non-uniform slice spacing: " + pair +
-                              sentence(" are %.3f mm apart, the others %.3f mm", steps[k], spacing_k));
+                                     sentence(" are %.3f mm apart, the others %.3f mm", steps[k], spacing_k));
     }
     // Positions that step sideways as well as along the normal: a tilted gantry or a sheared stack.
     for (const Slice& s : slices) {
       const Eigen::Vector3d d = s.position - slices.front().position;
       const double sideways = (d - d.dot(g.normal) * g.normal).norm();
       if (sideways > 0.05)
-        return core::invalid(path, sentence("has slices that step sideways (%.2f mm by ", sideways) + s.file +
-                                sentence(", %.2f degrees off the normal): a tilted gantry or a sheared stack, which the overlay's "
-                                         "geometry does not support",
-                                         std::atan2(sideways, std::abs(d.dot(g.normal))) * 180 / std::numbers::pi));
+        return core::invalid(
+            path,
+            sentence("has slices that step sideways (%.2f mm by ", sideways) + s.file +
+                sentence(", %.2f degrees off the normal): a tilted gantry or a sheared stack, which the overlay's "
+                         "geometry does not support",
+                         std::atan2(sideways, std::abs(d.dot(g.normal))) * 180 / std::numbers::pi));
     }
     if (first_thickness > 0 && std::abs(first_thickness - spacing_k) > tolerance)
-      warnings.push_back(sentence("the slices are %.2f mm apart (from their positions) but %.2f mm thick; the spacing is taken "
-                                  "from the positions",
-                                  spacing_k, first_thickness));
+      warnings.push_back(
+          sentence("the slices are %.2f mm apart (from their positions) but %.2f mm thick; the spacing is taken "
+                   "from the positions",
+                   spacing_k, first_thickness));
   }
 
   VolumeFile out;
@@ -293,10 +322,12 @@ core::Result<VolumeFile> read_dicom_series(const std::string& path, const Volume
   geometry.origin_mm = slices.front().position;
   geometry.direction << g.row, g.column, g.normal;
 
-  if (const auto why = geometry.invalid()) return core::invalid(path, *why);  // before allocating what the headers claim
+  if (const auto why = geometry.invalid())
+    return core::invalid(path, *why);  // before allocating what the headers claim
   gdcm::ImageReader first;
   first.SetFileName(slices.front().path.c_str());
-  if (!first.Read()) return core::invalid(slices.front().path.string(), "its pixel data cannot be read (truncated or corrupt)");
+  if (!first.Read())
+    return core::invalid(slices.front().path.string(), "its pixel data cannot be read (truncated or corrupt)");
   const gdcm::PixelFormat format = first.GetImage().GetPixelFormat();
   if (format.GetBitsAllocated() != 8 && format.GetBitsAllocated() != 16 && format.GetBitsAllocated() != 32)
     return core::invalid(slices.front().path.string(), "has pixels of an unsupported size");

@@ -35,7 +35,9 @@ class Writer {
     return true;
   }
   template <class T>
-  bool value(const T& v) { return bytes(&v, sizeof v); }
+  bool value(const T& v) {
+    return bytes(&v, sizeof v);
+  }
   bool block(const void* p, std::uint64_t n) { return value(n) && bytes(p, n); }
   bool text(const std::string& s) { return block(s.data(), s.size()); }
 
@@ -60,7 +62,9 @@ class Reader {
     return true;
   }
   template <class T>
-  bool value(T& v) { return bytes(&v, sizeof v); }
+  bool value(T& v) {
+    return bytes(&v, sizeof v);
+  }
   template <class Container>
   bool block(Container& c, std::uint64_t limit) {
     std::uint64_t n = 0;
@@ -74,9 +78,11 @@ class Reader {
  private:
   bool wait_readable() {
     for (;;) {
-      const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline_ - std::chrono::steady_clock::now());
+      const auto left =
+          std::chrono::duration_cast<std::chrono::milliseconds>(deadline_ - std::chrono::steady_clock::now());
       pollfd p{fd_, POLLIN, 0};
-      const int ready = left.count() > 0 ? ::poll(&p, 1, static_cast<int>(std::min<long long>(left.count(), 1 << 30))) : 0;
+      const int ready =
+          left.count() > 0 ? ::poll(&p, 1, static_cast<int>(std::min<long long>(left.count(), 1 << 30))) : 0;
       if (ready > 0) return true;
       if (ready < 0 && errno == EINTR) continue;
       expired_ = ready == 0;
@@ -92,9 +98,9 @@ bool send(Writer& w, const core::Result<VolumeFile>& r) {
   if (!r) return w.value(char{0}) && w.value(r.error().kind) && w.text(r.error().message);
   const VolumeFile& f = r.value();
   const core::VolumeGeometry& g = f.volume.geometry;
-  bool ok = w.value(char{1}) && w.value(g.size) && w.value(g.spacing_mm) && w.value(g.origin_mm) && w.value(g.direction) &&
-            w.value(f.volume.type) && w.text(f.volume.units) && w.text(f.format) && w.text(f.description) &&
-            w.value(static_cast<std::uint64_t>(f.warnings.size()));
+  bool ok = w.value(char{1}) && w.value(g.size) && w.value(g.spacing_mm) && w.value(g.origin_mm) &&
+            w.value(g.direction) && w.value(f.volume.type) && w.text(f.volume.units) && w.text(f.format) &&
+            w.text(f.description) && w.value(static_cast<std::uint64_t>(f.warnings.size()));
   for (const auto& warning : f.warnings) ok = ok && w.text(warning);
   return ok && w.block(f.volume.data.data(), f.volume.data.size());
 }
@@ -110,8 +116,9 @@ std::optional<core::Result<VolumeFile>> receive(Reader& r) {
   VolumeFile f;
   core::VolumeGeometry& g = f.volume.geometry;
   std::uint64_t warnings = 0;
-  if (!r.value(g.size) || !r.value(g.spacing_mm) || !r.value(g.origin_mm) || !r.value(g.direction) || !r.value(f.volume.type) ||
-      !r.text(f.volume.units) || !r.text(f.format) || !r.text(f.description) || !r.value(warnings) || warnings > 1000)
+  if (!r.value(g.size) || !r.value(g.spacing_mm) || !r.value(g.origin_mm) || !r.value(g.direction) ||
+      !r.value(f.volume.type) || !r.text(f.volume.units) || !r.text(f.format) || !r.text(f.description) ||
+      !r.value(warnings) || warnings > 1000)
     return std::nullopt;
   f.warnings.resize(warnings);
   for (auto& warning : f.warnings)
@@ -124,7 +131,8 @@ std::optional<core::Result<VolumeFile>> receive(Reader& r) {
 
 core::Result<VolumeFile> read_in_child(const std::string& path, const std::function<core::Result<VolumeFile>()>& read,
                                        double time_limit_s) {
-  if (!(time_limit_s > 0) || !std::isfinite(time_limit_s)) return core::invalid(path, "cannot be read: the read's time limit must be positive");
+  if (!(time_limit_s > 0) || !std::isfinite(time_limit_s))
+    return core::invalid(path, "cannot be read: the read's time limit must be positive");
   int fds[2];
   if (::pipe(fds) != 0) return core::invalid(path, std::string("cannot be read: pipe: ") + std::strerror(errno));
   const pid_t child = ::fork();
@@ -148,8 +156,8 @@ core::Result<VolumeFile> read_in_child(const std::string& path, const std::funct
     ::_exit(sent ? 0 : 1);  // no destructors, no atexit: the parent owns those
   }
   ::close(fds[1]);
-  Reader r(fds[0], std::chrono::steady_clock::now() +
-                      std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(time_limit_s)));
+  Reader r(fds[0], std::chrono::steady_clock::now() + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                                                          std::chrono::duration<double>(time_limit_s)));
   std::optional<core::Result<VolumeFile>> result = receive(r);
   ::close(fds[0]);
   if (r.expired()) ::kill(child, SIGKILL);
@@ -157,11 +165,13 @@ core::Result<VolumeFile> read_in_child(const std::string& path, const std::funct
   while (::waitpid(child, &status, 0) < 0 && errno == EINTR) {
   }
   if (r.expired())
-    return core::invalid(path, core::sentence("is probably corrupt: reading it took longer than %g s and was given up (a corrupt "
-                                       "length makes the format library allocate gigabytes)",
-                                       time_limit_s));
+    return core::invalid(
+        path, core::sentence("is probably corrupt: reading it took longer than %g s and was given up (a corrupt "
+                             "length makes the format library allocate gigabytes)",
+                             time_limit_s));
   if (WIFSIGNALED(status))
-    return core::invalid(path, "is corrupt: the format library reading it stopped (" + std::string(strsignal(WTERMSIG(status))) + ")");
+    return core::invalid(
+        path, "is corrupt: the format library reading it stopped (" + std::string(strsignal(WTERMSIG(status))) + ")");
   if (!result) return core::invalid(path, "cannot be read: the reader's result did not arrive");
   return std::move(*result);
 }

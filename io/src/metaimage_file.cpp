@@ -55,16 +55,20 @@ bool read_whole(MetaImage& image, const std::string& path, std::vector<std::byte
 
 core::Result<VolumeFile> read_metaimage(const std::string& path) {
   MetaImage image;
-  if (!image.Read(path.c_str(), false)) return core::invalid(path, "is not a readable MetaImage header");  // the header alone first
+  if (!image.Read(path.c_str(), false))
+    return core::invalid(path, "is not a readable MetaImage header");  // the header alone first
   VolumeFile out;
   out.format = "MetaImage";
   const int dims = image.NDims();
   if (dims < 2 || dims > 4 || (dims == 4 && image.DimSize(3) != 1))
     return core::invalid(path, "has " + std::to_string(dims) + " axes; a volume has 3");
   if (image.ElementNumberOfChannels() != 1)
-    return core::invalid(path, "has " + std::to_string(image.ElementNumberOfChannels()) + " values per voxel; a volume has one");
+    return core::invalid(
+        path, "has " + std::to_string(image.ElementNumberOfChannels()) + " values per voxel; a volume has one");
   const std::optional<core::VoxelType> type = voxel_type(image.ElementType());
-  if (!type) return core::invalid(path, "holds voxels of a type lapnav does not read (only 8-, 16- and 32-bit integers and 32-bit floats)");
+  if (!type)
+    return core::invalid(
+        path, "holds voxels of a type lapnav does not read (only 8-, 16- and 32-bit integers and 32-bit floats)");
   core::VolumeGeometry g;
   g.size = {1, 1, 1};
   const int axes = std::min(dims, 3);

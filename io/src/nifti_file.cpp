@@ -51,7 +51,8 @@ int datatype_of(core::VoxelType t) {
 template <class T>
 void rescale_into(const void* source, std::span<float> out, double slope, double intercept) {
   const T* s = static_cast<const T*>(source);
-  for (std::size_t i = 0; i < out.size(); ++i) out[i] = static_cast<float>(slope * static_cast<double>(s[i]) + intercept);
+  for (std::size_t i = 0; i < out.size(); ++i)
+    out[i] = static_cast<float>(slope * static_cast<double>(s[i]) + intercept);
 }
 
 void rescale(const nifti_image& n, std::span<float> out, double slope, double intercept) {
@@ -72,7 +73,8 @@ void rescale(const nifti_image& n, std::span<float> out, double slope, double in
 // vox_offset plus the voxel bytes; for gzip, the uncompressed size its trailer records (RFC
 // 1952: ISIZE, little-endian, mod 2^32).
 bool whole_on_disk(const nifti_image& n) {
-  const std::uint64_t needed = static_cast<std::uint64_t>(n.iname_offset) + n.nvox * static_cast<std::uint64_t>(n.nbyper);
+  const std::uint64_t needed =
+      static_cast<std::uint64_t>(n.iname_offset) + n.nvox * static_cast<std::uint64_t>(n.nbyper);
   std::error_code ec;
   const std::uint64_t size = std::filesystem::file_size(n.iname, ec);
   if (ec) return false;
@@ -81,7 +83,8 @@ bool whole_on_disk(const nifti_image& n) {
   unsigned char trailer[4] = {};
   in.seekg(-4, std::ios::end);
   in.read(reinterpret_cast<char*>(trailer), 4);
-  const std::uint32_t isize = trailer[0] | trailer[1] << 8 | trailer[2] << 16 | static_cast<std::uint32_t>(trailer[3]) << 24;
+  const std::uint32_t isize =
+      trailer[0] | trailer[1] << 8 | trailer[2] << 16 | static_cast<std::uint32_t>(trailer[3]) << 24;
   return in.gcount() == 4 && isize == static_cast<std::uint32_t>(needed);
 }
 
@@ -94,9 +97,14 @@ core::Result<VolumeFile> read_nifti(const std::string& path) {
   nifti_image& n = *nifti;
   if (n.ndim < 2 || n.ndim > 7) return core::invalid(path, "has " + std::to_string(n.ndim) + " axes; a volume has 3");
   for (int a = 4; a <= n.ndim; ++a)
-    if (n.dim[a] != 1) return core::invalid(path, "has " + std::to_string(n.ndim) + " axes; a volume has 3 (time series and vectors are not supported)");
+    if (n.dim[a] != 1)
+      return core::invalid(
+          path, "has " + std::to_string(n.ndim) + " axes; a volume has 3 (time series and vectors are not supported)");
   const std::optional<core::VoxelType> stored = voxel_type(n.datatype);
-  if (!stored) return core::invalid(path, std::string("holds ").append(nifti_datatype_string(n.datatype)).append(" voxels, which lapnav does not read"));
+  if (!stored)
+    return core::invalid(
+        path,
+        std::string("holds ").append(nifti_datatype_string(n.datatype)).append(" voxels, which lapnav does not read"));
   VolumeFile out;
   out.format = "NIfTI";
   core::VolumeGeometry g;
@@ -127,7 +135,8 @@ core::Result<VolumeFile> read_nifti(const std::string& path) {
     rescale(n, out.volume.voxels<float>(), rescaled ? n.scl_slope : 1, rescaled ? n.scl_inter : 0);
   } else {
     out.volume = core::Volume::zeros(g, *stored);
-    if (n.nvox * static_cast<std::size_t>(n.nbyper) != out.volume.data.size()) return core::invalid(path, "holds a different number of voxels from its sizes");
+    if (n.nvox * static_cast<std::size_t>(n.nbyper) != out.volume.data.size())
+      return core::invalid(path, "holds a different number of voxels from its sizes");
     std::memcpy(out.volume.data.data(), n.data, out.volume.data.size());
   }
   return out;
@@ -136,7 +145,8 @@ core::Result<VolumeFile> read_nifti(const std::string& path) {
 core::Status write_nifti(const std::string& path, const core::Volume& volume) {
   nifti_set_debug_level(0);
   const core::VolumeGeometry& g = volume.geometry;
-  const int dims[8] = {3, static_cast<int>(g.size[0]), static_cast<int>(g.size[1]), static_cast<int>(g.size[2]), 1, 1, 1, 1};
+  const int dims[8] = {
+      3, static_cast<int>(g.size[0]), static_cast<int>(g.size[1]), static_cast<int>(g.size[2]), 1, 1, 1, 1};
   NiftiPointer nifti(nifti_make_new_nim(dims, datatype_of(volume.type), 0), nifti_image_free);
   if (!nifti) return core::invalid(path, "cannot be written as NIfTI");
   nifti_image& n = *nifti;
@@ -147,13 +157,14 @@ core::Status write_nifti(const std::string& path, const core::Volume& volume) {
   n.sform_code = n.qform_code = NIFTI_XFORM_SCANNER_ANAT;
   n.qto_xyz = n.sto_xyz;
   float dx = 0, dy = 0, dz = 0;
-  nifti_mat44_to_quatern(n.sto_xyz, &n.quatern_b, &n.quatern_c, &n.quatern_d, &n.qoffset_x, &n.qoffset_y, &n.qoffset_z, &dx, &dy, &dz,
-                         &n.qfac);
+  nifti_mat44_to_quatern(n.sto_xyz, &n.quatern_b, &n.quatern_c, &n.quatern_d, &n.qoffset_x, &n.qoffset_y, &n.qoffset_z,
+                         &dx, &dy, &dz, &n.qfac);
   n.dx = n.pixdim[1] = static_cast<float>(g.spacing_mm[0]);
   n.dy = n.pixdim[2] = static_cast<float>(g.spacing_mm[1]);
   n.dz = n.pixdim[3] = static_cast<float>(g.spacing_mm[2]);
   n.xyz_units = NIFTI_UNITS_MM;
-  if (nifti_set_filenames(&n, path.c_str(), 0, 1)) return core::invalid(path, "is not a NIfTI file name (.nii or .nii.gz)");
+  if (nifti_set_filenames(&n, path.c_str(), 0, 1))
+    return core::invalid(path, "is not a NIfTI file name (.nii or .nii.gz)");
   n.data = const_cast<std::byte*>(volume.data.data());
   nifti_image_write(&n);  // says nothing of failure: the header is read back instead
   n.data = nullptr;       // the voxels stay the volume's

@@ -26,7 +26,8 @@ std::string nrrd_error() {
   const std::size_t line = all.rfind('\n');
   std::string last = line == std::string::npos ? all : all.substr(line + 1);
   // "[nrrd] _nrrdReadNrrdParseField: what" -> "what"
-  if (const std::size_t name = last.find(": "); last.starts_with("[") && name != std::string::npos) last = last.substr(name + 2);
+  if (const std::size_t name = last.find(": "); last.starts_with("[") && name != std::string::npos)
+    last = last.substr(name + 2);
   return last;
 }
 
@@ -59,7 +60,6 @@ std::optional<core::VoxelType> voxel_type(int nrrd_type, std::vector<std::string
   }
 }
 
-
 using NrrdPointer = std::unique_ptr<Nrrd, Nrrd* (*)(Nrrd*)>;
 
 core::Result<NrrdPointer> load(const std::string& path, bool header_only) {
@@ -88,16 +88,20 @@ core::Result<VolumeFile> read_nrrd(const std::string& path) {
   VolumeFile out;
   out.format = "NRRD";
   if (n.dim != 3 && n.dim != 2)
-    return core::invalid(path, "has " + std::to_string(n.dim) + " axes; a volume has 3 (vector, colour or time axes are not supported)");
+    return core::invalid(
+        path, "has " + std::to_string(n.dim) + " axes; a volume has 3 (vector, colour or time axes are not supported)");
   const std::optional<core::VoxelType> type = voxel_type(n.type, out.warnings);
-  if (!type) return core::invalid(path, std::string("holds ").append(airEnumStr(nrrdType, n.type)).append(" voxels, which lapnav does not read"));
+  if (!type)
+    return core::invalid(
+        path, std::string("holds ").append(airEnumStr(nrrdType, n.type)).append(" voxels, which lapnav does not read"));
 
   core::VolumeGeometry g;
   g.size = {1, 1, 1};
   const bool anatomical = n.space == nrrdSpaceLeftPosteriorSuperior || n.space == nrrdSpaceRightAnteriorSuperior ||
                           n.space == nrrdSpaceLeftAnteriorSuperior || n.space == nrrdSpaceScannerXYZ;
   if (n.space != nrrdSpaceUnknown && !anatomical && n.spaceDim != 3)
-    return core::invalid(path, std::string("is in the space '").append(airEnumStr(nrrdSpace, n.space)).append("', which is not 3D"));
+    return core::invalid(
+        path, std::string("is in the space '").append(airEnumStr(nrrdSpace, n.space)).append("', which is not 3D"));
   bool warned_no_directions = false;
   for (unsigned a = 0; a < n.dim; ++a) {
     g.size[a] = n.axis[a].size;
@@ -109,28 +113,32 @@ core::Result<VolumeFile> read_nrrd(const std::string& path) {
         break;
       case nrrdSpacingStatusScalarWithSpace:
         if (!warned_no_directions)
-          out.warnings.push_back(std::string("it gives 'spacings' with the space '").append(airEnumStr(nrrdSpace, n.space))
-                                     .append("' but no 'space directions': the axes are taken as L, P, S and the origin as 0"));
+          out.warnings.push_back(
+              std::string("it gives 'spacings' with the space '")
+                  .append(airEnumStr(nrrdSpace, n.space))
+                  .append("' but no 'space directions': the axes are taken as L, P, S and the origin as 0"));
         warned_no_directions = true;
         [[fallthrough]];
-      case nrrdSpacingStatusScalarNoSpace:
-        g.spacing_mm[a] = spacing;
-        break;
+      case nrrdSpacingStatusScalarNoSpace: g.spacing_mm[a] = spacing; break;
       default:
-        return core::invalid(path, "axis " + std::to_string(a) + " has neither 'space directions' nor 'spacings': the voxel size is unknown");
+        return core::invalid(path, "axis " + std::to_string(a) +
+                                       " has neither 'space directions' nor 'spacings': the voxel size is unknown");
     }
   }
   if (n.dim == 2) out.warnings.push_back("it is 2D: read as one slice 1 mm thick");
   if (n.spaceDim == 3) {
     double origin[NRRD_SPACE_DIM_MAX];
-    if (nrrdSpaceOriginGet(&n, origin) == 3 && std::isfinite(origin[0])) g.origin_mm = Eigen::Vector3d(origin[0], origin[1], origin[2]);
+    if (nrrdSpaceOriginGet(&n, origin) == 3 && std::isfinite(origin[0]))
+      g.origin_mm = Eigen::Vector3d(origin[0], origin[1], origin[2]);
   }
   if (n.space == nrrdSpaceRightAnteriorSuperior || n.space == nrrdSpaceLeftAnteriorSuperior) {
     const Eigen::Vector3d flip(n.space == nrrdSpaceRightAnteriorSuperior ? -1 : 1, -1, 1);
     g.origin_mm = flip.asDiagonal() * g.origin_mm;
     g.direction = flip.asDiagonal() * g.direction;
   } else if (n.space != nrrdSpaceUnknown && !anatomical && n.spaceDim == 3 && !warned_no_directions) {
-    out.warnings.push_back(std::string("its space '").append(airEnumStr(nrrdSpace, n.space)).append("' names no patient axes: taken as LPS"));
+    out.warnings.push_back(std::string("its space '")
+                               .append(airEnumStr(nrrdSpace, n.space))
+                               .append("' names no patient axes: taken as LPS"));
   }
   out.volume = core::Volume::zeros(g, *type);
   const std::size_t count = nrrdElementNumber(&n);
@@ -163,7 +171,8 @@ core::Status write_nrrd(const std::string& path, const core::Volume& volume) {
   }
   const std::unique_ptr<NrrdIoState, NrrdIoState* (*)(NrrdIoState*)> io(nrrdIoStateNew(), nrrdIoStateNix);
   nrrdIoStateEncodingSet(io.get(), nrrdEncodingRaw);
-  if (nrrdSave(path.c_str(), nrrd.get(), io.get())) return core::invalid(path, "cannot be written as NRRD: " + nrrd_error());
+  if (nrrdSave(path.c_str(), nrrd.get(), io.get()))
+    return core::invalid(path, "cannot be written as NRRD: " + nrrd_error());
   return {};
 }
 

@@ -6,7 +6,8 @@
 
 namespace lapnav::io {
 
-core::Status write_png_rgb(const std::string& path, std::uint32_t w, std::uint32_t h, std::span<const std::uint8_t> rgb) {
+core::Status write_png_rgb(const std::string& path, std::uint32_t w, std::uint32_t h,
+                           std::span<const std::uint8_t> rgb) {
   if (rgb.size() < static_cast<std::size_t>(w) * h * 3)
     return core::invalid(path + ": image data shorter than " + std::to_string(w) + "x" + std::to_string(h) + " RGB");
   png_image image;

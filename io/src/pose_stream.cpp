@@ -36,15 +36,15 @@ void PoseStreamWriter::write(const core::ToolSample& s) {
   const std::string_view status = core::to_string(s.status);
   if (format_ == PoseStreamFormat::csv) {
     std::fprintf(out_, "%lld,%s,%.*s,%s,%s,%s,%s,%s,%s,%s,%s,%u\n", static_cast<long long>(s.t_sample_ns),
-                 s.tool.data(), static_cast<int>(status.size()), status.data(), f[0].data(), f[1].data(),
-                 f[2].data(), f[3].data(), f[4].data(), f[5].data(), f[6].data(), f[7].data(), s.device_frame);
+                 s.tool.data(), static_cast<int>(status.size()), status.data(), f[0].data(), f[1].data(), f[2].data(),
+                 f[3].data(), f[4].data(), f[5].data(), f[6].data(), f[7].data(), s.device_frame);
   } else {
     std::fprintf(out_,
                  "{\"t_ns\":%lld,\"tool\":\"%s\",\"status\":\"%.*s\",\"x_mm\":%s,\"y_mm\":%s,\"z_mm\":%s,"
                  "\"qw\":%s,\"qx\":%s,\"qy\":%s,\"qz\":%s,\"quality\":%s,\"frame\":%u}\n",
-                 static_cast<long long>(s.t_sample_ns), s.tool.data(), static_cast<int>(status.size()),
-                 status.data(), f[0].data(), f[1].data(), f[2].data(), f[3].data(), f[4].data(), f[5].data(),
-                 f[6].data(), f[7].data(), s.device_frame);
+                 static_cast<long long>(s.t_sample_ns), s.tool.data(), static_cast<int>(status.size()), status.data(),
+                 f[0].data(), f[1].data(), f[2].data(), f[3].data(), f[4].data(), f[5].data(), f[6].data(), f[7].data(),
+                 s.device_frame);
   }
 }
 

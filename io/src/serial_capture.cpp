@@ -77,7 +77,7 @@ core::Result<SerialCapture> read_serial_capture(const std::filesystem::path& pat
           bytes.push_back('\\');
           i += 2;
         } else if (s[i] == '\\' && i + 3 < s.size() && s[i + 1] == 'x' && hex_digit(s[i + 2]) >= 0 &&
-            hex_digit(s[i + 3]) >= 0) {
+                   hex_digit(s[i + 3]) >= 0) {
           bytes.push_back(static_cast<std::uint8_t>(hex_digit(s[i + 2]) * 16 + hex_digit(s[i + 3])));
           i += 4;
         } else {
@@ -89,8 +89,8 @@ core::Result<SerialCapture> read_serial_capture(const std::filesystem::path& pat
     }
     if (bytes.size() != m.length) {
       std::ostringstream os;
-      os << path.filename().string() << ": entry " << m.number << (m.is_command ? " command" : " receive")
-         << " logs " << m.length << " bytes but holds " << bytes.size();
+      os << path.filename().string() << ": entry " << m.number << (m.is_command ? " command" : " receive") << " logs "
+         << m.length << " bytes but holds " << bytes.size();
       cap.length_mismatches.push_back(os.str());
     }
     if (m.is_command || cap.exchanges.empty() || cap.exchanges.back().number != m.number)

@@ -6,13 +6,12 @@
 #include <filesystem>
 #include <new>
 
-#include "lapnav/io/dicom_series.hpp"
 #include "isolated_read.hpp"
+#include "lapnav/io/dicom_series.hpp"
 #include "volume_formats.hpp"
 
 namespace lapnav::io {
 namespace {
-
 
 // "NRRD", "NIfTI", "MetaImage" from the file name, or empty.
 std::string format_of(const std::string& path) {
@@ -36,7 +35,8 @@ core::Status check(const std::string& path, const core::Volume& v) {
       if (!std::isfinite(voxels[i])) {
         const std::size_t ni = v.geometry.size[0], nj = v.geometry.size[1];
         return core::invalid(path, "voxel (" + std::to_string(i % ni) + ", " + std::to_string(i / ni % nj) + ", " +
-                                std::to_string(i / (ni * nj)) + ") is " + (std::isnan(voxels[i]) ? "not a number" : "infinite"));
+                                       std::to_string(i / (ni * nj)) + ") is " +
+                                       (std::isnan(voxels[i]) ? "not a number" : "infinite"));
       }
   }
   return {};
@@ -62,10 +62,13 @@ core::Result<VolumeFile> read_volume(const std::string& path, const VolumeReadOp
       return core::invalid(path, std::string("cannot be read: ") + e.what());
     }
   };
-  core::Result<VolumeFile> read = options.in_child ? detail::read_in_child(path, read_format, options.time_limit_s) : read_format();
+  core::Result<VolumeFile> read =
+      options.in_child ? detail::read_in_child(path, read_format, options.time_limit_s) : read_format();
   if (!read) {
-    if (format.empty() && !std::filesystem::is_directory(path, ec) && read.error().message == path + ": is not a DICOM file")
-      return core::invalid(path, "is not a volume lapnav reads (a DICOM folder or file, .nrrd, .nhdr, .nii, .nii.gz, .mhd, .mha)");
+    if (format.empty() && !std::filesystem::is_directory(path, ec) &&
+        read.error().message == path + ": is not a DICOM file")
+      return core::invalid(
+          path, "is not a volume lapnav reads (a DICOM folder or file, .nrrd, .nhdr, .nii, .nii.gz, .mhd, .mha)");
     return read;
   }
   if (const core::Status s = check(path, read.value().volume); !s) return s.error();
@@ -74,9 +77,10 @@ core::Result<VolumeFile> read_volume(const std::string& path, const VolumeReadOp
 
 core::Status write_volume(const std::string& path, const core::Volume& volume) {
   const std::string format = format_of(path);
-  if (format.empty()) return core::invalid(path, "names no volume format lapnav writes (.nrrd, .nhdr, .nii, .nii.gz, .mhd, .mha)");
+  if (format.empty())
+    return core::invalid(path, "names no volume format lapnav writes (.nrrd, .nhdr, .nii, .nii.gz, .mhd, .mha)");
   if (const auto why = volume.geometry.invalid()) return core::invalid(path, "cannot be written: " + *why);
-  return format == "NRRD" ? detail::write_nrrd(path, volume)
+  return format == "NRRD"    ? detail::write_nrrd(path, volume)
          : format == "NIfTI" ? detail::write_nifti(path, volume)
                              : detail::write_metaimage(path, volume);
 }

@@ -16,7 +16,8 @@ Eigen::Matrix4d gl_projection(const core::CameraModel& c, double near_mm, double
   return p;
 }
 
-Eigen::Matrix4d gl_ct_to_clip(const core::CameraModel& camera, const core::Pose& T_camera_ct, double near_mm, double far_mm) {
+Eigen::Matrix4d gl_ct_to_clip(const core::CameraModel& camera, const core::Pose& T_camera_ct, double near_mm,
+                              double far_mm) {
   return gl_projection(camera, near_mm, far_mm) * T_camera_ct.matrix();
 }
 

@@ -53,22 +53,25 @@ core::Result<std::unique_ptr<EglContext>> EglContext::create_headless() {
   if (surfaceless) {
     const auto get_platform_display =
         reinterpret_cast<PFNEGLGETPLATFORMDISPLAYEXTPROC>(eglGetProcAddress("eglGetPlatformDisplayEXT"));
-    if (get_platform_display) c->display_ = get_platform_display(EGL_PLATFORM_SURFACELESS_MESA, EGL_DEFAULT_DISPLAY, nullptr);
+    if (get_platform_display)
+      c->display_ = get_platform_display(EGL_PLATFORM_SURFACELESS_MESA, EGL_DEFAULT_DISPLAY, nullptr);
   } else {
     c->display_ = eglGetDisplay(EGL_DEFAULT_DISPLAY);
   }
-  if (c->display_ == EGL_NO_DISPLAY) return detail::egl_error(surfaceless ? "no surfaceless display" : "no default display");
+  if (c->display_ == EGL_NO_DISPLAY)
+    return detail::egl_error(surfaceless ? "no surfaceless display" : "no default display");
   if (!detail::initialise_display(c->display_)) {
     c->display_ = EGL_NO_DISPLAY;
     return detail::egl_error("the display does not initialise");
   }
   if (!eglBindAPI(EGL_OPENGL_ES_API)) return detail::egl_error("no OpenGL ES API");
-  const EGLint config_attributes[] = {EGL_RENDERABLE_TYPE, EGL_OPENGL_ES3_BIT, EGL_SURFACE_TYPE, surfaceless ? 0 : EGL_PBUFFER_BIT,
-                                      EGL_NONE};
+  const EGLint config_attributes[] = {EGL_RENDERABLE_TYPE, EGL_OPENGL_ES3_BIT, EGL_SURFACE_TYPE,
+                                      surfaceless ? 0 : EGL_PBUFFER_BIT, EGL_NONE};
   EGLConfig config = nullptr;
   EGLint configs = 0;
   eglChooseConfig(c->display_, config_attributes, &config, 1, &configs);
-  const bool no_config = detail::has_extension(eglQueryString(c->display_, EGL_EXTENSIONS), "EGL_KHR_no_config_context");
+  const bool no_config =
+      detail::has_extension(eglQueryString(c->display_, EGL_EXTENSIONS), "EGL_KHR_no_config_context");
   if (configs == 0 && !(surfaceless && no_config)) return detail::egl_error("no GL ES 3 configuration");
   const EGLint context_attributes[] = {EGL_CONTEXT_MAJOR_VERSION, 3, EGL_CONTEXT_MINOR_VERSION, 0, EGL_NONE};
   c->context_ = eglCreateContext(c->display_, configs ? config : EGL_NO_CONFIG_KHR, EGL_NO_CONTEXT, context_attributes);
@@ -78,7 +81,8 @@ core::Result<std::unique_ptr<EglContext>> EglContext::create_headless() {
     c->surface_ = eglCreatePbufferSurface(c->display_, config, pbuffer);
     if (c->surface_ == EGL_NO_SURFACE) return detail::egl_error("no pbuffer surface");
   }
-  if (!eglMakeCurrent(c->display_, c->surface_, c->surface_, c->context_)) return detail::egl_error("the context cannot be made current");
+  if (!eglMakeCurrent(c->display_, c->surface_, c->surface_, c->context_))
+    return detail::egl_error("the context cannot be made current");
   c->description_ = std::string(surfaceless ? "EGL surfaceless, " : "EGL pbuffer, ") +
                     reinterpret_cast<const char*>(glGetString(GL_RENDERER)) + ", " +
                     reinterpret_cast<const char*>(glGetString(GL_VERSION));
@@ -89,7 +93,8 @@ bool EglContext::make_current() const { return eglMakeCurrent(display_, surface_
 
 core::Status EglContext::present() {
   if (x_window_ == 0) return core::invalid("EGL: a headless context has no window to present");
-  if (!eglSwapBuffers(display_, surface_)) return detail::egl_error("the window's frame was not shown (eglSwapBuffers)");
+  if (!eglSwapBuffers(display_, surface_))
+    return detail::egl_error("the window's frame was not shown (eglSwapBuffers)");
   return {};
 }
 

@@ -9,7 +9,8 @@ namespace lapnav::render {
 BlockVoxels block_voxels_along(const core::VolumeGeometry& g, double block_mm) {
   BlockVoxels b{};
   for (std::size_t a = 0; a < 3; ++a)
-    b[a] = static_cast<std::size_t>(std::lround(std::clamp(block_mm / g.spacing_mm[static_cast<int>(a)], 1.0, static_cast<double>(g.size[a]))));
+    b[a] = static_cast<std::size_t>(
+        std::lround(std::clamp(block_mm / g.spacing_mm[static_cast<int>(a)], 1.0, static_cast<double>(g.size[a]))));
   return b;
 }
 
@@ -26,7 +27,8 @@ struct Range {
   std::vector<float> lo, hi;
   std::array<std::size_t, 3> size;
 };
-Range reduce_axis(const float* lo, const float* hi, const std::array<std::size_t, 3>& size, std::size_t axis, std::size_t per_block) {
+Range reduce_axis(const float* lo, const float* hi, const std::array<std::size_t, 3>& size, std::size_t axis,
+                  std::size_t per_block) {
   Range out;
   out.size = size;
   out.size[axis] = (size[axis] + per_block - 1) / per_block;
@@ -39,7 +41,8 @@ Range reduce_axis(const float* lo, const float* hi, const std::array<std::size_t
     for (c[1] = 0; c[1] < out.size[1]; ++c[1])
       for (c[0] = 0; c[0] < out.size[0]; ++c[0], ++to) {
         const std::size_t b = c[axis];
-        const std::size_t first = b * per_block > 0 ? b * per_block - 1 : 0, last = std::min(size[axis] - 1, (b + 1) * per_block);
+        const std::size_t first = b * per_block > 0 ? b * per_block - 1 : 0,
+                          last = std::min(size[axis] - 1, (b + 1) * per_block);
         std::size_t from = first * stride[axis];
         for (std::size_t a = 0; a < 3; ++a)
           if (a != axis) from += c[a] * stride[a];
@@ -56,8 +59,8 @@ Range reduce_axis(const float* lo, const float* hi, const std::array<std::size_t
 
 }  // namespace
 
-std::vector<std::uint8_t> block_occupancy(const std::vector<float>& values, const core::VolumeGeometry& g, const TransferFunction& tf,
-                                          const BlockVoxels& b) {
+std::vector<std::uint8_t> block_occupancy(const std::vector<float>& values, const core::VolumeGeometry& g,
+                                          const TransferFunction& tf, const BlockVoxels& b) {
   // Slice by slice along i and j (the slices' buffers reused: a fresh one the volume's size
   // costs more in page faults than the work), then along k.
   const std::array<std::size_t, 3> slice{g.size[0], g.size[1], 1};
@@ -76,10 +79,13 @@ std::vector<std::uint8_t> block_occupancy(const std::vector<float>& values, cons
   r = reduce_axis(r.lo.data(), r.hi.data(), r.size, 2, b[2]);
   const std::size_t entries = tf.colour_sigma.size();
   // The transfer texture interpolates linearly: a value touches the entries either side of it.
-  const auto entry = [&](float v) { return std::clamp((v - tf.low) / (tf.high - tf.low), 0.0, 1.0) * static_cast<double>(entries - 1); };
+  const auto entry = [&](float v) {
+    return std::clamp((v - tf.low) / (tf.high - tf.low), 0.0, 1.0) * static_cast<double>(entries - 1);
+  };
   std::vector<std::uint8_t> occupied(r.lo.size(), 0);
   for (std::size_t c = 0; c < occupied.size(); ++c) {
-    const auto from = static_cast<std::size_t>(std::floor(entry(r.lo[c]))), to = static_cast<std::size_t>(std::ceil(entry(r.hi[c])));
+    const auto from = static_cast<std::size_t>(std::floor(entry(r.lo[c]))),
+               to = static_cast<std::size_t>(std::ceil(entry(r.hi[c])));
     bool any = false;
     for (std::size_t e = from; e <= std::min(to, entries - 1) && !any; ++e) any = tf.colour_sigma[e][3] > 0;
     occupied[c] = any;

@@ -21,7 +21,8 @@ std::string info_log(GLuint object, bool program) {
   GLint length = 0;
   program ? glGetProgramiv(object, GL_INFO_LOG_LENGTH, &length) : glGetShaderiv(object, GL_INFO_LOG_LENGTH, &length);
   std::vector<char> log(static_cast<std::size_t>(std::max(length, 1)), '\0');
-  program ? glGetProgramInfoLog(object, length, nullptr, log.data()) : glGetShaderInfoLog(object, length, nullptr, log.data());
+  program ? glGetProgramInfoLog(object, length, nullptr, log.data())
+          : glGetShaderInfoLog(object, length, nullptr, log.data());
   std::string text(log.data());
   while (!text.empty() && (text.back() == '\n' || text.back() == ' ')) text.pop_back();
   return text;
@@ -46,7 +47,8 @@ bool gl_has_extension(const char* name) {
   GLint n = 0;
   glGetIntegerv(GL_NUM_EXTENSIONS, &n);
   for (GLint i = 0; i < n; ++i)
-    if (std::strcmp(reinterpret_cast<const char*>(glGetStringi(GL_EXTENSIONS, static_cast<GLuint>(i))), name) == 0) return true;
+    if (std::strcmp(reinterpret_cast<const char*>(glGetStringi(GL_EXTENSIONS, static_cast<GLuint>(i))), name) == 0)
+      return true;
   return false;
 }
 
@@ -115,7 +117,9 @@ core::Result<GlObject> make_program(const std::string& name, const char* vertex_
   glDeleteShader(fragment.value());
   GLint ok = GL_FALSE;
   glGetProgramiv(program.name(), GL_LINK_STATUS, &ok);
-  if (!ok) return core::Error{core::ErrorKind::unsupported, name + " program does not link: " + info_log(program.name(), true)};
+  if (!ok)
+    return core::Error{core::ErrorKind::unsupported,
+                       name + " program does not link: " + info_log(program.name(), true)};
   return program;
 }
 

@@ -94,16 +94,18 @@ std::string hud_banner(const HudState& s) {
 
 core::Result<HudLayer> HudLayer::create(const HudFont& font, std::uint32_t width, std::uint32_t height) {
   if (width == 0 || height == 0) return core::invalid("HUD", "the target has no pixels");
-  if (font.pixel_height < 6 || font.pixel_height > 200) return core::invalid("HUD", "the font's pixel height must be 6 to 200");
+  if (font.pixel_height < 6 || font.pixel_height > 200)
+    return core::invalid("HUD", "the font's pixel height must be 6 to 200");
   FT_Library library = nullptr;
   if (FT_Init_FreeType(&library) != 0) return core::invalid("HUD", "FreeType did not start");
   const std::unique_ptr<FT_LibraryRec_, decltype(&FT_Done_FreeType)> library_owner(library, FT_Done_FreeType);
   FT_Face face = nullptr;
   if (const FT_Error e = FT_New_Face(library, font.path.c_str(), 0, &face); e != 0)
     return core::invalid("HUD", font.path + ": is not a font FreeType reads (FreeType error " + std::to_string(e) +
-                  "; Debian's fonts-dejavu-core has the default)");
+                                    "; Debian's fonts-dejavu-core has the default)");
   const std::unique_ptr<FT_FaceRec_, decltype(&FT_Done_Face)> face_owner(face, FT_Done_Face);
-  if (FT_Set_Pixel_Sizes(face, 0, static_cast<FT_UInt>(font.pixel_height)) != 0) return core::invalid("HUD", font.path + ": has no size " + std::to_string(font.pixel_height));
+  if (FT_Set_Pixel_Sizes(face, 0, static_cast<FT_UInt>(font.pixel_height)) != 0)
+    return core::invalid("HUD", font.path + ": has no size " + std::to_string(font.pixel_height));
 
   HudLayer hud;
   hud.width_ = width;
@@ -114,7 +116,8 @@ core::Result<HudLayer> HudLayer::create(const HudFont& font, std::uint32_t width
   std::vector<std::vector<std::uint8_t>> bitmaps(hud.glyphs_.size());
   int x = white_size + 1, y = 0, shelf = white_size;
   for (std::size_t i = 0; i < hud.glyphs_.size(); ++i) {
-    if (FT_Load_Char(face, static_cast<FT_ULong>(' ' + i), FT_LOAD_RENDER) != 0) return core::invalid("HUD", font.path + ": cannot draw '" + std::string(1, static_cast<char>(' ' + i)) + "'");
+    if (FT_Load_Char(face, static_cast<FT_ULong>(' ' + i), FT_LOAD_RENDER) != 0)
+      return core::invalid("HUD", font.path + ": cannot draw '" + std::string(1, static_cast<char>(' ' + i)) + "'");
     const FT_GlyphSlot g = face->glyph;
     Glyph& glyph = hud.glyphs_[i];
     glyph.width = static_cast<int>(g->bitmap.width);
@@ -130,7 +133,8 @@ core::Result<HudLayer> HudLayer::create(const HudFont& font, std::uint32_t width
     shelf = std::max(shelf, glyph.height);
     bitmaps[i].resize(static_cast<std::size_t>(glyph.width * glyph.height));
     for (int r = 0; r < glyph.height; ++r)
-      std::copy_n(g->bitmap.buffer + static_cast<std::ptrdiff_t>(r) * g->bitmap.pitch, glyph.width, &bitmaps[i][static_cast<std::size_t>(r * glyph.width)]);
+      std::copy_n(g->bitmap.buffer + static_cast<std::ptrdiff_t>(r) * g->bitmap.pitch, glyph.width,
+                  &bitmaps[i][static_cast<std::size_t>(r * glyph.width)]);
   }
   hud.atlas_width_ = atlas_width;
   hud.atlas_height_ = y + shelf + 1;
@@ -139,7 +143,8 @@ core::Result<HudLayer> HudLayer::create(const HudFont& font, std::uint32_t width
   for (std::size_t i = 0; i < hud.glyphs_.size(); ++i) {
     const Glyph& g = hud.glyphs_[i];
     for (int r = 0; r < g.height; ++r)
-      std::copy_n(&bitmaps[i][static_cast<std::size_t>(r * g.width)], g.width, &atlas[static_cast<std::size_t>((g.atlas_y + r) * atlas_width + g.atlas_x)]);
+      std::copy_n(&bitmaps[i][static_cast<std::size_t>(r * g.width)], g.width,
+                  &atlas[static_cast<std::size_t>((g.atlas_y + r) * atlas_width + g.atlas_x)]);
   }
   hud.atlas_ = make_texture(GL_TEXTURE_2D);
   glBindTexture(GL_TEXTURE_2D, hud.atlas_.name());
@@ -147,15 +152,18 @@ core::Result<HudLayer> HudLayer::create(const HudFont& font, std::uint32_t width
   glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
   glTexSubImage2D(GL_TEXTURE_2D, 0, 0, 0, hud.atlas_width_, hud.atlas_height_, GL_RED, GL_UNSIGNED_BYTE, atlas.data());
   glPixelStorei(GL_UNPACK_ALIGNMENT, 4);
-  for (const GLenum filter : {GL_TEXTURE_MIN_FILTER, GL_TEXTURE_MAG_FILTER}) glTexParameteri(GL_TEXTURE_2D, filter, GL_NEAREST);
+  for (const GLenum filter : {GL_TEXTURE_MIN_FILTER, GL_TEXTURE_MAG_FILTER})
+    glTexParameteri(GL_TEXTURE_2D, filter, GL_NEAREST);
   hud.quads_ = make_buffer();
   auto program = make_program("HUD text", vertex_source, fragment_source);
   if (!program) return program.error();
   hud.program_ = std::move(program.value());
   glUseProgram(hud.program_.name());
   glUniform1i(glGetUniformLocation(hud.program_.name(), "glyphs"), 0);
-  glUniform2f(glGetUniformLocation(hud.program_.name(), "target_size"), static_cast<float>(width), static_cast<float>(height));
-  if (const GLenum e = glGetError(); e != GL_NO_ERROR) return core::Error{core::ErrorKind::unsupported, "HUD: GL setup failed (GL error " + std::to_string(e) + ")"};
+  glUniform2f(glGetUniformLocation(hud.program_.name(), "target_size"), static_cast<float>(width),
+              static_cast<float>(height));
+  if (const GLenum e = glGetError(); e != GL_NO_ERROR)
+    return core::Error{core::ErrorKind::unsupported, "HUD: GL setup failed (GL error " + std::to_string(e) + ")"};
   for (std::string& f : hud.fields_) f.reserve(kReservedChars);
   hud.field_views_.reserve(kHudFields);
   hud.words_.reserve(kReservedChars);
@@ -190,10 +198,11 @@ TextBox HudLayer::measure(const std::string& text) const {
   return box;
 }
 
-void HudLayer::append_quad(std::vector<float>& quads, double x0, double y0, double x1, double y1, double u0, double v0, double u1,
-                           double v1) const {
+void HudLayer::append_quad(std::vector<float>& quads, double x0, double y0, double x1, double y1, double u0, double v0,
+                           double u1, double v1) const {
   const double w = atlas_width_, h = atlas_height_;
-  const double corners[6][4] = {{x0, y0, u0, v0}, {x1, y0, u1, v0}, {x1, y1, u1, v1}, {x0, y0, u0, v0}, {x1, y1, u1, v1}, {x0, y1, u0, v1}};
+  const double corners[6][4] = {{x0, y0, u0, v0}, {x1, y0, u1, v0}, {x1, y1, u1, v1},
+                                {x0, y0, u0, v0}, {x1, y1, u1, v1}, {x0, y1, u0, v1}};
   for (const auto& c : corners) {
     quads.push_back(static_cast<float>(c[0]));
     quads.push_back(static_cast<float>(c[1]));
@@ -209,7 +218,8 @@ void HudLayer::append_text(std::vector<float>& quads, const std::string& text, d
     const Glyph& g = glyph(c);
     if (g.width > 0 && g.height > 0) {
       const double left = std::round(pen) + g.left, top = baseline - g.top;
-      append_quad(quads, left, top, left + g.width, top + g.height, g.atlas_x, g.atlas_y, g.atlas_x + g.width, g.atlas_y + g.height);
+      append_quad(quads, left, top, left + g.width, top + g.height, g.atlas_x, g.atlas_y, g.atlas_x + g.width,
+                  g.atlas_y + g.height);
     }
     pen += g.advance;
   }
@@ -249,7 +259,8 @@ void HudLayer::append_flat_triangle(std::vector<float>& triangles, const Eigen::
   }
 }
 
-void HudLayer::draw_line(const Eigen::Vector2d& from, const Eigen::Vector2d& to, double width, const Eigen::Vector4f& colour) const {
+void HudLayer::draw_line(const Eigen::Vector2d& from, const Eigen::Vector2d& to, double width,
+                         const Eigen::Vector4f& colour) const {
   const Eigen::Vector2d along = to - from;
   if (!(along.norm() > 0) || !along.allFinite()) return;
   const Eigen::Vector2d d = along.normalized() * (width / 2), n(-d.y(), d.x());
@@ -279,7 +290,7 @@ void HudLayer::draw_text(const std::string& text, double x, double baseline_y, c
 }
 
 std::size_t HudLayer::wrap_into(std::span<const std::string_view> pieces, std::string_view separator, double width,
-                               std::vector<std::string>& lines) const {
+                                std::vector<std::string>& lines) const {
   std::size_t n = 0;
   const auto line = [&]() -> std::string& {
     if (lines.size() <= n) lines.emplace_back().reserve(kReservedChars);
@@ -318,7 +329,8 @@ std::size_t HudLayer::wrap_words_into(std::string_view text, double width, std::
   return wrap_into(words_, " ", width, lines);
 }
 
-std::vector<std::string> HudLayer::wrap(const std::vector<std::string>& pieces, const std::string& separator, double width) const {
+std::vector<std::string> HudLayer::wrap(const std::vector<std::string>& pieces, const std::string& separator,
+                                        double width) const {
   const std::vector<std::string_view> views(pieces.begin(), pieces.end());
   std::vector<std::string> lines;
   lines.resize(wrap_into(views, separator, width, lines));
@@ -345,7 +357,8 @@ void HudLayer::draw(const HudState& state) const {
   flush(boxes_, {0, 0, 0, 0.6f});
   vertices_.clear();
   for (std::size_t i = 0; i < status; ++i)
-    append_text(vertices_, lines_[i], margin, h - band_height(status) + margin + ascender_ + static_cast<double>(i) * line_height_);
+    append_text(vertices_, lines_[i], margin,
+                h - band_height(status) + margin + ascender_ + static_cast<double>(i) * line_height_);
   flush(vertices_, {1, 1, 1, 1});
   // The banner across the top, each line centred: never cut, however long the reason.
   banner_into(state, banner_);

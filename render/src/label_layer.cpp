@@ -11,7 +11,8 @@ namespace lapnav::render {
 namespace {
 
 const std::string surface_fragment = std::string(R"(#version 300 es
-precision highp float;)") + headlight_glsl + R"(
+precision highp float;)") + headlight_glsl +
+                                     R"(
 uniform vec3 colour;
 uniform float opacity;
 in vec3 in_camera;
@@ -52,10 +53,12 @@ GlObject half_float_texture(std::uint32_t width, std::uint32_t height, GLenum fo
 
 }  // namespace
 
-core::Result<LabelLayer> LabelLayer::create(std::span<const LabelMesh> meshes, std::uint32_t width, std::uint32_t height) {
+core::Result<LabelLayer> LabelLayer::create(std::span<const LabelMesh> meshes, std::uint32_t width,
+                                            std::uint32_t height) {
   if (width == 0 || height == 0) return core::invalid("label layer", "the target has no pixels");
   if (!gl_has_extension("GL_EXT_color_buffer_half_float") && !gl_has_extension("GL_EXT_color_buffer_float"))
-    return core::Error{core::ErrorKind::unsupported, "label layer: this GL cannot draw into half-float targets (EXT_color_buffer_half_float)"};
+    return core::Error{core::ErrorKind::unsupported,
+                       "label layer: this GL cannot draw into half-float targets (EXT_color_buffer_half_float)"};
   LabelLayer layer;
   layer.width_ = width;
   layer.height_ = height;
@@ -65,11 +68,14 @@ core::Result<LabelLayer> LabelLayer::create(std::span<const LabelMesh> meshes, s
     if (m.mesh.normals.size() != m.mesh.positions_mm.size() || m.mesh.indices.size() % 3 != 0)
       return core::invalid("label layer", which + " needs one normal per vertex and three indices per triangle");
     for (const std::uint32_t index : m.mesh.indices)
-      if (index >= m.mesh.positions_mm.size()) return core::invalid("label layer", which + " has an index beyond its vertices");
-    if (!(m.opacity >= 0 && m.opacity <= 1) || !m.colour.allFinite() || (m.colour.array() < 0).any() || (m.colour.array() > 1).any())
+      if (index >= m.mesh.positions_mm.size())
+        return core::invalid("label layer", which + " has an index beyond its vertices");
+    if (!(m.opacity >= 0 && m.opacity <= 1) || !m.colour.allFinite() || (m.colour.array() < 0).any() ||
+        (m.colour.array() > 1).any())
       return core::invalid("label layer", which + ": colour and opacity must be in 0..1");
     for (std::size_t v = 0; v < m.mesh.positions_mm.size(); ++v)
-      if (!m.mesh.positions_mm[v].allFinite() || !m.mesh.normals[v].allFinite()) return core::invalid("label layer", which + " has a non-finite vertex");
+      if (!m.mesh.positions_mm[v].allFinite() || !m.mesh.normals[v].allFinite())
+        return core::invalid("label layer", which + " has a non-finite vertex");
     Surface s;
     s.mesh = upload_mesh(m.mesh);
     s.colour = m.colour;
@@ -87,7 +93,8 @@ core::Result<LabelLayer> LabelLayer::create(std::span<const LabelMesh> meshes, s
   const GLenum status = glCheckFramebufferStatus(GL_FRAMEBUFFER);
   glBindFramebuffer(GL_FRAMEBUFFER, static_cast<GLuint>(bound));
   if (status != GL_FRAMEBUFFER_COMPLETE)
-    return core::Error{core::ErrorKind::unsupported, "label layer: the half-float targets are incomplete (status " + std::to_string(status) + ")"};
+    return core::Error{core::ErrorKind::unsupported,
+                       "label layer: the half-float targets are incomplete (status " + std::to_string(status) + ")"};
 
   auto surface = make_program("label surfaces", mesh_vertex, surface_fragment.c_str());
   if (!surface) return surface.error();
@@ -99,7 +106,8 @@ core::Result<LabelLayer> LabelLayer::create(std::span<const LabelMesh> meshes, s
   glUniform1i(glGetUniformLocation(layer.composite_program_.name(), "accumulation"), 0);
   glUniform1i(glGetUniformLocation(layer.composite_program_.name(), "weights"), 1);
   if (const GLenum e = glGetError(); e != GL_NO_ERROR)
-    return core::Error{core::ErrorKind::unsupported, "label layer: GL setup failed (GL error " + std::to_string(e) + ")"};
+    return core::Error{core::ErrorKind::unsupported,
+                       "label layer: GL setup failed (GL error " + std::to_string(e) + ")"};
   layer.listed_order_.resize(layer.surfaces_.size());
   std::iota(layer.listed_order_.begin(), layer.listed_order_.end(), std::size_t{0});
   return layer;
@@ -115,7 +123,8 @@ void LabelLayer::draw(const core::CameraModel& camera, const core::Pose& T_camer
   draw(camera, T_camera_ct, listed_order_);
 }
 
-void LabelLayer::draw(const core::CameraModel& camera, const core::Pose& T_camera_ct, std::span<const std::size_t> order) const {
+void LabelLayer::draw(const core::CameraModel& camera, const core::Pose& T_camera_ct,
+                      std::span<const std::size_t> order) const {
   GLint bound = 0, viewport[4];
   glGetIntegerv(GL_FRAMEBUFFER_BINDING, &bound);
   glGetIntegerv(GL_VIEWPORT, viewport);
@@ -124,9 +133,11 @@ void LabelLayer::draw(const core::CameraModel& camera, const core::Pose& T_camer
   // are hidden. Shared by attaching the caller's depth buffer to the sums' framebuffer.
   GLint depth_type = GL_NONE, depth_name = 0;
   if (bound != 0) {
-    glGetFramebufferAttachmentParameteriv(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_FRAMEBUFFER_ATTACHMENT_OBJECT_TYPE, &depth_type);
+    glGetFramebufferAttachmentParameteriv(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_FRAMEBUFFER_ATTACHMENT_OBJECT_TYPE,
+                                          &depth_type);
     if (depth_type != GL_NONE)
-      glGetFramebufferAttachmentParameteriv(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_FRAMEBUFFER_ATTACHMENT_OBJECT_NAME, &depth_name);
+      glGetFramebufferAttachmentParameteriv(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_FRAMEBUFFER_ATTACHMENT_OBJECT_NAME,
+                                            &depth_name);
   }
   // Accumulate.
   glBindFramebuffer(GL_FRAMEBUFFER, framebuffer_.name());
@@ -135,7 +146,8 @@ void LabelLayer::draw(const core::CameraModel& camera, const core::Pose& T_camer
   else if (depth_type == GL_TEXTURE)
     glFramebufferTexture2D(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_TEXTURE_2D, static_cast<GLuint>(depth_name), 0);
   const bool with_depth = depth_type != GL_NONE && glCheckFramebufferStatus(GL_FRAMEBUFFER) == GL_FRAMEBUFFER_COMPLETE;
-  if (depth_type != GL_NONE && !with_depth) glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_RENDERBUFFER, 0);  // another size
+  if (depth_type != GL_NONE && !with_depth)
+    glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_RENDERBUFFER, 0);  // another size
   const GLenum targets[2] = {GL_COLOR_ATTACHMENT0, GL_COLOR_ATTACHMENT1};
   glDrawBuffers(2, targets);
   glViewport(0, 0, static_cast<GLsizei>(width_), static_cast<GLsizei>(height_));

@@ -12,7 +12,8 @@ template <class T>
 void flip_rows(std::vector<T>& pixels, std::size_t row_values) {
   const std::size_t rows = pixels.size() / row_values;
   for (std::size_t r = 0; r < rows / 2; ++r)
-    std::swap_ranges(pixels.begin() + static_cast<long>(r * row_values), pixels.begin() + static_cast<long>((r + 1) * row_values),
+    std::swap_ranges(pixels.begin() + static_cast<long>(r * row_values),
+                     pixels.begin() + static_cast<long>((r + 1) * row_values),
                      pixels.begin() + static_cast<long>((rows - 1 - r) * row_values));
 }
 
@@ -21,9 +22,10 @@ void flip_rows(std::vector<T>& pixels, std::size_t row_values) {
 core::Result<RenderTarget> RenderTarget::create(std::uint32_t width, std::uint32_t height, ColourFormat format) {
   GLint largest = 0;
   glGetIntegerv(GL_MAX_RENDERBUFFER_SIZE, &largest);
-  if (width == 0 || height == 0 || width > static_cast<std::uint32_t>(largest) || height > static_cast<std::uint32_t>(largest))
-    return core::invalid("a render target of " + std::to_string(width) + " x " + std::to_string(height) + " pixels is beyond this GL's " +
-                           std::to_string(largest));
+  if (width == 0 || height == 0 || width > static_cast<std::uint32_t>(largest) ||
+      height > static_cast<std::uint32_t>(largest))
+    return core::invalid("a render target of " + std::to_string(width) + " x " + std::to_string(height) +
+                         " pixels is beyond this GL's " + std::to_string(largest));
   RenderTarget t;
   t.width_ = width;
   t.height_ = height;
@@ -46,9 +48,10 @@ core::Result<RenderTarget> RenderTarget::create(std::uint32_t width, std::uint32
   const GLenum status = glCheckFramebufferStatus(GL_FRAMEBUFFER);
   glBindFramebuffer(GL_FRAMEBUFFER, static_cast<GLuint>(bound));
   if (status != GL_FRAMEBUFFER_COMPLETE)
-    return core::Error{core::ErrorKind::unsupported, format == ColourFormat::rgba8
-                                                         ? "this GL cannot render into an 8-bit RGBA texture"
-                                                         : "this GL cannot render into a float RGBA texture (EXT_color_buffer_float)"};
+    return core::Error{core::ErrorKind::unsupported,
+                       format == ColourFormat::rgba8
+                           ? "this GL cannot render into an 8-bit RGBA texture"
+                           : "this GL cannot render into a float RGBA texture (EXT_color_buffer_float)"};
   return t;
 }
 
@@ -70,7 +73,8 @@ std::vector<std::uint8_t> RenderTarget::read_rgba8() const {
   std::vector<std::uint8_t> pixels(std::size_t{width_} * height_ * 4);
   glBindFramebuffer(GL_FRAMEBUFFER, framebuffer_.name());
   glPixelStorei(GL_PACK_ALIGNMENT, 1);
-  glReadPixels(0, 0, static_cast<GLsizei>(width_), static_cast<GLsizei>(height_), GL_RGBA, GL_UNSIGNED_BYTE, pixels.data());
+  glReadPixels(0, 0, static_cast<GLsizei>(width_), static_cast<GLsizei>(height_), GL_RGBA, GL_UNSIGNED_BYTE,
+               pixels.data());
   flip_rows(pixels, std::size_t{width_} * 4);
   return pixels;
 }

@@ -23,7 +23,7 @@ core::Result<SceneRenderer> SceneRenderer::create(const core::CameraModel& corre
     const int spacing = layers.volume->ray_spacing_px;
     if (spacing < 1 || spacing > VolumeImage::max_spacing_px)
       return core::invalid("scene: the volume's rays must be 1 to " + std::to_string(VolumeImage::max_spacing_px) +
-                                                                " pixels apart, not " + std::to_string(spacing));
+                           " pixels apart, not " + std::to_string(spacing));
     if (spacing != 1) {
       auto image = VolumeImage::create(corrected, spacing);
       if (!image) return image.error();
@@ -48,7 +48,8 @@ core::Status SceneRenderer::upload(const camera::Frame& frame) {
   return video_->upload(frame);
 }
 
-void SceneRenderer::draw(const std::optional<core::Pose>& T_camera_ct, const HudState& hud, std::span<const ToolDrawing> tools) const {
+void SceneRenderer::draw(const std::optional<core::Pose>& T_camera_ct, const HudState& hud,
+                         std::span<const ToolDrawing> tools) const {
   draw_layers(T_camera_ct);
   if (!hud_) return;
   if (T_camera_ct && show_tools_) draw_tools(*T_camera_ct, tools);
@@ -82,8 +83,10 @@ void SceneRenderer::draw_layers(const std::optional<core::Pose>& T_camera_ct) co
   if (volume_ && show_volume_) {
     glEnable(GL_BLEND);
     glBlendFunc(GL_ONE, GL_ONE_MINUS_SRC_ALPHA);  // the ray caster's colour is premultiplied
-    if (volume_image_) volume_image_->draw(*volume_, *T_camera_ct);
-    else volume_->draw(camera_, *T_camera_ct);
+    if (volume_image_)
+      volume_image_->draw(*volume_, *T_camera_ct);
+    else
+      volume_->draw(camera_, *T_camera_ct);
     glDisable(GL_BLEND);
   }
   if (labels_ && show_labels_) labels_->draw(camera_, *T_camera_ct);
@@ -105,10 +108,13 @@ std::optional<std::pair<Eigen::Vector3d, Eigen::Vector3d>> in_front(Eigen::Vecto
 void SceneRenderer::draw_tools(const core::Pose& T_camera_ct, std::span<const ToolDrawing> tools) const {
   // OpenCV's pixel (u, v) is centred at (u + 1/2, v + 1/2) of the HUD's plane, whose (0, 0) is the
   // image's top left corner.
-  const auto pixel = [&](const Eigen::Vector3d& p) { return Eigen::Vector2d(camera_.to_pixel(p.head<2>() / p.z()).array() + 0.5); };
+  const auto pixel = [&](const Eigen::Vector3d& p) {
+    return Eigen::Vector2d(camera_.to_pixel(p.head<2>() / p.z()).array() + 0.5);
+  };
   for (const ToolDrawing& tool : tools) {
     const Eigen::Vector3d tip = T_camera_ct.apply(tool.tip_mm);
-    if (const auto shaft = in_front(tip, T_camera_ct.apply(tool.tip_mm + tool.shaft_mm * tool.shaft_direction.normalized())))
+    if (const auto shaft =
+            in_front(tip, T_camera_ct.apply(tool.tip_mm + tool.shaft_mm * tool.shaft_direction.normalized())))
       hud_->draw_line(pixel(shaft->first), pixel(shaft->second), 4, {0.85f, 0.85f, 0.9f, 1});
     if (tool.nearest_mm)
       if (const auto gap = in_front(tip, T_camera_ct.apply(*tool.nearest_mm))) {

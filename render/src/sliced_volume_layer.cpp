@@ -12,7 +12,9 @@ namespace lapnav::render {
 namespace {
 
 // The two index axes a slice across `axis` spans, in increasing order.
-std::array<int, 2> in_slice(int axis) { return axis == 0 ? std::array{1, 2} : axis == 1 ? std::array{0, 2} : std::array{0, 1}; }
+std::array<int, 2> in_slice(int axis) {
+  return axis == 0 ? std::array{1, 2} : axis == 1 ? std::array{0, 2} : std::array{0, 1};
+}
 
 const char* const vertex_source = R"(#version 300 es
 uniform int axis;
@@ -24,7 +26,9 @@ out vec3 in_ct;
 out vec2 uv;
 void main() {
   vec2 corner = vec2(float(gl_VertexID & 1), float(gl_VertexID >> 1)) * slice_size - 0.5;  // the slice's outer edges
-  vec3 ijk = axis == 0 ? vec3(position, corner) : axis == 1 ? vec3(corner.x, position, corner.y) : vec3(corner, position);
+  vec3 ijk = axis == 0 ? vec3(position, corner)
+           : axis == 1 ? vec3(corner.x, position, corner.y)
+                       : vec3(corner, position);
   uv = (corner + 0.5) / slice_size;
   in_ct = (index_to_ct * vec4(ijk, 1.0)).xyz;
   gl_Position = index_to_clip * vec4(ijk, 1.0);
@@ -57,10 +61,13 @@ void main() {
 core::Result<SlicedVolumeLayer> SlicedVolumeLayer::create(const core::Volume& volume, const TransferFunction& transfer,
                                                           int slices_per_voxel) {
   if (const auto why = volume.geometry.invalid()) return core::invalid("sliced volume layer", *why);
-  if (transfer.colour_sigma.size() < 2 || !(transfer.high > transfer.low)) return core::invalid("sliced volume layer", "the transfer function needs two entries or more over a window");
-  if (slices_per_voxel < 1 || slices_per_voxel > 64) return core::invalid("sliced volume layer", "slices per voxel must be 1 to 64");
+  if (transfer.colour_sigma.size() < 2 || !(transfer.high > transfer.low))
+    return core::invalid("sliced volume layer", "the transfer function needs two entries or more over a window");
+  if (slices_per_voxel < 1 || slices_per_voxel > 64)
+    return core::invalid("sliced volume layer", "slices per voxel must be 1 to 64");
   if (!gl_has_extension("GL_OES_texture_float_linear"))
-    return core::Error{core::ErrorKind::unsupported, "sliced volume layer: this GL cannot filter float textures (OES_texture_float_linear)"};
+    return core::Error{core::ErrorKind::unsupported,
+                       "sliced volume layer: this GL cannot filter float textures (OES_texture_float_linear)"};
   SlicedVolumeLayer layer;
   layer.geometry_ = volume.geometry;
   layer.slices_per_voxel_ = slices_per_voxel;
@@ -75,20 +82,25 @@ core::Result<SlicedVolumeLayer> SlicedVolumeLayer::create(const core::Volume& vo
     std::array<std::size_t, 3> ijk{};
     for (ijk[au] = 0; ijk[au] < n[au]; ++ijk[au])
       for (ijk[vv] = 0; ijk[vv] < n[vv]; ++ijk[vv])
-        for (ijk[uu] = 0; ijk[uu] < n[uu]; ++ijk[uu]) slices[out++] = static_cast<float>(volume.value(g.linear(ijk[0], ijk[1], ijk[2])));
+        for (ijk[uu] = 0; ijk[uu] < n[uu]; ++ijk[uu])
+          slices[out++] = static_cast<float>(volume.value(g.linear(ijk[0], ijk[1], ijk[2])));
     GLint largest = 0, layers = 0;
     glGetIntegerv(GL_MAX_TEXTURE_SIZE, &largest);
     glGetIntegerv(GL_MAX_ARRAY_TEXTURE_LAYERS, &layers);
-    if (n[uu] > static_cast<std::size_t>(largest) || n[vv] > static_cast<std::size_t>(largest) || n[au] > static_cast<std::size_t>(layers))
+    if (n[uu] > static_cast<std::size_t>(largest) || n[vv] > static_cast<std::size_t>(largest) ||
+        n[au] > static_cast<std::size_t>(layers))
       return core::invalid("sliced volume layer", "the volume is beyond this GL's 2D texture arrays");
     GlObject& stack = layer.stacks_[au];
     stack = make_texture(GL_TEXTURE_2D_ARRAY);
     glBindTexture(GL_TEXTURE_2D_ARRAY, stack.name());
-    glTexStorage3D(GL_TEXTURE_2D_ARRAY, 1, GL_R32F, static_cast<GLsizei>(n[uu]), static_cast<GLsizei>(n[vv]), static_cast<GLsizei>(n[au]));
-    glTexSubImage3D(GL_TEXTURE_2D_ARRAY, 0, 0, 0, 0, static_cast<GLsizei>(n[uu]), static_cast<GLsizei>(n[vv]), static_cast<GLsizei>(n[au]),
-                    GL_RED, GL_FLOAT, slices.data());
-    for (const GLenum wrap : {GL_TEXTURE_WRAP_S, GL_TEXTURE_WRAP_T}) glTexParameteri(GL_TEXTURE_2D_ARRAY, wrap, GL_CLAMP_TO_EDGE);
-    for (const GLenum filter : {GL_TEXTURE_MIN_FILTER, GL_TEXTURE_MAG_FILTER}) glTexParameteri(GL_TEXTURE_2D_ARRAY, filter, GL_LINEAR);
+    glTexStorage3D(GL_TEXTURE_2D_ARRAY, 1, GL_R32F, static_cast<GLsizei>(n[uu]), static_cast<GLsizei>(n[vv]),
+                   static_cast<GLsizei>(n[au]));
+    glTexSubImage3D(GL_TEXTURE_2D_ARRAY, 0, 0, 0, 0, static_cast<GLsizei>(n[uu]), static_cast<GLsizei>(n[vv]),
+                    static_cast<GLsizei>(n[au]), GL_RED, GL_FLOAT, slices.data());
+    for (const GLenum wrap : {GL_TEXTURE_WRAP_S, GL_TEXTURE_WRAP_T})
+      glTexParameteri(GL_TEXTURE_2D_ARRAY, wrap, GL_CLAMP_TO_EDGE);
+    for (const GLenum filter : {GL_TEXTURE_MIN_FILTER, GL_TEXTURE_MAG_FILTER})
+      glTexParameteri(GL_TEXTURE_2D_ARRAY, filter, GL_LINEAR);
   }
   layer.transfer_ = detail::make_transfer_texture(transfer);
   auto program = make_program("2D multi-texture slicing", vertex_source, fragment_source.c_str());
@@ -101,13 +113,15 @@ core::Result<SlicedVolumeLayer> SlicedVolumeLayer::create(const core::Volume& vo
   const Eigen::Matrix4f to_ct = g.index_to_physical().cast<float>();
   glUniformMatrix4fv(glGetUniformLocation(p, "index_to_ct"), 1, GL_FALSE, to_ct.data());
   if (const GLenum e = glGetError(); e != GL_NO_ERROR)
-    return core::Error{core::ErrorKind::unsupported, "sliced volume layer: GL setup failed (GL error " + std::to_string(e) + ")"};
+    return core::Error{core::ErrorKind::unsupported,
+                       "sliced volume layer: GL setup failed (GL error " + std::to_string(e) + ")"};
   return layer;
 }
 
 int SlicedVolumeLayer::axis_for(const core::Pose& T_camera_ct) const {
   const Eigen::Vector3d centre = geometry_.physical(
-      (Eigen::Vector3d(static_cast<double>(geometry_.size[0]), static_cast<double>(geometry_.size[1]), static_cast<double>(geometry_.size[2])) -
+      (Eigen::Vector3d(static_cast<double>(geometry_.size[0]), static_cast<double>(geometry_.size[1]),
+                       static_cast<double>(geometry_.size[2])) -
        Eigen::Vector3d::Ones()) /
       2);
   const Eigen::Vector3d view = centre - T_camera_ct.inverse().translation_mm;
@@ -123,7 +137,9 @@ void SlicedVolumeLayer::draw(const core::CameraModel& camera, const core::Pose& 
   const auto [u, v] = in_slice(a);
   const GLuint p = program_.name();
   glUseProgram(p);
-  const Eigen::Matrix4f to_clip = (gl_ct_to_clip(camera, T_camera_ct, overlay_near_mm, overlay_far_mm) * geometry_.index_to_physical()).cast<float>();
+  const Eigen::Matrix4f to_clip =
+      (gl_ct_to_clip(camera, T_camera_ct, overlay_near_mm, overlay_far_mm) * geometry_.index_to_physical())
+          .cast<float>();
   glUniformMatrix4fv(glGetUniformLocation(p, "index_to_clip"), 1, GL_FALSE, to_clip.data());
   glUniform1i(glGetUniformLocation(p, "axis"), a);
   glUniform2f(glGetUniformLocation(p, "slice_size"), static_cast<float>(geometry_.size[static_cast<std::size_t>(u)]),
@@ -151,7 +167,8 @@ void SlicedVolumeLayer::draw(const core::CameraModel& camera, const core::Pose& 
     const int i = s / m;
     glUniform1f(glGetUniformLocation(p, "position"), static_cast<float>(s) / static_cast<float>(m));
     glUniform1f(glGetUniformLocation(p, "layer"), static_cast<float>(i));
-    glUniform1f(glGetUniformLocation(p, "next_layer"), static_cast<float>(std::min<std::size_t>(static_cast<std::size_t>(i) + 1, geometry_.size[au] - 1)));
+    glUniform1f(glGetUniformLocation(p, "next_layer"),
+                static_cast<float>(std::min<std::size_t>(static_cast<std::size_t>(i) + 1, geometry_.size[au] - 1)));
     glUniform1f(glGetUniformLocation(p, "between"), static_cast<float>(s % m) / static_cast<float>(m));
     glDrawArrays(GL_TRIANGLE_STRIP, 0, 4);
   }

@@ -34,8 +34,10 @@ inline GlObject make_transfer_texture(const TransferFunction& transfer) {
 // The program (in use) reads the transfer texture from `unit`.
 inline void set_transfer_uniforms(GLuint program, const TransferFunction& transfer, GLint unit) {
   glUniform1i(glGetUniformLocation(program, "transfer"), unit);
-  const double n = static_cast<double>(transfer.colour_sigma.size()), scale = (n - 1) / (n * (transfer.high - transfer.low));
-  glUniform2f(glGetUniformLocation(program, "to_transfer"), static_cast<float>(scale), static_cast<float>(0.5 / n - transfer.low * scale));
+  const double n = static_cast<double>(transfer.colour_sigma.size()),
+               scale = (n - 1) / (n * (transfer.high - transfer.low));
+  glUniform2f(glGetUniformLocation(program, "to_transfer"), static_cast<float>(scale),
+              static_cast<float>(0.5 / n - transfer.low * scale));
 }
 
 }  // namespace lapnav::render::detail

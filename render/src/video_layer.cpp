@@ -5,12 +5,11 @@
 #include <string>
 #include <vector>
 
-#include "lapnav/render/shader_parts.hpp"
 #include "lapnav/core/camera/undistortion.hpp"
+#include "lapnav/render/shader_parts.hpp"
 
 namespace lapnav::render {
 namespace {
-
 
 // One texel of the captured layout to RGB, texel for texel (the texture's row 0 is the
 // image's top row, as the frame's memory is; flip_height > 0 writes the image upright into a
@@ -36,7 +35,8 @@ void main() {
   if (layout_kind <= 1) {
     vec4 t = texelFetch(plane0, ivec2(p.x / 2, p.y), 0) * 255.0;
     bool even = (p.x & 1) == 0;
-    colour = layout_kind == 0 ? vec4(rgb_of(even ? t.r : t.b, t.g, t.a), 1.0) : vec4(rgb_of(even ? t.g : t.a, t.r, t.b), 1.0);
+    colour = layout_kind == 0 ? vec4(rgb_of(even ? t.r : t.b, t.g, t.a), 1.0)
+                              : vec4(rgb_of(even ? t.g : t.a, t.r, t.b), 1.0);
   } else if (layout_kind == 2) {
     vec2 uv = texelFetch(plane1, p / 2, 0).rg * 255.0;
     colour = vec4(rgb_of(texelFetch(plane0, p, 0).r * 255.0, uv.x, uv.y), 1.0);
@@ -60,15 +60,16 @@ void main() {
 // then the converted frame sampled there (or the point itself, for measuring).
 std::string undistort_fragment(Undistortion u, bool coordinates) {
   std::string s = "#version 300 es\nprecision highp float;\nprecision highp int;\n";
-  s += u == Undistortion::grid ? "in vec2 source_px;\n" : "uniform highp sampler2D source_map;\nuniform int corrected_height;\n";
+  s += u == Undistortion::grid ? "in vec2 source_px;\n"
+                               : "uniform highp sampler2D source_map;\nuniform int corrected_height;\n";
   s += R"(uniform highp sampler2D rgb;
 uniform vec2 source_size;
 out vec4 colour;
 void main() {
 )";
-  s += u == Undistortion::grid
-           ? "  vec2 s = source_px;\n"
-           : "  vec2 s = texelFetch(source_map, ivec2(int(gl_FragCoord.x), corrected_height - 1 - int(gl_FragCoord.y)), 0).rg;\n";
+  s += u == Undistortion::grid ? "  vec2 s = source_px;\n"
+                               : "  vec2 s = texelFetch(source_map, ivec2(int(gl_FragCoord.x), corrected_height - 1 - "
+                                 "int(gl_FragCoord.y)), 0).rg;\n";
   s += coordinates ? "  colour = vec4(s, 0.0, 1.0);\n}\n" : R"(  vec2 st = (s + 0.5) / source_size;
   bool inside = all(greaterThanEqual(st, vec2(0.0))) && all(lessThanEqual(st, vec2(1.0)));
   colour = inside ? vec4(texture(rgb, st).rgb, 1.0) : vec4(0.0, 0.0, 0.0, 1.0);
@@ -106,13 +107,16 @@ GlObject texture(GLenum internal, GLsizei w, GLsizei h, GLint filter) {
 
 // The corrected image is the captured one: no distortion and the same pinhole.
 bool same_image(const core::CameraModel& lens, const core::CameraModel& corrected) {
-  const bool distortion_free = lens.distortion == core::DistortionModel::radial_tangential && lens.k1 == 0 && lens.k2 == 0 &&
-                               lens.p1 == 0 && lens.p2 == 0 && lens.k3 == 0 && lens.k4 == 0 && lens.k5 == 0 && lens.k6 == 0;
-  return distortion_free && lens.width == corrected.width && lens.height == corrected.height && lens.fx == corrected.fx &&
-         lens.fy == corrected.fy && lens.cx == corrected.cx && lens.cy == corrected.cy && lens.skew == corrected.skew;
+  const bool distortion_free = lens.distortion == core::DistortionModel::radial_tangential && lens.k1 == 0 &&
+                               lens.k2 == 0 && lens.p1 == 0 && lens.p2 == 0 && lens.k3 == 0 && lens.k4 == 0 &&
+                               lens.k5 == 0 && lens.k6 == 0;
+  return distortion_free && lens.width == corrected.width && lens.height == corrected.height &&
+         lens.fx == corrected.fx && lens.fy == corrected.fy && lens.cx == corrected.cx && lens.cy == corrected.cy &&
+         lens.skew == corrected.skew;
 }
 
-void upload_plane(const GlObject& t, GLsizei w, GLsizei h, GLenum format, std::uint32_t row_texels, const std::uint8_t* data) {
+void upload_plane(const GlObject& t, GLsizei w, GLsizei h, GLenum format, std::uint32_t row_texels,
+                  const std::uint8_t* data) {
   glBindTexture(GL_TEXTURE_2D, t.name());
   glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
   glPixelStorei(GL_UNPACK_ROW_LENGTH, static_cast<GLint>(row_texels));
@@ -122,13 +126,15 @@ void upload_plane(const GlObject& t, GLsizei w, GLsizei h, GLenum format, std::u
 
 }  // namespace
 
-core::Result<VideoLayer> VideoLayer::create(const core::CameraModel& lens, const core::CameraModel& corrected, std::uint32_t fourcc,
-                                            const VideoLayerOptions& options) {
+core::Result<VideoLayer> VideoLayer::create(const core::CameraModel& lens, const core::CameraModel& corrected,
+                                            std::uint32_t fourcc, const VideoLayerOptions& options) {
   const auto layout = layout_of(fourcc);
   if (!layout)
-    return core::Error{core::ErrorKind::unsupported, "the video layer takes YUYV, UYVY, NV12, RGB3 or BGR3 frames, not " +
-                                                         camera::fourcc_name(fourcc) + " (MJPEG is decoded on the CPU first)"};
-  if (lens.width < 2 || lens.height < 2 || lens.width % 2 || lens.height % 2 || corrected.width == 0 || corrected.height == 0)
+    return core::Error{core::ErrorKind::unsupported,
+                       "the video layer takes YUYV, UYVY, NV12, RGB3 or BGR3 frames, not " +
+                           camera::fourcc_name(fourcc) + " (MJPEG is decoded on the CPU first)"};
+  if (lens.width < 2 || lens.height < 2 || lens.width % 2 || lens.height % 2 || corrected.width == 0 ||
+      corrected.height == 0)
     return core::invalid("the video layer needs even, non-empty frame sizes");
   if (options.undistortion == Undistortion::grid && (options.grid_n < 1 || options.grid_n > 1024))
     return core::invalid("the undistortion grid must have 1 to 1024 quads a side");
@@ -160,8 +166,8 @@ core::Result<VideoLayer> VideoLayer::create(const core::CameraModel& lens, const
 
   v.as_captured_ = same_image(lens, corrected);
   for (const bool into_target : {false, true}) {
-    auto convert = make_program(into_target ? "video conversion into the target" : "video conversion", full_screen_vertex,
-                                convert_fragment(layout->kind, into_target ? h : 0).c_str());
+    auto convert = make_program(into_target ? "video conversion into the target" : "video conversion",
+                                full_screen_vertex, convert_fragment(layout->kind, into_target ? h : 0).c_str());
     if (!convert) return convert.error();
     const GLuint name = convert.value().name();
     glUseProgram(name);
@@ -180,7 +186,8 @@ core::Result<VideoLayer> VideoLayer::create(const core::CameraModel& lens, const
     glUniform1i(glGetUniformLocation(p.value().name(), "rgb"), 0);
     glUniform1i(glGetUniformLocation(p.value().name(), "source_map"), 1);
     glUniform1i(glGetUniformLocation(p.value().name(), "corrected_height"), static_cast<GLint>(corrected.height));
-    glUniform2f(glGetUniformLocation(p.value().name(), "source_size"), static_cast<float>(lens.width), static_cast<float>(lens.height));
+    glUniform2f(glGetUniformLocation(p.value().name(), "source_size"), static_cast<float>(lens.width),
+                static_cast<float>(lens.height));
     (coordinates ? v.coordinates_ : v.undistort_) = std::move(p.value());
   }
 
@@ -193,41 +200,51 @@ core::Result<VideoLayer> VideoLayer::create(const core::CameraModel& lens, const
     const auto corner = [&](int i, int j) {
       const double x = cw * i / n, y = ch * j / n;
       const Eigen::Vector2d s = core::undistortion_source(lens, corrected, {x - 0.5, y - 0.5});
-      for (const double value : {2 * x / cw - 1, 1 - 2 * y / ch, s.x(), s.y()}) vertices.push_back(static_cast<float>(value));
+      for (const double value : {2 * x / cw - 1, 1 - 2 * y / ch, s.x(), s.y()})
+        vertices.push_back(static_cast<float>(value));
     };
     for (int j = 0; j < n; ++j)
       for (int i = 0; i < n; ++i)
-        for (const auto& [a, b] : {std::pair{i, j}, {i + 1, j}, {i + 1, j + 1}, {i, j}, {i + 1, j + 1}, {i, j + 1}}) corner(a, b);
+        for (const auto& [a, b] : {std::pair{i, j}, {i + 1, j}, {i + 1, j + 1}, {i, j}, {i + 1, j + 1}, {i, j + 1}})
+          corner(a, b);
     v.grid_ = make_buffer();
     glBindBuffer(GL_ARRAY_BUFFER, v.grid_.name());
-    glBufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(vertices.size() * sizeof(float)), vertices.data(), GL_STATIC_DRAW);
+    glBufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(vertices.size() * sizeof(float)), vertices.data(),
+                 GL_STATIC_DRAW);
     glBindBuffer(GL_ARRAY_BUFFER, 0);
     v.grid_vertices_ = static_cast<GLsizei>(vertices.size() / 4);
   } else {
     const core::UndistortionMap m = core::make_undistortion_map(lens, corrected);
     std::vector<float> interleaved(m.source_x.size() * 2);
-    for (std::size_t i = 0; i < m.source_x.size(); ++i) interleaved[2 * i] = m.source_x[i], interleaved[2 * i + 1] = m.source_y[i];
+    for (std::size_t i = 0; i < m.source_x.size(); ++i)
+      interleaved[2 * i] = m.source_x[i], interleaved[2 * i + 1] = m.source_y[i];
     v.map_ = texture(GL_RG32F, static_cast<GLsizei>(m.width), static_cast<GLsizei>(m.height), GL_NEAREST);
     glPixelStorei(GL_UNPACK_ALIGNMENT, 4);
-    glTexSubImage2D(GL_TEXTURE_2D, 0, 0, 0, static_cast<GLsizei>(m.width), static_cast<GLsizei>(m.height), GL_RG, GL_FLOAT,
-                    interleaved.data());
+    glTexSubImage2D(GL_TEXTURE_2D, 0, 0, 0, static_cast<GLsizei>(m.width), static_cast<GLsizei>(m.height), GL_RG,
+                    GL_FLOAT, interleaved.data());
   }
   if (const GLenum e = glGetError(); e != GL_NO_ERROR)
-    return core::Error{core::ErrorKind::unsupported, "the video layer's GL setup failed (GL error " + std::to_string(e) + ")"};
+    return core::Error{core::ErrorKind::unsupported,
+                       "the video layer's GL setup failed (GL error " + std::to_string(e) + ")"};
   return v;
 }
 
 core::Status VideoLayer::upload(const camera::Frame& frame) {
   if (frame.fourcc != fourcc_ || frame.width != width_ || frame.height != height_)
-    return core::invalid("a " + camera::fourcc_name(frame.fourcc) + " " + std::to_string(frame.width) +
-                                                              "x" + std::to_string(frame.height) + " frame for a " +
-                                                              camera::fourcc_name(fourcc_) + " " + std::to_string(width_) + "x" +
-                                                              std::to_string(height_) + " video layer");
+    return core::invalid("a " + camera::fourcc_name(frame.fourcc) + " " + std::to_string(frame.width) + "x" +
+                         std::to_string(frame.height) + " frame for a " + camera::fourcc_name(fourcc_) + " " +
+                         std::to_string(width_) + "x" + std::to_string(height_) + " video layer");
   const int kind = layout_of(fourcc_)->kind;
-  const std::uint32_t texel_bytes = kind <= 1 ? 4 : kind == 2 ? 1 : 3, row_bytes = width_ * (kind <= 1 ? 2 : kind == 2 ? 1 : 3);
+  const std::uint32_t texel_bytes = kind <= 1   ? 4
+                                    : kind == 2 ? 1
+                                                : 3,
+                      row_bytes = width_ * (kind <= 1   ? 2
+                                            : kind == 2 ? 1
+                                                        : 3);
   const std::uint32_t stride = frame.bytesperline ? frame.bytesperline : row_bytes;
   const std::size_t needed = std::size_t{stride} * height_ * (kind == 2 ? 3 : 2) / 2;
-  if (stride < row_bytes || stride % texel_bytes || frame.data.size() < (kind == 2 ? needed : std::size_t{stride} * height_))
+  if (stride < row_bytes || stride % texel_bytes ||
+      frame.data.size() < (kind == 2 ? needed : std::size_t{stride} * height_))
     return core::invalid("a frame shorter than its size and stride need");
   const auto w = static_cast<GLsizei>(width_), h = static_cast<GLsizei>(height_);
   switch (kind) {
@@ -281,7 +298,8 @@ void VideoLayer::draw_with(const GlObject& program) const {
   glEnableVertexAttribArray(corner);
   glEnableVertexAttribArray(source);
   glVertexAttribPointer(corner, 2, GL_FLOAT, GL_FALSE, 4 * sizeof(float), nullptr);
-  glVertexAttribPointer(source, 2, GL_FLOAT, GL_FALSE, 4 * sizeof(float), reinterpret_cast<const void*>(2 * sizeof(float)));
+  glVertexAttribPointer(source, 2, GL_FLOAT, GL_FALSE, 4 * sizeof(float),
+                        reinterpret_cast<const void*>(2 * sizeof(float)));
   glDrawArrays(GL_TRIANGLES, 0, grid_vertices_);
   glDisableVertexAttribArray(corner);
   glDisableVertexAttribArray(source);

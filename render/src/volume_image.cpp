@@ -24,7 +24,8 @@ void main() {
 
 core::Result<VolumeImage> VolumeImage::create(const core::CameraModel& overlay, int spacing_px) {
   if (spacing_px < 2 || spacing_px > max_spacing_px)
-    return core::invalid("volume image: the rays' spacing must be 2 to " + std::to_string(max_spacing_px) + " pixels, not " + std::to_string(spacing_px));
+    return core::invalid("volume image: the rays' spacing must be 2 to " + std::to_string(max_spacing_px) +
+                         " pixels, not " + std::to_string(spacing_px));
   if (overlay.width == 0 || overlay.height == 0) return core::invalid("volume image: the overlay has no pixels");
   VolumeImage v;
   v.spacing_ = spacing_px;
@@ -46,10 +47,12 @@ core::Result<VolumeImage> VolumeImage::create(const core::CameraModel& overlay, 
   const GLuint p = v.program_.name();
   glUseProgram(p);
   glUniform1i(glGetUniformLocation(p, "rays"), 0);
-  glUniform2f(glGetUniformLocation(p, "to_texture"), static_cast<float>(scale / v.rays_.width), static_cast<float>(scale / v.rays_.height));
+  glUniform2f(glGetUniformLocation(p, "to_texture"), static_cast<float>(scale / v.rays_.width),
+              static_cast<float>(scale / v.rays_.height));
   glUniform1f(glGetUniformLocation(p, "rows_below"), static_cast<float>(s * v.rays_.height - overlay.height));
   if (const GLenum e = glGetError(); e != GL_NO_ERROR)
-    return core::Error{core::ErrorKind::unsupported, "volume image: GL setup failed (GL error " + std::to_string(e) + ")"};
+    return core::Error{core::ErrorKind::unsupported,
+                       "volume image: GL setup failed (GL error " + std::to_string(e) + ")"};
   return v;
 }
 
@@ -77,7 +80,8 @@ void VolumeImage::draw(const VolumeLayer& volume, const core::Pose& T_camera_ct)
   glDisable(GL_BLEND);
   // Each overlay pixel the depth of the ray nearest it. A target without depth ignores this.
   const auto s = static_cast<GLint>(spacing_);
-  const auto w = static_cast<GLint>(rays_.width), h = static_cast<GLint>(rays_.height), top = static_cast<GLint>(height_);
+  const auto w = static_cast<GLint>(rays_.width), h = static_cast<GLint>(rays_.height),
+             top = static_cast<GLint>(height_);
   glBindFramebuffer(GL_READ_FRAMEBUFFER, image_->framebuffer());
   glBindFramebuffer(GL_DRAW_FRAMEBUFFER, static_cast<GLuint>(bound));
   glBlitFramebuffer(0, 0, w, h, 0, top - s * h, s * w, top, GL_DEPTH_BUFFER_BIT, GL_NEAREST);

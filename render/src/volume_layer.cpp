@@ -4,9 +4,9 @@
 #include <algorithm>
 #include <string>
 
+#include "lapnav/render/camera_projection.hpp"
 #include "lapnav/render/empty_space.hpp"
 #include "lapnav/render/shader_parts.hpp"
-#include "lapnav/render/camera_projection.hpp"
 #include "transfer_texture.hpp"
 
 namespace lapnav::render {
@@ -16,9 +16,11 @@ namespace {
 // modes' loops would cost every pixel and shading's six texture reads every sample: llvmpipe
 // runs both sides of a branch on a uniform (docs/performance.md "Rendering").
 std::string fragment_source(Compositing mode, bool shading, bool skipping) {
-  return shader_header({{"MODE", static_cast<int>(mode)}, {"SHADING", shading}, {"SKIPPING", skipping}}) + R"(precision highp float;
+  return shader_header({{"MODE", static_cast<int>(mode)}, {"SHADING", shading}, {"SKIPPING", skipping}}) +
+         R"(precision highp float;
 precision highp sampler3D;
-)" + detail::classify_glsl + headlight_glsl + R"(
+)" + detail::classify_glsl +
+         headlight_glsl + R"(
 const int mode = MODE;           // 0 emission-absorption, 1 maximum intensity, 2 isosurface
 const int shading = SHADING;     // emission-absorption: shade each sample by its gradient
 const int skipping = SKIPPING;   // emission-absorption: leap over the blocks that are clear
@@ -77,7 +79,8 @@ void main() {
   if (!(leave > enter)) return;
   if (mode == 1) {
     float m = -3.4e38;
-    for (float t = enter; t < leave; t += step_mm) m = max(m, texture(volume, o + (t + 0.5 * min(step_mm, leave - t)) * dt).r);
+    for (float t = enter; t < leave; t += step_mm)
+      m = max(m, texture(volume, o + (t + 0.5 * min(step_mm, leave - t)) * dt).r);
     vec4 c = classify(m);
     if (c.a > 0.0) colour = vec4(c.rgb, 1.0);
     return;
@@ -123,7 +126,8 @@ void main() {
       // for a sample too (llvmpipe, as above), and the vessels took 1.3x as long.
       for (;;) {
         vec3 block = floor(ob + (t + 0.5 * length) * db);
-        float n = float(texelFetch(block_distance, ivec3(2 * int(block.x) + octant_x, int(block.y), int(block.z)), 0)[octant_yz]);
+        ivec3 texel = ivec3(2 * int(block.x) + octant_x, int(block.y), int(block.z));
+        float n = float(texelFetch(block_distance, texel, 0)[octant_yz]);
         if (n == 0.0) break;
         vec3 leaves = block * per_db + exit_base + (n - 0.5) * exit_per_n;  // the far faces' t
         float exit = min(min(leaves.x, leaves.y), leaves.z);
@@ -154,33 +158,41 @@ void main() {
 core::Result<VolumeLayer> VolumeLayer::create(const core::Volume& volume, const TransferFunction& transfer,
                                               const VolumeLayerOptions& options) {
   if (const auto why = volume.geometry.invalid()) return core::invalid("volume layer", *why);
-  if (transfer.colour_sigma.size() < 2 || !(transfer.high > transfer.low)) return core::invalid("volume layer", "the transfer function needs two entries or more over a window");
-  if (!(options.step_mm > 0) || !(options.termination > 0 && options.termination <= 1)) return core::invalid("volume layer", "the step must be positive and the termination opacity in (0, 1]");
+  if (transfer.colour_sigma.size() < 2 || !(transfer.high > transfer.low))
+    return core::invalid("volume layer", "the transfer function needs two entries or more over a window");
+  if (!(options.step_mm > 0) || !(options.termination > 0 && options.termination <= 1))
+    return core::invalid("volume layer", "the step must be positive and the termination opacity in (0, 1]");
   if (!(options.block_mm >= 0)) return core::invalid("volume layer", "the skipping blocks' size must not be negative");
   if (options.clip)
     for (std::size_t a = 0; a < 3; ++a)
       if (options.clip->first[a] > options.clip->last[a] || options.clip->last[a] >= volume.geometry.size[a])
         return core::invalid("volume layer", "the clip box must lie within the volume's voxels");
   if (!gl_has_extension("GL_OES_texture_float_linear"))
-    return core::Error{core::ErrorKind::unsupported, "volume layer: this GL cannot filter float textures (OES_texture_float_linear)"};
+    return core::Error{core::ErrorKind::unsupported,
+                       "volume layer: this GL cannot filter float textures (OES_texture_float_linear)"};
   GLint largest = 0;
   glGetIntegerv(GL_MAX_3D_TEXTURE_SIZE, &largest);
   const auto& size = volume.geometry.size;
   for (const std::size_t n : size)
-    if (n > static_cast<std::size_t>(largest)) return core::invalid("volume layer", "a volume of " + std::to_string(n) + " voxels along an axis is beyond this GL's " + std::to_string(largest));
+    if (n > static_cast<std::size_t>(largest))
+      return core::invalid("volume layer", "a volume of " + std::to_string(n) +
+                                               " voxels along an axis is beyond this GL's " + std::to_string(largest));
 
   VolumeLayer layer;
   layer.geometry_ = volume.geometry;
   layer.options_ = options;
   std::vector<float> values(volume.geometry.voxel_count());
-  for (std::size_t i = 0; i < values.size(); ++i) values[i] = static_cast<float>(volume.value(i));  // 16-bit values stay exact
+  for (std::size_t i = 0; i < values.size(); ++i)
+    values[i] = static_cast<float>(volume.value(i));  // 16-bit values stay exact
   layer.volume_ = make_texture(GL_TEXTURE_3D);
   glBindTexture(GL_TEXTURE_3D, layer.volume_.name());
-  glTexStorage3D(GL_TEXTURE_3D, 1, GL_R32F, static_cast<GLsizei>(size[0]), static_cast<GLsizei>(size[1]), static_cast<GLsizei>(size[2]));
+  glTexStorage3D(GL_TEXTURE_3D, 1, GL_R32F, static_cast<GLsizei>(size[0]), static_cast<GLsizei>(size[1]),
+                 static_cast<GLsizei>(size[2]));
   glPixelStorei(GL_UNPACK_ALIGNMENT, 4);
-  glTexSubImage3D(GL_TEXTURE_3D, 0, 0, 0, 0, static_cast<GLsizei>(size[0]), static_cast<GLsizei>(size[1]), static_cast<GLsizei>(size[2]),
-                  GL_RED, GL_FLOAT, values.data());
-  for (const GLenum wrap : {GL_TEXTURE_WRAP_S, GL_TEXTURE_WRAP_T, GL_TEXTURE_WRAP_R}) glTexParameteri(GL_TEXTURE_3D, wrap, GL_CLAMP_TO_EDGE);
+  glTexSubImage3D(GL_TEXTURE_3D, 0, 0, 0, 0, static_cast<GLsizei>(size[0]), static_cast<GLsizei>(size[1]),
+                  static_cast<GLsizei>(size[2]), GL_RED, GL_FLOAT, values.data());
+  for (const GLenum wrap : {GL_TEXTURE_WRAP_S, GL_TEXTURE_WRAP_T, GL_TEXTURE_WRAP_R})
+    glTexParameteri(GL_TEXTURE_3D, wrap, GL_CLAMP_TO_EDGE);
   glTexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MIN_FILTER, GL_LINEAR);
   glTexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
 
@@ -192,8 +204,10 @@ core::Result<VolumeLayer> VolumeLayer::create(const core::Volume& volume, const 
   if (skipping) {
     const BlockCounts blocks = block_counts(volume.geometry, b);
     if (const std::size_t across = 2 * blocks[0]; across > static_cast<std::size_t>(largest))
-      return core::invalid("volume layer", "blocks of " + std::to_string(b[0]) + " voxels along i make a distance map " + std::to_string(across) +
-                    " texels across, beyond this GL's " + std::to_string(largest) + ": take larger blocks");
+      return core::invalid("volume layer", "blocks of " + std::to_string(b[0]) +
+                                               " voxels along i make a distance map " + std::to_string(across) +
+                                               " texels across, beyond this GL's " + std::to_string(largest) +
+                                               ": take larger blocks");
     const OctantDistances distance = octant_distances(block_occupancy(values, volume.geometry, transfer, b), blocks);
     const auto w = static_cast<GLsizei>(2 * distance.size[0]), h = static_cast<GLsizei>(distance.size[1]),
                d = static_cast<GLsizei>(distance.size[2]);
@@ -205,7 +219,8 @@ core::Result<VolumeLayer> VolumeLayer::create(const core::Volume& volume, const 
     glTexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
   }
 
-  auto program = make_program("volume ray casting", full_screen_vertex, fragment_source(options.compositing, options.shading, skipping).c_str());
+  auto program = make_program("volume ray casting", full_screen_vertex,
+                              fragment_source(options.compositing, options.shading, skipping).c_str());
   if (!program) return program.error();
   layer.program_ = std::move(program.value());
   const GLuint p = layer.program_.name();
@@ -217,7 +232,8 @@ core::Result<VolumeLayer> VolumeLayer::create(const core::Volume& volume, const 
   glUniform1f(glGetUniformLocation(p, "iso_value"), static_cast<float>(options.iso_value));
   glUniform1i(glGetUniformLocation(p, "block_distance"), 2);
   glUniform3f(glGetUniformLocation(p, "block_size"), static_cast<float>(b[0]) / static_cast<float>(size[0]),
-              static_cast<float>(b[1]) / static_cast<float>(size[1]), static_cast<float>(b[2]) / static_cast<float>(size[2]));
+              static_cast<float>(b[1]) / static_cast<float>(size[1]),
+              static_cast<float>(b[2]) / static_cast<float>(size[2]));
   // The clip box in texture coordinates: from the first voxel's low face to the last's high one.
   Eigen::Vector3f low = Eigen::Vector3f::Zero(), high = Eigen::Vector3f::Ones();
   if (options.clip)
@@ -236,11 +252,14 @@ core::Result<VolumeLayer> VolumeLayer::create(const core::Volume& volume, const 
   const Eigen::Matrix4f m = (to_texture * volume.geometry.index_to_physical().inverse()).cast<float>();
   glUniformMatrix4fv(glGetUniformLocation(p, "ct_to_texture"), 1, GL_FALSE, m.data());
   if (const GLenum e = glGetError(); e != GL_NO_ERROR)
-    return core::Error{core::ErrorKind::unsupported, "volume layer: GL setup failed (GL error " + std::to_string(e) + ")"};
+    return core::Error{core::ErrorKind::unsupported,
+                       "volume layer: GL setup failed (GL error " + std::to_string(e) + ")"};
   return layer;
 }
 
-void VolumeLayer::draw(const core::CameraModel& camera, const core::Pose& T_camera_ct) const { draw(camera, T_camera_ct, false); }
+void VolumeLayer::draw(const core::CameraModel& camera, const core::Pose& T_camera_ct) const {
+  draw(camera, T_camera_ct, false);
+}
 
 void VolumeLayer::draw_hit_positions(const core::CameraModel& camera, const core::Pose& T_camera_ct) const {
   draw(camera, T_camera_ct, true);

@@ -16,8 +16,10 @@
 namespace lapnav::render {
 
 core::Result<std::unique_ptr<EglContext>> EglContext::create_x11_window(std::uint32_t width, std::uint32_t height,
-                                                                       const std::string& title) {
-  const auto refuse = [](const std::string& why) { return core::Error{core::ErrorKind::unsupported, "X11 window: " + why}; };
+                                                                        const std::string& title) {
+  const auto refuse = [](const std::string& why) {
+    return core::Error{core::ErrorKind::unsupported, "X11 window: " + why};
+  };
   if (width == 0 || height == 0) return refuse("the window needs a size");
   if (!detail::has_extension(eglQueryString(EGL_NO_DISPLAY, EGL_EXTENSIONS), "EGL_EXT_platform_x11"))
     return refuse("this EGL has no X11 platform (EGL_EXT_platform_x11)");
@@ -27,15 +29,25 @@ core::Result<std::unique_ptr<EglContext>> EglContext::create_x11_window(std::uin
   Display* x = XOpenDisplay(name);
   if (!x) return refuse(std::string("cannot open the X display ") + name);
   c->x_display_ = x;
-  const auto get_platform_display = reinterpret_cast<PFNEGLGETPLATFORMDISPLAYEXTPROC>(eglGetProcAddress("eglGetPlatformDisplayEXT"));
+  const auto get_platform_display =
+      reinterpret_cast<PFNEGLGETPLATFORMDISPLAYEXTPROC>(eglGetProcAddress("eglGetPlatformDisplayEXT"));
   c->display_ = get_platform_display ? get_platform_display(EGL_PLATFORM_X11_EXT, x, nullptr) : EGL_NO_DISPLAY;
   if (c->display_ == EGL_NO_DISPLAY || !detail::initialise_display(c->display_)) {
     c->display_ = EGL_NO_DISPLAY;
     return detail::egl_error(std::string("X11 window: the EGL display on ") + name + " does not initialise");
   }
   if (!eglBindAPI(EGL_OPENGL_ES_API)) return detail::egl_error("X11 window: no OpenGL ES API");
-  const EGLint config_attributes[] = {EGL_RENDERABLE_TYPE, EGL_OPENGL_ES3_BIT, EGL_SURFACE_TYPE, EGL_WINDOW_BIT, EGL_RED_SIZE, 8,
-                                      EGL_GREEN_SIZE,      8,                  EGL_BLUE_SIZE,    8,              EGL_NONE};
+  const EGLint config_attributes[] = {EGL_RENDERABLE_TYPE,
+                                      EGL_OPENGL_ES3_BIT,
+                                      EGL_SURFACE_TYPE,
+                                      EGL_WINDOW_BIT,
+                                      EGL_RED_SIZE,
+                                      8,
+                                      EGL_GREEN_SIZE,
+                                      8,
+                                      EGL_BLUE_SIZE,
+                                      8,
+                                      EGL_NONE};
   EGLConfig config = nullptr;
   EGLint configs = 0;
   if (!eglChooseConfig(c->display_, config_attributes, &config, 1, &configs) || configs == 0)
@@ -67,9 +79,11 @@ core::Result<std::unique_ptr<EglContext>> EglContext::create_x11_window(std::uin
   const EGLint context_attributes[] = {EGL_CONTEXT_MAJOR_VERSION, 3, EGL_CONTEXT_MINOR_VERSION, 0, EGL_NONE};
   c->context_ = eglCreateContext(c->display_, config, EGL_NO_CONTEXT, context_attributes);
   if (c->context_ == EGL_NO_CONTEXT) return detail::egl_error("X11 window: no GL ES 3.0 context");
-  if (!eglMakeCurrent(c->display_, c->surface_, c->surface_, c->context_)) return detail::egl_error("X11 window: the context cannot be made current");
+  if (!eglMakeCurrent(c->display_, c->surface_, c->surface_, c->context_))
+    return detail::egl_error("X11 window: the context cannot be made current");
   eglSwapInterval(c->display_, 1);  // one frame per refresh
-  c->description_ = std::string("EGL X11 window on ") + name + ", " + reinterpret_cast<const char*>(glGetString(GL_RENDERER)) + ", " +
+  c->description_ = std::string("EGL X11 window on ") + name + ", " +
+                    reinterpret_cast<const char*>(glGetString(GL_RENDERER)) + ", " +
                     reinterpret_cast<const char*>(glGetString(GL_VERSION));
   return c;
 }

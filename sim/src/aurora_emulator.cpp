@@ -68,7 +68,8 @@ std::optional<Pose> AuroraEmulator::reported_pose(std::uint8_t handle, std::uint
 
 Pose AuroraEmulator::pose_of(const Handle& h, std::uint32_t frame) const {
   if (!cfg_.motion) return *reported_pose(h.id, frame);
-  const auto t_frame_ns = t0_ns_ + static_cast<std::int64_t>(static_cast<double>(frame - frame0_) * hal::kNsPerS / cfg_.frame_rate_hz);
+  const auto t_frame_ns =
+      t0_ns_ + static_cast<std::int64_t>(static_cast<double>(frame - frame0_) * hal::kNsPerS / cfg_.frame_rate_hz);
   return trajectory_.jittered(h.tool, frame, cfg_.motion(h.tool, t_frame_ns));
 }
 
@@ -111,17 +112,18 @@ void AuroraEmulator::handle_command(const std::string& line) {
   auto handle_param = [&](std::size_t at) -> Handle* {
     std::uint32_t id = 0;
     return params.size() >= at + 2 && ndi::parse_hex(params.substr(at, 2), id) ? find(static_cast<std::uint8_t>(id))
-                                                                                : nullptr;
+                                                                               : nullptr;
   };
-  const bool setup_only = name == "PHSR" || name == "PINIT" || name == "PENA" || name == "PHINF" ||
-                          name == "PHF" || name == "COMM" || name == "PDIS";
+  const bool setup_only = name == "PHSR" || name == "PINIT" || name == "PENA" || name == "PHINF" || name == "PHF" ||
+                          name == "COMM" || name == "PDIS";
   if (name == "INIT") {
     initialized_ = true;
     return reply("OKAY");
   }
   if (name == "VER")
-    return reply("Aurora Control Firmware\nNDI S/N: SIM-00001\nFreeze Tag: AURORA Rev 008 (lapnav emulator)\n"
-                 "(C) lapnav simulator\n");
+    return reply(
+        "Aurora Control Firmware\nNDI S/N: SIM-00001\nFreeze Tag: AURORA Rev 008 (lapnav emulator)\n"
+        "(C) lapnav simulator\n");
   if (name == "APIREV") return reply("D.001.006");
   if (name == "BEEP") return reply("1");
   if (!initialized_) return reply("ERROR10");
@@ -143,8 +145,8 @@ void AuroraEmulator::handle_command(const std::string& line) {
     int n = 0;
     for (const auto& h : handles_) {
       if (!h.visible) continue;
-      const bool take = opt == "00" || (opt == "02" && !h.initialized) || (opt == "03" && h.initialized && !h.enabled) ||
-                        (opt == "04" && h.enabled);
+      const bool take = opt == "00" || (opt == "02" && !h.initialized) ||
+                        (opt == "03" && h.initialized && !h.enabled) || (opt == "04" && h.enabled);
       if (!take) continue;
       const unsigned status = 0x01 | (h.initialized ? 0x10 : 0) | (h.enabled ? 0x20 : 0);
       list += ndi::hex2(h.id) + "0" + ndi::hex2(status);
@@ -193,7 +195,9 @@ void AuroraEmulator::handle_command(const std::string& line) {
   }
   if (name == "TSTOP") {
     if (tracking_) {
-      frame0_ += static_cast<std::uint32_t>(static_cast<double>(clock_.now_ns() - t0_ns_) / hal::kNsPerS * cfg_.frame_rate_hz) + 1;
+      frame0_ += static_cast<std::uint32_t>(static_cast<double>(clock_.now_ns() - t0_ns_) / hal::kNsPerS *
+                                            cfg_.frame_rate_hz) +
+                 1;
     }
     tracking_ = false;
     return reply("OKAY");
@@ -212,7 +216,8 @@ void AuroraEmulator::tracking_reply(bool binary, std::uint16_t option) {
   const std::int64_t now = clock_.now_ns();
   const double t = tracking_seconds(now);
   if (chance(faults_.error)) return reply("ERROR05");
-  const auto frame = frame0_ + static_cast<std::uint32_t>(static_cast<double>(now - t0_ns_) / hal::kNsPerS * cfg_.frame_rate_hz);
+  const auto frame =
+      frame0_ + static_cast<std::uint32_t>(static_cast<double>(now - t0_ns_) / hal::kNsPerS * cfg_.frame_rate_hz);
   ndi::TrackingReply r;
   if (cfg_.hot_plug_s > 0 && !hot_plug_announced_ && t >= cfg_.hot_plug_s) {
     handles_.back().visible = true;  // plugged in: occupied, not yet initialised
@@ -238,7 +243,8 @@ void AuroraEmulator::tracking_reply(bool binary, std::uint16_t option) {
     } else {
       Pose p = pose_of(h, frame);
       if (first && chance(faults_.jump)) {  // a distortion spike: 10 mm off, this reply only
-        const Eigen::Vector3d d(gaussian(cfg_.seed, 11, frame, 0), gaussian(cfg_.seed, 11, frame, 1), gaussian(cfg_.seed, 11, frame, 2));
+        const Eigen::Vector3d d(gaussian(cfg_.seed, 11, frame, 0), gaussian(cfg_.seed, 11, frame, 1),
+                                gaussian(cfg_.seed, 11, frame, 2));
         p.position_mm += 10 * d.normalized();
       }
       rec.state = ndi::HandleState::valid;

@@ -44,8 +44,21 @@ std::size_t BirdEmulator::command_length(const std::vector<std::uint8_t>& c) con
     case 'P': {
       if (c.size() < 2) return 2;
       switch (c[1]) {
-        case 3: case 4: case 6: case 7: case 22: case 32: return 4;  // one word
-        case 8: case 9: case 11: case 14: case 17: case 18: case 20: case 35: case 50: return 3;
+        case 3:
+        case 4:
+        case 6:
+        case 7:
+        case 22:
+        case 32: return 4;  // one word
+        case 8:
+        case 9:
+        case 11:
+        case 14:
+        case 17:
+        case 18:
+        case 20:
+        case 35:
+        case 50: return 3;
         default: return 2;
       }
     }
@@ -94,11 +107,20 @@ void BirdEmulator::execute(const std::vector<std::uint8_t>& c, int address) {
     case 'O': {
       std::vector<std::uint8_t> r;
       switch (c[1]) {
-        case 0: r = {static_cast<std::uint8_t>(streaming_ ? 1 : 0), static_cast<std::uint8_t>(address == 1 ? 0xC0 : 0x40)}; break;
+        case 0:
+          r = {static_cast<std::uint8_t>(streaming_ ? 1 : 0), static_cast<std::uint8_t>(address == 1 ? 0xC0 : 0x40)};
+          break;
         case 1: r = {3, 67}; break;  // revision 3.67
         case 3: r = {static_cast<std::uint8_t>(cfg_.extended_range ? 1 : 0), 0}; break;
-        case 10: r = {error_code_}; error_code_ = 0; break;
-        case 15: { const std::string m = "MINIBIRD  "; r.assign(m.begin(), m.end()); break; }
+        case 10:
+          r = {error_code_};
+          error_code_ = 0;
+          break;
+        case 15: {
+          const std::string m = "MINIBIRD  ";
+          r.assign(m.begin(), m.end());
+          break;
+        }
         case 22: r = {0, 0}; break;
         case 35: r = {static_cast<std::uint8_t>(group_mode_)}; break;
         case 36:
@@ -112,7 +134,7 @@ void BirdEmulator::execute(const std::vector<std::uint8_t>& c, int address) {
     }
     case 'P':
       if (c[1] == 35) group_mode_ = c[2] == 1;
-      return;  // others (auto-config, hemisphere, filters) accepted without effect
+      return;         // others (auto-config, hemisphere, filters) accepted without effect
     default: return;  // L, F, G, /, sync, XON/XOFF: nothing to model
   }
 }
@@ -121,7 +143,8 @@ void BirdEmulator::emit_record(int address) {
   const auto a = static_cast<std::size_t>(address);
   const bird::RecordLayout layout{format_[a], button_mode_, group_mode_};
   const std::uint32_t index = sent_[a]++;
-  const Pose p = cfg_.motion ? trajectory_.jittered(address - 1, index, cfg_.motion(address - 1, clock_.now_ns())) : reported_pose(address, index);
+  const Pose p = cfg_.motion ? trajectory_.jittered(address - 1, index, cfg_.motion(address - 1, clock_.now_ns()))
+                             : reported_pose(address, index);
   bird::BirdRecord rec;
   rec.position_mm = p.position_mm;
   rec.orientation = p.orientation;
@@ -147,7 +170,8 @@ void BirdEmulator::emit_frame() {
 
 void BirdEmulator::on_tick(std::int64_t now_ns) {
   if (!streaming_) return;
-  const auto due = static_cast<std::uint64_t>(static_cast<double>(now_ns - stream_t0_ns_) / hal::kNsPerS * cfg_.rate_hz);
+  const auto due =
+      static_cast<std::uint64_t>(static_cast<double>(now_ns - stream_t0_ns_) / hal::kNsPerS * cfg_.rate_hz);
   while (frames_streamed_ < due) {
     ++frames_streamed_;
     emit_frame();

@@ -52,24 +52,27 @@ std::vector<core::calib::TargetView> simulated_target_views(const core::CameraMo
 }
 
 std::vector<core::calib::HandEyeStation> simulated_hand_eye_stations(const HandEyeWorld& w, int n,
-                                                                     const core::calib::HandEyeNoise& noise, unsigned seed,
-                                                                     double tilt_deg, const Eigen::Vector3d* only_axis) {
+                                                                     const core::calib::HandEyeNoise& noise,
+                                                                     unsigned seed, double tilt_deg,
+                                                                     const Eigen::Vector3d* only_axis) {
   std::mt19937 rng(seed);
   std::uniform_real_distribution<double> u(-1, 1);
   std::vector<core::calib::HandEyeStation> out;
   for (int i = 0; i < n; ++i) {
     const Eigen::Vector3d axis = only_axis ? *only_axis : Eigen::Vector3d(u(rng), u(rng), 0.3 * u(rng)).normalized();
     const Eigen::Quaterniond r(Eigen::AngleAxisd(tilt_deg * kDeg * u(rng), axis));
-    const core::Pose E{r, Eigen::Vector3d(20 * u(rng), 20 * u(rng), 300 + 50 * u(rng))};       // T_camera_target
-    const core::Pose N = w.T_field_target * E.inverse() * w.T_sensor_camera.inverse();         // T_field_sensor
-    out.push_back({jitter(N, noise.tracker_mm, noise.tracker_deg, rng), jitter(E, noise.camera_mm, noise.camera_deg, rng)});
+    const core::Pose E{r, Eigen::Vector3d(20 * u(rng), 20 * u(rng), 300 + 50 * u(rng))};  // T_camera_target
+    const core::Pose N = w.T_field_target * E.inverse() * w.T_sensor_camera.inverse();    // T_field_sensor
+    out.push_back(
+        {jitter(N, noise.tracker_mm, noise.tracker_deg, rng), jitter(E, noise.camera_mm, noise.camera_deg, rng)});
   }
   return out;
 }
 
 HandEyeImageScene simulated_hand_eye_images(const HandEyeWorld& w, const core::CameraModel& camera,
                                             const core::calib::Pattern& pattern, int n, double pixel_sd,
-                                            const core::calib::HandEyeNoise& tracker_noise, unsigned seed, double tilt_deg) {
+                                            const core::calib::HandEyeNoise& tracker_noise, unsigned seed,
+                                            double tilt_deg) {
   std::mt19937 rng(seed);
   std::uniform_real_distribution<double> u(-1, 1);
   std::normal_distribution<double> noise(0, pixel_sd);
@@ -79,9 +82,11 @@ HandEyeImageScene simulated_hand_eye_images(const HandEyeWorld& w, const core::C
   while (static_cast<int>(scene.images.size()) < n) {
     const Eigen::Vector3d axis = Eigen::Vector3d(u(rng), u(rng), 0.3 * u(rng)).normalized();
     const Eigen::Quaterniond r(Eigen::AngleAxisd(tilt_deg * kDeg * u(rng), axis));
-    const core::Pose E{r, Eigen::Vector3d(20 * u(rng), 20 * u(rng), 300 + 50 * u(rng)) - r * centre};  // T_camera_target
+    const core::Pose E{r,
+                       Eigen::Vector3d(20 * u(rng), 20 * u(rng), 300 + 50 * u(rng)) - r * centre};  // T_camera_target
     const core::Pose N = w.T_field_target * E.inverse() * w.T_sensor_camera.inverse();
-    core::calib::HandEyeImageStation st{jitter(N, tracker_noise.tracker_mm, tracker_noise.tracker_deg, rng), {}, points};
+    core::calib::HandEyeImageStation st{
+        jitter(N, tracker_noise.tracker_mm, tracker_noise.tracker_deg, rng), {}, points};
     bool inside = true;
     for (const auto& p : points) {
       const auto px = camera.project(E.apply(p));

@@ -3,15 +3,15 @@
 #include <algorithm>
 #include <cmath>
 #include <memory>
-#include <random>
 #include <numbers>
 #include <optional>
+#include <random>
 
 #include "lapnav/core/calib/charuco.hpp"
+#include "lapnav/core/check.hpp"
 #include "lapnav/core/geometry/rotation.hpp"
 #include "lapnav/sim/calibration_scenes.hpp"
 #include "lapnav/sim/test_pattern.hpp"
-#include "lapnav/core/check.hpp"
 
 namespace lapnav::sim {
 namespace {
@@ -27,7 +27,8 @@ struct Extent {
 
 Extent extent(const CalibrationTarget& t) {
   const double s = t.pattern.spacing_mm;
-  if (t.pattern.kind == PatternKind::chessboard) return {-2 * s, (t.pattern.cols + 1) * s, -2 * s, (t.pattern.rows + 1) * s};
+  if (t.pattern.kind == PatternKind::chessboard)
+    return {-2 * s, (t.pattern.cols + 1) * s, -2 * s, (t.pattern.rows + 1) * s};
   if (t.pattern.kind == PatternKind::charuco) return {-s, (t.pattern.cols + 1) * s, -s, (t.pattern.rows + 1) * s};
   const double last_x = (2 * (t.pattern.cols - 1) + (t.pattern.rows > 1 ? 1 : 0)) * s;
   return {-s, last_x + s, -s, (t.pattern.rows - 1) * s + s};
@@ -41,7 +42,8 @@ double pattern_shade(const CalibrationTarget& t, const core::calib::CharucoArtwo
   const double s = t.pattern.spacing_mm;
   if (t.pattern.kind == PatternKind::chessboard) {
     const double a = std::floor(x / s), c = std::floor(y / s);
-    if (a >= -1 && a < t.pattern.cols && c >= -1 && c < t.pattern.rows) return (static_cast<long>(a + c) & 1) ? kWhite : kBlack;
+    if (a >= -1 && a < t.pattern.cols && c >= -1 && c < t.pattern.rows)
+      return (static_cast<long>(a + c) & 1) ? kWhite : kBlack;
     return kWhite;  // the margin
   }
   // Circle grid: the nearest centre lies in row floor(y/s) or the next; in row j the centres
@@ -88,7 +90,8 @@ std::optional<Eigen::Vector3d> LensRays::at(double px, double py) const {
   if (width_ == 0 || height_ == 0) return std::nullopt;  // an image of no pixels has no cells
   const double x = std::clamp(px + 0.5, 0.0, static_cast<double>(width_));
   const double y = std::clamp(py + 0.5, 0.0, static_cast<double>(height_));
-  const auto u = std::min(static_cast<std::uint32_t>(x), width_ - 1), v = std::min(static_cast<std::uint32_t>(y), height_ - 1);
+  const auto u = std::min(static_cast<std::uint32_t>(x), width_ - 1),
+             v = std::min(static_cast<std::uint32_t>(y), height_ - 1);
   const double a = x - u, b = y - v;
   const std::size_t i = static_cast<std::size_t>(v) * (width_ + 1) + u, below = i + width_ + 1;
   // Written out: this runs for every sample, and unoptimised builds pay for Eigen's temporaries.
@@ -111,7 +114,8 @@ void render_target(const CalibrationTarget& t, const LensRays& rays, std::vector
   std::optional<core::calib::CharucoArtwork> charuco;
   if (t.pattern.kind == PatternKind::charuco) {
     auto artwork = core::calib::charuco_artwork(t.pattern);
-    LAPNAV_CHECK(artwork.ok(), "a ChArUco target without artwork: " + (artwork ? std::string() : artwork.error().message));
+    LAPNAV_CHECK(artwork.ok(),
+                 "a ChArUco target without artwork: " + (artwork ? std::string() : artwork.error().message));
     charuco = std::move(artwork.value());
   }
   const core::Pose T_target_camera = t.T_camera_target.inverse();
@@ -158,7 +162,8 @@ void render_target(const CalibrationTarget& t, const LensRays& rays, std::vector
       for (int sy = 0; sy <= s_coarse && uniform; ++sy)
         for (int sx = 0; sx <= s_coarse && uniform; ++sx) {
           if ((sx == 0 || sx == s_coarse) && (sy == 0 || sy == s_coarse)) continue;  // a corner: done
-          uniform = shade(u - 0.5 + static_cast<double>(sx) / s_coarse, v - 0.5 + static_cast<double>(sy) / s_coarse) == first;
+          uniform = shade(u - 0.5 + static_cast<double>(sx) / s_coarse, v - 0.5 + static_cast<double>(sy) / s_coarse) ==
+                    first;
         }
       const double value = uniform ? first : coverage(u, v, fine);
       const auto g = static_cast<std::uint8_t>(std::lround(value));

@@ -45,7 +45,8 @@ core::Status write_dicom_series(const std::string& folder, const core::Volume& c
       stored[p] = static_cast<std::uint16_t>(value);
     }
     gdcm::DataElement pixel_data(gdcm::Tag(0x7fe0, 0x0010));
-    pixel_data.SetByteValue(reinterpret_cast<const char*>(stored.data()), static_cast<std::uint32_t>(stored.size() * 2));
+    pixel_data.SetByteValue(reinterpret_cast<const char*>(stored.data()),
+                            static_cast<std::uint32_t>(stored.size() * 2));
     image.SetDataElement(pixel_data);
 
     gdcm::DataSet& ds = writer.GetFile().GetDataSet();

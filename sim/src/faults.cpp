@@ -12,8 +12,8 @@ bool Periodic::active(double t) const {
 }
 
 bool FaultSpec::any() const {
-  return crc > 0 || garbage > 0 || drop > 0 || late > 0 || error > 0 || jump > 0 || missing || out_of_volume || partial ||
-         unplug || no_srom_handle || no_tool_handle;
+  return crc > 0 || garbage > 0 || drop > 0 || late > 0 || error > 0 || jump > 0 || missing || out_of_volume ||
+         partial || unplug || no_srom_handle || no_tool_handle;
 }
 
 namespace {
@@ -37,14 +37,22 @@ core::Result<FaultSpec> parse_fault_spec(std::string_view spec) {
     const std::size_t eq = item.find('=');
     if (eq == std::string_view::npos) return bad(item, "expected NAME=VALUE");
     const std::string_view name = item.substr(0, eq), value = item.substr(eq + 1);
-    double* rate = name == "crc" ? &f.crc : name == "garbage" ? &f.garbage : name == "drop" ? &f.drop
-                 : name == "late" ? &f.late : name == "error" ? &f.error : name == "jump" ? &f.jump : nullptr;
+    double* rate = name == "crc"       ? &f.crc
+                   : name == "garbage" ? &f.garbage
+                   : name == "drop"    ? &f.drop
+                   : name == "late"    ? &f.late
+                   : name == "error"   ? &f.error
+                   : name == "jump"    ? &f.jump
+                                       : nullptr;
     if (rate) {
       if (!to_double(value, *rate) || *rate < 0 || *rate > 1) return bad(item, "a rate must be a number in 0..1");
       continue;
     }
-    std::optional<Periodic>* periodic = name == "missing" ? &f.missing : name == "oov" ? &f.out_of_volume
-                                      : name == "partial" ? &f.partial : name == "unplug" ? &f.unplug : nullptr;
+    std::optional<Periodic>* periodic = name == "missing"   ? &f.missing
+                                        : name == "oov"     ? &f.out_of_volume
+                                        : name == "partial" ? &f.partial
+                                        : name == "unplug"  ? &f.unplug
+                                                            : nullptr;
     if (periodic) {
       const std::size_t colon = value.find(':');
       Periodic p;
@@ -63,7 +71,8 @@ core::Result<FaultSpec> parse_fault_spec(std::string_view spec) {
       (name == "nosrom" ? f.no_srom_handle : f.no_tool_handle) = static_cast<unsigned>(h);
       continue;
     }
-    return bad(item, "unknown fault (crc, garbage, drop, late, error, jump, missing, oov, partial, unplug, nosrom, notool)");
+    return bad(item,
+               "unknown fault (crc, garbage, drop, late, error, jump, missing, oov, partial, unplug, nosrom, notool)");
   }
   return f;
 }

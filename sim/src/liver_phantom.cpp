@@ -22,14 +22,16 @@ void for_each_voxel_in(const core::VolumeGeometry& g, const Eigen::Vector3d& lo,
   for (int a = 0; a < 3; ++a) {
     const auto axis = static_cast<std::size_t>(a);
     // The phantom's grid is axis-aligned (direction identity), so a box maps to an index box.
-    const double from = std::ceil((lo[a] - g.origin_mm[a]) / g.spacing_mm[a]), to = std::floor((hi[a] - g.origin_mm[a]) / g.spacing_mm[a]);
+    const double from = std::ceil((lo[a] - g.origin_mm[a]) / g.spacing_mm[a]),
+                 to = std::floor((hi[a] - g.origin_mm[a]) / g.spacing_mm[a]);
     first[axis] = static_cast<std::size_t>(std::clamp(from, 0.0, static_cast<double>(g.size[axis])));
     last[axis] = static_cast<std::size_t>(std::clamp(to + 1, 0.0, static_cast<double>(g.size[axis])));
   }
   for (std::size_t k = first[2]; k < last[2]; ++k)
     for (std::size_t j = first[1]; j < last[1]; ++j)
       for (std::size_t i = first[0]; i < last[0]; ++i)
-        paint(g.linear(i, j, k), g.physical(Eigen::Vector3d(static_cast<double>(i), static_cast<double>(j), static_cast<double>(k))));
+        paint(g.linear(i, j, k),
+              g.physical(Eigen::Vector3d(static_cast<double>(i), static_cast<double>(j), static_cast<double>(k))));
 }
 
 }  // namespace
@@ -38,7 +40,8 @@ LiverPhantom make_liver_phantom(const LiverPhantomOptions& options) {
   core::VolumeGeometry g;
   g.size = options.size;
   g.spacing_mm = options.spacing_mm;
-  const Eigen::Vector3d extent(static_cast<double>(g.size[0] - 1) * g.spacing_mm[0], static_cast<double>(g.size[1] - 1) * g.spacing_mm[1],
+  const Eigen::Vector3d extent(static_cast<double>(g.size[0] - 1) * g.spacing_mm[0],
+                               static_cast<double>(g.size[1] - 1) * g.spacing_mm[1],
                                static_cast<double>(g.size[2] - 1) * g.spacing_mm[2]);
   const Eigen::Vector3d centre(0, -30, -140);  // a scanner's table centre, not the origin
   g.origin_mm = centre - extent / 2;
@@ -83,9 +86,10 @@ LiverPhantom make_liver_phantom(const LiverPhantomOptions& options) {
   });
   for (const Capsule& c : p.vessels) {
     const Eigen::Vector3d r = Eigen::Vector3d::Constant(c.radius_mm);
-    for_each_voxel_in(g, c.a_mm.cwiseMin(c.b_mm) - r, c.a_mm.cwiseMax(c.b_mm) + r, [&](std::size_t i, const Eigen::Vector3d& x) {
-      if (c.distance_mm(x) <= 0) labels[i] = static_cast<std::uint8_t>(c.label);
-    });
+    for_each_voxel_in(g, c.a_mm.cwiseMin(c.b_mm) - r, c.a_mm.cwiseMax(c.b_mm) + r,
+                      [&](std::size_t i, const Eigen::Vector3d& x) {
+                        if (c.distance_mm(x) <= 0) labels[i] = static_cast<std::uint8_t>(c.label);
+                      });
   }
   const Eigen::Vector3d tr = Eigen::Vector3d::Constant(p.tumour_radius_mm);
   for_each_voxel_in(g, p.tumour_centre_mm - tr, p.tumour_centre_mm + tr, [&](std::size_t i, const Eigen::Vector3d& x) {
@@ -102,7 +106,8 @@ LiverPhantom make_liver_phantom(const LiverPhantomOptions& options) {
       for (std::size_t i = 0; i < g.size[0]; ++i) {
         const std::size_t n = g.linear(i, j, k);
         const Eigen::Vector3d x =
-            g.physical(Eigen::Vector3d(static_cast<double>(i), static_cast<double>(j), static_cast<double>(k))) - centre;
+            g.physical(Eigen::Vector3d(static_cast<double>(i), static_cast<double>(j), static_cast<double>(k))) -
+            centre;
         const double body = std::pow(x.x() / 160, 2) + std::pow(x.y() / 120, 2);
         const double inner = std::pow(x.x() / 150, 2) + std::pow(x.y() / 110, 2);
         const bool spine = std::hypot(x.x(), x.y() - 85) <= 18;

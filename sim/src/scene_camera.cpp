@@ -7,17 +7,18 @@
 #include <string>
 
 #include "lapnav/core/volume/label_surface.hpp"
-#include "lapnav/sim/test_pattern.hpp"
 #include "lapnav/render/camera_projection.hpp"
 #include "lapnav/render/egl_context.hpp"
 #include "lapnav/render/shader_parts.hpp"
+#include "lapnav/sim/test_pattern.hpp"
 
 namespace lapnav::sim {
 namespace {
 
 // Lit as the overlay's layers light (shader_parts.hpp), with the scope's light falling off.
 const std::string surface_fragment = std::string(R"(#version 300 es
-precision highp float;)") + render::headlight_glsl + R"(
+precision highp float;)") + render::headlight_glsl +
+                                     R"(
 uniform int positions;  // 1: the CT point instead of the colour
 in vec3 in_ct;
 in vec3 in_camera;
@@ -57,7 +58,8 @@ core::Result<render::RenderTarget> pinhole_target(const core::CameraModel& pinho
 
 }  // namespace
 
-core::Result<SceneCamera> SceneCamera::create(const LiverPhantom& phantom, const core::CameraModel& lens, const SceneCameraOptions& options) {
+core::Result<SceneCamera> SceneCamera::create(const LiverPhantom& phantom, const core::CameraModel& lens,
+                                              const SceneCameraOptions& options) {
   if (lens.width == 0 || lens.height == 0) return core::invalid("scene camera", "the lens has no pixels");
   if (!(options.noise_sd >= 0)) return core::invalid("scene camera", "the noise must not be negative");
   core::LabelSurfaceOptions mesh_options;
@@ -89,7 +91,9 @@ core::Result<SceneCamera> SceneCamera::create(const LiverPhantom& phantom, const
   c.pinhole_.fy = lens.fy;
   c.pinhole_.skew = lens.skew;
   // As wide and as high as the field (a 4:3 lens' field is not square), centred, (4.5).
-  const auto extent = [](double half_pixels) { return std::min<std::uint32_t>(static_cast<std::uint32_t>(std::ceil(2 * half_pixels)) + 4, 4096); };
+  const auto extent = [](double half_pixels) {
+    return std::min<std::uint32_t>(static_cast<std::uint32_t>(std::ceil(2 * half_pixels)) + 4, 4096);
+  };
   c.pinhole_.width = extent(lens.fx * reach.x() + std::abs(lens.skew) * reach.y());
   c.pinhole_.height = extent(lens.fy * reach.y());
   c.pinhole_.cx = (c.pinhole_.width - 1) / 2.0;
@@ -99,7 +103,8 @@ core::Result<SceneCamera> SceneCamera::create(const LiverPhantom& phantom, const
     if (!reached[i]) continue;
     const Eigen::Vector2d p = c.pinhole_.to_pixel(rays[i]);  // (4.5) without distortion
     map[2 * i] = static_cast<float>((p.x() + 0.5) / c.pinhole_.width);
-    map[2 * i + 1] = static_cast<float>((c.pinhole_.height - 0.5 - p.y()) / c.pinhole_.height);  // texel row 0 at the bottom
+    map[2 * i + 1] =
+        static_cast<float>((c.pinhole_.height - 0.5 - p.y()) / c.pinhole_.height);  // texel row 0 at the bottom
   }
   auto wide = pinhole_target(c.pinhole_, render::ColourFormat::rgba8);
   auto image = render::RenderTarget::create(lens.width, lens.height, render::ColourFormat::rgba32f);
@@ -111,7 +116,8 @@ core::Result<SceneCamera> SceneCamera::create(const LiverPhantom& phantom, const
   glBindTexture(GL_TEXTURE_2D, c.map_.name());
   glTexStorage2D(GL_TEXTURE_2D, 1, GL_RG32F, static_cast<GLsizei>(lens.width), static_cast<GLsizei>(lens.height));
   glPixelStorei(GL_UNPACK_ALIGNMENT, 4);
-  glTexSubImage2D(GL_TEXTURE_2D, 0, 0, 0, static_cast<GLsizei>(lens.width), static_cast<GLsizei>(lens.height), GL_RG, GL_FLOAT, map.data());
+  glTexSubImage2D(GL_TEXTURE_2D, 0, 0, 0, static_cast<GLsizei>(lens.width), static_cast<GLsizei>(lens.height), GL_RG,
+                  GL_FLOAT, map.data());
   glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
   glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
 
@@ -127,7 +133,8 @@ core::Result<SceneCamera> SceneCamera::create(const LiverPhantom& phantom, const
   glUniform1i(glGetUniformLocation(c.distort_program_.name(), "image"), 0);
   glUniform1i(glGetUniformLocation(c.distort_program_.name(), "map"), 1);
   glUniform1f(glGetUniformLocation(c.distort_program_.name(), "height"), static_cast<float>(lens.height));
-  if (const GLenum e = glGetError(); e != GL_NO_ERROR) return core::invalid("scene camera", "GL setup failed (GL error " + std::to_string(e) + ")");
+  if (const GLenum e = glGetError(); e != GL_NO_ERROR)
+    return core::invalid("scene camera", "GL setup failed (GL error " + std::to_string(e) + ")");
   return c;
 }
 
@@ -199,7 +206,8 @@ core::Result<std::vector<float>> SceneCamera::render_surface_points(const core::
 }
 
 SceneCameraFeed scene_camera_feed(const LiverPhantom& phantom, const core::CameraModel& lens,
-                                  std::function<core::Pose(std::int64_t t_ns)> T_camera_ct_at, const SceneCameraOptions& options) {
+                                  std::function<core::Pose(std::int64_t t_ns)> T_camera_ct_at,
+                                  const SceneCameraOptions& options) {
   struct State {
     std::unique_ptr<render::EglContext> context;
     std::optional<SceneCamera> camera;
@@ -211,13 +219,14 @@ SceneCameraFeed scene_camera_feed(const LiverPhantom& phantom, const core::Camer
   auto state = std::make_shared<State>();
   auto error = std::make_shared<std::string>();
   FramePainter painter = [state, error, &phantom, lens, at = std::move(T_camera_ct_at), options](
-                             std::span<std::uint8_t> image, const v4l2_pix_format& fmt, std::uint32_t, std::int64_t t_ns) -> std::size_t {
+                             std::span<std::uint8_t> image, const v4l2_pix_format& fmt, std::uint32_t,
+                             std::int64_t t_ns) -> std::size_t {
     std::fill(image.begin(), image.end(), std::uint8_t{0});
     if (!error->empty()) return image.size();
     const render::CurrentContextRestorer restore;  // the driver may call from a thread with a context of its own
     if (fmt.width != lens.width || fmt.height != lens.height) {
-      *error = "scene camera: the card sends " + std::to_string(fmt.width) + "x" + std::to_string(fmt.height) + ", the lens is " +
-               std::to_string(lens.width) + "x" + std::to_string(lens.height);
+      *error = "scene camera: the card sends " + std::to_string(fmt.width) + "x" + std::to_string(fmt.height) +
+               ", the lens is " + std::to_string(lens.width) + "x" + std::to_string(lens.height);
       return image.size();
     }
     if (!state->context) {

@@ -57,7 +57,8 @@ std::int64_t SimCaptureCard::frame_due_ns(std::uint32_t sequence) const {
 std::error_code SimCaptureCard::open(const char*) {
   const std::int64_t now = clock_.now_ns();
   if (unplugged_) {
-    if (open_ || now < unplugged_at_ns_ + static_cast<std::int64_t>(cfg_.replug_after_s * 1e9)) return hal::errno_code(ENOENT);
+    if (open_ || now < unplugged_at_ns_ + static_cast<std::int64_t>(cfg_.replug_after_s * 1e9))
+      return hal::errno_code(ENOENT);
     unplugged_ = false;  // plugged back in: a fresh device
     plugged_streamon_ns_ = -1;
   }
@@ -314,7 +315,8 @@ std::error_code SimCaptureCard::streamoff(const int& type) {
 
 void SimCaptureCard::fill(Buffer& b, std::uint32_t sequence, std::int64_t t_ns) {
   if (painter_) {
-    b.info.bytesused = static_cast<std::uint32_t>(std::min(b.length, painter_({b.data.get(), b.length}, fmt_, sequence, t_ns)));
+    b.info.bytesused =
+        static_cast<std::uint32_t>(std::min(b.length, painter_({b.data.get(), b.length}, fmt_, sequence, t_ns)));
   } else {
     std::memset(b.data.get(), static_cast<int>(sequence & 0xFF), b.length);
     b.info.bytesused = static_cast<std::uint32_t>(b.length);
@@ -349,7 +351,8 @@ bool SimCaptureCard::advance(std::int64_t now) {
     }
     Buffer& b = buffers_[incoming_.front()];
     incoming_.pop_front();
-    const std::int64_t jitter = std::llround(cfg_.timestamp_jitter_us * 1e3 * gaussian(cfg_.seed, kJitterStream, seq, 2));
+    const std::int64_t jitter =
+        std::llround(cfg_.timestamp_jitter_us * 1e3 * gaussian(cfg_.seed, kJitterStream, seq, 2));
     const std::int64_t t = frame_due_ns(seq) + stamp_at + jitter;
     b.queued = false;
     b.done = true;
@@ -378,7 +381,8 @@ void SimCaptureCard::paint(Buffer& b) {
   // and a lead grown from those would start the next paint earlier, during the unit's drawing.
   recent_paints_ns_[paints_++ % recent_paints_ns_.size()] = clock_.now_ns() - started;
   const std::size_t n = std::min<std::size_t>(paints_, recent_paints_ns_.size());
-  const std::int64_t quickest = *std::min_element(recent_paints_ns_.begin(), recent_paints_ns_.begin() + static_cast<std::ptrdiff_t>(n));
+  const std::int64_t quickest =
+      *std::min_element(recent_paints_ns_.begin(), recent_paints_ns_.begin() + static_cast<std::ptrdiff_t>(n));
   paint_lead_ns_ = quickest + quickest / 8 + hal::kNsPerMs;
 }
 
@@ -388,7 +392,8 @@ std::error_code SimCaptureCard::poll(int timeout_ms) {
   for (;;) {
     const std::int64_t now = clock_.now_ns();
     if (advance(now)) return hal::errno_code(ENODEV);
-    if (!streaming_ || (incoming_.empty() && std::none_of(buffers_.begin(), buffers_.end(), [](const Buffer& b) { return b.done; })))
+    if (!streaming_ ||
+        (incoming_.empty() && std::none_of(buffers_.begin(), buffers_.end(), [](const Buffer& b) { return b.done; })))
       return hal::errno_code(EINVAL);  // V4L2's POLLERR: nothing can ever arrive
     std::int64_t next = frame_due_ns(next_sequence_);
     for (const Buffer& b : buffers_) {

@@ -37,7 +37,8 @@ core::Result<std::vector<InputStep>> parse_input_script(std::string_view script)
     if (end != item.c_str() + colon || !(t >= 0) || t > 1e6) return refuse(item, "the time is not a number of seconds");
     const std::string mask = item.substr(colon + 1);
     const unsigned long bits = std::strtoul(mask.c_str(), &end, 16);
-    if (mask.empty() || *end != '\0' || bits > 0xFFFFFFFFul) return refuse(item, "the inputs are not a hex mask of up to 32 bits");
+    if (mask.empty() || *end != '\0' || bits > 0xFFFFFFFFul)
+      return refuse(item, "the inputs are not a hex mask of up to 32 bits");
     if (!steps.empty() && t < steps.back().at_s) return refuse(item, "the times go back");
     steps.push_back({t, static_cast<std::uint32_t>(bits)});
   }

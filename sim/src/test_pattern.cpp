@@ -45,7 +45,8 @@ std::size_t encode_rgb(std::span<const std::uint8_t> rgb, const v4l2_pix_format&
           rgb_to_yuv(px(x, y, 0), px(x, y, 1), px(x, y, 2), y0, u0, v0);
           rgb_to_yuv(px(x + 1, y, 0), px(x + 1, y, 1), px(x + 1, y, 2), y1, u1, v1);
           std::uint8_t* o = &out[y * fmt.bytesperline + x * 2];
-          const std::uint8_t yy0 = to_byte(y0), yy1 = to_byte(y1), u = to_byte((u0 + u1) / 2), v = to_byte((v0 + v1) / 2);
+          const std::uint8_t yy0 = to_byte(y0), yy1 = to_byte(y1), u = to_byte((u0 + u1) / 2),
+                             v = to_byte((v0 + v1) / 2);
           if (uyvy) {
             o[0] = u, o[1] = yy0, o[2] = v, o[3] = yy1;
           } else {
@@ -73,8 +74,8 @@ std::size_t encode_rgb(std::span<const std::uint8_t> rgb, const v4l2_pix_format&
     }
     case V4L2_PIX_FMT_MJPEG: {  // always the whole frame
       cv::Mat bgr;
-      cv::cvtColor(cv::Mat(static_cast<int>(h), static_cast<int>(w), CV_8UC3, const_cast<std::uint8_t*>(rgb.data())), bgr,
-                   cv::COLOR_RGB2BGR);
+      cv::cvtColor(cv::Mat(static_cast<int>(h), static_cast<int>(w), CV_8UC3, const_cast<std::uint8_t*>(rgb.data())),
+                   bgr, cv::COLOR_RGB2BGR);
       std::vector<std::uint8_t> jpeg;
       cv::imencode(".jpg", bgr, jpeg, {cv::IMWRITE_JPEG_QUALITY, 95});
       if (jpeg.size() > out.size()) return 0;  // cannot happen at sizeimage = 2 w h
@@ -93,7 +94,8 @@ FramePainter test_pattern_painter() {
     std::vector<std::uint8_t> rgb, base;
   };
   auto cache = std::make_shared<Cache>();
-  return [cache](std::span<std::uint8_t> image, const v4l2_pix_format& fmt, std::uint32_t seq, std::int64_t t_ns) -> std::size_t {
+  return [cache](std::span<std::uint8_t> image, const v4l2_pix_format& fmt, std::uint32_t seq,
+                 std::int64_t t_ns) -> std::size_t {
     const std::uint32_t w = fmt.width, h = fmt.height, block = w / 40;
     Cache& c = *cache;
     if (c.fmt.width != w || c.fmt.height != h || c.fmt.pixelformat != fmt.pixelformat) {
@@ -103,7 +105,8 @@ FramePainter test_pattern_painter() {
       static constexpr std::uint8_t bars[8][3] = {{191, 191, 191}, {191, 191, 0}, {0, 191, 191}, {0, 191, 0},
                                                   {191, 0, 191},   {191, 0, 0},   {0, 0, 191},   {0, 0, 0}};
       for (std::uint32_t y = 0; y < h; ++y)
-        for (std::uint32_t x = 0; x < w; ++x) std::copy_n(bars[x * 8 / w], 3, &c.rgb[(static_cast<std::size_t>(y) * w + x) * 3]);
+        for (std::uint32_t x = 0; x < w; ++x)
+          std::copy_n(bars[x * 8 / w], 3, &c.rgb[(static_cast<std::size_t>(y) * w + x) * 3]);
       c.base.resize(fmt.sizeimage);
       encode_rgb(c.rgb, fmt, c.base);
     }

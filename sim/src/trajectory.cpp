@@ -46,9 +46,9 @@ Pose Trajectory::truth(int tool, double t) const {
   Pose p;
   Eigen::Vector3d rv;
   for (int i = 0; i < 3; ++i) {
-    p.position_mm[i] = centre_[k][i] + position_[k].amplitude[i] *
-                                            std::sin(2 * std::numbers::pi * position_[k].frequency_hz[i] * t +
-                                                     position_[k].phase[i]);
+    p.position_mm[i] =
+        centre_[k][i] + position_[k].amplitude[i] *
+                            std::sin(2 * std::numbers::pi * position_[k].frequency_hz[i] * t + position_[k].phase[i]);
     rv[i] = rotation_[k].amplitude[i] *
             std::sin(2 * std::numbers::pi * rotation_[k].frequency_hz[i] * t + rotation_[k].phase[i]);
   }

@@ -45,7 +45,8 @@ World::World(const LiverPhantom& phantom, const WorldConfig& config, std::int64_
 
 core::Pose World::T_field_ct(std::int64_t t_ns) const {
   if (config_.breathing_amplitude_mm == 0) return config_.T_field_ct;
-  const double b = config_.breathing_amplitude_mm * (1 - std::cos(kTwoPi * seconds(t_ns) / config_.breathing_period_s)) / 2;
+  const double b =
+      config_.breathing_amplitude_mm * (1 - std::cos(kTwoPi * seconds(t_ns) / config_.breathing_period_s)) / 2;
   return config_.T_field_ct * core::Pose{Eigen::Quaterniond::Identity(), {0, 0, b}};
 }
 
@@ -53,7 +54,8 @@ core::Pose World::T_field_camera(std::int64_t t_ns) const {
   const double s = seconds(t_ns);
   auto wave = [&](int i) { return std::sin(kTwoPi * frequency_hz_[i] * s + phase_[i]); };
   const LaparoscopePath& path = config_.scope;
-  const Eigen::Vector3d aim = aim_ct_ + Eigen::Vector3d(path.aim_amplitude_mm.x() * wave(0), 0, path.aim_amplitude_mm.y() * wave(1));
+  const Eigen::Vector3d aim =
+      aim_ct_ + Eigen::Vector3d(path.aim_amplitude_mm.x() * wave(0), 0, path.aim_amplitude_mm.y() * wave(1));
   const Eigen::Vector3d z = (aim - trocar_ct_).normalized();
   const Eigen::Vector3d centre = trocar_ct_ + (path.depth_mm + path.depth_amplitude_mm * wave(2)) * z;
   // Image down is the patient's inferior (-z in LPS), then rolled about the shaft.
@@ -63,12 +65,15 @@ core::Pose World::T_field_camera(std::int64_t t_ns) const {
   R.col(1) = y;
   R.col(2) = z;
   const double roll = path.roll_amplitude_deg * std::numbers::pi / 180 * wave(3);
-  const core::Pose T_ct_camera{Eigen::Quaterniond(R * Eigen::AngleAxisd(roll, Eigen::Vector3d::UnitZ())).normalized(), centre};
+  const core::Pose T_ct_camera{Eigen::Quaterniond(R * Eigen::AngleAxisd(roll, Eigen::Vector3d::UnitZ())).normalized(),
+                               centre};
   // The scope is fixed to the patient's frame at rest; breathing moves the liver, not the scope.
   return config_.T_field_ct * T_ct_camera;
 }
 
-core::Pose World::T_field_sensor(std::int64_t t_ns) const { return T_field_camera(t_ns) * config_.T_sensor_camera.inverse(); }
+core::Pose World::T_field_sensor(std::int64_t t_ns) const {
+  return T_field_camera(t_ns) * config_.T_sensor_camera.inverse();
+}
 
 core::Pose World::T_camera_ct(std::int64_t t_ns) const { return T_field_camera(t_ns).inverse() * T_field_ct(t_ns); }
 
@@ -77,7 +82,8 @@ core::Pose World::T_field_instrument(std::int64_t t_ns) const {
   // 20 mm in front of the liver's centre; the instrument's z axis runs from the tip up the shaft.
   const double s = seconds(t_ns);
   const Eigen::Vector3d trocar = phantom_.liver_centre_mm + Eigen::Vector3d(90, -200, -40);
-  const Eigen::Vector3d tip = phantom_.liver_centre_mm + Eigen::Vector3d(10 * std::cos(kTwoPi * 0.1 * s), -70, 10 * std::sin(kTwoPi * 0.1 * s));
+  const Eigen::Vector3d tip =
+      phantom_.liver_centre_mm + Eigen::Vector3d(10 * std::cos(kTwoPi * 0.1 * s), -70, 10 * std::sin(kTwoPi * 0.1 * s));
   const Eigen::Vector3d up = (trocar - tip).normalized();
   const core::Pose T_ct_instrument{Eigen::Quaterniond::FromTwoVectors(Eigen::Vector3d::UnitZ(), up), tip};
   return config_.T_field_ct * T_ct_instrument;

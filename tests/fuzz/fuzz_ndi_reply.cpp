@@ -20,7 +20,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     fed += n;
     for (auto f = framer.next(); f.kind != ndi::ReplyFramer::Kind::none; f = framer.next()) {
       ndi::TrackingReply r;
-      for (const std::uint16_t option : {std::uint16_t{0x0001}, std::uint16_t{0x0801}, std::uint16_t{0x1005}, std::uint16_t{0x0003}}) {
+      for (const std::uint16_t option :
+           {std::uint16_t{0x0001}, std::uint16_t{0x0801}, std::uint16_t{0x1005}, std::uint16_t{0x0003}}) {
         ndi::ParseError e;
         if (f.kind == ndi::ReplyFramer::Kind::binary) {
           e = ndi::parse_bx(f.bytes, r, option);

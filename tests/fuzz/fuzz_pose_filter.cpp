@@ -50,7 +50,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     s.has_position = kind & 2;
     s.has_orientation = kind & 4;
     for (int i = 0; i < 3; ++i) s.position_mm[i] = take<double>(p, end);
-    s.orientation = Eigen::Quaterniond(take<float>(p, end), take<float>(p, end), take<float>(p, end), take<float>(p, end));
+    s.orientation =
+        Eigen::Quaterniond(take<float>(p, end), take<float>(p, end), take<float>(p, end), take<float>(p, end));
     if (kind & 8) s.orientation.normalize();  // most real input is unit; keep both kinds
     if (kind & 16) s.quality = take<float>(p, end);
     const UpdateOutcome o = f.update(s);

@@ -56,8 +56,10 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   }
   if (auto p = lapnav::core::calib::parse_pattern(std::string(text))) {
     const auto& q = p.value();
-    if (q.cols < 2 || q.rows < 2 || q.cols > 100 || q.rows > 100 || !(q.spacing_mm > 0) || !std::isfinite(q.spacing_mm)) __builtin_trap();
-    if (q.kind == lapnav::core::calib::PatternKind::charuco && !(q.marker_mm > 0 && q.marker_mm < q.spacing_mm)) __builtin_trap();
+    if (q.cols < 2 || q.rows < 2 || q.cols > 100 || q.rows > 100 || !(q.spacing_mm > 0) || !std::isfinite(q.spacing_mm))
+      __builtin_trap();
+    if (q.kind == lapnav::core::calib::PatternKind::charuco && !(q.marker_mm > 0 && q.marker_mm < q.spacing_mm))
+      __builtin_trap();
   }
   check_pose_stream(text);
   const int fd = memfd_create("capture", 0);
@@ -81,7 +83,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     }
     if (auto camera = lapnav::io::read_camera_model(path)) {
       const auto& c = camera.value();
-      if (!(c.fx > 0) || !(c.fy > 0) || !std::isfinite(c.fx + c.fy + c.cx + c.cy + c.k1 + c.k2 + c.k3 + c.p1 + c.p2) || c.width == 0)
+      if (!(c.fx > 0) || !(c.fy > 0) || !std::isfinite(c.fx + c.fy + c.cx + c.cy + c.k1 + c.k2 + c.k3 + c.p1 + c.p2) ||
+          c.width == 0)
         __builtin_trap();
     }
   }

@@ -55,12 +55,15 @@ void write_seeds(const fs::path& corpus) {
   g.origin_mm = {10, -20, 30};
   g.direction << 0, 0, 1, 0.8, -0.6, 0, 0.6, 0.8, 0;
   lapnav::core::Volume v = lapnav::core::Volume::zeros(g, lapnav::core::VoxelType::int16);
-  for (std::size_t i = 0; i < g.voxel_count(); ++i) v.voxels<std::int16_t>()[i] = static_cast<std::int16_t>(100 * static_cast<int>(i) - 1000);
-  for (const char* name : {"seed.nrrd", "seed.mha", "seed.nii"}) (void)lapnav::io::write_volume((corpus / name).string(), v);
+  for (std::size_t i = 0; i < g.voxel_count(); ++i)
+    v.voxels<std::int16_t>()[i] = static_cast<std::int16_t>(100 * static_cast<int>(i) - 1000);
+  for (const char* name : {"seed.nrrd", "seed.mha", "seed.nii"})
+    (void)lapnav::io::write_volume((corpus / name).string(), v);
   const fs::path dicom = folder() / "seed_dicom";
   fs::create_directories(dicom);
   (void)lapnav::sim::write_dicom_series(dicom.string(), v);
-  for (const auto& e : fs::directory_iterator(dicom)) fs::copy_file(e.path(), corpus / ("seed_" + e.path().filename().string()));
+  for (const auto& e : fs::directory_iterator(dicom))
+    fs::copy_file(e.path(), corpus / ("seed_" + e.path().filename().string()));
   fs::remove_all(dicom);
 }
 
@@ -80,7 +83,8 @@ extern "C" int LLVMFuzzerInitialize(int* argc, char*** argv) {
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   for (const char* name : {"v.nrrd", "v.mha", "v.nii", "dicom/v.dcm"}) {
     const fs::path path = folder() / name;
-    std::ofstream(path, std::ios::binary | std::ios::trunc).write(reinterpret_cast<const char*>(data), static_cast<std::streamsize>(size));
+    std::ofstream(path, std::ios::binary | std::ios::trunc)
+        .write(reinterpret_cast<const char*>(data), static_cast<std::streamsize>(size));
     const bool dicom = name == std::string("dicom/v.dcm"), isolated = dicom || name == std::string("v.mha");
     check(dicom ? folder() / "dicom" : path, isolated);
   }

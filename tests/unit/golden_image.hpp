@@ -33,8 +33,8 @@ inline ::testing::AssertionResult matches_golden(const std::string& name, std::u
   const auto expected = io::read_png_rgb(golden);
   if (!expected) return ::testing::AssertionFailure() << expected.error().message;
   if (expected.value().width != width || expected.value().height != height)
-    return ::testing::AssertionFailure() << golden << " is " << expected.value().width << "x" << expected.value().height << ", the rendering "
-                                         << width << "x" << height;
+    return ::testing::AssertionFailure() << golden << " is " << expected.value().width << "x" << expected.value().height
+                                         << ", the rendering " << width << "x" << height;
   std::vector<std::uint8_t> diff(rgb.size());
   std::size_t differing = 0;
   int worst = 0;
@@ -54,8 +54,9 @@ inline ::testing::AssertionResult matches_golden(const std::string& name, std::u
   std::filesystem::create_directories(out);
   (void)io::write_png_rgb((out / (name + ".actual.png")).string(), width, height, rgb);
   (void)io::write_png_rgb((out / (name + ".diff.png")).string(), width, height, diff);
-  return ::testing::AssertionFailure() << name << ": " << differing << " pixels (" << 100 * fraction << " %) differ by more than " << tolerance
-                                       << ", up to " << worst << "; see " << (out / (name + ".actual.png")).string() << " and "
+  return ::testing::AssertionFailure() << name << ": " << differing << " pixels (" << 100 * fraction
+                                       << " %) differ by more than " << tolerance << ", up to " << worst << "; see "
+                                       << (out / (name + ".actual.png")).string() << " and "
                                        << (out / (name + ".diff.png")).string();
 }
 

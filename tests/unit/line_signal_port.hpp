@@ -15,7 +15,9 @@ class LineSignalPort final : public lapnav::hal::SerialPort {
   std::error_code configure(const lapnav::hal::SerialSettings& s) override { return port_.configure(s); }
   const lapnav::hal::SerialSettings& settings() const override { return port_.settings(); }
   lapnav::hal::IoResult write(std::span<const std::uint8_t> b) override { return port_.write(b); }
-  lapnav::hal::IoResult read(std::span<std::uint8_t> b, std::chrono::milliseconds t) override { return port_.read(b, t); }
+  lapnav::hal::IoResult read(std::span<std::uint8_t> b, std::chrono::milliseconds t) override {
+    return port_.read(b, t);
+  }
   std::error_code flush_input() override { return port_.flush_input(); }
   std::error_code send_break() override {
     ++breaks;

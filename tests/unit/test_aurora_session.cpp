@@ -102,7 +102,8 @@ TEST(AuroraSession, SamplesAreDatedByTheFrameCounterNotByArrival) {
   while (clock.now_ns() < end) {
     const std::size_t n = sup.poll(buf);
     got.insert(got.end(), buf.begin(), buf.begin() + static_cast<std::ptrdiff_t>(n));
-    clock.sleep_for_ns(4 * hal::kNsPerMs);  // with the reply's ~8 ms on the wire: polls out of step with the 40 Hz frames
+    clock.sleep_for_ns(4 *
+                       hal::kNsPerMs);  // with the reply's ~8 ms on the wire: polls out of step with the 40 Hz frames
   }
   ASSERT_GT(got.size(), 60u);
   // Spacing of consecutive samples against the frames between them (the emulator's frames
@@ -120,11 +121,13 @@ TEST(AuroraSession, SamplesAreDatedByTheFrameCounterNotByArrival) {
   }
   std::sort(by_sample.begin(), by_sample.end());
   std::sort(by_receive.begin(), by_receive.end());
-  const auto pct = [](const std::vector<double>& v, double p) { return v[static_cast<std::size_t>(p * static_cast<double>(v.size() - 1))]; };
-  EXPECT_LT(pct(by_sample, 0.5), 1e4);    // 0.01 ms: one tick of the nominal line's rounding
-  EXPECT_LT(pct(by_sample, 0.95), 1e6);   // 1 ms
-  EXPECT_GT(pct(by_receive, 0.5), 1e6);   // 1 ms
-  EXPECT_GT(pct(by_receive, 1.0), 3e6);   // 3 ms
+  const auto pct = [](const std::vector<double>& v, double p) {
+    return v[static_cast<std::size_t>(p * static_cast<double>(v.size() - 1))];
+  };
+  EXPECT_LT(pct(by_sample, 0.5), 1e4);   // 0.01 ms: one tick of the nominal line's rounding
+  EXPECT_LT(pct(by_sample, 0.95), 1e6);  // 1 ms
+  EXPECT_GT(pct(by_receive, 0.5), 1e6);  // 1 ms
+  EXPECT_GT(pct(by_receive, 1.0), 3e6);  // 3 ms
   EXPECT_EQ(tracker.counters().clock_suspect, 0u);
 }
 
@@ -153,7 +156,8 @@ TEST(AuroraSession, PolledAtItsPollPeriodEachSampleIsDatedAtItsFrame) {
     const std::size_t n = sup.poll(buf);
     if (clock.now_ns() < start + hal::kNsPerS) continue;  // the fit's first second: its window fills
     for (std::size_t i = 0; i < n; ++i)
-      if (buf[i].has_position) late_ms.push_back(static_cast<double>(buf[i].t_sample_ns - base) * 1e-6 - buf[i].position_mm.x());
+      if (buf[i].has_position)
+        late_ms.push_back(static_cast<double>(buf[i].t_sample_ns - base) * 1e-6 - buf[i].position_mm.x());
   }
   sup.shutdown();
   ASSERT_GT(late_ms.size(), 60u);
@@ -187,7 +191,7 @@ TEST(AuroraSession, PolledOnItsScheduleEveryFrameIsReadWithinFortyMsOfTheOneBefo
     clock.sleep_until_ns(schedule.after_poll(polled, sup.repeated_frame(), clock.now_ns()));
   }
   sup.shutdown();
-  ASSERT_GT(frames.size(), 140u);  // 40 Hz for 4 s
+  ASSERT_GT(frames.size(), 140u);                 // 40 Hz for 4 s
   EXPECT_GT(tracker.counters().duplicates, 10u);  // the repeats happened, and were polled again
   int skipped = 0, long_gaps = 0;
   std::vector<double> gaps_ms;
@@ -199,8 +203,8 @@ TEST(AuroraSession, PolledOnItsScheduleEveryFrameIsReadWithinFortyMsOfTheOneBefo
   std::sort(gaps_ms.begin(), gaps_ms.end());
   // A loaded sanitizer build may wake a poll late now and then; the period alone gives ~14.
   EXPECT_LE(skipped, 2);
-  EXPECT_LE(long_gaps, 3) << "of " << gaps_ms.size() << " gaps; median " << gaps_ms[gaps_ms.size() / 2] << " ms, longest "
-                          << gaps_ms.back();
+  EXPECT_LE(long_gaps, 3) << "of " << gaps_ms.size() << " gaps; median " << gaps_ms[gaps_ms.size() / 2]
+                          << " ms, longest " << gaps_ms.back();
 }
 
 TEST(AuroraSession, TxPosesMatchWithinTheAsciiQuantisationIncludingFiveDofSplitter) {
@@ -218,7 +222,9 @@ TEST(AuroraSession, TxPosesMatchWithinTheAsciiQuantisationIncludingFiveDofSplitt
 
 TEST(AuroraSession, FaultsAreCountedAndNoWrongPoseEscapes) {
   sim::AuroraEmulatorConfig cfg{.tools = 2, .seed = 3};
-  cfg.faults = sim::parse_fault_spec("crc=0.08,garbage=0.05,drop=0.05,late=0.05,error=0.06,missing=1:0.3,oov=1.3:0.3,partial=0.7:0.2").value();
+  cfg.faults = sim::parse_fault_spec(
+                   "crc=0.08,garbage=0.05,drop=0.05,late=0.05,error=0.06,missing=1:0.3,oov=1.3:0.3,partial=0.7:0.2")
+                   .value();
   Rig rig(cfg);
   hal::PosixSerialPort port(rig.emulator.port_path());
   emtracker::AuroraTracker tracker(port, hal::monotonic_clock(), {.baud = 230400});
@@ -310,7 +316,8 @@ TEST(AuroraSession, AToolPluggedInWhileTrackingIsSetUpAndTracked) {
 }
 
 TEST(AuroraSession, ReconnectsAfterACablePull) {
-  const std::string link = (std::filesystem::temp_directory_path() / ("lapnav-aurora-" + std::to_string(getpid()))).string();
+  const std::string link =
+      (std::filesystem::temp_directory_path() / ("lapnav-aurora-" + std::to_string(getpid()))).string();
   sim::AuroraEmulatorConfig cfg{.tools = 1, .seed = 5, .link = link};
   cfg.faults = sim::parse_fault_spec("unplug=0.5:0.4").value();
   Rig rig(cfg);
@@ -330,7 +337,7 @@ namespace {
 // Opens the driver against an emulator built from `cfg`: what open() said, and which
 // handles it enabled.
 std::pair<core::Status, std::vector<std::uint8_t>> open_against(sim::AuroraEmulatorConfig cfg,
-                                                                  emtracker::AuroraConfig driver = {}) {
+                                                                emtracker::AuroraConfig driver = {}) {
   Rig rig(std::move(cfg));
   hal::PosixSerialPort port(rig.emulator.port_path());
   emtracker::AuroraTracker tracker(port, hal::monotonic_clock(), driver);
@@ -376,7 +383,8 @@ TEST(AuroraSession, ClearErrorsForTheCommonConnectionFailures) {
     const auto [s, enabled] = open_against(cfg);
     ASSERT_FALSE(s);
     EXPECT_NE(s.error().message.find("port handle 0A: the tool could not be initialised (PINIT ERROR13)"),
-              std::string::npos) << s.error().message;
+              std::string::npos)
+        << s.error().message;
     EXPECT_NE(s.error().message.find("SROM"), std::string::npos);
   }
   {  // a tool that enables on one handle and not on the other: tracking goes on with one

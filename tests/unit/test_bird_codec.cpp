@@ -18,9 +18,7 @@ namespace {
 constexpr double kFs36 = bird::full_scale_mm(false);
 constexpr double kDeg = std::numbers::pi / 180.0;
 
-double rotation_distance(const Eigen::Quaterniond& a, const Eigen::Quaterniond& b) {
-  return a.angularDistance(b);
-}
+double rotation_distance(const Eigen::Quaterniond& a, const Eigen::Quaterniond& b) { return a.angularDistance(b); }
 }  // namespace
 
 TEST(BirdWord, LaserBirdWorkedExample) {  // LASERBIRD p.45
@@ -35,7 +33,8 @@ TEST(BirdWord, LaserBirdWorkedExample) {  // LASERBIRD p.45
 }
 
 TEST(BirdRecord, SynthesizedPositionQuaternion) {  // docs/protocols.md §3.5
-  const std::vector<std::uint8_t> rec{0x80, 0x20, 0x00, 0x70, 0x00, 0x00, 0x20, 0x2D, 0x00, 0x00, 0x00, 0x00, 0x20, 0x2D};
+  const std::vector<std::uint8_t> rec{0x80, 0x20, 0x00, 0x70, 0x00, 0x00, 0x20,
+                                      0x2D, 0x00, 0x00, 0x00, 0x00, 0x20, 0x2D};
   bird::BirdRecord out;
   ASSERT_EQ(bird::decode_record(rec, {RecordFormat::position_quaternion}, kFs36, out), bird::RecordError::ok);
   EXPECT_NEAR(out.position_mm.x(), 18.0 * 25.4, 1e-9);
@@ -77,9 +76,10 @@ TEST(BirdAngles, HalfAngleConstructionIsExactAtGimbalLock) {
 TEST(BirdRecord, EveryFormatRoundTripsWithinFourteenBits) {
   std::mt19937 rng(11);
   std::uniform_real_distribution<double> pos(-800, 800), u(-1, 1);
-  const RecordFormat formats[] = {RecordFormat::position, RecordFormat::angles, RecordFormat::matrix,
-                                  RecordFormat::position_angles, RecordFormat::position_matrix,
-                                  RecordFormat::quaternion, RecordFormat::position_quaternion};
+  const RecordFormat formats[] = {
+      RecordFormat::position,           RecordFormat::angles,          RecordFormat::matrix,
+      RecordFormat::position_angles,    RecordFormat::position_matrix, RecordFormat::quaternion,
+      RecordFormat::position_quaternion};
   const double pos_step = kFs36 * 4 / 32768;  // one 14-bit step
   for (RecordFormat f : formats) {
     for (bool group : {false, true}) {
@@ -92,8 +92,7 @@ TEST(BirdRecord, EveryFormatRoundTripsWithinFourteenBits) {
         in.address = group ? 2 : 0;
         const auto wire = bird::encode_record(in, layout, kFs36);
         bird::BirdRecord out;
-        ASSERT_EQ(bird::decode_record(std::span(wire).first(layout.bytes()), layout, kFs36, out),
-                  bird::RecordError::ok)
+        ASSERT_EQ(bird::decode_record(std::span(wire).first(layout.bytes()), layout, kFs36, out), bird::RecordError::ok)
             << bird::to_string(f);
         if (bird::has_position(f)) {
           EXPECT_LE((out.position_mm - in.position_mm).cwiseAbs().maxCoeff(), pos_step / 2 + 1e-9);
@@ -164,11 +163,13 @@ TEST(BirdFramer, ResynchronisesAfterLostBytesAndNeverEmitsAWrongRecord) {
   // Feed in random chunk sizes, as a serial port delivers.
   for (std::size_t pos = 0; pos < stream.size();) {
     const std::size_t n = std::min<std::size_t>(1 + rng() % 40, stream.size() - pos);
-    framer.push(std::span(stream).subspan(pos, n), [&](std::span<const std::uint8_t> r) { got.emplace_back(r.begin(), r.end()); });
+    framer.push(std::span(stream).subspan(pos, n),
+                [&](std::span<const std::uint8_t> r) { got.emplace_back(r.begin(), r.end()); });
     pos += n;
   }
   EXPECT_GT(framer.phasing_errors() + framer.bad_addresses(), 0u);
   // Each lost byte costs at most the damaged record and the one after it.
   EXPECT_GE(got.size(), sent.size() - 2 * (400 / 37 + 1));
-  for (const auto& r : got) EXPECT_NE(std::find(sent.begin(), sent.end(), r), sent.end()) << "a record that was never sent";
+  for (const auto& r : got)
+    EXPECT_NE(std::find(sent.begin(), sent.end(), r), sent.end()) << "a record that was never sent";
 }

@@ -91,7 +91,8 @@ TEST(BirdSession, PointModeAnswersOneRecordPerBirdPerRead) {
     ASSERT_TRUE(r) << r.error().message;
     ASSERT_EQ(r.value(), 2u);
     for (std::size_t k = 0; k < 2; ++k) {
-      const auto truth = rig.emulator.reported_pose(static_cast<int>(k + 1), buf[k].device_frame + (k == 0 ? 1 : 0));  // bird 1 answered the opening POINT
+      const auto truth = rig.emulator.reported_pose(
+          static_cast<int>(k + 1), buf[k].device_frame + (k == 0 ? 1 : 0));  // bird 1 answered the opening POINT
       EXPECT_LE((buf[k].position_mm - truth.position_mm).norm(), kPosTol);
     }
   }

@@ -107,7 +107,8 @@ TEST(LensRays, InterpolatedRaysAreWithinAThousandthOfAPixelOfTheExactInverse) {
         const auto ray = rays.at(px, py);
         ASSERT_EQ(exact.has_value(), ray.has_value()) << px << " " << py;
         if (!exact) continue;
-        const double angle = std::acos(std::clamp(Eigen::Vector3d(exact->x(), exact->y(), 1).normalized().dot(*ray), -1.0, 1.0));
+        const double angle =
+            std::acos(std::clamp(Eigen::Vector3d(exact->x(), exact->y(), 1).normalized().dot(*ray), -1.0, 1.0));
         worst_px = std::max(worst_px, angle * cam.fx);
         ++checked;
       }
@@ -168,7 +169,8 @@ TEST(ChessboardTarget, SurvivesTheCardTheDriverAndTheConversion) {
 
 // The centroid of circle c's exact image: its boundary, densely sampled on the target, through
 // the camera, as a polygon (the shoelace formula).
-Eigen::Vector2d circle_image_centroid(const sim::CalibrationTarget& t, const core::CameraModel& cam, const Eigen::Vector3d& c) {
+Eigen::Vector2d circle_image_centroid(const sim::CalibrationTarget& t, const core::CameraModel& cam,
+                                      const Eigen::Vector3d& c) {
   constexpr int kEdge = 4096;
   std::vector<Eigen::Vector2d> poly;
   for (int k = 0; k < kEdge; ++k) {
@@ -268,7 +270,8 @@ TEST(HandheldTarget, HoldsStillAtEachStationThenMovesWithEveryFeatureInView) {
   };
   for (int station = 0; station < 5; ++station) {
     const double t0 = station * 0.7;
-    const HandheldPose start = handheld_pose(target, camera, motion, t0 + 0.01), end = handheld_pose(target, camera, motion, t0 + 0.49);
+    const HandheldPose start = handheld_pose(target, camera, motion, t0 + 0.01),
+                       end = handheld_pose(target, camera, motion, t0 + 0.49);
     EXPECT_TRUE(start.still && end.still);
     EXPECT_EQ(start.T_camera_target.translation_mm, end.T_camera_target.translation_mm);
     EXPECT_TRUE(in_view(start.T_camera_target));

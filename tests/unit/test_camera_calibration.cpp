@@ -26,10 +26,10 @@
 namespace lapnav::core::calib {
 namespace {
 
-
 double truth_of(const CameraModel& c, const std::string& name) {
-  const std::map<std::string, double> m{{"fx", c.fx}, {"fy", c.fy}, {"cx", c.cx}, {"cy", c.cy}, {"k1", c.k1}, {"k2", c.k2},
-                                        {"p1", c.p1}, {"p2", c.p2}, {"k3", c.k3}, {"k4", c.k4}, {"k5", c.k5}, {"k6", c.k6}};
+  const std::map<std::string, double> m{{"fx", c.fx}, {"fy", c.fy}, {"cx", c.cx}, {"cy", c.cy},
+                                        {"k1", c.k1}, {"k2", c.k2}, {"p1", c.p1}, {"p2", c.p2},
+                                        {"k3", c.k3}, {"k4", c.k4}, {"k5", c.k5}, {"k6", c.k6}};
   return m.at(name);
 }
 
@@ -56,7 +56,8 @@ TEST(CameraCalibration, ReportedUncertaintyMatchesTheSpreadOverTrials) {
   constexpr int kTrials = 24;
   testing::Spread spread;
   for (int t = 0; t < kTrials; ++t) {
-    auto c = calibrate_camera(sim::simulated_target_views(truth, board, 12, 0.2, 100 + static_cast<unsigned>(t)), 720, 576);
+    auto c =
+        calibrate_camera(sim::simulated_target_views(truth, board, 12, 0.2, 100 + static_cast<unsigned>(t)), 720, 576);
     ASSERT_TRUE(c.ok());
     for (const auto& p : c.value().parameters) {
       spread.add(p.name, p.value - truth_of(truth, p.name), p.sd);
@@ -285,9 +286,9 @@ TEST(CameraCalibrationRealData, OpenCVsLeftChessboardSet) {
   ASSERT_EQ(views.size(), 13u);
   auto c = calibrate_camera(views, 640, 480);
   ASSERT_TRUE(c.ok()) << c.error().message;
-  std::printf("left*.jpg: RMS %.3f px, fx %.1f fy %.1f cx %.1f cy %.1f k1 %.3f\n", c.value().rms_px, c.value().camera.fx,
-              c.value().camera.fy, c.value().camera.cx, c.value().camera.cy, c.value().camera.k1);
-  EXPECT_LT(c.value().rms_px, 0.25);  // 0.195 px measured
+  std::printf("left*.jpg: RMS %.3f px, fx %.1f fy %.1f cx %.1f cy %.1f k1 %.3f\n", c.value().rms_px,
+              c.value().camera.fx, c.value().camera.fy, c.value().camera.cx, c.value().camera.cy, c.value().camera.k1);
+  EXPECT_LT(c.value().rms_px, 0.25);          // 0.195 px measured
   EXPECT_NEAR(c.value().camera.cx, 320, 32);  // principal point within a tenth of the image of its centre
   EXPECT_NEAR(c.value().camera.cy, 240, 24);
   EXPECT_NEAR(c.value().camera.fx, c.value().camera.fy, 0.01 * c.value().camera.fx);
@@ -311,7 +312,8 @@ TEST(CameraCalibrationRealData, UclLaparoscopeReproducesTheReferenceIntrinsics) 
   // SOURCES.md: RMS 0.58 px, fx 2007, fy 2014, cx 945, cy 619; the upstream (scikit-surgeryvtk)
   // intrinsics are 2012.19, 2017.97, 944.72, 617.11 from its own calibration of these views.
   EXPECT_NEAR(r.rms_px, 0.58, 0.02);
-  const std::pair<const char*, double> reference[] = {{"fx", 2012.186}, {"fy", 2017.966}, {"cx", 944.717}, {"cy", 617.109}};
+  const std::pair<const char*, double> reference[] = {
+      {"fx", 2012.186}, {"fy", 2017.966}, {"cx", 944.717}, {"cy", 617.109}};
   for (const auto& [name, value] : reference) {
     const auto& p = r.parameter(name);
     std::printf("%s %.2f +- %.2f (reference %.2f)\n", name, p.value, p.sd, value);

@@ -35,14 +35,16 @@ core::calib::CameraCalibration sample(core::calib::LensModel model) {
 }
 
 struct TempDir {
-  std::filesystem::path path = std::filesystem::temp_directory_path() / ("lapnav-camera-file-" + std::to_string(::getpid()));
+  std::filesystem::path path =
+      std::filesystem::temp_directory_path() / ("lapnav-camera-file-" + std::to_string(::getpid()));
   TempDir() { std::filesystem::create_directories(path); }
   ~TempDir() { std::filesystem::remove_all(path); }
 };
 
 TEST(CameraFile, OpenCVReadsWhatLapnavWrites) {
   TempDir dir;
-  for (auto model : {core::calib::LensModel::standard, core::calib::LensModel::rational, core::calib::LensModel::fisheye}) {
+  for (auto model :
+       {core::calib::LensModel::standard, core::calib::LensModel::rational, core::calib::LensModel::fisheye}) {
     const auto c = sample(model);
     const std::string path = (dir.path / "camera.yaml").string();
     ASSERT_TRUE(write_camera_calibration(path, c, {"chessboard:9x6:20", "2026-12-12T00:00:00Z"}).ok());
@@ -53,13 +55,16 @@ TEST(CameraFile, OpenCVReadsWhatLapnavWrites) {
     fs["distortion_coefficients"] >> d;
     EXPECT_EQ(k.at<double>(0, 0), c.camera.fx);  // every digit
     EXPECT_EQ(k.at<double>(1, 2), c.camera.cy);
-    EXPECT_EQ(d.total(), model == core::calib::LensModel::rational ? 8u : model == core::calib::LensModel::fisheye ? 4u : 5u);
+    EXPECT_EQ(d.total(), model == core::calib::LensModel::rational  ? 8u
+                         : model == core::calib::LensModel::fisheye ? 4u
+                                                                    : 5u);
     EXPECT_EQ(static_cast<std::string>(fs["lens_model"]), lens_model_name(model));
     EXPECT_EQ(static_cast<int>(fs["image_width"]), 720);
     EXPECT_EQ(static_cast<std::string>(fs["pattern"]), "chessboard:9x6:20");
     EXPECT_EQ(static_cast<double>(fs["parameter_sd"]["fx"]), 0.3);
     EXPECT_EQ(static_cast<std::string>(fs["views"][1]["name"]), "b.png");
-    EXPECT_DOUBLE_EQ(static_cast<double>(fs["invertible_radius_px"]), core::invertible_radius(c.camera, core::beyond_the_image(c.camera)) * c.camera.fx);
+    EXPECT_DOUBLE_EQ(static_cast<double>(fs["invertible_radius_px"]),
+                     core::invertible_radius(c.camera, core::beyond_the_image(c.camera)) * c.camera.fx);
     auto m = read_camera_model(path);
     ASSERT_TRUE(m.ok()) << m.error().message;
     EXPECT_EQ(m.value().fx, c.camera.fx);
@@ -79,8 +84,12 @@ TEST(CameraFile, BrokenFilesAreRefusedByKey) {
     return p.string();
   };
   const std::string head = "%YAML:1.0\n---\nimage_width: 720\nimage_height: 576\n";
-  const std::string k = "camera_matrix: !!opencv-matrix\n   rows: 3\n   cols: 3\n   dt: d\n   data: [ 600., 0., 360., 0., 600., 288., 0., 0., 1. ]\n";
-  const std::string d5 = "distortion_coefficients: !!opencv-matrix\n   rows: 1\n   cols: 5\n   dt: d\n   data: [ -0.2, 0.1, 0., 0., 0. ]\n";
+  const std::string k =
+      "camera_matrix: !!opencv-matrix\n   rows: 3\n   cols: 3\n   dt: d\n   data: [ 600., 0., 360., 0., 600., 288., "
+      "0., 0., 1. ]\n";
+  const std::string d5 =
+      "distortion_coefficients: !!opencv-matrix\n   rows: 1\n   cols: 5\n   dt: d\n   data: [ -0.2, 0.1, 0., 0., 0. "
+      "]\n";
   EXPECT_TRUE(read_camera_model(write(head + k + d5)).ok());
   const std::pair<std::string, std::string> cases[] = {
       {head + d5, "camera_matrix is missing"},
@@ -88,13 +97,20 @@ TEST(CameraFile, BrokenFilesAreRefusedByKey) {
       {"%YAML:1.0\n---\n" + k + d5, "image_width and image_height must be positive integers"},
       {head + "camera_matrix: !!opencv-matrix\n   rows: 2\n   cols: 2\n   dt: d\n   data: [ 1., 0., 0., 1. ]\n" + d5,
        "camera_matrix must be 3x3"},
-      {head + "camera_matrix: !!opencv-matrix\n   rows: 3\n   cols: 3\n   dt: d\n   data: [ -600., 0., 360., 0., 600., 288., 0., 0., 1. ]\n" + d5,
+      {head +
+           "camera_matrix: !!opencv-matrix\n   rows: 3\n   cols: 3\n   dt: d\n   data: [ -600., 0., 360., 0., 600., "
+           "288., 0., 0., 1. ]\n" +
+           d5,
        "camera_matrix: the focal lengths must be positive"},
-      {head + k + "distortion_coefficients: !!opencv-matrix\n   rows: 1\n   cols: 3\n   dt: d\n   data: [ 0., 0., 0. ]\n",
+      {head + k +
+           "distortion_coefficients: !!opencv-matrix\n   rows: 1\n   cols: 3\n   dt: d\n   data: [ 0., 0., 0. ]\n",
        "distortion_coefficients must hold 4, 5 or 8 numbers"},
-      {head + k + "distortion_coefficients: !!opencv-matrix\n   rows: 1\n   cols: 5\n   dt: d\n   data: [ .nan, 0., 0., 0., 0. ]\n",
+      {head + k +
+           "distortion_coefficients: !!opencv-matrix\n   rows: 1\n   cols: 5\n   dt: d\n   data: [ .nan, 0., 0., 0., "
+           "0. ]\n",
        "camera_matrix and distortion_coefficients must be finite"},
-      {head + k + d5 + "lens_model: fisheye\n", "distortion_coefficients of a fisheye lens must hold 4 numbers (k1..k4)"},
+      {head + k + d5 + "lens_model: fisheye\n",
+       "distortion_coefficients of a fisheye lens must hold 4 numbers (k1..k4)"},
       {head + k + d5 + "lens_model: spherical\n", "lens_model must be standard, rational or fisheye"},
   };
   for (const auto& [text, why] : cases) {

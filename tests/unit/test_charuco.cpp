@@ -29,10 +29,16 @@ TEST(Charuco, PatternsAreParsedOrRefusedWithTheReason) {
   ASSERT_TRUE(q.ok());
   EXPECT_EQ(q.value().dictionary, cv::aruco::DICT_6X6_250);
   const std::pair<const char*, const char*> bad[] = {
-      {"charuco:7x5:30", "--pattern charuco:7x5:30: expected charuco:COLSxROWS:SQUARE_MM:MARKER_MM[:DICT] such as charuco:7x5:30:22:5X5_100"},
-      {"charuco:7x5:30:30", "--pattern charuco:7x5:30:30: the marker must be smaller than the square, both positive mm"},
-      {"charuco:7x5:30:22:5X5_99", "--pattern charuco:7x5:30:22:5X5_99: the dictionary must be one of OpenCV's NXN_M, N 4 to 7, M 50, 100, 250 or 1000 (e.g. 5X5_100)"},
-      {"charuco:20x20:10:7:4X4_50", "--pattern charuco:20x20:10:7:4X4_50: 200 markers, more than the 50 of dictionary 4X4_50"},
+      {"charuco:7x5:30",
+       "--pattern charuco:7x5:30: expected charuco:COLSxROWS:SQUARE_MM:MARKER_MM[:DICT] such as "
+       "charuco:7x5:30:22:5X5_100"},
+      {"charuco:7x5:30:30",
+       "--pattern charuco:7x5:30:30: the marker must be smaller than the square, both positive mm"},
+      {"charuco:7x5:30:22:5X5_99",
+       "--pattern charuco:7x5:30:22:5X5_99: the dictionary must be one of OpenCV's NXN_M, N 4 to 7, M 50, 100, 250 or "
+       "1000 (e.g. 5X5_100)"},
+      {"charuco:20x20:10:7:4X4_50",
+       "--pattern charuco:20x20:10:7:4X4_50: 200 markers, more than the 50 of dictionary 4X4_50"},
       {"charuco:2x5:30:22", "--pattern charuco:2x5:30:22: between 3 and 100 squares per row and column"},
   };
   for (const auto& [text, why] : bad) {
@@ -47,11 +53,14 @@ TEST(Charuco, TheSimulatedBoardIsOpenCVsDrawingOfIt) {
     const Pattern p = parse_pattern(spec).value();
     const auto ours = charuco_artwork(p);
     ASSERT_TRUE(ours.ok());
-    const auto board = cv::aruco::CharucoBoard::create(p.cols, p.rows, static_cast<float>(p.spacing_mm), static_cast<float>(p.marker_mm),
+    const auto board = cv::aruco::CharucoBoard::create(p.cols, p.rows, static_cast<float>(p.spacing_mm),
+                                                       static_cast<float>(p.marker_mm),
                                                        cv::aruco::getPredefinedDictionary(p.dictionary));
     constexpr double kPxPerMm = 10;
     cv::Mat drawn;
-    board->draw(cv::Size(static_cast<int>(p.cols * p.spacing_mm * kPxPerMm), static_cast<int>(p.rows * p.spacing_mm * kPxPerMm)), drawn, 0, 1);
+    board->draw(cv::Size(static_cast<int>(p.cols * p.spacing_mm * kPxPerMm),
+                         static_cast<int>(p.rows * p.spacing_mm * kPxPerMm)),
+                drawn, 0, 1);
     // Sampled at the centre of every marker cell and square: where both drawings are unambiguous.
     const int bits = ours.value().markers.front().cols;
     const double cell = p.marker_mm / bits, inset = 0.5 * (p.spacing_mm - p.marker_mm);
@@ -61,9 +70,14 @@ TEST(Charuco, TheSimulatedBoardIsOpenCVsDrawingOfIt) {
         for (int v = -1; v <= bits; ++v)
           for (int u = -1; u <= bits; ++u) {
             // u, v = -1 and bits: the square's white rim around its marker (or the black square).
-            const double x = i * p.spacing_mm + (u < 0 ? 0.5 * inset : u == bits ? p.spacing_mm - 0.5 * inset : inset + (u + 0.5) * cell);
-            const double y = j * p.spacing_mm + (v < 0 ? 0.5 * inset : v == bits ? p.spacing_mm - 0.5 * inset : inset + (v + 0.5) * cell);
-            const bool theirs = drawn.at<std::uint8_t>(static_cast<int>(y * kPxPerMm), static_cast<int>(x * kPxPerMm)) < 128;
+            const double x = i * p.spacing_mm + (u < 0       ? 0.5 * inset
+                                                 : u == bits ? p.spacing_mm - 0.5 * inset
+                                                             : inset + (u + 0.5) * cell);
+            const double y = j * p.spacing_mm + (v < 0       ? 0.5 * inset
+                                                 : v == bits ? p.spacing_mm - 0.5 * inset
+                                                             : inset + (v + 0.5) * cell);
+            const bool theirs =
+                drawn.at<std::uint8_t>(static_cast<int>(y * kPxPerMm), static_cast<int>(x * kPxPerMm)) < 128;
             ++compared;
             differing += theirs != charuco_black(ours.value(), x, y) ? 1 : 0;
           }
@@ -129,7 +143,8 @@ TEST(Charuco, PartialViewsCalibrateTheCamera) {
   auto c = calibrate_camera(views, 360, 288);
   ASSERT_TRUE(c.ok()) << c.error().message;
   EXPECT_LT(c.value().rms_px, 0.12);
-  const std::map<std::string, double> t{{"fx", truth.fx}, {"fy", truth.fy}, {"cx", truth.cx}, {"cy", truth.cy}, {"k1", truth.k1}};
+  const std::map<std::string, double> t{
+      {"fx", truth.fx}, {"fy", truth.fy}, {"cx", truth.cx}, {"cy", truth.cy}, {"k1", truth.k1}};
   for (const auto& [name, value] : t) {
     const auto& p = c.value().parameter(name);
     EXPECT_LT(std::abs(p.value - value), 4 * p.sd) << name << " = " << p.value << " +- " << p.sd;

@@ -71,7 +71,7 @@ TEST(ClockAlignment, StallsAreFlaggedCountedAndStillMapped) {
       EXPECT_NEAR(static_cast<double>(m.t_sample_ns - link.measured_ns(f)), 1.5e6, 1.0e6) << f;
     }
   }
-  EXPECT_GE(flagged, 9);   // the ones more than 50 ms late
+  EXPECT_GE(flagged, 9);  // the ones more than 50 ms late
   EXPECT_LE(flagged, 12);
   EXPECT_EQ(clock.counters().suspect_late, static_cast<std::uint64_t>(flagged));
   EXPECT_EQ(clock.counters().samples, 800u);

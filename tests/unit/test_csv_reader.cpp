@@ -108,8 +108,9 @@ TEST_F(CsvReaderTest, ARowErrorLeavesTheNextRowReadable) {
 }
 
 TEST_F(CsvReaderTest, NumbersAreWholeFiniteAndInRange) {
-  auto r = CsvReader::open(write("t_ns,x_mm,frame\n-12,1e3,7\n1.5,nan,-1\n99999999999999999999,inf,4294967296\n 8 , 2 ,0\n"),
-                           {"t_ns", "x_mm", "frame"});
+  auto r =
+      CsvReader::open(write("t_ns,x_mm,frame\n-12,1e3,7\n1.5,nan,-1\n99999999999999999999,inf,4294967296\n 8 , 2 ,0\n"),
+                      {"t_ns", "x_mm", "frame"});
   ASSERT_TRUE(r);
   CsvReader& row = r.value();
   ASSERT_TRUE(row.next().value());
@@ -119,7 +120,8 @@ TEST_F(CsvReaderTest, NumbersAreWholeFiniteAndInRange) {
   ASSERT_TRUE(row.next().value());
   EXPECT_EQ(row.integer(0).error().message, path_ + ":3: column 't_ns': expected an integer, got '1.5'");
   EXPECT_EQ(row.number(1).error().message, path_ + ":3: column 'x_mm': expected a finite number, got 'nan'");
-  EXPECT_EQ(row.unsigned_integer(2).error().message, path_ + ":3: column 'frame': expected an unsigned integer, got '-1'");
+  EXPECT_EQ(row.unsigned_integer(2).error().message,
+            path_ + ":3: column 'frame': expected an unsigned integer, got '-1'");
   ASSERT_TRUE(row.next().value());
   EXPECT_FALSE(row.integer(0));
   EXPECT_FALSE(row.number(1));

@@ -35,11 +35,14 @@ Recording recording(double hold_s, double tremor_mm, unsigned seed) {
   const std::int64_t dt = 25'000'000;
   for (std::size_t f = 0; f < r.fiducials.size(); ++f) {
     for (double s = 0; s < hold_s; s += 0.025, t += dt)
-      r.poses.push_back({t, touching(r.fiducials[f] + Eigen::Vector3d(n(rng), n(rng), n(rng)), 0.3 + 0.05 * std::sin(3 * s))});
+      r.poses.push_back(
+          {t, touching(r.fiducials[f] + Eigen::Vector3d(n(rng), n(rng), n(rng)), 0.3 + 0.05 * std::sin(3 * s))});
     if (f + 1 == r.fiducials.size()) break;
     for (double s = 0; s < 1.5; s += 0.025, t += dt) {
       const double a = s / 1.5;
-      r.poses.push_back({t, touching((1 - a) * r.fiducials[f] + a * r.fiducials[f + 1] + Eigen::Vector3d(0, 0, 40 * std::sin(3.1416 * a)), 0.3)});
+      r.poses.push_back({t, touching((1 - a) * r.fiducials[f] + a * r.fiducials[f + 1] +
+                                         Eigen::Vector3d(0, 0, 40 * std::sin(3.1416 * a)),
+                                     0.3)});
     }
   }
   return r;

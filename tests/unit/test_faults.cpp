@@ -7,7 +7,9 @@
 using lapnav::sim::parse_fault_spec;
 
 TEST(FaultSpec, ParsesEveryKind) {
-  auto f = parse_fault_spec("crc=0.02,garbage=0.01,drop=0.5,late=0,error=1,jump=0.03,missing=2:0.5,oov=3:0.4,partial=5:1,unplug=4:1,nosrom=0B,notool=0C");
+  auto f = parse_fault_spec(
+      "crc=0.02,garbage=0.01,drop=0.5,late=0,error=1,jump=0.03,missing=2:0.5,oov=3:0.4,partial=5:1,unplug=4:1,nosrom="
+      "0B,notool=0C");
   ASSERT_TRUE(f) << f.error().message;
   EXPECT_DOUBLE_EQ(f.value().crc, 0.02);
   EXPECT_DOUBLE_EQ(f.value().drop, 0.5);
@@ -24,8 +26,8 @@ TEST(FaultSpec, ParsesEveryKind) {
 }
 
 TEST(FaultSpec, RefusesGarbageNamingTheItem) {
-  for (const char* bad : {"crc", "crc=2", "crc=-0.1", "crc=x", "crc=nan", "missing=2", "missing=1:2",
-                          "missing=0:0", "nosrom=ABC", "nosrom=G1", "teleport=1", "crc=0.1,,drop=0.1"}) {
+  for (const char* bad : {"crc", "crc=2", "crc=-0.1", "crc=x", "crc=nan", "missing=2", "missing=1:2", "missing=0:0",
+                          "nosrom=ABC", "nosrom=G1", "teleport=1", "crc=0.1,,drop=0.1"}) {
     auto f = parse_fault_spec(bad);
     ASSERT_FALSE(f) << bad;
     EXPECT_EQ(f.error().message.rfind("--faults: '", 0), 0u) << f.error().message;

@@ -38,7 +38,8 @@ TEST(Fisheye, ProjectionIsOpenCVsAndItsInverseHoldsOutToNinetyDegrees) {
   ASSERT_EQ(d.size(), 4u);
   std::vector<cv::Point3d> rays;
   for (double theta = 0; theta < 89.5 * kDeg; theta += 2.5 * kDeg)
-    for (double phi = 0; phi < 2 * std::numbers::pi; phi += 0.7) rays.emplace_back(std::sin(theta) * std::cos(phi), std::sin(theta) * std::sin(phi), std::cos(theta));
+    for (double phi = 0; phi < 2 * std::numbers::pi; phi += 0.7)
+      rays.emplace_back(std::sin(theta) * std::cos(phi), std::sin(theta) * std::sin(phi), std::cos(theta));
   std::vector<cv::Point2d> theirs;
   cv::fisheye::projectPoints(rays, theirs, cv::Vec3d(0, 0, 0), cv::Vec3d(0, 0, 0), k, d);
   for (std::size_t i = 0; i < rays.size(); ++i) {
@@ -86,7 +87,8 @@ TEST(Fisheye, CalibrationRecoversTheLensAndItsUncertaintyIsHonest) {
   constexpr int kTrials = 16;
   testing::Spread spread;
   for (int t = 0; t < kTrials; ++t) {
-    auto c = calibrate_camera(fisheye_views(truth, 15, 0.15, 40 + static_cast<unsigned>(t)), 720, 576, {.model = LensModel::fisheye});
+    auto c = calibrate_camera(fisheye_views(truth, 15, 0.15, 40 + static_cast<unsigned>(t)), 720, 576,
+                              {.model = LensModel::fisheye});
     ASSERT_TRUE(c.ok()) << c.error().message;
     EXPECT_EQ(c.value().camera.distortion, DistortionModel::fisheye);
     EXPECT_NEAR(c.value().rms_px, 0.15 * std::numbers::sqrt2, 0.03);
@@ -114,7 +116,8 @@ TEST(Fisheye, ARenderedViewGivesTheTargetsPose) {
   ASSERT_TRUE(d.ok()) << d.error().message;
   const auto truth_px = sim::target_points_px(target, lens);
   double worst = 0;
-  for (std::size_t i = 0; i < truth_px.size(); ++i) worst = std::max(worst, (d.value().image_px[i] - truth_px[i]).norm());
+  for (std::size_t i = 0; i < truth_px.size(); ++i)
+    worst = std::max(worst, (d.value().image_px[i] - truth_px[i]).norm());
   // cornerSubPix assumes straight edges near a corner; the fisheye bends them, which costs a
   // few tenths of a pixel here (0.32 px at worst).
   EXPECT_LT(worst, 0.45);

@@ -38,15 +38,15 @@ void push(PoseHistory& h, const PoseFilter& f) {
 // The minimiser of the whole model's negative log-likelihood for one scalar coordinate measured
 // at every step: prior N(m0, P0) on the first state, x_k = F x_k-1 + w (w ~ N(0, Q)), z_k = x_k[0]
 // + v (v ~ N(0, r)) for k >= 1. Dense normal equations: the answer the smoother must reproduce.
-Eigen::MatrixXd batch_solution(int N, const std::vector<double>& z, double dt, double q, double r, const Eigen::VectorXd& m0,
-                               const Eigen::MatrixXd& P0) {
+Eigen::MatrixXd batch_solution(int N, const std::vector<double>& z, double dt, double q, double r,
+                               const Eigen::VectorXd& m0, const Eigen::MatrixXd& P0) {
   const int n = static_cast<int>(z.size());
   Eigen::MatrixXd F = Eigen::MatrixXd::Identity(N, N), Q(N, N);
   F(0, 1) = dt;
   if (N == 3) {
     F(0, 2) = dt * dt / 2, F(1, 2) = dt;
-    Q << std::pow(dt, 5) / 20, std::pow(dt, 4) / 8, std::pow(dt, 3) / 6, std::pow(dt, 4) / 8, std::pow(dt, 3) / 3, dt * dt / 2,
-        std::pow(dt, 3) / 6, dt * dt / 2, dt;
+    Q << std::pow(dt, 5) / 20, std::pow(dt, 4) / 8, std::pow(dt, 3) / 6, std::pow(dt, 4) / 8, std::pow(dt, 3) / 3,
+        dt * dt / 2, std::pow(dt, 3) / 6, dt * dt / 2, dt;
   } else {
     Q << std::pow(dt, 3) / 3, dt * dt / 2, dt * dt / 2, dt;
   }
@@ -115,13 +115,15 @@ TEST_P(SmootherAgainstBatch, ReproducesTheBatchSolutionOfTheSameModel) {
     std::vector<double> z;
     for (const auto& p : positions) z.push_back(p[axis]);
     m0(0) = z[0];
-    position_batch.push_back(batch_solution(N, z, dt, *c.position_process_noise, c.position_sigma_mm * c.position_sigma_mm, m0, P0));
+    position_batch.push_back(
+        batch_solution(N, z, dt, *c.position_process_noise, c.position_sigma_mm * c.position_sigma_mm, m0, P0));
   }
   Eigen::VectorXd r0 = Eigen::VectorXd::Zero(2);
   r0(0) = angles[0];
   Eigen::MatrixXd R0 = Eigen::MatrixXd::Zero(2, 2);
   R0(0, 0) = c.rotation_sigma_rad * c.rotation_sigma_rad, R0(1, 1) = std::pow(c.initial_rate_sigma_rad_s, 2);
-  const Eigen::MatrixXd rotation_batch = batch_solution(2, angles, dt, *c.rotation_process_noise, c.rotation_sigma_rad * c.rotation_sigma_rad, r0, R0);
+  const Eigen::MatrixXd rotation_batch =
+      batch_solution(2, angles, dt, *c.rotation_process_noise, c.rotation_sigma_rad * c.rotation_sigma_rad, r0, R0);
 
   double worst_p = 0, worst_v = 0, worst_angle = 0, worst_rate = 0, moved = 0;
   for (int k = 0; k + 1 < n; ++k) {
@@ -143,7 +145,8 @@ TEST_P(SmootherAgainstBatch, ReproducesTheBatchSolutionOfTheSameModel) {
   EXPECT_GT(moved, 0.05);  // the smoothed states are not the measurements
 }
 
-INSTANTIATE_TEST_SUITE_P(Models, SmootherAgainstBatch, ::testing::Values(MotionModel::constant_velocity, MotionModel::constant_acceleration),
+INSTANTIATE_TEST_SUITE_P(Models, SmootherAgainstBatch,
+                         ::testing::Values(MotionModel::constant_velocity, MotionModel::constant_acceleration),
                          [](const auto& p) { return p.param == MotionModel::constant_velocity ? "cv" : "ca"; });
 
 struct FrameErrors {
@@ -170,15 +173,19 @@ FrameErrors frame_errors(const sim::SampleStreamConfig& sc, PoseFilterConfig fc,
     // Every frame whose `later`-th sample this is.
     while (i >= 80 && next_frame < stream.t_ns(i - later + 1) && next_frame >= stream.t_ns(i - later)) {
       const auto a = h.at(next_frame);
-      unsound += a.ok() && !(a.pose.T_field_sensor.is_finite() && a.pose.velocity_mm_s.allFinite() && a.pose.angular_velocity_rad_s.allFinite() &&
+      unsound += a.ok() && !(a.pose.T_field_sensor.is_finite() && a.pose.velocity_mm_s.allFinite() &&
+                             a.pose.angular_velocity_rad_s.allFinite() &&
                              std::abs(a.pose.T_field_sensor.rotation.norm() - 1) < 1e-9);
       if (a.ok() && !a.pose.flags) {
         const Pose truth = stream.truth_at(next_frame);
         sum_p += (a.pose.T_field_sensor.translation_mm - truth.translation_mm).squaredNorm();
         const Eigen::Quaterniond qa = a.pose.T_field_sensor.rotation, qt = truth.rotation;
         // 5-DOF: only the coil axis is known.
-        sum_r += sc.five_dof ? std::pow(std::acos(std::clamp((qa * Eigen::Vector3d::UnitZ()).dot(qt * Eigen::Vector3d::UnitZ()), -1.0, 1.0)), 2)
-                             : std::pow(angle_between(qa, qt), 2);
+        sum_r += sc.five_dof
+                     ? std::pow(std::acos(std::clamp((qa * Eigen::Vector3d::UnitZ()).dot(qt * Eigen::Vector3d::UnitZ()),
+                                                     -1.0, 1.0)),
+                                2)
+                     : std::pow(angle_between(qa, qt), 2);
         ++frames;
       }
       next_frame += 40 * kMs;
@@ -206,8 +213,10 @@ TEST_P(SmootherAgainstTruth, FramesDrawnWithTwoLaterSamplesAreCloserToTheTruth) 
   const FrameErrors filtered = frame_errors(sc, fc, 0), smoothed = frame_errors(sc, fc, 8);
   // The ratios measured: a laparoscope's 0.78 (position) and 0.79 (rotation); 5-DOF 0.78 and
   // 0.80; the emulators' faster motion 0.69 and 0.69.
-  EXPECT_LT(smoothed.position_rms, 0.85 * filtered.position_rms) << filtered.position_rms << " " << smoothed.position_rms;
-  EXPECT_LT(smoothed.rotation_rms, 0.85 * filtered.rotation_rms) << filtered.rotation_rms << " " << smoothed.rotation_rms;
+  EXPECT_LT(smoothed.position_rms, 0.85 * filtered.position_rms)
+      << filtered.position_rms << " " << smoothed.position_rms;
+  EXPECT_LT(smoothed.rotation_rms, 0.85 * filtered.rotation_rms)
+      << filtered.rotation_rms << " " << smoothed.rotation_rms;
   // No later sample, no smoothing: the frame's pose is the filter's.
   const FrameErrors none_later_off = frame_errors(sc, fc, 0, 0), none_later_on = frame_errors(sc, fc, 8, 0);
   EXPECT_DOUBLE_EQ(none_later_on.position_rms, none_later_off.position_rms);
@@ -215,7 +224,8 @@ TEST_P(SmootherAgainstTruth, FramesDrawnWithTwoLaterSamplesAreCloserToTheTruth) 
 }
 
 INSTANTIATE_TEST_SUITE_P(Motions, SmootherAgainstTruth,
-                         ::testing::Values(Motion{"laparoscope", 0.4, false}, Motion{"coil_5dof", 0.4, true}, Motion{"emulator", 1.0, false}),
+                         ::testing::Values(Motion{"laparoscope", 0.4, false}, Motion{"coil_5dof", 0.4, true},
+                                           Motion{"emulator", 1.0, false}),
                          [](const auto& p) { return std::string(p.param.name); });
 
 TEST(FixedLagSmoother, NothingIsSmoothedAcrossAMoveTheFilterRestartedFor) {
@@ -231,7 +241,8 @@ TEST(FixedLagSmoother, NothingIsSmoothedAcrossAMoveTheFilterRestartedFor) {
   int starts = 0;
   for (int k = 0; k < 80; ++k) {
     const std::int64_t t = static_cast<std::int64_t>(k) * 25 * kMs;
-    const Eigen::Vector3d p = Eigen::Vector3d(t < move_at ? 0.0 : 30.0, 0, 0) + Eigen::Vector3d(noise(rng), noise(rng), noise(rng));
+    const Eigen::Vector3d p =
+        Eigen::Vector3d(t < move_at ? 0.0 : 30.0, 0, 0) + Eigen::Vector3d(noise(rng), noise(rng), noise(rng));
     starts += f.update(sample_at(t, p, Eigen::Quaterniond::Identity())) == UpdateOutcome::initialised;
     const FilterStep step = f.step();
     ASSERT_TRUE(smoothed.push(f.state(), &step));
@@ -248,7 +259,8 @@ TEST(FixedLagSmoother, NothingIsSmoothedAcrossAMoveTheFilterRestartedFor) {
   EXPECT_LT(worst_before, 0.5);  // still at the origin (the noise is 0.29 mm per axis)
   // The last pose before the restart is the filter's own (its chain ends there).
   const std::int64_t last_before = move_at - 25 * kMs;
-  EXPECT_EQ(smoothed.at(last_before).pose.T_field_sensor.translation_mm, filtered.at(last_before).pose.T_field_sensor.translation_mm);
+  EXPECT_EQ(smoothed.at(last_before).pose.T_field_sensor.translation_mm,
+            filtered.at(last_before).pose.T_field_sensor.translation_mm);
 }
 
 TEST(FixedLagSmoother, AChainBrokenByTrackOrStepIndexIsNotSmoothedAcross) {
@@ -264,7 +276,8 @@ TEST(FixedLagSmoother, AChainBrokenByTrackOrStepIndexIsNotSmoothedAcross) {
   std::vector<FilterStep> steps;
   for (int k = 0; k < 30; ++k) {
     const std::int64_t t = static_cast<std::int64_t>(k) * 25 * kMs;
-    const Eigen::Vector3d p = Eigen::Vector3d(0.05 * static_cast<double>(t / kMs), 0, 0) + Eigen::Vector3d(noise(rng), noise(rng), noise(rng));
+    const Eigen::Vector3d p = Eigen::Vector3d(0.05 * static_cast<double>(t / kMs), 0, 0) +
+                              Eigen::Vector3d(noise(rng), noise(rng), noise(rng));
     (void)f.update(sample_at(t, p, Eigen::Quaterniond::Identity()));
     states.push_back(f.state());
     steps.push_back(f.step());
@@ -306,8 +319,8 @@ TEST(FixedLagSmoother, StiffAndExtremeNoiseRatiosStayFiniteAndNoWorseThanTheFilt
         fc.position_process_noise = ratio * (model == MotionModel::constant_velocity ? 52.0 : 8.3e3);
         fc.rotation_process_noise = ratio * 5.5e-3;
         const FrameErrors off = frame_errors(sc, fc, 0), on = frame_errors(sc, fc, 8);
-        SCOPED_TRACE(testing::Message() << (model == MotionModel::constant_velocity ? "cv" : "ca") << (five_dof ? " 5-DOF" : " 6-DOF")
-                                        << " ratio " << ratio);
+        SCOPED_TRACE(testing::Message() << (model == MotionModel::constant_velocity ? "cv" : "ca")
+                                        << (five_dof ? " 5-DOF" : " 6-DOF") << " ratio " << ratio);
         ASSERT_EQ(on.unsound, 0);
         ASSERT_TRUE(std::isfinite(on.position_rms) && std::isfinite(on.rotation_rms));
         EXPECT_LE(on.position_rms, 1.02 * off.position_rms + 1e-9) << off.position_rms;
@@ -354,7 +367,7 @@ TEST(FixedLagSmoother, ASpikeAsAFreshTracksSecondSampleIsNeverDrawn) {
         }
       }
       SCOPED_TRACE(testing::Message() << "seed " << seed << ", " << later << " later samples");
-      EXPECT_GT(drawn, 600);    // the overlay comes back after the start
+      EXPECT_GT(drawn, 600);  // the overlay comes back after the start
       // Never near the spike: 1.3 mm at worst here, the candidate's two-point start on 0.29 mm
       // noise per axis; the spike drawn at half its size would be 5 mm off.
       EXPECT_LT(worst_drawn, 3.0);

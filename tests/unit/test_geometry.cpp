@@ -82,10 +82,10 @@ TEST(Rotation, EulerZyxRoundTripAndGimbalLock) {
         const Eigen::Quaterniond q = quaternion_from_euler_zyx(az, el, roll);
         EXPECT_NEAR(q.norm(), 1.0, 1e-15);
         // Matches the matrix product Rz Ry Rx.
-        const Eigen::Matrix3d r = (Eigen::AngleAxisd(az, Eigen::Vector3d::UnitZ()) *
-                                   Eigen::AngleAxisd(el, Eigen::Vector3d::UnitY()) *
-                                   Eigen::AngleAxisd(roll, Eigen::Vector3d::UnitX()))
-                                      .toRotationMatrix();
+        const Eigen::Matrix3d r =
+            (Eigen::AngleAxisd(az, Eigen::Vector3d::UnitZ()) * Eigen::AngleAxisd(el, Eigen::Vector3d::UnitY()) *
+             Eigen::AngleAxisd(roll, Eigen::Vector3d::UnitX()))
+                .toRotationMatrix();
         EXPECT_LT((q.toRotationMatrix() - r).cwiseAbs().maxCoeff(), 1e-14);
         // The angles that come back describe the same rotation, even where they are not unique.
         const Eigen::Vector3d a = euler_zyx_from_quaternion(q);

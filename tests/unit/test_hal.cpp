@@ -82,7 +82,8 @@ TEST(UsbDiscovery, TheUdevRulesGrantAccessToExactlyTheIdsDiscoveryLooksFor) {
   std::ifstream rules(LAPNAV_SOURCE_DIR "/config/udev/99-lapnav-trackers.rules");
   ASSERT_TRUE(rules);
   std::set<std::pair<unsigned, unsigned>> in_rules, in_code;
-  const std::regex tty_rule(R"re(SUBSYSTEM=="tty".*idVendor\}=="([0-9a-f]{4})".*idProduct\}=="([0-9a-f]{4})".*GROUP="dialout")re");
+  const std::regex tty_rule(
+      R"re(SUBSYSTEM=="tty".*idVendor\}=="([0-9a-f]{4})".*idProduct\}=="([0-9a-f]{4})".*GROUP="dialout")re");
   for (std::string line; std::getline(rules, line);) {
     std::smatch m;
     if (std::regex_search(line, m, tty_rule))
@@ -113,8 +114,9 @@ TEST(LinuxVideoDevice, KernelErrorsComeBackAsNegativeErrno) {
 // namespace ('@') works as a path does.
 TEST(ServiceNotifier, SendsStatesAndPingsTheWatchdogAtHalfItsInterval) {
   for (const bool abstract : {false, true}) {
-    const std::string name = abstract ? "@lapnav-notify-test-" + std::to_string(getpid())
-                                      : (std::filesystem::temp_directory_path() / ("lapnav-notify-" + std::to_string(getpid()))).string();
+    const std::string name =
+        abstract ? "@lapnav-notify-test-" + std::to_string(getpid())
+                 : (std::filesystem::temp_directory_path() / ("lapnav-notify-" + std::to_string(getpid()))).string();
     std::filesystem::remove(name);
     const int manager = ::socket(AF_UNIX, SOCK_DGRAM | SOCK_CLOEXEC, 0);
     ASSERT_GE(manager, 0);
@@ -122,7 +124,9 @@ TEST(ServiceNotifier, SendsStatesAndPingsTheWatchdogAtHalfItsInterval) {
     at.sun_family = AF_UNIX;
     std::memcpy(at.sun_path, name.data(), name.size());
     if (abstract) at.sun_path[0] = '\0';
-    ASSERT_EQ(::bind(manager, reinterpret_cast<sockaddr*>(&at), static_cast<socklen_t>(sizeof(sa_family_t) + name.size())), 0) << std::strerror(errno);
+    ASSERT_EQ(
+        ::bind(manager, reinterpret_cast<sockaddr*>(&at), static_cast<socklen_t>(sizeof(sa_family_t) + name.size())), 0)
+        << std::strerror(errno);
     ::setenv("NOTIFY_SOCKET", name.c_str(), 1);
     ::setenv("WATCHDOG_USEC", "200000", 1);
     ServiceNotifier notifier;

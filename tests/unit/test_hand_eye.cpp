@@ -76,7 +76,8 @@ TEST(HandEye, MoreAccurateOnAverageThanEachOfOpenCVsFiveMethods) {
     EXPECT_LT(ours.deg, 3.5 * c.value().rotation_sd_deg) << seed;
     EXPECT_LT(ours.mm, 3.5 * c.value().translation_sd_mm.norm()) << seed;
   }
-  for (const auto& [name, e] : sum) std::printf("%-10s mean %.3f deg %.3f mm\n", name.c_str(), e.first / kSets, e.second / kSets);
+  for (const auto& [name, e] : sum)
+    std::printf("%-10s mean %.3f deg %.3f mm\n", name.c_str(), e.first / kSets, e.second / kSets);
   std::printf("the best of OpenCV's five on each set beat lapnav on %d of %d sets in rotation, %d in translation\n",
               oracle_wins_deg, kSets, oracle_wins_mm);
   for (const auto& [name, e] : sum) {
@@ -93,7 +94,8 @@ TEST(HandEye, ExtremeRotationsStayAccurate) {
   for (double angle : {0.0, 1e-9, std::numbers::pi - 1e-6, std::numbers::pi})
     for (double tilt : {35.0, 89.0}) {
       World w;
-      w.T_sensor_camera.rotation = Eigen::Quaterniond(Eigen::AngleAxisd(angle, Eigen::Vector3d(0.3, -1, 0.4).normalized()));
+      w.T_sensor_camera.rotation =
+          Eigen::Quaterniond(Eigen::AngleAxisd(angle, Eigen::Vector3d(0.3, -1, 0.4).normalized()));
       const auto s = sim::simulated_hand_eye_stations(w, 15, Noise{}, 3, tilt);
       auto c = calibrate_hand_eye(s, {.bootstrap = 20});
       ASSERT_TRUE(c.ok()) << angle << " " << tilt << ": " << c.error().message;
@@ -125,7 +127,8 @@ TEST(HandEye, DegenerateMotionIsRefusedWhereOpenCVAnswersGarbage) {
   nan[4].T_camera_target.translation_mm.z() = NAN;
   EXPECT_EQ(calibrate_hand_eye(nan).error().message, "station 4 is not a finite pose pair");
   // A noise model of zero would whiten by an infinite weight: refused, not answered with NaN.
-  auto zero_noise = calibrate_hand_eye(sim::simulated_hand_eye_stations(w, 8, Noise{}, 24), {.noise = Noise{0, 0.1, 0.3, 0.1}});
+  auto zero_noise =
+      calibrate_hand_eye(sim::simulated_hand_eye_stations(w, 8, Noise{}, 24), {.noise = Noise{0, 0.1, 0.3, 0.1}});
   ASSERT_FALSE(zero_noise.ok());
   EXPECT_EQ(zero_noise.error().message, "the hand-eye noise model needs positive, finite standard deviations");
 }
@@ -186,8 +189,8 @@ TEST(HandEyeRealData, UclVikingLaparoscopeReproducesTheUpstreamResult) {
   std::vector<HandEyeStation> s;
   for (int i = 0; i < 10; ++i) {
     const std::string n = std::to_string(i);
-    const Pose device = read_matrix(dir / ("calib.device_tracking." + n + ".txt"));   // T_tracker_scope
-    const Pose object = read_matrix(dir / ("calib.calib_obj_tracking." + n + ".txt")); // T_tracker_object
+    const Pose device = read_matrix(dir / ("calib.device_tracking." + n + ".txt"));     // T_tracker_scope
+    const Pose object = read_matrix(dir / ("calib.calib_obj_tracking." + n + ".txt"));  // T_tracker_object
     s.push_back({object.inverse() * device, read_matrix(dir / ("calib.left.extrinsics." + n + ".txt"))});
   }
   // Upstream's result maps the scope's marker into the camera: T_camera_sensor.
@@ -195,10 +198,11 @@ TEST(HandEyeRealData, UclVikingLaparoscopeReproducesTheUpstreamResult) {
   auto c = calibrate_hand_eye(s);
   ASSERT_TRUE(c.ok()) << c.error().message;
   const Errors e = error(c.value().T_sensor_camera, upstream);
-  std::printf("UCL: %.3f deg and %.2f mm from upstream; bootstrap sd %.3f deg, (%.2f %.2f %.2f) mm; closure %.2f mm "
-              "%.3f deg RMS; %zu set aside\n",
-              e.deg, e.mm, c.value().rotation_sd_deg, c.value().translation_sd_mm.x(), c.value().translation_sd_mm.y(),
-              c.value().translation_sd_mm.z(), c.value().closure_rms_mm, c.value().closure_rms_deg, c.value().set_aside.size());
+  std::printf(
+      "UCL: %.3f deg and %.2f mm from upstream; bootstrap sd %.3f deg, (%.2f %.2f %.2f) mm; closure %.2f mm "
+      "%.3f deg RMS; %zu set aside\n",
+      e.deg, e.mm, c.value().rotation_sd_deg, c.value().translation_sd_mm.x(), c.value().translation_sd_mm.y(),
+      c.value().translation_sd_mm.z(), c.value().closure_rms_mm, c.value().closure_rms_deg, c.value().set_aside.size());
   EXPECT_LT(e.deg, 3.5 * c.value().rotation_sd_deg + 0.05);
   EXPECT_LT(e.mm, 3.5 * c.value().translation_sd_mm.norm() + 0.5);
 }

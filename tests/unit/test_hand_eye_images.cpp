@@ -24,11 +24,13 @@ TEST(HandEyeImages, MoreAccurateThanTheClosuresAndItsUncertaintyIsHonest) {
   constexpr int kTrials = 12;
   double closure_deg = 0, closure_mm = 0, image_deg = 0, image_mm = 0, normalised2 = 0;
   for (int t = 0; t < kTrials; ++t) {
-    const auto scene = sim::simulated_hand_eye_images(world, lens, Pattern{}, 12, 0.2, tracker, 50 + static_cast<unsigned>(t));
+    const auto scene =
+        sim::simulated_hand_eye_images(world, lens, Pattern{}, 12, 0.2, tracker, 50 + static_cast<unsigned>(t));
     auto closures = calibrate_hand_eye(scene.poses, {.noise = tracker, .bootstrap = 0});
     ASSERT_TRUE(closures.ok()) << closures.error().message;
-    auto images = refine_hand_eye_on_images(scene.images, lens, closures.value().T_sensor_camera, closures.value().T_field_target,
-                                            {.pixel_sd = 0.2, .tracker_mm = 0.1, .tracker_deg = 0.05});
+    auto images =
+        refine_hand_eye_on_images(scene.images, lens, closures.value().T_sensor_camera, closures.value().T_field_target,
+                                  {.pixel_sd = 0.2, .tracker_mm = 0.1, .tracker_deg = 0.05});
     ASSERT_TRUE(images.ok()) << images.error().message;
     const auto& r = images.value();
     EXPECT_LT(r.reprojection_rms_px, 0.2 * std::numbers::sqrt2 * 1.15);
@@ -40,7 +42,8 @@ TEST(HandEyeImages, MoreAccurateThanTheClosuresAndItsUncertaintyIsHonest) {
     normalised2 += e.cwiseQuotient(r.translation_sd_mm).squaredNorm() / 3;
   }
   std::printf("mean error of X: closures %.3f deg %.2f mm, images %.3f deg %.2f mm; translation error / sd RMS %.2f\n",
-              closure_deg / kTrials, closure_mm / kTrials, image_deg / kTrials, image_mm / kTrials, std::sqrt(normalised2 / kTrials));
+              closure_deg / kTrials, closure_mm / kTrials, image_deg / kTrials, image_mm / kTrials,
+              std::sqrt(normalised2 / kTrials));
   // Here 0.44 against 0.59 mm and 0.118 against 0.134 deg.
   EXPECT_LT(image_mm, 0.9 * closure_mm);
   EXPECT_LT(image_deg, closure_deg);

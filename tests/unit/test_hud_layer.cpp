@@ -116,7 +116,9 @@ TEST_F(Hud, BannerExactlyWhenTheOverlayIsHidden) {
   s.hidden_because = "pose 180 ms old";
   const std::vector<std::uint8_t> hidden = drawn([&] { hud.draw(s); });
   // Each band: its lines (wrapped to the width less two 4-pixel margins) and the margins.
-  const auto band_of = [&](const std::string& text) { return static_cast<int>(hud.wrap(text, W - 8).size()) * hud.line_height() + 8; };
+  const auto band_of = [&](const std::string& text) {
+    return static_cast<int>(hud.wrap(text, W - 8).size()) * hud.line_height() + 8;
+  };
   const int band = band_of(hud_banner(s)),
             status_band = static_cast<int>(hud.wrap(hud_status_fields(s), "  ", W - 8).size()) * hud.line_height() + 8;
   const auto red = [&](const std::vector<std::uint8_t>& rgba, int y) {
@@ -159,7 +161,8 @@ TEST_F(Hud, ALongReasonWrapsAndIsNeverCutOff) {
     const std::uint8_t* p = &hidden[4 * (static_cast<std::size_t>(y) * W)];
     if (p[0] > 180 && p[1] < 30) last_red_row = y;
   }
-  EXPECT_EQ(last_red_row + 1, static_cast<int>(lines.size()) * hud.line_height() + 8);  // the lines and two 4-pixel margins
+  EXPECT_EQ(last_red_row + 1,
+            static_cast<int>(lines.size()) * hud.line_height() + 8);  // the lines and two 4-pixel margins
 }
 
 TEST_F(Hud, AFrameOnceDrawnAllocatesNothing) {
@@ -212,7 +215,8 @@ TEST_F(Hud, MissingFontIsNamed) {
   font.path = "/nonexistent/font.ttf";
   const auto hud = HudLayer::create(font, W, H);
   ASSERT_FALSE(hud);
-  EXPECT_NE(hud.error().message.find("/nonexistent/font.ttf: is not a font FreeType reads"), std::string::npos) << hud.error().message;
+  EXPECT_NE(hud.error().message.find("/nonexistent/font.ttf: is not a font FreeType reads"), std::string::npos)
+      << hud.error().message;
   font = HudFont{};
   font.pixel_height = 2;
   EXPECT_FALSE(HudLayer::create(font, W, H));

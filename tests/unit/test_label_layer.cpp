@@ -24,8 +24,8 @@ core::TriangleMesh sphere(const Eigen::Vector3f& centre, float radius) {
   for (int r = 0; r <= rings; ++r)
     for (int s = 0; s < segments; ++s) {
       const double theta = std::numbers::pi * r / rings, phi = 2 * std::numbers::pi * s / segments;
-      const Eigen::Vector3f n(static_cast<float>(std::sin(theta) * std::cos(phi)), static_cast<float>(std::sin(theta) * std::sin(phi)),
-                              static_cast<float>(std::cos(theta)));
+      const Eigen::Vector3f n(static_cast<float>(std::sin(theta) * std::cos(phi)),
+                              static_cast<float>(std::sin(theta) * std::sin(phi)), static_cast<float>(std::cos(theta)));
       m.positions_mm.push_back(centre + radius * n);
       m.normals.push_back(n);
     }
@@ -45,7 +45,8 @@ struct View {
 // A 160 x 120 camera looking down the CT's oblique axis, the point `target` 120 mm ahead.
 View view(const Eigen::Vector3d& target) {
   View v;
-  v.camera.width = 160, v.camera.height = 120, v.camera.fx = 210, v.camera.fy = 205, v.camera.cx = 81.2, v.camera.cy = 58.7;
+  v.camera.width = 160, v.camera.height = 120, v.camera.fx = 210, v.camera.fy = 205, v.camera.cx = 81.2,
+  v.camera.cy = 58.7;
   const Eigen::Quaterniond q(Eigen::AngleAxisd(0.9, Eigen::Vector3d(1, -0.4, 0.3).normalized()));
   v.T_camera_ct = {q, Eigen::Vector3d(0, 0, 120) - q * target};
   return v;
@@ -100,8 +101,10 @@ TEST_F(LabelLayerTest, SphereCoversItsSilhouetteWithTheOpacityOfTwoFaces) {
   EXPECT_GT(inside, 1000);
   // At the centre both faces face the camera: Phong's headlight at full strength,
   // c (0.2 + 0.6) + 0.2, premultiplied.
-  const Eigen::Vector2d c = v.camera.to_pixel((v.T_camera_ct.apply(centre) / v.T_camera_ct.apply(centre).z()).head<2>());
-  const float* p = &image[4 * (static_cast<std::size_t>(std::lround(c.y())) * 160 + static_cast<std::size_t>(std::lround(c.x())))];
+  const Eigen::Vector2d c =
+      v.camera.to_pixel((v.T_camera_ct.apply(centre) / v.T_camera_ct.apply(centre).z()).head<2>());
+  const float* p =
+      &image[4 * (static_cast<std::size_t>(std::lround(c.y())) * 160 + static_cast<std::size_t>(std::lround(c.x())))];
   for (int k = 0; k < 3; ++k) EXPECT_NEAR(p[k], (0.8 * colour[k] + 0.2) * two_faces, 0.01 * two_faces) << k;
 }
 
@@ -138,8 +141,10 @@ TEST_F(LabelLayerTest, TheNearerSurfaceColoursMore) {
   const auto layer = LabelLayer::create(meshes, 160, 120);
   ASSERT_TRUE(layer);
   const std::vector<float> image = render(layer.value(), v);
-  const Eigen::Vector2d c = v.camera.to_pixel((v.T_camera_ct.apply(centre) / v.T_camera_ct.apply(centre).z()).head<2>());
-  const float* p = &image[4 * (static_cast<std::size_t>(std::lround(c.y())) * 160 + static_cast<std::size_t>(std::lround(c.x())))];
+  const Eigen::Vector2d c =
+      v.camera.to_pixel((v.T_camera_ct.apply(centre) / v.T_camera_ct.apply(centre).z()).head<2>());
+  const float* p =
+      &image[4 * (static_cast<std::size_t>(std::lround(c.y())) * 160 + static_cast<std::size_t>(std::lround(c.x())))];
   EXPECT_NEAR(p[3], 1 - std::pow(0.5, 4), 2e-3);  // four faces
   EXPECT_GT(p[0], 1.5 * p[2]);
 }
@@ -148,7 +153,8 @@ TEST_F(LabelLayerTest, MakesItsObjectsAndReleasesThem) {
   const int buffers = live_objects(GlKind::buffer), textures = live_objects(GlKind::texture_2d),
             programs = live_objects(GlKind::program), framebuffers = live_objects(GlKind::framebuffer);
   {
-    const std::vector<LabelMesh> meshes{{sphere(centre.cast<float>(), 5), {1, 1, 1}, 1}, {sphere(centre.cast<float>(), 3), {1, 1, 1}, 1}};
+    const std::vector<LabelMesh> meshes{{sphere(centre.cast<float>(), 5), {1, 1, 1}, 1},
+                                        {sphere(centre.cast<float>(), 3), {1, 1, 1}, 1}};
     const auto layer = LabelLayer::create(meshes, 64, 48);
     ASSERT_TRUE(layer);
     EXPECT_EQ(layer.value().triangle_count(), 2u * 64 * 128 * 2);

@@ -25,7 +25,8 @@ struct Ball {
 };
 
 // A ball of label 3 inside a block of label 1, on a grid with the given spacing and direction.
-Ball ball(double radius_mm, const Eigen::Vector3d& spacing, const Eigen::Matrix3d& direction = Eigen::Matrix3d::Identity()) {
+Ball ball(double radius_mm, const Eigen::Vector3d& spacing,
+          const Eigen::Matrix3d& direction = Eigen::Matrix3d::Identity()) {
   VolumeGeometry g;
   for (int a = 0; a < 3; ++a)
     g.size[static_cast<std::size_t>(a)] = static_cast<std::size_t>(std::ceil(2.6 * radius_mm / spacing[a])) + 4;
@@ -33,18 +34,19 @@ Ball ball(double radius_mm, const Eigen::Vector3d& spacing, const Eigen::Matrix3
   g.direction = direction;
   g.origin_mm = {-120, 35, 900};  // far from the origin, as a CT's often is
   Ball b{Volume::zeros(g, VoxelType::uint8),
-         g.physical(
-             (Eigen::Vector3d(static_cast<double>(g.size[0]), static_cast<double>(g.size[1]), static_cast<double>(g.size[2])) -
-              Eigen::Vector3d::Ones()) /
-                 2.0 +
-             Eigen::Vector3d(0.31, -0.17, 0.23)),
+         g.physical((Eigen::Vector3d(static_cast<double>(g.size[0]), static_cast<double>(g.size[1]),
+                                     static_cast<double>(g.size[2])) -
+                     Eigen::Vector3d::Ones()) /
+                        2.0 +
+                    Eigen::Vector3d(0.31, -0.17, 0.23)),
          radius_mm, 0};
   auto v = b.labels.voxels<std::uint8_t>();
   for (std::size_t k = 0; k < g.size[2]; ++k)
     for (std::size_t j = 0; j < g.size[1]; ++j)
       for (std::size_t i = 0; i < g.size[0]; ++i) {
         const bool in =
-            (g.physical(Eigen::Vector3d(static_cast<double>(i), static_cast<double>(j), static_cast<double>(k))) - b.centre_mm)
+            (g.physical(Eigen::Vector3d(static_cast<double>(i), static_cast<double>(j), static_cast<double>(k))) -
+             b.centre_mm)
                 .norm() <= radius_mm;
         v[g.linear(i, j, k)] = in ? 3 : 1;
         b.voxels += in;
@@ -235,13 +237,13 @@ TEST(LabelSurface, RefusesWhatHasNoSurface) {
 TEST(NearestSurface, ClosestPointOnATriangleInEachRegion) {
   const Eigen::Vector3d a(0, 0, 0), b(4, 0, 0), c(0, 3, 0);
   auto closest = [&](const Eigen::Vector3d& p) { return closest_point_on_triangle(p, a, b, c); };
-  EXPECT_TRUE(closest({1, 1, 5}).isApprox(Eigen::Vector3d(1, 1, 0)));          // above the face
-  EXPECT_TRUE(closest({-2, -1, 1}).isApprox(a));                               // beyond a vertex
+  EXPECT_TRUE(closest({1, 1, 5}).isApprox(Eigen::Vector3d(1, 1, 0)));  // above the face
+  EXPECT_TRUE(closest({-2, -1, 1}).isApprox(a));                       // beyond a vertex
   EXPECT_TRUE(closest({6, -1, 0}).isApprox(b));
   EXPECT_TRUE(closest({-1, 5, 2}).isApprox(c));
-  EXPECT_TRUE(closest({2, -3, 1}).isApprox(Eigen::Vector3d(2, 0, 0)));         // beside edge ab
-  EXPECT_TRUE(closest({-3, 1.5, 0}).isApprox(Eigen::Vector3d(0, 1.5, 0)));     // beside edge ac
-  EXPECT_TRUE(closest({4, 3, 0}).isApprox(Eigen::Vector3d(2.56, 1.08, 0)));    // beside edge bc: (4,3) onto 3x + 4y = 12
+  EXPECT_TRUE(closest({2, -3, 1}).isApprox(Eigen::Vector3d(2, 0, 0)));       // beside edge ab
+  EXPECT_TRUE(closest({-3, 1.5, 0}).isApprox(Eigen::Vector3d(0, 1.5, 0)));   // beside edge ac
+  EXPECT_TRUE(closest({4, 3, 0}).isApprox(Eigen::Vector3d(2.56, 1.08, 0)));  // beside edge bc: (4,3) onto 3x + 4y = 12
   const Eigen::Vector3d on_line = closest_point_on_triangle({5, 1, 0}, a, b, Eigen::Vector3d(2, 0, 0));  // zero area
   EXPECT_TRUE(on_line.isApprox(b)) << on_line.transpose();
 }

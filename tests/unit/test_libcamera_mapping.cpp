@@ -22,8 +22,9 @@ namespace formats = libcamera::formats;
 
 TEST(LibcameraMapping, FormatsTranslateInMemoryByteOrder) {
   const std::vector<std::pair<std::uint32_t, libcamera::PixelFormat>> expected{
-      {V4L2_PIX_FMT_YUYV, formats::YUYV},  {V4L2_PIX_FMT_UYVY, formats::UYVY},   {V4L2_PIX_FMT_NV12, formats::NV12},
-      {V4L2_PIX_FMT_RGB24, formats::BGR888}, {V4L2_PIX_FMT_BGR24, formats::RGB888}, {V4L2_PIX_FMT_MJPEG, formats::MJPEG}};
+      {V4L2_PIX_FMT_YUYV, formats::YUYV},    {V4L2_PIX_FMT_UYVY, formats::UYVY},
+      {V4L2_PIX_FMT_NV12, formats::NV12},    {V4L2_PIX_FMT_RGB24, formats::BGR888},
+      {V4L2_PIX_FMT_BGR24, formats::RGB888}, {V4L2_PIX_FMT_MJPEG, formats::MJPEG}};
   for (const auto& [v4l2, lc] : expected) {
     EXPECT_EQ(libcamera_format(v4l2), lc) << fourcc_name(v4l2);
     EXPECT_EQ(v4l2_code(lc), v4l2) << lc.toString();
@@ -75,7 +76,8 @@ TEST(LibcameraMapping, AValidatedConfigurationSaysWhatTheCameraChanged) {
   EXPECT_EQ(config.at(0).pixelFormat, formats::NV12);
   const auto status = config.validate();
   EXPECT_EQ(status, libcamera::CameraConfiguration::Adjusted);
-  const auto n = negotiated_from(asked, config.at(0), status, frame_duration_us(60, std::pair<std::int64_t, std::int64_t>{40000, 100000}));
+  const auto n = negotiated_from(asked, config.at(0), status,
+                                 frame_duration_us(60, std::pair<std::int64_t, std::int64_t>{40000, 100000}));
   ASSERT_TRUE(n.ok()) << n.error().message;
   EXPECT_EQ(n.value().fourcc, V4L2_PIX_FMT_NV12);
   EXPECT_EQ(n.value().width, 1280u);
@@ -139,9 +141,14 @@ TEST(LibcameraMapping, ContiguousPlanesMapIntoOneFrameTheConversionReads) {
   ASSERT_TRUE(memory.ok()) << memory.error().message;
   ASSERT_EQ(memory.value().image().size(), luma * 3 / 2);
 
-  const Negotiated n{.fourcc = V4L2_PIX_FMT_NV12, .width = w, .height = h, .bytesperline = w, .sizeimage = luma * 3 / 2, .fps = 30};
-  Completion c{.buffer_index = 2, .sequence = 7, .buffer_timestamp_ns = 5'000'000'000, .sensor_timestamp_ns = 4'990'000'000,
-               .bytes_used = luma * 3 / 2, .t_dequeued_ns = 5'010'000'000};
+  const Negotiated n{
+      .fourcc = V4L2_PIX_FMT_NV12, .width = w, .height = h, .bytesperline = w, .sizeimage = luma * 3 / 2, .fps = 30};
+  Completion c{.buffer_index = 2,
+               .sequence = 7,
+               .buffer_timestamp_ns = 5'000'000'000,
+               .sensor_timestamp_ns = 4'990'000'000,
+               .bytes_used = luma * 3 / 2,
+               .t_dequeued_ns = 5'010'000'000};
   auto frame = frame_from_completion(n, c, memory.value());
   ASSERT_TRUE(frame.ok());
   EXPECT_EQ(frame.value().t_capture_ns, 4'990'000'000);  // the sensor's time wins
@@ -174,7 +181,8 @@ TEST(LibcameraMapping, PlanesApartInMemoryAreRefused) {
   libcamera::FrameBuffer separate({{fa, 0, luma}, {fb, 0, luma / 2}});
   auto r = MappedFrameBuffer::map(separate);
   ASSERT_FALSE(r.ok());
-  EXPECT_EQ(r.error().message, "libcamera: the camera's image planes lie apart in memory; lapnav takes one contiguous image");
+  EXPECT_EQ(r.error().message,
+            "libcamera: the camera's image planes lie apart in memory; lapnav takes one contiguous image");
   libcamera::FrameBuffer gap({{fa, 0, luma / 2}, {fa, luma / 2 + 64, luma / 4}});
   EXPECT_FALSE(MappedFrameBuffer::map(gap).ok());
   libcamera::FrameBuffer no_memory({{libcamera::SharedFD(), 0, luma}});

@@ -38,7 +38,8 @@ TEST(LiverPhantom, LabelsHaveTheirShapesVolumesAndHounsfieldUnits) {
   for (std::size_t k = 0; k < g.size[2]; k += 3)
     for (std::size_t j = 0; j < g.size[1]; ++j)
       for (std::size_t i = 0; i < g.size[0]; ++i) {
-        const Eigen::Vector3d x = g.physical(Eigen::Vector3d(static_cast<double>(i), static_cast<double>(j), static_cast<double>(k)));
+        const Eigen::Vector3d x =
+            g.physical(Eigen::Vector3d(static_cast<double>(i), static_cast<double>(j), static_cast<double>(k)));
         const std::uint8_t l = labels[g.linear(i, j, k)];
         double nearest = 1e9;
         for (const Capsule& c : p.vessels) nearest = std::min(nearest, c.distance_mm(x));

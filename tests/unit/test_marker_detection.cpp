@@ -31,26 +31,33 @@ VolumeGeometry clinical_grid() {
 
 // Adds `value` times the fraction of each voxel inside `inside` (a predicate on index space).
 template <class Inside>
-void paint(Volume& ct, std::vector<double>& field, const Eigen::Vector3d& lo, const Eigen::Vector3d& hi, double value, Inside inside) {
+void paint(Volume& ct, std::vector<double>& field, const Eigen::Vector3d& lo, const Eigen::Vector3d& hi, double value,
+           Inside inside) {
   const auto& g = ct.geometry;
   constexpr int sub = 5;
-  for (long k = std::max(0L, std::lround(std::floor(lo.z()))); k <= std::min<long>(g.size[2] - 1, std::lround(std::ceil(hi.z()))); ++k)
-    for (long j = std::max(0L, std::lround(std::floor(lo.y()))); j <= std::min<long>(g.size[1] - 1, std::lround(std::ceil(hi.y()))); ++j)
-      for (long i = std::max(0L, std::lround(std::floor(lo.x()))); i <= std::min<long>(g.size[0] - 1, std::lround(std::ceil(hi.x()))); ++i) {
+  for (long k = std::max(0L, std::lround(std::floor(lo.z())));
+       k <= std::min<long>(g.size[2] - 1, std::lround(std::ceil(hi.z()))); ++k)
+    for (long j = std::max(0L, std::lround(std::floor(lo.y())));
+         j <= std::min<long>(g.size[1] - 1, std::lround(std::ceil(hi.y()))); ++j)
+      for (long i = std::max(0L, std::lround(std::floor(lo.x())));
+           i <= std::min<long>(g.size[0] - 1, std::lround(std::ceil(hi.x()))); ++i) {
         int in = 0;
         for (int c = 0; c < sub; ++c)
           for (int b = 0; b < sub; ++b)
             for (int a = 0; a < sub; ++a)
-              in += inside(Eigen::Vector3d(static_cast<double>(i) + (a + 0.5) / sub - 0.5, static_cast<double>(j) + (b + 0.5) / sub - 0.5,
+              in += inside(Eigen::Vector3d(static_cast<double>(i) + (a + 0.5) / sub - 0.5,
+                                           static_cast<double>(j) + (b + 0.5) / sub - 0.5,
                                            static_cast<double>(k) + (c + 0.5) / sub - 0.5));
         field[g.linear(static_cast<std::size_t>(i), static_cast<std::size_t>(j), static_cast<std::size_t>(k))] +=
             value * in / (sub * sub * sub);
       }
 }
 
-void add_sphere(Volume& ct, std::vector<double>& field, const Eigen::Vector3d& centre_mm, double diameter_mm, double value) {
+void add_sphere(Volume& ct, std::vector<double>& field, const Eigen::Vector3d& centre_mm, double diameter_mm,
+                double value) {
   const auto& g = ct.geometry;
-  const Eigen::Vector3d c = g.index(centre_mm), reach = Eigen::Vector3d::Constant(diameter_mm / 2 + 1).cwiseQuotient(g.spacing_mm);
+  const Eigen::Vector3d c = g.index(centre_mm),
+                        reach = Eigen::Vector3d::Constant(diameter_mm / 2 + 1).cwiseQuotient(g.spacing_mm);
   paint(ct, field, c - reach, c + reach, value,
         [&](const Eigen::Vector3d& ijk) { return (g.physical(ijk) - centre_mm).norm() <= diameter_mm / 2; });
 }
@@ -70,7 +77,8 @@ Phantom make_phantom(unsigned seed, std::size_t markers, bool on_skin = false) {
   for (std::size_t m = 0; m < markers; ++m) {
     // Apart from each other and the bone; positions not on the voxel lattice. On the skin: in
     // the air, touching it.
-    const Eigen::Vector3d ijk(where(rng) + jitter(rng), on_skin ? skin_j - 2.0 / g.spacing_mm[1] : where(rng) + jitter(rng),
+    const Eigen::Vector3d ijk(where(rng) + jitter(rng),
+                              on_skin ? skin_j - 2.0 / g.spacing_mm[1] : where(rng) + jitter(rng),
                               slice(rng) + jitter(rng));
     const Eigen::Vector3d at = g.physical(ijk);
     bool clear = (ijk.head<2>() - Eigen::Vector2d(20, 20)).norm() > 14;
@@ -88,7 +96,8 @@ Phantom make_phantom(unsigned seed, std::size_t markers, bool on_skin = false) {
   });
   std::normal_distribution<double> noise(0, noise_hu);
   auto voxels = p.ct.voxels<std::int16_t>();
-  for (std::size_t v = 0; v < field.size(); ++v) voxels[v] = static_cast<std::int16_t>(std::lround(field[v] + noise(rng)));
+  for (std::size_t v = 0; v < field.size(); ++v)
+    voxels[v] = static_cast<std::int16_t>(std::lround(field[v] + noise(rng)));
   return p;
 }
 
@@ -163,7 +172,8 @@ TEST(MarkerDetection, RejectsBoneRodsAndSpecksWithTheReason) {
     return along >= 0 && along <= 16 && (d - along * rod_axis).norm() <= 1;
   });
   auto voxels = p.ct.voxels<std::int16_t>();
-  for (std::size_t v = 0; v < extra.size(); ++v) voxels[v] = static_cast<std::int16_t>(voxels[v] + std::lround(extra[v]));
+  for (std::size_t v = 0; v < extra.size(); ++v)
+    voxels[v] = static_cast<std::int16_t>(voxels[v] + std::lround(extra[v]));
   voxels[g.linear(90, 90, 38)] = 3000;  // a speck
   const MarkerDetection d = detect_markers(p.ct, {});
   bool bone = false, rod = false;

@@ -35,7 +35,8 @@ TEST(NdiCrc, FastCrcEqualsTheBitwiseDefinitionAtEveryLengthAndSplit) {
     std::uint16_t crc = 0;
     for (std::uint8_t b : v) {
       crc ^= b;
-      for (int i = 0; i < 8; ++i) crc = (crc & 1) ? static_cast<std::uint16_t>((crc >> 1) ^ 0xA001) : static_cast<std::uint16_t>(crc >> 1);
+      for (int i = 0; i < 8; ++i)
+        crc = (crc & 1) ? static_cast<std::uint16_t>((crc >> 1) ^ 0xA001) : static_cast<std::uint16_t>(crc >> 1);
     }
     return crc;
   };
@@ -50,9 +51,9 @@ TEST(NdiCrc, FastCrcEqualsTheBitwiseDefinitionAtEveryLengthAndSplit) {
 }
 
 TEST(NdiCrc, VerbatimRepliesFromSourcesVerify) {  // docs/protocols.md §3.1
-  for (const char* line : {"OKAYA896", "RESETBE6F", "WARNING7423", "D.001.00450D4", "1D4C1", "001414",
-                           "010A001C1B5", "030A0010B0010C001C254", "040A0010B0010C0010D001ECFB",
-                           "040A01F0B01F0C01F0D01F2DDB", "Testing!A81C", "Info.Timeout.PINIT=5\n96A7"}) {
+  for (const char* line : {"OKAYA896", "RESETBE6F", "WARNING7423", "D.001.00450D4", "1D4C1", "001414", "010A001C1B5",
+                           "030A0010B0010C001C254", "040A0010B0010C0010D001ECFB", "040A01F0B01F0C01F0D01F2DDB",
+                           "Testing!A81C", "Info.Timeout.PINIT=5\n96A7"}) {
     EXPECT_EQ(ndi::check_reply_line(line).check, ndi::LineCheck::ok) << line;
   }
   // The PSRCH example docs/protocols.md §3.1 says to discard: its CRC does not verify.
@@ -63,15 +64,35 @@ TEST(NdiCommand, BuildsCommandsWithCrc) {  // docs/protocols.md §3.1 and §3.2
   EXPECT_EQ(ndi::make_command("INIT"), "INIT:E3A5\r");
   EXPECT_EQ(ndi::make_command("VER", "0"), "VER:065EE\r");
   EXPECT_EQ(ndi::make_command("GETINFO", "Features.Firmware.Version"), "GETINFO:Features.Firmware.Version0492\r");
-  const std::pair<const char*, const char*> computed[] = {
-      {"TSTART:", "5423"}, {"TSTOP:", "2C14"}, {"TSTART:80", "1B0B"}, {"COMM:00000", "0084"},
-      {"COMM:50000", "0048"}, {"COMM:40000", "C075"}, {"COMM:A0000", "0BF8"}, {"BEEP:1", "8404"},
-      {"VER:4", "A6EF"}, {"TX:0001", "031A"}, {"TX:0801", "C19B"}, {"TX:1001", "FF1B"},
-      {"BX:0001", "C26D"}, {"BX:0801", "00EC"}, {"BX:1001", "3E6C"}, {"PHSR:00", "20FF"},
-      {"PHSR:01", "E03E"}, {"PHSR:02", "E17E"}, {"PHSR:03", "21BF"}, {"PINIT:01", "31EA"},
-      {"PENA:01D", "6D3B"}, {"PHINF:010001", "CFAC"}, {"PHRQ:*********1****", "A4C1"},
-      {"APIREV:", "443E"}, {"ERROR01", "6BC2"}, {"ERROR04", "6802"}, {"ERROR0C", "4E42"},
-      {"ERROR23", "CA42"}, {"0", "1400"}};
+  const std::pair<const char*, const char*> computed[] = {{"TSTART:", "5423"},
+                                                          {"TSTOP:", "2C14"},
+                                                          {"TSTART:80", "1B0B"},
+                                                          {"COMM:00000", "0084"},
+                                                          {"COMM:50000", "0048"},
+                                                          {"COMM:40000", "C075"},
+                                                          {"COMM:A0000", "0BF8"},
+                                                          {"BEEP:1", "8404"},
+                                                          {"VER:4", "A6EF"},
+                                                          {"TX:0001", "031A"},
+                                                          {"TX:0801", "C19B"},
+                                                          {"TX:1001", "FF1B"},
+                                                          {"BX:0001", "C26D"},
+                                                          {"BX:0801", "00EC"},
+                                                          {"BX:1001", "3E6C"},
+                                                          {"PHSR:00", "20FF"},
+                                                          {"PHSR:01", "E03E"},
+                                                          {"PHSR:02", "E17E"},
+                                                          {"PHSR:03", "21BF"},
+                                                          {"PINIT:01", "31EA"},
+                                                          {"PENA:01D", "6D3B"},
+                                                          {"PHINF:010001", "CFAC"},
+                                                          {"PHRQ:*********1****", "A4C1"},
+                                                          {"APIREV:", "443E"},
+                                                          {"ERROR01", "6BC2"},
+                                                          {"ERROR04", "6802"},
+                                                          {"ERROR0C", "4E42"},
+                                                          {"ERROR23", "CA42"},
+                                                          {"0", "1400"}};
   for (auto [payload, crc] : computed) {
     EXPECT_EQ(ndi::make_reply(payload), std::string(payload) + crc + "\r") << payload;
   }
@@ -132,7 +153,9 @@ TEST(NdiTx, RejectsMalformedReplies) {
   // Quaternion (0.5, 0, 0, 0) is not a rotation: never a pose.
   EXPECT_EQ(ndi::parse_tx("010A+05000+00000+00000+00000+001050-002025-015000+0125000000031000004D2\n0000", r),
             ndi::ParseError::bad_quaternion);
-  EXPECT_EQ(ndi::parse_tx("010A+10000+00000+00000+00000+001050-002025-015000+0125000000031000004D2" "0000", r),
+  EXPECT_EQ(ndi::parse_tx("010A+10000+00000+00000+00000+001050-002025-015000+0125000000031000004D2"
+                          "0000",
+                          r),
             ndi::ParseError::missing_lf);
   EXPECT_EQ(ndi::parse_tx("010A+10000+00000+0000X+00000+001050-002025-015000+0125000000031000004D2\n0000", r),
             ndi::ParseError::bad_field);

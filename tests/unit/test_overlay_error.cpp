@@ -70,7 +70,8 @@ TEST(OverlayChain, CarriesCtPointsIntoTheCameraAsThePhysicalChainDoes) {
   const Pose T_field_ct{Eigen::Quaterniond(Eigen::AngleAxisd(-1.2, Eigen::Vector3d(0.3, 0.1, 1).normalized())),
                         Eigen::Vector3d(-250, 40, -900)};
   const Pose T_camera_ct = camera_from_ct(T_field_sensor, T_sensor_camera, T_field_ct);
-  for (const Eigen::Vector3d& p_ct : {Eigen::Vector3d(0, 0, 0), Eigen::Vector3d(120, -80, 45), Eigen::Vector3d(-3e3, 2e3, 1e3)}) {
+  for (const Eigen::Vector3d& p_ct :
+       {Eigen::Vector3d(0, 0, 0), Eigen::Vector3d(120, -80, 45), Eigen::Vector3d(-3e3, 2e3, 1e3)}) {
     const Eigen::Vector3d p_field = T_field_ct.rotation * p_ct + T_field_ct.translation_mm;
     const Eigen::Vector3d p_sensor = T_field_sensor.rotation.conjugate() * (p_field - T_field_sensor.translation_mm);
     const Eigen::Vector3d p_camera = T_sensor_camera.rotation.conjugate() * (p_sensor - T_sensor_camera.translation_mm);

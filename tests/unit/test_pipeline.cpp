@@ -13,8 +13,8 @@
 #include <vector>
 
 #include "lapnav/core/pipeline/controls.hpp"
-#include "lapnav/core/pipeline/log_histogram.hpp"
 #include "lapnav/core/pipeline/latest_slot.hpp"
+#include "lapnav/core/pipeline/log_histogram.hpp"
 #include "lapnav/core/pipeline/overlay_gate.hpp"
 #include "lapnav/core/pipeline/spsc_queue.hpp"
 
@@ -45,7 +45,7 @@ TEST(LatencyHistogram, EmptyIsNaNAndExtremesAreClampedNotLost) {
   LatencyHistogram h;
   EXPECT_TRUE(std::isnan(h.quantile(0.5)));
   EXPECT_TRUE(std::isnan(h.mean()));
-  h.record(-5);            // a clock step: counted as 0
+  h.record(-5);               // a clock step: counted as 0
   h.record(400'000'000'000);  // 400 s: the overflow bin
   EXPECT_EQ(h.count(), 2u);
   EXPECT_DOUBLE_EQ(h.min(), 0);
@@ -177,7 +177,8 @@ TEST(SpscQueue, HandsOverEveryValueInOrderBetweenThreads) {
   producer.join();
   drain();
   EXPECT_FALSE(torn);
-  EXPECT_TRUE(std::is_sorted(taken.begin(), taken.end()) && std::adjacent_find(taken.begin(), taken.end()) == taken.end());
+  EXPECT_TRUE(std::is_sorted(taken.begin(), taken.end()) &&
+              std::adjacent_find(taken.begin(), taken.end()) == taken.end());
   EXPECT_EQ(taken.size() + static_cast<std::size_t>(refused), std::size_t{kValues});
 }
 
@@ -210,7 +211,8 @@ TEST(OverlayGate, HidesForEachHazardWithItsReason) {
       {[](OverlayGateInput& in) { in.newest_measurement_ns = in.t_frame_ns - 101 * kMs; }, HideReason::pose_stale},
       {[](OverlayGateInput& in) { in.newest_measurement_ns.reset(); }, HideReason::pose_stale},
       {[](OverlayGateInput& in) { in.pose.pose.flags = kPoseRejected; }, HideReason::gate_rejected},
-      {[](OverlayGateInput& in) { in.pose.pose.flags = kPoseUnconfirmed | kPoseReinitialised; }, HideReason::pose_unconfirmed},
+      {[](OverlayGateInput& in) { in.pose.pose.flags = kPoseUnconfirmed | kPoseReinitialised; },
+       HideReason::pose_unconfirmed},
       {[](OverlayGateInput& in) { in.pose.pose.flags = kPosePartial; }, HideReason::partially_out},
       {[](OverlayGateInput& in) { in.newest_rms_mm = 1.5; }, HideReason::high_rms},
       {[](OverlayGateInput& in) { in.newest_rms_mm = std::nan(""); }, HideReason::high_rms},
@@ -242,11 +244,11 @@ TEST(ControlMapper, FiresOncePerDebouncedPressOfItsInputs) {
   const ControlBinding bindings[] = {{0x01, ControlAction::toggle_overlay}, {0x06, ControlAction::cycle_layers}};
   ControlMapper m(bindings, 20 * kMs);
   std::array<ControlAction, 8> fired{};
-  EXPECT_EQ(m.update(0x01, 0, fired), 0u);          // pressed, not yet stable
-  EXPECT_EQ(m.update(0x00, 5 * kMs, fired), 0u);    // a bounce
+  EXPECT_EQ(m.update(0x01, 0, fired), 0u);        // pressed, not yet stable
+  EXPECT_EQ(m.update(0x00, 5 * kMs, fired), 0u);  // a bounce
   EXPECT_EQ(m.update(0x01, 8 * kMs, fired), 0u);
-  EXPECT_EQ(m.update(0x01, 27 * kMs, fired), 0u);   // 19 ms stable
-  ASSERT_EQ(m.update(0x01, 28 * kMs, fired), 1u);   // 20 ms: fires
+  EXPECT_EQ(m.update(0x01, 27 * kMs, fired), 0u);  // 19 ms stable
+  ASSERT_EQ(m.update(0x01, 28 * kMs, fired), 1u);  // 20 ms: fires
   EXPECT_EQ(fired[0], ControlAction::toggle_overlay);
   EXPECT_EQ(m.update(0x01, 500 * kMs, fired), 0u);  // held: no repeat
   EXPECT_EQ(m.update(0x00, 600 * kMs, fired), 0u);
@@ -263,10 +265,12 @@ TEST(ControlMapper, FiresOncePerDebouncedPressOfItsInputs) {
 TEST(StatusLight, FaultsWarningsAndOk) {
   EXPECT_EQ(status_light(HideReason::none), StatusLight::ok);
   EXPECT_EQ(status_light(HideReason::switched_off), StatusLight::ok);
-  for (auto r : {HideReason::tool_missing, HideReason::out_of_volume, HideReason::pose_stale, HideReason::gate_rejected,
-                 HideReason::pose_unconfirmed, HideReason::partially_out, HideReason::high_rms, HideReason::frame_too_old})
+  for (auto r :
+       {HideReason::tool_missing, HideReason::out_of_volume, HideReason::pose_stale, HideReason::gate_rejected,
+        HideReason::pose_unconfirmed, HideReason::partially_out, HideReason::high_rms, HideReason::frame_too_old})
     EXPECT_EQ(status_light(r), StatusLight::warning) << name(r);
-  for (auto r : {HideReason::no_calibration, HideReason::tracker_link_down, HideReason::no_tracker_data, HideReason::no_video})
+  for (auto r :
+       {HideReason::no_calibration, HideReason::tracker_link_down, HideReason::no_tracker_data, HideReason::no_video})
     EXPECT_EQ(status_light(r), StatusLight::fault) << name(r);
 }
 

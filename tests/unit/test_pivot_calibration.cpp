@@ -38,7 +38,8 @@ std::vector<Pose> pivoting(const Pivoting& p, int n, unsigned seed) {
     const Eigen::Quaterniond roll(Eigen::AngleAxisd(0.5 * u(rng), Eigen::Vector3d::UnitZ()));
     const Eigen::Quaterniond r = (base * swing * roll).normalized();
     Pose T{r, p.pivot - r * p.tip};  // the tip sits on the pivot
-    T.rotation = (T.rotation * Eigen::Quaterniond(Eigen::AngleAxisd(rot(rng), Eigen::Vector3d(u(rng), u(rng), u(rng)).normalized())))
+    T.rotation = (T.rotation *
+                  Eigen::Quaterniond(Eigen::AngleAxisd(rot(rng), Eigen::Vector3d(u(rng), u(rng), u(rng)).normalized())))
                      .normalized();
     T.translation_mm += Eigen::Vector3d(pos(rng), pos(rng), pos(rng));
     if (u(rng) * 0.5 + 0.5 < p.outlier_fraction)  // the tip slipped: 8 mm in some direction
@@ -113,7 +114,8 @@ TEST(PivotCalibration, FiveDofSensorsGiveTheTipAlongTheCoilAxis) {
 }
 
 TEST(PivotCalibrationRealData, IgstkAuroraPivotingIsSelfConsistent) {
-  const std::filesystem::path f = std::filesystem::path(LAPNAV_SHARED_DATA) / "tracking/igstk_pivot_calibration/PivotCalibration.txt";
+  const std::filesystem::path f =
+      std::filesystem::path(LAPNAV_SHARED_DATA) / "tracking/igstk_pivot_calibration/PivotCalibration.txt";
   if (!std::filesystem::exists(f)) GTEST_SKIP() << f << " is absent";
   std::ifstream in(f);
   std::string line;
@@ -139,15 +141,17 @@ TEST(PivotCalibrationRealData, IgstkAuroraPivotingIsSelfConsistent) {
   for (std::size_t i = 0; i < samples.size(); ++i) (i % 2 ? odd : even).push_back(samples[i]);
   auto a = calibrate_pivot(even, {.five_dof = true}), b = calibrate_pivot(odd, {.five_dof = true});
   ASSERT_TRUE(a.ok() && b.ok());
-  std::printf("IGSTK pivot: tip %.2f +- %.2f mm along the coil axis, RMS %.2f mm, %zu of %zu fit, spread %.1f deg; "
-              "6-DOF tip (%.2f, %.2f, %.2f) RMS %.2f mm; halves %.2f and %.2f\n",
-              c.value().tip_mm.z(), c.value().tip_sd_mm.z(), c.value().rms_mm, c.value().inliers, samples.size(),
-              c.value().spread_deg, six.value().tip_mm.x(), six.value().tip_mm.y(), six.value().tip_mm.z(),
-              six.value().rms_mm, a.value().tip_mm.z(), b.value().tip_mm.z());
+  std::printf(
+      "IGSTK pivot: tip %.2f +- %.2f mm along the coil axis, RMS %.2f mm, %zu of %zu fit, spread %.1f deg; "
+      "6-DOF tip (%.2f, %.2f, %.2f) RMS %.2f mm; halves %.2f and %.2f\n",
+      c.value().tip_mm.z(), c.value().tip_sd_mm.z(), c.value().rms_mm, c.value().inliers, samples.size(),
+      c.value().spread_deg, six.value().tip_mm.x(), six.value().tip_mm.y(), six.value().tip_mm.z(), six.value().rms_mm,
+      a.value().tip_mm.z(), b.value().tip_mm.z());
   EXPECT_LT(c.value().rms_mm, 1.0);
   EXPECT_GT(c.value().inliers, 170u);
   EXPECT_NEAR(six.value().tip_mm.z(), c.value().tip_mm.z(), 1.0);
-  EXPECT_LT(std::abs(a.value().tip_mm.z() - b.value().tip_mm.z()), 3 * std::hypot(a.value().tip_sd_mm.z(), b.value().tip_sd_mm.z()));
+  EXPECT_LT(std::abs(a.value().tip_mm.z() - b.value().tip_mm.z()),
+            3 * std::hypot(a.value().tip_sd_mm.z(), b.value().tip_sd_mm.z()));
 }
 
 }  // namespace

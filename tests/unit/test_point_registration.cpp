@@ -18,12 +18,14 @@ const Pose kTruth{Eigen::Quaterniond(Eigen::AngleAxisd(2.1, Eigen::Vector3d(0.3,
 
 // Skin markers around an abdomen, in CT millimetres (LPS, a CT's origin far from the data).
 std::vector<Eigen::Vector3d> abdomen_fiducials() {
-  return {{-160, -310, -180}, {-40, -330, -175}, {80, -300, -185}, {-150, -180, -120}, {70, -190, -110}, {-50, -260, -60}};
+  return {{-160, -310, -180}, {-40, -330, -175}, {80, -300, -185},
+          {-150, -180, -120}, {70, -190, -110},  {-50, -260, -60}};
 }
 
 std::vector<Fiducial> named(const std::vector<Eigen::Vector3d>& p, const Pose& T = Pose::identity()) {
   std::vector<Fiducial> out;
-  for (std::size_t i = 0; i < p.size(); ++i) out.push_back({std::string(1, 'F').append(std::to_string(i + 1)), T.apply(p[i])});
+  for (std::size_t i = 0; i < p.size(); ++i)
+    out.push_back({std::string(1, 'F').append(std::to_string(i + 1)), T.apply(p[i])});
   return out;
 }
 
@@ -56,7 +58,8 @@ TEST(PointRegistration, DegenerateConfigurationsAreRefusedAndPoorOnesWarned) {
   auto collinear = register_fiducials(named(line), named(line, kTruth));
   ASSERT_FALSE(collinear.ok());
   EXPECT_EQ(collinear.error().kind, ErrorKind::ill_conditioned);
-  EXPECT_EQ(collinear.error().message.rfind("the fiducials are nearly on one line", 0), 0u) << collinear.error().message;
+  EXPECT_EQ(collinear.error().message.rfind("the fiducials are nearly on one line", 0), 0u)
+      << collinear.error().message;
   const std::vector<Eigen::Vector3d> two = {{0, 0, 0}, {10, 0, 0}};
   EXPECT_EQ(rigid_fit(two, two).error().message, "a rigid registration needs 3 or more paired points, got 2");
   std::vector<Eigen::Vector3d> bad = abdomen_fiducials();
@@ -66,23 +69,27 @@ TEST(PointRegistration, DegenerateConfigurationsAreRefusedAndPoorOnesWarned) {
   const std::vector<Eigen::Vector3d> thin = {{0, 0, 0}, {50, 2, 0}, {100, -2.5, 1}, {150, 0.5, -2}};
   auto t = register_fiducials(named(thin), named(thin, kTruth));
   ASSERT_TRUE(t.ok()) << t.error().message;
-  EXPECT_EQ(t.value().warnings.back(), "the fiducials are nearly collinear: targets away from their line get large errors");
+  EXPECT_EQ(t.value().warnings.back(),
+            "the fiducials are nearly collinear: targets away from their line get large errors");
   const std::vector<Eigen::Vector3d> flat = {{0, 0, 0}, {100, 0, 0}, {0, 80, 0}, {100, 80, 1}, {50, 40, 0.5}};
   auto f = register_fiducials(named(flat), named(flat, kTruth));
   ASSERT_TRUE(f.ok());
-  EXPECT_EQ(f.value().warnings.back(), "the fiducials are nearly coplanar: targets away from their plane get larger errors");
-  auto three = register_fiducials(named({{0, 0, 0}, {90, 0, 0}, {0, 70, 30}}), named({{0, 0, 0}, {90, 0, 0}, {0, 70, 30}}, kTruth));
+  EXPECT_EQ(f.value().warnings.back(),
+            "the fiducials are nearly coplanar: targets away from their plane get larger errors");
+  auto three = register_fiducials(named({{0, 0, 0}, {90, 0, 0}, {0, 70, 30}}),
+                                  named({{0, 0, 0}, {90, 0, 0}, {0, 70, 30}}, kTruth));
   ASSERT_TRUE(three.ok());
   EXPECT_EQ(three.value().warnings.front().rfind("3 fiducials: 4 or more", 0), 0u);
-  EXPECT_FALSE(register_fiducials(named(abdomen_fiducials()), named(abdomen_fiducials()), {}, {.fle_rms_mm = 0.0}).ok());
+  EXPECT_FALSE(
+      register_fiducials(named(abdomen_fiducials()), named(abdomen_fiducials()), {}, {.fle_rms_mm = 0.0}).ok());
 }
 
 TEST(PointRegistration, PairsByNameAndSaysWhatWasLeftOut) {
   const auto ct = abdomen_fiducials();
   auto field = named(ct, kTruth);
   std::swap(field[0], field[3]);
-  field.pop_back();                                      // F6 not digitised
-  field.push_back({"G9", Eigen::Vector3d(1, 2, 3)});     // a point with no CT partner
+  field.pop_back();                                   // F6 not digitised
+  field.push_back({"G9", Eigen::Vector3d(1, 2, 3)});  // a point with no CT partner
   auto r = register_fiducials(named(ct), field);
   ASSERT_TRUE(r.ok()) << r.error().message;
   EXPECT_EQ(r.value().names.size(), 5u);
@@ -105,7 +112,8 @@ TEST(PointRegistration, AMislocalisedFiducialAndAFarTargetAreNamed) {
   auto r = register_fiducials(named(ct), field, {{"tumour", {-40, -250, -130}}, {"far", {-40, -250, 400}}});
   ASSERT_TRUE(r.ok());
   const auto& w = r.value().warnings;
-  EXPECT_TRUE(std::any_of(w.begin(), w.end(), [](const std::string& s) { return s.rfind("F5 disagrees with the others", 0) == 0; }));
+  EXPECT_TRUE(std::any_of(w.begin(), w.end(),
+                          [](const std::string& s) { return s.rfind("F5 disagrees with the others", 0) == 0; }));
   EXPECT_TRUE(std::any_of(w.begin(), w.end(), [](const std::string& s) { return s.rfind("far is ", 0) == 0; }));
   EXPECT_FALSE(r.value().targets[0].outside);
   EXPECT_TRUE(r.value().targets[1].outside);

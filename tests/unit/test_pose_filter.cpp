@@ -136,7 +136,8 @@ TEST(PoseFilter, HalvesTheJitterWithinFiveMillisecondsOfLag) {
 }
 
 TEST(PoseFilter, ConstantAccelerationModelAlsoReducesJitter) {
-  const StreamRun r = run_stream({.seed = 4, .motion_speed = kLaparoscope}, {.model = MotionModel::constant_acceleration}, 4000);
+  const StreamRun r =
+      run_stream({.seed = 4, .motion_speed = kLaparoscope}, {.model = MotionModel::constant_acceleration}, 4000);
   EXPECT_LT(r.filtered.position(), 0.7 * r.raw.position());
   EXPECT_EQ(r.counters.rejected_gate, 0u);
 }
@@ -157,7 +158,8 @@ TEST(PoseFilter, GateRejectsDistortionSpikesAndNothingElse) {
     // What the overlay would draw: a state with neither flag. No spike, alone or in a run, reaches it.
     if (!(state.flags & (kPoseRejected | kPoseUnconfirmed))) {
       drawable.add(state.T_field_sensor, s.truth);
-      worst_drawable_mm = std::max(worst_drawable_mm, (state.T_field_sensor.translation_mm - s.truth.translation_mm).norm());
+      worst_drawable_mm =
+          std::max(worst_drawable_mm, (state.T_field_sensor.translation_mm - s.truth.translation_mm).norm());
     }
     const bool spike = s.jump && !stream.at(i - 1).jump && !stream.at(i + 1).jump;
     runs += s.jump && stream.at(i - 1).jump && !stream.at(i - 2).jump;
@@ -175,7 +177,7 @@ TEST(PoseFilter, GateRejectsDistortionSpikesAndNothingElse) {
   ASSERT_GE(runs, 4);  // the runs the old filter followed as moves, and then trusted every spike for a while
   EXPECT_EQ(rejected_spikes, spikes);
   EXPECT_GE(f.counters().reacquisitions_refuted, static_cast<std::uint64_t>(pairs));  // each pair's candidate refuted
-  EXPECT_EQ(f.counters().reacquisitions_confirmed, 0u);  // and no run taken for a move
+  EXPECT_EQ(f.counters().reacquisitions_confirmed, 0u);                               // and no run taken for a move
   EXPECT_LE(rejected_other, 8);  // the gate's false alarms: 1e-4 per gate and sample
   // The 5 mm / 3 deg spikes did not reach the state: at a rejected sample the pose is the
   // prediction, as good as the filter is elsewhere (~0.3 mm, ~0.2 deg).
@@ -185,7 +187,8 @@ TEST(PoseFilter, GateRejectsDistortionSpikesAndNothingElse) {
   EXPECT_LT(worst_drawable_mm, 2.0);  // a 5 mm spike let through would be 5
 }
 
-ToolSample static_sample(std::int64_t t, const Eigen::Vector3d& p, const Eigen::Quaterniond& q = Eigen::Quaterniond::Identity()) {
+ToolSample static_sample(std::int64_t t, const Eigen::Vector3d& p,
+                         const Eigen::Quaterniond& q = Eigen::Quaterniond::Identity()) {
   ToolSample s;
   s.t_sample_ns = s.t_receive_ns = t;
   s.status = ToolStatus::ok;
@@ -270,7 +273,8 @@ TEST(PoseFilter, ASpikeAfterAFastHandMoveIsRejectedOnceTheStopHasSettled) {
       (void)f.update(static_sample(t += 25 * kMs, measured(minimum_jerk({0, 0, 0}, {1, 0, 0}, 150, i, 16))));
     for (int i = 1; i < k; ++i) (void)f.update(static_sample(t += 25 * kMs, measured({150, 0, 0})));
     EXPECT_EQ(f.counters().reacquisitions_confirmed, 1u) << k;  // the move's onset is a candidate, confirmed
-    if (f.update(static_sample(t += 25 * kMs, measured({150, 10, 0}))) != UpdateOutcome::rejected_gate) accepted.push_back(k);
+    if (f.update(static_sample(t += 25 * kMs, measured({150, 10, 0}))) != UpdateOutcome::rejected_gate)
+      accepted.push_back(k);
   }
   EXPECT_LE(accepted.size(), 5u);
   for (const int k : accepted) EXPECT_LE(k, 7);
@@ -377,8 +381,8 @@ TEST(PoseFilter, StepResponseIsFastAndDamped) {
     peak = std::max(peak, x);
   }
   EXPECT_GT(rise_samples, 0);
-  EXPECT_LE(rise_samples, 5);        // 90 % within 125 ms
-  EXPECT_LT(peak, 2.0 * 1.3);        // overshoot under 30 %
+  EXPECT_LE(rise_samples, 5);  // 90 % within 125 ms
+  EXPECT_LT(peak, 2.0 * 1.3);  // overshoot under 30 %
   EXPECT_NEAR(f.state().T_field_sensor.translation_mm.x(), 2.0, 1e-3);
 }
 
@@ -534,7 +538,8 @@ TEST(PoseFilter, RotationsThroughHalfTurns) {
 
 TEST(PoseFilter, FarFromTheOriginBehavesAsNearIt) {
   const StreamRun near = run_stream({.seed = 6, .motion_speed = kLaparoscope}, {}, 2000);
-  const StreamRun far = run_stream({.seed = 6, .motion_speed = kLaparoscope, .offset_mm = Eigen::Vector3d(1e4, -1e4, 1e4)}, {}, 2000);
+  const StreamRun far =
+      run_stream({.seed = 6, .motion_speed = kLaparoscope, .offset_mm = Eigen::Vector3d(1e4, -1e4, 1e4)}, {}, 2000);
   EXPECT_NEAR(far.filtered.position(), near.filtered.position(), 1e-6);
   EXPECT_NEAR(far.filtered.rotation(), near.filtered.rotation(), 1e-9);
 }
@@ -553,7 +558,8 @@ TEST(PoseFilter, FiveDofSensorHasNoRollAndFiltersItsAxis) {
     ASSERT_NEAR(q.z(), 0.0, 1e-9);  // NDI's 5-DOF convention
     if (i < 40) continue;
     const Eigen::Vector3d axis_true = s.truth.rotation * Eigen::Vector3d::UnitZ();
-    raw += std::pow(std::acos(std::clamp(axis_true.dot(s.sample.orientation * Eigen::Vector3d::UnitZ()), -1.0, 1.0)), 2);
+    raw +=
+        std::pow(std::acos(std::clamp(axis_true.dot(s.sample.orientation * Eigen::Vector3d::UnitZ()), -1.0, 1.0)), 2);
     filtered += std::pow(std::acos(std::clamp(axis_true.dot(q * Eigen::Vector3d::UnitZ()), -1.0, 1.0)), 2);
     ++n;
   }

@@ -54,7 +54,8 @@ TEST(PoseFilter, ManyUpdatesStaySound) {
   EXPECT_EQ(Llt6(pr).info(), Eigen::Success);
   EXPECT_EQ(Eigen::LLT<Eigen::Matrix2d>(pp).info(), Eigen::Success);
   EXPECT_LT(angle_between(st.T_field_sensor.rotation, s.orientation), 1e-3);
-  EXPECT_EQ(f.counters().accepted + f.counters().rejected_gate + f.counters().initialised, static_cast<std::uint64_t>(n));
+  EXPECT_EQ(f.counters().accepted + f.counters().rejected_gate + f.counters().initialised,
+            static_cast<std::uint64_t>(n));
   EXPECT_LT((f.state().T_field_sensor.translation_mm - centre).norm(), 0.5);
   EXPECT_LT(f.state().position_sigma_mm, 0.29);
 }

@@ -54,7 +54,8 @@ TEST(PoseHistory, HermiteBeatsLinearOnCurvedMotion) {
   for (int i = 0; i < 40; ++i) ASSERT_TRUE(h.push(state(i * 25 * kMs)));
   double worst = 0;
   for (std::int64_t t = 25 * kMs; t < 39 * 25 * kMs; t += kMs)
-    worst = std::max(worst, (h.at(t).pose.T_field_sensor.translation_mm - state(t).T_field_sensor.translation_mm).norm());
+    worst =
+        std::max(worst, (h.at(t).pose.T_field_sensor.translation_mm - state(t).T_field_sensor.translation_mm).norm());
   // Chord error of linear interpolation would be r (1 - cos(w T / 2)) = 0.031 mm.
   EXPECT_LT(worst, 0.031 / 10);
 }
@@ -63,7 +64,8 @@ TEST(PoseHistory, HermiteInRotationBeatsSlerpOnASwingingScope) {
   // A scope swinging about two axes at once (0.3 rad at 0.8 Hz, 0.2 rad at 1.3 Hz: 8 and
   // 13 rad/s^2 at the turns), sampled at 40 Hz with exact body rates; slerp ignores the rates.
   const auto rotation = [](double ts) {
-    return so3_exp({0.3 * std::sin(2 * std::numbers::pi * 0.8 * ts), 0.2 * std::sin(2 * std::numbers::pi * 1.3 * ts), 0.05 * ts});
+    return so3_exp(
+        {0.3 * std::sin(2 * std::numbers::pi * 0.8 * ts), 0.2 * std::sin(2 * std::numbers::pi * 1.3 * ts), 0.05 * ts});
   };
   const auto state = [&](std::int64_t t) {
     const double ts = static_cast<double>(t) * 1e-9, d = 1e-6;
@@ -98,7 +100,9 @@ TEST(PoseHistory, PredictsToTheHorizonThenSaysNotYet) {
   const auto p = h.at(newest + 50 * kMs);
   ASSERT_TRUE(p.ok());
   EXPECT_TRUE(p.pose.predicted);
-  EXPECT_NEAR((p.pose.T_field_sensor.translation_mm - uniform_state(newest + 50 * kMs).T_field_sensor.translation_mm).norm(), 0, 1e-9);
+  EXPECT_NEAR(
+      (p.pose.T_field_sensor.translation_mm - uniform_state(newest + 50 * kMs).T_field_sensor.translation_mm).norm(), 0,
+      1e-9);
   const auto late = h.at(newest + 50 * kMs + 1);
   EXPECT_EQ(late.reason, NoPose::not_yet);
   EXPECT_EQ(describe(late.reason), "no pose yet: tracker data is later than the prediction horizon");
@@ -123,7 +127,7 @@ TEST(PoseHistory, MissingToolAndFlagsReachTheAnswer) {
   ASSERT_TRUE(h.push(rejected));
   ASSERT_TRUE(h.push(uniform_state(50 * kMs)));
   ASSERT_TRUE(h.push_missing(75 * kMs));
-  EXPECT_EQ(h.at(10 * kMs).pose.flags, kPoseRejected);   // between a good and a rejected state
+  EXPECT_EQ(h.at(10 * kMs).pose.flags, kPoseRejected);  // between a good and a rejected state
   EXPECT_EQ(h.at(40 * kMs).pose.flags, kPoseRejected);
   EXPECT_EQ(h.at(60 * kMs).reason, NoPose::tool_missing);  // the tool was gone by 75 ms
   EXPECT_EQ(h.at(80 * kMs).reason, NoPose::tool_missing);
@@ -148,7 +152,7 @@ TEST(PoseHistory, MissingMarksKeepTheirReason) {
   EXPECT_EQ(h.at(10 * kMs).reason, NoPose::tool_missing);
   EXPECT_EQ(h.at(10 * kMs).pose.flags, kPoseOutOfVolume);  // between a pose and the out-of-volume mark
   EXPECT_EQ(h.at(60 * kMs).reason, NoPose::tool_missing);
-  EXPECT_EQ(h.at(60 * kMs).pose.flags, 0);                 // between the plain mark and a pose
+  EXPECT_EQ(h.at(60 * kMs).pose.flags, 0);  // between the plain mark and a pose
   ASSERT_TRUE(h.push_missing(100 * kMs, kPoseOutOfVolume));
   EXPECT_EQ(h.at(120 * kMs).pose.flags, kPoseOutOfVolume);  // past the newest, a mark
 }

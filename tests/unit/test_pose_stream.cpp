@@ -43,15 +43,15 @@ TEST(PoseStream, CsvPrintsPosesOnlyWhereTheStatusCarriesOne) {
   bird.set_tool_name("bird2");
   bird.quality.reset();
   bird.has_orientation = false;  // a POSITION-only record
-  EXPECT_EQ(render(lapnav::io::PoseStreamFormat::csv,
-                   {sample(ToolStatus::ok), sample(ToolStatus::partial), sample(ToolStatus::missing),
-                    sample(ToolStatus::out_of_volume), bird}),
-            "t_ns,tool,status,x_mm,y_mm,z_mm,qw,qx,qy,qz,quality,frame\n"
-            "123456789012,0A,ok,1.500,-2.250,-300.000,0.500000,-0.500000,-0.500000,0.500000,0.1250,42\n"
-            "123456789012,0A,partial,1.500,-2.250,-300.000,0.500000,-0.500000,-0.500000,0.500000,0.1250,42\n"
-            "123456789012,0A,missing,,,,,,,,0.1250,42\n"
-            "123456789012,0A,out_of_volume,,,,,,,,0.1250,42\n"
-            "123456789012,bird2,ok,1.500,-2.250,-300.000,,,,,,42\n");
+  EXPECT_EQ(
+      render(lapnav::io::PoseStreamFormat::csv, {sample(ToolStatus::ok), sample(ToolStatus::partial),
+                                                 sample(ToolStatus::missing), sample(ToolStatus::out_of_volume), bird}),
+      "t_ns,tool,status,x_mm,y_mm,z_mm,qw,qx,qy,qz,quality,frame\n"
+      "123456789012,0A,ok,1.500,-2.250,-300.000,0.500000,-0.500000,-0.500000,0.500000,0.1250,42\n"
+      "123456789012,0A,partial,1.500,-2.250,-300.000,0.500000,-0.500000,-0.500000,0.500000,0.1250,42\n"
+      "123456789012,0A,missing,,,,,,,,0.1250,42\n"
+      "123456789012,0A,out_of_volume,,,,,,,,0.1250,42\n"
+      "123456789012,bird2,ok,1.500,-2.250,-300.000,,,,,,42\n");
 }
 
 TEST(PoseStream, JsonLinesUseNullForEmptyFields) {
@@ -63,7 +63,8 @@ TEST(PoseStream, JsonLinesUseNullForEmptyFields) {
 }
 
 TEST(PoseStream, WhatTheWriterWritesReadsBackWithEitherLineEnd) {
-  const std::vector<ToolSample> written{sample(ToolStatus::ok), sample(ToolStatus::missing), sample(ToolStatus::partial)};
+  const std::vector<ToolSample> written{sample(ToolStatus::ok), sample(ToolStatus::missing),
+                                        sample(ToolStatus::partial)};
   std::string text = render(lapnav::io::PoseStreamFormat::csv, written);
   std::string crlf;
   for (char c : text) crlf += c == '\n' ? std::string("\r\n") : std::string(1, c);

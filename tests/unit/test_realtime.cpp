@@ -92,9 +92,11 @@ void in_child(bool reserve, bool (*check)(int arenas, std::size_t growth)) {
 }
 
 TEST(ReserveHeap, EveryThreadAllocatesFromOneArenaThatGrowsByThePad) {
-  EXPECT_EXIT(in_child(true, [](int n, std::size_t growth) { return n == 1 && growth >= kPad; }), testing::ExitedWithCode(0), "");
+  EXPECT_EXIT(in_child(true, [](int n, std::size_t growth) { return n == 1 && growth >= kPad; }),
+              testing::ExitedWithCode(0), "");
   // Without it, glibc gives threads arenas of their own and grows a heap by less.
-  EXPECT_EXIT(in_child(false, [](int n, std::size_t growth) { return n > 1 && growth < kPad; }), testing::ExitedWithCode(0), "");
+  EXPECT_EXIT(in_child(false, [](int n, std::size_t growth) { return n > 1 && growth < kPad; }),
+              testing::ExitedWithCode(0), "");
 }
 #else
 TEST(ReserveHeap, TheSanitizersAllocatorIsReportedNotPretendedFor) {
@@ -116,7 +118,8 @@ TEST(ProcessRealtime, AppliesOnlyWhatItIsAsked) {
   EXPECT_TRUE(report.applied.empty());
   EXPECT_TRUE(report.refused.empty());
   { const ProcessRealtime dma_only(false, true, report); }
-  ASSERT_EQ(report.applied.size() + report.refused.size(), 1u);  // held here as root, refused elsewhere: said either way
+  ASSERT_EQ(report.applied.size() + report.refused.size(),
+            1u);  // held here as root, refused elsewhere: said either way
   for (const auto* lines : {&report.applied, &report.refused})
     for (const std::string& line : *lines) EXPECT_NE(line.find("cpu_dma_latency"), std::string::npos) << line;
 }

@@ -18,7 +18,7 @@ using lapnav::io::CaptureEncoding;
 namespace {
 const fs::path kStreams = fs::path(LAPNAV_SHARED_DATA) / "serial/igstk_ndi_ascension_streams";
 
-#define REQUIRE_DATA()                                                                      \
+#define REQUIRE_DATA() \
   if (!fs::exists(kStreams)) GTEST_SKIP() << "needs the data set " << kStreams.string()
 
 std::string as_text(const std::vector<std::uint8_t>& b) { return {b.begin(), b.end()}; }
@@ -72,10 +72,11 @@ NdiTally decode_ndi_capture(const lapnav::io::SerialCapture& cap) {
 
 TEST(RecordedNdi, EveryReplyOfTheRealAuroraAndPolarisLogsVerifies) {
   REQUIRE_DATA();
-  const char* files[] = {"aurora_stream_multichan_11_11_2005.txt", "aurora_stream_11_05_2005.txt",
-                         "aurora_stream_09_28_2005.txt", "polaris_stream_08_31_2005_NDICommandInterpreter.txt",
-                         "polaris_stream_11_05_2005.txt", "polaris_stream_09_29_2005.txt",
-                         "polaris_stream_07_27_2005.txt"};
+  const char* files[] = {
+      "aurora_stream_multichan_11_11_2005.txt", "aurora_stream_11_05_2005.txt",
+      "aurora_stream_09_28_2005.txt",           "polaris_stream_08_31_2005_NDICommandInterpreter.txt",
+      "polaris_stream_11_05_2005.txt",          "polaris_stream_09_29_2005.txt",
+      "polaris_stream_07_27_2005.txt"};
   int total_tx = 0, total_bx = 0;
   for (const char* f : files) {
     auto cap = lapnav::io::read_serial_capture(kStreams / f, CaptureEncoding::escaped);
@@ -96,7 +97,8 @@ TEST(RecordedNdi, EveryReplyOfTheRealAuroraAndPolarisLogsVerifies) {
 
 TEST(RecordedNdi, TheDualFiveDofAuroraToolDecodesToUnitQuaternionsAndMillimetres) {
   REQUIRE_DATA();
-  auto cap = lapnav::io::read_serial_capture(kStreams / "aurora_stream_multichan_11_11_2005.txt", CaptureEncoding::escaped);
+  auto cap =
+      lapnav::io::read_serial_capture(kStreams / "aurora_stream_multichan_11_11_2005.txt", CaptureEncoding::escaped);
   ASSERT_TRUE(cap);
   int valid = 0, missing = 0;
   for (const auto& ex : cap.value().exchanges) {
@@ -154,8 +156,8 @@ TEST(RecordedFlock, TwoBirdGroupModeRecordsDecodeConsistently) {
   REQUIRE_DATA();
   auto cap = lapnav::io::read_serial_capture(kStreams / "flockofbirds_stream_06_06_2006.txt", CaptureEncoding::escaped);
   ASSERT_TRUE(cap) << cap.error().message;
-  const double fs = bird::full_scale_mm(false);  // EXAMINE 3 answered 0: 36 in
-  std::map<int, bird::BirdRecord> from_matrix;   // POINT with POSITION/MATRIX, per bird
+  const double fs = bird::full_scale_mm(false);              // EXAMINE 3 answered 0: 36 in
+  std::map<int, bird::BirdRecord> from_matrix;               // POINT with POSITION/MATRIX, per bird
   std::map<int, std::vector<bird::BirdRecord>> from_angles;  // STREAM with POSITION/ANGLES
   for (const auto& ex : cap.value().exchanges) {
     const std::string cmd = as_text(ex.command);
@@ -168,8 +170,10 @@ TEST(RecordedFlock, TwoBirdGroupModeRecordsDecodeConsistently) {
       bird::BirdRecord r;
       ASSERT_EQ(bird::decode_record(chunk, layout, fs, r), bird::RecordError::ok);
       ASSERT_TRUE(r.address == 1 || r.address == 2);
-      if (point) from_matrix[r.address] = r;
-      else from_angles[r.address].push_back(r);
+      if (point)
+        from_matrix[r.address] = r;
+      else
+        from_angles[r.address].push_back(r);
     }
   }
   ASSERT_EQ(from_matrix.size(), 2u);

@@ -5,12 +5,12 @@
 
 #include <Eigen/Geometry>
 #include <cmath>
-#include <thread>
 #include <opencv2/calib3d.hpp>
+#include <thread>
 
+#include "gl_fixture.hpp"
 #include "lapnav/render/camera_projection.hpp"
 #include "lapnav/render/render_target.hpp"
-#include "gl_fixture.hpp"
 
 namespace lapnav::render {
 namespace {
@@ -34,10 +34,12 @@ void draw_ct_points(const std::vector<float>& vertices, const Eigen::Matrix4d& c
   ASSERT_TRUE(program) << program.error().message;
   glUseProgram(program.value().name());
   const Eigen::Matrix4f m = ct_to_clip.cast<float>();
-  glUniformMatrix4fv(glGetUniformLocation(program.value().name(), "ct_to_clip"), 1, GL_FALSE, m.data());  // column-major, as Eigen
+  glUniformMatrix4fv(glGetUniformLocation(program.value().name(), "ct_to_clip"), 1, GL_FALSE,
+                     m.data());  // column-major, as Eigen
   GlObject buffer = make_buffer();
   glBindBuffer(GL_ARRAY_BUFFER, buffer.name());
-  glBufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(vertices.size() * sizeof(float)), vertices.data(), GL_STATIC_DRAW);
+  glBufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(vertices.size() * sizeof(float)), vertices.data(),
+               GL_STATIC_DRAW);
   const auto location = static_cast<GLuint>(glGetAttribLocation(program.value().name(), "ct"));
   glEnableVertexAttribArray(location);
   glVertexAttribPointer(location, 3, GL_FLOAT, GL_FALSE, 0, nullptr);
@@ -108,7 +110,8 @@ TEST_F(Gl, ObjectsAreCountedWhileTheyLive) {
 }
 
 TEST_F(Gl, ShaderErrorsCarryTheCompilerLog) {
-  auto p = make_program("broken", "#version 300 es\nvoid main() { gl_Position = undefined_thing; }", "#version 300 es\nvoid main() {}");
+  auto p = make_program("broken", "#version 300 es\nvoid main() { gl_Position = undefined_thing; }",
+                        "#version 300 es\nvoid main() {}");
   ASSERT_FALSE(p);
   EXPECT_NE(p.error().message.find("broken vertex shader does not compile: "), std::string::npos) << p.error().message;
   EXPECT_NE(p.error().message.find("undefined_thing"), std::string::npos) << p.error().message;
@@ -173,8 +176,9 @@ std::pair<double, std::size_t> worst_offset(const Scene& s, Project project) {
 TEST_F(Gl, CtPointsLandWhereOpenCvProjectsThem) {
   const Scene s = oblique_scene(0);
   const Eigen::Matrix3d r = s.T_camera_ct.rotation.toRotationMatrix();
-  cv::Mat rotation(3, 3, CV_64F), rvec, tvec = (cv::Mat_<double>(3, 1) << s.T_camera_ct.translation_mm.x(),
-                                                s.T_camera_ct.translation_mm.y(), s.T_camera_ct.translation_mm.z());
+  cv::Mat rotation(3, 3, CV_64F), rvec,
+      tvec = (cv::Mat_<double>(3, 1) << s.T_camera_ct.translation_mm.x(), s.T_camera_ct.translation_mm.y(),
+              s.T_camera_ct.translation_mm.z());
   for (int i = 0; i < 3; ++i)
     for (int j = 0; j < 3; ++j) rotation.at<double>(i, j) = r(i, j);
   cv::Rodrigues(rotation, rvec);

@@ -72,7 +72,8 @@ SceneVolume vessels_volume() {
   v.volume = &phantom().ct;
   v.transfer.low = -200;
   v.transfer.high = 400;
-  for (int hu = -200; hu <= 400; hu += 10) v.transfer.colour_sigma.emplace_back(0.9f, 0.3f, 0.3f, hu >= 140 && hu <= 220 ? 0.2f : 0.0f);
+  for (int hu = -200; hu <= 400; hu += 10)
+    v.transfer.colour_sigma.emplace_back(0.9f, 0.3f, 0.3f, hu >= 140 && hu <= 220 ? 0.2f : 0.0f);
   v.options.step_mm = 1;
   return v;
 }
@@ -101,8 +102,8 @@ camera::Frame rgb_frame(const std::vector<std::uint8_t>& rgb) {
   return f;
 }
 
-std::vector<std::uint8_t> render(const SceneRenderer& scene, const std::optional<core::Pose>& pose, const HudState& hud = {},
-                                 std::span<const ToolDrawing> tools = {}) {
+std::vector<std::uint8_t> render(const SceneRenderer& scene, const std::optional<core::Pose>& pose,
+                                 const HudState& hud = {}, std::span<const ToolDrawing> tools = {}) {
   auto target = RenderTarget::create(W, H);
   EXPECT_TRUE(target);
   target.value().bind();
@@ -119,8 +120,8 @@ struct Counts {
             live_objects(GlKind::framebuffer), live_objects(GlKind::buffer)};
   }
   Counts operator-(const Counts& o) const {
-    return {textures_2d - o.textures_2d, textures_3d - o.textures_3d, programs - o.programs, framebuffers - o.framebuffers,
-            buffers - o.buffers};
+    return {textures_2d - o.textures_2d, textures_3d - o.textures_3d, programs - o.programs,
+            framebuffers - o.framebuffers, buffers - o.buffers};
   }
 };
 
@@ -142,7 +143,8 @@ TEST_F(Scene, MakesGlObjectsOnlyForTheLayersItLists) {
   all.video = video_only.video;
   all.volume = volume_only.volume;
 
-  const Counts video = made_by(video_only), labels = made_by(labels_only), volume = made_by(volume_only), every = made_by(all);
+  const Counts video = made_by(video_only), labels = made_by(labels_only), volume = made_by(volume_only),
+               every = made_by(all);
   // No volume: no 3D texture and no ray-casting program.
   EXPECT_EQ(video.textures_3d, 0);
   EXPECT_EQ(labels.textures_3d, 0);
@@ -175,7 +177,8 @@ TEST_F(Scene, WithoutAPoseOnlyTheVideoIsDrawn) {
   ASSERT_TRUE(video.value().upload(rgb_frame(rgb)));
   ASSERT_TRUE(overlay.value().upload(rgb_frame(rgb)));
   EXPECT_EQ(render(overlay.value(), std::nullopt), render(video.value(), std::nullopt));
-  const std::vector<std::uint8_t> shown = render(overlay.value(), T_camera_ct()), plain = render(video.value(), T_camera_ct());
+  const std::vector<std::uint8_t> shown = render(overlay.value(), T_camera_ct()),
+                                  plain = render(video.value(), T_camera_ct());
   std::size_t changed = 0;
   for (std::size_t p = 0; p < shown.size(); p += 4) changed += shown[p] != plain[p] || shown[p + 2] != plain[p + 2];
   EXPECT_GT(changed, 200u);  // the tumour's disc, some 14 mm across at 150 mm
@@ -264,13 +267,17 @@ struct BallScene {
     for (std::size_t k = 0; k < g.size[2]; ++k)
       for (std::size_t j = 0; j < g.size[1]; ++j)
         for (std::size_t i = 0; i < g.size[0]; ++i) {
-          const Eigen::Vector3d p = g.physical(Eigen::Vector3d(static_cast<double>(i), static_cast<double>(j), static_cast<double>(k)));
+          const Eigen::Vector3d p =
+              g.physical(Eigen::Vector3d(static_cast<double>(i), static_cast<double>(j), static_cast<double>(k)));
           dense.voxels<float>()[g.linear(i, j, k)] = (p - ball).norm() < 10 ? 1.0f : 0.0f;
-          labels.voxels<std::uint8_t>()[g.linear(i, j, k)] = (p - behind).norm() < 5 ? 1 : (p - in_front).norm() < 4 ? 2 : 0;
+          labels.voxels<std::uint8_t>()[g.linear(i, j, k)] = (p - behind).norm() < 5     ? 1
+                                                             : (p - in_front).norm() < 4 ? 2
+                                                                                         : 0;
         }
     opaque.volume = &dense;
     opaque.transfer.low = 0, opaque.transfer.high = 1;
-    opaque.transfer.colour_sigma = {{0.5f, 0.5f, 0.5f, 0}, {0.5f, 0.5f, 0.5f, 0}, {0.5f, 0.5f, 0.5f, 5}};  // opaque within 1 mm
+    opaque.transfer.colour_sigma = {
+        {0.5f, 0.5f, 0.5f, 0}, {0.5f, 0.5f, 0.5f, 0}, {0.5f, 0.5f, 0.5f, 5}};  // opaque within 1 mm
   }
   std::vector<LabelMesh> meshes() const {
     std::vector<LabelMesh> m;
@@ -290,15 +297,19 @@ TEST_F(Scene, LabelsBehindWhereTheVolumeIsOpaqueAreHidden) {
     both.labels = scene.meshes();
     labels_only.labels = both.labels;
     const core::Pose camera_is_ct;
-    const auto image = [&](const SceneLayers& l) { return render(SceneRenderer::create(corrected(), l).value(), camera_is_ct); };
+    const auto image = [&](const SceneLayers& l) {
+      return render(SceneRenderer::create(corrected(), l).value(), camera_is_ct);
+    };
     const std::vector<std::uint8_t> v = image(volume_only), vl = image(both), l = image(labels_only);
     const auto at = [&](const std::vector<std::uint8_t>& rgba, const Eigen::Vector3d& p) {
       const Eigen::Vector2d px = corrected().to_pixel(p.head<2>() / p.z());
-      return &rgba[4 * (static_cast<std::size_t>(std::lround(px.y())) * W + static_cast<std::size_t>(std::lround(px.x())))];
+      return &rgba[4 *
+                   (static_cast<std::size_t>(std::lround(px.y())) * W + static_cast<std::size_t>(std::lround(px.x())))];
     };
     // Behind: hidden by the ball, though drawn where there is no volume.
     EXPECT_GT(at(l, scene.behind)[1], 150) << spacing;
-    for (int c = 0; c < 3; ++c) EXPECT_NEAR(at(vl, scene.behind)[c], at(v, scene.behind)[c], 1) << c << ", spacing " << spacing;
+    for (int c = 0; c < 3; ++c)
+      EXPECT_NEAR(at(vl, scene.behind)[c], at(v, scene.behind)[c], 1) << c << ", spacing " << spacing;
     // In front: over the ball.
     EXPECT_GT(at(vl, scene.in_front)[1], at(v, scene.in_front)[1] + 60) << spacing;
   }
@@ -320,7 +331,8 @@ TEST_F(Scene, FewerRaysDrawTheVolumeWhereARayAPixelDoes) {
   for (std::size_t k = 0; k < g.size[2]; ++k)
     for (std::size_t j = 0; j < g.size[1]; ++j)
       for (std::size_t i = 0; i < g.size[0]; ++i) {
-        const Eigen::Vector3d p = g.physical(Eigen::Vector3d(static_cast<double>(i), static_cast<double>(j), static_cast<double>(k)));
+        const Eigen::Vector3d p =
+            g.physical(Eigen::Vector3d(static_cast<double>(i), static_cast<double>(j), static_cast<double>(k)));
         soft.voxels<float>()[g.linear(i, j, k)] = static_cast<float>(std::exp(-(p - blob).squaredNorm() / (2 * 36.0)));
       }
   SceneVolume grey;
@@ -353,11 +365,12 @@ TEST_F(Scene, FewerRaysDrawTheVolumeWhereARayAPixelDoes) {
     return m;
   };
   const Moments every = moments(1);
-  EXPECT_LT((every.centroid - odd.to_pixel(blob.head<2>() / blob.z())).norm(), 0.1);  // where the blob's centre projects
+  EXPECT_LT((every.centroid - odd.to_pixel(blob.head<2>() / blob.z())).norm(),
+            0.1);  // where the blob's centre projects
   for (const int spacing : {2, 3, 4, 8}) {
     const Moments fewer = moments(spacing);
-    std::printf("ray spacing %d: centroid %.3f px from a ray a pixel's, area %.4f of it\n", spacing, (fewer.centroid - every.centroid).norm(),
-                fewer.area / every.area);
+    std::printf("ray spacing %d: centroid %.3f px from a ray a pixel's, area %.4f of it\n", spacing,
+                (fewer.centroid - every.centroid).norm(), fewer.area / every.area);
     // Within 0.02 px for each pixel between rays (half a pixel off at the grid's edges would be
     // 0.5 px and more); the area within 2 %, the 8-bit images' rounding in the blob's faint tails.
     EXPECT_LT((fewer.centroid - every.centroid).norm(), 0.02 * spacing) << spacing;
@@ -372,19 +385,22 @@ TEST_F(Scene, RefusesARaySpacingItCannotDraw) {
     layers.volume->ray_spacing_px = spacing;
     const auto scene = SceneRenderer::create(corrected(), layers);
     ASSERT_FALSE(scene) << spacing;
-    EXPECT_NE(scene.error().message.find("the volume's rays must be 1 to 8 pixels apart, not " + std::to_string(spacing)), std::string::npos)
+    EXPECT_NE(
+        scene.error().message.find("the volume's rays must be 1 to 8 pixels apart, not " + std::to_string(spacing)),
+        std::string::npos)
         << scene.error().message;
   }
   // Alone, the volume image is for fewer rays than pixels only.
   const auto one = VolumeImage::create(corrected(), 1);
   ASSERT_FALSE(one);
-  EXPECT_NE(one.error().message.find("the rays' spacing must be 2 to 8 pixels, not 1"), std::string::npos) << one.error().message;
+  EXPECT_NE(one.error().message.find("the rays' spacing must be 2 to 8 pixels, not 1"), std::string::npos)
+      << one.error().message;
 }
 
-// The loop allocates nothing per frame (docs/architecture.md "The real-time loop"). Every layer, a tool and the HUD; a frame
-// with a pose, one without (the banner) and the "no video" screen. The sequence runs twice
-// first: for GL's objects, the texts' storage, and llvmpipe's shaders for the state each step
-// leaves to the next (LLVM compiles them with operator new, which is counted); then counted.
+// The loop allocates nothing per frame (docs/architecture.md "The real-time loop"). Every layer, a tool and the HUD; a
+// frame with a pose, one without (the banner) and the "no video" screen. The sequence runs twice first: for GL's
+// objects, the texts' storage, and llvmpipe's shaders for the state each step leaves to the next (LLVM compiles them
+// with operator new, which is counted); then counted.
 TEST_F(Scene, AFrameOfTheWholeOverlayAllocatesNothingOnceDrawn) {
   SceneLayers layers;
   layers.video = SceneVideo{lens(), V4L2_PIX_FMT_RGB24, {}};

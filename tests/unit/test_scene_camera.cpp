@@ -33,7 +33,9 @@ core::CameraModel lens() {
 
 // 90 mm in front of the liver's centre, looking posterior and a little up, rolled.
 core::Pose T_camera_ct() {
-  const Eigen::Matrix3d look = (Eigen::AngleAxisd(0.2, Eigen::Vector3d::UnitZ()) * Eigen::AngleAxisd(-1.4, Eigen::Vector3d::UnitX())).toRotationMatrix();
+  const Eigen::Matrix3d look =
+      (Eigen::AngleAxisd(0.2, Eigen::Vector3d::UnitZ()) * Eigen::AngleAxisd(-1.4, Eigen::Vector3d::UnitX()))
+          .toRotationMatrix();
   const core::Pose T_ct_camera{Eigen::Quaterniond(look), phantom().liver_centre_mm + Eigen::Vector3d(5, -130, -15)};
   return T_ct_camera.inverse();
 }
@@ -60,7 +62,8 @@ TEST_F(SceneCameraTest, EveryLiverPointShownLiesWhereTheLensProjectsIt) {
       sum2 += e * e;
       ++shown;
     }
-  std::printf("scene camera: %d liver pixels, reprojection RMS %.4f px, worst %.4f px\n", shown, std::sqrt(sum2 / shown), worst);
+  std::printf("scene camera: %d liver pixels, reprojection RMS %.4f px, worst %.4f px\n", shown,
+              std::sqrt(sum2 / shown), worst);
   EXPECT_GT(shown, 5000);
   EXPECT_LT(worst, 0.1);
 }
@@ -83,7 +86,8 @@ TEST_F(SceneCameraTest, PictureIsTheLiverOverTheWallWithTheNoiseAsked) {
     (on_liver ? liver_red : wall_red) += a[3 * i];
     (on_liver ? liver : wall) += 1;
     for (std::size_t k = 0; k < 3; ++k) {
-      const double d = static_cast<double>(a[3 * i + k]) - static_cast<double>(b[3 * i + k]);  // the same picture, other noise
+      const double d =
+          static_cast<double>(a[3 * i + k]) - static_cast<double>(b[3 * i + k]);  // the same picture, other noise
       sum += d, sum2 += d * d, ++n;
     }
   }
@@ -156,7 +160,8 @@ TEST_F(SceneCameraTest, TheCaptureCardDeliversThePictureAtEachFramesCaptureTime)
 TEST_F(SceneCameraTest, AFeedOfTheWrongSizeSaysSo) {
   SceneCameraFeed feed = scene_camera_feed(phantom(), lens(), [](std::int64_t) { return T_camera_ct(); });
   v4l2_pix_format fmt{};
-  fmt.width = 720, fmt.height = 576, fmt.pixelformat = V4L2_PIX_FMT_RGB24, fmt.bytesperline = 720 * 3, fmt.sizeimage = 720 * 576 * 3;
+  fmt.width = 720, fmt.height = 576, fmt.pixelformat = V4L2_PIX_FMT_RGB24, fmt.bytesperline = 720 * 3,
+  fmt.sizeimage = 720 * 576 * 3;
   std::vector<std::uint8_t> image(fmt.sizeimage, 7);
   feed.painter(image, fmt, 0, 0);
   EXPECT_EQ(*feed.error, "scene camera: the card sends 720x576, the lens is 192x144");

@@ -56,7 +56,9 @@ TEST(SerialCapture, NegativeOrHugeLengthsAreNotEntries) {  // found by fuzz_text
 }
 
 TEST(SerialCapture, RefusesFilesThatAreNotCaptures) {
-  static constexpr char kBinary[] = "\x7f" "ELF\x02\x01\0\0 not a log ]] [[ 5. command[";
+  static constexpr char kBinary[] =
+      "\x7f"
+      "ELF\x02\x01\0\0 not a log ]] [[ 5. command[";
   const auto garbage = write_file("cap-garbage", std::string(kBinary, sizeof kBinary - 1));  // NULs included
   auto cap = lapnav::io::read_serial_capture(garbage, CaptureEncoding::raw);
   fs::remove(garbage);

@@ -86,10 +86,11 @@ TEST(SimCaptureCard, EnumeratesCapabilitiesFormatsSizesAndIntervals) {
   EXPECT_TRUE(cap.device_caps & V4L2_CAP_STREAMING);
   EXPECT_STREQ(reinterpret_cast<const char*>(cap.driver), "lapnav-sim");
   std::vector<std::uint32_t> formats;
-  for (v4l2_fmtdesc d{.index = 0, .type = kCapture}; !rig.card.ioctl(VIDIOC_ENUM_FMT, &d); d = {.index = d.index + 1, .type = kCapture})
+  for (v4l2_fmtdesc d{.index = 0, .type = kCapture}; !rig.card.ioctl(VIDIOC_ENUM_FMT, &d);
+       d = {.index = d.index + 1, .type = kCapture})
     formats.push_back(d.pixelformat);
   EXPECT_EQ(formats, (std::vector<std::uint32_t>{V4L2_PIX_FMT_YUYV, V4L2_PIX_FMT_UYVY, V4L2_PIX_FMT_NV12,
-                                                  V4L2_PIX_FMT_RGB24, V4L2_PIX_FMT_BGR24, V4L2_PIX_FMT_MJPEG}));
+                                                 V4L2_PIX_FMT_RGB24, V4L2_PIX_FMT_BGR24, V4L2_PIX_FMT_MJPEG}));
   std::vector<std::pair<std::uint32_t, std::uint32_t>> sizes;
   for (v4l2_frmsizeenum s{.index = 0, .pixel_format = V4L2_PIX_FMT_NV12}; !rig.card.ioctl(VIDIOC_ENUM_FRAMESIZES, &s);
        s = {.index = s.index + 1, .pixel_format = V4L2_PIX_FMT_NV12}) {
@@ -181,7 +182,7 @@ TEST(SimCaptureCard, BufferBookkeepingAndItsErrors) {
   EXPECT_TRUE(b.flags & V4L2_BUF_FLAG_QUEUED);
   EXPECT_TRUE(b.flags & V4L2_BUF_FLAG_MAPPED);
   ASSERT_FALSE(rig.card.ioctl(VIDIOC_STREAMON, &type));
-  EXPECT_FALSE(rig.card.ioctl(VIDIOC_STREAMON, &type));  // already on: not an error
+  EXPECT_FALSE(rig.card.ioctl(VIDIOC_STREAMON, &type));                               // already on: not an error
   EXPECT_EQ(rig.card.ioctl(VIDIOC_REQBUFS, &r), std::errc::device_or_resource_busy);  // streaming
   ASSERT_FALSE(rig.card.ioctl(VIDIOC_STREAMOFF, &type));
   ASSERT_FALSE(rig.card.munmap(m, 768 * 576 * 2));
@@ -267,7 +268,8 @@ TEST(SimCaptureCard, APaintsTimeIsNotOnThePathFromAFramesCompletionToTheDriver) 
     ASSERT_FALSE(rig.card.ioctl(VIDIOC_QBUF, &b));
     ASSERT_EQ(painted.size(), i + 1);
     EXPECT_EQ(painted[i].first, i);
-    EXPECT_NEAR(static_cast<double>(painted[i].second), static_cast<double>(timestamp_ns(b)), 1000.0);  // the stamp is in us
+    EXPECT_NEAR(static_cast<double>(painted[i].second), static_cast<double>(timestamp_ns(b)),
+                1000.0);  // the stamp is in us
   }
   EXPECT_EQ(latest_after_first, 0);
   // A driver that dequeues without ever waiting in poll still gets the frame's picture.

@@ -25,7 +25,8 @@ std::vector<TimedPose> recording(const sim::Trajectory& traj, double rate_hz, do
   for (std::uint64_t i = 0; i < static_cast<std::uint64_t>(rate_hz * seconds); ++i) {
     const double t = 1.0 + static_cast<double>(i) / rate_hz;
     const sim::Pose p = traj.truth(tool, t / slow);
-    const Eigen::Quaterniond q = (so3_exp(Eigen::Vector3d(noise(rng), noise(rng), noise(rng))) * p.orientation).normalized();
+    const Eigen::Quaterniond q =
+        (so3_exp(Eigen::Vector3d(noise(rng), noise(rng), noise(rng))) * p.orientation).normalized();
     out.push_back({static_cast<std::int64_t>((t + stamp_late_ms * 1e-3) * 1e9), {q, p.position_mm}});
   }
   return out;

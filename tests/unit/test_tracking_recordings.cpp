@@ -70,7 +70,8 @@ TEST(PlusSequence, BadFilesGetTheLineAndTheField) {
   ASSERT_FALSE(r.ok());
   EXPECT_NE(r.error().message.find("bad.mha:2: ProbeToTrackerTransform: expected 16 numbers"), std::string::npos)
       << r.error().message;
-  std::ofstream(path) << "ObjectType = Image\nSeq_Frame0000_ProbeToTrackerTransform = 2 0 0 0 0 2 0 0 0 0 2 0 0 0 0 1\n";
+  std::ofstream(path)
+      << "ObjectType = Image\nSeq_Frame0000_ProbeToTrackerTransform = 2 0 0 0 0 2 0 0 0 0 2 0 0 0 0 1\n";
   EXPECT_NE(io::read_plus_sequence(path).error().message.find("not orthonormal"), std::string::npos);
   EXPECT_FALSE(io::read_plus_sequence(dir / "absent.mha").ok());
   // Found by fuzz_text_inputs: a frame field without its '_', and an index that would
@@ -217,8 +218,8 @@ TEST(FilterOnRecordings, PlusToolMotion) {
       samples.push_back(smp);
     }
     core::PoseFilterConfig cfg;
-    cfg.nominal_rate_hz = static_cast<double>(seq.frames.size() - 1) /
-                          (*seq.frames.back().timestamp_s - *seq.frames.front().timestamp_s);
+    cfg.nominal_rate_hz =
+        static_cast<double>(seq.frames.size() - 1) / (*seq.frames.back().timestamp_s - *seq.frames.front().timestamp_s);
     expect_follows_real_motion(filter_run(samples, cfg), fraction);
   }
 }

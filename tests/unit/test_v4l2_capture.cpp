@@ -4,8 +4,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
-#include <functional>
 #include <cstring>
+#include <functional>
 #include <set>
 
 #include "lapnav/camera/capture_supervisor.hpp"
@@ -45,13 +45,15 @@ TEST(V4l2Capture, EnumeratesEveryModeOfTheCard) {
 TEST(V4l2Capture, NegotiationSaysWhatTheDeviceChanged) {
   Rig rig;
   ASSERT_TRUE(rig.capture.open().ok());
-  auto exact = rig.capture.configure({.fourcc = V4L2_PIX_FMT_NV12, .width = 1280, .height = 720, .fps = 50, .buffers = 4});
+  auto exact =
+      rig.capture.configure({.fourcc = V4L2_PIX_FMT_NV12, .width = 1280, .height = 720, .fps = 50, .buffers = 4});
   ASSERT_TRUE(exact.ok());
   EXPECT_TRUE(exact.value().adjusted.empty()) << exact.value().adjusted;
   EXPECT_EQ(exact.value().sizeimage, 1280u * 720 * 3 / 2);
   rig.capture.close();
   ASSERT_TRUE(rig.capture.open().ok());
-  auto adjusted = rig.capture.configure({.fourcc = V4L2_PIX_FMT_H264, .width = 720, .height = 576, .fps = 60, .buffers = 4});
+  auto adjusted =
+      rig.capture.configure({.fourcc = V4L2_PIX_FMT_H264, .width = 720, .height = 576, .fps = 60, .buffers = 4});
   ASSERT_TRUE(adjusted.ok());
   EXPECT_EQ(adjusted.value().adjusted, "asked for H264 720x576 at 60 fps, the device gives YUYV 720x576 at 50 fps");
   EXPECT_EQ(adjusted.value().field, FieldOrder::interlaced);
@@ -85,8 +87,8 @@ TEST(V4l2Capture, FramesCarryTheCardsTimesAndPointIntoItsBuffers) {
       last = fr.t_capture_ns;
       ASSERT_TRUE(rig.capture.release(fr).ok());
     }
-    EXPECT_LT(worst, 1e6);                           // the card's 150 us jitter, not a frame period
-    EXPECT_EQ(buffers.size(), 4u);                   // the driver's own buffers: no copies
+    EXPECT_LT(worst, 1e6);          // the card's 150 us jitter, not a frame period
+    EXPECT_EQ(buffers.size(), 4u);  // the driver's own buffers: no copies
     EXPECT_EQ(rig.capture.counters().dropped, 0u);
     EXPECT_EQ(rig.capture.counters().frames, 3000u);
   }
@@ -197,7 +199,8 @@ TEST(SequenceGaps, CountsLostFramesAcrossTheCountersWrap) {
 // gave, or more bytes than the buffer holds.
 class CorruptingDevice final : public hal::VideoDevice {
  public:
-  CorruptingDevice(hal::VideoDevice& inner, std::function<void(v4l2_buffer&)> corrupt) : inner_(inner), corrupt_(std::move(corrupt)) {}
+  CorruptingDevice(hal::VideoDevice& inner, std::function<void(v4l2_buffer&)> corrupt)
+      : inner_(inner), corrupt_(std::move(corrupt)) {}
   std::error_code open(const char* path) override { return inner_.open(path); }
   std::error_code ioctl(unsigned long request, void* arg) override {
     const std::error_code r = inner_.ioctl(request, arg);
@@ -221,7 +224,8 @@ class CorruptingDevice final : public hal::VideoDevice {
 TEST(V4l2Capture, ADequeuedBufferOutsideTheMappingsIsRefusedNotRead) {
   const std::pair<std::function<void(v4l2_buffer&)>, std::string> cases[] = {
       {[](v4l2_buffer& b) { b.index = 99; }, "sim: the device dequeued buffer 99 of 3"},
-      {[](v4l2_buffer& b) { b.bytesused = b.length + 1; }, "sim: the device dequeued 4147201 bytes in a buffer of 4147200"},
+      {[](v4l2_buffer& b) { b.bytesused = b.length + 1; },
+       "sim: the device dequeued 4147201 bytes in a buffer of 4147200"},
   };
   for (const auto& [corrupt, message] : cases) {
     sim::LockstepClock clock;
@@ -251,7 +255,8 @@ TEST(V4l2Capture, ClearErrorsForDevicesThatAreNotThere) {
   auto r = none.open();
   ASSERT_FALSE(r.ok());
   EXPECT_EQ(r.error().kind, core::ErrorKind::port_not_found);
-  EXPECT_EQ(r.error().message, "cannot open /dev/video-lapnav-absent: No such file or directory (no such video device)");
+  EXPECT_EQ(r.error().message,
+            "cannot open /dev/video-lapnav-absent: No such file or directory (no such video device)");
   V4l2Capture null(dev, hal::monotonic_clock(), "/dev/null");  // the real kernel says ENOTTY
   r = null.open();
   ASSERT_FALSE(r.ok());

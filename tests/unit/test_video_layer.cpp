@@ -7,12 +7,12 @@
 #include <opencv2/imgproc.hpp>
 #include <random>
 
+#include "gl_fixture.hpp"
 #include "lapnav/camera/convert.hpp"
 #include "lapnav/core/camera/undistortion.hpp"
 #include "lapnav/render/render_target.hpp"
 #include "lapnav/render/video_layer.hpp"
 #include "lapnav/sim/test_pattern.hpp"
-#include "gl_fixture.hpp"
 
 namespace lapnav::render {
 namespace {
@@ -60,7 +60,8 @@ EncodedFrame encode(const std::vector<std::uint8_t>& rgb, std::uint32_t w, std::
   fmt.width = w;
   fmt.height = h;
   fmt.pixelformat = fourcc;
-  fmt.bytesperline = fourcc == V4L2_PIX_FMT_NV12 ? w : w * (fourcc == V4L2_PIX_FMT_YUYV || fourcc == V4L2_PIX_FMT_UYVY ? 2 : 3);
+  fmt.bytesperline =
+      fourcc == V4L2_PIX_FMT_NV12 ? w : w * (fourcc == V4L2_PIX_FMT_YUYV || fourcc == V4L2_PIX_FMT_UYVY ? 2 : 3);
   fmt.sizeimage = fourcc == V4L2_PIX_FMT_NV12 ? w * h * 3 / 2 : fmt.bytesperline * h;
   EncodedFrame e;
   e.bytes.resize(fmt.sizeimage);
@@ -91,7 +92,8 @@ TEST_F(Video, EachCaptureFormatConvertsAsOpenCvDoes) {
   core::CameraModel pinhole;
   pinhole.width = w, pinhole.height = h, pinhole.fx = pinhole.fy = 300, pinhole.cx = 159.5, pinhole.cy = 119.5;
   const auto rgb = smooth_rgb(w, h, 4);
-  for (const std::uint32_t fourcc : {V4L2_PIX_FMT_YUYV, V4L2_PIX_FMT_UYVY, V4L2_PIX_FMT_NV12, V4L2_PIX_FMT_RGB24, V4L2_PIX_FMT_BGR24}) {
+  for (const std::uint32_t fourcc :
+       {V4L2_PIX_FMT_YUYV, V4L2_PIX_FMT_UYVY, V4L2_PIX_FMT_NV12, V4L2_PIX_FMT_RGB24, V4L2_PIX_FMT_BGR24}) {
     SCOPED_TRACE(camera::fourcc_name(fourcc));
     const EncodedFrame e = encode(rgb, w, h, fourcc);
     std::vector<std::uint8_t> reference(std::size_t{w} * h * 3);
@@ -116,9 +118,12 @@ TEST_F(Video, MapUndistortionIsCvRemap) {
   ASSERT_TRUE(layer.value().upload(e.frame));
   const auto gpu = render(layer.value(), corrected);
   const core::UndistortionMap m = core::make_undistortion_map(lens, corrected);
-  const cv::Mat map_x(static_cast<int>(m.height), static_cast<int>(m.width), CV_32F, const_cast<float*>(m.source_x.data())),
+  const cv::Mat map_x(static_cast<int>(m.height), static_cast<int>(m.width), CV_32F,
+                      const_cast<float*>(m.source_x.data())),
       map_y(static_cast<int>(m.height), static_cast<int>(m.width), CV_32F, const_cast<float*>(m.source_y.data()));
-  cv::Mat source(static_cast<int>(lens.height), static_cast<int>(lens.width), CV_8UC3, const_cast<std::uint8_t*>(rgb.data())), expected;
+  cv::Mat source(static_cast<int>(lens.height), static_cast<int>(lens.width), CV_8UC3,
+                 const_cast<std::uint8_t*>(rgb.data())),
+      expected;
   cv::remap(source, expected, map_x, map_y, cv::INTER_LINEAR, cv::BORDER_CONSTANT);
   // Away from the capture's edge, where the two treat the border differently.
   double sum = 0;
@@ -135,7 +140,8 @@ TEST_F(Video, MapUndistortionIsCvRemap) {
     ++n;
   }
   ASSERT_GT(n, 300000u);
-  std::printf("map undistortion against cv::remap: worst %d levels, mean %.3f over %zu pixels\n", worst, sum / (3.0 * static_cast<double>(n)), n);
+  std::printf("map undistortion against cv::remap: worst %d levels, mean %.3f over %zu pixels\n", worst,
+              sum / (3.0 * static_cast<double>(n)), n);
   EXPECT_LE(worst, 3);  // both interpolate with fixed-point weights (llvmpipe 8 bits, OpenCV 5)
   EXPECT_LT(sum / (3.0 * static_cast<double>(n)), 0.5);
 }
@@ -168,8 +174,8 @@ TEST_F(Video, GridErrorAgainstTheExactModelShrinksWithN) {
   for (const int n : {4, 8, 16, 32, 64, 128}) {
     const core::GridError gpu = gpu_error(lens, {Undistortion::grid, n});
     const core::GridError cpu = core::grid_error(lens, core::pinhole_of(lens), n);
-    std::printf("N = %3d: GPU (two triangles a quad) max %.4f px, RMS %.4f px; CPU bilinear quads max %.4f px\n", n, gpu.max_px,
-                gpu.rms_px, cpu.max_px);
+    std::printf("N = %3d: GPU (two triangles a quad) max %.4f px, RMS %.4f px; CPU bilinear quads max %.4f px\n", n,
+                gpu.max_px, gpu.rms_px, cpu.max_px);
     EXPECT_LT(gpu.max_px, previous);
     previous = gpu.max_px;
     if (n == 32) {

@@ -132,7 +132,8 @@ VolumeGeometry ct_grid() {
 
 TEST(Labels, ABoxInItsOwnGridIsItself) {
   const VolumeGeometry g = oblique();
-  for (const IndexBox& b : {IndexBox{{0, 0, 0}, {6, 4, 2}}, IndexBox{{2, 1, 1}, {5, 3, 2}}, IndexBox{{3, 3, 0}, {3, 3, 0}}}) {
+  for (const IndexBox& b :
+       {IndexBox{{0, 0, 0}, {6, 4, 2}}, IndexBox{{2, 1, 1}, {5, 3, 2}}, IndexBox{{3, 3, 0}, {3, 3, 0}}}) {
     const auto in = box_in(g, b, g);
     ASSERT_TRUE(in);
     EXPECT_EQ(in->first, b.first);

@@ -29,7 +29,9 @@ const fs::path ct_data = fs::path(LAPNAV_SHARED_DATA) / "ct";
 
 class TempDir {
  public:
-  TempDir() : path_(fs::temp_directory_path() / ("lapnav_volume_" + std::to_string(::getpid()) + "_" + std::to_string(counter_++))) {
+  TempDir()
+      : path_(fs::temp_directory_path() /
+              ("lapnav_volume_" + std::to_string(::getpid()) + "_" + std::to_string(counter_++))) {
     fs::remove_all(path_);
     fs::create_directories(path_);
   }
@@ -74,7 +76,8 @@ TEST(RealVolumes, IgstkDicomSeriesHasTheStatedGeometryAndHounsfieldUnits) {
   EXPECT_NE(f.description.find("Delay 5.0 B30f"), std::string::npos);
   // Slice k lies at z = -196 + 5k: the series is sorted along the normal, not by file name.
   for (std::size_t k = 0; k < 5; ++k)
-    EXPECT_NEAR(f.volume.geometry.physical(Eigen::Vector3d(0, 0, static_cast<double>(k))).z(), -196.0 + 5.0 * static_cast<double>(k), 1e-9);
+    EXPECT_NEAR(f.volume.geometry.physical(Eigen::Vector3d(0, 0, static_cast<double>(k))).z(),
+                -196.0 + 5.0 * static_cast<double>(k), 1e-9);
 }
 
 TEST(RealVolumes, OneFileOfASeriesReadsTheWholeSeries) {
@@ -142,7 +145,8 @@ TEST(RealVolumes, SingleSliceTakesItsThicknessAndSaysSo) {
 }
 
 TEST(RealVolumes, MetaImageMrAndCompressedUltrasound) {
-  const fs::path mr = ct_data / "vtk_HeadMRVolume" / "HeadMRVolume.mhd", us = ct_data / "plus_us_volume" / "SpinePhantomFreehandReconstructed.mha";
+  const fs::path mr = ct_data / "vtk_HeadMRVolume" / "HeadMRVolume.mhd",
+                 us = ct_data / "plus_us_volume" / "SpinePhantomFreehandReconstructed.mha";
   REQUIRE_DATA(mr);
   REQUIRE_DATA(us);
   const VolumeFile m = must_read(mr);
@@ -164,8 +168,8 @@ core::Volume oblique_volume(core::VoxelType type) {
   g.direction = Eigen::AngleAxisd(0.5, Eigen::Vector3d(1, -2, 0.5).normalized()).toRotationMatrix();
   core::Volume v = core::Volume::zeros(g, type);
   for (std::size_t i = 0; i < g.voxel_count(); ++i) {
-    const bool is_signed = type == core::VoxelType::int8 || type == core::VoxelType::int16 || type == core::VoxelType::int32 ||
-                           type == core::VoxelType::float32;
+    const bool is_signed = type == core::VoxelType::int8 || type == core::VoxelType::int16 ||
+                           type == core::VoxelType::int32 || type == core::VoxelType::float32;
     const double value = static_cast<double>(i % 200) - (is_signed ? 100 : 0);
     switch (type) {
       case core::VoxelType::uint8: v.voxels<std::uint8_t>()[i] = static_cast<std::uint8_t>(value); break;
@@ -229,7 +233,8 @@ TEST(VolumeRoundTrip, NiftiStoresRasInItsOwnHeader) {
     float row[4];
     std::memcpy(row, header.data() + 280 + 16 * r, 16);
     const double sign = r < 2 ? -1 : 1;
-    for (int c = 0; c < 4; ++c) EXPECT_NEAR(row[c], sign * lps(r, c), 1e-3 * (c == 3 ? 1000 : 1)) << "srow " << r << " " << c;
+    for (int c = 0; c < 4; ++c)
+      EXPECT_NEAR(row[c], sign * lps(r, c), 1e-3 * (c == 3 ? 1000 : 1)) << "srow " << r << " " << c;
   }
 }
 
@@ -317,7 +322,9 @@ TEST_F(BrokenSeries, DuplicatedSlice) {
 TEST_F(BrokenSeries, NonUniformSpacing) {
   move_slice(5, Eigen::Vector3d(0, 0, 0.7));
   const std::string why = refused();
-  EXPECT_NE(why.find("non-uniform slice spacing: slice_004.dcm and slice_005.dcm are 2.700 mm apart"), std::string::npos) << why;
+  EXPECT_NE(why.find("non-uniform slice spacing: slice_004.dcm and slice_005.dcm are 2.700 mm apart"),
+            std::string::npos)
+      << why;
 }
 
 TEST_F(BrokenSeries, GantryTiltTag) {
@@ -367,7 +374,8 @@ TEST_F(BrokenSeries, MetaHeaderThatMakesGdcmAbortIsRefusedAndTheCallerLivesOn) {
   f.write("\x02\x00\x3f\x00", 4);
   f.close();
   const std::string why = refused();
-  EXPECT_NE(why.find(dir_.path().string() + ": is corrupt: the format library reading it stopped"), std::string::npos) << why;
+  EXPECT_NE(why.find(dir_.path().string() + ": is corrupt: the format library reading it stopped"), std::string::npos)
+      << why;
   // A text file beside it is judged alone, not by the neighbour that aborts (as in /etc).
   std::ofstream(dir_.path() / "notes.txt") << "not an image\n";
   const std::string text = refusal(dir_.path() / "notes.txt");
@@ -403,11 +411,13 @@ TEST_F(BrokenSeries, TwoSeriesAreListedAndOneCanBeChosen) {
   second.series_uid = "1.2.826.0.1.3680043.8.498.2";
   second.description = "second";
   ASSERT_TRUE(sim::write_dicom_series(other.path().string(), ct_, second));
-  for (const auto& e : fs::directory_iterator(other.path())) fs::copy_file(e.path(), dir_ / ("b_" + e.path().filename().string()));
+  for (const auto& e : fs::directory_iterator(other.path()))
+    fs::copy_file(e.path(), dir_ / ("b_" + e.path().filename().string()));
   const std::string why = refused();
-  EXPECT_NE(why.find("holds 2 series; choose one by its UID: 1.2.826.0.1.3680043.8.498.1 (CT 'lapnav synthetic', 6 files); "
-                     "1.2.826.0.1.3680043.8.498.2 (CT 'second', 6 files)"),
-            std::string::npos)
+  EXPECT_NE(
+      why.find("holds 2 series; choose one by its UID: 1.2.826.0.1.3680043.8.498.1 (CT 'lapnav synthetic', 6 files); "
+               "1.2.826.0.1.3680043.8.498.2 (CT 'second', 6 files)"),
+      std::string::npos)
       << why;
   EXPECT_EQ(must_read(dir_.path(), {second.series_uid}).volume.geometry.size[2], 6u);
   EXPECT_NE(refusal(dir_.path(), {"1.2.3"}).find("no series with UID 1.2.3"), std::string::npos);
@@ -425,18 +435,21 @@ void write_text(const fs::path& p, const std::string& text) { std::ofstream(p, s
 
 TEST(BrokenFiles, NrrdHeadersAndData) {
   TempDir dir;
-  const std::string header = "NRRD0004\ntype: short\ndimension: 3\nsizes: 4 3 2\nspace: left-posterior-superior\n"
-                             "space directions: (1,0,0) (0,1,0) (0,0,2)\nspace origin: (0,0,0)\nendian: little\nencoding: raw\n";
+  const std::string header =
+      "NRRD0004\ntype: short\ndimension: 3\nsizes: 4 3 2\nspace: left-posterior-superior\n"
+      "space directions: (1,0,0) (0,1,0) (0,0,2)\nspace origin: (0,0,0)\nendian: little\nencoding: raw\n";
   write_text(dir / "short.nrrd", header + "\n" + std::string(20, '\0'));  // 48 bytes needed
   EXPECT_NE(refusal(dir / "short.nrrd").find("short.nrrd: NRRD"), std::string::npos);
   write_text(dir / "detached.nhdr", header + "data file: absent.raw\n");
   EXPECT_FALSE(read_volume((dir / "detached.nhdr").string()));
   write_text(dir / "garbage.nrrd", "NRRD0004\ndimension: three\n");
   EXPECT_NE(refusal(dir / "garbage.nrrd").find("garbage.nrrd: NRRD: "), std::string::npos);
-  write_text(dir / "4d.nrrd", "NRRD0004\ntype: uchar\ndimension: 4\nsizes: 2 2 2 2\nspacings: 1 1 1 1\nencoding: raw\n\n" +
-                                  std::string(16, '\1'));
+  write_text(dir / "4d.nrrd",
+             "NRRD0004\ntype: uchar\ndimension: 4\nsizes: 2 2 2 2\nspacings: 1 1 1 1\nencoding: raw\n\n" +
+                 std::string(16, '\1'));
   EXPECT_NE(refusal(dir / "4d.nrrd").find("has 4 axes"), std::string::npos);
-  write_text(dir / "nospacing.nrrd", "NRRD0004\ntype: uchar\ndimension: 3\nsizes: 2 2 2\nencoding: raw\n\n" + std::string(8, '\1'));
+  write_text(dir / "nospacing.nrrd",
+             "NRRD0004\ntype: uchar\ndimension: 3\nsizes: 2 2 2\nencoding: raw\n\n" + std::string(8, '\1'));
   EXPECT_NE(refusal(dir / "nospacing.nrrd").find("the voxel size is unknown"), std::string::npos);
   write_text(dir / "ok.nrrd", header + "\n" + std::string(48, '\0'));
   EXPECT_TRUE(read_volume((dir / "ok.nrrd").string()));
@@ -463,8 +476,10 @@ TEST(BrokenFiles, MetaImageKeyThatOverflowsMetaIOIsRefusedAndTheCallerLivesOn) {
   // read runs in a child process, so this one survives.
   TempDir dir;
   write_text(dir / "long.mha", "ObjectType = Image\nNDims = 3\n" + std::string(300, 'A') +
-                                   " = 1\nDimSize = 2 2 2\nElementType = MET_UCHAR\nElementDataFile = LOCAL\n" + std::string(8, '\0'));
-  EXPECT_NE(refusal(dir / "long.mha").find("long.mha: is corrupt: the format library reading it stopped"), std::string::npos);
+                                   " = 1\nDimSize = 2 2 2\nElementType = MET_UCHAR\nElementDataFile = LOCAL\n" +
+                                   std::string(8, '\0'));
+  EXPECT_NE(refusal(dir / "long.mha").find("long.mha: is corrupt: the format library reading it stopped"),
+            std::string::npos);
 }
 
 TEST(BrokenFiles, NonFiniteVoxelsAreRefusedWithTheirIndex) {

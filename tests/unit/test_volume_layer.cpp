@@ -12,12 +12,12 @@
 #include <functional>
 #include <random>
 
+#include "gl_fixture.hpp"
 #include "lapnav/render/empty_space.hpp"
 #include "lapnav/render/render_target.hpp"
 #include "lapnav/render/sliced_volume_layer.hpp"
 #include "lapnav/render/video_layer.hpp"
 #include "lapnav/render/volume_layer.hpp"
-#include "gl_fixture.hpp"
 
 namespace lapnav::render {
 namespace {
@@ -48,7 +48,8 @@ Ball ball(bool cone = false) {
       for (std::size_t i = 0; i < g.size[0]; ++i) {
         const Eigen::Vector3d ijk(static_cast<double>(i), static_cast<double>(j), static_cast<double>(kk));
         const double r = (g.physical(ijk) - b.centre_mm).norm();
-        v[g.linear(i, j, kk)] = static_cast<float>(rho0 * std::max(0.0, cone ? 1 - r / cone_radius : 1 - r * r / (radius * radius)));
+        v[g.linear(i, j, kk)] =
+            static_cast<float>(rho0 * std::max(0.0, cone ? 1 - r / cone_radius : 1 - r * r / (radius * radius)));
       }
   return b;
 }
@@ -73,7 +74,8 @@ struct View {
 // A 200 x 160 camera 150 mm from the ball's centre, looking at it.
 View view(const Ball& b) {
   View v;
-  v.camera.width = 200, v.camera.height = 160, v.camera.fx = 260, v.camera.fy = 255, v.camera.cx = 101.3, v.camera.cy = 78.6;
+  v.camera.width = 200, v.camera.height = 160, v.camera.fx = 260, v.camera.fy = 255, v.camera.cx = 101.3,
+  v.camera.cy = 78.6;
   const Eigen::Quaterniond q(Eigen::AngleAxisd(-2.3, Eigen::Vector3d(0.2, 1, -0.5).normalized()));
   v.T_camera_ct = {q, Eigen::Vector3d(1.5, -2, 150) - q * b.centre_mm};
   return v;
@@ -92,7 +94,9 @@ std::vector<float> render_with(const View& v, const std::function<void()>& draw)
 
 // The layer's float image, or (`hit_positions`) the isosurface points it hits.
 std::vector<float> render(const VolumeLayer& layer, const View& v, bool hit_positions = false) {
-  return render_with(v, [&] { hit_positions ? layer.draw_hit_positions(v.camera, v.T_camera_ct) : layer.draw(v.camera, v.T_camera_ct); });
+  return render_with(v, [&] {
+    hit_positions ? layer.draw_hit_positions(v.camera, v.T_camera_ct) : layer.draw(v.camera, v.T_camera_ct);
+  });
 }
 
 // Pixel (u, v)'s ray's direction in CT.
@@ -119,7 +123,8 @@ TEST_F(VolumeRendering, OpacityAlongEachRayIsTheIntegral) {
   for (std::uint32_t w = 0; w < v.camera.height; ++w)
     for (std::uint32_t u = 0; u < v.camera.width; ++u) {
       const double miss = miss_distance(v, b, u, w);
-      const double depth = miss < radius ? k * rho0 * 4.0 / 3.0 * std::pow(radius * radius - miss * miss, 1.5) / (radius * radius) : 0;
+      const double depth =
+          miss < radius ? k * rho0 * 4.0 / 3.0 * std::pow(radius * radius - miss * miss, 1.5) / (radius * radius) : 0;
       const double expected = 1 - std::exp(-depth);
       const double e = std::abs(rgba[(std::size_t{w} * v.camera.width + u) * 4 + 3] - expected);
       // Within a voxel (1.5 mm) of the rim, the sampled field is not the continuous ball: the
@@ -127,8 +132,9 @@ TEST_F(VolumeRendering, OpacityAlongEachRayIsTheIntegral) {
       (miss < radius - 1.5 ? worst : worst_rim) = std::max(miss < radius - 1.5 ? worst : worst_rim, e);
       inside += miss < radius;
     }
-  std::printf("emission-absorption opacity against the integral: worst %.5f over %d rays through the ball (%.5f at its rim)\n", worst,
-              inside, worst_rim);
+  std::printf(
+      "emission-absorption opacity against the integral: worst %.5f over %d rays through the ball (%.5f at its rim)\n",
+      worst, inside, worst_rim);
   EXPECT_GT(inside, 3000);
   EXPECT_LT(worst, 0.01);  // one per cent of opacity
   EXPECT_LT(worst_rim, 0.03);
@@ -150,7 +156,8 @@ TEST_F(VolumeRendering, TheThesisSlicingGivesTheIntegralToo) {
       for (std::uint32_t u = 0; u < v.camera.width; ++u) {
         const double miss = miss_distance(v, b, u, w);
         if (miss > radius - 1.5) continue;  // the rim, as above
-        const double expected = 1 - std::exp(-k * rho0 * 4.0 / 3.0 * std::pow(radius * radius - miss * miss, 1.5) / (radius * radius));
+        const double expected =
+            1 - std::exp(-k * rho0 * 4.0 / 3.0 * std::pow(radius * radius - miss * miss, 1.5) / (radius * radius));
         worst = std::max(worst, std::abs(rgba[(std::size_t{w} * v.camera.width + u) * 4 + 3] - expected));
       }
     std::printf("2D slicing, %d slice(s) per voxel: opacity against the integral, worst %.5f\n", m, worst);
@@ -161,7 +168,8 @@ TEST_F(VolumeRendering, TheThesisSlicingGivesTheIntegralToo) {
   ASSERT_TRUE(layer);
   for (int a = 0; a < 3; ++a) {
     const Eigen::Vector3d axis = b.volume.geometry.direction.col(a);
-    const Eigen::Quaterniond look = Eigen::Quaterniond::FromTwoVectors(Eigen::Vector3d::UnitZ(), axis);  // camera z along the axis
+    const Eigen::Quaterniond look =
+        Eigen::Quaterniond::FromTwoVectors(Eigen::Vector3d::UnitZ(), axis);  // camera z along the axis
     const core::Pose T_ct_camera{look, b.centre_mm - 150 * axis};
     EXPECT_EQ(layer.value().axis_for(T_ct_camera.inverse()), a);
   }
@@ -179,7 +187,8 @@ TEST_F(VolumeRendering, MaximumIntensityIsTheRaysPeak) {
     for (std::uint32_t u = 0; u < v.camera.width; ++u) {
       const double miss = miss_distance(v, b, u, w);
       if (miss > radius - 1) continue;  // the rim, where the peak is a sliver
-      worst = std::max(worst, std::abs(rgba[(std::size_t{w} * v.camera.width + u) * 4] - (1 - miss * miss / (radius * radius))));
+      worst = std::max(
+          worst, std::abs(rgba[(std::size_t{w} * v.camera.width + u) * 4] - (1 - miss * miss / (radius * radius))));
     }
   std::printf("maximum intensity against the peak: worst %.5f (of 1)\n", worst);
   EXPECT_LT(worst, 0.01);
@@ -219,8 +228,9 @@ TEST_F(VolumeRendering, IsosurfaceLiesOnTheAnalyticSphereWithinAFractionOfAVoxel
       sum2 += e * e;
       ++n;
     }
-  std::printf("isosurface against the analytic sphere: RMS %.4f mm, worst %.4f mm over %d hits (voxels 0.8 x 0.9 x 1.5 mm)\n",
-              std::sqrt(sum2 / n), worst, n);
+  std::printf(
+      "isosurface against the analytic sphere: RMS %.4f mm, worst %.4f mm over %d hits (voxels 0.8 x 0.9 x 1.5 mm)\n",
+      std::sqrt(sum2 / n), worst, n);
   EXPECT_GT(n, 3000);
   EXPECT_LT(worst, 0.05);  // a thirtieth of the thickest voxel
 }
@@ -240,7 +250,8 @@ TEST_F(VolumeRendering, IsosurfaceShadingFollowsTheSurfaceNormal) {
       const std::size_t i = (std::size_t{w} * v.camera.width + u) * 4;
       if (hits[i + 3] != 1.0f) continue;
       const Eigen::Vector3d hit(hits[i], hits[i + 1], hits[i + 2]);
-      const Eigen::Vector3d normal = (hit - b.centre_mm).normalized(), towards_camera = (T_ct_camera.translation_mm - hit).normalized();
+      const Eigen::Vector3d normal = (hit - b.centre_mm).normalized(),
+                            towards_camera = (T_ct_camera.translation_mm - hit).normalized();
       const double d = std::abs(normal.dot(towards_camera));  // Phong with a headlight, white
       worst = std::max(worst, std::abs(shaded[i] - (0.2 + 0.6 * d + 0.2 * std::pow(d, 20))));
     }
@@ -282,11 +293,14 @@ TEST_F(VolumeRendering, EmissionAbsorptionShadingLightsEachSampleByTheGradient) 
       }
       const float* p = &rgba[(std::size_t{w} * v.camera.width + u) * 4];
       worst = std::max(worst, std::abs(p[0] - expected));
-      darkest = std::min(darkest, static_cast<double>(p[0] / p[3]));  // the light's mean over the ray, as the opacity weighs it
+      darkest = std::min(darkest,
+                         static_cast<double>(p[0] / p[3]));  // the light's mean over the ray, as the opacity weighs it
       ++inside;
     }
-  std::printf("emission-absorption shading against the integral: worst %.5f over %d rays; the least lit ray %.3f of its opacity\n",
-              worst, inside, darkest);
+  std::printf(
+      "emission-absorption shading against the integral: worst %.5f over %d rays; the least lit ray %.3f of its "
+      "opacity\n",
+      worst, inside, darkest);
   EXPECT_GT(inside, 3000);
   EXPECT_LT(worst, 0.01);
   EXPECT_LT(darkest, 0.8);  // unshaded, every ray's colour is its opacity
@@ -325,7 +339,8 @@ TEST_F(VolumeRendering, EmptySpaceSkippingChangesNoPixel) {
   for (const double block : {0.5, 1.5, 2.4, 6.4, 12.8, 51.2}) {  // 1 .. the grid's voxels a side, 2 x 2 x 1 among them
     VolumeLayerOptions o = none;
     o.block_mm = block;
-    EXPECT_LT(largest_difference(render(VolumeLayer::create(b.volume, core_only, o).value(), v), reference), 1e-5) << block;
+    EXPECT_LT(largest_difference(render(VolumeLayer::create(b.volume, core_only, o).value(), v), reference), 1e-5)
+        << block;
   }
 }
 
@@ -339,11 +354,15 @@ core::Volume strewn_balls(double radius_mm) {
   std::mt19937 random(7);
   std::uniform_real_distribution<double> along(0, 1);
   for (int n = 0; n < 14; ++n) {
-    const Eigen::Vector3d centre = g.physical(Eigen::Vector3d(along(random) * 59, along(random) * 55, along(random) * 31));
+    const Eigen::Vector3d centre =
+        g.physical(Eigen::Vector3d(along(random) * 59, along(random) * 55, along(random) * 31));
     for (std::size_t kk = 0; kk < g.size[2]; ++kk)
       for (std::size_t j = 0; j < g.size[1]; ++j)
         for (std::size_t i = 0; i < g.size[0]; ++i) {
-          const double r = (g.physical(Eigen::Vector3d(static_cast<double>(i), static_cast<double>(j), static_cast<double>(kk))) - centre).norm();
+          const double r =
+              (g.physical(Eigen::Vector3d(static_cast<double>(i), static_cast<double>(j), static_cast<double>(kk))) -
+               centre)
+                  .norm();
           float& x = v[g.linear(i, j, kk)];
           x = std::max(x, static_cast<float>(rho0 * std::max(0.0, 1 - r * r / (radius_mm * radius_mm))));
         }
@@ -378,7 +397,8 @@ TEST_F(VolumeRendering, EmptySpaceLeapingChangesNoPixelFromAnyDirection) {
     std::size_t drawn = 0;
     for (std::size_t i = 3; i < reference.size(); i += 4) drawn += reference[i] > 0.01f;
     EXPECT_GT(drawn, 2000u) << octant;
-    for (const VolumeLayer& layer : leaping) EXPECT_LT(largest_difference(render(layer, v), reference), 1e-5) << "octant " << octant;
+    for (const VolumeLayer& layer : leaping)
+      EXPECT_LT(largest_difference(render(layer, v), reference), 1e-5) << "octant " << octant;
   }
 }
 
@@ -433,13 +453,16 @@ TEST_F(VolumeRendering, EveryRayThroughTheBoxIsCastFromOutsideItAndInside) {
     auto layer = VolumeLayer::create(uniform, linear_transfer(), {Compositing::emission_absorption, 0.25, 1.0});
     ASSERT_TRUE(layer) << layer.error().message;
     const Eigen::Vector3d low = Eigen::Vector3d::Constant(-0.5);  // the voxels' faces
-    const Eigen::Vector3d high =
-        Eigen::Vector3d(static_cast<double>(g.size[0]), static_cast<double>(g.size[1]), static_cast<double>(g.size[2])) + low;
+    const Eigen::Vector3d high = Eigen::Vector3d(static_cast<double>(g.size[0]), static_cast<double>(g.size[1]),
+                                                 static_cast<double>(g.size[2])) +
+                                 low;
     const Eigen::Vector3d centre = g.physical((low + high) / 2);
     const auto voxel = [&](double i, double j, double kk) { return g.physical(Eigen::Vector3d(i, j, kk)); };
     // Each camera's centre and a point it looks at; the last 0.45 mm inside a face, along it.
-    std::vector<std::pair<Eigen::Vector3d, Eigen::Vector3d>> cameras{
-        {centre, voxel(50, 0, 10)}, {voxel(3, 50, 2), centre}, {voxel(30, 28, 30), centre}, {voxel(30, 28, 31.2), voxel(0, 28, 31.5)}};
+    std::vector<std::pair<Eigen::Vector3d, Eigen::Vector3d>> cameras{{centre, voxel(50, 0, 10)},
+                                                                     {voxel(3, 50, 2), centre},
+                                                                     {voxel(30, 28, 30), centre},
+                                                                     {voxel(30, 28, 31.2), voxel(0, 28, 31.5)}};
     for (int octant = 0; octant < 8; ++octant) {
       const Eigen::Vector3d diagonal(octant & 1 ? 1 : -1, octant & 2 ? 1 : -1, octant & 4 ? 1 : -1);
       cameras.emplace_back(centre + 150 * g.direction * diagonal.normalized(), centre);
@@ -473,7 +496,8 @@ TEST_F(VolumeRendering, EveryRayThroughTheBoxIsCastFromOutsideItAndInside) {
       }
     }
   }
-  std::printf("a uniform box's opacity against its chords, from 12 cameras, each handedness: worst %.6f\n", worst_of_all);
+  std::printf("a uniform box's opacity against its chords, from 12 cameras, each handedness: worst %.6f\n",
+              worst_of_all);
 }
 
 // A value beyond the transfer function's window takes its last entry, one below it its first
@@ -498,7 +522,8 @@ TEST_F(VolumeRendering, ValuesBeyondTheWindowTakeItsEdgeEntries) {
     for (std::size_t i = 0; i < rgba.size(); i += 4) {
       if (rgba[i + 3] < 0.5f) continue;
       ++drawn;
-      for (int c = 0; c < 3; ++c) worst = std::max(worst, static_cast<double>(std::abs(rgba[i + static_cast<std::size_t>(c)] - edge[c])));
+      for (int c = 0; c < 3; ++c)
+        worst = std::max(worst, static_cast<double>(std::abs(rgba[i + static_cast<std::size_t>(c)] - edge[c])));
     }
     EXPECT_GT(drawn, 5000u) << value;
     EXPECT_LT(worst, 1e-6) << value;
@@ -549,7 +574,8 @@ TEST_F(VolumeRendering, RefusesBadSettings) {
   single.block_mm = 1;
   const auto refused = VolumeLayer::create(v, linear_transfer(), single);
   ASSERT_FALSE(refused);
-  EXPECT_NE(refused.error().message.find("beyond this GL's " + std::to_string(largest) + ": take larger blocks"), std::string::npos)
+  EXPECT_NE(refused.error().message.find("beyond this GL's " + std::to_string(largest) + ": take larger blocks"),
+            std::string::npos)
       << refused.error().message;
   single.block_mm = 2;
   EXPECT_TRUE(VolumeLayer::create(v, linear_transfer(), single));
@@ -562,11 +588,11 @@ TEST(EmptySpace, BlocksAreAboutAsLongAlongEachAxisInMillimetres) {
   g.size = {8, 8, 8};
   g.spacing_mm = {0.7, 0.7, 2.5};  // a CT's: 1.4 mm across, 2.5 along k (5 would be 3.6x 1.4)
   EXPECT_EQ(block_voxels_along(g, 1.5), (BlockVoxels{2, 2, 1}));
-  EXPECT_EQ(block_voxels_along(g, 5.6), (BlockVoxels{8, 8, 2}));  // 2.24 voxels of 2.5
-  EXPECT_EQ(block_voxels_along(g, 0.1), (BlockVoxels{1, 1, 1}));  // one voxel at least
+  EXPECT_EQ(block_voxels_along(g, 5.6), (BlockVoxels{8, 8, 2}));   // 2.24 voxels of 2.5
+  EXPECT_EQ(block_voxels_along(g, 0.1), (BlockVoxels{1, 1, 1}));   // one voxel at least
   EXPECT_EQ(block_voxels_along(g, 1e30), (BlockVoxels{8, 8, 8}));  // the grid at most
-  g.spacing_mm = {0.9, 0.8, 1.5};  // the finest need not be the first
-  EXPECT_EQ(block_voxels_along(g, 4), (BlockVoxels{4, 5, 3}));  // 4.4, 5, 2.7 voxels
+  g.spacing_mm = {0.9, 0.8, 1.5};                                  // the finest need not be the first
+  EXPECT_EQ(block_voxels_along(g, 4), (BlockVoxels{4, 5, 3}));     // 4.4, 5, 2.7 voxels
   g.spacing_mm = {1.2, 1.2, 1.2};
   EXPECT_EQ(block_voxels_along(g, 3.6), (BlockVoxels{3, 3, 3}));
 }
@@ -582,9 +608,10 @@ TEST(EmptySpace, ABlockIsOccupiedWhereTheTransferGivesItsVoxelsOrApronExtinction
   for (float& v : values) v = value(random) < 97 ? 10 : value(random);  // mostly clear, a few of anything
   TransferFunction tf;
   tf.low = 0, tf.high = 100;
-  for (int e = 0; e <= 20; ++e) tf.colour_sigma.emplace_back(1, 1, 1, e == 12 ? 0.5f : 0.0f);  // extinction for 55 < value < 65
-  for (const BlockVoxels b :
-       {BlockVoxels{1, 1, 1}, BlockVoxels{2, 2, 2}, BlockVoxels{3, 3, 3}, BlockVoxels{4, 4, 4}, BlockVoxels{2, 3, 1}, BlockVoxels{5, 1, 4}}) {
+  for (int e = 0; e <= 20; ++e)
+    tf.colour_sigma.emplace_back(1, 1, 1, e == 12 ? 0.5f : 0.0f);  // extinction for 55 < value < 65
+  for (const BlockVoxels b : {BlockVoxels{1, 1, 1}, BlockVoxels{2, 2, 2}, BlockVoxels{3, 3, 3}, BlockVoxels{4, 4, 4},
+                              BlockVoxels{2, 3, 1}, BlockVoxels{5, 1, 4}}) {
     const BlockCounts blocks = block_counts(g, b);
     const std::vector<std::uint8_t> occupied = block_occupancy(values, g, tf, b);
     ASSERT_EQ(occupied.size(), blocks[0] * blocks[1] * blocks[2]);
@@ -593,9 +620,11 @@ TEST(EmptySpace, ABlockIsOccupiedWhereTheTransferGivesItsVoxelsOrApronExtinction
       for (std::size_t bj = 0; bj < blocks[1]; ++bj)
         for (std::size_t bi = 0; bi < blocks[0]; ++bi) {
           float lo = 1e9f, hi = -1e9f;
-          for (std::size_t kk = bk * b[2] == 0 ? 0 : bk * b[2] - 1; kk <= std::min(g.size[2] - 1, (bk + 1) * b[2]); ++kk)
+          for (std::size_t kk = bk * b[2] == 0 ? 0 : bk * b[2] - 1; kk <= std::min(g.size[2] - 1, (bk + 1) * b[2]);
+               ++kk)
             for (std::size_t j = bj * b[1] == 0 ? 0 : bj * b[1] - 1; j <= std::min(g.size[1] - 1, (bj + 1) * b[1]); ++j)
-              for (std::size_t i = bi * b[0] == 0 ? 0 : bi * b[0] - 1; i <= std::min(g.size[0] - 1, (bi + 1) * b[0]); ++i) {
+              for (std::size_t i = bi * b[0] == 0 ? 0 : bi * b[0] - 1; i <= std::min(g.size[0] - 1, (bi + 1) * b[0]);
+                   ++i) {
                 lo = std::min(lo, values[g.linear(i, j, kk)]);
                 hi = std::max(hi, values[g.linear(i, j, kk)]);
               }
@@ -631,7 +660,9 @@ TEST(EmptySpace, OctantDistancesAreTheNearestOccupiedBlockOnwards) {
               for (long mj = 0; mj < static_cast<long>(size[1]); ++mj)
                 for (long mi = 0; mi < static_cast<long>(size[0]); ++mi) {
                   const std::array<long, 3> m{mi, mj, mk};
-                  if (!occupied[static_cast<std::size_t>(mi) + size[0] * (static_cast<std::size_t>(mj) + size[1] * static_cast<std::size_t>(mk))]) continue;
+                  if (!occupied[static_cast<std::size_t>(mi) +
+                                size[0] * (static_cast<std::size_t>(mj) + size[1] * static_cast<std::size_t>(mk))])
+                    continue;
                   long distance = 0;
                   bool onwards = true;
                   for (std::size_t a = 0; a < 3; ++a) {
@@ -641,7 +672,8 @@ TEST(EmptySpace, OctantDistancesAreTheNearestOccupiedBlockOnwards) {
                   }
                   if (onwards) nearest = std::min(nearest, distance);
                 }
-            ASSERT_EQ(d.at(i, j, kk, octant), nearest) << i << " " << j << " " << kk << " octant " << octant << " cap " << int{cap};
+            ASSERT_EQ(d.at(i, j, kk, octant), nearest)
+                << i << " " << j << " " << kk << " octant " << octant << " cap " << int{cap};
             checked_far += nearest >= 2;
           }
     EXPECT_GT(checked_far, 500u);  // leaps of more than a block are checked, not only neighbours

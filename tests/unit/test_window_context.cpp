@@ -31,7 +31,8 @@ class Xvfb {
     if (pid_ == 0) {
       ::close(fds[0]);
       const std::string fd = std::to_string(fds[1]);
-      ::execl("/usr/bin/Xvfb", "Xvfb", "-displayfd", fd.c_str(), "-screen", "0", "320x240x24", "-nolisten", "tcp", nullptr);
+      ::execl("/usr/bin/Xvfb", "Xvfb", "-displayfd", fd.c_str(), "-screen", "0", "320x240x24", "-nolisten", "tcp",
+              nullptr);
       ::_exit(127);
     }
     ::close(fds[1]);
@@ -81,7 +82,8 @@ TEST(X11Window, PresentedFrameIsWhatTheServerShows) {
   ::setenv("DISPLAY", server.display().c_str(), 1);
   auto c = EglContext::create_x11_window(160, 120, "lapnav test");
   ASSERT_TRUE(c) << c.error().message;
-  EXPECT_NE(c.value()->description().find("EGL X11 window on " + server.display()), std::string::npos) << c.value()->description();
+  EXPECT_NE(c.value()->description().find("EGL X11 window on " + server.display()), std::string::npos)
+      << c.value()->description();
   // Blue-grey everywhere, and an orange box at the top left (GL's scissor counts from the bottom).
   glViewport(0, 0, 160, 120);
   glClearColor(0.2f, 0.4f, 0.6f, 1);
@@ -101,7 +103,8 @@ TEST(X11Window, PresentedFrameIsWhatTheServerShows) {
   ASSERT_NE(image, nullptr);
   const auto rgb = [&](int px, int py) {
     const unsigned long p = XGetPixel(image, px, py);
-    return std::array<long, 3>{static_cast<long>((p >> 16) & 0xff), static_cast<long>((p >> 8) & 0xff), static_cast<long>(p & 0xff)};
+    return std::array<long, 3>{static_cast<long>((p >> 16) & 0xff), static_cast<long>((p >> 8) & 0xff),
+                               static_cast<long>(p & 0xff)};
   };
   const auto near = [](std::array<long, 3> a, std::array<long, 3> b) {
     for (int i = 0; i < 3; ++i)
@@ -109,7 +112,7 @@ TEST(X11Window, PresentedFrameIsWhatTheServerShows) {
     return true;
   };
   EXPECT_TRUE(near(rgb(100, 80), {51, 102, 153}));
-  EXPECT_TRUE(near(rgb(20, 15), {255, 128, 0}));  // the box, top left as the window shows it
+  EXPECT_TRUE(near(rgb(20, 15), {255, 128, 0}));   // the box, top left as the window shows it
   EXPECT_TRUE(near(rgb(45, 15), {51, 102, 153}));  // just right of it
   XDestroyImage(image);
   XCloseDisplay(x);

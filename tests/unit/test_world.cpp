@@ -28,7 +28,8 @@ const LiverPhantom& phantom() {
 WorldConfig config() {
   WorldConfig c;
   c.seed = 5;
-  c.T_field_ct = {Eigen::Quaterniond(Eigen::AngleAxisd(2.5, Eigen::Vector3d(0.3, 1, 0.2).normalized())), {-30, 40, -320}};
+  c.T_field_ct = {Eigen::Quaterniond(Eigen::AngleAxisd(2.5, Eigen::Vector3d(0.3, 1, 0.2).normalized())),
+                  {-30, 40, -320}};
   c.T_sensor_camera = {Eigen::Quaterniond(Eigen::AngleAxisd(0.1, Eigen::Vector3d::UnitX())), {4, -3, -25}};
   c.lens.width = 768, c.lens.height = 576, c.lens.fx = c.lens.fy = 520, c.lens.cx = 383.5, c.lens.cy = 287.5;
   c.lens.k1 = -0.3, c.lens.k2 = 0.1;
@@ -46,7 +47,8 @@ TEST(World, PosesComposeByEquation416) {
 
 TEST(World, TheScopePivotsInItsTrocarAndKeepsTheTargetsInView) {
   const World w(phantom(), config(), 0);
-  const Eigen::Vector3d trocar_field = w.config().T_field_ct.apply(phantom().liver_centre_mm + w.config().scope.trocar_ct_mm);
+  const Eigen::Vector3d trocar_field =
+      w.config().T_field_ct.apply(phantom().liver_centre_mm + w.config().scope.trocar_ct_mm);
   ASSERT_GE(w.targets().size(), 4u);  // the tumour and the bifurcations
   EXPECT_EQ(w.targets().front().name, "tumour centre");
   double min_depth = 1e9, max_depth = 0;
@@ -94,7 +96,8 @@ TEST(World, APathBegunLaterIsTheSamePathLater) {
     EXPECT_LT(core::translation_distance_mm(w.T_field_camera(later + t), fresh.T_field_camera(t)), 1e-9) << t;
     EXPECT_LT(core::translation_distance_mm(w.T_field_instrument(later + t), fresh.T_field_instrument(t)), 1e-9) << t;
   }
-  EXPECT_GT(core::translation_distance_mm(w.T_field_camera(later), fresh.T_field_camera(later)), 1.0);  // it moves meanwhile
+  EXPECT_GT(core::translation_distance_mm(w.T_field_camera(later), fresh.T_field_camera(later)),
+            1.0);  // it moves meanwhile
 }
 
 // The overlay's error against the truth: none with the truth, and for a hand-eye transform off

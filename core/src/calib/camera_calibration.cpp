@@ -1,5 +1,5 @@
-#include "lapnav/core/sentence.hpp"
 #include "lapnav/core/calib/camera_calibration.hpp"
+#include "lapnav/core/sentence.hpp"
 
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core/version.hpp>
@@ -19,14 +19,15 @@ namespace {
 
 Status check_views(const std::vector<TargetView>& views) {
   if (views.size() < 3)
-    return Error{ErrorKind::ill_conditioned, "calibration needs at least 3 views of the pattern, got " + std::to_string(views.size())};
+    return Error{ErrorKind::ill_conditioned,
+                 "calibration needs at least 3 views of the pattern, got " + std::to_string(views.size())};
   for (const auto& v : views) {
     if (v.image_px.size() != v.target_mm.size() || v.image_px.size() < 4)
       return invalid(v.name + ": needs 4 or more features, each with its target point");
     for (std::size_t i = 0; i < v.image_px.size(); ++i)
       if (!v.image_px[i].allFinite() || !v.target_mm[i].allFinite() || v.target_mm[i].z() != 0)
         return invalid(v.name + ": feature " + std::to_string(i) +
-                                                      " is not a finite point on the target plane (z = 0)");
+                       " is not a finite point on the target plane (z = 0)");
   }
   return {};
 }
@@ -36,24 +37,28 @@ void add_warnings(CameraCalibration& c, std::size_t views, const CameraCalibrati
     c.warnings.push_back(std::to_string(views) + " views: " + std::to_string(o.recommended_views) +
                          " or more, tilted in different directions, pin the parameters down");
   if (c.coverage_fraction < o.min_coverage)
-    c.warnings.push_back(sentence("poor coverage: features in %.0f %% of the image's cells; move the pattern into the corners, "
-                                "where the distortion is strongest",
-                                100 * c.coverage_fraction));
+    c.warnings.push_back(
+        sentence("poor coverage: features in %.0f %% of the image's cells; move the pattern into the corners, "
+                 "where the distortion is strongest",
+                 100 * c.coverage_fraction));
   if (*std::max_element(c.view_tilt_deg.begin(), c.view_tilt_deg.end()) < o.min_tilt_deg)
-    c.warnings.push_back(sentence("too little tilt: no view is tilted %.0f deg or more; the focal length is then "
-                                "confounded with the distance",
-                                o.min_tilt_deg));
+    c.warnings.push_back(
+        sentence("too little tilt: no view is tilted %.0f deg or more; the focal length is then "
+                 "confounded with the distance",
+                 o.min_tilt_deg));
   std::vector<double> sorted = c.view_rms_px;
   std::nth_element(sorted.begin(), sorted.begin() + static_cast<long>(sorted.size() / 2), sorted.end());
   const double median = sorted[sorted.size() / 2];
   for (std::size_t i = 0; i < c.view_rms_px.size(); ++i)
     if (c.view_rms_px[i] > o.outlier_view_factor * median && c.view_rms_px[i] > 0.5)
-      c.warnings.push_back(c.view_names[i] + sentence(": %.2f px RMS, %.1f times the median view; remove it or check its "
-                                                    "detection",
-                                                    c.view_rms_px[i], c.view_rms_px[i] / median));
+      c.warnings.push_back(c.view_names[i] +
+                           sentence(": %.2f px RMS, %.1f times the median view; remove it or check its "
+                                    "detection",
+                                    c.view_rms_px[i], c.view_rms_px[i] / median));
   if (const int folds = points_without_undistortion(c.camera, c.coverage, c.coverage_cols, c.coverage_rows); folds > 0)
-    c.warnings.push_back(std::to_string(folds) + " points of the image where the pattern was seen have no undistortion: the "
-                                                 "fitted lens folds over; use the standard model or more views");
+    c.warnings.push_back(std::to_string(folds) +
+                         " points of the image where the pattern was seen have no undistortion: the "
+                         "fitted lens folds over; use the standard model or more views");
   for (const auto& p : c.parameters)
     if ((p.name == "fx" || p.name == "fy") && p.sd > 0.01 * p.value)
       c.warnings.push_back(p.name + sentence(" is uncertain by %.1f %%; add views", 100 * p.sd / p.value));
@@ -92,8 +97,8 @@ Result<LensFit> fit_pinhole(const ObjectPoints& object, const ImagePoints& image
   std::vector<cv::Mat> rvecs, tvecs;
   LensFit fit;
   try {
-    fit.rms_px = cv::calibrateCamera(object_f, image_f, size, k, dist, rvecs, tvecs, sd_intrinsics, sd_extrinsics, per_view,
-                                     model == LensModel::rational ? cv::CALIB_RATIONAL_MODEL : 0,
+    fit.rms_px = cv::calibrateCamera(object_f, image_f, size, k, dist, rvecs, tvecs, sd_intrinsics, sd_extrinsics,
+                                     per_view, model == LensModel::rational ? cv::CALIB_RATIONAL_MODEL : 0,
                                      {cv::TermCriteria::COUNT + cv::TermCriteria::EPS, 100, 1e-12});
   } catch (const cv::Exception& e) {
     return Error{ErrorKind::ill_conditioned, std::string("the views do not determine a camera: ") + e.what()};
@@ -118,7 +123,8 @@ Result<LensFit> fit_pinhole(const ObjectPoints& object, const ImagePoints& image
   const double free = static_cast<double>(6 * object.size() + n_intrinsics);
   sd_scale = std::sqrt((static_cast<double>(points) - free) / (2.0 * static_cast<double>(points) - free));
 #endif
-  for (std::size_t i = 0; i < n_intrinsics; ++i) fit.intrinsics_sd.push_back(sd_scale * sd_intrinsics.at<double>(static_cast<int>(i)));
+  for (std::size_t i = 0; i < n_intrinsics; ++i)
+    fit.intrinsics_sd.push_back(sd_scale * sd_intrinsics.at<double>(static_cast<int>(i)));
   return fit;
 }
 
@@ -133,8 +139,8 @@ std::vector<std::string> parameter_names(LensModel model) {
 
 }  // namespace
 
-Result<CameraCalibration> calibrate_camera(const std::vector<TargetView>& views, std::uint32_t width, std::uint32_t height,
-                                           const CameraCalibrationOptions& o) {
+Result<CameraCalibration> calibrate_camera(const std::vector<TargetView>& views, std::uint32_t width,
+                                           std::uint32_t height, const CameraCalibrationOptions& o) {
   if (auto s = check_views(views); !s) return s.error();
   ObjectPoints object(views.size());
   ImagePoints image(views.size());
@@ -145,13 +151,15 @@ Result<CameraCalibration> calibrate_camera(const std::vector<TargetView>& views,
       image[v].emplace_back(views[v].image_px[i].x(), views[v].image_px[i].y());
     }
   const cv::Size size(static_cast<int>(width), static_cast<int>(height));
-  auto fitted = o.model == LensModel::fisheye ? fit_fisheye(object, image, size) : fit_pinhole(object, image, size, o.model);
+  auto fitted =
+      o.model == LensModel::fisheye ? fit_fisheye(object, image, size) : fit_pinhole(object, image, size, o.model);
   if (!fitted) return fitted.error();
   const LensFit& fit = fitted.value();
   if (fit.rms_px > o.max_rms_px)
-    return Error{ErrorKind::ill_conditioned, sentence("the views do not fit one camera (%.1f px RMS): check the pattern's size "
-                                                    "and spacing and that every view shows the same pattern",
-                                                    fit.rms_px)};
+    return Error{ErrorKind::ill_conditioned,
+                 sentence("the views do not fit one camera (%.1f px RMS): check the pattern's size "
+                          "and spacing and that every view shows the same pattern",
+                          fit.rms_px)};
   CameraCalibration c;
   c.model = o.model;
   c.rms_px = fit.rms_px;
@@ -168,7 +176,8 @@ Result<CameraCalibration> calibrate_camera(const std::vector<TargetView>& views,
   }
   const std::vector<std::string> names = parameter_names(o.model);
   for (std::size_t i = 0; i < names.size(); ++i)
-    c.parameters.push_back({names[i], i < 4 ? std::array{cam.fx, cam.fy, cam.cx, cam.cy}[i] : d(i - 4), fit.intrinsics_sd[i]});
+    c.parameters.push_back(
+        {names[i], i < 4 ? std::array{cam.fx, cam.fy, cam.cx, cam.cy}[i] : d(i - 4), fit.intrinsics_sd[i]});
 
   c.coverage_cols = o.coverage_cols, c.coverage_rows = o.coverage_rows;
   c.coverage.assign(static_cast<std::size_t>(o.coverage_cols * o.coverage_rows), 0);
@@ -184,8 +193,9 @@ Result<CameraCalibration> calibrate_camera(const std::vector<TargetView>& views,
       ++c.coverage[static_cast<std::size_t>(cy * o.coverage_cols + cx)];
     }
   }
-  c.coverage_fraction = static_cast<double>(std::count_if(c.coverage.begin(), c.coverage.end(), [](int n) { return n > 0; })) /
-                        static_cast<double>(c.coverage.size());
+  c.coverage_fraction =
+      static_cast<double>(std::count_if(c.coverage.begin(), c.coverage.end(), [](int n) { return n > 0; })) /
+      static_cast<double>(c.coverage.size());
   add_warnings(c, views.size(), o);
   return c;
 }

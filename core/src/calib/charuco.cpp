@@ -30,7 +30,8 @@ Result<Detection> detect_charuco(const cv::Mat& grey, const Pattern& p) {
   std::vector<std::vector<cv::Point2f>> marker_corners;
   std::vector<int> marker_ids;
   cv::aruco::detectMarkers(grey, dictionary, marker_corners, marker_ids);
-  if (marker_ids.empty()) return Error{ErrorKind::not_found, "no ArUco marker of the " + describe(p) + " board in view"};
+  if (marker_ids.empty())
+    return Error{ErrorKind::not_found, "no ArUco marker of the " + describe(p) + " board in view"};
   std::vector<cv::Point2f> corners;
   std::vector<int> ids;
   cv::aruco::interpolateCornersCharuco(marker_corners, marker_ids, grey, board, corners, ids);
@@ -83,8 +84,9 @@ bool charuco_available() { return false; }
 
 namespace {
 Error no_aruco(const Pattern& p) {
-  return Error{ErrorKind::unsupported, describe(p) + ": this build has no ChArUco support (OpenCV's contrib aruco module, "
-                                                     "libopencv-contrib-dev, was not found)"};
+  return Error{ErrorKind::unsupported, describe(p) +
+                                           ": this build has no ChArUco support (OpenCV's contrib aruco module, "
+                                           "libopencv-contrib-dev, was not found)"};
 }
 }  // namespace
 

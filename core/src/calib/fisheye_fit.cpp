@@ -53,9 +53,10 @@ Result<LensFit> fit_fisheye(const ObjectPoints& object, const ImagePoints& image
   const Eigen::VectorXd scale = normal.diagonal().cwiseMax(1e-300).cwiseSqrt().cwiseInverse();
   const Eigen::LDLT<Eigen::MatrixXd> ldlt(scale.asDiagonal() * normal * scale.asDiagonal());
   if (dof <= 0 || ldlt.info() != Eigen::Success || !(ldlt.rcond() > 1e-12))
-    return Error{ErrorKind::ill_conditioned, "the views do not determine a fisheye camera (its parameters are confounded)"};
-  const Eigen::MatrixXd covariance =
-      scale.asDiagonal() * ldlt.solve(Eigen::MatrixXd::Identity(n_params, n_params)) * scale.asDiagonal() * (sum2 / dof);
+    return Error{ErrorKind::ill_conditioned,
+                 "the views do not determine a fisheye camera (its parameters are confounded)"};
+  const Eigen::MatrixXd covariance = scale.asDiagonal() * ldlt.solve(Eigen::MatrixXd::Identity(n_params, n_params)) *
+                                     scale.asDiagonal() * (sum2 / dof);
   for (int i = 0; i < kShared; ++i) fit.intrinsics_sd.push_back(std::sqrt(std::max(0.0, covariance(i, i))));
   return fit;
 }

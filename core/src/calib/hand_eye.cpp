@@ -1,5 +1,5 @@
-#include "lapnav/core/sentence.hpp"
 #include "lapnav/core/calib/hand_eye.hpp"
+#include "lapnav/core/sentence.hpp"
 
 #include <Eigen/Dense>
 #include <algorithm>
@@ -26,7 +26,8 @@ std::vector<Motion> motions(const std::vector<HandEyeStation>& s, const HandEyeO
   std::vector<Motion> out;
   for (std::size_t i = 0; i < s.size(); ++i)
     for (std::size_t j = i + 1; j < s.size(); ++j) {
-      Motion m{s[j].T_field_sensor.inverse() * s[i].T_field_sensor, s[j].T_camera_target * s[i].T_camera_target.inverse()};
+      Motion m{s[j].T_field_sensor.inverse() * s[i].T_field_sensor,
+               s[j].T_camera_target * s[i].T_camera_target.inverse()};
       if (so3_log(m.a.rotation).norm() >= o.min_pair_rotation_deg * kDeg) out.push_back(m);
     }
   return out;
@@ -54,7 +55,8 @@ AxisSpread axis_spread(const std::vector<Motion>& m) {
 // X is determined only if the motions turn enough, about at least two distinct axes.
 Status check_motions(const std::vector<HandEyeStation>& s, const std::vector<Motion>& m, const HandEyeOptions& o) {
   if (s.size() < 3)
-    return Error{ErrorKind::ill_conditioned, "hand-eye calibration needs at least 3 stations, got " + std::to_string(s.size())};
+    return Error{ErrorKind::ill_conditioned,
+                 "hand-eye calibration needs at least 3 stations, got " + std::to_string(s.size())};
   for (std::size_t i = 0; i < s.size(); ++i)
     if (!s[i].T_field_sensor.is_finite() || !s[i].T_camera_target.is_finite())
       return invalid("station " + std::to_string(i) + " is not a finite pose pair");
@@ -64,16 +66,17 @@ Status check_motions(const std::vector<HandEyeStation>& s, const std::vector<Mot
     double any = 0;
     for (std::size_t i = 1; i < s.size(); ++i)
       any = std::max(any, angle_between(s[0].T_field_sensor.rotation, s[i].T_field_sensor.rotation));
-    return Error{ErrorKind::ill_conditioned,
-                 sentence("the laparoscope turned at most %.1f deg between stations; turn it at least %.0f deg between views",
-                     any / kDeg, o.min_rotation_deg)};
+    return Error{
+        ErrorKind::ill_conditioned,
+        sentence("the laparoscope turned at most %.1f deg between stations; turn it at least %.0f deg between views",
+                 any / kDeg, o.min_rotation_deg)};
   }
   const double spread = axis_spread(m).deg;
   if (spread < o.min_axis_spread_deg)
     return Error{ErrorKind::ill_conditioned,
                  sentence("every motion turns about one axis (within %.1f deg): the camera's offset along it is not "
-                     "determined; tilt the laparoscope about a second axis",
-                     spread)};
+                          "determined; tilt the laparoscope about a second axis",
+                          spread)};
   return {};
 }
 
@@ -173,7 +176,8 @@ Pose closed_form(HandEyeMethod method, const std::vector<Motion>& m) {
 }
 
 // The stations' rotation closures log(R_Y^-1 R_N R_X R_E), stacked.
-Eigen::VectorXd rotation_closures(const std::vector<HandEyeStation>& s, const Eigen::Quaterniond& x, const Eigen::Quaterniond& y) {
+Eigen::VectorXd rotation_closures(const std::vector<HandEyeStation>& s, const Eigen::Quaterniond& x,
+                                  const Eigen::Quaterniond& y) {
   Eigen::VectorXd r(3 * static_cast<Eigen::Index>(s.size()));
   for (std::size_t i = 0; i < s.size(); ++i)
     r.segment<3>(static_cast<Eigen::Index>(3 * i)) =
@@ -193,7 +197,8 @@ Eigen::Quaterniond target_rotation(const std::vector<HandEyeStation>& s, const E
 // rotation closures. Every station's closure carries the tracker's and the camera's angular
 // noise alike, so plain least squares is the maximum-likelihood fit; pairwise AX = XB uses
 // each station in many pairs and weighs them unevenly.
-std::pair<Eigen::Quaterniond, Eigen::Quaterniond> refine_rotation(const std::vector<HandEyeStation>& s, const Eigen::Quaterniond& x0) {
+std::pair<Eigen::Quaterniond, Eigen::Quaterniond> refine_rotation(const std::vector<HandEyeStation>& s,
+                                                                  const Eigen::Quaterniond& x0) {
   using Rotations = std::pair<Eigen::Quaterniond, Eigen::Quaterniond>;
   return levenberg_marquardt(
       Rotations{x0, target_rotation(s, x0)}, Eigen::VectorXd::Constant(6, 1e-7),
@@ -259,22 +264,27 @@ Whitened whiten(const std::vector<HandEyeStation>& s, const Pose& x, const Pose&
       Vec6 d = Vec6::Zero();
       d(k) = k < 3 ? 1e-7 : 1e-5;
       jn.col(k) = (closure(y_inv, perturb(st.T_field_sensor, d), x, st.T_camera_target) -
-                   closure(y_inv, perturb(st.T_field_sensor, -d), x, st.T_camera_target)) / (2 * d(k));
+                   closure(y_inv, perturb(st.T_field_sensor, -d), x, st.T_camera_target)) /
+                  (2 * d(k));
       je.col(k) = (closure(y_inv, st.T_field_sensor, x, perturb(st.T_camera_target, d)) -
-                   closure(y_inv, st.T_field_sensor, x, perturb(st.T_camera_target, -d))) / (2 * d(k));
+                   closure(y_inv, st.T_field_sensor, x, perturb(st.T_camera_target, -d))) /
+                  (2 * d(k));
     }
-    const Mat6 cov = jn * sn.cwiseAbs2().asDiagonal() * jn.transpose() + je * se.cwiseAbs2().asDiagonal() * je.transpose();
+    const Mat6 cov =
+        jn * sn.cwiseAbs2().asDiagonal() * jn.transpose() + je * se.cwiseAbs2().asDiagonal() * je.transpose();
     const Mat6 l = cov.llt().matrixL();
     out.w.push_back(l.inverse());  // (L^-1)^T L^-1 = cov^-1
   }
   return out;
 }
 
-Eigen::VectorXd whitened_closures(const std::vector<HandEyeStation>& s, const Pose& x, const Pose& y, const Whitened& w) {
+Eigen::VectorXd whitened_closures(const std::vector<HandEyeStation>& s, const Pose& x, const Pose& y,
+                                  const Whitened& w) {
   Eigen::VectorXd r(6 * static_cast<Eigen::Index>(s.size()));
   const Pose y_inv = y.inverse();
   for (std::size_t i = 0; i < s.size(); ++i)
-    r.segment<6>(static_cast<Eigen::Index>(6 * i)) = w.w[i] * closure(y_inv, s[i].T_field_sensor, x, s[i].T_camera_target);
+    r.segment<6>(static_cast<Eigen::Index>(6 * i)) =
+        w.w[i] * closure(y_inv, s[i].T_field_sensor, x, s[i].T_camera_target);
   return r;
 }
 
@@ -371,8 +381,10 @@ Result<HandEyeCalibration> calibrate_hand_eye(const std::vector<HandEyeStation>&
   const Closure e = closure_errors(stations, first.value().first, first.value().second);
   const double mm = median(e.mm), deg = median(e.deg);
   for (std::size_t i = 0; i < stations.size(); ++i) {
-    if (e.mm[i] > o.outlier_factor * mm + 0.1 || e.deg[i] > o.outlier_factor * deg + 0.05) c.set_aside.push_back(i);
-    else kept.push_back(stations[i]);
+    if (e.mm[i] > o.outlier_factor * mm + 0.1 || e.deg[i] > o.outlier_factor * deg + 0.05)
+      c.set_aside.push_back(i);
+    else
+      kept.push_back(stations[i]);
   }
   auto solved = first;
   if (!c.set_aside.empty() && kept.size() >= 4) {

@@ -24,8 +24,9 @@ struct State {
 
 }  // namespace
 
-Result<ImageRefinedHandEye> refine_hand_eye_on_images(const std::vector<HandEyeImageStation>& s, const CameraModel& lens,
-                                                      const Pose& x0, const Pose& y0, const HandEyeImageNoise& noise) {
+Result<ImageRefinedHandEye> refine_hand_eye_on_images(const std::vector<HandEyeImageStation>& s,
+                                                      const CameraModel& lens, const Pose& x0, const Pose& y0,
+                                                      const HandEyeImageNoise& noise) {
   for (double v : {noise.pixel_sd, noise.tracker_mm, noise.tracker_deg})
     if (!(v > 0) || !std::isfinite(v))
       return invalid("the image refinement's noise model needs positive, finite standard deviations");
@@ -57,12 +58,14 @@ Result<ImageRefinedHandEye> refine_hand_eye_on_images(const std::vector<HandEyeI
   };
   const auto retract = [&](const State& q, const Eigen::VectorXd& d) {
     State out{perturb(q.x, d.head<6>()), perturb(q.y, d.segment<6>(6)), q.tracker_error};
-    for (std::size_t i = 0; i < s.size(); ++i) out.tracker_error[i] += d.segment<6>(12 + 6 * static_cast<Eigen::Index>(i));
+    for (std::size_t i = 0; i < s.size(); ++i)
+      out.tracker_error[i] += d.segment<6>(12 + 6 * static_cast<Eigen::Index>(i));
     return out;
   };
   const Eigen::Index dims = 12 + 6 * static_cast<Eigen::Index>(s.size());
   Eigen::VectorXd h(dims);
-  for (Eigen::Index k = 0; k < dims; k += 6) h.segment<6>(k) << Eigen::Vector3d::Constant(1e-7), Eigen::Vector3d::Constant(1e-5);
+  for (Eigen::Index k = 0; k < dims; k += 6)
+    h.segment<6>(k) << Eigen::Vector3d::Constant(1e-7), Eigen::Vector3d::Constant(1e-5);
   State start{x0, y0, std::vector<Vec6>(s.size(), Vec6::Zero())};
   const State fit = levenberg_marquardt(start, h, residual, retract, 50, 1e-12);
   if (!fit.x.is_finite() || !fit.y.is_finite())
@@ -71,7 +74,8 @@ Result<ImageRefinedHandEye> refine_hand_eye_on_images(const std::vector<HandEyeI
   const Eigen::MatrixXd normal = j.transpose() * j;
   const Eigen::LDLT<Eigen::MatrixXd> ldlt(normal);
   if (ldlt.info() != Eigen::Success || !(ldlt.rcond() > 1e-15))
-    return Error{ErrorKind::ill_conditioned, "the stations do not determine the camera on its sensor (the image fit is singular)"};
+    return Error{ErrorKind::ill_conditioned,
+                 "the stations do not determine the camera on its sensor (the image fit is singular)"};
   // The covariance of X's six coordinates: the top-left block of the normal matrix's inverse.
   const Eigen::MatrixXd cov_x = ldlt.solve(Eigen::MatrixXd::Identity(dims, dims)).topLeftCorner(6, 6);
   ImageRefinedHandEye out;

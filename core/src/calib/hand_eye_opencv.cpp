@@ -29,8 +29,11 @@ std::vector<OpenCVHandEye> opencv_hand_eye(const std::vector<HandEyeStation>& s)
   }
   std::vector<OpenCVHandEye> out;
   const std::pair<const char*, cv::HandEyeCalibrationMethod> methods[] = {
-      {"Tsai", cv::CALIB_HAND_EYE_TSAI}, {"Park", cv::CALIB_HAND_EYE_PARK}, {"Horaud", cv::CALIB_HAND_EYE_HORAUD},
-      {"Andreff", cv::CALIB_HAND_EYE_ANDREFF}, {"Daniilidis", cv::CALIB_HAND_EYE_DANIILIDIS}};
+      {"Tsai", cv::CALIB_HAND_EYE_TSAI},
+      {"Park", cv::CALIB_HAND_EYE_PARK},
+      {"Horaud", cv::CALIB_HAND_EYE_HORAUD},
+      {"Andreff", cv::CALIB_HAND_EYE_ANDREFF},
+      {"Daniilidis", cv::CALIB_HAND_EYE_DANIILIDIS}};
   for (const auto& [name, method] : methods) {
     cv::Mat r, t;
     cv::calibrateHandEye(rg, tg, rt, tt, r, t, method);

@@ -11,10 +11,10 @@ namespace lapnav::core::calib {
 struct LensFit {
   double rms_px = 0;
   cv::Matx33d k;
-  std::vector<double> distortion;        // OpenCV's order for the model
-  std::vector<cv::Vec3d> rvecs, tvecs;   // T_camera_target per view
+  std::vector<double> distortion;       // OpenCV's order for the model
+  std::vector<cv::Vec3d> rvecs, tvecs;  // T_camera_target per view
   std::vector<double> view_rms_px;
-  std::vector<double> intrinsics_sd;     // fx fy cx cy, then the distortion terms, as printed
+  std::vector<double> intrinsics_sd;  // fx fy cx cy, then the distortion terms, as printed
 };
 
 using ObjectPoints = std::vector<std::vector<cv::Point3d>>;

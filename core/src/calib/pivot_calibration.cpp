@@ -23,8 +23,10 @@ Fit solve(const std::vector<Pose>& T, const std::vector<std::size_t>& use, bool 
   for (std::size_t k = 0; k < use.size(); ++k) {
     const Eigen::Matrix3d r = T[use[k]].rotation.toRotationMatrix();
     const auto row = static_cast<Eigen::Index>(3 * k);
-    if (five_dof) a.block(row, 0, 3, 1) = r.col(2);
-    else a.block(row, 0, 3, 3) = r;
+    if (five_dof)
+      a.block(row, 0, 3, 1) = r.col(2);
+    else
+      a.block(row, 0, 3, 3) = r;
     a.block(row, n_tip, 3, 3) = -Eigen::Matrix3d::Identity();
     b.segment<3>(row) = -T[use[k]].translation_mm;
   }
@@ -57,7 +59,8 @@ double spread_deg(const std::vector<Pose>& T) {
     const Eigen::Matrix3d d = t.rotation.toRotationMatrix() - mean;
     m += d.transpose() * d;
   }
-  const double least = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(m / static_cast<double>(T.size())).eigenvalues()(0);
+  const double least =
+      Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(m / static_cast<double>(T.size())).eigenvalues()(0);
   return std::sqrt(std::max(0.0, least)) * 180 / std::numbers::pi;
 }
 
@@ -65,7 +68,8 @@ double spread_deg(const std::vector<Pose>& T) {
 
 Result<PivotCalibration> calibrate_pivot(const std::vector<Pose>& T, const PivotOptions& o) {
   if (T.size() < 4)
-    return Error{ErrorKind::ill_conditioned, "pivot calibration needs at least 4 samples, got " + std::to_string(T.size())};
+    return Error{ErrorKind::ill_conditioned,
+                 "pivot calibration needs at least 4 samples, got " + std::to_string(T.size())};
   for (std::size_t i = 0; i < T.size(); ++i)
     if (!T[i].is_finite() || std::abs(T[i].rotation.norm() - 1) > 1e-6)
       return invalid("sample " + std::to_string(i) + " is not a finite rigid pose");
@@ -73,7 +77,8 @@ Result<PivotCalibration> calibrate_pivot(const std::vector<Pose>& T, const Pivot
   c.spread_deg = spread_deg(T);
   if (c.spread_deg < o.min_spread_deg) {
     char s[200];
-    std::snprintf(s, sizeof s, "the pointer's swing spreads only %.1f deg RMS (at least %.1f needed): swing it wider about its tip",
+    std::snprintf(s, sizeof s,
+                  "the pointer's swing spreads only %.1f deg RMS (at least %.1f needed): swing it wider about its tip",
                   c.spread_deg, o.min_spread_deg);
     return Error{ErrorKind::ill_conditioned, s};
   }
@@ -92,7 +97,8 @@ Result<PivotCalibration> calibrate_pivot(const std::vector<Pose>& T, const Pivot
     for (std::size_t s = 0; s < T.size(); ++s)
       if (const double r = residual_mm(T[s], f); r <= o.inlier_mm) set.push_back(s), sum2 += r * r;
     const double rms = set.empty() ? INFINITY : std::sqrt(sum2 / static_cast<double>(set.size()));
-    if (set.size() > best_set.size() || (set.size() == best_set.size() && rms < best_rms)) best_set = set, best_rms = rms;
+    if (set.size() > best_set.size() || (set.size() == best_set.size() && rms < best_rms))
+      best_set = set, best_rms = rms;
   }
   if (best_set.size() * 2 < T.size() || best_set.size() < 4)
     return Error{ErrorKind::ill_conditioned, "fewer than half the samples agree on one pivot point within " +
@@ -120,8 +126,10 @@ Result<PivotCalibration> calibrate_pivot(const std::vector<Pose>& T, const Pivot
   // sd from the residual variance per equation (3 per sample, less the unknowns).
   const double dof = 3.0 * static_cast<double>(c.inliers) - static_cast<double>(f.normal_inverse.rows());
   const double sigma2 = dof > 0 ? sum2 / dof : INFINITY;
-  if (o.five_dof) c.tip_sd_mm = Eigen::Vector3d(0, 0, std::sqrt(sigma2 * f.normal_inverse(0, 0)));
-  else c.tip_sd_mm = (sigma2 * f.normal_inverse.diagonal().head<3>()).cwiseSqrt();
+  if (o.five_dof)
+    c.tip_sd_mm = Eigen::Vector3d(0, 0, std::sqrt(sigma2 * f.normal_inverse(0, 0)));
+  else
+    c.tip_sd_mm = (sigma2 * f.normal_inverse.diagonal().head<3>()).cwiseSqrt();
   return c;
 }
 

@@ -20,7 +20,8 @@ Result<Detection> detect_pattern(const cv::Mat& grey, const Pattern& pattern, co
   Detection d;
   if (pattern.kind == PatternKind::chessboard) {
     if (!cv::findChessboardCorners(grey, size, found, cv::CALIB_CB_ADAPTIVE_THRESH | cv::CALIB_CB_NORMALIZE_IMAGE))
-      return Error{ErrorKind::not_found, "no " + describe(pattern) + " chessboard in view (all inner corners must be visible)"};
+      return Error{ErrorKind::not_found,
+                   "no " + describe(pattern) + " chessboard in view (all inner corners must be visible)"};
     // The median distance between neighbouring corners: the square as imaged.
     const auto square_px = [&] {
       std::vector<double> steps;
@@ -46,7 +47,8 @@ Result<Detection> detect_pattern(const cv::Mat& grey, const Pattern& pattern, co
       return invalid(s);
     }
   } else if (!cv::findCirclesGrid(grey, size, found, cv::CALIB_CB_ASYMMETRIC_GRID)) {
-    return Error{ErrorKind::not_found, "no " + describe(pattern) + " circle grid in view (every circle must be visible)"};
+    return Error{ErrorKind::not_found,
+                 "no " + describe(pattern) + " circle grid in view (every circle must be visible)"};
   }
   for (const auto& p : found) {
     d.ids.push_back(static_cast<int>(d.image_px.size()));
@@ -84,7 +86,8 @@ Result<TargetPose> target_pose(const CameraModel& lens, const std::vector<Eigen:
   const cv::Matx33d k = camera_matrix(lens);
   const std::vector<double> d = fisheye ? std::vector<double>{} : distortion_vector(lens);
   cv::Vec3d r, t;
-  if (!cv::solvePnP(object, image, k, d, r, t, false, cv::SOLVEPNP_IPPE) || !cv::solvePnP(object, image, k, d, r, t, true))
+  if (!cv::solvePnP(object, image, k, d, r, t, false, cv::SOLVEPNP_IPPE) ||
+      !cv::solvePnP(object, image, k, d, r, t, true))
     return Error{ErrorKind::ill_conditioned, "the target's pose cannot be found from these features"};
   const Pose pose = pose_from_rodrigues(r, t);
   double sum2 = 0;

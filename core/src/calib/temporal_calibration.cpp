@@ -18,14 +18,16 @@ struct Signal {
 
 Result<Signal> angular_speed(const std::vector<TimedPose>& p, const char* which) {
   if (p.size() < 20)
-    return Error{ErrorKind::ill_conditioned, std::string("the ") + which + " recording holds " + std::to_string(p.size()) +
+    return Error{ErrorKind::ill_conditioned, std::string("the ") + which + " recording holds " +
+                                                 std::to_string(p.size()) +
                                                  " poses; temporal calibration needs at least 20"};
   Signal s;
   for (std::size_t i = 1; i < p.size(); ++i) {
     const double dt = static_cast<double>(p[i].t_ns - p[i - 1].t_ns) * 1e-9;
     if (!(dt > 0))
       return invalid(std::string("the ") + which + " poses are not in time order at pose " + std::to_string(i));
-    if (!p[i].pose.is_finite()) return invalid(std::string("the ") + which + " pose " + std::to_string(i) + " is not finite");
+    if (!p[i].pose.is_finite())
+      return invalid(std::string("the ") + which + " pose " + std::to_string(i) + " is not finite");
     s.t_s.push_back(static_cast<double>(p[i - 1].t_ns + p[i].t_ns) * 0.5e-9);
     s.speed.push_back(angle_between(p[i - 1].pose.rotation, p[i].pose.rotation) / dt);
   }
@@ -65,7 +67,8 @@ Peak best_offset(const Signal& tracker, const Signal& video, double t0, double t
   const auto n = static_cast<std::size_t>((t1 - t0) / kStepS) + 1;
   std::vector<double> v(n), tracker_grid(n + static_cast<std::size_t>(2 * steps));
   for (std::size_t i = 0; i < n; ++i) v[i] = at(video, t0 + static_cast<double>(i) * kStepS);
-  for (std::size_t i = 0; i < tracker_grid.size(); ++i) tracker_grid[i] = at(tracker, t0 - steps * kStepS + static_cast<double>(i) * kStepS);
+  for (std::size_t i = 0; i < tracker_grid.size(); ++i)
+    tracker_grid[i] = at(tracker, t0 - steps * kStepS + static_cast<double>(i) * kStepS);
   std::vector<double> c(static_cast<std::size_t>(2 * steps + 1));
   std::vector<double> tr(n);
   for (int k = -steps; k <= steps; ++k) {
@@ -78,7 +81,8 @@ Peak best_offset(const Signal& tracker, const Signal& video, double t0, double t
   p.at_edge = best == 0 || best == 2 * steps;
   double frac = 0;
   if (!p.at_edge) {  // the parabola through the peak and its neighbours
-    const double l = c[static_cast<std::size_t>(best - 1)], m = c[static_cast<std::size_t>(best)], r = c[static_cast<std::size_t>(best + 1)];
+    const double l = c[static_cast<std::size_t>(best - 1)], m = c[static_cast<std::size_t>(best)],
+                 r = c[static_cast<std::size_t>(best + 1)];
     const double den = l - 2 * m + r;
     if (den < 0) frac = 0.5 * (l - r) / den;
   }
@@ -89,7 +93,8 @@ Peak best_offset(const Signal& tracker, const Signal& video, double t0, double t
 }  // namespace
 
 std::optional<Pose> pose_at(const std::vector<TimedPose>& series, std::int64_t t, std::int64_t max_gap_ns) {
-  const auto after = std::lower_bound(series.begin(), series.end(), t, [](const TimedPose& p, std::int64_t x) { return p.t_ns < x; });
+  const auto after =
+      std::lower_bound(series.begin(), series.end(), t, [](const TimedPose& p, std::int64_t x) { return p.t_ns < x; });
   if (after == series.end()) return std::nullopt;
   if (after->t_ns == t) return after->pose;
   if (after == series.begin()) return std::nullopt;
@@ -123,8 +128,10 @@ Result<TemporalCalibration> calibrate_temporal(const std::vector<TimedPose>& tra
   const double rms_deg_s = std::sqrt(sum2 / std::max(n, 1.0)) * 180 / std::numbers::pi;
   if (rms_deg_s < o.min_speed_deg_s) {
     char s[160];
-    std::snprintf(s, sizeof s, "too little motion: the camera turned at %.1f deg/s RMS; move the laparoscope faster (%.0f deg/s or more)",
-                  rms_deg_s, o.min_speed_deg_s);
+    std::snprintf(
+        s, sizeof s,
+        "too little motion: the camera turned at %.1f deg/s RMS; move the laparoscope faster (%.0f deg/s or more)",
+        rms_deg_s, o.min_speed_deg_s);
     return Error{ErrorKind::ill_conditioned, s};
   }
   const Peak whole = best_offset(tracker.value(), video.value(), t0, t1, max_s);
@@ -145,8 +152,9 @@ Result<TemporalCalibration> calibrate_temporal(const std::vector<TimedPose>& tra
     if (const Peak p = best_offset(tracker.value(), video.value(), t0 + k * len, t0 + (k + 1) * len, max_s); !p.at_edge)
       parts.push_back(p.offset_s);
   if (parts.size() < 3)
-    return Error{ErrorKind::ill_conditioned, "the recording's parts do not each show a clear match, so the offset's uncertainty "
-                                             "is unknown: record longer, or with more motion"};
+    return Error{ErrorKind::ill_conditioned,
+                 "the recording's parts do not each show a clear match, so the offset's uncertainty "
+                 "is unknown: record longer, or with more motion"};
   double mean = 0, var = 0;
   for (double p : parts) mean += p / static_cast<double>(parts.size());
   for (double p : parts) var += (p - mean) * (p - mean) / static_cast<double>(parts.size() - 1);

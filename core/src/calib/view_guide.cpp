@@ -26,11 +26,15 @@ std::optional<double> median_motion(const std::vector<int>& ids_a, const std::ve
 
 }  // namespace
 
-double tilt_deg(const Eigen::Vector3d& normal) { return std::acos(std::clamp(normal.z(), -1.0, 1.0)) * 180 / std::numbers::pi; }
+double tilt_deg(const Eigen::Vector3d& normal) {
+  return std::acos(std::clamp(normal.z(), -1.0, 1.0)) * 180 / std::numbers::pi;
+}
 
-Eigen::Vector3d approximate_normal(const std::vector<Eigen::Vector2d>& image_px, const std::vector<Eigen::Vector3d>& target_mm,
-                                   std::uint32_t width, std::uint32_t height) {
-  if (image_px.size() < 4 || image_px.size() != target_mm.size()) return Eigen::Vector3d::UnitZ();  // no homography: face-on
+Eigen::Vector3d approximate_normal(const std::vector<Eigen::Vector2d>& image_px,
+                                   const std::vector<Eigen::Vector3d>& target_mm, std::uint32_t width,
+                                   std::uint32_t height) {
+  if (image_px.size() < 4 || image_px.size() != target_mm.size())
+    return Eigen::Vector3d::UnitZ();  // no homography: face-on
   std::vector<cv::Point2d> from, to;
   for (std::size_t i = 0; i < image_px.size(); ++i) {
     from.emplace_back(target_mm[i].x(), target_mm[i].y());
@@ -51,7 +55,10 @@ Eigen::Vector3d approximate_normal(const std::vector<Eigen::Vector2d>& image_px,
 }
 
 ViewGuide::ViewGuide(const Pattern& pattern, std::uint32_t width, std::uint32_t height, ViewGuideOptions options)
-    : pattern_(pattern), width_(width), height_(height), options_(options),
+    : pattern_(pattern),
+      width_(width),
+      height_(height),
+      options_(options),
       coverage_(static_cast<std::size_t>(options.coverage_cols * options.coverage_rows), 0) {}
 
 double ViewGuide::coverage_fraction() const {
@@ -61,11 +68,12 @@ double ViewGuide::coverage_fraction() const {
 
 std::string ViewGuide::hint() const {
   if (done()) return "enough views; hold on while the camera is calibrated";
-  const bool tilted = std::any_of(taken_.begin(), taken_.end(), [&](const Taken& t) { return tilt_deg(t.normal) >= options_.min_tilt_deg; });
+  const bool tilted = std::any_of(taken_.begin(), taken_.end(),
+                                  [&](const Taken& t) { return tilt_deg(t.normal) >= options_.min_tilt_deg; });
   if (taken_.size() >= 2 && !tilted) return "tilt the pattern 30 deg or more towards or away from the camera";
   // The image's thirds: the one with the fewest features seen so far.
-  static const char* const kRegion[3][3] = {{"top left", "top", "top right"}, {"left", "centre", "right"},
-                                            {"bottom left", "bottom", "bottom right"}};
+  static const char* const kRegion[3][3] = {
+      {"top left", "top", "top right"}, {"left", "centre", "right"}, {"bottom left", "bottom", "bottom right"}};
   int best_r = 1, best_c = 1, fewest = -1;
   for (int r = 0; r < 3; ++r)
     for (int c = 0; c < 3; ++c) {
@@ -85,16 +93,19 @@ GuideStep ViewGuide::offer(const std::string& name, const std::optional<Detectio
   const auto motion = previous ? median_motion(d->ids, d->image_px, previous->ids, previous->image_px) : std::nullopt;
   if (!motion || *motion > options_.still_px) {
     char s[128];
-    std::snprintf(s, sizeof s, "hold the pattern still (it moved %.1f px since the last frame)", motion.value_or(INFINITY));
+    std::snprintf(s, sizeof s, "hold the pattern still (it moved %.1f px since the last frame)",
+                  motion.value_or(INFINITY));
     return {GuideVerdict::moving, motion ? s : "hold the pattern still"};
   }
   const Eigen::Vector3d normal = approximate_normal(d->image_px, target_points_mm(pattern_, *d), width_, height_);
   std::vector<int> cells;
   for (const auto& p : d->image_px)
-    cells.push_back(std::clamp(static_cast<int>(p.y() / height_ * options_.coverage_rows), 0, options_.coverage_rows - 1) *
-                        options_.coverage_cols +
-                    std::clamp(static_cast<int>(p.x() / width_ * options_.coverage_cols), 0, options_.coverage_cols - 1));
-  const bool new_cells = std::any_of(cells.begin(), cells.end(), [&](int c) { return coverage_[static_cast<std::size_t>(c)] == 0; });
+    cells.push_back(
+        std::clamp(static_cast<int>(p.y() / height_ * options_.coverage_rows), 0, options_.coverage_rows - 1) *
+            options_.coverage_cols +
+        std::clamp(static_cast<int>(p.x() / width_ * options_.coverage_cols), 0, options_.coverage_cols - 1));
+  const bool new_cells =
+      std::any_of(cells.begin(), cells.end(), [&](int c) { return coverage_[static_cast<std::size_t>(c)] == 0; });
   const double diagonal = std::hypot(width_, height_);
   const bool novel = std::all_of(taken_.begin(), taken_.end(), [&](const Taken& t) {
     const auto moved = median_motion(d->ids, d->image_px, t.ids, t.px);
@@ -106,8 +117,8 @@ GuideStep ViewGuide::offer(const std::string& name, const std::optional<Detectio
   taken_.push_back({d->ids, d->image_px, normal});
   views_.push_back({name, d->image_px, target_points_mm(pattern_, *d)});
   char s[160];
-  std::snprintf(s, sizeof s, "view %zu of %zu taken (tilted about %.0f deg, coverage %.0f %%); ", views_.size(), options_.views, tilt_deg(normal),
-                100 * coverage_fraction());
+  std::snprintf(s, sizeof s, "view %zu of %zu taken (tilted about %.0f deg, coverage %.0f %%); ", views_.size(),
+                options_.views, tilt_deg(normal), 100 * coverage_fraction());
   return {GuideVerdict::taken, s + hint()};
 }
 

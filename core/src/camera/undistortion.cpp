@@ -13,7 +13,8 @@ CameraModel pinhole_of(const CameraModel& lens) {
   return c;
 }
 
-Eigen::Vector2d undistortion_source(const CameraModel& lens, const CameraModel& corrected, const Eigen::Vector2d& corrected_pixel) {
+Eigen::Vector2d undistortion_source(const CameraModel& lens, const CameraModel& corrected,
+                                    const Eigen::Vector2d& corrected_pixel) {
   return lens.to_pixel(lens.distort(corrected.from_pixel(corrected_pixel)));
 }
 
@@ -37,7 +38,8 @@ GridError grid_error(const CameraModel& lens, const CameraModel& corrected, int 
   std::vector<Eigen::Vector2d> vertex(static_cast<std::size_t>((n + 1) * (n + 1)));
   for (int j = 0; j <= n; ++j)
     for (int i = 0; i <= n; ++i)
-      vertex[static_cast<std::size_t>(j * (n + 1) + i)] = undistortion_source(lens, corrected, {-0.5 + w * i / n, -0.5 + h * j / n});
+      vertex[static_cast<std::size_t>(j * (n + 1) + i)] =
+          undistortion_source(lens, corrected, {-0.5 + w * i / n, -0.5 + h * j / n});
   GridError e;
   double sum2 = 0;
   for (std::uint32_t v = 0; v < corrected.height; ++v)
@@ -46,8 +48,8 @@ GridError grid_error(const CameraModel& lens, const CameraModel& corrected, int 
       const int i = std::min(static_cast<int>(gx), n - 1), j = std::min(static_cast<int>(gy), n - 1);
       const double fx = gx - i, fy = gy - j;
       const auto at = [&](int a, int b) { return vertex[static_cast<std::size_t>(b * (n + 1) + a)]; };
-      const Eigen::Vector2d interpolated = (1 - fy) * ((1 - fx) * at(i, j) + fx * at(i + 1, j)) +
-                                           fy * ((1 - fx) * at(i, j + 1) + fx * at(i + 1, j + 1));
+      const Eigen::Vector2d interpolated =
+          (1 - fy) * ((1 - fx) * at(i, j) + fx * at(i + 1, j)) + fy * ((1 - fx) * at(i, j + 1) + fx * at(i + 1, j + 1));
       const double d = (interpolated - undistortion_source(lens, corrected, {u, v})).norm();
       e.max_px = std::max(e.max_px, d);
       sum2 += d * d;
@@ -70,7 +72,8 @@ double invertible_radius(const CameraModel& lens, double limit) {
 }
 
 double beyond_the_image(const CameraModel& lens) {
-  const double u = std::max(lens.cx + 0.5, lens.width - 0.5 - lens.cx), v = std::max(lens.cy + 0.5, lens.height - 0.5 - lens.cy);
+  const double u = std::max(lens.cx + 0.5, lens.width - 0.5 - lens.cx),
+               v = std::max(lens.cy + 0.5, lens.height - 0.5 - lens.cy);
   return 1.5 * std::hypot(u / lens.fx, v / lens.fy);
 }
 

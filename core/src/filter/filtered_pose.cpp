@@ -10,7 +10,8 @@ FilteredPose extrapolate(const FilteredPose& s, std::int64_t t_ns) {
   p.t_ns = t_ns;
   p.predicted = t_ns > s.t_ns;
   p.T_field_sensor.translation_mm += dt * s.velocity_mm_s;
-  p.T_field_sensor.rotation = canonical((s.T_field_sensor.rotation * so3_exp(dt * s.angular_velocity_rad_s)).normalized());
+  p.T_field_sensor.rotation =
+      canonical((s.T_field_sensor.rotation * so3_exp(dt * s.angular_velocity_rad_s)).normalized());
   return p;
 }
 

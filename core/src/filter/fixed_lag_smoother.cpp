@@ -12,7 +12,8 @@ using Mat6 = Eigen::Matrix<double, 6, 6>;
 // x_k|m for the first N position states of every axis (rows): x_k + (x_k+1|m - x_k+1|k) C^T, with
 // C^T = (P_k+1|k)^-1 F P_k (the covariances are symmetric).
 template <int N>
-bool smooth_position(const FilterStep& k, const FilterStep& next, double dt, const Eigen::Matrix3d& x_next, Eigen::Matrix3d& x) {
+bool smooth_position(const FilterStep& k, const FilterStep& next, double dt, const Eigen::Matrix3d& x_next,
+                     Eigen::Matrix3d& x) {
   Eigen::Matrix<double, N, N> F = Eigen::Matrix<double, N, N>::Identity();
   F(0, 1) = dt;
   if constexpr (N == 3) F(0, 2) = dt * dt / 2, F(1, 2) = dt;
@@ -24,13 +25,15 @@ bool smooth_position(const FilterStep& k, const FilterStep& next, double dt, con
 }  // namespace
 
 bool follows(const FilterStep& earlier, const FilterStep& later) {
-  return earlier.track != 0 && later.track == earlier.track && later.index == earlier.index + 1 && later.t_ns >= earlier.t_ns &&
-         later.position_states == earlier.position_states && later.has_orientation == earlier.has_orientation;
+  return earlier.track != 0 && later.track == earlier.track && later.index == earlier.index + 1 &&
+         later.t_ns >= earlier.t_ns && later.position_states == earlier.position_states &&
+         later.has_orientation == earlier.has_orientation;
 }
 
 SmoothedState filtered_state(const FilterStep& s) { return {s.x, s.q, s.w}; }
 
-std::optional<SmoothedState> smooth_back(const FilterStep& k, const FilterStep& next, const SmoothedState& next_smoothed) {
+std::optional<SmoothedState> smooth_back(const FilterStep& k, const FilterStep& next,
+                                         const SmoothedState& next_smoothed) {
   const double dt = static_cast<double>(next.t_ns - k.t_ns) * 1e-9;
   SmoothedState out = filtered_state(k);
   bool finite = true;

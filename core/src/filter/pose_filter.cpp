@@ -12,9 +12,9 @@ namespace lapnav::core {
 namespace {
 
 using Mat6 = Eigen::Matrix<double, 6, 6>;
-constexpr double kMaxCoordinateMm = 1e6;  // no tracker measures a kilometre away
-constexpr double kUnitTolerance = 1e-2;   // |q| - 1 beyond this is not a rotation
-constexpr double kPinnedVariance = 1e-12; // 5-DOF roll: defined by convention, not measured
+constexpr double kMaxCoordinateMm = 1e6;   // no tracker measures a kilometre away
+constexpr double kUnitTolerance = 1e-2;    // |q| - 1 beyond this is not a rotation
+constexpr double kPinnedVariance = 1e-12;  // 5-DOF roll: defined by convention, not measured
 // The second gate (the header's "Gate"): the memory of its running mean of innovation sizes, in
 // samples; how much wider than the chi-square quantile it is (real trackers' noise has heavier
 // tails than a Gaussian: at 2x, the recorded Aurora pivoting is gated 7 times, over its test's
@@ -252,7 +252,8 @@ void PoseFilter::propagate(Track& k, std::int64_t t_ns) const {
     // F P F^T for F = [R I dt; 0 I], R = exp(-w dt), in 3 x 3 blocks.
     const Eigen::Matrix3d r = dq.conjugate().toRotationMatrix();
     const double qr = rotation_q(k), d2 = dt * dt;
-    const auto p11 = k.Pr.topLeftCorner<3, 3>(), p12 = k.Pr.topRightCorner<3, 3>(), p22 = k.Pr.bottomRightCorner<3, 3>();
+    const auto p11 = k.Pr.topLeftCorner<3, 3>(), p12 = k.Pr.topRightCorner<3, 3>(),
+               p22 = k.Pr.bottomRightCorner<3, 3>();
     const Eigen::Matrix3d rp12 = r * p12;
     const Eigen::Matrix3d p12_next = rp12 + dt * p22;
     Mat6 next;
@@ -287,8 +288,8 @@ void PoseFilter::finish_five_dof(Track& k) const {
 struct PoseFilter::Check {
   Innovation innovation;
   bool pass = true;
-  double rp = 0, rr = 0;        // measurement variances per axis
-  double need_p = 1, need_r = 1;  // the process-noise scales the innovations ask for
+  double rp = 0, rr = 0;            // measurement variances per axis
+  double need_p = 1, need_r = 1;    // the process-noise scales the innovations ask for
   double var_p = NAN, var_r = NAN;  // this innovation's squared size per dof
   Eigen::Vector3d rot_residual = Eigen::Vector3d::Zero();
   Eigen::LLT<Eigen::Matrix3d> s3;
@@ -303,7 +304,8 @@ PoseFilter::Check PoseFilter::check(const Track& k, const ToolSample& s, double 
     c.var_p = (s.position_mm - k.x.col(0)).squaredNorm() / 3;
     c.innovation.position_nis = 3 * c.var_p / (k.Pp(0, 0) + c.rp);
     c.innovation.position_dof = 3;
-    c.pass = c.pass && c.innovation.position_nis <= gate_position_ && consistent(c.var_p, k.recent_p, c.rp, gate_position_ / 3);
+    c.pass = c.pass && c.innovation.position_nis <= gate_position_ &&
+             consistent(c.var_p, k.recent_p, c.rp, gate_position_ / 3);
   }
   if (s.has_orientation && k.have_orientation) {
     const Eigen::Quaterniond meas = s.orientation.normalized();
@@ -325,7 +327,8 @@ PoseFilter::Check PoseFilter::check(const Track& k, const ToolSample& s, double 
     }
     const int dof = c.innovation.rotation_dof;
     c.var_r = c.rot_residual.head(dof).squaredNorm() / dof;
-    c.pass = c.pass && c.innovation.rotation_nis <= gate_rotation_ && consistent(c.var_r, k.recent_r, c.rr, gate_rotation_ / dof);
+    c.pass = c.pass && c.innovation.rotation_nis <= gate_rotation_ &&
+             consistent(c.var_r, k.recent_r, c.rr, gate_rotation_ / dof);
   }
   // What process-noise scale each innovation asks for (the header's "Manoeuvres").
   c.need_p = k.manoeuvre_p.scale, c.need_r = k.manoeuvre_r.scale;
@@ -384,8 +387,8 @@ UpdateOutcome PoseFilter::update(const ToolSample& s) {
     ++counters_.no_pose;
     return UpdateOutcome::no_pose;
   }
-  const bool bad_position = s.has_position && !(s.position_mm.allFinite() &&
-                                                s.position_mm.cwiseAbs().maxCoeff() < kMaxCoordinateMm);
+  const bool bad_position =
+      s.has_position && !(s.position_mm.allFinite() && s.position_mm.cwiseAbs().maxCoeff() < kMaxCoordinateMm);
   const bool bad_orientation = s.has_orientation && !valid_orientation(s.orientation);
   const bool bad_quality = s.quality && !(std::isfinite(*s.quality) && *s.quality >= 0);
   if (bad_position || bad_orientation || bad_quality) {
@@ -405,12 +408,12 @@ UpdateOutcome PoseFilter::update(const ToolSample& s) {
   last_orientation_ = s.orientation.coeffs();
 
   const double scale = std::max(1.0, s.quality.value_or(0.0) / config_.quality_reference_mm);
-  const std::uint8_t sample_flags = (s.status == ToolStatus::partial ? kPosePartial : 0) |
-                                    (s.clock_suspect ? kPoseClockSuspect : 0);
+  const std::uint8_t sample_flags =
+      (s.status == ToolStatus::partial ? kPosePartial : 0) | (s.clock_suspect ? kPoseClockSuspect : 0);
   const bool gap = initialised() && t - track_.t_ns > config_.reinit_gap_ns;
   // A sample with a part the filter has not yet seen (orientation after position-only) starts over.
-  const bool new_parts = initialised() && ((s.has_position && !track_.have_position) ||
-                                           (s.has_orientation && !track_.have_orientation));
+  const bool new_parts =
+      initialised() && ((s.has_position && !track_.have_position) || (s.has_orientation && !track_.have_orientation));
   if (!initialised() || gap || new_parts) {
     if (gap) ++counters_.reinit_after_gap;
     track_ = started(s, scale, track_);
@@ -549,13 +552,14 @@ PoseAnswer PoseFilter::predict(std::int64_t t) const {
     a.pose.position_sigma_mm = std::sqrt(ppp);
   }
   if (k.have_orientation) {
-    if (config_.five_dof) a.pose.T_field_sensor.rotation = swing_about(a.pose.T_field_sensor.rotation, Eigen::Vector3d::UnitZ());
+    if (config_.five_dof)
+      a.pose.T_field_sensor.rotation = swing_about(a.pose.T_field_sensor.rotation, Eigen::Vector3d::UnitZ());
     // Trace of the attitude block of F P F^T + Q: R P11 R^T keeps P11's trace, the cross
     // terms are 2 dt tr(R P12).
     const Eigen::Matrix3d r = so3_exp(-dt * k.w).toRotationMatrix();
     const double cross = (r.array() * k.Pr.topRightCorner<3, 3>().transpose().array()).sum();
-    const double tr = k.Pr.topLeftCorner<3, 3>().trace() + 2 * dt * cross + d2 * k.Pr.bottomRightCorner<3, 3>().trace() +
-                      rotation_q(k) * d3;
+    const double tr = k.Pr.topLeftCorner<3, 3>().trace() + 2 * dt * cross +
+                      d2 * k.Pr.bottomRightCorner<3, 3>().trace() + rotation_q(k) * d3;
     a.pose.rotation_sigma_rad = std::sqrt(tr / 3);
   }
   return a;

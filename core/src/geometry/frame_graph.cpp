@@ -85,8 +85,7 @@ int FrameGraph::path(FrameId to, FrameId from, std::array<FrameId, kMaxFrames>& 
 }
 
 Result<FrameGraph::Lookup> FrameGraph::lookup(FrameId to, FrameId from) const {
-  if (to >= names_.size() || from >= names_.size())
-    return invalid("frame graph: unknown frame id");
+  if (to >= names_.size() || from >= names_.size()) return invalid("frame graph: unknown frame id");
   Lookup out;
   if (to == from) return out;
   std::array<FrameId, kMaxFrames> p{};

@@ -28,8 +28,7 @@ Result<Pose> pose_from_matrix(const Eigen::Matrix4d& m, double tol) {
   if ((m.row(3) - Eigen::RowVector4d(0, 0, 0, 1)).cwiseAbs().maxCoeff() > 1e-9)
     return invalid("transform matrix: last row must be 0 0 0 1");
   const Eigen::Matrix3d r = m.topLeftCorner<3, 3>();
-  if (r.determinant() <= 0)
-    return invalid("transform matrix: rotation block is a reflection (det <= 0)");
+  if (r.determinant() <= 0) return invalid("transform matrix: rotation block is a reflection (det <= 0)");
   const double off = (r.transpose() * r - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff();
   if (off > tol) {
     std::string msg = "transform matrix: rotation block is not orthonormal (max |R^T R - I| = ";

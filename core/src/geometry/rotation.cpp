@@ -6,9 +6,7 @@
 
 namespace lapnav::core {
 
-Eigen::Quaterniond canonical(const Eigen::Quaterniond& q) {
-  return q.w() < 0 ? Eigen::Quaterniond(-q.coeffs()) : q;
-}
+Eigen::Quaterniond canonical(const Eigen::Quaterniond& q) { return q.w() < 0 ? Eigen::Quaterniond(-q.coeffs()) : q; }
 
 Eigen::Quaterniond so3_exp(const Eigen::Vector3d& phi) {
   const double theta = phi.norm();
@@ -26,7 +24,7 @@ Eigen::Quaterniond so3_exp(const Eigen::Vector3d& phi) {
 Eigen::Vector3d so3_log(const Eigen::Quaterniond& q_in) {
   const Eigen::Quaterniond q = canonical(q_in);
   const double n = q.vec().norm();
-  if (n < 1e-8) return q.vec() * (2.0 / q.w());  // sin(theta/2) ~ theta/2, w ~ 1
+  if (n < 1e-8) return q.vec() * (2.0 / q.w());       // sin(theta/2) ~ theta/2, w ~ 1
   return q.vec() * (2.0 * std::atan2(n, q.w()) / n);  // atan2 stays exact near w = 0 (pi)
 }
 
@@ -53,8 +51,7 @@ Result<Eigen::Quaterniond> average_rotation(std::span<const Eigen::Quaterniond> 
   double total = 0;
   for (std::size_t i = 0; i < rotations.size(); ++i) {
     const double w = weights.empty() ? 1.0 : weights[i];
-    if (!(w > 0) || !std::isfinite(w))
-      return invalid("rotation average: weights must be positive and finite");
+    if (!(w > 0) || !std::isfinite(w)) return invalid("rotation average: weights must be positive and finite");
     const Eigen::Vector4d q = rotations[i].normalized().coeffs();
     if (!q.allFinite()) return invalid("rotation average: a rotation is not finite");
     m += w * q * q.transpose();

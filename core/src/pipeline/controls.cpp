@@ -13,7 +13,8 @@ std::string_view name(ControlAction a) {
   return "?";
 }
 
-ControlMapper::ControlMapper(std::span<const ControlBinding> bindings, std::int64_t debounce_ns) : debounce_ns_(debounce_ns) {
+ControlMapper::ControlMapper(std::span<const ControlBinding> bindings, std::int64_t debounce_ns)
+    : debounce_ns_(debounce_ns) {
   count_ = std::min(bindings.size(), kMaxBindings);
   std::copy_n(bindings.begin(), count_, bindings_.begin());
 }

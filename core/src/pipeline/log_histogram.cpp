@@ -27,7 +27,8 @@ void LogHistogram::record(double v) {
 double LogHistogram::quantile(double p) const {
   if (count_ == 0) return std::numeric_limits<double>::quiet_NaN();
   // Nearest rank: the smallest sample with at least p of all samples at or below it.
-  const auto rank = std::max<std::uint64_t>(1, static_cast<std::uint64_t>(std::ceil(std::clamp(p, 0.0, 1.0) * static_cast<double>(count_))));
+  const auto rank = std::max<std::uint64_t>(
+      1, static_cast<std::uint64_t>(std::ceil(std::clamp(p, 0.0, 1.0) * static_cast<double>(count_))));
   if (rank == count_) return max_;
   if (rank == 1) return min_;
   std::uint64_t seen = 0;
@@ -39,7 +40,9 @@ double LogHistogram::quantile(double p) const {
   return std::clamp(lowest_ * std::pow(10.0, (b + 0.5) / kPerDecade), min_, max_);
 }
 
-double LogHistogram::mean() const { return count_ == 0 ? std::numeric_limits<double>::quiet_NaN() : sum_ / static_cast<double>(count_); }
+double LogHistogram::mean() const {
+  return count_ == 0 ? std::numeric_limits<double>::quiet_NaN() : sum_ / static_cast<double>(count_);
+}
 double LogHistogram::min() const { return count_ == 0 ? std::numeric_limits<double>::quiet_NaN() : min_; }
 double LogHistogram::max() const { return count_ == 0 ? std::numeric_limits<double>::quiet_NaN() : max_; }
 

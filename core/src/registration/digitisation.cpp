@@ -9,7 +9,8 @@ std::vector<DigitisedPoint> still_points(const std::vector<calib::TimedPose>& po
                                          const StillWindowOptions& o) {
   std::vector<Eigen::Vector3d> tip;
   for (const auto& p : pointer) tip.push_back(p.pose.apply(tip_mm));
-  const auto window_ns = static_cast<std::int64_t>(o.window_s * 1e9), gap_ns = static_cast<std::int64_t>(o.max_gap_s * 1e9);
+  const auto window_ns = static_cast<std::int64_t>(o.window_s * 1e9),
+             gap_ns = static_cast<std::int64_t>(o.max_gap_s * 1e9);
   std::vector<DigitisedPoint> out;
   std::size_t i = 0;
   while (i < tip.size()) {

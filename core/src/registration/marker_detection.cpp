@@ -31,7 +31,8 @@ Component flood(const VolumeGeometry& g, const std::vector<char>& above, std::ve
         for (long di = -1; di <= 1; ++di) {
           const long a = i + di, b = j + dj, e = k + dk;
           if (a < 0 || b < 0 || e < 0 || a >= nx || b >= ny || e >= nz) continue;
-          const std::size_t w = g.linear(static_cast<std::size_t>(a), static_cast<std::size_t>(b), static_cast<std::size_t>(e));
+          const std::size_t w =
+              g.linear(static_cast<std::size_t>(a), static_cast<std::size_t>(b), static_cast<std::size_t>(e));
           if (above[w] && !visited[w]) {
             visited[w] = 1;
             stack.push_back(w);
@@ -59,10 +60,11 @@ Eigen::Vector3d centroid(const Volume& ct, const Component& c) {
       for (int dj = -1; dj <= 1; ++dj)
         for (int di = -1; di <= 1; ++di) {
           const Eigen::Vector3d n = ijk + Eigen::Vector3d(di, dj, dk);
-          if ((n.array() < 0).any() || n.x() >= static_cast<double>(g.size[0]) || n.y() >= static_cast<double>(g.size[1]) ||
-              n.z() >= static_cast<double>(g.size[2]))
+          if ((n.array() < 0).any() || n.x() >= static_cast<double>(g.size[0]) ||
+              n.y() >= static_cast<double>(g.size[1]) || n.z() >= static_cast<double>(g.size[2]))
             continue;
-          region.push_back(g.linear(static_cast<std::size_t>(n.x()), static_cast<std::size_t>(n.y()), static_cast<std::size_t>(n.z())));
+          region.push_back(g.linear(static_cast<std::size_t>(n.x()), static_cast<std::size_t>(n.y()),
+                                    static_cast<std::size_t>(n.z())));
         }
   }
   std::sort(region.begin(), region.end());
@@ -118,7 +120,8 @@ MarkerCandidate measure(const Volume& ct, const Component& c, const MarkerDetect
   else if (m.diameter_mm > high)
     m.verdict = sentence("too large: %.1f mm across, a marker is at most %.1f", m.diameter_mm, high);
   else if (m.elongation > o.max_elongation)
-    m.verdict = sentence("not compact: %.1f times longer than wide, a marker at most %.1f", m.elongation, o.max_elongation);
+    m.verdict =
+        sentence("not compact: %.1f times longer than wide, a marker at most %.1f", m.elongation, o.max_elongation);
   else {
     m.accepted = true;
     m.verdict = "marker";

@@ -1,5 +1,5 @@
-#include "lapnav/core/sentence.hpp"
 #include "lapnav/core/registration/point_registration.hpp"
+#include "lapnav/core/sentence.hpp"
 
 #include <Eigen/Dense>
 #include <algorithm>
@@ -42,10 +42,10 @@ double median(std::vector<double> v) {
 Result<Pose> rigid_fit(const std::vector<Eigen::Vector3d>& from, const std::vector<Eigen::Vector3d>& to) {
   if (from.size() != to.size()) return invalid("the two point lists differ in length");
   if (from.size() < 3)
-    return Error{ErrorKind::ill_conditioned, "a rigid registration needs 3 or more paired points, got " + std::to_string(from.size())};
+    return Error{ErrorKind::ill_conditioned,
+                 "a rigid registration needs 3 or more paired points, got " + std::to_string(from.size())};
   for (std::size_t i = 0; i < from.size(); ++i)
-    if (!from[i].allFinite() || !to[i].allFinite())
-      return invalid("point " + std::to_string(i + 1) + " is not finite");
+    if (!from[i].allFinite() || !to[i].allFinite()) return invalid("point " + std::to_string(i + 1) + " is not finite");
   for (const auto* side : {&from, &to}) {
     const Extent e = extent(*side);
     // Coordinates far from the origin (a CT's LPS millimetres) are centred first, so the
@@ -54,7 +54,8 @@ Result<Pose> rigid_fit(const std::vector<Eigen::Vector3d>& from, const std::vect
       return Error{ErrorKind::ill_conditioned, "the points lie on one line: the rotation about it is not determined"};
   }
   Eigen::Matrix3Xd a(3, static_cast<Eigen::Index>(from.size())), b(3, static_cast<Eigen::Index>(to.size()));
-  for (std::size_t i = 0; i < from.size(); ++i) a.col(static_cast<Eigen::Index>(i)) = from[i], b.col(static_cast<Eigen::Index>(i)) = to[i];
+  for (std::size_t i = 0; i < from.size(); ++i)
+    a.col(static_cast<Eigen::Index>(i)) = from[i], b.col(static_cast<Eigen::Index>(i)) = to[i];
   const Eigen::Matrix4d m = Eigen::umeyama(a, b, false);
   auto pose = pose_from_matrix(m, 1e-6);
   if (!pose || !pose.value().is_finite())
@@ -62,7 +63,8 @@ Result<Pose> rigid_fit(const std::vector<Eigen::Vector3d>& from, const std::vect
   return pose;
 }
 
-double predicted_tre_mm(const std::vector<Eigen::Vector3d>& fiducials, const Eigen::Vector3d& target, double fle_rms_mm) {
+double predicted_tre_mm(const std::vector<Eigen::Vector3d>& fiducials, const Eigen::Vector3d& target,
+                        double fle_rms_mm) {
   const Extent e = extent(fiducials);
   const double n = static_cast<double>(fiducials.size());
   double sum = 0;
@@ -103,8 +105,8 @@ Result<PointRegistration> register_fiducials(const std::vector<Fiducial>& ct, co
     for (const auto& [name, p] : in_field) r.warnings.push_back(name + " is in the tracker's list only: left out");
   } else {
     if (ct.size() != field.size())
-      return invalid("without unique names the fiducials pair by order, but the CT has " +
-                                                    std::to_string(ct.size()) + " and the tracker " + std::to_string(field.size()));
+      return invalid("without unique names the fiducials pair by order, but the CT has " + std::to_string(ct.size()) +
+                     " and the tracker " + std::to_string(field.size()));
     for (std::size_t i = 0; i < ct.size(); ++i) {
       r.names.push_back(ct[i].name.empty() ? std::to_string(i + 1) : ct[i].name);
       from.push_back(ct[i].position_mm), to.push_back(field[i].position_mm);
@@ -114,9 +116,10 @@ Result<PointRegistration> register_fiducials(const std::vector<Fiducial>& ct, co
     return invalid("the fiducial localisation error must be a positive number of mm");
   const Extent shape = extent(from);
   if (from.size() >= 3 && shape.sigma(1) < o.collinear_ratio * shape.sigma(0))
-    return Error{ErrorKind::ill_conditioned, sentence("the fiducials are nearly on one line (their second extent is %.1f %% of the "
-                                                    "first): the rotation about it is not determined; add fiducials off that line",
-                                                    100 * shape.sigma(1) / std::max(shape.sigma(0), 1e-300))};
+    return Error{ErrorKind::ill_conditioned,
+                 sentence("the fiducials are nearly on one line (their second extent is %.1f %% of the "
+                          "first): the rotation about it is not determined; add fiducials off that line",
+                          100 * shape.sigma(1) / std::max(shape.sigma(0), 1e-300))};
   auto fit = rigid_fit(from, to);
   if (!fit) return fit.error();
   r.T_field_ct = fit.value();
@@ -136,10 +139,12 @@ Result<PointRegistration> register_fiducials(const std::vector<Fiducial>& ct, co
       r.leave_one_out_mm.push_back(without ? (without.value().apply(from[i]) - to[i]).norm() : INFINITY);
     }
   r.fle_estimated = !o.fle_rms_mm;
-  r.fle_rms_mm = o.fle_rms_mm ? *o.fle_rms_mm : r.fre_rms_mm * std::sqrt(static_cast<double>(n) / static_cast<double>(n - 2));
+  r.fle_rms_mm =
+      o.fle_rms_mm ? *o.fle_rms_mm : r.fre_rms_mm * std::sqrt(static_cast<double>(n) / static_cast<double>(n - 2));
   if (n < o.recommended_fiducials)
     r.warnings.push_back(std::to_string(n) + " fiducials: " + std::to_string(o.recommended_fiducials) +
-                         " or more, spread around the target, make the registration checkable (leave-one-out) and the FLE estimate meaningful");
+                         " or more, spread around the target, make the registration checkable (leave-one-out) and the "
+                         "FLE estimate meaningful");
   if (shape.sigma(1) < o.thin_ratio * shape.sigma(0))
     r.warnings.push_back("the fiducials are nearly collinear: targets away from their line get large errors");
   else if (shape.sigma(2) < o.thin_ratio * shape.sigma(0))
@@ -148,20 +153,23 @@ Result<PointRegistration> register_fiducials(const std::vector<Fiducial>& ct, co
     const double m = median(r.leave_one_out_mm);
     for (std::size_t i = 0; i < n; ++i)
       if (r.leave_one_out_mm[i] > o.outlier_factor * m && r.leave_one_out_mm[i] > 1.0)
-        r.warnings.push_back(r.names[i] + sentence(" disagrees with the others: %.1f mm off when left out (the median is %.1f mm); "
-                                                 "check its localisation",
-                                                 r.leave_one_out_mm[i], m));
+        r.warnings.push_back(r.names[i] +
+                             sentence(" disagrees with the others: %.1f mm off when left out (the median is %.1f mm); "
+                                      "check its localisation",
+                                      r.leave_one_out_mm[i], m));
   }
   double span = 0;
   for (const auto& p : from) span = std::max(span, (p - shape.centroid).norm());
   for (const auto& t : targets) {
     if (!t.position_mm.allFinite()) return invalid("target " + t.name + " is not finite");
-    TargetPrediction p{t.name, t.position_mm, r.T_field_ct.apply(t.position_mm), predicted_tre_mm(from, t.position_mm, r.fle_rms_mm),
+    TargetPrediction p{t.name, t.position_mm, r.T_field_ct.apply(t.position_mm),
+                       predicted_tre_mm(from, t.position_mm, r.fle_rms_mm),
                        (t.position_mm - shape.centroid).norm() > o.outside_factor * span};
     if (p.outside)
-      r.warnings.push_back(t.name + sentence(" is %.0f mm from the fiducials' centre, beyond their span (%.0f mm): its error is "
-                                           "extrapolated",
-                                           (t.position_mm - shape.centroid).norm(), span));
+      r.warnings.push_back(t.name +
+                           sentence(" is %.0f mm from the fiducials' centre, beyond their span (%.0f mm): its error is "
+                                    "extrapolated",
+                                    (t.position_mm - shape.centroid).norm(), span));
     r.targets.push_back(p);
   }
   return r;

@@ -95,7 +95,8 @@ ClockMapping ClockAlignment::add(std::int64_t ticks, std::int64_t t_receive_ns) 
     start_ = (start_ + 1) % ring_.size();
   }
   refit();
-  out.t_sample_ns = std::min(arrival_line_ns(ticks), t_receive_ns) - config_.fixed_latency_ns + config_.tracker_offset_ns;
+  out.t_sample_ns =
+      std::min(arrival_line_ns(ticks), t_receive_ns) - config_.fixed_latency_ns + config_.tracker_offset_ns;
   return out;
 }
 

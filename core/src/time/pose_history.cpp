@@ -119,7 +119,8 @@ PoseAnswer PoseHistory::at(std::int64_t t) const {
   const Eigen::Vector3d theta = so3_log(s0.T_field_sensor.rotation.conjugate() * s1.T_field_sensor.rotation);
   const Eigen::Vector3d& w0 = s0.angular_velocity_rad_s;
   const Eigen::Vector3d w1 = s1.angular_velocity_rad_s + 0.5 * theta.cross(s1.angular_velocity_rad_s);
-  p.T_field_sensor.rotation = canonical(s0.T_field_sensor.rotation * so3_exp(h10 * h * w0 + h01 * theta + h11 * h * w1));
+  p.T_field_sensor.rotation =
+      canonical(s0.T_field_sensor.rotation * so3_exp(h10 * h * w0 + h01 * theta + h11 * h * w1));
   p.angular_velocity_rad_s = (1 - u) * s0.angular_velocity_rad_s + u * s1.angular_velocity_rad_s;
   p.position_sigma_mm = std::max(s0.position_sigma_mm, s1.position_sigma_mm);
   p.rotation_sigma_rad = std::max(s0.rotation_sigma_rad, s1.rotation_sigma_rad);

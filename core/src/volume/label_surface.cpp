@@ -41,8 +41,9 @@ class Mask {
           const Index3 p{i + lo_[0], j + lo_[1], k + lo_[2]};
           bool in = true;
           for (int a = 0; a < 3; ++a) in = in && p[a] >= 0 && p[a] < static_cast<long>(size_[a]);
-          inside_[centre({i, j, k})] = in && labels.value(g.linear(static_cast<std::size_t>(p[0]), static_cast<std::size_t>(p[1]),
-                                                                   static_cast<std::size_t>(p[2]))) == value;
+          inside_[centre({i, j, k})] =
+              in && labels.value(g.linear(static_cast<std::size_t>(p[0]), static_cast<std::size_t>(p[1]),
+                                          static_cast<std::size_t>(p[2]))) == value;
         }
   }
   bool empty() const { return inside_.empty(); }
@@ -50,7 +51,9 @@ class Mask {
   const Index3& first_cell() const { return lo_; }  // in the volume's index space
   // Grid coordinates: centres and cells from 0 (the volume's lo_ - 1 .. hi).
   bool inside(const Index3& c) const { return inside_[centre(c)] != 0; }
-  std::size_t cell(const Index3& c) const { return static_cast<std::size_t>(c[0] + cells_[0] * (c[1] + cells_[1] * c[2])); }
+  std::size_t cell(const Index3& c) const {
+    return static_cast<std::size_t>(c[0] + cells_[0] * (c[1] + cells_[1] * c[2]));
+  }
   std::size_t cell_count() const { return static_cast<std::size_t>(cells_[0] * cells_[1] * cells_[2]); }
 
  private:
@@ -96,7 +99,8 @@ Net extract(const Mask& mask, const Eigen::Vector3d& spacing) {
             }
         }
         if (crossings == 0) continue;
-        const Eigen::Vector3d origin(static_cast<double>(i + mask.first_cell()[0]), static_cast<double>(j + mask.first_cell()[1]),
+        const Eigen::Vector3d origin(static_cast<double>(i + mask.first_cell()[0]),
+                                     static_cast<double>(j + mask.first_cell()[1]),
                                      static_cast<double>(k + mask.first_cell()[2]));
         const Eigen::Vector3d low(static_cast<double>(i), static_cast<double>(j), static_cast<double>(k));
         vertex_of[mask.cell({i, j, k})] = static_cast<std::int32_t>(net.position.size());
@@ -153,7 +157,8 @@ void smooth(Net& net, int iterations) {
       Eigen::Vector3d mean = Eigen::Vector3d::Zero();
       for (const std::uint32_t w : neighbours[v]) mean += net.position[w];
       mean /= static_cast<double>(neighbours[v].size());
-      next[v] = (net.position[v] + factor * (mean - net.position[v])).cwiseMax(net.cell_low[v]).cwiseMin(net.cell_high[v]);
+      next[v] =
+          (net.position[v] + factor * (mean - net.position[v])).cwiseMax(net.cell_low[v]).cwiseMin(net.cell_high[v]);
     }
     net.position.swap(next);
   }
@@ -194,8 +199,7 @@ Result<LabelSurface> label_surface(const Volume& labels, std::uint16_t value, co
   if (!counts) return counts.error();
   if (options.smoothing_iterations < 0) return invalid("smoothing iterations must not be negative");
   const Mask mask(labels, value);
-  if (mask.empty())
-    return invalid("no voxel has label " + std::to_string(value) + ", so it has no surface");
+  if (mask.empty()) return invalid("no voxel has label " + std::to_string(value) + ", so it has no surface");
   const VolumeGeometry& g = labels.geometry;
   Net net = extract(mask, g.spacing_mm);
   smooth(net, options.smoothing_iterations);
@@ -208,10 +212,11 @@ Result<LabelSurface> label_surface(const Volume& labels, std::uint16_t value, co
   const bool mirrored = g.direction.determinant() < 0;
   for (const auto& q : net.quads) {
     // Split along the shorter diagonal: the better-shaped pair of triangles.
-    const bool diagonal02 =
-        (net.position[q[0]] - net.position[q[2]]).squaredNorm() <= (net.position[q[1]] - net.position[q[3]]).squaredNorm();
-    const std::array<std::uint32_t, 6> t = diagonal02 ? std::array<std::uint32_t, 6>{q[0], q[1], q[2], q[0], q[2], q[3]}
-                                                      : std::array<std::uint32_t, 6>{q[0], q[1], q[3], q[1], q[2], q[3]};
+    const bool diagonal02 = (net.position[q[0]] - net.position[q[2]]).squaredNorm() <=
+                            (net.position[q[1]] - net.position[q[3]]).squaredNorm();
+    const std::array<std::uint32_t, 6> t = diagonal02
+                                               ? std::array<std::uint32_t, 6>{q[0], q[1], q[2], q[0], q[2], q[3]}
+                                               : std::array<std::uint32_t, 6>{q[0], q[1], q[3], q[1], q[2], q[3]};
     for (std::size_t c = 0; c < 6; c += 3) {
       mesh.indices.push_back(t[c]);
       mesh.indices.push_back(mirrored ? t[c + 2] : t[c + 1]);
@@ -223,11 +228,12 @@ Result<LabelSurface> label_surface(const Volume& labels, std::uint16_t value, co
     std::vector<std::uint32_t> decimated(mesh.indices.size());
     float relative_error = 0;
     decimated.resize(meshopt_simplify(decimated.data(), mesh.indices.data(), mesh.indices.size(),
-                                      mesh.positions_mm.front().data(), mesh.positions_mm.size(), sizeof(Eigen::Vector3f),
-                                      3 * options.triangle_budget,
+                                      mesh.positions_mm.front().data(), mesh.positions_mm.size(),
+                                      sizeof(Eigen::Vector3f), 3 * options.triangle_budget,
                                       /*target_error=*/1.0f, 0, &relative_error));
-    surface.decimation_error_mm = relative_error * meshopt_simplifyScale(mesh.positions_mm.front().data(),
-                                                                         mesh.positions_mm.size(), sizeof(Eigen::Vector3f));
+    surface.decimation_error_mm =
+        relative_error *
+        meshopt_simplifyScale(mesh.positions_mm.front().data(), mesh.positions_mm.size(), sizeof(Eigen::Vector3f));
     mesh.indices.swap(decimated);
     compact(mesh);
   }

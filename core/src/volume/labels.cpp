@@ -17,8 +17,7 @@ template <class T>
 Result<std::vector<LabelCount>> histogram(std::span<const T> voxels) {
   std::vector<std::size_t> counts(std::size_t{1} << (8 * sizeof(T)), 0);
   for (const T v : voxels) {
-    if (v < 0)
-      return invalid(sentence("a label map holds the negative value %.0f; labels are 1 to 65535", v));
+    if (v < 0) return invalid(sentence("a label map holds the negative value %.0f; labels are 1 to 65535", v));
     ++counts[static_cast<std::size_t>(v)];
   }
   std::vector<LabelCount> present;
@@ -35,8 +34,8 @@ Result<std::vector<LabelCount>> count_labels(const Volume& labels) {
     case VoxelType::uint16: return histogram(labels.voxels<std::uint16_t>());
     case VoxelType::int16: return histogram(labels.voxels<std::int16_t>());
     default:
-      return invalid(std::string("a label map must hold 8- or 16-bit integers, not ")
-                                                    .append(voxel_type_name(labels.type)));
+      return invalid(
+          std::string("a label map must hold 8- or 16-bit integers, not ").append(voxel_type_name(labels.type)));
   }
 }
 
@@ -50,7 +49,8 @@ std::optional<IndexBox> label_bounds(const Volume& labels, std::span<const std::
         if (std::find(values.begin(), values.end(), v) == values.end()) continue;
         if (!box) box = IndexBox{{i, j, k}, {i, j, k}};
         const std::array<std::size_t, 3> p{i, j, k};
-        for (std::size_t a = 0; a < 3; ++a) box->first[a] = std::min(box->first[a], p[a]), box->last[a] = std::max(box->last[a], p[a]);
+        for (std::size_t a = 0; a < 3; ++a)
+          box->first[a] = std::min(box->first[a], p[a]), box->last[a] = std::max(box->last[a], p[a]);
       }
   return box;
 }

@@ -6,8 +6,8 @@
 #include <cstring>
 #include <limits>
 
-#include "lapnav/core/sentence.hpp"
 #include "lapnav/core/check.hpp"
+#include "lapnav/core/sentence.hpp"
 
 namespace lapnav::core {
 
@@ -64,12 +64,15 @@ bool VolumeGeometry::contains(const Eigen::Vector3d& physical_mm) const {
 
 std::optional<std::string> VolumeGeometry::invalid() const {
   for (const std::size_t n : size)
-    if (n > max_voxels) return sentence("an axis of %.0f voxels is more than lapnav reads (%.0f voxels in all)", static_cast<double>(n),
-                                        static_cast<double>(max_voxels));
+    if (n > max_voxels)
+      return sentence("an axis of %.0f voxels is more than lapnav reads (%.0f voxels in all)", static_cast<double>(n),
+                      static_cast<double>(max_voxels));
   if (voxel_count() == 0) return "the volume has no voxels";
-  if (static_cast<double>(size[0]) * static_cast<double>(size[1]) * static_cast<double>(size[2]) > static_cast<double>(max_voxels))
+  if (static_cast<double>(size[0]) * static_cast<double>(size[1]) * static_cast<double>(size[2]) >
+      static_cast<double>(max_voxels))
     return sentence("%.0f voxels are more than lapnav reads (%.0f)",
-                    static_cast<double>(size[0]) * static_cast<double>(size[1]) * static_cast<double>(size[2]), static_cast<double>(max_voxels));
+                    static_cast<double>(size[0]) * static_cast<double>(size[1]) * static_cast<double>(size[2]),
+                    static_cast<double>(max_voxels));
   for (int a = 0; a < 3; ++a)
     if (!(std::isfinite(spacing_mm[a]) && spacing_mm[a] > 0))
       return sentence("the spacing along index axis %.0f is %g mm; it must be positive", a, spacing_mm[a]);
@@ -77,7 +80,8 @@ std::optional<std::string> VolumeGeometry::invalid() const {
   if (!direction.allFinite()) return "the direction cosines are not finite";
   const double deviation = (direction.transpose() * direction - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff();
   if (deviation > 1e-4)
-    return sentence("the direction cosines are not orthonormal (off by %.2g): sheared volumes are not supported", deviation);
+    return sentence("the direction cosines are not orthonormal (off by %.2g): sheared volumes are not supported",
+                    deviation);
   return std::nullopt;
 }
 
@@ -90,8 +94,9 @@ Volume Volume::zeros(const VolumeGeometry& geometry, VoxelType type) {
 }
 
 const std::byte* Volume::checked(VoxelType asked) const {
-  LAPNAV_CHECK(asked == type && data.size() == geometry.voxel_count() * voxel_bytes(type),
-               std::string("a ").append(voxel_type_name(type)).append(" volume read as ").append(voxel_type_name(asked)));
+  LAPNAV_CHECK(
+      asked == type && data.size() == geometry.voxel_count() * voxel_bytes(type),
+      std::string("a ").append(voxel_type_name(type)).append(" volume read as ").append(voxel_type_name(asked)));
   return data.data();
 }
 

@@ -9,8 +9,7 @@ namespace lapnav::camera {
 
 core::Status convert_to_rgb(const Frame& f, std::span<std::uint8_t> rgb) {
   const auto w = static_cast<int>(f.width), h = static_cast<int>(f.height);
-  if (rgb.size() < static_cast<std::size_t>(w) * h * 3)
-    return core::invalid("RGB buffer too small for the frame");
+  if (rgb.size() < static_cast<std::size_t>(w) * h * 3) return core::invalid("RGB buffer too small for the frame");
   cv::Mat out(h, w, CV_8UC3, rgb.data());
   auto* src = const_cast<std::uint8_t*>(f.data.data());  // cv::Mat wants non-const; only read
   const auto step = static_cast<std::size_t>(f.bytesperline);
@@ -22,11 +21,13 @@ core::Status convert_to_rgb(const Frame& f, std::span<std::uint8_t> rgb) {
     case V4L2_PIX_FMT_BGR24: cv::cvtColor(cv::Mat(h, w, CV_8UC3, src, step), out, cv::COLOR_BGR2RGB); break;
     case V4L2_PIX_FMT_MJPEG: {
       const cv::Mat bgr = cv::imdecode(cv::Mat(1, static_cast<int>(f.data.size()), CV_8UC1, src), cv::IMREAD_COLOR);
-      if (bgr.empty()) return core::Error{core::ErrorKind::protocol, "MJPEG frame " + std::to_string(f.sequence) + " does not decode"};
+      if (bgr.empty())
+        return core::Error{core::ErrorKind::protocol, "MJPEG frame " + std::to_string(f.sequence) + " does not decode"};
       if (bgr.cols != w || bgr.rows != h)
         return core::Error{core::ErrorKind::protocol, "MJPEG frame " + std::to_string(f.sequence) + " decodes to " +
                                                           std::to_string(bgr.cols) + "x" + std::to_string(bgr.rows) +
-                                                          ", not the negotiated " + std::to_string(w) + "x" + std::to_string(h)};
+                                                          ", not the negotiated " + std::to_string(w) + "x" +
+                                                          std::to_string(h)};
       cv::cvtColor(bgr, out, cv::COLOR_BGR2RGB);
       break;
     }

@@ -26,7 +26,8 @@ core::Error V4l2Capture::failure(const char* call, std::error_code err) const {
   core::ErrorKind kind = core::ErrorKind::protocol;
   if (err == std::errc::no_such_device || err == std::errc::io_error || err == std::errc::no_such_device_or_address) {
     kind = core::ErrorKind::port_io;
-    m = path_ + ": the video device is gone (" + call + ": " + std::strerror(err.value()) + "): unplugged or powered off";
+    m = path_ + ": the video device is gone (" + call + ": " + std::strerror(err.value()) +
+        "): unplugged or powered off";
   }
   return {kind, std::move(m)};
 }
@@ -35,17 +36,18 @@ core::Result<DeviceInfo> V4l2Capture::open() {
   close();
   if (const auto r = dev_.open(path_.c_str())) {
     const bool absent = r == std::errc::no_such_file_or_directory, denied = r == std::errc::permission_denied;
-    const core::ErrorKind kind = absent                                     ? core::ErrorKind::port_not_found
-                                 : denied                                   ? core::ErrorKind::port_permission
+    const core::ErrorKind kind = absent                                    ? core::ErrorKind::port_not_found
+                                 : denied                                  ? core::ErrorKind::port_permission
                                  : r == std::errc::device_or_resource_busy ? core::ErrorKind::port_busy
-                                                                            : core::ErrorKind::port_io;
+                                                                           : core::ErrorKind::port_io;
     const char* hint = absent ? " (no such video device)" : denied ? " (add the user to the video group)" : "";
     return core::Error{kind, "cannot open " + path_ + ": " + std::strerror(r.value()) + hint};
   }
   v4l2_capability cap{};
   if (const auto r = dev_.ioctl(VIDIOC_QUERYCAP, &cap)) {
     dev_.close();
-    if (r == std::errc::inappropriate_io_control_operation) return core::Error{core::ErrorKind::unsupported, path_ + " is not a V4L2 device"};
+    if (r == std::errc::inappropriate_io_control_operation)
+      return core::Error{core::ErrorKind::unsupported, path_ + " is not a V4L2 device"};
     return failure("VIDIOC_QUERYCAP", r);
   }
   const std::uint32_t caps = (cap.capabilities & V4L2_CAP_DEVICE_CAPS) ? cap.device_caps : cap.capabilities;
@@ -55,8 +57,10 @@ core::Result<DeviceInfo> V4l2Capture::open() {
                        path_ + " (" + reinterpret_cast<const char*>(cap.card) +
                            ") is not a streaming capture device (it may be the metadata node of a camera)"};
   }
-  DeviceInfo info{reinterpret_cast<const char*>(cap.driver), reinterpret_cast<const char*>(cap.card),
-                  reinterpret_cast<const char*>(cap.bus_info), {}};
+  DeviceInfo info{reinterpret_cast<const char*>(cap.driver),
+                  reinterpret_cast<const char*>(cap.card),
+                  reinterpret_cast<const char*>(cap.bus_info),
+                  {}};
   for (v4l2_fmtdesc d{.index = 0, .type = kCapture}; !dev_.ioctl(VIDIOC_ENUM_FMT, &d);
        d = v4l2_fmtdesc{.index = d.index + 1, .type = kCapture}) {
     for (v4l2_frmsizeenum s{.index = 0, .pixel_format = d.pixelformat};
@@ -100,7 +104,8 @@ core::Result<Negotiated> V4l2Capture::configure(const CaptureRequest& req) {
   rb.type = kCapture;
   rb.memory = V4L2_MEMORY_MMAP;
   if (const auto r = dev_.ioctl(VIDIOC_REQBUFS, &rb)) return failure("VIDIOC_REQBUFS", r);
-  if (rb.count < 2) return core::Error{core::ErrorKind::unsupported, path_ + ": the device granted fewer than 2 buffers"};
+  if (rb.count < 2)
+    return core::Error{core::ErrorKind::unsupported, path_ + ": the device granted fewer than 2 buffers"};
   n.buffers = rb.count;
   maps_.assign(rb.count, {});
   for (std::uint32_t i = 0; i < rb.count; ++i) {
@@ -110,7 +115,8 @@ core::Result<Negotiated> V4l2Capture::configure(const CaptureRequest& req) {
     b.memory = V4L2_MEMORY_MMAP;
     if (const auto r = dev_.ioctl(VIDIOC_QUERYBUF, &b)) return failure("VIDIOC_QUERYBUF", r);
     maps_[i] = {dev_.mmap(b.length, b.m.offset), b.length};
-    if (!maps_[i].data) return core::Error{core::ErrorKind::port_io, path_ + ": cannot map buffer " + std::to_string(i)};
+    if (!maps_[i].data)
+      return core::Error{core::ErrorKind::port_io, path_ + ": cannot map buffer " + std::to_string(i)};
     if (const auto r = dev_.ioctl(VIDIOC_QBUF, &b)) return failure("VIDIOC_QBUF", r);
   }
   const int type = kCapture;
@@ -142,16 +148,18 @@ core::Result<Frame> V4l2Capture::next(int timeout_ms) {
   // A driver's word on which buffer and how many bytes is checked before the frame points
   // into memory: a bad index or an overlong bytesused would read outside the mappings.
   if (b.index >= maps_.size() || b.bytesused > maps_[b.index].length) {
-    const std::string what = b.index >= maps_.size()
-                                 ? "buffer " + std::to_string(b.index) + " of " + std::to_string(maps_.size())
-                                 : std::to_string(b.bytesused) + " bytes in a buffer of " + std::to_string(maps_[b.index].length);
+    const std::string what =
+        b.index >= maps_.size()
+            ? "buffer " + std::to_string(b.index) + " of " + std::to_string(maps_.size())
+            : std::to_string(b.bytesused) + " bytes in a buffer of " + std::to_string(maps_[b.index].length);
     if (b.index < maps_.size()) (void)dev_.ioctl(VIDIOC_QBUF, &b);  // give it back; the frame is lost
     ++counters_.dropped;
     return core::Error{core::ErrorKind::protocol, path_ + ": the device dequeued " + what};
   }
   Frame fr;
   fr.t_dequeued_ns = clock_.now_ns();
-  fr.t_capture_ns = static_cast<std::int64_t>(b.timestamp.tv_sec) * hal::kNsPerS + static_cast<std::int64_t>(b.timestamp.tv_usec) * 1000;
+  fr.t_capture_ns = static_cast<std::int64_t>(b.timestamp.tv_sec) * hal::kNsPerS +
+                    static_cast<std::int64_t>(b.timestamp.tv_usec) * 1000;
   if ((b.flags & V4L2_BUF_FLAG_TSTAMP_SRC_MASK) == V4L2_BUF_FLAG_TSTAMP_SRC_EOF)
     fr.t_capture_ns -= std::llround(1e9 / negotiated_.fps);  // stamped at the end: back to the start
   fr.sequence = b.sequence;

@@ -11,9 +11,7 @@ namespace {
 using core::Error;
 using core::ErrorKind;
 
-std::string hex4(unsigned v) {
-  return ndi::hex2((v >> 8) & 0xFF) + ndi::hex2(v & 0xFF);
-}
+std::string hex4(unsigned v) { return ndi::hex2((v >> 8) & 0xFF) + ndi::hex2(v & 0xFF); }
 
 std::string device_error_message(std::string_view name, std::string_view params, int code) {
   std::string m = std::string(name) + ":" + std::string(params) + " answered ERROR" +
@@ -123,8 +121,8 @@ core::Status AuroraTracker::initialise() {
       break;
     }
     if (r.value().binary) continue;
-    const auto checked = ndi::check_reply_line(
-        {reinterpret_cast<const char*>(r.value().bytes.data()), r.value().bytes.size()});
+    const auto checked =
+        ndi::check_reply_line({reinterpret_cast<const char*>(r.value().bytes.data()), r.value().bytes.size()});
     reset = checked.check == ndi::LineCheck::ok && ndi::classify(checked.payload).cls == ndi::ReplyClass::reset;
   }
   garbled = garbled || counters_.crc_errors > crc_before || framer_.pending() > 0;
@@ -285,7 +283,7 @@ std::size_t AuroraTracker::to_samples(std::int64_t t_ns, const core::ClockMappin
     s.device_flags = r.port_status;
     switch (r.state) {
       case ndi::HandleState::valid:
-        s.status = (r.port_status & ndi::kPortOutOfVolume)   ? core::ToolStatus::out_of_volume
+        s.status = (r.port_status & ndi::kPortOutOfVolume)    ? core::ToolStatus::out_of_volume
                    : (r.port_status & ndi::kPortPartiallyOut) ? core::ToolStatus::partial
                                                               : core::ToolStatus::ok;
         break;
@@ -317,7 +315,8 @@ core::Result<std::size_t> AuroraTracker::read(std::span<core::ToolSample> out) {
   // The reply's own time on the wire comes on top: a TX reply for three tools is ~250 bytes,
   // 260 ms at 9600 baud (generously, 100 bytes a handle).
   const std::size_t reply_bits = (32 + 100 * enabled_handles_.size()) * 10;
-  const auto wire_ms = static_cast<int>(reply_bits * 1000 / static_cast<std::size_t>(std::max(port_.settings().baud, 1)));
+  const auto wire_ms =
+      static_cast<int>(reply_bits * 1000 / static_cast<std::size_t>(std::max(port_.settings().baud, 1)));
   auto raw = read_reply(cfg_.tracking_timeout_ms + wire_ms);
   if (!raw) return raw.error();
   const std::int64_t t_ns = clock_.now_ns();
@@ -343,7 +342,7 @@ core::Result<std::size_t> AuroraTracker::read(std::span<core::ToolSample> out) {
   }
   if (pe != ndi::ParseError::ok) {
     ++(pe == ndi::ParseError::bad_body_crc || pe == ndi::ParseError::bad_header_crc ? counters_.crc_errors
-                                                                                     : counters_.malformed);
+                                                                                    : counters_.malformed);
     return Error{ErrorKind::protocol, std::string("tracking reply rejected: ") + std::string(ndi::to_string(pe))};
   }
   ++counters_.replies;

@@ -24,17 +24,21 @@ std::int16_t to_word(double value, double full_scale) {
 
 std::optional<RecordFormat> format_from_byte(std::uint8_t c) {
   switch (c) {
-    case 'V': case 'W': case 'X': case 'Y': case 'Z': case '\\': case ']':
-      return static_cast<RecordFormat>(c);
-    default:
-      return std::nullopt;
+    case 'V':
+    case 'W':
+    case 'X':
+    case 'Y':
+    case 'Z':
+    case '\\':
+    case ']': return static_cast<RecordFormat>(c);
+    default: return std::nullopt;
   }
 }
 
 std::optional<RecordFormat> format_from_name(std::string_view name) {
-  for (RecordFormat f : {RecordFormat::position, RecordFormat::angles, RecordFormat::matrix,
-                         RecordFormat::position_angles, RecordFormat::position_matrix,
-                         RecordFormat::quaternion, RecordFormat::position_quaternion})
+  for (RecordFormat f :
+       {RecordFormat::position, RecordFormat::angles, RecordFormat::matrix, RecordFormat::position_angles,
+        RecordFormat::position_matrix, RecordFormat::quaternion, RecordFormat::position_quaternion})
     if (to_string(f) == name) return f;
   return std::nullopt;
 }
@@ -66,8 +70,8 @@ std::size_t words_in(RecordFormat f) {
 }
 
 bool has_position(RecordFormat f) {
-  return f == RecordFormat::position || f == RecordFormat::position_angles ||
-         f == RecordFormat::position_matrix || f == RecordFormat::position_quaternion;
+  return f == RecordFormat::position || f == RecordFormat::position_angles || f == RecordFormat::position_matrix ||
+         f == RecordFormat::position_quaternion;
 }
 bool has_orientation(RecordFormat f) { return f != RecordFormat::position; }
 
@@ -92,9 +96,7 @@ void encode_word(std::int16_t w, bool first, std::uint8_t* out) {
   out[1] = static_cast<std::uint8_t>((u >> 9) & 0x7F);
 }
 
-
-RecordError decode_record(std::span<const std::uint8_t> b, const RecordLayout& layout, double fs,
-                          BirdRecord& out) {
+RecordError decode_record(std::span<const std::uint8_t> b, const RecordLayout& layout, double fs, BirdRecord& out) {
   if (b.size() != layout.bytes()) return RecordError::wrong_size;
   const std::size_t n = words_in(layout.format);
   if (!(b[0] & 0x80)) return RecordError::bad_phasing;
@@ -139,8 +141,7 @@ RecordError decode_record(std::span<const std::uint8_t> b, const RecordLayout& l
   return RecordError::ok;
 }
 
-std::array<std::uint8_t, kMaxRecordBytes> encode_record(const BirdRecord& rec, const RecordLayout& layout,
-                                                         double fs) {
+std::array<std::uint8_t, kMaxRecordBytes> encode_record(const BirdRecord& rec, const RecordLayout& layout, double fs) {
   std::array<std::int16_t, 12> w{};
   std::size_t k = 0;
   const RecordFormat f = layout.format;

@@ -48,7 +48,8 @@ core::Status BirdTracker::examine(int address, std::uint8_t parameter, std::span
                                            std::to_string(reply.size()) + " bytes in " +
                                            std::to_string(cfg_.command_timeout_ms) + " ms"};
     }
-    const auto r = port_.read(reply.subspan(got), std::chrono::milliseconds(std::max<std::int64_t>(1, left / hal::kNsPerMs)));
+    const auto r =
+        port_.read(reply.subspan(got), std::chrono::milliseconds(std::max<std::int64_t>(1, left / hal::kNsPerMs)));
     if (r.error) return port_io_error(port_, r.error);
     got += r.bytes;
   }
@@ -67,7 +68,8 @@ core::Status BirdTracker::open() {
   } else {
     spdlog::debug("minibird: {} has no RTS line; no hardware reset", port_.path());
   }
-  if (auto s = write({kPoint}); !s) return s;  // leave stream mode before anything else (docs/protocols.md §4.3 item 20)
+  if (auto s = write({kPoint}); !s)
+    return s;  // leave stream mode before anything else (docs/protocols.md §4.3 item 20)
   clock_.sleep_for_ns(20 * hal::kNsPerMs);
   std::array<std::uint8_t, 2> rev{};
   if (auto s = examine(1, kParamRevision, rev); !s) {
@@ -126,13 +128,15 @@ core::Result<std::size_t> BirdTracker::read(std::span<core::ToolSample> out) {
     // Never read more than `out` can hold: a partial record carries over, nothing is dropped.
     const std::size_t room = std::min(rx_.size(), (out.size() - n) * layout.bytes());
     if (room == 0) break;
-    const auto r = port_.read({rx_.data(), room}, std::chrono::milliseconds(std::max<std::int64_t>(1, left / hal::kNsPerMs)));
+    const auto r =
+        port_.read({rx_.data(), room}, std::chrono::milliseconds(std::max<std::int64_t>(1, left / hal::kNsPerMs)));
     if (r.error) return port_io_error(port_, r.error);
     const std::int64_t t_ns = clock_.now_ns();
     framer_.push({rx_.data(), r.bytes}, [&](std::span<const std::uint8_t> rec) {
       bird::BirdRecord br;
       const int address = layout.group ? rec.back() : 1;
-      if (bird::decode_record(rec, layout, full_scale_mm_[static_cast<std::size_t>(address)], br) != bird::RecordError::ok) {
+      if (bird::decode_record(rec, layout, full_scale_mm_[static_cast<std::size_t>(address)], br) !=
+          bird::RecordError::ok) {
         ++counters_.malformed;
         return;
       }
@@ -158,7 +162,8 @@ core::Result<std::size_t> BirdTracker::read(std::span<core::ToolSample> out) {
   if (timed_out) {
     ++counters_.timeouts;
     // A flock in point mode may answer for some birds only: what did arrive is kept.
-    if (n == 0) return Error{ErrorKind::timeout, "no complete record within " + std::to_string(cfg_.record_timeout_ms) + " ms"};
+    if (n == 0)
+      return Error{ErrorKind::timeout, "no complete record within " + std::to_string(cfg_.record_timeout_ms) + " ms"};
   }
   return n;
 }

@@ -59,8 +59,8 @@ std::size_t LinkSupervisor::poll(std::span<core::ToolSample> out) {
     lose_link(r.error());
   } else if (++failed_reads_ >= policy_.failed_reads_before_reconnect) {
     tracker_.counters().link_losses++;
-    lose_link(core::Error{r.error().kind, std::to_string(failed_reads_) + " failed reads in a row, last: " +
-                                              r.error().message});
+    lose_link(core::Error{r.error().kind,
+                          std::to_string(failed_reads_) + " failed reads in a row, last: " + r.error().message});
   }
   return 0;
 }

@@ -28,8 +28,7 @@ constexpr CrcTables kCrc = make_crc_tables();
 constexpr char kHexDigits[] = "0123456789ABCDEF";
 
 std::string hex4(unsigned v) {
-  return {kHexDigits[(v >> 12) & 15], kHexDigits[(v >> 8) & 15], kHexDigits[(v >> 4) & 15],
-          kHexDigits[v & 15]};
+  return {kHexDigits[(v >> 12) & 15], kHexDigits[(v >> 8) & 15], kHexDigits[(v >> 4) & 15], kHexDigits[v & 15]};
 }
 
 int hex_value(char c) {

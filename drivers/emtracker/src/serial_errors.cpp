@@ -10,8 +10,8 @@ core::Status open_serial_port(hal::SerialPort& port, const hal::SerialSettings& 
   const std::string& p = port.path();
   if (!hal::is_supported_baud(settings.baud))
     return core::invalid(std::to_string(settings.baud) +
-                           " baud is not a rate the trackers use (9600, 14400, 19200, 38400, 57600, 115200, "
-                           "230400, 921600, 1228739; birds also 2400, 4800)");
+                         " baud is not a rate the trackers use (9600, 14400, 19200, 38400, 57600, 115200, "
+                         "230400, 921600, 1228739; birds also 2400, 4800)");
   const std::error_code ec = port.open(settings);
   if (!ec) return {};
   switch (ec.value()) {
@@ -31,10 +31,9 @@ core::Status open_serial_port(hal::SerialPort& port, const hal::SerialSettings& 
       return core::Error{ErrorKind::port_busy,
                          p + " is busy: another program has it open (another lapnav, a terminal, ModemManager)"};
     case EINVAL:
-      return core::Error{ErrorKind::unsupported, "the serial driver of " + p + " refused " +
-                                                     std::to_string(settings.baud) + " baud"};
-    default:
-      return core::Error{ErrorKind::port_io, "cannot open " + p + ": " + ec.message()};
+      return core::Error{ErrorKind::unsupported,
+                         "the serial driver of " + p + " refused " + std::to_string(settings.baud) + " baud"};
+    default: return core::Error{ErrorKind::port_io, "cannot open " + p + ": " + ec.message()};
   }
 }
 

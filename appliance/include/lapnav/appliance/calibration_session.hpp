@@ -37,16 +37,17 @@ core::Result<std::vector<core::calib::TimedPose>> read_camera_poses(const std::s
 
 struct Session {
   std::string tool;
-  std::vector<core::calib::TimedPose> tracker;      // T_field_sensor
-  std::vector<core::calib::TimedPose> target;       // T_camera_target at each usable frame's capture time
-  std::vector<core::calib::TargetView> features;    // the detections each target pose was found from (session folders only)
-  core::CameraModel lens;                           // the camera file's (session folders only)
+  std::vector<core::calib::TimedPose> tracker;  // T_field_sensor
+  std::vector<core::calib::TimedPose> target;   // T_camera_target at each usable frame's capture time
+  std::vector<core::calib::TargetView>
+      features;            // the detections each target pose was found from (session folders only)
+  core::CameraModel lens;  // the camera file's (session folders only)
 };
 
 // Frames without the whole pattern, or whose pose reprojects worse than 2 px, are skipped and
 // said so on stdout.
-core::Result<Session> read_session(const std::string& dir, const core::calib::Pattern& pattern, const std::string& intrinsics,
-                                   const std::string& tool);
+core::Result<Session> read_session(const std::string& dir, const core::calib::Pattern& pattern,
+                                   const std::string& intrinsics, const std::string& tool);
 
 // Stations: each usable frame with the sensor's pose at (capture time + offset), interpolated
 // between tracker samples no more than 100 ms apart; as camera poses, and (from a session

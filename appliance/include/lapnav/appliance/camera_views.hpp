@@ -15,7 +15,8 @@ struct CollectedViews {
   std::uint32_t width = 0, height = 0;
 };
 
-core::Result<CollectedViews> views_from_images(const std::string& dir, const core::calib::Pattern& pattern, double max_blur);
+core::Result<CollectedViews> views_from_images(const std::string& dir, const core::calib::Pattern& pattern,
+                                               double max_blur);
 
 struct LiveOptions {
   std::string device, format = "YUYV", size = "720x576";

@@ -20,7 +20,7 @@ struct DeviceUri {
   std::string path;          // path kind: the device node
   std::string sim_protocol;  // simulated kind: aurora or minibird
   std::optional<int> baud;
-  int tools = 0;             // simulated: 0 = the emulator's default
+  int tools = 0;  // simulated: 0 = the emulator's default
   std::uint64_t seed = 1;
   std::string faults;
 };

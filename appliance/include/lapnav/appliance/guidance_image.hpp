@@ -14,8 +14,8 @@
 namespace lapnav::appliance {
 
 // `rgb` is the frame (8-bit, 3 channels, RGB order); drawn on in place.
-void draw_guidance(cv::Mat& rgb, const std::optional<core::calib::Detection>& detection, const core::calib::GuideStep& step,
-                   const core::calib::ViewGuide& guide);
+void draw_guidance(cv::Mat& rgb, const std::optional<core::calib::Detection>& detection,
+                   const core::calib::GuideStep& step, const core::calib::ViewGuide& guide);
 
 // Writes the picture to `path` through a temporary file and a rename, so a viewer never reads
 // half a file.

@@ -10,10 +10,10 @@
 #include <thread>
 #include <vector>
 
+#include "lapnav/appliance/scene_config.hpp"
 #include "lapnav/core/pipeline/controls.hpp"
 #include "lapnav/hal/or_controls.hpp"
 #include "lapnav/hal/realtime.hpp"
-#include "lapnav/appliance/scene_config.hpp"
 
 namespace lapnav::appliance {
 
@@ -31,8 +31,8 @@ class ControlsThread {
  public:
   // Opens the scene's devices (one sentence when one cannot be) and starts the thread; t0_ns is
   // when a simulated device's script begins.
-  static core::Result<std::unique_ptr<ControlsThread>> start(const SceneConfig& scene, std::int64_t t0_ns, ControlsShared& shared,
-                                                              hal::RealtimeReport& report);
+  static core::Result<std::unique_ptr<ControlsThread>> start(const SceneConfig& scene, std::int64_t t0_ns,
+                                                             ControlsShared& shared, hal::RealtimeReport& report);
   ~ControlsThread();  // stops and joins
   // The LED changes lit, after the thread has stopped (the run's end).
   const std::vector<LightChange>& light_changes() const { return changes_; }

@@ -12,6 +12,9 @@
 #include <semaphore>
 #include <string>
 
+#include "lapnav/appliance/filter_config.hpp"
+#include "lapnav/appliance/run_result.hpp"
+#include "lapnav/appliance/scene_assets.hpp"
 #include "lapnav/camera/capture_supervisor.hpp"
 #include "lapnav/core/pipeline/latest_slot.hpp"
 #include "lapnav/core/pipeline/overlay_gate.hpp"
@@ -19,9 +22,6 @@
 #include "lapnav/emtracker/link_supervisor.hpp"
 #include "lapnav/emtracker/poll_schedule.hpp"
 #include "lapnav/hal/realtime.hpp"
-#include "lapnav/appliance/filter_config.hpp"
-#include "lapnav/appliance/run_result.hpp"
-#include "lapnav/appliance/scene_assets.hpp"
 
 namespace lapnav::appliance {
 
@@ -38,7 +38,8 @@ inline hal::ThreadSpec as_configured(hal::ThreadSpec spec, const SceneConfig& sc
 
 // One tool's tracking state, shared by the tracker thread (writes) and the render thread (reads).
 struct TrackedTool {
-  explicit TrackedTool(const core::PoseFilterConfig& c) : history(256, c.horizon_ns, c.smoothing_steps) {}  // 6 s at 40 Hz
+  explicit TrackedTool(const core::PoseFilterConfig& c)
+      : history(256, c.horizon_ns, c.smoothing_steps) {}  // 6 s at 40 Hz
   core::PoseHistory history;
   std::optional<std::int64_t> newest_t_ns;
   std::optional<double> newest_rms_mm;
@@ -119,11 +120,13 @@ struct VideoInput {
 // frame's exposure time logged for scoring), or what make_video_source opens.
 core::Result<VideoInput> open_video(const SceneConfig& scene, const SceneAssets& assets, ExposureLog& exposures);
 
-void tracker_loop(emtracker::LinkSupervisor& link, emtracker::PollSchedule schedule, const SceneConfig& scene, const FilterSettings& filters,
-                  SharedTracking& shared, StageHistograms& stages, core::PoseFilterCounters& filter_counters, hal::RealtimeReport& report,
+void tracker_loop(emtracker::LinkSupervisor& link, emtracker::PollSchedule schedule, const SceneConfig& scene,
+                  const FilterSettings& filters, SharedTracking& shared, StageHistograms& stages,
+                  core::PoseFilterCounters& filter_counters, hal::RealtimeReport& report,
                   const std::atomic<bool>& stop);
 
-void camera_loop(camera::CaptureSupervisor& capture, core::LatestSlot<VideoFrame>& slot, std::counting_semaphore<>& ready,
-                 const SceneConfig& scene, hal::RealtimeReport& report, const std::atomic<bool>& stop);
+void camera_loop(camera::CaptureSupervisor& capture, core::LatestSlot<VideoFrame>& slot,
+                 std::counting_semaphore<>& ready, const SceneConfig& scene, hal::RealtimeReport& report,
+                 const std::atomic<bool>& stop);
 
 }  // namespace lapnav::appliance

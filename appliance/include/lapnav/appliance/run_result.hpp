@@ -24,25 +24,25 @@ namespace lapnav::appliance {
 struct RunOptions {
   std::optional<long> frames;
   std::optional<double> duration_s;
-  bool window = false;      // present in an X11 window, else headless
-  int snapshot_every = 0;   // 0: none
-  std::string out_dir;      // the frame log (frames.csv), snapshots and captured frames; empty: none
+  bool window = false;                 // present in an X11 window, else headless
+  int snapshot_every = 0;              // 0: none
+  std::string out_dir;                 // the frame log (frames.csv), snapshots and captured frames; empty: none
   bool (*stop_requested)() = nullptr;  // polled once a frame: true ends the run (a signal)
   hal::RealtimeReport realtime;        // what was set up before the run (the heap), for its report
 };
 
 // The stages of the loop (docs/architecture.md "The real-time loop"), each stamped (milliseconds in the report).
 struct StageHistograms {
-  core::LatencyHistogram byte_to_sample;    // the reply's last byte -> the sample decoded
-  core::LatencyHistogram sample_to_filter;  // decoded -> filtered and in the history
-  core::LatencyHistogram capture_to_render; // the frame's capture time -> its render starts
-  core::LatencyHistogram render;            // compose, to the GPU's finish
-  core::LatencyHistogram swap;              // present (window) or nothing (headless)
-  core::LatencyHistogram latency;           // a tracker reply's last byte -> the first frame composed with it
-  core::LatencyHistogram render_period;     // between render starts
-  core::LatencyHistogram jitter;            // |render period - the video's frame period|
-  core::LatencyHistogram tracker_period;    // between the camera sensor's samples (device time)
-  core::LatencyHistogram reply_period;      // between the arrivals of its new samples: what `latency` waits on
+  core::LatencyHistogram byte_to_sample;     // the reply's last byte -> the sample decoded
+  core::LatencyHistogram sample_to_filter;   // decoded -> filtered and in the history
+  core::LatencyHistogram capture_to_render;  // the frame's capture time -> its render starts
+  core::LatencyHistogram render;             // compose, to the GPU's finish
+  core::LatencyHistogram swap;               // present (window) or nothing (headless)
+  core::LatencyHistogram latency;            // a tracker reply's last byte -> the first frame composed with it
+  core::LatencyHistogram render_period;      // between render starts
+  core::LatencyHistogram jitter;             // |render period - the video's frame period|
+  core::LatencyHistogram tracker_period;     // between the camera sensor's samples (device time)
+  core::LatencyHistogram reply_period;       // between the arrivals of its new samples: what `latency` waits on
 };
 
 // A pose taken at the surgeon's press (controls: capture_pose): the camera sensor's pose at the
@@ -55,10 +55,10 @@ struct CapturedPose {
 };
 
 struct RunResult {
-  std::uint64_t frames = 0;  // screens shown
+  std::uint64_t frames = 0;                                          // screens shown
   std::array<std::uint64_t, core::kHideReasons> frames_by_reason{};  // [none]: the overlay drawn
-  std::uint64_t frame_log_lost = 0;  // rows the frame log had no room for
-  std::string frame_log_error;       // writing frames.csv failed: what and where
+  std::uint64_t frame_log_lost = 0;                                  // rows the frame log had no room for
+  std::string frame_log_error;                                       // writing frames.csv failed: what and where
   StageHistograms stages;
   // Simulated runs: the error of every target in view in every shown frame, and each frame's
   // mean of its parts (sim/overlay_truth.hpp).

@@ -8,13 +8,13 @@
 #include <string>
 #include <vector>
 
+#include "lapnav/appliance/scene_config.hpp"
 #include "lapnav/core/camera/camera_model.hpp"
 #include "lapnav/core/geometry/pose.hpp"
 #include "lapnav/core/volume/labels.hpp"
 #include "lapnav/render/label_layer.hpp"
 #include "lapnav/sim/liver_phantom.hpp"
 #include "lapnav/sim/world.hpp"
-#include "lapnav/appliance/scene_config.hpp"
 
 namespace lapnav::appliance {
 

@@ -38,15 +38,15 @@ struct SceneWorld {
 // (hex vendor and product id) for the foot switch, a GPIO chip's name ("gpiochip0") for GPIO.
 struct FootSwitchConfig {
   std::string device;
-  std::string script;  // sim only
+  std::string script;                        // sim only
   std::vector<core::ControlBinding> pedals;  // the report's first byte's bits
 };
 struct GpioConfig {
   std::string device;
-  std::string script;                    // sim only; bit k is buttons[k]'s line
+  std::string script;  // sim only; bit k is buttons[k]'s line
   std::vector<unsigned> button_lines;
   std::vector<core::ControlBinding> buttons;  // bit k: button_lines[k]
-  std::vector<unsigned> led_lines;       // in the order ok, warning, fault (absent: none)
+  std::vector<unsigned> led_lines;            // in the order ok, warning, fault (absent: none)
   std::vector<core::StatusLight> leds;
 };
 struct ControlsConfig {
@@ -62,8 +62,8 @@ struct SceneConfig {
   std::string tracker_device;
   std::string tracker_config;  // a device file, or empty
   std::string camera_sensor = "0A";
-  std::string instrument;      // empty: none
-  std::string filter_config;   // empty: the filter's defaults
+  std::string instrument;           // empty: none
+  std::string filter_config;        // empty: the filter's defaults
   std::int64_t time_offset_ns = 0;  // temporal calibration: the pose is taken at capture time + this
   // video
   std::string video_device;

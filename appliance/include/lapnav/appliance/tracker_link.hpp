@@ -5,10 +5,10 @@
 #include <optional>
 #include <string>
 
+#include "lapnav/appliance/simulated_tracker.hpp"
 #include "lapnav/emtracker/poll_schedule.hpp"
 #include "lapnav/emtracker/tracker.hpp"
 #include "lapnav/hal/posix_serial_port.hpp"
-#include "lapnav/appliance/simulated_tracker.hpp"
 
 namespace lapnav::appliance {
 
@@ -16,9 +16,9 @@ struct TrackerLinkOptions {
   std::string tracker;  // aurora or minibird; empty: the sim: protocol, else aurora
   std::string port;     // a path, auto, serial:, pty: or sim: (device_uri.hpp)
   std::optional<int> baud;
-  std::string config;   // a device file (config/trackers/*.yaml), or empty
+  std::string config;  // a device file (config/trackers/*.yaml), or empty
   std::optional<int> birds;
-  ToolMotion motion;    // a simulated world's motion for a sim: tracker
+  ToolMotion motion;  // a simulated world's motion for a sim: tracker
   std::optional<sim::JitterModel> jitter;
 };
 

@@ -15,7 +15,8 @@
 namespace lapnav::appliance {
 
 inline constexpr const char* kVideoDeviceHelp =
-    "/dev/videoN, libcamera[:ID], sim:pattern, or a simulated target sim:chessboard|circles|charuco[?hold_ms=N&move_ms=N&seed=N]";
+    "/dev/videoN, libcamera[:ID], sim:pattern, or a simulated target "
+    "sim:chessboard|circles|charuco[?hold_ms=N&move_ms=N&seed=N]";
 
 struct VideoSource {
   std::unique_ptr<hal::VideoDevice> device;  // V4L2 only

@@ -35,12 +35,13 @@ core::Status read(const std::string& path, const YAML::Node& s, const std::strin
 }
 
 // A number within [lo, hi]; outside it, or not a number, refused with `expected`.
-core::Status read_in_range(const std::string& path, const YAML::Node& s, const std::string& sec, const char* key, double& out,
-                           double lo, double hi, const char* expected);
+core::Status read_in_range(const std::string& path, const YAML::Node& s, const std::string& sec, const char* key,
+                           double& out, double lo, double hi, const char* expected);
 
 // A pose in the pose form of docs/formats.md {translation_mm: [x, y, z], rotation_wxyz: [w, x, y, z]}; the
 // quaternion must be unit within 1e-6 (then renormalised) and every number finite.
-core::Status read_pose(const std::string& path, const YAML::Node& s, const std::string& sec, const char* key, core::Pose& out);
+core::Status read_pose(const std::string& path, const YAML::Node& s, const std::string& sec, const char* key,
+                       core::Pose& out);
 
 core::Status read_ms(const std::string& path, const YAML::Node& s, const char* sec, const char* key, int& out);
 

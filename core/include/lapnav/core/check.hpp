@@ -6,8 +6,8 @@
 // gets a core::Error naming what was wrong.
 #include <string_view>
 
-#define LAPNAV_CHECK(condition, message)                                                 \
-  do {                                                                                   \
+#define LAPNAV_CHECK(condition, message)                                                       \
+  do {                                                                                         \
     if (!(condition)) ::lapnav::core::check_failed(#condition, (message), __FILE__, __LINE__); \
   } while (false)
 

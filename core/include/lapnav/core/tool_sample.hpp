@@ -23,18 +23,18 @@ std::string_view to_string(ToolStatus s);
 std::optional<ToolStatus> tool_status_from_string(std::string_view name);
 
 struct ToolSample {
-  std::int64_t t_sample_ns = 0;      // host CLOCK_MONOTONIC when the device measured (clock model)
-  std::int64_t t_receive_ns = 0;     // host CLOCK_MONOTONIC when the reply was complete
-  bool clock_suspect = false;        // t_receive disagreed with the device clock model (counted)
-  std::uint32_t device_frame = 0;    // Aurora frame number; for birds, the driver's record count
-  std::array<char, 12> tool{};       // NUL-terminated name: NDI port handle "0A", bird "bird1"
+  std::int64_t t_sample_ns = 0;    // host CLOCK_MONOTONIC when the device measured (clock model)
+  std::int64_t t_receive_ns = 0;   // host CLOCK_MONOTONIC when the reply was complete
+  bool clock_suspect = false;      // t_receive disagreed with the device clock model (counted)
+  std::uint32_t device_frame = 0;  // Aurora frame number; for birds, the driver's record count
+  std::array<char, 12> tool{};     // NUL-terminated name: NDI port handle "0A", bird "bird1"
   ToolStatus status = ToolStatus::missing;
-  std::uint32_t device_flags = 0;    // raw port status (NDI) or button byte (bird)
+  std::uint32_t device_flags = 0;  // raw port status (NDI) or button byte (bird)
   bool has_position = false;
   bool has_orientation = false;
-  Eigen::Vector3d position_mm = Eigen::Vector3d::Zero();  // T_field_sensor translation
+  Eigen::Vector3d position_mm = Eigen::Vector3d::Zero();            // T_field_sensor translation
   Eigen::Quaterniond orientation = Eigen::Quaterniond::Identity();  // T_field_sensor, unit
-  std::optional<double> quality;     // NDI RMS error (mm); absent where the device has none
+  std::optional<double> quality;  // NDI RMS error (mm); absent where the device has none
 
   std::string_view tool_name() const { return {tool.data()}; }
   void set_tool_name(std::string_view name);

@@ -5,10 +5,10 @@
 #include <libcamera/property_ids.h>
 
 #include <cerrno>
-#include <cstdlib>
-#include <iostream>
 #include <chrono>
+#include <cstdlib>
 #include <cstring>
+#include <iostream>
 
 namespace lapnav::camera {
 namespace {
@@ -24,7 +24,8 @@ std::optional<std::pair<std::int64_t, std::int64_t>> duration_limits(const libca
 }
 
 DeviceInfo device_info(libcamera::Camera& camera) {
-  DeviceInfo info{"libcamera", camera.properties().get(libcamera::properties::Model).value_or(camera.id()), camera.id(), {}};
+  DeviceInfo info{
+      "libcamera", camera.properties().get(libcamera::properties::Model).value_or(camera.id()), camera.id(), {}};
   std::vector<double> fps;
   if (const auto limits = duration_limits(camera); limits && limits->first > 0 && limits->second > 0)
     fps = {1e6 / static_cast<double>(limits->second), 1e6 / static_cast<double>(limits->first)};
@@ -61,7 +62,8 @@ core::Result<libcamera::CameraManager*> libcamera_manager() {
       libcamera::logSetStream(&std::cerr);
     }
     if (r < 0)
-      return core::Error{core::ErrorKind::port_io, std::string("libcamera: the camera manager did not start: ") + std::strerror(-r)};
+      return core::Error{core::ErrorKind::port_io,
+                         std::string("libcamera: the camera manager did not start: ") + std::strerror(-r)};
     return &manager;
   }();
   return started;
@@ -120,12 +122,15 @@ core::Result<Negotiated> LibcameraCapture::configure(const CaptureRequest& reque
   }
   n.value().buffers = static_cast<std::uint32_t>(buffers.size());
   libcamera::ControlList controls(camera_->controls());
-  if (limits) controls.set(libcamera::controls::FrameDurationLimits, libcamera::Span<const std::int64_t, 2>({duration, duration}));
+  if (limits)
+    controls.set(libcamera::controls::FrameDurationLimits,
+                 libcamera::Span<const std::int64_t, 2>({duration, duration}));
   if (const int r = camera_->start(&controls); r < 0)
     return core::Error{core::ErrorKind::port_io, name_ + ": starting the camera failed: " + std::strerror(-r)};
   started_ = true;
   for (auto& r : requests_)
-    if (camera_->queueRequest(r.get()) < 0) return core::Error{core::ErrorKind::port_io, name_ + ": cannot queue a request"};
+    if (camera_->queueRequest(r.get()) < 0)
+      return core::Error{core::ErrorKind::port_io, name_ + ": cannot queue a request"};
   gaps_.restart();
   negotiated_ = n.value();
   return n;
@@ -136,8 +141,10 @@ core::Result<Frame> LibcameraCapture::next(int timeout_ms) {
   libcamera::Request* request = nullptr;
   {
     std::unique_lock lock(mutex_);
-    completed_cv_.wait_for(lock, std::chrono::milliseconds(timeout_ms), [&] { return !completed_.empty() || disconnected_; });
-    if (disconnected_) return core::Error{core::ErrorKind::port_io, name_ + ": the camera is gone: unplugged or powered off"};
+    completed_cv_.wait_for(lock, std::chrono::milliseconds(timeout_ms),
+                           [&] { return !completed_.empty() || disconnected_; });
+    if (disconnected_)
+      return core::Error{core::ErrorKind::port_io, name_ + ": the camera is gone: unplugged or powered off"};
     if (completed_.empty()) {
       ++counters_.timeouts;
       return core::Error{core::ErrorKind::timeout, name_ + ": no frame within " + std::to_string(timeout_ms) + " ms"};
@@ -152,7 +159,9 @@ core::Result<Frame> LibcameraCapture::next(int timeout_ms) {
     (void)release(Frame{.buffer = index});
     return core::Error{core::ErrorKind::protocol, name_ + ": the camera failed frame " + std::to_string(meta.sequence)};
   }
-  Completion c{.buffer_index = index, .sequence = meta.sequence, .buffer_timestamp_ns = meta.timestamp,
+  Completion c{.buffer_index = index,
+               .sequence = meta.sequence,
+               .buffer_timestamp_ns = meta.timestamp,
                .sensor_timestamp_ns = request->metadata().get(libcamera::controls::SensorTimestamp),
                .t_dequeued_ns = clock_.now_ns()};
   for (const auto& plane : meta.planes()) c.bytes_used += plane.bytesused;
@@ -217,7 +226,8 @@ core::Result<std::vector<std::pair<std::string, DeviceInfo>>> list_libcamera_cam
   auto manager = libcamera_manager();
   if (!manager) return manager.error();
   std::vector<std::pair<std::string, DeviceInfo>> out;
-  for (const auto& camera : manager.value()->cameras()) out.emplace_back("libcamera:" + camera->id(), device_info(*camera));
+  for (const auto& camera : manager.value()->cameras())
+    out.emplace_back("libcamera:" + camera->id(), device_info(*camera));
   return out;
 }
 

@@ -3,12 +3,12 @@
 #include <sys/mman.h>
 #include <sys/stat.h>
 
+#include <libcamera/formats.h>
 #include <algorithm>
 #include <array>
 #include <cerrno>
 #include <cmath>
 #include <cstring>
-#include <libcamera/formats.h>
 
 namespace lapnav::camera {
 namespace {
@@ -29,7 +29,8 @@ constexpr std::array<FormatPair, 6> kFormats{{
 }};
 
 bool same_file(int a, int b) {
-  struct stat sa {}, sb {};
+  struct stat sa {
+  }, sb{};
   return fstat(a, &sa) == 0 && fstat(b, &sb) == 0 && sa.st_dev == sb.st_dev && sa.st_ino == sb.st_ino;
 }
 
@@ -57,8 +58,7 @@ core::Status apply_request(const CaptureRequest& r, libcamera::StreamConfigurati
   if (!format)
     return core::Error{core::ErrorKind::unsupported, "libcamera: lapnav does not capture " + fourcc_name(r.fourcc) +
                                                          " (YUYV, UYVY, NV12, RGB3, BGR3 or MJPG)"};
-  if (!(r.fps > 0) || !std::isfinite(r.fps))
-    return core::invalid("libcamera: the frame rate must be positive");
+  if (!(r.fps > 0) || !std::isfinite(r.fps)) return core::invalid("libcamera: the frame rate must be positive");
   stream.pixelFormat = *format;
   stream.size = {r.width, r.height};
   stream.bufferCount = r.buffers;
@@ -68,13 +68,15 @@ core::Status apply_request(const CaptureRequest& r, libcamera::StreamConfigurati
 core::Result<Negotiated> negotiated_from(const CaptureRequest& r, const libcamera::StreamConfiguration& stream,
                                          libcamera::CameraConfiguration::Status status, std::int64_t duration_us) {
   if (status == libcamera::CameraConfiguration::Invalid)
-    return core::Error{core::ErrorKind::unsupported, "libcamera: the camera cannot deliver " + fourcc_name(r.fourcc) + " " +
-                                                         std::to_string(r.width) + "x" + std::to_string(r.height)};
+    return core::Error{core::ErrorKind::unsupported, "libcamera: the camera cannot deliver " + fourcc_name(r.fourcc) +
+                                                         " " + std::to_string(r.width) + "x" +
+                                                         std::to_string(r.height)};
   const auto fourcc = v4l2_code(stream.pixelFormat);
   if (!fourcc)
-    return core::Error{core::ErrorKind::unsupported,
-                       "libcamera: the camera offers " + stream.pixelFormat.toString() + " instead, which lapnav does not read"};
-  if (duration_us <= 0) return core::Error{core::ErrorKind::protocol, "libcamera: the camera reports no frame duration"};
+    return core::Error{core::ErrorKind::unsupported, "libcamera: the camera offers " + stream.pixelFormat.toString() +
+                                                         " instead, which lapnav does not read"};
+  if (duration_us <= 0)
+    return core::Error{core::ErrorKind::protocol, "libcamera: the camera reports no frame duration"};
   Negotiated n;
   n.fourcc = *fourcc;
   n.width = stream.size.width;
@@ -102,7 +104,8 @@ core::Result<MappedFrameBuffer> MappedFrameBuffer::map(const libcamera::FrameBuf
   }
   void* base = ::mmap(nullptr, end, PROT_READ, MAP_SHARED, planes[0].fd.get(), 0);
   if (base == MAP_FAILED)
-    return core::Error{core::ErrorKind::port_io, std::string("libcamera: cannot map a frame buffer: ") + std::strerror(errno)};
+    return core::Error{core::ErrorKind::port_io,
+                       std::string("libcamera: cannot map a frame buffer: ") + std::strerror(errno)};
   MappedFrameBuffer m;
   m.base_ = base;
   m.length_ = end;

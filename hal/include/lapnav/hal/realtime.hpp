@@ -18,7 +18,7 @@
 namespace lapnav::hal {
 
 struct ThreadSpec {
-  const char* name;  // at most 15 characters (pthread_setname_np)
+  const char* name;   // at most 15 characters (pthread_setname_np)
   int fifo_priority;  // 1..99; 0: the normal scheduler
   int cpu;            // -1: any
 };

@@ -31,8 +31,7 @@ struct UsbSerialCandidate {
 // The tty nodes under one USB device's interfaces in a sysfs tree (root is normally "/sys";
 // tests pass a fabricated tree). Handles both usb-serial (…:1.0/ttyUSB0) and cdc-acm
 // (…:1.0/tty/ttyACM0) layouts.
-std::vector<std::string> tty_nodes_for_usb_device(const std::filesystem::path& sysfs_root,
-                                                  const std::string& usb_path);
+std::vector<std::string> tty_nodes_for_usb_device(const std::filesystem::path& sysfs_root, const std::string& usb_path);
 
 // Enumerates the bus with libusb. An error only when libusb itself cannot start.
 std::error_code discover_tracker_ports(std::vector<UsbSerialCandidate>& out,

@@ -27,8 +27,7 @@ class PoseStreamWriter {
   PoseStreamFormat format_;
 };
 
-inline constexpr std::string_view kPoseStreamCsvHeader =
-    "t_ns,tool,status,x_mm,y_mm,z_mm,qw,qx,qy,qz,quality,frame";
+inline constexpr std::string_view kPoseStreamCsvHeader = "t_ns,tool,status,x_mm,y_mm,z_mm,qw,qx,qy,qz,quality,frame";
 
 // Reading it back (`lapnav filter`, the calibrations): the stream opened with its header
 // checked, then one row per call of CsvReader::next. A row with a pose status must carry a

@@ -14,9 +14,9 @@ namespace lapnav::io {
 
 struct CaptureExchange {
   int number = 0;
-  std::vector<std::uint8_t> command;                  // empty for a spontaneous reply
-  std::vector<std::vector<std::uint8_t>> receives;    // chunks, in order
-  std::vector<std::uint8_t> reply() const;            // chunks joined
+  std::vector<std::uint8_t> command;                // empty for a spontaneous reply
+  std::vector<std::vector<std::uint8_t>> receives;  // chunks, in order
+  std::vector<std::uint8_t> reply() const;          // chunks joined
 };
 
 struct SerialCapture {

@@ -27,6 +27,7 @@ constexpr double overlay_near_mm = 1, overlay_far_mm = 10000;
 Eigen::Matrix4d gl_projection(const core::CameraModel& camera, double near_mm, double far_mm);
 
 // P T_camera_ct: the matrix a shader takes a CT point (LPS mm) through.
-Eigen::Matrix4d gl_ct_to_clip(const core::CameraModel& camera, const core::Pose& T_camera_ct, double near_mm, double far_mm);
+Eigen::Matrix4d gl_ct_to_clip(const core::CameraModel& camera, const core::Pose& T_camera_ct, double near_mm,
+                              double far_mm);
 
 }  // namespace lapnav::render

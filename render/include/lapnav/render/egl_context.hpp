@@ -23,7 +23,8 @@ class EglContext {
   // Creates the context and makes it current on this thread; the reason when it cannot.
   static core::Result<std::unique_ptr<EglContext>> create_headless();
   // A width x height window titled `title` on $DISPLAY.
-  static core::Result<std::unique_ptr<EglContext>> create_x11_window(std::uint32_t width, std::uint32_t height, const std::string& title);
+  static core::Result<std::unique_ptr<EglContext>> create_x11_window(std::uint32_t width, std::uint32_t height,
+                                                                     const std::string& title);
   ~EglContext();
   EglContext(const EglContext&) = delete;
   EglContext& operator=(const EglContext&) = delete;
@@ -59,11 +60,15 @@ class EglContext {
 class CurrentContextRestorer {
  public:
   CurrentContextRestorer()
-      : display_(eglGetCurrentDisplay()), context_(eglGetCurrentContext()), draw_(eglGetCurrentSurface(EGL_DRAW)),
+      : display_(eglGetCurrentDisplay()),
+        context_(eglGetCurrentContext()),
+        draw_(eglGetCurrentSurface(EGL_DRAW)),
         read_(eglGetCurrentSurface(EGL_READ)) {}
   ~CurrentContextRestorer() {
-    if (context_ != EGL_NO_CONTEXT) eglMakeCurrent(display_, draw_, read_, context_);
-    else if (eglGetCurrentContext() != EGL_NO_CONTEXT) eglMakeCurrent(eglGetCurrentDisplay(), EGL_NO_SURFACE, EGL_NO_SURFACE, EGL_NO_CONTEXT);
+    if (context_ != EGL_NO_CONTEXT)
+      eglMakeCurrent(display_, draw_, read_, context_);
+    else if (eglGetCurrentContext() != EGL_NO_CONTEXT)
+      eglMakeCurrent(eglGetCurrentDisplay(), EGL_NO_SURFACE, EGL_NO_SURFACE, EGL_NO_CONTEXT);
   }
   CurrentContextRestorer(const CurrentContextRestorer&) = delete;
   CurrentContextRestorer& operator=(const CurrentContextRestorer&) = delete;

@@ -35,8 +35,8 @@ BlockCounts block_counts(const core::VolumeGeometry& g, const BlockVoxels& block
 // and the greatest value of the block's voxels and their one-voxel apron (all that trilinear
 // interpolation inside the block reads, and so every value it can give), 0 where every sample in
 // the block is clear. `values` are g's voxels.
-std::vector<std::uint8_t> block_occupancy(const std::vector<float>& values, const core::VolumeGeometry& g, const TransferFunction& tf,
-                                          const BlockVoxels& block);
+std::vector<std::uint8_t> block_occupancy(const std::vector<float>& values, const core::VolumeGeometry& g,
+                                          const TransferFunction& tf, const BlockVoxels& block);
 
 // The direction's octant: bit 0 set where it goes towards increasing i, bit 1 j, bit 2 k.
 // Per block b and octant: the largest n, up to `cap`, for which the blocks b + m, 0 <= |m_a| < n
@@ -51,6 +51,7 @@ struct OctantDistances {
     return texels[4 * (2 * i + (octant & 1) + 2 * size[0] * (j + size[1] * k)) + (octant >> 1)];
   }
 };
-OctantDistances octant_distances(const std::vector<std::uint8_t>& occupied, const BlockCounts& size, std::uint8_t cap = 255);
+OctantDistances octant_distances(const std::vector<std::uint8_t>& occupied, const BlockCounts& size,
+                                 std::uint8_t cap = 255);
 
 }  // namespace lapnav::render

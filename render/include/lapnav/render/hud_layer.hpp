@@ -67,13 +67,15 @@ class HudLayer {
   void draw_text(const std::string& text, double x, double baseline_y, const Eigen::Vector4f& colour) const;
   // Flat shapes in pixels from the top left corner, pixel (x, y) covering [x, x + 1) x [y, y + 1)
   // (the tools' axes and tips): a line `width` pixels wide with square ends, a disc.
-  void draw_line(const Eigen::Vector2d& from, const Eigen::Vector2d& to, double width, const Eigen::Vector4f& colour) const;
+  void draw_line(const Eigen::Vector2d& from, const Eigen::Vector2d& to, double width,
+                 const Eigen::Vector4f& colour) const;
   void draw_disc(const Eigen::Vector2d& centre, double radius, const Eigen::Vector4f& colour) const;
   TextBox measure(const std::string& text) const;  // the pen starting at (0, 0)
   // The text in lines no wider than `width` pixels, broken between words (a word wider than
   // that stands alone on its line); or pieces joined by `separator`, broken between pieces.
   std::vector<std::string> wrap(const std::string& text, double width) const;
-  std::vector<std::string> wrap(const std::vector<std::string>& pieces, const std::string& separator, double width) const;
+  std::vector<std::string> wrap(const std::vector<std::string>& pieces, const std::string& separator,
+                                double width) const;
   int line_height() const { return line_height_; }
 
  private:
@@ -84,9 +86,11 @@ class HudLayer {
     double advance = 0;
   };
   const Glyph& glyph(char c) const;
-  void append_quad(std::vector<float>& quads, double x0, double y0, double x1, double y1, double u0, double v0, double u1, double v1) const;
+  void append_quad(std::vector<float>& quads, double x0, double y0, double x1, double y1, double u0, double v0,
+                   double u1, double v1) const;
   void append_text(std::vector<float>& quads, const std::string& text, double x, double baseline_y) const;
-  void append_flat_triangle(std::vector<float>& triangles, const Eigen::Vector2d& a, const Eigen::Vector2d& b, const Eigen::Vector2d& c) const;
+  void append_flat_triangle(std::vector<float>& triangles, const Eigen::Vector2d& a, const Eigen::Vector2d& b,
+                            const Eigen::Vector2d& c) const;
   void flush(const std::vector<float>& quads, const Eigen::Vector4f& colour) const;
   // wrap() into `lines`, whose strings are reused (more are added only when needed): the count.
   std::size_t wrap_into(std::span<const std::string_view> pieces, std::string_view separator, double width,

@@ -29,9 +29,9 @@
 namespace lapnav::render {
 
 struct LabelMesh {
-  core::TriangleMesh mesh;  // CT mm
+  core::TriangleMesh mesh;          // CT mm
   Eigen::Vector3f colour{1, 1, 1};  // 0..1, as displayed
-  float opacity = 1;               // 0..1
+  float opacity = 1;                // 0..1
 };
 
 class LabelLayer {

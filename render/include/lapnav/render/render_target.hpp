@@ -14,7 +14,8 @@ enum class ColourFormat { rgba8, rgba32f };
 
 class RenderTarget {
  public:
-  static core::Result<RenderTarget> create(std::uint32_t width, std::uint32_t height, ColourFormat format = ColourFormat::rgba8);
+  static core::Result<RenderTarget> create(std::uint32_t width, std::uint32_t height,
+                                           ColourFormat format = ColourFormat::rgba8);
 
   void bind() const;  // draw into it, with the viewport its size
   std::uint32_t width() const { return width_; }

@@ -44,8 +44,8 @@ struct SceneVolume {
 struct ToolDrawing {
   Eigen::Vector3d tip_mm = Eigen::Vector3d::Zero();
   Eigen::Vector3d shaft_direction = Eigen::Vector3d::UnitZ();  // unit, from the tip up the shaft
-  double shaft_mm = 100;                                        // how much of the shaft to draw
-  std::optional<Eigen::Vector3d> nearest_mm;                    // the nearest structure's closest point
+  double shaft_mm = 100;                                       // how much of the shaft to draw
+  std::optional<Eigen::Vector3d> nearest_mm;                   // the nearest structure's closest point
 };
 
 struct SceneLayers {
@@ -67,7 +67,8 @@ class SceneRenderer {
   // `hud`, with its banner exactly when there was no pose, whatever hud.overlay_shown says.
   // The tools are drawn with the overlay (so never without a pose), and only by a scene with a
   // HUD.
-  void draw(const std::optional<core::Pose>& T_camera_ct, const HudState& hud = {}, std::span<const ToolDrawing> tools = {}) const;
+  void draw(const std::optional<core::Pose>& T_camera_ct, const HudState& hud = {},
+            std::span<const ToolDrawing> tools = {}) const;
 
   // Which of the overlay's layers the next draws show (the surgeon cycles them); all at first.
   void show(bool volume, bool labels, bool tools) { show_volume_ = volume, show_labels_ = labels, show_tools_ = tools; }

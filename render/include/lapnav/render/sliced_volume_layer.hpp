@@ -23,7 +23,8 @@ namespace lapnav::render {
 
 class SlicedVolumeLayer {
  public:
-  static core::Result<SlicedVolumeLayer> create(const core::Volume& volume, const TransferFunction& transfer, int slices_per_voxel = 2);
+  static core::Result<SlicedVolumeLayer> create(const core::Volume& volume, const TransferFunction& transfer,
+                                                int slices_per_voxel = 2);
   // Draws into the bound target (its viewport the camera's image), blending over what is there.
   void draw(const core::CameraModel& camera, const core::Pose& T_camera_ct) const;
   // The stack the camera at T_camera_ct is drawn with: the index axis nearest its view of the

@@ -27,8 +27,8 @@ struct VideoLayerOptions {
 class VideoLayer {
  public:
   // `fourcc` is the capture format (V4L2); MJPEG is decoded on the CPU before, so refused here.
-  static core::Result<VideoLayer> create(const core::CameraModel& lens, const core::CameraModel& corrected, std::uint32_t fourcc,
-                                         const VideoLayerOptions& options = {});
+  static core::Result<VideoLayer> create(const core::CameraModel& lens, const core::CameraModel& corrected,
+                                         std::uint32_t fourcc, const VideoLayerOptions& options = {});
 
   // Uploads and converts a frame of the layer's format and size.
   core::Status upload(const camera::Frame& frame);
@@ -47,7 +47,8 @@ class VideoLayer {
   Undistortion undistortion_ = Undistortion::grid;
   bool as_captured_ = false;  // the corrected image is the captured one
   GLsizei grid_vertices_ = 0;
-  GlObject plane0_, plane1_, rgb_, rgb_framebuffer_, map_, grid_, convert_, convert_into_target_, undistort_, coordinates_;
+  GlObject plane0_, plane1_, rgb_, rgb_framebuffer_, map_, grid_, convert_, convert_into_target_, undistort_,
+      coordinates_;
 };
 
 }  // namespace lapnav::render

@@ -18,8 +18,8 @@
 namespace lapnav::sim {
 
 struct AuroraEmulatorConfig {
-  int tools = 2;                  // 6DOF sensors on handles 0A, 0B, ...
-  bool dual_5dof = false;         // add a dual-5DOF tool on a splitter (two more handles)
+  int tools = 2;           // 6DOF sensors on handles 0A, 0B, ...
+  bool dual_5dof = false;  // add a dual-5DOF tool on a splitter (two more handles)
   std::uint64_t seed = 1;
   double frame_rate_hz = 40.0;
   double late_reply_ms = 150.0;   // how late a "late" reply comes (past the host's 100 ms)
@@ -60,9 +60,9 @@ class AuroraEmulator final : public SerialDeviceEmulator {
  private:
   struct Handle {
     std::uint8_t id;
-    int tool;            // index into the trajectory
+    int tool;  // index into the trajectory
     bool five_dof;
-    bool visible;        // a splitter's second channel hides until the first is initialised
+    bool visible;  // a splitter's second channel hides until the first is initialised
     bool initialized = false;
     bool enabled = false;
   };

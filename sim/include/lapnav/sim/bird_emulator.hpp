@@ -21,8 +21,8 @@ namespace lapnav::sim {
 struct BirdEmulatorConfig {
   int birds = 1;
   std::uint64_t seed = 1;
-  int baud = 115200;          // the DIP switches
-  double rate_hz = 144.0;     // MiniBird's top measurement rate
+  int baud = 115200;            // the DIP switches
+  double rate_hz = 144.0;       // MiniBird's top measurement rate
   bool extended_range = false;  // position scaling parameter 3 = 1 (72 in)
   JitterModel jitter{};
   FaultSpec faults{};

@@ -73,8 +73,8 @@ struct HandheldPose {
   core::Pose T_camera_target;
   bool still = false;
 };
-HandheldPose handheld_pose(const CalibrationTarget& target, const core::CameraModel& camera, const HandheldMotion& motion,
-                           double t_s);
+HandheldPose handheld_pose(const CalibrationTarget& target, const core::CameraModel& camera,
+                           const HandheldMotion& motion, double t_s);
 // The painter: t = 0 is the first frame it paints. A frame of the target in motion is a draft
 // (the guide refuses it for its motion, and a real one is blurred): a still one costs nothing
 // after its first, a moving one must be cheap, or a slow build's card falls behind the clock.

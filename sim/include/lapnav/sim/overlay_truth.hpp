@@ -33,7 +33,8 @@ struct OverlayErrorParts {
 };
 
 // None where the point is not in the captured image or the unit's lens cannot undistort its pixel.
-std::optional<OverlayErrorParts> overlay_error_parts(const World& world, const UnitCalibration& unit, const core::Pose& T_field_sensor_used,
-                                                     std::int64_t t_stamp_ns, std::int64_t t_exposure_ns, const Eigen::Vector3d& p_ct);
+std::optional<OverlayErrorParts> overlay_error_parts(const World& world, const UnitCalibration& unit,
+                                                     const core::Pose& T_field_sensor_used, std::int64_t t_stamp_ns,
+                                                     std::int64_t t_exposure_ns, const Eigen::Vector3d& p_ct);
 
 }  // namespace lapnav::sim

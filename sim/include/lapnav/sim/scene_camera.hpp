@@ -18,8 +18,8 @@
 #include <functional>
 #include <memory>
 #include <optional>
-#include <string>
 #include <random>
+#include <string>
 #include <vector>
 
 #include "lapnav/core/camera/camera_model.hpp"
@@ -40,7 +40,8 @@ struct SceneCameraOptions {
 
 class SceneCamera {
  public:
-  static core::Result<SceneCamera> create(const LiverPhantom& phantom, const core::CameraModel& lens, const SceneCameraOptions& options = {});
+  static core::Result<SceneCamera> create(const LiverPhantom& phantom, const core::CameraModel& lens,
+                                          const SceneCameraOptions& options = {});
 
   // The lens image (RGB24, top row first) for the camera at T_camera_ct: the camera's own
   // buffer, valid until its next picture. A picture allocates nothing once the first is drawn
@@ -57,8 +58,8 @@ class SceneCamera {
   std::optional<render::RenderTarget> wide_, wide_points_, image_;  // the pinhole picture and CT points; the lens image
   render::MeshBuffers mesh_;
   render::GlObject map_, surface_program_, distort_program_;
-  std::vector<float> noise_;  // empty: no noise
-  std::vector<float> rgba_;   // the last picture, as drawn
+  std::vector<float> noise_;       // empty: no noise
+  std::vector<float> rgba_;        // the last picture, as drawn
   std::vector<std::uint8_t> rgb_;  // and as 8-bit RGB with its noise
   std::mt19937 rng_;
 };
@@ -76,6 +77,7 @@ struct SceneCameraFeed {
   std::shared_ptr<std::string> error;
 };
 SceneCameraFeed scene_camera_feed(const LiverPhantom& phantom, const core::CameraModel& lens,
-                                  std::function<core::Pose(std::int64_t t_ns)> T_camera_ct_at, const SceneCameraOptions& options = {});
+                                  std::function<core::Pose(std::int64_t t_ns)> T_camera_ct_at,
+                                  const SceneCameraOptions& options = {});
 
 }  // namespace lapnav::sim

@@ -17,8 +17,7 @@ namespace lapnav::sim {
 
 class SerialDeviceEmulator {
  public:
-  SerialDeviceEmulator(const hal::Clock& clock, FaultSpec faults, std::uint64_t seed,
-                       std::optional<std::string> link);
+  SerialDeviceEmulator(const hal::Clock& clock, FaultSpec faults, std::uint64_t seed, std::optional<std::string> link);
   virtual ~SerialDeviceEmulator() = default;
 
   std::error_code open();

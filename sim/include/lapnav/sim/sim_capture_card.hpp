@@ -61,9 +61,9 @@ struct SimCaptureConfig {
   double drop_probability = 0.0;  // the card loses the frame (sequence skipped)
   double late_probability = 0.0;  // delivered late_ms after its timestamp
   double late_ms = 30.0;
-  double unplug_after_s = -1;     // this long after the first STREAMON since plugged in; < 0: never
-  double replug_after_s = 1.0;    // after the unplug
-  int unplugs = 1;                // how many times it is unplugged
+  double unplug_after_s = -1;   // this long after the first STREAMON since plugged in; < 0: never
+  double replug_after_s = 1.0;  // after the unplug
+  int unplugs = 1;              // how many times it is unplugged
 };
 
 // Where the card's buffers are: allocated (freed buffers live on while mapped, as in the
@@ -140,7 +140,7 @@ class SimCaptureCard final : public hal::VideoDevice {
   std::deque<std::uint32_t> incoming_;  // queued by the application, in order
   std::int64_t stream_t0_ns_ = 0;
   std::uint32_t next_sequence_ = 0;
-  std::int64_t paint_lead_ns_ = 0;  // how long before its delivery a frame is painted
+  std::int64_t paint_lead_ns_ = 0;                   // how long before its delivery a frame is painted
   std::array<std::int64_t, 16> recent_paints_ns_{};  // how long the last paints took
   std::size_t paints_ = 0;
 };

@@ -11,8 +11,8 @@
 // pixels square, so it survives chroma subsampling and scaling to any of the card's sizes.
 #include <linux/videodev2.h>
 
-#include <cstdint>
 #include <climits>
+#include <cstdint>
 #include <optional>
 #include <span>
 

@@ -14,7 +14,7 @@ struct Pose {
 };
 
 struct JitterModel {
-  double position_sigma_mm = 0.2;   // Aurora 6DOF static RMS is of this order
+  double position_sigma_mm = 0.2;  // Aurora 6DOF static RMS is of this order
   double rotation_sigma_rad = 0.001;
 };
 

@@ -58,10 +58,10 @@ class World {
   // run. Not while another thread reads the world.
   void begin_at(std::int64_t t0_ns) { t0_ns_ = t0_ns; }
 
-  core::Pose T_field_ct(std::int64_t t_ns) const;       // breathing included
+  core::Pose T_field_ct(std::int64_t t_ns) const;  // breathing included
   core::Pose T_field_camera(std::int64_t t_ns) const;
-  core::Pose T_field_sensor(std::int64_t t_ns) const;   // what the tracker measures, before noise
-  core::Pose T_camera_ct(std::int64_t t_ns) const;      // eq. 4.16 with the truth
+  core::Pose T_field_sensor(std::int64_t t_ns) const;  // what the tracker measures, before noise
+  core::Pose T_camera_ct(std::int64_t t_ns) const;     // eq. 4.16 with the truth
   core::Pose T_field_instrument(std::int64_t t_ns) const;
   // The tracked tools in the emulator's order: 0 the laparoscope's sensor, 1 the instrument.
   core::Pose tool(int k, std::int64_t t_ns) const { return k == 0 ? T_field_sensor(t_ns) : T_field_instrument(t_ns); }

@@ -19,19 +19,19 @@ enum class LensModel {
 };
 
 struct TargetView {
-  std::string name;                       // the image file or frame, for the report
-  std::vector<Eigen::Vector2d> image_px;  // detected features
-  std::vector<Eigen::Vector3d> target_mm; // the same features on the target (z = 0)
+  std::string name;                        // the image file or frame, for the report
+  std::vector<Eigen::Vector2d> image_px;   // detected features
+  std::vector<Eigen::Vector3d> target_mm;  // the same features on the target (z = 0)
 };
 
 struct CameraCalibrationOptions {
   LensModel model = LensModel::standard;
   std::size_t recommended_views = 10;  // fewer is warned about; fewer than 3 is refused
   int coverage_cols = 8, coverage_rows = 6;
-  double min_coverage = 0.6;           // warned below: the edges' distortion is extrapolated
-  double min_tilt_deg = 20;            // warned when no view is tilted this much
-  double outlier_view_factor = 3;      // a view this many times the median RMS is named
-  double max_rms_px = 5;               // refused above: these views are not one camera and pattern
+  double min_coverage = 0.6;       // warned below: the edges' distortion is extrapolated
+  double min_tilt_deg = 20;        // warned when no view is tilted this much
+  double outlier_view_factor = 3;  // a view this many times the median RMS is named
+  double max_rms_px = 5;           // refused above: these views are not one camera and pattern
 };
 
 struct ParameterEstimate {
@@ -62,7 +62,7 @@ struct CameraCalibration {
 // feature; calibrate_camera warns when this is not zero.
 int points_without_undistortion(const CameraModel& lens, const std::vector<int>& coverage, int cols, int rows);
 
-Result<CameraCalibration> calibrate_camera(const std::vector<TargetView>& views, std::uint32_t width, std::uint32_t height,
-                                           const CameraCalibrationOptions& options = {});
+Result<CameraCalibration> calibrate_camera(const std::vector<TargetView>& views, std::uint32_t width,
+                                           std::uint32_t height, const CameraCalibrationOptions& options = {});
 
 }  // namespace lapnav::core::calib

@@ -38,11 +38,11 @@ struct HandEyeNoise {
 
 struct HandEyeOptions {
   HandEyeNoise noise;
-  double min_pair_rotation_deg = 5;   // station pairs closer in rotation are not used
-  double min_rotation_deg = 10;       // refused when no pair turns this much
-  double min_axis_spread_deg = 5;     // refused when every pair turns about one axis (within this)
-  double outlier_factor = 4;          // a station this many times the median closure error is set aside
-  int bootstrap = 100;                // resamples for the uncertainty (0: none)
+  double min_pair_rotation_deg = 5;  // station pairs closer in rotation are not used
+  double min_rotation_deg = 10;      // refused when no pair turns this much
+  double min_axis_spread_deg = 5;    // refused when every pair turns about one axis (within this)
+  double outlier_factor = 4;         // a station this many times the median closure error is set aside
+  int bootstrap = 100;               // resamples for the uncertainty (0: none)
   unsigned seed = 1;
 };
 
@@ -53,20 +53,21 @@ Result<Pose> solve_hand_eye(const std::vector<HandEyeStation>& stations, HandEye
 struct HandEyeCalibration {
   Pose T_sensor_camera;
   Pose T_field_target;
-  double rotation_sd_deg = 0;                             // bootstrap: RMS angle about the estimate
+  double rotation_sd_deg = 0;  // bootstrap: RMS angle about the estimate
   Eigen::Vector3d translation_sd_mm = Eigen::Vector3d::Zero();
-  double closure_rms_mm = 0, closure_rms_deg = 0;         // how well the stations close, after refinement
-  std::vector<double> closure_mm, closure_deg;            // per station
-  std::vector<std::size_t> set_aside;                     // stations that did not close
-  std::size_t pairs = 0;                                  // station pairs with enough rotation
+  double closure_rms_mm = 0, closure_rms_deg = 0;  // how well the stations close, after refinement
+  std::vector<double> closure_mm, closure_deg;     // per station
+  std::vector<std::size_t> set_aside;              // stations that did not close
+  std::size_t pairs = 0;                           // station pairs with enough rotation
   // How distinct the pairs' rotation axes are: s with every axis within s of one line (0: all
   // parallel, refused below min_axis_spread_deg; 90: turned about all directions alike), and
   // the sensor's axis it was turned about least: where another station would help most.
   double axis_spread_deg = 0;
   Eigen::Vector3d least_turned_axis = Eigen::Vector3d::UnitZ();
-  HandEyeMethod initial = HandEyeMethod::park_martin;     // the closed form the refinement started from
+  HandEyeMethod initial = HandEyeMethod::park_martin;  // the closed form the refinement started from
 };
 
-Result<HandEyeCalibration> calibrate_hand_eye(const std::vector<HandEyeStation>& stations, const HandEyeOptions& options = {});
+Result<HandEyeCalibration> calibrate_hand_eye(const std::vector<HandEyeStation>& stations,
+                                              const HandEyeOptions& options = {});
 
 }  // namespace lapnav::core::calib

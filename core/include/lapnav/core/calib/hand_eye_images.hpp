@@ -22,20 +22,20 @@ struct HandEyeImageStation {
 };
 
 struct HandEyeImageNoise {
-  double pixel_sd = 0.2;                     // a feature's detection, per axis
+  double pixel_sd = 0.2;  // a feature's detection, per axis
   double tracker_mm = 0.3, tracker_deg = 0.15;
 };
 
 struct ImageRefinedHandEye {
   Pose T_sensor_camera, T_field_target;
-  double reprojection_rms_px = 0;           // of every feature, after refinement
-  double tracker_correction_rms_mm = 0;     // how far the fit moved the readings (compare with the noise)
-  double rotation_sd_deg = 0;               // one sd, RMS over the three axes' angles
+  double reprojection_rms_px = 0;        // of every feature, after refinement
+  double tracker_correction_rms_mm = 0;  // how far the fit moved the readings (compare with the noise)
+  double rotation_sd_deg = 0;            // one sd, RMS over the three axes' angles
   Eigen::Vector3d translation_sd_mm = Eigen::Vector3d::Zero();
 };
 
-Result<ImageRefinedHandEye> refine_hand_eye_on_images(const std::vector<HandEyeImageStation>& stations, const CameraModel& lens,
-                                                      const Pose& T_sensor_camera, const Pose& T_field_target,
-                                                      const HandEyeImageNoise& noise = {});
+Result<ImageRefinedHandEye> refine_hand_eye_on_images(const std::vector<HandEyeImageStation>& stations,
+                                                      const CameraModel& lens, const Pose& T_sensor_camera,
+                                                      const Pose& T_field_target, const HandEyeImageNoise& noise = {});
 
 }  // namespace lapnav::core::calib

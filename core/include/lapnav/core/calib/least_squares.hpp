@@ -10,8 +10,8 @@ namespace lapnav::core::calib {
 
 // The residual's Jacobian at `state` in the retraction's coordinates, by central differences.
 template <class State, class Residual, class Retract>
-Eigen::MatrixXd numeric_jacobian(const State& state, const Eigen::VectorXd& h, const Residual& residual, const Retract& retract,
-                                 Eigen::Index rows) {
+Eigen::MatrixXd numeric_jacobian(const State& state, const Eigen::VectorXd& h, const Residual& residual,
+                                 const Retract& retract, Eigen::Index rows) {
   Eigen::MatrixXd j(rows, h.size());
   for (Eigen::Index k = 0; k < h.size(); ++k) {
     Eigen::VectorXd d = Eigen::VectorXd::Zero(h.size());

@@ -15,20 +15,20 @@ namespace lapnav::core::calib {
 
 struct PivotOptions {
   bool five_dof = false;
-  double inlier_mm = 2.0;       // a sample fits when its residual is within this
-  double min_spread_deg = 5;    // the least RMS rotation spread accepted (about a 20 deg swing)
+  double inlier_mm = 2.0;     // a sample fits when its residual is within this
+  double min_spread_deg = 5;  // the least RMS rotation spread accepted (about a 20 deg swing)
   int ransac_iterations = 300;
   unsigned seed = 1;
 };
 
 struct PivotCalibration {
-  Eigen::Vector3d tip_mm = Eigen::Vector3d::Zero();    // in the sensor frame
-  Eigen::Vector3d pivot_mm = Eigen::Vector3d::Zero();  // in the field frame
-  Eigen::Vector3d tip_sd_mm = Eigen::Vector3d::Zero(); // one standard deviation per axis
-  double rms_mm = 0;                                   // residual of the inliers
-  double spread_deg = 0;  // RMS spread of the rotations in their least-spread direction
+  Eigen::Vector3d tip_mm = Eigen::Vector3d::Zero();     // in the sensor frame
+  Eigen::Vector3d pivot_mm = Eigen::Vector3d::Zero();   // in the field frame
+  Eigen::Vector3d tip_sd_mm = Eigen::Vector3d::Zero();  // one standard deviation per axis
+  double rms_mm = 0;                                    // residual of the inliers
+  double spread_deg = 0;                                // RMS spread of the rotations in their least-spread direction
   std::size_t inliers = 0, outliers = 0;
-  std::vector<bool> inlier;                            // per sample
+  std::vector<bool> inlier;  // per sample
 };
 
 // Refused, with the reason: fewer than 4 samples, a non-finite pose, a rotation spread below

@@ -19,14 +19,14 @@ namespace lapnav::core::calib {
 
 struct DetectionOptions {
   double max_edge_fraction = 0.25;  // edge width / square size in the image; chessboards only
-  int subpixel_window = 0;  // cornerSubPix half-window in px; 0: a quarter of the square as imaged
+  int subpixel_window = 0;          // cornerSubPix half-window in px; 0: a quarter of the square as imaged
 };
 
 struct Detection {
   std::vector<Eigen::Vector2d> image_px;
-  std::vector<int> ids;                   // which of pattern_points_mm() each is
-  std::optional<double> edge_width_px;    // chessboards only
-  std::optional<double> square_px;        // the median distance between neighbouring corners
+  std::vector<int> ids;                 // which of pattern_points_mm() each is
+  std::optional<double> edge_width_px;  // chessboards only
+  std::optional<double> square_px;      // the median distance between neighbouring corners
 };
 
 // The detection, or why there is none: the pattern is not (fully) in view, or the view is

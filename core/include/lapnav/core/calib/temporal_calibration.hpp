@@ -20,15 +20,15 @@ struct TimedPose {
 };
 
 struct TemporalOptions {
-  double max_offset_ms = 250;       // searched within +- this
-  double min_correlation = 0.6;     // a weaker peak is refused: too little or mismatched motion
-  double min_speed_deg_s = 5;       // the motion's RMS angular speed must reach this
+  double max_offset_ms = 250;    // searched within +- this
+  double min_correlation = 0.6;  // a weaker peak is refused: too little or mismatched motion
+  double min_speed_deg_s = 5;    // the motion's RMS angular speed must reach this
 };
 
 struct TemporalCalibration {
   double offset_ms = 0, sd_ms = 0;
-  double correlation = 0;   // at the peak
-  double overlap_s = 0;     // the time both recordings cover
+  double correlation = 0;  // at the peak
+  double overlap_s = 0;    // the time both recordings cover
 };
 
 // The pose at time t from a time-ordered series: linear in position, slerp in rotation between
@@ -37,7 +37,8 @@ std::optional<Pose> pose_at(const std::vector<TimedPose>& series, std::int64_t t
 
 // tracker: T_field_sensor over time; camera: T_camera_target over time (either may be at any
 // rate; each must be in time order, with at least 20 poses).
-Result<TemporalCalibration> calibrate_temporal(const std::vector<TimedPose>& tracker, const std::vector<TimedPose>& camera,
+Result<TemporalCalibration> calibrate_temporal(const std::vector<TimedPose>& tracker,
+                                               const std::vector<TimedPose>& camera,
                                                const TemporalOptions& options = {});
 
 }  // namespace lapnav::core::calib

@@ -18,11 +18,11 @@
 namespace lapnav::core::calib {
 
 struct ViewGuideOptions {
-  std::size_t views = 15;       // enough views: the guide is done
-  double still_px = 1.0;        // the median feature motion between frames that counts as still
-  double novel_fraction = 0.08; // of the image diagonal
+  std::size_t views = 15;        // enough views: the guide is done
+  double still_px = 1.0;         // the median feature motion between frames that counts as still
+  double novel_fraction = 0.08;  // of the image diagonal
   double novel_tilt_deg = 12;
-  double min_tilt_deg = 20;     // below this in every view the guide asks for tilt
+  double min_tilt_deg = 20;  // below this in every view the guide asks for tilt
   int coverage_cols = 8, coverage_rows = 6;
 };
 
@@ -69,8 +69,9 @@ class ViewGuide {
 // from the homography of one view and a focal length guessed as the image's larger side (a
 // 55-deg lens); for guidance only, before the camera is known. Its tilt from the optical axis
 // is acos(z).
-Eigen::Vector3d approximate_normal(const std::vector<Eigen::Vector2d>& image_px, const std::vector<Eigen::Vector3d>& target_mm,
-                                   std::uint32_t width, std::uint32_t height);
+Eigen::Vector3d approximate_normal(const std::vector<Eigen::Vector2d>& image_px,
+                                   const std::vector<Eigen::Vector3d>& target_mm, std::uint32_t width,
+                                   std::uint32_t height);
 double tilt_deg(const Eigen::Vector3d& normal);
 
 }  // namespace lapnav::core::calib

@@ -30,13 +30,15 @@ struct CameraModel {
   double k1 = 0, k2 = 0, p1 = 0, p2 = 0, k3 = 0;
   double k4 = 0, k5 = 0, k6 = 0;  // the rational model's denominator; fisheye: k4 is theta^8's
 
-  Eigen::Vector2d distort(const Eigen::Vector2d& undistorted) const;      // (4.4) or fisheye
-  Eigen::Vector2d to_pixel(const Eigen::Vector2d& distorted) const;       // (4.5)
-  Eigen::Vector2d from_pixel(const Eigen::Vector2d& pixel) const;         // (4.5) inverted
+  Eigen::Vector2d distort(const Eigen::Vector2d& undistorted) const;  // (4.4) or fisheye
+  Eigen::Vector2d to_pixel(const Eigen::Vector2d& distorted) const;   // (4.5)
+  Eigen::Vector2d from_pixel(const Eigen::Vector2d& pixel) const;     // (4.5) inverted
   // The undistorted normalised point whose distortion is `distorted` (Newton's method), or
   // nullopt where the model folds over and has no inverse (and, fisheye, where the ray would
   // point 90 deg or more off the axis, which no normalised point represents).
-  std::optional<Eigen::Vector2d> undistort(const Eigen::Vector2d& distorted) const { return undistort(distorted, distorted); }
+  std::optional<Eigen::Vector2d> undistort(const Eigen::Vector2d& distorted) const {
+    return undistort(distorted, distorted);
+  }
   // The same from a starting point: the inverse of a nearby point converges in a step or two.
   std::optional<Eigen::Vector2d> undistort(const Eigen::Vector2d& distorted, const Eigen::Vector2d& start) const;
   // A camera-frame point to its pixel; nullopt behind the camera.

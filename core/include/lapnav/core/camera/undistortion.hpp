@@ -21,7 +21,8 @@ UndistortionMap make_undistortion_map(const CameraModel& lens, const CameraModel
 
 // The captured pixel that the corrected image's point `corrected_pixel` shows (the map at any
 // point: pixel centres at whole numbers).
-Eigen::Vector2d undistortion_source(const CameraModel& lens, const CameraModel& corrected, const Eigen::Vector2d& corrected_pixel);
+Eigen::Vector2d undistortion_source(const CameraModel& lens, const CameraModel& corrected,
+                                    const Eigen::Vector2d& corrected_pixel);
 
 // The corrected image's pinhole for a lens: the same focal lengths and principal point, no
 // distortion (the thesis' choice; parts of the corrected image fall outside the capture).

@@ -24,8 +24,8 @@ struct FilteredPose {
   Pose T_field_sensor;
   Eigen::Vector3d velocity_mm_s = Eigen::Vector3d::Zero();
   Eigen::Vector3d angular_velocity_rad_s = Eigen::Vector3d::Zero();  // in the sensor frame
-  double position_sigma_mm = 0;   // 1 sigma per axis
-  double rotation_sigma_rad = 0;  // 1 sigma per axis, RMS over the three
+  double position_sigma_mm = 0;                                      // 1 sigma per axis
+  double rotation_sigma_rad = 0;                                     // 1 sigma per axis, RMS over the three
   bool has_position = false;
   bool has_orientation = false;
   bool predicted = false;  // t_ns is past the newest measurement

@@ -53,7 +53,8 @@ SmoothedState filtered_state(const FilterStep& s);
 
 // The backward step: the state at `k` given the smoothed state at `next`, which follows(k, next).
 // Empty when a solve is not finite (the filtered state at k is then the best there is).
-std::optional<SmoothedState> smooth_back(const FilterStep& k, const FilterStep& next, const SmoothedState& next_smoothed);
+std::optional<SmoothedState> smooth_back(const FilterStep& k, const FilterStep& next,
+                                         const SmoothedState& next_smoothed);
 
 // `pose` (the FilteredPose of the same step) with the smoothed position, velocity, rotation and
 // angular velocity.

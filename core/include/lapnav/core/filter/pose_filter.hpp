@@ -73,25 +73,25 @@ enum class MotionModel : std::uint8_t { constant_velocity, constant_acceleration
 
 struct PoseFilterConfig {
   MotionModel model = MotionModel::constant_velocity;
-  double responsiveness_hz = 2.0;                  // see the header comment; bench/ sweeps it
-  double nominal_rate_hz = 40.0;                   // the tracker's update rate (Aurora: 40 Hz)
-  std::optional<double> position_process_noise;    // q_p: mm^2/s^3 (CV) or mm^2/s^5 (CA)
-  std::optional<double> rotation_process_noise;    // q_r: rad^2/s^3
+  double responsiveness_hz = 2.0;                // see the header comment; bench/ sweeps it
+  double nominal_rate_hz = 40.0;                 // the tracker's update rate (Aurora: 40 Hz)
+  std::optional<double> position_process_noise;  // q_p: mm^2/s^3 (CV) or mm^2/s^5 (CA)
+  std::optional<double> rotation_process_noise;  // q_r: rad^2/s^3
   // Measurement noise per axis at nominal quality: 0.29 mm and 0.17 deg per axis make the
   // Aurora's 0.5 mm and 0.3 deg RMS (3D).
   double position_sigma_mm = 0.29;
   double rotation_sigma_rad = 0.17 * 3.14159265358979323846 / 180;
   double quality_reference_mm = 0.5;
-  double gate_probability = 0.9999;                // 0 < p < 1; 1 turns the gate off
-  int reinit_after_rejections = 2;                 // 1 sample is a spike; 2 in a row, a candidate move
-  std::int64_t reinit_gap_ns = 500'000'000;        // a gap this long restarts the filter
-  std::int64_t horizon_ns = 100'000'000;           // how far past the newest sample predict() goes
-  int smoothing_steps = 8;                         // the pose history's fixed-lag smoother: later states it may use (0: off)
-  bool five_dof = false;                           // a single-coil sensor: no roll
-  double manoeuvre_memory = 20.0;                  // samples for the scale to fall by e
-  double manoeuvre_significance = 0.999;           // NIS quantile that counts as "too large"
-  double manoeuvre_max_scale = 1e6;                // 1 turns the adaptation off
-  double initial_speed_sigma_mm_s = 300.0;         // prior on a new track's velocity
+  double gate_probability = 0.9999;          // 0 < p < 1; 1 turns the gate off
+  int reinit_after_rejections = 2;           // 1 sample is a spike; 2 in a row, a candidate move
+  std::int64_t reinit_gap_ns = 500'000'000;  // a gap this long restarts the filter
+  std::int64_t horizon_ns = 100'000'000;     // how far past the newest sample predict() goes
+  int smoothing_steps = 8;                   // the pose history's fixed-lag smoother: later states it may use (0: off)
+  bool five_dof = false;                     // a single-coil sensor: no roll
+  double manoeuvre_memory = 20.0;            // samples for the scale to fall by e
+  double manoeuvre_significance = 0.999;     // NIS quantile that counts as "too large"
+  double manoeuvre_max_scale = 1e6;          // 1 turns the adaptation off
+  double initial_speed_sigma_mm_s = 300.0;   // prior on a new track's velocity
   double initial_rate_sigma_rad_s = 3.0;
 };
 
@@ -202,8 +202,8 @@ class PoseFilter {
   PoseFilterCounters counters_;
   Innovation innovation_;
   Track track_;
-  std::optional<Track> established_;  // while track_ is a candidate: the track it may replace
-  std::uint32_t tracks_started_ = 0;  // names each new track (Track::lineage)
+  std::optional<Track> established_;                 // while track_ is a candidate: the track it may replace
+  std::uint32_t tracks_started_ = 0;                 // names each new track (Track::lineage)
   static constexpr int kCandidateConfirmations = 2;  // samples the candidate must take (3 spikes in a row: 1)
   int candidate_samples_ = 0;
   int consecutive_rejections_ = 0;

@@ -5,7 +5,8 @@
 // decades from `lowest`, 200 per decade, so each bin is 1.16 % wide (12.8 kB a histogram). A
 // quantile is the geometric centre of the bin holding the nearest-rank sample, clamped to the
 // exact minimum and maximum, so it is within 0.58 % of the sample's value (0.26 ms at a 45 ms
-// goal); the first and last ranks are the exact minimum and maximum. Count, mean, minimum and maximum are exact. Single-threaded: each owner records its own.
+// goal); the first and last ranks are the exact minimum and maximum. Count, mean, minimum and maximum are exact.
+// Single-threaded: each owner records its own.
 #include <array>
 #include <cstdint>
 

@@ -53,8 +53,8 @@ struct OverlayGateConfig {
 struct OverlayGateInput {
   bool calibrated = false;
   bool link_up = false;
-  std::int64_t t_frame_ns = 0;         // the video frame's capture time
-  PoseAnswer pose;                     // the pose history's answer at t_frame_ns
+  std::int64_t t_frame_ns = 0;                        // the video frame's capture time
+  PoseAnswer pose;                                    // the pose history's answer at t_frame_ns
   std::optional<std::int64_t> newest_measurement_ns;  // the camera tool's newest sample time
   std::optional<double> newest_rms_mm;                // and its RMS
 };

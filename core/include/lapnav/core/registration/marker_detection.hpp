@@ -30,9 +30,9 @@ struct MarkerCandidate {
   double volume_mm3 = 0;
   double diameter_mm = 0;  // of the sphere with that volume
   double elongation = 0;
-  double peak = 0;         // the brightest voxel
+  double peak = 0;  // the brightest voxel
   bool accepted = false;
-  std::string verdict;     // why it was rejected, or "marker"
+  std::string verdict;  // why it was rejected, or "marker"
 };
 
 struct MarkerDetection {

@@ -25,7 +25,8 @@ namespace lapnav::core::registration {
 Result<Pose> rigid_fit(const std::vector<Eigen::Vector3d>& from, const std::vector<Eigen::Vector3d>& to);
 
 // Fitzpatrick's predicted RMS TRE at `target` (same frame as `fiducials`) for an RMS FLE.
-double predicted_tre_mm(const std::vector<Eigen::Vector3d>& fiducials, const Eigen::Vector3d& target, double fle_rms_mm);
+double predicted_tre_mm(const std::vector<Eigen::Vector3d>& fiducials, const Eigen::Vector3d& target,
+                        double fle_rms_mm);
 
 struct Fiducial {
   std::string name;
@@ -35,26 +36,26 @@ struct Fiducial {
 struct RegistrationOptions {
   std::optional<double> fle_rms_mm;  // the fiducial localisation error, when known
   std::size_t recommended_fiducials = 4;
-  double collinear_ratio = 0.01;     // refused: the configuration's second extent / its first
-  double thin_ratio = 0.1;           // warned: second or third extent / first (nearly collinear, nearly coplanar)
-  double outside_factor = 1.5;       // warned: a target farther from the fiducials' centroid than this times theirs
-  double outlier_factor = 3;         // warned: a leave-one-out error this many times the median (and over 1 mm)
+  double collinear_ratio = 0.01;  // refused: the configuration's second extent / its first
+  double thin_ratio = 0.1;        // warned: second or third extent / first (nearly collinear, nearly coplanar)
+  double outside_factor = 1.5;    // warned: a target farther from the fiducials' centroid than this times theirs
+  double outlier_factor = 3;      // warned: a leave-one-out error this many times the median (and over 1 mm)
 };
 
 struct TargetPrediction {
   std::string name;
   Eigen::Vector3d ct_mm, field_mm;  // where it is, and where the registration puts it
   double predicted_tre_mm = 0;
-  bool outside = false;             // beyond the fiducials' span
+  bool outside = false;  // beyond the fiducials' span
 };
 
 struct PointRegistration {
   Pose T_field_ct;
-  std::vector<std::string> names;         // the fiducials used, paired
+  std::vector<std::string> names;  // the fiducials used, paired
   double fre_rms_mm = 0;
-  std::vector<double> residual_mm;        // per fiducial
-  std::vector<double> leave_one_out_mm;   // per fiducial (needs 4 or more)
-  double fle_rms_mm = 0;                  // given, or estimated from FRE
+  std::vector<double> residual_mm;       // per fiducial
+  std::vector<double> leave_one_out_mm;  // per fiducial (needs 4 or more)
+  double fle_rms_mm = 0;                 // given, or estimated from FRE
   bool fle_estimated = true;
   std::vector<TargetPrediction> targets;
   std::vector<std::string> warnings;
@@ -63,6 +64,7 @@ struct PointRegistration {
 // Fiducials pair by name when every one has a (unique) name, else by order. Names in only one
 // list are left out with a warning; fewer than 3 pairs are refused.
 Result<PointRegistration> register_fiducials(const std::vector<Fiducial>& ct, const std::vector<Fiducial>& field,
-                                             const std::vector<Fiducial>& targets = {}, const RegistrationOptions& options = {});
+                                             const std::vector<Fiducial>& targets = {},
+                                             const RegistrationOptions& options = {});
 
 }  // namespace lapnav::core::registration

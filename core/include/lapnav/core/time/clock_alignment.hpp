@@ -25,11 +25,11 @@
 namespace lapnav::core {
 
 struct ClockAlignmentConfig {
-  double nominal_tick_hz = 40.0;             // Aurora frame counter
-  std::size_t window = 400;                  // pairs in the fit (10 s at 40 Hz)
-  std::int64_t max_delay_ns = 50'000'000;    // later than the model by more: suspect
+  double nominal_tick_hz = 40.0;                // Aurora frame counter
+  std::size_t window = 400;                     // pairs in the fit (10 s at 40 Hz)
+  std::int64_t max_delay_ns = 50'000'000;       // later than the model by more: suspect
   std::int64_t early_tolerance_ns = 2'000'000;  // earlier than the fitted model by more: suspect
-  double max_rate_error = 0.01;              // fitted rate further from nominal: use nominal
+  double max_rate_error = 0.01;                 // fitted rate further from nominal: use nominal
   std::int64_t fixed_latency_ns = 0;
   std::int64_t tracker_offset_ns = 0;
 };

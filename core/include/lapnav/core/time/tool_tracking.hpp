@@ -18,8 +18,8 @@ struct TrackingUpdate {
   bool has_state = false;  // the filter has a state for this sample: state and step are set
   FilteredPose state;
   FilterStep step;
-  std::int64_t t_ns = 0;              // the sample's measurement time
-  std::uint8_t missing_flags = 0;     // for a sample without a pose: why (kPoseOutOfVolume)
+  std::int64_t t_ns = 0;           // the sample's measurement time
+  std::uint8_t missing_flags = 0;  // for a sample without a pose: why (kPoseOutOfVolume)
 };
 
 TrackingUpdate filter_sample(PoseFilter& filter, const ToolSample& sample);

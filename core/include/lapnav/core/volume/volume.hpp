@@ -25,18 +25,39 @@ bool is_integer(VoxelType type);
 
 template <class T>
 constexpr VoxelType voxel_type_of();
-template <> constexpr VoxelType voxel_type_of<std::uint8_t>() { return VoxelType::uint8; }
-template <> constexpr VoxelType voxel_type_of<std::int8_t>() { return VoxelType::int8; }
-template <> constexpr VoxelType voxel_type_of<std::uint16_t>() { return VoxelType::uint16; }
-template <> constexpr VoxelType voxel_type_of<std::int16_t>() { return VoxelType::int16; }
-template <> constexpr VoxelType voxel_type_of<std::uint32_t>() { return VoxelType::uint32; }
-template <> constexpr VoxelType voxel_type_of<std::int32_t>() { return VoxelType::int32; }
-template <> constexpr VoxelType voxel_type_of<float>() { return VoxelType::float32; }
+template <>
+constexpr VoxelType voxel_type_of<std::uint8_t>() {
+  return VoxelType::uint8;
+}
+template <>
+constexpr VoxelType voxel_type_of<std::int8_t>() {
+  return VoxelType::int8;
+}
+template <>
+constexpr VoxelType voxel_type_of<std::uint16_t>() {
+  return VoxelType::uint16;
+}
+template <>
+constexpr VoxelType voxel_type_of<std::int16_t>() {
+  return VoxelType::int16;
+}
+template <>
+constexpr VoxelType voxel_type_of<std::uint32_t>() {
+  return VoxelType::uint32;
+}
+template <>
+constexpr VoxelType voxel_type_of<std::int32_t>() {
+  return VoxelType::int32;
+}
+template <>
+constexpr VoxelType voxel_type_of<float>() {
+  return VoxelType::float32;
+}
 
 struct VolumeGeometry {
-  std::array<std::size_t, 3> size{};                       // voxels along i, j, k
-  Eigen::Vector3d spacing_mm = Eigen::Vector3d::Ones();      // between voxel centres along i, j, k
-  Eigen::Vector3d origin_mm = Eigen::Vector3d::Zero();       // centre of voxel (0, 0, 0), LPS
+  std::array<std::size_t, 3> size{};                        // voxels along i, j, k
+  Eigen::Vector3d spacing_mm = Eigen::Vector3d::Ones();     // between voxel centres along i, j, k
+  Eigen::Vector3d origin_mm = Eigen::Vector3d::Zero();      // centre of voxel (0, 0, 0), LPS
   Eigen::Matrix3d direction = Eigen::Matrix3d::Identity();  // columns: the index axes in LPS
 
   std::size_t voxel_count() const { return size[0] * size[1] * size[2]; }

@@ -5,15 +5,16 @@
 #include <optional>
 
 #include "lapnav/camera/frame_source.hpp"
-#include "lapnav/hal/clock.hpp"
 #include "lapnav/core/time/backoff.hpp"
+#include "lapnav/hal/clock.hpp"
 
 namespace lapnav::camera {
 
 class CaptureSupervisor {
  public:
   CaptureSupervisor(FrameSource& capture, const hal::Clock& clock, CaptureRequest request,
-                    std::int64_t initial_backoff_ns = 100 * hal::kNsPerMs, std::int64_t max_backoff_ns = 5 * hal::kNsPerS)
+                    std::int64_t initial_backoff_ns = 100 * hal::kNsPerMs,
+                    std::int64_t max_backoff_ns = 5 * hal::kNsPerS)
       : capture_(capture), clock_(clock), request_(request), backoff_{initial_backoff_ns, max_backoff_ns} {}
 
   // First connection: errors are returned as they are (one clear sentence for the user).

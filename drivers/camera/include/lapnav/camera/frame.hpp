@@ -21,10 +21,10 @@ struct Frame {
 };
 
 struct CaptureCounters {
-  std::uint64_t frames = 0;          // frames handed over
-  std::uint64_t dropped = 0;         // sequence numbers skipped (the device had no buffer, or lost it)
-  std::uint64_t timeouts = 0;        // no frame within the poll timeout
-  std::uint64_t device_losses = 0;   // ENODEV/EIO: unplugged, powered off
+  std::uint64_t frames = 0;         // frames handed over
+  std::uint64_t dropped = 0;        // sequence numbers skipped (the device had no buffer, or lost it)
+  std::uint64_t timeouts = 0;       // no frame within the poll timeout
+  std::uint64_t device_losses = 0;  // ENODEV/EIO: unplugged, powered off
   std::uint64_t reconnects = 0;
 };
 

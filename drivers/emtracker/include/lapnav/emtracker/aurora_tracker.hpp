@@ -9,9 +9,9 @@
 #include <string>
 #include <vector>
 
+#include "lapnav/core/time/clock_alignment.hpp"
 #include "lapnav/emtracker/ndi_codec.hpp"
 #include "lapnav/emtracker/poll_schedule.hpp"
-#include "lapnav/core/time/clock_alignment.hpp"
 #include "lapnav/emtracker/tracker.hpp"
 #include "lapnav/hal/clock.hpp"
 
@@ -22,13 +22,13 @@ struct AuroraConfig {
   bool hardware_flow_control = false;
   bool use_bx = true;  // BX (binary) or TX (ASCII); some firmware needs TX (docs/protocols.md §4.1 item 5)
   std::uint16_t reply_option = 0x0801;  // transforms + out-of-volume tools still reported
-  int probe_timeout_ms = 1000;     // first INIT at 9600
-  int reset_timeout_ms = 10000;    // serial break until RESET
-  int init_timeout_ms = 5000;      // INIT and PINIT can take seconds
+  int probe_timeout_ms = 1000;          // first INIT at 9600
+  int reset_timeout_ms = 10000;         // serial break until RESET
+  int init_timeout_ms = 5000;           // INIT and PINIT can take seconds
   int command_timeout_ms = 1000;
-  int tracking_timeout_ms = 100;   // one BX/TX reply while tracking (docs/protocols.md §1.9), plus its wire time
-  int comm_settle_ms = 100;        // after COMM's OKAY, before reprogramming the host
-  double frame_rate_hz = 40.0;     // the frame counter's rate: samples are dated by it (docs/protocols.md §4.1 item 15)
+  int tracking_timeout_ms = 100;  // one BX/TX reply while tracking (docs/protocols.md §1.9), plus its wire time
+  int comm_settle_ms = 100;       // after COMM's OKAY, before reprogramming the host
+  double frame_rate_hz = 40.0;    // the frame counter's rate: samples are dated by it (docs/protocols.md §4.1 item 15)
 };
 
 // NDI COMM baud code (docs/protocols.md §1.6), or -1 when the Aurora has none for the rate.

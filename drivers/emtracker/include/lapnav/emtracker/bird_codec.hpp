@@ -70,11 +70,11 @@ std::string_view to_string(RecordError e);
 
 // Decodes one complete record. Rejects a rotation that is not one (matrix not orthonormal,
 // quaternion not unit) within the wire's 14-bit resolution.
-RecordError decode_record(std::span<const std::uint8_t> bytes, const RecordLayout& layout,
-                          double full_scale_mm, BirdRecord& out);
+RecordError decode_record(std::span<const std::uint8_t> bytes, const RecordLayout& layout, double full_scale_mm,
+                          BirdRecord& out);
 // Encodes as the bird does (values rounded to the 14 bits that travel, clamped to range).
 std::array<std::uint8_t, kMaxRecordBytes> encode_record(const BirdRecord& rec, const RecordLayout& layout,
-                                                         double full_scale_mm);
+                                                        double full_scale_mm);
 
 // Angles are R = Rz(azimuth) Ry(elevation) Rx(roll): core::quaternion_from_euler_zyx.
 

@@ -19,7 +19,7 @@ struct BirdConfig {
   int birds = 1;  // FBB addresses 1..birds
   bird::RecordFormat format = bird::RecordFormat::position_quaternion;
   bool stream = true;
-  int rts_reset_ms = 1000;   // RTS held high, then the bird needs wake_ms (docs/protocols.md §2.10)
+  int rts_reset_ms = 1000;  // RTS held high, then the bird needs wake_ms (docs/protocols.md §2.10)
   int wake_ms = 2000;
   int autoconfig_ms = 600;
   int command_timeout_ms = 500;

@@ -92,18 +92,18 @@ struct TrackingReply {
 
 enum class ParseError {
   ok,
-  bad_count,          // handle count missing, not hex, or above kMaxHandles
-  truncated,          // ended inside a record
-  bad_field,          // a field that is not what the format says (sign, digit, hex)
-  bad_quaternion,     // rotation not unit within the wire's rounding: never a pose
-  missing_lf,         // a TX handle record not closed by LF
-  trailing_bytes,     // bytes after the system status
-  bad_start,          // BX without C4 A5
+  bad_count,       // handle count missing, not hex, or above kMaxHandles
+  truncated,       // ended inside a record
+  bad_field,       // a field that is not what the format says (sign, digit, hex)
+  bad_quaternion,  // rotation not unit within the wire's rounding: never a pose
+  missing_lf,      // a TX handle record not closed by LF
+  trailing_bytes,  // bytes after the system status
+  bad_start,       // BX without C4 A5
   bad_header_crc,
   bad_body_crc,
-  bad_handle_status,  // BX status byte other than 1, 2, 4
-  non_finite,         // BX float that is NaN or infinite
-  unsupported_option, // reply option with bits this parser does not know
+  bad_handle_status,   // BX status byte other than 1, 2, 4
+  non_finite,          // BX float that is NaN or infinite
+  unsupported_option,  // reply option with bits this parser does not know
 };
 std::string_view to_string(ParseError e);
 

@@ -19,7 +19,8 @@ class PollSchedule {
  public:
   PollSchedule() = default;
   // repeat_after_ns: how long after a poll that saw its frame again the next frame has surely begun.
-  PollSchedule(std::int64_t period_ns, std::int64_t repeat_after_ns) : period_ns_(period_ns), repeat_after_ns_(repeat_after_ns) {}
+  PollSchedule(std::int64_t period_ns, std::int64_t repeat_after_ns)
+      : period_ns_(period_ns), repeat_after_ns_(repeat_after_ns) {}
 
   std::int64_t period_ns() const { return period_ns_; }
   std::int64_t repeat_after_ns() const { return repeat_after_ns_; }

@@ -53,10 +53,10 @@ class MappedFrameBuffer {
 // A completed request, in the terms lapnav needs from it.
 struct Completion {
   std::uint32_t buffer_index = 0;
-  std::uint32_t sequence = 0;                      // FrameMetadata::sequence
-  std::uint64_t buffer_timestamp_ns = 0;           // FrameMetadata::timestamp
+  std::uint32_t sequence = 0;                       // FrameMetadata::sequence
+  std::uint64_t buffer_timestamp_ns = 0;            // FrameMetadata::timestamp
   std::optional<std::int64_t> sensor_timestamp_ns;  // controls::SensorTimestamp, when reported
-  std::size_t bytes_used = 0;                      // over all planes
+  std::size_t bytes_used = 0;                       // over all planes
   std::int64_t t_dequeued_ns = 0;
 };
 
