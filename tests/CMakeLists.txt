@@ -5,7 +5,25 @@ include(GoogleTest)
 # with a message when it is absent.
 get_filename_component(LAPNAV_SHARED_DATA "${PROJECT_SOURCE_DIR}/../shared/data" ABSOLUTE)
 
+# Tests that start no thread of their own (a census: each run under `strace -f -e clone`, none
+# cloned a thread). ThreadSanitizer can find nothing in them, so the tsan preset, which sets
+# LAPNAV_THREADED_TESTS_ONLY, neither builds nor runs them; every other build runs them all. A
+# new test is threaded until it is put here.
+set(LAPNAV_SINGLE_THREADED_TESTS
+    test_bird_codec test_camera_file test_clock_alignment test_csv_reader test_digitisation test_faults
+    test_fixed_lag_smoother test_geometry test_hal test_hand_eye test_hand_eye_images test_label_surface
+    test_liver_phantom test_marker_detection test_ndi_codec test_overlay_error test_pivot_calibration
+    test_point_registration test_poll_schedule test_pose_filter test_pose_history test_pose_stream test_realtime
+    test_recorded_streams test_serial_capture test_sim_capture_card test_temporal_calibration test_tool_tracking
+    test_tracking_recordings test_v4l2_capture test_view_guide)
+option(LAPNAV_THREADED_TESTS_ONLY "build and run only the tests that start threads (for ThreadSanitizer)" OFF)
+
 function(lapnav_unit_test name)
+  if(LAPNAV_THREADED_TESTS_ONLY AND name IN_LIST LAPNAV_SINGLE_THREADED_TESTS)
+    add_executable(${name} EXCLUDE_FROM_ALL unit/${name}.cpp ${ARGN})
+    target_link_libraries(${name} PRIVATE GTest::gtest GTest::gtest_main)
+    return()
+  endif()
   add_executable(${name} unit/${name}.cpp ${ARGN})
   target_link_libraries(${name} PRIVATE GTest::gtest GTest::gtest_main)
   target_compile_definitions(${name} PRIVATE LAPNAV_SHARED_DATA="${LAPNAV_SHARED_DATA}"
@@ -19,13 +37,21 @@ lapnav_unit_test(test_pose_filter)
 target_link_libraries(test_pose_filter PRIVATE core sim)
 add_executable(test_pose_filter_endurance unit/test_pose_filter_endurance.cpp)
 target_link_libraries(test_pose_filter_endurance PRIVATE core GTest::gtest GTest::gtest_main)
-add_test(NAME pose_filter_endurance COMMAND test_pose_filter_endurance)
+if(LAPNAV_THREADED_TESTS_ONLY)  # single-threaded, as those above
+  set_target_properties(test_pose_filter_endurance PROPERTIES EXCLUDE_FROM_ALL TRUE)
+else()
+  add_test(NAME pose_filter_endurance COMMAND test_pose_filter_endurance)
+endif()
 # Half a million updates here; scripts/soak runs ten million.
-set_tests_properties(pose_filter_endurance PROPERTIES TIMEOUT 300)
+if(TEST pose_filter_endurance)
+  set_tests_properties(pose_filter_endurance PROPERTIES TIMEOUT 300)
+endif()
 lapnav_unit_test(test_pose_history)
 target_link_libraries(test_pose_history PRIVATE core sim)
 lapnav_unit_test(test_tool_tracking)
 target_link_libraries(test_tool_tracking PRIVATE core)
+lapnav_unit_test(test_run_loop)
+target_link_libraries(test_run_loop PRIVATE appliance)
 lapnav_unit_test(test_fixed_lag_smoother)
 target_link_libraries(test_fixed_lag_smoother PRIVATE core sim)
 lapnav_unit_test(test_pipeline)

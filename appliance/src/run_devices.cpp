@@ -8,9 +8,8 @@
 namespace lapnav::appliance {
 namespace {
 
-// The simulated laparoscope's liver: on llvmpipe, a frame of 60k triangles takes 32 ms, of 6k
-// 16 ms (bench_liver_scene), and the camera shares the two cores with the unit; the shading
-// hides the facets.
+// The simulated laparoscope's liver: few triangles, because the scene camera paints on the same
+// cores as the unit draws (bench_liver_scene times it); the shading hides the facets.
 constexpr std::size_t kSceneCameraTriangles = 6000;
 
 }  // namespace

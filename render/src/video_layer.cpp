@@ -13,8 +13,8 @@ namespace {
 
 // One texel of the captured layout to RGB, texel for texel (the texture's row 0 is the
 // image's top row, as the frame's memory is; flip_height > 0 writes the image upright into a
-// target of that height, whose row 0 is its bottom). Both are constants (shader_header): the
-// layout as a uniform cost 0.9 ms a 768x576 YUYV frame of 5.2 (bench_video_layer, grid 32).
+// target of that height, whose row 0 is its bottom). Both are constants (shader_header): as
+// uniforms, llvmpipe would run every layout's branch on every pixel.
 std::string convert_fragment(int layout_kind, int flip_height) {
   return shader_header({{"LAYOUT_KIND", layout_kind}, {"FLIP_HEIGHT", flip_height}}) + R"(precision highp float;
 precision highp int;

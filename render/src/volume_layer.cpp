@@ -108,8 +108,8 @@ void main() {
   }
   // Leaping's arithmetic, in blocks: the ray is at ob + t db, and leaves the n^3 blocks onwards
   // from block b along axis a by face b + n going up a, b + 1 - n going down: b + 1/2 +
-  // (n - 1/2) sign(db), at t = that less ob, over db: two multiply-adds an axis. In texture
-  // coordinates, as the samples are, the vessels took 1.12x as long (45.5 ms a frame, 40.7).
+  // (n - 1/2) sign(db), at t = that less ob, over db: two multiply-adds an axis, fewer than in
+  // texture coordinates, where the samples are.
   vec3 ob = o / block_size, db = dt / block_size, per_db = 1.0 / db;
   vec3 exit_base = (0.5 - ob) * per_db, exit_per_n = abs(per_db);
   float per_step = 1.0 / step_mm;

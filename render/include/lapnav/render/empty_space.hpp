@@ -24,8 +24,7 @@ using BlockVoxels = std::array<std::size_t, 3>;  // a block's voxels along i, j,
 // one at least and the grid's at most. 1.5 mm makes blocks of 2 x 2 x 1 of a CT's 0.7 x 0.7 x
 // 2.5 mm voxels, not cubes in voxels, 3.6 times as long along k as across: a leap of n blocks
 // would need the way clear 3.6 times as far along k as it goes across, and leaps across would
-// be shorter (the liver's vessels in bench_liver_scene's view, at lapnav run's step: 1.13
-// times as long with 2 x 2 x 2, 38.5 ms a frame against 34.0).
+// be shorter (bench_liver_scene's block table measures the sizes).
 BlockVoxels block_voxels_along(const core::VolumeGeometry& g, double block_mm);
 
 // The blocks of `block` voxels covering g's grid (the last along an axis partial).

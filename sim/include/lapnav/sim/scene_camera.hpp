@@ -4,10 +4,10 @@
 // the GL context current on the calling thread:
 //   1. the liver's surface mesh (label_surface.hpp), opaque and depth-tested, in a pinhole image
 //      as wide and as high as the whole lens' field, in 8 bits (the picture ends in 8 bits, and
-//      llvmpipe fills and filters them faster: a frame took 31 ms of CPU with a square float
-//      image, 25 ms so, in bench_liver_scene); tissue-coloured with a faint pattern (so that
-//      image features exist), lit by the scope's own light: Phong's headlight with the light
-//      falling off as 1/d^2 beyond 150 mm; the abdominal wall behind it a dark uniform red;
+//      llvmpipe fills and filters 8 bits faster than floats); tissue-coloured with a faint
+//      pattern (so that image features exist), lit by the scope's own light: Phong's headlight
+//      with the light falling off as 1/d^2 beyond 150 mm; the abdominal wall behind it a dark
+//      uniform red;
 //   2. distorted into the lens' image: each lens pixel samples the pinhole image where its ray
 //      goes, the exact inverse of the model (CameraModel::undistort), bilinearly;
 //   3. Gaussian noise per channel, seeded (read from a table of 2^20 deviates at a random start

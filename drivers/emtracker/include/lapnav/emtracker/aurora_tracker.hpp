@@ -54,8 +54,7 @@ class AuroraTracker final : public Tracker {
   // stays where the first poll fell and every sample is dated late by it, up to a frame. A
   // repeated frame is skipped (counted as a duplicate) and polled again at once (the schedule
   // below). Polled 2 % slower than the frames instead, no poll repeats, but the frame in 50
-  // never read leaves a 50 ms gap: on the noiseless liver scene the worst overlay error was
-  // 1.1 to 1.2 px against 0.4 to 0.6 px (three runs each).
+  // never read leaves a 50 ms gap, and the overlay's worst error with it.
   std::int64_t poll_period_ns() const { return static_cast<std::int64_t>(0.91e9 / cfg_.frame_rate_hz); }
   // A poll that repeats its frame began less than one frame less one period before the next.
   PollSchedule poll_schedule() const {
