@@ -28,23 +28,16 @@ import csv
 import json
 import re
 import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
-SCENE = REPO / "config" / "scenes" / "sim-liver.yaml"
-NOISELESS = {"tracker_noise:": "tracker_noise: {position_sigma_mm: 0.0, rotation_sigma_deg: 0.0}"}
-
-
-def scene_with(folder, name, **changes):
-    text = SCENE.read_text().replace("filter: ../filter.yaml", f"filter: {REPO / 'config' / 'filter.yaml'}")
-    for start, new in changes.items():
-        text, n = re.subn(rf"^(\s*){re.escape(start)}.*$", lambda m: m.group(1) + new, text, count=1, flags=re.M)
-        assert n == 1, start
-    path = Path(folder) / name
-    path.write_text(text)
-    return path
+sys.path.insert(0, str(REPO / "tests" / "hil"))
+from lapnav_hil import scene_with  # noqa: E402  (the tests' scene editor: one for both)
+NOISELESS = {"world.tracker_noise": {"position_sigma_mm": 0.0, "rotation_sigma_deg": 0.0}}
+TRUE_CALIBRATIONS = {"world.calibration_error": {}}
 
 
 def run(lapnav, scene, seconds, folder, sample_rss=False):
@@ -112,8 +105,8 @@ def responsiveness_sweep(lapnav, folder, seconds=12):
             filter_file.write_text(text)
             row = [hz, steps]
             for noise in ({}, NOISELESS):
-                scene = scene_with(folder, "sweep.yaml", **{"calibration_error:": "calibration_error: {}"}, **noise)
-                scene.write_text(scene.read_text().replace(str(REPO / "config" / "filter.yaml"), str(filter_file)))
+                scene = scene_with(Path(folder), "sweep.yaml",
+                                   set={**TRUE_CALIBRATIONS, **noise, "tracker.filter": str(filter_file)})
                 m, _ = run(lapnav, scene, seconds, folder)
                 row += [m["overlay_error_px"]["mean"], m["overlay_error_px"]["p95"]]
             rows.append(row)
@@ -132,13 +125,13 @@ def main():
     reports.mkdir(parents=True, exist_ok=True)
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
-        liver = scene_with(tmp, "liver.yaml")
+        liver = scene_with(Path(tmp), "liver.yaml")
         m, rss = run(a.lapnav, liver, a.minutes * 60, tmp, sample_rss=True)
         period_ms = 1000 / m["fps"] if m["fps"] > 0 else float("nan")
         rows.append(("latency_p99_ms", m["latency_ms"]["p99"], 5 + period_ms))
         # The same overlay on the simulated card's test pattern: the simulated camera's
         # rendering (llvmpipe, on the unit's two cores) is then no longer in the unit's way.
-        pattern = scene_with(tmp, "liver_on_pattern.yaml", **{"device: sim:scene": "device: sim:pattern"})
+        pattern = scene_with(Path(tmp), "liver_on_pattern.yaml", set={"video.device": "sim:pattern"})
         mp, _ = run(a.lapnav, pattern, 30, tmp)
         rows.append(("latency_p99_ms_on_test_pattern", mp["latency_ms"]["p99"], 5 + 1000 / mp["fps"]))
         rows.append(("liver_fps_labels", m["fps"], 25))
@@ -147,7 +140,7 @@ def main():
         growth = after_minute[-1] - after_minute[0] if len(after_minute) > 1 else float("nan")
         rows.append(("rss_growth_after_1_min_mb", growth, float("nan")))
 
-        truth = scene_with(tmp, "truth.yaml", **{"calibration_error:": "calibration_error: {}"}, **NOISELESS)
+        truth = scene_with(Path(tmp), "truth.yaml", set={**TRUE_CALIBRATIONS, **NOISELESS})
         m, _ = run(a.lapnav, truth, 20, tmp)
         rows.append(("software_overlay_error_px", m["overlay_error_px"]["mean"], 0.5))
         rows.append(("software_overlay_error_p95_px", m["overlay_error_px"]["p95"], 0.5))
@@ -167,14 +160,15 @@ def main():
             rows.append((f"jitter_p99_over_timer_floor{suffix}", m["jitter_ms"]["p99"] / floor, float("nan")))
             rows.append((f"fps_at_60hz{suffix}", m["fps"], 60))
 
-        with_volume = {"layers:": "layers: [video, volume, labels, tools, hud]"}
+        with_volume = {"layers": ["video", "volume", "labels", "tools", "hud"]}
         for spacing in (1, 2, 4):  # a ray a pixel, and every 2nd or 4th across and down (bench_liver_scene: their error)
-            volume = scene_with(tmp, f"volume_{spacing}.yaml", **with_volume, **{"volume_ray_spacing_px:": f"volume_ray_spacing_px: {spacing}"})
+            volume = scene_with(Path(tmp), f"volume_{spacing}.yaml",
+                                set={**with_volume, "patient.volume_ray_spacing_px": spacing})
             m, _ = run(a.lapnav, volume, 20, tmp)
             rows.append(("liver_fps_with_volume" + ("" if spacing == 1 else f"_ray_every_{spacing}_px"), m["fps"], 25))
         # A ray a pixel on the test pattern: the unit's own frame rate, with the simulated
         # camera's rendering out of its way, as on the cart, where a capture card paints nothing.
-        volume = scene_with(tmp, "volume_on_pattern.yaml", **with_volume, **{"device: sim:scene": "device: sim:pattern"})
+        volume = scene_with(Path(tmp), "volume_on_pattern.yaml", set={**with_volume, "video.device": "sim:pattern"})
         m, _ = run(a.lapnav, volume, 20, tmp)
         rows.append(("liver_fps_with_volume_on_test_pattern", m["fps"], 25))
 
