@@ -71,18 +71,13 @@ core::ToolSample answer_row(const core::PoseAnswer& a, std::int64_t t, const std
 }
 
 core::Result<std::vector<std::int64_t>> read_times(const std::string& path) {
-  auto opened = io::CsvReader::open(path, {"t_ns"});
-  if (!opened) return opened.error();
-  io::CsvReader& row = opened.value();
-  std::vector<std::int64_t> times;
-  auto read = row.each_row([&]() -> core::Status {
-    auto t = row.integer(0);
-    if (!t) return row.error(0, "expected integer nanoseconds", true);
-    times.push_back(t.value());
-    return {};
-  });
-  if (!read) return read.error();
-  std::sort(times.begin(), times.end());
+  auto times =
+      io::read_csv_rows<std::int64_t>(path, {"t_ns"}, [](const io::CsvReader& row) -> core::Result<std::int64_t> {
+        auto t = row.integer(0);
+        if (!t) return row.error(0, "expected integer nanoseconds", true);
+        return t.value();
+      });
+  if (times) std::sort(times.value().begin(), times.value().end());
   return times;
 }
 

@@ -63,39 +63,29 @@ core::Result<core::Pose> read_pose(const io::CsvReader& row, std::size_t first) 
 }  // namespace
 
 core::Result<std::vector<core::calib::HandEyeStation>> read_pairs(const std::string& path) {
-  auto opened = io::CsvReader::open(
-      path, {"sensor_x_mm", "sensor_y_mm", "sensor_z_mm", "sensor_qw", "sensor_qx", "sensor_qy", "sensor_qz",
-             "target_x_mm", "target_y_mm", "target_z_mm", "target_qw", "target_qx", "target_qy", "target_qz"});
-  if (!opened) return opened.error();
-  io::CsvReader& row = opened.value();
-  std::vector<core::calib::HandEyeStation> out;
-  auto read = row.each_row([&]() -> core::Status {
-    auto sensor = read_pose(row, 0);
-    if (!sensor) return sensor.error();
-    auto target = read_pose(row, 7);
-    if (!target) return target.error();
-    out.push_back({sensor.value(), target.value()});
-    return {};
-  });
-  if (!read) return read.error();
-  return out;
+  return io::read_csv_rows<core::calib::HandEyeStation>(
+      path,
+      {"sensor_x_mm", "sensor_y_mm", "sensor_z_mm", "sensor_qw", "sensor_qx", "sensor_qy", "sensor_qz", "target_x_mm",
+       "target_y_mm", "target_z_mm", "target_qw", "target_qx", "target_qy", "target_qz"},
+      [](const io::CsvReader& row) -> core::Result<core::calib::HandEyeStation> {
+        auto sensor = read_pose(row, 0);
+        if (!sensor) return sensor.error();
+        auto target = read_pose(row, 7);
+        if (!target) return target.error();
+        return core::calib::HandEyeStation{sensor.value(), target.value()};
+      });
 }
 
 core::Result<std::vector<core::calib::TimedPose>> read_camera_poses(const std::string& path) {
-  auto opened = io::CsvReader::open(path, {"t_ns", "x_mm", "y_mm", "z_mm", "qw", "qx", "qy", "qz"});
-  if (!opened) return opened.error();
-  io::CsvReader& row = opened.value();
-  std::vector<core::calib::TimedPose> out;
-  auto read = row.each_row([&]() -> core::Status {
-    auto t = row.integer(0);
-    if (!t) return t.error();
-    auto pose = read_pose(row, 1);
-    if (!pose) return pose.error();
-    out.push_back({t.value(), pose.value()});
-    return {};
-  });
-  if (!read) return read.error();
-  return out;
+  return io::read_csv_rows<core::calib::TimedPose>(
+      path, {"t_ns", "x_mm", "y_mm", "z_mm", "qw", "qx", "qy", "qz"},
+      [](const io::CsvReader& row) -> core::Result<core::calib::TimedPose> {
+        auto t = row.integer(0);
+        if (!t) return t.error();
+        auto pose = read_pose(row, 1);
+        if (!pose) return pose.error();
+        return core::calib::TimedPose{t.value(), pose.value()};
+      });
 }
 
 namespace {
@@ -107,33 +97,26 @@ struct SessionFrame {
 };
 
 core::Result<std::vector<SessionFrame>> read_session_frames(const std::string& path, const core::CameraModel& lens) {
-  auto opened = io::CsvReader::open(path, {"sequence", "t_capture_ns", "t_dequeued_ns", "width", "height", "format"});
-  if (!opened) {
-    if (!std::filesystem::exists(path))
-      return core::invalid("cannot read " + path + " (a session is what lapnav capture --out writes)");
-    return opened.error();
-  }
-  io::CsvReader& row = opened.value();
-  std::vector<SessionFrame> out;
-  auto read = row.each_row([&]() -> core::Status {
-    auto sequence = row.unsigned_integer(0);
-    if (!sequence) return sequence.error();
-    auto t = row.integer(1);
-    if (!t) return t.error();
-    if (auto dequeued = row.integer(2); !dequeued) return dequeued.error();
-    auto width = row.unsigned_integer(3);
-    if (!width) return width.error();
-    auto height = row.unsigned_integer(4);
-    if (!height) return height.error();
-    if (width.value() != lens.width || height.value() != lens.height)
-      return row.row_error("frames are " + std::to_string(width.value()) + "x" + std::to_string(height.value()) +
-                           ", the camera file is for " + std::to_string(lens.width) + "x" +
-                           std::to_string(lens.height));
-    out.push_back({sequence.value(), t.value()});
-    return {};
-  });
-  if (!read) return read.error();
-  return out;
+  if (!std::filesystem::exists(path))
+    return core::invalid("cannot read " + path + " (a session is what lapnav capture --out writes)");
+  return io::read_csv_rows<SessionFrame>(
+      path, {"sequence", "t_capture_ns", "t_dequeued_ns", "width", "height", "format"},
+      [&lens](const io::CsvReader& row) -> core::Result<SessionFrame> {
+        auto sequence = row.unsigned_integer(0);
+        if (!sequence) return sequence.error();
+        auto t = row.integer(1);
+        if (!t) return t.error();
+        if (auto dequeued = row.integer(2); !dequeued) return dequeued.error();
+        auto width = row.unsigned_integer(3);
+        if (!width) return width.error();
+        auto height = row.unsigned_integer(4);
+        if (!height) return height.error();
+        if (width.value() != lens.width || height.value() != lens.height)
+          return row.row_error("frames are " + std::to_string(width.value()) + "x" + std::to_string(height.value()) +
+                               ", the camera file is for " + std::to_string(lens.width) + "x" +
+                               std::to_string(lens.height));
+        return SessionFrame{sequence.value(), t.value()};
+      });
 }
 
 }  // namespace

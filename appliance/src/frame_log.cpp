@@ -93,29 +93,20 @@ core::Status FrameLog::close() {
 }
 
 core::Result<std::vector<LoggedError>> read_logged_errors(const std::string& path) {
-  auto opened = io::CsvReader::open(path, {kColumns.begin(), kColumns.end()});
-  if (!opened) return opened.error();
-  io::CsvReader& row = opened.value();
-  std::vector<LoggedError> rows;
-  const auto value = [&](std::size_t column, double& out) -> core::Status {
-    if (row.empty(column)) return {};
-    auto v = row.number(column);
-    if (!v) return v.error();
-    out = v.value();
-    return {};
-  };
-  auto read = row.each_row([&]() -> core::Status {
-    LoggedError e;
-    e.shown = row.field(shown) == "1";
-    const std::array<std::pair<Column, double*>, 3> numbers{
-        {{t_s, &e.t_s}, {error_px, &e.error_px}, {max_error_px, &e.max_error_px}}};
-    for (auto [column, out] : numbers)
-      if (auto st = value(column, *out); !st) return st;
-    rows.push_back(e);
-    return {};
-  });
-  if (!read) return read.error();
-  return rows;
+  return io::read_csv_rows<LoggedError>(
+      path, {kColumns.begin(), kColumns.end()}, [](const io::CsvReader& row) -> core::Result<LoggedError> {
+        LoggedError e;
+        e.shown = row.field(shown) == "1";
+        const std::array<std::pair<Column, double*>, 3> numbers{
+            {{t_s, &e.t_s}, {error_px, &e.error_px}, {max_error_px, &e.max_error_px}}};
+        for (auto [column, out] : numbers) {
+          if (row.empty(column)) continue;  // not simulated, or no target in view
+          auto v = row.number(column);
+          if (!v) return v.error();
+          *out = v.value();
+        }
+        return e;
+      });
 }
 
 }  // namespace lapnav::appliance

@@ -9,25 +9,21 @@
 namespace lapnav::io {
 
 core::Result<std::vector<core::registration::Fiducial>> read_fiducials(const std::string& path) {
-  auto opened = CsvReader::open(path, {"name", "x_mm", "y_mm", "z_mm"});
-  if (!opened) return opened.error();
-  CsvReader& row = opened.value();
-  std::vector<core::registration::Fiducial> out;
   std::set<std::string> names;
-  auto read = row.each_row([&]() -> core::Status {
-    core::registration::Fiducial f{std::string(row.field(0)), {}};
-    for (int k = 0; k < 3; ++k) {
-      auto v = row.number(k + 1);
-      if (!v) return v.error();
-      f.position_mm(k) = v.value();
-    }
-    if (!f.name.empty() && !names.insert(f.name).second) return row.error(0, "'" + f.name + "' appears twice");
-    out.push_back(f);
-    return {};
-  });
-  if (!read) return read.error();
-  if (out.empty()) return core::invalid(path + ": holds no points");
-  return out;
+  auto points = read_csv_rows<core::registration::Fiducial>(
+      path, {"name", "x_mm", "y_mm", "z_mm"},
+      [&names](const CsvReader& row) -> core::Result<core::registration::Fiducial> {
+        core::registration::Fiducial f{std::string(row.field(0)), {}};
+        for (int k = 0; k < 3; ++k) {
+          auto v = row.number(k + 1);
+          if (!v) return v.error();
+          f.position_mm(k) = v.value();
+        }
+        if (!f.name.empty() && !names.insert(f.name).second) return row.error(0, "'" + f.name + "' appears twice");
+        return f;
+      });
+  if (points && points.value().empty()) return core::invalid(path + ": holds no points");
+  return points;
 }
 
 core::Status write_fiducials(const std::string& path, const std::vector<core::registration::Fiducial>& points) {

@@ -6,8 +6,9 @@
 
 #include <Eigen/Cholesky>
 
+#include <charconv>
 #include <cstdlib>
-#include <string>
+#include <cstring>
 
 #include "lapnav/core/filter/pose_filter.hpp"
 #include "lapnav/core/geometry/rotation.hpp"
@@ -17,14 +18,19 @@ namespace {
 
 constexpr std::int64_t kMs = 1'000'000;
 
+// LAPNAV_ENDURANCE_UPDATES, or half a million; 0 when it is not a whole number.
 std::int64_t updates() {
   const char* n = std::getenv("LAPNAV_ENDURANCE_UPDATES");
-  return n ? std::stoll(n) : 500'000;
+  if (!n) return 500'000;
+  std::int64_t v = 0;
+  const char* end = n + std::strlen(n);
+  const auto [p, ec] = std::from_chars(n, end, v);
+  return ec == std::errc() && p == end ? v : 0;
 }
 
 TEST(PoseFilter, ManyUpdatesStaySound) {
   const std::int64_t n = updates();
-  ASSERT_GT(n, 1000);
+  ASSERT_GT(n, 1000) << "LAPNAV_ENDURANCE_UPDATES must be a whole number above 1000";
   PoseFilter f;
   ToolSample s;
   s.status = ToolStatus::ok;

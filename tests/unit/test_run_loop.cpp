@@ -22,6 +22,17 @@ namespace {
 
 constexpr const char* kScene = LAPNAV_SOURCE_DIR "/config/scenes/sim-liver.yaml";
 
+// This process's threads of that name (hal::setup_this_thread names the loop's).
+int threads_named(const std::string& name) {
+  int n = 0;
+  for (const auto& task : std::filesystem::directory_iterator("/proc/self/task")) {
+    std::ifstream comm(task.path() / "comm");
+    std::string line;
+    n += std::getline(comm, line) && line == name;
+  }
+  return n;
+}
+
 class RunLoopTest : public render::GlTest {
  protected:
   void SetUp() override {
@@ -53,8 +64,14 @@ TEST_F(RunLoopTest, StepsOneScreenAtATimeAndScoresEachAgainstTheTruth) {
   EXPECT_EQ(std::accumulate(r.frames_by_reason.begin(), r.frames_by_reason.end(), std::uint64_t{0}), r.frames);
   EXPECT_EQ(r.gl_errors, 0u);
   EXPECT_EQ(r.link.crc_errors + r.link.link_losses, 0u);
-  // Drawn in most screens: the first may come before the tracker's first samples.
-  EXPECT_GE(r.frames_by_reason[static_cast<std::size_t>(core::HideReason::none)], 20u);
+  // Hidden only while the tracker's first samples come in or a frame waits too long (a slow
+  // build's), never for a reason the simulated scene has none of.
+  for (const auto reason :
+       {core::HideReason::no_calibration, core::HideReason::tracker_link_down, core::HideReason::tool_missing,
+        core::HideReason::out_of_volume, core::HideReason::gate_rejected, core::HideReason::partially_out,
+        core::HideReason::high_rms, core::HideReason::no_video, core::HideReason::switched_off})
+    EXPECT_EQ(r.frames_by_reason[static_cast<std::size_t>(reason)], 0u) << core::name(reason);
+  EXPECT_GE(r.frames_by_reason[static_cast<std::size_t>(core::HideReason::none)], 10u);
   // The scene's calibrations are wrong on purpose by about 1 mm and 0.3 degrees: a few pixels,
   // about a millimetre (docs/accuracy.md), never tens.
   ASSERT_GT(r.error_px.count(), 0u);
@@ -68,8 +85,10 @@ TEST_F(RunLoopTest, ALoopDroppedUnfinishedStopsItsThreads) {
   RunOptions options;
   auto loop = RunLoop::start(scene_, assets_, *context_, options);
   ASSERT_TRUE(loop) << loop.error().message;
+  EXPECT_EQ(threads_named("lapnav-tracker") + threads_named("lapnav-camera"), 2);
   for (int i = 0; i < 3; ++i) ASSERT_TRUE(loop.value()->step());
-  loop.value().reset();  // joins the tracker and camera threads; the sanitizers watch the rest
+  loop.value().reset();
+  EXPECT_EQ(threads_named("lapnav-tracker") + threads_named("lapnav-camera"), 0);
 }
 
 TEST(SceneFile, ABadFieldIsRefusedNamingTheFileTheLineAndTheField) {

@@ -68,6 +68,24 @@ class CsvReader {
   bool read_failed_ = false;  // reported once; then the end
 };
 
+// Every data row of the table at `path` through `parse`, which takes the reader at that row and
+// returns a core::Result<T>; the first error, the reader's or parse's, stops it.
+template <class T, class Parse>
+core::Result<std::vector<T>> read_csv_rows(const std::string& path, std::vector<std::string> columns, Parse&& parse) {
+  auto opened = CsvReader::open(path, std::move(columns));
+  if (!opened) return opened.error();
+  const CsvReader& row = opened.value();
+  std::vector<T> rows;
+  auto read = opened.value().each_row([&]() -> core::Status {
+    core::Result<T> parsed = parse(row);
+    if (!parsed) return parsed.error();
+    rows.push_back(std::move(parsed.value()));
+    return {};
+  });
+  if (!read) return read.error();
+  return rows;
+}
+
 // Splits one CSV line (without its line end) into `fields`, trimmed and unquoted; false for an
 // unterminated quote or text after a closing quote.
 bool split_csv_line(std::string_view line, std::vector<std::string>& fields);

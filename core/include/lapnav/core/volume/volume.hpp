@@ -12,6 +12,7 @@
 #include <span>
 #include <string>
 #include <string_view>
+#include <type_traits>
 #include <utility>
 #include <vector>
 
@@ -24,34 +25,23 @@ std::size_t voxel_bytes(VoxelType type);
 bool is_integer(VoxelType type);
 
 template <class T>
-constexpr VoxelType voxel_type_of();
-template <>
-constexpr VoxelType voxel_type_of<std::uint8_t>() {
-  return VoxelType::uint8;
-}
-template <>
-constexpr VoxelType voxel_type_of<std::int8_t>() {
-  return VoxelType::int8;
-}
-template <>
-constexpr VoxelType voxel_type_of<std::uint16_t>() {
-  return VoxelType::uint16;
-}
-template <>
-constexpr VoxelType voxel_type_of<std::int16_t>() {
-  return VoxelType::int16;
-}
-template <>
-constexpr VoxelType voxel_type_of<std::uint32_t>() {
-  return VoxelType::uint32;
-}
-template <>
-constexpr VoxelType voxel_type_of<std::int32_t>() {
-  return VoxelType::int32;
-}
-template <>
-constexpr VoxelType voxel_type_of<float>() {
-  return VoxelType::float32;
+constexpr VoxelType voxel_type_of() {
+  if constexpr (std::is_same_v<T, std::uint8_t>)
+    return VoxelType::uint8;
+  else if constexpr (std::is_same_v<T, std::int8_t>)
+    return VoxelType::int8;
+  else if constexpr (std::is_same_v<T, std::uint16_t>)
+    return VoxelType::uint16;
+  else if constexpr (std::is_same_v<T, std::int16_t>)
+    return VoxelType::int16;
+  else if constexpr (std::is_same_v<T, std::uint32_t>)
+    return VoxelType::uint32;
+  else if constexpr (std::is_same_v<T, std::int32_t>)
+    return VoxelType::int32;
+  else if constexpr (std::is_same_v<T, float>)
+    return VoxelType::float32;
+  else
+    static_assert(sizeof(T) == 0, "no voxel type for this C++ type");
 }
 
 struct VolumeGeometry {
