@@ -1,11 +1,14 @@
 """What the tests of every command share: where the lapnav binary and the data sets are, the
 one-sentence refusal check, the geometry the calibration and registration tests compute in,
 image and calibration files written and read as the tools around lapnav write and read them,
-and the main job's scene edited as YAML."""
+the main job's scene edited as YAML, and `lapnav run` started with its frame log read back."""
+import csv
+import json
 import math
 import os
 import re
 import struct
+import subprocess
 import zlib
 from pathlib import Path
 
@@ -162,3 +165,26 @@ def scene_with(tmp_path, name="scene.yaml", set=None, drop=()):
     out = tmp_path / name
     out.write_text(yaml.safe_dump(scene, sort_keys=False))
     return out
+
+
+def lapnav_run(*args, timeout=300):
+    """`lapnav run` with these arguments, as a separate process."""
+    return subprocess.run([LAPNAV, "run", *map(str, args)], capture_output=True, text=True, timeout=timeout)
+
+
+def lapnav_run_ok(scene, out, *args):
+    """Runs a scene that must succeed, with its reports in `out`: its metrics and the process."""
+    p = lapnav_run("--scene", scene, *args, "--out", out, "--metrics", out / "m.json")
+    assert p.returncode == 0, p.stderr
+    return json.loads((out / "m.json").read_text()), p
+
+
+def frame_log_rows(out):
+    """The rows of the run's frame log, `out`/frames.csv, read by Python's csv module."""
+    with open(out / "frames.csv") as f:
+        return list(csv.DictReader(f))
+
+
+def number(row, key):
+    """A frame log's number; NaN where the field is empty."""
+    return float(row[key]) if row[key] != "" else math.nan

@@ -1,13 +1,14 @@
-"""`lapnav run` as a separate process: the README's simulated liver scene, its metrics
-and reports against the simulator's truth, the safety rules under injected faults (tracker tool
-missing, tracker cable pull, camera unplug), bad scene files, and the latency/jitter rig: the
-Python Aurora emulator on a real pty, stepping the laparoscope's pose from outside the process,
-and the frame log telling when the first presented frame showed each step."""
+"""`lapnav run` as a separate process, where what is checked depends on when things happen:
+the README's simulated liver scene, its metrics and reports against the simulator's truth, the
+safety rules under injected faults (tracker tool missing, tracker cable pull, camera unplug),
+the controls and the service's watchdog, and the latency/jitter rig: the Python Aurora emulator
+on a real pty, stepping the laparoscope's pose from outside the process, and the frame log
+telling when the first presented frame showed each step. These run alone on the machine
+(tests/CMakeLists.txt); the checks that do not depend on timing are in test_run_scene_cli.py."""
 import csv
 import json
 import math
 import os
-import re
 import subprocess
 import threading
 import time
@@ -15,32 +16,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import yaml
 
 from emulators import PyAurora, _now
-from lapnav_hil import LAPNAV, SCENE, read_png, scene_with, write_opencv_camera
+from lapnav_hil import LAPNAV, SCENE, frame_log_rows, lapnav_run, lapnav_run_ok, number, scene_with, write_opencv_camera
 
 REPORTS = Path(LAPNAV).resolve().parents[1] / "reports"
-
-
-def run(*args, timeout=300):
-    return subprocess.run([LAPNAV, "run", *map(str, args)], capture_output=True, text=True, timeout=timeout)
-
-
-def run_ok(scene, out, *args):
-    """Runs a scene that must succeed, with its reports in `out`: its metrics and the process."""
-    p = run("--scene", scene, *args, "--out", out, "--metrics", out / "m.json")
-    assert p.returncode == 0, p.stderr
-    return json.loads((out / "m.json").read_text()), p
-
-
-def frames_of(out):
-    with open(out / "frames.csv") as f:
-        return list(csv.DictReader(f))
-
-
-def number(row, key):
-    return float(row[key]) if row[key] != "" else math.nan
 
 
 def runs_of(rows, predicate):
@@ -60,7 +40,7 @@ def runs_of(rows, predicate):
 
 def test_the_readme_scene_reports_every_metric_against_the_truth(tmp_path):
     out = tmp_path / "out"
-    p = run("--scene", SCENE, "--headless", "--frames", 60, "--snapshot-every", 30, "--out", out, "--metrics", out / "metrics.json")
+    p = lapnav_run("--scene", SCENE, "--headless", "--frames", 60, "--snapshot-every", 30, "--out", out, "--metrics", out / "metrics.json")
     assert p.returncode == 0, p.stderr
     m = json.loads((out / "metrics.json").read_text())
     for key in ("frames", "fps", "latency_ms", "jitter_ms", "overlay_error_px", "overlay_error_mm", "hidden_fraction", "dropped_frames", "rss_mb"):
@@ -82,7 +62,7 @@ def test_the_readme_scene_reports_every_metric_against_the_truth(tmp_path):
     assert sorted(x.name for x in out.glob("frame_*.png")) == ["frame_000030.png", "frame_000060.png"]
     assert (out / "frame_000030.png").read_bytes()[16:24] == (768).to_bytes(4, "big") + (576).to_bytes(4, "big")
     assert (out / "errors.png").stat().st_size > 1000
-    rows = frames_of(out)
+    rows = frame_log_rows(out)
     assert len(rows) == 60 and m["frame_log_lost"] == 0
     assert all(r["reason"] in ("shown", "frame_too_old", "no_tracker_data", "no_video") for r in rows)
     assert all(r["shown"] == "1" for r in rows[-20:] if r["video"] == "1")
@@ -107,7 +87,7 @@ def test_the_frame_log_is_on_disk_while_the_unit_runs_and_a_killed_run_keeps_it(
         p.kill()
         _, err = p.communicate()
     assert seen >= 30, err
-    rows = frames_of(out)
+    rows = frame_log_rows(out)
     assert len(rows) >= seen
     assert all(None not in r.values() and r["reason"] and float(r["t_s"]) >= 0 for r in rows)
     assert [int(r["t_composed_ns"]) for r in rows] == sorted(int(r["t_composed_ns"]) for r in rows)
@@ -115,8 +95,8 @@ def test_the_frame_log_is_on_disk_while_the_unit_runs_and_a_killed_run_keeps_it(
 def test_with_true_calibrations_only_the_tracker_and_timing_err(tmp_path):
     scene = scene_with(tmp_path, set={"world.calibration_error": {}})
     out = tmp_path / "out"
-    m, p = run_ok(scene, out, "--frames", 50)
-    rows = [r for r in frames_of(out) if r["shown"] == "1" and r["error_px"] != ""]
+    m, p = lapnav_run_ok(scene, out, "--frames", 50)
+    rows = [r for r in frame_log_rows(out) if r["shown"] == "1" and r["error_px"] != ""]
     assert len(rows) > 10
     # The unit's lens, hand-eye and registration are the truth: that part is zero but for rounding.
     assert max(number(r, "calibration_px") for r in rows) < 1e-6
@@ -133,92 +113,10 @@ def test_a_registration_error_shows_as_its_size_in_millimetres(tmp_path):
     scene = scene_with(tmp_path, set={"world.calibration_error": {"seed": 4, "registration_mm": 2.0},
                                    "world.tracker_noise": {"position_sigma_mm": 0.0, "rotation_sigma_deg": 0.0}})
     out = tmp_path / "out"
-    m, p = run_ok(scene, out, "--frames", 40)
+    m, p = lapnav_run_ok(scene, out, "--frames", 40)
     parts = m["overlay_error_parts_px"]
     assert 0.5 < m["overlay_error_mm"]["mean"] < 2.3 and m["overlay_error_mm"]["max"] < 2.6
     assert parts["tracker"]["mean"] < 0.25 * parts["calibration"]["mean"]
-
-
-def test_the_volume_layer_with_a_ray_every_4th_pixel_composes_its_frames(tmp_path):
-    # Its rays into an image of their own, spread over the overlay and its depth (GL's blit
-    # between the two targets): every frame composed without a GL error.
-    scene = scene_with(tmp_path, set={"layers": ["video", "volume", "labels", "tools", "hud"], "patient.volume_ray_spacing_px": 4})
-    out = tmp_path / "out"
-    p = run("--scene", scene, "--headless", "--frames", 10, "--out", out, "--metrics", out / "metrics.json")
-    assert p.returncode == 0, p.stderr
-    m = json.loads((out / "metrics.json").read_text())
-    assert m["frames"] == 10 and m["gl_errors"] == 0
-
-
-def test_the_volume_layer_draws_the_contrast_vessels_where_their_label_meshes_lie(tmp_path):
-    """The CT ray cast through its vessels' window (140-220 HU) and the portal and hepatic veins'
-    label meshes are the same vessels by two paths (the CT's grid into a 3D texture; the label
-    map's into meshes in CT millimetres). Each alone over black, in two runs, compared in the two
-    frames whose laparoscope stood nearest: their pixels must coincide, and the volume's be its
-    transfer function's colour (0.9, 0.3, 0.3) at some opacity."""
-    shots = {}
-    for name, layers in (("volume", ["volume"]), ("labels", ["labels"])):
-        scene = scene_with(tmp_path, f"{name}.yaml", set={"layers": layers, "patient.show": ["portal vein", "hepatic veins"]})
-        out = tmp_path / name
-        p = run("--scene", scene, "--headless", "--frames", 30, "--snapshot-every", 1, "--out", out)
-        assert p.returncode == 0, p.stderr
-        # Row i of the frame log is frame_{i + 1}.png; where the sensor was for the shown ones.
-        shots[name] = [(np.array([number(r, f"sensor_{a}_mm") for a in "xyz"]), out / f"frame_{i + 1:06d}.png")
-                       for i, r in enumerate(frames_of(out)) if r["shown"] == "1"]
-        assert len(shots[name]) > 10, name
-    gap, volume_png, labels_png = min(((np.linalg.norm(v - l), vp, lp) for v, vp in shots["volume"] for l, lp in shots["labels"]),
-                                      key=lambda x: x[0])
-    assert gap < 0.3, f"the runs' laparoscopes never stood within 0.3 mm of each other (nearest {gap:.2f} mm)"
-    volume, labels = read_png(volume_png).astype(float), read_png(labels_png).astype(float)
-    drawn_volume, drawn_labels = volume.max(axis=2) > 25, labels.max(axis=2) > 25
-    overlap = (drawn_volume & drawn_labels).sum() / (drawn_volume | drawn_labels).sum()
-    print(f"vessels: the volume's pixels {drawn_volume.mean():.3f} of the image, the meshes' {drawn_labels.mean():.3f}, "
-          f"intersection over union {overlap:.3f} ({gap:.2f} mm apart)")
-    assert drawn_labels.mean() > 0.03 and overlap > 0.8
-    red = volume[drawn_volume & (volume[..., 0] > 100)]
-    assert len(red) > 1000 and np.abs(red[:, 1] / red[:, 0] - 1 / 3).max() < 0.03 and np.abs(red[:, 2] / red[:, 0] - 1 / 3).max() < 0.03
-
-
-# The label map's first voxel centre on CT voxel (18.5, 0.5, 0.5) (the CT's origin is 10, 20, 30).
-LABELS_ORIGIN = (10 + 18.5, 20 + 0.5, 30 + 0.5)
-
-
-def cropped_file_scene(tmp_path, crop, labels_origin=LABELS_ORIGIN):
-    """A CT and a label map from files on different grids: the CT at 1 mm, the labels at 2 mm
-    with their i axis reversed, label voxel (i, j, k) spanning CT voxels 18 - 2i .. 19 - 2i,
-    2j .. 2j + 1 and 2k .. 2k + 1 (at LABELS_ORIGIN). Label 3 ("box") fills label voxels
-    i 2..4, j 1..3, k 0..5; label 7 ("none") is in the table only."""
-    from test_volume_cli import write_nrrd
-    write_nrrd(tmp_path / "ct.nrrd", np.full((12, 16, 20), -1000, np.int16), [1, 1, 1], np.eye(3), [10, 20, 30])
-    labels = np.zeros((6, 8, 10), np.uint8)
-    labels[0:6, 1:4, 2:5] = 3
-    labels[5, 7, 0] = 1
-    write_nrrd(tmp_path / "labels.nrrd", labels, [2, 2, 2], np.diag([-1.0, 1, 1]), labels_origin)
-    (tmp_path / "labels.yaml").write_text("labels:\n  - {value: 1, name: other, colour: [9, 9, 9]}\n"
-                                          "  - {value: 3, name: box, colour: [250, 230, 0]}\n"
-                                          "  - {value: 7, name: none, colour: [0, 0, 0]}\n")
-    return scene_with(tmp_path, set={"patient.ct": "ct.nrrd", "patient.labels": "labels.nrrd", "patient.label_table": "labels.yaml",
-                                  "patient.show": ["box"], "patient.volume_crop": [crop],
-                                  "layers": ["video", "volume", "labels", "hud"]})
-
-
-def test_the_volume_is_cast_through_the_box_of_the_labels_it_names_in_the_cts_voxels(tmp_path):
-    m, p = run_ok(cropped_file_scene(tmp_path, "box"), tmp_path / "out", "--frames", 3)
-    assert m["volume_crop_voxels"] == {"first": [10, 2, 0], "last": [15, 7, 11], "ct_size": [20, 16, 12]}
-    assert "volume layer: cast through CT voxels 10-15, 2-7, 0-11 of 20 x 16 x 12 (11 % of them" in p.stdout, p.stdout
-    assert m["frames"] == 3 and m["gl_errors"] == 0
-
-
-@pytest.mark.parametrize("crop,labels_origin,sentence", [
-    ("none", LABELS_ORIGIN, "patient.volume_crop: the labels it names have no voxels in {dir}/labels.nrrd"),
-    ("box", (LABELS_ORIGIN[0], LABELS_ORIGIN[1], LABELS_ORIGIN[2] + 12),  # CT voxels 12 to 23 along k: past its last
-     "patient.volume_crop: the labels it names lie outside the CT ({dir}/ct.nrrd)"),
-])
-def test_a_crop_with_nothing_to_cast_through_is_refused(tmp_path, crop, labels_origin, sentence):
-    scene = cropped_file_scene(tmp_path, crop, labels_origin)
-    p = run("--scene", scene, "--frames", 1)
-    assert p.returncode == 1 and p.stderr.startswith(f"lapnav run: {scene}:") and p.stderr.count("\n") == 1, p.stderr
-    assert sentence.format(dir=tmp_path) in p.stderr, p.stderr
 
 
 @pytest.mark.parametrize("fault,reason", [("missing", "tool_missing"), ("oov", "out_of_volume")])
@@ -226,8 +124,8 @@ def test_a_sensor_not_seen_hides_the_overlay_and_it_comes_back(tmp_path, fault, 
     # The laparoscope's sensor goes missing (or leaves the tracker's volume) for 0.5 s at the end of every 2 s.
     scene = scene_with(tmp_path, set={"tracker.device": f"sim:aurora?tools=2&seed=3&faults={fault}=2:0.5"})
     out = tmp_path / "out"
-    m, p = run_ok(scene, out, "--duration", 9)
-    rows = [r for r in frames_of(out) if r["video"] == "1"]
+    m, p = lapnav_run_ok(scene, out, "--duration", 9)
+    rows = [r for r in frame_log_rows(out) if r["video"] == "1"]
     # The overlay's hidden stretches that the fault caused (a slow build may say "stale" for a frame
     # or two of one); whole faults only, not one the run's start or end cuts.
     def caused(run):
@@ -269,21 +167,21 @@ def test_distortion_spikes_are_gated_and_never_drawn(tmp_path):
     # drawn per reply from the seed: these replies are the same in every run.)
     scene = scene_with(tmp_path, set={"tracker.device": "sim:aurora?tools=2&seed=3&faults=jump=0.1", "world.calibration_error": {}})
     out = tmp_path / "out"
-    m, p = run_ok(scene, out, "--duration", 12)
+    m, p = lapnav_run_ok(scene, out, "--duration", 12)
     f = m["filter"]
     assert f["rejected_gate"] >= 20 and m["hidden_by_reason"].get("gate_rejected", 0) > 0, f
     assert f["reacquisitions_refuted"] >= 1 and f["reacquisitions_confirmed"] == 0, f
     # A slow build (ASan, two cores shared) draws few frames between the spikes' hidden ones.
-    shown = [r for r in frames_of(out) if r["shown"] == "1" and r["max_error_px"] != ""]
+    shown = [r for r in frame_log_rows(out) if r["shown"] == "1" and r["max_error_px"] != ""]
     assert len(shown) > 10 and max(number(r, "max_error_px") for r in shown) < 8
 
 
 def test_a_tracker_cable_pull_hides_the_overlay_until_the_link_is_back(tmp_path):
     scene = scene_with(tmp_path, set={"tracker.device": "sim:aurora?tools=2&seed=3&faults=unplug=1.5:1"})
     out = tmp_path / "out"
-    m, p = run_ok(scene, out, "--duration", 7)
+    m, p = lapnav_run_ok(scene, out, "--duration", 7)
     assert m["tracker_link"]["link_losses"] >= 1 and m["tracker_link"]["reconnects"] >= 1
-    rows = [r for r in frames_of(out) if r["video"] == "1"]
+    rows = [r for r in frame_log_rows(out) if r["video"] == "1"]
     lost = runs_of(rows, lambda r: r["shown"] == "0" and r["reason"] in ("pose_stale", "tracker_link_down"))
     assert len(lost) == 1, [r["reason"] for r in rows]
     first, last = lost[0]
@@ -296,9 +194,9 @@ def test_a_tracker_cable_pull_hides_the_overlay_until_the_link_is_back(tmp_path)
 def test_a_camera_unplug_shows_no_video_and_recovers(tmp_path):
     scene = scene_with(tmp_path, set={"world.video": {"timestamp_jitter_us": 150, "unplug_after_s": 1.5, "replug_after_s": 1.0}})
     out = tmp_path / "out"
-    m, p = run_ok(scene, out, "--duration", 6)
+    m, p = lapnav_run_ok(scene, out, "--duration", 6)
     assert m["capture"]["device_losses"] >= 1 and m["capture"]["reconnects"] >= 1
-    rows = frames_of(out)
+    rows = frame_log_rows(out)
     # The unplugged second (and the reconnect's back-off); a slow build (ASan) may add short gaps
     # where the simulated camera falls behind the 200 ms timeout.
     gaps = sorted(runs_of(rows, lambda r: r["reason"] == "no_video"), key=lambda g: float(g[1]["t_s"]) - float(g[0]["t_s"]))
@@ -307,36 +205,6 @@ def test_a_camera_unplug_shows_no_video_and_recovers(tmp_path):
     assert all(float(b["t_s"]) - float(a["t_s"]) < 0.5 for a, b in gaps[:-1])
     after = [r for r in rows[rows.index(last) + 1:] if r["video"] == "1"]
     assert len(after) > 5 and after[-1]["shown"] == "1"
-
-
-@pytest.mark.parametrize("changes,sentence", [
-    ({"unknown_section": 1}, "field 'scene.unknown_section': unknown field"),
-    ({"layers": ["video", "sparkles"]}, "field 'layers': 'sparkles' is not a layer"),
-    ({"video.size": "768by576"}, "field 'video.size': expected WIDTHxHEIGHT"),
-    ({"world.T_field_ct": {"translation_mm": [0, 0, 0], "rotation_wxyz": [1, 1, 0, 0]}},
-     "field 'world.T_field_ct.rotation_wxyz': expected a unit quaternion"),
-    ({"safety.max_pose_age_ms": 0}, "field 'safety.max_pose_age_ms': expected a time from"),
-    ({"patient.volume_ray_spacing_px": 1.5}, "field 'patient.volume_ray_spacing_px': expected a whole number of pixels from 1 to 8"),
-    ({"patient.volume_ray_spacing_px": 9}, "field 'patient.volume_ray_spacing_px': expected a whole number of pixels from 1 to 8"),
-    ({"tracker.colour": "red"}, "field 'tracker.colour': unknown field"),
-    ({"patient.volume_crop": "liver"}, "field 'patient.volume_crop': expected a list of label names"),
-    ({"patient.volume_crop": ["liver", "gallbladder"]}, "patient.volume_crop: no label named 'gallbladder' in the label table"),
-    ({"patient.show": ["tumour", "gallbladder"]}, "patient.show: no label named 'gallbladder' in the label table"),
-    ({"patient.labels": None, "layers": ["video", "volume", "hud"]},
-     "field 'patient.volume_crop': needs patient.labels, the label map its names are in"),
-])
-def test_a_bad_scene_is_refused_naming_the_field(tmp_path, changes, sentence):
-    drop = [k for k, v in changes.items() if v is None]
-    scene = scene_with(tmp_path, set={k: v for k, v in changes.items() if v is not None}, drop=drop)
-    p = run("--scene", scene, "--frames", 1)
-    assert p.returncode == 1
-    assert p.stderr.startswith(f"lapnav run: {scene}:") and sentence in p.stderr and p.stderr.count("\n") == 1, p.stderr
-
-
-def test_a_simulated_camera_without_a_world_is_refused(tmp_path):
-    scene = scene_with(tmp_path, drop=["world"])
-    p = run("--scene", scene, "--frames", 1)
-    assert p.returncode == 1 and "need a world: section" in p.stderr, p.stderr
 
 
 class SteppingAurora(PyAurora):
@@ -365,7 +233,6 @@ def rig_scene(tmp_path, port):
     """Real devices as the unit sees them: the tracker on a pty, the simulated capture card's test
     pattern, calibration files; no world."""
     camera = tmp_path / "camera.yaml"
-    import numpy as np
     write_opencv_camera(camera, np.array([[560.0, 0, 383.5], [0, 560.0, 287.5], [0, 0, 1]]), 768, 576)
     (tmp_path / "hand_eye.yaml").write_text("T_sensor_camera: {translation_mm: [0, 0, 0], rotation_wxyz: [1, 0, 0, 0]}\n")
     (tmp_path / "registration.yaml").write_text("T_field_ct: {translation_mm: [0, 0, 0], rotation_wxyz: [1, 0, 0, 0]}\n")
@@ -406,10 +273,10 @@ def test_latency_rig_pose_steps_from_outside_the_process(tmp_path):
     emu.start()
     out = tmp_path / "out"
     try:
-        m, p = run_ok(rig_scene(tmp_path, emu.slave_path), out, "--duration", 8)
+        m, p = lapnav_run_ok(rig_scene(tmp_path, emu.slave_path), out, "--duration", 8)
     finally:
         emu.stop()
-    rows = [r for r in frames_of(out) if r["video"] == "1" and r["sensor_x_mm"] != ""]
+    rows = [r for r in frame_log_rows(out) if r["video"] == "1" and r["sensor_x_mm"] != ""]
     assert rows and all(r["shown"] == "1" for r in rows[5:])  # calibrated, tracked: the overlay is up
     # Each step after the first: the first presented frame whose pose shows it (within 2 mm).
     latencies, checked = [], 0
@@ -467,12 +334,12 @@ def test_fault_rig_garbage_and_silence_from_outside(tmp_path):
 
     threading.Thread(target=go_silent, daemon=True).start()
     try:
-        m, p = run_ok(rig_scene(tmp_path, emu.slave_path), out, "--duration", 7)
+        m, p = lapnav_run_ok(rig_scene(tmp_path, emu.slave_path), out, "--duration", 7)
     finally:
         emu.stop()
     a, b = emu.silent
     assert a is not None
-    rows = [r for r in frames_of(out) if r["video"] == "1"]
+    rows = [r for r in frame_log_rows(out) if r["video"] == "1"]
     assert m["tracker_link"]["resyncs"] + m["tracker_link"]["crc_errors"] + m["tracker_link"]["malformed"] > 0
     # Hidden while silent, by 100 ms (the limit) plus a frame and a tracker period after it began.
     hidden_by = a + 0.1 + 0.04 + 0.025 + 0.05
@@ -527,9 +394,9 @@ def controls(pedals):
 def test_the_foot_switch_toggles_the_overlay_cycles_layers_and_captures_a_pose(tmp_path):
     scene = scene_with(tmp_path, set={"controls": controls("1.0:01,1.2:00,2.5:01,2.7:00,3.0:04,3.1:00,3.5:02,3.7:00")})
     out = tmp_path / "out"
-    m, p = run_ok(scene, out, "--duration", 5)
+    m, p = lapnav_run_ok(scene, out, "--duration", 5)
     assert (m["controls"]["toggle_overlay"], m["controls"]["cycle_layers"], m["controls"]["capture_pose"]) == (2, 1, 1)
-    rows = [r for r in frames_of(out) if r["video"] == "1"]
+    rows = [r for r in frame_log_rows(out) if r["video"] == "1"]
     off = runs_of(rows, lambda r: r["reason"] == "switched_off")
     assert len(off) == 1
     # Off from the press (1.0 s, plus the 20 ms debounce and a frame) to the next (2.5 s).
@@ -560,7 +427,7 @@ def test_the_foot_switch_toggles_the_overlay_cycles_layers_and_captures_a_pose(t
 def test_the_status_leds_show_a_tracker_fault_and_its_end(tmp_path):
     scene = scene_with(tmp_path, set={"tracker.device": "sim:aurora?tools=2&seed=3&faults=unplug=1.5:1", "controls": controls("")})
     out = tmp_path / "out"
-    m, p = run_ok(scene, out, "--duration", 6)
+    m, p = lapnav_run_ok(scene, out, "--duration", 6)
     lights = json.loads((out / "m.json").read_text())["controls"]["status_lights"]
     names = [name for _, name in lights]
     assert "ok" in names
@@ -569,40 +436,6 @@ def test_the_status_leds_show_a_tracker_fault_and_its_end(tmp_path):
     after_pull = [(t, name) for t, name in lights if t > 1.0 and name != "ok"]
     assert after_pull, lights
     assert any(name == "ok" and t > after_pull[0][0] + 0.9 for t, name in lights)
-
-
-@pytest.mark.parametrize("device,sentence", [
-    ("foot_switch: {device: hid:05f3:00ff, pedals: {\"01\": toggle_overlay}}", "lapnav run: controls.foot_switch: "),
-    ("gpio: {device: gpiochip9, buttons: {\"17\": toggle_overlay}}", "lapnav run: controls.gpio: gpio gpiochip9: no such GPIO chip"),
-    ("foot_switch: {device: sim, script: \"1:01,0.5:00\", pedals: {\"01\": toggle_overlay}}", "field 'controls.foot_switch.script': input script item '0.5:00': the times go back"),
-    ("foot_switch: {device: sim, pedals: {\"01\": dance}}", "field 'controls.foot_switch.pedals.01': 'dance' is not an action"),
-    ("foot_switch: {device: hid:zz, pedals: {\"01\": toggle_overlay}}", "controls.foot_switch.device 'hid:zz': expected sim or hid:VVVV:PPPP"),
-    ("gpio: {device: sim, leds: {ok: 1, blue: 2}}", "field 'controls.gpio.leds.blue': unknown field"),
-])
-def test_controls_that_are_not_there_or_wrong_are_refused(tmp_path, device, sentence):
-    """The real hidapi and libgpiod, started for real on a machine with neither device."""
-    scene = scene_with(tmp_path, set={"controls": yaml.safe_load(device)})
-    p = run("--scene", scene, "--frames", 5)
-    assert p.returncode == 1 and sentence in p.stderr and p.stderr.count("\n") <= 3, p.stderr
-
-
-def test_a_temporal_calibration_file_shifts_the_pose_to_the_frame(tmp_path):
-    """lapnav calibrate temporal's file: the pose is taken at capture time plus its offset. The
-    simulated card's stamps are true, so an 80 ms offset is an error the tracker part shows (the
-    scope moving for 80 ms), and the file and tracker.time_offset_ms together are refused."""
-    (tmp_path / "temporal.yaml").write_text("video_to_tracker_offset_ms: 80\n")
-    results = {}
-    for name, drop in {"none": [], "80ms": ["tracker.time_offset_ms"]}.items():
-        out = tmp_path / name
-        temporal = {"calibration.temporal": "temporal.yaml"} if drop else {}
-        p = run("--scene", scene_with(tmp_path, f"{name}.yaml", set=temporal, drop=drop), "--frames", 60, "--out", out,
-                "--metrics", out / "m.json")
-        assert p.returncode == 0, p.stderr
-        results[name] = json.loads((out / "m.json").read_text())["overlay_error_parts_px"]["tracker"]["mean"]
-    assert results["80ms"] > 2.5 * results["none"], results
-    both = scene_with(tmp_path, "both.yaml", set={"calibration.temporal": "temporal.yaml"})
-    p = run("--scene", both, "--frames", 1)
-    assert p.returncode == 1 and "field 'tracker.time_offset_ms': given twice" in p.stderr, p.stderr
 
 
 class PulledAurora(SteppingAurora):
@@ -679,11 +512,11 @@ def test_fault_rig_cable_pull_from_outside(tmp_path):
     threading.Thread(target=pull_and_replug, daemon=True).start()
     out = tmp_path / "out"
     try:
-        m, p = run_ok(rig_scene(tmp_path, emu.link), out, "--duration", 8)
+        m, p = lapnav_run_ok(rig_scene(tmp_path, emu.link), out, "--duration", 8)
     finally:
         emu.stop()
     assert m["tracker_link"]["link_losses"] >= 1 and m["tracker_link"]["reconnects"] >= 1, m["tracker_link"]
-    rows = [r for r in frames_of(out) if r["video"] == "1"]
+    rows = [r for r in frame_log_rows(out) if r["video"] == "1"]
     pulled, replugged = times["pulled"], times["replugged"]
     # Hidden within the limit after the pull (100 ms, a frame and a tracker period), until the replug.
     during = [r for r in rows if pulled + 0.2 < int(r["t_capture_ns"]) / 1e9 < replugged]
@@ -702,39 +535,9 @@ def test_the_world_drives_a_simulated_minibird_too(tmp_path):
     scene = scene_with(tmp_path, set={"tracker.device": "sim:minibird?tools=2&seed=3", "tracker.camera_sensor": "bird1",
                                   "tracker.instrument": "bird2", "world.calibration_error": {}})
     out = tmp_path / "out"
-    m, p = run_ok(scene, out, "--frames", 50)
+    m, p = lapnav_run_ok(scene, out, "--frames", 50)
     # Hidden only while starting, or where a slow build's simulated camera misses the video timeout.
     assert set(m["hidden_by_reason"]) <= {"frame_too_old", "no_tracker_data", "no_video"}, m["hidden_by_reason"]
     assert sum(share for reason, share in m["hidden_by_reason"].items() if reason != "no_video") < 0.1
     assert m["overlay_error_px"]["count"] > 50
     assert m["overlay_error_px"]["mean"] < 4 and m["overlay_error_parts_px"]["calibration"]["max"] < 1e-6
-
-
-def test_bad_command_lines_are_refused_before_anything_runs(tmp_path):
-    p = run("--scene", SCENE, "--frames", 5, "--snapshot-every", 2)
-    assert p.returncode == 1 and p.stderr == "lapnav run: --snapshot-every needs --out DIR\n", p.stderr
-    blocked = tmp_path / "a-file"
-    blocked.write_text("")
-    p = run("--scene", SCENE, "--frames", 5, "--out", blocked / "sub")
-    assert p.returncode == 1 and p.stderr.startswith(f"lapnav run: --out {blocked / 'sub'}: cannot create the folder"), p.stderr
-    p = run("--scene", tmp_path / "absent.yaml")
-    assert p.returncode != 0 and "absent.yaml" in p.stderr + p.stdout
-    p = run("--scene", SCENE, "--frames", 0)
-    assert p.returncode != 0
-
-
-@pytest.mark.parametrize("name,text,sentence", [
-    ("temporal.yaml", "video_to_tracker_offset_ms: soon\n", "field 'temporal.video_to_tracker_offset_ms': expected -1000 to 1000 ms"),
-    ("temporal.yaml", "offset: 3\n", "field 'video_to_tracker_offset_ms': missing"),
-    ("hand_eye.yaml", "T_sensor_camera: {translation_mm: [0, 0], rotation_wxyz: [1, 0, 0, 0]}\n",
-     "field 'T_sensor_camera.translation_mm': expected 3 finite numbers"),
-    ("hand_eye.yaml", "T_field_ct: {translation_mm: [0, 0, 0], rotation_wxyz: [1, 0, 0, 0]}\n", "no T_sensor_camera in the file"),
-    ("hand_eye.yaml", "T_sensor_camera: [unclosed\n", "not valid YAML"),
-])
-def test_bad_calibration_files_are_refused_naming_the_file_and_field(tmp_path, name, text, sentence):
-    (tmp_path / name).write_text(text)
-    key = "temporal" if name == "temporal.yaml" else "hand_eye"
-    changes = {"set": {"calibration.temporal": name}, "drop": ["tracker.time_offset_ms"]} if key == "temporal" \
-        else {"set": {"calibration.hand_eye": name}}
-    p = run("--scene", scene_with(tmp_path, **changes), "--frames", 1)
-    assert p.returncode == 1 and str(tmp_path / name) in p.stderr and sentence in p.stderr, p.stderr
