@@ -1,5 +1,6 @@
 #pragma once
-// A simulated device serving its pty from a thread for the length of a test.
+// A simulated device serving its pty from a thread for the length of a test, on the clock the
+// test gives it (the test's lockstep clock, or the monotonic one).
 #include <gtest/gtest.h>
 
 #include <atomic>
@@ -9,7 +10,8 @@
 
 template <class Emulator, class Config>
 struct EmulatorRig {
-  explicit EmulatorRig(Config cfg) : emulator(lapnav::hal::monotonic_clock(), std::move(cfg)) {
+  explicit EmulatorRig(Config cfg, const lapnav::hal::Clock& clock = lapnav::hal::monotonic_clock())
+      : emulator(clock, std::move(cfg)) {
     EXPECT_FALSE(emulator.open());
     thread = std::thread([this] { emulator.run(stop); });
   }

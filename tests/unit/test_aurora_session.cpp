@@ -1,5 +1,10 @@
 // The Aurora driver against the simulated Aurora over a real pty: every pose it emits is
 // compared with the emulator's truth for that frame, with and without injected faults.
+// Sessions without faults run on the lockstep clock, shared by the test's polls, the driver
+// and the emulator: time moves only when one of them sleeps (the emulator for each reply's
+// time on the wire), so what they measure does not depend on the machine's load. Sessions that wait for a timeout run
+// on the monotonic clock: on the lockstep clock nothing would sleep while the driver waits for an answer that does not
+// come.
 #include <gtest/gtest.h>
 
 #include "emulator_rig.hpp"
@@ -15,6 +20,7 @@
 #include "lapnav/emtracker/poll_schedule.hpp"
 #include "lapnav/hal/posix_serial_port.hpp"
 #include "lapnav/sim/aurora_emulator.hpp"
+#include "lapnav/sim/lockstep_clock.hpp"
 
 using namespace lapnav;
 
@@ -28,10 +34,10 @@ struct Tally {
 };
 
 // Runs the supervisor for `seconds`, checking each sample against the truth.
-Tally track(Rig& rig, emtracker::LinkSupervisor& sup, double seconds, double pos_tol_mm, double rot_tol_rad) {
+Tally track(Rig& rig, emtracker::LinkSupervisor& sup, const hal::Clock& clock, double seconds, double pos_tol_mm,
+            double rot_tol_rad) {
   Tally t;
   std::array<core::ToolSample, 16> buf;
-  const auto& clock = hal::monotonic_clock();
   const std::int64_t end = clock.now_ns() + static_cast<std::int64_t>(seconds * hal::kNsPerS);
   while (clock.now_ns() < end) {
     const std::size_t n = sup.poll(buf);
@@ -73,14 +79,15 @@ constexpr double kBxRotTol = 1e-5;
 }  // namespace
 
 TEST(AuroraSession, BxPosesMatchTheEmulatorTruth) {
-  Rig rig({.tools = 3, .seed = 42});
+  sim::LockstepClock clock;
+  Rig rig({.tools = 3, .seed = 42}, clock);
   hal::PosixSerialPort port(rig.emulator.port_path());
-  emtracker::AuroraTracker tracker(port, hal::monotonic_clock(), {.baud = 921600});
-  emtracker::LinkSupervisor sup(tracker, hal::monotonic_clock());
+  emtracker::AuroraTracker tracker(port, clock, {.baud = 921600});
+  emtracker::LinkSupervisor sup(tracker, clock);
   ASSERT_TRUE(sup.connect()) << sup.last_error().value_or(core::Error{}).message;
   EXPECT_EQ(tracker.enabled_handles().size(), 3u);
   EXPECT_NE(tracker.firmware().find("AURORA"), std::string::npos);
-  const Tally t = track(rig, sup, 1.5, kBxPosTol, kBxRotTol);
+  const Tally t = track(rig, sup, clock, 1.5, kBxPosTol, kBxRotTol);
   sup.shutdown();
   EXPECT_GT(t.ok, 3 * 40);  // ~1.5 s at 40 Hz, three tools
   EXPECT_EQ(t.missing + t.out_of_volume, 0);
@@ -90,27 +97,26 @@ TEST(AuroraSession, BxPosesMatchTheEmulatorTruth) {
 }
 
 TEST(AuroraSession, SamplesAreDatedByTheFrameCounterNotByArrival) {
-  Rig rig({.tools = 1, .seed = 9});
+  sim::LockstepClock clock;
+  Rig rig({.tools = 1, .seed = 9}, clock);
   hal::PosixSerialPort port(rig.emulator.port_path());
-  emtracker::AuroraTracker tracker(port, hal::monotonic_clock(), {.baud = 115200});
-  emtracker::LinkSupervisor sup(tracker, hal::monotonic_clock());
+  emtracker::AuroraTracker tracker(port, clock, {.baud = 115200});
+  emtracker::LinkSupervisor sup(tracker, clock);
   ASSERT_TRUE(sup.connect());
   std::array<core::ToolSample, 16> buf;
   std::vector<core::ToolSample> got;
-  const auto& clock = hal::monotonic_clock();
   const std::int64_t end = clock.now_ns() + 2 * hal::kNsPerS;
   while (clock.now_ns() < end) {
     const std::size_t n = sup.poll(buf);
     got.insert(got.end(), buf.begin(), buf.begin() + static_cast<std::ptrdiff_t>(n));
-    clock.sleep_for_ns(4 *
-                       hal::kNsPerMs);  // with the reply's ~8 ms on the wire: polls out of step with the 40 Hz frames
+    // With the reply's 8 ms on the wire: polls out of step with the 40 Hz frames.
+    clock.sleep_for_ns(4 * hal::kNsPerMs);
   }
   ASSERT_GT(got.size(), 60u);
   // Spacing of consecutive samples against the frames between them (the emulator's frames
   // are exactly 40 Hz). Polls land anywhere in a 25 ms frame, so arrival spacing is off by
   // up to a poll period; the frame counter dates every sample to its frame. (The model's line
-  // still steps down when an arrival sets a new minimum delay; on a loaded machine that step
-  // can reach a fraction of a millisecond, hence the percentiles.)
+  // still steps down when an arrival sets a new minimum delay, by less than a millisecond.)
   std::vector<double> by_sample, by_receive;
   for (std::size_t i = 0; i < got.size(); ++i) {
     EXPECT_LE(got[i].t_sample_ns, got[i].t_receive_ns);
@@ -124,10 +130,10 @@ TEST(AuroraSession, SamplesAreDatedByTheFrameCounterNotByArrival) {
   const auto pct = [](const std::vector<double>& v, double p) {
     return v[static_cast<std::size_t>(p * static_cast<double>(v.size() - 1))];
   };
-  EXPECT_LT(pct(by_sample, 0.5), 1e4);   // 0.01 ms: one tick of the nominal line's rounding
-  EXPECT_LT(pct(by_sample, 0.95), 1e6);  // 1 ms
-  EXPECT_GT(pct(by_receive, 0.5), 1e6);  // 1 ms
-  EXPECT_GT(pct(by_receive, 1.0), 3e6);  // 3 ms
+  EXPECT_LT(pct(by_sample, 0.95), 1e4);  // 0.01 ms: one tick of the nominal line's rounding
+  EXPECT_LT(pct(by_sample, 1.0), 1e6);   // 1 ms: the line's step
+  EXPECT_GT(pct(by_receive, 0.5), 5e5);  // 0.5 ms
+  EXPECT_GT(pct(by_receive, 1.0), 5e6);  // 5 ms
   EXPECT_EQ(tracker.counters().clock_suspect, 0u);
 }
 
@@ -135,19 +141,19 @@ TEST(AuroraSession, PolledAtItsPollPeriodEachSampleIsDatedAtItsFrame) {
   // The tool moves 1 mm per ms along x on the host clock, so each reported position says when
   // its frame was measured. Polled at the frame rate, the samples were dated late by the phase
   // at which the polls happened to fall: anywhere from 0 to 25 ms, whatever the run.
-  const std::int64_t base = hal::monotonic_clock().now_ns();
+  sim::LockstepClock clock;
+  const std::int64_t base = clock.now_ns();
   sim::AuroraEmulatorConfig cfg{.tools = 1, .seed = 9, .jitter = {.position_sigma_mm = 0, .rotation_sigma_rad = 0}};
   cfg.motion = [base](int, std::int64_t t) {
     sim::Pose p;
     p.position_mm.x() = static_cast<double>(t - base) * 1e-6;
     return p;
   };
-  Rig rig(cfg);
+  Rig rig(cfg, clock);
   hal::PosixSerialPort port(rig.emulator.port_path());
-  emtracker::AuroraTracker tracker(port, hal::monotonic_clock(), {.baud = 115200});
-  emtracker::LinkSupervisor sup(tracker, hal::monotonic_clock());
+  emtracker::AuroraTracker tracker(port, clock, {.baud = 115200});
+  emtracker::LinkSupervisor sup(tracker, clock);
   ASSERT_TRUE(sup.connect());
-  const auto& clock = hal::monotonic_clock();
   std::array<core::ToolSample, 16> buf;
   std::vector<double> late_ms;
   const std::int64_t start = clock.now_ns() + 12'500'000;  // half a frame after TSTART
@@ -162,24 +168,29 @@ TEST(AuroraSession, PolledAtItsPollPeriodEachSampleIsDatedAtItsFrame) {
   sup.shutdown();
   ASSERT_GT(late_ms.size(), 60u);
   std::sort(late_ms.begin(), late_ms.end());
-  // ms: median 0.6 to 1.2 here (the emulator's own reply delay), worst 3 to 4.5 while the
-  // fit's window is young; polled at the frame rate from half a frame in, 14 throughout. The
-  // bounds leave a loaded sanitizer build room and still tell the two apart.
-  EXPECT_LT(late_ms[late_ms.size() / 2], 4.0);
-  EXPECT_LT(late_ms.back(), 9.0);
-  EXPECT_GT(late_ms.front(), -1.0);
+  // ms. The emulator answers as it is asked, so once the fit's window has filled a sample is
+  // dated to its frame within a tenth of a millisecond; while the window is young, within a few.
+  // Dated by arrival, a poll at the frame rate from half a frame in would be 12.5 ms late.
+  EXPECT_LT(late_ms[late_ms.size() / 2], 0.1);
+  EXPECT_LT(late_ms.back(), 3.0);
+  EXPECT_GT(late_ms.front(), -0.1);
 }
 
-TEST(AuroraSession, PolledOnItsScheduleEveryFrameIsReadWithinFortyMsOfTheOneBefore) {
-  // Polled on the period alone, one poll in eleven repeats its frame and the next new sample
-  // arrives 45 ms after the last (about 9 % of the gaps). The schedule polls a repeat again
-  // at once: the gap after a repeat is 31 to 36 ms, and no frame is left unread.
-  Rig rig({.tools = 1, .seed = 11});
+namespace {
+// What 4 s of polling read: frames skipped, gaps of more than 40 ms between the arrivals of
+// consecutive new frames, and polls that found their frame repeated.
+struct PolledFrames {
+  int frames = 0, skipped = 0, long_gaps = 0;
+  std::uint64_t repeats = 0;
+};
+
+PolledFrames poll_for_four_seconds(bool on_schedule) {
+  sim::LockstepClock clock;
+  Rig rig({.tools = 1, .seed = 11}, clock);
   hal::PosixSerialPort port(rig.emulator.port_path());
-  emtracker::AuroraTracker tracker(port, hal::monotonic_clock(), {.baud = 115200});
-  emtracker::LinkSupervisor sup(tracker, hal::monotonic_clock());
-  ASSERT_TRUE(sup.connect());
-  const auto& clock = hal::monotonic_clock();
+  emtracker::AuroraTracker tracker(port, clock, {.baud = 115200});
+  emtracker::LinkSupervisor sup(tracker, clock);
+  EXPECT_TRUE(sup.connect());
   emtracker::PollSchedule schedule = tracker.poll_schedule();
   std::array<core::ToolSample, 16> buf;
   std::vector<std::pair<std::uint32_t, std::int64_t>> frames;  // device frame, arrival
@@ -188,34 +199,43 @@ TEST(AuroraSession, PolledOnItsScheduleEveryFrameIsReadWithinFortyMsOfTheOneBefo
     const std::int64_t polled = clock.now_ns();
     const std::size_t n = sup.poll(buf);
     if (n > 0) frames.emplace_back(buf[0].device_frame, buf[0].t_receive_ns);
-    clock.sleep_until_ns(schedule.after_poll(polled, sup.repeated_frame(), clock.now_ns()));
+    clock.sleep_until_ns(on_schedule ? schedule.after_poll(polled, sup.repeated_frame(), clock.now_ns())
+                                     : polled + tracker.poll_period_ns());
   }
   sup.shutdown();
-  ASSERT_GT(frames.size(), 140u);                 // 40 Hz for 4 s
-  EXPECT_GT(tracker.counters().duplicates, 10u);  // the repeats happened, and were polled again
-  int skipped = 0, long_gaps = 0;
-  std::vector<double> gaps_ms;
+  PolledFrames p{.frames = static_cast<int>(frames.size()), .repeats = tracker.counters().duplicates};
   for (std::size_t i = 1; i < frames.size(); ++i) {
-    skipped += static_cast<int>(frames[i].first - frames[i - 1].first) - 1;
-    gaps_ms.push_back(static_cast<double>(frames[i].second - frames[i - 1].second) * 1e-6);
-    long_gaps += gaps_ms.back() > 40;
+    p.skipped += static_cast<int>(frames[i].first - frames[i - 1].first) - 1;
+    p.long_gaps += frames[i].second - frames[i - 1].second > 40 * hal::kNsPerMs;
   }
-  std::sort(gaps_ms.begin(), gaps_ms.end());
-  // A loaded sanitizer build may wake a poll late now and then; the period alone gives ~14.
-  EXPECT_LE(skipped, 2);
-  EXPECT_LE(long_gaps, 3) << "of " << gaps_ms.size() << " gaps; median " << gaps_ms[gaps_ms.size() / 2]
-                          << " ms, longest " << gaps_ms.back();
+  return p;
+}
+}  // namespace
+
+TEST(AuroraSession, PolledOnItsScheduleEveryFrameIsReadWithinFortyMsOfTheOneBefore) {
+  // Polled on the period alone, a poll now and then repeats its frame and the next new sample
+  // arrives more than 40 ms after the last. The schedule polls a repeat again at once, so that
+  // every gap stays under 40 ms and no frame is left unread.
+  const PolledFrames by_period = poll_for_four_seconds(false);
+  EXPECT_GT(by_period.repeats, 10u);
+  EXPECT_GT(by_period.long_gaps, 5);
+  const PolledFrames on_schedule = poll_for_four_seconds(true);
+  EXPECT_GT(on_schedule.frames, 150);   // 40 Hz for 4 s
+  EXPECT_GT(on_schedule.repeats, 10u);  // the repeats happened, and were polled again
+  EXPECT_EQ(on_schedule.skipped, 0);
+  EXPECT_EQ(on_schedule.long_gaps, 0);
 }
 
 TEST(AuroraSession, TxPosesMatchWithinTheAsciiQuantisationIncludingFiveDofSplitter) {
-  Rig rig({.tools = 1, .dual_5dof = true, .seed = 7});
+  sim::LockstepClock clock;
+  Rig rig({.tools = 1, .dual_5dof = true, .seed = 7}, clock);
   hal::PosixSerialPort port(rig.emulator.port_path());
-  emtracker::AuroraTracker tracker(port, hal::monotonic_clock(), {.baud = 115200, .use_bx = false});
-  emtracker::LinkSupervisor sup(tracker, hal::monotonic_clock());
+  emtracker::AuroraTracker tracker(port, clock, {.baud = 115200, .use_bx = false});
+  emtracker::LinkSupervisor sup(tracker, clock);
   ASSERT_TRUE(sup.connect());
   // The splitter's second channel only appears after the first is initialised: all three found.
   EXPECT_EQ(tracker.enabled_handles().size(), 3u);
-  const Tally t = track(rig, sup, 1.0, kTxPosTol, kTxRotTol);
+  const Tally t = track(rig, sup, clock, 1.0, kTxPosTol, kTxRotTol);
   sup.shutdown();
   EXPECT_GT(t.ok, 3 * 15);  // a TX reply for three tools is ~250 bytes, 22 ms at 115200 baud
 }
@@ -230,7 +250,7 @@ TEST(AuroraSession, FaultsAreCountedAndNoWrongPoseEscapes) {
   emtracker::AuroraTracker tracker(port, hal::monotonic_clock(), {.baud = 230400});
   emtracker::LinkSupervisor sup(tracker, hal::monotonic_clock(), {.failed_reads_before_reconnect = 50});
   ASSERT_TRUE(sup.connect());
-  const Tally t = track(rig, sup, 3.0, kBxPosTol, kBxRotTol);
+  const Tally t = track(rig, sup, hal::monotonic_clock(), 3.0, kBxPosTol, kBxRotTol);
   sup.shutdown();
   const auto& c = tracker.counters();
   EXPECT_GT(c.crc_errors, 0u);
@@ -244,14 +264,14 @@ TEST(AuroraSession, FaultsAreCountedAndNoWrongPoseEscapes) {
 }
 
 TEST(AuroraSession, FrameCounterWrapsWithoutLosingOrRepeatingFrames) {
-  Rig rig({.tools = 1, .seed = 8, .first_frame = 0xFFFFFFFFu - 20});  // wraps ~0.5 s in
+  sim::LockstepClock clock;
+  Rig rig({.tools = 1, .seed = 8, .first_frame = 0xFFFFFFFFu - 20}, clock);  // wraps ~0.5 s in
   hal::PosixSerialPort port(rig.emulator.port_path());
-  emtracker::AuroraTracker tracker(port, hal::monotonic_clock(), {.baud = 115200});
-  emtracker::LinkSupervisor sup(tracker, hal::monotonic_clock());
+  emtracker::AuroraTracker tracker(port, clock, {.baud = 115200});
+  emtracker::LinkSupervisor sup(tracker, clock);
   ASSERT_TRUE(sup.connect());
   std::array<core::ToolSample, 16> buf;
   std::vector<std::uint32_t> frames;
-  const auto& clock = hal::monotonic_clock();
   const std::int64_t end = clock.now_ns() + 1200 * hal::kNsPerMs;
   while (clock.now_ns() < end) {
     for (std::size_t i = 0, n = sup.poll(buf); i < n; ++i) {
@@ -276,7 +296,7 @@ TEST(AuroraSession, SerialBreakRecoversADeviceLeftAtAnotherRate) {
   emtracker::LinkSupervisor sup(tracker, hal::monotonic_clock());
   ASSERT_TRUE(sup.connect()) << sup.last_error().value_or(core::Error{}).message;
   EXPECT_EQ(port.breaks, 1);  // the INIT probe at 9600 was garbled, the break reset the device
-  const Tally t = track(rig, sup, 0.6, kBxPosTol, kBxRotTol);
+  const Tally t = track(rig, sup, hal::monotonic_clock(), 0.6, kBxPosTol, kBxRotTol);
   sup.shutdown();
   EXPECT_GT(t.ok, 2 * 15);
 }
@@ -294,19 +314,20 @@ TEST(AuroraSession, DeviceLeftAtAnotherRateIsReportedAsGarbled) {
 }
 
 TEST(AuroraSession, AToolPluggedInWhileTrackingIsSetUpAndTracked) {
-  Rig rig({.tools = 1, .seed = 12, .hot_plug_s = 0.5});
+  sim::LockstepClock clock;
+  Rig rig({.tools = 1, .seed = 12, .hot_plug_s = 0.5}, clock);
   hal::PosixSerialPort port(rig.emulator.port_path());
-  emtracker::AuroraTracker tracker(port, hal::monotonic_clock(), {.baud = 115200});
-  emtracker::LinkSupervisor sup(tracker, hal::monotonic_clock());
+  emtracker::AuroraTracker tracker(port, clock, {.baud = 115200});
+  emtracker::LinkSupervisor sup(tracker, clock);
   ASSERT_TRUE(sup.connect());
   EXPECT_EQ(tracker.enabled_handles().size(), 1u);
-  track(rig, sup, 1.5, kBxPosTol, kBxRotTol);  // checks the new tool's poses too
+  track(rig, sup, clock, 1.5, kBxPosTol, kBxRotTol);  // checks the new tool's poses too
   EXPECT_EQ(tracker.enabled_handles(), (std::vector<std::uint8_t>{0x0A, 0x0B}));
   std::array<core::ToolSample, 16> buf;
   std::size_t n = 0;
   for (int i = 0; i < 20 && n == 0; ++i) {
     n = sup.poll(buf);
-    hal::monotonic_clock().sleep_for_ns(25 * hal::kNsPerMs);
+    clock.sleep_for_ns(25 * hal::kNsPerMs);
   }
   sup.shutdown();
   ASSERT_EQ(n, 2u);
@@ -325,7 +346,7 @@ TEST(AuroraSession, ReconnectsAfterACablePull) {
   emtracker::AuroraTracker tracker(port, hal::monotonic_clock(), {.baud = 115200});
   emtracker::LinkSupervisor sup(tracker, hal::monotonic_clock(), {.initial_backoff_ns = 50 * hal::kNsPerMs});
   ASSERT_TRUE(sup.connect());
-  const Tally t = track(rig, sup, 2.5, kBxPosTol, kBxRotTol);
+  const Tally t = track(rig, sup, hal::monotonic_clock(), 2.5, kBxPosTol, kBxRotTol);
   sup.shutdown();
   EXPECT_EQ(rig.emulator.unplugs(), 1u);
   EXPECT_EQ(tracker.counters().link_losses, 1u);
