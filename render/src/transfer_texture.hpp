@@ -11,8 +11,8 @@ namespace lapnav::render::detail {
 inline const char* const classify_glsl = R"(
 uniform highp sampler2D transfer;
 // value -> texture coordinate, one multiply-add: the first entry's centre at the window's low
-// end, the last's at its high; beyond them the texture's edge clamps. Clamping the value and
-// reading the texture's size, per sample, took the ray caster 1.04x as long.
+// end, the last's at its high; beyond them the texture's edge clamps, so no sample pays for
+// clamping the value or reading the texture's size.
 uniform vec2 to_transfer;
 vec4 classify(float value) {
   return texture(transfer, vec2(value * to_transfer.x + to_transfer.y, 0.5));

@@ -122,8 +122,8 @@ void main() {
       // Empty-space leaping: a sample in a block with n blocks onwards along the ray's octant
       // clear adds nothing, nor do the samples after it up to where the ray leaves those n^3
       // blocks, so the ray goes on from the first sample of the same lattice beyond: the image
-      // is the one without skipping. Leaps have their own loop: in the sample's, a leap paid
-      // for a sample too (llvmpipe, as above), and the vessels took 1.3x as long.
+      // is the one without skipping. Leaps have their own loop, so that a leap does not pay for a
+      // sample as well.
       for (;;) {
         vec3 block = floor(ob + (t + 0.5 * length) * db);
         ivec3 texel = ivec3(2 * int(block.x) + octant_x, int(block.y), int(block.z));

@@ -3,8 +3,8 @@
 // blocks of voxels the transfer function leaves clear, and how far each lies from one it
 // does not, looking one way. A ray whose direction's signs are s, in a block at distance n for
 // s, crosses the n x n x n blocks from its own onwards along s without meeting anything, so it
-// leaps to where it leaves them: one leap across a wide gap where blocks one at a time took
-// many (anisotropic Chebyshev distance maps: Deakin and Knackstedt, Computers & Graphics 94,
+// leaps to where it leaves them: one leap across a wide gap where blocks one at a time would
+// take many (anisotropic Chebyshev distance maps: Deakin and Knackstedt, Computers & Graphics 94,
 // 2020). Looking one way only, a ray that runs beside a vessel leaps as far as the vessel lies
 // behind or beside it allows.
 #include <array>

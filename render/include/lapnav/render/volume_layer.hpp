@@ -51,11 +51,9 @@ struct VolumeLayerOptions {
   double iso_value = 0;       // isosurface
   bool shading = false;       // emission-absorption
   // Emission-absorption: empty-space skipping over blocks about this long along each axis
-  // (empty_space.hpp; 0: none). bench_liver_scene, the liver's vessels at a ray a pixel: on the
-  // full phantom's 0.7 x 0.7 x 2.5 mm voxels, 1.5 (blocks of 2 x 2 x 1) is as fast as 0.7 (of
-  // one voxel) at a quarter of its memory (8 bytes a block) and a third of its setup, and 3 and
-  // 6 take 1.10 and 1.86 times as long; on lapnav run's coarse phantom (2 x 2 x 2.5 mm voxels,
-  // where 1.5 is one), 1.09 and 1.22 times as long.
+  // (empty_space.hpp; 0: none). Smaller blocks skip more closely and cost more memory (8 bytes
+  // a block) and setup; larger ones skip less. The default is the fastest block size on the
+  // liver scene's vessels (docs/performance.md "Rendering", the block size's table).
   double block_mm = 1.5;
   // Only these voxels are drawn (a scene's: the bounding box of the labels it shows).
   std::optional<core::IndexBox> clip;
