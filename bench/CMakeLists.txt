@@ -27,5 +27,16 @@ add_executable(bench_video_layer bench_video_layer.cpp)
 target_link_libraries(bench_video_layer PRIVATE render lapnav::opencv_imgproc)  # cv::remap, the baseline
 add_executable(bench_volume_render bench_volume_render.cpp)
 target_link_libraries(bench_volume_render PRIVATE render sim)
+# Its baseline is VTK's GPU ray caster (libvtk9-dev, which `scripts/setup-debian --bench`
+# installs; a benchmark-only dependency); without VTK the benchmark runs without it.
+find_package(VTK 9 QUIET COMPONENTS RenderingVolumeOpenGL2 RenderingOpenGL2 RenderingCore CommonCore CommonDataModel)
+if(VTK_FOUND)
+  target_sources(bench_volume_render PRIVATE vtk_volume_baseline.cpp)
+  target_compile_definitions(bench_volume_render PRIVATE LAPNAV_HAVE_VTK)
+  target_link_libraries(bench_volume_render PRIVATE ${VTK_LIBRARIES})
+  vtk_module_autoinit(TARGETS bench_volume_render MODULES ${VTK_LIBRARIES})
+else()
+  message(STATUS "bench_volume_render without its VTK baseline: no VTK 9 (scripts/setup-debian --bench installs it)")
+endif()
 add_executable(bench_liver_scene bench_liver_scene.cpp)
 target_link_libraries(bench_liver_scene PRIVATE render sim)

@@ -13,6 +13,7 @@
 #include <linux/videodev2.h>
 
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -20,14 +21,21 @@
 #include <filesystem>
 #include <functional>
 #include <string>
+#include <thread>
+#include <utility>
+#include <vector>
 
 #include "lapnav/core/camera/undistortion.hpp"
+#include "lapnav/io/png.hpp"
 #include "lapnav/render/egl_context.hpp"
 #include "lapnav/render/render_target.hpp"
 #include "lapnav/render/sliced_volume_layer.hpp"
 #include "lapnav/render/video_layer.hpp"
 #include "lapnav/render/volume_layer.hpp"
 #include "lapnav/sim/liver_phantom.hpp"
+#ifdef LAPNAV_HAVE_VTK
+#include "vtk_volume_baseline.hpp"
+#endif
 
 namespace core = lapnav::core;
 namespace render = lapnav::render;
@@ -92,6 +100,110 @@ double frame_ms(const std::function<void()>& draw, int frames) {
   glFinish();
   return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count() / frames;
 }
+
+// One renderer's images at each step along the ray (in voxels), each scored against its own
+// image at the finest step and against the other renderer's.
+struct Curve {
+  struct Point {
+    double step, ms;
+    std::vector<float> rgb;
+  };
+  std::string renderer;
+  std::vector<Point> points;  // the finest step first
+};
+
+std::vector<float> rgb_of(const std::vector<float>& rgba) {
+  std::vector<float> rgb(rgba.size() / 4 * 3);
+  for (std::size_t i = 0; i < rgba.size() / 4; ++i)
+    for (int c = 0; c < 3; ++c) rgb[3 * i + c] = rgba[4 * i + c];
+  return rgb;
+}
+
+struct Difference {
+  double rms = 0, max = 0;
+};
+
+Difference difference(const std::vector<float>& a, const std::vector<float>& b) {
+  double sum2 = 0, worst = 0;
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    const double d = std::abs(a[i] - b[i]);
+    sum2 += d * d;
+    worst = std::max(worst, d);
+  }
+  return {std::sqrt(sum2 / static_cast<double>(a.size())), worst};
+}
+
+// The time `c` takes at RMS error `rms` against its own finest image, interpolated log-log
+// between its steps; NaN outside the errors it reached.
+double ms_at_error(const Curve& c, double rms) {
+  for (std::size_t i = 1; i + 1 < c.points.size(); ++i) {
+    const double e0 = difference(c.points[i].rgb, c.points[0].rgb).rms;
+    const double e1 = difference(c.points[i + 1].rgb, c.points[0].rgb).rms;
+    if (rms < std::min(e0, e1) || rms > std::max(e0, e1) || e0 <= 0 || e1 <= 0 || e0 == e1) continue;
+    const double u = std::log(rms / e0) / std::log(e1 / e0);
+    return std::exp(std::log(c.points[i].ms) + u * std::log(c.points[i + 1].ms / c.points[i].ms));
+  }
+  return NAN;
+}
+
+#ifdef LAPNAV_HAVE_VTK
+// An RGB image (0..1, the top row first) as a PNG, to look at.
+void write_image(const std::string& path, const std::vector<float>& rgb, std::uint32_t width, std::uint32_t height) {
+  std::vector<std::uint8_t> bytes(rgb.size());
+  for (std::size_t i = 0; i < rgb.size(); ++i)
+    bytes[i] = static_cast<std::uint8_t>(std::lround(255 * std::clamp(rgb[i], 0.0f, 1.0f)));
+  if (auto s = lapnav::io::write_png_rgb(path, width, height, bytes); !s)
+    std::fprintf(stderr, "bench_volume_render: %s\n", s.error().message.c_str());
+}
+
+// VTK's GPU ray caster on the same volume, view and transfer function, at the same steps; our
+// frame time over VTK's at equal RMS error, each against its own finest image.
+int compare_with_vtk(const core::Volume& v, const Camera& cam, const core::CameraModel& corrected, double voxel,
+                     const Curve& ours) {
+  // On a thread of its own: a thread has one current context across EGL and GLX (libglvnd),
+  // and this one's is the volume layer's.
+  std::string why, renderer;
+  Curve theirs{"VTK", {}};
+  std::thread([&] {
+    const auto vtk = lapnav::bench::VtkVolumeBaseline::create(v, abdomen(), corrected, cam.T_camera_ct, why);
+    if (!vtk) return;
+    for (const Curve::Point& p : ours.points) {
+      lapnav::bench::VtkFrame f = vtk->render(p.step * voxel, 1);
+      theirs.points.push_back({p.step, f.ms, std::move(f.rgb)});
+    }
+    renderer = vtk->renderer();
+  }).join();
+  if (theirs.points.empty()) {
+    std::printf("\nVTK baseline: %s\n", why.c_str());
+    return 0;
+  }
+  std::printf("\nVTK baseline: vtkGPUVolumeRayCastMapper on %s\n", renderer.c_str());
+  write_image("build/reports/volume_render_lapnav.png", ours.points[0].rgb, corrected.width, corrected.height);
+  write_image("build/reports/volume_render_vtk.png", theirs.points[0].rgb, corrected.width, corrected.height);
+  std::FILE* csv = std::fopen("build/reports/volume_render_vtk.csv", "w");
+  if (csv)
+    std::fprintf(csv,
+                 "renderer,step_voxels,rms_error,max_error,rms_to_other_reference,ms_per_frame,"
+                 "ratio_to_vtk_at_equal_rms_error\n");
+  std::printf("%-8s %-6s %10s %10s %12s %10s %10s\n", "renderer", "step", "RMS error", "max error", "RMS to other",
+              "ms/frame", "x VTK");
+  const Curve& vtk_curve = theirs;
+  for (const auto& [curve, other] : {std::pair{&ours, &vtk_curve}, std::pair{&vtk_curve, &ours}}) {
+    for (const Curve::Point& p : curve->points) {
+      const Difference own = difference(p.rgb, curve->points[0].rgb);
+      const double to_other = difference(p.rgb, other->points[0].rgb).rms;
+      const double ratio = curve == &ours && own.rms > 0 ? p.ms / ms_at_error(theirs, own.rms) : NAN;
+      std::printf("%-8s %-6.3g %10.5f %10.5f %12.5f %10.1f %10.2f\n", curve->renderer.c_str(), p.step, own.rms, own.max,
+                  to_other, p.ms, ratio);
+      if (csv)
+        std::fprintf(csv, "%s,%.3f,%.6f,%.6f,%.6f,%.2f,%s\n", curve->renderer.c_str(), p.step, own.rms, own.max,
+                     to_other, p.ms, std::isnan(ratio) ? "" : std::to_string(ratio).substr(0, 5).c_str());
+    }
+  }
+  if (csv) std::fclose(csv);
+  return 0;
+}
+#endif
 
 }  // namespace
 
@@ -173,8 +285,10 @@ int main() {
   };
   std::vector<Row> rows;
   std::vector<float> reference;
+  std::vector<Curve::Point> ours;  // ray casting's images, for the VTK baseline
   const auto measure = [&](const std::string& method, double step, double ms) {
     const auto pixels = target.value().read_rgba32f();
+    if (method == "ray casting") ours.push_back({step, ms, rgb_of(pixels)});
     if (reference.empty()) reference = pixels;
     double sum2 = 0, worst = 0;
     for (std::size_t i = 0; i < pixels.size(); ++i) {
@@ -222,5 +336,10 @@ int main() {
                    r.ms / one_voxel_ms);
   }
   if (steps) std::fclose(steps);
+#ifdef LAPNAV_HAVE_VTK
+  return compare_with_vtk(v, cam, corrected, voxel, Curve{"lapnav", ours});
+#else
+  std::printf("\nVTK baseline: not built (scripts/setup-debian --bench installs libvtk9-dev)\n");
   return 0;
+#endif
 }
