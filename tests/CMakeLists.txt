@@ -190,6 +190,10 @@ foreach(hil_file ${hil_files})
   endif()
 endforeach()
 
+# bench/reports.py, which writes docs/performance.md's and docs/accuracy.md's tables.
+add_test(NAME bench_reports COMMAND /usr/bin/python3 -m pytest -q -p no:cacheprovider
+         ${CMAKE_CURRENT_SOURCE_DIR}/tools/test_bench_reports.py)
+
 # Short fuzz runs of every parser (clang's libFuzzer; the ci preset builds them).
 if(LAPNAV_FUZZ)
   foreach(target fuzz_ndi_reply fuzz_bird_record fuzz_text_inputs fuzz_pose_filter fuzz_volume_files)
