@@ -21,6 +21,7 @@ import json
 import os
 import platform
 import re
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -28,11 +29,14 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[1]
 BIN = "build/release/bench/"
 PAGES = ("docs/performance.md", "docs/accuracy.md")
+PICTURE = "docs/images/main-job.png"  # the README's
 MARKER = re.compile(r"<!-- report: ([a-z0-9_]+) -->\n(.*?)<!-- end report -->\n", re.S)
 
 
-def main_job_overlay(reports):
-    """The README's main job's metrics as the overlay error's table: total and its parts."""
+def main_job_overlay(reports, repo=REPO):
+    """The README's main job's metrics as the overlay error's table: total and its parts; and its
+    last screen as the README's picture."""
+    shutil.copyfile(reports / "main_job" / "frame_000250.png", repo / PICTURE)
     m = json.loads((reports / "main_job.json").read_text())
     rows = [("total", m["overlay_error_px"], m["overlay_error_mm"])]
     rows += [(f"{part} alone", spread, None) for part, spread in m["overlay_error_parts_px"].items()]
@@ -63,8 +67,8 @@ BENCHES = {
                     ["liver_scene_fps", "liver_volume_crop", "liver_block_size", "liver_block_size_coarse",
                      "liver_ray_spacing", "liver_ray_step", "liver_mesh_budget", "scene_camera_cost"]),
     "main_job": (["build/release/app/lapnav", "run", "--scene", "config/scenes/sim-liver.yaml", "--headless",
-                  "--frames", "250", "--metrics", "build/reports/main_job.json"], ["main_job_overlay"],
-                 main_job_overlay),
+                  "--frames", "250", "--snapshot-every", "250", "--out", "build/reports/main_job", "--metrics",
+                  "build/reports/main_job.json"], ["main_job_overlay"], main_job_overlay),
     "appliance": (["/usr/bin/python3", "bench/bench_appliance.py", "--minutes", "{minutes}"],
                   ["appliance", "overlay_error_vs_responsiveness"]),
 }
@@ -83,8 +87,13 @@ def machine():
 
 
 def commit():
-    out = subprocess.run(["git", "describe", "--always", "--dirty"], cwd=REPO, capture_output=True, text=True)
-    return out.stdout.strip() or "unknown"
+    """The commit measured; "-dirty" where tracked files differ from it, other than what this
+    script writes itself."""
+    head = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=REPO, capture_output=True, text=True)
+    changed = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no", "--", ".",
+                              *(f":!{written}" for written in (*PAGES, PICTURE))],
+                             cwd=REPO, capture_output=True, text=True)
+    return (head.stdout.strip() or "unknown") + ("-dirty" if changed.stdout.strip() else "")
 
 
 def run_benches(names, minutes, reports):
