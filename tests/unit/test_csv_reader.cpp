@@ -1,6 +1,7 @@
 // The one CSV reader (docs/formats.md "CSV"): each quirk of what spreadsheets and Python's csv
 // module write, and each error naming the file, the line and the column.
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <cstdio>
 #include <filesystem>
@@ -38,7 +39,8 @@ class CsvReaderTest : public ::testing::Test {
     return out;
   }
   void TearDown() override { std::filesystem::remove(path_); }
-  const std::string path_ = ::testing::TempDir() + "csv_reader_test.csv";
+  // One file a process: ctest runs each test as a process of its own, several at once.
+  const std::string path_ = ::testing::TempDir() + "csv_reader_test_" + std::to_string(::getpid()) + ".csv";
 };
 
 using Rows = std::vector<std::vector<std::string>>;
