@@ -21,6 +21,7 @@ import json
 import os
 import platform
 import re
+import shlex
 import shutil
 import subprocess
 import sys
@@ -103,13 +104,13 @@ def run_benches(names, minutes, reports):
     for name in names:
         command, written, *convert = BENCHES[name]
         command = [part.format(minutes=minutes) for part in command]
-        print("==>", " ".join(command), flush=True)
+        print("==>", shlex.join(command), flush=True)
         subprocess.run(command, cwd=REPO, check=True)
         if convert:
             convert[0](reports)
         date = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d")
         for report in written:
-            stamps[report] = {**where, "date": date, "command": " ".join(command)}
+            stamps[report] = {**where, "date": date, "command": shlex.join(command)}
         stamps_file.write_text(json.dumps(stamps, indent=1) + "\n")
     return stamps
 
