@@ -85,7 +85,13 @@ TEST_F(RunLoopTest, ALoopDroppedUnfinishedStopsItsThreads) {
   RunOptions options;
   auto loop = RunLoop::start(scene_, assets_, *context_, options);
   ASSERT_TRUE(loop) << loop.error().message;
-  EXPECT_EQ(threads_named("lapnav-tracker") + threads_named("lapnav-camera"), 2);
+  // Each thread names itself as it starts (hal::setup_this_thread): start() may return first.
+  const hal::Clock& clock = hal::monotonic_clock();
+  int running = 0;
+  for (const std::int64_t end = clock.now_ns() + 5 * hal::kNsPerS; running != 2 && clock.now_ns() < end;
+       clock.sleep_for_ns(10 * hal::kNsPerMs))
+    running = threads_named("lapnav-tracker") + threads_named("lapnav-camera");
+  EXPECT_EQ(running, 2);
   for (int i = 0; i < 3; ++i) ASSERT_TRUE(loop.value()->step());
   loop.value().reset();
   EXPECT_EQ(threads_named("lapnav-tracker") + threads_named("lapnav-camera"), 0);
