@@ -22,7 +22,6 @@ import os
 import platform
 import re
 import shlex
-import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -30,14 +29,11 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[1]
 BIN = "build/release/bench/"
 PAGES = ("docs/performance.md", "docs/accuracy.md")
-PICTURE = "docs/images/main-job.png"  # the README's
 MARKER = re.compile(r"<!-- report: ([a-z0-9_]+) -->\n(.*?)<!-- end report -->\n", re.S)
 
 
-def main_job_overlay(reports, repo=REPO):
-    """The README's main job's metrics as the overlay error's table: total and its parts; and its
-    last screen as the README's picture."""
-    shutil.copyfile(reports / "main_job" / "frame_000250.png", repo / PICTURE)
+def main_job_overlay(reports):
+    """The README's main job's metrics as the overlay error's table: total and its parts."""
     m = json.loads((reports / "main_job.json").read_text())
     rows = [("total", m["overlay_error_px"], m["overlay_error_mm"])]
     rows += [(f"{part} alone", spread, None) for part, spread in m["overlay_error_parts_px"].items()]
@@ -68,8 +64,8 @@ BENCHES = {
                     ["liver_scene_fps", "liver_volume_crop", "liver_block_size", "liver_block_size_coarse",
                      "liver_ray_spacing", "liver_ray_step", "liver_mesh_budget", "scene_camera_cost"]),
     "main_job": (["build/release/app/lapnav", "run", "--scene", "config/scenes/sim-liver.yaml", "--headless",
-                  "--frames", "250", "--snapshot-every", "250", "--out", "build/reports/main_job", "--metrics",
-                  "build/reports/main_job.json"], ["main_job_overlay"], main_job_overlay),
+                  "--frames", "250", "--metrics", "build/reports/main_job.json"], ["main_job_overlay"],
+                 main_job_overlay),
     "appliance": (["/usr/bin/python3", "bench/bench_appliance.py", "--minutes", "{minutes}"],
                   ["appliance", "overlay_error_vs_responsiveness"]),
 }
@@ -92,7 +88,7 @@ def commit():
     script writes itself."""
     head = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=REPO, capture_output=True, text=True)
     changed = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no", "--", ".",
-                              *(f":!{written}" for written in (*PAGES, PICTURE))],
+                              *(f":!{page}" for page in PAGES)],
                              cwd=REPO, capture_output=True, text=True)
     return (head.stdout.strip() or "unknown") + ("-dirty" if changed.stdout.strip() else "")
 

@@ -45,17 +45,13 @@ def test_a_table_left_open_is_refused(tmp_path):
         reports.write_page(page, tmp_path, {})
 
 
-def test_the_main_jobs_metrics_become_the_overlay_errors_table_and_its_last_screen_the_picture(tmp_path):
+def test_the_main_jobs_metrics_become_the_overlay_errors_table(tmp_path):
     spread = lambda n, mean: {"count": n, "mean": mean, "p95": 2 * mean, "max": 3 * mean, "p50": mean, "p99": mean}
     (tmp_path / "main_job.json").write_text(json.dumps({
         "overlay_error_px": spread(500, 5.0), "overlay_error_mm": spread(500, 1.25),
         "overlay_error_parts_px": {"tracker": spread(250, 0.5), "timing": spread(250, 0.0),
                                    "calibration": spread(250, 4.75)}}))
-    (tmp_path / "main_job").mkdir()
-    (tmp_path / "main_job" / "frame_000250.png").write_bytes(b"the last screen")
-    (tmp_path / "docs" / "images").mkdir(parents=True)
-    reports.main_job_overlay(tmp_path, repo=tmp_path)
-    assert (tmp_path / "docs" / "images" / "main-job.png").read_bytes() == b"the last screen"
+    reports.main_job_overlay(tmp_path)
     with open(tmp_path / "main_job_overlay.csv", newline="") as f:
         rows = list(csv.DictReader(f))
     assert [r["error"] for r in rows] == ["total", "tracker alone", "timing alone", "calibration alone"]
