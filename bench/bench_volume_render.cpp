@@ -136,9 +136,10 @@ Difference difference(const std::vector<float>& a, const std::vector<float>& b) 
 // The time `c` takes at RMS error `rms` against its own finest image, interpolated log-log
 // between its steps; NaN outside the errors it reached.
 double ms_at_error(const Curve& c, double rms) {
+  std::vector<double> errors;
+  for (const Curve::Point& p : c.points) errors.push_back(difference(p.rgb, c.points[0].rgb).rms);
   for (std::size_t i = 1; i + 1 < c.points.size(); ++i) {
-    const double e0 = difference(c.points[i].rgb, c.points[0].rgb).rms;
-    const double e1 = difference(c.points[i + 1].rgb, c.points[0].rgb).rms;
+    const double e0 = errors[i], e1 = errors[i + 1];
     if (rms < std::min(e0, e1) || rms > std::max(e0, e1) || e0 <= 0 || e1 <= 0 || e0 == e1) continue;
     const double u = std::log(rms / e0) / std::log(e1 / e0);
     return std::exp(std::log(c.points[i].ms) + u * std::log(c.points[i + 1].ms / c.points[i].ms));
@@ -290,13 +291,8 @@ int main() {
     const auto pixels = target.value().read_rgba32f();
     if (method == "ray casting") ours.push_back({step, ms, rgb_of(pixels)});
     if (reference.empty()) reference = pixels;
-    double sum2 = 0, worst = 0;
-    for (std::size_t i = 0; i < pixels.size(); ++i) {
-      const double d = std::abs(pixels[i] - reference[i]);
-      sum2 += d * d;
-      worst = std::max(worst, d);
-    }
-    rows.push_back({method, step, std::sqrt(sum2 / static_cast<double>(pixels.size())), worst, ms});
+    const Difference d = difference(pixels, reference);
+    rows.push_back({method, step, d.rms, d.max, ms});
   };
   for (const double fraction : {0.125, 0.25, 0.5, 1.0, 2.0, 4.0}) {
     render::VolumeLayerOptions options;

@@ -29,6 +29,7 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[1]
 BIN = "build/release/bench/"
 PAGES = ("docs/performance.md", "docs/accuracy.md")
+STAMP_FIELDS = {"date", "commit", "machine", "command"}
 MARKER = re.compile(r"<!-- report: ([a-z0-9_]+) -->\n(.*?)<!-- end report -->\n", re.S)
 
 
@@ -93,9 +94,24 @@ def commit():
     return (head.stdout.strip() or "unknown") + ("-dirty" if changed.stdout.strip() else "")
 
 
+def read_stamps(reports):
+    """What build/reports/stamps.json says of each report; nothing if it is not there yet."""
+    stamps_file = reports / "stamps.json"
+    if not stamps_file.exists():
+        return {}
+    try:
+        stamps = json.loads(stamps_file.read_text())
+    except ValueError as e:
+        raise SystemExit(f"{stamps_file}: not JSON ({e}); delete it and measure again")
+    if not isinstance(stamps, dict) or not all(isinstance(v, dict) and set(v) >= STAMP_FIELDS for v in stamps.values()):
+        raise SystemExit(f"{stamps_file}: each report needs its {', '.join(sorted(STAMP_FIELDS))}; "
+                         "delete it and measure again")
+    return stamps
+
+
 def run_benches(names, minutes, reports):
     stamps_file = reports / "stamps.json"
-    stamps = json.loads(stamps_file.read_text()) if stamps_file.exists() else {}
+    stamps = read_stamps(reports)
     where = {"commit": commit(), "machine": machine()}
     for name in names:
         command, written, *convert = BENCHES[name]
@@ -154,8 +170,7 @@ def main():
     a = ap.parse_args()
     a.reports.mkdir(parents=True, exist_ok=True)
     if a.pages_only:
-        stamps_file = a.reports / "stamps.json"
-        stamps = json.loads(stamps_file.read_text()) if stamps_file.exists() else {}
+        stamps = read_stamps(a.reports)
     else:
         stamps = run_benches(a.only or list(BENCHES), a.minutes, a.reports)
     for page in a.pages:

@@ -60,6 +60,17 @@ def test_the_main_jobs_metrics_become_the_overlay_errors_table(tmp_path):
     assert rows[3]["mean_px"] == "4.750" and rows[3]["mean_mm"] == ""
 
 
+@pytest.mark.parametrize("text,sentence", [
+    ("{not json", "stamps.json: not JSON"),
+    ('{"capture_cost": {"date": "2026-12-24"}}', "stamps.json: each report needs its command, commit, date, machine"),
+    ("[1, 2]", "stamps.json: each report needs its"),
+])
+def test_a_broken_stamps_file_is_refused_naming_it(tmp_path, text, sentence):
+    (tmp_path / "stamps.json").write_text(text)
+    with pytest.raises(SystemExit, match=sentence):
+        reports.read_stamps(tmp_path)
+
+
 @pytest.mark.parametrize("page", reports.PAGES)
 def test_every_table_the_docs_mark_is_a_report_a_benchmark_writes(page, tmp_path):
     copy = tmp_path / Path(page).name
