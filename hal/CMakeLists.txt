@@ -3,6 +3,7 @@ add_library(hal
   src/posix_serial_port.cpp
   src/termios_baud.cpp
   src/pty.cpp
+  src/poll_readable.cpp
   src/usb_discovery.cpp
   src/linux_video_device.cpp
   src/realtime.cpp

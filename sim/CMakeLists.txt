@@ -1,4 +1,5 @@
 add_library(sim
+  src/lockstep_clock.cpp
   src/trajectory.cpp
   src/world.cpp
   src/overlay_truth.cpp

@@ -11,6 +11,8 @@
 #include <array>
 #include <cerrno>
 
+#include "lapnav/hal/poll_readable.hpp"
+
 namespace lapnav::hal {
 namespace {
 
@@ -67,6 +69,12 @@ std::error_code PosixSerialPort::configure(const SerialSettings& settings) {
 }
 
 IoResult PosixSerialPort::write(std::span<const std::uint8_t> bytes) {
+  const IoResult r = write_all(bytes);
+  if (r.bytes > 0) clock_.notify_event();  // the device end may be waiting on the clock for them
+  return r;
+}
+
+IoResult PosixSerialPort::write_all(std::span<const std::uint8_t> bytes) {
   std::size_t done = 0;
   while (done < bytes.size()) {
     const ssize_t n = ::write(fd_, bytes.data() + done, bytes.size() - done);
@@ -89,10 +97,7 @@ IoResult PosixSerialPort::write(std::span<const std::uint8_t> bytes) {
 IoResult PosixSerialPort::read(std::span<std::uint8_t> out, std::chrono::milliseconds timeout) {
   if (fd_ < 0) return {0, std::make_error_code(std::errc::bad_file_descriptor)};
   pollfd p{fd_, POLLIN, 0};
-  int rc;
-  do {
-    rc = poll(&p, 1, static_cast<int>(timeout.count()));
-  } while (rc < 0 && errno == EINTR);
+  const int rc = poll_readable(p, timeout, clock_);
   if (rc < 0) return {0, last_error()};
   if (rc == 0) return {0, {}};
   if ((p.revents & POLLIN) == 0) return {0, std::make_error_code(std::errc::io_error)};  // hung up

@@ -9,6 +9,7 @@
 #include <cstdio>
 #include <cstdlib>
 
+#include "lapnav/hal/poll_readable.hpp"
 #include "lapnav/hal/posix_serial_port.hpp"
 
 namespace lapnav::hal {
@@ -57,17 +58,16 @@ void PtyDevice::close() {
     ::unlink(link_->c_str());
     link_.reset();
   }
+  const bool was_open = master_ >= 0;
   if (slave_keeper_ >= 0) ::close(slave_keeper_);
   if (master_ >= 0) ::close(master_);
   slave_keeper_ = master_ = -1;
+  if (was_open) clock_.notify_event();  // the host's waiting read now fails
 }
 
 IoResult PtyDevice::read(std::span<std::uint8_t> out, std::chrono::milliseconds timeout) {
   pollfd p{master_, POLLIN, 0};
-  int rc;
-  do {
-    rc = poll(&p, 1, static_cast<int>(timeout.count()));
-  } while (rc < 0 && errno == EINTR);
+  const int rc = poll_readable(p, timeout, clock_);
   if (rc <= 0) return {0, rc < 0 ? last_error() : std::error_code{}};
   const ssize_t n = ::read(master_, out.data(), out.size());
   if (n > 0) return {static_cast<std::size_t>(n), {}};
@@ -76,6 +76,12 @@ IoResult PtyDevice::read(std::span<std::uint8_t> out, std::chrono::milliseconds 
 }
 
 IoResult PtyDevice::write(std::span<const std::uint8_t> bytes) {
+  const IoResult r = write_all(bytes);
+  if (r.bytes > 0) clock_.notify_event();  // the host may be waiting on the clock for them
+  return r;
+}
+
+IoResult PtyDevice::write_all(std::span<const std::uint8_t> bytes) {
   std::size_t done = 0;
   while (done < bytes.size()) {
     const ssize_t n = ::write(master_, bytes.data() + done, bytes.size() - done);

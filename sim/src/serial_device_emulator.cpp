@@ -9,7 +9,7 @@ namespace lapnav::sim {
 
 SerialDeviceEmulator::SerialDeviceEmulator(const hal::Clock& clock, FaultSpec faults, std::uint64_t seed,
                                            std::optional<std::string> link)
-    : clock_(clock), faults_(faults), link_(std::move(link)), seed_(seed) {}
+    : clock_(clock), faults_(faults), pty_(clock), link_(std::move(link)), seed_(seed) {}
 
 std::error_code SerialDeviceEmulator::open() { return pty_.open(link_); }
 

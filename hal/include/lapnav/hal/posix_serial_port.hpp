@@ -1,13 +1,15 @@
 #pragma once
+#include "lapnav/hal/clock.hpp"
 #include "lapnav/hal/serial_port.hpp"
 
 namespace lapnav::hal {
 
 // termios serial port on a device node (/dev/ttyUSB0, a pty slave, a symlink to either).
-// Raw mode, 8N1, VMIN=0/VTIME=0 with poll() for timeouts. Exclusive: flock + TIOCEXCL.
+// Raw mode, 8N1, VMIN=0/VTIME=0 with poll() for timeouts, on `clock`'s time. Exclusive: flock + TIOCEXCL.
 class PosixSerialPort final : public SerialPort {
  public:
-  explicit PosixSerialPort(std::string path) : path_(std::move(path)) {}
+  explicit PosixSerialPort(std::string path, const Clock& clock = monotonic_clock())
+      : path_(std::move(path)), clock_(clock) {}
   ~PosixSerialPort() override { close(); }
   PosixSerialPort(const PosixSerialPort&) = delete;
   PosixSerialPort& operator=(const PosixSerialPort&) = delete;
@@ -25,7 +27,9 @@ class PosixSerialPort final : public SerialPort {
   const std::string& path() const override { return path_; }
 
  private:
+  IoResult write_all(std::span<const std::uint8_t> bytes);
   std::string path_;
+  const Clock& clock_;
   int fd_ = -1;
   SerialSettings settings_;
 };

@@ -7,13 +7,15 @@
 #include <optional>
 #include <string>
 
+#include "lapnav/hal/clock.hpp"
 #include "lapnav/hal/serial_port.hpp"
 
 namespace lapnav::hal {
 
 class PtyDevice {
  public:
-  PtyDevice() = default;
+  // Reads wait on `clock`; a write or a close is an event on it (hal::Clock::notify_event).
+  explicit PtyDevice(const Clock& clock = monotonic_clock()) : clock_(clock) {}
   ~PtyDevice() { close(); }
   PtyDevice(const PtyDevice&) = delete;
   PtyDevice& operator=(const PtyDevice&) = delete;
@@ -26,6 +28,7 @@ class PtyDevice {
   bool is_open() const { return master_ >= 0; }
 
   const std::string& slave_path() const { return slave_path_; }
+  // Waits up to `timeout` of the clock's time for bytes from the host.
   IoResult read(std::span<std::uint8_t> out, std::chrono::milliseconds timeout);
   IoResult write(std::span<const std::uint8_t> bytes);
   // The baud rate the host last programmed on its end (a pty passes bytes at any rate, so
@@ -33,6 +36,8 @@ class PtyDevice {
   int host_baud() const;
 
  private:
+  IoResult write_all(std::span<const std::uint8_t> bytes);
+  const Clock& clock_;
   int master_ = -1;
   int slave_keeper_ = -1;  // keeps the slave open so the master never sees a hang-up
   std::string slave_path_;

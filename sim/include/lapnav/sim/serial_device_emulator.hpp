@@ -31,9 +31,15 @@ class SerialDeviceEmulator {
   std::uint64_t unplugs() const { return unplugs_.load(); }
   // A serial break on the line, which a pty cannot carry: tests call this where a real port
   // would have sent one. Thread-safe; handled by run() on the device's thread.
-  void serial_break() { break_pending_.store(true); }
+  void serial_break() {
+    break_pending_.store(true);
+    clock_.notify_event();
+  }
   // The RTS line, likewise (a bird is held in reset while RTS is high).
-  void set_rts(bool asserted) { rts_level_.store(asserted ? 1 : 0); }
+  void set_rts(bool asserted) {
+    rts_level_.store(asserted ? 1 : 0);
+    clock_.notify_event();
+  }
 
  protected:
   virtual void on_bytes(std::span<const std::uint8_t> bytes) = 0;
