@@ -13,6 +13,7 @@
 #include "lapnav/appliance/run_report.hpp"
 #include "lapnav/appliance/scene_assets.hpp"
 #include "lapnav/appliance/scene_config.hpp"
+#include "lapnav/sim/lockstep_clock.hpp"
 
 namespace lapnav::app {
 namespace {
@@ -26,6 +27,7 @@ struct RunCommandOptions {
   int snapshot_every = 0;
   std::string out_dir;
   std::string metrics;
+  bool lockstep = false;
 };
 
 constexpr std::string_view kCommand = "run";
@@ -43,7 +45,11 @@ int run_run(const RunCommandOptions& o) {
   }
   if (!o.metrics.empty())
     if (auto why = unwritable(o.metrics)) return fail(kCommand, "--metrics " + *why);
-  RunOptions run_options{o.frames, o.duration_s, o.window, o.snapshot_every, o.out_dir, stop_requested, {}};
+  if (o.lockstep)
+    if (auto s = check_lockstep(scene.value()); !s) return fail(kCommand, "--lockstep: " + s.error().message);
+  const sim::LockstepClock lockstep_clock;
+  const hal::Clock& clock = o.lockstep ? static_cast<const hal::Clock&>(lockstep_clock) : hal::monotonic_clock();
+  RunOptions run_options{o.frames, o.duration_s, o.window, o.snapshot_every, o.out_dir, stop_requested, {}, &clock};
   // Before the GL context starts the driver's threads: with glibc's per-thread arenas the
   // resident heap creeps over a long run; one arena grown in large steps holds it flat.
   if (scene.value().lock_memory) hal::reserve_heap(16u << 20, 32u << 20, run_options.realtime);
@@ -51,7 +57,7 @@ int run_run(const RunCommandOptions& o) {
                                                                   "lapnav: " + scene.value().name)
                           : render::EglContext::create_headless();
   if (!context) return fail(kCommand, context.error().message);
-  auto assets = build_scene_assets(scene.value(), hal::monotonic_clock().now_ns());
+  auto assets = build_scene_assets(scene.value(), clock.now_ns());
   if (!assets) return fail(kCommand, assets.error().message);
   auto run = run_scene(scene.value(), assets.value(), *context.value(), run_options);
   if (!run) return fail(kCommand, run.error().message);
@@ -95,6 +101,9 @@ Command add_run_command(CLI::App& app) {
   cmd->add_option("--out", o->out_dir,
                   "folder for snapshots, frames.csv (one row per screen) and, for simulated scenes, errors.png");
   cmd->add_option("--metrics", o->metrics, "write the run's metrics as JSON");
+  cmd->add_flag("--lockstep", o->lockstep,
+                "run on a lockstep clock (simulated devices only): time passes only while every thread waits, "
+                "so the run's timing is the same on any machine");
   return [o] { return run_run(*o); };  // SIGINT/SIGTERM end the run cleanly, its reports still written
 }
 

@@ -27,11 +27,11 @@ std::string gpio_failure(std::error_code e) {
 }  // namespace
 
 core::Result<std::unique_ptr<ControlsThread>> ControlsThread::start(const SceneConfig& scene, std::int64_t t0_ns,
-                                                                    ControlsShared& shared,
-                                                                    hal::RealtimeReport& report) {
+                                                                    ControlsShared& shared, hal::RealtimeReport& report,
+                                                                    const hal::Clock& clock) {
   std::unique_ptr<ControlsThread> t(new ControlsThread);
   t->shared_ = &shared;
-  const hal::Clock& clock = hal::monotonic_clock();
+  t->clock_ = &clock;
   const ControlsConfig& c = scene.controls;
   if (c.foot_switch) {
     const FootSwitchConfig& f = *c.foot_switch;
@@ -68,13 +68,13 @@ core::Result<std::unique_ptr<ControlsThread>> ControlsThread::start(const SceneC
     t->leds_ = g.leds;
   }
   t->changes_.reserve(kMaxLightChanges);
-  t->thread_ = std::thread([raw = t.get(), &report] { raw->loop(report); });
+  t->thread_ = hal::thread_on_clock(clock, [raw = t.get(), &report] { raw->loop(report); });
   return t;
 }
 
 void ControlsThread::loop(hal::RealtimeReport& report) {
   hal::setup_this_thread(kControlsThread, report);
-  const hal::Clock& clock = hal::monotonic_clock();
+  const hal::Clock& clock = *clock_;
   std::array<std::uint8_t, 64> hid_report{};
   std::uint32_t pedals = 0;
   std::array<core::ControlAction, core::ControlMapper::kMaxBindings> fired{};

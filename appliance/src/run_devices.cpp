@@ -14,7 +14,8 @@ constexpr std::size_t kSceneCameraTriangles = 6000;
 
 }  // namespace
 
-core::Result<VideoInput> open_video(const SceneConfig& scene, const SceneAssets& assets, ExposureLog& exposures) {
+core::Result<VideoInput> open_video(const SceneConfig& scene, const SceneAssets& assets, ExposureLog& exposures,
+                                    const hal::Clock& clock) {
   VideoInput in;
   if (scene.video_device == "sim:scene") {
     const sim::World& world = *assets.world;
@@ -28,11 +29,11 @@ core::Result<VideoInput> open_video(const SceneConfig& scene, const SceneAssets&
       exposures.record(sequence, t_ns);
       return paint(image, fmt, sequence, t_ns);
     };
-    in.device = std::make_unique<sim::SimCaptureCard>(hal::monotonic_clock(), scene.world->video, std::move(painter));
-    in.capture = std::make_unique<camera::V4l2Capture>(*in.device, hal::monotonic_clock(), scene.video_device);
+    in.device = std::make_unique<sim::SimCaptureCard>(clock, scene.world->video, std::move(painter));
+    in.capture = std::make_unique<camera::V4l2Capture>(*in.device, clock, scene.video_device);
     return in;
   }
-  auto source = make_video_source(scene.video_device);
+  auto source = make_video_source(scene.video_device, clock);
   if (!source) return source.error();
   in.device = std::move(source.value().device);
   in.capture = std::move(source.value().capture);
@@ -41,10 +42,9 @@ core::Result<VideoInput> open_video(const SceneConfig& scene, const SceneAssets&
 
 void tracker_loop(emtracker::LinkSupervisor& link, emtracker::PollSchedule schedule, const SceneConfig& scene,
                   const FilterSettings& filters, SharedTracking& shared, StageHistograms& stages,
-                  core::PoseFilterCounters& filter_counters, hal::RealtimeReport& report,
-                  const std::atomic<bool>& stop) {
+                  core::PoseFilterCounters& filter_counters, hal::RealtimeReport& report, const std::atomic<bool>& stop,
+                  const hal::Clock& clock) {
   hal::setup_this_thread(as_configured(kTrackerThread, scene), report);
-  const hal::Clock& clock = hal::monotonic_clock();
   core::PoseFilter camera_filter(filters.for_tool(scene.camera_sensor)),
       instrument_filter(filters.for_tool(scene.instrument));
   std::array<core::ToolSample, emtracker::kMaxToolsPerFrame> buf;
@@ -90,7 +90,7 @@ void tracker_loop(emtracker::LinkSupervisor& link, emtracker::PollSchedule sched
 
 void camera_loop(camera::CaptureSupervisor& capture, core::LatestSlot<VideoFrame>& slot,
                  std::counting_semaphore<>& ready, const SceneConfig& scene, hal::RealtimeReport& report,
-                 const std::atomic<bool>& stop) {
+                 const std::atomic<bool>& stop, const hal::Clock& clock) {
   hal::setup_this_thread(as_configured(kCameraThread, scene), report);
   while (!stop.load(std::memory_order_relaxed)) {
     const auto f = capture.next(50);
@@ -102,6 +102,7 @@ void camera_loop(camera::CaptureSupervisor& capture, core::LatestSlot<VideoFrame
       back.frame = *f;
       slot.publish();
       ready.release();
+      clock.notify_event();  // the render thread may be waiting on the clock for it
     }
     (void)capture.release(*f);
   }

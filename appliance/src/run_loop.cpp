@@ -67,6 +67,7 @@ struct RunLoop::State {
   ~State() { stop_threads(); }
 
   void stop_threads() {
+    on_clock.reset();  // the joins below are waits the clock cannot see
     if (controls_thread) controls_thread->stop();
     stop = true;
     if (camera_thread.joinable()) camera_thread.join();
@@ -77,7 +78,8 @@ struct RunLoop::State {
   SceneAssets& assets;
   render::EglContext& context;
   const RunOptions& options;
-  const hal::Clock& clock = hal::monotonic_clock();
+  const hal::Clock& clock = *options.clock;
+  std::optional<hal::ClockThread> on_clock;  // this (the render) thread's part in a stepped clock
   RunResult result;
   std::optional<hal::ProcessRealtime> process_realtime;
   FilterSettings filters;
@@ -122,7 +124,7 @@ core::Status RunLoop::State::open_devices() {
     if (auto s = load_filter_config(scene.filter_config, filters); !s) return s.error();
 
   // Video first: the scene's lens must match what the device gives.
-  auto opened_video = open_video(scene, assets, exposures);
+  auto opened_video = open_video(scene, assets, exposures, clock);
   if (!opened_video) return opened_video.error();
   video = std::move(opened_video.value());
   const camera::CaptureRequest request{camera::fourcc_from_name(scene.video_format), scene.width, scene.height,
@@ -150,7 +152,7 @@ core::Status RunLoop::State::open_devices() {
   if (assets.world) assets.world->begin_at(clock.now_ns());
 
   // The tracker, moved by the world when simulated.
-  TrackerLinkOptions link_options{.port = scene.tracker_device, .config = scene.tracker_config};
+  TrackerLinkOptions link_options{.port = scene.tracker_device, .config = scene.tracker_config, .clock = &clock};
   if (assets.world) {
     const sim::World* world = assets.world.get();
     link_options.motion = [world](int tool, std::int64_t t) {
@@ -172,6 +174,7 @@ core::Status RunLoop::State::start_threads() {
   // Preallocated before the threads start.
   calibrated = assets.lens.width != 0 && !scene.hand_eye.empty() && !scene.registration.empty();
   shared.emplace(filters.for_tool(scene.camera_sensor), filters.for_tool(scene.instrument));
+  shared->link_up = supervisor->state() == emtracker::LinkSupervisor::State::tracking;  // connected, no sample yet
   VideoFrame prototype;
   prototype.bytes.resize(mode.sizeimage);
   slot.emplace(prototype);
@@ -182,14 +185,15 @@ core::Status RunLoop::State::start_threads() {
     if (!opened) return opened.error();
     frame_log = std::move(opened.value());
   }
-  tracker_thread = std::thread([this] {
+  tracker_thread = hal::thread_on_clock(clock, [this] {
     tracker_loop(*supervisor, link.schedule, scene, filters, *shared, tracker_stages, result.filter, tracker_report,
-                 stop);
+                 stop, clock);
   });
-  camera_thread = std::thread([this] { camera_loop(*capture, *slot, ready, scene, camera_report, stop); });
+  camera_thread =
+      hal::thread_on_clock(clock, [this] { camera_loop(*capture, *slot, ready, scene, camera_report, stop, clock); });
   controls.emplace(scene.volume_layer, scene.label_layer, scene.tools_layer);
   if (scene.controls.foot_switch || scene.controls.gpio) {
-    auto started = ControlsThread::start(scene, result.started_ns, controls_shared, controls_report);
+    auto started = ControlsThread::start(scene, result.started_ns, controls_shared, controls_report, clock);
     if (!started) return started.error();
     controls_thread = std::move(started.value());
   }
@@ -203,6 +207,7 @@ core::Status RunLoop::State::start_threads() {
 core::Result<std::unique_ptr<RunLoop>> RunLoop::start(const SceneConfig& scene, SceneAssets& assets,
                                                       render::EglContext& context, const RunOptions& options) {
   auto s = std::make_unique<State>(scene, assets, context, options);
+  s->on_clock.emplace(s->clock);
   s->result.gl_description = context.description();
   if (assets.ct) s->result.volume_crop = assets.volume_crop, s->result.ct_size = assets.ct->geometry.size;
   s->result.realtime = options.realtime;
@@ -279,7 +284,9 @@ bool RunLoop::step() {
         (s.options.frames && s.drawn >= *s.options.frames))
       return false;
     s.service.keep_alive(s.clock.now_ns());  // a loop that stops gets restarted
-    const bool have_frame = s.ready.try_acquire_for(std::chrono::nanoseconds(s.scene.video_timeout_ns));
+    const bool have_frame = hal::wait_until(
+        s.clock, s.clock.now_ns() + s.scene.video_timeout_ns, [&] { return s.slot->fresh(); },
+        [&](std::int64_t left_ns) { return s.ready.try_acquire_for(std::chrono::nanoseconds(left_ns)); });
     while (s.ready.try_acquire()) {
     }
     const VideoFrame* frame = have_frame ? s.slot->take() : nullptr;
@@ -327,6 +334,7 @@ core::Result<RunResult> RunLoop::finish() {
   State& s = *s_;
   RunResult& result = s.result;
   result.ended_ns = s.clock.now_ns();
+  s.on_clock.reset();  // the joins below are waits the clock cannot see
   s.service.notify("STOPPING=1");
   if (s.frame_log) {
     result.frame_log_lost = s.frame_log->lost();
@@ -353,6 +361,20 @@ core::Result<RunResult> RunLoop::finish() {
   result.slot_overwritten = s.slot->overwritten();
   if (s.video.painter_error && !s.video.painter_error->empty()) return core::invalid(*s.video.painter_error);
   return std::move(result);
+}
+
+core::Status check_lockstep(const SceneConfig& scene) {
+  const auto refuse = [&](const std::string& field, const std::string& device) {
+    return core::invalid(scene.path + ": " + field + " '" + device +
+                         "' is a real device, and a lockstep clock drives simulated devices only");
+  };
+  if (scene.tracker_device.rfind("sim:", 0) != 0) return refuse("tracker.device", scene.tracker_device);
+  if (scene.video_device.rfind("sim", 0) != 0) return refuse("video.device", scene.video_device);
+  if (scene.controls.foot_switch && scene.controls.foot_switch->device != "sim")
+    return refuse("controls.foot_switch.device", scene.controls.foot_switch->device);
+  if (scene.controls.gpio && scene.controls.gpio->device != "sim")
+    return refuse("controls.gpio.device", scene.controls.gpio->device);
+  return {};
 }
 
 core::Result<RunResult> run_scene(const SceneConfig& scene, SceneAssets& assets, render::EglContext& context,

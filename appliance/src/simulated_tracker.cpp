@@ -9,7 +9,8 @@
 
 namespace lapnav::appliance {
 
-core::Result<std::unique_ptr<SimulatedTracker>> SimulatedTracker::start(const DeviceUri& uri, ToolMotion motion,
+core::Result<std::unique_ptr<SimulatedTracker>> SimulatedTracker::start(const DeviceUri& uri, const hal::Clock& clock,
+                                                                        ToolMotion motion,
                                                                         std::optional<sim::JitterModel> jitter) {
   auto faults = sim::parse_fault_spec(uri.faults);
   if (!faults) return faults.error();
@@ -21,7 +22,7 @@ core::Result<std::unique_ptr<SimulatedTracker>> SimulatedTracker::start(const De
         .seed = uri.seed, .faults = faults.value(), .link = d->link_, .motion = std::move(motion)};
     if (uri.tools > 0) cfg.tools = uri.tools;
     if (jitter) cfg.jitter = *jitter;
-    d->emulator_ = std::make_unique<sim::AuroraEmulator>(hal::monotonic_clock(), cfg);
+    d->emulator_ = std::make_unique<sim::AuroraEmulator>(clock, cfg);
   } else {
     if (auto s = sim::check_bird_faults(faults.value()); !s) return s.error();
     sim::BirdEmulatorConfig cfg{.seed = uri.seed,
@@ -31,11 +32,11 @@ core::Result<std::unique_ptr<SimulatedTracker>> SimulatedTracker::start(const De
                                 .motion = std::move(motion)};
     if (uri.tools > 0) cfg.birds = uri.tools;
     if (jitter) cfg.jitter = *jitter;
-    d->emulator_ = std::make_unique<sim::BirdEmulator>(hal::monotonic_clock(), cfg);
+    d->emulator_ = std::make_unique<sim::BirdEmulator>(clock, cfg);
   }
   if (auto ec = d->emulator_->open())
     return core::Error{core::ErrorKind::port_io, "cannot create the simulated device's pty: " + ec.message()};
-  d->thread_ = std::thread([dev = d.get()] { dev->emulator_->run(dev->stop_); });
+  d->thread_ = hal::thread_on_clock(clock, [dev = d.get()] { dev->emulator_->run(dev->stop_); });
   return d;
 }
 

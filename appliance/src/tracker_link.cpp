@@ -47,14 +47,14 @@ core::Result<TrackerLink> open_tracker_link(const TrackerLinkOptions& o) {
     port_path = *p;
     spdlog::info("using {}", port_path);
   } else if (dev.kind == DeviceUri::Kind::simulated) {
-    auto s = SimulatedTracker::start(dev, o.motion, o.jitter);
+    auto s = SimulatedTracker::start(dev, *o.clock, o.motion, o.jitter);
     if (!s) return s.error();
     link.simulated = std::move(s.value());
     port_path = link.simulated->path();
   }
   const std::optional<int> baud = o.baud ? o.baud : dev.baud;
-  link.port = std::make_unique<hal::PosixSerialPort>(port_path);
-  const hal::Clock& clock = hal::monotonic_clock();
+  const hal::Clock& clock = *o.clock;
+  link.port = std::make_unique<hal::PosixSerialPort>(port_path, clock);
   if (kind == "aurora") {
     emtracker::AuroraConfig cfg;
     if (!o.config.empty()) {

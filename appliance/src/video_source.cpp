@@ -44,10 +44,10 @@ core::Result<sim::HandheldMotion> parse_motion(const std::string& spec, const st
   return m;
 }
 
-core::Result<std::unique_ptr<hal::VideoDevice>> make_device(const std::string& spec) {
-  const auto card = [](sim::FramePainter painter) {
+core::Result<std::unique_ptr<hal::VideoDevice>> make_device(const std::string& spec, const hal::Clock& clock) {
+  const auto card = [&clock](sim::FramePainter painter) {
     return std::unique_ptr<hal::VideoDevice>(
-        std::make_unique<sim::SimCaptureCard>(hal::monotonic_clock(), sim::SimCaptureConfig{}, std::move(painter)));
+        std::make_unique<sim::SimCaptureCard>(clock, sim::SimCaptureConfig{}, std::move(painter)));
   };
   if (spec == "sim" || spec == "sim:pattern") return card(sim::test_pattern_painter());
   if (spec.rfind("sim:", 0) != 0) return std::unique_ptr<hal::VideoDevice>(std::make_unique<hal::LinuxVideoDevice>());
@@ -73,21 +73,21 @@ bool is_libcamera(const std::string& spec) { return spec == "libcamera" || spec.
 
 }  // namespace
 
-core::Result<VideoSource> make_video_source(const std::string& spec) {
+core::Result<VideoSource> make_video_source(const std::string& spec, const hal::Clock& clock) {
   VideoSource s;
   if (is_libcamera(spec)) {
 #ifdef LAPNAV_HAVE_LIBCAMERA
-    s.capture = std::make_unique<camera::LibcameraCapture>(hal::monotonic_clock(), spec);
+    s.capture = std::make_unique<camera::LibcameraCapture>(clock, spec);
     return s;
 #else
     return core::Error{core::ErrorKind::unsupported,
                        "--device " + spec + ": this build has no libcamera backend (libcamera-dev was not found)"};
 #endif
   }
-  auto dev = make_device(spec);
+  auto dev = make_device(spec, clock);
   if (!dev) return dev.error();
   s.device = std::move(dev.value());
-  s.capture = std::make_unique<camera::V4l2Capture>(*s.device, hal::monotonic_clock(), spec);
+  s.capture = std::make_unique<camera::V4l2Capture>(*s.device, clock, spec);
   return s;
 }
 

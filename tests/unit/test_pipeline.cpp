@@ -82,14 +82,17 @@ TEST(LogHistogram, OverlayErrorsInPixelsWithinSixTenthsOfAPercentAndNoValueFromN
 
 TEST(LatestSlot, TheConsumerGetsTheNewestValueAndDropsAreCounted) {
   LatestSlot<int> slot(0);
+  EXPECT_FALSE(slot.fresh());
   EXPECT_EQ(slot.take(), nullptr);
   slot.back() = 1;
   slot.publish();
+  EXPECT_TRUE(slot.fresh());
   slot.back() = 2;
   slot.publish();  // 1 never seen
   const int* v = slot.take();
   ASSERT_NE(v, nullptr);
   EXPECT_EQ(*v, 2);
+  EXPECT_FALSE(slot.fresh());
   EXPECT_EQ(slot.take(), nullptr);
   EXPECT_EQ(slot.overwritten(), 1u);
 }

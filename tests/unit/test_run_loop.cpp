@@ -1,7 +1,8 @@
 // The unit's loop as a library (appliance/run_loop.hpp): started on the main job's scene, every
-// device simulated, stepped one screen at a time and finished, its screens scored against the
-// simulator's truth; a loop dropped unfinished stops its threads. And the scene reader's
-// refusals, naming the file, the line and the field.
+// device simulated and every thread on one lockstep clock, stepped one screen at a time and
+// finished, its screens scored against the simulator's truth and its timing against the video's;
+// a loop dropped unfinished stops its threads. And the scene reader's refusals, naming the file,
+// the line and the field.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -16,6 +17,7 @@
 #include "lapnav/appliance/scene_assets.hpp"
 #include "lapnav/appliance/scene_config.hpp"
 #include "lapnav/hal/clock.hpp"
+#include "lapnav/sim/lockstep_clock.hpp"
 
 namespace lapnav::appliance {
 namespace {
@@ -40,16 +42,22 @@ class RunLoopTest : public render::GlTest {
     ASSERT_TRUE(scene) << scene.error().message;
     scene_ = scene.value();
     scene_.lock_memory = scene_.cpu_dma_latency = false;  // a test process keeps its memory as it is
-    auto assets = build_scene_assets(scene_, hal::monotonic_clock().now_ns());
+    auto assets = build_scene_assets(scene_, clock_.now_ns());
     ASSERT_TRUE(assets) << assets.error().message;
     assets_ = std::move(assets.value());
   }
+  RunOptions lockstep_options() const {
+    RunOptions options;
+    options.clock = &clock_;
+    return options;
+  }
+  sim::LockstepClock clock_;
   SceneConfig scene_;
   SceneAssets assets_;
 };
 
 TEST_F(RunLoopTest, StepsOneScreenAtATimeAndScoresEachAgainstTheTruth) {
-  RunOptions options;
+  RunOptions options = lockstep_options();
   options.frames = 30;
   auto loop = RunLoop::start(scene_, assets_, *context_, options);
   ASSERT_TRUE(loop) << loop.error().message;
@@ -64,14 +72,21 @@ TEST_F(RunLoopTest, StepsOneScreenAtATimeAndScoresEachAgainstTheTruth) {
   EXPECT_EQ(std::accumulate(r.frames_by_reason.begin(), r.frames_by_reason.end(), std::uint64_t{0}), r.frames);
   EXPECT_EQ(r.gl_errors, 0u);
   EXPECT_EQ(r.link.crc_errors + r.link.link_losses, 0u);
-  // Hidden only while the tracker's first samples come in or a frame waits too long (a slow
-  // build's), never for a reason the simulated scene has none of.
+  // Hidden only while the tracker's first samples come in, never for a reason the simulated scene
+  // has none of: on the lockstep clock no frame waits, however slow the build.
   for (const auto reason :
        {core::HideReason::no_calibration, core::HideReason::tracker_link_down, core::HideReason::tool_missing,
         core::HideReason::out_of_volume, core::HideReason::gate_rejected, core::HideReason::partially_out,
         core::HideReason::high_rms, core::HideReason::no_video, core::HideReason::switched_off})
     EXPECT_EQ(r.frames_by_reason[static_cast<std::size_t>(reason)], 0u) << core::name(reason);
-  EXPECT_GE(r.frames_by_reason[static_cast<std::size_t>(core::HideReason::none)], 10u);
+  EXPECT_GE(r.frames_by_reason[static_cast<std::size_t>(core::HideReason::none)], 25u);
+  // The clock stands while the unit draws: each screen is drawn in no time, one a period of the
+  // 25 Hz video, none late; only the frames queued while the devices opened come at once.
+  EXPECT_EQ(r.video_fps, 25.0);
+  EXPECT_EQ(r.stages.render.max(), 0.0);
+  EXPECT_NEAR(r.stages.render_period.quantile(0.5), 40.0, 1.0);
+  EXPECT_LT(r.stages.render_period.max(), 40.0 + 1.0);
+  EXPECT_LE(static_cast<double>(r.ended_ns - r.started_ns) / 1e6, 30 * 40.0);
   // The scene's calibrations are wrong on purpose by about 1 mm and 0.3 degrees: a few pixels,
   // about a millimetre (docs/accuracy.md), never tens.
   ASSERT_GT(r.error_px.count(), 0u);
@@ -82,10 +97,12 @@ TEST_F(RunLoopTest, StepsOneScreenAtATimeAndScoresEachAgainstTheTruth) {
 }
 
 TEST_F(RunLoopTest, ALoopDroppedUnfinishedStopsItsThreads) {
-  RunOptions options;
+  // Its threads wait on the lockstep clock: stopping them must not wait for the clock to move.
+  const RunOptions options = lockstep_options();
   auto loop = RunLoop::start(scene_, assets_, *context_, options);
   ASSERT_TRUE(loop) << loop.error().message;
   // Each thread names itself as it starts (hal::setup_this_thread): start() may return first.
+  // Waited for on the wall clock, which the loop's threads need not move.
   const hal::Clock& clock = hal::monotonic_clock();
   int running = 0;
   for (const std::int64_t end = clock.now_ns() + 5 * hal::kNsPerS; running != 2 && clock.now_ns() < end;

@@ -29,10 +29,11 @@ struct LightChange {
 
 class ControlsThread {
  public:
-  // Opens the scene's devices (one sentence when one cannot be) and starts the thread; t0_ns is
-  // when a simulated device's script begins.
+  // Opens the scene's devices (one sentence when one cannot be) and starts the thread, on
+  // `clock`; t0_ns is when a simulated device's script begins.
   static core::Result<std::unique_ptr<ControlsThread>> start(const SceneConfig& scene, std::int64_t t0_ns,
-                                                             ControlsShared& shared, hal::RealtimeReport& report);
+                                                             ControlsShared& shared, hal::RealtimeReport& report,
+                                                             const hal::Clock& clock);
   ~ControlsThread();  // stops and joins
   // The LED changes lit, after the thread has stopped (the run's end).
   const std::vector<LightChange>& light_changes() const { return changes_; }
@@ -43,6 +44,7 @@ class ControlsThread {
   ControlsThread() = default;
   void loop(hal::RealtimeReport& report);
   ControlsShared* shared_ = nullptr;
+  const hal::Clock* clock_ = nullptr;
   std::unique_ptr<hal::HidInput> foot_;
   std::unique_ptr<hal::GpioLines> gpio_;
   std::unique_ptr<core::ControlMapper> foot_map_, gpio_map_;

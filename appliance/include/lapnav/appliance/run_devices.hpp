@@ -118,15 +118,16 @@ struct VideoInput {
 
 // The scene's video device: the simulated card filmed by the scene camera (sim:scene, with each
 // frame's exposure time logged for scoring), or what make_video_source opens.
-core::Result<VideoInput> open_video(const SceneConfig& scene, const SceneAssets& assets, ExposureLog& exposures);
+core::Result<VideoInput> open_video(const SceneConfig& scene, const SceneAssets& assets, ExposureLog& exposures,
+                                    const hal::Clock& clock);
 
 void tracker_loop(emtracker::LinkSupervisor& link, emtracker::PollSchedule schedule, const SceneConfig& scene,
                   const FilterSettings& filters, SharedTracking& shared, StageHistograms& stages,
-                  core::PoseFilterCounters& filter_counters, hal::RealtimeReport& report,
-                  const std::atomic<bool>& stop);
+                  core::PoseFilterCounters& filter_counters, hal::RealtimeReport& report, const std::atomic<bool>& stop,
+                  const hal::Clock& clock);
 
 void camera_loop(camera::CaptureSupervisor& capture, core::LatestSlot<VideoFrame>& slot,
                  std::counting_semaphore<>& ready, const SceneConfig& scene, hal::RealtimeReport& report,
-                 const std::atomic<bool>& stop);
+                 const std::atomic<bool>& stop, const hal::Clock& clock);
 
 }  // namespace lapnav::appliance

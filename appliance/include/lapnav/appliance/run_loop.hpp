@@ -51,6 +51,10 @@ class RunLoop {
   std::unique_ptr<State> s_;
 };
 
+// Whether the scene can run on a lockstep clock (RunOptions::clock): only when every device it
+// names is simulated, since a real one keeps its own time.
+core::Status check_lockstep(const SceneConfig& scene);
+
 // start(), step() until it says the run is over, finish().
 core::Result<RunResult> run_scene(const SceneConfig& scene, SceneAssets& assets, render::EglContext& context,
                                   const RunOptions& options);

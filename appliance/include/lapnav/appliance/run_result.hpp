@@ -17,6 +17,7 @@
 #include "lapnav/core/pipeline/overlay_gate.hpp"
 #include "lapnav/core/volume/labels.hpp"
 #include "lapnav/emtracker/tracker.hpp"
+#include "lapnav/hal/clock.hpp"
 #include "lapnav/hal/realtime.hpp"
 
 namespace lapnav::appliance {
@@ -29,6 +30,9 @@ struct RunOptions {
   std::string out_dir;                 // the frame log (frames.csv), snapshots and captured frames; empty: none
   bool (*stop_requested)() = nullptr;  // polled once a frame: true ends the run (a signal)
   hal::RealtimeReport realtime;        // what was set up before the run (the heap), for its report
+  // The loop's time and its devices': the monotonic clock, or a sim::LockstepClock for a run of
+  // simulated devices only, whose threads then all step it.
+  const hal::Clock* clock = &hal::monotonic_clock();
 };
 
 // The stages of the loop (docs/architecture.md "The real-time loop"), each stamped (milliseconds in the report).

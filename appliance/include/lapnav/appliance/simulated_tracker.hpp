@@ -1,6 +1,6 @@
 #pragma once
-// A sim: tracker (device_uri.hpp): the emulator serves a pty from its own thread for as long as
-// this lives. Its link keeps the path stable across a simulated cable pull. With a world's
+// A sim: tracker (device_uri.hpp): the emulator serves a pty from its own thread, on `clock`, for
+// as long as this lives. Its link keeps the path stable across a simulated cable pull. With a world's
 // motion (sim/world.hpp), the Aurora's tools or the birds move as the world says.
 #include <atomic>
 #include <functional>
@@ -19,7 +19,8 @@ using ToolMotion = std::function<sim::Pose(int tool, std::int64_t t_ns)>;
 
 class SimulatedTracker {
  public:
-  static core::Result<std::unique_ptr<SimulatedTracker>> start(const DeviceUri& uri, ToolMotion motion = {},
+  static core::Result<std::unique_ptr<SimulatedTracker>> start(const DeviceUri& uri, const hal::Clock& clock,
+                                                               ToolMotion motion = {},
                                                                std::optional<sim::JitterModel> jitter = {});
   ~SimulatedTracker();
   const std::string& path() const { return link_; }

@@ -20,6 +20,7 @@ struct TrackerLinkOptions {
   std::optional<int> birds;
   ToolMotion motion;  // a simulated world's motion for a sim: tracker
   std::optional<sim::JitterModel> jitter;
+  const hal::Clock* clock = &hal::monotonic_clock();  // the driver's, the port's and a sim: tracker's
 };
 
 struct TrackerLink {

@@ -10,6 +10,7 @@
 
 #include "lapnav/camera/frame_source.hpp"
 #include "lapnav/core/result.hpp"
+#include "lapnav/hal/clock.hpp"
 #include "lapnav/hal/video_device.hpp"
 
 namespace lapnav::appliance {
@@ -23,6 +24,7 @@ struct VideoSource {
   std::unique_ptr<camera::FrameSource> capture;
 };
 
-core::Result<VideoSource> make_video_source(const std::string& spec);
+// Its frames are timed on `clock` (a simulated card's too).
+core::Result<VideoSource> make_video_source(const std::string& spec, const hal::Clock& clock = hal::monotonic_clock());
 
 }  // namespace lapnav::appliance

@@ -32,6 +32,9 @@ class LatestSlot {
     return &slots_[front_];
   }
 
+  // Consumer: whether take() would give a value.
+  bool fresh() const { return (middle_.load(std::memory_order_acquire) & kFresh) != 0; }
+
   // Values the consumer never saw because a newer one replaced them.
   std::uint64_t overwritten() const { return overwritten_.load(std::memory_order_relaxed); }
 
