@@ -8,7 +8,9 @@
 
 class LineSignalPort final : public lapnav::hal::SerialPort {
  public:
-  LineSignalPort(const std::string& path, lapnav::sim::SerialDeviceEmulator& device) : port_(path), device_(device) {}
+  LineSignalPort(const std::string& path, lapnav::sim::SerialDeviceEmulator& device,
+                 const lapnav::hal::Clock& clock = lapnav::hal::monotonic_clock())
+      : port_(path, clock), device_(device) {}
   std::error_code open(const lapnav::hal::SerialSettings& s) override { return port_.open(s); }
   void close() override { port_.close(); }
   bool is_open() const override { return port_.is_open(); }

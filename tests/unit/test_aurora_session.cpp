@@ -1,10 +1,9 @@
 // The Aurora driver against the simulated Aurora over a real pty: every pose it emits is
 // compared with the emulator's truth for that frame, with and without injected faults.
-// Sessions without faults run on the lockstep clock, shared by the test's polls, the driver
-// and the emulator: time moves only when one of them sleeps (the emulator for each reply's
-// time on the wire), so what they measure does not depend on the machine's load. Sessions that wait for a timeout run
-// on the monotonic clock: on the lockstep clock nothing would sleep while the driver waits for an answer that does not
-// come.
+// Every session runs on a lockstep clock that the test's thread (its polls and the driver) and
+// the emulator's step together (emulator_rig.hpp): time moves only once both wait on it, the
+// driver for a reply, the emulator for each reply's time on the wire or for the next command. So
+// what they measure, a timeout's length included, does not depend on the machine's load.
 #include <gtest/gtest.h>
 
 #include "emulator_rig.hpp"
@@ -81,7 +80,7 @@ constexpr double kBxRotTol = 1e-5;
 TEST(AuroraSession, BxPosesMatchTheEmulatorTruth) {
   sim::LockstepClock clock;
   Rig rig({.tools = 3, .seed = 42}, clock);
-  hal::PosixSerialPort port(rig.emulator.port_path());
+  hal::PosixSerialPort port(rig.emulator.port_path(), clock);
   emtracker::AuroraTracker tracker(port, clock, {.baud = 921600});
   emtracker::LinkSupervisor sup(tracker, clock);
   ASSERT_TRUE(sup.connect()) << sup.last_error().value_or(core::Error{}).message;
@@ -99,7 +98,7 @@ TEST(AuroraSession, BxPosesMatchTheEmulatorTruth) {
 TEST(AuroraSession, SamplesAreDatedByTheFrameCounterNotByArrival) {
   sim::LockstepClock clock;
   Rig rig({.tools = 1, .seed = 9}, clock);
-  hal::PosixSerialPort port(rig.emulator.port_path());
+  hal::PosixSerialPort port(rig.emulator.port_path(), clock);
   emtracker::AuroraTracker tracker(port, clock, {.baud = 115200});
   emtracker::LinkSupervisor sup(tracker, clock);
   ASSERT_TRUE(sup.connect());
@@ -150,7 +149,7 @@ TEST(AuroraSession, PolledAtItsPollPeriodEachSampleIsDatedAtItsFrame) {
     return p;
   };
   Rig rig(cfg, clock);
-  hal::PosixSerialPort port(rig.emulator.port_path());
+  hal::PosixSerialPort port(rig.emulator.port_path(), clock);
   emtracker::AuroraTracker tracker(port, clock, {.baud = 115200});
   emtracker::LinkSupervisor sup(tracker, clock);
   ASSERT_TRUE(sup.connect());
@@ -187,7 +186,7 @@ struct PolledFrames {
 PolledFrames poll_for_four_seconds(bool on_schedule) {
   sim::LockstepClock clock;
   Rig rig({.tools = 1, .seed = 11}, clock);
-  hal::PosixSerialPort port(rig.emulator.port_path());
+  hal::PosixSerialPort port(rig.emulator.port_path(), clock);
   emtracker::AuroraTracker tracker(port, clock, {.baud = 115200});
   emtracker::LinkSupervisor sup(tracker, clock);
   EXPECT_TRUE(sup.connect());
@@ -229,7 +228,7 @@ TEST(AuroraSession, PolledOnItsScheduleEveryFrameIsReadWithinFortyMsOfTheOneBefo
 TEST(AuroraSession, TxPosesMatchWithinTheAsciiQuantisationIncludingFiveDofSplitter) {
   sim::LockstepClock clock;
   Rig rig({.tools = 1, .dual_5dof = true, .seed = 7}, clock);
-  hal::PosixSerialPort port(rig.emulator.port_path());
+  hal::PosixSerialPort port(rig.emulator.port_path(), clock);
   emtracker::AuroraTracker tracker(port, clock, {.baud = 115200, .use_bx = false});
   emtracker::LinkSupervisor sup(tracker, clock);
   ASSERT_TRUE(sup.connect());
@@ -241,16 +240,17 @@ TEST(AuroraSession, TxPosesMatchWithinTheAsciiQuantisationIncludingFiveDofSplitt
 }
 
 TEST(AuroraSession, FaultsAreCountedAndNoWrongPoseEscapes) {
+  sim::LockstepClock clock;
   sim::AuroraEmulatorConfig cfg{.tools = 2, .seed = 3};
   cfg.faults = sim::parse_fault_spec(
                    "crc=0.08,garbage=0.05,drop=0.05,late=0.05,error=0.06,missing=1:0.3,oov=1.3:0.3,partial=0.7:0.2")
                    .value();
-  Rig rig(cfg);
-  hal::PosixSerialPort port(rig.emulator.port_path());
-  emtracker::AuroraTracker tracker(port, hal::monotonic_clock(), {.baud = 230400});
-  emtracker::LinkSupervisor sup(tracker, hal::monotonic_clock(), {.failed_reads_before_reconnect = 50});
+  Rig rig(cfg, clock);
+  hal::PosixSerialPort port(rig.emulator.port_path(), clock);
+  emtracker::AuroraTracker tracker(port, clock, {.baud = 230400});
+  emtracker::LinkSupervisor sup(tracker, clock, {.failed_reads_before_reconnect = 50});
   ASSERT_TRUE(sup.connect());
-  const Tally t = track(rig, sup, hal::monotonic_clock(), 3.0, kBxPosTol, kBxRotTol);
+  const Tally t = track(rig, sup, clock, 3.0, kBxPosTol, kBxRotTol);
   sup.shutdown();
   const auto& c = tracker.counters();
   EXPECT_GT(c.crc_errors, 0u);
@@ -266,7 +266,7 @@ TEST(AuroraSession, FaultsAreCountedAndNoWrongPoseEscapes) {
 TEST(AuroraSession, FrameCounterWrapsWithoutLosingOrRepeatingFrames) {
   sim::LockstepClock clock;
   Rig rig({.tools = 1, .seed = 8, .first_frame = 0xFFFFFFFFu - 20}, clock);  // wraps ~0.5 s in
-  hal::PosixSerialPort port(rig.emulator.port_path());
+  hal::PosixSerialPort port(rig.emulator.port_path(), clock);
   emtracker::AuroraTracker tracker(port, clock, {.baud = 115200});
   emtracker::LinkSupervisor sup(tracker, clock);
   ASSERT_TRUE(sup.connect());
@@ -290,22 +290,24 @@ TEST(AuroraSession, FrameCounterWrapsWithoutLosingOrRepeatingFrames) {
 }
 
 TEST(AuroraSession, SerialBreakRecoversADeviceLeftAtAnotherRate) {
-  Rig rig({.tools = 2, .seed = 13, .initial_baud = 921600});  // an earlier session's rate
-  LineSignalPort port(rig.emulator.port_path(), rig.emulator);
-  emtracker::AuroraTracker tracker(port, hal::monotonic_clock(), {.baud = 115200, .probe_timeout_ms = 200});
-  emtracker::LinkSupervisor sup(tracker, hal::monotonic_clock());
+  sim::LockstepClock clock;
+  Rig rig({.tools = 2, .seed = 13, .initial_baud = 921600}, clock);  // an earlier session's rate
+  LineSignalPort port(rig.emulator.port_path(), rig.emulator, clock);
+  emtracker::AuroraTracker tracker(port, clock, {.baud = 115200, .probe_timeout_ms = 200});
+  emtracker::LinkSupervisor sup(tracker, clock);
   ASSERT_TRUE(sup.connect()) << sup.last_error().value_or(core::Error{}).message;
   EXPECT_EQ(port.breaks, 1);  // the INIT probe at 9600 was garbled, the break reset the device
-  const Tally t = track(rig, sup, hal::monotonic_clock(), 0.6, kBxPosTol, kBxRotTol);
+  const Tally t = track(rig, sup, clock, 0.6, kBxPosTol, kBxRotTol);
   sup.shutdown();
   EXPECT_GT(t.ok, 2 * 15);
 }
 
 TEST(AuroraSession, DeviceLeftAtAnotherRateIsReportedAsGarbled) {
+  sim::LockstepClock clock;
   // A pty cannot carry the serial break that would reset it, so the driver must say what it saw.
-  Rig rig({.tools = 1, .initial_baud = 115200});
-  hal::PosixSerialPort port(rig.emulator.port_path());
-  emtracker::AuroraTracker tracker(port, hal::monotonic_clock(), {.probe_timeout_ms = 200, .reset_timeout_ms = 200});
+  Rig rig({.tools = 1, .initial_baud = 115200}, clock);
+  hal::PosixSerialPort port(rig.emulator.port_path(), clock);
+  emtracker::AuroraTracker tracker(port, clock, {.probe_timeout_ms = 200, .reset_timeout_ms = 200});
   const auto s = tracker.open();
   ASSERT_FALSE(s);
   EXPECT_EQ(s.error().kind, core::ErrorKind::garbled);
@@ -316,7 +318,7 @@ TEST(AuroraSession, DeviceLeftAtAnotherRateIsReportedAsGarbled) {
 TEST(AuroraSession, AToolPluggedInWhileTrackingIsSetUpAndTracked) {
   sim::LockstepClock clock;
   Rig rig({.tools = 1, .seed = 12, .hot_plug_s = 0.5}, clock);
-  hal::PosixSerialPort port(rig.emulator.port_path());
+  hal::PosixSerialPort port(rig.emulator.port_path(), clock);
   emtracker::AuroraTracker tracker(port, clock, {.baud = 115200});
   emtracker::LinkSupervisor sup(tracker, clock);
   ASSERT_TRUE(sup.connect());
@@ -337,16 +339,17 @@ TEST(AuroraSession, AToolPluggedInWhileTrackingIsSetUpAndTracked) {
 }
 
 TEST(AuroraSession, ReconnectsAfterACablePull) {
+  sim::LockstepClock clock;
   const std::string link =
       (std::filesystem::temp_directory_path() / ("lapnav-aurora-" + std::to_string(getpid()))).string();
   sim::AuroraEmulatorConfig cfg{.tools = 1, .seed = 5, .link = link};
   cfg.faults = sim::parse_fault_spec("unplug=0.5:0.4").value();
-  Rig rig(cfg);
-  hal::PosixSerialPort port(link);
-  emtracker::AuroraTracker tracker(port, hal::monotonic_clock(), {.baud = 115200});
-  emtracker::LinkSupervisor sup(tracker, hal::monotonic_clock(), {.initial_backoff_ns = 50 * hal::kNsPerMs});
+  Rig rig(cfg, clock);
+  hal::PosixSerialPort port(link, clock);
+  emtracker::AuroraTracker tracker(port, clock, {.baud = 115200});
+  emtracker::LinkSupervisor sup(tracker, clock, {.initial_backoff_ns = 50 * hal::kNsPerMs});
   ASSERT_TRUE(sup.connect());
-  const Tally t = track(rig, sup, hal::monotonic_clock(), 2.5, kBxPosTol, kBxRotTol);
+  const Tally t = track(rig, sup, clock, 2.5, kBxPosTol, kBxRotTol);
   sup.shutdown();
   EXPECT_EQ(rig.emulator.unplugs(), 1u);
   EXPECT_EQ(tracker.counters().link_losses, 1u);
@@ -359,9 +362,10 @@ namespace {
 // handles it enabled.
 std::pair<core::Status, std::vector<std::uint8_t>> open_against(sim::AuroraEmulatorConfig cfg,
                                                                 emtracker::AuroraConfig driver = {}) {
-  Rig rig(std::move(cfg));
-  hal::PosixSerialPort port(rig.emulator.port_path());
-  emtracker::AuroraTracker tracker(port, hal::monotonic_clock(), driver);
+  sim::LockstepClock clock;
+  Rig rig(std::move(cfg), clock);
+  hal::PosixSerialPort port(rig.emulator.port_path(), clock);
+  emtracker::AuroraTracker tracker(port, clock, driver);
   auto s = tracker.open();
   auto enabled = tracker.enabled_handles();
   tracker.stop();
@@ -370,29 +374,31 @@ std::pair<core::Status, std::vector<std::uint8_t>> open_against(sim::AuroraEmula
 }  // namespace
 
 TEST(AuroraSession, ClearErrorsForTheCommonConnectionFailures) {
+  sim::LockstepClock clock;
   {  // a port that does not exist
-    hal::PosixSerialPort port("/dev/ttyLAPNAV-does-not-exist");
-    emtracker::AuroraTracker tracker(port, hal::monotonic_clock());
+    hal::PosixSerialPort port("/dev/ttyLAPNAV-does-not-exist", clock);
+    emtracker::AuroraTracker tracker(port, clock);
     const auto s = tracker.open();
     ASSERT_FALSE(s);
     EXPECT_EQ(s.error().kind, core::ErrorKind::port_not_found);
     EXPECT_NE(s.error().message.find("does not exist"), std::string::npos);
   }
-  {  // a port nobody answers on
+  {                                          // a port nobody answers on
+    const hal::ClockThread on_clock(clock);  // its waits step the clock: no device does
     hal::PtyDevice silent;
     ASSERT_FALSE(silent.open());
-    hal::PosixSerialPort port(silent.slave_path());
-    emtracker::AuroraTracker tracker(port, hal::monotonic_clock(), {.probe_timeout_ms = 100, .reset_timeout_ms = 200});
+    hal::PosixSerialPort port(silent.slave_path(), clock);
+    emtracker::AuroraTracker tracker(port, clock, {.probe_timeout_ms = 100, .reset_timeout_ms = 200});
     const auto s = tracker.open();
     ASSERT_FALSE(s);
     EXPECT_EQ(s.error().kind, core::ErrorKind::no_answer);
     EXPECT_NE(s.error().message.find("wrong port"), std::string::npos);
   }
   {  // the port is already in use
-    Rig rig({.tools = 1});
-    hal::PosixSerialPort first(rig.emulator.port_path()), second(rig.emulator.port_path());
+    Rig rig({.tools = 1}, clock);
+    hal::PosixSerialPort first(rig.emulator.port_path(), clock), second(rig.emulator.port_path(), clock);
     ASSERT_FALSE(first.open({9600, false}));
-    emtracker::AuroraTracker tracker(second, hal::monotonic_clock());
+    emtracker::AuroraTracker tracker(second, clock);
     const auto s = tracker.open();
     ASSERT_FALSE(s);
     EXPECT_EQ(s.error().kind, core::ErrorKind::port_busy);

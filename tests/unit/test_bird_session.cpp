@@ -1,5 +1,7 @@
 // The MiniBird driver against the simulated bird over a real pty, every pose compared with
-// the emulator's truth for that record, in point and stream mode, one bird and a flock.
+// the emulator's truth for that record, in point and stream mode, one bird and a flock. Each
+// session runs on a lockstep clock that the test's thread and the emulator's step together
+// (emulator_rig.hpp), so a stream's rate and a timeout's length do not depend on the load.
 #include <gtest/gtest.h>
 
 #include "emulator_rig.hpp"
@@ -12,6 +14,7 @@
 #include "lapnav/emtracker/link_supervisor.hpp"
 #include "lapnav/hal/posix_serial_port.hpp"
 #include "lapnav/sim/bird_emulator.hpp"
+#include "lapnav/sim/lockstep_clock.hpp"
 
 using namespace lapnav;
 namespace bird = emtracker::bird;
@@ -28,9 +31,9 @@ constexpr double kRotTol = 1.5e-3;
 // the driver sends while opening (to end any stream) costs one record, so the bird's number
 // is the driver's plus one. Lost bytes can only make the driver fall further behind, so the
 // search looks forward from there.
-int track(Rig& rig, emtracker::LinkSupervisor& sup, double seconds, int window, double pos_tol = kPosTol) {
+int track(Rig& rig, emtracker::LinkSupervisor& sup, const hal::Clock& clock, double seconds, int window,
+          double pos_tol = kPosTol) {
   std::array<core::ToolSample, 16> buf;
-  const auto& clock = hal::monotonic_clock();
   const std::int64_t end = clock.now_ns() + static_cast<std::int64_t>(seconds * hal::kNsPerS);
   int matched = 0;
   while (clock.now_ns() < end) {
@@ -53,36 +56,39 @@ int track(Rig& rig, emtracker::LinkSupervisor& sup, double seconds, int window, 
 }  // namespace
 
 TEST(BirdSession, StreamedPositionQuaternionRecordsMatchTheTruth) {
-  Rig rig({.birds = 1, .seed = 9});
-  hal::PosixSerialPort port(rig.emulator.port_path());
-  emtracker::BirdTracker tracker(port, hal::monotonic_clock(), {.baud = 115200});
-  emtracker::LinkSupervisor sup(tracker, hal::monotonic_clock());
+  sim::LockstepClock clock;
+  Rig rig({.birds = 1, .seed = 9}, clock);
+  hal::PosixSerialPort port(rig.emulator.port_path(), clock);
+  emtracker::BirdTracker tracker(port, clock, {.baud = 115200});
+  emtracker::LinkSupervisor sup(tracker, clock);
   ASSERT_TRUE(sup.connect()) << sup.last_error().value_or(core::Error{}).message;
-  const int n = track(rig, sup, 1.0, 1);
+  const int n = track(rig, sup, clock, 1.0, 1);
   sup.shutdown();
   EXPECT_GT(n, 120);  // 144 Hz
   EXPECT_EQ(tracker.counters().resyncs + tracker.counters().malformed, 0u);
 }
 
 TEST(BirdSession, FlockOfThreeInGroupModeEveryFormat) {
+  sim::LockstepClock clock;
   for (auto format : {bird::RecordFormat::position_angles, bird::RecordFormat::position_matrix,
                       bird::RecordFormat::position_quaternion}) {
-    Rig rig({.birds = 3, .seed = 4, .extended_range = true});
-    hal::PosixSerialPort port(rig.emulator.port_path());
-    emtracker::BirdTracker tracker(port, hal::monotonic_clock(), {.birds = 3, .format = format, .autoconfig_ms = 10});
-    emtracker::LinkSupervisor sup(tracker, hal::monotonic_clock());
+    Rig rig({.birds = 3, .seed = 4, .extended_range = true}, clock);
+    hal::PosixSerialPort port(rig.emulator.port_path(), clock);
+    emtracker::BirdTracker tracker(port, clock, {.birds = 3, .format = format, .autoconfig_ms = 10});
+    emtracker::LinkSupervisor sup(tracker, clock);
     ASSERT_TRUE(sup.connect());
     EXPECT_DOUBLE_EQ(tracker.full_scale_mm(2), 72 * 25.4);
-    const int n = track(rig, sup, 0.5, 1, 2 * kPosTol);  // the 72 in range doubles the step
+    const int n = track(rig, sup, clock, 0.5, 1, 2 * kPosTol);  // the 72 in range doubles the step
     sup.shutdown();
     EXPECT_GT(n, 3 * 50) << bird::to_string(format);
   }
 }
 
 TEST(BirdSession, PointModeAnswersOneRecordPerBirdPerRead) {
-  Rig rig({.birds = 2, .seed = 2});
-  hal::PosixSerialPort port(rig.emulator.port_path());
-  emtracker::BirdTracker tracker(port, hal::monotonic_clock(), {.birds = 2, .stream = false, .autoconfig_ms = 10});
+  sim::LockstepClock clock;
+  Rig rig({.birds = 2, .seed = 2}, clock);
+  hal::PosixSerialPort port(rig.emulator.port_path(), clock);
+  emtracker::BirdTracker tracker(port, clock, {.birds = 2, .stream = false, .autoconfig_ms = 10});
   ASSERT_TRUE(tracker.open());
   ASSERT_TRUE(tracker.start());
   std::array<core::ToolSample, 16> buf;
@@ -100,30 +106,32 @@ TEST(BirdSession, PointModeAnswersOneRecordPerBirdPerRead) {
 }
 
 TEST(BirdSession, LostBytesAndGarbageCostRecordsNeverCorrectness) {
+  sim::LockstepClock clock;
   sim::BirdEmulatorConfig cfg{.birds = 2, .seed = 6};
   cfg.faults = sim::parse_fault_spec("drop=0.05,garbage=0.03").value();
-  Rig rig(cfg);
-  hal::PosixSerialPort port(rig.emulator.port_path());
-  emtracker::BirdTracker tracker(port, hal::monotonic_clock(), {.birds = 2, .autoconfig_ms = 10});
-  emtracker::LinkSupervisor sup(tracker, hal::monotonic_clock());
+  Rig rig(cfg, clock);
+  hal::PosixSerialPort port(rig.emulator.port_path(), clock);
+  emtracker::BirdTracker tracker(port, clock, {.birds = 2, .autoconfig_ms = 10});
+  emtracker::LinkSupervisor sup(tracker, clock);
   ASSERT_TRUE(sup.connect());
-  const int n = track(rig, sup, 1.5, 400);
+  const int n = track(rig, sup, clock, 1.5, 400);
   sup.shutdown();
   EXPECT_GT(tracker.counters().resyncs + tracker.counters().malformed, 0u);
   EXPECT_GT(n, 2 * 150);
 }
 
 TEST(BirdSession, RtsResetRestartsABirdLeftStreaming) {
-  Rig rig({.birds = 1, .seed = 14});
+  sim::LockstepClock clock;
+  Rig rig({.birds = 1, .seed = 14}, clock);
   {  // an earlier session started a stream and went away without stopping it
-    hal::PosixSerialPort earlier(rig.emulator.port_path());
+    hal::PosixSerialPort earlier(rig.emulator.port_path(), clock);
     ASSERT_FALSE(earlier.open({115200, false}));
     const std::uint8_t stream = '@';
     earlier.write({&stream, 1});
-    hal::monotonic_clock().sleep_for_ns(100 * hal::kNsPerMs);
+    clock.sleep_for_ns(100 * hal::kNsPerMs);
   }
-  LineSignalPort port(rig.emulator.port_path(), rig.emulator);
-  emtracker::BirdTracker tracker(port, hal::monotonic_clock(), {.rts_reset_ms = 20, .wake_ms = 50});
+  LineSignalPort port(rig.emulator.port_path(), rig.emulator, clock);
+  emtracker::BirdTracker tracker(port, clock, {.rts_reset_ms = 20, .wake_ms = 50});
   ASSERT_TRUE(tracker.open());
   EXPECT_EQ(port.rts_changes, 2);  // high (reset), then low (run)
   ASSERT_TRUE(tracker.start());
@@ -138,9 +146,10 @@ TEST(BirdSession, RtsResetRestartsABirdLeftStreaming) {
 }
 
 TEST(BirdSession, WrongBaudIsReportedAsNoAnswer) {
-  Rig rig({.birds = 1, .baud = 38400});
-  hal::PosixSerialPort port(rig.emulator.port_path());
-  emtracker::BirdTracker tracker(port, hal::monotonic_clock(), {.baud = 115200, .command_timeout_ms = 200});
+  sim::LockstepClock clock;
+  Rig rig({.birds = 1, .baud = 38400}, clock);
+  hal::PosixSerialPort port(rig.emulator.port_path(), clock);
+  emtracker::BirdTracker tracker(port, clock, {.baud = 115200, .command_timeout_ms = 200});
   const auto s = tracker.open();
   ASSERT_FALSE(s);
   EXPECT_EQ(s.error().kind, core::ErrorKind::no_answer);
