@@ -170,7 +170,7 @@ target_link_libraries(test_serial_capture PRIVATE io)
 # The loop's threads (tracker, camera, controls, render, frame log) under the sanitizers: a short run of the
 # README's scene with the foot switch scripted, in the ci preset under ASan+UBSan and in
 # scripts/test's second pass under TSan. Its check is theirs (halt on the first report); what the
-# run computes is checked by tests/hil/test_run_cli.py and test_run_scene_cli.py.
+# run computes is checked by tests/hil/test_run_lockstep_cli.py and test_run_scene_cli.py.
 add_test(NAME run_loop_sanitized COMMAND lapnav run --scene ${CMAKE_CURRENT_SOURCE_DIR}/scenes/sanitized-run.yaml --frames 40
          --out ${CMAKE_CURRENT_BINARY_DIR}/run_loop_sanitized)
 set_tests_properties(run_loop_sanitized PROPERTIES TIMEOUT 300)
@@ -184,9 +184,9 @@ foreach(hil_file ${hil_files})
   add_test(NAME hil_${hil_name}
     COMMAND /usr/bin/python3 -m pytest -q -p no:cacheprovider ${hil_file})
   set_tests_properties(hil_${hil_name} PROPERTIES ENVIRONMENT "LAPNAV_BIN=$<TARGET_FILE:lapnav>" TIMEOUT 900 LABELS hil)
-  # test_run_cli.py's tests judge when the overlay hides against the faults' timing: alone on the
-  # machine, so that another test's load does not slow the loop they time (test_run_scene_cli.py
-  # has the lapnav run tests that do not depend on timing).
+  # test_run_cli.py's rigs drive lapnav run from another process and time it on the wall clock:
+  # alone on the machine, so that another test's load does not slow the loop they time (the
+  # simulated scene's timing is checked on the lockstep clock, in test_run_lockstep_cli.py).
   if(hil_name STREQUAL "test_run_cli")
     set_tests_properties(hil_${hil_name} PROPERTIES RUN_SERIAL TRUE)
   endif()

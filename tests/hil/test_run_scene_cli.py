@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 import yaml
 
-from lapnav_hil import SCENE, frame_log_rows, lapnav_run, lapnav_run_ok, number, read_png, scene_with
+from lapnav_hil import SCENE, expect_one_sentence, frame_log_rows, lapnav_run, lapnav_run_ok, number, read_png, scene_with
 
 
 def test_the_volume_layer_with_a_ray_every_4th_pixel_composes_its_frames(tmp_path):
@@ -136,6 +136,21 @@ def test_controls_that_are_not_there_or_wrong_are_refused(tmp_path, device, sent
     scene = scene_with(tmp_path, set={"controls": yaml.safe_load(device)})
     p = lapnav_run("--scene", scene, "--frames", 5)
     assert p.returncode == 1 and sentence in p.stderr and p.stderr.count("\n") <= 3, p.stderr
+
+
+@pytest.mark.parametrize("field,device", [
+    ("tracker.device", "/dev/ttyUSB7"),
+    ("video.device", "/dev/video4"),
+    ("controls", {"foot_switch": {"device": "hid:05f3:00ff", "pedals": {"01": "toggle_overlay"}}}),
+])
+def test_the_lockstep_clock_is_refused_for_a_real_device(tmp_path, field, device):
+    """A real device keeps its own time: --lockstep names the first one, before anything opens."""
+    scene = scene_with(tmp_path, set={field: device})
+    name = field if isinstance(device, str) else "controls.foot_switch.device"
+    value = device if isinstance(device, str) else device["foot_switch"]["device"]
+    expect_one_sentence(lapnav_run("--scene", scene, "--lockstep", "--frames", 5), "run",
+                        f"--lockstep: {scene}: {name} '{value}' is a real device, and a lockstep clock drives "
+                        "simulated devices only")
 
 
 def test_a_temporal_calibration_file_shifts_the_pose_to_the_frame(tmp_path):
