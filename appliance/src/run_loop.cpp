@@ -18,6 +18,7 @@
 #include "lapnav/appliance/tracker_link.hpp"
 #include "lapnav/appliance/truth_scoring.hpp"
 #include "lapnav/camera/capture_supervisor.hpp"
+#include "lapnav/core/pipeline/frame_rate.hpp"
 #include "lapnav/core/pipeline/latest_slot.hpp"
 #include "lapnav/core/registration/overlay_chain.hpp"
 #include "lapnav/hal/systemd_notify.hpp"
@@ -109,7 +110,7 @@ struct RunLoop::State {
   std::int64_t nominal_period_ns = 0, end_ns = INT64_MAX;
   std::optional<std::int64_t> previous_start;
   std::int64_t last_latency_receive = 0;
-  double fps_estimate = NAN;
+  core::FrameRate frame_rate;
   long drawn = 0;
   render::HudState hud;
 
@@ -296,11 +297,10 @@ bool RunLoop::step() {
     if (s.previous_start) {
       stages.render_period.record(t_start - *s.previous_start);
       stages.jitter.record(std::abs(t_start - *s.previous_start - s.nominal_period_ns));
-      const double fps_now = 1e9 / static_cast<double>(std::max<std::int64_t>(t_start - *s.previous_start, 1));
-      s.fps_estimate = std::isnan(s.fps_estimate) ? fps_now : 0.9 * s.fps_estimate + 0.1 * fps_now;
+      s.frame_rate.record(t_start - *s.previous_start);
     }
     s.previous_start = t_start;
-    s.hud.frames_per_second = s.fps_estimate;
+    s.hud.frames_per_second = s.frame_rate.per_second();
     s.controls->apply(s.controls_shared, s.result.actions);
     record.layers = s.controls->layers();
     render::RenderTarget& target = s.overlay->target;

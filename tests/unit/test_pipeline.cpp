@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "lapnav/core/pipeline/controls.hpp"
+#include "lapnav/core/pipeline/frame_rate.hpp"
 #include "lapnav/core/pipeline/latest_slot.hpp"
 #include "lapnav/core/pipeline/log_histogram.hpp"
 #include "lapnav/core/pipeline/overlay_gate.hpp"
@@ -78,6 +79,21 @@ TEST(LogHistogram, OverlayErrorsInPixelsWithinSixTenthsOfAPercentAndNoValueFromN
   for (double x : v) sum += x;
   EXPECT_NEAR(h.mean(), sum / static_cast<double>(v.size()), 1e-12);
   EXPECT_DOUBLE_EQ(h.max(), v.back());
+}
+
+TEST(FrameRate, IsTheScreensOverTheirTimeSoABacklogDrawnAtOnceDoesNotReadAsMillions) {
+  FrameRate rate;
+  EXPECT_TRUE(std::isnan(rate.per_second()));
+  for (int i = 0; i < 4; ++i) rate.record(0);  // the frames queued at the start, drawn back to back
+  EXPECT_TRUE(std::isnan(rate.per_second()));
+  rate.record(40'000'000);
+  EXPECT_DOUBLE_EQ(rate.per_second(), 5 / 0.04);  // five screens in 40 ms
+  for (int i = 0; i < 20; ++i) rate.record(40'000'000);
+  EXPECT_DOUBLE_EQ(rate.per_second(), 25 / 0.84);  // the window still holds the four
+  for (int i = 0; i < 4; ++i) rate.record(40'000'000);
+  EXPECT_DOUBLE_EQ(rate.per_second(), 25.0);              // and now holds 25 video periods
+  for (int i = 0; i < 25; ++i) rate.record(100'000'000);  // a 10 fps stretch replaces them all
+  EXPECT_DOUBLE_EQ(rate.per_second(), 10.0);
 }
 
 TEST(LatestSlot, TheConsumerGetsTheNewestValueAndDropsAreCounted) {
