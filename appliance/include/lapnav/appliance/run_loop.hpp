@@ -29,7 +29,8 @@
 namespace lapnav::appliance {
 
 // The loop in three parts. start() opens the devices, builds the overlay and starts the tracker,
-// camera and controls threads; the render thread is the caller's, with `context` current.
+// camera and controls threads; the render thread is the caller's, with `context` current, and
+// it calls all three (it takes the render thread's part in a stepped clock, RunOptions::clock).
 // step() shows one screen. finish() stops the threads and gathers the run's result; a loop
 // destroyed without it stops its threads all the same.
 class RunLoop {

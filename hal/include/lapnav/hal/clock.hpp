@@ -3,6 +3,7 @@
 // of CLOCK_MONOTONIC. Injected, so simulated runs can substitute their own.
 #include <cstdint>
 #include <latch>
+#include <memory>
 #include <thread>
 
 namespace lapnav::hal {
@@ -59,13 +60,14 @@ class ClockThread {
 // clock does not move on without it in between.
 template <class Body>
 std::thread thread_on_clock(const Clock& clock, Body body) {
-  std::latch entered(1);
-  std::thread thread([&clock, &entered, body = std::move(body)]() mutable {
+  // Shared: the new thread may still be inside count_down() when wait() returns here.
+  auto entered = std::make_shared<std::latch>(1);
+  std::thread thread([&clock, entered, body = std::move(body)]() mutable {
     const ClockThread on_clock(clock);
-    entered.count_down();
+    entered->count_down();
     body();
   });
-  entered.wait();
+  entered->wait();
   return thread;
 }
 
