@@ -4,17 +4,13 @@ real left*.jpg set, a pointer pivot-calibrated from a pose stream with a known t
 error sentences for bad arguments and files."""
 import csv
 import math
-import os
 import re
-import struct
 import subprocess
-import zlib
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-from lapnav_hil import (HEADER, LAPNAV, SHARED, angle_deg, expect_one_sentence, homogeneous, opencv_yaml_matrix, quaternion,
+from lapnav_hil import (HEADER, LAPNAV, SHARED, angle_deg, homogeneous, opencv_yaml_matrix, quaternion,
                         read_pose_yaml, rotation, write_grey_png, write_opencv_camera)
 
 

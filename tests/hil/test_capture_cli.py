@@ -1,10 +1,7 @@
 """`lapnav capture` as a separate process on the simulated capture card: files and timing,
 the barcode read back from the PNGs it wrote, negotiation notes, and the error sentences."""
 import csv
-import os
-import struct
 import subprocess
-import zlib
 
 import numpy as np
 import pytest

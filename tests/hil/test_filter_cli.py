@@ -3,7 +3,6 @@ slow hand-held motion sampled at 40 Hz with Aurora-like noise (0.5 mm, 0.3 deg R
 5 mm distortion spikes."""
 import csv
 import math
-import os
 import subprocess
 from pathlib import Path
 
