@@ -369,7 +369,8 @@ core::Status check_lockstep(const SceneConfig& scene) {
                          "' is a real device, and a lockstep clock drives simulated devices only");
   };
   if (scene.tracker_device.rfind("sim:", 0) != 0) return refuse("tracker.device", scene.tracker_device);
-  if (scene.video_device.rfind("sim", 0) != 0) return refuse("video.device", scene.video_device);
+  if (scene.video_device != "sim" && scene.video_device.rfind("sim:", 0) != 0)
+    return refuse("video.device", scene.video_device);
   if (scene.controls.foot_switch && scene.controls.foot_switch->device != "sim")
     return refuse("controls.foot_switch.device", scene.controls.foot_switch->device);
   if (scene.controls.gpio && scene.controls.gpio->device != "sim")

@@ -64,7 +64,8 @@ TEST(LockstepClock, AThreadThatDidNotEnterIsWokenByTheEnteredThreadsSteps) {
   });
   clock.sleep_until_ns(kT0 + 50 * kMs);  // this thread has not entered
   EXPECT_GE(clock.now_ns(), kT0 + 50 * kMs);
-  EXPECT_GE(ticks.load(), 50);
+  // 1 ms steps brought it there; the step that woke this thread may not have counted itself yet.
+  EXPECT_GE(ticks.load(), 49);
   stop = true;
   ticker.join();
   EXPECT_FALSE(clock.stepped());  // the ticker left
