@@ -10,7 +10,7 @@ get_filename_component(LAPNAV_SHARED_DATA "${PROJECT_SOURCE_DIR}/../shared/data"
 # LAPNAV_THREADED_TESTS_ONLY, neither builds nor runs them; every other build runs them all. A
 # new test is threaded until it is put here.
 set(LAPNAV_SINGLE_THREADED_TESTS
-    test_bird_codec test_camera_file test_clock_alignment test_csv_reader test_digitisation test_faults
+    test_bird_codec test_camera_file test_clock_alignment test_mcap test_csv_reader test_digitisation test_faults
     test_fixed_lag_smoother test_geometry test_hal test_hand_eye test_hand_eye_images test_label_surface
     test_liver_phantom test_marker_detection test_ndi_codec test_overlay_error test_pivot_calibration
     test_point_registration test_poll_schedule test_pose_filter test_pose_history test_pose_stream test_realtime
@@ -198,9 +198,9 @@ add_test(NAME bench_reports COMMAND /usr/bin/python3 -m pytest -q -p no:cachepro
 
 # Short fuzz runs of every parser (clang's libFuzzer; the ci preset builds them).
 if(LAPNAV_FUZZ)
-  foreach(target fuzz_ndi_reply fuzz_bird_record fuzz_text_inputs fuzz_pose_filter fuzz_volume_files)
+  foreach(target fuzz_ndi_reply fuzz_bird_record fuzz_text_inputs fuzz_pose_filter fuzz_volume_files fuzz_mcap_reader)
     add_executable(${target} fuzz/${target}.cpp)
-    target_link_libraries(${target} PRIVATE emtracker_codec sim io)
+    target_link_libraries(${target} PRIVATE emtracker_codec sim io record)
     target_link_options(${target} PRIVATE -fsanitize=fuzzer)
     # Inputs go to a folder in the build (a target may seed it itself, as fuzz_volume_files does).
     file(MAKE_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}/${target}_corpus)
@@ -218,3 +218,7 @@ if(LAPNAV_FUZZ)
   # inside the libraries, which would fail the run: leaks are checked by the unit tests instead.
   set_tests_properties(fuzz_volume_files PROPERTIES ENVIRONMENT_MODIFICATION "ASAN_OPTIONS=string_append::detect_leaks=0")
 endif()
+lapnav_unit_test(test_mcap)
+target_link_libraries(test_mcap PRIVATE io)
+lapnav_unit_test(test_session_recorder)
+target_link_libraries(test_session_recorder PRIVATE record)
