@@ -1,9 +1,12 @@
 // lapnav capture: lists or opens a video device (V4L2, libcamera, or the simulated card), captures,
-// and writes PNGs and frames.csv; prints frames received, dropped and the measured rate.
+// records the frames (a session recording, docs/recording.md), and with --png writes them out as
+// PNGs and frames.csv once capture ends; prints frames received, dropped and the measured rate.
 #include <glob.h>
 
+#include <nlohmann/json.hpp>
+
 #include <cstdio>
-#include <filesystem>
+#include <map>
 #include <memory>
 #include <string>
 #include <vector>
@@ -16,15 +19,18 @@
 #endif
 #include "lapnav/appliance/video_source.hpp"
 #include "lapnav/io/png.hpp"
+#include "lapnav/record/session_recorder.hpp"
+#include "lapnav/record/software_version.hpp"
+#include "lapnav/record/video_messages.hpp"
 
 namespace lapnav::app {
 namespace {
 
 struct CaptureOptions {
-  std::string device = "sim:pattern", format = "YUYV", size = "1920x1080", out;
+  std::string device = "sim:pattern", format = "YUYV", size = "1920x1080", out, compression = "none";
   double fps = 60;
   int frames = 100;
-  bool list = false;
+  bool list = false, png = false;
 };
 
 constexpr std::string_view kCommand = "capture";
@@ -71,6 +77,72 @@ int list_devices(const CaptureOptions& o, bool device_given) {
   return status;
 }
 
+std::string capture_config_json(const CaptureOptions& o) {
+  return nlohmann::json{{"command", "capture"},
+                        {"device", o.device},
+                        {"format", o.format},
+                        {"size", o.size},
+                        {"fps", o.fps},
+                        {"frames", o.frames},
+                        {"compression", o.compression},
+                        {"software", record::software_version()}}
+      .dump();
+}
+
+// The recording's frames as frame_NNNNNN.png and frames.csv in `dir` (docs/formats.md "Capture output").
+class PngSnapshots final : public io::McapVisitor {
+ public:
+  explicit PngSnapshots(std::string dir) : dir_(std::move(dir)) {}
+  core::Status open() {
+    csv_ = std::fopen((dir_ + "/frames.csv").c_str(), "w");
+    if (!csv_) return core::invalid(dir_ + "/frames.csv", "cannot write");
+    std::fprintf(csv_, "sequence,t_capture_ns,t_dequeued_ns,width,height,format\n");
+    return {};
+  }
+  ~PngSnapshots() override {
+    if (csv_) std::fclose(csv_);
+  }
+  void schema(const io::McapSchema& s) override { schemas_[s.id] = s.name; }
+  void message(const io::McapChannel& c, const io::McapMessage& m) override {
+    if (!status_ || (c.topic != record::kImageTopic && c.topic != record::kCompressedImageTopic)) return;
+    auto f = record::decode_video_message(schemas_[c.schema_id], c, m);
+    if (!f) {
+      status_ = f.error();
+      return;
+    }
+    const auto& frame = f.value();
+    std::vector<std::uint8_t> rgb(static_cast<std::size_t>(frame.width) * frame.height * 3);
+    char name[64];
+    std::snprintf(name, sizeof name, "/frame_%06u.png", frame.sequence);
+    if (auto c2 = camera::convert_to_rgb(frame, rgb); !c2) {
+      status_ = c2;
+      return;
+    }
+    if (auto w = io::write_png_rgb(dir_ + name, frame.width, frame.height, rgb); !w) {
+      status_ = w;
+      return;
+    }
+    std::fprintf(csv_, "%u,%lld,%lld,%u,%u,%s\n", frame.sequence, static_cast<long long>(frame.t_capture_ns),
+                 static_cast<long long>(frame.t_dequeued_ns), frame.width, frame.height,
+                 camera::fourcc_name(frame.fourcc).c_str());
+  }
+  const core::Status& status() const { return status_; }
+
+ private:
+  std::string dir_;
+  std::FILE* csv_ = nullptr;
+  std::map<std::uint16_t, std::string> schemas_;
+  core::Status status_;
+};
+
+core::Status write_png_snapshots(const std::string& recording, const std::string& dir) {
+  PngSnapshots png(dir);
+  if (auto st = png.open(); !st) return st;
+  auto report = io::read_mcap(recording, png);
+  if (!report) return report.error();
+  return png.status();
+}
+
 int run_capture(const CaptureOptions& o, bool device_given) {
   if (o.list) return list_devices(o, device_given);
   unsigned w = 0, h = 0;
@@ -80,11 +152,6 @@ int run_capture(const CaptureOptions& o, bool device_given) {
   const std::uint32_t fourcc = camera::fourcc_from_name(o.format);
   if (fourcc == 0)
     return fail(kCommand, "--format: expected a four-character code such as YUYV or NV12, got '" + o.format + "'");
-  if (!o.out.empty()) {
-    std::error_code ec;
-    std::filesystem::create_directories(o.out, ec);
-    if (ec) return fail(kCommand, "cannot create " + o.out + ": " + ec.message());
-  }
   auto source = make_video_source(o.device);
   if (!source) return fail(kCommand, source.error().message);
   const auto& clock = hal::monotonic_clock();
@@ -93,16 +160,24 @@ int run_capture(const CaptureOptions& o, bool device_given) {
   auto n = sup.connect();
   if (!n) return fail(kCommand, n.error().message);
   if (!n.value().adjusted.empty()) std::fprintf(stderr, "lapnav capture: %s\n", n.value().adjusted.c_str());
-  std::FILE* csv = nullptr;
+  // The recording starts once the device gives frames: a device refused leaves no folder behind.
+  std::unique_ptr<record::SessionRecorder> recorder;
+  record::SessionRecorder::ChannelId channel = 0;
   if (!o.out.empty()) {
-    csv = std::fopen((o.out + "/frames.csv").c_str(), "w");
-    if (!csv) return fail(kCommand, "cannot write " + o.out + "/frames.csv");
-    std::fprintf(csv, "sequence,t_capture_ns,t_dequeued_ns,width,height,format\n");
+    record::RecorderOptions options;
+    if (o.compression == "zstd") options.compression = io::McapCompression::zstd;
+    auto r = record::SessionRecorder::start(o.out, options, record::software_version());
+    if (!r) return fail(kCommand, r.error().message);
+    recorder = std::move(r.value());
+    const std::string config = capture_config_json(o);
+    recorder->attach("capture.json", "application/json", clock.now_ns(),
+                     std::span(reinterpret_cast<const std::uint8_t*>(config.data()), config.size()));
+    channel = record::video_channel(*recorder, n.value());
   }
-  std::vector<std::uint8_t> rgb(static_cast<std::size_t>(n.value().width) * n.value().height * 3);
   int got = 0;
   std::int64_t first = 0, last = 0, last_frame_ns = clock.now_ns();
   int status = 0;
+  bool told_stop = false;
   while (got < o.frames && !stop_requested()) {
     auto f = sup.next(200);
     if (!f) {
@@ -117,30 +192,32 @@ int run_capture(const CaptureOptions& o, bool device_given) {
     if (got == 0) first = f->t_capture_ns;
     last = f->t_capture_ns;
     ++got;
-    if (csv) {
-      std::fprintf(csv, "%u,%lld,%lld,%u,%u,%s\n", f->sequence, static_cast<long long>(f->t_capture_ns),
-                   static_cast<long long>(f->t_dequeued_ns), f->width, f->height,
-                   camera::fourcc_name(f->fourcc).c_str());
-      char name[64];
-      std::snprintf(name, sizeof name, "/frame_%06u.png", f->sequence);
-      // Converted and written before the buffer goes back; a recording would copy instead.
-      if (auto c = camera::convert_to_rgb(*f, rgb); !c) {
-        status = fail(kCommand, c.error().message);
-        break;
-      }
-      if (auto s = io::write_png_rgb(o.out + name, f->width, f->height, rgb); !s) {
-        status = fail(kCommand, s.error().message);
-        break;
+    // A copy into the recorder's queue: the disk is written on the recorder's thread.
+    if (recorder) record::record_frame(*recorder, channel, *f);
+    if (auto r = sup.release(*f); !r) std::fprintf(stderr, "lapnav capture: %s\n", r.error().message.c_str());
+    if (recorder && !told_stop) {
+      if (auto why = recorder->stopped_why()) {
+        status = fail(kCommand, *why);
+        told_stop = true;
       }
     }
-    if (auto r = sup.release(*f); !r) std::fprintf(stderr, "lapnav capture: %s\n", r.error().message.c_str());
   }
-  if (csv) std::fclose(csv);
   const auto& c = sup.counters();
   const double rate = got > 1 ? (got - 1) / (static_cast<double>(last - first) * 1e-9) : 0.0;
-  std::printf("frames=%d dropped=%llu rate=%.2f fps timeouts=%llu device_losses=%llu reconnects=%llu\n", got,
+  std::printf("frames=%d dropped=%llu rate=%.2f fps timeouts=%llu device_losses=%llu reconnects=%llu", got,
               static_cast<unsigned long long>(c.dropped), rate, static_cast<unsigned long long>(c.timeouts),
               static_cast<unsigned long long>(c.device_losses), static_cast<unsigned long long>(c.reconnects));
+  if (recorder) {
+    const auto st = recorder->stop();
+    const auto rc = recorder->counters();
+    std::printf(" recorded=%llu record_dropped=%llu", static_cast<unsigned long long>(rc.messages),
+                static_cast<unsigned long long>(rc.dropped));
+    if (!st && !told_stop) status = fail(kCommand, st.error().message);
+  }
+  std::printf("\n");
+  if (recorder && o.png && status == 0) {
+    if (auto st = write_png_snapshots(recorder->path(), o.out); !st) status = fail(kCommand, st.error().message);
+  }
   return status;
 }
 
@@ -154,7 +231,10 @@ Command add_capture_command(CLI::App& app) {
   cmd->add_option("--size", o->size, "WIDTHxHEIGHT");
   cmd->add_option("--fps", o->fps, "frames per second")->check(CLI::PositiveNumber);
   cmd->add_option("--frames", o->frames, "stop after this many frames")->check(CLI::PositiveNumber);
-  cmd->add_option("--out", o->out, "directory for PNGs and frames.csv");
+  auto* out = cmd->add_option("--out", o->out, "record to this new folder (session.mcap)");
+  cmd->add_flag("--png", o->png, "also write each frame as a PNG, and frames.csv, once capture ends")->needs(out);
+  cmd->add_option("--compression", o->compression, "the recording's chunks: none or zstd")
+      ->check(CLI::IsMember({"none", "zstd"}));
   cmd->add_flag("--list", o->list, "list devices and their formats");
   return [o, device] { return run_capture(*o, device->count() > 0); };
 }

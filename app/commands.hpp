@@ -20,6 +20,7 @@ Command add_calibrate_command(CLI::App& app);
 Command add_register_command(CLI::App& app);
 Command add_volume_command(CLI::App& app);
 Command add_run_command(CLI::App& app);
+Command add_record_command(CLI::App& app);
 Command add_sim_tracker_command(CLI::App& sim);
 Command add_sim_replay_command(CLI::App& sim);
 

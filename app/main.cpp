@@ -25,6 +25,7 @@ int main(int argc, char** argv) {
   auto register_ = lapnav::app::add_register_command(app);
   auto volume = lapnav::app::add_volume_command(app);
   auto run = lapnav::app::add_run_command(app);
+  auto record = lapnav::app::add_record_command(app);
   CLI::App* sim = app.add_subcommand("sim", "simulated devices");
   sim->require_subcommand(1);
   auto sim_tracker = lapnav::app::add_sim_tracker_command(*sim);
@@ -43,5 +44,6 @@ int main(int argc, char** argv) {
   if (app.got_subcommand("register")) return register_();
   if (app.got_subcommand("volume")) return volume();
   if (app.got_subcommand("run")) return run();
+  if (app.got_subcommand("record")) return record();
   return sim->got_subcommand("replay") ? sim_replay() : sim_tracker();
 }

@@ -90,7 +90,7 @@ core::Result<std::vector<core::calib::TimedPose>> read_camera_poses(const std::s
 
 namespace {
 
-// One row of a session's frames.csv, as `lapnav capture --out` writes it.
+// One row of a session's frames.csv, as `lapnav capture --out DIR --png` writes it.
 struct SessionFrame {
   std::uint32_t sequence = 0;
   std::int64_t t_capture_ns = 0;
@@ -98,7 +98,7 @@ struct SessionFrame {
 
 core::Result<std::vector<SessionFrame>> read_session_frames(const std::string& path, const core::CameraModel& lens) {
   if (!std::filesystem::exists(path))
-    return core::invalid("cannot read " + path + " (a session is what lapnav capture --out writes)");
+    return core::invalid("cannot read " + path + " (a session is what lapnav capture --out DIR --png writes)");
   return io::read_csv_rows<SessionFrame>(
       path, {"sequence", "t_capture_ns", "t_dequeued_ns", "width", "height", "format"},
       [&lens](const io::CsvReader& row) -> core::Result<SessionFrame> {

@@ -388,7 +388,7 @@ def test_handeye_from_a_recorded_session(tmp_path):
     (broken / "tracker.csv").write_text((tmp_path / "tracker.csv").read_text())
     args = ("handeye", "--session", broken, "--pattern", "chessboard:9x6:20", "--intrinsics", tmp_path / "camera.yaml", "--out", out)
     p = run(*args)
-    assert p.stderr == f"lapnav calibrate: cannot read {broken}/frames.csv (a session is what lapnav capture --out writes)\n"
+    assert p.stderr == f"lapnav calibrate: cannot read {broken}/frames.csv (a session is what lapnav capture --out DIR --png writes)\n"
     (broken / "frames.csv").write_text("seq,t\n")
     p = run(*args)
     assert p.stderr == (f"lapnav calibrate: {broken}/frames.csv:1: expected the header "

@@ -1,5 +1,6 @@
 """`lapnav capture` as a separate process on the simulated capture card: files and timing,
-the barcode read back from the PNGs it wrote, negotiation notes, and the error sentences."""
+the barcode read back from the PNGs it wrote from its recording, negotiation notes, and the
+error sentences (the recording itself: test_record_cli.py)."""
 import csv
 import subprocess
 
@@ -27,10 +28,12 @@ def read_barcode(img):
 
 
 def test_captures_frames_pngs_and_their_times(tmp_path):
-    r = run_capture("--device", "sim:pattern", "--size", "720x576", "--fps", 25, "--frames", 12, "--out", tmp_path)
+    out = tmp_path / "session"
+    r = run_capture("--device", "sim:pattern", "--size", "720x576", "--fps", 25, "--frames", 12, "--out", out, "--png")
     assert r.returncode == 0, r.stderr
     assert r.stdout.startswith("frames=12 dropped=0 rate=25.")
-    with open(tmp_path / "frames.csv") as f:
+    assert r.stdout.rstrip().endswith("recorded=12 record_dropped=0")
+    with open(out / "frames.csv") as f:
         rows = list(csv.DictReader(f))
     assert [int(x["sequence"]) for x in rows] == list(range(12))
     t = [int(x["t_capture_ns"]) for x in rows]
@@ -38,7 +41,7 @@ def test_captures_frames_pngs_and_their_times(tmp_path):
     assert all(int(x["t_dequeued_ns"]) >= int(x["t_capture_ns"]) for x in rows)
     assert {(x["width"], x["height"], x["format"]) for x in rows} == {("720", "576", "YUYV")}
     for x in rows[::4]:
-        img = read_png(tmp_path / ("frame_%06d.png" % int(x["sequence"])))
+        img = read_png(out / ("frame_%06d.png" % int(x["sequence"])))
         assert img.shape == (576, 720, 3)
         seq, t_ns = read_barcode(img)
         assert seq == int(x["sequence"])
@@ -53,18 +56,20 @@ def test_other_formats_and_what_the_device_changed(tmp_path):
     r = run_capture("--device", "sim", "--format", "H264", "--size", "1280x720", "--fps", 30, "--frames", 3)
     assert r.returncode == 0, r.stderr
     assert "asked for H264 1280x720 at 30 fps, the device gives YUYV 1280x720 at 30 fps" in r.stderr
-    r = run_capture("--device", "sim", "--format", "MJPG", "--size", "720x576", "--fps", 25, "--frames", 3, "--out", tmp_path)
+    out = tmp_path / "mjpg"
+    r = run_capture("--device", "sim", "--format", "MJPG", "--size", "720x576", "--fps", 25, "--frames", 3, "--out", out, "--png")
     assert r.returncode == 0, r.stderr
     assert r.stderr == ""
-    seq, _ = read_barcode(read_png(tmp_path / "frame_000002.png"))
+    seq, _ = read_barcode(read_png(out / "frame_000002.png"))
     assert seq == 2
 
 
 @pytest.mark.parametrize("target", ["chessboard", "circles"])
 def test_the_calibration_targets_are_devices_too(tmp_path, target):
-    r = run_capture("--device", "sim:" + target, "--size", "720x576", "--fps", 25, "--frames", 2, "--out", tmp_path)
+    out = tmp_path / target
+    r = run_capture("--device", "sim:" + target, "--size", "720x576", "--fps", 25, "--frames", 2, "--out", out, "--png")
     assert r.returncode == 0, r.stderr
-    img = read_png(tmp_path / "frame_000000.png")
+    img = read_png(out / "frame_000000.png")
     # Black squares or circles on white (30 and 220), and grey around the target.
     values = set(np.unique(img[::4, ::4, 0]))
     assert {30, 128, 220} <= values
@@ -99,4 +104,5 @@ def test_bad_arguments_and_devices_get_one_sentence(tmp_path):
     blocker = tmp_path / "a-file"
     blocker.write_text("")
     r = run_capture("--device", "sim", "--frames", 1, "--out", blocker / "frames")
-    assert r.returncode == 1 and f"cannot create {blocker}/frames" in r.stderr
+    assert r.returncode == 1
+    assert r.stderr == f"lapnav capture: {blocker}/frames: cannot create the recording folder: Not a directory\n"

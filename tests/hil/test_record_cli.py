@@ -1,0 +1,171 @@
+"""Session recordings from `lapnav capture --out`, read back by `lapnav record info` and
+`check` and, independently, by Foxglove's MCAP library (@mcap/core, tests/js/read_mcap.mjs):
+no frame lost at 30 fps, every frame with its times and pixels, `kill -9` at random moments,
+a full disk, flipped bits, a cut, and the refusals."""
+import json
+import random
+import shutil
+import signal
+import subprocess
+import time
+
+import numpy as np
+import pytest
+
+from lapnav_hil import LAPNAV, REPO, expect_one_sentence
+from test_capture_cli import read_barcode
+
+READER = REPO / "tests" / "js" / "read_mcap.mjs"
+
+
+def lapnav(*args, timeout=300):
+    return subprocess.run([LAPNAV, *map(str, args)], capture_output=True, text=True, timeout=timeout)
+
+
+def info(folder):
+    r = lapnav("record", "info", "--json", folder)
+    assert r.returncode == 0, r.stderr
+    return json.loads(r.stdout)
+
+
+def foxglove(path, *args):
+    """What @mcap/core reads in the file (node_modules from `npm ci --prefix tests/js`)."""
+    assert (READER.parent / "node_modules" / "@mcap" / "core").is_dir(), "run: npm ci --prefix tests/js"
+    r = subprocess.run(["node", str(READER), str(path), *map(str, args)], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    return json.loads(r.stdout)
+
+
+def agree(ours, theirs):
+    """Our reader and Foxglove's find the same streams, counts, times and attachments."""
+    assert set(theirs["topics"]) == set(ours["streams"])
+    for topic, s in ours["streams"].items():
+        t = theirs["topics"][topic]
+        assert (t["count"], int(t["first_t_ns"]), int(t["last_t_ns"]), t["schema"]) == (
+            s["count"], s["first_t_ns"], s["last_t_ns"], s["schema"]), topic
+    assert theirs["attachments"] == ours["attachments"]
+
+
+def test_capture_at_30_fps_records_every_frame_as_captured(tmp_path):
+    out = tmp_path / "rec"
+    r = lapnav("capture", "--device", "sim", "--fps", 30, "--frames", 120, "--out", out)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.startswith("frames=120 dropped=0 rate=30.00 fps"), r.stdout
+    assert r.stdout.rstrip().endswith("recorded=120 record_dropped=0"), r.stdout
+    ours = info(out)
+    assert ours["whole"] and ours["damaged_bytes"] == 0 and ours["damage"] == []
+    assert (ours["video_frames"], ours["video_gaps"], ours["dropped"]) == (120, 0, 0)
+    image = ours["streams"]["/camera/image"]
+    assert image["schema"] == "sensor_msgs/msg/Image"
+    assert ours["duration_s"] == pytest.approx(119 / 30, abs=2e-3)
+    check = lapnav("record", "check", out)
+    assert check.returncode == 0, check.stderr
+    assert check.stdout.endswith("120 messages, 1 attachments, every CRC matches\n")
+    theirs = foxglove(out / "session.mcap", "--image", 77, tmp_path / "frame77.yuyv")
+    agree(ours, theirs)
+    assert theirs["stream_error"] is None and theirs["stream_done"]
+    assert theirs["topics"]["/camera/image"]["sequences"] == list(range(120))
+    assert theirs["indexed"] == {"counts": {"/camera/image": 120}, "chunks": theirs["indexed"]["chunks"], "message_count": 120}
+    # Frame 77 as Foxglove's reader and a CDR decoder of its own see it: the fields, and the
+    # simulated card's barcode (sequence and capture time) in its luma.
+    img = theirs["image"]
+    assert (img["width"], img["height"], img["encoding"], img["step"], img["data_bytes"]) == (
+        1920, 1080, "yuv422_yuy2", 3840, 1920 * 1080 * 2)
+    assert img["stamp_ns"] == img["log_time"] and int(img["publish_time"]) >= int(img["log_time"])
+    luma = np.fromfile(tmp_path / "frame77.yuyv", dtype=np.uint8).reshape(1080, 1920, 2)[:, :, 0]
+    seq, t_ns = read_barcode(luma)
+    assert seq == 77 and abs(t_ns - int(img["stamp_ns"])) < 1000
+    shutil.rmtree(out)  # half a gigabyte
+
+
+def test_compressed_recordings_read_the_same(tmp_path):
+    raw, packed = tmp_path / "raw", tmp_path / "zstd"
+    for folder, compression in ((raw, "none"), (packed, "zstd")):
+        r = lapnav("capture", "--device", "sim", "--size", "720x576", "--fps", 25, "--frames", 30, "--out", folder,
+                   "--compression", compression)
+        assert r.returncode == 0, r.stderr
+    a, b = info(raw), info(packed)
+    assert a["video_frames"] == b["video_frames"] == 30
+    assert b["file_bytes"] < a["file_bytes"] / 4  # the test pattern is mostly flat colour
+    agree(b, foxglove(packed / "session.mcap"))
+
+
+def test_kill_9_at_random_moments_keeps_all_but_the_last_100_ms(tmp_path):
+    rng = random.Random(26)
+    for i in range(6):
+        out = tmp_path / f"killed{i}"
+        p = subprocess.Popen([LAPNAV, "capture", "--device", "sim", "--size", "720x576", "--fps", "50", "--frames",
+                              "1000000", "--out", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+        time.sleep(rng.uniform(0.4, 2.0))
+        killed_ns = time.monotonic_ns()  # CLOCK_MONOTONIC, the frames' clock
+        p.send_signal(signal.SIGKILL)
+        p.communicate()
+        ours = info(out)
+        assert not ours["whole"]
+        frames = ours["streams"]["/camera/image"]
+        assert ours["video_gaps"] == 0 and frames["count"] == ours["video_frames"] > 5
+        # Every frame captured up to 100 ms before the kill is there; later ones may be lost.
+        assert killed_ns - frames["last_t_ns"] < 100_000_000 + 20_000_000, (i, (killed_ns - frames["last_t_ns"]) / 1e6)
+        assert lapnav("record", "check", out).returncode == 1
+        theirs = foxglove(out / "session.mcap")
+        agree(ours, theirs)
+        assert theirs["topics"]["/camera/image"]["sequences"] == list(range(frames["count"]))
+
+
+def test_a_full_disk_stops_the_recording_with_one_sentence_and_keeps_what_was_written(tmp_path):
+    if subprocess.run(["unshare", "-rm", "true"], capture_output=True).returncode != 0:
+        pytest.fail("unshare -rm (a user and mount namespace for the small tmpfs) is refused on this machine")
+    disk = tmp_path / "disk"
+    disk.mkdir()
+    script = (f'mount -t tmpfs -o size=6m tmpfs "{disk}" && "{LAPNAV}" capture --device sim --size 720x576 --fps 50 '
+              f'--frames 40 --out "{disk}/rec" > "{tmp_path}/stdout" 2> "{tmp_path}/stderr"; '
+              f'echo $? > "{tmp_path}/rc"; cp "{disk}/rec/session.mcap" "{tmp_path}/kept.mcap"')
+    subprocess.run(["unshare", "-rm", "sh", "-c", script], check=True, timeout=120)
+    stderr = (tmp_path / "stderr").read_text()
+    assert (tmp_path / "rc").read_text().strip() == "1"
+    assert stderr == (f"lapnav capture: the recording stopped: cannot write {disk}/rec/session.mcap: No space left on "
+                      "device; what was written before stays readable\n"), stderr
+    # The capture went on to the end: every frame was taken, fewer recorded.
+    stdout = (tmp_path / "stdout").read_text()
+    assert stdout.startswith("frames=40 dropped=0"), stdout
+    ours = info(tmp_path / "kept.mcap")
+    assert 2 < ours["video_frames"] < 40
+    assert ours["damaged_bytes"] == 0  # cut back to its last whole record
+    assert ours["damage"][0]["what"].startswith("the file ends before the data end record")
+    agree(ours, foxglove(tmp_path / "kept.mcap"))
+
+
+def test_a_flipped_bit_and_a_cut_are_found_and_the_rest_is_read(tmp_path):
+    out = tmp_path / "rec"
+    assert lapnav("capture", "--device", "sim", "--size", "320x240", "--fps", 25, "--frames", 40, "--out", out).returncode == 0
+    whole = (out / "session.mcap").read_bytes()
+    flipped = bytearray(whole)
+    flipped[len(whole) // 2] ^= 0x04
+    (tmp_path / "flipped.mcap").write_bytes(flipped)
+    ours = info(tmp_path / "flipped.mcap")
+    assert ours["damaged_bytes"] > 0 and not ours["whole"]
+    assert 36 <= ours["video_frames"] < 40  # one chunk (a frame or two) lost, the rest read
+    assert "CRC" in ours["damage"][0]["what"], ours["damage"]
+    check = lapnav("record", "check", tmp_path / "flipped.mcap")
+    assert check.returncode == 1 and "CRC does not match" in check.stderr
+    # Foxglove's reader, checking CRCs, stops at the same chunk.
+    assert "crc" in foxglove(tmp_path / "flipped.mcap")["stream_error"].lower()
+    (tmp_path / "cut.mcap").write_bytes(whole[: len(whole) * 2 // 3])
+    cut = info(tmp_path / "cut.mcap")
+    assert 20 < cut["video_frames"] < 30 and cut["damage"][-1]["what"].endswith("(the recording was cut short)")
+    agree(cut, foxglove(tmp_path / "cut.mcap"))
+
+
+def test_refusals_name_what_was_wrong(tmp_path):
+    out = tmp_path / "rec"
+    out.mkdir()
+    (out / "session.mcap").write_text("earlier")
+    p = lapnav("capture", "--device", "sim", "--frames", 1, "--out", out)
+    expect_one_sentence(p, "capture", f"{out}: the recording folder exists already; name a new one")
+    assert (out / "session.mcap").read_text() == "earlier"
+    expect_one_sentence(lapnav("record", "info", out), "record",
+                        f"{out}/session.mcap: not an MCAP file (it does not start with the MCAP magic)")
+    expect_one_sentence(lapnav("record", "check", tmp_path / "none"), "record",
+                        f"{tmp_path}/none: cannot open: No such file or directory")
+    p = lapnav("record", "info")
+    assert p.returncode != 0 and "DIR is required" in p.stderr
