@@ -55,6 +55,7 @@ BENCHES = {
     "capture": ([BIN + "bench_capture", "--benchmark_min_time=0.2"], ["capture_cost"]),
     "calibration": ([BIN + "bench_calibration"],
                     ["handeye_error", "camera_calibration_error", "undistortion_grid_error"]),
+    "recorder": ([BIN + "bench_recorder", "10"], ["recorder_throughput", "recorder_cost"]),
     "registration": ([BIN + "bench_registration", "--benchmark_min_time=0.2"], ["registration_cost"]),
     "volume_io": ([BIN + "bench_volume_io", "--benchmark_min_time=1"], ["volume_loading"]),
     "video_layer": ([BIN + "bench_video_layer"], ["undistortion_gpu"]),
