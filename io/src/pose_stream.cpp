@@ -1,5 +1,6 @@
 #include "lapnav/io/pose_stream.hpp"
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <string>
@@ -11,10 +12,16 @@ void PoseStreamWriter::write_header() {
 }
 
 void PoseStreamWriter::write(const core::ToolSample& s) {
+  std::array<char, 512> row;
+  const std::size_t n = format_pose_row(s, format_, row);
+  std::fprintf(out_, "%.*s\n", static_cast<int>(n), row.data());
+}
+
+std::size_t format_pose_row(const core::ToolSample& s, PoseStreamFormat format, std::span<char> out) {
   const bool pose = s.has_pose() || s.status == core::ToolStatus::rejected;
   Eigen::Quaterniond q = s.orientation;
   if (q.w() < 0) q.coeffs() = -q.coeffs();
-  const char* empty = format_ == PoseStreamFormat::csv ? "" : "null";
+  const char* empty = format == PoseStreamFormat::csv ? "" : "null";
   std::array<std::array<char, 24>, 8> f{};
   auto num = [&](std::size_t i, bool present, double v, const char* fmt) {
     if (present) {
@@ -34,18 +41,21 @@ void PoseStreamWriter::write(const core::ToolSample& s) {
   num(6, rot, q.z(), "%.6f");
   num(7, s.quality.has_value(), s.quality.value_or(0.0), "%.4f");
   const std::string_view status = core::to_string(s.status);
-  if (format_ == PoseStreamFormat::csv) {
-    std::fprintf(out_, "%lld,%s,%.*s,%s,%s,%s,%s,%s,%s,%s,%s,%u\n", static_cast<long long>(s.t_sample_ns),
-                 s.tool.data(), static_cast<int>(status.size()), status.data(), f[0].data(), f[1].data(), f[2].data(),
-                 f[3].data(), f[4].data(), f[5].data(), f[6].data(), f[7].data(), s.device_frame);
+  int n = 0;
+  if (format == PoseStreamFormat::csv) {
+    n = std::snprintf(out.data(), out.size(), "%lld,%s,%.*s,%s,%s,%s,%s,%s,%s,%s,%s,%u",
+                      static_cast<long long>(s.t_sample_ns), s.tool.data(), static_cast<int>(status.size()),
+                      status.data(), f[0].data(), f[1].data(), f[2].data(), f[3].data(), f[4].data(), f[5].data(),
+                      f[6].data(), f[7].data(), s.device_frame);
   } else {
-    std::fprintf(out_,
-                 "{\"t_ns\":%lld,\"tool\":\"%s\",\"status\":\"%.*s\",\"x_mm\":%s,\"y_mm\":%s,\"z_mm\":%s,"
-                 "\"qw\":%s,\"qx\":%s,\"qy\":%s,\"qz\":%s,\"quality\":%s,\"frame\":%u}\n",
-                 static_cast<long long>(s.t_sample_ns), s.tool.data(), static_cast<int>(status.size()), status.data(),
-                 f[0].data(), f[1].data(), f[2].data(), f[3].data(), f[4].data(), f[5].data(), f[6].data(), f[7].data(),
-                 s.device_frame);
+    n = std::snprintf(out.data(), out.size(),
+                      "{\"t_ns\":%lld,\"tool\":\"%s\",\"status\":\"%.*s\",\"x_mm\":%s,\"y_mm\":%s,\"z_mm\":%s,"
+                      "\"qw\":%s,\"qx\":%s,\"qy\":%s,\"qz\":%s,\"quality\":%s,\"frame\":%u}",
+                      static_cast<long long>(s.t_sample_ns), s.tool.data(), static_cast<int>(status.size()),
+                      status.data(), f[0].data(), f[1].data(), f[2].data(), f[3].data(), f[4].data(), f[5].data(),
+                      f[6].data(), f[7].data(), s.device_frame);
   }
+  return n < 0 ? 0 : std::min(static_cast<std::size_t>(n), out.size() - 1);
 }
 
 namespace {

@@ -5,6 +5,8 @@
 #include <algorithm>
 #include <cerrno>
 #include <filesystem>
+#include <fstream>
+#include <iterator>
 
 namespace lapnav::record {
 
@@ -109,10 +111,10 @@ bool SessionRecorder::attach(const std::string& name, const std::string& media_t
 core::Status SessionRecorder::write(Item& item) {
   switch (item.kind) {
     case Item::kChannel: {
-      std::uint16_t schema_id = 0;
+      std::uint16_t schema_id = 0;  // none, for an empty name
       for (std::size_t i = 0; i < schema_names_.size(); ++i)
         if (schema_names_[i] == item.schema.name) schema_id = static_cast<std::uint16_t>(i + 1);
-      if (schema_id == 0) {
+      if (schema_id == 0 && !item.schema.name.empty()) {
         schema_id = writer_->add_schema(item.schema.name, item.schema.encoding, bytes_of(item.schema.text));
         schema_names_.push_back(item.schema.name);
       }
@@ -240,6 +242,16 @@ std::optional<std::string> SessionRecorder::stopped_why() const {
 RecorderCounters SessionRecorder::counters() const {
   std::lock_guard lock(mutex_);
   return counters_;
+}
+
+core::Status attach_file(SessionRecorder& recorder, const std::string& path, const std::string& media_type,
+                         std::int64_t t_ns) {
+  std::ifstream in(path, std::ios::binary);
+  const std::vector<std::uint8_t> bytes{std::istreambuf_iterator<char>(in), {}};
+  if (!in.good() && !in.eof()) return core::invalid(path, "cannot read it to attach to the recording");
+  if (!recorder.attach(std::filesystem::path(path).filename().string(), media_type, t_ns, bytes))
+    return core::invalid(path, "not attached: the recording has stopped");
+  return {};
 }
 
 }  // namespace lapnav::record

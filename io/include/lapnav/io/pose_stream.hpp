@@ -6,6 +6,7 @@
 // reports none; or the same keys as one JSON object per line (null for empty fields).
 // Quaternions are printed with w >= 0. Formats into a fixed buffer: no heap per sample.
 #include <cstdio>
+#include <span>
 #include <string_view>
 
 #include "lapnav/core/result.hpp"
@@ -15,6 +16,9 @@
 namespace lapnav::io {
 
 enum class PoseStreamFormat { csv, jsonl };
+
+// One row (no line end) into `out`, cut to fit; returns its length.
+std::size_t format_pose_row(const core::ToolSample& s, PoseStreamFormat format, std::span<char> out);
 
 class PoseStreamWriter {
  public:

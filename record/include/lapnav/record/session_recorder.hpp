@@ -39,7 +39,8 @@ struct RecorderOptions {
   int zstd_level = 1;
 };
 
-// A channel's schema: `encoding` as MCAP names it (ros2msg, jsonschema), `text` its definition.
+// A channel's schema: `encoding` as MCAP names it (ros2msg, jsonschema), `text` its definition;
+// an empty name is no schema (the messages are bytes the channel's encoding names).
 struct Schema {
   std::string name, encoding, text;
 };
@@ -137,5 +138,9 @@ class SessionRecorder {
   bool stopping_ = false;
   std::thread thread_;
 };
+
+// Attaches the file at `path` whole, under its file name (a scene, a device file, a calibration).
+core::Status attach_file(SessionRecorder& recorder, const std::string& path, const std::string& media_type,
+                         std::int64_t t_ns);
 
 }  // namespace lapnav::record

@@ -1,0 +1,102 @@
+#include "lapnav/record/tracker_messages.hpp"
+
+#include <cstring>
+
+#include "cdr.hpp"
+#include "lapnav/io/pose_stream.hpp"
+#include "lapnav/record/recording_info.hpp"
+
+namespace lapnav::record {
+
+namespace {
+
+// geometry_msgs/msg/TransformStamped for one sample: header, child frame, translation and rotation.
+void encode_transform(const core::ToolSample& s, cdr::Writer& w) {
+  w.u32(1);  // one transform
+  w.i32(static_cast<std::int32_t>(s.t_sample_ns / 1'000'000'000));
+  w.u32(static_cast<std::uint32_t>(s.t_sample_ns % 1'000'000'000));
+  w.str(kFieldFrameId);
+  w.str(s.tool_name());
+  for (int i = 0; i < 3; ++i) w.f64(s.position_mm[i] / 1000.0);
+  const Eigen::Quaterniond& q = s.orientation;
+  w.f64(q.x());
+  w.f64(q.y());
+  w.f64(q.z());
+  w.f64(q.w());
+}
+
+}  // namespace
+
+const Schema& tool_sample_schema() {
+  static const Schema s{
+      "lapnav.ToolSample", "jsonschema",
+      R"({"type":"object","properties":{"t_ns":{"type":"integer"},"tool":{"type":"string"},)"
+      R"("status":{"type":"string"},"x_mm":{"type":["number","null"]},"y_mm":{"type":["number","null"]},)"
+      R"("z_mm":{"type":["number","null"]},"qw":{"type":["number","null"]},"qx":{"type":["number","null"]},)"
+      R"("qy":{"type":["number","null"]},"qz":{"type":["number","null"]},)"
+      R"("quality":{"type":["number","null"]},"frame":{"type":"integer"}}})"};
+  return s;
+}
+
+const Schema& tf_message_schema() {
+  static const Schema s{"tf2_msgs/msg/TFMessage", "ros2msg",
+                        "geometry_msgs/TransformStamped[] transforms\n"
+                        "================================================================================\n"
+                        "MSG: geometry_msgs/TransformStamped\n"
+                        "std_msgs/Header header\n"
+                        "string child_frame_id\n"
+                        "Transform transform\n"
+                        "================================================================================\n"
+                        "MSG: geometry_msgs/Transform\n"
+                        "Vector3 translation\n"
+                        "Quaternion rotation\n"
+                        "================================================================================\n"
+                        "MSG: geometry_msgs/Vector3\n"
+                        "float64 x\n"
+                        "float64 y\n"
+                        "float64 z\n"
+                        "================================================================================\n"
+                        "MSG: geometry_msgs/Quaternion\n"
+                        "float64 x\n"
+                        "float64 y\n"
+                        "float64 z\n"
+                        "float64 w\n"
+                        "================================================================================\n"
+                        "MSG: std_msgs/Header\n"
+                        "builtin_interfaces/Time stamp\n"
+                        "string frame_id\n"
+                        "================================================================================\n"
+                        "MSG: builtin_interfaces/Time\n"
+                        "int32 sec\n"
+                        "uint32 nanosec\n"};
+  return s;
+}
+
+TrackerRecording::TrackerRecording(SessionRecorder& recorder)
+    : recorder_(recorder), tf_(recorder.channel(kTransformTopic, tf_message_schema(), "cdr")) {}
+
+void TrackerRecording::sample(const core::ToolSample& s) {
+  Tool* tool = nullptr;
+  for (std::size_t i = 0; i < tool_count_; ++i)
+    if (std::strcmp(tools_[i].name.data(), s.tool.data()) == 0) tool = &tools_[i];
+  if (!tool && tool_count_ < kMaxTools) {
+    tool = &tools_[tool_count_++];
+    tool->name = s.tool;
+    tool->channel = recorder_.channel(std::string(kTrackerTopicPrefix) + s.tool.data(), tool_sample_schema(), "json");
+  }
+  if (!tool) return;
+  std::array<char, 512> row;
+  const std::size_t n = io::format_pose_row(s, io::PoseStreamFormat::jsonl, row);
+  recorder_.record(tool->channel, s.device_frame, s.t_sample_ns, s.t_receive_ns,
+                   std::span(reinterpret_cast<const std::uint8_t*>(row.data()), n));
+  if (!s.has_pose()) return;
+  cdr::Writer size;
+  encode_transform(s, size);
+  recorder_.record_with(tf_, tf_sequence_++, s.t_sample_ns, s.t_receive_ns, size.size(),
+                        [&](std::span<std::uint8_t> out) {
+                          cdr::Writer w(out);
+                          encode_transform(s, w);
+                        });
+}
+
+}  // namespace lapnav::record
