@@ -1,5 +1,6 @@
 // lapnav track: stream tracker samples to stdout (docs/formats.md "Pose streams").
 #include <spdlog/spdlog.h>
+#include <nlohmann/json.hpp>
 
 #include <memory>
 #include <optional>
@@ -8,6 +9,8 @@
 #include "lapnav/appliance/tracker_link.hpp"
 #include "lapnav/emtracker/link_supervisor.hpp"
 #include "lapnav/io/pose_stream.hpp"
+#include "lapnav/record/software_version.hpp"
+#include "lapnav/record/tracker_messages.hpp"
 
 namespace lapnav::app {
 namespace {
@@ -21,14 +24,52 @@ struct TrackOptions {
   std::string format = "csv";
   std::string config;
   std::optional<int> birds;
+  std::string record;
 };
 
 constexpr std::string_view kCommand = "track";
 
+std::string track_config_json(const TrackOptions& o) {
+  nlohmann::json j{{"command", "track"},
+                   {"tracker", o.tracker},
+                   {"port", o.port},
+                   {"config", o.config},
+                   {"software", record::software_version()}};
+  if (o.baud) j["baud"] = *o.baud;
+  if (o.birds) j["birds"] = *o.birds;
+  return j.dump();
+}
+
+// The recording of a track: the options, the device file, then the port's bytes and the samples.
+core::Result<std::unique_ptr<record::SessionRecorder>> start_recording(const TrackOptions& o) {
+  auto r = record::SessionRecorder::start(o.record, {}, record::software_version());
+  if (!r) return r.error();
+  const auto t = hal::monotonic_clock().now_ns();
+  const std::string config = track_config_json(o);
+  r.value()->attach("track.json", "application/json", t,
+                    std::span(reinterpret_cast<const std::uint8_t*>(config.data()), config.size()));
+  if (!o.config.empty()) {
+    if (auto st = record::attach_file(*r.value(), o.config, "application/yaml", t); !st) return st.error();
+  }
+  return r;
+}
+
 int run_track(const TrackOptions& o) {
-  auto link =
-      open_tracker_link({.tracker = o.tracker, .port = o.port, .baud = o.baud, .config = o.config, .birds = o.birds});
+  std::unique_ptr<record::SessionRecorder> recorder;
+  if (!o.record.empty()) {
+    auto r = start_recording(o);
+    if (!r) return fail(kCommand, r.error().message);
+    recorder = std::move(r.value());
+  }
+  auto link = open_tracker_link({.tracker = o.tracker,
+                                 .port = o.port,
+                                 .baud = o.baud,
+                                 .config = o.config,
+                                 .birds = o.birds,
+                                 .recorder = recorder.get()});
   if (!link) return fail(kCommand, link.error().message);
+  std::optional<record::TrackerRecording> recording;
+  if (recorder) recording.emplace(*recorder);
   emtracker::Tracker* tracker = link.value().tracker.get();
   emtracker::PollSchedule schedule = link.value().schedule;
   const hal::Clock& clock = hal::monotonic_clock();
@@ -46,7 +87,10 @@ int run_track(const TrackOptions& o) {
   while (!stop_requested() && clock.now_ns() < end && (!o.frames || frames < *o.frames)) {
     const std::int64_t polled = clock.now_ns();
     const std::size_t n = sup.poll(buf);
-    for (std::size_t i = 0; i < n; ++i) out.write(buf[i]);
+    for (std::size_t i = 0; i < n; ++i) {
+      out.write(buf[i]);
+      if (recording) recording->sample(buf[i]);
+    }
     if (n > 0) {
       ++frames;
       std::fflush(stdout);
@@ -56,9 +100,17 @@ int run_track(const TrackOptions& o) {
   const bool lost = sup.state() == emtracker::LinkSupervisor::State::reconnecting;
   sup.shutdown();
   print_link_counters(tracker->counters());
+  int status = 0;
+  if (recorder) {
+    const auto st = recorder->stop();
+    const auto c = recorder->counters();
+    std::fprintf(stderr, "recorded=%llu record_dropped=%llu\n", static_cast<unsigned long long>(c.messages),
+                 static_cast<unsigned long long>(c.dropped));
+    if (!st) status = fail(kCommand, st.error().message);
+  }
   if (lost)
     return fail(kCommand, "the run ended with the link down: " + sup.last_error().value_or(core::Error{}).message);
-  return 0;
+  return status;
 }
 
 }  // namespace
@@ -87,6 +139,7 @@ Command add_track_command(CLI::App& app) {
   cmd->add_option("--format", o->format, "csv or jsonl")->check(CLI::IsMember({"csv", "jsonl"}));
   cmd->add_option("--config", o->config, "device file (config/trackers/*.yaml)")->check(CLI::ExistingFile);
   cmd->add_option("--birds", o->birds, "minibird: number of birds on the FBB")->check(CLI::Range(1, 14));
+  cmd->add_option("--record", o->record, "record the port's bytes and the samples to this new folder");
   return [o] { return run_track(*o); };
 }
 

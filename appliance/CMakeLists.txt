@@ -7,7 +7,7 @@ add_library(appliance src/calibration_session.cpp src/camera_views.cpp src/devic
   src/scene_assets.cpp src/scene_config.cpp src/simulated_tracker.cpp src/tracker_config.cpp
   src/tracker_link.cpp src/truth_scoring.cpp src/video_source.cpp src/yaml_fields.cpp)
 target_include_directories(appliance PUBLIC include)
-target_link_libraries(appliance PUBLIC emtracker camera sim render core_mesh io core_calib core_hand_eye hal yaml-cpp
+target_link_libraries(appliance PUBLIC emtracker camera sim render core_mesh io record core_calib core_hand_eye hal yaml-cpp
                       PRIVATE spdlog::spdlog nlohmann_json::nlohmann_json)
 if(TARGET camera_libcamera)
   target_link_libraries(appliance PUBLIC camera_libcamera)

@@ -55,13 +55,15 @@ core::Result<TrackerLink> open_tracker_link(const TrackerLinkOptions& o) {
   const std::optional<int> baud = o.baud ? o.baud : dev.baud;
   const hal::Clock& clock = *o.clock;
   link.port = std::make_unique<hal::PosixSerialPort>(port_path, clock);
+  if (o.recorder) link.recorded_port = std::make_unique<record::RecordingSerialPort>(*link.port, *o.recorder, clock);
+  hal::SerialPort& port = link.recorded_port ? *link.recorded_port : static_cast<hal::SerialPort&>(*link.port);
   if (kind == "aurora") {
     emtracker::AuroraConfig cfg;
     if (!o.config.empty()) {
       if (auto s = load_aurora_config(o.config, cfg); !s) return s.error();
     }
     if (baud) cfg.baud = *baud;
-    auto aurora = std::make_unique<emtracker::AuroraTracker>(*link.port, clock, cfg);
+    auto aurora = std::make_unique<emtracker::AuroraTracker>(port, clock, cfg);
     link.schedule = aurora->poll_schedule();
     link.tracker = std::move(aurora);
   } else {
@@ -75,7 +77,7 @@ core::Result<TrackerLink> open_tracker_link(const TrackerLinkOptions& o) {
     } else if (dev.kind == DeviceUri::Kind::simulated && dev.tools > 0) {
       cfg.birds = dev.tools;  // a simulated flock: track every bird in it
     }
-    link.tracker = std::make_unique<emtracker::BirdTracker>(*link.port, clock, cfg);
+    link.tracker = std::make_unique<emtracker::BirdTracker>(port, clock, cfg);
     // Drain the stream often; records carry their own timing, and a stream has no repeats.
     link.schedule = {5 * hal::kNsPerMs, 5 * hal::kNsPerMs};
   }

@@ -55,6 +55,8 @@ class PtyEmulator:
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, daemon=True)
         self.truth = {}  # (tool, frame) -> (position, quaternion)
+        self.received = bytearray()  # every byte from the host, and every byte to it, in order
+        self.sent_bytes = bytearray()
 
     def start(self):
         self._thread.start()
@@ -68,6 +70,7 @@ class PtyEmulator:
 
     def send(self, data: bytes):
         os.write(self.master, data)
+        self.sent_bytes += data
 
     def _run(self):
         while not self._stop.is_set():
@@ -77,6 +80,7 @@ class PtyEmulator:
                     data = os.read(self.master, 4096)
                 except OSError:
                     continue
+                self.received += data
                 self.on_bytes(data)
             self.on_tick()
 

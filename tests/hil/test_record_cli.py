@@ -1,7 +1,9 @@
-"""Session recordings from `lapnav capture --out`, read back by `lapnav record info` and
-`check` and, independently, by Foxglove's MCAP library (@mcap/core, tests/js/read_mcap.mjs):
-no frame lost at 30 fps, every frame with its times and pixels, `kill -9` at random moments,
+"""Session recordings from `lapnav capture --out` and `lapnav track --record`, read back by
+`lapnav record info` and `check` and, independently, by Foxglove's MCAP library (@mcap/core,
+tests/js/read_mcap.mjs): no frame lost at 30 fps, every frame with its times and pixels, the
+tracker's bytes both ways against the Python emulator's own log, `kill -9` at random moments,
 a full disk, flipped bits, a cut, and the refusals."""
+import base64
 import json
 import random
 import shutil
@@ -12,6 +14,7 @@ import time
 import numpy as np
 import pytest
 
+from emulators import PyAurora
 from lapnav_hil import LAPNAV, REPO, expect_one_sentence
 from test_capture_cli import read_barcode
 
@@ -169,3 +172,48 @@ def test_refusals_name_what_was_wrong(tmp_path):
                         f"{tmp_path}/none: cannot open: No such file or directory")
     p = lapnav("record", "info")
     assert p.returncode != 0 and "DIR is required" in p.stderr
+
+
+def messages(path, topic, tmp_path):
+    """Every message of `topic` as Foxglove's reader returns it: (log, publish, sequence, bytes)."""
+    out = tmp_path / (topic.strip("/").replace("/", "_") + ".jsonl")
+    foxglove(path, "--messages", topic, out)
+    rows = [json.loads(line) for line in out.read_text().splitlines()]
+    return [(int(r["log_time"]), int(r["publish_time"]), r["sequence"], base64.b64decode(r["data"])) for r in rows]
+
+
+def test_track_records_the_bytes_both_ways_and_the_samples(tmp_path):
+    """The Python Aurora logs every byte it got and sent; the recording must hold exactly those,
+    and the samples `lapnav track` printed."""
+    emu = PyAurora(tools=2, seed=3).start()
+    config = tmp_path / "aurora.yaml"
+    config.write_text("aurora:\n  baud: 115200\n  reply: bx\n")
+    out = tmp_path / "rec"
+    try:
+        r = lapnav("track", "--tracker", "aurora", "--port", emu.slave_path, "--config", config, "--frames", 30,
+                   "--format", "jsonl", "--record", out)
+    finally:
+        emu.stop()
+    assert r.returncode == 0, r.stderr
+    printed = [json.loads(line) for line in r.stdout.splitlines()]
+    assert len(printed) == 60 and r.stderr.rstrip().endswith("record_dropped=0")
+    ours = info(out)
+    assert ours["whole"] and ours["tracker_samples"] == 60 and ours["attachments"] == ["track.json", "aurora.yaml"]
+    path = out / "session.mcap"
+    agree(ours, foxglove(path))
+    tx = messages(path, "/serial/tx", tmp_path)
+    rx = messages(path, "/serial/rx", tmp_path)
+    assert b"".join(m[3] for m in tx) == bytes(emu.received)
+    assert b"".join(m[3] for m in rx) == bytes(emu.sent_bytes)
+    assert [m[2] for m in rx] == list(range(len(rx))) and all(a[0] <= b[0] for a, b in zip(rx, rx[1:]))
+    assert tx[0][3] == b"INIT:E3A5\r"
+    events = [json.loads(m[3]) for m in messages(path, "/serial/events", tmp_path)]
+    assert events[0]["event"] == "open" and {"baud": 115200, "hardware_flow_control": False}.items() <= next(
+        e for e in events if e["event"] == "configure").items()
+    # Each tool's stream is what `lapnav track --format jsonl` printed for it, dated as it was.
+    for tool in ("0A", "0B"):
+        samples = messages(path, f"/tracker/{tool}", tmp_path)
+        assert [json.loads(m[3]) for m in samples] == [p for p in printed if p["tool"] == tool]
+        assert all(m[0] == json.loads(m[3])["t_ns"] and m[1] >= m[0] and m[2] == json.loads(m[3])["frame"]
+                   for m in samples)
+    assert ours["streams"]["/tf"]["count"] == 60

@@ -3,7 +3,8 @@
 // attachments; and, for a file that is whole, the same counts again through the file's index.
 // A file cut short is read as far as the library reads it, and the error it stopped at reported.
 // With `--image SEQ OUT`, the sensor_msgs/msg/Image message of that sequence is decoded here from
-// its CDR bytes: its fields go into the JSON, its pixel data to OUT.
+// its CDR bytes: its fields go into the JSON, its pixel data to OUT. With `--messages TOPIC OUT`,
+// every message of TOPIC goes to OUT as a JSON line: its times, sequence and data in base64.
 import { McapIndexedReader, McapStreamReader } from "@mcap/core";
 import { decompress } from "fzstd";
 import { readFileSync, writeFileSync } from "node:fs";
@@ -12,6 +13,9 @@ const decompressHandlers = { zstd: (data, size) => decompress(data, new Uint8Arr
 const bytes = readFileSync(process.argv[2]);
 const imageArg = process.argv.indexOf("--image");
 const imageSequence = imageArg > 0 ? Number(process.argv[imageArg + 1]) : -1;
+const messagesArg = process.argv.indexOf("--messages");
+const messagesTopic = messagesArg > 0 ? process.argv[messagesArg + 1] : null;
+const messageLines = [];
 const out = { topics: {}, attachments: [], stream_error: null, indexed: null, image: null };
 
 // sensor_msgs/msg/Image in CDR: the encapsulation header, then each field aligned to its size
@@ -52,6 +56,9 @@ try {
     t.first_t_ns ??= r.logTime.toString();
     t.last_t_ns = r.logTime.toString();
     t.sequences.push(r.sequence);
+    if (c.topic === messagesTopic)
+      messageLines.push(JSON.stringify({ log_time: r.logTime.toString(), publish_time: r.publishTime.toString(),
+                                         sequence: r.sequence, data: Buffer.from(r.data).toString("base64") }));
     if (r.sequence === imageSequence && schemas.get(c.schemaId) === "sensor_msgs/msg/Image") {
       const { data, ...fields } = decodeImage(r.data);
       writeFileSync(process.argv[imageArg + 2], data);
@@ -62,6 +69,7 @@ try {
   out.stream_error = String(e.message ?? e);
 }
 out.stream_done = stream.done();
+if (messagesTopic) writeFileSync(process.argv[messagesArg + 2], messageLines.map((l) => l + "\n").join(""));
 
 if (out.stream_done && !out.stream_error) {
   const readable = { size: async () => BigInt(bytes.length), read: async (o, n) => bytes.subarray(Number(o), Number(o + n)) };

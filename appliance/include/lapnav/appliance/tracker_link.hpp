@@ -9,6 +9,7 @@
 #include "lapnav/emtracker/poll_schedule.hpp"
 #include "lapnav/emtracker/tracker.hpp"
 #include "lapnav/hal/posix_serial_port.hpp"
+#include "lapnav/record/recording_serial_port.hpp"
 
 namespace lapnav::appliance {
 
@@ -21,11 +22,13 @@ struct TrackerLinkOptions {
   ToolMotion motion;  // a simulated world's motion for a sim: tracker
   std::optional<sim::JitterModel> jitter;
   const hal::Clock* clock = &hal::monotonic_clock();  // the driver's, the port's and a sim: tracker's
+  record::SessionRecorder* recorder = nullptr;        // records the port's bytes when given
 };
 
 struct TrackerLink {
   std::unique_ptr<SimulatedTracker> simulated;  // before the port, so that it outlives it
   std::unique_ptr<hal::PosixSerialPort> port;
+  std::unique_ptr<record::RecordingSerialPort> recorded_port;  // over `port`, the driver's, when recording
   std::unique_ptr<emtracker::Tracker> tracker;
   emtracker::PollSchedule schedule;  // when to poll: the Aurora's (poll_schedule.hpp), or often for a bird stream
 };
