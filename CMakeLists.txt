@@ -31,6 +31,8 @@ find_package(CLI11 REQUIRED)
 find_package(PNG REQUIRED)
 # Recordings (docs/formats.md "Recordings"): zlib's CRC-32 and zstd for MCAP's chunks.
 find_package(ZLIB REQUIRED)
+# OpenSSL's libcrypto: SHA-256 of the files a recording names (the CT's).
+find_package(OpenSSL REQUIRED COMPONENTS Crypto)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(ZSTD REQUIRED IMPORTED_TARGET libzstd)
 pkg_check_modules(LIBUSB REQUIRED IMPORTED_TARGET libusb-1.0)

@@ -4,6 +4,7 @@
 // error against run time.
 #include <spdlog/spdlog.h>
 
+#include <ctime>
 #include <filesystem>
 #include <fstream>
 
@@ -27,8 +28,17 @@ struct RunCommandOptions {
   int snapshot_every = 0;
   std::string out_dir;
   std::string metrics;
+  std::string record;
   bool lockstep = false;
 };
+
+// The run as its options gave it, for the recording.
+std::string describe(const RunCommandOptions& o, const std::string& record) {
+  std::string s = "lapnav run --scene " + o.scene + (o.window ? " --window" : "") + (o.lockstep ? " --lockstep" : "");
+  if (o.frames) s += " --frames " + std::to_string(*o.frames);
+  if (o.duration_s) s += " --duration " + std::to_string(*o.duration_s);
+  return s + " --record " + record;
+}
 
 constexpr std::string_view kCommand = "run";
 
@@ -45,11 +55,24 @@ int run_run(const RunCommandOptions& o) {
   }
   if (!o.metrics.empty())
     if (auto why = unwritable(o.metrics)) return fail(kCommand, "--metrics " + *why);
+  std::string record = o.record;
+  if (record.empty() && !scene.value().record_folder.empty()) {
+    std::error_code ec;
+    std::filesystem::create_directories(scene.value().record_folder, ec);
+    if (ec)
+      return fail(kCommand,
+                  "record: " + scene.value().record_folder + ": cannot create the folder (" + ec.message() + ")");
+    const std::time_t now = std::time(nullptr);
+    char name[32];
+    std::strftime(name, sizeof name, "%Y-%m-%dT%H-%M-%SZ", std::gmtime(&now));
+    record = (std::filesystem::path(scene.value().record_folder) / name).string();
+  }
   if (o.lockstep)
     if (auto s = check_lockstep(scene.value()); !s) return fail(kCommand, "--lockstep: " + s.error().message);
   const sim::LockstepClock lockstep_clock;
   const hal::Clock& clock = o.lockstep ? static_cast<const hal::Clock&>(lockstep_clock) : hal::monotonic_clock();
-  RunOptions run_options{o.frames, o.duration_s, o.window, o.snapshot_every, o.out_dir, stop_requested, {}, &clock};
+  RunOptions run_options{o.frames,       o.duration_s, o.window, o.snapshot_every, o.out_dir,
+                         stop_requested, {},           &clock,   record,           describe(o, record)};
   // Before the GL context starts the driver's threads: with glibc's per-thread arenas the
   // resident heap creeps over a long run; one arena grown in large steps holds it flat.
   if (scene.value().lock_memory) hal::reserve_heap(16u << 20, 32u << 20, run_options.realtime);
@@ -66,6 +89,12 @@ int run_run(const RunCommandOptions& o) {
   if (!o.metrics.empty()) {
     std::ofstream(o.metrics) << metrics.dump(2) << "\n";
     std::printf("wrote %s\n", o.metrics.c_str());
+  }
+  if (!record.empty()) {
+    std::printf("recorded %llu messages into %s/session.mcap (%llu dropped)\n",
+                static_cast<unsigned long long>(run.value().recorded), record.c_str(),
+                static_cast<unsigned long long>(run.value().record_dropped));
+    if (!run.value().record_error.empty()) return fail(kCommand, run.value().record_error);
   }
   if (!o.out_dir.empty()) {
     const std::string csv = (std::filesystem::path(o.out_dir) / "frames.csv").string();
@@ -101,6 +130,8 @@ Command add_run_command(CLI::App& app) {
   cmd->add_option("--out", o->out_dir,
                   "folder for snapshots, frames.csv (one row per screen) and, for simulated scenes, errors.png");
   cmd->add_option("--metrics", o->metrics, "write the run's metrics as JSON");
+  cmd->add_option("--record", o->record,
+                  "record the session (video, tracker bytes and samples, frame log, events) into this new folder");
   cmd->add_flag("--lockstep", o->lockstep,
                 "run on a lockstep clock (simulated devices only): time passes only while every thread waits, "
                 "so the run's timing is the same on any machine");

@@ -1,5 +1,7 @@
 #include "lapnav/appliance/run_devices.hpp"
 
+#include "lapnav/appliance/run_recording.hpp"
+
 #include "lapnav/appliance/video_source.hpp"
 #include "lapnav/camera/v4l2_capture.hpp"
 #include "lapnav/core/time/tool_tracking.hpp"
@@ -43,7 +45,7 @@ core::Result<VideoInput> open_video(const SceneConfig& scene, const SceneAssets&
 void tracker_loop(emtracker::LinkSupervisor& link, emtracker::PollSchedule schedule, const SceneConfig& scene,
                   const FilterSettings& filters, SharedTracking& shared, StageHistograms& stages,
                   core::PoseFilterCounters& filter_counters, hal::RealtimeReport& report, const std::atomic<bool>& stop,
-                  const hal::Clock& clock) {
+                  const hal::Clock& clock, RunRecording* recording) {
   hal::setup_this_thread(as_configured(kTrackerThread, scene), report);
   core::PoseFilter camera_filter(filters.for_tool(scene.camera_sensor)),
       instrument_filter(filters.for_tool(scene.instrument));
@@ -56,11 +58,13 @@ void tracker_loop(emtracker::LinkSupervisor& link, emtracker::PollSchedule sched
     const bool up = link.state() == emtracker::LinkSupervisor::State::tracking;
     for (std::size_t i = 0; i < n; ++i) {
       const core::ToolSample& s = buf[i];
+      if (recording) recording->sample(s);
       const bool is_camera = s.tool_name() == scene.camera_sensor;
       if (!is_camera && (scene.instrument.empty() || s.tool_name() != scene.instrument)) continue;
       core::PoseFilter& filter = is_camera ? camera_filter : instrument_filter;
       stages.byte_to_sample.record(decoded - s.t_receive_ns);
       const core::TrackingUpdate update = core::filter_sample(filter, s);
+      if (recording) recording->filtered(s.tool_name(), update, s.t_receive_ns);
       {
         std::lock_guard lock(shared.mutex);
         TrackedTool& tool = is_camera ? shared.camera : shared.instrument;
@@ -83,6 +87,7 @@ void tracker_loop(emtracker::LinkSupervisor& link, emtracker::PollSchedule sched
       std::lock_guard lock(shared.mutex);
       shared.link_up = up;
     }
+    if (recording) recording->link(link.counters(), up, clock.now_ns());
     clock.sleep_until_ns(schedule.after_poll(polled, link.repeated_frame(), clock.now_ns()));
   }
   filter_counters = camera_filter.counters();
@@ -90,7 +95,7 @@ void tracker_loop(emtracker::LinkSupervisor& link, emtracker::PollSchedule sched
 
 void camera_loop(camera::CaptureSupervisor& capture, core::LatestSlot<VideoFrame>& slot,
                  std::counting_semaphore<>& ready, const SceneConfig& scene, hal::RealtimeReport& report,
-                 const std::atomic<bool>& stop, const hal::Clock& clock) {
+                 const std::atomic<bool>& stop, const hal::Clock& clock, RunRecording* recording) {
   hal::setup_this_thread(as_configured(kCameraThread, scene), report);
   while (!stop.load(std::memory_order_relaxed)) {
     const auto f = capture.next(50);
@@ -104,6 +109,7 @@ void camera_loop(camera::CaptureSupervisor& capture, core::LatestSlot<VideoFrame
       ready.release();
       clock.notify_event();  // the render thread may be waiting on the clock for it
     }
+    if (recording) recording->frame(*f);  // a copy into the recorder's queue
     (void)capture.release(*f);
   }
 }

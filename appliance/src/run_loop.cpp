@@ -15,6 +15,7 @@
 #include "lapnav/appliance/overlay_layers.hpp"
 #include "lapnav/appliance/run_controls.hpp"
 #include "lapnav/appliance/run_devices.hpp"
+#include "lapnav/appliance/run_recording.hpp"
 #include "lapnav/appliance/tracker_link.hpp"
 #include "lapnav/appliance/truth_scoring.hpp"
 #include "lapnav/camera/capture_supervisor.hpp"
@@ -97,6 +98,8 @@ struct RunLoop::State {
   std::optional<core::LatestSlot<VideoFrame>> slot;
   std::counting_semaphore<> ready{0};
   std::unique_ptr<FrameLog> frame_log;
+  std::unique_ptr<RunRecording> recording;
+  bool told_record_stop = false;
 
   std::atomic<bool> stop{false};
   hal::RealtimeReport tracker_report, camera_report, controls_report;
@@ -140,6 +143,7 @@ core::Status RunLoop::State::open_devices() {
     return core::invalid(scene.video_device + ": " + camera::describe_adjustment(request, mode) +
                          "; the scene's lens is for " + scene.video_format + " " + std::to_string(scene.width) + "x" +
                          std::to_string(scene.height));
+  if (recording) recording->open_video(mode);
   result.video_fps = mode.fps;
   result.video_mode = camera::fourcc_name(mode.fourcc) + " " + std::to_string(mode.width) + "x" +
                       std::to_string(mode.height) + " at " + std::to_string(mode.fps).substr(0, 5) + " fps";
@@ -153,7 +157,10 @@ core::Status RunLoop::State::open_devices() {
   if (assets.world) assets.world->begin_at(clock.now_ns());
 
   // The tracker, moved by the world when simulated.
-  TrackerLinkOptions link_options{.port = scene.tracker_device, .config = scene.tracker_config, .clock = &clock};
+  TrackerLinkOptions link_options{.port = scene.tracker_device,
+                                  .config = scene.tracker_config,
+                                  .clock = &clock,
+                                  .recorder = recording ? &recording->recorder() : nullptr};
   if (assets.world) {
     const sim::World* world = assets.world.get();
     link_options.motion = [world](int tool, std::int64_t t) {
@@ -188,10 +195,10 @@ core::Status RunLoop::State::start_threads() {
   }
   tracker_thread = hal::thread_on_clock(clock, [this] {
     tracker_loop(*supervisor, link.schedule, scene, filters, *shared, tracker_stages, result.filter, tracker_report,
-                 stop, clock);
+                 stop, clock, recording.get());
   });
-  camera_thread =
-      hal::thread_on_clock(clock, [this] { camera_loop(*capture, *slot, ready, scene, camera_report, stop, clock); });
+  camera_thread = hal::thread_on_clock(
+      clock, [this] { camera_loop(*capture, *slot, ready, scene, camera_report, stop, clock, recording.get()); });
   controls.emplace(scene.volume_layer, scene.label_layer, scene.tools_layer);
   if (scene.controls.foot_switch || scene.controls.gpio) {
     auto started = ControlsThread::start(scene, result.started_ns, controls_shared, controls_report, clock);
@@ -216,6 +223,11 @@ core::Result<std::unique_ptr<RunLoop>> RunLoop::start(const SceneConfig& scene, 
     s->process_realtime.emplace(scene.lock_memory, scene.cpu_dma_latency, s->result.realtime);
   hal::setup_this_thread(as_configured(kRenderThread, scene), s->result.realtime);
   if (!scene.fifo) s->result.realtime.refused.push_back("SCHED_FIFO off in this scene (realtime.fifo: false)");
+  if (!options.record_dir.empty()) {
+    auto r = RunRecording::start(options.record_dir, scene, assets, options.command, s->clock.now_ns());
+    if (!r) return r.error();
+    s->recording = std::move(r.value());
+  }
   if (auto st = s->open_devices(); !st) return st.error();
   if (auto st = s->start_threads(); !st) return st.error();
   return std::unique_ptr<RunLoop>(new RunLoop(std::move(s)));
@@ -326,6 +338,14 @@ bool RunLoop::step() {
     ++s.result.frames;
     ++s.result.frames_by_reason[static_cast<std::size_t>(record.reason)];
     if (s.frame_log) s.frame_log->push(record);
+    if (s.recording) {
+      s.recording->screen(record);
+      if (!s.told_record_stop)
+        if (auto why = s.recording->recorder().stopped_why()) {
+          spdlog::error("{}", *why);  // once; the loop goes on without the recording
+          s.told_record_stop = true;
+        }
+    }
     return true;
   }
 }
@@ -355,6 +375,11 @@ core::Result<RunResult> RunLoop::finish() {
   for (auto* r : {&s.tracker_report, &s.camera_report, &s.controls_report}) {
     result.realtime.applied.insert(result.realtime.applied.end(), r->applied.begin(), r->applied.end());
     result.realtime.refused.insert(result.realtime.refused.end(), r->refused.begin(), r->refused.end());
+  }
+  if (s.recording) {
+    if (auto st = s.recording->stop(); !st) result.record_error = st.error().message;
+    result.recorded = s.recording->recorder().counters().messages;
+    result.record_dropped = s.recording->recorder().counters().dropped;
   }
   result.link = s.supervisor->counters();
   result.capture = s.capture->counters();

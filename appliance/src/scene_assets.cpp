@@ -138,6 +138,7 @@ core::Result<SceneAssets> build_scene_assets(const SceneConfig& scene, std::int6
       auto v = io::read_volume(scene.ct);
       if (!v) return v.error();
       a.ct = std::move(v.value().volume);
+      a.ct_description = v.value().description;
     }
   }
   const bool meshes = scene.label_layer || scene.tools_layer,

@@ -256,13 +256,16 @@ core::Result<SceneConfig> load_scene(const std::string& path) {
   if (!loaded) return loaded.error();
   const YAML::Node root = loaded.value();
   if (!root.IsMap()) return config_error(path, root.Mark(), "scene", "expected a mapping of sections");
-  LAPNAV_TRY(check_keys(
-      path, root, "scene",
-      {"name", "tracker", "video", "calibration", "patient", "layers", "safety", "realtime", "controls", "world"}));
+  LAPNAV_TRY(check_keys(path, root, "scene",
+                        {"name", "tracker", "video", "calibration", "patient", "layers", "safety", "realtime",
+                         "controls", "record", "world"}));
   SceneConfig s;
   s.path = path;
   const SceneReader r{path, std::filesystem::path(path).parent_path()};
   LAPNAV_TRY(read(path, root, "scene", "name", s.name, "a name"));
+  LAPNAV_TRY(read(path, root, "scene", "record", s.record_folder, "a folder the runs' recordings go into"));
+  if (!s.record_folder.empty() && std::filesystem::path(s.record_folder).is_relative())
+    s.record_folder = (std::filesystem::path(path).parent_path() / s.record_folder).string();
 
   auto tracker = r.map(root, "tracker", "tracker",
                        {"device", "config", "camera_sensor", "instrument", "filter", "time_offset_ms"}, true);

@@ -25,6 +25,8 @@
 
 namespace lapnav::appliance {
 
+class RunRecording;
+
 // The unit's threads (docs/architecture.md "Threads": declared in one table). The tracker outranks the camera, which
 // outranks the renderer: a late pose costs every later frame, a late frame only itself.
 constexpr hal::ThreadSpec kTrackerThread{"lapnav-tracker", 80, -1};
@@ -124,10 +126,11 @@ core::Result<VideoInput> open_video(const SceneConfig& scene, const SceneAssets&
 void tracker_loop(emtracker::LinkSupervisor& link, emtracker::PollSchedule schedule, const SceneConfig& scene,
                   const FilterSettings& filters, SharedTracking& shared, StageHistograms& stages,
                   core::PoseFilterCounters& filter_counters, hal::RealtimeReport& report, const std::atomic<bool>& stop,
-                  const hal::Clock& clock);
+                  const hal::Clock& clock, RunRecording* recording);
 
+// `recording`: the session recording the loops feed, or null.
 void camera_loop(camera::CaptureSupervisor& capture, core::LatestSlot<VideoFrame>& slot,
                  std::counting_semaphore<>& ready, const SceneConfig& scene, hal::RealtimeReport& report,
-                 const std::atomic<bool>& stop, const hal::Clock& clock);
+                 const std::atomic<bool>& stop, const hal::Clock& clock, RunRecording* recording);
 
 }  // namespace lapnav::appliance

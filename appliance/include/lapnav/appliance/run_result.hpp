@@ -33,6 +33,8 @@ struct RunOptions {
   // The loop's time and its devices': the monotonic clock, or a sim::LockstepClock for a run of
   // simulated devices only, whose threads then all step it.
   const hal::Clock* clock = &hal::monotonic_clock();
+  std::string record_dir;  // a session recording into this new folder (run_recording.hpp); empty: none
+  std::string command;     // the run's command line, for the recording
 };
 
 // The stages of the loop (docs/architecture.md "The real-time loop"), each stamped (milliseconds in the report).
@@ -63,6 +65,8 @@ struct RunResult {
   std::array<std::uint64_t, core::kHideReasons> frames_by_reason{};  // [none]: the overlay drawn
   std::uint64_t frame_log_lost = 0;                                  // rows the frame log had no room for
   std::string frame_log_error;                                       // writing frames.csv failed: what and where
+  std::uint64_t recorded = 0, record_dropped = 0;                    // the session recording's messages
+  std::string record_error;                                          // the recording stopped early: why
   StageHistograms stages;
   // Simulated runs: the error of every target in view in every shown frame, and each frame's
   // mean of its parts (sim/overlay_truth.hpp).

@@ -27,6 +27,7 @@ struct SceneAssets {
   std::unique_ptr<sim::LiverPhantom> phantom;  // a simulated patient
   std::unique_ptr<sim::World> world;           // the simulator's truth
   std::optional<core::Volume> ct;              // for the volume layer
+  std::string ct_description;                  // DICOM: modality, series description and UID; else empty
   std::optional<core::IndexBox> volume_crop;   // the CT's voxels it casts through; none: all
   std::vector<NamedMesh> meshes;               // the shown labels, for the label layer and tool distances
   // The calibrations the unit uses.

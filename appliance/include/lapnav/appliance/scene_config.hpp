@@ -89,6 +89,9 @@ struct SceneConfig {
   bool fifo = false, lock_memory = true, cpu_dma_latency = true;
   ControlsConfig controls;
   std::optional<SceneWorld> world;  // present when the scene has a world: section
+  // Each run records into a new folder in this one, named by its start (UTC); empty: no recording
+  // unless `lapnav run --record` asks.
+  std::string record_folder;
 };
 
 core::Result<SceneConfig> load_scene(const std::string& path);
