@@ -5,7 +5,9 @@ tracker's bytes both ways against the Python emulator's own log, `kill -9` at ra
 a full disk, flipped bits, a cut, and the refusals."""
 import base64
 import json
+import os
 import random
+import re
 import shutil
 import signal
 import subprocess
@@ -15,7 +17,7 @@ import numpy as np
 import pytest
 
 from emulators import PyAurora
-from lapnav_hil import LAPNAV, REPO, expect_one_sentence
+from lapnav_hil import LAPNAV, REPO, SCENE, expect_one_sentence, frame_log_rows, lapnav_run_ok, scene_with
 from test_capture_cli import read_barcode
 
 READER = REPO / "tests" / "js" / "read_mcap.mjs"
@@ -174,12 +176,13 @@ def test_refusals_name_what_was_wrong(tmp_path):
     assert p.returncode != 0 and "DIR is required" in p.stderr
 
 
-def messages(path, topic, tmp_path):
-    """Every message of `topic` as Foxglove's reader returns it: (log, publish, sequence, bytes)."""
+def messages(path, topic, tmp_path, data=True):
+    """Every message of `topic` as Foxglove's reader returns it: (log, publish, sequence, bytes or None)."""
     out = tmp_path / (topic.strip("/").replace("/", "_") + ".jsonl")
-    foxglove(path, "--messages", topic, out)
+    foxglove(path, "--messages" if data else "--times", topic, out)
     rows = [json.loads(line) for line in out.read_text().splitlines()]
-    return [(int(r["log_time"]), int(r["publish_time"]), r["sequence"], base64.b64decode(r["data"])) for r in rows]
+    return [(int(r["log_time"]), int(r["publish_time"]), r["sequence"], r["data"] and base64.b64decode(r["data"]))
+            for r in rows]
 
 
 def test_track_records_the_bytes_both_ways_and_the_samples(tmp_path):
@@ -217,3 +220,88 @@ def test_track_records_the_bytes_both_ways_and_the_samples(tmp_path):
         assert all(m[0] == json.loads(m[3])["t_ns"] and m[1] >= m[0] and m[2] == json.loads(m[3])["frame"]
                    for m in samples)
     assert ours["streams"]["/tf"]["count"] == 60
+
+
+def test_run_records_what_the_unit_saw_and_showed(tmp_path):
+    """`lapnav run --record` on the simulated liver, on the lockstep clock: the recording's frame
+    log is the frame log's, each screen's video frame is in it as captured, each tool's samples
+    and filter states are there, and the scene's files are attached."""
+    out, rec = tmp_path / "out", tmp_path / "rec"
+    _, p = lapnav_run_ok(SCENE, out, "--lockstep", "--frames", 40, "--record", rec)
+    ours = info(rec)
+    assert ours["whole"] and ours["dropped"] == 0
+    assert f"recorded {sum(s['count'] for s in ours['streams'].values())} messages into {rec}/session.mcap (0 dropped)" \
+        in p.stdout
+    assert ours["attachments"] == ["sim-liver.yaml", "filter.yaml", "session.json"]
+    path = rec / "session.mcap"
+    agree(ours, foxglove(path))
+    logged = frame_log_rows(out)
+    screens = [json.loads(m[3]) for m in messages(path, "/lapnav/frames", tmp_path)]
+    assert len(screens) == len(logged) == 40
+    for row, screen in zip(logged, screens):
+        assert (int(row["t_capture_ns"]), int(row["sequence"]), row["reason"]) == (
+            screen["t_capture_ns"], screen["sequence"], screen["reason"])
+        assert (row["shown"] == "1") == screen["shown"]
+        if row["sensor_x_mm"]:
+            assert float(row["sensor_x_mm"]) == pytest.approx(screen["sensor_x_mm"], abs=2e-3)
+    # Every screen with video drew a frame the recording holds, with its capture time.
+    frames = {m[2]: m for m in messages(path, "/camera/image", tmp_path, data=False)}
+    for screen in screens:
+        if screen["video"]:
+            assert frames[screen["sequence"]][0] == screen["t_capture_ns"]
+    for tool in ("0A", "0B"):
+        assert ours["streams"][f"/tracker/{tool}"]["count"] == ours["streams"][f"/filter/{tool}"]["count"] > 20
+    events = [json.loads(m[3]) for m in messages(path, "/lapnav/events", tmp_path)]
+    links = [e for e in events if e["event"] == "tracker_link"]
+    assert links == [{"event": "tracker_link", "up": True, "link_losses": 0, "reconnects": 0}]
+    overlay = [e for e in events if e["event"] == "overlay"]
+    changes = [s for a, s in zip([None] + screens, screens) if a is None or a["reason"] != s["reason"]]
+    assert [(e["shown"], e["reason"]) for e in overlay] == [(s["shown"], s["reason"]) for s in changes]
+
+
+def test_kill_9_during_a_run_keeps_all_but_the_last_100_ms(tmp_path):
+    """What each thread handed the recorder more than 100 ms before the kill is in the file
+    (frames by the time the driver gave them, samples by their arrival, screens when shown).
+    Three kills here; scripts/soak kills fifty (LAPNAV_RECORD_KILLS)."""
+    rng = random.Random(260)
+    for i in range(int(os.environ.get("LAPNAV_RECORD_KILLS", "3"))):
+        rec = tmp_path / f"killed{i}"
+        p = subprocess.Popen([LAPNAV, "run", "--scene", str(SCENE), "--frames", "100000", "--record", str(rec)],
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+        started = time.monotonic()
+        while time.monotonic() - started < 120:  # until screens are being shown and recorded
+            time.sleep(0.3)
+            r = lapnav("record", "info", "--json", rec)
+            if r.returncode == 0 and json.loads(r.stdout)["streams"].get("/lapnav/frames", {}).get("count", 0) > 5:
+                break
+        time.sleep(rng.uniform(0.1, 1.5))
+        killed_ns = time.monotonic_ns()
+        p.send_signal(signal.SIGKILL)
+        p.communicate()
+        path = rec / "session.mcap"
+        assert info(rec)["damaged_bytes"] >= 0
+        handed = {"/camera/image": max(m[1] for m in messages(path, "/camera/image", tmp_path, data=False)),
+                  "/tracker/0A": max(m[1] for m in messages(path, "/tracker/0A", tmp_path, data=False)),
+                  "/lapnav/frames": max(m[0] for m in messages(path, "/lapnav/frames", tmp_path, data=False))}
+        for topic, last_ns in handed.items():
+            # The newest message kept is at most 100 ms, plus the stream's own period, before the kill.
+            period_ms = {"/camera/image": 40, "/tracker/0A": 25, "/lapnav/frames": 40}[topic]
+            assert (killed_ns - last_ns) / 1e6 < 100 + period_ms, (i, topic, (killed_ns - last_ns) / 1e6)
+
+
+def test_a_scene_that_records_makes_a_new_folder_for_each_run(tmp_path):
+    scene = scene_with(tmp_path, set={"record": "sessions"})  # relative: to the scene's folder
+    for _ in range(2):
+        p = lapnav("run", "--scene", scene, "--lockstep", "--frames", 3)
+        assert p.returncode == 0, p.stderr
+        time.sleep(1.1)  # the folders are named by the second the run started
+    runs = sorted((tmp_path / "sessions").iterdir())
+    assert len(runs) == 2 and all(re.fullmatch(r"\d{4}-\d\d-\d\dT\d\d-\d\d-\d\dZ", r.name) for r in runs)
+    for r in runs:
+        ours = info(r)
+        assert ours["whole"] and ours["streams"]["/lapnav/frames"]["count"] == 3
+    bad = scene_with(tmp_path, "bad.yaml", set={"record": ["a"]})
+    p = lapnav("run", "--scene", bad)
+    assert p.returncode == 1
+    assert re.fullmatch(rf"lapnav run: {bad}:\d+: field 'scene.record': expected a folder the runs' recordings go into\n",
+                        p.stderr), p.stderr

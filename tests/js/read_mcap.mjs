@@ -4,7 +4,8 @@
 // A file cut short is read as far as the library reads it, and the error it stopped at reported.
 // With `--image SEQ OUT`, the sensor_msgs/msg/Image message of that sequence is decoded here from
 // its CDR bytes: its fields go into the JSON, its pixel data to OUT. With `--messages TOPIC OUT`,
-// every message of TOPIC goes to OUT as a JSON line: its times, sequence and data in base64.
+// every message of TOPIC goes to OUT as a JSON line: its times, sequence and data in base64
+// (`--times TOPIC OUT`: the same without the data).
 import { McapIndexedReader, McapStreamReader } from "@mcap/core";
 import { decompress } from "fzstd";
 import { readFileSync, writeFileSync } from "node:fs";
@@ -13,7 +14,8 @@ const decompressHandlers = { zstd: (data, size) => decompress(data, new Uint8Arr
 const bytes = readFileSync(process.argv[2]);
 const imageArg = process.argv.indexOf("--image");
 const imageSequence = imageArg > 0 ? Number(process.argv[imageArg + 1]) : -1;
-const messagesArg = process.argv.indexOf("--messages");
+const withData = process.argv.indexOf("--messages") > 0;
+const messagesArg = withData ? process.argv.indexOf("--messages") : process.argv.indexOf("--times");
 const messagesTopic = messagesArg > 0 ? process.argv[messagesArg + 1] : null;
 const messageLines = [];
 const out = { topics: {}, attachments: [], stream_error: null, indexed: null, image: null };
@@ -58,7 +60,7 @@ try {
     t.sequences.push(r.sequence);
     if (c.topic === messagesTopic)
       messageLines.push(JSON.stringify({ log_time: r.logTime.toString(), publish_time: r.publishTime.toString(),
-                                         sequence: r.sequence, data: Buffer.from(r.data).toString("base64") }));
+                                         sequence: r.sequence, data: withData ? Buffer.from(r.data).toString("base64") : null }));
     if (r.sequence === imageSequence && schemas.get(c.schemaId) === "sensor_msgs/msg/Image") {
       const { data, ...fields } = decodeImage(r.data);
       writeFileSync(process.argv[imageArg + 2], data);
