@@ -1,5 +1,5 @@
-// lapnav record: what a session recording holds (info), and whether it is whole (check)
-// (docs/recording.md "Commands").
+// lapnav record: what a session recording holds (info), whether it is whole (check), and its
+// streams as the CSV files the other commands write (export) (docs/recording.md "Commands").
 #include <nlohmann/json.hpp>
 
 #include <cstdio>
@@ -7,6 +7,7 @@
 #include <string>
 
 #include "commands.hpp"
+#include "lapnav/record/csv_export.hpp"
 #include "lapnav/record/recording_info.hpp"
 
 namespace lapnav::app {
@@ -86,11 +87,20 @@ int run_check(const std::string& dir) {
   return 1;
 }
 
+int run_export(const std::string& dir, const std::string& csv) {
+  auto done = record::export_csv(dir, csv);
+  if (!done) return fail(kCommand, done.error().message);
+  std::printf("wrote %s/tracker.csv (%llu samples) and %s/frames.csv (%llu frames)\n", csv.c_str(),
+              static_cast<unsigned long long>(done.value().samples), csv.c_str(),
+              static_cast<unsigned long long>(done.value().frames));
+  return 0;
+}
+
 }  // namespace
 
 Command add_record_command(CLI::App& app) {
   struct Options {
-    std::string dir;
+    std::string dir, csv;
     bool json = false;
   };
   auto o = std::make_shared<Options>();
@@ -101,7 +111,13 @@ Command add_record_command(CLI::App& app) {
   info->add_flag("--json", o->json, "as JSON");
   CLI::App* check = cmd->add_subcommand("check", "verify every CRC; exit status 0 only when the file is whole");
   check->add_option("DIR", o->dir, "the recording's folder (or its session.mcap)")->required();
-  return [o, info] { return info->parsed() ? run_info(o->dir, o->json) : run_check(o->dir); };
+  CLI::App* exp = cmd->add_subcommand("export", "a recording's streams as CSV files");
+  exp->add_option("DIR", o->dir, "the recording's folder (or its session.mcap)")->required();
+  exp->add_option("--csv", o->csv, "a new folder for tracker.csv (the pose stream) and frames.csv")->required();
+  return [o, info, check] {
+    if (info->parsed()) return run_info(o->dir, o->json);
+    return check->parsed() ? run_check(o->dir) : run_export(o->dir, o->csv);
+  };
 }
 
 }  // namespace lapnav::app

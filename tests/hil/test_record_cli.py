@@ -305,3 +305,20 @@ def test_a_scene_that_records_makes_a_new_folder_for_each_run(tmp_path):
     assert p.returncode == 1
     assert re.fullmatch(rf"lapnav run: {bad}:\d+: field 'scene.record': expected a folder the runs' recordings go into\n",
                         p.stderr), p.stderr
+
+
+def test_export_csv_gives_back_what_track_and_capture_wrote(tmp_path):
+    rec = tmp_path / "track"
+    r = lapnav("track", "--port", "sim:aurora?tools=2&seed=4", "--frames", 25, "--record", rec)
+    assert r.returncode == 0, r.stderr
+    e = lapnav("record", "export", rec, "--csv", tmp_path / "csv")
+    assert e.returncode == 0, e.stderr
+    assert e.stdout == f"wrote {tmp_path}/csv/tracker.csv (50 samples) and {tmp_path}/csv/frames.csv (0 frames)\n"
+    assert (tmp_path / "csv" / "tracker.csv").read_text() == r.stdout  # byte for byte
+    cap = tmp_path / "capture"
+    assert lapnav("capture", "--device", "sim", "--size", "320x240", "--fps", 25, "--frames", 8, "--out", cap,
+                  "--png").returncode == 0
+    assert lapnav("record", "export", cap, "--csv", tmp_path / "csv2").returncode == 0
+    assert (tmp_path / "csv2" / "frames.csv").read_text() == (cap / "frames.csv").read_text()
+    expect_one_sentence(lapnav("record", "export", cap, "--csv", tmp_path / "csv2"), "record",
+                        f"{tmp_path}/csv2: the folder exists already; name a new one")
