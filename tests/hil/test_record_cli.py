@@ -1,15 +1,13 @@
 """Session recordings from `lapnav capture --out` and `lapnav track --record`, read back by
 `lapnav record info` and `check` and, independently, by Foxglove's MCAP library (@mcap/core,
 tests/js/read_mcap.mjs): no frame lost at 30 fps, every frame with its times and pixels, the
-tracker's bytes both ways against the Python emulator's own log, `kill -9` at random moments,
-a full disk, flipped bits, a cut, and the refusals."""
+tracker's bytes both ways against the Python emulator's own log, the run's streams against its
+frame log, a full disk, flipped bits, a cut, the CSV export, and the refusals (the kills:
+test_record_kills_cli.py)."""
 import base64
 import json
-import os
-import random
 import re
 import shutil
-import signal
 import subprocess
 import time
 
@@ -93,28 +91,6 @@ def test_compressed_recordings_read_the_same(tmp_path):
     assert a["video_frames"] == b["video_frames"] == 30
     assert b["file_bytes"] < a["file_bytes"] / 4  # the test pattern is mostly flat colour
     agree(b, foxglove(packed / "session.mcap"))
-
-
-def test_kill_9_at_random_moments_keeps_all_but_the_last_100_ms(tmp_path):
-    rng = random.Random(26)
-    for i in range(6):
-        out = tmp_path / f"killed{i}"
-        p = subprocess.Popen([LAPNAV, "capture", "--device", "sim", "--size", "720x576", "--fps", "50", "--frames",
-                              "1000000", "--out", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
-        time.sleep(rng.uniform(0.4, 2.0))
-        killed_ns = time.monotonic_ns()  # CLOCK_MONOTONIC, the frames' clock
-        p.send_signal(signal.SIGKILL)
-        p.communicate()
-        ours = info(out)
-        assert not ours["whole"]
-        frames = ours["streams"]["/camera/image"]
-        assert ours["video_gaps"] == 0 and frames["count"] == ours["video_frames"] > 5
-        # Every frame captured up to 100 ms before the kill is there; later ones may be lost.
-        assert killed_ns - frames["last_t_ns"] < 100_000_000 + 20_000_000, (i, (killed_ns - frames["last_t_ns"]) / 1e6)
-        assert lapnav("record", "check", out).returncode == 1
-        theirs = foxglove(out / "session.mcap")
-        agree(ours, theirs)
-        assert theirs["topics"]["/camera/image"]["sequences"] == list(range(frames["count"]))
 
 
 def test_a_full_disk_stops_the_recording_with_one_sentence_and_keeps_what_was_written(tmp_path):
@@ -257,36 +233,6 @@ def test_run_records_what_the_unit_saw_and_showed(tmp_path):
     overlay = [e for e in events if e["event"] == "overlay"]
     changes = [s for a, s in zip([None] + screens, screens) if a is None or a["reason"] != s["reason"]]
     assert [(e["shown"], e["reason"]) for e in overlay] == [(s["shown"], s["reason"]) for s in changes]
-
-
-def test_kill_9_during_a_run_keeps_all_but_the_last_100_ms(tmp_path):
-    """What each thread handed the recorder more than 100 ms before the kill is in the file
-    (frames by the time the driver gave them, samples by their arrival, screens when shown).
-    Three kills here; scripts/soak kills fifty (LAPNAV_RECORD_KILLS)."""
-    rng = random.Random(260)
-    for i in range(int(os.environ.get("LAPNAV_RECORD_KILLS", "3"))):
-        rec = tmp_path / f"killed{i}"
-        p = subprocess.Popen([LAPNAV, "run", "--scene", str(SCENE), "--frames", "100000", "--record", str(rec)],
-                             stdout=subprocess.PIPE, stderr=subprocess.PIPE)
-        started = time.monotonic()
-        while time.monotonic() - started < 120:  # until screens are being shown and recorded
-            time.sleep(0.3)
-            r = lapnav("record", "info", "--json", rec)
-            if r.returncode == 0 and json.loads(r.stdout)["streams"].get("/lapnav/frames", {}).get("count", 0) > 5:
-                break
-        time.sleep(rng.uniform(0.1, 1.5))
-        killed_ns = time.monotonic_ns()
-        p.send_signal(signal.SIGKILL)
-        p.communicate()
-        path = rec / "session.mcap"
-        assert info(rec)["damaged_bytes"] >= 0
-        handed = {"/camera/image": max(m[1] for m in messages(path, "/camera/image", tmp_path, data=False)),
-                  "/tracker/0A": max(m[1] for m in messages(path, "/tracker/0A", tmp_path, data=False)),
-                  "/lapnav/frames": max(m[0] for m in messages(path, "/lapnav/frames", tmp_path, data=False))}
-        for topic, last_ns in handed.items():
-            # The newest message kept is at most 100 ms, plus the stream's own period, before the kill.
-            period_ms = {"/camera/image": 40, "/tracker/0A": 25, "/lapnav/frames": 40}[topic]
-            assert (killed_ns - last_ns) / 1e6 < 100 + period_ms, (i, topic, (killed_ns - last_ns) / 1e6)
 
 
 def test_a_scene_that_records_makes_a_new_folder_for_each_run(tmp_path):
