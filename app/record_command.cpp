@@ -7,6 +7,7 @@
 #include <string>
 
 #include "commands.hpp"
+#include "lapnav/appliance/plus_export.hpp"
 #include "lapnav/record/csv_export.hpp"
 #include "lapnav/record/recording_info.hpp"
 
@@ -87,7 +88,17 @@ int run_check(const std::string& dir) {
   return 1;
 }
 
-int run_export(const std::string& dir, const std::string& csv) {
+int run_export(const std::string& dir, const std::string& csv, const std::string& plus) {
+  if (csv.empty() && plus.empty())
+    return fail(kCommand, "export: name what to write, --csv DIR or --plus FILE.igs.mha");
+  if (!plus.empty()) {
+    auto done = export_plus(dir, plus);
+    if (!done) return fail(kCommand, done.error().message);
+    std::printf("wrote %s (%llu frames, %llu tools)\n", plus.c_str(),
+                static_cast<unsigned long long>(done.value().frames),
+                static_cast<unsigned long long>(done.value().tools));
+    if (csv.empty()) return 0;
+  }
   auto done = record::export_csv(dir, csv);
   if (!done) return fail(kCommand, done.error().message);
   std::printf("wrote %s/tracker.csv (%llu samples) and %s/frames.csv (%llu frames)\n", csv.c_str(),
@@ -100,7 +111,7 @@ int run_export(const std::string& dir, const std::string& csv) {
 
 Command add_record_command(CLI::App& app) {
   struct Options {
-    std::string dir, csv;
+    std::string dir, csv, plus;
     bool json = false;
   };
   auto o = std::make_shared<Options>();
@@ -113,10 +124,11 @@ Command add_record_command(CLI::App& app) {
   check->add_option("DIR", o->dir, "the recording's folder (or its session.mcap)")->required();
   CLI::App* exp = cmd->add_subcommand("export", "a recording's streams as CSV files");
   exp->add_option("DIR", o->dir, "the recording's folder (or its session.mcap)")->required();
-  exp->add_option("--csv", o->csv, "a new folder for tracker.csv (the pose stream) and frames.csv")->required();
+  exp->add_option("--csv", o->csv, "a new folder for tracker.csv (the pose stream) and frames.csv");
+  exp->add_option("--plus", o->plus, "a new PLUS sequence file (.igs.mha): frames and poses for 3D Slicer");
   return [o, info, check] {
     if (info->parsed()) return run_info(o->dir, o->json);
-    return check->parsed() ? run_check(o->dir) : run_export(o->dir, o->csv);
+    return check->parsed() ? run_check(o->dir) : run_export(o->dir, o->csv, o->plus);
   };
 }
 

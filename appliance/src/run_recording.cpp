@@ -106,6 +106,9 @@ core::Result<std::unique_ptr<RunRecording>> RunRecording::start(const std::strin
       {"software", record::software_version()},
       {"command", command},
       {"scene", scene.path},
+      {"time_offset_ns", scene.time_offset_ns},
+      {"camera_sensor", scene.camera_sensor},
+      {"instrument", scene.instrument},
       {"attached", attached},
       {"volumes", volumes}}.dump(2);
   rec->recorder().attach("session.json", "application/json", t_ns,

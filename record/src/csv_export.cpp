@@ -2,8 +2,6 @@
 
 #include <sys/stat.h>
 
-#include <nlohmann/json.hpp>
-
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
@@ -13,6 +11,7 @@
 #include "lapnav/io/mcap.hpp"
 #include "lapnav/io/pose_stream.hpp"
 #include "lapnav/record/recording_info.hpp"
+#include "lapnav/record/tracker_messages.hpp"
 #include "lapnav/record/video_messages.hpp"
 
 namespace lapnav::record {
@@ -20,34 +19,6 @@ namespace lapnav::record {
 namespace {
 
 using File = std::unique_ptr<std::FILE, int (*)(std::FILE*)>;
-
-// A /tracker/TOOL message (the pose stream's JSON line) back to the sample it was.
-core::Result<core::ToolSample> sample_of(const io::McapChannel& c, const io::McapMessage& m) {
-  const auto j = nlohmann::json::parse(m.data.begin(), m.data.end(), nullptr, false);
-  const auto bad = [&] { return core::invalid(c.topic, "a sample that is not the pose stream's JSON line"); };
-  if (!j.is_object() || !j.contains("status") || !j["status"].is_string() || !j.contains("tool")) return bad();
-  core::ToolSample s;
-  const auto status = core::tool_status_from_string(j["status"].get<std::string>());
-  if (!status) return bad();
-  s.status = *status;
-  s.t_sample_ns = static_cast<std::int64_t>(m.log_time);
-  s.t_receive_ns = static_cast<std::int64_t>(m.publish_time);
-  s.device_frame = m.sequence;
-  s.set_tool_name(j["tool"].get<std::string>());
-  auto number = [&](const char* key, double& out) {
-    if (!j.contains(key) || !j[key].is_number()) return false;
-    out = j[key].get<double>();
-    return true;
-  };
-  double v[7];
-  s.has_position = number("x_mm", v[0]) && number("y_mm", v[1]) && number("z_mm", v[2]);
-  s.has_orientation = number("qw", v[3]) && number("qx", v[4]) && number("qy", v[5]) && number("qz", v[6]);
-  if (s.has_position) s.position_mm = {v[0], v[1], v[2]};
-  if (s.has_orientation) s.orientation = Eigen::Quaterniond(v[3], v[4], v[5], v[6]);
-  double q = 0;
-  if (number("quality", q)) s.quality = q;
-  return s;
-}
 
 class CsvVisitor final : public io::McapVisitor {
  public:
@@ -59,7 +30,7 @@ class CsvVisitor final : public io::McapVisitor {
   void message(const io::McapChannel& c, const io::McapMessage& m) override {
     if (!status_) return;
     if (c.topic.starts_with(kTrackerTopicPrefix)) {
-      auto s = sample_of(c, m);
+      auto s = sample_from_message(c, m);
       if (!s) {
         status_ = s.error();
         return;

@@ -1,5 +1,7 @@
 #include "lapnav/record/tracker_messages.hpp"
 
+#include <nlohmann/json.hpp>
+
 #include <cstring>
 
 #include "cdr.hpp"
@@ -97,6 +99,33 @@ void TrackerRecording::sample(const core::ToolSample& s) {
                           cdr::Writer w(out);
                           encode_transform(s, w);
                         });
+}
+
+core::Result<core::ToolSample> sample_from_message(const io::McapChannel& c, const io::McapMessage& m) {
+  const auto j = nlohmann::json::parse(m.data.begin(), m.data.end(), nullptr, false);
+  const auto bad = [&] { return core::invalid(c.topic, "a sample that is not the pose stream's JSON line"); };
+  if (!j.is_object() || !j.contains("status") || !j["status"].is_string() || !j.contains("tool")) return bad();
+  core::ToolSample s;
+  const auto status = core::tool_status_from_string(j["status"].get<std::string>());
+  if (!status) return bad();
+  s.status = *status;
+  s.t_sample_ns = static_cast<std::int64_t>(m.log_time);
+  s.t_receive_ns = static_cast<std::int64_t>(m.publish_time);
+  s.device_frame = m.sequence;
+  s.set_tool_name(j["tool"].get<std::string>());
+  auto number = [&](const char* key, double& out) {
+    if (!j.contains(key) || !j[key].is_number()) return false;
+    out = j[key].get<double>();
+    return true;
+  };
+  double v[7];
+  s.has_position = number("x_mm", v[0]) && number("y_mm", v[1]) && number("z_mm", v[2]);
+  s.has_orientation = number("qw", v[3]) && number("qx", v[4]) && number("qy", v[5]) && number("qz", v[6]);
+  if (s.has_position) s.position_mm = {v[0], v[1], v[2]};
+  if (s.has_orientation) s.orientation = Eigen::Quaterniond(v[3], v[4], v[5], v[6]);
+  double q = 0;
+  if (number("quality", q)) s.quality = q;
+  return s;
 }
 
 }  // namespace lapnav::record

@@ -198,10 +198,28 @@ def test_track_records_the_bytes_both_ways_and_the_samples(tmp_path):
     assert ours["streams"]["/tf"]["count"] == 60
 
 
+def read_plus_header(path):
+    """A PLUS sequence file's header, read here: its fields, and each frame's Seq_FrameNNNN_ fields."""
+    header, frames = {}, {}
+    with open(path, "rb") as f:
+        while True:
+            line = f.readline().decode().rstrip("\n")
+            key, _, value = line.partition(" = ")
+            if key.startswith("Seq_Frame"):
+                index, _, name = key[len("Seq_Frame"):].partition("_")
+                frames.setdefault(int(index), {})[name] = value.strip()
+            else:
+                header[key] = value.strip()
+            if key == "ElementDataFile":
+                header["_data_offset"] = f.tell()
+                return header, [frames[i] for i in sorted(frames)]
+
+
 def test_run_records_what_the_unit_saw_and_showed(tmp_path):
     """`lapnav run --record` on the simulated liver, on the lockstep clock: the recording's frame
     log is the frame log's, each screen's video frame is in it as captured, each tool's samples
-    and filter states are there, and the scene's files are attached."""
+    and filter states are there, the scene's files are attached, and the PLUS export gives each
+    frame the pose the loop drew it with."""
     out, rec = tmp_path / "out", tmp_path / "rec"
     _, p = lapnav_run_ok(SCENE, out, "--lockstep", "--frames", 40, "--record", rec)
     ours = info(rec)
@@ -228,6 +246,28 @@ def test_run_records_what_the_unit_saw_and_showed(tmp_path):
     for tool in ("0A", "0B"):
         assert ours["streams"][f"/tracker/{tool}"]["count"] == ours["streams"][f"/filter/{tool}"]["count"] > 20
     events = [json.loads(m[3]) for m in messages(path, "/lapnav/events", tmp_path)]
+    # Exported for 3D Slicer: each frame's camera sensor pose is the one the loop drew it with.
+    plus = tmp_path / "run.igs.mha"
+    e = lapnav("record", "export", rec, "--plus", plus)
+    assert e.returncode == 0, e.stderr
+    header, fields = read_plus_header(plus)
+    assert header["DimSize"] == f"768 576 {ours['video_frames']}" and header["ElementNumberOfChannels"] == "3"
+    assert plus.stat().st_size == header["_data_offset"] + 768 * 576 * 3 * ours["video_frames"]
+    by_sequence = {int(f["FrameNumber"]): f for f in fields}
+    checked = 0
+    for screen in screens:
+        if not screen["video"]:
+            continue
+        f = by_sequence[screen["sequence"]]
+        assert float(f["Timestamp"]) == pytest.approx(screen["t_capture_ns"] / 1e9, abs=2e-6)
+        assert (f["Tool0AToTrackerTransformStatus"] == "OK") == (screen["sensor_x_mm"] is not None)
+        if screen["sensor_x_mm"] is not None:
+            m = [float(x) for x in f["Tool0AToTrackerTransform"].split()]
+            assert m[3] == pytest.approx(screen["sensor_x_mm"], abs=2e-3)
+            assert m[7] == pytest.approx(screen["sensor_y_mm"], abs=2e-3)
+            assert m[11] == pytest.approx(screen["sensor_z_mm"], abs=2e-3)
+            checked += 1
+    assert checked > 20
     links = [e for e in events if e["event"] == "tracker_link"]
     assert links == [{"event": "tracker_link", "up": True, "link_losses": 0, "reconnects": 0}]
     overlay = [e for e in events if e["event"] == "overlay"]

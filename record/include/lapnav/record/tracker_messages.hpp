@@ -7,7 +7,9 @@
 #include <array>
 #include <string>
 
+#include "lapnav/core/result.hpp"
 #include "lapnav/core/tool_sample.hpp"
+#include "lapnav/io/mcap.hpp"
 #include "lapnav/record/session_recorder.hpp"
 
 namespace lapnav::record {
@@ -17,6 +19,9 @@ inline constexpr const char* kFieldFrameId = "field";
 
 const Schema& tool_sample_schema();
 const Schema& tf_message_schema();
+
+// A /tracker/TOOL message back to the sample it was (the times from the message).
+core::Result<core::ToolSample> sample_from_message(const io::McapChannel& channel, const io::McapMessage& message);
 
 // The tracker thread's side: finds or opens a tool's channel, then queues the sample and its
 // transform. Opening a tool's channel allocates; a sample after that does not.
