@@ -117,10 +117,55 @@ struct ToolTrack {
   core::PoseHistory history;  // as the loop's (run_devices.hpp TrackedTool)
 };
 
-void write_matrix(std::FILE* out, const core::Pose& p) {
+using FrameFields = std::vector<std::vector<std::pair<std::string, std::string>>>;
+
+// A pose as PLUS writes a transform: the 4x4 matrix row by row, millimetres.
+std::string matrix_text(const core::Pose& p) {
   const Eigen::Matrix3d r = p.rotation.toRotationMatrix();
-  for (int i = 0; i < 3; ++i) std::fprintf(out, "%.9g %.9g %.9g %.9g ", r(i, 0), r(i, 1), r(i, 2), p.translation_mm[i]);
-  std::fprintf(out, "0 0 0 1");
+  std::string s;
+  char v[32];
+  for (int i = 0; i < 3; ++i) {
+    for (int j = 0; j < 3; ++j) std::snprintf(v, sizeof v, "%.9g ", r(i, j)), s += v;
+    std::snprintf(v, sizeof v, "%.9g ", p.translation_mm[i]);
+    s += v;
+  }
+  return s + "0 0 0 1";
+}
+
+// PLUS's MetaImage sequence (its .igs.mha files): the fields, each frame's Seq_FrameNNNN_ fields,
+// then ElementDataFile = LOCAL and the pixels.
+void write_metaimage_header(std::FILE* o, std::uint32_t w, std::uint32_t h, const FrameFields& fields) {
+  std::fprintf(o,
+               "ObjectType = Image\nNDims = 3\nAnatomicalOrientation = RAI\nBinaryData = True\n"
+               "BinaryDataByteOrderMSB = False\nCenterOfRotation = 0 0 0\nCompressedData = False\n"
+               "DimSize = %u %u %zu\nKinds = domain domain list\nElementNumberOfChannels = 3\n"
+               "ElementSpacing = 1 1 1\nElementType = MET_UCHAR\nOffset = 0 0 0\n"
+               "TransformMatrix = 1 0 0 0 1 0 0 0 1\nUltrasoundImageOrientation = MF\n"
+               "UltrasoundImageType = RGB_COLOR\n",
+               w, h, fields.size());
+  for (std::size_t i = 0; i < fields.size(); ++i) {
+    for (const auto& [k, v] : fields[i]) std::fprintf(o, "Seq_Frame%04zu_%s = %s\n", i, k.c_str(), v.c_str());
+    std::fprintf(o, "Seq_Frame%04zu_ImageStatus = OK\n", i);
+  }
+  std::fprintf(o, "ElementDataFile = LOCAL\n");
+}
+
+// PLUS's NRRD sequence (its .seq.nrrd files): the colour axis first, then the frame's two, then
+// the list; the frames' fields as key:=value pairs; a blank line, then the pixels.
+void write_nrrd_header(std::FILE* o, std::uint32_t w, std::uint32_t h, const FrameFields& fields) {
+  std::fprintf(
+      o,
+      "NRRD0004\n# Complete NRRD file format specification at:\n# http://teem.sourceforge.net/nrrd/format.html\n"
+      "dimension: 4\nencoding: raw\nendian: little\nsizes: 3 %u %u %zu\ntype: unsigned char\n"
+      "space dimension: 2\nspace directions: none (1,0) (0,1) none\nspace origin: (0,0)\n"
+      "kinds: vector domain domain list\nultrasound image orientation:=MF\n"
+      "ultrasound image type:=RGB_COLOR\n",
+      w, h, fields.size());
+  for (std::size_t i = 0; i < fields.size(); ++i) {
+    for (const auto& [k, v] : fields[i]) std::fprintf(o, "Seq_Frame%04zu_%s:=%s\n", i, k.c_str(), v.c_str());
+    std::fprintf(o, "Seq_Frame%04zu_ImageStatus:=OK\n", i);
+  }
+  std::fprintf(o, "\n");
 }
 
 }  // namespace
@@ -149,21 +194,8 @@ core::Result<PlusExport> export_plus(const std::string& recording, const std::st
   std::int64_t offset_ns = 0;
   if (auto st = settings_of(c, filters, offset_ns); !st) return st.error();
 
-  std::error_code ec;
-  if (std::filesystem::exists(out_path, ec)) return core::invalid(out_path, "exists already; name a new file");
-  std::unique_ptr<std::FILE, int (*)(std::FILE*)> out(std::fopen(out_path.c_str(), "wb"), &std::fclose);
-  if (!out) return core::invalid(out_path, std::string("cannot create: ") + std::strerror(errno));
-  std::FILE* o = out.get();
-  std::fprintf(o,
-               "ObjectType = Image\nNDims = 3\nAnatomicalOrientation = RAI\nBinaryData = True\n"
-               "BinaryDataByteOrderMSB = False\nCenterOfRotation = 0 0 0\nCompressedData = False\n"
-               "DimSize = %u %u %zu\nKinds = domain domain list\nElementNumberOfChannels = 3\n"
-               "ElementSpacing = 1 1 1\nElementType = MET_UCHAR\nOffset = 0 0 0\n"
-               "TransformMatrix = 1 0 0 0 1 0 0 0 1\nUltrasoundImageOrientation = MF\n"
-               "UltrasoundImageType = RGB_COLOR\n",
-               w, h, c.frames.size());
-  // Each frame's poses as the loop took them: the samples that had arrived when it was drawn
-  // (or, for a frame not drawn, when the driver gave it), through each tool's filter.
+  // Each frame's fields: its poses as the loop took them (from the samples that had arrived
+  // when it was drawn, or, for a frame not drawn, when the driver gave it), its times and number.
   std::map<std::string, std::unique_ptr<ToolTrack>> tracks;
   std::vector<std::string> order;
   for (const auto& s : c.samples)
@@ -171,7 +203,9 @@ core::Result<PlusExport> export_plus(const std::string& recording, const std::st
       order.emplace_back(s.tool_name());
       tracks.emplace(order.back(), std::make_unique<ToolTrack>(filters.for_tool(order.back())));
     }
+  std::vector<std::vector<std::pair<std::string, std::string>>> fields(c.frames.size());
   std::size_t next = 0;
+  char number[64];
   for (std::size_t i = 0; i < c.frames.size(); ++i) {
     const camera::Frame& f = c.frames[i];
     const auto d = c.drawn.find(f.sequence);
@@ -182,18 +216,30 @@ core::Result<PlusExport> export_plus(const std::string& recording, const std::st
     }
     for (const auto& tool : order) {
       const core::PoseAnswer a = tracks.at(tool)->history.at(f.t_capture_ns + offset_ns);
-      const std::string name = plus_tool_name(tool);
-      std::fprintf(o, "Seq_Frame%04zu_%sToTrackerTransform = ", i, name.c_str());
-      write_matrix(o, a.ok() ? a.pose.T_field_sensor : core::Pose{});
-      std::fprintf(o, "\nSeq_Frame%04zu_%sToTrackerTransformStatus = %s\n", i, name.c_str(), a.ok() ? "OK" : "INVALID");
+      const std::string name = plus_tool_name(tool) + "ToTrackerTransform";
+      fields[i].emplace_back(name, matrix_text(a.ok() ? a.pose.T_field_sensor : core::Pose{}));
+      fields[i].emplace_back(name + "Status", a.ok() ? "OK" : "INVALID");
     }
-    std::fprintf(o,
-                 "Seq_Frame%04zu_Timestamp = %.6f\nSeq_Frame%04zu_UnfilteredTimestamp = %.6f\n"
-                 "Seq_Frame%04zu_FrameNumber = %u\nSeq_Frame%04zu_ImageStatus = OK\n",
-                 i, static_cast<double>(f.t_capture_ns) * 1e-9, i, static_cast<double>(f.t_dequeued_ns) * 1e-9, i,
-                 f.sequence, i);
+    std::snprintf(number, sizeof number, "%.6f", static_cast<double>(f.t_capture_ns) * 1e-9);
+    fields[i].emplace_back("Timestamp", number);
+    std::snprintf(number, sizeof number, "%.6f", static_cast<double>(f.t_dequeued_ns) * 1e-9);
+    fields[i].emplace_back("UnfilteredTimestamp", number);
+    fields[i].emplace_back("FrameNumber", std::to_string(f.sequence));
   }
-  std::fprintf(o, "ElementDataFile = LOCAL\n");
+
+  std::error_code ec;
+  if (std::filesystem::exists(out_path, ec)) return core::invalid(out_path, "exists already; name a new file");
+  const bool nrrd = out_path.ends_with(".nrrd");
+  if (!nrrd && !out_path.ends_with(".mha"))
+    return core::invalid(out_path, "a PLUS sequence file is .igs.mha (MetaImage) or .seq.nrrd (NRRD)");
+  std::unique_ptr<std::FILE, int (*)(std::FILE*)> out(std::fopen(out_path.c_str(), "wb"), &std::fclose);
+  if (!out) return core::invalid(out_path, std::string("cannot create: ") + std::strerror(errno));
+  std::FILE* o = out.get();
+  if (nrrd) {
+    write_nrrd_header(o, w, h, fields);
+  } else {
+    write_metaimage_header(o, w, h, fields);
+  }
   WritePixels pixels(o, static_cast<std::size_t>(w) * h * 3);
   auto second = io::read_mcap(file, pixels);
   if (!second) return second.error();

@@ -1,14 +1,17 @@
-// The PLUS export of a recording: read back by our PLUS reader and by ITK's MetaIO, frame
+// The PLUS export of a recording: read back by our PLUS reader and by ITK's MetaIO and NrrdIO, frame
 // count, timestamps, frame numbers and pixels as recorded, each tool's transform the filter's
 // pose at the frame's capture time (a tool held still, so the truth is its pose), INVALID
 // before the tool was seen; and the header laid out as PLUS's own files are.
+#include <NrrdIO.h>
 #include <gtest/gtest.h>
 #include <linux/videodev2.h>
 #include <metaImage.h>
 #include <unistd.h>
 
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <memory>
 
 #include "lapnav/appliance/plus_export.hpp"
 #include "lapnav/camera/convert.hpp"
@@ -144,7 +147,29 @@ TEST_F(PlusExportTest, FramesAndTheFiltersPosesReadBackByOurReaderAndItks) {
                                       "UltrasoundImageType"};
   EXPECT_EQ(keys, plus);
 
+  // The same as NRRD, read by ITK's NrrdIO: its axes, each frame's fields, and the pixels.
+  const std::string nrrd = (dir_ / "seq.seq.nrrd").string();
+  ASSERT_TRUE(export_plus((dir_ / "rec").string(), nrrd));
+  std::unique_ptr<Nrrd, decltype(&nrrdNuke)> n(nrrdNew(), &nrrdNuke);
+  ASSERT_EQ(nrrdLoad(n.get(), nrrd.c_str(), nullptr), 0);
+  ASSERT_EQ(n->dim, 4u);
+  EXPECT_EQ(n->type, nrrdTypeUChar);
+  const std::size_t sizes[4] = {3, kW, kH, 20};
+  for (unsigned a = 0; a < 4; ++a) EXPECT_EQ(n->axis[a].size, sizes[a]);
+  EXPECT_EQ(n->axis[0].kind, nrrdKindVector);
+  EXPECT_EQ(n->axis[3].kind, nrrdKindList);
+  EXPECT_TRUE(std::equal(pixels, pixels + kW * kH * 3 * 20, static_cast<const std::uint8_t*>(n->data)));
+  std::unique_ptr<char, decltype(&std::free)> frame_number(nrrdKeyValueGet(n.get(), "Seq_Frame0007_FrameNumber"),
+                                                           &std::free);
+  ASSERT_TRUE(frame_number);
+  EXPECT_STREQ(frame_number.get(), "107");
+  std::unique_ptr<char, decltype(&std::free)> status(
+      nrrdKeyValueGet(n.get(), "Seq_Frame0019_Tool0AToTrackerTransformStatus"), &std::free);
+  ASSERT_TRUE(status);
+  EXPECT_STREQ(status.get(), "OK");
+
   EXPECT_FALSE(export_plus((dir_ / "rec").string(), out));  // an existing file is not written over
+  EXPECT_FALSE(export_plus((dir_ / "rec").string(), (dir_ / "seq.txt").string()));
   EXPECT_EQ(plus_tool_name("0A"), "Tool0A");
   EXPECT_EQ(plus_tool_name("bird2"), "Bird2");
 }

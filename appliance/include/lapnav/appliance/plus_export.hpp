@@ -1,7 +1,7 @@
 #pragma once
 // `lapnav record export --plus` (docs/recording.md "Commands"): a recording as a PLUS sequence
-// metafile (.igs.mha, the layout of PLUS's own files, docs/formats.md "PLUS sequence files"),
-// which 3D Slicer's Sequences module and PLUS's tools load: the video frames, converted to RGB,
+// file (.igs.mha MetaImage or .seq.nrrd NRRD, the layouts of PLUS's own files), which 3D
+// Slicer's Sequences module and PLUS's tools load: the video frames, converted to RGB,
 // as the image, and for each frame each tool's pose as `<Tool>ToTracker` with its status,
 // `Timestamp` (the capture time), `UnfilteredTimestamp` (when the driver gave the frame) and
 // `FrameNumber` (the device's counter). The poses are the loop's: the recorded samples through
