@@ -8,6 +8,7 @@
 #include <zstd.h>
 
 #include <cerrno>
+#include <cstdio>
 #include <cstring>
 #include <map>
 #include <optional>
@@ -22,12 +23,6 @@ namespace lapnav::io {
 using namespace mcap;
 
 namespace {
-
-struct ChunkIndex {
-  std::uint64_t start_time, end_time, offset, length, index_length, compressed, uncompressed;
-  std::map<std::uint16_t, std::uint64_t> index_offsets;
-  std::string compression;
-};
 
 struct AttachmentIndex {
   std::uint64_t offset, length, log_time, create_time, data_size;
@@ -68,7 +63,7 @@ struct McapWriter::State {
   std::vector<McapSchema> schemas;
   std::vector<McapChannel> channels;
   // The open chunk: its records, times, and per channel the messages' (log time, offset).
-  std::vector<std::uint8_t> chunk, compressed, out, index;
+  std::vector<std::uint8_t> chunk, compressed, out, index, chunk_index;
   std::uint64_t chunk_start = 0, chunk_end = 0;
   std::map<std::uint16_t, std::vector<std::pair<std::uint64_t, std::uint64_t>>> chunk_messages;
   std::set<std::uint16_t> chunk_schemas;
@@ -76,7 +71,10 @@ struct McapWriter::State {
   // The file: bytes written, the data section's running CRC, what the summary indexes.
   std::uint64_t offset = 0;
   std::uint32_t data_crc = 0;
-  std::vector<ChunkIndex> chunk_indexes;
+  // Each chunk's index record, kept in an anonymous file until the summary takes it, so that
+  // memory stays flat however long the recording.
+  std::FILE* chunk_index_file = nullptr;
+  std::uint32_t chunks = 0, summary_crc = 0;
   std::vector<AttachmentIndex> attachment_indexes;
   std::map<std::uint16_t, std::uint64_t> channel_counts;
   std::uint64_t messages = 0, first_time = 0, last_time = 0;
@@ -92,7 +90,8 @@ struct McapWriter::State {
 
   // Appends the parts to the file with writev; on a failed write, cuts the file back to its
   // last whole record.
-  core::Status write(std::initializer_list<Part> parts, bool data_section = true) {
+  enum class Crc { data, summary, none };  // which running CRC the bytes go into
+  core::Status write(std::initializer_list<Part> parts, Crc crc = Crc::data) {
     if (failed) return *failed;
     std::vector<iovec> io;
     std::size_t total = 0;
@@ -119,12 +118,14 @@ struct McapWriter::State {
         if (io[i].iov_len == 0) ++i;
       }
     }
-    if (data_section)
+    if (crc != Crc::none) {
+      std::uint32_t& running = crc == Crc::data ? data_crc : summary_crc;
       for (const auto& p : parts)
-        data_crc =
+        running =
             p.crc_known
-                ? static_cast<std::uint32_t>(::crc32_combine(data_crc, p.crc, static_cast<z_off_t>(p.bytes.size())))
-                : crc32_of(p.bytes, data_crc);
+                ? static_cast<std::uint32_t>(::crc32_combine(running, p.crc, static_cast<z_off_t>(p.bytes.size())))
+                : crc32_of(p.bytes, running);
+    }
     offset += total;
     return {};
   }
@@ -134,6 +135,7 @@ McapWriter::McapWriter(std::unique_ptr<State> state) : s_(std::move(state)) {}
 
 McapWriter::~McapWriter() {
   if (s_->zstd) ZSTD_freeCCtx(s_->zstd);
+  if (s_->chunk_index_file) std::fclose(s_->chunk_index_file);
   if (s_->fd >= 0) ::close(s_->fd);
 }
 
@@ -145,6 +147,11 @@ core::Result<std::unique_ptr<McapWriter>> McapWriter::create(const std::string& 
   s->path = path;
   s->options = std::move(options);
   if (s->options.compression == McapCompression::zstd) s->zstd = ZSTD_createCCtx();
+  s->chunk_index_file = std::tmpfile();
+  if (!s->chunk_index_file) {
+    ::close(fd);
+    return core::invalid(path, std::string("cannot make a file for its chunk index: ") + std::strerror(errno));
+  }
   std::unique_ptr<McapWriter> w(new McapWriter(std::move(s)));
   auto& out = w->s_->out;
   RecordBuilder b(out);
@@ -225,11 +232,20 @@ core::Status McapWriter::flush_chunk() {
   b.str(compression);
   b.u64(records.size());
   const std::size_t chunk_length = s.out.size() + records.size();
-  ChunkIndex ci{s.chunk_start, s.chunk_end, s.offset, chunk_length, 0, records.size(), s.chunk.size(), {}, compression};
+  // The chunk index for the summary, with where each channel's message index will lie.
+  s.chunk_index.clear();
+  RecordBuilder ci(s.chunk_index);
+  const auto cr = ci.begin_record(kChunkIndex);
+  ci.u64(s.chunk_start);
+  ci.u64(s.chunk_end);
+  ci.u64(s.offset);
+  ci.u64(chunk_length);
+  const auto offsets = ci.begin_u32_length();
   s.index.clear();
   RecordBuilder x(s.index);
   for (const auto& [channel, entries] : s.chunk_messages) {
-    ci.index_offsets[channel] = s.offset + chunk_length + s.index.size();
+    ci.u16(channel);
+    ci.u64(s.offset + chunk_length + s.index.size());
     const auto m = x.begin_record(kMessageIndex);
     x.u16(channel);
     const auto a = x.begin_u32_length();
@@ -240,10 +256,20 @@ core::Status McapWriter::flush_chunk() {
     x.end_u32_length(a);
     x.end_record(m);
   }
-  ci.index_length = s.index.size();
+  ci.end_u32_length(offsets);
+  ci.u64(s.index.size());
+  ci.str(compression);
+  ci.u64(records.size());
+  ci.u64(s.chunk.size());
+  ci.end_record(cr);
   const bool raw = !s.zstd;
   if (auto st = s.write({{s.out}, {records, plain_crc, raw}, {s.index}}); !st) return st;
-  s.chunk_indexes.push_back(std::move(ci));
+  if (std::fwrite(s.chunk_index.data(), 1, s.chunk_index.size(), s.chunk_index_file) != s.chunk_index.size()) {
+    s.failed =
+        core::Error{core::ErrorKind::port_io, "cannot keep the chunk index of " + s.path + ": " + std::strerror(errno)};
+    return *s.failed;
+  }
+  ++s.chunks;
   s.chunk.clear();
   s.chunk_messages.clear();
   s.chunk_schemas.clear();
@@ -290,73 +316,80 @@ core::Status McapWriter::close() {
   const auto end = b.begin_record(kDataEnd);
   b.u32(s.data_crc);
   b.end_record(end);
-  const std::uint64_t summary_start = s.offset + s.out.size();
-  // Summary groups, each one opcode's records, and where each starts.
+  if (auto st = s.write({{s.out}}, State::Crc::none); !st) return st;
+  // The summary, written as it is made, its CRC running: groups of one opcode's records each.
+  const std::uint64_t summary_start = s.offset;
   std::vector<std::tuple<std::uint8_t, std::uint64_t, std::uint64_t>> groups;
-  auto group = [&](std::uint8_t opcode, auto&& records) {
-    const std::uint64_t start = s.offset + s.out.size();
-    records();
-    const std::uint64_t length = s.offset + s.out.size() - start;
-    if (length > 0) groups.emplace_back(opcode, start, length);
+  auto group = [&](std::uint8_t opcode, auto&& write_records) -> core::Status {
+    const std::uint64_t start = s.offset;
+    if (auto st = write_records(); !st) return st;
+    if (s.offset > start) groups.emplace_back(opcode, start, s.offset - start);
+    return {};
   };
-  group(kSchema, [&] {
-    for (const auto& x : s.schemas) schema_record(b, x);
-  });
-  group(kChannel, [&] {
-    for (const auto& x : s.channels) channel_record(b, x);
-  });
-  group(kStatistics, [&] {
-    const auto r = b.begin_record(kStatistics);
-    b.u64(s.messages);
-    b.u16(static_cast<std::uint16_t>(s.schemas.size()));
-    b.u32(static_cast<std::uint32_t>(s.channels.size()));
-    b.u32(static_cast<std::uint32_t>(s.attachment_indexes.size()));
-    b.u32(0);
-    b.u32(static_cast<std::uint32_t>(s.chunk_indexes.size()));
-    b.u64(s.first_time);
-    b.u64(s.last_time);
-    const auto m = b.begin_u32_length();
-    for (const auto& [channel, n] : s.channel_counts) {
-      b.u16(channel);
-      b.u64(n);
-    }
-    b.end_u32_length(m);
-    b.end_record(r);
-  });
-  group(kChunkIndex, [&] {
-    for (const auto& c : s.chunk_indexes) {
-      const auto r = b.begin_record(kChunkIndex);
-      b.u64(c.start_time);
-      b.u64(c.end_time);
-      b.u64(c.offset);
-      b.u64(c.length);
-      const auto m = b.begin_u32_length();
-      for (const auto& [channel, at] : c.index_offsets) {
-        b.u16(channel);
-        b.u64(at);
-      }
-      b.end_u32_length(m);
-      b.u64(c.index_length);
-      b.str(c.compression);
-      b.u64(c.compressed);
-      b.u64(c.uncompressed);
-      b.end_record(r);
-    }
-  });
-  group(kAttachmentIndex, [&] {
-    for (const auto& a : s.attachment_indexes) {
-      const auto r = b.begin_record(kAttachmentIndex);
-      b.u64(a.offset);
-      b.u64(a.length);
-      b.u64(a.log_time);
-      b.u64(a.create_time);
-      b.u64(a.data_size);
-      b.str(a.name);
-      b.str(a.media_type);
-      b.end_record(r);
-    }
-  });
-  const std::uint64_t offsets_start = s.offset + s.out.size();
+  auto built = [&](auto&& records) {
+    return [&s, records] {
+      s.out.clear();
+      records();
+      return s.write({{s.out}}, State::Crc::summary);
+    };
+  };
+  if (auto st = group(kSchema, built([&] {
+                        for (const auto& x : s.schemas) schema_record(b, x);
+                      }));
+      !st)
+    return st;
+  if (auto st = group(kChannel, built([&] {
+                        for (const auto& x : s.channels) channel_record(b, x);
+                      }));
+      !st)
+    return st;
+  if (auto st = group(kStatistics, built([&] {
+                        const auto r = b.begin_record(kStatistics);
+                        b.u64(s.messages);
+                        b.u16(static_cast<std::uint16_t>(s.schemas.size()));
+                        b.u32(static_cast<std::uint32_t>(s.channels.size()));
+                        b.u32(static_cast<std::uint32_t>(s.attachment_indexes.size()));
+                        b.u32(0);
+                        b.u32(s.chunks);
+                        b.u64(s.first_time);
+                        b.u64(s.last_time);
+                        const auto m = b.begin_u32_length();
+                        for (const auto& [channel, n] : s.channel_counts) {
+                          b.u16(channel);
+                          b.u64(n);
+                        }
+                        b.end_u32_length(m);
+                        b.end_record(r);
+                      }));
+      !st)
+    return st;
+  if (auto st = group(kChunkIndex,
+                      [&]() -> core::Status {
+                        std::rewind(s.chunk_index_file);
+                        std::vector<std::uint8_t> block(1 << 20);
+                        for (std::size_t n; (n = std::fread(block.data(), 1, block.size(), s.chunk_index_file)) > 0;)
+                          if (auto st = s.write({{std::span(block).first(n)}}, State::Crc::summary); !st) return st;
+                        return {};
+                      });
+      !st)
+    return st;
+  if (auto st = group(kAttachmentIndex, built([&] {
+                        for (const auto& a : s.attachment_indexes) {
+                          const auto r = b.begin_record(kAttachmentIndex);
+                          b.u64(a.offset);
+                          b.u64(a.length);
+                          b.u64(a.log_time);
+                          b.u64(a.create_time);
+                          b.u64(a.data_size);
+                          b.str(a.name);
+                          b.str(a.media_type);
+                          b.end_record(r);
+                        }
+                      }));
+      !st)
+    return st;
+  s.out.clear();
+  const std::uint64_t offsets_start = s.offset;
   for (const auto& [opcode, start, length] : groups) {
     const auto r = b.begin_record(kSummaryOffset);
     b.u8(opcode);
@@ -369,12 +402,20 @@ core::Status McapWriter::close() {
   b.u64(8 + 8 + 4);
   b.u64(summary_start);
   b.u64(offsets_start);
-  b.u32(crc32_of(std::span(s.out).subspan(summary_start - s.offset)));
+  b.u32(crc32_of(s.out, s.summary_crc));
   b.bytes(kMagic);
-  if (auto st = s.write({{s.out}}, false); !st) return st;
+  if (auto st = s.write({{s.out}}, State::Crc::none); !st) return st;
   if (::fsync(s.fd) != 0)
     return core::Error{core::ErrorKind::port_io, "cannot sync " + s.path + ": " + std::strerror(errno)};
   return {};
+}
+
+void McapWriter::reserve_chunk(std::size_t bytes) {
+  auto& chunk = s_->chunk;
+  if (chunk.capacity() >= bytes) return;
+  const std::size_t n = chunk.size();
+  chunk.resize(bytes);  // zero-filled: every page touched
+  chunk.resize(n);
 }
 
 std::size_t McapWriter::open_chunk_bytes() const { return s_->chunk.size(); }

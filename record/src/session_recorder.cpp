@@ -58,10 +58,24 @@ SessionRecorder::ChannelId SessionRecorder::channel(const std::string& topic, co
 
 void SessionRecorder::reserve(std::size_t size, std::size_t count) {
   std::lock_guard lock(mutex_);
-  for (std::size_t i = 0; i < count && pooled_bytes_ + size <= options_.queue_bytes; ++i) {
-    pool_.emplace_back(size);  // zero-filled: every page touched
-    pooled_bytes_ += pool_.back().capacity();
+  queue_.push_back({.kind = Item::kReserve, .sequence = static_cast<std::uint32_t>(count), .reserve_bytes = size});
+  wake_.notify_one();
+}
+
+void SessionRecorder::fill_pool(std::size_t size, std::size_t count) {
+  std::vector<std::vector<std::uint8_t>> made;
+  for (std::size_t i = 0; i < count && (i + 1) * size <= options_.queue_bytes; ++i)
+    made.emplace_back(size);  // zero-filled: every page touched
+  {
+    std::lock_guard lock(mutex_);
+    for (auto& b : made) {
+      if (pooled_bytes_ + b.capacity() > options_.queue_bytes) break;
+      pooled_bytes_ += b.capacity();
+      pool_.push_back(std::move(b));
+    }
   }
+  // A chunk is closed once it reaches chunk_bytes: at most that and one more message.
+  writer_->reserve_chunk(options_.chunk_bytes + size);
 }
 
 std::optional<std::vector<std::uint8_t>> SessionRecorder::acquire(std::size_t size) {
@@ -73,15 +87,21 @@ std::optional<std::vector<std::uint8_t>> SessionRecorder::acquire(std::size_t si
     return std::nullopt;
   }
   queued_bytes_ += size;
-  for (auto it = pool_.rbegin(); it != pool_.rend(); ++it) {
-    if (it->capacity() < size) continue;
-    std::vector<std::uint8_t> b = std::move(*it);
-    pooled_bytes_ -= b.capacity();
-    pool_.erase(std::next(it).base());
-    b.resize(size);
-    return b;
-  }
-  return std::vector<std::uint8_t>(size);
+  // The smallest pooled buffer that fits and is not much larger: a sample must not take a
+  // frame's buffer, or the next frame would allocate one more.
+  const std::size_t largest = std::max<std::size_t>(4 * size, std::size_t{64} << 10);
+  auto best = pool_.end();
+  for (auto it = pool_.begin(); it != pool_.end(); ++it)
+    if (it->capacity() >= size && it->capacity() <= largest &&
+        (best == pool_.end() || it->capacity() < best->capacity()))
+      best = it;
+  if (best == pool_.end()) return std::vector<std::uint8_t>(size);
+  std::vector<std::uint8_t> b = std::move(*best);
+  *best = std::move(pool_.back());
+  pool_.pop_back();
+  pooled_bytes_ -= b.capacity();
+  b.resize(size);
+  return b;
 }
 
 void SessionRecorder::queue_message(ChannelId channel, std::uint32_t sequence, std::int64_t log_ns,
@@ -126,6 +146,7 @@ core::Status SessionRecorder::write(Item& item) {
       writer_->add_message({item.channel_id, item.sequence, static_cast<std::uint64_t>(item.log_ns),
                             static_cast<std::uint64_t>(item.publish_ns), item.data});
       return {};
+    case Item::kReserve: fill_pool(item.reserve_bytes, item.sequence); return {};
     case Item::kAttachment:
       return writer_->attach({static_cast<std::uint64_t>(item.log_ns), static_cast<std::uint64_t>(item.log_ns),
                               item.name, item.media_type, item.data});

@@ -71,6 +71,9 @@ class McapWriter {
   // Flushes, writes the data end, the summary and the footer, and syncs. Nothing may follow.
   core::Status close();
 
+  // Makes room in the open chunk for `bytes`, its pages touched, so that filling it later grows
+  // no memory.
+  void reserve_chunk(std::size_t bytes);
   std::size_t open_chunk_bytes() const;
   std::uint64_t file_bytes() const;
 

@@ -66,8 +66,9 @@ class SessionRecorder {
   ChannelId channel(const std::string& topic, const Schema& schema, const std::string& message_encoding,
                     std::map<std::string, std::string> metadata = {});
 
-  // Fills the buffer pool with `count` buffers of `size` bytes, their pages touched, so that the
-  // real-time threads' first messages of that size allocate nothing (within queue_bytes).
+  // Has the writer thread fill the buffer pool with `count` buffers of `size` bytes, their pages
+  // touched, so that the real-time threads' messages of that size allocate nothing (within
+  // queue_bytes), and make room for a full chunk of them. The caller does not wait for it.
   void reserve(std::size_t size, std::size_t count);
 
   // Any thread, never waiting on the disk: `fill` writes exactly `size` bytes into the buffer it
@@ -100,10 +101,11 @@ class SessionRecorder {
 
  private:
   struct Item {
-    enum Kind { kMessage, kChannel, kAttachment } kind = kMessage;
+    enum Kind { kMessage, kChannel, kAttachment, kReserve } kind = kMessage;
     ChannelId channel_id = 0;
     std::uint32_t sequence = 0;
     std::int64_t log_ns = 0, publish_ns = 0;
+    std::size_t reserve_bytes = 0;  // kReserve: the buffers' size (`sequence` their count)
     std::vector<std::uint8_t> data;
     std::string topic, encoding, name, media_type;
     std::map<std::string, std::string> metadata;
@@ -117,6 +119,7 @@ class SessionRecorder {
   void writer_loop();
   core::Status write(Item& item);
   core::Status mark_drops();
+  void fill_pool(std::size_t size, std::size_t count);  // the writer thread
   void fail(const core::Error& error);
 
   std::unique_ptr<io::McapWriter> writer_;  // the writer thread's alone
