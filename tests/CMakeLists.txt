@@ -185,10 +185,11 @@ foreach(hil_file ${hil_files})
     COMMAND /usr/bin/python3 -m pytest -q -p no:cacheprovider ${hil_file})
   set_tests_properties(hil_${hil_name} PROPERTIES ENVIRONMENT "LAPNAV_BIN=$<TARGET_FILE:lapnav>" TIMEOUT 900 LABELS hil)
   # test_run_cli.py's rigs drive lapnav run from another process and time it on the wall clock,
-  # as test_record_kills_cli.py times the recorder: alone on the machine, so that another test's
-  # load does not slow what they time (the simulated scene's timing is checked on the lockstep
-  # clock, in test_run_lockstep_cli.py).
-  if(hil_name STREQUAL "test_run_cli" OR hil_name STREQUAL "test_record_kills_cli")
+  # as test_record_wall_clock_cli.py times the recorder: alone on the machine, so that another
+  # test's load does not slow what they time (the simulated scene's timing is checked on the
+  # lockstep clock, in test_run_lockstep_cli.py). The soak too: a unit starved of the cores falls
+  # behind and catches up, which reads as memory growth, and it checks the steady state.
+  if(hil_name MATCHES "^test_(run_cli|record_wall_clock_cli|soak)$")
     set_tests_properties(hil_${hil_name} PROPERTIES RUN_SERIAL TRUE)
   endif()
 endforeach()

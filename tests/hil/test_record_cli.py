@@ -1,22 +1,19 @@
-"""Session recordings from `lapnav capture --out` and `lapnav track --record`, read back by
-`lapnav record info` and `check` and, independently, by Foxglove's MCAP library (@mcap/core,
-tests/js/read_mcap.mjs): no frame lost at 30 fps, every frame with its times and pixels, the
+"""Session recordings from `lapnav capture --out`, `lapnav track --record` and `lapnav run
+--record`, read back by `lapnav record info` and `check` and, independently, by Foxglove's MCAP
+library (@mcap/core, tests/js/read_mcap.mjs): frames with their times and formats, the
 tracker's bytes both ways against the Python emulator's own log, the run's streams against its
-frame log, a full disk, flipped bits, a cut, the CSV export, and the refusals (the kills:
-test_record_kills_cli.py)."""
+frame log, a full disk, flipped bits, a cut, the exports, and the refusals (1080p30 without a
+lost frame, and the kills: test_record_wall_clock_cli.py)."""
 import base64
 import json
 import re
-import shutil
 import subprocess
 import time
 
-import numpy as np
 import pytest
 
 from emulators import PyAurora
 from lapnav_hil import LAPNAV, REPO, SCENE, expect_one_sentence, frame_log_rows, lapnav_run_ok, scene_with
-from test_capture_cli import read_barcode
 
 READER = REPO / "tests" / "js" / "read_mcap.mjs"
 
@@ -47,38 +44,6 @@ def agree(ours, theirs):
         assert (t["count"], int(t["first_t_ns"]), int(t["last_t_ns"]), t["schema"]) == (
             s["count"], s["first_t_ns"], s["last_t_ns"], s["schema"]), topic
     assert theirs["attachments"] == ours["attachments"]
-
-
-def test_capture_at_30_fps_records_every_frame_as_captured(tmp_path):
-    out = tmp_path / "rec"
-    r = lapnav("capture", "--device", "sim", "--fps", 30, "--frames", 120, "--out", out)
-    assert r.returncode == 0, r.stderr
-    assert r.stdout.startswith("frames=120 dropped=0 rate=30.00 fps"), r.stdout
-    assert r.stdout.rstrip().endswith("recorded=120 record_dropped=0"), r.stdout
-    ours = info(out)
-    assert ours["whole"] and ours["damaged_bytes"] == 0 and ours["damage"] == []
-    assert (ours["video_frames"], ours["video_gaps"], ours["dropped"]) == (120, 0, 0)
-    image = ours["streams"]["/camera/image"]
-    assert image["schema"] == "sensor_msgs/msg/Image"
-    assert ours["duration_s"] == pytest.approx(119 / 30, abs=2e-3)
-    check = lapnav("record", "check", out)
-    assert check.returncode == 0, check.stderr
-    assert check.stdout.endswith("120 messages, 1 attachments, every CRC matches\n")
-    theirs = foxglove(out / "session.mcap", "--image", 77, tmp_path / "frame77.yuyv")
-    agree(ours, theirs)
-    assert theirs["stream_error"] is None and theirs["stream_done"]
-    assert theirs["topics"]["/camera/image"]["sequences"] == list(range(120))
-    assert theirs["indexed"] == {"counts": {"/camera/image": 120}, "chunks": theirs["indexed"]["chunks"], "message_count": 120}
-    # Frame 77 as Foxglove's reader and a CDR decoder of its own see it: the fields, and the
-    # simulated card's barcode (sequence and capture time) in its luma.
-    img = theirs["image"]
-    assert (img["width"], img["height"], img["encoding"], img["step"], img["data_bytes"]) == (
-        1920, 1080, "yuv422_yuy2", 3840, 1920 * 1080 * 2)
-    assert img["stamp_ns"] == img["log_time"] and int(img["publish_time"]) >= int(img["log_time"])
-    luma = np.fromfile(tmp_path / "frame77.yuyv", dtype=np.uint8).reshape(1080, 1920, 2)[:, :, 0]
-    seq, t_ns = read_barcode(luma)
-    assert seq == 77 and abs(t_ns - int(img["stamp_ns"])) < 1000
-    shutil.rmtree(out)  # half a gigabyte
 
 
 def test_compressed_recordings_read_the_same(tmp_path):
