@@ -111,14 +111,14 @@ class PngSnapshots final : public io::McapVisitor {
       return;
     }
     const auto& frame = f.value();
-    std::vector<std::uint8_t> rgb(static_cast<std::size_t>(frame.width) * frame.height * 3);
+    rgb_.resize(static_cast<std::size_t>(frame.width) * frame.height * 3);
     char name[64];
     std::snprintf(name, sizeof name, "/frame_%06u.png", frame.sequence);
-    if (auto c2 = camera::convert_to_rgb(frame, rgb); !c2) {
+    if (auto c2 = camera::convert_to_rgb(frame, rgb_); !c2) {
       status_ = c2;
       return;
     }
-    if (auto w = io::write_png_rgb(dir_ + name, frame.width, frame.height, rgb); !w) {
+    if (auto w = io::write_png_rgb(dir_ + name, frame.width, frame.height, rgb_); !w) {
       status_ = w;
       return;
     }
@@ -132,6 +132,7 @@ class PngSnapshots final : public io::McapVisitor {
   std::string dir_;
   std::FILE* csv_ = nullptr;
   std::map<std::uint16_t, std::string> schemas_;
+  std::vector<std::uint8_t> rgb_;
   core::Status status_;
 };
 

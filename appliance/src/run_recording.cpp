@@ -151,7 +151,7 @@ void RunRecording::filtered(std::string_view tool, const core::TrackingUpdate& u
                        p.velocity_mm_s.z(), p.position_sigma_mm, p.rotation_sigma_rad);
   }
   n += std::snprintf(text + n, sizeof text - n, "}");
-  recorder_->record(channel->channel, 0, u.t_ns, t_receive_ns,
+  recorder_->record(channel->channel, channel->sequence++, u.t_ns, t_receive_ns,
                     std::span(reinterpret_cast<const std::uint8_t*>(text), static_cast<std::size_t>(n)));
 }
 

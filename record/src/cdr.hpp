@@ -1,7 +1,7 @@
 #pragma once
 // ROS 2's CDR (OMG XCDR1, little-endian): a four-byte encapsulation header, then each field aligned
 // to its own size, counted from after the header; strings carry their terminating NUL in their
-// length; sequences a uint32 count.
+// length; sequences a uint32 count. And the ros2msg definitions the messages' schemas share.
 #include <cstdint>
 #include <cstring>
 #include <span>
@@ -12,6 +12,17 @@ namespace lapnav::record::cdr {
 
 inline constexpr std::uint8_t kLittleEndianHeader[4] = {0x00, 0x01, 0x00, 0x00};
 
+// std_msgs/Header and builtin_interfaces/Time, as a schema's text appends its dependencies.
+inline constexpr const char* kHeaderDefinitions =
+    "================================================================================\n"
+    "MSG: std_msgs/Header\n"
+    "builtin_interfaces/Time stamp\n"
+    "string frame_id\n"
+    "================================================================================\n"
+    "MSG: builtin_interfaces/Time\n"
+    "int32 sec\n"
+    "uint32 nanosec\n";
+
 // Writes into `out`, or with an empty `out` only counts the bytes it would write.
 class Writer {
  public:
@@ -20,6 +31,11 @@ class Writer {
   void u32(std::uint32_t v) { aligned(&v, 4); }
   void i32(std::int32_t v) { aligned(&v, 4); }
   void f64(double v) { aligned(&v, 8); }
+  // builtin_interfaces/Time from CLOCK_MONOTONIC ns.
+  void stamp(std::int64_t t_ns) {
+    i32(static_cast<std::int32_t>(t_ns / 1'000'000'000));
+    u32(static_cast<std::uint32_t>(t_ns % 1'000'000'000));
+  }
   void str(std::string_view s) {
     u32(static_cast<std::uint32_t>(s.size() + 1));
     raw(s.data(), s.size());
@@ -61,6 +77,13 @@ class Reader {
   std::uint32_t u32() { return aligned<std::uint32_t>(); }
   std::int32_t i32() { return aligned<std::int32_t>(); }
   double f64() { return aligned<double>(); }
+  // builtin_interfaces/Time back to ns; fails on a nanosec field of a second or more.
+  std::int64_t stamp() {
+    const std::int64_t sec = i32();
+    const std::uint32_t nanosec = u32();
+    if (nanosec >= 1'000'000'000) fail();
+    return sec * 1'000'000'000 + nanosec;
+  }
   std::string str() {
     const std::uint32_t n = u32();
     if (!ok_ || n == 0 || n > in_.size() - pos_) return fail(), std::string();

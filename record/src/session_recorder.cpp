@@ -18,6 +18,10 @@ const Schema kRecorderSchema{"lapnav.RecorderStatus", "jsonschema",
 
 std::vector<std::uint8_t> bytes_of(const std::string& s) { return {s.begin(), s.end()}; }
 
+// The pool is searched on the real-time threads: after a stall returned many small buffers at
+// once, those beyond this are freed rather than kept.
+constexpr std::size_t kMaxPooledBuffers = 512;
+
 }  // namespace
 
 core::Result<std::unique_ptr<SessionRecorder>> SessionRecorder::start(const std::string& dir, RecorderOptions options,
@@ -212,7 +216,9 @@ void SessionRecorder::writer_loop() {
         counters_.messages += static_cast<std::uint64_t>(
             std::count_if(batch.begin(), batch.end(), [](const Item& i) { return i.kind == Item::kMessage; }));
       for (auto& item : batch) {
-        if (item.kind != Item::kMessage || pooled_bytes_ + item.data.capacity() > options_.queue_bytes) continue;
+        if (item.kind != Item::kMessage || pool_.size() >= kMaxPooledBuffers ||
+            pooled_bytes_ + item.data.capacity() > options_.queue_bytes)
+          continue;
         pooled_bytes_ += item.data.capacity();
         pool_.push_back(std::move(item.data));
       }

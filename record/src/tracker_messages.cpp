@@ -2,6 +2,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include <cmath>
 #include <cstring>
 
 #include "cdr.hpp"
@@ -15,8 +16,7 @@ namespace {
 // geometry_msgs/msg/TransformStamped for one sample: header, child frame, translation and rotation.
 void encode_transform(const core::ToolSample& s, cdr::Writer& w) {
   w.u32(1);  // one transform
-  w.i32(static_cast<std::int32_t>(s.t_sample_ns / 1'000'000'000));
-  w.u32(static_cast<std::uint32_t>(s.t_sample_ns % 1'000'000'000));
+  w.stamp(s.t_sample_ns);
   w.str(kFieldFrameId);
   w.str(s.tool_name());
   for (int i = 0; i < 3; ++i) w.f64(s.position_mm[i] / 1000.0);
@@ -62,15 +62,8 @@ const Schema& tf_message_schema() {
                         "float64 x\n"
                         "float64 y\n"
                         "float64 z\n"
-                        "float64 w\n"
-                        "================================================================================\n"
-                        "MSG: std_msgs/Header\n"
-                        "builtin_interfaces/Time stamp\n"
-                        "string frame_id\n"
-                        "================================================================================\n"
-                        "MSG: builtin_interfaces/Time\n"
-                        "int32 sec\n"
-                        "uint32 nanosec\n"};
+                        "float64 w\n" +
+                            std::string(cdr::kHeaderDefinitions)};
   return s;
 }
 
@@ -125,6 +118,10 @@ core::Result<core::ToolSample> sample_from_message(const io::McapChannel& c, con
   if (s.has_orientation) s.orientation = Eigen::Quaterniond(v[3], v[4], v[5], v[6]);
   double q = 0;
   if (number("quality", q)) s.quality = q;
+  // As the pose stream's reader: finite numbers, a quaternion unit to the six printed decimals.
+  if (!s.position_mm.allFinite() || !std::isfinite(q) ||
+      (s.has_orientation && !(std::abs(s.orientation.norm() - 1) <= 1e-5)))
+    return core::invalid(c.topic, "a sample whose pose is not finite or whose quaternion is not unit");
   return s;
 }
 

@@ -13,16 +13,6 @@ namespace {
 // How many frames the recorder's pool is filled with when a video channel opens.
 constexpr std::size_t kReservedFrames = 16;
 
-constexpr const char* kHeaderDefinitions =
-    "================================================================================\n"
-    "MSG: std_msgs/Header\n"
-    "builtin_interfaces/Time stamp\n"
-    "string frame_id\n"
-    "================================================================================\n"
-    "MSG: builtin_interfaces/Time\n"
-    "int32 sec\n"
-    "uint32 nanosec\n";
-
 // ROS's names (sensor_msgs/image_encodings.hpp) for the formats the capture drivers give.
 struct Encoding {
   std::uint32_t fourcc;
@@ -48,8 +38,7 @@ bool compressed(std::uint32_t fourcc) { return fourcc == V4L2_PIX_FMT_MJPEG || f
 
 // The message for `f`, its data `data_bytes` long (counted only, when `w` counts).
 void encode(const camera::Frame& f, std::size_t data_bytes, cdr::Writer& w) {
-  w.i32(static_cast<std::int32_t>(f.t_capture_ns / 1'000'000'000));
-  w.u32(static_cast<std::uint32_t>(f.t_capture_ns % 1'000'000'000));
+  w.stamp(f.t_capture_ns);
   w.str(kCameraFrameId);
   if (compressed(f.fourcc)) {
     w.str("jpeg");
@@ -74,7 +63,7 @@ const Schema& image_schema() {
                                     "uint8 is_bigendian\n"
                                     "uint32 step\n"
                                     "uint8[] data\n") +
-                            kHeaderDefinitions};
+                            cdr::kHeaderDefinitions};
   return s;
 }
 
@@ -83,7 +72,7 @@ const Schema& compressed_image_schema() {
                         std::string("std_msgs/Header header\n"
                                     "string format\n"
                                     "uint8[] data\n") +
-                            kHeaderDefinitions};
+                            cdr::kHeaderDefinitions};
   return s;
 }
 
@@ -137,8 +126,7 @@ core::Result<camera::Frame> decode_video_message(const std::string& schema_name,
                                                  const io::McapMessage& message) {
   cdr::Reader r(message.data);
   camera::Frame f;
-  const std::int64_t sec = r.i32();
-  const std::uint32_t nanosec = r.u32();
+  const std::int64_t t_capture_ns = r.stamp();
   r.str();
   if (schema_name == compressed_image_schema().name) {
     if (r.str() != "jpeg") return core::invalid(channel.topic, "a compressed image whose format is not jpeg");
@@ -156,9 +144,9 @@ core::Result<camera::Frame> decode_video_message(const std::string& schema_name,
     return core::invalid(channel.topic, "its schema is " + schema_name + ", not an image");
   }
   f.data = r.bytes();
-  if (!r.ok() || nanosec >= 1'000'000'000)
+  if (!r.ok())
     return core::invalid(channel.topic, "message " + std::to_string(message.sequence) + " is cut short or malformed");
-  f.t_capture_ns = sec * 1'000'000'000 + nanosec;
+  f.t_capture_ns = t_capture_ns;
   f.t_dequeued_ns = static_cast<std::int64_t>(message.publish_time);
   f.sequence = message.sequence;
   return f;

@@ -1,16 +1,19 @@
 // libFuzzer: the MCAP reader (and the video messages' decoder) on any bytes, behind the MCAP
 // magic and a header so that most inputs reach the records. Nothing may crash; every message
 // handed over lies on a channel handed over before it; the damage reported lies inside the file
-// and adds up to the damaged bytes.
+// and adds up to the damaged bytes; frames and samples decoded from any message stay inside it
+// and finite.
 #include <sys/mman.h>
 #include <unistd.h>
 
+#include <cmath>
 #include <cstdint>
 #include <map>
 #include <string>
 #include <vector>
 
 #include "lapnav/io/mcap.hpp"
+#include "lapnav/record/tracker_messages.hpp"
 #include "lapnav/record/video_messages.hpp"
 
 namespace {
@@ -26,6 +29,12 @@ struct Checking final : lapnav::io::McapVisitor {
     if (!channels.count(m.channel_id) || c.id != m.channel_id) __builtin_trap();
     if (auto f = lapnav::record::decode_video_message(schemas[c.schema_id], c, m)) {
       if (f.value().data.size() > m.data.size()) __builtin_trap();
+    }
+    // A sample decoded from any message: its pose finite where it has one.
+    if (auto s = lapnav::record::sample_from_message(c, m)) {
+      const auto& x = s.value();
+      if (!x.position_mm.allFinite() || (x.has_orientation && std::abs(x.orientation.norm() - 1) > 1e-5))
+        __builtin_trap();
     }
   }
 };

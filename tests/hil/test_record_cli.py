@@ -273,3 +273,16 @@ def test_export_csv_gives_back_what_track_and_capture_wrote(tmp_path):
     assert (tmp_path / "csv2" / "frames.csv").read_text() == (cap / "frames.csv").read_text()
     expect_one_sentence(lapnav("record", "export", cap, "--csv", tmp_path / "csv2"), "record",
                         f"{tmp_path}/csv2: the folder exists already; name a new one")
+
+
+def test_export_refuses_by_name(tmp_path):
+    cap, trk = tmp_path / "cap", tmp_path / "trk"
+    assert lapnav("capture", "--device", "sim", "--size", "320x240", "--frames", 2, "--out", cap).returncode == 0
+    assert lapnav("track", "--port", "sim:aurora?tools=1", "--frames", 3, "--record", trk).returncode == 0
+    expect_one_sentence(lapnav("record", "export", cap), "record",
+                        "export: name what to write, --csv DIR or --plus FILE.igs.mha")
+    expect_one_sentence(lapnav("record", "export", trk, "--plus", tmp_path / "t.igs.mha"), "record",
+                        f"{trk}/session.mcap: no video frames: a PLUS sequence needs them")
+    expect_one_sentence(lapnav("record", "export", cap, "--plus", tmp_path / "t.txt"), "record",
+                        f"{tmp_path}/t.txt: a PLUS sequence file is .igs.mha (MetaImage) or .seq.nrrd (NRRD)")
+    assert not (tmp_path / "t.igs.mha").exists() and not (tmp_path / "t.txt").exists()

@@ -1,7 +1,8 @@
 // The session recorder: messages from several threads reach the file whole and in order, a full
 // queue drops (counted, and marked in the file) instead of waiting, a folder that exists is
 // refused, data is in the file while recording goes on, and a large compressed recording cut at
-// random offsets gives back exactly the frames before the cut, each one as it was sent.
+// random offsets gives back exactly the frames before the cut, each one as it was sent; and a
+// tracker sample decodes back as recorded, garbage refused naming its topic.
 #include <gtest/gtest.h>
 #include <unistd.h>
 
@@ -13,6 +14,7 @@
 
 #include "lapnav/record/recording_info.hpp"
 #include "lapnav/record/session_recorder.hpp"
+#include "lapnav/record/tracker_messages.hpp"
 #include "lapnav/record/video_messages.hpp"
 
 namespace lapnav::record {
@@ -209,6 +211,36 @@ TEST_F(SessionRecorderTest, ALargeRecordingCutAtRandomOffsetsGivesBackTheFramesB
     EXPECT_EQ(damage_end, cut);
   }
   EXPECT_GT(previous, 130u);
+}
+
+}  // namespace
+}  // namespace lapnav::record
+
+namespace lapnav::record {
+namespace {
+
+TEST(TrackerMessages, ASampleDecodesAsRecordedAndGarbageIsRefusedByTopic) {
+  const io::McapChannel c{.id = 1, .schema_id = 1, .topic = "/tracker/0A", .message_encoding = "json"};
+  auto decode = [&](const std::string& text) {
+    const io::McapMessage m{1, 7, 1000, 1500,
+                            std::span(reinterpret_cast<const std::uint8_t*>(text.data()), text.size())};
+    return sample_from_message(c, m);
+  };
+  auto ok = decode(R"({"t_ns":1000,"tool":"0A","status":"ok","x_mm":1.5,"y_mm":-2,"z_mm":3,)"
+                   R"("qw":1,"qx":0,"qy":0,"qz":0,"quality":0.05,"frame":7})");
+  ASSERT_TRUE(ok) << ok.error().message;
+  EXPECT_EQ(ok.value().t_sample_ns, 1000);
+  EXPECT_EQ(ok.value().t_receive_ns, 1500);
+  EXPECT_EQ(ok.value().device_frame, 7u);
+  EXPECT_EQ(ok.value().position_mm, Eigen::Vector3d(1.5, -2, 3));
+  EXPECT_EQ(*ok.value().quality, 0.05);
+  for (const char* bad :
+       {"not json", R"({"tool":"0A","status":"fine"})", R"({"tool":"0A","status":"ok","qw":2,"qx":0,"qy":0,"qz":0})",
+        R"({"tool":"0A","status":"ok","x_mm":1e400,"y_mm":0,"z_mm":0})"}) {
+    auto r = decode(bad);
+    ASSERT_FALSE(r) << bad;
+    EXPECT_TRUE(r.error().message.starts_with("/tracker/0A: ")) << r.error().message;
+  }
 }
 
 }  // namespace

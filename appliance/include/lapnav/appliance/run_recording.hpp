@@ -51,6 +51,7 @@ class RunRecording {
   struct FilterChannel {
     std::string tool;
     record::SessionRecorder::ChannelId channel = 0;
+    std::uint32_t sequence = 0;  // the tool's samples through its filter
   };
   record::SessionRecorder::ChannelId video_ = 0, frames_, events_;
   record::TrackerRecording tracker_;
