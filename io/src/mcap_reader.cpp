@@ -81,6 +81,7 @@ class Walker {
     std::uint64_t pos = sizeof kMagic;
     bool first = true;
     while (pos < f_.size()) {
+      if (visitor_.finished()) return;
       std::uint64_t end = 0;
       Why why = record(pos, first, true, end);
       first = false;

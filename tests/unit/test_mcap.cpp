@@ -145,6 +145,22 @@ TEST_F(McapTest, RoundTripsEveryMessageChannelSchemaAndAttachment) {
   }
 }
 
+TEST_F(McapTest, AVisitorThatHasWhatItWantedEndsTheReadWithNoDamage) {
+  const auto path = write_file(McapCompression::none, 6);
+  struct FirstTwoChunks final : McapVisitor {
+    void message(const McapChannel&, const McapMessage&) override { ++messages; }
+    bool finished() const override { return messages >= 4; }
+    int messages = 0;
+  } visitor;
+  auto r = read_mcap(path, visitor);
+  ASSERT_TRUE(r) << r.error().message;
+  // The first chunk's 3 messages, then the attachment, then the second chunk's 4: done before the third.
+  EXPECT_EQ(visitor.messages, 7);
+  EXPECT_EQ(r.value().chunks, 2u);
+  EXPECT_TRUE(r.value().damage.empty());
+  EXPECT_FALSE(r.value().data_end);
+}
+
 TEST_F(McapTest, ACutAtEveryByteKeepsEveryChunkBeforeItAndReportsTheRest) {
   const auto path = write_file(McapCompression::none, 5);
   const auto bytes = read_bytes(path);

@@ -109,6 +109,8 @@ class McapVisitor {
   virtual void channel(const McapChannel&) {}
   virtual void message(const McapChannel&, const McapMessage&) {}
   virtual void attachment(const McapAttachment&) {}
+  // True: the read ends before the next record, as a whole read would at the file's end.
+  virtual bool finished() const { return false; }
 };
 
 // Reads every whole record of the file. An error only when the file cannot be read or is not
