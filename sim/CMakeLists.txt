@@ -14,6 +14,7 @@ add_library(sim
   src/aurora_emulator.cpp
   src/bird_emulator.cpp
   src/ndi_capture_replay.cpp
+  src/serial_replay.cpp
   src/dicom_writer.cpp
   src/liver_phantom.cpp
   src/scene_camera.cpp)

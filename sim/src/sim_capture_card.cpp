@@ -334,6 +334,11 @@ bool SimCaptureCard::advance(std::int64_t now) {
     return true;
   }
   if (!streaming_) return false;
+  if (cfg_.schedule) {
+    for (auto f = cfg_.schedule(next_scheduled_); f && f->deliver_ns <= now; f = cfg_.schedule(++next_scheduled_))
+      counters_.frames_lost_no_buffer += !land(f->sequence, f->t_ns, f->deliver_ns);
+    return false;
+  }
   // A frame lands in the oldest queued buffer as it starts and is complete (can be delivered)
   // one period later; its stamp is the start or the end, plus the jitter of the driver's
   // interrupt. It is painted later, off the path from its completion to the driver (paint).
@@ -345,31 +350,44 @@ bool SimCaptureCard::advance(std::int64_t now) {
       ++counters_.frames_dropped;
       continue;
     }
-    if (incoming_.empty()) {
-      ++counters_.frames_lost_no_buffer;
-      continue;
-    }
-    Buffer& b = buffers_[incoming_.front()];
-    incoming_.pop_front();
     const std::int64_t jitter =
         std::llround(cfg_.timestamp_jitter_us * 1e3 * gaussian(cfg_.seed, kJitterStream, seq, 2));
     const std::int64_t t = frame_due_ns(seq) + stamp_at + jitter;
-    b.queued = false;
-    b.done = true;
-    b.painted = false;
-    b.t_ns = t;
-    b.info.sequence = seq;
-    b.info.field = fmt_.field;
-    b.info.timestamp.tv_sec = t / hal::kNsPerS;
-    b.info.timestamp.tv_usec = (t % hal::kNsPerS) / 1000;
-    b.info.flags = V4L2_BUF_FLAG_TIMESTAMP_MONOTONIC |
-                   (cfg_.timestamp_end_of_frame ? V4L2_BUF_FLAG_TSTAMP_SRC_EOF : V4L2_BUF_FLAG_TSTAMP_SRC_SOE);
     const bool late = cfg_.late_probability > 0 && uniform01(cfg_.seed, kJitterStream, seq, 3) < cfg_.late_probability;
+    const std::int64_t deliver =
+        std::max(frame_due_ns(seq) + period, t) + (late ? static_cast<std::int64_t>(cfg_.late_ms * 1e6) : 0);
+    if (!land(seq, t, deliver)) {
+      ++counters_.frames_lost_no_buffer;
+      continue;
+    }
     counters_.frames_late += late;
-    b.deliver_ns = std::max(frame_due_ns(seq) + period, t) + (late ? static_cast<std::int64_t>(cfg_.late_ms * 1e6) : 0);
-    ++counters_.frames_filled;
   }
   return false;
+}
+
+std::int64_t SimCaptureCard::next_due_ns() const {
+  if (!cfg_.schedule) return frame_due_ns(next_sequence_);
+  const auto f = cfg_.schedule(next_scheduled_);
+  return f ? f->deliver_ns : INT64_MAX;
+}
+
+bool SimCaptureCard::land(std::uint32_t sequence, std::int64_t t, std::int64_t deliver_ns) {
+  if (incoming_.empty()) return false;
+  Buffer& b = buffers_[incoming_.front()];
+  incoming_.pop_front();
+  b.queued = false;
+  b.done = true;
+  b.painted = false;
+  b.t_ns = t;
+  b.info.sequence = sequence;
+  b.info.field = fmt_.field;
+  b.info.timestamp.tv_sec = t / hal::kNsPerS;
+  b.info.timestamp.tv_usec = (t % hal::kNsPerS) / 1000;
+  b.info.flags = V4L2_BUF_FLAG_TIMESTAMP_MONOTONIC |
+                 (cfg_.timestamp_end_of_frame ? V4L2_BUF_FLAG_TSTAMP_SRC_EOF : V4L2_BUF_FLAG_TSTAMP_SRC_SOE);
+  b.deliver_ns = deliver_ns;
+  ++counters_.frames_filled;
+  return true;
 }
 
 void SimCaptureCard::paint(Buffer& b) {
@@ -395,7 +413,7 @@ std::error_code SimCaptureCard::poll(int timeout_ms) {
     if (!streaming_ ||
         (incoming_.empty() && std::none_of(buffers_.begin(), buffers_.end(), [](const Buffer& b) { return b.done; })))
       return hal::errno_code(EINVAL);  // V4L2's POLLERR: nothing can ever arrive
-    std::int64_t next = frame_due_ns(next_sequence_);
+    std::int64_t next = next_due_ns();
     for (const Buffer& b : buffers_) {
       if (b.done && b.deliver_ns <= now) return {};
       if (b.done) next = std::min(next, b.deliver_ns);

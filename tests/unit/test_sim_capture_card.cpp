@@ -303,6 +303,35 @@ TEST(SimCaptureCard, FramesWithNoBufferAreLostAndShowAsSequenceGaps) {
   EXPECT_EQ(gaps, k.frames_dropped + k.frames_lost_no_buffer);
 }
 
+TEST(SimCaptureCard, AScheduleGivesItsFramesWhenDueAndNoneOfTheCardsOwn) {
+  // A replay's frames: sequence numbers with a gap, their own timestamps, two due at once.
+  const std::vector<ScheduledFrame> frames = {{7, 1'000'000'000, 1'050'000'000},
+                                              {9, 1'080'000'123, 1'120'000'000},
+                                              {10, 1'120'000'000, 1'120'000'000},
+                                              {11, 1'160'000'000, 1'300'000'000}};
+  bool known = false;  // nothing is due until the schedule knows its times
+  SimCaptureConfig c;
+  c.drop_probability = 0.5;  // the card's own faults do not apply
+  c.schedule = [&](std::size_t i) { return known && i < frames.size() ? std::optional(frames[i]) : std::nullopt; };
+  Rig rig(c);
+  ASSERT_EQ(rig.start(2), 2u);
+  v4l2_buffer b{};
+  EXPECT_EQ(rig.next(b, 100), std::errc::timed_out);
+  known = true;
+  std::vector<std::pair<std::uint32_t, std::int64_t>> got;
+  for (std::size_t i = 0; i < frames.size(); ++i) {
+    ASSERT_FALSE(rig.next(b, 1000));
+    EXPECT_EQ(rig.clock.now_ns(), std::max<std::int64_t>(frames[i].deliver_ns, 1'100'000'000)) << i;
+    got.emplace_back(b.sequence, timestamp_ns(b));
+    ASSERT_FALSE(rig.card.ioctl(VIDIOC_QBUF, &b));
+  }
+  EXPECT_EQ(got, (std::vector<std::pair<std::uint32_t, std::int64_t>>{
+                     {7, 1'000'000'000}, {9, 1'080'000'000}, {10, 1'120'000'000}, {11, 1'160'000'000}}));
+  EXPECT_EQ(rig.next(b, 500), std::errc::timed_out);  // the schedule's end
+  EXPECT_EQ(rig.card.counters().frames_dropped, 0u);
+  EXPECT_EQ(rig.card.counters().frames_filled, 4u);
+}
+
 TEST(SimCaptureCard, StreamoffReturnsEveryBufferAndRestartsTheSequence) {
   Rig rig;
   const std::uint32_t n = rig.start(4);

@@ -26,6 +26,7 @@
 #include <deque>
 #include <functional>
 #include <memory>
+#include <optional>
 #include <span>
 #include <string>
 #include <vector>
@@ -40,6 +41,15 @@ struct CaptureMode {
   v4l2_field field;
   std::vector<int> fps;
 };
+
+// A recorded stream's frames in place of the card's own (a replay): the index-th frame's
+// sequence number, timestamp and when it can be dequeued, on the card's clock; none while there
+// is no such frame (yet).
+struct ScheduledFrame {
+  std::uint32_t sequence = 0;
+  std::int64_t t_ns = 0, deliver_ns = 0;
+};
+using FrameSchedule = std::function<std::optional<ScheduledFrame>(std::size_t index)>;
 
 // What a frame shows: fills `image` (the format's layout, at most sizeimage bytes) and returns
 // the bytes it used (a compressed frame uses fewer).
@@ -64,6 +74,9 @@ struct SimCaptureConfig {
   double unplug_after_s = -1;   // this long after the first STREAMON since plugged in; < 0: never
   double replug_after_s = 1.0;  // after the unplug
   int unplugs = 1;              // how many times it is unplugged
+  // Given, the frames it says replace the card's own, its drops, jitter and late frames: each
+  // lands in the oldest queued buffer when it can be dequeued (none queued: lost).
+  FrameSchedule schedule;
 };
 
 // Where the card's buffers are: allocated (freed buffers live on while mapped, as in the
@@ -123,6 +136,9 @@ class SimCaptureCard final : public hal::VideoDevice {
   std::error_code streamoff(const int& type);
   // Produces every frame due by `now`; true once the card is unplugged.
   bool advance(std::int64_t now);
+  // When the next frame falls due: its start, or a scheduled frame's delivery.
+  std::int64_t next_due_ns() const;
+  bool land(std::uint32_t sequence, std::int64_t t_ns, std::int64_t deliver_ns);  // false: no buffer queued
   const CaptureMode* mode_for(std::uint32_t w, std::uint32_t h) const;
   void fill(Buffer& b, std::uint32_t sequence, std::int64_t t_ns);
   void paint(Buffer& b);  // the frame it holds, once
@@ -140,6 +156,7 @@ class SimCaptureCard final : public hal::VideoDevice {
   std::deque<std::uint32_t> incoming_;  // queued by the application, in order
   std::int64_t stream_t0_ns_ = 0;
   std::uint32_t next_sequence_ = 0;
+  std::size_t next_scheduled_ = 0;                   // the schedule's next frame
   std::int64_t paint_lead_ns_ = 0;                   // how long before its delivery a frame is painted
   std::array<std::int64_t, 16> recent_paints_ns_{};  // how long the last paints took
   std::size_t paints_ = 0;
