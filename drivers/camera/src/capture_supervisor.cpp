@@ -26,6 +26,7 @@ std::optional<Frame> CaptureSupervisor::next(int timeout_ms) {
   }
   auto f = capture_.next(timeout_ms);
   if (f) return f.value();
+  if (timeout_ms == 0 && f.error().kind == core::ErrorKind::timeout) return std::nullopt;  // none there: no error
   last_error_ = f.error();
   if (f.error().kind == core::ErrorKind::port_io) {
     ++capture_.counters().device_losses;

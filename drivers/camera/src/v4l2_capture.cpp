@@ -131,7 +131,7 @@ core::Result<Frame> V4l2Capture::next(int timeout_ms) {
   if (!streaming_) return core::invalid(path_ + ": not streaming");
   const std::error_code p = dev_.poll(timeout_ms);
   if (p == std::errc::timed_out) {
-    ++counters_.timeouts;
+    counters_.timeouts += timeout_ms > 0;
     return core::Error{core::ErrorKind::timeout, path_ + ": no frame within " + std::to_string(timeout_ms) + " ms"};
   }
   if (p) return failure("poll", p);

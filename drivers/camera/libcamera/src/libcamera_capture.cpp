@@ -146,7 +146,7 @@ core::Result<Frame> LibcameraCapture::next(int timeout_ms) {
     if (disconnected_)
       return core::Error{core::ErrorKind::port_io, name_ + ": the camera is gone: unplugged or powered off"};
     if (completed_.empty()) {
-      ++counters_.timeouts;
+      counters_.timeouts += timeout_ms > 0;
       return core::Error{core::ErrorKind::timeout, name_ + ": no frame within " + std::to_string(timeout_ms) + " ms"};
     }
     request = completed_.front();

@@ -67,7 +67,8 @@ class FrameSource {
   virtual core::Result<DeviceInfo> open() = 0;
   // Asks for a mode; the device's adjustments come back in Negotiated::adjusted.
   virtual core::Result<Negotiated> configure(const CaptureRequest& request) = 0;
-  // The next frame within timeout_ms. Device loss is ErrorKind::port_io.
+  // The next frame within timeout_ms. Device loss is ErrorKind::port_io. With a timeout of 0,
+  // a frame already there: none is ErrorKind::timeout, but not counted as one.
   virtual core::Result<Frame> next(int timeout_ms) = 0;
   // Hands the frame's buffer back to the device; the frame's data is invalid afterwards.
   virtual core::Status release(const Frame& frame) = 0;
