@@ -14,6 +14,7 @@
 #include "lapnav/appliance/run_report.hpp"
 #include "lapnav/appliance/scene_assets.hpp"
 #include "lapnav/appliance/scene_config.hpp"
+#include "lapnav/appliance/session_replay.hpp"
 #include "lapnav/sim/lockstep_clock.hpp"
 
 namespace lapnav::app {
@@ -30,11 +31,14 @@ struct RunCommandOptions {
   std::string metrics;
   std::string record;
   bool lockstep = false;
+  std::string replay;
+  bool fast = false;
 };
 
 // The run as its options gave it, for the recording.
 std::string describe(const RunCommandOptions& o, const std::string& record) {
   std::string s = "lapnav run --scene " + o.scene + (o.window ? " --window" : "") + (o.lockstep ? " --lockstep" : "");
+  if (!o.replay.empty()) s += " --replay " + o.replay + (o.fast ? " --fast" : "");
   if (o.frames) s += " --frames " + std::to_string(*o.frames);
   if (o.duration_s) s += " --duration " + std::to_string(*o.duration_s);
   return s + " --record " + record;
@@ -67,12 +71,23 @@ int run_run(const RunCommandOptions& o) {
     std::strftime(name, sizeof name, "%Y-%m-%dT%H-%M-%SZ", std::gmtime(&now));
     record = (std::filesystem::path(scene.value().record_folder) / name).string();
   }
-  if (o.lockstep)
-    if (auto s = check_lockstep(scene.value()); !s) return fail(kCommand, "--lockstep: " + s.error().message);
-  const sim::LockstepClock lockstep_clock;
-  const hal::Clock& clock = o.lockstep ? static_cast<const hal::Clock&>(lockstep_clock) : hal::monotonic_clock();
-  RunOptions run_options{o.frames,       o.duration_s, o.window, o.snapshot_every, o.out_dir,
-                         stop_requested, {},           &clock,   record,           describe(o, record)};
+  const sim::LockstepClock lockstep_clock;  // before the replay, whose threads run on it
+  std::unique_ptr<SessionReplay> replay;
+  if (!o.replay.empty()) {
+    auto opened = SessionReplay::open(o.replay, scene.value());
+    if (!opened) return fail(kCommand, opened.error().message);
+    replay = std::move(opened.value());
+  }
+  const bool lockstep = o.lockstep || o.fast;
+  if (lockstep)
+    if (auto s = check_lockstep(scene.value(), replay != nullptr); !s)
+      return fail(kCommand, std::string(o.fast ? "--fast: " : "--lockstep: ") + s.error().message);
+  const hal::Clock& clock = lockstep ? static_cast<const hal::Clock&>(lockstep_clock) : hal::monotonic_clock();
+  // A replay shows as many screens as the recording did, unless told otherwise.
+  std::optional<long> frames = o.frames;
+  if (replay && !frames && !o.duration_s) frames = static_cast<long>(replay->recorded_screens());
+  RunOptions run_options{frames, o.duration_s, o.window, o.snapshot_every,    o.out_dir,   stop_requested,
+                         {},     &clock,       record,   describe(o, record), replay.get()};
   // Before the GL context starts the driver's threads: with glibc's per-thread arenas the
   // resident heap creeps over a long run; one arena grown in large steps holds it flat.
   if (scene.value().lock_memory) hal::reserve_heap(16u << 20, 32u << 20, run_options.realtime);
@@ -89,6 +104,15 @@ int run_run(const RunCommandOptions& o) {
   if (!o.metrics.empty()) {
     std::ofstream(o.metrics) << metrics.dump(2) << "\n";
     std::printf("wrote %s\n", o.metrics.c_str());
+  }
+  if (replay) {
+    std::printf("replayed %s: %llu screens (it holds %zu), from its %zu frames\n", replay->recording().c_str(),
+                static_cast<unsigned long long>(run.value().frames), replay->recorded_screens(),
+                replay->recorded_frames());
+    if (const std::string why = replay->tracker_diverged(run.value().ended_ns); !why.empty())
+      spdlog::warn("the replay's tracker stopped answering: {}", why);
+    if (replay->frames_missing() > 0)
+      spdlog::warn("{} frames were not in the recording when the replay needed them", replay->frames_missing());
   }
   if (!record.empty()) {
     std::printf("recorded %llu messages into %s/session.mcap (%llu dropped)\n",
@@ -132,6 +156,10 @@ Command add_run_command(CLI::App& app) {
   cmd->add_option("--metrics", o->metrics, "write the run's metrics as JSON");
   cmd->add_option("--record", o->record,
                   "record the session (video, tracker bytes and samples, frame log, events) into this new folder");
+  auto* replay = cmd->add_option("--replay", o->replay,
+                                 "play a session recording's tracker bytes and video frames into the unit's drivers "
+                                 "in place of the scene's devices, at recorded timing");
+  cmd->add_flag("--fast", o->fast, "with --replay: as fast as the machine draws, on the lockstep clock")->needs(replay);
   cmd->add_flag("--lockstep", o->lockstep,
                 "run on a lockstep clock (simulated devices only): time passes only while every thread waits, "
                 "so the run's timing is the same on any machine");

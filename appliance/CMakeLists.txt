@@ -4,7 +4,7 @@
 add_library(appliance src/calibration_session.cpp src/camera_views.cpp src/device_uri.cpp
   src/filter_config.cpp src/frame_log.cpp src/guidance_image.cpp src/label_table.cpp src/overlay_layers.cpp src/plus_export.cpp
   src/result_files.cpp src/run_controls.cpp src/run_devices.cpp src/run_loop.cpp src/run_recording.cpp src/run_report.cpp
-  src/scene_assets.cpp src/scene_config.cpp src/simulated_tracker.cpp src/tracker_config.cpp
+  src/scene_assets.cpp src/scene_config.cpp src/session_replay.cpp src/simulated_tracker.cpp src/tracker_config.cpp
   src/tracker_link.cpp src/truth_scoring.cpp src/video_source.cpp src/yaml_fields.cpp)
 target_include_directories(appliance PUBLIC include)
 target_link_libraries(appliance PUBLIC emtracker camera sim render core_mesh io record core_calib core_hand_eye hal yaml-cpp

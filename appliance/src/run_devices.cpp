@@ -94,12 +94,23 @@ void tracker_loop(emtracker::LinkSupervisor& link, emtracker::PollSchedule sched
 }
 
 void camera_loop(camera::CaptureSupervisor& capture, core::LatestSlot<VideoFrame>& slot,
-                 std::counting_semaphore<>& ready, const SceneConfig& scene, hal::RealtimeReport& report,
-                 const std::atomic<bool>& stop, const hal::Clock& clock, RunRecording* recording) {
+                 std::counting_semaphore<>& ready, std::uint64_t& superseded, const SceneConfig& scene,
+                 hal::RealtimeReport& report, const std::atomic<bool>& stop, const hal::Clock& clock,
+                 RunRecording* recording) {
   hal::setup_this_thread(as_configured(kCameraThread, scene), report);
   while (!stop.load(std::memory_order_relaxed)) {
-    const auto f = capture.next(50);
+    auto f = capture.next(50);
+    if (recording) recording->video(capture.counters(), !capture.reconnecting(), clock.now_ns());
     if (!f) continue;
+    // Frames ready at once (queued while the devices opened, or behind a stall): only the newest
+    // goes to the render thread, so which frame is drawn does not depend on how the threads
+    // interleave, and a replay draws what the recording did.
+    for (auto newer = capture.next(0); newer; newer = capture.next(0)) {
+      if (recording) recording->frame(*f);
+      (void)capture.release(*f);
+      ++superseded;
+      f = newer;
+    }
     VideoFrame& back = slot.back();
     if (f->data.size() <= back.bytes.size()) {
       std::copy(f->data.begin(), f->data.end(), back.bytes.begin());

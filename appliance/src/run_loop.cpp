@@ -16,6 +16,7 @@
 #include "lapnav/appliance/run_controls.hpp"
 #include "lapnav/appliance/run_devices.hpp"
 #include "lapnav/appliance/run_recording.hpp"
+#include "lapnav/appliance/session_replay.hpp"
 #include "lapnav/appliance/tracker_link.hpp"
 #include "lapnav/appliance/truth_scoring.hpp"
 #include "lapnav/camera/capture_supervisor.hpp"
@@ -59,6 +60,18 @@ void capture_pose(const core::PoseAnswer& pose, const camera::Frame& frame, cons
   result.captured.push_back(std::move(c));
 }
 
+// The scene's tracker driven by a replay's line at `path`: the driver and settings the scene
+// names for its device.
+core::Status replayed_tracker(TrackerLinkOptions& o, const std::string& path) {
+  auto uri = parse_device_uri(o.port);
+  if (!uri) return uri.error();
+  o.tracker = uri.value().sim_protocol;  // empty for a real device: the Aurora
+  o.baud = uri.value().baud;
+  if (uri.value().tools > 0 && o.tracker == "minibird") o.birds = uri.value().tools;
+  o.port = path;
+  return {};
+}
+
 }  // namespace
 
 // Everything the loop holds from start() to finish(). The threads refer to its members, so it
@@ -97,6 +110,7 @@ struct RunLoop::State {
   std::optional<SharedTracking> shared;
   std::optional<core::LatestSlot<VideoFrame>> slot;
   std::counting_semaphore<> ready{0};
+  std::uint64_t superseded = 0;  // the camera thread's, read once it stopped
   std::unique_ptr<FrameLog> frame_log;
   std::unique_ptr<RunRecording> recording;
   bool told_record_stop = false;
@@ -128,9 +142,15 @@ core::Status RunLoop::State::open_devices() {
     if (auto s = load_filter_config(scene.filter_config, filters); !s) return s.error();
 
   // Video first: the scene's lens must match what the device gives.
-  auto opened_video = open_video(scene, assets, exposures, clock);
-  if (!opened_video) return opened_video.error();
-  video = std::move(opened_video.value());
+  if (options.replay) {
+    VideoSource replayed = options.replay->open_video(clock);
+    video.device = std::move(replayed.device);
+    video.capture = std::move(replayed.capture);
+  } else {
+    auto opened_video = open_video(scene, assets, exposures, clock);
+    if (!opened_video) return opened_video.error();
+    video = std::move(opened_video.value());
+  }
   const camera::CaptureRequest request{camera::fourcc_from_name(scene.video_format), scene.width, scene.height,
                                        scene.fps, 4};
   if (request.fourcc == 0)
@@ -161,7 +181,11 @@ core::Status RunLoop::State::open_devices() {
                                   .config = scene.tracker_config,
                                   .clock = &clock,
                                   .recorder = recording ? &recording->recorder() : nullptr};
-  if (assets.world) {
+  if (options.replay) {
+    auto path = options.replay->start_tracker(clock);
+    if (!path) return path.error();
+    if (auto s = replayed_tracker(link_options, path.value()); !s) return s.error();
+  } else if (assets.world) {
     const sim::World* world = assets.world.get();
     link_options.motion = [world](int tool, std::int64_t t) {
       const core::Pose p = world->tool(tool, t);
@@ -173,8 +197,12 @@ core::Status RunLoop::State::open_devices() {
   if (!opened_link) return opened_link.error();
   link = std::move(opened_link.value());
   supervisor.emplace(*link.tracker, clock);
-  if (auto s = supervisor->connect(); !s)
-    return core::Error{s.error().kind, scene.tracker_device + ": " + s.error().message};
+  if (auto s = supervisor->connect(); !s) {
+    if (!options.replay) return core::Error{s.error().kind, scene.tracker_device + ": " + s.error().message};
+    const std::string why = options.replay->tracker_diverged(INT64_MAX);
+    return core::Error{s.error().kind,
+                       "the replayed tracker: " + s.error().message + (why.empty() ? std::string() : "; " + why)};
+  }
   return {};
 }
 
@@ -197,10 +225,11 @@ core::Status RunLoop::State::start_threads() {
     tracker_loop(*supervisor, link.schedule, scene, filters, *shared, tracker_stages, result.filter, tracker_report,
                  stop, clock, recording.get());
   });
-  camera_thread = hal::thread_on_clock(
-      clock, [this] { camera_loop(*capture, *slot, ready, scene, camera_report, stop, clock, recording.get()); });
+  camera_thread = hal::thread_on_clock(clock, [this] {
+    camera_loop(*capture, *slot, ready, superseded, scene, camera_report, stop, clock, recording.get());
+  });
   controls.emplace(scene.volume_layer, scene.label_layer, scene.tools_layer);
-  if (scene.controls.foot_switch || scene.controls.gpio) {
+  if ((scene.controls.foot_switch || scene.controls.gpio) && !options.replay) {
     auto started = ControlsThread::start(scene, result.started_ns, controls_shared, controls_report, clock);
     if (!started) return started.error();
     controls_thread = std::move(started.value());
@@ -313,7 +342,9 @@ bool RunLoop::step() {
     }
     s.previous_start = t_start;
     s.hud.frames_per_second = s.frame_rate.per_second();
+    if (s.options.replay) s.options.replay->press_controls(s.controls_shared, t_start);
     s.controls->apply(s.controls_shared, s.result.actions);
+    if (s.recording) s.recording->controls(s.result.actions, t_start);
     record.layers = s.controls->layers();
     render::RenderTarget& target = s.overlay->target;
     s.overlay->renderer.show(record.layers & 1, record.layers & 2, record.layers & 4);
@@ -383,16 +414,17 @@ core::Result<RunResult> RunLoop::finish() {
   }
   result.link = s.supervisor->counters();
   result.capture = s.capture->counters();
-  result.slot_overwritten = s.slot->overwritten();
+  result.slot_overwritten = s.slot->overwritten() + s.superseded;
   if (s.video.painter_error && !s.video.painter_error->empty()) return core::invalid(*s.video.painter_error);
   return std::move(result);
 }
 
-core::Status check_lockstep(const SceneConfig& scene) {
+core::Status check_lockstep(const SceneConfig& scene, bool replay) {
   const auto refuse = [&](const std::string& field, const std::string& device) {
     return core::invalid(scene.path + ": " + field + " '" + device +
                          "' is a real device, and a lockstep clock drives simulated devices only");
   };
+  if (replay) return {};  // the recording's tracker, video and controls
   if (scene.tracker_device.rfind("sim:", 0) != 0) return refuse("tracker.device", scene.tracker_device);
   if (scene.video_device != "sim" && scene.video_device.rfind("sim:", 0) != 0)
     return refuse("video.device", scene.video_device);

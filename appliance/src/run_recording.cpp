@@ -160,16 +160,37 @@ void RunRecording::event(std::int64_t t_ns, const char* json, int length) {
                     std::span(reinterpret_cast<const std::uint8_t*>(json), static_cast<std::size_t>(length)));
 }
 
+void RunRecording::device_state(std::int64_t t_ns, const char* device, bool up, const char* losses_key,
+                                std::uint64_t losses, std::uint64_t reconnects) {
+  char text[192];
+  const int n = std::snprintf(text, sizeof text, R"({"event":"%s","up":%s,"%s":%llu,"reconnects":%llu})", device,
+                              up ? "true" : "false", losses_key, static_cast<unsigned long long>(losses),
+                              static_cast<unsigned long long>(reconnects));
+  event(t_ns, text, n);
+}
+
 void RunRecording::link(const emtracker::LinkCounters& c, bool up, std::int64_t t_ns) {
   if (have_link_ && up == link_up_ && c.link_losses == link_losses_ && c.reconnects == reconnects_) return;
   have_link_ = true;
   link_up_ = up, link_losses_ = c.link_losses, reconnects_ = c.reconnects;
-  char text[192];
-  const int n =
-      std::snprintf(text, sizeof text, R"({"event":"tracker_link","up":%s,"link_losses":%llu,"reconnects":%llu})",
-                    up ? "true" : "false", static_cast<unsigned long long>(c.link_losses),
-                    static_cast<unsigned long long>(c.reconnects));
-  event(t_ns, text, n);
+  device_state(t_ns, "tracker_link", up, "link_losses", c.link_losses, c.reconnects);
+}
+
+void RunRecording::video(const camera::CaptureCounters& c, bool up, std::int64_t t_ns) {
+  if (up == video_up_ && c.device_losses == video_losses_ && c.reconnects == video_reconnects_) return;
+  video_up_ = up, video_losses_ = c.device_losses, video_reconnects_ = c.reconnects;
+  device_state(t_ns, "video_device", up, "device_losses", c.device_losses, c.reconnects);
+}
+
+void RunRecording::controls(const std::array<std::uint32_t, core::kControlActions>& actions, std::int64_t t_ns) {
+  for (std::size_t a = 0; a < actions.size(); ++a)
+    for (; actions_[a] < actions[a]; ++actions_[a]) {
+      const std::string_view what = core::name(static_cast<core::ControlAction>(a));
+      char text[96];
+      const int n = std::snprintf(text, sizeof text, R"({"event":"control","action":"%.*s","count":%u})",
+                                  static_cast<int>(what.size()), what.data(), actions_[a] + 1);
+      event(t_ns, text, n);
+    }
 }
 
 void RunRecording::screen(const FrameRecord& r) {

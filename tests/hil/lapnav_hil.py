@@ -1,7 +1,9 @@
 """What the tests of every command share: where the lapnav binary and the data sets are, the
 one-sentence refusal check, the geometry the calibration and registration tests compute in,
 image and calibration files written and read as the tools around lapnav write and read them,
-the main job's scene edited as YAML, and `lapnav run` started with its frame log read back."""
+the main job's scene edited as YAML, `lapnav run` started with its frame log read back, and
+recordings read by Foxglove's MCAP library."""
+import base64
 import csv
 import json
 import math
@@ -19,6 +21,7 @@ LAPNAV = os.environ.get("LAPNAV_BIN", "build/release/app/lapnav")
 REPO = Path(__file__).resolve().parents[2]
 SHARED = REPO.parent / "shared" / "data"
 SCENE = REPO / "config" / "scenes" / "sim-liver.yaml"
+READER = REPO / "tests" / "js" / "read_mcap.mjs"
 
 
 HEADER = "t_ns,tool,status,x_mm,y_mm,z_mm,qw,qx,qy,qz,quality,frame"
@@ -188,3 +191,20 @@ def frame_log_rows(out):
 def number(row, key):
     """A frame log's number; NaN where the field is empty."""
     return float(row[key]) if row[key] != "" else math.nan
+
+
+def foxglove(path, *args):
+    """What @mcap/core reads in the file (node_modules from `npm ci --prefix tests/js`)."""
+    assert (READER.parent / "node_modules" / "@mcap" / "core").is_dir(), "run: npm ci --prefix tests/js"
+    r = subprocess.run(["node", str(READER), str(path), *map(str, args)], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    return json.loads(r.stdout)
+
+
+def messages(path, topic, tmp_path, data=True):
+    """Every message of `topic` as Foxglove's reader returns it: (log, publish, sequence, bytes or None)."""
+    out = tmp_path / (topic.strip("/").replace("/", "_") + ".jsonl")
+    foxglove(path, "--messages" if data else "--times", topic, out)
+    rows = [json.loads(line) for line in out.read_text().splitlines()]
+    return [(int(r["log_time"]), int(r["publish_time"]), r["sequence"], r["data"] and base64.b64decode(r["data"]))
+            for r in rows]

@@ -4,7 +4,6 @@ library (@mcap/core, tests/js/read_mcap.mjs): frames with their times and format
 tracker's bytes both ways against the Python emulator's own log, the run's streams against its
 frame log, a full disk, flipped bits, a cut, the exports, and the refusals (1080p30 without a
 lost frame, and the kills: test_record_wall_clock_cli.py)."""
-import base64
 import json
 import re
 import subprocess
@@ -13,10 +12,7 @@ import time
 import pytest
 
 from emulators import PyAurora
-from lapnav_hil import LAPNAV, REPO, SCENE, expect_one_sentence, frame_log_rows, lapnav_run_ok, scene_with
-
-READER = REPO / "tests" / "js" / "read_mcap.mjs"
-
+from lapnav_hil import LAPNAV, SCENE, expect_one_sentence, foxglove, frame_log_rows, lapnav_run_ok, messages, scene_with
 
 def lapnav(*args, timeout=300):
     return subprocess.run([LAPNAV, *map(str, args)], capture_output=True, text=True, timeout=timeout)
@@ -24,14 +20,6 @@ def lapnav(*args, timeout=300):
 
 def info(folder):
     r = lapnav("record", "info", "--json", folder)
-    assert r.returncode == 0, r.stderr
-    return json.loads(r.stdout)
-
-
-def foxglove(path, *args):
-    """What @mcap/core reads in the file (node_modules from `npm ci --prefix tests/js`)."""
-    assert (READER.parent / "node_modules" / "@mcap" / "core").is_dir(), "run: npm ci --prefix tests/js"
-    r = subprocess.run(["node", str(READER), str(path), *map(str, args)], capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr
     return json.loads(r.stdout)
 
@@ -115,15 +103,6 @@ def test_refusals_name_what_was_wrong(tmp_path):
                         f"{tmp_path}/none: cannot open: No such file or directory")
     p = lapnav("record", "info")
     assert p.returncode != 0 and "DIR is required" in p.stderr
-
-
-def messages(path, topic, tmp_path, data=True):
-    """Every message of `topic` as Foxglove's reader returns it: (log, publish, sequence, bytes or None)."""
-    out = tmp_path / (topic.strip("/").replace("/", "_") + ".jsonl")
-    foxglove(path, "--messages" if data else "--times", topic, out)
-    rows = [json.loads(line) for line in out.read_text().splitlines()]
-    return [(int(r["log_time"]), int(r["publish_time"]), r["sequence"], r["data"] and base64.b64decode(r["data"]))
-            for r in rows]
 
 
 def test_track_records_the_bytes_both_ways_and_the_samples(tmp_path):

@@ -1,7 +1,8 @@
 """Recordings held to the wall clock: `lapnav capture --out` at 1080p30 loses no frame and
 records each as captured; `kill -9` at random moments during `lapnav capture --out` and `lapnav
 run --record`, each recovered by `lapnav record info` and Foxglove's reader, keeps everything
-handed to the recorder more than 100 ms before the kill. They run alone (tests/CMakeLists.txt),
+handed to the recorder more than 100 ms before the kill; a run recorded on the wall clock and
+replayed at its recorded timing shows what it showed. They run alone (tests/CMakeLists.txt),
 as the rigs of test_run_cli.py do, so that another test's load does not stretch what they time."""
 import json
 import os
@@ -14,9 +15,9 @@ import time
 import numpy as np
 import pytest
 
-from lapnav_hil import LAPNAV, SCENE
+from lapnav_hil import LAPNAV, SCENE, foxglove, frame_log_rows, messages
 from test_capture_cli import read_barcode
-from test_record_cli import agree, foxglove, info, lapnav, messages
+from test_record_cli import agree, info, lapnav
 
 
 def wait_for(rec, topic, count):
@@ -112,3 +113,29 @@ def test_kill_9_during_a_run_keeps_all_but_the_last_100_ms(tmp_path):
             # The newest message kept is at most 100 ms, plus the stream's own period, before the kill.
             period_ms = {"/camera/image": 40, "/tracker/0A": 25, "/lapnav/frames": 40}[topic]
             assert (killed_ns - last_ns) / 1e6 < 100 + period_ms, (i, topic, (killed_ns - last_ns) / 1e6)
+
+
+def test_a_wall_clock_recording_replayed_at_its_timing_shows_what_it_showed(tmp_path):
+    """Recorded and replayed on the wall clock, each screen waits on real threads, so the two
+    runs differ by the machine's timing: nearly every frame is drawn in both, with the same
+    decision, and its pose differs by what a sample arriving a little earlier or later changes."""
+    rec, out = tmp_path / "rec", tmp_path / "replayed"
+    r = lapnav("run", "--scene", SCENE, "--duration", 4, "--record", rec)
+    assert r.returncode == 0, r.stderr
+    screens = [json.loads(m[3]) for m in messages(rec / "session.mcap", "/lapnav/frames", tmp_path)]
+    p = lapnav("run", "--scene", SCENE, "--replay", rec, "--out", out)
+    assert p.returncode == 0, p.stderr
+    assert "stopped answering" not in p.stderr
+    recorded = {s["sequence"]: s for s in screens if s["video"]}
+    replayed = {int(r["sequence"]): r for r in frame_log_rows(out) if r["video"] == "1"}
+    both = sorted(set(recorded) & set(replayed))
+    assert len(both) >= 0.8 * len(recorded), (len(both), len(recorded))
+    offsets = {int(replayed[k]["t_capture_ns"]) - recorded[k]["t_capture_ns"] for k in both}
+    assert len(offsets) == 1  # every frame with its recorded capture time, moved by one offset
+    same = [k for k in both if replayed[k]["reason"] == recorded[k]["reason"]]
+    assert len(same) >= 0.9 * len(both), [(recorded[k]["reason"], replayed[k]["reason"]) for k in both]
+    shown = [k for k in same if recorded[k]["shown"]]
+    assert len(shown) > 0.5 * len(both)
+    moved = sorted(max(abs(float(replayed[k][f"sensor_{a}_mm"]) - recorded[k][f"sensor_{a}_mm"]) for a in "xyz")
+                   for k in shown)
+    assert moved[len(moved) // 2] < 0.05 and moved[int(0.95 * (len(moved) - 1))] < 0.5, moved

@@ -47,8 +47,8 @@ def test_the_readme_scene_reports_every_metric_against_the_truth(tmp_path):
     assert set(m["hidden_by_reason"]) <= {"frame_too_old", "no_tracker_data", "pose_unconfirmed"}
     assert sum(m["hidden_by_reason"].values()) < 0.1
     # On the lockstep clock drawing takes no time and no frame is late: one screen a period of the
-    # 25 Hz video, every frame drawn. Only the frames queued while the devices opened come at once
-    # (a few of them replaced by newer ones before they are drawn).
+    # 25 Hz video, every frame drawn. Only the frames queued while the devices opened come at once,
+    # and the newest of them is drawn.
     stages = m["stages_ms"]
     assert stages["render"]["max"] == 0 and stages["render_period"]["max"] < 41
     assert stages["render_period"]["p50"] == pytest.approx(40, abs=0.5)

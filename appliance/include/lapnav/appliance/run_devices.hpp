@@ -128,9 +128,11 @@ void tracker_loop(emtracker::LinkSupervisor& link, emtracker::PollSchedule sched
                   core::PoseFilterCounters& filter_counters, hal::RealtimeReport& report, const std::atomic<bool>& stop,
                   const hal::Clock& clock, RunRecording* recording);
 
-// `recording`: the session recording the loops feed, or null.
+// `recording`: the session recording the loops feed, or null. `superseded` counts the frames
+// never put in the slot, because a newer one was there at once.
 void camera_loop(camera::CaptureSupervisor& capture, core::LatestSlot<VideoFrame>& slot,
-                 std::counting_semaphore<>& ready, const SceneConfig& scene, hal::RealtimeReport& report,
-                 const std::atomic<bool>& stop, const hal::Clock& clock, RunRecording* recording);
+                 std::counting_semaphore<>& ready, std::uint64_t& superseded, const SceneConfig& scene,
+                 hal::RealtimeReport& report, const std::atomic<bool>& stop, const hal::Clock& clock,
+                 RunRecording* recording);
 
 }  // namespace lapnav::appliance

@@ -53,8 +53,8 @@ class RunLoop {
 };
 
 // Whether the scene can run on a lockstep clock (RunOptions::clock): only when every device it
-// names is simulated, since a real one keeps its own time.
-core::Status check_lockstep(const SceneConfig& scene);
+// names is simulated, since a real one keeps its own time; a replay's are the recording's.
+core::Status check_lockstep(const SceneConfig& scene, bool replay);
 
 // start(), step() until it says the run is over, finish().
 core::Result<RunResult> run_scene(const SceneConfig& scene, SceneAssets& assets, render::EglContext& context,

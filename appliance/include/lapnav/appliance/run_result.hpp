@@ -22,6 +22,8 @@
 
 namespace lapnav::appliance {
 
+class SessionReplay;
+
 struct RunOptions {
   std::optional<long> frames;
   std::optional<double> duration_s;
@@ -35,6 +37,9 @@ struct RunOptions {
   const hal::Clock* clock = &hal::monotonic_clock();
   std::string record_dir;  // a session recording into this new folder (run_recording.hpp); empty: none
   std::string command;     // the run's command line, for the recording
+  // The tracker and the video from a session recording instead of the scene's devices
+  // (session_replay.hpp); it outlives the run.
+  SessionReplay* replay = nullptr;
 };
 
 // The stages of the loop (docs/architecture.md "The real-time loop"), each stamped (milliseconds in the report).
