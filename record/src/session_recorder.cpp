@@ -82,11 +82,12 @@ void SessionRecorder::fill_pool(std::size_t size, std::size_t count) {
   writer_->reserve_chunk(options_.chunk_bytes + size);
 }
 
-std::optional<std::vector<std::uint8_t>> SessionRecorder::acquire(std::size_t size) {
+std::optional<std::vector<std::uint8_t>> SessionRecorder::acquire(std::size_t size, std::int64_t log_ns) {
   std::lock_guard lock(mutex_);
   if (error_ || stopping_) return std::nullopt;
   if (queued_bytes_ + size > options_.queue_bytes) {
     ++counters_.dropped;
+    last_drop_log_ns_ = log_ns;
     wake_.notify_one();
     return std::nullopt;
   }
@@ -146,7 +147,6 @@ core::Status SessionRecorder::write(Item& item) {
       return {};
     }
     case Item::kMessage:
-      last_log_ns_ = item.log_ns;
       writer_->add_message({item.channel_id, item.sequence, static_cast<std::uint64_t>(item.log_ns),
                             static_cast<std::uint64_t>(item.publish_ns), item.data});
       return {};
@@ -160,14 +160,16 @@ core::Status SessionRecorder::write(Item& item) {
 
 core::Status SessionRecorder::mark_drops() {
   std::uint64_t dropped = 0;
+  std::int64_t at = 0;
   {
     std::lock_guard lock(mutex_);
     dropped = counters_.dropped;
+    at = last_drop_log_ns_;
   }
   if (dropped == dropped_marked_) return {};
   dropped_marked_ = dropped;
   const std::string text = R"({"dropped":)" + std::to_string(dropped) + "}";
-  writer_->add_message({events_channel_, 0, static_cast<std::uint64_t>(last_log_ns_), 0,
+  writer_->add_message({events_channel_, 0, static_cast<std::uint64_t>(at), 0,
                         std::span(reinterpret_cast<const std::uint8_t*>(text.data()), text.size())});
   return {};
 }

@@ -113,6 +113,8 @@ TEST_F(SessionRecorderTest, AFullQueueDropsCountsAndMarksInsteadOfWaiting) {
   ASSERT_TRUE(info);
   EXPECT_EQ(info.value().dropped, c.dropped);  // the file's own mark
   EXPECT_EQ(info.value().streams.at("/burst").count, c.messages);
+  // Marked at the time of the last message dropped: the largest, every fourth, the last at 1096.
+  EXPECT_EQ(info.value().streams.at("/lapnav/recorder").last_t_ns, 1096);
   // And after stop, nothing more is taken.
   EXPECT_FALSE(recorder.record(ch, 100, 2000, 0, payload(ch, 100, 10)));
 }

@@ -76,7 +76,7 @@ class SessionRecorder {
   template <class Fill>
   bool record_with(ChannelId channel, std::uint32_t sequence, std::int64_t log_ns, std::int64_t publish_ns,
                    std::size_t size, Fill&& fill) {
-    auto buffer = acquire(size);
+    auto buffer = acquire(size, log_ns);
     if (!buffer) return false;
     fill(std::span<std::uint8_t>(buffer->data(), size));
     queue_message(channel, sequence, log_ns, publish_ns, std::move(*buffer));
@@ -113,7 +113,7 @@ class SessionRecorder {
   };
 
   SessionRecorder(std::unique_ptr<io::McapWriter> writer, std::string path, RecorderOptions options);
-  std::optional<std::vector<std::uint8_t>> acquire(std::size_t size);
+  std::optional<std::vector<std::uint8_t>> acquire(std::size_t size, std::int64_t log_ns);
   void queue_message(ChannelId channel, std::uint32_t sequence, std::int64_t log_ns, std::int64_t publish_ns,
                      std::vector<std::uint8_t> data);
   void writer_loop();
@@ -128,7 +128,6 @@ class SessionRecorder {
   std::vector<std::string> schema_names_;  // the writer thread's: schema ids by name
   ChannelId events_channel_ = 0;
   std::uint64_t dropped_marked_ = 0;
-  std::int64_t last_log_ns_ = 0;  // a drop is marked at the time of the last message written
 
   mutable std::mutex mutex_;
   std::condition_variable wake_;
@@ -137,6 +136,7 @@ class SessionRecorder {
   std::size_t queued_bytes_ = 0, pooled_bytes_ = 0;
   ChannelId channels_ = 0;
   RecorderCounters counters_;
+  std::int64_t last_drop_log_ns_ = 0;  // the drops are marked at the last dropped message's time
   std::optional<core::Error> error_;
   bool stopping_ = false;
   std::thread thread_;
