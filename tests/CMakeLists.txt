@@ -169,13 +169,21 @@ target_link_libraries(test_csv_reader PRIVATE io)
 lapnav_unit_test(test_serial_capture)
 target_link_libraries(test_serial_capture PRIVATE io)
 
-# The loop's threads (tracker, camera, controls, render, frame log) under the sanitizers: a short run of the
-# README's scene with the foot switch scripted, in the ci preset under ASan+UBSan and in
-# scripts/test's second pass under TSan. Its check is theirs (halt on the first report); what the
-# run computes is checked by tests/hil/test_run_lockstep_cli.py and test_run_scene_cli.py.
+# The loop's threads (tracker, camera, controls, render, frame log, recorder) under the sanitizers: a
+# short run of the README's scene with the foot switch scripted, recorded, then replayed (the replay's
+# line and frame threads), in the ci preset under ASan+UBSan and in scripts/test's second pass under
+# TSan. Its check is theirs (halt on the first report); what the runs compute is checked by
+# tests/hil/test_run_lockstep_cli.py, test_run_scene_cli.py and test_replay_cli.py.
+set(sanitized_dir ${CMAKE_CURRENT_BINARY_DIR}/run_loop_sanitized)
+add_test(NAME run_loop_sanitized_clean COMMAND ${CMAKE_COMMAND} -E rm -rf ${sanitized_dir})
 add_test(NAME run_loop_sanitized COMMAND lapnav run --scene ${CMAKE_CURRENT_SOURCE_DIR}/scenes/sanitized-run.yaml --frames 40
-         --out ${CMAKE_CURRENT_BINARY_DIR}/run_loop_sanitized)
-set_tests_properties(run_loop_sanitized PROPERTIES TIMEOUT 300)
+         --out ${sanitized_dir}/out --record ${sanitized_dir}/rec)
+add_test(NAME run_replay_sanitized COMMAND lapnav run --scene ${CMAKE_CURRENT_SOURCE_DIR}/scenes/sanitized-run.yaml
+         --replay ${sanitized_dir}/rec --fast --out ${sanitized_dir}/replayed)
+set_tests_properties(run_loop_sanitized_clean PROPERTIES FIXTURES_SETUP sanitized_clean)
+set_tests_properties(run_loop_sanitized PROPERTIES TIMEOUT 300 FIXTURES_REQUIRED sanitized_clean
+                     FIXTURES_SETUP sanitized_recording)
+set_tests_properties(run_replay_sanitized PROPERTIES TIMEOUT 300 FIXTURES_REQUIRED sanitized_recording)
 
 # tests/hil: the Python emulators against the lapnav executable (Debian's python3 has
 # pyserial and pytest; the python3 first on PATH may not).

@@ -104,8 +104,12 @@ void camera_loop(camera::CaptureSupervisor& capture, core::LatestSlot<VideoFrame
     if (!f) continue;
     // Frames ready at once (queued while the devices opened, or behind a stall): only the newest
     // goes to the render thread, so which frame is drawn does not depend on how the threads
-    // interleave, and a replay draws what the recording did.
-    for (auto newer = capture.next(0); newer; newer = capture.next(0)) {
+    // interleave, and a replay draws what the recording did. Only those captured before the
+    // first was handed over: a device slower to give each frame than its period (a simulated
+    // one under a sanitizer) must not keep the loop taking frames.
+    for (const std::int64_t first_dequeued = f->t_dequeued_ns; f->t_capture_ns < first_dequeued;) {
+      auto newer = capture.next(0);
+      if (!newer) break;
       if (recording) recording->frame(*f);
       (void)capture.release(*f);
       ++superseded;

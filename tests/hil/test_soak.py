@@ -22,11 +22,12 @@ MAX_GROWTH_MB = float(os.environ.get("LAPNAV_SOAK_MAX_GROWTH_MB", "2"))
 
 
 def rss_mb(pid):
+    """The process's resident memory; None once it is exiting (a zombie's status has no VmRSS)."""
     with open(f"/proc/{pid}/status") as f:
         for line in f:
             if line.startswith("VmRSS:"):
                 return int(line.split()[1]) / 1024
-    raise AssertionError("no VmRSS")
+    return None
 
 
 @pytest.mark.parametrize("recording", [False, True], ids=["plain", "recording"])
@@ -46,12 +47,16 @@ def test_the_unit_holds_its_memory_and_logs_every_screen(tmp_path, recording):
             started = time.monotonic()  # the frame log opens as the loop starts
         if started is not None:
             try:
-                samples.append((time.monotonic() - started, rss_mb(p.pid)))
+                mb = rss_mb(p.pid)
             except (FileNotFoundError, ProcessLookupError):
                 break
+            if mb is None:
+                break
+            samples.append((time.monotonic() - started, mb))
         time.sleep(1.0)
     stdout, stderr = p.communicate(timeout=60)
     assert p.returncode == 0, stderr
+    (out / "rss.csv").write_text("t_s,rss_mb\n" + "".join(f"{t:.1f},{mb:.2f}\n" for t, mb in samples))  # for the soak's report
     warm = max(5.0, 0.3 * SECONDS)
     steady = [mb for t, mb in samples if warm <= t <= SECONDS - 1]
     assert len(steady) >= 3, samples

@@ -92,6 +92,7 @@ TEST(SerialReplay, RepliesComeAtTheirRecordedOffsetsFromTheFirstCommand) {
   EXPECT_EQ(rig.read(50, &at), "AURORA\r");
   EXPECT_EQ(at, kT0 + 112 * kMs + offset);
   EXPECT_EQ(rig.device.diverged(), "");
+  rig.clock.sleep_for_ns(kMs);  // the clock moves once the device, done with its last event, waits
   EXPECT_EQ(rig.device.events_played(), 6u);
 }
 
