@@ -368,7 +368,8 @@ core::Status McapWriter::close() {
                         std::rewind(s.chunk_index_file);
                         std::vector<std::uint8_t> block(1 << 20);
                         for (std::size_t n; (n = std::fread(block.data(), 1, block.size(), s.chunk_index_file)) > 0;)
-                          if (auto st = s.write({{std::span(block).first(n)}}, State::Crc::summary); !st) return st;
+                          if (auto written = s.write({{std::span(block).first(n)}}, State::Crc::summary); !written)
+                            return written;
                         return {};
                       });
       !st)
