@@ -106,13 +106,16 @@ def test_kill_9_during_a_run_keeps_all_but_the_last_100_ms(tmp_path):
         ours = info(rec)
         assert not ours["whole"]
         assert all(d["offset"] + d["length"] == ours["file_bytes"] for d in ours["damage"])  # only the cut end
-        handed = {"/camera/image": max(m[1] for m in messages(path, "/camera/image", tmp_path, data=False)),
-                  "/tracker/0A": max(m[1] for m in messages(path, "/tracker/0A", tmp_path, data=False)),
-                  "/lapnav/frames": max(m[0] for m in messages(path, "/lapnav/frames", tmp_path, data=False))}
-        for topic, last_ns in handed.items():
-            # The newest message kept is at most 100 ms, plus the stream's own period, before the kill.
-            period_ms = {"/camera/image": 40, "/tracker/0A": 25, "/lapnav/frames": 40}[topic]
-            assert (killed_ns - last_ns) / 1e6 < 100 + period_ms, (i, topic, (killed_ns - last_ns) / 1e6)
+        # When each message was handed over: a frame when the driver gave it, a sample on its
+        # arrival (publish times), a screen when shown (log time).
+        handed = {"/camera/image": sorted(m[1] for m in messages(path, "/camera/image", tmp_path, data=False)),
+                  "/tracker/0A": sorted(m[1] for m in messages(path, "/tracker/0A", tmp_path, data=False)),
+                  "/lapnav/frames": sorted(m[0] for m in messages(path, "/lapnav/frames", tmp_path, data=False))}
+        for topic, times in handed.items():
+            # The newest message kept is at most 100 ms, plus the stream's own longest gap, before
+            # the kill: a sanitizer's build shows a screen only every few frames.
+            gap_ms = max(max(b - a for a, b in zip(times, times[1:])) / 1e6, {"/tracker/0A": 25}.get(topic, 40))
+            assert (killed_ns - times[-1]) / 1e6 < 100 + gap_ms, (i, topic, (killed_ns - times[-1]) / 1e6, gap_ms)
 
 
 def test_a_wall_clock_recording_replayed_at_its_timing_shows_what_it_showed(tmp_path):
