@@ -27,10 +27,6 @@ namespace lapnav::appliance {
 
 namespace {
 
-bool is_video(const std::string& topic) {
-  return topic == record::kImageTopic || topic == record::kCompressedImageTopic;
-}
-
 // What the header needs, read in a first pass: the samples in the order they were recorded, the
 // frames without their pixels, when each drawn frame was drawn, and the small attachments.
 class Collect final : public io::McapVisitor {
@@ -42,7 +38,7 @@ class Collect final : public io::McapVisitor {
       auto s = record::sample_from_message(c, m);
       if (!s) return void(status = s.error());
       samples.push_back(s.value());
-    } else if (is_video(c.topic)) {
+    } else if (record::is_video_topic(c.topic)) {
       auto f = record::decode_video_message(schemas[c.schema_id], c, m);
       if (!f) return void(status = f.error());
       frames.push_back(f.value());
@@ -69,7 +65,7 @@ class WritePixels final : public io::McapVisitor {
   WritePixels(std::FILE* out, std::size_t rgb_bytes) : out_(out), rgb_(rgb_bytes) {}
   void schema(const io::McapSchema& s) override { schemas_[s.id] = s.name; }
   void message(const io::McapChannel& c, const io::McapMessage& m) override {
-    if (!status || !is_video(c.topic)) return;
+    if (!status || !record::is_video_topic(c.topic)) return;
     auto f = record::decode_video_message(schemas_[c.schema_id], c, m);
     if (!f) return void(status = f.error());
     if (auto st = camera::convert_to_rgb(f.value(), rgb_); !st) return void(status = st);

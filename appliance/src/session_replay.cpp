@@ -8,7 +8,6 @@
 #include <cstring>
 #include <filesystem>
 #include <map>
-#include <utility>
 
 #include "lapnav/appliance/run_recording.hpp"
 #include "lapnav/camera/v4l2_capture.hpp"
@@ -23,25 +22,13 @@ namespace {
 // How many frames the feeder reads ahead of the card.
 constexpr std::size_t kFramesAhead = 8;
 
-bool is_video(const std::string& topic) {
-  return topic == record::kImageTopic || topic == record::kCompressedImageTopic;
-}
-
-std::string metadata(const io::McapChannel& c, const std::string& key) {
-  const auto it = c.metadata.find(key);
-  return it == c.metadata.end() ? std::string() : it->second;
-}
-
 // The first pass: the line's events, the frames' times, the video's mode, the screens.
 class Collect final : public io::McapVisitor {
  public:
   void channel(const io::McapChannel& c) override {
-    if (!is_video(c.topic) || !video_topic.empty()) return;
+    if (!record::is_video_topic(c.topic) || !video_topic.empty()) return;
     video_topic = c.topic;
-    format = metadata(c, "format");
-    width = std::atoi(metadata(c, "width").c_str());
-    height = std::atoi(metadata(c, "height").c_str());
-    fps = std::atof(metadata(c, "fps").c_str());
+    mode = record::video_channel_mode(c);
   }
   void message(const io::McapChannel& c, const io::McapMessage& m) override {
     const auto t = static_cast<std::int64_t>(m.log_time);
@@ -66,11 +53,10 @@ class Collect final : public io::McapVisitor {
   }
 
   sim::SerialEventsBuilder serial;
-  std::string video_topic, format;
-  int width = 0, height = 0;
-  double fps = 0;
+  std::string video_topic;
+  core::Result<camera::Negotiated> mode = core::invalid("no video channel");
   std::vector<sim::ScheduledFrame> frames;  // on the recording's clock
-  std::vector<std::pair<std::int64_t, std::size_t>> presses;
+  std::vector<ControlPress> presses;
   std::size_t screens = 0;
 };
 
@@ -82,7 +68,7 @@ class SessionReplay::Feeder final : public io::McapVisitor {
   explicit Feeder(SessionReplay& r) : r_(r) {}
   void schema(const io::McapSchema& s) override { schemas_[s.id] = s.name; }
   void message(const io::McapChannel& c, const io::McapMessage& m) override {
-    if (!is_video(c.topic)) return;
+    if (!record::is_video_topic(c.topic)) return;
     auto f = record::decode_video_message(schemas_[c.schema_id], c, m);
     if (!f) return;  // the card's painter counts it missing
     Pixels p{f.value().sequence, f.value().t_capture_ns, {f.value().data.begin(), f.value().data.end()}};
@@ -107,8 +93,10 @@ core::Result<std::unique_ptr<SessionReplay>> SessionReplay::open(const std::stri
   if (!read) return refuse(read.error().message);
   if (!c.serial.any_written()) return refuse("the recording holds no tracker bytes to drive the tracker's driver with");
   if (c.frames.empty()) return refuse("the recording holds no video frames");
-  if (!(c.fps >= 1)) return refuse("its video channel names no frame rate");
-  const std::string recorded = c.format + " " + std::to_string(c.width) + "x" + std::to_string(c.height);
+  if (!c.mode) return refuse(c.mode.error().message);
+  const camera::Negotiated& mode = c.mode.value();
+  const std::string recorded =
+      camera::fourcc_name(mode.fourcc) + " " + std::to_string(mode.width) + "x" + std::to_string(mode.height);
   const std::string wanted =
       scene.video_format + " " + std::to_string(scene.width) + "x" + std::to_string(scene.height);
   if (recorded != wanted)
@@ -119,11 +107,8 @@ core::Result<std::unique_ptr<SessionReplay>> SessionReplay::open(const std::stri
   r->serial_ = c.serial.take();
   r->schedule_ = std::move(c.frames);
   r->screens_ = c.screens;
-  for (const auto& [t, a] : c.presses) r->presses_.push_back({t, a});
-  r->fourcc_ = camera::fourcc_from_name(c.format);
-  r->width_ = static_cast<std::uint32_t>(c.width);
-  r->height_ = static_cast<std::uint32_t>(c.height);
-  r->fps_ = c.fps;
+  r->presses_ = std::move(c.presses);
+  r->mode_ = mode;
   return r;
 }
 
@@ -198,8 +183,8 @@ VideoSource SessionReplay::open_video(const hal::Clock& clock) {
     changed_.notify_all();
   });
   sim::SimCaptureConfig cfg;
-  cfg.formats = {fourcc_};
-  cfg.modes = {{width_, height_, V4L2_FIELD_NONE, {static_cast<int>(std::lround(fps_))}}};
+  cfg.formats = {mode_.fourcc};
+  cfg.modes = {{mode_.width, mode_.height, V4L2_FIELD_NONE, {static_cast<int>(std::lround(mode_.fps))}}};
   cfg.timestamp_jitter_us = 0;
   cfg.schedule = [this](std::size_t index) { return scheduled(index); };
   sim::FramePainter painter = [this](std::span<std::uint8_t> image, const v4l2_pix_format&, std::uint32_t sequence,

@@ -37,7 +37,7 @@ class CsvVisitor final : public io::McapVisitor {
       }
       poses_.write(s.value());
       ++result_.samples;
-    } else if (c.topic == kImageTopic || c.topic == kCompressedImageTopic) {
+    } else if (is_video_topic(c.topic)) {
       auto f = decode_video_message(schemas_[c.schema_id], c, m);
       if (!f) {
         status_ = f.error();

@@ -26,7 +26,7 @@ class InfoVisitor final : public io::McapVisitor {
     s.first_t_ns = std::min(s.first_t_ns, t);
     s.last_t_ns = std::max(s.last_t_ns, t);
     ++s.count;
-    if (c.topic == kImageTopic || c.topic == kCompressedImageTopic) {
+    if (is_video_topic(c.topic)) {
       ++info_.video_frames;
       if (has_sequence_ && m.sequence > last_sequence_ + 1) info_.video_gaps += m.sequence - last_sequence_ - 1;
       has_sequence_ = true;

@@ -122,6 +122,22 @@ std::uint32_t metadata_u32(const io::McapChannel& channel, const std::string& ke
 
 }  // namespace
 
+core::Result<camera::Negotiated> video_channel_mode(const io::McapChannel& channel) {
+  camera::Negotiated n;
+  const auto format = channel.metadata.find("format");
+  n.fourcc = format == channel.metadata.end() ? 0 : camera::fourcc_from_name(format->second);
+  n.width = metadata_u32(channel, "width");
+  n.height = metadata_u32(channel, "height");
+  const auto fps = channel.metadata.find("fps");
+  char extra = 0;
+  if (fps == channel.metadata.end() || std::sscanf(fps->second.c_str(), "%lf%c", &n.fps, &extra) != 1 ||
+      !(n.fps >= 1 && n.fps <= 1000))
+    n.fps = 0;
+  if (n.fourcc == 0 || n.width == 0 || n.height == 0 || n.fps == 0)
+    return core::invalid(channel.topic, "the channel does not name the video's format, width, height and rate");
+  return n;
+}
+
 core::Result<camera::Frame> decode_video_message(const std::string& schema_name, const io::McapChannel& channel,
                                                  const io::McapMessage& message) {
   cdr::Reader r(message.data);

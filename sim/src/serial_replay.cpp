@@ -68,6 +68,10 @@ bool SerialReplay::expect(const RecordedSerialEvent& e, const std::atomic<bool>&
   std::array<std::uint8_t, 4096> buf{};
   while (pending_.size() < e.bytes.size()) {
     if (stop.load(std::memory_order_relaxed)) return false;
+    if (!pty_.is_open()) {  // a recording that has the driver write while its line was lost
+      clock_.sleep_for_ns(kStopCheckNs);
+      continue;
+    }
     const auto r = pty_.read(buf, std::chrono::milliseconds(kStopCheckNs / hal::kNsPerMs));
     pending_.insert(pending_.end(), buf.begin(), buf.begin() + static_cast<std::ptrdiff_t>(r.bytes));
   }

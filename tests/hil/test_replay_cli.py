@@ -113,6 +113,11 @@ def test_replay_refusals_name_what_was_wrong(tmp_path):
     assert p.returncode != 0 and "--fast requires --replay" in p.stderr, p.stderr
     expect_one_sentence(lapnav("run", "--scene", SCENE, "--replay", tmp_path), "run",
                         f"--replay {tmp_path}: no recording there (no {tmp_path}/session.mcap)")
+    junk = tmp_path / "junk"
+    junk.mkdir()
+    (junk / "session.mcap").write_bytes(bytes(range(256)) * 8)
+    expect_one_sentence(lapnav("run", "--scene", SCENE, "--replay", junk), "run",
+                        f"--replay {junk}: {junk}/session.mcap: not an MCAP file (it does not start with the MCAP magic)")
     uyvy = scene_with(tmp_path, set={"video.format": "UYVY"})
     expect_one_sentence(lapnav("run", "--scene", uyvy, "--replay", rec), "run",
                         f"--replay {rec}: its video is YUYV 768x576 and the scene's UYVY 768x576; "

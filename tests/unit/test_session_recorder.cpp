@@ -221,6 +221,33 @@ TEST_F(SessionRecorderTest, ALargeRecordingCutAtRandomOffsetsGivesBackTheFramesB
 namespace lapnav::record {
 namespace {
 
+TEST(VideoMessages, AChannelsModeIsReadStrictlyAndGarbageIsRefusedByTopic) {
+  io::McapChannel c;
+  c.topic = kImageTopic;
+  c.metadata = {{"format", "YUYV"}, {"width", "768"}, {"height", "576"}, {"fps", "25"}};
+  auto mode = video_channel_mode(c);
+  ASSERT_TRUE(mode) << mode.error().message;
+  EXPECT_EQ(mode.value().fourcc, camera::fourcc_from_name("YUYV"));
+  EXPECT_EQ(mode.value().width, 768u);
+  EXPECT_EQ(mode.value().height, 576u);
+  EXPECT_EQ(mode.value().fps, 25.0);
+  for (const auto& [key, value] : std::vector<std::pair<std::string, std::string>>{{"format", "YUYVX"},
+                                                                                   {"width", "768px"},
+                                                                                   {"height", "-5"},
+                                                                                   {"fps", "nan"},
+                                                                                   {"fps", "25 fps"},
+                                                                                   {"fps", "0"}}) {
+    io::McapChannel bad = c;
+    bad.metadata[key] = value;
+    auto refused = video_channel_mode(bad);
+    ASSERT_FALSE(refused) << key << "=" << value;
+    EXPECT_EQ(refused.error().message,
+              "/camera/image: the channel does not name the video's format, width, height and rate");
+  }
+  c.metadata.erase("fps");
+  EXPECT_FALSE(video_channel_mode(c));
+}
+
 TEST(TrackerMessages, ASampleDecodesAsRecordedAndGarbageIsRefusedByTopic) {
   const io::McapChannel c{.id = 1, .schema_id = 1, .topic = "/tracker/0A", .message_encoding = "json"};
   auto decode = [&](const std::string& text) {

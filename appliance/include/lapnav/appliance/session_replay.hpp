@@ -32,6 +32,12 @@
 
 namespace lapnav::appliance {
 
+// A recorded action of the controls (a `control` event), on the recording's clock.
+struct ControlPress {
+  std::int64_t t_ns = 0;
+  std::size_t action = 0;  // a core::ControlAction
+};
+
 class SessionReplay {
  public:
   // Reads what the replay needs from DIR's recording (cut short or whole) and checks that it
@@ -76,14 +82,9 @@ class SessionReplay {
   std::vector<sim::RecordedSerialEvent> serial_;
   std::vector<sim::ScheduledFrame> schedule_;  // on the recording's clock
   std::size_t screens_ = 0;
-  struct Press {
-    std::int64_t t_ns;  // on the recording's clock
-    std::size_t action;
-  };
-  std::vector<Press> presses_;
+  std::vector<ControlPress> presses_;
   std::size_t next_press_ = 0;
-  std::uint32_t fourcc_ = 0, width_ = 0, height_ = 0;
-  double fps_ = 0;
+  camera::Negotiated mode_;  // the recorded video's
 
   std::unique_ptr<sim::SerialReplay> tracker_;
   std::atomic<bool> stop_{false};

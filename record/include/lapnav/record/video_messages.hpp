@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <span>
 #include <string>
+#include <string_view>
 
 #include "lapnav/camera/frame.hpp"
 #include "lapnav/camera/frame_source.hpp"
@@ -18,6 +19,9 @@ namespace lapnav::record {
 inline constexpr const char* kImageTopic = "/camera/image";
 inline constexpr const char* kCompressedImageTopic = "/camera/image/compressed";
 inline constexpr const char* kCameraFrameId = "camera";
+
+// Whether a topic is the video's, raw or compressed.
+inline bool is_video_topic(std::string_view topic) { return topic == kImageTopic || topic == kCompressedImageTopic; }
 
 const Schema& image_schema();
 const Schema& compressed_image_schema();
@@ -32,6 +36,10 @@ void encode_video_message(const camera::Frame& frame, std::span<std::uint8_t> ou
 
 // Queues `frame` on `channel` (made by video_channel); false when dropped.
 bool record_frame(SessionRecorder& recorder, SessionRecorder::ChannelId channel, const camera::Frame& frame);
+
+// The mode a channel made by video_channel names: format, width, height and rate; a channel
+// whose metadata lacks one or holds what is not one is refused by name.
+core::Result<camera::Negotiated> video_channel_mode(const io::McapChannel& channel);
 
 // A recorded frame, its data a view into `message`; `buffer` is 0. Decodes a message of a
 // channel (whose schema is named `schema_name`) that video_channel made.
