@@ -82,6 +82,13 @@ target_include_directories(lapnav::nifti SYSTEM INTERFACE ${NIFTI_INCLUDE_DIR})
 target_link_libraries(lapnav::nifti INTERFACE ${NIFTI_IO_LIB} ${ZNZ_LIB})
 find_package(nlohmann_json REQUIRED)
 find_package(meshoptimizer REQUIRED)
+# OpenIGTLink's reference implementation (docs/openigtlink.md): its messages, packed
+# and read. Its headers are not warning-clean, so they are included as system headers.
+find_path(OPENIGTLINK_INCLUDE_DIR igtlMessageBase.h PATH_SUFFIXES openigtlink REQUIRED)
+find_library(OPENIGTLINK_LIB OpenIGTLink PATH_SUFFIXES openigtlink REQUIRED)
+add_library(lapnav::openigtlink INTERFACE IMPORTED)
+target_include_directories(lapnav::openigtlink SYSTEM INTERFACE ${OPENIGTLINK_INCLUDE_DIR})
+target_link_libraries(lapnav::openigtlink INTERFACE ${OPENIGTLINK_LIB})
 
 enable_testing()
 
@@ -92,6 +99,7 @@ add_subdirectory(drivers/emtracker)
 add_subdirectory(drivers/camera)
 add_subdirectory(io)
 add_subdirectory(record)
+add_subdirectory(igtl)
 add_subdirectory(render)
 add_subdirectory(sim)
 add_subdirectory(appliance)

@@ -33,6 +33,7 @@ struct RunCommandOptions {
   bool lockstep = false;
   std::string replay;
   bool fast = false;
+  std::optional<int> igtl_port;
 };
 
 // The run as its options gave it, for the recording.
@@ -86,8 +87,8 @@ int run_run(const RunCommandOptions& o) {
   // A replay shows as many screens as the recording did, unless told otherwise.
   std::optional<long> frames = o.frames;
   if (replay && !frames && !o.duration_s) frames = static_cast<long>(replay->recorded_screens());
-  RunOptions run_options{frames, o.duration_s, o.window, o.snapshot_every,    o.out_dir,   stop_requested,
-                         {},     &clock,       record,   describe(o, record), replay.get()};
+  RunOptions run_options{frames, o.duration_s, o.window, o.snapshot_every,    o.out_dir,    stop_requested,
+                         {},     &clock,       record,   describe(o, record), replay.get(), o.igtl_port};
   // Before the GL context starts the driver's threads: with glibc's per-thread arenas the
   // resident heap creeps over a long run; one arena grown in large steps holds it flat.
   if (scene.value().lock_memory) hal::reserve_heap(16u << 20, 32u << 20, run_options.realtime);
@@ -104,6 +105,15 @@ int run_run(const RunCommandOptions& o) {
   if (!o.metrics.empty()) {
     std::ofstream(o.metrics) << metrics.dump(2) << "\n";
     std::printf("wrote %s\n", o.metrics.c_str());
+  }
+  if (const RunResult& r = run.value(); r.igtl_port) {
+    const igtl::ServerCounters& c = r.igtl;
+    std::printf(
+        "OpenIGTLink on port %d: %llu clients (%llu refused, %llu dropped for what they sent, %llu stalled), %llu "
+        "messages sent, %llu lost to full queues\n",
+        *r.igtl_port, static_cast<unsigned long long>(c.accepted), static_cast<unsigned long long>(c.refused),
+        static_cast<unsigned long long>(c.dropped), static_cast<unsigned long long>(c.stalled),
+        static_cast<unsigned long long>(c.sent), static_cast<unsigned long long>(c.lost));
   }
   if (replay) {
     std::printf("replayed %s: %llu screens (it holds %zu), from its %zu frames\n", replay->recording().c_str(),
@@ -160,6 +170,10 @@ Command add_run_command(CLI::App& app) {
                                  "play a session recording's tracker bytes and video frames into the unit's drivers "
                                  "in place of the scene's devices, at recorded timing");
   cmd->add_flag("--fast", o->fast, "with --replay: as fast as the machine draws, on the lockstep clock")->needs(replay);
+  cmd->add_option("--igtl-port", o->igtl_port,
+                  "serve OpenIGTLink (poses, state, video) on this TCP port, on the scene's openigtlink address "
+                  "(127.0.0.1 unless it says otherwise)")
+      ->check(CLI::Range(1, 65535));
   cmd->add_flag("--lockstep", o->lockstep,
                 "run on a lockstep clock (simulated devices only): time passes only while every thread waits, "
                 "so the run's timing is the same on any machine");

@@ -210,20 +210,23 @@ add_test(NAME bench_reports COMMAND /usr/bin/python3 -m pytest -q -p no:cachepro
 
 # Short fuzz runs of every parser (clang's libFuzzer; the ci preset builds them).
 if(LAPNAV_FUZZ)
-  foreach(target fuzz_ndi_reply fuzz_bird_record fuzz_text_inputs fuzz_pose_filter fuzz_volume_files fuzz_mcap_reader)
+  foreach(target fuzz_ndi_reply fuzz_bird_record fuzz_text_inputs fuzz_pose_filter fuzz_volume_files fuzz_mcap_reader
+                 fuzz_igtl_requests)
     add_executable(${target} fuzz/${target}.cpp)
-    target_link_libraries(${target} PRIVATE emtracker_codec sim io record)
+    target_link_libraries(${target} PRIVATE emtracker_codec sim io record igtl)
     target_link_options(${target} PRIVATE -fsanitize=fuzzer)
     # Inputs go to a folder in the build (a target may seed it itself, as fuzz_volume_files does).
     file(MAKE_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}/${target}_corpus)
-    set(memory -rss_limit_mb=1024)
+    set(fuzz_options -rss_limit_mb=1024)
     if(target STREQUAL fuzz_volume_files)
       # GDCM allocates a corrupt element's claimed length (up to 4 GiB) before it finds the
       # file shorter, and lapnav then refuses the file, so this fuzzer may use that much.
-      set(memory -rss_limit_mb=6144 -malloc_limit_mb=4200)
+      set(fuzz_options -rss_limit_mb=6144 -malloc_limit_mb=4200)
+    elseif(target STREQUAL fuzz_igtl_requests)
+      list(APPEND fuzz_options -dict=${CMAKE_CURRENT_SOURCE_DIR}/fuzz/igtl.dict)  # the header's words
     endif()
     # -timeout: an input that hangs is reported, with the input, instead of stopping ctest's clock.
-    add_test(NAME ${target} COMMAND ${target} -max_total_time=20 -timeout=20 ${memory} ${CMAKE_CURRENT_BINARY_DIR}/${target}_corpus)
+    add_test(NAME ${target} COMMAND ${target} -max_total_time=20 -timeout=20 ${fuzz_options} ${CMAKE_CURRENT_BINARY_DIR}/${target}_corpus)
     set_tests_properties(${target} PROPERTIES TIMEOUT 120)
   endforeach()
   # NrrdIO and MetaIO leak a little (airArray, MetaImage::ReadStream) on some corrupt headers,
@@ -237,3 +240,20 @@ target_link_libraries(test_session_recorder PRIVATE record)
 lapnav_unit_test(test_plus_export)
 target_link_libraries(test_plus_export PRIVATE appliance ITKMetaIO ITKNrrdIO)
 target_include_directories(test_plus_export SYSTEM PRIVATE ${ITK_INCLUDE_DIRS})
+lapnav_unit_test(test_igtl_server)
+target_link_libraries(test_igtl_server PRIVATE igtl lapnav::openigtlink)
+
+# OpenIGTLink's reference example programs (Debian's openigtlink-examples), built from their
+# sources as they ship, are the independent peers of tests/hil/test_igtl_cli.py.
+set(IGTL_EXAMPLES /usr/share/doc/openigtlink-examples/examples)
+if(NOT EXISTS ${IGTL_EXAMPLES}/Receiver/ReceiveClient.cxx)
+  message(FATAL_ERROR "OpenIGTLink's example programs are missing: scripts/setup-debian installs openigtlink-examples")
+endif()
+foreach(example Receiver/ReceiveClient)
+  get_filename_component(example_name ${example} NAME)
+  add_executable(igtl_${example_name} ${IGTL_EXAMPLES}/${example}.cxx)
+  target_link_libraries(igtl_${example_name} PRIVATE lapnav::openigtlink)
+  target_compile_options(igtl_${example_name} PRIVATE -w)  # their code, as it ships
+endforeach()
+lapnav_unit_test(test_igtl_feed)
+target_link_libraries(test_igtl_feed PRIVATE appliance lapnav::openigtlink)

@@ -1,5 +1,6 @@
 #include "lapnav/appliance/run_devices.hpp"
 
+#include "lapnav/appliance/run_igtl.hpp"
 #include "lapnav/appliance/run_recording.hpp"
 
 #include "lapnav/appliance/video_source.hpp"
@@ -45,7 +46,7 @@ core::Result<VideoInput> open_video(const SceneConfig& scene, const SceneAssets&
 void tracker_loop(emtracker::LinkSupervisor& link, emtracker::PollSchedule schedule, const SceneConfig& scene,
                   const FilterSettings& filters, SharedTracking& shared, StageHistograms& stages,
                   core::PoseFilterCounters& filter_counters, hal::RealtimeReport& report, const std::atomic<bool>& stop,
-                  const hal::Clock& clock, RunRecording* recording) {
+                  const hal::Clock& clock, LoopOutputs out) {
   hal::setup_this_thread(as_configured(kTrackerThread, scene), report);
   core::PoseFilter camera_filter(filters.for_tool(scene.camera_sensor)),
       instrument_filter(filters.for_tool(scene.instrument));
@@ -58,13 +59,14 @@ void tracker_loop(emtracker::LinkSupervisor& link, emtracker::PollSchedule sched
     const bool up = link.state() == emtracker::LinkSupervisor::State::tracking;
     for (std::size_t i = 0; i < n; ++i) {
       const core::ToolSample& s = buf[i];
-      if (recording) recording->sample(s);
+      if (out.recording) out.recording->sample(s);
       const bool is_camera = s.tool_name() == scene.camera_sensor;
       if (!is_camera && (scene.instrument.empty() || s.tool_name() != scene.instrument)) continue;
       core::PoseFilter& filter = is_camera ? camera_filter : instrument_filter;
       stages.byte_to_sample.record(decoded - s.t_receive_ns);
       const core::TrackingUpdate update = core::filter_sample(filter, s);
-      if (recording) recording->filtered(s.tool_name(), update, s.t_receive_ns);
+      if (out.recording) out.recording->filtered(s.tool_name(), update, s.t_receive_ns);
+      if (out.igtl) out.igtl->sample(is_camera, s, update);
       {
         std::lock_guard lock(shared.mutex);
         TrackedTool& tool = is_camera ? shared.camera : shared.instrument;
@@ -87,7 +89,8 @@ void tracker_loop(emtracker::LinkSupervisor& link, emtracker::PollSchedule sched
       std::lock_guard lock(shared.mutex);
       shared.link_up = up;
     }
-    if (recording) recording->link(link.counters(), up, clock.now_ns());
+    if (out.recording) out.recording->link(link.counters(), up, clock.now_ns());
+    if (out.igtl) out.igtl->link(up, clock.now_ns());
     clock.sleep_until_ns(schedule.after_poll(polled, link.repeated_frame(), clock.now_ns()));
   }
   filter_counters = camera_filter.counters();
@@ -95,12 +98,11 @@ void tracker_loop(emtracker::LinkSupervisor& link, emtracker::PollSchedule sched
 
 void camera_loop(camera::CaptureSupervisor& capture, core::LatestSlot<VideoFrame>& slot,
                  std::counting_semaphore<>& ready, std::uint64_t& superseded, const SceneConfig& scene,
-                 hal::RealtimeReport& report, const std::atomic<bool>& stop, const hal::Clock& clock,
-                 RunRecording* recording) {
+                 hal::RealtimeReport& report, const std::atomic<bool>& stop, const hal::Clock& clock, LoopOutputs out) {
   hal::setup_this_thread(as_configured(kCameraThread, scene), report);
   while (!stop.load(std::memory_order_relaxed)) {
     auto f = capture.next(50);
-    if (recording) recording->video(capture.counters(), !capture.reconnecting(), clock.now_ns());
+    if (out.recording) out.recording->video(capture.counters(), !capture.reconnecting(), clock.now_ns());
     if (!f) continue;
     // Frames ready at once (queued while the devices opened, or behind a stall): only the newest
     // goes to the render thread, so which frame is drawn does not depend on how the threads
@@ -110,7 +112,8 @@ void camera_loop(camera::CaptureSupervisor& capture, core::LatestSlot<VideoFrame
     for (const std::int64_t first_dequeued = f->t_dequeued_ns; f->t_capture_ns < first_dequeued;) {
       auto newer = capture.next(0);
       if (!newer) break;
-      if (recording) recording->frame(*f);
+      if (out.recording) out.recording->frame(*f);
+      if (out.igtl) out.igtl->frame(*f);
       (void)capture.release(*f);
       ++superseded;
       f = newer;
@@ -124,7 +127,8 @@ void camera_loop(camera::CaptureSupervisor& capture, core::LatestSlot<VideoFrame
       ready.release();
       clock.notify_event();  // the render thread may be waiting on the clock for it
     }
-    if (recording) recording->frame(*f);  // a copy into the recorder's queue
+    if (out.recording) out.recording->frame(*f);  // a copy into the recorder's queue
+    if (out.igtl) out.igtl->frame(*f);            // a copy when an image is due
     (void)capture.release(*f);
   }
 }

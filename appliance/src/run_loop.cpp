@@ -15,6 +15,7 @@
 #include "lapnav/appliance/overlay_layers.hpp"
 #include "lapnav/appliance/run_controls.hpp"
 #include "lapnav/appliance/run_devices.hpp"
+#include "lapnav/appliance/run_igtl.hpp"
 #include "lapnav/appliance/run_recording.hpp"
 #include "lapnav/appliance/session_replay.hpp"
 #include "lapnav/appliance/tracker_link.hpp"
@@ -114,6 +115,7 @@ struct RunLoop::State {
   std::unique_ptr<FrameLog> frame_log;
   std::unique_ptr<RunRecording> recording;
   bool told_record_stop = false;
+  std::unique_ptr<IgtlFeed> igtl;  // the OpenIGTLink server, or null
 
   std::atomic<bool> stop{false};
   hal::RealtimeReport tracker_report, camera_report, controls_report;
@@ -164,6 +166,7 @@ core::Status RunLoop::State::open_devices() {
                          "; the scene's lens is for " + scene.video_format + " " + std::to_string(scene.width) + "x" +
                          std::to_string(scene.height));
   if (recording) recording->open_video(mode);
+  if (igtl) igtl->expect_video(mode);
   result.video_fps = mode.fps;
   result.video_mode = camera::fourcc_name(mode.fourcc) + " " + std::to_string(mode.width) + "x" +
                       std::to_string(mode.height) + " at " + std::to_string(mode.fps).substr(0, 5) + " fps";
@@ -223,10 +226,10 @@ core::Status RunLoop::State::start_threads() {
   }
   tracker_thread = hal::thread_on_clock(clock, [this] {
     tracker_loop(*supervisor, link.schedule, scene, filters, *shared, tracker_stages, result.filter, tracker_report,
-                 stop, clock, recording.get());
+                 stop, clock, {recording.get(), igtl.get()});
   });
   camera_thread = hal::thread_on_clock(clock, [this] {
-    camera_loop(*capture, *slot, ready, superseded, scene, camera_report, stop, clock, recording.get());
+    camera_loop(*capture, *slot, ready, superseded, scene, camera_report, stop, clock, {recording.get(), igtl.get()});
   });
   controls.emplace(scene.volume_layer, scene.label_layer, scene.tools_layer);
   if ((scene.controls.foot_switch || scene.controls.gpio) && !options.replay) {
@@ -256,6 +259,12 @@ core::Result<std::unique_ptr<RunLoop>> RunLoop::start(const SceneConfig& scene, 
     auto r = RunRecording::start(options.record_dir, scene, assets, options.command, s->clock.now_ns());
     if (!r) return r.error();
     s->recording = std::move(r.value());
+  }
+  if (scene.openigtlink || options.igtl_port) {
+    auto served = IgtlFeed::start(scene, assets, options.igtl_port, s->clock);
+    if (!served) return served.error();
+    s->igtl = std::move(served.value());
+    s->result.igtl_port = s->igtl->server().port();
   }
   if (auto st = s->open_devices(); !st) return st.error();
   if (auto st = s->start_threads(); !st) return st.error();
@@ -362,6 +371,7 @@ bool RunLoop::step() {
     stages.swap.record(s.clock.now_ns() - t_composed);
     s.controls_shared.light.store(static_cast<std::uint8_t>(core::status_light(record.reason)),
                                   std::memory_order_release);
+    if (s.igtl) s.igtl->overlay(record.reason, t_composed);
     record.t_composed_ns = t_composed;
     ++s.drawn;
     if (s.options.snapshot_every > 0 && s.drawn % s.options.snapshot_every == 0)
@@ -412,6 +422,7 @@ core::Result<RunResult> RunLoop::finish() {
     result.recorded = s.recording->recorder().counters().messages;
     result.record_dropped = s.recording->recorder().counters().dropped;
   }
+  if (s.igtl) result.igtl = s.igtl->server().counters();
   result.link = s.supervisor->counters();
   result.capture = s.capture->counters();
   result.slot_overwritten = s.slot->overwritten() + s.superseded;

@@ -249,6 +249,32 @@ core::Status read_layers(const std::string& path, const YAML::Node& root, SceneC
   return {};
 }
 
+core::Status read_openigtlink(const SceneReader& r, const YAML::Node& n, SceneConfig& scene) {
+  const std::string& path = r.path;
+  IgtlSettings o;
+  igtl::ServerConfig& c = o.server;
+  LAPNAV_TRY(read(path, n, "openigtlink", "bind", c.bind, "an IPv4 address (127.0.0.1)"));
+  double port = c.port;
+  LAPNAV_TRY(read_in_range(path, n, "openigtlink", "port", port, 1, 65535, "a TCP port, 1 to 65535"));
+  c.port = static_cast<int>(port);
+  LAPNAV_TRY(read(path, n, "openigtlink", "allow_remote", c.allow_remote, "true or false"));
+  double clients = c.max_clients;
+  LAPNAV_TRY(read_in_range(path, n, "openigtlink", "max_clients", clients, 1, 64, "1 to 64 clients"));
+  c.max_clients = static_cast<int>(clients);
+  LAPNAV_TRY(r.ms(n, "openigtlink", "stall_timeout_ms", c.stall_timeout_ns, 100, 60000));
+  LAPNAV_TRY(
+      read_in_range(path, n, "openigtlink", "image_hz", c.image_hz, 0, 240, "0 (no IMAGE) to 240 images a second"));
+  std::string format = "rgb";
+  LAPNAV_TRY(read(path, n, "openigtlink", "image_format", format, "rgb or grey"));
+  if (format != "rgb" && format != "grey")
+    return config_error(path, n["image_format"].Mark(), "openigtlink.image_format", "expected rgb or grey");
+  c.image_channels = format == "rgb" ? 3 : 1;
+  LAPNAV_TRY(read_in_range(path, n, "openigtlink", "image_depth_mm", o.image_depth_mm, 1, 10000, "1 to 10000 mm"));
+  if (auto s = igtl::check_config(c); !s) return config_error(path, n.Mark(), "openigtlink", s.error().message);
+  scene.openigtlink = o;
+  return {};
+}
+
 }  // namespace
 
 core::Result<SceneConfig> load_scene(const std::string& path) {
@@ -258,7 +284,7 @@ core::Result<SceneConfig> load_scene(const std::string& path) {
   if (!root.IsMap()) return config_error(path, root.Mark(), "scene", "expected a mapping of sections");
   LAPNAV_TRY(check_keys(path, root, "scene",
                         {"name", "tracker", "video", "calibration", "patient", "layers", "safety", "realtime",
-                         "controls", "record", "world"}));
+                         "controls", "record", "openigtlink", "world"}));
   SceneConfig s;
   s.path = path;
   const SceneReader r{path, std::filesystem::path(path).parent_path()};
@@ -357,6 +383,14 @@ core::Result<SceneConfig> load_scene(const std::string& path) {
   LAPNAV_TRY(read(path, realtime.value(), "realtime", "cpu_dma_latency", s.cpu_dma_latency, "true or false"));
 
   LAPNAV_TRY(read_controls(r, root, s));
+  if (root["openigtlink"]) {
+    auto igtl = r.map(root, "openigtlink", "openigtlink",
+                      {"bind", "port", "allow_remote", "max_clients", "stall_timeout_ms", "image_hz", "image_format",
+                       "image_depth_mm"},
+                      true);
+    if (!igtl) return igtl.error();
+    LAPNAV_TRY(read_openigtlink(r, igtl.value(), s));
+  }
 
   if (root["world"]) {
     auto world = r.map(root, "world", "world",

@@ -58,6 +58,19 @@ realtime:
 #   foot_switch: {device: sim, script: "2.0:01,2.2:00", pedals: {"01": toggle_overlay, "02": cycle_layers, "04": capture_pose}}
 #   gpio: {device: gpiochip0, buttons: {"17": toggle_overlay}, leds: {ok: 22, warning: 23, fault: 24}}
 
+# The OpenIGTLink server for 3D Slicer and PLUS (docs/openigtlink.md), off in this scene; lapnav
+# run --igtl-port N serves it with these defaults. An address other than loopback is the scene's
+# choice; 0.0.0.0 (every interface) needs allow_remote: true beside it.
+# openigtlink:
+#   bind: 127.0.0.1
+#   port: 18944
+#   allow_remote: false
+#   max_clients: 4
+#   stall_timeout_ms: 2000    # a client that takes nothing this long is disconnected
+#   image_hz: 0               # IMAGE messages of the video a second (at most one per frame); 0: none
+#   image_format: rgb         # or grey
+#   image_depth_mm: 100       # the image's plane in the camera's frame
+
 world:
   seed: 3
   phantom: coarse            # 2 mm voxels; full: the thesis' 512 x 512 x 90 at 0.7 mm

@@ -26,6 +26,13 @@
 namespace lapnav::appliance {
 
 class RunRecording;
+class IgtlFeed;
+
+// Where the device threads' news goes besides the render thread; each may be null.
+struct LoopOutputs {
+  RunRecording* recording = nullptr;  // the session recording (run_recording.hpp)
+  IgtlFeed* igtl = nullptr;           // the OpenIGTLink server (run_igtl.hpp)
+};
 
 // The unit's threads (docs/architecture.md "Threads": declared in one table). The tracker outranks the camera, which
 // outranks the renderer: a late pose costs every later frame, a late frame only itself.
@@ -126,13 +133,11 @@ core::Result<VideoInput> open_video(const SceneConfig& scene, const SceneAssets&
 void tracker_loop(emtracker::LinkSupervisor& link, emtracker::PollSchedule schedule, const SceneConfig& scene,
                   const FilterSettings& filters, SharedTracking& shared, StageHistograms& stages,
                   core::PoseFilterCounters& filter_counters, hal::RealtimeReport& report, const std::atomic<bool>& stop,
-                  const hal::Clock& clock, RunRecording* recording);
+                  const hal::Clock& clock, LoopOutputs out);
 
-// `recording`: the session recording the loops feed, or null. `superseded` counts the frames
-// never put in the slot, because a newer one was there at once.
+// `superseded` counts the frames never put in the slot, because a newer one was there at once.
 void camera_loop(camera::CaptureSupervisor& capture, core::LatestSlot<VideoFrame>& slot,
                  std::counting_semaphore<>& ready, std::uint64_t& superseded, const SceneConfig& scene,
-                 hal::RealtimeReport& report, const std::atomic<bool>& stop, const hal::Clock& clock,
-                 RunRecording* recording);
+                 hal::RealtimeReport& report, const std::atomic<bool>& stop, const hal::Clock& clock, LoopOutputs out);
 
 }  // namespace lapnav::appliance

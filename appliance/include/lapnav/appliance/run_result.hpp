@@ -19,6 +19,7 @@
 #include "lapnav/emtracker/tracker.hpp"
 #include "lapnav/hal/clock.hpp"
 #include "lapnav/hal/realtime.hpp"
+#include "lapnav/igtl/server.hpp"
 
 namespace lapnav::appliance {
 
@@ -40,6 +41,8 @@ struct RunOptions {
   // The tracker and the video from a session recording instead of the scene's devices
   // (session_replay.hpp); it outlives the run.
   SessionReplay* replay = nullptr;
+  // Serve OpenIGTLink on this port (the scene's openigtlink settings, or their defaults, else).
+  std::optional<int> igtl_port;
 };
 
 // The stages of the loop (docs/architecture.md "The real-time loop"), each stamped (milliseconds in the report).
@@ -95,6 +98,9 @@ struct RunResult {
   std::vector<CapturedPose> captured;
   std::vector<std::pair<std::int64_t, core::StatusLight>> lights;
   std::uint64_t control_device_losses = 0;
+  // The OpenIGTLink server's port and counts, when it served.
+  std::optional<int> igtl_port;
+  igtl::ServerCounters igtl;
 };
 
 }  // namespace lapnav::appliance

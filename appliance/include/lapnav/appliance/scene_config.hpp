@@ -11,6 +11,7 @@
 
 #include "lapnav/core/pipeline/controls.hpp"
 #include "lapnav/core/pipeline/overlay_gate.hpp"
+#include "lapnav/igtl/server.hpp"
 #include "lapnav/sim/sim_capture_card.hpp"
 #include "lapnav/sim/trajectory.hpp"
 #include "lapnav/sim/world.hpp"
@@ -55,6 +56,12 @@ struct ControlsConfig {
   std::optional<GpioConfig> gpio;
 };
 
+// The unit's OpenIGTLink server (run_igtl.hpp), and where its IMAGE puts the video's plane.
+struct IgtlSettings {
+  igtl::ServerConfig server;
+  double image_depth_mm = 100;
+};
+
 struct SceneConfig {
   std::string path;
   std::string name;
@@ -92,6 +99,7 @@ struct SceneConfig {
   // Each run records into a new folder in this one, named by its start (UTC); empty: no recording
   // unless `lapnav run --record` asks.
   std::string record_folder;
+  std::optional<IgtlSettings> openigtlink;  // present when the scene serves OpenIGTLink
 };
 
 core::Result<SceneConfig> load_scene(const std::string& path);

@@ -8,8 +8,13 @@
 
 namespace lapnav::core {
 
+// The camera in the tracker's field: the chain's first two links, as OpenIGTLink peers are sent it.
+inline Pose field_from_camera(const Pose& T_field_sensor, const Pose& T_sensor_camera) {
+  return T_field_sensor * T_sensor_camera;
+}
+
 inline Pose camera_from_ct(const Pose& T_field_sensor, const Pose& T_sensor_camera, const Pose& T_field_ct) {
-  return T_sensor_camera.inverse() * T_field_sensor.inverse() * T_field_ct;
+  return field_from_camera(T_field_sensor, T_sensor_camera).inverse() * T_field_ct;
 }
 
 }  // namespace lapnav::core

@@ -1,0 +1,100 @@
+#include "lapnav/appliance/run_igtl.hpp"
+
+#include <cstdio>
+
+#include "lapnav/core/registration/overlay_chain.hpp"
+
+namespace lapnav::appliance {
+namespace {
+
+// Why a sample gives no pose to send.
+const char* no_pose_why(const core::ToolSample& s, const core::TrackingUpdate& u) {
+  switch (u.outcome) {
+    case core::UpdateOutcome::rejected_gate: return "refused by the pose filter";
+    case core::UpdateOutcome::invalid: return "an invalid sample";
+    case core::UpdateOutcome::no_pose:
+      if (s.status == core::ToolStatus::out_of_volume) return "out of volume";
+      if (s.status == core::ToolStatus::disabled) return "disabled";
+      return "missing";
+    default: return "no full pose";
+  }
+}
+
+}  // namespace
+
+core::Result<std::unique_ptr<IgtlFeed>> IgtlFeed::start(const SceneConfig& scene, const SceneAssets& assets,
+                                                        std::optional<int> port, const hal::Clock& clock) {
+  IgtlSettings settings = scene.openigtlink.value_or(IgtlSettings{});
+  if (port) settings.server.port = *port;
+  auto server = igtl::Server::start(settings.server, clock);
+  if (!server) return server.error();
+  auto feed = std::unique_ptr<IgtlFeed>(new IgtlFeed(std::move(server.value()), scene, assets));
+  feed->image_depth_mm_ = settings.image_depth_mm;
+  return feed;
+}
+
+IgtlFeed::IgtlFeed(std::unique_ptr<igtl::Server> server, const SceneConfig& scene, const SceneAssets& assets)
+    : server_(std::move(server)),
+      scene_(scene),
+      assets_(assets),
+      hand_eye_known_(!scene.hand_eye.empty()),
+      registration_known_(!scene.registration.empty()),
+      image_depth_mm_(100) {}
+
+void IgtlFeed::expect_video(const camera::Negotiated& mode) {
+  igtl::VideoForImages video{mode.fourcc, mode.width, mode.height, mode.sizeimage, {}};
+  if (assets_.lens.width != 0) {
+    video.plane.fx = assets_.lens.fx, video.plane.fy = assets_.lens.fy;
+    video.plane.cx = assets_.lens.cx, video.plane.cy = assets_.lens.cy;
+  } else {  // no lens: a plane of 1 mm pixels about the image's centre
+    video.plane.fx = video.plane.fy = image_depth_mm_;
+    video.plane.cx = (mode.width - 1) / 2.0, video.plane.cy = (mode.height - 1) / 2.0;
+  }
+  video.plane.depth_mm = image_depth_mm_;
+  server_->expect_video(video);
+}
+
+void IgtlFeed::sample(bool is_camera, const core::ToolSample& s, const core::TrackingUpdate& u) {
+  using core::UpdateOutcome;
+  if (u.outcome == UpdateOutcome::out_of_order || u.outcome == UpdateOutcome::duplicate) return;  // no news
+  const char* name = is_camera ? kLaparoscopeTransform : kInstrumentTransform;
+  const bool good = u.has_state && (u.outcome == UpdateOutcome::accepted || u.outcome == UpdateOutcome::initialised) &&
+                    u.state.has_position && u.state.has_orientation;
+  const std::int64_t t = u.has_state ? u.t_ns : s.t_sample_ns;
+  if (!good) {
+    const char* why = no_pose_why(s, u);
+    server_->publish_invalid(name, igtl::StatusCode::not_found, why, t);
+    if (is_camera && hand_eye_known_) server_->publish_invalid(kCameraTransform, igtl::StatusCode::not_found, why, t);
+    return;
+  }
+  const core::Pose& T_field_sensor = u.state.T_field_sensor;
+  server_->publish_pose(name, T_field_sensor, t);
+  if (!is_camera) return;
+  if (hand_eye_known_)
+    server_->publish_pose(kCameraTransform, core::field_from_camera(T_field_sensor, assets_.T_sensor_camera), t);
+  if (registration_known_) server_->publish_pose(kCtTransform, assets_.T_field_ct, t);
+}
+
+void IgtlFeed::link(bool up, std::int64_t t_ns) {
+  if (up == link_up_) return;
+  link_up_ = up;
+  if (up) return;  // the next samples tell each tool's state
+  for (const char* name : {kLaparoscopeTransform, kCameraTransform, kInstrumentTransform}) {
+    if (name == kInstrumentTransform && scene_.instrument.empty()) continue;
+    if (name == kCameraTransform && !hand_eye_known_) continue;
+    server_->publish_invalid(name, igtl::StatusCode::not_ready, "the tracker's link is down", t_ns);
+  }
+}
+
+void IgtlFeed::overlay(core::HideReason reason, std::int64_t t_ns) {
+  if (reason_ == reason) return;
+  reason_ = reason;
+  char text[96] = "shown";  // the render thread allocates nothing
+  if (reason != core::HideReason::none) {
+    const std::string_view why = core::describe(reason);
+    std::snprintf(text, sizeof text, "hidden: %.*s", static_cast<int>(why.size()), why.data());
+  }
+  server_->publish_text(kOverlayStateString, text, t_ns);
+}
+
+}  // namespace lapnav::appliance

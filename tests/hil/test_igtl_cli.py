@@ -1,0 +1,194 @@
+"""`lapnav run --igtl-port`: the unit's OpenIGTLink server, read by OpenIGTLink's own
+ReceiveClient (Debian's openigtlink-examples, built from its sources by tests/CMakeLists.txt),
+two at once. What they print is checked against the run's session recording of its pose filter:
+every pose the filter gave after they connected, at its measurement time, and nothing else."""
+import json
+import re
+import socket
+import subprocess
+import time
+from pathlib import Path
+
+import numpy as np
+
+from lapnav_hil import LAPNAV, expect_one_sentence, lapnav_run, messages, scene_with
+
+RECEIVE_CLIENT = Path(LAPNAV).resolve().parents[1] / "tests" / "igtl_ReceiveClient"
+
+
+def free_port():
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def wait_listening(port, proc, timeout=120):
+    """Until the unit accepts on `port` (the probe is one more client, gone at once)."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        assert proc.poll() is None, proc.communicate()
+        try:
+            socket.create_connection(("127.0.0.1", port), timeout=1).close()
+            return
+        except OSError:
+            time.sleep(0.1)
+    raise AssertionError(f"nothing listening on {port}")
+
+
+def receive_client(port, out):
+    """ReceiveClient, its stdout (the matrices) and stderr (the rest) in one file, in order."""
+    return subprocess.Popen(["stdbuf", "-o0", RECEIVE_CLIENT, "127.0.0.1", str(port)], stdout=out,
+                            stderr=subprocess.STDOUT)
+
+
+def parse_receive_client(text):
+    """ReceiveClient's print-out as messages: (time ns, type, what it printed of the body)."""
+    out = []
+    for block in text.split("Time stamp: ")[1:]:
+        sec, nsec = block.split("\n", 1)[0].strip().split(".")
+        t = int(sec) * 1_000_000_000 + int(nsec)
+        kind = re.search(r"Receiving (\w+) data type", block).group(1)
+        body = None
+        if kind == "TRANSFORM":
+            rows = re.search(r"=============\n(.*?)\n=============", block, re.S).group(1).splitlines()
+            body = np.array([[float(v) for v in row.split(",")] for row in rows])
+        elif kind == "STATUS":
+            body = (int(re.search(r"Code\s+: (\d+)", block).group(1)),
+                    re.search(r"Status\s+: (.*)", block).group(1))
+        elif kind == "STRING":
+            body = re.search(r"String: (.*)", block).group(1)
+        out.append((t, kind, body))
+    return out
+
+
+def matrix(state):
+    """A recorded filter state's pose as a 4x4 matrix."""
+    w, x, y, z = state["qw"], state["qx"], state["qy"], state["qz"]
+    r = np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+                  [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+                  [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+    m = np.eye(4)
+    m[:3, :3], m[:3, 3] = r, [state["x_mm"], state["y_mm"], state["z_mm"]]
+    return m
+
+
+def same_pose(a, b):
+    """Within what the recording (3 decimals of a mm, 6 of a quaternion) and ReceiveClient's
+    print-out (6 significant digits) keep."""
+    return np.abs(a[:3, 3] - b[:3, 3]).max() < 2e-3 and np.abs(a[:3, :3] - b[:3, :3]).max() < 1e-4
+
+
+def test_two_reference_clients_read_every_pose_the_filter_gave(tmp_path):
+    assert RECEIVE_CLIENT.exists(), f"{RECEIVE_CLIENT}: built by tests/CMakeLists.txt"
+    port = free_port()
+    unit = subprocess.Popen([LAPNAV, "run", "--scene", scene_with(tmp_path), "--duration", "6", "--igtl-port",
+                             str(port), "--record", tmp_path / "rec"], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    wait_listening(port, unit)
+    outs = [open(tmp_path / f"client{k}.txt", "w") for k in range(2)]
+    clients = [receive_client(port, out) for out in outs]
+    stdout, stderr = unit.communicate(timeout=300)
+    assert unit.returncode == 0, stderr
+    for c in clients:
+        c.wait(timeout=30)  # ReceiveClient ends when the server closes
+    for out in outs:
+        out.close()
+    summary = re.search(r"OpenIGTLink on port (\d+): (\d+) clients .* (\d+) messages sent, (\d+) lost", stdout)
+    assert summary and int(summary.group(1)) == port, stdout
+    assert int(summary.group(2)) == 3  # the probe and the two
+    assert int(summary.group(4)) == 0
+
+    def filtered(tool):
+        """The poses the filter gave for `tool`, by measurement time."""
+        out = {}
+        for _, _, _, data in messages(tmp_path / "rec" / "session.mcap", f"/filter/{tool}", tmp_path):
+            s = json.loads(data)
+            if s["outcome"] in ("accepted", "initialised"):
+                out[s["t_ns"]] = matrix(s)
+        return out
+
+    states, instrument = filtered("0A"), filtered("0B")  # the scene's camera sensor and instrument
+    assert len(states) > 150, len(states)  # 6 s at 40 Hz
+
+    received = [parse_receive_client((tmp_path / f"client{k}.txt").read_text()) for k in range(2)]
+    for got in received:
+        transforms = [(t, m) for t, kind, m in got if kind == "TRANSFORM"]
+        assert len(transforms) > 100
+        # One offset from the unit's clock to the wall clock, from the first pose found.
+        t0, m0 = next((t, m) for t, m in transforms if any(same_pose(m, s) for s in states.values()))
+        offset = t0 - next(t for t, s in states.items() if same_pose(m0, s))
+        by_time = {}
+        for t, m in transforms:
+            by_time.setdefault(t - offset, []).append(m)
+        # Each message time is a filter state's measurement time (within the few nanoseconds the
+        # protocol's 32-bit fraction of a second rounds), and one of its transforms is that state.
+        recorded = np.array(sorted(states))
+        for t, ms in by_time.items():
+            nearest = recorded[np.abs(recorded - t).argmin()]
+            assert abs(nearest - t) <= 10, (t, nearest)
+            assert any(same_pose(m, states[nearest]) for m in ms), t
+            # LaparoscopeToTracker, CameraToTracker and CTToTracker; InstrumentToTracker when the
+            # instrument had a pose in the same frame of the tracker's.
+            assert len(ms) == 3 + (nearest in instrument), t
+            if nearest in instrument:
+                assert any(same_pose(m, instrument[nearest]) for m in ms), t
+        # Every state from the first to the last one received: none lost, none sent twice.
+        times = sorted(by_time)
+        expected = recorded[(recorded >= times[0] - 10) & (recorded <= times[-1] + 10)]
+        assert len(times) == len(expected), (len(times), len(expected))
+        # CTToTracker, the registration, the same in each.
+        ct = [m for ms in by_time.values() for m in ms]
+        constant = [m for m in ct if sum(same_pose(m, o) for o in ct) >= len(by_time)]
+        assert constant, "no transform the same at every time"
+        statuses = [body for _, kind, body in got if kind == "STATUS"]
+        assert (1, "tracking") in statuses
+        assert "shown" in [body for _, kind, body in got if kind == "STRING"]
+    # Both clients read the same stream (the second connected a moment after the first).
+    common = set(t for t, kind, _ in received[0] if kind == "TRANSFORM") & set(
+        t for t, kind, _ in received[1] if kind == "TRANSFORM")
+    assert len(common) > 100
+
+
+def test_the_loop_with_and_without_clients(tmp_path):
+    """The unit's own fps, latency and jitter without clients and with two reading everything,
+    measured here one after the other and printed (pytest -s), not asserted as timings."""
+    results = {}
+    for with_clients in (False, True):
+        port = free_port()
+        metrics = tmp_path / f"m{with_clients}.json"
+        unit = subprocess.Popen([LAPNAV, "run", "--scene", scene_with(tmp_path), "--duration", "8", "--igtl-port",
+                                 str(port), "--metrics", metrics], stdout=subprocess.PIPE,
+                                stderr=subprocess.PIPE, text=True)
+        wait_listening(port, unit)
+        clients = []
+        if with_clients:
+            clients = [receive_client(port, subprocess.DEVNULL) for _ in range(2)]
+        _, stderr = unit.communicate(timeout=300)
+        assert unit.returncode == 0, stderr
+        for c in clients:
+            c.wait(timeout=30)
+        results[with_clients] = json.loads(metrics.read_text())
+    for with_clients, m in results.items():
+        assert m["frames"] > 100
+        print(f"{'two clients' if with_clients else 'no clients '}: {m['fps']:.2f} fps, latency p50 "
+              f"{m['latency_ms']['p50']:.1f} ms p99 {m['latency_ms']['p99']:.1f} ms, jitter p99 "
+              f"{m['jitter_ms']['p99']:.2f} ms")
+
+
+def test_refusals(tmp_path):
+    everywhere = scene_with(tmp_path, set={"openigtlink.bind": "0.0.0.0"})
+    p = lapnav_run("--scene", everywhere, "--frames", "1")
+    expect_one_sentence(p, "run", f"{everywhere}:...")
+    assert "openigtlink.bind '0.0.0.0' listens on every interface" in p.stderr
+    assert "allow_remote: true" in p.stderr
+    p = lapnav_run("--scene", scene_with(tmp_path, set={"openigtlink.image_format": "bgr"}), "--frames", "1")
+    assert p.returncode == 1 and "field 'openigtlink.image_format': expected rgb or grey" in p.stderr, p.stderr
+    with socket.socket() as taken:
+        taken.bind(("127.0.0.1", 0))
+        taken.listen()
+        port = taken.getsockname()[1]
+        p = lapnav_run("--scene", scene_with(tmp_path), "--frames", "1", "--igtl-port", port)
+        assert p.returncode == 1
+        assert f"OpenIGTLink server: cannot listen on 127.0.0.1:{port}: Address already in use" in p.stderr
+    p = lapnav_run("--scene", scene_with(tmp_path), "--frames", "1", "--igtl-port", "70000")
+    assert p.returncode != 0 and "--igtl-port" in p.stderr
