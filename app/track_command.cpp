@@ -122,7 +122,8 @@ Command add_track_command(CLI::App& app) {
       ->check(CLI::IsMember({"aurora", "minibird"}));
   cmd->add_option("--port", o->port,
                   "a path, auto (find the USB-serial adapter), serial:PATH?baud=N, pty:PATH, or "
-                  "sim:aurora|minibird?tools=N&seed=S&faults=SPEC (an emulator in this process)")
+                  "sim:aurora|minibird?tools=N&seed=S&faults=SPEC (an emulator in this process), or "
+                  "igtl://HOST:PORT?transform=NAME,... (an OpenIGTLink server's transforms)")
       ->required();
   cmd->add_option("--baud", o->baud, "line rate (Aurora: negotiated with COMM; bird: its DIP switches)")
       ->check([](const std::string& v) {

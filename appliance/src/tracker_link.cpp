@@ -8,6 +8,7 @@
 #include "lapnav/emtracker/aurora_tracker.hpp"
 #include "lapnav/emtracker/bird_tracker.hpp"
 #include "lapnav/hal/usb_discovery.hpp"
+#include "lapnav/igtl/igtl_tracker.hpp"
 
 namespace lapnav::appliance {
 namespace {
@@ -32,6 +33,15 @@ std::optional<std::string> find_port(std::string& why) {
 }  // namespace
 
 core::Result<TrackerLink> open_tracker_link(const TrackerLinkOptions& o) {
+  if (o.port.starts_with("igtl://")) {  // a tracker an OpenIGTLink server serves: no serial port
+    auto config = igtl::parse_igtl_uri(o.port);
+    if (!config) return core::invalid("--port " + config.error().message);
+    if (!o.tracker.empty()) return core::invalid("--port igtl:// is an OpenIGTLink server's; --tracker does not apply");
+    TrackerLink link;
+    link.tracker = std::make_unique<igtl::IgtlTracker>(config.value(), *o.clock);
+    link.schedule = {hal::kNsPerMs, hal::kNsPerMs};  // each read waits for bytes itself
+    return link;
+  }
   auto uri = parse_device_uri(o.port);
   if (!uri) return uri.error();
   const DeviceUri& dev = uri.value();

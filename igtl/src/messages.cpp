@@ -166,7 +166,6 @@ core::Result<Header> read_header(std::span<const std::uint8_t, kHeaderSize> byte
                          ", where the unit speaks versions 1 and 2");
   if (!std::all_of(out.type.begin(), out.type.end(), [](char c) { return c > ' ' && c < 127; }) || out.type.empty())
     return core::invalid("a message type that is not printable text");
-  if (!is_known_type(out.type)) return core::invalid("the unknown message type '" + out.type + "'");
   return out;
 }
 

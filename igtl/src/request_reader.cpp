@@ -22,6 +22,10 @@ core::Status RequestReader::take(std::span<const std::uint8_t> bytes, std::int64
       break;
     }
     const Header& h = header.value();
+    if (!is_known_type(h.type)) {
+      status = core::invalid("the unknown message type '" + h.type + "'");
+      break;
+    }
     const std::uint64_t limit = max_request_body(h.type);
     if (limit == UINT64_MAX) {  // a type the unit does not take
       if (h.body_size > kMaxSkippedBody) {

@@ -28,9 +28,7 @@
 namespace lapnav::igtl {
 namespace {
 
-constexpr std::size_t kNoteQueue = 4096;               // the unit's news between two server wakes
-constexpr int kMaxRequestsPerSecond = 500;             // more from one client is a flood
-constexpr std::uint64_t kMaxSkippedBody = 256u << 20;  // a message the unit does not take, skipped unread
+constexpr std::size_t kNoteQueue = 4096;  // the unit's news between two server wakes
 constexpr std::int64_t kIdleWakeNs = 50 * hal::kNsPerMs;
 // What the unit sends: the answer to GET_CAPABIL.
 constexpr std::array<const char*, 7> kSentTypes{"TRANSFORM", "STATUS", "STRING",    "TDATA",

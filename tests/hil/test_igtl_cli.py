@@ -1,7 +1,10 @@
-"""`lapnav run --igtl-port`: the unit's OpenIGTLink server, read by OpenIGTLink's own
-ReceiveClient (Debian's openigtlink-examples, built from its sources by tests/CMakeLists.txt),
-two at once. What they print is checked against the run's session recording of its pose filter:
-every pose the filter gave after they connected, at its measurement time, and nothing else."""
+"""OpenIGTLink against the protocol's own example programs (Debian's openigtlink-examples,
+built from their sources by tests/CMakeLists.txt). `lapnav run --igtl-port` read by two
+ReceiveClients: what they print is checked against the run's session recording of its pose
+filter, every pose the filter gave after they connected, at its measurement time, and nothing
+else. `lapnav track --port igtl://` reading TrackerServer, whose poses are known."""
+import csv
+import io
 import json
 import re
 import socket
@@ -14,6 +17,7 @@ import numpy as np
 from lapnav_hil import LAPNAV, expect_one_sentence, lapnav_run, messages, scene_with
 
 RECEIVE_CLIENT = Path(LAPNAV).resolve().parents[1] / "tests" / "igtl_ReceiveClient"
+TRACKER_SERVER = Path(LAPNAV).resolve().parents[1] / "tests" / "igtl_TrackerServer"
 
 
 def free_port():
@@ -173,6 +177,53 @@ def test_the_loop_with_and_without_clients(tmp_path):
         print(f"{'two clients' if with_clients else 'no clients '}: {m['fps']:.2f} fps, latency p50 "
               f"{m['latency_ms']['p50']:.1f} ms p99 {m['latency_ms']['p99']:.1f} ms, jitter p99 "
               f"{m['jitter_ms']['p99']:.2f} ms")
+
+
+def listening(port):
+    """Whether a socket listens on `port` (from /proc/net/tcp, without connecting to it)."""
+    for line in Path("/proc/net/tcp").read_text().splitlines()[1:]:
+        local, state = line.split()[1], line.split()[3]
+        if state == "0A" and int(local.split(":")[1], 16) == port:
+            return True
+    return False
+
+
+def test_track_reads_the_reference_tracker_server_across_its_reconnects(tmp_path):
+    """TrackerServer sends 100 poses at the rate asked to the client that connects, then drops
+    it and waits for the next: lapnav track reconnects, and reads every pose in order."""
+    assert TRACKER_SERVER.exists(), f"{TRACKER_SERVER}: built by tests/CMakeLists.txt"
+    port = free_port()
+    server = subprocess.Popen([TRACKER_SERVER, str(port), "100"], stdout=subprocess.DEVNULL)
+    try:
+        deadline = time.monotonic() + 30
+        while not listening(port):
+            assert time.monotonic() < deadline and server.poll() is None
+            time.sleep(0.05)
+        p = subprocess.run([LAPNAV, "track", "--port", f"igtl://127.0.0.1:{port}?transform=Tracker", "--frames",
+                            "150", "--format", "csv"], capture_output=True, text=True, timeout=120)
+    finally:
+        server.kill()
+        server.wait()
+    assert p.returncode == 0, p.stderr
+    rows = list(csv.DictReader(io.StringIO(p.stdout)))
+    assert len(rows) >= 150, p.stderr
+    # TrackerServer's k-th pose (its float arithmetic): position 50 (cos, sin, cos) of 0.2 k; the
+    # quaternion (x, y, z, w) = (0, 2/3 cos 0.1 k, 0.5774, 2/3 sin 0.1 k), normalised.
+    phi = theta = np.float32(0)
+    for row in rows:
+        assert row["tool"] == "Tracker" and row["status"] == "ok", row
+        want = np.array([50 * np.cos(phi), 50 * np.sin(phi), 50 * np.cos(phi)], dtype=np.float32)
+        got = np.array([float(row[k]) for k in ("x_mm", "y_mm", "z_mm")])
+        assert np.abs(got - want).max() < 1e-3, (row, want)
+        q = np.array([np.float32(0.6666666666) * np.sin(theta), 0, np.float32(0.6666666666) * np.cos(theta),
+                      np.float32(0.577350269189626)])  # w, x, y, z
+        q /= np.linalg.norm(q)
+        g = np.array([float(row[k]) for k in ("qw", "qx", "qy", "qz")])
+        assert abs(abs(g @ q) - 1) < 1e-5, (row, q)
+        phi, theta = np.float32(phi + np.float32(0.2)), np.float32(theta + np.float32(0.1))
+    times = [int(r["t_ns"]) for r in rows]
+    assert times == sorted(times)  # undated messages: dated by their arrival
+    assert "link_losses=1 reconnects=1" in p.stderr, p.stderr
 
 
 def test_refusals(tmp_path):

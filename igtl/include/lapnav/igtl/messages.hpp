@@ -47,7 +47,7 @@ struct ImagePlane {
 Packed pack_image(std::string_view name, std::uint32_t width, std::uint32_t height, int channels,
                   std::span<const std::uint8_t> pixels, const ImagePlane& plane, std::int64_t wall_ns);
 
-// A message's header, as received: refused when it is not one (version, type, sizes).
+// A message's header, as received: refused when it is not one (its version, a type that is not text).
 struct Header {
   std::uint16_t version = 0;
   std::string type, device_name;
