@@ -6,6 +6,7 @@
 #include <optional>
 
 #include "commands.hpp"
+#include "lapnav/appliance/run_igtl.hpp"
 #include "lapnav/appliance/tracker_link.hpp"
 #include "lapnav/emtracker/link_supervisor.hpp"
 #include "lapnav/io/pose_stream.hpp"
@@ -25,6 +26,7 @@ struct TrackOptions {
   std::string config;
   std::optional<int> birds;
   std::string record;
+  std::optional<int> igtl_port;
 };
 
 constexpr std::string_view kCommand = "track";
@@ -78,6 +80,14 @@ int run_track(const TrackOptions& o) {
     print_link_counters(tracker->counters());
     return fail(kCommand, s.error().message);
   }
+  std::unique_ptr<igtl::Server> igtl_server;
+  std::optional<IgtlSampleFeed> igtl;
+  if (o.igtl_port) {
+    auto started = igtl::Server::start({.port = *o.igtl_port}, clock);
+    if (!started) return fail(kCommand, started.error().message);
+    igtl_server = std::move(started.value());
+    igtl.emplace(*igtl_server);
+  }
   io::PoseStreamWriter out(stdout, o.format == "csv" ? io::PoseStreamFormat::csv : io::PoseStreamFormat::jsonl);
   out.write_header();
   std::array<core::ToolSample, emtracker::kMaxToolsPerFrame> buf;
@@ -90,7 +100,9 @@ int run_track(const TrackOptions& o) {
     for (std::size_t i = 0; i < n; ++i) {
       out.write(buf[i]);
       if (recording) recording->sample(buf[i]);
+      if (igtl) igtl->sample(buf[i]);
     }
+    if (igtl) igtl->link(sup.state() == emtracker::LinkSupervisor::State::tracking, clock.now_ns());
     if (n > 0) {
       ++frames;
       std::fflush(stdout);
@@ -141,6 +153,9 @@ Command add_track_command(CLI::App& app) {
   cmd->add_option("--config", o->config, "device file (config/trackers/*.yaml)")->check(CLI::ExistingFile);
   cmd->add_option("--birds", o->birds, "minibird: number of birds on the FBB")->check(CLI::Range(1, 14));
   cmd->add_option("--record", o->record, "record the port's bytes and the samples to this new folder");
+  cmd->add_option("--igtl-port", o->igtl_port,
+                  "serve the samples over OpenIGTLink on 127.0.0.1 at this port, as TRANSFORM <tool>ToTracker")
+      ->check(CLI::Range(1, 65535));
   return [o] { return run_track(*o); };
 }
 

@@ -57,6 +57,7 @@ BENCHES = {
                     ["handeye_error", "camera_calibration_error", "undistortion_grid_error"]),
     "recorder": ([BIN + "bench_recorder", "10"], ["recorder_throughput", "recorder_cost"]),
     "registration": ([BIN + "bench_registration", "--benchmark_min_time=0.2"], ["registration_cost"]),
+    "igtl": ([BIN + "bench_igtl"], ["igtl_poses", "igtl_images"]),
     "volume_io": ([BIN + "bench_volume_io", "--benchmark_min_time=1"], ["volume_loading"]),
     "video_layer": ([BIN + "bench_video_layer"], ["undistortion_gpu"]),
     # Under an X server of its own: the VTK baseline draws through GLX (bench/vtk_volume_baseline.hpp).

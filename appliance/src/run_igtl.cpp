@@ -1,5 +1,6 @@
 #include "lapnav/appliance/run_igtl.hpp"
 
+#include <algorithm>
 #include <cstdio>
 
 #include "lapnav/core/registration/overlay_chain.hpp"
@@ -95,6 +96,27 @@ void IgtlFeed::overlay(core::HideReason reason, std::int64_t t_ns) {
     std::snprintf(text, sizeof text, "hidden: %.*s", static_cast<int>(why.size()), why.data());
   }
   server_->publish_text(kOverlayStateString, text, t_ns);
+}
+
+void IgtlSampleFeed::sample(const core::ToolSample& s) {
+  char name[24];
+  std::snprintf(name, sizeof name, "%sToTracker", s.tool.data());
+  if (std::find(names_.begin(), names_.end(), name) == names_.end()) names_.emplace_back(name);
+  if (s.has_pose()) {
+    server_.publish_pose(name, core::Pose{s.orientation, s.position_mm}, s.t_sample_ns);
+  } else {
+    server_.publish_invalid(name, igtl::StatusCode::not_found,
+                            s.status == core::ToolStatus::out_of_volume ? "out of volume" : core::to_string(s.status),
+                            s.t_sample_ns);
+  }
+}
+
+void IgtlSampleFeed::link(bool up, std::int64_t t_ns) {
+  if (up == link_up_) return;
+  link_up_ = up;
+  if (up) return;
+  for (const std::string& name : names_)
+    server_.publish_invalid(name, igtl::StatusCode::not_ready, "the tracker's link is down", t_ns);
 }
 
 }  // namespace lapnav::appliance

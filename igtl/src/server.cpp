@@ -102,14 +102,19 @@ struct Server::State {
   std::atomic<std::uint64_t> notes_lost{0};
 
   // The camera thread's frame for the next IMAGE, handed over under image_mutex (try_lock only
-  // on the camera's side: it never waits).
+  // on the camera's side: it never waits) to the image thread, which converts and packs it on
+  // its own so that a large image does not hold up the poses.
+  std::thread image_thread;
   std::mutex image_mutex;
+  std::condition_variable image_wake;
   VideoForImages video;
   std::vector<std::uint8_t> frame_bytes;
   camera::Frame frame;
   bool frame_fresh = false;
   std::int64_t last_image_t_ns = INT64_MIN / 2, image_period_ns = 0;
-  std::vector<std::uint8_t> rgb, grey;  // the server thread's
+  std::vector<std::uint8_t> rgb, grey;  // the image thread's
+  std::mutex packed_mutex;
+  SharedPacked packed_image;  // the newest IMAGE for the server thread to send
 
   // The server thread's.
   std::vector<std::unique_ptr<Client>> clients;
@@ -141,6 +146,7 @@ struct Server::State {
   void reap();
   void drain(core::SpscQueue<Note>& queue);
   void take(const Note& n);
+  void pack_images();  // the image thread
   void send_image();
   void send_tdata(std::int64_t now);
   void greet(Client& c);
@@ -190,8 +196,13 @@ core::Status Server::State::listen() {
 }
 
 void Server::State::stop() {
-  if (thread.joinable()) {
+  {
+    std::lock_guard lock(image_mutex);
     stopping = true;
+  }
+  image_wake.notify_all();
+  if (image_thread.joinable()) image_thread.join();
+  if (thread.joinable()) {
     tick();
     thread.join();
   }
@@ -490,34 +501,52 @@ void Server::State::send_tdata(std::int64_t now) {
   new_poses = false;
 }
 
-void Server::State::send_image() {
-  std::int64_t t_capture = 0;
-  {
-    std::lock_guard lock(image_mutex);
-    if (!frame_fresh) return;
-    camera::Frame f = frame;
-    f.data = {frame_bytes.data(), f.data.size()};
-    rgb.resize(static_cast<std::size_t>(video.width) * video.height * 3);
-    const core::Status converted = camera::convert_to_rgb(f, rgb);
-    frame_fresh = false;
-    t_capture = f.t_capture_ns;
-    if (!converted) {
-      spdlog::warn("OpenIGTLink: no IMAGE of frame {}: {}", f.sequence, converted.error().message);
-      return;
+void Server::State::pack_images() {
+  while (true) {
+    std::int64_t t_capture = 0;
+    {
+      std::unique_lock lock(image_mutex);
+      image_wake.wait(lock, [&] { return frame_fresh || stopping; });
+      if (stopping) return;
+      camera::Frame f = frame;
+      f.data = {frame_bytes.data(), f.data.size()};
+      rgb.resize(static_cast<std::size_t>(video.width) * video.height * 3);
+      const core::Status converted = camera::convert_to_rgb(f, rgb);
+      frame_fresh = false;
+      t_capture = f.t_capture_ns;
+      if (!converted) {
+        spdlog::warn("OpenIGTLink: no IMAGE of frame {}: {}", f.sequence, converted.error().message);
+        continue;
+      }
     }
+    if (client_count.load() == 0) continue;
+    std::span<const std::uint8_t> pixels = rgb;
+    if (config.image_channels == 1) {
+      grey.resize(rgb.size() / 3);
+      for (std::size_t k = 0; k < grey.size(); ++k)  // ITU-R BT.601 luma
+        grey[k] =
+            static_cast<std::uint8_t>((299 * rgb[3 * k] + 587 * rgb[3 * k + 1] + 114 * rgb[3 * k + 2] + 500) / 1000);
+      pixels = grey;
+    }
+    auto packed = std::make_shared<const Packed>(pack_image("Video", video.width, video.height, config.image_channels,
+                                                            pixels, video.plane, wall.wall_ns(t_capture)));
+    {
+      std::lock_guard lock(packed_mutex);
+      packed_image = std::move(packed);  // one the server thread has not sent yet is replaced
+    }
+    count(&ServerCounters::images);
+    tick();
   }
-  if (clients.empty()) return;
-  std::span<const std::uint8_t> pixels = rgb;
-  if (config.image_channels == 1) {
-    grey.resize(rgb.size() / 3);
-    for (std::size_t k = 0; k < grey.size(); ++k)  // ITU-R BT.601 luma
-      grey[k] =
-          static_cast<std::uint8_t>((299 * rgb[3 * k] + 587 * rgb[3 * k + 1] + 114 * rgb[3 * k + 2] + 500) / 1000);
-    pixels = grey;
+}
+
+void Server::State::send_image() {
+  SharedPacked image;
+  {
+    std::lock_guard lock(packed_mutex);
+    image = std::move(packed_image);
   }
-  to_all(pack_image("Video", video.width, video.height, config.image_channels, pixels, video.plane,
-                    wall.wall_ns(t_capture)));
-  count(&ServerCounters::images);
+  if (image)
+    for (auto& c : clients) to(*c, image);
 }
 
 core::Result<std::unique_ptr<Server>> Server::start(const ServerConfig& config, const hal::Clock& clock) {
@@ -532,6 +561,7 @@ core::Result<std::unique_ptr<Server>> Server::start(const ServerConfig& config, 
   if (config.image_hz > 0) state->image_period_ns = static_cast<std::int64_t>(1e9 / config.image_hz);
   State* s = state.get();
   state->thread = std::thread([s] { s->run(); });
+  if (config.image_hz > 0) state->image_thread = std::thread([s] { s->pack_images(); });
   return std::unique_ptr<Server>(new Server(std::move(state)));
 }
 
@@ -596,7 +626,7 @@ void Server::offer_frame(const camera::Frame& f) {
   s.frame_fresh = true;
   s.last_image_t_ns = f.t_capture_ns;
   lock.unlock();
-  s.tick();
+  s.image_wake.notify_one();
 }
 
 ServerCounters Server::counters() const {

@@ -82,6 +82,30 @@ def same_pose(a, b):
     return np.abs(a[:3, 3] - b[:3, 3]).max() < 2e-3 and np.abs(a[:3, :3] - b[:3, :3]).max() < 1e-4
 
 
+def on_the_units_clock(received, states):
+    """The TRANSFORMs ReceiveClient printed, by time on the unit's clock, checked against
+    `states` (poses by measurement time): one offset from the unit's clock to the wall clock,
+    from the first pose found; each message time a state's time (within the few nanoseconds the
+    protocol's 32-bit fraction of a second rounds), one of its transforms that state; and every
+    state from the first received to the last one there, none lost, none sent twice."""
+    transforms = [(t, m) for t, kind, m in received if kind == "TRANSFORM"]
+    assert len(transforms) > 100
+    t0, m0 = next((t, m) for t, m in transforms if any(same_pose(m, s) for s in states.values()))
+    offset = t0 - next(t for t, s in states.items() if same_pose(m0, s))
+    by_time = {}
+    for t, m in transforms:
+        by_time.setdefault(t - offset, []).append(m)
+    recorded = np.array(sorted(states))
+    for t, ms in by_time.items():
+        nearest = recorded[np.abs(recorded - t).argmin()]
+        assert abs(nearest - t) <= 10, (t, nearest)
+        assert any(same_pose(m, states[nearest]) for m in ms), t
+    times = sorted(by_time)
+    expected = recorded[(recorded >= times[0] - 10) & (recorded <= times[-1] + 10)]
+    assert len(times) == len(expected), (len(times), len(expected))
+    return by_time, recorded
+
+
 def test_two_reference_clients_read_every_pose_the_filter_gave(tmp_path):
     assert RECEIVE_CLIENT.exists(), f"{RECEIVE_CLIENT}: built by tests/CMakeLists.txt"
     port = free_port()
@@ -116,30 +140,14 @@ def test_two_reference_clients_read_every_pose_the_filter_gave(tmp_path):
 
     received = [parse_receive_client((tmp_path / f"client{k}.txt").read_text()) for k in range(2)]
     for got in received:
-        transforms = [(t, m) for t, kind, m in got if kind == "TRANSFORM"]
-        assert len(transforms) > 100
-        # One offset from the unit's clock to the wall clock, from the first pose found.
-        t0, m0 = next((t, m) for t, m in transforms if any(same_pose(m, s) for s in states.values()))
-        offset = t0 - next(t for t, s in states.items() if same_pose(m0, s))
-        by_time = {}
-        for t, m in transforms:
-            by_time.setdefault(t - offset, []).append(m)
-        # Each message time is a filter state's measurement time (within the few nanoseconds the
-        # protocol's 32-bit fraction of a second rounds), and one of its transforms is that state.
-        recorded = np.array(sorted(states))
+        by_time, recorded = on_the_units_clock(got, states)
         for t, ms in by_time.items():
             nearest = recorded[np.abs(recorded - t).argmin()]
-            assert abs(nearest - t) <= 10, (t, nearest)
-            assert any(same_pose(m, states[nearest]) for m in ms), t
             # LaparoscopeToTracker, CameraToTracker and CTToTracker; InstrumentToTracker when the
             # instrument had a pose in the same frame of the tracker's.
             assert len(ms) == 3 + (nearest in instrument), t
             if nearest in instrument:
                 assert any(same_pose(m, instrument[nearest]) for m in ms), t
-        # Every state from the first to the last one received: none lost, none sent twice.
-        times = sorted(by_time)
-        expected = recorded[(recorded >= times[0] - 10) & (recorded <= times[-1] + 10)]
-        assert len(times) == len(expected), (len(times), len(expected))
         # CTToTracker, the registration, the same in each.
         ct = [m for ms in by_time.values() for m in ms]
         constant = [m for m in ct if sum(same_pose(m, o) for o in ct) >= len(by_time)]
@@ -177,6 +185,31 @@ def test_the_loop_with_and_without_clients(tmp_path):
         print(f"{'two clients' if with_clients else 'no clients '}: {m['fps']:.2f} fps, latency p50 "
               f"{m['latency_ms']['p50']:.1f} ms p99 {m['latency_ms']['p99']:.1f} ms, jitter p99 "
               f"{m['jitter_ms']['p99']:.2f} ms")
+
+
+def test_track_serves_a_tracker_alone(tmp_path):
+    """lapnav track --igtl-port: ReceiveClient reads each sample lapnav track prints, at its
+    measurement time."""
+    port = free_port()
+    track = subprocess.Popen([LAPNAV, "track", "--port", "sim:aurora?tools=2&seed=4", "--duration", "4",
+                              "--igtl-port", str(port)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 60
+    while not listening(port):
+        assert time.monotonic() < deadline and track.poll() is None, track.communicate()
+        time.sleep(0.05)
+    with open(tmp_path / "client.txt", "w") as out:
+        client = receive_client(port, out)
+        stdout, stderr = track.communicate(timeout=120)
+        client.wait(timeout=30)
+    assert track.returncode == 0, stderr
+    rows = list(csv.DictReader(io.StringIO(stdout)))
+    samples = {}
+    for r in rows:
+        if r["tool"] == "0A" and r["status"] == "ok":
+            samples[int(r["t_ns"])] = matrix({k: float(r[k]) for k in ("x_mm", "y_mm", "z_mm", "qw", "qx", "qy",
+                                                                       "qz")})
+    by_time, _ = on_the_units_clock(parse_receive_client((tmp_path / "client.txt").read_text()), samples)
+    assert all(len(ms) == 2 for ms in by_time.values())  # 0AToTracker and 0BToTracker, one Aurora frame
 
 
 def listening(port):

@@ -11,7 +11,9 @@
 //   the render thread   the overlay's state, STRING OverlayState ("shown", or "hidden: why");
 //   the camera thread   the frames, as IMAGE Video at the scene's rate.
 #include <memory>
+#include <string>
 #include <string_view>
+#include <vector>
 
 #include "lapnav/appliance/scene_assets.hpp"
 #include "lapnav/appliance/scene_config.hpp"
@@ -51,6 +53,20 @@ class IgtlFeed {
   double image_depth_mm_;
   bool link_up_ = true;                     // the tracker thread's
   std::optional<core::HideReason> reason_;  // the render thread's
+};
+
+// `lapnav track --igtl-port`: a tracker alone, its samples unfiltered, each tool's as TRANSFORM
+// <tool>ToTracker while it has a pose and its STATUS when that changes (`docs/openigtlink.md`).
+class IgtlSampleFeed {
+ public:
+  explicit IgtlSampleFeed(igtl::Server& server) : server_(server) {}
+  void sample(const core::ToolSample& s);
+  void link(bool up, std::int64_t t_ns);  // after each poll
+
+ private:
+  igtl::Server& server_;
+  std::vector<std::string> names_;  // the tools seen, for a link loss
+  bool link_up_ = true;
 };
 
 }  // namespace lapnav::appliance

@@ -5,6 +5,7 @@
 //                       allocation and no wait, and a tick on an eventfd to wake the server;
 //   server thread       accepts, reads what clients ask, packs each message once
 //                       (libopenigtlink) and puts it in each client's queue;
+//   image thread        converts and packs the frames an IMAGE is due for;
 //   a sender per client sends its own queue. A client that falls behind loses its oldest
 //                       messages (counted); one that takes nothing for the stall timeout is
 //                       disconnected. Neither delays the unit or another client.
@@ -47,7 +48,7 @@ struct ServerCounters {
   std::uint64_t sent = 0;        // messages, over all clients
   std::uint64_t lost = 0;        // messages a client's full queue lost
   std::uint64_t notes_lost = 0;  // the unit's news lost to a full queue (the server thread behind)
-  std::uint64_t images = 0;      // IMAGE messages packed
+  std::uint64_t images = 0;      // IMAGE messages packed (one not sent before the next is replaced)
 };
 
 // What the camera thread's frames become: their mode, and where the lens puts their pixels.
