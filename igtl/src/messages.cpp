@@ -1,11 +1,11 @@
 #include "lapnav/igtl/messages.hpp"
 
-#include <igtlCapabilityMessage.h>
 #include <igtlImageMessage.h>
 #include <igtlStatusMessage.h>
 #include <igtlStringMessage.h>
 #include <igtlTrackingDataMessage.h>
 #include <igtlTransformMessage.h>
+#include <igtl_capability.h>
 #include <igtl_header.h>
 #include <igtl_tdata.h>
 #include <igtl_util.h>
@@ -106,11 +106,34 @@ Packed pack_rts_tdata(bool started, std::int64_t wall_ns) {
   return packed(m);
 }
 
+// A fixed-size text field of the protocol: the text, NUL-padded.
+void put(char* field, std::size_t size, std::string_view text) {
+  std::memset(field, 0, size);
+  std::memcpy(field, text.data(), std::min(text.size(), size));
+}
+
+// By the library's C layer: its CapabilityMessage class never frees the type list it
+// allocates for each pack.
 Packed pack_capability(std::span<const char* const> types, std::int64_t wall_ns) {
-  auto m = ::igtl::CapabilityMessage::New();
-  stamp(m, "Tracker", wall_ns);
-  m->SetTypes(std::vector<std::string>(types.begin(), types.end()));
-  return packed(m);
+  igtl_capability_info info;
+  igtl_capability_init_info(&info);
+  igtl_capability_alloc_info(&info, static_cast<int>(types.size()));
+  for (std::size_t k = 0; k < types.size(); ++k)
+    put(reinterpret_cast<char*>(info.typenames[k]), IGTL_HEADER_TYPE_SIZE, types[k]);
+  Packed out(kHeaderSize + igtl_capability_get_length(&info));
+  igtl_capability_pack(&info, out.data() + kHeaderSize);
+  igtl_capability_free_info(&info);
+  igtl_header h{};
+  h.version = IGTL_HEADER_VERSION;
+  put(h.name, sizeof h.name, "CAPABILITY");
+  put(h.device_name, sizeof h.device_name, "Tracker");
+  h.timestamp = (static_cast<std::uint64_t>(wall_ns / 1'000'000'000) << 32) |
+                ((static_cast<std::uint64_t>(wall_ns % 1'000'000'000) << 32) / 1'000'000'000);
+  h.body_size = out.size() - kHeaderSize;
+  h.crc = crc64(out.data() + kHeaderSize, h.body_size, 0ULL);
+  igtl_header_convert_byte_order(&h);
+  std::memcpy(out.data(), &h, kHeaderSize);
+  return out;
 }
 
 Packed pack_image(std::string_view name, std::uint32_t width, std::uint32_t height, int channels,

@@ -7,9 +7,11 @@
 #include <igtlStringMessage.h>
 #include <igtlTrackingDataMessage.h>
 #include <igtlTransformMessage.h>
+#include <igtl_capability.h>
 #include <igtl_header.h>
 #include <igtl_util.h>
 #include <linux/videodev2.h>
+#include <string.h>
 
 #include <thread>
 
@@ -38,6 +40,14 @@ void expect_matrix(const Received& r, const core::Pose& expected) {
   const Eigen::Matrix4d want = expected.matrix();
   for (int i = 0; i < 4; ++i)
     for (int j = 0; j < 4; ++j) EXPECT_NEAR(got[i][j], want(i, j), 1e-4 * std::max(1.0, std::abs(want(i, j))));
+}
+
+// The CRC-64 a message's header carries, its last 8 bytes: in host order once the library
+// unpacked the header (it converts the bytes in place).
+std::uint64_t crc_of(const Received& r) {
+  std::uint64_t crc = 0;
+  std::memcpy(&crc, static_cast<const std::uint8_t*>(r.header->GetPackPointer()) + 50, sizeof crc);
+  return crc;
 }
 
 std::unique_ptr<Server> serve(ServerConfig c = {}) {
@@ -161,9 +171,17 @@ TEST(IgtlServer, AnswersGetTransformStatusAndCapability) {
   ASSERT_TRUE(peer.send(capability));
   auto c = peer.next_of("CAPABILITY");
   ASSERT_TRUE(c);
-  auto cm = ::igtl::CapabilityMessage::New();
-  ASSERT_TRUE(c->unpack(cm));
-  const std::vector<std::string> types = cm->GetTypes();
+  // By the library's C layer, as the server packs it (its CapabilityMessage class leaks).
+  igtl_capability_info info;
+  igtl_capability_init_info(&info);
+  ASSERT_EQ(c->header->GetBodySizeToRead(), static_cast<int>(c->body.size()));
+  ASSERT_EQ(crc64(const_cast<std::uint8_t*>(c->body.data()), c->body.size(), 0ULL), crc_of(*c));
+  ASSERT_TRUE(igtl_capability_unpack(const_cast<std::uint8_t*>(c->body.data()), &info, c->body.size()));
+  std::vector<std::string> types;
+  for (igtl_uint32 k = 0; k < info.ntypes; ++k)
+    types.emplace_back(reinterpret_cast<const char*>(info.typenames[k]),
+                       strnlen(reinterpret_cast<const char*>(info.typenames[k]), 12));
+  igtl_capability_free_info(&info);
   for (const char* type : {"TRANSFORM", "STATUS", "STRING", "TDATA", "IMAGE"})
     EXPECT_NE(std::find(types.begin(), types.end(), type), types.end()) << type;
 
