@@ -147,22 +147,24 @@ void IgtlTracker::stop() {
 
 core::Result<std::size_t> IgtlTracker::read(std::span<core::ToolSample> out) {
   if (fd_ < 0) return core::Error{core::ErrorKind::port_io, where_ + ": not connected"};
+  // Messages already here (a read that filled `out`) are taken without waiting for more bytes.
+  const bool pending = input_.size() >= kHeaderSize;
   pollfd p{fd_, POLLIN, 0};
-  if (poll(&p, 1, static_cast<int>(config_.read_wait_ns / hal::kNsPerMs)) <= 0) return std::size_t{0};
-  std::array<std::uint8_t, 16384> buf;
-  const ssize_t got = recv(fd_, buf.data(), buf.size(), MSG_DONTWAIT);
-  const std::int64_t t_receive = clock_.now_ns();
-  if (got == 0) return core::Error{core::ErrorKind::port_io, where_ + ": the server closed the connection"};
-  if (got < 0) {
-    if (errno == EAGAIN || errno == EINTR) return std::size_t{0};
-    const std::string why = errno == ECONNRESET ? "the server closed the connection (reset)" : std::strerror(errno);
-    return core::Error{core::ErrorKind::port_io, where_ + ": " + why};
+  if (poll(&p, 1, pending ? 0 : static_cast<int>(config_.read_wait_ns / hal::kNsPerMs)) > 0) {
+    std::array<std::uint8_t, 16384> buf;
+    const ssize_t got = recv(fd_, buf.data(), buf.size(), MSG_DONTWAIT);
+    if (got == 0) return core::Error{core::ErrorKind::port_io, where_ + ": the server closed the connection"};
+    if (got < 0 && errno != EAGAIN && errno != EINTR) {
+      const std::string why = errno == ECONNRESET ? "the server closed the connection (reset)" : std::strerror(errno);
+      return core::Error{core::ErrorKind::port_io, where_ + ": " + why};
+    }
+    std::span<const std::uint8_t> bytes(buf.data(), got > 0 ? static_cast<std::size_t>(got) : 0);
+    const std::uint64_t passed = std::min<std::uint64_t>(skip_, bytes.size());
+    skip_ -= passed;
+    bytes = bytes.subspan(passed);
+    input_.insert(input_.end(), bytes.begin(), bytes.end());
+    received_ns_ = clock_.now_ns();
   }
-  std::span<const std::uint8_t> bytes(buf.data(), static_cast<std::size_t>(got));
-  const std::uint64_t passed = std::min<std::uint64_t>(skip_, bytes.size());
-  skip_ -= passed;
-  bytes = bytes.subspan(passed);
-  input_.insert(input_.end(), bytes.begin(), bytes.end());
   std::size_t n = 0, at = 0;
   while (input_.size() - at >= kHeaderSize && n < out.size()) {
     auto header = read_header(std::span<const std::uint8_t, kHeaderSize>(input_.data() + at, kHeaderSize));
@@ -181,7 +183,7 @@ core::Result<std::size_t> IgtlTracker::read(std::span<core::ToolSample> out) {
       continue;
     }
     if (input_.size() - at < kHeaderSize + body) break;
-    take(std::span(input_).subspan(at, kHeaderSize + body), t_receive, out, n);
+    take(std::span(input_).subspan(at, kHeaderSize + body), received_ns_, out, n);
     at += kHeaderSize + body;
   }
   input_.erase(input_.begin(), input_.begin() + static_cast<std::ptrdiff_t>(at));

@@ -78,20 +78,36 @@ TEST(IgtlTracker, TakesTheNamedTransformsWithTheirMeasurementTimes) {
   auto got = read_samples(link, 41);
   unit.join();
   ASSERT_EQ(got.size(), 41u);
+  std::int64_t least_delay = INT64_MAX;
   for (int k = 0; k < 40; ++k) {
     const core::ToolSample& s = got[k];
     EXPECT_EQ(s.tool_name(), "Laparoscope");
     ASSERT_EQ(s.status, core::ToolStatus::ok);
     EXPECT_LT((s.position_mm - pose_at(k).translation_mm).norm(), 1e-4);  // a float's precision at 250 mm
     EXPECT_LT(s.orientation.angularDistance(pose_at(k).rotation), 1e-5);
-    // The message's time through the clock model: the measurement's, plus the least delivery
-    // delay the model sees (loopback: well under a millisecond), never the arrival.
-    EXPECT_GE(s.t_sample_ns, published[k] - 1'000'000) << k;
-    EXPECT_LE(s.t_sample_ns, published[k] + 2'000'000) << k;
-    EXPECT_LE(s.t_sample_ns, s.t_receive_ns + 1'000'000) << k;
+    // The message's time through the clock model: the measurement's plus at most the least
+    // delivery delay seen so far (the model's line lies under every arrival), not this arrival.
+    least_delay = std::min(least_delay, s.t_receive_ns - published[k]);
+    EXPECT_GE(s.t_sample_ns, published[k] - 100'000) << k;
+    EXPECT_LE(s.t_sample_ns - published[k], least_delay + 100'000) << k;
+    EXPECT_LE(s.t_sample_ns, s.t_receive_ns) << k;
   }
   EXPECT_EQ(got[40].status, core::ToolStatus::missing);  // its STATUS: no pose now
   EXPECT_EQ(got[40].tool_name(), "Laparoscope");
+}
+
+TEST(IgtlTracker, ABurstLargerThanOneReadIsTakenWholeWithoutMoreBytes) {
+  auto server = serve(0);
+  IgtlTracker tracker({.port = server->port(), .transforms = {"LaparoscopeToTracker"}}, hal::monotonic_clock());
+  emtracker::LinkSupervisor link(tracker, hal::monotonic_clock());
+  ASSERT_TRUE(link.connect());
+  for (int k = 0; k < 300 && server->clients() == 0; ++k) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  const std::int64_t t = hal::monotonic_clock().now_ns();
+  for (int k = 0; k < 40; ++k) server->publish_pose("LaparoscopeToTracker", pose_at(k), t + k * 1000);
+  std::this_thread::sleep_for(std::chrono::milliseconds(100));  // all 40 here before the first read
+  auto got = read_samples(link, 40);  // 16 a read at most (kMaxToolsPerFrame), then nothing more comes
+  ASSERT_EQ(got.size(), 40u);
+  for (int k = 0; k < 40; ++k) EXPECT_LT((got[k].position_mm - pose_at(k).translation_mm).norm(), 1e-4) << k;
 }
 
 TEST(IgtlTracker, ReconnectsWhenTheServerComesBack) {

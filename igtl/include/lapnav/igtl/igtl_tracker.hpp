@@ -50,7 +50,8 @@ class IgtlTracker final : public emtracker::Tracker {
   std::string where_;  // igtl://HOST:PORT, for messages
   int fd_ = -1;
   std::vector<std::uint8_t> input_;
-  std::uint64_t skip_ = 0;  // bytes of a message passed over, still to come
+  std::uint64_t skip_ = 0;        // bytes of a message passed over, still to come
+  std::int64_t received_ns_ = 0;  // when the newest bytes came
   core::ClockAlignment alignment_;
   std::uint32_t frame_ = 0;
 };
