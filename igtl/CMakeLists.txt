@@ -3,4 +3,4 @@
 # implementation.
 add_library(igtl src/igtl_tracker.cpp src/messages.cpp src/request_reader.cpp src/server.cpp src/wall_clock.cpp)
 target_include_directories(igtl PUBLIC include)
-target_link_libraries(igtl PUBLIC core hal camera emtracker Threads::Threads PRIVATE lapnav::openigtlink spdlog::spdlog)
+target_link_libraries(igtl PUBLIC core hal camera emtracker Threads::Threads PRIVATE lapnav::openigtlink lapnav::opencv_imgproc spdlog::spdlog)

@@ -241,7 +241,7 @@ lapnav_unit_test(test_plus_export)
 target_link_libraries(test_plus_export PRIVATE appliance ITKMetaIO ITKNrrdIO)
 target_include_directories(test_plus_export SYSTEM PRIVATE ${ITK_INCLUDE_DIRS})
 lapnav_unit_test(test_igtl_server)
-target_link_libraries(test_igtl_server PRIVATE igtl lapnav::openigtlink)
+target_link_libraries(test_igtl_server PRIVATE igtl lapnav::openigtlink lapnav::opencv_calib3d)  # cv::undistort, the judge
 
 # OpenIGTLink's reference example programs (Debian's openigtlink-examples), built from their
 # sources as they ship, are the independent peers of tests/hil/test_igtl_cli.py.

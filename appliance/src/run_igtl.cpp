@@ -31,6 +31,7 @@ core::Result<std::unique_ptr<IgtlFeed>> IgtlFeed::start(const SceneConfig& scene
   if (!server) return server.error();
   auto feed = std::unique_ptr<IgtlFeed>(new IgtlFeed(std::move(server.value()), scene, assets));
   feed->image_depth_mm_ = settings.image_depth_mm;
+  feed->undistort_ = settings.image_undistorted;
   return feed;
 }
 
@@ -47,6 +48,7 @@ void IgtlFeed::expect_video(const camera::Negotiated& mode) {
   if (assets_.lens.width != 0) {
     video.plane.fx = assets_.lens.fx, video.plane.fy = assets_.lens.fy;
     video.plane.cx = assets_.lens.cx, video.plane.cy = assets_.lens.cy;
+    if (undistort_) video.undistort = assets_.lens;
   } else {  // no lens: a plane of 1 mm pixels about the image's centre
     video.plane.fx = video.plane.fy = image_depth_mm_;
     video.plane.cx = (mode.width - 1) / 2.0, video.plane.cy = (mode.height - 1) / 2.0;

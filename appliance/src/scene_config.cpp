@@ -270,6 +270,7 @@ core::Status read_openigtlink(const SceneReader& r, const YAML::Node& n, SceneCo
     return config_error(path, n["image_format"].Mark(), "openigtlink.image_format", "expected rgb or grey");
   c.image_channels = format == "rgb" ? 3 : 1;
   LAPNAV_TRY(read_in_range(path, n, "openigtlink", "image_depth_mm", o.image_depth_mm, 1, 10000, "1 to 10000 mm"));
+  LAPNAV_TRY(read(path, n, "openigtlink", "image_undistorted", o.image_undistorted, "true or false"));
   if (auto s = igtl::check_config(c); !s) return config_error(path, n.Mark(), "openigtlink", s.error().message);
   scene.openigtlink = o;
   return {};
@@ -386,7 +387,7 @@ core::Result<SceneConfig> load_scene(const std::string& path) {
   if (root["openigtlink"]) {
     auto igtl = r.map(root, "openigtlink", "openigtlink",
                       {"bind", "port", "allow_remote", "max_clients", "stall_timeout_ms", "image_hz", "image_format",
-                       "image_depth_mm"},
+                       "image_depth_mm", "image_undistorted"},
                       true);
     if (!igtl) return igtl.error();
     LAPNAV_TRY(read_openigtlink(r, igtl.value(), s));

@@ -70,6 +70,7 @@ realtime:
 #   image_hz: 0               # IMAGE messages of the video a second (at most one per frame); 0: none
 #   image_format: rgb         # or grey
 #   image_depth_mm: 100       # the image's plane in the camera's frame
+#   image_undistorted: true   # by the scene's lens; false: as captured
 
 world:
   seed: 3

@@ -20,7 +20,10 @@
 #include <thread>
 #include <vector>
 
+#include <opencv2/imgproc.hpp>
+
 #include "lapnav/camera/convert.hpp"
+#include "lapnav/core/camera/undistortion.hpp"
 #include "lapnav/core/pipeline/spsc_queue.hpp"
 #include "lapnav/igtl/request_reader.hpp"
 #include "lapnav/igtl/wall_clock.hpp"
@@ -112,7 +115,8 @@ struct Server::State {
   camera::Frame frame;
   bool frame_fresh = false;
   std::int64_t last_image_t_ns = INT64_MIN / 2, image_period_ns = 0;
-  std::vector<std::uint8_t> rgb, grey;  // the image thread's
+  std::vector<std::uint8_t> rgb, undistorted, grey;  // the image thread's
+  cv::Mat map_x, map_y;                              // the undistortion, when asked for
   std::mutex packed_mutex;
   SharedPacked packed_image;  // the newest IMAGE for the server thread to send
 
@@ -521,11 +525,18 @@ void Server::State::pack_images() {
     }
     if (client_count.load() == 0) continue;
     std::span<const std::uint8_t> pixels = rgb;
+    if (!map_x.empty()) {
+      undistorted.resize(rgb.size());
+      const int w = static_cast<int>(video.width), h = static_cast<int>(video.height);
+      cv::Mat out(h, w, CV_8UC3, undistorted.data());
+      cv::remap(cv::Mat(h, w, CV_8UC3, rgb.data()), out, map_x, map_y, cv::INTER_LINEAR, cv::BORDER_CONSTANT);
+      pixels = undistorted;
+    }
     if (config.image_channels == 1) {
-      grey.resize(rgb.size() / 3);
+      grey.resize(pixels.size() / 3);
       for (std::size_t k = 0; k < grey.size(); ++k)  // ITU-R BT.601 luma
-        grey[k] =
-            static_cast<std::uint8_t>((299 * rgb[3 * k] + 587 * rgb[3 * k + 1] + 114 * rgb[3 * k + 2] + 500) / 1000);
+        grey[k] = static_cast<std::uint8_t>(
+            (299 * pixels[3 * k] + 587 * pixels[3 * k + 1] + 114 * pixels[3 * k + 2] + 500) / 1000);
       pixels = grey;
     }
     auto packed = std::make_shared<const Packed>(pack_image("Video", video.width, video.height, config.image_channels,
@@ -613,6 +624,13 @@ void Server::expect_video(const VideoForImages& video) {
   std::lock_guard lock(s_->image_mutex);
   s_->video = video;
   s_->frame_bytes.resize(video.max_bytes);
+  s_->map_x.release(), s_->map_y.release();
+  if (video.undistort) {
+    core::UndistortionMap map = core::make_undistortion_map(*video.undistort, core::pinhole_of(*video.undistort));
+    const int w = static_cast<int>(map.width), h = static_cast<int>(map.height);
+    cv::Mat(h, w, CV_32F, map.source_x.data()).copyTo(s_->map_x);
+    cv::Mat(h, w, CV_32F, map.source_y.data()).copyTo(s_->map_y);
+  }
 }
 
 void Server::offer_frame(const camera::Frame& f) {

@@ -13,6 +13,8 @@
 #include <linux/videodev2.h>
 #include <string.h>
 
+#include <opencv2/calib3d.hpp>
+#include <opencv2/imgproc.hpp>
 #include <thread>
 
 #include "igtl_peer.hpp"
@@ -460,6 +462,55 @@ TEST(IgtlServer, SendsTheVideoAsAnImageInTheCamerasFrame) {
     EXPECT_NEAR(video.plane.fy * p.y() / p.z() + video.plane.cy, j, 1e-3);
     EXPECT_NEAR(p.z(), 100, 1e-4);
   }
+}
+
+TEST(IgtlServer, UndistortsTheImageAsOpenCvDoes) {
+  ServerConfig c;
+  c.image_hz = 1000;
+  auto server = serve(c);
+  const std::uint32_t w = 160, h = 120;
+  core::CameraModel lens;
+  lens.width = w, lens.height = h, lens.fx = 150, lens.fy = 152, lens.cx = 79.5, lens.cy = 60.5;
+  lens.k1 = -0.32, lens.k2 = 0.12, lens.p1 = 0.001, lens.p2 = -0.0005;
+  VideoForImages video{V4L2_PIX_FMT_RGB24, w, h, w * h * 3, {lens.fx, lens.fy, lens.cx, lens.cy, 100}, lens};
+  server->expect_video(video);
+  Peer peer;
+  ASSERT_TRUE(peer.connect(server->port()));
+  wait_for_clients(*server, 1);
+  cv::Mat src(static_cast<int>(h), static_cast<int>(w), CV_8UC3);
+  for (int y = 0; y < src.rows; ++y)  // smooth, so that the two interpolations agree
+    for (int x = 0; x < src.cols; ++x)
+      src.at<cv::Vec3b>(y, x) = {static_cast<std::uint8_t>(x * 1.5), static_cast<std::uint8_t>(y * 2),
+                                 static_cast<std::uint8_t>(128 + 100 * std::sin(x / 9.0) * std::cos(y / 7.0))};
+  camera::Frame f;
+  f.fourcc = V4L2_PIX_FMT_RGB24, f.width = w, f.height = h, f.bytesperline = w * 3;
+  f.t_capture_ns = hal::monotonic_clock().now_ns();
+  f.data = {src.data, src.total() * 3};
+  server->offer_frame(f);
+  auto r = peer.next_of("IMAGE");
+  ASSERT_TRUE(r);
+  auto m = ::igtl::ImageMessage::New();
+  ASSERT_TRUE(r->unpack(m));
+  const cv::Mat got(static_cast<int>(h), static_cast<int>(w), CV_8UC3, m->GetScalarPointer());
+  const cv::Matx33d K(lens.fx, 0, lens.cx, 0, lens.fy, lens.cy, 0, 0, 1);
+  cv::Mat want;
+  cv::undistort(src, want, K, std::vector<double>{lens.k1, lens.k2, lens.p1, lens.p2, lens.k3}, K);
+  // Where OpenCV found a source pixel inside the capture (its border is black, as ours).
+  cv::Mat inside;
+  cv::undistort(cv::Mat(src.size(), CV_8UC1, cv::Scalar(255)), inside, K,
+                std::vector<double>{lens.k1, lens.k2, lens.p1, lens.p2, lens.k3}, K);
+  cv::erode(inside, inside, cv::Mat());  // and a pixel in from its edge, where the two interpolations differ
+  cv::Mat difference, channels[3];
+  cv::absdiff(got, want, difference);
+  cv::split(difference, channels);
+  const cv::Mat per_pixel = cv::max(cv::max(channels[0], channels[1]), channels[2]);
+  double worst = 0;
+  cv::minMaxLoc(per_pixel, nullptr, &worst, nullptr, nullptr, inside);
+  EXPECT_GT(cv::countNonZero(inside), static_cast<int>(w * h / 2));
+  EXPECT_LE(worst, 3);  // a few levels of 255: both bilinear, from float maps
+  cv::Mat moved;
+  cv::absdiff(got, src, moved);
+  EXPECT_GT(cv::mean(moved)[0], 2);  // and the image did change: undistortion is not the identity here
 }
 
 }  // namespace

@@ -9,7 +9,8 @@
 //                       filter) and a link that went down stop a tool's TRANSFORMs and send its
 //                       STATUS;
 //   the render thread   the overlay's state, STRING OverlayState ("shown", or "hidden: why");
-//   the camera thread   the frames, as IMAGE Video at the scene's rate.
+//   the camera thread   the frames, as IMAGE Video at the scene's rate, undistorted by the
+//                       scene's lens unless it says otherwise.
 #include <memory>
 #include <string>
 #include <string_view>
@@ -51,6 +52,7 @@ class IgtlFeed {
   const SceneAssets& assets_;
   bool hand_eye_known_, registration_known_;
   double image_depth_mm_;
+  bool undistort_ = true;
   bool link_up_ = true;                     // the tracker thread's
   std::optional<core::HideReason> reason_;  // the render thread's
 };

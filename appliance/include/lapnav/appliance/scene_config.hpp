@@ -60,6 +60,7 @@ struct ControlsConfig {
 struct IgtlSettings {
   igtl::ServerConfig server;
   double image_depth_mm = 100;
+  bool image_undistorted = true;  // with the scene's lens; false: as captured
 };
 
 struct SceneConfig {

@@ -14,10 +14,12 @@
 #include <atomic>
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <string>
 #include <string_view>
 
 #include "lapnav/camera/frame.hpp"
+#include "lapnav/core/camera/camera_model.hpp"
 #include "lapnav/core/geometry/pose.hpp"
 #include "lapnav/core/result.hpp"
 #include "lapnav/hal/clock.hpp"
@@ -51,11 +53,14 @@ struct ServerCounters {
   std::uint64_t images = 0;      // IMAGE messages packed (one not sent before the next is replaced)
 };
 
-// What the camera thread's frames become: their mode, and where the lens puts their pixels.
+// What the camera thread's frames become: their mode, where the lens puts their pixels, and,
+// given the lens's distortion, the IMAGE undistorted to its pinhole (thesis sec. 4.3.2), so that
+// the plane's geometry holds at every pixel.
 struct VideoForImages {
   std::uint32_t fourcc = 0, width = 0, height = 0;
   std::size_t max_bytes = 0;
   ImagePlane plane;
+  std::optional<core::CameraModel> undistort;
 };
 
 class Server {
