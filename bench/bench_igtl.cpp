@@ -4,10 +4,10 @@
 // clients, which read with the library's classes.
 //   poses:  4 tools' TRANSFORMs at 40 Hz and at 1 kHz to 3 clients: from the pose handed over
 //           (publish_pose, or the baseline's pack) to each client's receipt, p50 and p99; the
-//           publishing thread's time per pose; the process's CPU.
+//           publishing thread's CPU time per pose; the process's CPU.
 //   images: a YUYV camera's frames at 768x576 25 fps and 1920x1080 60 fps to 1 and 3 clients:
 //           images received per second by each client, capture to receipt p50 and p99, the
-//           camera thread's time per frame, the process's CPU.
+//           camera thread's CPU time per frame, the process's CPU.
 // Goal: 1 kHz of transforms to 3 clients with p99 under 1 ms, and video at the card's rate.
 // Writes build/reports/igtl_poses.csv and igtl_images.csv.
 #include <igtlClientSocket.h>
@@ -168,9 +168,9 @@ Row poses(const char* server_name, double rate_hz, double seconds, std::vector<s
   const std::int64_t cpu0 = now_ns(CLOCK_PROCESS_CPUTIME_ID), t0 = now_ns(CLOCK_MONOTONIC);
   std::int64_t publishing = 0;
   for (int k = 0; k < ticks; ++k) {
-    const std::int64_t before = now_ns(CLOCK_MONOTONIC);
+    const std::int64_t before = now_ns(CLOCK_THREAD_CPUTIME_ID);
     for (int tool = 0; tool < 4; ++tool) publish(k, tool);
-    publishing += now_ns(CLOCK_MONOTONIC) - before;
+    publishing += now_ns(CLOCK_THREAD_CPUTIME_ID) - before;
     hal::monotonic_clock().sleep_until_ns(t0 + (k + 1) * period);
   }
   const double offered_s = static_cast<double>(now_ns(CLOCK_MONOTONIC) - t0) / 1e9;  // longer when it fell behind
@@ -217,7 +217,7 @@ Row library_poses(double rate_hz, double seconds) {
   static const char* names[] = {"LaparoscopeToTracker", "InstrumentToTracker", "CameraToTracker", "CTToTracker"};
   auto m = igtl::TransformMessage::New();
   igtl::TimeStamp::Pointer ts = igtl::TimeStamp::New();
-  return poses("libopenigtlink, sent by the publisher", rate_hz, seconds, clients, [&](int k, int tool) {
+  return poses("libopenigtlink (sent by the publisher)", rate_hz, seconds, clients, [&](int k, int tool) {
     m->SetDeviceName(names[tool]);
     const std::int64_t wall = now_ns(CLOCK_REALTIME);
     ts->SetTime(static_cast<igtlUint32>(wall / hal::kNsPerS), static_cast<igtlUint32>(wall % hal::kNsPerS));
@@ -246,8 +246,9 @@ Row images(const char* server_name, std::uint32_t w, std::uint32_t h, double fps
   for (int k = 0; k < frames; ++k) {
     f.sequence = static_cast<std::uint32_t>(k);
     f.t_capture_ns = now_ns(CLOCK_MONOTONIC);
+    const std::int64_t before = now_ns(CLOCK_THREAD_CPUTIME_ID);
     offer(f);
-    offering += now_ns(CLOCK_MONOTONIC) - f.t_capture_ns;
+    offering += now_ns(CLOCK_THREAD_CPUTIME_ID) - before;
     hal::monotonic_clock().sleep_until_ns(t0 + (k + 1) * period);
   }
   const double offered_s = static_cast<double>(now_ns(CLOCK_MONOTONIC) - t0) / 1e9;  // longer when it fell behind
@@ -286,7 +287,7 @@ Row library_images(std::uint32_t w, std::uint32_t h, double fps, int n, double s
   accepting.join();
   std::vector<std::uint8_t> rgb(static_cast<std::size_t>(w) * h * 3);
   return images(
-      "libopenigtlink, sent by the camera's thread", w, h, fps, seconds, clients, [&](const camera::Frame& f) {
+      "libopenigtlink (sent by the camera's thread)", w, h, fps, seconds, clients, [&](const camera::Frame& f) {
         (void)camera::convert_to_rgb(f, rgb);
         auto m = igtl::ImageMessage::New();
         m->SetDeviceName("Video");

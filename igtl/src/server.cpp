@@ -80,6 +80,7 @@ struct Client {
   std::condition_variable wake;
   std::deque<SharedPacked> queue;  // under mutex
   std::size_t queued_bytes = 0;    // under mutex
+  SharedPacked queued_image;       // under mutex: the IMAGE last queued (perhaps sent since)
   bool closing = false;            // under mutex
   std::atomic<bool> gone{false};   // the sender stopped: stalled, or the peer went
   // The server thread's alone.
@@ -155,7 +156,7 @@ struct Server::State {
   void send_tdata(std::int64_t now);
   void greet(Client& c);
   void to_all(Packed message);
-  void to(Client& c, SharedPacked message);
+  void to(Client& c, SharedPacked message, bool image = false);
   void sender(Client& c);
   SharedPacked status_of(const std::string& name, const ToolEntry& e) const;
 };
@@ -325,11 +326,20 @@ void Server::State::sender(Client& c) {
   }
 }
 
-void Server::State::to(Client& c, SharedPacked message) {
+void Server::State::to(Client& c, SharedPacked message, bool image) {
   std::uint64_t lost = 0;
   {
     std::lock_guard lock(c.mutex);
     if (c.closing) return;
+    if (image) {  // a newer frame replaces one still waiting: video to a slow client stays current
+      const auto old = std::find(c.queue.begin(), c.queue.end(), c.queued_image);
+      if (c.queued_image && old != c.queue.end()) {
+        c.queued_bytes -= (*old)->size();
+        c.queue.erase(old);
+        ++lost;
+      }
+      c.queued_image = message;
+    }
     while (!c.queue.empty() &&
            (c.queue.size() >= config.queue_messages || c.queued_bytes + message->size() > config.queue_bytes)) {
       c.queued_bytes -= c.queue.front()->size();
@@ -557,7 +567,7 @@ void Server::State::send_image() {
     image = std::move(packed_image);
   }
   if (image)
-    for (auto& c : clients) to(*c, image);
+    for (auto& c : clients) to(*c, image, true);
 }
 
 core::Result<std::unique_ptr<Server>> Server::start(const ServerConfig& config, const hal::Clock& clock) {

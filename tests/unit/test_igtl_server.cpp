@@ -464,6 +464,36 @@ TEST(IgtlServer, SendsTheVideoAsAnImageInTheCamerasFrame) {
   }
 }
 
+TEST(IgtlServer, AClientBehindOnVideoGetsTheNewestFrame) {
+  ServerConfig c;
+  c.image_hz = 1000;  // every frame offered
+  auto server = serve(c);
+  const std::uint32_t w = 640, h = 480;
+  server->expect_video({V4L2_PIX_FMT_RGB24, w, h, w * h * 3, {}});
+  Peer peer;
+  ASSERT_TRUE(peer.connect(server->port()));
+  wait_for_clients(*server, 1);
+  std::vector<std::uint8_t> rgb(w * h * 3);
+  camera::Frame f;
+  f.fourcc = V4L2_PIX_FMT_RGB24, f.width = w, f.height = h, f.bytesperline = w * 3, f.data = rgb;
+  for (int k = 1; k <= 60; ++k) {  // 60 frames the client does not read: 55 MB
+    std::fill(rgb.begin(), rgb.end(), static_cast<std::uint8_t>(k));
+    f.t_capture_ns = hal::monotonic_clock().now_ns();
+    server->offer_frame(f);
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  std::vector<int> frames;
+  while (auto r = peer.next_of("IMAGE", 1000)) {
+    auto m = ::igtl::ImageMessage::New();
+    ASSERT_TRUE(r->unpack(m));
+    frames.push_back(static_cast<const std::uint8_t*>(m->GetScalarPointer())[0]);
+  }
+  ASSERT_FALSE(frames.empty());
+  EXPECT_EQ(frames.back(), 60);                                // the newest
+  EXPECT_LT(frames.size(), 20u) << "a backlog of old frames";  // what the sockets hold, and one queued
+  EXPECT_TRUE(std::is_sorted(frames.begin(), frames.end()));
+}
+
 TEST(IgtlServer, UndistortsTheImageAsOpenCvDoes) {
   ServerConfig c;
   c.image_hz = 1000;
