@@ -32,6 +32,8 @@ core::Result<std::unique_ptr<IgtlFeed>> IgtlFeed::start(const SceneConfig& scene
   auto feed = std::unique_ptr<IgtlFeed>(new IgtlFeed(std::move(server.value()), scene, assets));
   feed->image_depth_mm_ = settings.image_depth_mm;
   feed->undistort_ = settings.image_undistorted;
+  for (const NamedMesh& m : assets.meshes)  // the planning's shown labels, for GET_POLYDATA
+    feed->server().offer_mesh(m.name, m.mesh.mesh.positions_mm, m.mesh.mesh.indices);
   return feed;
 }
 

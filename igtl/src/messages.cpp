@@ -1,6 +1,7 @@
 #include "lapnav/igtl/messages.hpp"
 
 #include <igtlImageMessage.h>
+#include <igtlPolyDataMessage.h>
 #include <igtlStatusMessage.h>
 #include <igtlStringMessage.h>
 #include <igtlTrackingDataMessage.h>
@@ -160,6 +161,22 @@ Packed pack_image(std::string_view name, std::uint32_t width, std::uint32_t heig
   return packed(m);
 }
 
+Packed pack_polydata(std::string_view name, std::span<const Eigen::Vector3f> points,
+                     std::span<const std::uint32_t> triangles, std::int64_t wall_ns) {
+  auto m = ::igtl::PolyDataMessage::New();
+  stamp(m, name, wall_ns);
+  auto point_array = ::igtl::PolyDataPointArray::New();
+  for (const Eigen::Vector3f& p : points) point_array->AddPoint(p.x(), p.y(), p.z());
+  m->SetPoints(point_array);
+  auto polygons = ::igtl::PolyDataCellArray::New();
+  for (std::size_t k = 0; k + 2 < triangles.size(); k += 3) {
+    igtlUint32 cell[3] = {triangles[k], triangles[k + 1], triangles[k + 2]};
+    polygons->AddCell(3, cell);
+  }
+  m->SetPolygons(polygons);
+  return packed(m);
+}
+
 bool is_known_type(std::string_view type) {
   for (std::string_view prefix : {"GET_", "STT_", "STP_", "RTS_"})
     if (type.starts_with(prefix)) {
@@ -194,7 +211,9 @@ core::Result<Header> read_header(std::span<const std::uint8_t, kHeaderSize> byte
 
 std::uint64_t max_request_body(std::string_view type) {
   if (type == "STT_TDATA") return IGTL_STT_TDATA_SIZE;
-  if (type == "GET_TRANS" || type == "GET_STATUS" || type == "GET_CAPABIL" || type == "STP_TDATA") return 0;
+  if (type == "GET_TRANS" || type == "GET_STATUS" || type == "GET_CAPABIL" || type == "GET_POLYDATA" ||
+      type == "STP_TDATA")
+    return 0;
   return UINT64_MAX;
 }
 
@@ -209,6 +228,7 @@ core::Result<Request> read_request(const Header& header, std::span<const std::ui
   if (header.type == "GET_TRANS") r.kind = Request::Kind::get_transform;
   if (header.type == "GET_STATUS") r.kind = Request::Kind::get_status;
   if (header.type == "GET_CAPABIL") r.kind = Request::Kind::get_capability;
+  if (header.type == "GET_POLYDATA") r.kind = Request::Kind::get_polydata;
   if (header.type == "STP_TDATA") r.kind = Request::Kind::stop_tdata;
   if (header.type == "STT_TDATA") {
     r.kind = Request::Kind::start_tdata;

@@ -1,6 +1,7 @@
 #include "lapnav/igtl/server.hpp"
 
 #include <arpa/inet.h>
+#include <igtl_header.h>
 #include <netinet/in.h>
 #include <netinet/tcp.h>
 #include <poll.h>
@@ -34,8 +35,8 @@ namespace {
 constexpr std::size_t kNoteQueue = 4096;  // the unit's news between two server wakes
 constexpr std::int64_t kIdleWakeNs = 50 * hal::kNsPerMs;
 // What the unit sends: the answer to GET_CAPABIL.
-constexpr std::array<const char*, 7> kSentTypes{"TRANSFORM", "STATUS", "STRING",    "TDATA",
-                                                "RTS_TDATA", "IMAGE",  "CAPABILITY"};
+constexpr std::array<const char*, 8> kSentTypes{"TRANSFORM", "STATUS",    "STRING", "TDATA",
+                                                "POLYDATA",  "RTS_TDATA", "IMAGE",  "CAPABILITY"};
 
 std::int64_t monotonic_ns() {
   timespec ts{};
@@ -120,6 +121,9 @@ struct Server::State {
   cv::Mat map_x, map_y;                              // the undistortion, when asked for
   std::mutex packed_mutex;
   SharedPacked packed_image;  // the newest IMAGE for the server thread to send
+
+  std::mutex meshes_mutex;
+  std::map<std::string, SharedPacked> meshes;  // POLYDATA by name
 
   // The server thread's.
   std::vector<std::unique_ptr<Client>> clients;
@@ -432,6 +436,15 @@ void Server::State::answer(Client& c, const Request& r) {
                                                          "", r.device_name.empty() ? "serving" : "no such device",
                                                          wall_now)));
       break;
+    case Request::Kind::get_polydata: {
+      std::lock_guard lock(meshes_mutex);
+      for (const auto& [name, mesh] : meshes)
+        if (r.device_name.empty() || r.device_name == name) to(c, mesh);
+      if (!r.device_name.empty() && !meshes.contains(r.device_name))
+        to(c, std::make_shared<const Packed>(
+                  pack_status(r.device_name, StatusCode::not_found, "no such mesh", "", wall_now)));
+      break;
+    }
     case Request::Kind::get_capability:
       to(c, std::make_shared<const Packed>(pack_capability(kSentTypes, wall_now)));
       break;
@@ -628,6 +641,14 @@ void Server::publish_text(std::string_view name, std::string_view text, std::int
   n.t_ns = t_ns;
   post(s_->render_notes, n, s_->notes_lost);
   s_->tick();
+}
+
+void Server::offer_mesh(std::string_view name, std::span<const Eigen::Vector3f> points,
+                        std::span<const std::uint32_t> triangles) {
+  auto packed =
+      std::make_shared<const Packed>(pack_polydata(name, points, triangles, s_->wall.wall_ns(s_->clock.now_ns())));
+  std::lock_guard lock(s_->meshes_mutex);
+  s_->meshes[std::string(name.substr(0, IGTL_HEADER_NAME_SIZE))] = std::move(packed);  // as the header names it
 }
 
 void Server::expect_video(const VideoForImages& video) {

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 #include <igtlCapabilityMessage.h>
 #include <igtlImageMessage.h>
+#include <igtlPolyDataMessage.h>
 #include <igtlStatusMessage.h>
 #include <igtlStringMessage.h>
 #include <igtlTrackingDataMessage.h>
@@ -184,7 +185,7 @@ TEST(IgtlServer, AnswersGetTransformStatusAndCapability) {
     types.emplace_back(reinterpret_cast<const char*>(info.typenames[k]),
                        strnlen(reinterpret_cast<const char*>(info.typenames[k]), 12));
   igtl_capability_free_info(&info);
-  for (const char* type : {"TRANSFORM", "STATUS", "STRING", "TDATA", "IMAGE"})
+  for (const char* type : {"TRANSFORM", "STATUS", "STRING", "TDATA", "IMAGE", "POLYDATA"})
     EXPECT_NE(std::find(types.begin(), types.end(), type), types.end()) << type;
 
   auto status = ::igtl::GetStatusMessage::New();
@@ -193,6 +194,51 @@ TEST(IgtlServer, AnswersGetTransformStatusAndCapability) {
   for (int k = 0; k < 3; ++k)
     if (auto m = peer.next_of("STATUS")) names.push_back(m->name());
   EXPECT_EQ(names, (std::vector<std::string>{"LaparoscopeToTracker", "StylusToTracker", "Tracker"}));
+}
+
+TEST(IgtlServer, AnswersGetPolyDataWithTheNamedMesh) {
+  auto server = serve();
+  const std::vector<Eigen::Vector3f> points{{0, 0, 0}, {10, 0, 0}, {0, 12.5f, 0}, {0, 0, -7}};
+  const std::vector<std::uint32_t> triangles{0, 2, 1, 0, 1, 3, 0, 3, 2, 1, 2, 3};
+  server->offer_mesh("portal vein", points, triangles);
+  server->offer_mesh("tumour", std::span(points).first(3), std::span(triangles).first(3));
+  Peer peer;
+  ASSERT_TRUE(peer.connect(server->port()));
+  auto get = ::igtl::GetPolyDataMessage::New();
+  get->SetDeviceName("portal vein");
+  ASSERT_TRUE(peer.send(get));
+  auto r = peer.next_of("POLYDATA");
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->name(), "portal vein");
+  auto m = ::igtl::PolyDataMessage::New();
+  ASSERT_TRUE(r->unpack(m));
+  ASSERT_EQ(m->GetPoints()->GetNumberOfPoints(), 4);
+  for (int k = 0; k < 4; ++k) {
+    igtlFloat32 p[3];
+    m->GetPoints()->GetPoint(static_cast<unsigned>(k), p);
+    EXPECT_EQ(Eigen::Vector3f(p[0], p[1], p[2]), points[k]) << k;
+  }
+  ASSERT_EQ(m->GetPolygons()->GetNumberOfCells(), 4u);
+  for (unsigned k = 0; k < 4; ++k) {
+    igtlUint32 cell[3];
+    ASSERT_EQ(m->GetPolygons()->GetCellSize(k), 3u);
+    m->GetPolygons()->GetCell(k, cell);
+    EXPECT_EQ((std::array<std::uint32_t, 3>{cell[0], cell[1], cell[2]}),
+              (std::array<std::uint32_t, 3>{triangles[3 * k], triangles[3 * k + 1], triangles[3 * k + 2]}));
+  }
+  auto all = ::igtl::GetPolyDataMessage::New();  // no name: every mesh
+  ASSERT_TRUE(peer.send(all));
+  std::vector<std::string> names;
+  for (int k = 0; k < 2; ++k)
+    if (auto p = peer.next_of("POLYDATA")) names.push_back(p->name());
+  EXPECT_EQ(names, (std::vector<std::string>{"portal vein", "tumour"}));
+  auto unknown = ::igtl::GetPolyDataMessage::New();
+  unknown->SetDeviceName("hepatic vein");
+  ASSERT_TRUE(peer.send(unknown));
+  auto none = peer.next();
+  ASSERT_TRUE(none);
+  EXPECT_EQ(none->type(), "STATUS");
+  EXPECT_EQ(none->name(), "hepatic vein");
 }
 
 TEST(IgtlServer, StartsAndStopsTrackingDataAtTheResolutionAsked) {

@@ -10,7 +10,8 @@
 //                       STATUS;
 //   the render thread   the overlay's state, STRING OverlayState ("shown", or "hidden: why");
 //   the camera thread   the frames, as IMAGE Video at the scene's rate, undistorted by the
-//                       scene's lens unless it says otherwise.
+//                       scene's lens unless it says otherwise;
+//   on request          each shown label's mesh as POLYDATA of its name, in the CT's frame.
 #include <memory>
 #include <string>
 #include <string_view>

@@ -47,6 +47,10 @@ struct ImagePlane {
 Packed pack_image(std::string_view name, std::uint32_t width, std::uint32_t height, int channels,
                   std::span<const std::uint8_t> pixels, const ImagePlane& plane, std::int64_t wall_ns);
 
+// POLYDATA of a triangle mesh: its points (mm, in the mesh's frame) and triangles as polygons.
+Packed pack_polydata(std::string_view name, std::span<const Eigen::Vector3f> points,
+                     std::span<const std::uint32_t> triangles, std::int64_t wall_ns);
+
 // A message's header, as received: refused when it is not one (its version, a type that is not text).
 struct Header {
   std::uint16_t version = 0;
@@ -59,7 +63,15 @@ bool is_known_type(std::string_view type);
 
 // What a client asks of the unit.
 struct Request {
-  enum class Kind { get_transform, get_status, get_capability, start_tdata, stop_tdata, other } kind = Kind::other;
+  enum class Kind {
+    get_transform,
+    get_status,
+    get_capability,
+    get_polydata,
+    start_tdata,
+    stop_tdata,
+    other
+  } kind = Kind::other;
   std::string device_name;
   int resolution_ms = 0;  // start_tdata: the interval the client asks for; 0: the unit's own rate
 };

@@ -15,6 +15,7 @@
 #include <cstdint>
 #include <memory>
 #include <optional>
+#include <span>
 #include <string>
 #include <string_view>
 
@@ -80,6 +81,9 @@ class Server {
   void publish_invalid(std::string_view name, StatusCode code, std::string_view why, std::int64_t t_ns);
   // The render thread: a STRING `name` (the overlay's state), sent when it changes.
   void publish_text(std::string_view name, std::string_view text, std::int64_t t_ns);
+  // A mesh a client may ask for by name (GET_POLYDATA), in the CT's frame (CTToTracker's).
+  void offer_mesh(std::string_view name, std::span<const Eigen::Vector3f> points,
+                  std::span<const std::uint32_t> triangles);
   // Before the camera thread's first offer_frame.
   void expect_video(const VideoForImages& video);
   // The camera thread: a frame, copied when an image is due and the last one was taken.
