@@ -2,6 +2,7 @@
 // reference implementation: the tools' poses and the chain's transforms while they are good,
 // their STATUS, and nothing as if it were good, when they are not.
 #include <gtest/gtest.h>
+#include <igtlPolyDataMessage.h>
 #include <igtlStatusMessage.h>
 #include <igtlStringMessage.h>
 #include <igtlTransformMessage.h>
@@ -53,6 +54,10 @@ struct Fixture {
     scene.openigtlink->server.port = 0;
     assets.T_sensor_camera = pose(5, 0.4, {0, 1, 0});
     assets.T_field_ct = pose(-30, 1.1, {1, 0, 1});
+    NamedMesh tumour{"tumour", {}};
+    tumour.mesh.mesh.positions_mm = {{1, 2, 3}, {4, 5, 6}, {7, 8, 10}};
+    tumour.mesh.mesh.indices = {0, 1, 2};
+    assets.meshes.push_back(tumour);
     auto started = IgtlFeed::start(scene, assets, std::nullopt, hal::monotonic_clock());
     EXPECT_TRUE(started);
     feed = std::move(started.value());
@@ -123,6 +128,22 @@ TEST(IgtlFeed, ATrackingFaultStopsTheTransformsAndSaysWhy) {
                       "CameraToTracker 13 the tracker's link is down",
                       "InstrumentToTracker 13 the tracker's link is down",
                   }));
+}
+
+TEST(IgtlFeed, OffersTheShownLabelsMeshes) {
+  Fixture f;
+  auto get = ::igtl::GetPolyDataMessage::New();
+  get->SetDeviceName("tumour");
+  ASSERT_TRUE(f.peer.send(get));
+  auto r = f.peer.next_of("POLYDATA");
+  ASSERT_TRUE(r);
+  auto m = ::igtl::PolyDataMessage::New();
+  ASSERT_TRUE(r->unpack(m));
+  ASSERT_EQ(m->GetPoints()->GetNumberOfPoints(), 3);
+  igtlFloat32 p[3];
+  m->GetPoints()->GetPoint(2, p);
+  EXPECT_EQ(Eigen::Vector3f(p[0], p[1], p[2]), Eigen::Vector3f(7, 8, 10));
+  EXPECT_EQ(m->GetPolygons()->GetNumberOfCells(), 1u);
 }
 
 TEST(IgtlFeed, TheOverlaysStateIsSentWhenItChanges) {
