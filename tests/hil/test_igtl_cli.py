@@ -1,8 +1,8 @@
 """OpenIGTLink against the protocol's own example programs (Debian's openigtlink-examples,
 built from their sources by tests/CMakeLists.txt). `lapnav run --igtl-port` read by two
-ReceiveClients: what they print is checked against the run's session recording of its pose
-filter, every pose the filter gave after they connected, at its measurement time, and nothing
-else. `lapnav track --port igtl://` reading TrackerServer, whose poses are known."""
+ReceiveClients: the poses they print are checked against the run's session recording of its
+pose filter, every pose the filter gave after they connected, at its measurement time, and
+nothing else; the video's IMAGEs against the scene's mode and lens. `lapnav track --port igtl://` reading TrackerServer, whose poses are known."""
 import csv
 import io
 import json
@@ -61,6 +61,9 @@ def parse_receive_client(text):
                     re.search(r"Status\s+: (.*)", block).group(1))
         elif kind == "STRING":
             body = re.search(r"String: (.*)", block).group(1)
+        elif kind == "IMAGE":
+            body = {key: re.search(key + r"\s+: (.*)", block).group(1)
+                    for key in ("Device Name", "Scalar Type", "Dimensions", "Spacing")}
         out.append((t, kind, body))
     return out
 
@@ -109,9 +112,9 @@ def on_the_units_clock(received, states):
 def test_two_reference_clients_read_every_pose_the_filter_gave(tmp_path):
     assert RECEIVE_CLIENT.exists(), f"{RECEIVE_CLIENT}: built by tests/CMakeLists.txt"
     port = free_port()
-    unit = subprocess.Popen([LAPNAV, "run", "--scene", scene_with(tmp_path), "--duration", "6", "--igtl-port",
-                             str(port), "--record", tmp_path / "rec"], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
+    scene = scene_with(tmp_path, set={"openigtlink.image_hz": 5})
+    unit = subprocess.Popen([LAPNAV, "run", "--scene", scene, "--duration", "6", "--igtl-port", str(port), "--record",
+                             tmp_path / "rec"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     wait_listening(port, unit)
     outs = [open(tmp_path / f"client{k}.txt", "w") for k in range(2)]
     clients = [receive_client(port, out) for out in outs]
@@ -152,6 +155,15 @@ def test_two_reference_clients_read_every_pose_the_filter_gave(tmp_path):
         ct = [m for ms in by_time.values() for m in ms]
         constant = [m for m in ct if sum(same_pose(m, o) for o in ct) >= len(by_time)]
         assert constant, "no transform the same at every time"
+        # The video at 5 Hz: 8-bit RGB 768x576, its pixels depth/fx apart on the plane 100 mm
+        # ahead (the world's fx of 560 px, within the scene's 0.5 % focal error).
+        images = [body for _, kind, body in got if kind == "IMAGE"]
+        assert len(images) >= 15, len(images)  # 6 s, less the moment before the client connected
+        for image in images:
+            assert image["Device Name"] == "Video" and image["Scalar Type"] == "3", image
+            assert image["Dimensions"] == "(768, 576, 1)", image
+            sx, sy, sz = (float(v) for v in image["Spacing"].strip("()").split(","))
+            assert abs(sx - 100 / 560) < 0.01 * 100 / 560 and abs(sy - sx) < 1e-6 * sx and sz == 1, image
         statuses = [body for _, kind, body in got if kind == "STATUS"]
         assert (1, "tracking") in statuses
         assert "shown" in [body for _, kind, body in got if kind == "STRING"]
