@@ -211,7 +211,7 @@ add_test(NAME bench_reports COMMAND /usr/bin/python3 -m pytest -q -p no:cachepro
 # Short fuzz runs of every parser (clang's libFuzzer; the ci preset builds them).
 if(LAPNAV_FUZZ)
   foreach(target fuzz_ndi_reply fuzz_bird_record fuzz_text_inputs fuzz_pose_filter fuzz_volume_files fuzz_mcap_reader
-                 fuzz_igtl_requests)
+                 fuzz_igtl_requests fuzz_igtl_stream)
     add_executable(${target} fuzz/${target}.cpp)
     target_link_libraries(${target} PRIVATE emtracker_codec sim io record igtl)
     target_link_options(${target} PRIVATE -fsanitize=fuzzer)
@@ -222,7 +222,7 @@ if(LAPNAV_FUZZ)
       # GDCM allocates a corrupt element's claimed length (up to 4 GiB) before it finds the
       # file shorter, and lapnav then refuses the file, so this fuzzer may use that much.
       set(fuzz_options -rss_limit_mb=6144 -malloc_limit_mb=4200)
-    elseif(target STREQUAL fuzz_igtl_requests)
+    elseif(target MATCHES "^fuzz_igtl_")
       list(APPEND fuzz_options -dict=${CMAKE_CURRENT_SOURCE_DIR}/fuzz/igtl.dict)  # the header's words
     endif()
     # -timeout: an input that hangs is reported, with the input, instead of stopping ctest's clock.
@@ -258,4 +258,4 @@ endforeach()
 lapnav_unit_test(test_igtl_feed)
 target_link_libraries(test_igtl_feed PRIVATE appliance lapnav::openigtlink)
 lapnav_unit_test(test_igtl_tracker)
-target_link_libraries(test_igtl_tracker PRIVATE igtl)
+target_link_libraries(test_igtl_tracker PRIVATE igtl lapnav::openigtlink)

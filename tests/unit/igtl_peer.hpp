@@ -1,9 +1,11 @@
 #pragma once
 // A client of the unit's OpenIGTLink server built on the protocol's reference implementation
 // (libopenigtlink's message classes over a plain socket), for the tests: what it reads is what
-// any peer would read.
+// any peer would read. And raw messages, for the peers that lie.
 #include <arpa/inet.h>
 #include <igtlMessageHeader.h>
+#include <igtl_header.h>
+#include <igtl_util.h>
 #include <netinet/in.h>
 #include <poll.h>
 #include <sys/socket.h>
@@ -12,6 +14,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdint>
+#include <cstring>
 #include <optional>
 #include <string>
 #include <vector>
@@ -119,5 +122,23 @@ class Peer {
   }
   int fd_ = -1;
 };
+
+// A message as raw bytes: a header for `body` with the CRC-64 the library computes, then
+// `mangle` applied to the header (a wrong CRC, a version): what a peer that lies would send.
+inline std::vector<std::uint8_t> raw_message(const char* type, const char* name, const std::vector<std::uint8_t>& body,
+                                             void (*mangle)(igtl_header&) = nullptr) {
+  igtl_header h{};
+  h.version = 1;
+  std::memcpy(h.name, type, std::min(std::strlen(type), sizeof h.name));
+  std::memcpy(h.device_name, name, std::min(std::strlen(name), sizeof h.device_name));
+  h.body_size = body.size();
+  h.crc = crc64(const_cast<std::uint8_t*>(body.data()), body.size(), 0ULL);
+  if (mangle) mangle(h);
+  igtl_header_convert_byte_order(&h);
+  std::vector<std::uint8_t> out(sizeof h + body.size());
+  std::memcpy(out.data(), &h, sizeof h);
+  std::copy(body.begin(), body.end(), out.begin() + sizeof h);
+  return out;
+}
 
 }  // namespace lapnav::test

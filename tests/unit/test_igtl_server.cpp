@@ -288,23 +288,6 @@ TEST(IgtlServer, StartsAndStopsTrackingDataAtTheResolutionAsked) {
   EXPECT_FALSE(peer.next_of("TDATA", 300));
 }
 
-// A header whose body is `body`, with the CRC-64 the library computes, then `mangle` applied.
-std::vector<std::uint8_t> message_bytes(const char* type, const std::vector<std::uint8_t>& body,
-                                        void (*mangle)(igtl_header&) = nullptr) {
-  igtl_header h{};
-  h.version = 1;
-  std::memcpy(h.name, type, std::min(std::strlen(type), sizeof h.name));
-  std::memcpy(h.device_name, "peer", 4);
-  h.body_size = body.size();
-  h.crc = crc64(const_cast<std::uint8_t*>(body.data()), body.size(), 0ULL);
-  if (mangle) mangle(h);
-  igtl_header_convert_byte_order(&h);
-  std::vector<std::uint8_t> out(sizeof h + body.size());
-  std::memcpy(out.data(), &h, sizeof h);
-  std::copy(body.begin(), body.end(), out.begin() + sizeof h);
-  return out;
-}
-
 TEST(IgtlServer, DropsAClientWhoseInputIsNotOpenIgtLink) {
   ServerConfig c;
   c.stall_timeout_ns = 300 * hal::kNsPerMs;
@@ -315,23 +298,24 @@ TEST(IgtlServer, DropsAClientWhoseInputIsNotOpenIgtLink) {
   };
   const std::vector<std::uint8_t> stt(36, 0);
   const std::vector<Case> cases{
-      {"a wrong CRC", message_bytes("STT_TDATA", stt, [](igtl_header& h) { h.crc ^= 1; })},
-      {"a body size that lies (more than the type has)", message_bytes("GET_STATUS", std::vector<std::uint8_t>(400))},
+      {"a wrong CRC", test::raw_message("STT_TDATA", "peer", stt, [](igtl_header& h) { h.crc ^= 1; })},
+      {"a body size that lies (more than the type has)",
+       test::raw_message("GET_STATUS", "peer", std::vector<std::uint8_t>(400))},
       {"a body size that lies (bytes never sent)",
        [&] {
-         auto b = message_bytes("STT_TDATA", stt);
+         auto b = test::raw_message("STT_TDATA", "peer", stt);
          b.resize(b.size() - 10);
          return b;
        }()},
-      {"an unknown type", message_bytes("HELLO", {})},
+      {"an unknown type", test::raw_message("HELLO", "peer", {})},
       {"a protocol version the unit does not speak",
-       message_bytes("GET_STATUS", {}, [](igtl_header& h) { h.version = 9; })},
+       test::raw_message("GET_STATUS", "peer", {}, [](igtl_header& h) { h.version = 9; })},
       {"text, not a header", std::vector<std::uint8_t>(200, 'A')},
       {"a flood",
        [] {
          std::vector<std::uint8_t> b;
          for (int k = 0; k < 600; ++k) {
-           const auto one = message_bytes("GET_CAPABIL", {});
+           const auto one = test::raw_message("GET_CAPABIL", "peer", {});
            b.insert(b.end(), one.begin(), one.end());
          }
          return b;

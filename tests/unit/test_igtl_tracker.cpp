@@ -3,8 +3,13 @@
 // STATUS that is not OK a missing tool, and the link supervisor reconnects when the server goes.
 #include <gtest/gtest.h>
 
+#include <igtlTransformMessage.h>
+
+#include <cstring>
+#include <limits>
 #include <thread>
 
+#include "igtl_peer.hpp"
 #include "lapnav/emtracker/link_supervisor.hpp"
 #include "lapnav/igtl/igtl_tracker.hpp"
 #include "lapnav/igtl/server.hpp"
@@ -55,6 +60,44 @@ std::vector<core::ToolSample> read_samples(emtracker::LinkSupervisor& link, std:
     got.insert(got.end(), buf.begin(), buf.begin() + static_cast<std::ptrdiff_t>(n));
   }
   return got;
+}
+
+TEST(TransformStream, RefusesBodiesOfTheWrongSizeAndMatricesThatAreNotPoses) {
+  TransformStream stream({"AToTracker"});
+  emtracker::LinkCounters counters;
+  std::array<core::ToolSample, 8> out;
+  const auto taken = [&](const std::vector<std::uint8_t>& bytes) {
+    stream.add(bytes, 1000);
+    auto n = stream.take(out, counters);
+    EXPECT_TRUE(n);
+    return n ? n.value() : 0;
+  };
+  EXPECT_EQ(taken(test::raw_message("TRANSFORM", "AToTracker", std::vector<std::uint8_t>(10))), 0u);  // 48 bytes it has
+  EXPECT_EQ(taken(test::raw_message("STATUS", "AToTracker", std::vector<std::uint8_t>(40, 'x'))),
+            0u);                                                                               // no NUL at its end
+  EXPECT_EQ(taken(test::raw_message("TDATA", "Tracker", std::vector<std::uint8_t>(71))), 0u);  // 70 an element
+  // A header of protocol version 3 (version 2 of the header): the library makes room for an
+  // extended header this body does not have (found by fuzz_igtl_stream).
+  EXPECT_EQ(taken(test::raw_message("TDATA", "Tracker", std::vector<std::uint8_t>(70),
+                                    [](igtl_header& h) { h.version = 2; })),
+            0u);
+  EXPECT_EQ(counters.malformed, 4u);
+  // A TRANSFORM of NaNs, the library's own packing: a sample without a pose, counted.
+  auto nan = ::igtl::TransformMessage::New();
+  nan->SetDeviceName("AToTracker");
+  ::igtl::Matrix4x4 m;
+  ::igtl::IdentityMatrix(m);
+  m[0][3] = std::numeric_limits<float>::quiet_NaN();
+  nan->SetMatrix(m);
+  nan->Pack();
+  const auto* p = static_cast<const std::uint8_t*>(nan->GetPackPointer());
+  ASSERT_EQ(taken(std::vector<std::uint8_t>(p, p + nan->GetPackSize())), 1u);
+  EXPECT_EQ(out[0].status, core::ToolStatus::missing);
+  EXPECT_FALSE(out[0].has_pose());
+  EXPECT_EQ(counters.malformed, 5u);
+  // Not OpenIGTLink at all: an error, the stream cannot be followed.
+  stream.add(std::vector<std::uint8_t>(100, 0xff), 2000);
+  EXPECT_FALSE(stream.take(out, counters));
 }
 
 TEST(IgtlTracker, TakesTheNamedTransformsWithTheirMeasurementTimes) {
