@@ -7,6 +7,7 @@ import csv
 import io
 import json
 import re
+import signal
 import socket
 import subprocess
 import time
@@ -171,6 +172,48 @@ def test_two_reference_clients_read_every_pose_the_filter_gave(tmp_path):
     common = set(t for t, kind, _ in received[0] if kind == "TRANSFORM") & set(
         t for t, kind, _ in received[1] if kind == "TRANSFORM")
     assert len(common) > 100
+
+
+def test_a_unit_tracks_from_another_units_server(tmp_path):
+    """Unit B's tracker is unit A's OpenIGTLink server (igtl://): B's samples are A's filtered
+    poses, dated through B's clock model at A's measurement times (both units' clocks are this
+    machine's CLOCK_MONOTONIC), no later than the delivery."""
+    port = free_port()
+    a = subprocess.Popen([LAPNAV, "run", "--scene", scene_with(tmp_path, name="a.yaml"), "--igtl-port", str(port),
+                          "--record", tmp_path / "a"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        wait_listening(port, a)
+        b_scene = scene_with(tmp_path, name="b.yaml", set={
+            "tracker.device": f"igtl://127.0.0.1:{port}?transform=LaparoscopeToTracker,InstrumentToTracker",
+            "tracker.camera_sensor": "Laparoscope", "tracker.instrument": "Instrument"})
+        b = subprocess.run([LAPNAV, "run", "--scene", b_scene, "--duration", "4", "--record", tmp_path / "b"],
+                           capture_output=True, text=True, timeout=300)
+    finally:
+        a.send_signal(signal.SIGINT)  # the unit's clean stop: its recording closed whole
+        _, a_err = a.communicate(timeout=120)
+    assert a.returncode == 0, a_err
+    assert b.returncode == 0, b.stderr
+    states = {}
+    for _, _, _, data in messages(tmp_path / "a" / "session.mcap", "/filter/0A", tmp_path):
+        st = json.loads(data)
+        if st["outcome"] in ("accepted", "initialised"):
+            states[st["t_ns"]] = matrix(st)
+    samples = [json.loads(data) for _, _, _, data in messages(tmp_path / "b" / "session.mcap",
+                                                                  "/tracker/Laparoscope", tmp_path)]
+    good = [smp for smp in samples if smp["status"] == "ok"]
+    assert len(good) > 80, len(samples)  # 4 s at 40 Hz, less B's start
+    recorded = np.array(sorted(states))
+    delays = []
+    for smp in good:
+        got = matrix({k: smp[k] for k in ("x_mm", "y_mm", "z_mm", "qw", "qx", "qy", "qz")})
+        # B's recording keeps 3 decimals of a mm and 6 of a quaternion, as A's does.
+        t = next((t for t in recorded if same_pose(got, states[t])), None)
+        assert t is not None, smp
+        delays.append(smp["t_ns"] - t)
+    # B's time for each pose: A's measurement time plus the least delivery delay B's clock model
+    # has seen (never before the measurement; loopback and two busy cores: milliseconds).
+    assert min(delays) >= -100_000, min(delays)
+    assert np.median(delays) < 5_000_000 and max(delays) < 50_000_000, (np.median(delays), max(delays))
 
 
 def test_the_loop_with_and_without_clients(tmp_path):
