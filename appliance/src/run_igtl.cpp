@@ -10,6 +10,7 @@ namespace {
 
 // Why a sample gives no pose to send.
 const char* no_pose_why(const core::ToolSample& s, const core::TrackingUpdate& u) {
+  if (s.status == core::ToolStatus::partial) return "partly out of volume";
   switch (u.outcome) {
     case core::UpdateOutcome::rejected_gate: return "refused by the pose filter";
     case core::UpdateOutcome::invalid: return "an invalid sample";
@@ -63,8 +64,9 @@ void IgtlFeed::sample(bool is_camera, const core::ToolSample& s, const core::Tra
   using core::UpdateOutcome;
   if (u.outcome == UpdateOutcome::out_of_order || u.outcome == UpdateOutcome::duplicate) return;  // no news
   const char* name = is_camera ? kLaparoscopeTransform : kInstrumentTransform;
+  // A partly-out-of-volume pose hides the overlay (the gate's partially_out), so it is not good here either.
   const bool good = u.has_state && (u.outcome == UpdateOutcome::accepted || u.outcome == UpdateOutcome::initialised) &&
-                    u.state.has_position && u.state.has_orientation;
+                    u.state.has_position && u.state.has_orientation && s.status != core::ToolStatus::partial;
   const std::int64_t t = u.has_state ? u.t_ns : s.t_sample_ns;
   if (!good) {
     const char* why = no_pose_why(s, u);
@@ -106,13 +108,14 @@ void IgtlSampleFeed::sample(const core::ToolSample& s) {
   char name[24];
   std::snprintf(name, sizeof name, "%sToTracker", s.tool.data());
   if (std::find(names_.begin(), names_.end(), name) == names_.end()) names_.emplace_back(name);
-  if (s.has_pose()) {
+  if (s.status == core::ToolStatus::ok) {
     server_.publish_pose(name, core::Pose{s.orientation, s.position_mm}, s.t_sample_ns);
-  } else {
-    server_.publish_invalid(name, igtl::StatusCode::not_found,
-                            s.status == core::ToolStatus::out_of_volume ? "out of volume" : core::to_string(s.status),
-                            s.t_sample_ns);
+    return;
   }
+  std::string_view why = core::to_string(s.status);
+  if (s.status == core::ToolStatus::out_of_volume) why = "out of volume";
+  if (s.status == core::ToolStatus::partial) why = "partly out of volume";
+  server_.publish_invalid(name, igtl::StatusCode::not_found, why, s.t_sample_ns);
 }
 
 void IgtlSampleFeed::link(bool up, std::int64_t t_ns) {

@@ -103,6 +103,9 @@ TEST(IgtlFeed, ATrackingFaultStopsTheTransformsAndSaysWhy) {
   core::TrackingUpdate rejected = good(pose(90, 0, {0, 0, 1}), 1'025'000'000);
   rejected.outcome = core::UpdateOutcome::rejected_gate;  // the filter's prediction: not a measurement
   f.feed->sample(false, s, rejected);
+  core::ToolSample partial;
+  partial.status = core::ToolStatus::partial;  // the filter took it; the overlay gate would hide it
+  f.feed->sample(false, partial, good(pose(2, 0, {0, 0, 1}), 1'040'000'000));
   core::TrackingUpdate none;
   none.outcome = core::UpdateOutcome::no_pose;
   s.status = core::ToolStatus::out_of_volume;
@@ -123,6 +126,7 @@ TEST(IgtlFeed, ATrackingFaultStopsTheTransformsAndSaysWhy) {
                       "InstrumentToTracker 1 tracking",
                       "TRANSFORM InstrumentToTracker",
                       "InstrumentToTracker 4 refused by the pose filter",
+                      "InstrumentToTracker 4 partly out of volume",
                       "InstrumentToTracker 4 out of volume",
                       "LaparoscopeToTracker 13 the tracker's link is down",
                       "CameraToTracker 13 the tracker's link is down",
