@@ -496,7 +496,8 @@ TEST(IgtlServer, SendsTheVideoAsAnImageInTheCamerasFrame) {
 
 TEST(IgtlServer, AClientBehindOnVideoGetsTheNewestFrame) {
   ServerConfig c;
-  c.image_hz = 1000;  // every frame offered
+  c.image_hz = 1000;                       // every frame offered
+  c.stall_timeout_ns = 30 * hal::kNsPerS;  // behind, not stalled: a sanitizer's build is slow
   auto server = serve(c);
   const std::uint32_t w = 640, h = 480;
   server->expect_video({V4L2_PIX_FMT_RGB24, w, h, w * h * 3, {}});
@@ -512,6 +513,12 @@ TEST(IgtlServer, AClientBehindOnVideoGetsTheNewestFrame) {
     server->offer_frame(f);
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }
+  // A frame offered while the image thread still packs the last is not taken (the camera never
+  // waits); one more, once it is idle, is.
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  std::fill(rgb.begin(), rgb.end(), std::uint8_t{61});
+  f.t_capture_ns = hal::monotonic_clock().now_ns();
+  server->offer_frame(f);
   std::vector<int> frames;
   while (auto r = peer.next_of("IMAGE", 1000)) {
     auto m = ::igtl::ImageMessage::New();
@@ -519,7 +526,7 @@ TEST(IgtlServer, AClientBehindOnVideoGetsTheNewestFrame) {
     frames.push_back(static_cast<const std::uint8_t*>(m->GetScalarPointer())[0]);
   }
   ASSERT_FALSE(frames.empty());
-  EXPECT_EQ(frames.back(), 60);                                // the newest
+  EXPECT_EQ(frames.back(), 61);                                // the newest
   EXPECT_LT(frames.size(), 20u) << "a backlog of old frames";  // what the sockets hold, and one queued
   EXPECT_TRUE(std::is_sorted(frames.begin(), frames.end()));
 }
