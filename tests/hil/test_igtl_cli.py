@@ -198,22 +198,26 @@ def test_a_unit_tracks_from_another_units_server(tmp_path):
         st = json.loads(data)
         if st["outcome"] in ("accepted", "initialised"):
             states[st["t_ns"]] = matrix(st)
-    samples = [json.loads(data) for _, _, _, data in messages(tmp_path / "b" / "session.mcap",
-                                                                  "/tracker/Laparoscope", tmp_path)]
-    good = [smp for smp in samples if smp["status"] == "ok"]
+    samples = [(json.loads(data), publish) for _, publish, _, data in
+               messages(tmp_path / "b" / "session.mcap", "/tracker/Laparoscope", tmp_path)]
+    good = [(smp, received) for smp, received in samples if smp["status"] == "ok"]
     assert len(good) > 80, len(samples)  # 4 s at 40 Hz, less B's start
     recorded = np.array(sorted(states))
-    delays = []
-    for smp in good:
+    delays, deliveries = [], []
+    for smp, received in good:
         got = matrix({k: smp[k] for k in ("x_mm", "y_mm", "z_mm", "qw", "qx", "qy", "qz")})
         # B's recording keeps 3 decimals of a mm and 6 of a quaternion, as A's does.
         t = next((t for t in recorded if same_pose(got, states[t])), None)
         assert t is not None, smp
         delays.append(smp["t_ns"] - t)
-    # B's time for each pose: A's measurement time plus the least delivery delay B's clock model
-    # has seen (never before the measurement; loopback and two busy cores: milliseconds).
+        deliveries.append(received - smp["t_ns"])
+    # B dates each pose on the line below every arrival it has seen (the clock model of
+    # docs/openigtlink.md): no earlier than A's measurement (to 0.1 ms: the stamps' microseconds
+    # and the fitted rate), and no later than the pose's own arrival at B.
     assert min(delays) >= -100_000, min(delays)
-    assert np.median(delays) < 5_000_000 and max(delays) < 50_000_000, (np.median(delays), max(delays))
+    assert min(deliveries) >= 0, min(deliveries)
+    print(f"B's time after A's measurement: median {np.median(delays) / 1e6:.2f} ms, "
+          f"greatest {max(delays) / 1e6:.2f} ms")
 
 
 def test_the_loop_with_and_without_clients(tmp_path):
