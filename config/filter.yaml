@@ -19,5 +19,10 @@ filter:
   # it are smoothed with up to this many of them (fixed-lag RTS smoother; 0: off).
   smoothing_steps: 8
   five_dof: false            # single-coil sensors: no roll (NDI reports qz = 0)
+  # The measurement noise learned from the samples: the sigmas above are its floor. Noise grows
+  # near metal and towards the field's edge while the quality value may read nominal.
+  learn_noise: true
+  noise_window_s: 4          # shorter adapts sooner and wanders more (bench_learned_noise)
+  noise_max_ratio: 10        # the learned noise at most this many times the sigmas above
   tools: {}                  # per port handle or bird, over the defaults above, e.g.
   #  "0B": {five_dof: true, responsiveness_hz: 4.0}

@@ -7,6 +7,7 @@ add_library(core
   src/filter/chi_square.cpp
   src/filter/filtered_pose.cpp
   src/filter/fixed_lag_smoother.cpp
+  src/filter/measurement_noise.cpp
   src/filter/pose_filter.cpp
   src/time/pose_history.cpp
   src/time/tool_tracking.cpp
@@ -24,7 +25,8 @@ add_library(core
   src/volume/labels.cpp
   src/pipeline/log_histogram.cpp
   src/pipeline/overlay_gate.cpp
-  src/pipeline/controls.cpp)
+  src/pipeline/controls.cpp
+  src/pipeline/noise_warning.cpp)
 target_include_directories(core PUBLIC include)
 target_link_libraries(core PUBLIC Eigen3::Eigen)
 

@@ -12,7 +12,7 @@ get_filename_component(LAPNAV_SHARED_DATA "${PROJECT_SOURCE_DIR}/../shared/data"
 set(LAPNAV_SINGLE_THREADED_TESTS
     test_bird_codec test_camera_file test_clock_alignment test_mcap test_csv_reader test_digitisation test_faults
     test_fixed_lag_smoother test_geometry test_hal test_hand_eye test_hand_eye_images test_label_surface
-    test_liver_phantom test_marker_detection test_ndi_codec test_overlay_error test_pivot_calibration
+    test_liver_phantom test_marker_detection test_measurement_noise test_ndi_codec test_overlay_error test_pivot_calibration
     test_point_registration test_poll_schedule test_pose_filter test_pose_history test_pose_stream test_realtime
     test_recorded_streams test_serial_capture test_sim_capture_card test_temporal_calibration test_tool_tracking
     test_tracking_recordings test_v4l2_capture test_view_guide)
@@ -35,6 +35,8 @@ lapnav_unit_test(test_geometry)
 target_link_libraries(test_geometry PRIVATE core)
 lapnav_unit_test(test_pose_filter)
 target_link_libraries(test_pose_filter PRIVATE core sim)
+lapnav_unit_test(test_measurement_noise)
+target_link_libraries(test_measurement_noise PRIVATE core sim)
 add_executable(test_pose_filter_endurance unit/test_pose_filter_endurance.cpp)
 target_link_libraries(test_pose_filter_endurance PRIVATE core GTest::gtest GTest::gtest_main)
 if(LAPNAV_THREADED_TESTS_ONLY)  # single-threaded, as those above

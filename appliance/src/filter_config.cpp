@@ -21,7 +21,10 @@ const std::set<std::string> kFields = {"model",
                                        "reinit_gap_ms",
                                        "horizon_ms",
                                        "smoothing_steps",
-                                       "five_dof"};
+                                       "five_dof",
+                                       "learn_noise",
+                                       "noise_window_s",
+                                       "noise_max_ratio"};
 
 struct Reader {
   const std::string& path;
@@ -71,6 +74,9 @@ core::Status read_filter_fields(const std::string& path, const YAML::Node& n, co
   if (n["smoothing_steps"] && (c.smoothing_steps < 0 || c.smoothing_steps > 64))
     return config_error(path, n["smoothing_steps"].Mark(), name + ".smoothing_steps", "expected 0 (off) to 64");
   LAPNAV_TRY(read(path, n, name, "five_dof", c.five_dof, "true or false"));
+  LAPNAV_TRY(read(path, n, name, "learn_noise", c.learn_noise, "true or false"));
+  LAPNAV_TRY(r.number("noise_window_s", c.noise_window_s, 0.5, 600, "0.5 to 600 seconds"));
+  LAPNAV_TRY(r.number("noise_max_ratio", c.noise_max_ratio, 1, 1000, "1 (learn nothing above the sigmas) to 1000"));
   return {};
 }
 

@@ -35,7 +35,9 @@ StreamSample SampleStream::at(std::uint64_t i) const {
   StreamSample out;
   const std::int64_t t = t_ns(i);
   out.truth = truth_at(t);
-  const double sp = config_.position_rms_mm / std::sqrt(3.0), sr = config_.rotation_rms_deg * kDeg / std::sqrt(3.0);
+  const double factor = t >= config_.noisier_from_ns ? config_.noise_factor : 1.0;
+  const double sp = factor * config_.position_rms_mm / std::sqrt(3.0),
+               sr = factor * config_.rotation_rms_deg * kDeg / std::sqrt(3.0);
   Eigen::Vector3d dp, dr;
   for (int k = 0; k < 3; ++k) {
     dp[k] = sp * gaussian(config_.seed, kStream, i, static_cast<std::uint64_t>(k));

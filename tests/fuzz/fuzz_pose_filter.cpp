@@ -1,7 +1,8 @@
 // libFuzzer: the pose filter and history fed arbitrary sample sequences (times that jump,
 // repeat and go back; NaN, infinite, huge and non-unit values; gaps; missing tools). Whatever
 // comes in, the state stays finite with a unit quaternion and a symmetric covariance, and
-// every answer the history gives (smoothed with the filter's steps) is finite.
+// every answer the history gives (smoothed with the filter's steps) is finite, as is the noise
+// it learns.
 #include <cmath>
 #include <cstdint>
 #include <cstring>
@@ -27,6 +28,13 @@ void check(const lapnav::core::FilteredPose& s) {
       std::abs(s.T_field_sensor.rotation.norm() - 1) > 1e-9 || !std::isfinite(s.position_sigma_mm) ||
       !std::isfinite(s.rotation_sigma_rad))
     __builtin_trap();
+}
+// The learned noise: empty or finite, and the ratios the filter uses within their bounds.
+void check(const lapnav::core::FilterNoise& n) {
+  for (const auto& sigma : {n.learned.position_sigma_mm, n.learned.rotation_sigma_rad})
+    if (sigma && !(std::isfinite(*sigma) && *sigma >= 0)) __builtin_trap();
+  for (double ratio : {n.position_ratio, n.rotation_ratio})
+    if (!(ratio >= 1 && ratio <= lapnav::core::PoseFilterConfig{}.noise_max_ratio)) __builtin_trap();
 }
 }  // namespace
 
@@ -56,6 +64,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     if (kind & 16) s.quality = take<float>(p, end);
     const UpdateOutcome o = f.update(s);
     if (f.initialised()) check(f.state());
+    check(f.noise());
     if (o == UpdateOutcome::accepted || o == UpdateOutcome::initialised || o == UpdateOutcome::rejected_gate) {
       const FilterStep step = f.step();
       (void)h.push(f.state(), &step);

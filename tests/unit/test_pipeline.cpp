@@ -16,6 +16,7 @@
 #include "lapnav/core/pipeline/frame_rate.hpp"
 #include "lapnav/core/pipeline/latest_slot.hpp"
 #include "lapnav/core/pipeline/log_histogram.hpp"
+#include "lapnav/core/pipeline/noise_warning.hpp"
 #include "lapnav/core/pipeline/overlay_gate.hpp"
 #include "lapnav/core/pipeline/spsc_queue.hpp"
 
@@ -291,6 +292,26 @@ TEST(StatusLight, FaultsWarningsAndOk) {
   for (auto r :
        {HideReason::no_calibration, HideReason::tracker_link_down, HideReason::no_tracker_data, HideReason::no_video})
     EXPECT_EQ(status_light(r), StatusLight::fault) << name(r);
+}
+
+TEST(NoiseWarning, ComesOnAtTwiceTheSpecificationAndGoesOffBelowOnePointSeven) {
+  NoiseWarning w("camera sensor");
+  std::string text = "left over";
+  const auto at = [](double position, double rotation) {
+    FilterNoise n;
+    n.position_ratio = position, n.rotation_ratio = rotation;
+    return n;
+  };
+  EXPECT_FALSE(w.update(at(1.9, 1.0), text));
+  EXPECT_EQ(text, "");
+  EXPECT_TRUE(w.update(at(1.0, 2.0), text));  // rotation alone
+  EXPECT_EQ(text, "camera sensor noise 2.0x its specification: metal near the field, or the field's edge?");
+  EXPECT_TRUE(w.update(at(1.8, 1.0), text));  // between the lines: stays on
+  EXPECT_EQ(text, "camera sensor noise 1.8x its specification: metal near the field, or the field's edge?");
+  EXPECT_FALSE(w.update(at(1.69, 1.0), text));
+  EXPECT_EQ(text, "");
+  EXPECT_FALSE(w.update(at(1.9, 1.9), text));  // between the lines: stays off
+  EXPECT_FALSE(w.on());
 }
 
 }  // namespace

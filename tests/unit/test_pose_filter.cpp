@@ -86,6 +86,12 @@ TEST(ChiSquare, QuantilesMatchTables) {
   EXPECT_NEAR(chi_square_quantile(0.99, 2), 9.210340, 1e-5);
   EXPECT_NEAR(chi_square_quantile(0.95, 3), 7.814728, 1e-5);
   EXPECT_NEAR(chi_square_quantile(0.9999, 3), 21.10751, 1e-4);
+  // The learned noise's sums of squares (measurement_noise.hpp): 10 and 15 degrees of freedom.
+  EXPECT_NEAR(chi_square_quantile(0.999, 10), 29.58830, 1e-4);
+  EXPECT_NEAR(chi_square_quantile(0.999, 15), 37.69730, 1e-4);
+  EXPECT_NEAR(chi_square_quantile(0.5, 15), 14.33886, 1e-4);
+  EXPECT_NEAR(chi_square_cdf(7.3, 10), 0.3031480, 1e-6);
+  EXPECT_NEAR(chi_square_cdf(7.3, 15), 0.0512160, 1e-6);
 }
 
 TEST(PoseFilter, ReducesErrorAgainstTruthOnAnAuroraLikeStream) {

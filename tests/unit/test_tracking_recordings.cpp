@@ -220,7 +220,10 @@ TEST(FilterOnRecordings, PlusToolMotion) {
     core::PoseFilterConfig cfg;
     cfg.nominal_rate_hz =
         static_cast<double>(seq.frames.size() - 1) / (*seq.frames.back().timestamp_s - *seq.frames.front().timestamp_s);
-    expect_follows_real_motion(filter_run(samples, cfg), fraction);
+    const FilterStats st = filter_run(samples, cfg);
+    cfg.learn_noise = false;
+    EXPECT_LE(st.rejected, filter_run(samples, cfg).rejected);  // the noise it learns gates no more
+    expect_follows_real_motion(st, fraction);
   }
 }
 
@@ -248,6 +251,9 @@ TEST(FilterOnRecordings, AuroraFiveDofPivoting) {
   cfg.five_dof = true;
   cfg.nominal_rate_hz = 190 / 6.64;
   const FilterStats st = filter_run(samples, cfg);
+  core::PoseFilterConfig fixed = cfg;
+  fixed.learn_noise = false;
+  EXPECT_LE(st.rejected, filter_run(samples, fixed).rejected);
   // Its host timestamps step in Windows' 15.6 ms ticks, half a sample period: two samples
   // whose stamps are that far off look like outliers.
   expect_follows_real_motion(st, 0.025, 2);

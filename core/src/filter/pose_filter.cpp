@@ -3,6 +3,7 @@
 #include <Eigen/Cholesky>
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <numbers>
 
 #include "lapnav/core/filter/chi_square.hpp"
@@ -137,8 +138,43 @@ std::string_view to_string(UpdateOutcome o) {
   return "?";
 }
 
+std::string describe(const FilterNoise& noise, const PoseFilterConfig& c) {
+  constexpr double kDeg = 180 / std::numbers::pi;
+  char text[200];
+  if (!c.learn_noise) {
+    std::snprintf(text, sizeof text, "noise as configured, %.3f mm and %.3f deg per axis (learning off)",
+                  c.position_sigma_mm, c.rotation_sigma_rad * kDeg);
+  } else if (!noise.learned.position_sigma_mm && !noise.learned.rotation_sigma_rad) {
+    std::snprintf(text, sizeof text, "noise not learned yet (it takes %.1f s of samples without gaps)",
+                  c.noise_window_s / 2);
+  } else {
+    const auto value = [](const std::optional<double>& v, double scale, char* out, std::size_t n) {
+      if (v) {
+        std::snprintf(out, n, "%.3f", *v * scale);
+      } else {
+        std::snprintf(out, n, "--");
+      }
+      return out;
+    };
+    char p[32], r[32];
+    std::snprintf(text, sizeof text,
+                  "noise %s mm and %s deg per axis as learned; the filter uses %.2f and %.2f times the configured "
+                  "%.3f mm and %.3f deg",
+                  value(noise.learned.position_sigma_mm, 1, p, sizeof p),
+                  value(noise.learned.rotation_sigma_rad, kDeg, r, sizeof r), noise.position_ratio,
+                  noise.rotation_ratio, c.position_sigma_mm, c.rotation_sigma_rad * kDeg);
+  }
+  return text;
+}
+
 PoseFilter::PoseFilter(const PoseFilterConfig& config)
-    : config_(config), base_q_p_(base_position_q(config)), base_q_r_(base_rotation_q(config)) {
+    : config_(config),
+      base_q_p_(base_position_q(config)),
+      base_q_r_(base_rotation_q(config)),
+      noise_estimator_({.window_samples = static_cast<std::size_t>(
+                            std::clamp(std::lround(config.noise_window_s * config.nominal_rate_hz), 16L, 100'000L)),
+                        .max_spacing_ns = config.reinit_gap_ns,
+                        .five_dof = config.five_dof}) {
   const double p = std::clamp(config_.gate_probability, 1e-6, 1.0);
   gate_position_ = p >= 1.0 ? INFINITY : chi_square_quantile(p, 3);
   gate_rotation_ = p >= 1.0 ? INFINITY : chi_square_quantile(p, config_.five_dof ? 2 : 3);
@@ -146,9 +182,30 @@ PoseFilter::PoseFilter(const PoseFilterConfig& config)
   significant_rotation_ = chi_square_quantile(config_.manoeuvre_significance, config_.five_dof ? 2 : 3);
 }
 
-double PoseFilter::position_q(const Track& k) const { return base_q_p_ * k.manoeuvre_p.scale; }
+double PoseFilter::position_q(const Track& k) const { return base_q_p_ * q_rho_p_ * k.manoeuvre_p.scale; }
 
-double PoseFilter::rotation_q(const Track& k) const { return base_q_r_ * k.manoeuvre_r.scale; }
+double PoseFilter::rotation_q(const Track& k) const { return base_q_r_ * q_rho_r_ * k.manoeuvre_r.scale; }
+
+double PoseFilter::position_sigma(double quality_scale) const {
+  return config_.position_sigma_mm * std::max(quality_scale, noise_.position_ratio);
+}
+
+double PoseFilter::rotation_sigma(double quality_scale) const {
+  return config_.rotation_sigma_rad * std::max(quality_scale, noise_.rotation_ratio);
+}
+
+void PoseFilter::learn(const ToolSample& s) {
+  if (!config_.learn_noise) return;
+  noise_estimator_.add(s);
+  const LearnedNoise& n = noise_estimator_.learned();
+  const auto ratio = [&](const std::optional<double>& sigma, double configured) {
+    return sigma ? std::clamp(*sigma / configured, 1.0, std::max(config_.noise_max_ratio, 1.0)) : 1.0;
+  };
+  noise_ = {n, ratio(n.position_sigma_mm, config_.position_sigma_mm),
+            ratio(n.rotation_sigma_rad, config_.rotation_sigma_rad)};
+  q_rho_p_ = config_.position_process_noise ? 1.0 : noise_.position_ratio * noise_.position_ratio;
+  q_rho_r_ = config_.rotation_process_noise ? 1.0 : noise_.rotation_ratio * noise_.rotation_ratio;
+}
 
 double PoseFilter::base_position_q(const PoseFilterConfig& c) {
   if (c.position_process_noise) return *c.position_process_noise;
@@ -181,13 +238,13 @@ PoseFilter::Track PoseFilter::started(const ToolSample& s, double scale, const T
   k.have_orientation = s.has_orientation;
   if (k.have_position) {
     k.x.col(0) = s.position_mm;
-    const double sp = config_.position_sigma_mm * scale;
+    const double sp = position_sigma(scale);
     k.Pp.diagonal() << sp * sp, config_.initial_speed_sigma_mm_s * config_.initial_speed_sigma_mm_s,
         config_.model == MotionModel::constant_acceleration ? 1e6 : 0.0;  // (1000 mm/s^2)^2 prior on a
   }
   if (k.have_orientation) {
     k.q = canonical(s.orientation.normalized());
-    const double sr = config_.rotation_sigma_rad * scale;
+    const double sr = rotation_sigma(scale);
     const double sw = config_.initial_rate_sigma_rad_s;
     k.Pr.diagonal() << sr * sr, sr * sr, sr * sr, sw * sw, sw * sw, sw * sw;
     if (config_.five_dof) finish_five_dof(k);
@@ -206,14 +263,14 @@ PoseFilter::Track PoseFilter::candidate(const ToolSample& s, double scale, const
   const double dt = seconds(s.t_sample_ns - prev.t_ns);
   if (dt <= 0) return k;
   if (k.have_position && prev.has_position) {
-    const double sp2 = std::pow(config_.position_sigma_mm * scale, 2);
+    const double sp2 = std::pow(position_sigma(scale), 2);
     k.x.col(1) = (s.position_mm - prev.position_mm) / dt;
     k.Pp(1, 1) = 2 * sp2 / (dt * dt);
     k.Pp(0, 1) = k.Pp(1, 0) = sp2 / dt;
     k.recent_p = kTwoPointInnovation * sp2;
   }
   if (k.have_orientation && prev.has_orientation) {
-    const double sr2 = std::pow(config_.rotation_sigma_rad * scale, 2);
+    const double sr2 = std::pow(rotation_sigma(scale), 2);
     k.w = so3_log(prev.orientation.conjugate() * k.q) / dt;
     for (int i = 0; i < 3; ++i) {
       k.Pr(3 + i, 3 + i) = 2 * sr2 / (dt * dt);
@@ -298,7 +355,7 @@ struct PoseFilter::Check {
 
 PoseFilter::Check PoseFilter::check(const Track& k, const ToolSample& s, double scale) const {
   Check c;
-  const double sp = config_.position_sigma_mm * scale, sr = config_.rotation_sigma_rad * scale;
+  const double sp = position_sigma(scale), sr = rotation_sigma(scale);
   c.rp = sp * sp, c.rr = sr * sr;
   if (s.has_position && k.have_position) {
     c.var_p = (s.position_mm - k.x.col(0)).squaredNorm() / 3;
@@ -406,6 +463,7 @@ UpdateOutcome PoseFilter::update(const ToolSample& s) {
   }
   last_position_ = s.position_mm;
   last_orientation_ = s.orientation.coeffs();
+  learn(s);
 
   const double scale = std::max(1.0, s.quality.value_or(0.0) / config_.quality_reference_mm);
   const std::uint8_t sample_flags =

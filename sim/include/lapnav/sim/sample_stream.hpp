@@ -20,6 +20,10 @@ struct SampleStreamConfig {
   double rate_hz = 40.0;
   double position_rms_mm = 0.5;  // 3D RMS, so sigma per axis is this / sqrt(3)
   double rotation_rms_deg = 0.3;
+  // The field turns noisier (metal brought near, the tool towards the volume's edge): from this
+  // time on the jitter is noise_factor times the above. The quality value stays nominal.
+  std::int64_t noisier_from_ns = INT64_MAX;
+  double noise_factor = 1.0;
   double jump_probability = 0.0;
   double jump_mm = 5.0;
   double jump_deg = 3.0;

@@ -21,8 +21,15 @@
 // Every update is in Joseph form, P = (I-KH) P (I-KH)^T + K R K^T, then symmetrised, so P stays
 // symmetric positive definite for noise ratios from 1e-12 to 1e12.
 //
-// Noise. Measurement: sigma = sigma_0 * max(1, quality / quality_reference), on position and
-// rotation alike (NDI's quality is the RMS fit error of the coil model in mm).
+// Noise. Measurement: sigma = sigma_0 * max(quality / quality_reference, rho), on position and
+// rotation alike (NDI's quality is the RMS fit error of the coil model in mm). rho >= 1 is the
+// tool's learned noise over the configured one (measurement_noise.hpp), capped at
+// noise_max_ratio; 1 until learned or with learn_noise off. It learns from every valid
+// sample, not only those the gate accepts, so that noise far above the configured, which the
+// gate would refuse, is learned all the same. The learned noise is the tool's
+// noise here and now, as a hand-set sigma_0 would be: it scales the process noise derived
+// from responsiveness by rho^2 too, so that responsiveness keeps its meaning (a process noise
+// given directly stays as given). The quality value, one sample's, scales only R.
 // Process: one setting per tool, responsiveness_hz = f. A steady-state CV Kalman filter fed
 // at rate 1/T is a 2nd-order loop (damping 1/sqrt 2) with natural frequency
 // w_n = (q / (sigma^2 T))^(1/4) (CA: (q / (sigma^2 T))^(1/6)), so f sets
@@ -62,9 +69,11 @@
 // non-unit input never enters the state.
 #include <cstdint>
 #include <optional>
+#include <string>
 
 #include "lapnav/core/filter/filtered_pose.hpp"
 #include "lapnav/core/filter/fixed_lag_smoother.hpp"
+#include "lapnav/core/filter/measurement_noise.hpp"
 #include "lapnav/core/tool_sample.hpp"
 
 namespace lapnav::core {
@@ -93,6 +102,9 @@ struct PoseFilterConfig {
   double manoeuvre_max_scale = 1e6;          // 1 turns the adaptation off
   double initial_speed_sigma_mm_s = 300.0;   // prior on a new track's velocity
   double initial_rate_sigma_rad_s = 3.0;
+  bool learn_noise = true;        // the measurement noise learned online (measurement_noise.hpp)
+  double noise_window_s = 4.0;    // its median's window: shorter adapts sooner and wanders more
+  double noise_max_ratio = 10.0;  // the learned sigma at most this many times sigma_0
 };
 
 enum class UpdateOutcome : std::uint8_t {
@@ -112,6 +124,13 @@ struct PoseFilterCounters {
   // and those a sample back on the established track disproved: the run was spikes.
   std::uint64_t reacquisitions_confirmed = 0, reacquisitions_refuted = 0;
   std::uint64_t rejected_gate = 0, out_of_order = 0, duplicate = 0, invalid = 0, no_pose = 0;
+};
+
+// The tool's measurement noise: as learned (empty until then, or with learn_noise off), and
+// rho, the ratio the filter uses (the header's "Noise").
+struct FilterNoise {
+  LearnedNoise learned;
+  double position_ratio = 1, rotation_ratio = 1;
 };
 
 // Normalised innovation squared of the last gated sample, for consistency checks: over a
@@ -138,6 +157,7 @@ class PoseFilter {
   const Innovation& last_innovation() const { return innovation_; }
   const PoseFilterConfig& config() const { return config_; }
   bool initialised() const { return track_.have_position || track_.have_orientation; }
+  const FilterNoise& noise() const { return noise_; }
 
   // Covariances, for tests and diagnostics: position per axis (N x N, top-left N used) and the
   // orientation error state [dtheta, dw].
@@ -182,6 +202,9 @@ class PoseFilter {
   struct Check;
   static double base_position_q(const PoseFilterConfig& c);  // from responsiveness, or given
   static double base_rotation_q(const PoseFilterConfig& c);
+  // The measurement noise per axis for a sample of this quality scale (the header's "Noise").
+  double position_sigma(double quality_scale) const;
+  double rotation_sigma(double quality_scale) const;
   double position_q(const Track& k) const;
   double rotation_q(const Track& k) const;
   Track started(const ToolSample& s, double scale, const Track& before) const;
@@ -201,6 +224,10 @@ class PoseFilter {
   double significant_position_ = 0, significant_rotation_ = 0;
   PoseFilterCounters counters_;
   Innovation innovation_;
+  MeasurementNoise noise_estimator_;
+  FilterNoise noise_;
+  double q_rho_p_ = 1, q_rho_r_ = 1;  // rho^2 where the process noise derives from it, else 1
+  void learn(const ToolSample& s);    // from a sample the filter accepted
   Track track_;
   std::optional<Track> established_;                 // while track_ is a candidate: the track it may replace
   std::uint32_t tracks_started_ = 0;                 // names each new track (Track::lineage)
@@ -220,5 +247,7 @@ class PoseFilter {
 };
 
 std::string_view to_string(UpdateOutcome o);
+// The noise in one phrase, for people: as learned and against the configured sigmas.
+std::string describe(const FilterNoise& noise, const PoseFilterConfig& config);
 
 }  // namespace lapnav::core
