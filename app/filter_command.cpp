@@ -174,6 +174,8 @@ int run_filter(const FilterOptions& o) {
         static_cast<unsigned long long>(c.reacquisitions_refuted), static_cast<unsigned long long>(c.rejected_gate),
         static_cast<unsigned long long>(c.out_of_order), static_cast<unsigned long long>(c.duplicate),
         static_cast<unsigned long long>(c.invalid), static_cast<unsigned long long>(c.no_pose));
+    const core::PoseFilter& f = tracks.at(tool).filter;
+    std::fprintf(stderr, "lapnav filter: %s: %s\n", tool.c_str(), core::describe(f.noise(), f.config()).c_str());
   }
   if (skipped > 0)
     std::fprintf(stderr, "lapnav filter: skipped %zu malformed rows; the first: %s\n", skipped, first_skipped.c_str());

@@ -12,10 +12,12 @@
 namespace lapnav::appliance {
 namespace {
 
-constexpr std::array<const char*, 18> kColumns = {
-    "t_s",      "t_composed_ns", "t_capture_ns", "sequence",    "video",       "shown",
-    "reason",   "layers",        "pose_age_ms",  "sensor_x_mm", "sensor_y_mm", "sensor_z_mm",
-    "error_px", "error_mm",      "max_error_px", "tracker_px",  "timing_px",   "calibration_px"};
+constexpr std::array<const char*, 21> kColumns = {
+    "t_s",          "t_composed_ns", "t_capture_ns",   "sequence",        "video",
+    "shown",        "reason",        "layers",         "pose_age_ms",     "sensor_x_mm",
+    "sensor_y_mm",  "sensor_z_mm",   "error_px",       "error_mm",        "max_error_px",
+    "tracker_px",   "timing_px",     "calibration_px", "sensor_noise_mm", "sensor_noise_deg",
+    "noise_warning"};
 enum Column : std::size_t { t_s = 0, shown = 5, error_px = 12, max_error_px = 14 };
 
 std::string layer_names(std::uint8_t layers) {
@@ -55,7 +57,7 @@ FrameLog::~FrameLog() { (void)close(); }
 
 void FrameLog::write_rows() {
   pthread_setname_np(pthread_self(), "lapnav-framelog");
-  char c[10][32];
+  char c[12][32];
   const auto cell = [&c](int k, double v) {
     if (std::isfinite(v))
       std::snprintf(c[k], sizeof c[k], "%.4f", v);
@@ -67,14 +69,15 @@ void FrameLog::write_rows() {
   for (bool last = false; !last;) {
     last = stop_.load(std::memory_order_acquire);  // once stopped: one more pass takes the rest
     while (queue_.pop(r))
-      if (std::fprintf(file_, "%.6f,%lld,%lld,%u,%d,%d,%s,%s,%s,%s,%s,%s,%s,%s,%s,%s,%s,%s\n",
+      if (std::fprintf(file_, "%.6f,%lld,%lld,%u,%d,%d,%s,%s,%s,%s,%s,%s,%s,%s,%s,%s,%s,%s,%s,%s,%d\n",
                        static_cast<double>(r.t_composed_ns - started_ns_) / 1e9,
                        static_cast<long long>(r.t_composed_ns), static_cast<long long>(r.t_capture_ns), r.sequence,
                        r.video ? 1 : 0, r.reason == core::HideReason::none ? 1 : 0,
                        std::string(core::name(r.reason)).c_str(), layer_names(r.layers).c_str(), cell(0, r.pose_age_ms),
                        cell(1, r.sensor_mm[0]), cell(2, r.sensor_mm[1]), cell(3, r.sensor_mm[2]), cell(4, r.error_px),
                        cell(5, r.error_mm), cell(6, r.max_error_px), cell(7, r.tracker_px), cell(8, r.timing_px),
-                       cell(9, r.calibration_px)) < 0 &&
+                       cell(9, r.calibration_px), cell(10, r.sensor_noise_mm), cell(11, r.sensor_noise_deg),
+                       r.noise_warning ? 1 : 0) < 0 &&
           write_error_.empty())
         write_error_ = write_failed(path_).message;
     if (std::fflush(file_) != 0 && write_error_.empty()) write_error_ = write_failed(path_).message;

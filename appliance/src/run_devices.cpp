@@ -75,6 +75,7 @@ void tracker_loop(emtracker::LinkSupervisor& link, emtracker::PollSchedule sched
           tool.newest_rms_mm = s.quality;
           tool.newest_receive_ns = s.t_receive_ns;
         }
+        tool.noise = filter.noise();
         shared.link_up = up;
       }
       stages.sample_to_filter.record(clock.now_ns() - decoded);

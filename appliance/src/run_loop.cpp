@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <numbers>
 #include <semaphore>
 #include <span>
 #include <string_view>
@@ -23,6 +24,7 @@
 #include "lapnav/camera/capture_supervisor.hpp"
 #include "lapnav/core/pipeline/frame_rate.hpp"
 #include "lapnav/core/pipeline/latest_slot.hpp"
+#include "lapnav/core/pipeline/noise_warning.hpp"
 #include "lapnav/core/registration/overlay_chain.hpp"
 #include "lapnav/hal/systemd_notify.hpp"
 #include "lapnav/io/png.hpp"
@@ -132,12 +134,28 @@ struct RunLoop::State {
   core::FrameRate frame_rate;
   long drawn = 0;
   render::HudState hud;
+  core::NoiseWarning camera_noise_warning{"camera sensor"}, instrument_noise_warning{"instrument"};
+  std::string instrument_warning;
 
   core::Status open_devices();
   core::Status start_threads();
   void show_frame(const VideoFrame* frame, std::int64_t t_start, FrameRecord& record);
   void show_no_video(FrameRecord& record);
+  void warn_of_noise(const TrackingAtFrame& tracking, FrameRecord& record);
 };
+
+void RunLoop::State::warn_of_noise(const TrackingAtFrame& tracking, FrameRecord& record) {
+  const core::FilterNoise& camera = tracking.camera_noise;
+  constexpr double kDeg = 180 / std::numbers::pi;
+  record.sensor_noise_mm = camera.learned.position_sigma_mm.value_or(NAN);
+  record.sensor_noise_deg = camera.learned.rotation_sigma_rad ? *camera.learned.rotation_sigma_rad * kDeg : NAN;
+  record.noise_warning = camera_noise_warning.update(camera, hud.warning);
+  if (!scene.instrument.empty() && instrument_noise_warning.update(tracking.instrument_noise, instrument_warning)) {
+    hud.warning.append(hud.warning.empty() ? "" : "; ").append(instrument_warning);
+    record.noise_warning = true;
+  }
+  result.noise_warning_frames += record.noise_warning;
+}
 
 core::Status RunLoop::State::open_devices() {
   if (!scene.filter_config.empty())
@@ -277,6 +295,7 @@ RunLoop::~RunLoop() = default;
 void RunLoop::State::show_no_video(FrameRecord& record) {
   record.reason = core::HideReason::no_video;
   hud.overlay_shown = false;
+  hud.warning.clear();
   hud.tracking.assign("no video");
   hud.hidden_because.assign("no video from ").append(scene.video_device);
   if (capture->reconnecting())
@@ -311,6 +330,7 @@ void RunLoop::State::show_frame(const VideoFrame* frame, std::int64_t t_start, F
   InstrumentDrawing tool;
   if (scene.tools_layer && T_camera_ct) tool = instrument_drawing(tracking.instrument, assets);
   fill_hud(hud, decision, tool, scene);
+  warn_of_noise(tracking, record);
   const std::span<const render::ToolDrawing> tools =
       tool.drawing ? std::span(&*tool.drawing, 1) : std::span<const render::ToolDrawing>{};
   renderer.draw(T_camera_ct, hud, tools);
@@ -423,6 +443,11 @@ core::Result<RunResult> RunLoop::finish() {
     result.record_dropped = s.recording->recorder().counters().dropped;
   }
   if (s.igtl) result.igtl = s.igtl->server().counters();
+  result.noise.push_back(
+      {s.scene.camera_sensor, "camera sensor", s.shared->camera.noise, s.filters.for_tool(s.scene.camera_sensor)});
+  if (!s.scene.instrument.empty())
+    result.noise.push_back(
+        {s.scene.instrument, "instrument", s.shared->instrument.noise, s.filters.for_tool(s.scene.instrument)});
   result.link = s.supervisor->counters();
   result.capture = s.capture->counters();
   result.slot_overwritten = s.slot->overwritten() + s.superseded;

@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <fstream>
 #include <map>
+#include <numbers>
 
 #include "lapnav/appliance/frame_log.hpp"
 #include "lapnav/io/png.hpp"
@@ -106,6 +107,23 @@ nlohmann::json run_metrics(const SceneConfig& scene, const RunResult& run) {
                  {"reinit_after_rejections", c.reinit_after_rejections},
                  {"reacquisitions_confirmed", c.reacquisitions_confirmed},
                  {"reacquisitions_refuted", c.reacquisitions_refuted}};
+  nlohmann::json noise = nlohmann::json::object();
+  constexpr double kDeg = 180 / std::numbers::pi;
+  for (const auto& t : run.noise) {
+    const auto& learned = t.noise.learned;
+    noise[t.tool] = {
+        {"role", t.role},
+        {"learning", t.config.learn_noise},
+        {"learned_position_sigma_mm", learned.position_sigma_mm ? nlohmann::json(*learned.position_sigma_mm) : nullptr},
+        {"learned_rotation_sigma_deg",
+         learned.rotation_sigma_rad ? nlohmann::json(*learned.rotation_sigma_rad * kDeg) : nullptr},
+        {"configured_position_sigma_mm", t.config.position_sigma_mm},
+        {"configured_rotation_sigma_deg", t.config.rotation_sigma_rad * kDeg},
+        {"position_ratio", t.noise.position_ratio},
+        {"rotation_ratio", t.noise.rotation_ratio}};
+  }
+  m["tool_noise"] = noise;
+  m["noise_warning_frames"] = run.noise_warning_frames;
   m["rss_mb"] = rss_mb("VmRSS:");
   m["peak_rss_mb"] = rss_mb("VmHWM:");
   m["realtime"] = {{"applied", run.realtime.applied}, {"not_applied", run.realtime.refused}};
@@ -161,6 +179,11 @@ void print_run_summary(const SceneConfig& scene, const RunResult& run, const nlo
       static_cast<unsigned long long>(run.capture.dropped), static_cast<unsigned long long>(run.slot_overwritten),
       static_cast<unsigned long long>(run.link.crc_errors), static_cast<unsigned long long>(run.link.link_losses),
       static_cast<unsigned long long>(run.link.reconnects), value(m, "rss_mb"));
+  for (const auto& t : run.noise)
+    std::printf("  %s %s: %s\n", t.role.c_str(), t.tool.c_str(), core::describe(t.noise, t.config).c_str());
+  if (run.noise_warning_frames > 0)
+    std::printf("  the HUD warned of a noisy field on %llu frames\n",
+                static_cast<unsigned long long>(run.noise_warning_frames));
   if (const auto& box = run.volume_crop) {
     double share = 1;
     for (std::size_t i = 0; i < 3; ++i)

@@ -72,6 +72,11 @@ void banner_into(const HudState& s, std::string& out) {
       .append(s.hidden_because.empty() ? std::string_view("overlay hidden") : std::string_view(s.hidden_because));
 }
 
+void warning_into(const HudState& s, std::string& out) {
+  out.clear();
+  if (!s.warning.empty()) out.append("WARNING: ").append(s.warning);
+}
+
 }  // namespace
 
 std::vector<std::string> hud_status_fields(const HudState& s) {
@@ -90,6 +95,12 @@ std::string hud_banner(const HudState& s) {
   std::string banner;
   banner_into(s, banner);
   return banner;
+}
+
+std::string hud_warning(const HudState& s) {
+  std::string warning;
+  warning_into(s, warning);
+  return warning;
 }
 
 core::Result<HudLayer> HudLayer::create(const HudFont& font, std::uint32_t width, std::uint32_t height) {
@@ -171,6 +182,7 @@ core::Result<HudLayer> HudLayer::create(const HudFont& font, std::uint32_t width
   for (std::string& l : hud.lines_) l.reserve(kReservedChars);
   hud.longer_.reserve(kReservedChars);
   hud.banner_.reserve(kReservedChars);
+  hud.warning_.reserve(kReservedChars);
   hud.boxes_.reserve(64);
   hud.vertices_.reserve(kReservedFloats);
   return hud;
@@ -360,18 +372,26 @@ void HudLayer::draw(const HudState& state) const {
     append_text(vertices_, lines_[i], margin,
                 h - band_height(status) + margin + ascender_ + static_cast<double>(i) * line_height_);
   flush(vertices_, {1, 1, 1, 1});
-  // The banner across the top, each line centred: never cut, however long the reason.
+  // The banner across the top, then the warning under it, each line centred: never cut,
+  // however long the text.
+  double top = 0;
+  const auto band = [&](const std::string& text, const Eigen::Vector4f& box, const Eigen::Vector4f& ink) {
+    if (text.empty()) return;
+    const std::size_t lines = wrap_words_into(text, w - 2 * margin, lines_);
+    boxes_.clear();
+    append_quad(boxes_, 0, top, w, top + band_height(lines), 0.5, 0.5, white, white);
+    flush(boxes_, box);
+    vertices_.clear();
+    for (std::size_t i = 0; i < lines; ++i)
+      append_text(vertices_, lines_[i], std::max(margin, (w - measure(lines_[i]).advance) / 2),
+                  top + margin + ascender_ + static_cast<double>(i) * line_height_);
+    flush(vertices_, ink);
+    top += band_height(lines);
+  };
   banner_into(state, banner_);
-  if (banner_.empty()) return;
-  const std::size_t lines = wrap_words_into(banner_, w - 2 * margin, lines_);
-  boxes_.clear();
-  append_quad(boxes_, 0, 0, w, band_height(lines), 0.5, 0.5, white, white);
-  flush(boxes_, {0.8f, 0, 0, 1});
-  vertices_.clear();
-  for (std::size_t i = 0; i < lines; ++i)
-    append_text(vertices_, lines_[i], std::max(margin, (w - measure(lines_[i]).advance) / 2),
-                margin + ascender_ + static_cast<double>(i) * line_height_);
-  flush(vertices_, {1, 1, 1, 1});
+  band(banner_, {0.8f, 0, 0, 1}, {1, 1, 1, 1});
+  warning_into(state, warning_);
+  band(warning_, {1, 0.75f, 0, 1}, {0, 0, 0, 1});
 }
 
 }  // namespace lapnav::render

@@ -27,16 +27,17 @@ def quat_angle(a, b):
     return 2 * math.acos(min(1.0, abs(float(np.dot(a, b)))))
 
 
-def write_stream(path, n=1200, spikes=(), seed=1):
+def write_stream(path, n=1200, spikes=(), seed=1, noise=1.0):
+    """`noise` times the Aurora's noise, the quality value nominal whatever it is."""
     rng = np.random.default_rng(seed)
     rows = [HEADER]
     for i in range(n):
         t = i / RATE_HZ
         p, q = truth(t)
-        p = p + rng.normal(0, 0.5 / math.sqrt(3), 3)
+        p = p + rng.normal(0, noise * 0.5 / math.sqrt(3), 3)
         if i in spikes:
             p = p + np.array([5.0, 0, 0])
-        dq = rng.normal(0, math.radians(0.3) / math.sqrt(3), 3) / 2
+        dq = rng.normal(0, noise * math.radians(0.3) / math.sqrt(3), 3) / 2
         q = np.array([q[0] - q[1:] @ dq, *(q[0] * dq + q[1:] + np.cross(dq, q[1:]))])
         q /= np.linalg.norm(q)
         if q[0] < 0:
@@ -82,6 +83,25 @@ def test_filtered_stream_is_closer_to_truth(tmp_path, model):
     assert p < 0.7 * raw_p
     assert rot < 0.7 * raw_r
     assert "0A: 1199 accepted, 1 started" in r.stderr
+
+
+@pytest.mark.parametrize("noise", [1, 2, 4])
+def test_the_noise_is_learned_and_printed(tmp_path, noise):
+    """The filter learns the stream's noise and smooths as at the configured one; lapnav filter
+    prints what it learned."""
+    raw, out = tmp_path / "raw.csv", tmp_path / "filtered.csv"
+    write_stream(raw, noise=noise, n=2400)
+    r = run_filter("--in", raw, "--out", out)
+    assert r.returncode == 0, r.stderr
+    line = next(x for x in r.stderr.splitlines() if x.startswith("lapnav filter: 0A: noise "))
+    words = line.split()
+    position_mm, rotation_deg = float(words[4]), float(words[7])
+    assert position_mm == pytest.approx(noise * 0.5 / math.sqrt(3), rel=0.15), line
+    assert rotation_deg == pytest.approx(noise * 0.3 / math.sqrt(3), rel=0.15), line
+    assert "times the configured 0.290 mm and 0.170 deg" in line
+    raw_p, raw_r = errors(read_rows(raw), skip=400)
+    p, rot = errors(read_rows(out), skip=400)
+    assert p < 0.75 * raw_p and rot < 0.75 * raw_r, (p / raw_p, rot / raw_r)
 
 
 def test_spikes_come_out_rejected_and_counted(tmp_path):

@@ -39,6 +39,9 @@ TEST(HudText, StatusLineAndBannerSayWhatIsKnown) {
   EXPECT_EQ(hud_banner(unknown), "OVERLAY HIDDEN: overlay hidden");
   unknown.hidden_because = "pose 180 ms old (limit 100 ms)";
   EXPECT_EQ(hud_banner(unknown), "OVERLAY HIDDEN: pose 180 ms old (limit 100 ms)");
+  EXPECT_EQ(hud_warning(unknown), "");
+  unknown.warning = "camera sensor noise 2.4x its specification";
+  EXPECT_EQ(hud_warning(unknown), "WARNING: camera sensor noise 2.4x its specification");
 }
 
 class Hud : public GlTest {
@@ -141,6 +144,43 @@ TEST_F(Hud, BannerExactlyWhenTheOverlayIsHidden) {
   EXPECT_EQ(ink(shown, 0, static_cast<int>(H) - status_band).pixels, 0u);
 }
 
+TEST_F(Hud, AWarningIsAnAmberBandUnderTheBannerOrAtTheTop) {
+  const HudLayer hud = make();
+  const auto band_of = [&](const std::string& text) {
+    return static_cast<int>(hud.wrap(text, W - 8).size()) * hud.line_height() + 8;
+  };
+  const auto count = [&](const std::vector<std::uint8_t>& rgba, int y, bool amber) {
+    std::size_t n = 0;
+    for (std::uint32_t x = 0; x < W; ++x) {
+      const std::uint8_t* p = &rgba[4 * (static_cast<std::size_t>(y) * W + x)];
+      n += amber ? p[0] > 240 && p[1] > 170 && p[1] < 210 && p[2] < 30 : p[0] > 180 && p[1] < 30 && p[2] < 30;
+    }
+    return n;
+  };
+  HudState s;
+  s.overlay_shown = true;
+  s.warning = "camera sensor noise 2.4x its specification";
+  const std::vector<std::uint8_t> shown = drawn([&] { hud.draw(s); });
+  const int warning_band = band_of(hud_warning(s));
+  EXPECT_EQ(count(shown, 1, true), W);
+  EXPECT_EQ(count(shown, warning_band - 1, true), W);
+  EXPECT_EQ(count(shown, warning_band + 1, true), 0u);
+  EXPECT_EQ(count(shown, 1, false), 0u);
+  // Its text is black on the amber: dark pixels inside the band's text rows.
+  std::size_t dark = 0;
+  for (int y = 4; y < warning_band - 4; ++y)
+    for (std::uint32_t x = 0; x < W; ++x) dark += shown[4 * (static_cast<std::size_t>(y) * W + x)] < 100;
+  EXPECT_GT(dark, 50u);
+  s.overlay_shown = false;
+  s.hidden_because = "pose 180 ms old";
+  const std::vector<std::uint8_t> hidden = drawn([&] { hud.draw(s); });
+  const int banner = band_of(hud_banner(s));
+  EXPECT_EQ(count(hidden, 1, false), W);
+  EXPECT_EQ(count(hidden, banner + 1, true), W);
+  EXPECT_EQ(count(hidden, banner + warning_band - 1, true), W);
+  EXPECT_EQ(count(hidden, banner + warning_band + 1, true), 0u);
+}
+
 TEST_F(Hud, ALongReasonWrapsAndIsNeverCutOff) {
   const HudLayer hud = make();
   const std::string reason = "camera sensor partially out of the field volume, and the hand-eye calibration is missing";
@@ -171,6 +211,7 @@ TEST_F(Hud, AFrameOnceDrawnAllocatesNothing) {
   s.tracking = "pose stale";
   s.hidden_because = "the camera's sensor pose is too old for this frame (180 ms, limit 100 ms)";
   s.tip_nearest = "portal vein";
+  s.warning = "camera sensor noise 2.4x its specification: metal near the field, or the field's edge?";
   const auto frame = [&] {
     hud.draw(s);
     hud.draw_line({10, 10}, {80, 40}, 4, {1, 1, 1, 1});

@@ -9,7 +9,9 @@
 // Columns: t_s (since the run began), t_composed_ns and t_capture_ns (CLOCK_MONOTONIC; 0 for a
 // "no video" screen), sequence, video, shown, reason, layers (volume+labels+tools: those
 // drawn), pose_age_ms, sensor_x_mm, sensor_y_mm, sensor_z_mm (the pose drawn with), error_px,
-// error_mm, max_error_px, tracker_px, timing_px, calibration_px (simulated runs); empty: none.
+// error_mm, max_error_px, tracker_px, timing_px, calibration_px (simulated runs),
+// sensor_noise_mm and sensor_noise_deg (the camera sensor's noise per axis as its filter has
+// learned it), noise_warning (1: the HUD warned of a noisy field); empty: none.
 #include <atomic>
 #include <cmath>
 #include <cstdint>
@@ -41,6 +43,8 @@ struct FrameRecord {
   // Simulated runs, over the plan's targets in view (NaN when hidden or none in view).
   double error_px = NAN, error_mm = NAN, max_error_px = NAN;
   double tracker_px = NAN, timing_px = NAN, calibration_px = NAN;
+  double sensor_noise_mm = NAN, sensor_noise_deg = NAN;
+  bool noise_warning = false;
 };
 
 class FrameLog {

@@ -53,6 +53,7 @@ struct TrackedTool {
   std::optional<std::int64_t> newest_t_ns;
   std::optional<double> newest_rms_mm;
   std::int64_t newest_receive_ns = 0;
+  core::FilterNoise noise;  // its filter's, after the newest sample
 };
 
 // What the render thread takes from the tracker's side for one frame.
@@ -60,6 +61,7 @@ struct TrackingAtFrame {
   core::OverlayGateInput gate;
   core::PoseAnswer instrument;
   std::int64_t newest_receive_ns = 0;  // the camera sensor's newest reply's last byte
+  core::FilterNoise camera_noise, instrument_noise;
 };
 
 struct SharedTracking {
@@ -76,7 +78,8 @@ struct SharedTracking {
     a.gate.newest_rms_mm = camera.newest_rms_mm;
     a.gate.link_up = link_up;
     a.newest_receive_ns = camera.newest_receive_ns;
-    if (with_instrument) a.instrument = instrument.history.at(t_pose);
+    a.camera_noise = camera.noise;
+    if (with_instrument) a.instrument = instrument.history.at(t_pose), a.instrument_noise = instrument.noise;
     return a;
   }
   std::mutex mutex;

@@ -98,6 +98,15 @@ struct RunResult {
   std::vector<CapturedPose> captured;
   std::vector<std::pair<std::int64_t, core::StatusLight>> lights;
   std::uint64_t control_device_losses = 0;
+  // Each tool's measurement noise at the end (the camera sensor, then the instrument if the
+  // scene has one), with its filter's settings; screens on which the HUD warned of a noisy field.
+  struct ToolNoise {
+    std::string tool, role;
+    core::FilterNoise noise;
+    core::PoseFilterConfig config;
+  };
+  std::vector<ToolNoise> noise;
+  std::uint64_t noise_warning_frames = 0;
   // The OpenIGTLink server's port and counts, when it served.
   std::optional<int> igtl_port;
   igtl::ServerCounters igtl;

@@ -2,7 +2,8 @@
 // The HUD: what the surgeon must know about the overlay, drawn over it in text (FreeType,
 // Debian's libfreetype, with a TrueType font such as DejaVu Sans Mono from fonts-dejavu-core):
 //   a status line along the bottom: tracking state, pose age, FRE, frame rate and latency;
-//   a banner across the top, white on red, whenever the overlay is hidden, saying why.
+//   a banner across the top, white on red, whenever the overlay is hidden, saying why;
+//   a warning under it (or at the top), black on amber, while one is given (a noisy field).
 // Both wrap between words to the target's width, so that no reason is ever cut off.
 // The printable ASCII glyphs are rasterised once into an 8-bit atlas with one white texel for
 // the banner's box; a frame's text is one buffer of quads and one draw. Characters outside
@@ -33,6 +34,7 @@ struct HudState {
   double tip_distance_mm = std::numeric_limits<double>::quiet_NaN();
   bool overlay_shown = false;
   std::string hidden_because;  // when the overlay is hidden; empty: "overlay hidden"
+  std::string warning;         // shown or not: what the surgeon should know; empty: none
 };
 
 // The HUD's two texts, as drawn: the status line (its fields, two spaces apart, at most
@@ -41,6 +43,7 @@ inline constexpr std::size_t kHudFields = 6;
 std::vector<std::string> hud_status_fields(const HudState& state);
 std::string hud_status_line(const HudState& state);
 std::string hud_banner(const HudState& state);
+std::string hud_warning(const HudState& state);  // empty when there is none
 
 struct HudFont {
   std::string path = "/usr/share/fonts/truetype/dejavu/DejaVuSansMono.ttf";
@@ -105,7 +108,7 @@ class HudLayer {
   mutable std::array<std::string, kHudFields> fields_;
   mutable std::vector<std::string_view> field_views_, words_;
   mutable std::vector<std::string> lines_;
-  mutable std::string longer_, banner_;
+  mutable std::string longer_, banner_, warning_;
   mutable std::vector<float> boxes_, vertices_;
 };
 
