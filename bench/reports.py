@@ -52,6 +52,7 @@ BENCHES = {
     "tracker_latency": ([BIN + "bench_tracker_latency"], ["tracker_latency"]),
     "pose_filter": ([BIN + "bench_pose_filter", "--benchmark_min_time=0.2"], ["pose_filter_cost"]),
     "filter_lag": ([BIN + "bench_filter_lag"], ["filter_error_vs_lag"]),
+    "learned_noise": ([BIN + "bench_learned_noise"], ["learned_noise_levels", "learned_noise_window"]),
     "capture": ([BIN + "bench_capture", "--benchmark_min_time=0.2"], ["capture_cost"]),
     "calibration": ([BIN + "bench_calibration"],
                     ["handeye_error", "camera_calibration_error", "undistortion_grid_error"]),
