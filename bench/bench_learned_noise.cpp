@@ -135,7 +135,7 @@ int main() {
     fixed.learn_noise = by_hand.learn_noise = false;
     by_hand.position_sigma_mm = position_sigma(factor);
     by_hand.rotation_sigma_rad = rotation_sigma(factor);
-    for (auto [name, c] : {std::pair{"configured, not learned", fixed}, std::pair{"learned", core::PoseFilterConfig{}},
+    for (auto [name, c] : {std::pair{"configured (not learned)", fixed}, std::pair{"learned", core::PoseFilterConfig{}},
                            std::pair{"set by hand to the truth", by_hand}}) {
       const Ratios r = filtered_over_raw(noisy(factor, 5), c);
       std::fprintf(levels, "x%.0f,%s,%.3f,%.3f\n", factor, name, r.position, r.rotation);
