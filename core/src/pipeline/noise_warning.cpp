@@ -4,12 +4,15 @@
 #include <cstdio>
 
 namespace lapnav::core {
+namespace {
+constexpr double kOnRatio = 2.0, kOffRatio = 1.7;
+}
 
-NoiseWarning::NoiseWarning(std::string_view tool, const NoiseWarningConfig& config) : tool_(tool), config_(config) {}
+NoiseWarning::NoiseWarning(std::string_view tool) : tool_(tool) {}
 
 bool NoiseWarning::update(const FilterNoise& noise, std::string& text) {
   const double ratio = std::max(noise.position_ratio, noise.rotation_ratio);
-  on_ = on_ ? ratio >= config_.off_ratio : ratio >= config_.on_ratio;
+  on_ = on_ ? ratio >= kOffRatio : ratio >= kOnRatio;
   text.clear();
   if (!on_) return false;
   char words[160];

@@ -3,8 +3,9 @@
 // (filter/measurement_noise.hpp), is well above its specification: the sign of a distorted
 // field (metal near the field generator or the sensor, the sensor towards the volume's edge)
 // that users of EM trackers ask to be told of, as the device's quality value may not show it.
-// It comes on at on_ratio times the configured noise (position or rotation) and goes off below
-// off_ratio, so that an estimate wandering about one line does not make it flicker.
+// It comes on at twice the configured noise (position or rotation: the "factor of two or more"
+// metal brings) and goes off below 1.7 times it, so that an estimate wandering about one line
+// does not make it flicker.
 #include <string>
 #include <string_view>
 
@@ -12,14 +13,9 @@
 
 namespace lapnav::core {
 
-struct NoiseWarningConfig {
-  double on_ratio = 2.0;
-  double off_ratio = 1.7;
-};
-
 class NoiseWarning {
  public:
-  explicit NoiseWarning(std::string_view tool, const NoiseWarningConfig& config = {});
+  explicit NoiseWarning(std::string_view tool);
   // This frame's noise; whether the warning shows. `text` is written in place (no allocation
   // once it has held a warning): the warning's words, or empty.
   bool update(const FilterNoise& noise, std::string& text);
@@ -27,7 +23,6 @@ class NoiseWarning {
 
  private:
   std::string tool_;
-  NoiseWarningConfig config_;
   bool on_ = false;
 };
 
