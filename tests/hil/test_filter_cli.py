@@ -166,6 +166,12 @@ def test_bad_inputs_get_one_clear_sentence(tmp_path):
     cfg.write_text("filter:\n  smoothing_steps: -1\n")
     r = run_filter("--in", raw, "--out", out, "--config", cfg)
     assert r.returncode == 1 and f"{cfg}:2: field 'filter.smoothing_steps': expected 0 (off) to 64" in r.stderr
+    for field, value, expected in (("noise_window_s", "0.1", "expected 0.5 to 600 seconds"),
+                                   ("noise_max_ratio", "0.5", "expected 1 (learn nothing above the sigmas) to 1000"),
+                                   ("learn_noise", "sometimes", "true or false")):
+        cfg.write_text(f"filter:\n  {field}: {value}\n")
+        r = run_filter("--in", raw, "--out", out, "--config", cfg)
+        assert r.returncode == 1 and f"{cfg}:2: field 'filter.{field}': " in r.stderr and expected in r.stderr, r.stderr
     cfg.write_text("filter:\n  responsivness_hz: 2\n")
     r = run_filter("--in", raw, "--out", out, "--config", cfg)
     assert r.returncode == 1 and "field 'filter.responsivness_hz': unknown field" in r.stderr

@@ -7,6 +7,7 @@
 #include <numbers>
 #include <vector>
 
+#include "filter_streams.hpp"
 #include "lapnav/core/filter/measurement_noise.hpp"
 #include "lapnav/core/filter/pose_filter.hpp"
 #include "lapnav/core/geometry/rotation.hpp"
@@ -16,9 +17,9 @@ namespace lapnav::core {
 namespace {
 
 constexpr double kDeg = std::numbers::pi / 180;
-constexpr double kLaparoscope = 0.4;  // motion speed of a hand-held laparoscope (test_pose_filter.cpp)
-constexpr int kSamples = 4000;        // 100 s at 40 Hz
-constexpr int kSettle = 400;          // the first 10 s
+using testing_streams::kLaparoscope;
+constexpr int kSamples = 4000;  // 100 s at 40 Hz
+constexpr int kSettle = 400;    // the first 10 s
 
 // The stream's jitter per axis at `factor` times the configured noise (0.5 mm and 0.3 deg RMS
 // in 3D, the defaults' 0.29 mm and 0.17 deg per axis).
@@ -37,48 +38,29 @@ PoseFilterConfig by_hand(double factor) {
   return c;
 }
 
-struct Errors {
-  double raw_p = 0, raw_r = 0, filtered_p = 0, filtered_r = 0;  // RMS over the run after settling
-  PoseFilterCounters counters;
-  double ratio_p() const { return filtered_p / raw_p; }
-  double ratio_r() const { return filtered_r / raw_r; }
-};
+double position_over_raw(const testing_streams::StreamRun& r) { return r.filtered.position() / r.raw.position(); }
+double rotation_over_raw(const testing_streams::StreamRun& r) { return r.filtered.rotation() / r.raw.rotation(); }
 
-Errors run(const sim::SampleStreamConfig& sc, const PoseFilterConfig& fc) {
-  const sim::SampleStream stream(sc);
-  PoseFilter f(fc);
-  Errors e;
-  int n = 0;
-  for (int i = 0; i < kSamples; ++i) {
-    const auto s = stream.at(static_cast<std::uint64_t>(i));
-    (void)f.update(s.sample);
-    if (i < kSettle || s.jump) continue;
-    e.raw_p += (s.sample.position_mm - s.truth.translation_mm).squaredNorm();
-    e.raw_r += std::pow(angle_between(s.sample.orientation, s.truth.rotation), 2);
-    e.filtered_p += (f.state().T_field_sensor.translation_mm - s.truth.translation_mm).squaredNorm();
-    e.filtered_r += std::pow(angle_between(f.state().T_field_sensor.rotation, s.truth.rotation), 2);
-    ++n;
-  }
-  for (double* v : {&e.raw_p, &e.raw_r, &e.filtered_p, &e.filtered_r}) *v = std::sqrt(*v / n);
-  e.counters = f.counters();
-  return e;
+testing_streams::StreamRun run(const sim::SampleStreamConfig& sc, const PoseFilterConfig& fc) {
+  return testing_streams::run_stream(sc, fc, kSamples, kSettle);
 }
 
 TEST(LearnedNoise, SmoothsAtEveryNoiseLevelAsTheFilterSetByHandToTheTruth) {
+  // Two seeds of hand-held motion, and a still tool.
   for (double factor : {1.0, 2.0, 4.0}) {
-    for (std::uint64_t seed : {5u, 6u}) {
-      SCOPED_TRACE(testing::Message() << "noise x" << factor << " seed " << seed);
-      const Errors learned = run(noisy(factor, seed), {});
-      const Errors hand = run(noisy(factor, seed), by_hand(factor));
-      EXPECT_LE(learned.ratio_p(), 0.75);
-      EXPECT_LE(learned.ratio_r(), 0.75);
-      EXPECT_LE(learned.filtered_p, 1.1 * hand.filtered_p);
-      EXPECT_LE(learned.filtered_r, 1.1 * hand.filtered_r);
+    for (auto [seed, speed] : {std::pair{5u, kLaparoscope}, std::pair{6u, kLaparoscope}, std::pair{5u, 0.0}}) {
+      SCOPED_TRACE(testing::Message() << "noise x" << factor << " seed " << seed << " speed " << speed);
+      const auto learned = run(noisy(factor, seed, speed), {});
+      const auto hand = run(noisy(factor, seed, speed), by_hand(factor));
+      EXPECT_LE(position_over_raw(learned), 0.75);
+      EXPECT_LE(rotation_over_raw(learned), 0.75);
+      EXPECT_LE(learned.filtered.position(), 1.1 * hand.filtered.position());
+      EXPECT_LE(learned.filtered.rotation(), 1.1 * hand.filtered.rotation());
       // Without learning, the filter takes the excess noise for motion and stops smoothing.
       if (factor >= 2) {
         PoseFilterConfig fixed;
         fixed.learn_noise = false;
-        EXPECT_GT(run(noisy(factor, seed), fixed).ratio_p(), 0.85);
+        EXPECT_GT(position_over_raw(run(noisy(factor, seed, speed), fixed)), 0.85);
       }
     }
   }
